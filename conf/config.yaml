@@ -1,0 +1,34 @@
+# forecast-gs root config. Every component kind is a config group; pick one with
+# `fgs run planner=placo`, set its fields with `planner.restarts=8`.
+defaults:
+  - env: sim
+  - features: sim_detector
+  - representation: pointcloud
+  - grounder: rule
+  - sampler: uniform
+  - scorer: composite
+  - selector: auto
+  - planner: placo
+  - robot: ur5e
+  - task: apple_to_bowl
+  - optional experiment: null
+  - _self_
+
+seed: 0                 # trial index; trial k of a task is seeded by k
+instruction: null       # null: the task's template chosen by the seed
+num_candidates: 64      # K, the number of forecast candidates
+max_plan_attempts: 5    # walk down the ranking until a candidate plans, at most this many
+variant: default        # a label for this pipeline configuration in summaries and reports
+save_images: true       # forecast.png and the evaluation camera's before/after images
+save_scene: true        # scene.ply
+trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
+first_seed: 0
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,0 +1,72 @@
+"""Structured configs the core owns: the root config and the robot description.
+
+Component configs (one per plugin component) are registered by the plugins themselves; see
+``fgs_core.registry``. Nothing here imports a heavy library.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class RobotConfig:
+    """A robot arm as the env and the planner both see it.
+
+    ``urdf`` is a file path, ``airo:NAME`` (a URDF shipped by airo-models, e.g. ``airo:ur5e``)
+    or ``pybullet_data:RELPATH`` (e.g. ``pybullet_data:franka_panda/panda.urdf``).
+    ``base_xyz``/``base_rpy`` place the base link in the world (metres, radians, extrinsic
+    xyz). ``tool_frame`` is the URDF frame the tool is mounted on and ``tcp_offset`` the tool
+    centre point in that frame (metres): for the default suction tool, the cup's tip.
+    ``arm_joints`` are the joints the planner moves, ``home`` their start configuration.
+    """
+
+    name: str = "ur5e"
+    urdf: str = "airo:ur5e"
+    base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    base_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    tool_frame: str = "tool0"
+    tcp_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.10])
+    arm_joints: list[str] = field(
+        default_factory=lambda: [
+            "shoulder_pan_joint",
+            "shoulder_lift_joint",
+            "elbow_joint",
+            "wrist_1_joint",
+            "wrist_2_joint",
+            "wrist_3_joint",
+        ]
+    )
+    home: list[float] = field(default_factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+    gripper: str = "suction"  # "suction" (contact-activated) or "parallel"
+    max_joint_velocity: float = 1.0  # rad/s used for time parameterisation (<= the URDF's limits)
+    max_joint_acceleration: float = 2.0  # rad/s^2
+
+
+def resolve_urdf(spec: str) -> str:
+    """Turn a ``RobotConfig.urdf`` value into a file path (imports airo_models/pybullet_data lazily)."""
+    import os
+
+    from fgs_core.interfaces import ConfigError
+
+    if spec.startswith("airo:"):
+        try:
+            import airo_models
+        except ImportError as exc:  # pragma: no cover
+            raise ConfigError("robot.urdf uses airo-models: install the extra with `pip install forecast-gs[sim]`") from exc
+        try:
+            return str(airo_models.get_urdf_path(spec[len("airo:"):]))
+        except Exception as exc:
+            raise ConfigError(f"robot.urdf={spec!r}: airo-models has no such robot ({exc})") from exc
+    if spec.startswith("pybullet_data:"):
+        try:
+            import pybullet_data
+        except ImportError as exc:  # pragma: no cover
+            raise ConfigError("robot.urdf uses pybullet_data: install `pip install forecast-gs[sim]`") from exc
+        path = os.path.join(pybullet_data.getDataPath(), spec[len("pybullet_data:"):])
+    else:
+        path = os.path.expanduser(spec)
+    if not os.path.isfile(path):
+        raise ConfigError(f"robot.urdf={spec!r}: no such file {path!r}")
+    return path

@@ -1,0 +1,208 @@
+"""Plugin discovery and the bridge from registered components to Hydra's ConfigStore.
+
+Plugins are modules named by the ``fgs.plugins`` entry-point group (first-party ones too) and
+by the ``FGS_PLUGINS`` environment variable (``module,module``); ``FGS_DISABLE_PLUGIN_AUTOLOAD=1``
+turns entry-point loading off, as ``PYTEST_DISABLE_PLUGIN_AUTOLOAD`` does for pytest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import importlib.metadata as importlib_metadata
+import os
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import pluggy
+
+from fgs_core import hookspecs
+from fgs_core.interfaces import KINDS, ConfigError
+
+ENTRY_POINT_GROUP = "fgs.plugins"
+ENV_DISABLE_AUTOLOAD = "FGS_DISABLE_PLUGIN_AUTOLOAD"
+ENV_PLUGINS = "FGS_PLUGINS"
+
+
+@dataclass(frozen=True)
+class ComponentInfo:
+    """One registered component: its kind, name, config class and where it came from."""
+
+    kind: str
+    name: str
+    config_class: type
+    plugin: str
+    distribution: str
+    version: str
+
+    @property
+    def target(self) -> str:
+        for f in dataclasses.fields(self.config_class):
+            if f.name == "_target_":
+                return str(f.default)
+        return ""
+
+    def to_json(self) -> dict:
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "target": self.target,
+            "plugin": self.plugin,
+            "distribution": self.distribution,
+            "version": self.version,
+        }
+
+
+class ComponentRegistry:
+    """Components by kind and name. Plugins add to it from ``fgs_register_components``."""
+
+    def __init__(self) -> None:
+        self._components: dict[tuple[str, str], ComponentInfo] = {}
+        self._current_plugin: tuple[str, str, str] = ("<unknown>", "<unknown>", "")
+
+    def add(self, kind: str, name: str, config_class: type) -> None:
+        """Register ``config_class`` (a dataclass with a string ``_target_``) as ``kind/name``."""
+        if kind not in KINDS:
+            raise ConfigError(f"plugin {self._current_plugin[0]!r} registers unknown kind {kind!r}; kinds are: {', '.join(KINDS)}")
+        if not dataclasses.is_dataclass(config_class):
+            raise ConfigError(f"{kind}/{name}: the config class {config_class!r} must be a dataclass")
+        fields = {f.name: f for f in dataclasses.fields(config_class)}
+        target = fields.get("_target_")
+        if target is None or not isinstance(target.default, str):
+            raise ConfigError(f"{kind}/{name}: the config class {config_class.__name__} needs a string _target_ field")
+        key = (kind, name)
+        if key in self._components:
+            prev = self._components[key]
+            raise ConfigError(
+                f"component {kind}/{name} registered twice: by {prev.plugin} ({prev.distribution}) and by "
+                f"{self._current_plugin[0]} ({self._current_plugin[1]}); rename one of them"
+            )
+        plugin, dist, version = self._current_plugin
+        self._components[key] = ComponentInfo(kind, name, config_class, plugin, dist, version)
+
+    def get(self, kind: str, name: str) -> ComponentInfo:
+        try:
+            return self._components[(kind, name)]
+        except KeyError:
+            raise ConfigError(f"no {kind} named {name!r}; available: {', '.join(self.names(kind)) or '(none)'}") from None
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(n for (k, n) in self._components if k == kind)
+
+    def all(self) -> list[ComponentInfo]:
+        return sorted(self._components.values(), key=lambda c: (KINDS.index(c.kind), c.name))
+
+    def __contains__(self, key: tuple[str, str]) -> bool:
+        return key in self._components
+
+
+@dataclass
+class PluginSystem:
+    """The plugin manager, the component registry and the list of loaded plugins."""
+
+    pm: pluggy.PluginManager
+    registry: ComponentRegistry
+    plugins: list[dict]
+
+    @property
+    def hook(self) -> Any:
+        return self.pm.hook
+
+
+_lock = threading.Lock()
+_system: PluginSystem | None = None
+
+
+def _distribution_of(module_name: str) -> tuple[str, str]:
+    top = module_name.split(".")[0]
+    try:
+        dists = importlib_metadata.packages_distributions().get(top, [])
+    except Exception:  # pragma: no cover - broken metadata
+        dists = []
+    for d in dists:
+        try:
+            return d, importlib_metadata.version(d)
+        except importlib_metadata.PackageNotFoundError:
+            continue
+    return "<not installed>", ""
+
+
+def _entry_point_plugins() -> list[tuple[str, str, str, str]]:
+    """(name, module, distribution, version) for each entry point of the group."""
+    out = []
+    for ep in importlib_metadata.entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(ep, "dist", None)
+        out.append((ep.name, ep.value, dist.metadata["Name"] if dist else "<unknown>", dist.version if dist else ""))
+    return out
+
+
+def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool | None = None) -> PluginSystem:
+    """Create a plugin manager, load plugins and collect their components (no global state)."""
+    from fgs_core import builtin
+
+    pm = pluggy.PluginManager(hookspecs.PROJECT_NAME)
+    pm.add_hookspecs(hookspecs)
+    pm.register(builtin, name="fgs_core.builtin")
+    loaded: list[dict] = []
+    if autoload is None:
+        autoload = os.environ.get(ENV_DISABLE_AUTOLOAD, "").strip().lower() not in ("1", "true", "yes")
+    sources: list[tuple[str, str, str, str]] = []
+    if autoload:
+        sources.extend(_entry_point_plugins())
+    env_modules = [m.strip() for m in os.environ.get(ENV_PLUGINS, "").split(",") if m.strip()]
+    for m in env_modules + list(extra_modules or []):
+        dist, ver = _distribution_of(m)
+        sources.append((m, m, dist, ver))
+    registry = ComponentRegistry()
+    seen: set[str] = set()
+    for name, module_name, dist, version in sources:
+        if module_name in seen:
+            continue
+        seen.add(module_name)
+        try:
+            module = importlib.import_module(module_name)
+        except Exception as exc:
+            raise ConfigError(
+                f"plugin {name!r} (module {module_name!r}, distribution {dist}) failed to import: {exc!r}. "
+                f"Reinstall it, or set {ENV_DISABLE_AUTOLOAD}=1 to skip entry-point plugins."
+            ) from exc
+        if pm.is_registered(module):
+            continue
+        pm.register(module, name=module_name)
+        registry._current_plugin = (module_name, dist, version)
+        impl = getattr(module, "fgs_register_components", None)
+        if impl is not None:
+            impl(registry=registry)
+        loaded.append({"name": name, "module": module_name, "distribution": dist, "version": version})
+    registry._current_plugin = ("<unknown>", "<unknown>", "")
+    return PluginSystem(pm=pm, registry=registry, plugins=loaded)
+
+
+def get_plugin_system(reload: bool = False) -> PluginSystem:
+    """The process-wide plugin system, built on first use."""
+    global _system
+    with _lock:
+        if _system is None or reload:
+            _system = build_plugin_system()
+        return _system
+
+
+def register_configs(system: PluginSystem) -> None:
+    """Put every registered component into Hydra's ConfigStore under group = kind."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for info in system.registry.all():
+        cs.store(group=info.kind, name=info.name, node=info.config_class, provider=info.distribution)
+
+
+def active_plugins(system: PluginSystem, choices: dict[str, str] | None = None) -> list[dict]:
+    """The plugins and the selected component of each kind, with distributions and versions."""
+    rows = []
+    for p in system.plugins:
+        rows.append({"type": "plugin", **p})
+    for kind, name in (choices or {}).items():
+        if kind in KINDS and (kind, name) in system.registry:
+            rows.append({"type": "component", **system.registry.get(kind, name).to_json()})
+    return rows

@@ -1,0 +1,1 @@
+"""fgs_features: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_gaussian: a first-party forecast-gs plugin."""

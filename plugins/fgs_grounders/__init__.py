@@ -1,0 +1,1 @@
+"""fgs_grounders: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_planners: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_pointcloud: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_samplers: a first-party forecast-gs plugin."""

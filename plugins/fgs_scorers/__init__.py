@@ -1,0 +1,1 @@
+"""fgs_scorers: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_selectors: a first-party forecast-gs plugin."""

@@ -1,0 +1,1 @@
+"""fgs_sim: a first-party forecast-gs plugin."""
