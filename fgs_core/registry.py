@@ -12,6 +12,7 @@ import importlib
 import importlib.metadata as importlib_metadata
 import os
 import threading
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,6 +105,7 @@ class PluginSystem:
     pm: pluggy.PluginManager
     registry: ComponentRegistry
     plugins: list[dict]
+    broken: list[dict] = dataclasses.field(default_factory=list)
 
     @property
     def hook(self) -> Any:
@@ -155,6 +157,7 @@ def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool |
         dist, ver = _distribution_of(m)
         sources.append((m, m, dist, ver))
     registry = ComponentRegistry()
+    broken: list[dict] = []
     seen: set[str] = set()
     for name, module_name, dist, version in sources:
         if module_name in seen:
@@ -163,10 +166,14 @@ def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool |
         try:
             module = importlib.import_module(module_name)
         except Exception as exc:
-            raise ConfigError(
-                f"plugin {name!r} (module {module_name!r}, distribution {dist}) failed to import: {exc!r}. "
-                f"Reinstall it, or set {ENV_DISABLE_AUTOLOAD}=1 to skip entry-point plugins."
-            ) from exc
+            # A broken plugin must not take the others down: warn, skip it, and say so in `fgs plugins`.
+            message = (
+                f"plugin {name!r} (module {module_name!r}, distribution {dist}) failed to import: {exc!r}; "
+                f"its components are unavailable. Reinstall it, or set {ENV_DISABLE_AUTOLOAD}=1 to skip entry-point plugins."
+            )
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+            broken.append({"name": name, "module": module_name, "distribution": dist, "error": repr(exc)})
+            continue
         if pm.is_registered(module):
             continue
         pm.register(module, name=module_name)
@@ -176,7 +183,7 @@ def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool |
             impl(registry=registry)
         loaded.append({"name": name, "module": module_name, "distribution": dist, "version": version})
     registry._current_plugin = ("<unknown>", "<unknown>", "")
-    return PluginSystem(pm=pm, registry=registry, plugins=loaded)
+    return PluginSystem(pm=pm, registry=registry, plugins=loaded, broken=broken)
 
 
 def get_plugin_system(reload: bool = False) -> PluginSystem:

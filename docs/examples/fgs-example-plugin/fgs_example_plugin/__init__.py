@@ -1,0 +1,1 @@
+"""An example third-party forecast-gs plugin (see docs/plugins.md)."""

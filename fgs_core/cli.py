@@ -1,0 +1,283 @@
+"""The ``fgs`` command.
+
+``fgs run``, ``fgs bench`` and ``fgs ground`` are Hydra apps over ``conf/config.yaml``: they take
+overrides (``planner=placo seed=3``) and ``-m`` for multiruns. ``fgs report`` and ``fgs plugins``
+read files and the registry, so they take plain options.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Any, Callable
+
+from fgs_core.interfaces import KINDS, FgsError
+
+COMMANDS = {
+    "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
+    "bench": "Run N seeded trials of a task; append results.jsonl, write summary.json and table.md; resumes.",
+    "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
+    "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
+    "plugins": "List every registered component by kind, with its plugin and distribution.",
+}
+
+_HYDRA_HELP = """Overrides (Hydra):
+  KEY=VALUE              set a value, e.g. seed=3 num_candidates=128
+  GROUP=OPTION           pick a component, e.g. planner=placo sampler=sobol
+  -m / --multirun        sweep: sampler=uniform,grid seed=0,1 (add hydra/launcher=joblib for parallel jobs)
+  --cfg job              print the composed config and exit
+  hydra.run.dir=DIR      where the run writes its files
+"""
+
+_ground_instruction: str | None = None
+
+
+def _err(msg: str, code: int = 2) -> None:
+    print(f"fgs: error: {msg}", file=sys.stderr)
+    sys.exit(code)
+
+
+def _system():
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    system = get_plugin_system()
+    register_configs(system)
+    return system
+
+
+def _groups_help() -> str:
+    from fgs_core.registry import get_plugin_system
+
+    reg = get_plugin_system().registry
+    lines = ["Component groups (GROUP=OPTION):"]
+    for kind in KINDS:
+        lines.append(f"  {kind:<15} {', '.join(reg.names(kind)) or '(none installed)'}")
+    import fgs_conf
+
+    conf_dir = os.path.dirname(fgs_conf.__file__)
+    for group in ("task", "robot", "experiment"):
+        d = os.path.join(conf_dir, group)
+        names = sorted(f[:-5] for f in os.listdir(d) if f.endswith(".yaml")) if os.path.isdir(d) else []
+        lines.append(f"  {group:<15} {', '.join(names) or '(none)'}")
+    return "\n".join(lines)
+
+
+def _print_help(cmd: str) -> None:
+    usage = {
+        "run": "fgs run [OVERRIDES...]",
+        "bench": "fgs bench [-m] [OVERRIDES...]   (trials=25 first_seed=0 task=... variant=...)",
+        "ground": 'fgs ground "INSTRUCTION" [OVERRIDES...]',
+    }[cmd]
+    print(f"usage: {usage}\n\n{COMMANDS[cmd]}\n\n{_HYDRA_HELP}\n{_groups_help()}")
+
+
+def _run_dir() -> str:
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().runtime.output_dir
+
+
+def _choices() -> dict[str, str]:
+    from hydra.core.hydra_config import HydraConfig
+
+    return {k: str(v) for k, v in HydraConfig.get().runtime.choices.items() if not k.startswith("hydra/")}
+
+
+def _is_multirun() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.get().mode == RunMode.MULTIRUN
+
+
+def _save_plugins(run_dir: str, system) -> list[dict]:
+    """Write the active plugins with distributions and versions beside Hydra's saved config."""
+    from fgs_core.registry import active_plugins
+
+    rows = active_plugins(system, _choices())
+    from hydra.core.hydra_config import HydraConfig
+
+    sub = HydraConfig.get().output_subdir
+    target = os.path.join(run_dir, sub) if sub else run_dir
+    os.makedirs(target, exist_ok=True)
+    with open(os.path.join(target, "plugins.json"), "w") as f:
+        json.dump(rows, f, indent=1)
+    return rows
+
+
+def _validated(cfg: Any) -> Any:
+    """Check the robot block against its schema before anything heavy is built."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from fgs_core.config import RobotConfig
+
+    if cfg.get("robot") is not None:
+        try:
+            OmegaConf.merge(OmegaConf.structured(RobotConfig), cfg.robot)
+        except OmegaConfBaseException as exc:
+            raise FgsError(f"robot config: {exc.msg if hasattr(exc, 'msg') else exc}") from None
+    return cfg
+
+
+def _task_run(cfg: Any) -> None:
+    from fgs_core.pipeline import build_components, run_episode
+
+    system = _system()
+    run_dir = _run_dir()
+    plugins = _save_plugins(run_dir, system)
+    try:
+        components = build_components(_validated(cfg))
+    except FgsError as exc:
+        _err(str(exc))
+    try:
+        result = run_episode(cfg, components, int(cfg.seed), run_dir, system=system, plugins=plugins)
+    finally:
+        components.close()
+    status = "success" if result.success else f"failure ({result.failure_reason})"
+    fe = result.outcome.forecast_error_cm if result.outcome is not None else None
+    print(
+        f"{result.task} seed {result.seed}: {status}; instruction {result.instruction!r}; "
+        f"forecast error {fe if fe is None else round(fe, 2)} cm; {result.timings_s['total']:.1f} s; "
+        f"wrote {os.path.join(run_dir, 'episode.json')}"
+    )
+    if result.failure_reason in ("grounding", "error") and not _is_multirun():
+        _err(f"{result.failure_reason}: {result.error}" + ("" if result.failure_reason == "grounding" else " (traceback in episode.json)"))
+
+
+def _task_bench(cfg: Any) -> None:
+    from fgs_core.bench import run_bench
+
+    system = _system()
+    run_dir = _run_dir()
+    plugins = _save_plugins(run_dir, system)
+    try:
+        summary = run_bench(_validated(cfg), run_dir, system, plugins, progress=True)
+    except FgsError as exc:
+        _err(str(exc))
+    print(
+        f"{summary['task']}/{summary['variant']}: {summary['successes']}/{summary['trials']} successes, "
+        f"max consecutive {summary['max_consecutive']}, mean consecutive {summary['mean_consecutive']:.1f}; "
+        f"wrote {os.path.join(run_dir, 'summary.json')}"
+    )
+
+
+def _task_ground(cfg: Any) -> None:
+    from fgs_core.interfaces import GroundingError
+    from fgs_core.pipeline import instantiate_component
+
+    cfg = _validated(cfg)
+    task = cfg.get("task")
+    from omegaconf import OmegaConf
+
+    try:
+        env = instantiate_component(cfg, "env", task=OmegaConf.to_container(task, resolve=True), robot=OmegaConf.to_container(cfg.robot, resolve=True))
+        features = instantiate_component(cfg, "features")
+        representation = instantiate_component(cfg, "representation")
+        grounder = instantiate_component(cfg, "grounder")
+    except FgsError as exc:
+        _err(str(exc))
+    try:
+        obs = env.reset(int(cfg.seed))
+        feats = [features.extract(f) for f in obs.frames] if features is not None else None
+        scene = representation.build(obs, feats)
+        spec = grounder.ground(_ground_instruction or "", scene)
+    except GroundingError as exc:
+        extra = f"; candidates: {', '.join(exc.candidates)}" if exc.candidates else ""
+        _err(f"grounding failed: {exc}{extra}")
+    finally:
+        getattr(env, "close", lambda: None)()
+    out = spec.to_json()
+    out["scene_objects"] = [{"id": o.id, "label": o.label, "centroid": [round(float(x), 4) for x in o.centroid]} for o in scene.objects]
+    print(json.dumps(out, indent=2))
+
+
+def _hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
+    import hydra
+
+    _system()
+    sys.argv = [f"fgs-{job_name}"] + argv
+    if not any(a.startswith("hydra.job.name=") for a in argv):
+        sys.argv.append(f"hydra.job.name={job_name}")
+    app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)
+    app()
+
+
+def _cmd_plugins(argv: list[str]) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="fgs plugins", description=COMMANDS["plugins"])
+    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    args = ap.parse_args(argv)
+    from fgs_core.registry import get_plugin_system
+
+    system = get_plugin_system()
+    comps = [c.to_json() for c in system.registry.all()]
+    if args.json:
+        print(json.dumps({"plugins": system.plugins, "components": comps}, indent=1))
+        return
+    for kind in KINDS:
+        rows = [c for c in comps if c["kind"] == kind]
+        print(f"{kind}:")
+        if not rows:
+            print("  (none)")
+        for c in rows:
+            print(f"  {c['name']:<16} {c['target']:<52} {c['distribution']} {c['version']}")
+    for b in system.broken:
+        print(f"broken plugin {b['name']} ({b['module']}, {b['distribution']}): {b['error']}")
+
+
+def _cmd_report(argv: list[str]) -> None:
+    import argparse
+
+    from fgs_core.report import write_report
+
+    ap = argparse.ArgumentParser(prog="fgs report", description=COMMANDS["report"])
+    ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench or multirun directories (searched for summary.json)")
+    ap.add_argument("--out", default=None, help="output directory (default: the first DIR)")
+    ap.add_argument("--no-paper", action="store_true", help="leave out the paper's numbers")
+    args = ap.parse_args(argv)
+    try:
+        paths = write_report(args.dirs, args.out or args.dirs[0], with_paper=not args.no_paper)
+    except (FileNotFoundError, KeyError, ValueError) as exc:
+        _err(str(exc))
+    with open(paths["markdown"]) as f:
+        print(f.read())
+    print("wrote " + ", ".join(paths.values()))
+
+
+def main(argv: list[str] | None = None) -> None:
+    global _ground_instruction
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print("usage: fgs COMMAND [ARGS...]\n\nforecast-gs: forecast the task-completed scene, then act.\n\ncommands:")
+        for name, text in COMMANDS.items():
+            print(f"  {name:<8} {text}")
+        print("\n`fgs COMMAND --help` says more.")
+        return
+    cmd, rest = argv[0], argv[1:]
+    if cmd not in COMMANDS:
+        _err(f"unknown command {cmd!r}; commands: {', '.join(COMMANDS)}")
+    try:
+        if cmd == "plugins":
+            return _cmd_plugins(rest)
+        if cmd == "report":
+            return _cmd_report(rest)
+        if "-h" in rest or "--help" in rest:
+            return _print_help(cmd)
+        if cmd == "ground":
+            positional = [a for a in rest if "=" not in a and not a.startswith("-")]
+            if not positional:
+                _err('fgs ground needs an instruction: fgs ground "put the apple in the bowl" task=apple_to_bowl')
+            _ground_instruction = positional[0]
+            rest = [a for a in rest if a != positional[0]]
+            rest += ["hydra.output_subdir=null", "hydra/job_logging=disabled", "hydra/hydra_logging=disabled", "hydra.run.dir=."]
+            return _hydra_app(_task_ground, "ground", rest)
+        return _hydra_app(_task_run if cmd == "run" else _task_bench, cmd, rest)
+    except FgsError as exc:
+        _err(str(exc))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

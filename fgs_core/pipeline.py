@@ -1,0 +1,299 @@
+"""The one place that runs the stages in order.
+
+observe -> representation (features + build) -> grounding -> sampling -> scoring -> selection
+-> planning (walking down the ranking) -> execution (execute + evaluate). Each stage is timed
+and followed by the ``fgs_after_stage`` hook. Expected failures end the episode with a
+``failure_reason``; an exception inside a plugin is recorded with its traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any, Iterator
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError, FgsError, GroundingError
+from fgs_core.registry import PluginSystem
+from fgs_core.types import EpisodeResult, Forecast, Plan
+
+STAGES = ("observe", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
+
+
+@dataclass
+class Components:
+    """The instantiated components of one pipeline configuration."""
+
+    env: Any
+    features: Any
+    representation: Any
+    grounder: Any
+    sampler: Any
+    scorer: Any
+    selector: Any
+    planner: Any
+
+    def close(self) -> None:
+        for c in vars(self).values():
+            closer = getattr(c, "close", None)
+            if callable(closer):
+                with contextlib.suppress(Exception):
+                    closer()
+
+
+def _plain(node: Any) -> Any:
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    if isinstance(node, (DictConfig, ListConfig)):
+        return OmegaConf.to_container(node, resolve=True)
+    return node
+
+
+def instantiate_component(cfg: Any, kind: str, **extra: Any) -> Any:
+    """Instantiate the ``kind`` component of ``cfg``; None when the group is set to null."""
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
+    node = cfg.get(kind)
+    if node is None:
+        return None
+    target = node.get("_target_") if hasattr(node, "get") else None
+    try:
+        return instantiate(node, _convert_="all", **extra)
+    except InstantiationException as exc:
+        cause = exc.__cause__
+        if isinstance(cause, FgsError):
+            raise cause
+        if isinstance(cause, ImportError):
+            raise ConfigError(f"{kind}={target}: {cause}") from cause
+        raise ConfigError(f"could not build the {kind} component ({target}): {cause or exc}") from exc
+
+
+def build_components(cfg: Any) -> Components:
+    """Instantiate every component of the config (heavy imports happen here)."""
+    task = _plain(cfg.get("task"))
+    robot = _plain(cfg.get("robot"))
+    return Components(
+        env=instantiate_component(cfg, "env", task=task, robot=robot),
+        features=instantiate_component(cfg, "features"),
+        representation=instantiate_component(cfg, "representation"),
+        grounder=instantiate_component(cfg, "grounder"),
+        sampler=instantiate_component(cfg, "sampler"),
+        scorer=instantiate_component(cfg, "scorer"),
+        selector=instantiate_component(cfg, "selector"),
+        planner=instantiate_component(cfg, "planner", robot=robot),
+    )
+
+
+class _StageTimer:
+    def __init__(self, system: PluginSystem | None, context: dict) -> None:
+        self.system = system
+        self.context = context
+        self.timings: dict[str, float] = {s: 0.0 for s in STAGES}
+
+    @contextlib.contextmanager
+    def stage(self, name: str) -> Iterator[dict]:
+        box: dict[str, Any] = {}
+        t0 = time.perf_counter()
+        try:
+            yield box
+        finally:
+            dt = time.perf_counter() - t0
+            self.timings[name] = self.timings.get(name, 0.0) + dt
+        if self.system is not None:
+            self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
+
+
+def _selector_name(cfg: Any) -> str:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return str(HydraConfig.get().runtime.choices.get("selector", ""))
+    except Exception:
+        node = cfg.get("selector")
+        return str(node.get("_target_", "")).rsplit(".", 1)[-1] if node is not None else ""
+
+
+def run_episode(
+    cfg: Any,
+    components: Components,
+    seed: int,
+    run_dir: str,
+    system: PluginSystem | None = None,
+    plugins: list[dict] | None = None,
+) -> EpisodeResult:
+    """Run one episode of trial ``seed`` and write its files into ``run_dir``.
+
+    Returns the EpisodeResult (also written as ``run_dir/episode.json``). Never raises for a
+    failure inside a plugin: the record carries ``failure_reason`` and the traceback.
+    """
+    os.makedirs(run_dir, exist_ok=True)
+    task_name = str(cfg.get("task", {}).get("name", "")) if cfg.get("task") is not None else ""
+    result = EpisodeResult(task=task_name, seed=int(seed), instruction="", variant=str(cfg.get("variant", "")), plugins=list(plugins or []))
+
+    def _run() -> EpisodeResult:
+        _run_stages(cfg, components, seed, run_dir, system, result)
+        return result
+
+    t0 = time.perf_counter()
+    if system is not None:
+        system.hook.fgs_run_episode(config=cfg, seed=int(seed), run=_run)
+    else:
+        _run()
+    result.timings_s["total"] = time.perf_counter() - t0
+    write_episode(result, run_dir)
+    if system is not None:
+        system.hook.fgs_episode_finished(result=result, run_dir=run_dir)
+    return result
+
+
+def write_episode(result: EpisodeResult, run_dir: str) -> str:
+    """Write ``episode.json`` atomically; returns its path."""
+    import json
+
+    path = os.path.join(run_dir, "episode.json")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(result.to_json(), f, indent=1)
+    os.replace(tmp, path)
+    return path
+
+
+def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: PluginSystem | None, result: EpisodeResult) -> None:
+    context: dict[str, Any] = {"config": cfg, "seed": seed, "run_dir": run_dir, "env": c.env}
+    timer = _StageTimer(system, context)
+    result.timings_s = timer.timings
+    try:
+        with timer.stage("observe") as st:
+            obs = c.env.reset(int(seed))
+            st["result"] = obs
+        context["observation"] = obs
+        instruction = cfg.get("instruction") or c.env.instruction(int(seed))
+        result.instruction = str(instruction)
+        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
+            result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
+
+        with timer.stage("representation") as st:
+            feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
+            scene = c.representation.build(obs, feats)
+            st["result"] = scene
+        context["scene"] = scene
+        result.scene = scene.to_json()
+        if cfg.get("save_scene", True):
+            with contextlib.suppress(NotImplementedError):
+                scene.export(os.path.join(run_dir, "scene.ply"))
+                result.files["scene"] = "scene.ply"
+
+        with timer.stage("grounding") as st:
+            try:
+                task = c.grounder.ground(result.instruction, scene)
+            except GroundingError as exc:
+                result.failure_reason = "grounding"
+                result.error = str(exc)
+                return
+            st["result"] = task
+        result.task_spec = task
+        context["task"] = task
+
+        with timer.stage("sampling") as st:
+            rng = np.random.default_rng(int(seed))
+            candidates = c.sampler.sample(scene, task, int(cfg.get("num_candidates", 64)), rng)
+            st["result"] = candidates
+
+        with timer.stage("scoring") as st:
+            scores = c.scorer.score(scene, task, candidates) if candidates else []
+            forecast = Forecast.rank(candidates, scores)
+            st["result"] = scores
+
+        with timer.stage("selection") as st:
+            index = c.selector.select(forecast, context) if forecast.candidates else None
+            forecast = forecast.with_selection(index, _selector_name(cfg))
+            st["result"] = forecast
+        result.forecast = forecast
+        context["forecast"] = forecast
+
+        if index is None:
+            result.failure_reason = "no_feasible_candidate"
+            _save_forecast_image(cfg, c, obs, scene, forecast, run_dir, result)
+            return
+
+        with timer.stage("planning") as st:
+            plan, executed = _plan_down_the_ranking(cfg, c, scene, task, forecast, obs, result)
+            st["result"] = plan
+        result.plan = plan
+        if executed is not None and executed != forecast.selected:
+            forecast = dataclasses.replace(forecast, selected=executed)
+            result.forecast = forecast
+        _save_forecast_image(cfg, c, obs, scene, forecast, run_dir, result)
+        if plan is None or not plan.ok:
+            result.failure_reason = "planning"
+            return
+        _write_trajectory(plan, run_dir, result)
+
+        with timer.stage("execution") as st:
+            c.env.execute(plan)
+            outcome = c.env.evaluate(forecast.candidates[executed])
+            st["result"] = outcome
+        result.outcome = outcome
+        result.failure_reason = None if outcome.success else (outcome.failure_reason or "outside_target")
+        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
+            result.files["after"] = _save_png(c.env.eval_image(), run_dir, "after.png")
+    except Exception as exc:  # a plugin raised: record it, never lose the trial
+        result.failure_reason = "error"
+        result.error = f"{type(exc).__name__}: {exc}"
+        result.traceback = traceback.format_exc()
+
+
+def _plan_down_the_ranking(cfg, c: Components, scene, task, forecast: Forecast, obs, result: EpisodeResult) -> tuple[Plan | None, int | None]:
+    """Plan the selected candidate, then the next-ranked feasible ones, up to
+    ``max_plan_attempts``; every attempt is recorded in ``result.plan_attempts``."""
+    order = [forecast.selected] + [i for i in forecast.feasible_ranking if i != forecast.selected]
+    limit = max(1, int(cfg.get("max_plan_attempts", 5)))
+    last: Plan | None = None
+    for index in order[:limit]:
+        t0 = time.perf_counter()
+        plan = c.planner.plan(scene, task, forecast.candidates[index], obs.robot)
+        plan = dataclasses.replace(plan, candidate_index=index)
+        result.plan_attempts.append(
+            {"candidate": index, "status": plan.status, "seconds": time.perf_counter() - t0, "diagnostics": dict(plan.diagnostics)}
+        )
+        last = plan
+        if plan.ok:
+            return plan, index
+    return last, None
+
+
+def _save_png(image: np.ndarray, run_dir: str, name: str) -> str:
+    from PIL import Image
+
+    Image.fromarray(np.asarray(image, dtype=np.uint8)).save(os.path.join(run_dir, name))
+    return name
+
+
+def _save_forecast_image(cfg, c: Components, obs, scene, forecast: Forecast, run_dir: str, result: EpisodeResult) -> None:
+    """Render the ranked candidates from the env's evaluation camera (else the first view)."""
+    if not cfg.get("save_images", True):
+        return
+    from fgs_core.forecast_image import render_forecast_grid
+
+    camera = getattr(c.env, "eval_camera", None) or obs.frames[0].camera
+    try:
+        render_forecast_grid(scene, forecast, os.path.join(run_dir, "forecast.png"), camera=camera)
+        result.files["forecast"] = "forecast.png"
+    except NotImplementedError:
+        pass
+
+
+def _write_trajectory(plan: Plan, run_dir: str, result: EpisodeResult) -> None:
+    from fgs_core.trajectory import write_trajectory
+
+    paths = write_trajectory(plan, os.path.join(run_dir, "trajectory"))
+    result.files.update({k: os.path.basename(v) for k, v in paths.items()})
+
+
+__all__ = ["Components", "STAGES", "build_components", "instantiate_component", "run_episode", "write_episode"]

@@ -1,0 +1,145 @@
+"""``fgs report``: the paper's Table I layout from the summaries of a multirun.
+
+Tasks are column groups, variants columns, and the five metric rows of the paper follow. The
+paper's own numbers (real UR5, 25 trials) are printed beside ours (simulation), labelled.
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import json
+import os
+from typing import Any
+
+TASK_ORDER = ["cutter_to_box", "apple_to_bowl", "sponge_to_tray"]
+TASK_TITLES = {"cutter_to_box": "Cutter to Box", "apple_to_bowl": "Apple to Bowl", "sponge_to_tray": "Sponge to Tray"}
+
+# Table I of the paper (real robot, 25 trials each). None = not reported ("—").
+PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
+    "cutter_to_box": {
+        "no_depth": {"successes": 0, "max_consecutive": 0, "mean_consecutive": 0.0, "position_error_cm_mean": None, "position_error_cm_std": None},
+        "auto": {"successes": 21, "max_consecutive": 8, "mean_consecutive": 6.4, "position_error_cm_mean": 1.8, "position_error_cm_std": 0.7},
+        "human": {"successes": 23, "max_consecutive": 11, "mean_consecutive": 9.6, "position_error_cm_mean": 1.5, "position_error_cm_std": 0.6},
+        "rekep": {"successes": 15, "max_consecutive": 6, "mean_consecutive": 4.2, "position_error_cm_mean": None, "position_error_cm_std": None},
+    },
+    "apple_to_bowl": {
+        "no_depth": {"successes": 3, "max_consecutive": 2, "mean_consecutive": 0.5, "position_error_cm_mean": 6.1, "position_error_cm_std": 2.5},
+        "auto": {"successes": 23, "max_consecutive": 11, "mean_consecutive": 9.3, "position_error_cm_mean": 5.6, "position_error_cm_std": 2.1},
+        "human": {"successes": 24, "max_consecutive": 13, "mean_consecutive": 11.8, "position_error_cm_mean": 5.0, "position_error_cm_std": 1.8},
+        "rekep": {"successes": 19, "max_consecutive": 7, "mean_consecutive": 6.5, "position_error_cm_mean": None, "position_error_cm_std": None},
+    },
+    "sponge_to_tray": {
+        "no_depth": {"successes": 0, "max_consecutive": 0, "mean_consecutive": 0.0, "position_error_cm_mean": None, "position_error_cm_std": None},
+        "auto": {"successes": 16, "max_consecutive": 6, "mean_consecutive": 5.3, "position_error_cm_mean": 3.8, "position_error_cm_std": 1.3},
+        "human": {"successes": 19, "max_consecutive": 7, "mean_consecutive": 7.6, "position_error_cm_mean": 3.3, "position_error_cm_std": 1.1},
+        "rekep": {"successes": 10, "max_consecutive": 4, "mean_consecutive": 3.9, "position_error_cm_mean": None, "position_error_cm_std": None},
+    },
+}
+PAPER_TRIALS = 25
+
+ROWS = [
+    ("Max Consecutive", "max_consecutive", 0),
+    ("Mean Consecutive", "mean_consecutive", 1),
+    ("Successful Place Rate", "rate", None),
+    ("Mean Position Error (cm)", "position_error_cm_mean", 2),
+    ("Std Position Error (cm)", "position_error_cm_std", 2),
+]
+
+
+def find_summaries(dirs: list[str]) -> list[dict]:
+    """Every summary.json under the given directories (recursively)."""
+    out = []
+    for d in dirs:
+        if os.path.isfile(d) and d.endswith(".json"):
+            paths = [d]
+        else:
+            if not os.path.isdir(d):
+                raise FileNotFoundError(f"{d}: no such directory")
+            paths = sorted(glob.glob(os.path.join(d, "**", "summary.json"), recursive=True))
+        for p in paths:
+            with open(p) as f:
+                s = json.load(f)
+            s["_path"] = p
+            out.append(s)
+    return out
+
+
+def _cell(summary: dict | None, key: str, nd: int | None, trials: int | None = None) -> str:
+    if summary is None:
+        return ""
+    if key == "rate":
+        n = summary.get("trials", trials)
+        return f"{summary['successes']}/{n}"
+    v = summary.get(key)
+    if v is None:
+        return "—"
+    return f"{v:.{nd}f}" if nd else f"{int(round(v))}"
+
+
+def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the Table I layout; columns are (task, source, variant)."""
+    tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
+    tasks += sorted({s["task"] for s in summaries} - set(tasks))
+    columns: list[tuple[str, str, str, dict | None]] = []
+    for t in tasks:
+        mine = {s["variant"]: s for s in summaries if s["task"] == t}
+        for v in sorted(mine):
+            columns.append((t, "ours (sim)", v, mine[v]))
+        if with_paper and t in PAPER_TABLE_I:
+            for v, s in PAPER_TABLE_I[t].items():
+                columns.append((t, "paper (real UR5)", v, {**s, "trials": PAPER_TRIALS}))
+    header = ["metric"] + [f"{TASK_TITLES.get(t, t)} / {src} / {v}" for t, src, v, _ in columns]
+    rows = [[title] + [_cell(s, key, nd) for _, _, _, s in columns] for title, key, nd in ROWS]
+    return header, rows
+
+
+def write_report(dirs: list[str], out_dir: str, with_paper: bool = True) -> dict[str, str]:
+    """Write table.md, table.csv and success.png into ``out_dir``; returns their paths."""
+    summaries = find_summaries(dirs)
+    if not summaries:
+        raise FileNotFoundError(f"no summary.json under {', '.join(dirs)}: run `fgs bench` (or `fgs bench -m ...`) first")
+    os.makedirs(out_dir, exist_ok=True)
+    header, rows = build_table(summaries, with_paper)
+    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+    note = "\nOurs: measured in simulation by `fgs bench`. Paper: Table I of the paper, a real UR5 (human-assisted = `human`)."
+    paths = {"markdown": os.path.join(out_dir, "table.md"), "csv": os.path.join(out_dir, "table.csv"), "plot": os.path.join(out_dir, "success.png")}
+    with open(paths["markdown"], "w") as f:
+        f.write("\n".join(md) + "\n" + note + "\n")
+    with open(paths["csv"], "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+    _plot(summaries, paths["plot"], with_paper)
+    return paths
+
+
+def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
+    tasks += sorted({s["task"] for s in summaries} - set(tasks))
+    bars: list[tuple[str, dict[str, float]]] = []
+    for v in sorted({s["variant"] for s in summaries}):
+        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if s["variant"] == v}))
+    if with_paper:
+        for v in ["no_depth", "auto", "human", "rekep"]:
+            bars.append((f"paper (real): {v}", {t: PAPER_TABLE_I[t][v]["successes"] / PAPER_TRIALS for t in tasks if t in PAPER_TABLE_I}))
+    fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(tasks)), 4))
+    width = 0.8 / max(1, len(bars))
+    for k, (label, vals) in enumerate(bars):
+        xs = [i + k * width for i, t in enumerate(tasks) if t in vals]
+        ys = [vals[t] for t in tasks if t in vals]
+        ax.bar(xs, ys, width, label=label, hatch="//" if label.startswith("paper") else None, alpha=0.85)
+    ax.set_xticks([i + 0.4 - width / 2 for i in range(len(tasks))])
+    ax.set_xticklabels([TASK_TITLES.get(t, t) for t in tasks])
+    ax.set_ylabel("successful place rate")
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("Success rate: ours (simulation) vs. the paper (real robot)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,34 @@
+import csv
+import json
+import os
+
+from fgs_core.report import write_report
+
+
+def _summary(d, task, variant, succ):
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, "summary.json"), "w") as f:
+        json.dump({"task": task, "variant": variant, "trials": 25, "successes": succ, "success_rate": succ / 25,
+                   "max_consecutive": 5, "mean_consecutive": 2.5, "position_error_cm_mean": 0.8, "position_error_cm_std": 0.2}, f)
+
+
+def test_report_writes_table_i_layout_and_plot(tmp_path):
+    _summary(tmp_path / "0", "apple_to_bowl", "auto", 24)
+    _summary(tmp_path / "1", "apple_to_bowl", "oracle", 25)
+    _summary(tmp_path / "2", "cutter_to_box", "auto", 20)
+    paths = write_report([str(tmp_path)], str(tmp_path / "report"))
+    md = open(paths["markdown"]).read()
+    assert "24/25" in md and "25/25" in md and "20/25" in md
+    assert "paper (real UR5)" in md and "ours (sim)" in md
+    header, *rows = list(csv.reader(open(paths["csv"])))
+    assert [r[0] for r in rows] == ["Max Consecutive", "Mean Consecutive", "Successful Place Rate", "Mean Position Error (cm)", "Std Position Error (cm)"]
+    # Cutter to Box columns come before Apple to Bowl ones, as in the paper.
+    assert header.index("Cutter to Box / ours (sim) / auto") < header.index("Apple to Bowl / ours (sim) / auto")
+    assert os.path.getsize(paths["plot"]) > 1000
+
+
+def test_report_without_summaries_is_a_clear_error(tmp_path):
+    import pytest
+
+    with pytest.raises(FileNotFoundError, match="no summary.json"):
+        write_report([str(tmp_path)], str(tmp_path))

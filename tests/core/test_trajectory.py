@@ -1,0 +1,36 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from fgs_core.trajectory import flatten_plan, read_trajectory, write_trajectory
+from fgs_core.types import JointTrajectory, Plan, PlanSegment
+
+NAMES = ("j1", "j2")
+
+
+def _seg(name, q0, q1, gripper="open"):
+    t = np.linspace(0, 1, 5)
+    p = np.outer(1 - t, q0) + np.outer(t, q1)
+    return PlanSegment(name, JointTrajectory(NAMES, t, p), gripper)
+
+
+def test_segments_join_on_one_clock(tmp_path):
+    plan = Plan(status="ok", segments=(_seg("a", [0, 0], [1, 1]), _seg("b", [1, 1], [1, 2], "closed")))
+    flat = flatten_plan(plan)
+    assert np.all(np.diff(flat["times"]) > 0)  # the shared endpoint is not duplicated
+    assert flat["times"][-1] == pytest.approx(2.0)
+    assert flat["gripper"][-1] == "closed"
+    paths = write_trajectory(plan, str(tmp_path / "traj"))
+    back = read_trajectory(paths["trajectory_json"])
+    assert back["joint_names"] == list(NAMES)
+    assert np.allclose(back["positions"], flat["positions"])
+    assert np.allclose(back["velocities"][2], [1, 1])  # finite differences of a 1 rad/s ramp
+    rows = list(csv.reader(open(paths["trajectory_csv"])))
+    assert rows[0][:5] == ["time", "segment", "gripper", "j1", "j2"] and len(rows) == len(flat["times"]) + 1
+
+
+def test_a_plan_without_segments_cannot_be_exported():
+    with pytest.raises(ValueError, match="no segments"):
+        flatten_plan(Plan(status="no_ik"))

@@ -1,0 +1,45 @@
+import json
+
+import numpy as np
+import pytest
+
+from fgs_core.types import Bounds, Candidate, EpisodeResult, Forecast, Plan, Relation, Score, to_jsonable
+
+
+def test_relation_kind_is_checked():
+    with pytest.raises(ValueError, match="valid kinds"):
+        Relation(kind="levitating", subject="a")
+
+
+def test_plan_status_is_checked():
+    with pytest.raises(ValueError, match="valid"):
+        Plan(status="maybe")
+
+
+def test_forecast_ranks_feasible_first_then_by_total():
+    cands = [Candidate("a", np.eye(4)) for _ in range(4)]
+    scores = [Score(2.0), Score(0.1, feasible=False, reason="collision"), Score(1.0), Score(3.0)]
+    fc = Forecast.rank(cands, scores)
+    assert fc.ranking == (2, 0, 3, 1)
+    assert fc.feasible_ranking == (2, 0, 3)
+    with pytest.raises(ValueError):
+        Forecast.rank(cands, scores[:2])
+
+
+def test_bounds_contains():
+    b = Bounds(np.zeros(3), np.ones(3))
+    assert b.contains(np.array([[0.5, 0.5, 0.5], [2, 0, 0]])).tolist() == [True, False]
+
+
+def test_episode_json_has_the_design_keys():
+    rec = EpisodeResult(task="t", seed=3, instruction="x").to_json()
+    for key in ["task", "seed", "instruction", "task_spec", "candidates", "selected", "selector", "plan", "success",
+                "forecast_error_cm", "target_error_cm", "failure_reason", "timings_s", "plugins"]:
+        assert key in rec
+    json.dumps(rec)
+    assert rec["plan"]["status"] == "not_planned"
+
+
+def test_to_jsonable_handles_numpy_and_non_finite():
+    out = to_jsonable({"a": np.arange(3), "b": np.float32(np.inf), "c": (np.int64(2),)})
+    assert out == {"a": [0, 1, 2], "b": None, "c": [2]}
