@@ -1,0 +1,59 @@
+"""The fgs command's contract that needs no simulator: help, listing, clear errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+FGS = [sys.executable, "-m", "fgs_core.cli"]
+
+
+def fgs(*args, env=None, cwd=None):
+    return subprocess.run([*FGS, *args], capture_output=True, text=True, env={**os.environ, **(env or {})}, cwd=cwd, timeout=300)
+
+
+def test_top_level_help_lists_the_commands():
+    out = fgs("--help")
+    assert out.returncode == 0
+    for cmd in ["run", "bench", "report", "ground", "plugins"]:
+        assert cmd in out.stdout
+
+
+@pytest.mark.parametrize("cmd", ["run", "bench", "ground", "report", "plugins"])
+def test_every_command_has_help(cmd):
+    out = fgs(cmd, "--help")
+    assert out.returncode == 0, out.stderr
+    assert "usage" in out.stdout.lower()
+
+
+def test_unknown_command_is_a_clear_error():
+    out = fgs("rnu")
+    assert out.returncode != 0 and "unknown command 'rnu'" in out.stderr and "run" in out.stderr
+
+
+def test_plugins_lists_every_kind_with_its_distribution():
+    out = fgs("plugins", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    kinds = {c["kind"] for c in data["components"]}
+    assert kinds == {"env", "features", "representation", "grounder", "sampler", "scorer", "selector", "planner"}
+    assert all(c["distribution"] == "forecast-gs" for c in data["components"])
+
+
+def test_unknown_component_names_the_valid_choices(tmp_path):
+    out = fgs("run", "planner=plako", f"hydra.run.dir={tmp_path}")
+    assert out.returncode != 0
+    assert "plako" in out.stderr and "placo" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_typo_in_an_override_is_a_clear_error(tmp_path):
+    out = fgs("run", "seeed=3", f"hydra.run.dir={tmp_path}")
+    assert out.returncode != 0 and "seeed" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_report_of_an_empty_directory_is_a_clear_error(tmp_path):
+    out = fgs("report", str(tmp_path))
+    assert out.returncode != 0 and "no summary.json" in out.stderr
