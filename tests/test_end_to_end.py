@@ -1,0 +1,59 @@
+"""Whole episodes through the fgs command, in the simulator (the walking skeleton)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+EPISODE_KEYS = ["task", "seed", "instruction", "task_spec", "candidates", "selected", "selector", "plan", "success",
+                "forecast_error_cm", "target_error_cm", "failure_reason", "timings_s", "plugins"]
+STAGES = ["observe", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution", "total"]
+
+
+def fgs(*args, timeout=900):
+    return subprocess.run([sys.executable, "-m", "fgs_core.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr[-4000:]
+    ep = json.loads((tmp_path / "episode.json").read_text())
+    for key in EPISODE_KEYS:
+        assert key in ep, key
+    for stage in STAGES:
+        assert stage in ep["timings_s"], stage
+    assert ep["task"] == "apple_to_bowl" and ep["seed"] == 0
+    assert ep["candidates"] and all({"transform", "score", "terms", "feasible"} <= set(c) for c in ep["candidates"])
+    assert ep["plan"]["status"] in ("ok", "no_ik", "no_grasp", "collision", "unreachable", "timeout", "goal_in_collision", "start_in_collision")
+    assert (tmp_path / "forecast.png").stat().st_size > 1000
+    assert (tmp_path / ".hydra" / "plugins.json").exists()
+    assert (tmp_path / ".hydra" / "config.yaml").exists()
+
+
+def test_grounding_an_absent_object_is_a_clear_error(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "instruction=put the banana in the bowl", "save_images=false")
+    assert out.returncode != 0
+    assert "banana" in out.stderr and "Traceback" not in out.stderr
+    assert json.loads((tmp_path / "episode.json").read_text())["failure_reason"] == "grounding"
+
+
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_a_2x2_multirun_writes_four_episodes(tmp_path, launcher):
+    args = ["run", "-m", f"hydra.sweep.dir={tmp_path}", "seed=0,1", "sampler=uniform,grid", "save_images=false", "save_scene=false"]
+    if launcher == "joblib":
+        args += ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+    out = fgs(*args, timeout=1200)
+    assert out.returncode == 0, out.stderr[-4000:]
+    episodes = sorted(tmp_path.glob("*/episode.json"))
+    assert len(episodes) == 4
+    combos = set()
+    for p in episodes:
+        overrides = (p.parent / ".hydra" / "overrides.yaml").read_text()
+        sampler = "grid" if "sampler=grid" in overrides else "uniform"
+        combos.add((json.loads(p.read_text())["seed"], sampler))
+    assert combos == {(0, "uniform"), (0, "grid"), (1, "uniform"), (1, "grid")}
