@@ -1,0 +1,312 @@
+"""Collision checking of the arm against the reconstructed scene (python-fcl).
+
+Robot: the URDF's collision geometry (through pinocchio; meshes as their convex hulls), plus the
+suction tool as a cylinder from the tool frame to the TCP. Scene: the table as a box whose top
+is ``scene.table_height``, every object's reconstructed points as voxel boxes tight to the points
+(so a bowl stays hollow), padded by ``margin``. While carried, the grasped object is its points'
+convex hull fixed to the TCP.
+
+Modes say which contacts are expected (metres, world frame):
+
+* ``free``: everything against everything (the object to move is an obstacle).
+* ``approach_object``: as ``free`` but the tool may touch the object to move (the descent).
+* ``lift_object``: the object is attached; it may touch what it rested on while the TCP is less
+  than ``contact_tolerance`` above the grasp pose.
+* ``carry``: the object is attached; nothing may touch anything.
+* ``lower_object``: attached; the object may touch the scene within ``contact_tolerance`` of the
+  place pose.
+* ``release_object``: the object stays at the place, the tool may touch it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+try:
+    import fcl
+except ImportError as exc:  # pragma: no cover - only without the extra
+    raise ImportError("collision checking needs python-fcl: pip install forecast-gs[collision]") from exc
+try:
+    import pinocchio as pin
+except ImportError as exc:  # pragma: no cover
+    raise ImportError("fgs_planners needs pinocchio: pip install forecast-gs[planning]") from exc
+
+from fgs_core.types import Scene, TaskSpec
+
+from fgs_planners.robot_model import RobotModel
+
+MODES = ("free", "approach_object", "lift_object", "carry", "lower_object", "release_object")
+
+
+def _tf(T: np.ndarray) -> "fcl.Transform":
+    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+
+
+def convex_from_points(points: np.ndarray) -> "fcl.Convex | fcl.Box":
+    """The convex hull of (N,3) points as an fcl.Convex (a small box for degenerate sets)."""
+    import trimesh
+
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    try:
+        hull = trimesh.convex.convex_hull(p)
+        if len(hull.faces) >= 4 and hull.volume > 1e-9:
+            faces = np.hstack([np.full((len(hull.faces), 1), 3), hull.faces]).ravel().astype(np.int64)
+            return fcl.Convex(np.asarray(hull.vertices, dtype=float), len(hull.faces), faces)
+    except Exception:  # qhull fails on flat or tiny sets
+        pass
+    ext = np.maximum(p.max(axis=0) - p.min(axis=0), 1e-3)
+    return fcl.Box(*ext)
+
+
+def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centre, full size) of boxes covering the points of each occupied voxel, each box tight
+    to its points and padded by ``margin`` on every side."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) == 0:
+        return []
+    keys = np.floor(p / voxel).astype(np.int64)
+    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    m = int(inverse.max()) + 1
+    lo = np.full((m, 3), np.inf)
+    hi = np.full((m, 3), -np.inf)
+    np.minimum.at(lo, inverse, p)
+    np.maximum.at(hi, inverse, p)
+    lo -= margin
+    hi += margin
+    return [((a + b) / 2, np.maximum(b - a, 1e-4)) for a, b in zip(lo, hi)]
+
+
+def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray):
+    name = type(geom).__name__
+    if name == "Sphere":
+        return fcl.Sphere(float(geom.radius))
+    if name == "Box":
+        return fcl.Box(*(2 * np.asarray(geom.halfSide, dtype=float)))
+    if name == "Cylinder":
+        return fcl.Cylinder(float(geom.radius), 2 * float(geom.halfLength))
+    if name == "Capsule":
+        return fcl.Capsule(float(geom.radius), 2 * float(geom.halfLength))
+    if mesh_path:
+        import trimesh
+
+        mesh = trimesh.load(mesh_path, force="mesh", process=False)
+        return convex_from_points(np.asarray(mesh.vertices) * np.asarray(scale))
+    raise ValueError(f"unsupported collision geometry {name}")
+
+
+class _Group:
+    """Static obstacles in one fcl broad-phase manager."""
+
+    def __init__(self, objects: Sequence["fcl.CollisionObject"]) -> None:
+        self.objects = list(objects)
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        if self.objects:
+            self.manager.registerObjects(self.objects)
+            self.manager.setup()
+
+    def hits(self, obj: "fcl.CollisionObject") -> bool:
+        if not self.objects:
+            return False
+        data = fcl.CollisionData()
+        self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+
+class RobotGeometry:
+    """The arm's collision geometry (built once per robot model, moved by ``set_q``).
+
+    Parts are the URDF's collision geometries (pinocchio, meshes as convex hulls) and the tool
+    cylinder ending at the TCP. Parts that touch the table at home are the mounting (base) and
+    are never checked against the table.
+    """
+
+    def __init__(self, model: RobotModel, tool_radius: float = 0.02, tool_length: float = 0.10) -> None:
+        self.model = model
+        self.pin_model = pin.buildModelFromXML(model.urdf_text)
+        self.pin_data = self.pin_model.createData()
+        self.geom_model = pin.buildGeomFromUrdfString(self.pin_model, model.urdf_text, pin.GeometryType.COLLISION)
+        self.geom_data = pin.GeometryData(self.geom_model)
+        self._q = pin.neutral(self.pin_model)
+        self._q_index = np.array([self.pin_model.joints[self.pin_model.getJointId(j)].idx_q for j in model.joint_names])
+        self.link_names: list[str] = []
+        self.link_objs: list[fcl.CollisionObject] = []
+        self._geom_index: list[int] = []
+        for gi, g in enumerate(self.geom_model.geometryObjects):
+            try:
+                shape = _geometry_to_fcl(g.geometry, g.meshPath, g.meshScale)
+            except Exception:
+                continue
+            self.link_names.append(g.name)
+            self.link_objs.append(fcl.CollisionObject(shape, fcl.Transform()))
+            self._geom_index.append(gi)
+        self._tcp_fid = self.pin_model.getFrameId("fgs_tcp")
+        tool_len = max(float(tool_length), 1e-3)
+        self.tool_obj = fcl.CollisionObject(fcl.Cylinder(float(tool_radius), tool_len), fcl.Transform())
+        self._T_tcp_toolgeom = np.eye(4)
+        self._T_tcp_toolgeom[2, 3] = -tool_len / 2  # the cylinder ends at the TCP, along -z of the TCP
+        # mounting parts: touching the table top (z = base height) in the home configuration
+        table = fcl.CollisionObject(fcl.Box(6.0, 6.0, 0.4), _tf(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, model.T_world_base[2, 3] - 0.2 + 0.005], [0, 0, 0, 1.0]])))
+        self.set_q(model.home)
+        self.mount = set()
+        for i, o in enumerate(self.link_objs):
+            res = fcl.CollisionResult()
+            if fcl.collide(o, table, fcl.CollisionRequest(), res):
+                self.mount.add(i)
+        self.moving = fcl.DynamicAABBTreeCollisionManager()
+        self.moving.registerObjects([o for i, o in enumerate(self.link_objs) if i not in self.mount])
+        self.moving.setup()
+        self.mounted = fcl.DynamicAABBTreeCollisionManager()
+        mounted = [o for i, o in enumerate(self.link_objs) if i in self.mount]
+        if mounted:
+            self.mounted.registerObjects(mounted)
+            self.mounted.setup()
+        self.has_mounted = bool(mounted)
+
+    def set_q(self, q: np.ndarray) -> np.ndarray:
+        """Move every part to configuration ``q`` (arm joints); returns the TCP world pose."""
+        self._q[self._q_index] = q
+        pin.forwardKinematics(self.pin_model, self.pin_data, self._q)
+        pin.updateGeometryPlacements(self.pin_model, self.pin_data, self.geom_model, self.geom_data)
+        Tb = self.model.T_world_base
+        for o, gi in zip(self.link_objs, self._geom_index):
+            o.setTransform(_tf(Tb @ self.geom_data.oMg[gi].homogeneous))
+        pin.updateFramePlacement(self.pin_model, self.pin_data, self._tcp_fid)
+        T_tcp = Tb @ self.pin_data.oMf[self._tcp_fid].homogeneous
+        self.tool_obj.setTransform(_tf(T_tcp @ self._T_tcp_toolgeom))
+        if hasattr(self, "moving"):
+            self.moving.update()
+        return T_tcp
+
+
+def _collide_managers(a: "fcl.DynamicAABBTreeCollisionManager", b: _Group) -> bool:
+    if not b.objects:
+        return False
+    data = fcl.CollisionData()
+    a.collide(b.manager, data, fcl.defaultCollisionCallback)
+    return bool(data.result.is_collision)
+
+
+class SceneCollisionChecker:
+    """Checks arm configurations and joint paths against one reconstructed scene."""
+
+    def __init__(
+        self,
+        robot: RobotGeometry,
+        scene: Scene,
+        task: TaskSpec,
+        *,
+        margin: float = 0.005,
+        voxel_size: float = 0.02,
+        contact_tolerance: float = 0.02,
+    ) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.margin = float(margin)
+        self.contact_tolerance = float(contact_tolerance)
+        self.object_id = task.object_id
+        top = float(scene.table_height)
+        self.table = fcl.CollisionObject(fcl.Box(6.0, 6.0, 0.4), _tf(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, top - 0.2 + self.margin], [0, 0, 0, 1.0]])))
+        self.table_group = _Group([self.table])
+        self.object_groups: dict[str, _Group] = {}
+        obstacles = []
+        for o in scene.objects:
+            pts = np.asarray(o.points, dtype=float).reshape(-1, 3)
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
+            boxes = [fcl.CollisionObject(fcl.Box(*size), _tf(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1]], [0, 0, 1, c[2]], [0, 0, 0, 1.0]])))
+                     for c, size in voxel_boxes(pts, voxel_size, self.margin)]
+            self.object_groups[o.id] = _Group(boxes)
+            if o.id != self.object_id:
+                obstacles.extend(boxes)
+        self.others = _Group(obstacles)
+        self.target = self.object_groups.get(self.object_id, _Group([]))
+        try:
+            self._object_points = np.asarray(scene.object(self.object_id).points, dtype=float).reshape(-1, 3)
+        except KeyError:
+            self._object_points = np.zeros((0, 3))
+        self.attached_obj: fcl.CollisionObject | None = None
+        self.grasp_pose: np.ndarray | None = None
+        self.place_pose: np.ndarray | None = None
+        # the mounting never moves: check it against the objects once
+        self._mount_hits: list[str] = []
+        if robot.has_mounted:
+            if _collide_managers(robot.mounted, self.others):
+                self._mount_hits.append("scene objects")
+            if _collide_managers(robot.mounted, self.target):
+                self._mount_hits.append(self.object_id)
+        self.checks = 0
+
+    # ------------------------------------------------------------------ state
+    def set_grasp(self, T_world_tcp_grasp: np.ndarray) -> None:
+        """Attach the object to move: its points keep their pose relative to the TCP at the grasp."""
+        self.grasp_pose = np.asarray(T_world_tcp_grasp, dtype=float)
+        if len(self._object_points):
+            T_tcp_world = np.linalg.inv(self.grasp_pose)
+            local = self._object_points @ T_tcp_world[:3, :3].T + T_tcp_world[:3, 3]
+            self.attached_obj = fcl.CollisionObject(convex_from_points(local), fcl.Transform())
+
+    def set_place(self, T_world_tcp_place: np.ndarray) -> None:
+        self.place_pose = np.asarray(T_world_tcp_place, dtype=float)
+
+    # ------------------------------------------------------------------ queries
+    def collisions(self, q: Sequence[float], mode: str = "free", first_only: bool = True) -> list[tuple[str, str]]:
+        """(robot part, obstacle) pairs in collision at ``q`` under ``mode``; empty when valid."""
+        if mode not in MODES:
+            raise ValueError(f"unknown collision mode {mode!r}; modes: {MODES}")
+        self.checks += 1
+        T_tcp = self.robot.set_q(np.asarray(q, dtype=float))
+        attached = mode in ("lift_object", "carry", "lower_object") and self.attached_obj is not None
+        target_static = mode in ("free", "approach_object")
+        out: list[tuple[str, str]] = [("mounting", n) for n in self._mount_hits if n != self.object_id or target_static]
+        if out and first_only:
+            return out
+        arm = self.robot.moving
+        for group, name in ((self.table_group, "table"), (self.others, "scene objects")) + (((self.target, self.object_id),) if target_static else ()):
+            if _collide_managers(arm, group):
+                links = [self.robot.link_names[i] for i, o in enumerate(self.robot.link_objs) if i not in self.robot.mount and group.hits(o)]
+                out.append((links[0] if links else "arm", name))
+                if first_only:
+                    return out
+        tool = self.robot.tool_obj
+        for group, name in ((self.table_group, "table"), (self.others, "scene objects")) + (((self.target, self.object_id),) if mode == "free" else ()):
+            if group.hits(tool):
+                out.append(("tool", name))
+                if first_only:
+                    return out
+        if attached:
+            self.attached_obj.setTransform(_tf(T_tcp))  # the hull is stored in the grasp's TCP frame
+            near = False
+            if mode == "lift_object" and self.grasp_pose is not None:
+                near = T_tcp[2, 3] - self.grasp_pose[2, 3] < self.contact_tolerance
+            if mode == "lower_object" and self.place_pose is not None:
+                near = T_tcp[2, 3] - self.place_pose[2, 3] < self.contact_tolerance
+            if not near:
+                for group, name in ((self.table_group, "table"), (self.others, "scene objects")):
+                    if group.hits(self.attached_obj):
+                        out.append((self.object_id, name))
+                        if first_only:
+                            return out
+            # the carried object must not hit the arm either (e.g. swung into the forearm)
+        return out
+
+    def valid(self, q: Sequence[float], mode: str = "free") -> bool:
+        return not self.collisions(q, mode)
+
+    def first_invalid(self, path: np.ndarray, mode: str, resolution: float = 0.01) -> dict | None:
+        """Check a piecewise-linear joint path densely (max joint step ``resolution`` rad);
+        None when it is collision-free, else where and what collides."""
+        P = np.atleast_2d(np.asarray(path, dtype=float))
+        for k in range(len(P)):
+            if k == 0:
+                qs = P[:1]
+            else:
+                d = P[k] - P[k - 1]
+                n = max(1, int(np.ceil(np.max(np.abs(d)) / resolution)))
+                qs = P[k - 1] + d * (np.arange(1, n + 1) / n)[:, None]
+            for q in qs:
+                c = self.collisions(q, mode)
+                if c:
+                    return {"collision_q": q, "collision_pair": list(c[0]), "collision_mode": mode}
+        return None

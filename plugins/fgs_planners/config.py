@@ -1,0 +1,70 @@
+"""Configs of the planners (dataclasses only; nothing heavy is imported here).
+
+Every planner is built as ``Planner(robot=<RobotConfig fields>, **fields)``. Distances in
+metres, angles in radians unless the name ends in ``_deg``, times in seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class PlacoPlannerConfig:
+    """``planner=placo``: suction grasps from the object's points, placo IK for the waypoints
+    (pre-grasp, grasp, lift, pre-place, place, retreat), Cartesian lines near the object and
+    joint-space lines between; a colliding plan is reported as status ``collision``."""
+
+    _target_: str = "fgs_planners.placo_planner.PlacoPlanner"
+    package_dirs: list[str] = field(default_factory=list)  # searched for package:// meshes
+    ik_restarts: int = 4  # extra IK seeds after the current state (home, home turned, random)
+    ik_max_iterations: int = 60
+    ik_position_tolerance: float = 1.0e-4  # m
+    ik_orientation_tolerance: float = 1.0e-3  # rad
+    unreachable_distance: float = 0.02  # m: an IK miss larger than this is "unreachable", else "no_ik"
+    pregrasp_height: float = 0.10  # m back along the approach axis
+    press_depth: float = 0.005  # m the cup is pushed into the surface so it makes contact
+    lift_height: float = 0.15  # m straight up after grasping, and above the place pose
+    place_gap: float = 0.008  # m above the forecast pose where the object is released
+    retreat_height: float = 0.10  # m back along the tool axis after release
+    grasp_hold_s: float = 0.3
+    release_hold_s: float = 0.3
+    tilts_deg: list[float] = field(default_factory=lambda: [15.0, 30.0])  # tilted grasp alternatives
+    tilt_directions: int = 4
+    max_grasps: int = 9  # grasps tried, best ranked first
+    contact_radius: float = 0.015  # m around the object's xy centre used for the contact height
+    z_percentile: float = 90.0  # of z over those points: the contact height (robust to noise)
+    cartesian_step: float = 0.01  # m between IK points on straight lines
+    max_joint_step: float = 0.3  # rad: larger jumps between IK points on a line are rejected
+    dt: float = 0.02  # s between trajectory samples
+    velocity_scale: float = 1.0  # fraction of robot.max_joint_velocity/acceleration, in (0, 1]
+    check_collisions: bool = True  # validate the path against the reconstructed scene (python-fcl)
+    collision_margin: float = 0.005  # m of padding on the scene's obstacles
+    voxel_size: float = 0.02  # m: object points become boxes of this size (tight to the points)
+    tool_radius: float = 0.02  # m: the suction tool as a capsule from the tool frame to the TCP
+    tool_length: float = -1.0  # m; <= 0: the TCP offset's length
+    contact_tolerance: float = 0.02  # m near the grasp/place where tool/object contact is expected
+    collision_resolution: float = 0.01  # rad (max joint step) when checking a path densely
+    seed: int = 0  # random IK restarts
+
+
+@dataclass
+class OmplPlannerConfig(PlacoPlannerConfig):
+    """``planner=ompl``: the placo waypoints, every free move planned by OMPL in joint space
+    (collision-checked against the reconstructed scene, the object attached while carried),
+    simplified, densely revalidated and time-parameterised."""
+
+    _target_: str = "fgs_planners.ompl_planner.OmplPlanner"
+    ompl_planner: str = "RRTConnect"  # RRTConnect, RRT, RRTstar, PRM, KPIECE1, BKPIECE1, LBKPIECE1, EST, SBL, BITstar
+    time_limit_s: float = 1.0  # per free move
+    simplify_time_s: float = 0.2
+    always_plan: bool = True  # plan every free move with OMPL, even when the straight line is free
+
+
+@dataclass
+class PlacoOmplPlannerConfig(OmplPlannerConfig):
+    """``planner=placo_ompl`` (the default): like ``ompl`` but a free move keeps the straight
+    joint line when it is collision-free and calls OMPL only when it is not."""
+
+    _target_: str = "fgs_planners.ompl_planner.PlacoOmplPlanner"
+    always_plan: bool = False

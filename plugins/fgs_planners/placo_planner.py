@@ -1,0 +1,432 @@
+"""``planner=placo``: suction grasp, IK waypoints and a timed joint trajectory.
+
+For the object ``task.object_id`` the planner proposes suction grasps from the object's
+reconstructed points, carries the best reachable one by the candidate's transform to get the
+place pose (``T_place = candidate.T @ T_grasp``), solves IK (placo) for the waypoints
+
+    pre-grasp -> grasp (pressed into the surface) -> lift -> pre-place -> place (just above the
+    forecast pose) -> retreat
+
+and returns the plan as eight ``PlanSegment`` s (approach, descend, grasp, lift, transport,
+lower, release, retreat). Vertical moves near the object are Cartesian straight lines (dense
+IK); the free moves are joint-space lines. With ``check_collisions`` the whole path is checked
+against the reconstructed scene and a colliding plan is returned as status ``collision``, never
+``ok``. Expected failures are statuses with diagnostics, never exceptions.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError
+from fgs_core.types import Candidate, Plan, PlanSegment, RobotState, Scene, TaskSpec
+
+from fgs_planners.grasps import Grasp, suction_grasps
+from fgs_planners.robot_model import IKResult, RobotModel, pose
+from fgs_planners.timing import hold, time_parameterize
+
+# the order in which a failure is reported when several grasps fail differently
+_FAILURE_ORDER = ("collision", "goal_in_collision", "start_in_collision", "timeout", "no_ik", "unreachable", "no_grasp")
+
+
+class PlanFailure(Exception):
+    """Internal: an expected failure of one grasp attempt (becomes a Plan status)."""
+
+    def __init__(self, status: str, message: str, **info: Any) -> None:
+        super().__init__(message)
+        self.status = status
+        self.info = {"message": message, **info}
+
+
+@dataclass
+class _Waypoints:
+    names: tuple[str, ...]
+    poses: dict[str, np.ndarray]
+    q: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def _check_rigid(T: np.ndarray) -> str | None:
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        return "candidate.T must be a finite 4x4 matrix"
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        return "candidate.T is not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)"
+    return None
+
+
+class PlacoPlanner:
+    """Suction pick-and-place planning with placo IK; see the module docstring.
+
+    ``robot`` is a ``RobotConfig`` or a dict of its fields. Distances are metres, angles
+    radians unless a name ends in ``_deg``, times seconds.
+    """
+
+    name = "placo"
+
+    def __init__(
+        self,
+        robot: Mapping[str, Any] | Any = None,
+        *,
+        package_dirs: Sequence[str] = (),
+        ik_restarts: int = 4,
+        ik_max_iterations: int = 60,
+        ik_position_tolerance: float = 1e-4,
+        ik_orientation_tolerance: float = 1e-3,
+        unreachable_distance: float = 0.02,
+        pregrasp_height: float = 0.10,
+        press_depth: float = 0.005,
+        lift_height: float = 0.15,
+        place_gap: float = 0.008,
+        retreat_height: float = 0.10,
+        grasp_hold_s: float = 0.3,
+        release_hold_s: float = 0.3,
+        tilts_deg: Sequence[float] = (15.0, 30.0),
+        tilt_directions: int = 4,
+        max_grasps: int = 9,
+        contact_radius: float = 0.015,
+        z_percentile: float = 90.0,
+        cartesian_step: float = 0.01,
+        max_joint_step: float = 0.3,
+        dt: float = 0.02,
+        velocity_scale: float = 1.0,
+        check_collisions: bool = True,
+        collision_margin: float = 0.005,
+        voxel_size: float = 0.02,
+        tool_radius: float = 0.02,
+        tool_length: float = -1.0,
+        contact_tolerance: float = 0.02,
+        collision_resolution: float = 0.01,
+        seed: int = 0,
+        **extra: Any,
+    ) -> None:
+        extra.pop("_target_", None)
+        if extra:
+            raise ConfigError(f"planner={self.name}: unknown option(s) {sorted(extra)}")
+        positive = {
+            "pregrasp_height": pregrasp_height,
+            "lift_height": lift_height,
+            "cartesian_step": cartesian_step,
+            "max_joint_step": max_joint_step,
+            "dt": dt,
+            "velocity_scale": velocity_scale,
+            "ik_max_iterations": ik_max_iterations,
+            "collision_resolution": collision_resolution,
+            "voxel_size": voxel_size,
+        }
+        bad = [k for k, v in positive.items() if not (v > 0)]
+        if bad:
+            raise ConfigError(f"planner={self.name}: option(s) {bad} must be > 0")
+        nonneg = {"press_depth": press_depth, "place_gap": place_gap, "retreat_height": retreat_height,
+                  "grasp_hold_s": grasp_hold_s, "release_hold_s": release_hold_s, "ik_restarts": ik_restarts}
+        bad = [k for k, v in nonneg.items() if v < 0]
+        if bad:
+            raise ConfigError(f"planner={self.name}: option(s) {bad} must be >= 0")
+        if velocity_scale > 1.0:
+            raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {velocity_scale}")
+        self.model = RobotModel(robot, package_dirs=package_dirs)
+        self.robot_config = self.model.config
+        self.ik_options = dict(
+            restarts=int(ik_restarts),
+            max_iterations=int(ik_max_iterations),
+            position_tolerance=float(ik_position_tolerance),
+            orientation_tolerance=float(ik_orientation_tolerance),
+        )
+        self.unreachable_distance = float(unreachable_distance)
+        self.pregrasp_height = float(pregrasp_height)
+        self.press_depth = float(press_depth)
+        self.lift_height = float(lift_height)
+        self.place_gap = float(place_gap)
+        self.retreat_height = float(retreat_height)
+        self.grasp_hold_s = float(grasp_hold_s)
+        self.release_hold_s = float(release_hold_s)
+        self.tilts_deg = tuple(float(t) for t in tilts_deg)
+        self.tilt_directions = int(tilt_directions)
+        self.max_grasps = int(max_grasps)
+        self.contact_radius = float(contact_radius)
+        self.z_percentile = float(z_percentile)
+        self.cartesian_step = float(cartesian_step)
+        self.max_joint_step = float(max_joint_step)
+        self.dt = float(dt)
+        self.vmax = self.model.max_velocity * float(velocity_scale)
+        self.amax = self.model.max_acceleration * float(velocity_scale)
+        self.check_collisions = bool(check_collisions)
+        self.collision_options = dict(
+            margin=float(collision_margin),
+            voxel_size=float(voxel_size),
+            tool_radius=float(tool_radius),
+            tool_length=float(tool_length) if tool_length > 0 else float(np.linalg.norm(self.model.config.tcp_offset)),
+            contact_tolerance=float(contact_tolerance),
+        )
+        self.collision_resolution = float(collision_resolution)
+        self.seed = int(seed)
+        home_tcp = self.model.fk(self.model.home)
+        x = home_tcp[:3, 0]
+        self._home_yaw = float(np.arctan2(x[1], x[0]))
+        self._home_tool_down = float(-home_tcp[2, 2])  # 1.0 when the tool points straight down at home
+        self.last_ik: list[IKResult] = []
+        self._robot_geometry = None
+        self._checker = None
+        self._checker_key = None
+        self._checker_scene = None
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.model.joint_names
+
+    def _start_q(self, robot_state: RobotState | None) -> np.ndarray:
+        if robot_state is None:
+            return self.model.home.copy()
+        names = list(robot_state.joint_names)
+        pos = np.asarray(robot_state.positions, dtype=float)
+        if len(names) != len(pos):
+            raise PlanFailure("invalid_input", f"robot_state has {len(names)} joint names but {len(pos)} positions")
+        missing = [j for j in self.joint_names if j not in names]
+        if missing:
+            raise PlanFailure("invalid_input", f"robot_state lacks joint(s) {missing}; it has {names}")
+        q = np.array([pos[names.index(j)] for j in self.joint_names])
+        if not np.all(np.isfinite(q)):
+            raise PlanFailure("invalid_input", "robot_state has non-finite joint positions")
+        if not self.model.within_limits(q, tol=1e-3):
+            raise PlanFailure("invalid_input", f"robot_state {np.round(q, 3).tolist()} is outside the joint limits")
+        return np.clip(q, self.model.lower, self.model.upper)
+
+    def _natural_yaw(self, p_world: np.ndarray) -> float:
+        """Tool yaw for a top-down pose at ``p_world``: the home tool orientation turned with the base."""
+        p_base = np.linalg.solve(self.model.T_world_base, np.append(p_world, 1.0))[:3]
+        turn = float(np.arctan2(p_base[1], p_base[0]))
+        base_yaw = float(np.arctan2(self.model.T_world_base[1, 0], self.model.T_world_base[0, 0]))
+        return self._home_yaw + turn + 0.0 * base_yaw
+
+    def _ik(self, target: np.ndarray, seed: np.ndarray, name: str, rng: np.random.Generator, restarts: int | None = None) -> np.ndarray:
+        opts = dict(self.ik_options)
+        if restarts is not None:
+            opts["restarts"] = restarts
+        res = self.model.ik(target, seed, rng=rng, **opts)
+        self.last_ik.append(res)
+        if not res.ok:
+            status = "unreachable" if res.position_error > self.unreachable_distance else "no_ik"
+            raise PlanFailure(
+                status,
+                f"no IK solution for the {name} pose",
+                waypoint=name,
+                position_error_m=res.position_error,
+                orientation_error_rad=res.orientation_error,
+                target=target,
+            )
+        return res.q
+
+    def _cartesian(self, T_a: np.ndarray, T_b: np.ndarray, q_a: np.ndarray, name: str, rng: np.random.Generator) -> np.ndarray:
+        """Joint path (M,n) along the straight TCP line from T_a to T_b (same orientation as T_b's
+        rotation interpolated linearly in position only when both rotations agree)."""
+        dist = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
+        n = max(2, int(np.ceil(dist / self.cartesian_step)) + 1)
+        path = [q_a]
+        q = q_a
+        for k in range(1, n):
+            s = k / (n - 1)
+            T = T_b.copy()
+            T[:3, 3] = (1 - s) * T_a[:3, 3] + s * T_b[:3, 3]
+            q_new = self._ik(T, q, f"{name} (step {k}/{n - 1})", rng, restarts=0)
+            jump = float(np.max(np.abs(q_new - q)))
+            if jump > self.max_joint_step:
+                raise PlanFailure("no_ik", f"the {name} line jumps {jump:.2f} rad between IK steps", waypoint=name)
+            path.append(q_new)
+            q = q_new
+        return np.array(path)
+
+    # ------------------------------------------------------------------ waypoints
+    def _waypoints(self, grasp: Grasp, T: np.ndarray) -> _Waypoints:
+        Tg = grasp.T_world_tcp
+        approach = Tg[:3, 2]
+        up = np.array([0.0, 0.0, 1.0])
+        pre_grasp = Tg.copy()
+        pre_grasp[:3, 3] = Tg[:3, 3] - approach * self.pregrasp_height
+        grasp_pose = Tg.copy()
+        grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.press_depth
+        lift = grasp_pose.copy()
+        lift[:3, 3] = grasp_pose[:3, 3] + up * self.lift_height
+        place_contact = T @ Tg
+        place = place_contact.copy()
+        place[:3, 3] = place_contact[:3, 3] + up * self.place_gap
+        pre_place = place.copy()
+        pre_place[:3, 3] = place[:3, 3] + up * self.lift_height
+        retreat = place.copy()
+        retreat[:3, 3] = place[:3, 3] - place[:3, 2] * self.retreat_height
+        names = ("pre_grasp", "grasp", "lift", "pre_place", "place", "retreat")
+        return _Waypoints(names, dict(zip(names, (pre_grasp, grasp_pose, lift, pre_place, place, retreat))))
+
+    # ------------------------------------------------------------------ collision hooks
+    def _make_checker(self, scene: Scene, task: TaskSpec):
+        if not self.check_collisions:
+            return None
+        from fgs_planners.collision import RobotGeometry, SceneCollisionChecker
+
+        key = (id(scene), task.object_id)
+        if self._checker is not None and self._checker_key == key and self._checker_scene is scene:
+            return self._checker
+        if self._robot_geometry is None:
+            o = self.collision_options
+            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"])
+        o = self.collision_options
+        checker = SceneCollisionChecker(
+            self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"], contact_tolerance=o["contact_tolerance"]
+        )
+        self._checker, self._checker_key, self._checker_scene = checker, key, scene
+        return checker
+
+    def _connect(self, checker, q_a: np.ndarray, q_b: np.ndarray, mode: str, name: str) -> tuple[np.ndarray, dict]:
+        """A collision-free joint path from q_a to q_b (the straight joint line here)."""
+        path = np.array([q_a, q_b])
+        if checker is not None:
+            bad = checker.first_invalid(path, mode, self.collision_resolution)
+            if bad is not None:
+                raise PlanFailure("collision", f"the straight joint path of {name} collides", segment=name, **bad)
+        return path, {"method": "joint_line"}
+
+    def _validate(self, checker, path: np.ndarray, mode: str, name: str) -> None:
+        if checker is None:
+            return
+        bad = checker.first_invalid(path, mode, self.collision_resolution)
+        if bad is not None:
+            raise PlanFailure("collision", f"the {name} segment collides", segment=name, **bad)
+
+    # ------------------------------------------------------------------ planning
+    def _plan_grasp(self, grasp: Grasp, T: np.ndarray, q0: np.ndarray, checker, rng: np.random.Generator) -> tuple[list[PlanSegment], dict]:
+        wp = self._waypoints(grasp, T)
+        P = wp.poses
+        # IK for the main waypoints first (cheap rejection of unreachable grasps and places)
+        ik_start = len(self.last_ik)
+        q_pre = self._ik(P["pre_grasp"], q0, "pre_grasp", rng)
+        q_grasp_seed = self._ik(P["grasp"], q_pre, "grasp", rng)
+        q_lift_seed = self._ik(P["lift"], q_grasp_seed, "lift", rng)
+        q_pre_place = self._ik(P["pre_place"], q_lift_seed, "pre_place", rng)
+        q_place_seed = self._ik(P["place"], q_pre_place, "place", rng)
+        self._ik(P["retreat"], q_place_seed, "retreat", rng)
+        waypoint_ik = self.last_ik[ik_start:]
+        if checker is not None:
+            checker.set_grasp(P["grasp"])
+            checker.set_place(P["place"])
+            for name, q, mode in (("pre_grasp", q_pre, "free"), ("pre_place", q_pre_place, "carry")):
+                bad = checker.first_invalid(np.array([q]), mode, self.collision_resolution)
+                if bad is not None:
+                    raise PlanFailure("goal_in_collision", f"the {name} configuration collides", waypoint=name, **bad)
+        # Cartesian lines near the object, dense IK seeded along the line
+        descend = self._cartesian(P["pre_grasp"], P["grasp"], q_pre, "descend", rng)
+        q_grasp = descend[-1]
+        lift = self._cartesian(P["grasp"], P["lift"], q_grasp, "lift", rng)
+        q_lift = lift[-1]
+        lower = self._cartesian(P["pre_place"], P["place"], q_pre_place, "lower", rng)
+        q_place = lower[-1]
+        retreat = self._cartesian(P["place"], P["retreat"], q_place, "retreat", rng)
+        self._validate(checker, descend, "approach_object", "descend")
+        self._validate(checker, lift, "lift_object", "lift")
+        self._validate(checker, lower, "lower_object", "lower")
+        self._validate(checker, retreat, "release_object", "retreat")
+        # free moves
+        approach, info_a = self._connect(checker, q0, q_pre, "free", "approach")
+        transport, info_t = self._connect(checker, q_lift, q_pre_place, "carry", "transport")
+        names = self.joint_names
+        tp = lambda path, stop=False: time_parameterize(path, names, self.vmax, self.amax, self.dt, stop_at_vertices=stop)  # noqa: E731
+        segments = [
+            PlanSegment("approach", tp(approach, stop=len(approach) > 2), "open"),
+            PlanSegment("descend", tp(descend), "open"),
+            PlanSegment("grasp", hold(q_grasp, names, self.grasp_hold_s, self.dt), "closed"),
+            PlanSegment("lift", tp(lift), "closed"),
+            PlanSegment("transport", tp(transport, stop=len(transport) > 2), "closed"),
+            PlanSegment("lower", tp(lower), "closed"),
+            PlanSegment("release", hold(q_place, names, self.release_hold_s, self.dt), "open"),
+            PlanSegment("retreat", tp(retreat), "open"),
+        ]
+        info = {
+            "waypoints": {n: P[n] for n in wp.names},
+            "waypoint_q": {"pre_grasp": q_pre, "grasp": q_grasp, "lift": q_lift, "pre_place": q_pre_place, "place": q_place, "retreat": retreat[-1]},
+            "waypoint_ik_ms": [1e3 * r.time_s for r in waypoint_ik],
+            "approach": info_a,
+            "transport": info_t,
+        }
+        return segments, info
+
+    def plan(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> Plan:
+        """Plan the pick of ``task.object_id`` and its place at ``candidate.T``; see the module docstring."""
+        t0 = time.perf_counter()
+        self.last_ik = []
+        rng = np.random.default_rng(self.seed)
+        diagnostics: dict[str, Any] = {"planner": self.name, "robot": self.robot_config.name}
+        attempts: list[dict] = []
+
+        def finish(status: str, **kw: Any) -> Plan:
+            diagnostics["attempts"] = attempts
+            ik_ms = [1e3 * r.time_s for r in self.last_ik]
+            diagnostics["ik_calls"] = len(ik_ms)
+            diagnostics["ik_ms_median"] = float(np.median(ik_ms)) if ik_ms else None
+            diagnostics["ik_ms_total"] = float(np.sum(ik_ms)) if ik_ms else 0.0
+            diagnostics["planning_time_s"] = time.perf_counter() - t0
+            return Plan(status=status, diagnostics=diagnostics, **kw)
+
+        try:
+            q0 = self._start_q(robot_state)
+            obj_id = candidate.object_id if candidate is not None else task.object_id
+            if task.object_id != obj_id:
+                raise PlanFailure("invalid_input", f"candidate moves {obj_id!r} but the task moves {task.object_id!r}")
+            try:
+                obj = scene.object(obj_id)
+            except KeyError as exc:
+                raise PlanFailure("invalid_input", str(exc.args[0]) if exc.args else str(exc)) from None
+            pts = np.asarray(obj.points, dtype=float).reshape(-1, 3)
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
+            if len(pts) == 0:
+                raise PlanFailure("invalid_input", f"object {obj_id!r} has no reconstructed points")
+            msg = _check_rigid(candidate.T)
+            if msg:
+                raise PlanFailure("invalid_input", msg)
+            T = np.asarray(candidate.T, dtype=float)
+            others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
+            obstacles = np.vstack(others) if others else None
+            centre = np.median(pts, axis=0)
+            grasps = suction_grasps(
+                pts,
+                obstacles,
+                yaw=self._natural_yaw(centre),
+                tilts_deg=self.tilts_deg,
+                tilt_directions=self.tilt_directions,
+                contact_radius=self.contact_radius,
+                z_percentile=self.z_percentile,
+            )[: self.max_grasps]
+            if not grasps:
+                raise PlanFailure("no_grasp", f"no suction grasp on object {obj_id!r}")
+            checker = self._make_checker(scene, task)
+            if checker is not None:
+                bad = checker.first_invalid(np.array([q0]), "free", self.collision_resolution)
+                if bad is not None:
+                    raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)
+        except PlanFailure as f:
+            diagnostics.update(f.info)
+            return finish(f.status)
+
+        for i, g in enumerate(grasps):
+            ta = time.perf_counter()
+            try:
+                segments, info = self._plan_grasp(g, T, q0, checker, rng)
+            except PlanFailure as f:
+                attempts.append({"grasp": i, "kind": g.kind, "tilt_deg": float(np.rad2deg(g.tilt)), "clearance_m": g.clearance,
+                                 "status": f.status, "time_s": time.perf_counter() - ta, **f.info})
+                continue
+            attempts.append({"grasp": i, "kind": g.kind, "tilt_deg": float(np.rad2deg(g.tilt)), "clearance_m": g.clearance,
+                             "status": "ok", "time_s": time.perf_counter() - ta})
+            diagnostics.update(
+                grasp={"index": i, "kind": g.kind, "contact": g.contact, "normal": g.normal, "tilt_deg": float(np.rad2deg(g.tilt)),
+                       "clearance_m": g.clearance, "T_world_tcp_contact": g.T_world_tcp},
+                **info,
+            )
+            return finish("ok", segments=tuple(segments), grasp_pose=info["waypoints"]["grasp"], place_pose=info["waypoints"]["place"])
+        statuses = [a["status"] for a in attempts]
+        status = next((s for s in _FAILURE_ORDER if s in statuses), "no_grasp")
+        first = next(a for a in attempts if a["status"] == status)
+        diagnostics["message"] = f"no grasp of {obj_id!r} could be planned ({len(attempts)} tried): {first.get('message', status)}"
+        return finish(status)
