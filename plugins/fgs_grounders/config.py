@@ -1,0 +1,67 @@
+"""Configs of the grounders (dataclasses only; no heavy imports)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+
+@dataclass
+class RuleGrounderConfig:
+    """``grounder=rule``: a grammar-based parser (no language model) with open-vocabulary
+    object matching by text embeddings.
+
+    ``text_encoder``: ``minilm`` (the packaged all-MiniLM-L6-v2) or ``hash`` (spelling only).
+    ``pick_best``: on an ambiguous reference, take the best match instead of failing.
+    ``min_score``: the least match score (cosine similarity) an object needs;
+    ``ambiguity_margin``: two objects closer than this are ambiguous.
+    ``strict``: fail on any word the grammar did not understand (else it is reported in
+    ``TaskSpec.notes``). ``default_frame``: the frame of left/right/front/behind (``robot``).
+    ``weights``: w_k per relation kind (default 1.0); ``region_weight``: w of a region
+    sub-relation ("near the left edge"). ``aliases``: extra names per label (null: built-ins).
+    ``preload``: load the text model when the grounder is built, not on the first instruction.
+    """
+
+    _target_: str = "fgs_grounders.rule.RuleGrounder"
+    text_encoder: str = "minilm"
+    pick_best: bool = False
+    min_score: float = 0.35
+    ambiguity_margin: float = 0.05
+    strict: bool = False
+    max_chars: int = 300
+    default_frame: str = "robot"
+    weights: Dict[str, float] = field(default_factory=dict)
+    region_weight: float = 0.5
+    aliases: Optional[Dict[str, List[str]]] = None
+    preload: bool = True
+
+
+@dataclass
+class LLMGrounderConfig:
+    """``grounder=llm``: any OpenAI-compatible chat-completions endpoint.
+
+    ``base_url`` is the API root (``http://localhost:11434/v1`` for Ollama, ``.../v1`` for vLLM
+    or llama.cpp); ``model`` the model name; ``api_key_env`` the NAME of the environment
+    variable holding the key (the key itself never goes into a config, log or output; null or
+    an unset variable sends no Authorization header). ``structured_output``: ask for
+    ``response_format: json_schema`` (falls back to ``json_object`` and then to plain text
+    when the server refuses it). ``retries``: how many times an invalid reply is sent back with
+    the validation error. ``cache_dir``: opt-in disk cache of replies keyed by a hash of the
+    request (null: no cache). ``pick_best``/``text_encoder``: as for ``grounder=rule``, used
+    to check the model's object ids against the scene.
+    """
+
+    _target_: str = "fgs_grounders.llm.LLMGrounder"
+    base_url: str = "http://127.0.0.1:11434/v1"
+    model: str = "llama3.1"
+    api_key_env: Optional[str] = "OPENAI_API_KEY"
+    timeout_s: float = 60.0
+    temperature: float = 0.0
+    max_tokens: int = 800
+    structured_output: bool = True
+    retries: int = 1
+    cache_dir: Optional[str] = None
+    max_chars: int = 300
+    default_frame: str = "robot"
+    extra_headers: Dict[str, str] = field(default_factory=dict)
+    extra_body: Dict[str, Any] = field(default_factory=dict)

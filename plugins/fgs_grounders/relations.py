@@ -1,0 +1,87 @@
+"""From grounded clauses to ``Relation``s: the relation vocabulary, its parameters, and the
+reinterpretations a reference forces (documented in ``docs/grounding.md``).
+
+* ``inside`` needs a reference whose support surface is a container; a flat one (a tray,
+  a plate) turns it into ``on``, with a note.
+* ``on`` a container turns into ``inside``, with a note (resting on a container means inside it).
+* ``default`` (the prepositions "to", "at", "over to") becomes the reference's natural
+  relation: ``inside`` a container, ``on`` a flat support, ``near`` anything else.
+* A region ("near the left edge", "in the middle") is a second relation: ``near`` the same
+  reference with ``params["region"]`` one of ``REGIONS``, weighted ``region_weight``.
+* Directional relations carry ``params["frame"]``: ``robot`` (x forward, y to the robot's
+  left) or ``camera`` with ``params["camera"]`` the camera's name.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+from fgs_core.types import SceneObject
+
+__all__ = ["REGIONS", "CONTAINER_LABELS", "FLAT_LABELS", "support_kind", "natural_relation", "fit_relation_to_reference"]
+
+REGIONS: tuple[str, ...] = (
+    "center",
+    "left_edge",
+    "right_edge",
+    "front_edge",
+    "back_edge",
+    "front_left_corner",
+    "front_right_corner",
+    "back_left_corner",
+    "back_right_corner",
+)
+
+# Used only when a reference offers no SupportSurface (a representation that does not
+# estimate them): its label decides.
+CONTAINER_LABELS = frozenset("bowl box basket bin bucket cup mug pot jar crate drawer container carton bag pan can vase glass".split())
+FLAT_LABELS = frozenset("tray plate table board saucer platter shelf mat coaster lid book cutting".split())
+TABLE_WORDS = frozenset("table tabletop table-top counter desk surface worktop bench".split())
+
+
+def support_kind(obj: SceneObject) -> str | None:
+    """``container``, ``flat`` or None (unknown) for a reference object."""
+    kinds = {s.kind for s in obj.supports}
+    if "container" in kinds:
+        return "container"
+    if "flat" in kinds:
+        return "flat"
+    words = set(obj.label.lower().replace("_", " ").split())
+    if words & CONTAINER_LABELS:
+        return "container"
+    if words & FLAT_LABELS:
+        return "flat"
+    return None
+
+
+def natural_relation(obj: SceneObject) -> str:
+    """The relation "to the X" means for reference ``obj``."""
+    kind = support_kind(obj)
+    return {"container": "inside", "flat": "on"}.get(kind, "near")
+
+
+def fit_relation_to_reference(kind: str, phrase: str, ref: SceneObject) -> tuple[str, str | None]:
+    """The relation kind the reference can offer, and a note when it differs from ``kind``."""
+    sk = support_kind(ref)
+    if kind == "default":
+        new = natural_relation(ref)
+        return new, f"{phrase!r} {ref.label} read as {new!r} ({ref.label} is {_what(sk)})"
+    if kind == "within":  # "in the middle of X", "near the left edge of X": inside or on X
+        new = {"container": "inside", "flat": "on"}.get(sk, "inside")
+        return new, None if sk else f"{ref.label} ({ref.id}) has no known support surface: {phrase!r} read as 'inside'"
+    if kind == "inside" and sk == "flat":
+        return "on", f"{ref.label} ({ref.id}) offers a flat surface, not an interior: {phrase!r} read as 'on'"
+    if kind == "on" and sk == "container":
+        return "inside", f"{ref.label} ({ref.id}) is a container: {phrase!r} read as 'inside'"
+    return kind, None
+
+
+def _what(sk: str | None) -> str:
+    return {"container": "a container", "flat": "a flat support"}.get(sk, "neither a container nor a flat support")
+
+
+def relation_params(kind: str, frame: Mapping[str, str] | None, default_frame: str = "robot") -> dict:
+    """The minimal parameters of a relation kind (the scorer supplies the rest)."""
+    if kind in ("left_of", "right_of", "in_front_of", "behind"):
+        return dict(frame) if frame else {"frame": default_frame}
+    return {}

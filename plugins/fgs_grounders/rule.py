@@ -1,0 +1,162 @@
+"""``grounder=rule``: grammar-based grounding with open-vocabulary object matching.
+
+``RuleGrounder.ground(instruction, scene)`` parses the instruction (``fgs_grounders.parse``),
+resolves its noun phrases against the scene's objects (``fgs_grounders.matching``) and builds
+the relations (``fgs_grounders.relations``). Everything it did not understand or
+reinterpreted is said in ``TaskSpec.notes``; anything it cannot ground raises
+``GroundingError`` with the candidates and the unparsed words.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+from fgs_core.interfaces import GroundingError
+from fgs_core.types import Relation, Scene, TaskSpec
+
+from fgs_grounders import lexicon as L
+from fgs_grounders.matching import Match, ObjectMatcher, describe_scene
+from fgs_grounders.parse import Clause, NounPhrase, parse
+from fgs_grounders.relations import TABLE_WORDS, fit_relation_to_reference, relation_params
+
+__all__ = ["RuleGrounder"]
+
+_POSITION_TO_REGION = {"left": "left_edge", "right": "right_edge", "front": "front_edge", "back": "back_edge", "middle": "center"}
+
+
+class RuleGrounder:
+    """Grounds "put the red mug in the bowl, near the left edge" and its paraphrases.
+
+    Constructor arguments are the fields of ``RuleGrounderConfig``.
+    """
+
+    def __init__(
+        self,
+        text_encoder: str = "minilm",
+        pick_best: bool = False,
+        min_score: float = 0.35,
+        ambiguity_margin: float = 0.05,
+        strict: bool = False,
+        max_chars: int = 300,
+        default_frame: str = "robot",
+        weights: Mapping[str, float] | None = None,
+        region_weight: float = 0.5,
+        aliases: Mapping[str, Sequence[str]] | None = None,
+        preload: bool = True,
+    ) -> None:
+        if default_frame not in ("robot",) and not default_frame.startswith("camera:"):
+            raise ValueError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
+        self.matcher = ObjectMatcher(
+            encoder=text_encoder,
+            aliases=dict(L.DEFAULT_ALIASES if aliases is None else aliases),
+            min_score=float(min_score),
+            margin=float(ambiguity_margin),
+            pick_best=bool(pick_best),
+        )
+        self.strict = bool(strict)
+        self.max_chars = int(max_chars)
+        self.default_frame = default_frame
+        self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
+        self.region_weight = float(region_weight)
+        if preload:
+            self.matcher.warm_up()
+
+    def _frame(self, parsed_frame: dict | None) -> dict:
+        if parsed_frame:
+            return dict(parsed_frame)
+        if self.default_frame.startswith("camera:"):
+            return {"frame": "camera", "camera": self.default_frame.split(":", 1)[1]}
+        return {"frame": "robot"}
+
+    def ground(self, instruction: str, scene: Scene) -> TaskSpec:
+        """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""
+        parsed = parse(instruction, max_chars=self.max_chars)
+        notes: list[str] = list(parsed.notes)
+        if parsed.unparsed:
+            msg = "not understood: " + ", ".join(repr(u) for u in parsed.unparsed)
+            if self.strict:
+                raise GroundingError(f"{msg} in {instruction!r} (strict=true)", unparsed=" ".join(parsed.unparsed))
+            notes.append(msg)
+        if not scene.objects:
+            raise GroundingError(f"the scene has no objects to ground {instruction!r} in")
+
+        # Drop "on the table" (the table supports everything; it is not an object here).
+        clauses: list[Clause] = []
+        for c in parsed.clauses:
+            if c.np is not None and c.np.head in TABLE_WORDS and not any(
+                c.np.head in o.label.lower().split() for o in scene.objects
+            ):
+                notes.append(f"{c.phrase} {c.np.text!r}: the table supports every placement; no constraint added")
+                continue
+            clauses.append(c)
+        if not clauses:
+            raise GroundingError(
+                f"the instruction {instruction!r} gives no goal relative to an object of the scene; "
+                f"the scene has: {describe_scene(scene)}"
+            )
+        for c in clauses:
+            if c.np is not None and c.np.pronoun:
+                raise GroundingError(f"{c.phrase} {c.np.text!r}: which object is {c.np.text!r}? Name it (the scene has: {describe_scene(scene)})")
+            if c.kind == "region" and c.np is None:
+                raise GroundingError(f"{c.phrase!r} in {instruction!r}: a region of which object? e.g. 'in the bowl, near the left edge'")
+
+        match_scores: dict[str, dict[str, float]] = {}
+        ref_matches: dict[int, Match] = {}
+        moved_np = parsed.moved
+
+        def resolve_refs(exclude: Sequence[str]) -> None:
+            for k, c in enumerate(clauses):
+                if c.np is None:
+                    continue
+                m = self.matcher.resolve(c.np, scene, exclude=exclude, role="reference")
+                ref_matches[k] = m
+
+        if moved_np.generic:  # "the one on the left": references first, then the rest
+            resolve_refs(())
+            ref_ids = [m.object_id for m in ref_matches.values()]
+            moved = self.matcher.resolve(moved_np, scene, exclude=ref_ids, role="object")
+        else:
+            moved = self.matcher.resolve(moved_np, scene, role="object")
+            resolve_refs((moved.object_id,))
+        match_scores[moved_np.text] = moved.scores
+        notes.extend(moved.notes)
+
+        relations: list[Relation] = []
+        references: list[str] = []
+        frame = self._frame(parsed.frame)
+        for k, c in enumerate(clauses):
+            if c.kind == "upright":
+                relations.append(Relation(kind="upright", subject=moved.object_id, weight=self.weights.get("upright", 1.0)))
+                continue
+            m = ref_matches[k]
+            key = c.np.text if c.np.text not in match_scores else f"{c.np.text} ({c.phrase})"
+            match_scores[key] = m.scores
+            notes.extend(m.notes)
+            ref = scene.object(m.object_id)
+            if ref.id == moved.object_id:
+                raise GroundingError(f"{moved_np.text!r} and {c.np.text!r} are the same object ({ref.id}); name a different reference")
+            kind, note = fit_relation_to_reference(c.kind, c.phrase, ref)
+            if note:
+                notes.append(note)
+            regions = list(c.regions)
+            if kind in ("inside", "on") and m.unused_positions:
+                for pos, _ in m.unused_positions:
+                    regions.append(_POSITION_TO_REGION[pos])
+                    notes.append(f"{c.np.text!r}: only one {ref.label}, so {pos!r} is read as its {_POSITION_TO_REGION[pos]} region")
+            relations.append(
+                Relation(kind=kind, subject=moved.object_id, reference=ref.id, params=relation_params(kind, frame), weight=self.weights.get(kind, 1.0))
+            )
+            for region in dict.fromkeys(regions):
+                relations.append(
+                    Relation(kind="near", subject=moved.object_id, reference=ref.id, params={"region": region}, weight=self.region_weight)
+                )
+            if ref.id not in references:
+                references.append(ref.id)
+        return TaskSpec(
+            instruction=instruction,
+            object_id=moved.object_id,
+            reference_ids=tuple(references),
+            relations=tuple(relations),
+            match_scores=match_scores,
+            notes=tuple(notes),
+        )
