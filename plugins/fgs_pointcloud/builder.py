@@ -1,0 +1,511 @@
+"""``representation=pointcloud``: fuse RGB-D views into a segmented point cloud.
+
+Steps of ``build(obs, features)``:
+
+1. check the observation (``geometry.validate_observation``);
+2. back-project every valid depth pixel (depth 0/NaN is missing, never zero), dropping
+   flying pixels at depth edges; crop to the workspace;
+3. split off the table: points within ``table_margin`` of the table plane (its height refined
+   from the data around ``obs.table_height``, the margin widened to the measured depth noise)
+   become the background;
+4. give every foreground point label votes: from the feature maps (``features @
+   text_embeddings.T`` through a softmax) when given, else from the frame's detections
+   (label one-hot times confidence); and the id of the 2D detection it fell in;
+5. fuse into voxels of ``voxel_size`` (summing votes over views: majority and
+   confidence-weighted voting, so a missed mask or a wrong label in one view is outvoted),
+   drop isolated voxels, and find connected components;
+6. split a component holding two well-supported labels (an apple in a bowl) along the
+   voxels' labels, merge same-label components that the same 2D detection covers (one object
+   seen in pieces), drop tiny ones;
+7. make ``SceneObject``s (id ``<label>_<k>``, label scores = vote shares, support surfaces)
+   and the ``PointCloudScene``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
+
+from fgs_pointcloud.geometry import backproject, depth_edge_mask, validate_observation, voxel_ids
+from fgs_pointcloud.scene import PointCloudScene
+from fgs_pointcloud.supports import estimate_supports
+
+__all__ = ["PointCloudRepresentation"]
+
+log = logging.getLogger(__name__)
+
+UNKNOWN = "object"
+
+
+def _safe_id(label: str) -> str:
+    s = "".join(ch if ch.isalnum() else "_" for ch in label.strip().lower())
+    return "_".join(p for p in s.split("_") if p) or UNKNOWN
+
+
+class _UnionFind:
+    def __init__(self, n: int) -> None:
+        self.p = list(range(n))
+
+    def find(self, a: int) -> int:
+        while self.p[a] != a:
+            self.p[a] = self.p[self.p[a]]
+            a = self.p[a]
+        return a
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.p[max(ra, rb)] = min(ra, rb)
+
+
+def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, cell: float) -> np.ndarray:
+    """Indices of table-band points that are the floor of an open object: inside the
+    object's xy hull (shrunk by a cell) with nothing of the object above them (a bowl's
+    bottom, a tray's bed), as opposed to table seen under a round object's bulge."""
+    from fgs_pointcloud.geometry import convex_hull_2d, points_in_polygon, shrink_polygon
+
+    cand = np.flatnonzero(free)
+    if len(cand) == 0 or len(obj_pts) < 20:
+        return cand[:0]
+    hull = shrink_polygon(convex_hull_2d(obj_pts[:, :2]), cell)
+    lo, hi = hull.min(axis=0), hull.max(axis=0)
+    tp = table_pts[cand]
+    box = np.all((tp[:, :2] >= lo) & (tp[:, :2] <= hi), axis=1)
+    cand, tp = cand[box], tp[box]
+    if len(cand) == 0:
+        return cand
+    inside = points_in_polygon(tp[:, :2], hull)
+    cand, tp = cand[inside], tp[inside]
+    if len(cand) == 0:
+        return cand
+    ij = np.floor((obj_pts[:, :2] - lo) / cell).astype(np.int64)
+    nx, ny = (np.floor((hi - lo) / cell).astype(np.int64) + 1).tolist()
+    ok = np.all((ij >= 0) & (ij < [nx, ny]), axis=1)
+    hm = np.full((nx, ny), -np.inf)
+    np.maximum.at(hm, (ij[ok, 0], ij[ok, 1]), obj_pts[ok, 2])
+    tij = np.clip(np.floor((tp[:, :2] - lo) / cell).astype(np.int64), 0, [nx - 1, ny - 1])
+    above = hm[tij[:, 0], tij[:, 1]]
+    return cand[above < tp[:, 2] + 0.01]
+
+
+class PointCloudRepresentation:
+    """Builds a ``PointCloudScene`` from multi-view RGB-D (see the module docstring).
+
+    Lengths are metres. ``voxel_size``: spacing of the fused points; ``table_margin``: the
+    least height above the table plane that counts as an object (widened to 4 sigma of the
+    measured table noise, up to ``max_table_margin``); ``edge_jump``: relative depth jump
+    that marks a flying pixel (0 disables); ``min_object_voxels``: smaller clusters are
+    dropped; ``split_min_fraction``: the vote share a second label needs to split a cluster;
+    ``merge_min_share``: the share of one 2D detection two clusters must each hold to be
+    merged; ``feature_temperature``: softmax temperature turning feature similarities into
+    votes; ``min_feature_score``: pixels whose best similarity is lower do not vote;
+    ``keep_unlabelled``: keep clusters no detection saw, labelled ``"object"``;
+    ``text_encoder``: for ``scene.query``.
+    """
+
+    def __init__(
+        self,
+        voxel_size: float = 0.004,
+        table_margin: float = 0.006,
+        max_table_margin: float = 0.015,
+        refine_table: bool = True,
+        edge_jump: float = 0.04,
+        min_neighbors: int = 2,
+        min_object_voxels: int = 30,
+        split_min_fraction: float = 0.2,
+        merge_min_share: float = 0.25,
+        feature_temperature: float = 0.05,
+        min_feature_score: float = 0.0,
+        keep_unlabelled: bool = True,
+        estimate_supports: bool = True,
+        container_min_wall: float = 0.012,
+        text_encoder: str = "minilm",
+        **_: object,
+    ) -> None:
+        if voxel_size <= 0:
+            raise ValueError(f"representation.voxel_size must be > 0 metres, got {voxel_size}")
+        if table_margin < 0 or max_table_margin < table_margin:
+            raise ValueError("representation.table_margin must be >= 0 and <= max_table_margin")
+        self.voxel_size = float(voxel_size)
+        self.table_margin = float(table_margin)
+        self.max_table_margin = float(max_table_margin)
+        self.refine_table = bool(refine_table)
+        self.edge_jump = float(edge_jump)
+        self.min_neighbors = int(min_neighbors)
+        self.min_object_voxels = int(min_object_voxels)
+        self.split_min_fraction = float(split_min_fraction)
+        self.merge_min_share = float(merge_min_share)
+        self.feature_temperature = float(feature_temperature)
+        self.min_feature_score = float(min_feature_score)
+        self.keep_unlabelled = bool(keep_unlabelled)
+        self.estimate_supports = bool(estimate_supports)
+        self.container_min_wall = float(container_min_wall)
+        self.text_encoder = text_encoder
+        self.last_timings: dict[str, float] = {}
+
+    # ------------------------------------------------------------------ per frame
+    def _frame_votes(self, frame, fm: FeatureMap | None, pix: np.ndarray, vocab: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Label votes of the pixels ``pix`` of one frame: ``(votes (N, Vf), columns (Vf,))``,
+        the columns being the labels' indices in ``vocab`` (which grows as labels appear)."""
+        n = len(pix)
+        if fm is not None:
+            for lab in fm.vocabulary:
+                vocab.setdefault(lab, len(vocab))
+            F = np.asarray(fm.features).reshape(-1, np.asarray(fm.features).shape[-1])[pix]
+            E = np.asarray(fm.text_embeddings, dtype=np.float32)
+            S = F.astype(np.float32) @ E.T  # (n, Vf)
+            norm = np.linalg.norm(F, axis=1)
+            best = S.max(axis=1) if S.shape[1] else np.zeros(n)
+            z = (S - best[:, None]) / max(self.feature_temperature, 1e-6)
+            P = np.exp(z)
+            P /= P.sum(axis=1, keepdims=True)
+            w = ((norm > 1e-6) & (best >= self.min_feature_score * np.maximum(norm, 1e-12))).astype(np.float32)
+            cols = np.array([vocab[lab] for lab in fm.vocabulary], dtype=np.int64)
+            return (P * w[:, None]).astype(np.float32), cols
+        dets = tuple(frame.detections or ())
+        for d in dets:
+            vocab.setdefault(d.label, len(vocab))
+        labs = sorted({d.label for d in dets}, key=lambda s: vocab[s])
+        col_of = {lab: i for i, lab in enumerate(labs)}
+        V = np.zeros((n, len(labs)), dtype=np.float32)
+        H, W = np.asarray(frame.depth).shape
+        best = np.full(H * W, -np.inf, dtype=np.float32)
+        lab_img = np.full(H * W, -1, dtype=np.int64)
+        for d in dets:
+            m = np.asarray(d.mask, dtype=bool).reshape(-1) & (float(d.confidence) > best)
+            lab_img[m] = col_of[d.label]
+            best[m] = float(d.confidence)
+        li = lab_img[pix]
+        has = li >= 0
+        V[np.flatnonzero(has), li[has]] = best[pix][has]
+        return V, np.array([vocab[lab] for lab in labs], dtype=np.int64)
+
+    @staticmethod
+    def _frame_instances(frame, pix: np.ndarray, offset: int) -> np.ndarray:
+        """(N,) global 2D-instance id of each pixel (most confident mask), -1 outside masks."""
+        dets = tuple(frame.detections or ())
+        H, W = np.asarray(frame.depth).shape
+        inst = np.full(H * W, -1, dtype=np.int64)
+        best = np.full(H * W, -np.inf, dtype=np.float32)
+        for j, d in enumerate(dets):
+            m = np.asarray(d.mask, dtype=bool).reshape(-1) & (float(d.confidence) > best)
+            inst[m] = offset + j
+            best[m] = float(d.confidence)
+        return inst[pix]
+
+    # ------------------------------------------------------------------ build
+    def build(self, obs: Observation, features: Sequence[FeatureMap] | None = None) -> PointCloudScene:
+        """Fuse ``obs`` (and the per-frame ``features``, in frame order) into a scene."""
+        t0 = time.perf_counter()
+        validate_observation(obs, features)
+        feats = tuple(features) if features is not None else (None,) * len(obs.frames)
+        ws: Bounds = obs.workspace
+        lo, hi = np.asarray(ws.lower, float), np.asarray(ws.upper, float)
+
+        vocab: dict[str, int] = {}
+        P_all, C_all, V_all, I_all, view_all = [], [], [], [], []
+        inst_label: dict[int, str] = {}
+        inst_offset = 0
+        for fi, (frame, fm) in enumerate(zip(obs.frames, feats)):
+            depth = np.asarray(frame.depth)
+            keep = None
+            if self.edge_jump > 0:
+                keep = ~depth_edge_mask(depth, self.edge_jump)
+            pts, pix = backproject(depth, frame.camera, keep)
+            inside = np.all((pts >= lo) & (pts <= hi), axis=1)
+            pts, pix = pts[inside], pix[inside]
+            rgb = np.asarray(frame.rgb).reshape(-1, 3)[pix].astype(np.float32) / 255.0
+            votes, cols = self._frame_votes(frame, fm, pix, vocab)
+            inst = self._frame_instances(frame, pix, inst_offset)
+            for j, d in enumerate(frame.detections or ()):
+                inst_label[inst_offset + j] = d.label
+            inst_offset += len(frame.detections or ())
+            P_all.append(pts)
+            C_all.append(rgb)
+            V_all.append((votes, cols))
+            I_all.append(inst)
+            view_all.append(np.full(len(pts), fi, dtype=np.int32))
+        t_proj = time.perf_counter()
+
+        P = np.concatenate(P_all) if P_all else np.zeros((0, 3))
+        C = np.concatenate(C_all) if C_all else np.zeros((0, 3), np.float32)
+        nV = len(vocab)
+        VOT = np.zeros((len(P), nV), dtype=np.float32)
+        start = 0
+        for votes, cols in V_all:
+            if len(cols):
+                VOT[start : start + len(votes)][:, cols] = votes
+            start += len(votes)
+        INST = np.concatenate(I_all) if I_all else np.zeros(0, np.int64)
+        vocabulary = sorted(vocab, key=lambda s: vocab[s])
+
+        # -- table plane
+        th = float(obs.table_height)
+        near = np.abs(P[:, 2] - th) < 0.02
+        margin = self.table_margin
+        if self.refine_table and near.sum() > 100:
+            z = P[near, 2]
+            # the table dominates the band: its height is the mode, its noise the MAD
+            hist, edges = np.histogram(z, bins=80, range=(th - 0.02, th + 0.02))
+            k = int(hist.argmax())
+            mode = 0.5 * (edges[k] + edges[k + 1])
+            zz = z[np.abs(z - mode) < 0.006]
+            if len(zz) > 50:
+                th = float(np.median(zz))
+                sigma = 1.4826 * float(np.median(np.abs(zz - th)))
+                margin = float(np.clip(4.0 * sigma, self.table_margin, self.max_table_margin))
+        is_bg = P[:, 2] < th + margin
+        fg = np.flatnonzero(~is_bg)
+        bg = np.flatnonzero(is_bg & (P[:, 2] > th - 3 * margin))
+
+        # -- background (table) voxels, averaged like the objects'
+        vs = self.voxel_size
+        bpts = np.zeros((0, 3))
+        bcol = np.zeros((0, 3))
+        if len(bg):
+            binv, bcoords, _ = voxel_ids(P[bg], vs, lo)
+            Mb = len(bcoords)
+            bcnt = np.bincount(binv, minlength=Mb).astype(np.float64)
+            bpts = np.stack([np.bincount(binv, weights=P[bg, d], minlength=Mb) for d in range(3)], 1) / bcnt[:, None]
+            bcol = np.stack([np.bincount(binv, weights=C[bg, d], minlength=Mb) for d in range(3)], 1) / bcnt[:, None]
+        bg_free = np.ones(len(bpts), dtype=bool)
+
+        # -- foreground voxels
+        Pf = P[fg]
+        objects: list[SceneObject] = []
+        obj_pts: list[np.ndarray] = []
+        obj_cols: list[np.ndarray] = []
+        t_seg = time.perf_counter()
+        if len(fg):
+            inv, coords, shape = voxel_ids(Pf, vs, lo)
+            M = len(coords)
+            cnt = np.bincount(inv, minlength=M).astype(np.float64)
+            vx = np.stack([np.bincount(inv, weights=Pf[:, d], minlength=M) for d in range(3)], 1) / cnt[:, None]
+            vc = np.stack([np.bincount(inv, weights=C[fg, d], minlength=M) for d in range(3)], 1) / cnt[:, None]
+            vvotes = np.zeros((M, nV), dtype=np.float64)
+            for d in range(nV):
+                vvotes[:, d] = np.bincount(inv, weights=VOT[fg, d], minlength=M)
+            seg = self._segment(coords, shape, vvotes, inv, INST[fg], cnt)
+            t_seg = time.perf_counter()
+            # -- objects
+            records = []
+            for s in (s for s in np.unique(seg) if s >= 0):
+                members = np.flatnonzero(seg == s)
+                tv = vvotes[members].sum(axis=0)
+                total = float(tv.sum())
+                if total > 0:
+                    order = np.argsort(-tv)
+                    label = vocabulary[int(order[0])]
+                    scores = {vocabulary[int(i)]: float(tv[i] / total) for i in order if tv[i] / total > 0.01}
+                else:
+                    if not self.keep_unlabelled:
+                        continue
+                    label, scores = UNKNOWN, {}
+                c = vx[members].mean(axis=0)
+                records.append((label, float(c[0]), float(c[1]), members, scores))
+            records.sort(key=lambda r: (r[0], r[1], r[2]))
+            counts: dict[str, int] = {}
+            offset = 0
+            for label, _, _, members, scores in records:
+                k = counts.get(label, 0)
+                counts[label] = k + 1
+                pts, cols = vx[members], vc[members]
+                floor = _open_floor(pts, bpts, bg_free, cell=2 * vs)
+                if len(floor):  # a container's floor, or a tray's bed, within the table band
+                    bg_free[floor] = False
+                    pts = np.concatenate([pts, bpts[floor]])
+                    cols = np.concatenate([cols, bcol[floor]])
+                supports = ()
+                if self.estimate_supports:
+                    supports = estimate_supports(pts, th, container_min_wall=self.container_min_wall)
+                idx = np.arange(offset, offset + len(pts), dtype=np.int64)
+                offset += len(pts)
+                objects.append(
+                    SceneObject(
+                        id=f"{_safe_id(label)}_{k}",
+                        label=label,
+                        points=pts,
+                        colors=cols.astype(np.float32),
+                        indices=idx,
+                        label_scores=scores,
+                        supports=supports,
+                    )
+                )
+                obj_pts.append(pts)
+                obj_cols.append(cols)
+
+        n_obj = sum(len(p) for p in obj_pts)
+        background = None
+        bpts, bcol = bpts[bg_free], bcol[bg_free]
+        if len(bpts):
+            background = SceneObject(
+                id="background",
+                label="table",
+                points=bpts,
+                colors=bcol.astype(np.float32),
+                indices=np.arange(n_obj, n_obj + len(bpts), dtype=np.int64),
+                label_scores={"table": 1.0},
+                supports=(),
+            )
+        points = np.concatenate(obj_pts + [bpts]) if obj_pts else bpts
+        colors = np.concatenate(obj_cols + [bcol]) if obj_cols else bcol
+        point_object = np.concatenate(
+            [np.full(len(p), i, dtype=np.int32) for i, p in enumerate(obj_pts)] + [np.full(len(bpts), -1, dtype=np.int32)]
+        )
+        for o in objects:  # objects hold read-only views of their own arrays
+            o.points.setflags(write=False)
+            o.colors.setflags(write=False)
+        table_color = np.median(bcol, axis=0) if len(bcol) else None
+        t1 = time.perf_counter()
+        self.last_timings = {
+            "backproject_s": t_proj - t0,
+            "segment_s": t_seg - t_proj,
+            "total_s": t1 - t0,
+        }
+        return PointCloudScene(
+            objects,
+            background,
+            ws,
+            th,
+            points,
+            colors,
+            point_object,
+            voxel_size=vs,
+            text_encoder=self.text_encoder,
+            table_color=table_color,
+            metadata={
+                "vocabulary": vocabulary,
+                "table_margin": margin,
+                "num_input_points": int(len(P)),
+                "timings_s": dict(self.last_timings),
+            },
+        )
+
+    # ------------------------------------------------------------------ segmentation
+    def _segment(
+        self,
+        coords: np.ndarray,
+        shape: np.ndarray,
+        votes: np.ndarray,
+        inv: np.ndarray,
+        point_inst: np.ndarray,
+        cnt: np.ndarray,
+    ) -> np.ndarray:
+        """Segment id (>= 0) per voxel, -1 for dropped voxels."""
+        from scipy import ndimage
+
+        M = len(coords)
+        grid_shape = tuple(int(s) + 2 for s in shape)
+        c = coords + 1
+        occ = np.zeros(grid_shape, dtype=bool)
+        occ[c[:, 0], c[:, 1], c[:, 2]] = True
+        # isolated voxels (noise) go
+        nb = ndimage.convolve(occ.astype(np.uint8), np.ones((3, 3, 3), np.uint8), mode="constant") - occ
+        keep = nb[c[:, 0], c[:, 1], c[:, 2]] >= self.min_neighbors
+        occ[c[~keep, 0], c[~keep, 1], c[~keep, 2]] = False
+        # connected components, bridging one-voxel gaps
+        bridged = ndimage.binary_dilation(occ, structure=np.ones((3, 3, 3), bool))
+        comp_grid, ncomp = ndimage.label(bridged, structure=np.ones((3, 3, 3), bool))
+        comp = comp_grid[c[:, 0], c[:, 1], c[:, 2]] - 1
+        comp[~keep] = -1
+
+        vlabel = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1) if votes.shape[1] else np.full(M, -1)
+        seg = np.full(M, -1, dtype=np.int64)
+        nseg = 0
+        for k in range(ncomp):
+            members = np.flatnonzero(comp == k)
+            if len(members) == 0:
+                continue
+            tv = votes[members].sum(axis=0)
+            total = tv.sum()
+            sig = []
+            if total > 0:
+                for lab in np.argsort(-tv):
+                    if tv[lab] / total >= self.split_min_fraction and (vlabel[members] == lab).sum() >= self.min_object_voxels:
+                        sig.append(int(lab))
+            if len(sig) < 2:
+                seg[members] = nseg
+                nseg += 1
+                continue
+            nseg = self._split(members, coords, vlabel, sig, seg, nseg)
+
+        # merge same-label segments that one 2D detection covers
+        if nseg > 1:
+            pseg = seg[inv]
+            ok = (pseg >= 0) & (point_inst >= 0)
+            if ok.any():
+                pairs, pc = np.unique(np.stack([pseg[ok], point_inst[ok]], 1), axis=0, return_counts=True)
+                inst_total = {}
+                for (s, i), n in zip(pairs, pc):
+                    inst_total[int(i)] = inst_total.get(int(i), 0) + int(n)
+                seg_label = {}
+                for s in range(nseg):
+                    m = np.flatnonzero(seg == s)
+                    tv = votes[m].sum(axis=0) if len(m) else np.zeros(votes.shape[1])
+                    seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
+                uf = _UnionFind(nseg)
+                by_inst: dict[int, list[int]] = {}
+                for (s, i), n in zip(pairs, pc):
+                    if n >= self.merge_min_share * inst_total[int(i)]:
+                        by_inst.setdefault(int(i), []).append(int(s))
+                for segs in by_inst.values():
+                    for a in segs[1:]:
+                        if seg_label[a] == seg_label[segs[0]] and seg_label[a] >= 0:
+                            uf.union(segs[0], a)
+                roots = np.array([uf.find(s) for s in range(nseg)])
+                seg = np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
+
+        # drop tiny segments
+        ids, sizes = np.unique(seg[seg >= 0], return_counts=True)
+        small = set(ids[sizes < self.min_object_voxels].tolist())
+        if small:
+            seg = np.where(np.isin(seg, list(small)), -1, seg)
+        return seg
+
+    def _split(self, members, coords, vlabel, sig, seg, nseg) -> int:
+        """Split one component along its voxels' labels; returns the next free segment id."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        lab = vlabel[members].copy()
+        labelled = np.isin(lab, sig)
+        xyz = coords[members].astype(np.float64)
+        if (~labelled).any():
+            tree = cKDTree(xyz[labelled])
+            _, nn = tree.query(xyz[~labelled])
+            lab[~labelled] = lab[labelled][nn]
+        pieces: list[np.ndarray] = []
+        piece_label: list[int] = []
+        for L in sig:
+            sel = np.flatnonzero(lab == L)
+            if len(sel) == 0:
+                continue
+            tree = cKDTree(xyz[sel])
+            pairs = tree.query_pairs(r=1.75, output_type="ndarray")
+            g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(sel), len(sel))) if len(pairs) else coo_matrix((len(sel), len(sel)))
+            n, cc = connected_components(g, directed=False)
+            for j in range(n):
+                pieces.append(sel[cc == j])
+                piece_label.append(L)
+        big = [i for i, p in enumerate(pieces) if len(p) >= self.min_object_voxels]
+        if not big:
+            seg[members] = nseg
+            return nseg + 1
+        # small pieces join the nearest big piece
+        big_idx = np.concatenate([pieces[i] for i in big])
+        big_seg = np.concatenate([np.full(len(pieces[i]), j) for j, i in enumerate(big)])
+        tree = cKDTree(xyz[big_idx])
+        local = np.empty(len(members), dtype=np.int64)
+        local[big_idx] = big_seg
+        rest = np.setdiff1d(np.arange(len(members)), big_idx)
+        if len(rest):
+            _, nn = tree.query(xyz[rest])
+            local[rest] = big_seg[nn]
+        seg[members] = nseg + local
+        return nseg + len(big)

@@ -1,0 +1,30 @@
+"""Config of the point-cloud representation (dataclasses only; no heavy imports)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class PointCloudConfig:
+    """``representation=pointcloud``: fused RGB-D points, segmented into objects.
+
+    Lengths in metres. See ``fgs_pointcloud.builder.PointCloudRepresentation`` for each field.
+    """
+
+    _target_: str = "fgs_pointcloud.builder.PointCloudRepresentation"
+    voxel_size: float = 0.004          # spacing of the fused points
+    table_margin: float = 0.006        # least height above the table that counts as an object
+    max_table_margin: float = 0.015    # the margin grows to 4 sigma of the table's depth noise, up to this
+    refine_table: bool = True          # re-estimate the table height from the data near obs.table_height
+    edge_jump: float = 0.04            # relative depth jump marking flying pixels (0: keep them)
+    min_neighbors: int = 2             # voxels with fewer occupied neighbours are noise
+    min_object_voxels: int = 30        # smaller clusters are dropped
+    split_min_fraction: float = 0.2    # vote share a second label needs to split a cluster
+    merge_min_share: float = 0.25      # share of one 2D detection two clusters need to merge
+    feature_temperature: float = 0.05  # softmax temperature from feature similarity to votes
+    min_feature_score: float = 0.0     # pixels whose best similarity is lower do not vote
+    keep_unlabelled: bool = True       # keep clusters no detection saw (label "object")
+    estimate_supports: bool = True     # container floors and flat tops
+    container_min_wall: float = 0.012  # least rim height above the floor for a container
+    text_encoder: str = "minilm"       # for scene.query: minilm or hash

@@ -1,0 +1,201 @@
+"""Geometry helpers for RGB-D point clouds: input checks, back-projection, voxels, polygons.
+
+Frames follow ``fgs_core.types``: depth in metres along the camera's optical axis (OpenCV
+camera frame), 0 or NaN missing; ``T_world_cam`` maps camera points to the world.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ObservationError
+from fgs_core.types import CameraInfo, FeatureMap, Observation, RGBDFrame
+
+__all__ = [
+    "validate_observation",
+    "backproject",
+    "depth_edge_mask",
+    "voxel_ids",
+    "convex_hull_2d",
+    "shrink_polygon",
+    "points_in_polygon",
+]
+
+MAX_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
+
+
+def _name(i: int, frame: RGBDFrame) -> str:
+    return f"frame {i} (camera {getattr(frame.camera, 'name', '?')!r})"
+
+
+def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None) -> None:
+    """Raise ``ObservationError`` naming the frame and the problem for malformed input.
+
+    Checks: at least one frame; rgb (H,W,3); depth (H,W) matching rgb and the camera's size;
+    a finite 3x3 K; an orthonormal, right-handed rotation in ``T_world_cam``; some valid
+    depth; depth in metres (median below 20 m); masks of the image's size; and, when features
+    are given, one per frame, of the frame's size, with a non-empty vocabulary.
+    """
+    frames = tuple(obs.frames)
+    if not frames:
+        raise ObservationError("the observation has no frames")
+    for i, f in enumerate(frames):
+        n = _name(i, f)
+        rgb = np.asarray(f.rgb)
+        depth = np.asarray(f.depth)
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ObservationError(f"{n}: rgb must be (H,W,3), got shape {rgb.shape}")
+        if depth.ndim != 2 or depth.shape != rgb.shape[:2]:
+            raise ObservationError(f"{n}: depth shape {depth.shape} does not match the rgb image {rgb.shape[:2]}")
+        cam = f.camera
+        if (int(cam.height), int(cam.width)) != depth.shape:
+            raise ObservationError(
+                f"{n}: the camera says {cam.width}x{cam.height} (WxH) but the images are {depth.shape[1]}x{depth.shape[0]}"
+            )
+        K = np.asarray(cam.K, dtype=float)
+        if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise ObservationError(f"{n}: K must be a finite 3x3 intrinsic matrix with positive focal lengths, got {K.tolist()}")
+        T = np.asarray(cam.T_world_cam, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ObservationError(f"{n}: T_world_cam must be a finite 4x4 matrix, got shape {T.shape}")
+        R = T[:3, :3]
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
+            raise ObservationError(
+                f"{n}: the rotation of T_world_cam is not orthonormal and right-handed (R^T R deviates by "
+                f"{np.abs(R.T @ R - np.eye(3)).max():.3g}, det {np.linalg.det(R):.3g})"
+            )
+        valid = np.isfinite(depth) & (depth > 0)
+        if not valid.any():
+            raise ObservationError(f"{n}: the depth image has no valid pixel (all 0 or NaN)")
+        med = float(np.median(depth[valid]))
+        if med > MAX_DEPTH_M:
+            raise ObservationError(
+                f"{n}: median depth {med:.1f} looks like millimetres; depth must be in metres (divide by 1000)"
+            )
+        for j, det in enumerate(f.detections or ()):
+            if np.asarray(det.mask).shape != depth.shape:
+                raise ObservationError(
+                    f"{n}: detection {j} ({det.label!r}) has a mask of shape {np.asarray(det.mask).shape}, the image is {depth.shape}"
+                )
+    if features is not None:
+        features = tuple(features)
+        if len(features) != len(frames):
+            raise ObservationError(f"{len(features)} feature maps for {len(frames)} frames; give one per frame, in frame order")
+        for i, (f, fm) in enumerate(zip(frames, features)):
+            n = _name(i, f)
+            F = np.asarray(fm.features)
+            if F.ndim != 3 or F.shape[:2] != np.asarray(f.depth).shape:
+                raise ObservationError(f"{n}: features of shape {F.shape} do not match the image {np.asarray(f.depth).shape}")
+            if len(fm.vocabulary) == 0:
+                raise ObservationError(f"{n}: the features' vocabulary is empty; the extractor saw no labels")
+            E = np.asarray(fm.text_embeddings)
+            if E.shape != (len(fm.vocabulary), F.shape[2]):
+                raise ObservationError(
+                    f"{n}: text_embeddings of shape {E.shape} do not match the vocabulary ({len(fm.vocabulary)}) "
+                    f"and feature dimension ({F.shape[2]})"
+                )
+
+
+def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """World points of the valid pixels of a depth image.
+
+    Returns ``(points, pixel_index)``: (N,3) float64 world points and the (N,) flat pixel
+    indices (``v * W + u``) they came from. A pixel is used when its depth is finite and > 0
+    (and ``mask`` is true there); pixel (u, v) sits at column u, row v.
+    """
+    depth = np.asarray(depth, dtype=np.float64)
+    H, W = depth.shape
+    valid = np.isfinite(depth) & (depth > 0)
+    if mask is not None:
+        valid &= mask
+    pix = np.flatnonzero(valid)
+    z = depth.reshape(-1)[pix]
+    v, u = np.divmod(pix, W)
+    Kinv = np.linalg.inv(np.asarray(camera.K, dtype=np.float64))
+    rays = np.stack([u, v, np.ones_like(u)], axis=1).astype(np.float64) @ Kinv.T
+    pc = rays * z[:, None]
+    T = np.asarray(camera.T_world_cam, dtype=np.float64)
+    return pc @ T[:3, :3].T + T[:3, 3], pix
+
+
+def depth_edge_mask(depth: np.ndarray, rel_jump: float) -> np.ndarray:
+    """True at pixels whose depth jumps by more than ``rel_jump * depth`` to a 4-neighbour
+    (flying pixels between a foreground edge and the background)."""
+    d = np.asarray(depth, dtype=np.float32)
+    d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
+    jump = np.zeros(d.shape, dtype=np.float32)
+    for axis in (0, 1):
+        diff = np.abs(np.diff(d, axis=axis))
+        diff = np.nan_to_num(diff, nan=0.0)
+        if axis == 0:
+            jump[1:, :] = np.maximum(jump[1:, :], diff)
+            jump[:-1, :] = np.maximum(jump[:-1, :], diff)
+        else:
+            jump[:, 1:] = np.maximum(jump[:, 1:], diff)
+            jump[:, :-1] = np.maximum(jump[:, :-1], diff)
+    with np.errstate(invalid="ignore"):
+        return jump > rel_jump * np.nan_to_num(d, nan=np.inf)
+
+
+def voxel_ids(points: np.ndarray, voxel_size: float, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Group points by voxel: returns ``(inverse, coords, shape)`` where ``inverse[i]`` is the
+    voxel of point i, ``coords`` (M,3) int the voxels' integer coordinates from ``origin``,
+    ``shape`` the grid size that holds them."""
+    ijk = np.floor((np.asarray(points) - origin) / voxel_size).astype(np.int64)
+    ijk -= ijk.min(axis=0) if len(ijk) else 0
+    shape = ijk.max(axis=0) + 1 if len(ijk) else np.zeros(3, np.int64)
+    key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
+    uniq, inverse = np.unique(key, return_inverse=True)
+    coords = np.stack(np.unravel_index(uniq, tuple(int(s) for s in shape)), axis=1)
+    return inverse.reshape(-1), coords, shape
+
+
+def convex_hull_2d(xy: np.ndarray) -> np.ndarray:
+    """Convex hull of (N,2) points, counter-clockwise (M,2); degenerate inputs give what they can."""
+    p = np.unique(np.asarray(xy, dtype=float).reshape(-1, 2), axis=0)
+    if len(p) < 3:
+        return p
+    # Andrew's monotone chain
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for q in p:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    upper: list = []
+    for q in p[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def shrink_polygon(poly: np.ndarray, margin: float) -> np.ndarray:
+    """Move the vertices of a convex polygon towards its centroid by ``margin`` metres
+    (at most to half their distance)."""
+    poly = np.asarray(poly, dtype=float)
+    if len(poly) == 0 or margin <= 0:
+        return poly
+    c = poly.mean(axis=0)
+    d = poly - c
+    r = np.linalg.norm(d, axis=1, keepdims=True)
+    scale = np.maximum(r - margin, 0.5 * r) / np.maximum(r, 1e-12)
+    return c + d * scale
+
+
+def points_in_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Boolean mask of (N,2) points inside a convex counter-clockwise polygon (M,2)."""
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    poly = np.asarray(poly, dtype=float)
+    if len(poly) < 3:
+        return np.zeros(len(xy), dtype=bool)
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    e = b - a
+    rel = xy[:, None, :] - a[None, :, :]
+    cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
+    return np.all(cross >= -1e-12, axis=1)

@@ -1,0 +1,315 @@
+"""``PointCloudScene``: a fused, segmented RGB-D point cloud that can be queried, edited,
+rendered and exported.
+
+The primitives are the points ``scene.points`` (N,3, world metres) with ``scene.colors``
+(N,3, [0,1]) and ``scene.point_object`` (N,) the index of the object each point belongs to
+(-1 for the background). ``SceneObject.indices`` index these arrays. Arrays are read-only:
+``transform`` builds new ones for what moves and shares the rest.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
+
+__all__ = ["PointCloudScene", "transform_support", "splat", "read_ply"]
+
+log = logging.getLogger(__name__)
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a)
+    if a.flags.writeable:
+        a = a.copy() if a.base is not None else a
+        a.setflags(write=False)
+    return a
+
+
+def transform_support(s: SupportSurface, T: np.ndarray) -> SupportSurface:
+    """A support surface moved by the rigid transform T (world frame). The polygon is moved
+    in 3D at the surface's height and projected back onto the xy plane."""
+    poly = np.asarray(s.polygon, dtype=float)
+    p3 = np.c_[poly, np.full(len(poly), s.height)]
+    q = p3 @ T[:3, :3].T + T[:3, 3]
+    from fgs_pointcloud.geometry import convex_hull_2d
+
+    hull = convex_hull_2d(q[:, :2]) if len(q) >= 3 else q[:, :2]
+    return SupportSurface(polygon=hull, height=float(q[:, 2].mean()), wall_height=s.wall_height, kind=s.kind)
+
+
+def splat(
+    points: np.ndarray,
+    colors: np.ndarray,
+    ids: np.ndarray,
+    camera: CameraInfo,
+    radius_m: float,
+    max_radius_px: int = 6,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Z-buffered splatting of points as screen-space disks.
+
+    Each point covers the pixels within ``max(0.5, f * radius_m / z)`` pixels (capped at
+    ``max_radius_px``) of its projection; the nearest point wins each pixel. Returns
+    ``(rgb (H,W,3) float [0,1], depth (H,W) float32 with 0 = empty, id (H,W) int32 with -1 = empty)``.
+    """
+    H, W = int(camera.height), int(camera.width)
+    rgb = np.zeros((H, W, 3), dtype=np.float32)
+    depth = np.zeros((H, W), dtype=np.float32)
+    out_ids = np.full((H, W), -1, dtype=np.int32)
+    if len(points) == 0:
+        return rgb, depth, out_ids
+    uv, z = camera.project(points)
+    f = float(camera.K[0, 0])
+    ok = np.isfinite(z) & (z > 1e-3) & np.all(np.isfinite(uv), axis=1)
+    ok &= (uv[:, 0] > -max_radius_px) & (uv[:, 0] < W + max_radius_px)
+    ok &= (uv[:, 1] > -max_radius_px) & (uv[:, 1] < H + max_radius_px)
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return rgb, depth, out_ids
+    u, v, zz = uv[idx, 0], uv[idx, 1], z[idx]
+    r = np.clip(f * radius_m / zz, 0.5, max_radius_px)
+    rmax = int(np.ceil(r.max()))
+    us, vs, zs, src = [], [], [], []
+    for dv in range(-rmax, rmax + 1):
+        for du in range(-rmax, rmax + 1):
+            d2 = du * du + dv * dv
+            sel = np.flatnonzero(r * r >= d2) if d2 > 0 else np.arange(len(idx))
+            if len(sel) == 0:
+                continue
+            uu = np.rint(u[sel]).astype(np.int64) + du
+            vv = np.rint(v[sel]).astype(np.int64) + dv
+            inb = (uu >= 0) & (uu < W) & (vv >= 0) & (vv < H)
+            us.append(uu[inb])
+            vs.append(vv[inb])
+            zs.append(zz[sel][inb])
+            src.append(idx[sel][inb])
+    pix = np.concatenate(vs) * W + np.concatenate(us)
+    zc = np.concatenate(zs)
+    sc = np.concatenate(src)
+    order = np.lexsort((zc, pix))
+    pix_s = pix[order]
+    first = np.ones(len(pix_s), dtype=bool)
+    first[1:] = pix_s[1:] != pix_s[:-1]
+    win = order[first]
+    p = pix[win]
+    depth.reshape(-1)[p] = zc[win]
+    rgb.reshape(-1, 3)[p] = np.asarray(colors)[sc[win]]
+    out_ids.reshape(-1)[p] = np.asarray(ids)[sc[win]]
+    return rgb, depth, out_ids
+
+
+class PointCloudScene(Scene):
+    """A scene of fused RGB-D points.
+
+    ``points`` (N,3) float64 world metres, ``colors`` (N,3) float32 in [0,1],
+    ``point_object`` (N,) int32 object index (-1: background). ``voxel_size`` (metres) is the
+    spacing of the fused points, used as the splat size when rendering. ``text_encoder``
+    embeds queries (``"minilm"`` or ``"hash"``). ``table_color`` (3,) in [0,1] fills the table
+    plane where no point was seen (under a moved object) when rendering.
+    """
+
+    representation = "pointcloud"
+
+    def __init__(
+        self,
+        objects: Sequence[SceneObject],
+        background: SceneObject | None,
+        workspace: Bounds,
+        table_height: float,
+        points: np.ndarray,
+        colors: np.ndarray,
+        point_object: np.ndarray,
+        voxel_size: float = 0.004,
+        text_encoder: str = "minilm",
+        table_color: np.ndarray | None = None,
+        metadata: dict | None = None,
+    ) -> None:
+        super().__init__(objects, background, workspace, table_height)
+        self.points = _ro(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        self.colors = _ro(np.asarray(colors, dtype=np.float32).reshape(-1, 3))
+        self.point_object = _ro(np.asarray(point_object, dtype=np.int32).reshape(-1))
+        if not (len(self.points) == len(self.colors) == len(self.point_object)):
+            raise ValueError("points, colors and point_object must have the same length")
+        self.voxel_size = float(voxel_size)
+        self.text_encoder = text_encoder
+        self.table_color = None if table_color is None else np.asarray(table_color, dtype=np.float32)
+        self.metadata = dict(metadata or {})
+
+    # -- semantics
+    def query(self, text: str) -> dict[str, float]:
+        """Object id -> score in [0,1]: the best ``label_score * cos(query, label)`` over each
+        object's labels (text embeddings by ``text_encoder``), never below the base word match."""
+        base = super().query(text)
+        labels: list[str] = []
+        for o in self.objects:
+            for lab in {o.label: 1.0, **dict(o.label_scores)}:
+                if lab not in labels:
+                    labels.append(lab)
+        if not labels or not str(text).strip():
+            return base
+        try:
+            from fgs_features.text import embed_texts
+
+            e = embed_texts([text] + labels, self.text_encoder)
+        except ImportError as err:  # no text model: fall back to word matching
+            log.warning("query(%r): text embeddings unavailable (%s); using word matching", text, err)
+            return base
+        sim = dict(zip(labels, np.clip(e[1:] @ e[0], 0.0, 1.0)))
+        out: dict[str, float] = {}
+        for o in self.objects:
+            scores = {k: float(v) for k, v in o.label_scores.items()} or {o.label: 1.0}
+            best = max(conf * float(sim[lab]) for lab, conf in scores.items())
+            out[o.id] = float(max(best, base.get(o.id, 0.0)))
+        return out
+
+    # -- editing
+    def transform(self, object_id: str, T: np.ndarray) -> "PointCloudScene":
+        """A new scene with ``object_id``'s points (and support surfaces) moved by the 4x4
+        world-frame rigid transform T; this scene is left untouched."""
+        T = np.asarray(T, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError(f"transform of {object_id!r}: T must be a finite 4x4 matrix, got shape {T.shape}")
+        R = T[:3, :3]
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-5) or np.linalg.det(R) < 0:
+            raise ValueError(f"transform of {object_id!r}: T is not a rigid transform (rotation not orthonormal)")
+        obj = self.object(object_id)  # KeyError naming the objects if absent
+        k = [o.id for o in self.objects].index(object_id)
+        idx = np.asarray(obj.indices, dtype=np.int64)
+        pts = np.array(self.points, copy=True)
+        pts[idx] = pts[idx] @ R.T + T[:3, 3]
+        moved_pts = pts[idx]
+        moved_pts.setflags(write=False)
+        new_obj = SceneObject(
+            id=obj.id,
+            label=obj.label,
+            points=moved_pts,
+            colors=obj.colors,
+            indices=obj.indices,
+            label_scores=dict(obj.label_scores),
+            supports=tuple(transform_support(s, T) for s in obj.supports),
+        )
+        objects = list(self.objects)
+        objects[k] = new_obj
+        return PointCloudScene(
+            objects,
+            self.background,
+            self.workspace,
+            self.table_height,
+            pts,
+            self.colors,
+            self.point_object,
+            voxel_size=self.voxel_size,
+            text_encoder=self.text_encoder,
+            table_color=self.table_color,
+            metadata={**self.metadata, "edits": list(self.metadata.get("edits", [])) + [(object_id, T.tolist())]},
+        )
+
+    # -- output
+    def render(self, camera: CameraInfo, fill_table: bool = True, splat_scale: float = 0.8) -> Rendering:
+        """Render from ``camera`` by z-buffered point splatting.
+
+        Points are drawn as disks of radius ``splat_scale * voxel_size`` (so the surface has no
+        holes); where no point lands and ``fill_table`` is set, the table plane (z =
+        table_height, inside the workspace's xy bounds) is drawn in the table's colour.
+        ``instance`` indexes ``object_ids`` (the objects, in scene order); -1 is background.
+        """
+        rgb, depth, inst = splat(self.points, self.colors, self.point_object, camera, splat_scale * self.voxel_size)
+        if fill_table:
+            self._fill_table(camera, rgb, depth)
+        rgb8 = np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
+        return Rendering(rgb=rgb8, depth=depth, instance=inst, object_ids=tuple(o.id for o in self.objects))
+
+    def _fill_table(self, camera: CameraInfo, rgb: np.ndarray, depth: np.ndarray) -> None:
+        H, W = depth.shape
+        empty = depth <= 0
+        if not empty.any():
+            return
+        color = self.table_color
+        if color is None:
+            bg = self.point_object < 0
+            if not bg.any():
+                return
+            color = np.median(self.colors[bg], axis=0)
+        vv, uu = np.nonzero(empty)
+        Kinv = np.linalg.inv(np.asarray(camera.K, dtype=float))
+        rays_c = np.stack([uu, vv, np.ones_like(uu)], axis=1) @ Kinv.T  # z = 1 in the camera
+        T = np.asarray(camera.T_world_cam, dtype=float)
+        rays_w = rays_c @ T[:3, :3].T
+        o = T[:3, 3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (self.table_height - o[2]) / rays_w[:, 2]  # s is also the depth along the optical axis
+        hit = np.isfinite(s) & (s > 0)
+        xy = o[:2] + rays_w[:, :2] * s[:, None]
+        lo, hi = np.asarray(self.workspace.lower), np.asarray(self.workspace.upper)
+        hit &= np.all((xy >= lo[:2]) & (xy <= hi[:2]), axis=1)
+        depth[vv[hit], uu[hit]] = s[hit]
+        rgb[vv[hit], uu[hit]] = color
+
+    def export(self, path: str) -> None:
+        """Write a binary little-endian PLY: float x, y, z (world metres), uchar red, green,
+        blue, and int ``instance`` (object index, -1 background)."""
+        n = len(self.points)
+        dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1"), ("instance", "<i4")])
+        data = np.empty(n, dtype=dt)
+        data["x"], data["y"], data["z"] = self.points[:, 0], self.points[:, 1], self.points[:, 2]
+        c = np.clip(np.rint(self.colors * 255.0), 0, 255).astype(np.uint8)
+        data["red"], data["green"], data["blue"] = c[:, 0], c[:, 1], c[:, 2]
+        data["instance"] = self.point_object
+        objects = " ".join(o.id for o in self.objects)
+        header = (
+            "ply\nformat binary_little_endian 1.0\n"
+            f"comment forecast-gs pointcloud scene; instance indexes objects: {objects}\n"
+            f"element vertex {n}\n"
+            "property float x\nproperty float y\nproperty float z\n"
+            "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+            "property int instance\nend_header\n"
+        )
+        with open(path, "wb") as fh:
+            fh.write(header.encode("ascii"))
+            fh.write(data.tobytes())
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        out["num_points"] = int(len(self.points))
+        out["voxel_size"] = self.voxel_size
+        return out
+
+
+def read_ply(path: str) -> dict[str, np.ndarray]:
+    """Read a binary little-endian PLY written by ``PointCloudScene.export`` (or any PLY with
+    only a vertex element of scalar properties): property name -> array."""
+    types = {"float": "<f4", "float32": "<f4", "double": "<f8", "uchar": "u1", "uint8": "u1", "char": "i1",
+             "int": "<i4", "int32": "<i4", "uint": "<u4", "short": "<i2", "ushort": "<u2"}
+    with open(path, "rb") as fh:
+        if fh.readline().strip() != b"ply":
+            raise ValueError(f"{path}: not a PLY file")
+        fields: list[tuple[str, str]] = []
+        n = 0
+        fmt = ""
+        while True:
+            line = fh.readline()
+            if not line:
+                raise ValueError(f"{path}: PLY header has no end_header")
+            parts = line.decode("ascii", "replace").split()
+            if not parts:
+                continue
+            if parts[0] == "format":
+                fmt = parts[1]
+            elif parts[0] == "element":
+                if parts[1] != "vertex":
+                    raise ValueError(f"{path}: only a vertex element is supported, found {parts[1]!r}")
+                n = int(parts[2])
+            elif parts[0] == "property":
+                if parts[1] == "list" or parts[1] not in types:
+                    raise ValueError(f"{path}: unsupported property {' '.join(parts[1:])!r}")
+                fields.append((parts[2], types[parts[1]]))
+            elif parts[0] == "end_header":
+                break
+        if fmt != "binary_little_endian":
+            raise ValueError(f"{path}: only binary_little_endian PLY is supported, found {fmt!r}")
+        data = np.frombuffer(fh.read(), dtype=np.dtype(fields), count=n)
+    return {name: np.array(data[name]) for name, _ in fields}
+
