@@ -1,0 +1,61 @@
+"""Configs of the samplers (dataclasses only; nothing heavy is imported here).
+
+Every sampler draws the moved object's centroid over the task's target region (a container's
+interior, a support surface, a band around the reference) and a yaw about the vertical; see
+``fgs_samplers.region`` and ``docs/samplers.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+
+@dataclass
+class _RegionOptions:
+    yaw_range_deg: list[float] = field(default_factory=lambda: [-180.0, 180.0])  # yaw about z, deg
+    clearance: float = 0.005  # m above the support at release
+    inset_inside: float = 1.0  # shrink a container's interior by this fraction of the object's radius
+    inset_on: float = 0.5  # shrink a flat surface by this fraction of the object's radius
+    sector_half_angle_deg: float = 35.0  # half width of the sector for left_of/right_of/in_front_of/behind
+    band_width: float = 0.15  # m, radial width of a band around the reference without max_gap
+    base_yaw: float = 0.0  # rad, the robot base's yaw in the world (frame="robot")
+
+
+@dataclass
+class UniformSamplerConfig(_RegionOptions):
+    """Independent uniform (x, y) over the region's area and yaw."""
+
+    _target_: str = "fgs_samplers.samplers.UniformSampler"
+
+
+@dataclass
+class SobolSamplerConfig(_RegionOptions):
+    """Scrambled Sobol (x, y, yaw), scrambling seeded from the episode's rng."""
+
+    _target_: str = "fgs_samplers.samplers.SobolSampler"
+
+
+@dataclass
+class GridSamplerConfig(_RegionOptions):
+    """A lattice over the region times yaw_steps yaws, thinned evenly to num_candidates."""
+
+    _target_: str = "fgs_samplers.samplers.GridSampler"
+    yaw_steps: int = 8
+    random_offset: bool = True  # shift the lattice by a random fraction of a cell (from the rng)
+
+
+@dataclass
+class CemSamplerConfig(_RegionOptions):
+    """Cross-entropy refinement: `rounds` rounds of `n` samples, each drawn from a Gaussian
+    fitted to the `elite_fraction` best so far (scored by `scorer`)."""
+
+    _target_: str = "fgs_samplers.cem.CemSampler"
+    rounds: int = 4
+    elite_fraction: float = 0.2
+    init: str = "sobol"  # first round: uniform or sobol
+    min_std_m: float = 0.004  # floor of the position standard deviation, m
+    min_std_yaw_deg: float = 5.0  # floor of the yaw standard deviation, deg
+    # The scorer used to rank each round: a config with _target_ (instantiated by Hydra), or
+    # null for a composite of constraints + workspace + support + fcl.
+    scorer: Optional[Any] = None

@@ -1,0 +1,193 @@
+"""Samplers of candidate final poses: ``uniform``, ``sobol``, ``grid`` (and ``cem`` in
+``fgs_samplers.cem``).
+
+Each draws (x, y, yaw) for the moved object's centroid over the task's target region
+(``fgs_samplers.region``) and rests it on the region's surface: the centroid goes to
+(x, y, rest_z), turned by yaw about the vertical axis through its current centroid, so the
+candidate's world-frame transform is T = [Rz(yaw), p - Rz(yaw) c]. All randomness comes from
+the ``rng`` given to ``sample``; the work is vectorised.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Candidate, Scene, TaskSpec
+
+from fgs_samplers.region import TargetRegion, target_region
+from fgs_scorers.geometry import ObjectGeometry, polygon_area, yaw_transforms
+
+__all__ = ["RegionSampler", "UniformSampler", "SobolSampler", "GridSampler", "make_candidates"]
+
+
+def make_candidates(
+    task: TaskSpec,
+    obj: ObjectGeometry,
+    region: TargetRegion,
+    xy: np.ndarray,
+    yaw: np.ndarray,
+    sampler: str,
+    extra: dict | None = None,
+) -> list[Candidate]:
+    """Candidates placing the object's centroid at (xy, region.rest_z) with the given yaws."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    pos = np.c_[xy, np.full(len(xy), region.rest_z)]
+    T = yaw_transforms(obj.centroid, pos, yaw)
+    out = []
+    for i in range(len(xy)):
+        prov = {"sampler": sampler, "xy": xy[i].tolist(), "z": region.rest_z, "yaw": float(yaw[i]), "region": region.relation}
+        if extra:
+            prov.update({k: (v[i] if isinstance(v, (list, np.ndarray)) else v) for k, v in extra.items()})
+        out.append(Candidate(object_id=task.object_id, T=T[i], provenance=prov))
+    return out
+
+
+class RegionSampler:
+    """Shared options of the region samplers.
+
+    ``yaw_range_deg``: [min, max) yaw about the vertical (deg, relative to the current
+    orientation); ``clearance`` (m): height above the support at release;
+    ``inset_inside``/``inset_on``: the region polygon is shrunk by this fraction of the object's
+    radius; ``sector_half_angle_deg``: half width of the sector for directional relations;
+    ``band_width`` (m): radial width of a band without a ``max_gap``; ``base_yaw`` (rad): the
+    robot base's yaw in the world.
+    """
+
+    name = "region"
+
+    def __init__(
+        self,
+        yaw_range_deg: Sequence[float] = (-180.0, 180.0),
+        clearance: float = 0.005,
+        inset_inside: float = 1.0,
+        inset_on: float = 0.5,
+        sector_half_angle_deg: float = 35.0,
+        band_width: float = 0.15,
+        base_yaw: float = 0.0,
+    ) -> None:
+        lo, hi = (float(v) for v in yaw_range_deg)
+        if hi < lo:
+            raise ValueError(f"sampler.yaw_range_deg must be [min, max] with min <= max, got {list(yaw_range_deg)}")
+        self.yaw_lo, self.yaw_hi = math.radians(lo), math.radians(hi)
+        self.clearance = float(clearance)
+        self.region_kw = dict(
+            inset_inside=float(inset_inside),
+            inset_on=float(inset_on),
+            clearance=float(clearance),
+            sector_half_angle_deg=float(sector_half_angle_deg),
+            band_width=float(band_width),
+            base_yaw=float(base_yaw),
+        )
+
+    def region(self, scene: Scene, task: TaskSpec) -> tuple[TargetRegion, ObjectGeometry]:
+        """The target region of ``task`` and the moved object's geometry."""
+        return target_region(scene, task, **self.region_kw)
+
+    def yaw_of(self, u: np.ndarray) -> np.ndarray:
+        return self.yaw_lo + np.asarray(u, dtype=float) * (self.yaw_hi - self.yaw_lo)
+
+    def unit_samples(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        raise NotImplementedError
+
+    def sample(self, scene: Scene, task: TaskSpec, n: int, rng: np.random.Generator) -> list[Candidate]:
+        """``n`` candidates of ``task.object_id`` over the task's target region."""
+        if n <= 0:
+            return []
+        region, obj = self.region(scene, task)
+        u = self.unit_samples(int(n), rng)
+        return make_candidates(task, obj, region, region.map_unit(u[:, :2]), self.yaw_of(u[:, 2]), self.name)
+
+
+class UniformSampler(RegionSampler):
+    """Independent uniform samples of (x, y) over the region's area and of yaw."""
+
+    name = "uniform"
+
+    def unit_samples(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return rng.random((n, 3))
+
+
+class SobolSampler(RegionSampler):
+    """Scrambled Sobol points (scipy.stats.qmc) in (x, y, yaw), the scrambling seeded from the
+    rng; the first n points of a 2^m sequence, so any n keeps the low-discrepancy prefix."""
+
+    name = "sobol"
+
+    def unit_samples(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        from scipy.stats import qmc
+
+        seed = int(rng.integers(0, 2**63 - 1))
+        eng = qmc.Sobol(d=3, scramble=True, rng=np.random.default_rng(seed))
+        m = max(int(math.ceil(math.log2(max(n, 2)))), 1)
+        return eng.random_base2(m)[:n]
+
+
+class GridSampler(RegionSampler):
+    """A regular lattice over the region (a square lattice in x,y for polygons, a polar one
+    for bands) times ``yaw_steps`` evenly spaced yaws, thinned evenly to exactly n.
+
+    ``random_offset``: shift the lattice and the yaws by one random fraction of a cell, drawn
+    from the rng (a randomly shifted grid); False makes the sampler deterministic."""
+
+    name = "grid"
+
+    def __init__(self, yaw_steps: int = 8, random_offset: bool = True, **kw) -> None:
+        super().__init__(**kw)
+        if yaw_steps < 1:
+            raise ValueError(f"sampler.yaw_steps must be >= 1, got {yaw_steps}")
+        self.yaw_steps = int(yaw_steps)
+        self.random_offset = bool(random_offset)
+
+    @property
+    def deterministic(self) -> bool:
+        return not self.random_offset
+
+    def sample(self, scene: Scene, task: TaskSpec, n: int, rng: np.random.Generator) -> list[Candidate]:
+        if n <= 0:
+            return []
+        region, obj = self.region(scene, task)
+        n_yaw = min(self.yaw_steps, n)
+        n_xy = int(math.ceil(n / n_yaw))
+        off = rng.random(3) if self.random_offset else np.full(3, 0.5)
+        xy = self._lattice(region, n_xy, off[:2])
+        span = self.yaw_hi - self.yaw_lo
+        full_turn = abs(span - 2 * math.pi) < 1e-9
+        if full_turn or n_yaw == 1:
+            yaws = self.yaw_lo + (np.arange(n_yaw) + off[2]) * span / n_yaw
+        else:
+            yaws = self.yaw_lo + np.linspace(0, 1, n_yaw) * span
+        XY = np.repeat(xy, n_yaw, axis=0)
+        Y = np.tile(yaws, len(xy))
+        keep = _even_subset(len(XY), n)
+        return make_candidates(task, obj, region, XY[keep], Y[keep], self.name)
+
+    @staticmethod
+    def _lattice(region: TargetRegion, count: int, off: np.ndarray) -> np.ndarray:
+        if region.kind == "band":
+            # polar lattice in the unit square of the band's area-uniform map
+            side = int(math.ceil(math.sqrt(count)))
+            g = (np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2) + off) / side
+            return region.map_unit(g)[_even_subset(side * side, count)]
+        lo, hi = region.bounds()
+        area = abs(polygon_area(region.polygon))
+        step = math.sqrt(max(area, 1e-8) / max(count, 1))
+        for _ in range(40):
+            xs = lo[0] + (np.arange(int((hi[0] - lo[0]) / step) + 2) + off[0] - 0.5) * step
+            ys = lo[1] + (np.arange(int((hi[1] - lo[1]) / step) + 2) + off[1] - 0.5) * step
+            pts = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+            pts = pts[region.contains(pts)]
+            if len(pts) >= count:
+                return pts[_even_subset(len(pts), count)]
+            step *= 0.85
+        # a sliver of a region: fall back to its area-uniform map on a 1-D lattice
+        return region.map_unit(np.c_[(np.arange(count) + off[0]) / count, np.full(count, 0.5)])
+
+
+def _even_subset(m: int, n: int) -> np.ndarray:
+    """n indices spread evenly over range(m) (all of them, repeated if n > m)."""
+    if n >= m:
+        return np.arange(n) % m
+    return np.round(np.linspace(0, m - 1, n)).astype(int)

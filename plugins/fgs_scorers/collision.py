@@ -1,0 +1,247 @@
+"""``scorer=fcl``: collision and clearance of the moved object against the reconstructed
+scene, with python-fcl.
+
+Geometry comes from the representation's points only:
+
+* the moved object: the convex hull of its points (with the unseen underside closed down to
+  the table when it rests there), as an fcl BVH mesh; a *core* copy shrunk by ``tolerance``
+  on every axis is what must not collide, so resting contact and reconstruction noise of a
+  few millimetres are not collisions;
+* every other object: the convex hull of its points, except objects that offer a container
+  support (bowls, boxes), which are a union of ``voxel``-sized cubes over their points, so
+  their inside stays free;
+* the table: the half-space below ``scene.table_height`` (checked analytically).
+
+Obstacles are built once per scene and the moved object once; each candidate only sets the
+moved object's transform. Candidates whose bounding box (grown by ``clearance``) overlaps no
+obstacle's box never reach fcl.
+
+Terms (m): ``Phi_collision``, an estimate of the penetration depth (0 when the core is free;
+else ``tolerance`` plus the largest further shrink of the object that still collides, tried
+at 25/50/75 % of its size); ``Phi_clearance`` = max(0, clearance - d), d the distance of the
+full hull to the nearest obstacle, the floor of the support it rests on excluded; ``Phi_fcl``
+= Phi_collision + w_clearance * Phi_clearance, the total.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Candidate, Scene, TaskSpec
+
+from fgs_scorers.base import BatchScorer
+from fgs_scorers.common import TermTable, moved_geometry, target_support
+from fgs_scorers.geometry import object_geometry
+
+try:
+    import fcl
+except ImportError as exc:  # pragma: no cover - depends on the environment
+    raise ImportError("scorer=fcl needs python-fcl: pip install forecast-gs[collision]") from exc
+
+__all__ = ["FclScorer", "hull_mesh", "voxel_mesh"]
+
+
+def hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (V,3), triangles (F,3)) of the convex hull of ``points``."""
+    from scipy.spatial import ConvexHull
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    try:
+        h = ConvexHull(pts)
+        used = np.unique(h.simplices)
+        remap = -np.ones(len(pts), dtype=int)
+        remap[used] = np.arange(len(used))
+        return pts[used], remap[h.simplices]
+    except Exception:  # flat point sets: their bounding box, 1 mm thick at least
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        hi = np.maximum(hi, lo + 1e-3)
+        return _box_mesh(((lo + hi) / 2)[None], (hi - lo)[None])
+
+
+_CUBE_V = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+_CUBE_F = np.array(
+    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+)
+
+
+def _box_mesh(centers: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = len(centers)
+    v = centers[:, None, :] + _CUBE_V[None] * np.asarray(sizes).reshape(-1, 1, 3)
+    f = _CUBE_F[None] + 8 * np.arange(n)[:, None, None]
+    return v.reshape(-1, 3), f.reshape(-1, 3)
+
+
+def voxel_mesh(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cubes of side ``voxel`` over the occupied cells of ``points``: (vertices, triangles,
+    cube centres (C,3))."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    cells = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0)
+    centers = (cells + 0.5) * voxel
+    v, f = _box_mesh(centers, np.full((len(centers), 3), voxel))
+    return v, f, centers
+
+
+def _bvh(v: np.ndarray, f: np.ndarray) -> "fcl.BVHModel":
+    m = fcl.BVHModel()
+    m.beginModel(len(v), len(f))
+    m.addSubModel(np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(f, dtype=np.int64))
+    m.endModel()
+    return m
+
+
+@dataclass
+class _Obstacle:
+    id: str
+    obj: "fcl.CollisionObject"
+    lo: np.ndarray
+    hi: np.ndarray
+    clearance_obj: "fcl.CollisionObject | None"  # None: excluded from clearance
+
+
+@dataclass
+class _World:
+    key: tuple
+    scene: Scene
+    obstacles: list[_Obstacle]
+    centroid: np.ndarray
+    shells: list["fcl.CollisionObject"]  # core, then cores shrunk by 25/50/75 % of the size
+    full: "fcl.CollisionObject"
+    shrink: list[float]  # how much smaller (m) each shell is than the object
+
+
+class FclScorer(BatchScorer):
+    """Collision (core penetration) and clearance of the moved object, python-fcl."""
+
+    name = "fcl"
+
+    def __init__(
+        self,
+        clearance: float = 0.01,
+        tolerance: float = 0.004,
+        voxel: float = 0.008,
+        container_geometry: str = "voxels",
+        w_clearance: float = 1.0,
+        reject_above: float | None = 0.0,
+    ) -> None:
+        if container_geometry not in ("voxels", "hull"):
+            raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {container_geometry!r}")
+        if voxel <= 0:
+            raise ValueError(f"scorer fcl: voxel must be > 0 m, got {voxel}")
+        self.clearance = float(clearance)
+        self.tolerance = float(tolerance)
+        self.voxel = float(voxel)
+        self.container_geometry = container_geometry
+        self.w_clearance = float(w_clearance)
+        self.reject_above = None if reject_above is None else float(reject_above)
+        self._world: _World | None = None
+
+    # -- building (once per scene and moved object)
+    def _build(self, scene: Scene, task: TaskSpec) -> _World:
+        surf, owner = target_support(scene, task)
+        key = (id(scene), task.object_id, owner, round(float(surf.height), 6))
+        w = self._world
+        if w is not None and w.key == key and w.scene is scene:
+            return w
+        obstacles: list[_Obstacle] = []
+        for o in scene.objects:
+            if o.id == task.object_id or len(o.points) == 0:
+                continue
+            pts = np.asarray(o.points, dtype=float)
+            is_container = any(s.kind == "container" for s in o.supports)
+            clear_obj = None
+            if is_container and self.container_geometry == "voxels":
+                v, f, centers = voxel_mesh(pts, self.voxel)
+                geom = _bvh(v, f)
+                if o.id == owner:  # the walls only, for clearance: not the floor it rests on
+                    walls = centers[centers[:, 2] > surf.height + 1.5 * self.voxel]
+                    if len(walls):
+                        wv, wf = _box_mesh(walls, np.full((len(walls), 3), self.voxel))
+                        clear_obj = fcl.CollisionObject(_bvh(wv, wf), fcl.Transform())
+                else:
+                    clear_obj = fcl.CollisionObject(_bvh(v, f), fcl.Transform())
+                lo, hi = v.min(axis=0), v.max(axis=0)
+            else:
+                v, f = hull_mesh(pts)
+                geom = _bvh(v, f)
+                if o.id != owner:
+                    clear_obj = fcl.CollisionObject(_bvh(v, f), fcl.Transform())
+                lo, hi = v.min(axis=0), v.max(axis=0)
+            obstacles.append(_Obstacle(o.id, fcl.CollisionObject(geom, fcl.Transform()), lo, hi, clear_obj))
+        mg = object_geometry(scene.object(task.object_id), scene.table_height)
+        pts = np.asarray(scene.object(task.object_id).points, dtype=float)
+        pts = np.concatenate([pts, mg.hull])
+        v, f = hull_mesh(pts)
+        c = mg.centroid
+        half = np.maximum(np.abs(v - c).max(axis=0), 1e-4)
+        size = float(half.max())
+        shells, shrink = [], []
+        for extra in (0.0, 0.25, 0.5, 0.75):
+            d = self.tolerance + extra * size
+            scale = np.maximum(half - d, 0.1 * half) / half
+            shells.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
+            shrink.append(d)
+        full = fcl.CollisionObject(_bvh(v, f), fcl.Transform())
+        w = _World(key, scene, obstacles, c, shells, full, shrink)
+        self._world = w
+        return w
+
+    # -- scoring
+    def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
+        k = len(candidates)
+        world = self._build(scene, task)
+        g = moved_geometry(scene, task, candidates)
+        lo = g.hull.min(axis=1)  # (K,3) boxes of the moved full hull
+        hi = g.hull.max(axis=1)
+        depth = np.zeros(k)
+        hit_id: list[str] = [""] * k
+        # the table: analytic, the core's bottom below the table top
+        table_pen = np.maximum(scene.table_height - (g.bottom + self.tolerance), 0.0)
+        depth = np.maximum(depth, table_pen)
+        for i in np.flatnonzero(table_pen > 0):
+            hit_id[i] = "table"
+        dist = np.full(k, np.inf)
+        creq = fcl.CollisionRequest()
+        dreq = fcl.DistanceRequest()
+        m = self.clearance
+        for ob in world.obstacles:
+            near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1)
+            for i in np.flatnonzero(near):
+                T = g.T[i]
+                tf = fcl.Transform(T[:3, :3], T[:3, 3])
+                core = world.shells[0]
+                core.setTransform(tf)
+                res = fcl.CollisionResult()
+                if fcl.collide(core, ob.obj, creq, res) > 0:
+                    d = world.shrink[0]
+                    for shell, s in zip(world.shells[1:], world.shrink[1:]):
+                        shell.setTransform(tf)
+                        if fcl.collide(shell, ob.obj, creq, fcl.CollisionResult()) > 0:
+                            d = s
+                        else:
+                            break
+                    if d > depth[i]:
+                        depth[i] = d
+                        hit_id[i] = ob.id
+                    dist[i] = 0.0
+                    continue
+                if ob.clearance_obj is not None and m > 0 and dist[i] > 0:
+                    world.full.setTransform(tf)
+                    dres = fcl.DistanceResult()
+                    d = fcl.distance(world.full, ob.clearance_obj, dreq, dres)
+                    dist[i] = min(dist[i], max(float(d), 0.0))
+        clear_pen = np.where(np.isfinite(dist), np.maximum(m - dist, 0.0), 0.0)
+        clear_pen = np.where(depth > 0, m, clear_pen)
+        total = depth + self.w_clearance * clear_pen
+        table = TermTable(
+            total=total,
+            terms={"Phi_fcl": total, "Phi_collision": depth, "Phi_clearance": clear_pen},
+            feasible=np.ones(k, dtype=bool),
+            reasons=[""] * k,
+        )
+        if self.reject_above is not None:
+            table.reject(depth > self.reject_above, lambda i: f"collision with {hit_id[i]} (~{depth[i] * 100:.1f} cm deep)")
+        return table

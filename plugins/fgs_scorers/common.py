@@ -1,0 +1,97 @@
+"""Helpers shared by the scorers: the moved object's batched geometry, the support a
+candidate is meant to rest on, and building ``Score`` lists."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError
+from fgs_core.types import Candidate, Relation, Scene, Score, SupportSurface, TaskSpec
+
+from fgs_scorers.geometry import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
+
+__all__ = ["primary_relation", "moved_geometry", "target_support", "make_scores", "TermTable"]
+
+PLACEMENT_KINDS = ("inside", "on")
+
+
+def primary_relation(task: TaskSpec) -> Relation | None:
+    """The relation that decides where the object goes: the first ``inside``/``on`` relation
+    with a reference, else the first relation with a reference, else None."""
+    for r in task.relations:
+        if r.kind in PLACEMENT_KINDS and r.reference:
+            return r
+    for r in task.relations:
+        if r.reference:
+            return r
+    return None
+
+
+def moved_geometry(scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> CandidateGeometry:
+    """The moved object's geometry under every candidate's transform."""
+    for c in candidates:
+        if c.object_id != task.object_id:
+            raise ConfigError(f"candidate moves {c.object_id!r} but the task moves {task.object_id!r}")
+    obj = scene.object(task.object_id)
+    return candidate_geometry(object_geometry(obj, scene.table_height), stack_transforms(candidates))
+
+
+def target_support(scene: Scene, task: TaskSpec) -> tuple[SupportSurface, str | None]:
+    """The surface the moved object is meant to rest on, and the id of the object offering it
+    (None for the table): the reference's container or flat surface for ``inside``/``on``, the
+    table (the workspace's x,y rectangle at ``scene.table_height``) otherwise."""
+    rel = primary_relation(task)
+    if rel is not None and rel.kind in PLACEMENT_KINDS:
+        return reference_surface(scene.object(rel.reference), rel.kind), rel.reference
+    lo, hi = np.asarray(scene.workspace.lower, dtype=float), np.asarray(scene.workspace.upper, dtype=float)
+    poly = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    return SupportSurface(polygon=poly, height=scene.table_height, wall_height=0.0, kind="flat"), None
+
+
+@dataclass
+class TermTable:
+    """Per-candidate terms as arrays: ``terms[name]`` is (K,); ``total`` (K,); ``feasible`` (K,)
+    and ``reasons`` a list of K strings."""
+
+    total: np.ndarray
+    terms: dict[str, np.ndarray]
+    feasible: np.ndarray
+    reasons: list[str]
+
+    @classmethod
+    def empty(cls, k: int) -> "TermTable":
+        return cls(np.zeros(k), {}, np.ones(k, dtype=bool), [""] * k)
+
+    def reject(self, mask: np.ndarray, reason_of) -> None:
+        """Mark candidates in ``mask`` infeasible, adding ``reason_of(i)`` to their reason."""
+        for i in np.flatnonzero(mask):
+            self.feasible[i] = False
+            r = reason_of(int(i))
+            self.reasons[i] = f"{self.reasons[i]}; {r}" if self.reasons[i] else r
+
+    def scores(self) -> list[Score]:
+        names = list(self.terms)
+        cols = [np.asarray(self.terms[n], dtype=float) for n in names]
+        out = []
+        for i in range(len(self.total)):
+            out.append(
+                Score(
+                    total=float(self.total[i]),
+                    terms={n: float(c[i]) for n, c in zip(names, cols)},
+                    feasible=bool(self.feasible[i]),
+                    reason=self.reasons[i],
+                )
+            )
+        return out
+
+
+def make_scores(total: np.ndarray, terms: Mapping[str, np.ndarray], reject_mask=None, reason_of=None) -> list[Score]:
+    """``Score``s from arrays, rejecting where ``reject_mask`` with ``reason_of(i)``."""
+    t = TermTable(np.asarray(total, dtype=float), {k: np.asarray(v, dtype=float) for k, v in terms.items()},
+                  np.ones(len(total), dtype=bool), [""] * len(total))
+    if reject_mask is not None:
+        t.reject(np.asarray(reject_mask, dtype=bool), reason_of)
+    return t.scores()

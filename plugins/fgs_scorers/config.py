@@ -1,0 +1,88 @@
+"""Configs of the scorers (dataclasses only; nothing heavy is imported here).
+
+Every scorer returns one ``Score`` per candidate, lower is better; terms are named ``E_<kind>``
+(relation energies, m), ``E`` (their weighted sum) and ``Phi_<name>`` (feasibility
+penalties, m or m-equivalents). ``reject_above``: a candidate whose total exceeds it is
+marked infeasible with the reason (null: never). See docs/scorers.md and docs/relations.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+
+@dataclass
+class ConstraintsScorerConfig:
+    """E = sum_k w_k E_k over the task's relations."""
+
+    _target_: str = "fgs_scorers.constraints.ConstraintsScorer"
+    weights: dict[str, float] = field(default_factory=dict)  # relation kind -> multiplier of its weight
+    params: dict[str, Any] = field(default_factory=dict)  # relation kind -> default parameters
+    reject_above: Optional[float] = 0.05  # m
+    base_yaw: float = 0.0  # rad, the robot base's yaw in the world
+
+
+@dataclass
+class WorkspaceScorerConfig:
+    """Phi_workspace: distance outside the workspace box and the reach annulus of the base."""
+
+    _target_: str = "fgs_scorers.workspace.WorkspaceScorer"
+    base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    min_reach: float = 0.20  # m, horizontal
+    max_reach: float = 0.80  # m, horizontal
+    margin: float = 0.0  # m, shrink the workspace box
+    reject_above: Optional[float] = 0.01  # m
+
+
+@dataclass
+class SupportScorerConfig:
+    """Phi_support: centre of mass over the support polygon, overhang, tilt, height gap."""
+
+    _target_: str = "fgs_scorers.support.SupportScorer"
+    margin: float = 0.005
+    height_tol: float = 0.015
+    w_com: float = 1.0
+    w_overhang: float = 1.0
+    w_tilt: float = 1.0
+    w_gap: float = 1.0
+    reject_above: Optional[float] = None
+
+
+@dataclass
+class FclScorerConfig:
+    """Phi_collision and Phi_clearance with python-fcl (pip install forecast-gs[collision])."""
+
+    _target_: str = "fgs_scorers.collision.FclScorer"
+    clearance: float = 0.01  # m, wanted free space around the object
+    tolerance: float = 0.004  # m, contact allowed (the object's collision core is shrunk by it)
+    voxel: float = 0.008  # m, voxel size of containers' collision geometry
+    container_geometry: str = "voxels"  # voxels | hull
+    w_clearance: float = 1.0
+    reject_above: Optional[float] = 0.0  # m of penetration (any core collision)
+
+
+@dataclass
+class PyBulletScorerConfig:
+    """Phi_physics: displacement while settling in a physics copy of the reconstructed scene
+    (pip install forecast-gs[sim])."""
+
+    _target_: str = "fgs_scorers.physics.PyBulletScorer"
+    settle_s: float = 0.3
+    timestep: float = 0.004167
+    mass: float = 0.1  # kg of the moved object
+    friction: float = 0.8
+    voxel: float = 0.01  # m, voxel size of containers' collision geometry
+    reject_above: Optional[float] = 0.05  # m of displacement
+
+
+@dataclass
+class CompositeScorerConfig:
+    """E + lam * sum_j w_j Phi_j over sub-scorers; rejects with the reasons kept."""
+
+    _target_: str = "fgs_scorers.composite.CompositeScorer"
+    scorers: list[Any] = field(default_factory=lambda: ["constraints", "workspace", "fcl", "support"])
+    weights: dict[str, float] = field(default_factory=lambda: {"constraints": 1.0, "workspace": 1.0, "fcl": 1.0, "support": 1.0})
+    lam: float = 1.0
+    reject: dict[str, float] = field(default_factory=dict)  # term -> threshold
+    options: dict[str, Any] = field(default_factory=dict)  # sub-scorer name -> options

@@ -1,0 +1,85 @@
+"""``scorer=constraints``: the task-consistency energy E = sum_k w_k E_k over the task's
+relations (``fgs_scorers.energies``)."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError
+from fgs_core.types import Candidate, Scene, TaskSpec
+
+from fgs_scorers.base import BatchScorer
+from fgs_scorers.common import TermTable, moved_geometry
+from fgs_scorers.energies import ENERGIES, EnergyContext, check_kinds, relation_energy, validate_relation
+
+__all__ = ["ConstraintsScorer"]
+
+
+class ConstraintsScorer(BatchScorer):
+    """E = sum_k w_k * kind_weight[kind] * E_k, one term ``E_<kind>`` per relation (unweighted,
+    metres; a second relation of the same kind is ``E_<kind>_2``) and ``E`` the weighted sum.
+
+    ``weights``: kind -> multiplier of the relation's own weight (default 1).
+    ``params``: kind -> default parameters for that kind (below a relation's own params).
+    ``reject_above``: candidates with E above this (m) are infeasible (None: never).
+    ``base_yaw``: the robot base's yaw in the world (rad), for ``frame="robot"``.
+    """
+
+    name = "constraints"
+
+    def __init__(
+        self,
+        weights: Mapping[str, float] | None = None,
+        params: Mapping[str, Mapping[str, Any]] | None = None,
+        reject_above: float | None = 0.05,
+        base_yaw: float = 0.0,
+    ) -> None:
+        self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
+        self.params = {str(k): dict(v or {}) for k, v in dict(params or {}).items()}
+        check_kinds(list(self.weights) + list(self.params))
+        for kind, p in self.params.items():
+            bad = [k for k in p if k not in ENERGIES[kind].params]
+            if bad:
+                raise ConfigError(
+                    f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(ENERGIES[kind].params)}"
+                )
+        self.reject_above = None if reject_above is None else float(reject_above)
+        self.base_yaw = float(base_yaw)
+
+    def term_names(self, task: TaskSpec) -> list[str]:
+        seen: dict[str, int] = {}
+        names = []
+        for r in task.relations:
+            seen[r.kind] = seen.get(r.kind, 0) + 1
+            names.append(f"E_{r.kind}" if seen[r.kind] == 1 else f"E_{r.kind}_{seen[r.kind]}")
+        return names
+
+    def validate(self, scene: Scene, task: TaskSpec) -> None:
+        """Raise ConfigError when a relation of the task cannot be scored."""
+        for r in task.relations:
+            validate_relation(r, scene)
+
+    def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
+        k = len(candidates)
+        self.validate(scene, task)
+        geom = moved_geometry(scene, task, candidates)
+        ctx = EnergyContext(scene=scene, base_yaw=self.base_yaw)
+        terms: dict[str, np.ndarray] = {}
+        total = np.zeros(k)
+        for name, r in zip(self.term_names(task), task.relations):
+            e = relation_energy(r, geom, ctx, self.params.get(r.kind))
+            terms[name] = e
+            total = total + float(r.weight) * self.weights.get(r.kind, 1.0) * e
+        terms["E"] = total
+        table = TermTable(total=total, terms=terms, feasible=np.ones(k, dtype=bool), reasons=[""] * k)
+        if self.reject_above is not None:
+            names = [n for n in terms if n != "E"]
+
+            def why(i: int) -> str:
+                worst = max(names, key=lambda n: terms[n][i]) if names else "E"
+                return f"relation violated: E={total[i]:.3f} > {self.reject_above:g} ({worst}={terms[worst][i]:.3f})"
+
+            table.reject(total > self.reject_above, why)
+        return table

@@ -1,0 +1,404 @@
+"""Pure, vectorised geometry shared by the samplers and the scorers.
+
+Everything is in the world frame (z up, metres). Polygons are (M,2) arrays of x,y vertices,
+convex and counter-clockwise. Batched arrays put the candidate axis first: K candidates of
+a moved object give transforms (K,4,4), centroids (K,3), footprints (K,F,2).
+
+Nothing here imports anything heavier than numpy and scipy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import SceneObject, SupportSurface
+
+__all__ = [
+    "convex_hull_2d",
+    "polygon_area",
+    "polygon_signed_distance",
+    "shrink_polygon",
+    "sample_polygon",
+    "support_function",
+    "yaw_rotations",
+    "yaw_transforms",
+    "ObjectGeometry",
+    "object_geometry",
+    "CandidateGeometry",
+    "candidate_geometry",
+    "stack_transforms",
+    "reference_surface",
+]
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+def convex_hull_2d(points: np.ndarray, pad: float = 1e-4) -> np.ndarray:
+    """Convex hull of (N,2) points as a CCW polygon (M,2). Degenerate input (fewer than three
+    distinct points, or collinear points) gives the axis-aligned bounding box grown by ``pad``."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(p) == 0:
+        raise ValueError("convex_hull_2d: no points")
+    p = np.unique(np.round(p, 9), axis=0)
+    if len(p) >= 3:
+        # Andrew's monotone chain: sorted by x then y, lower and upper chains.
+        order = np.lexsort((p[:, 1], p[:, 0]))
+        p = p[order]
+
+        def chain(pts):
+            out: list[np.ndarray] = []
+            for q in pts:
+                while len(out) >= 2:
+                    a, b = out[-2], out[-1]
+                    if (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) <= 1e-14:
+                        out.pop()
+                    else:
+                        break
+                out.append(q)
+            return out
+
+        lower = chain(p)
+        upper = chain(p[::-1])
+        hull = np.array(lower[:-1] + upper[:-1])
+        if len(hull) >= 3 and polygon_area(hull) > 1e-10:
+            return hull
+    lo, hi = p.min(axis=0) - pad, p.max(axis=0) + pad
+    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    """Signed area (m^2), positive for a counter-clockwise polygon."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _edges(poly: np.ndarray):
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    e = b - a
+    length = np.linalg.norm(e, axis=1)
+    length = np.where(length > 0, length, 1.0)
+    normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # outward for CCW
+    return a, b, e, length, normal
+
+
+def polygon_signed_distance(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Signed distance (m) from points (...,2) to a convex CCW polygon: negative inside (the
+    distance to the nearest edge), positive outside (the distance to the polygon)."""
+    pts = np.asarray(points, dtype=float)
+    shape = pts.shape[:-1]
+    q = pts.reshape(-1, 2)
+    a, b, e, length, normal = _edges(np.asarray(poly, dtype=float))
+    rel = q[:, None, :] - a[None, :, :]  # (P,M,2)
+    line = np.einsum("pmk,mk->pm", rel, normal)  # signed distance to each edge's line
+    inside_sd = line.max(axis=1)
+    t = np.clip(np.einsum("pmk,mk->pm", rel, e) / (length**2)[None, :], 0.0, 1.0)
+    closest = a[None] + t[..., None] * e[None]
+    seg = np.linalg.norm(q[:, None, :] - closest, axis=2).min(axis=1)
+    out = np.where(inside_sd <= 0.0, inside_sd, seg)
+    return out.reshape(shape)
+
+
+def shrink_polygon(poly: np.ndarray, distance: float) -> np.ndarray | None:
+    """The convex polygon of the points at least ``distance`` (m) inside ``poly`` (each edge
+    moved inwards, Sutherland-Hodgman clipping). None when nothing is left."""
+    poly = np.asarray(poly, dtype=float)
+    if distance <= 0:
+        return poly.copy()
+    a, _, _, _, normal = _edges(poly)
+    offsets = np.einsum("mk,mk->m", a, normal) - distance
+    out = [v for v in poly]
+    for n, c in zip(normal, offsets):
+        if not out:
+            break
+        new: list[np.ndarray] = []
+        for i in range(len(out)):
+            p, q = out[i], out[(i + 1) % len(out)]
+            dp, dq = float(n @ p - c), float(n @ q - c)
+            if dp <= 0:
+                new.append(p)
+            if dp * dq < 0:
+                s = dp / (dp - dq)
+                new.append(p + s * (q - p))
+        out = new
+    if len(out) < 3:
+        return None
+    res = np.array(out)
+    if polygon_area(res) < 1e-8:
+        return None
+    return res
+
+
+def sample_polygon(poly: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Map unit-square samples u (n,2) to points uniformly distributed over a convex polygon
+    (triangle fan from vertex 0; u[:,0] picks the triangle by area and is reused inside it,
+    so low-discrepancy input stays well spread)."""
+    poly = np.asarray(poly, dtype=float)
+    u = np.asarray(u, dtype=float).reshape(-1, 2)
+    a = poly[0]
+    b = poly[1:-1]
+    c = poly[2:]
+    areas = 0.5 * np.abs((b[:, 0] - a[0]) * (c[:, 1] - a[1]) - (b[:, 1] - a[1]) * (c[:, 0] - a[0]))
+    cdf = np.cumsum(areas) / areas.sum()
+    tri = np.minimum(np.searchsorted(cdf, u[:, 0], side="right"), len(areas) - 1)
+    lo = np.where(tri > 0, cdf[np.maximum(tri - 1, 0)], 0.0)
+    width = np.where(cdf[tri] - lo > 0, cdf[tri] - lo, 1.0)
+    s = np.clip((u[:, 0] - lo) / width, 0.0, 1.0)
+    r1 = np.sqrt(s)
+    r2 = u[:, 1]
+    return (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b[tri] + (r1 * r2)[:, None] * c[tri]
+
+
+def support_function(points: np.ndarray, center: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """How far a point set extends from ``center`` along unit ``directions`` (..,2):
+    max_v (v - center) . d. ``points`` (M,2) shared, or (K,M,2) per candidate with
+    ``center`` (K,2) and ``directions`` (K,2)."""
+    pts = np.asarray(points, dtype=float)
+    d = np.asarray(directions, dtype=float)
+    if pts.ndim == 2:
+        rel = pts - np.asarray(center, dtype=float)
+        return np.max(d @ rel.T, axis=-1)
+    rel = pts - np.asarray(center, dtype=float)[:, None, :]
+    return np.max(np.einsum("kmj,kj->km", rel, d), axis=1)
+
+
+# --------------------------------------------------------------------------- transforms
+
+
+def yaw_rotations(yaw: np.ndarray) -> np.ndarray:
+    """(K,3,3) rotations about the world z axis by ``yaw`` (K,) radians."""
+    yaw = np.asarray(yaw, dtype=float).reshape(-1)
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros((len(yaw), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def yaw_transforms(centroid: np.ndarray, positions: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(K,4,4) world-frame transforms that turn an object about the vertical axis through its
+    current ``centroid`` (3,) by ``yaw`` (K,) and carry the centroid to ``positions`` (K,3):
+    x' = R (x - c) + p, i.e. T = [R, p - R c]."""
+    R = yaw_rotations(yaw)
+    p = np.asarray(positions, dtype=float).reshape(-1, 3)
+    c = np.asarray(centroid, dtype=float)
+    T = np.zeros((len(p), 4, 4))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = p - R @ c
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def stack_transforms(candidates: Sequence) -> np.ndarray:
+    """(K,4,4) from a sequence of ``Candidate`` (or of 4x4 arrays)."""
+    if len(candidates) == 0:
+        return np.zeros((0, 4, 4))
+    return np.stack([np.asarray(getattr(c, "T", c), dtype=float) for c in candidates])
+
+
+# --------------------------------------------------------------------------- objects
+
+
+@dataclass(frozen=True)
+class ObjectGeometry:
+    """A summary of one object's reconstructed points at its current pose (world frame).
+
+    ``hull`` (V,3) are points on its convex hull (at most ``max_vertices``); ``footprint``
+    (F,3) points spread over its horizontal extent (hull vertices, the same pulled half-way to
+    the centroid, and the centroid) for overlap fractions; ``polygon`` its x,y convex hull;
+    ``radius`` the largest horizontal distance of a point from the centroid; ``below`` and
+    ``above`` how far the points reach under and over the centroid (so an object whose
+    centroid is at height h rests on a surface at h - below); ``axis_yaw`` the yaw (rad) of
+    its horizontal principal axis and ``half_length`` its half extent along that axis.
+    """
+
+    id: str
+    centroid: np.ndarray
+    hull: np.ndarray
+    footprint: np.ndarray
+    polygon: np.ndarray
+    radius: float
+    below: float
+    above: float
+    axis_yaw: float
+    half_length: float
+    half_width: float
+    z_min: float
+    z_max: float
+
+
+_GEOM_CACHE: dict[tuple, tuple[object, ObjectGeometry]] = {}
+
+SNAP_TO_TABLE = 0.02  # m: an object whose lowest point is this close to the table rests on it
+
+
+def object_geometry(obj: SceneObject, table_height: float | None = None, max_vertices: int = 64) -> ObjectGeometry:
+    """The ``ObjectGeometry`` of a scene object (cached per object instance).
+
+    The underside of an object is never seen, so when ``table_height`` is given and the
+    lowest point lies within ``SNAP_TO_TABLE`` of it, the object is taken to rest on the
+    table: the bottom of its point set is extended down to the table (the lowest hull
+    points copied to z = table_height).
+    """
+    key = (id(obj), table_height, max_vertices)
+    hit = _GEOM_CACHE.get(key)
+    if hit is not None and hit[0] is obj:
+        return hit[1]
+    pts = np.asarray(obj.points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        raise ValueError(f"object {obj.id!r} has no points")
+    c = pts.mean(axis=0)  # the centroid of the seen points (SceneObject.centroid)
+    if table_height is not None:
+        zmin = float(pts[:, 2].min())
+        if table_height <= zmin <= table_height + SNAP_TO_TABLE:
+            low = pts[pts[:, 2] <= zmin + 0.005]
+            pts = np.concatenate([pts, np.c_[low[:, :2], np.full(len(low), float(table_height))]])
+    hull = _hull_points_3d(pts, max_vertices)
+    poly = convex_hull_2d(pts[:, :2])
+    xy = pts[:, :2] - c[:2]
+    radius = float(np.sqrt((xy**2).sum(axis=1)).max())
+    cov = np.cov(xy.T) if len(xy) > 2 else np.eye(2)
+    w, v = np.linalg.eigh(cov)
+    major = v[:, int(np.argmax(w))]
+    axis_yaw = float(np.arctan2(major[1], major[0]))
+    minor = np.array([-major[1], major[0]])
+    half_length = float(np.abs(xy @ major).max())
+    half_width = float(np.abs(xy @ minor).max())
+    z_min, z_max = float(pts[:, 2].min()), float(pts[:, 2].max())
+    low = hull[:, 2] <= z_min + 0.3 * (z_max - z_min) + 1e-9
+    base = hull[low] if low.sum() >= 3 else hull
+    footprint = np.concatenate([hull, c + 0.5 * (base - c), c[None]], axis=0)
+    geom = ObjectGeometry(
+        id=obj.id,
+        centroid=c,
+        hull=hull,
+        footprint=footprint,
+        polygon=poly,
+        radius=radius,
+        below=float(c[2] - z_min),
+        above=float(z_max - c[2]),
+        axis_yaw=axis_yaw,
+        half_length=half_length,
+        half_width=half_width,
+        z_min=z_min,
+        z_max=z_max,
+    )
+    if len(_GEOM_CACHE) > 256:
+        _GEOM_CACHE.clear()
+    _GEOM_CACHE[key] = (obj, geom)
+    return geom
+
+
+def _hull_points_3d(pts: np.ndarray, max_vertices: int) -> np.ndarray:
+    """Vertices of the 3D convex hull of ``pts`` (at most ``max_vertices``, spread evenly)."""
+    try:
+        from scipy.spatial import ConvexHull
+
+        verts = pts[ConvexHull(pts).vertices] if len(pts) >= 4 else pts
+    except Exception:  # flat or degenerate point sets: keep the extreme points per axis
+        idx = np.unique(np.concatenate([np.argmin(pts, axis=0), np.argmax(pts, axis=0)]))
+        verts = pts[idx]
+    if len(verts) > max_vertices:
+        extremes = np.unique(np.concatenate([np.argmin(verts, axis=0), np.argmax(verts, axis=0)]))
+        verts = np.concatenate([verts[extremes], _farthest_points(verts, max_vertices - len(extremes))])
+    return verts
+
+
+def _farthest_points(pts: np.ndarray, k: int) -> np.ndarray:
+    chosen = [int(np.argmax(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))]
+    d = np.linalg.norm(pts - pts[chosen[0]], axis=1)
+    for _ in range(k - 1):
+        i = int(np.argmax(d))
+        chosen.append(i)
+        d = np.minimum(d, np.linalg.norm(pts - pts[i], axis=1))
+    return pts[chosen]
+
+
+@dataclass(frozen=True)
+class CandidateGeometry:
+    """The moved object under K candidate transforms (world frame).
+
+    ``T`` (K,4,4); ``centroid`` (K,3); ``hull`` (K,V,3) and ``footprint`` (K,F,3) the
+    transformed point sets of ``ObjectGeometry``; ``bottom``/``top`` (K,) the lowest and
+    highest z of the hull; ``yaw`` (K,) the rotation about z relative to the current pose;
+    ``tilt`` (K,) the angle (rad) between the object's current vertical and its new one.
+    """
+
+    obj: ObjectGeometry
+    T: np.ndarray
+    centroid: np.ndarray
+    hull: np.ndarray
+    footprint: np.ndarray
+    bottom: np.ndarray
+    top: np.ndarray
+    yaw: np.ndarray
+    tilt: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.T)
+
+
+def candidate_geometry(obj: ObjectGeometry, T: np.ndarray) -> CandidateGeometry:
+    """Transform an object's geometry by K world-frame transforms T (K,4,4)."""
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    R = T[:, :3, :3]
+    t = T[:, :3, 3]
+    centroid = R @ obj.centroid + t
+    hull = np.einsum("kij,vj->kvi", R, obj.hull) + t[:, None, :]
+    footprint = np.einsum("kij,vj->kvi", R, obj.footprint) + t[:, None, :]
+    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+    return CandidateGeometry(
+        obj=obj,
+        T=T,
+        centroid=centroid,
+        hull=hull,
+        footprint=footprint,
+        bottom=hull[:, :, 2].min(axis=1) if hull.shape[1] else centroid[:, 2],
+        top=hull[:, :, 2].max(axis=1) if hull.shape[1] else centroid[:, 2],
+        yaw=yaw,
+        tilt=tilt,
+    )
+
+
+# --------------------------------------------------------------------------- supports
+
+
+def reference_surface(obj: SceneObject, kind: str) -> SupportSurface:
+    """The support surface of ``obj`` for relation ``kind`` ("inside" wants a container,
+    "on" a flat surface). Uses the object's own ``supports`` when it has a matching one (the
+    first of the wanted kind, else the first one), else derives one from its points:
+
+    * ``on``: the x,y convex hull of the points at the top (within 1 cm of the highest), at
+      the highest z: the object's top face.
+    * ``inside``: the x,y convex hull of all points shrunk by 10 % of its inradius (the inside
+      of the walls), floor at the 10th percentile of the z of the points over the inner half
+      of the hull, rim at the highest z.
+    """
+    wanted = "container" if kind == "inside" else "flat"
+    for s in obj.supports:
+        if s.kind == wanted:
+            return s
+    if obj.supports:
+        return obj.supports[0]
+    pts = np.asarray(obj.points, dtype=float).reshape(-1, 3)
+    z_top = float(pts[:, 2].max())
+    if wanted == "flat":
+        top = pts[pts[:, 2] >= z_top - 0.01]
+        poly = convex_hull_2d(top[:, :2] if len(top) >= 3 else pts[:, :2])
+        return SupportSurface(polygon=poly, height=z_top, wall_height=0.0, kind="flat")
+    poly = convex_hull_2d(pts[:, :2])
+    g = poly.mean(axis=0)
+    inradius = float(-polygon_signed_distance(poly, g[None])[0])
+    inner = shrink_polygon(poly, 0.1 * max(inradius, 0.0)) if inradius > 0 else None
+    poly_in = inner if inner is not None else poly
+    core = shrink_polygon(poly, 0.5 * inradius) if inradius > 0 else None
+    if core is not None:
+        mask = polygon_signed_distance(core, pts[:, :2]) <= 0
+    else:
+        mask = np.zeros(len(pts), dtype=bool)
+    floor = float(np.percentile(pts[mask, 2], 10)) if mask.sum() >= 3 else float(pts[:, 2].min())
+    return SupportSurface(polygon=poly_in, height=floor, wall_height=max(z_top - floor, 0.0), kind="container")

@@ -1,0 +1,82 @@
+"""``scorer=support``: placement stability from the object's footprint over its support."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Candidate, Scene, TaskSpec
+
+from fgs_scorers.base import BatchScorer
+from fgs_scorers.common import TermTable, moved_geometry, target_support
+from fgs_scorers.geometry import polygon_signed_distance
+
+__all__ = ["SupportScorer"]
+
+
+class SupportScorer(BatchScorer):
+    """Phi_support (m) = w_com * com + w_overhang * overhang * radius + w_tilt * tilt *
+    half_height + w_gap * gap, over the surface the object is meant to rest on (the
+    reference's container floor or flat surface for ``inside``/``on``, else the table):
+
+    * ``support_com_m``: how far the centroid (the centre of mass, for a uniform object) lies
+      outside the support polygon shrunk by ``margin`` (m);
+    * ``support_overhang``: the fraction of the footprint outside the polygon (0..1);
+    * ``support_tilt_rad``: the tilt of the object's vertical (rad);
+    * ``support_gap_m``: |bottom - surface height| beyond ``height_tol`` (a floating or sunk
+      object; m).
+
+    Candidates with Phi_support > ``reject_above`` are infeasible (None: never).
+    """
+
+    name = "support"
+
+    def __init__(
+        self,
+        margin: float = 0.005,
+        height_tol: float = 0.015,
+        w_com: float = 1.0,
+        w_overhang: float = 1.0,
+        w_tilt: float = 1.0,
+        w_gap: float = 1.0,
+        reject_above: float | None = None,
+    ) -> None:
+        self.margin, self.height_tol = float(margin), float(height_tol)
+        self.w = dict(com=float(w_com), overhang=float(w_overhang), tilt=float(w_tilt), gap=float(w_gap))
+        self.reject_above = None if reject_above is None else float(reject_above)
+
+    def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
+        g = moved_geometry(scene, task, candidates)
+        surf, _ = target_support(scene, task)
+        com = np.maximum(polygon_signed_distance(surf.polygon, g.centroid[:, :2]) + self.margin, 0.0)
+        overhang = (polygon_signed_distance(surf.polygon, g.footprint[..., :2]) > 0).mean(axis=1)
+        tilt = g.tilt
+        gap = np.maximum(np.abs(g.bottom - surf.height) - self.height_tol, 0.0)
+        half_h = 0.5 * (g.obj.above + g.obj.below)
+        total = (
+            self.w["com"] * com
+            + self.w["overhang"] * overhang * g.obj.radius
+            + self.w["tilt"] * tilt * half_h
+            + self.w["gap"] * gap
+        )
+        k = len(candidates)
+        table = TermTable(
+            total=total,
+            terms={
+                "Phi_support": total,
+                "support_com_m": com,
+                "support_overhang": overhang,
+                "support_tilt_rad": tilt,
+                "support_gap_m": gap,
+            },
+            feasible=np.ones(k, dtype=bool),
+            reasons=[""] * k,
+        )
+        if self.reject_above is not None:
+            table.reject(
+                total > self.reject_above,
+                lambda i: f"unstable support: Phi_support={total[i]:.3f} (com {com[i]*100:.1f} cm out, "
+                f"overhang {overhang[i]:.0%}, tilt {np.degrees(tilt[i]):.0f} deg, gap {gap[i]*100:.1f} cm)",
+            )
+        return table
