@@ -57,7 +57,9 @@ class OmplPlannerConfig(PlacoPlannerConfig):
     _target_: str = "fgs_planners.ompl_planner.OmplPlanner"
     ompl_planner: str = "RRTConnect"  # RRTConnect, RRT, RRTstar, PRM, KPIECE1, BKPIECE1, LBKPIECE1, EST, SBL, BITstar
     time_limit_s: float = 1.0  # per free move
-    simplify_time_s: float = 0.2
+    simplify_time_s: float = 0.1
+    ompl_resolution: float = 0.03  # rad between OMPL's motion checks (the result is rechecked at collision_resolution)
+    joint_window: float = 3.14159  # rad: each joint searched within [min(start, goal) - w, max + w] and its limits
     always_plan: bool = True  # plan every free move with OMPL, even when the straight line is free
 
 
