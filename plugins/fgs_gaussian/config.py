@@ -1,0 +1,62 @@
+"""Config of the Gaussian representation (dataclasses only; no heavy imports)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+
+@dataclass
+class GaussianConfig:
+    """``representation=gaussian``: semantic 3D Gaussian splatting fitted to the RGB-D views.
+
+    Fitting: ``iterations`` optimiser steps over all views, Adam with per-group learning rates;
+    loss = (1 - ssim_weight) * L1 + ssim_weight * (1 - SSIM) on colour, plus
+    ``depth_weight`` * masked L1 on depth (metres) when ``depth_supervision``.
+    ``depth_supervision=false`` is the "w/o Depth" ablation: no depth in the initialisation
+    (``random_init_points`` Gaussians spread inside the workspace) and no depth loss.
+    Initialisation back-projects every ``init_stride``-th pixel of every view and keeps at most
+    ``max_gaussians`` after voxel thinning (``init_voxel`` metres). Densification (clone/split
+    of Gaussians whose screen-space gradient exceeds ``densify_grad_threshold``) runs every
+    ``densify_every`` steps between ``densify_from`` and ``densify_until``; Gaussians whose
+    opacity falls below ``prune_opacity`` are removed.
+    Features: per-pixel features of the ``features`` component are compressed to
+    ``feature_dim`` channels and distilled into each Gaussian (visibility-weighted mean of the
+    features it projects onto, the minimiser of the paper's L_feat).
+    Objects: Gaussians whose best label score exceeds ``label_threshold`` are grouped per label
+    and split into spatial clusters (``cluster_radius`` metres, at least
+    ``min_cluster_size`` Gaussians).
+    ``backend``: ``cpu`` (compiled kernel) or ``gsplat`` (CUDA only). ``num_threads`` 0 keeps
+    torch's setting.
+    """
+
+    _target_: str = "fgs_gaussian.representation.GaussianRepresentation"
+    iterations: int = 200
+    depth_supervision: bool = True
+    backend: str = "cpu"
+    sh_degree: int = 0
+    feature_dim: int = 16
+    max_gaussians: int = 30000
+    init_stride: int = 2
+    init_voxel: float = 0.003
+    random_init_points: int = 20000
+    lr_means: float = 0.0005
+    lr_scales: float = 0.005
+    lr_quats: float = 0.001
+    lr_opacity: float = 0.05
+    lr_colors: float = 0.01
+    ssim_weight: float = 0.2
+    depth_weight: float = 1.0
+    densify: bool = True
+    densify_from: int = 60
+    densify_until: int = 150
+    densify_every: int = 30
+    densify_grad_threshold: float = 0.0004
+    prune_opacity: float = 0.02
+    label_threshold: float = 0.5
+    cluster_radius: float = 0.012
+    min_cluster_size: int = 30
+    background: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    num_threads: int = 0
+    seed: int = 0
+    text_encoder: Optional[str] = None

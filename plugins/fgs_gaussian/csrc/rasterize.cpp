@@ -1,0 +1,669 @@
+// CPU rasterizer for 3D Gaussian splatting: projection with the EWA Jacobian, depth sort,
+// 8x16 tile binning, front-to-back alpha compositing of C value channels plus depth and
+// accumulated opacity, and a hand-written backward pass for every input.
+//
+// Conventions: the camera is a pinhole with intrinsics (fx, fy, cx, cy) in pixels, OpenCV
+// frame (x right, y down, z forward); pixel (i, j) has its centre at continuous coordinates
+// (i, j). viewmat is the 4x4 world-to-camera transform. Quaternions are (w, x, y, z) and must
+// be unit length (normalised by the caller); scales are standard deviations in metres.
+//
+// One View object holds every buffer of one camera between its forward and backward calls and
+// is reused across iterations, so steady-state training does not allocate.
+
+#include <torch/extension.h>
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#if defined(__SSE__) || defined(__x86_64__)
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+#define FGS_HAVE_SSE 1
+#endif
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+namespace {
+
+constexpr int TW = 8;   // tile width: one AVX vector of pixels per row
+constexpr int TH = 16;  // tile height
+constexpr int TP = TW * TH;
+constexpr float ALPHA_MIN = 1.0f / 255.0f;
+constexpr float ALPHA_MAX = 0.99f;
+constexpr float T_MIN = 1e-4f;
+constexpr float DILATE = 0.3f;
+
+inline void flush_denormals() {
+#ifdef FGS_HAVE_SSE
+  _mm_setcsr(_mm_getcsr() | 0x8040);  // FTZ | DAZ
+#endif
+}
+
+inline void quat_to_rot(const float* q, float* R) {
+  const float w = q[0], x = q[1], y = q[2], z = q[3];
+  R[0] = 1.f - 2.f * (y * y + z * z);
+  R[1] = 2.f * (x * y - w * z);
+  R[2] = 2.f * (x * z + w * y);
+  R[3] = 2.f * (x * y + w * z);
+  R[4] = 1.f - 2.f * (x * x + z * z);
+  R[5] = 2.f * (y * z - w * x);
+  R[6] = 2.f * (x * z - w * y);
+  R[7] = 2.f * (y * z + w * x);
+  R[8] = 1.f - 2.f * (x * x + y * y);
+}
+
+// Per-Gaussian gradient slots accumulated by the compositing backward.
+enum { G_U = 0, G_V, G_A, G_B, G_C, G_O, G_Z, G_NFIXED };
+
+class View {
+ public:
+  View() = default;
+
+  // Returns (values (H,W,C), depth (H,W), alpha (H,W)); the tensors are owned by the view and
+  // overwritten by its next forward call.
+  std::vector<torch::Tensor> forward(torch::Tensor means, torch::Tensor quats, torch::Tensor scales,
+                                     torch::Tensor opacities, torch::Tensor values, torch::Tensor viewmat,
+                                     double fx, double fy, double cx, double cy, int64_t width, int64_t height,
+                                     double near_plane) {
+    TORCH_CHECK(means.dim() == 2 && means.size(1) == 3, "means must be (N,3)");
+    N_ = means.size(0);
+    TORCH_CHECK(quats.size(0) == N_ && quats.size(1) == 4, "quats must be (N,4)");
+    TORCH_CHECK(scales.size(0) == N_ && scales.size(1) == 3, "scales must be (N,3)");
+    TORCH_CHECK(opacities.numel() == N_, "opacities must be (N,)");
+    TORCH_CHECK(values.dim() == 2 && values.size(0) == N_, "values must be (N,C)");
+    TORCH_CHECK(width > 0 && height > 0, "image size must be positive");
+    means_ = means.contiguous().to(torch::kFloat32);
+    quats_ = quats.contiguous().to(torch::kFloat32);
+    scales_ = scales.contiguous().to(torch::kFloat32);
+    opac_ = opacities.contiguous().to(torch::kFloat32).reshape({N_});
+    values_ = values.contiguous().to(torch::kFloat32);
+    C_ = values.size(1);
+    auto vm = viewmat.to(torch::kFloat64).contiguous();
+    const double* vmp = vm.data_ptr<double>();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) Rv_[r * 3 + c] = (float)vmp[r * 4 + c];
+      tv_[r] = (float)vmp[r * 4 + 3];
+    }
+    fx_ = (float)fx; fy_ = (float)fy; cx_ = (float)cx; cy_ = (float)cy;
+    W_ = (int)width; H_ = (int)height; near_ = (float)near_plane;
+    tx_ = (W_ + TW - 1) / TW;
+    ty_ = (H_ + TH - 1) / TH;
+    ntiles_ = tx_ * ty_;
+    flush_denormals();
+
+    resize_buffers();
+    project();
+    sort_and_bin();
+    composite();
+    return {out_vals_, out_depth_, out_alpha_};
+  }
+
+  // Gradients of a loss with respect to the inputs of the last forward call, given the
+  // gradients of its three outputs. Returns (d means, d quats, d scales, d opacities,
+  // d values, d means2d (N,2) in pixels); the last is for densification statistics.
+  std::vector<torch::Tensor> backward(torch::Tensor g_vals, torch::Tensor g_depth, torch::Tensor g_alpha) {
+    TORCH_CHECK(N_ >= 0 && out_vals_.defined(), "backward() called before forward()");
+    auto gv = g_vals.contiguous().to(torch::kFloat32);
+    auto gd = g_depth.contiguous().to(torch::kFloat32);
+    auto ga = g_alpha.contiguous().to(torch::kFloat32);
+    TORCH_CHECK(gv.numel() == (int64_t)H_ * W_ * C_, "grad of values has the wrong size");
+    TORCH_CHECK(gd.numel() == (int64_t)H_ * W_ && ga.numel() == (int64_t)H_ * W_, "grad of depth/alpha has the wrong size");
+    flush_denormals();
+    const int nthreads = std::max(1, at::get_num_threads());
+    const int64_t stride = G_NFIXED + C_;
+    if ((int)tgrad_.size() < nthreads) tgrad_.resize(nthreads);
+    for (int t = 0; t < nthreads; ++t) {
+      tgrad_[t].resize((size_t)N_ * stride);
+      tdirty_[t] = false;
+    }
+    composite_backward(gv.data_ptr<float>(), gd.data_ptr<float>(), ga.data_ptr<float>(), nthreads);
+    ensure(g_means_, {N_, 3});
+    ensure(g_quats_, {N_, 4});
+    ensure(g_scales_, {N_, 3});
+    ensure(g_opac_, {N_});
+    ensure(g_values_, {N_, C_});
+    ensure(g_mean2d_, {N_, 2});
+    project_backward(nthreads);
+    return {g_means_, g_quats_, g_scales_, g_opac_, g_values_, g_mean2d_};
+  }
+
+  // Diagnostics of the last forward call: (number of visible Gaussians, tile-list entries).
+  std::vector<int64_t> stats() const { return {(int64_t)nvis_, (int64_t)tile_list_.size()}; }
+
+  // Per-Gaussian screen radius (pixels, 0 = not visible) of the last forward call.
+  torch::Tensor radii() const {
+    auto r = torch::zeros({N_}, torch::kInt32);
+    auto* rp = r.data_ptr<int32_t>();
+    for (int64_t i = 0; i < N_; ++i) rp[i] = vis_[i] ? radius_[i] : 0;
+    return r;
+  }
+
+ private:
+  static void ensure(torch::Tensor& t, std::vector<int64_t> shape) {
+    if (!t.defined() || t.sizes() != c10::IntArrayRef(shape)) t = torch::empty(shape, torch::kFloat32);
+  }
+
+  void resize_buffers() {
+    proj_.resize((size_t)N_ * 8);  // u, v, conic a, b, c, z, opacity, unused
+    rect_.resize((size_t)N_ * 4);
+    radius_.resize(N_);
+    vis_.resize(N_);
+    ensure(out_vals_, {H_, W_, C_});
+    ensure(out_depth_, {H_, W_});
+    ensure(out_alpha_, {H_, W_});
+    tfinal_.resize((size_t)H_ * W_);
+    last_.resize((size_t)H_ * W_);
+    tile_start_.resize(ntiles_ + 1);
+    tile_last_.resize(ntiles_);
+    const int nthreads = std::max(1, at::get_num_threads());
+    if ((int)tdirty_.size() < nthreads) tdirty_.resize(nthreads);
+  }
+
+  // 2D covariance (a, b, c) of Gaussian i, plus the pieces the backward needs.
+  void project() {
+    const float* m = means_.data_ptr<float>();
+    const float* q = quats_.data_ptr<float>();
+    const float* s = scales_.data_ptr<float>();
+    const float* o = opac_.data_ptr<float>();
+    const float limx_lo = -(cx_ + 0.15f * W_) / fx_, limx_hi = (W_ - cx_ + 0.15f * W_) / fx_;
+    const float limy_lo = -(cy_ + 0.15f * H_) / fy_, limy_hi = (H_ - cy_ + 0.15f * H_) / fy_;
+    at::parallel_for(0, N_, 1024, [&](int64_t b, int64_t e) {
+      flush_denormals();
+      for (int64_t i = b; i < e; ++i) {
+        vis_[i] = 0;
+        const float* p = m + 3 * i;
+        const float xc = Rv_[0] * p[0] + Rv_[1] * p[1] + Rv_[2] * p[2] + tv_[0];
+        const float yc = Rv_[3] * p[0] + Rv_[4] * p[1] + Rv_[5] * p[2] + tv_[1];
+        const float zc = Rv_[6] * p[0] + Rv_[7] * p[1] + Rv_[8] * p[2] + tv_[2];
+        if (!(zc > near_)) continue;
+        const float iz = 1.f / zc;
+        float txz = std::min(limx_hi, std::max(limx_lo, xc * iz));
+        float tyz = std::min(limy_hi, std::max(limy_lo, yc * iz));
+        // J (2x3) = [[fx/z, 0, -fx tx/z], [0, fy/z, -fy ty/z]] with tx = x/z clamped
+        const float J00 = fx_ * iz, J02 = -fx_ * txz * iz, J11 = fy_ * iz, J12 = -fy_ * tyz * iz;
+        float Rq[9];
+        quat_to_rot(q + 4 * i, Rq);
+        float M[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) M[r * 3 + c] = Rq[r * 3 + c] * s[3 * i + c];
+        float S[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) S[r * 3 + c] = M[r * 3] * M[c * 3] + M[r * 3 + 1] * M[c * 3 + 1] + M[r * 3 + 2] * M[c * 3 + 2];
+        // T = J W (2x3)
+        float T0[3], T1[3];
+        for (int c = 0; c < 3; ++c) {
+          T0[c] = J00 * Rv_[c] + J02 * Rv_[6 + c];
+          T1[c] = J11 * Rv_[3 + c] + J12 * Rv_[6 + c];
+        }
+        float ST0[3], ST1[3];
+        for (int r = 0; r < 3; ++r) {
+          ST0[r] = S[r * 3] * T0[0] + S[r * 3 + 1] * T0[1] + S[r * 3 + 2] * T0[2];
+          ST1[r] = S[r * 3] * T1[0] + S[r * 3 + 1] * T1[1] + S[r * 3 + 2] * T1[2];
+        }
+        const float A = T0[0] * ST0[0] + T0[1] * ST0[1] + T0[2] * ST0[2] + DILATE;
+        const float B = T0[0] * ST1[0] + T0[1] * ST1[1] + T0[2] * ST1[2];
+        const float Cc = T1[0] * ST1[0] + T1[1] * ST1[1] + T1[2] * ST1[2] + DILATE;
+        const float det = A * Cc - B * B;
+        if (!(det > 0.f)) continue;
+        const float idet = 1.f / det;
+        // Pixels where o * exp(-d^T Q d / 2) >= ALPHA_MIN lie in the ellipse d^T Q d <= k,
+        // whose half-extents along x and y are sqrt(k * Sigma2_xx) and sqrt(k * Sigma2_yy).
+        if (!(o[i] >= ALPHA_MIN)) continue;
+        const float k = 2.f * std::log(o[i] / ALPHA_MIN);
+        const float ex = std::sqrt(k * A) + 1.f, ey = std::sqrt(k * Cc) + 1.f;
+        const int rad = (int)std::ceil(std::max(ex, ey));
+        const float u = fx_ * xc * iz + cx_, v = fy_ * yc * iz + cy_;
+        const int x0 = std::max(0, (int)std::floor((u - ex) / TW));
+        const int x1 = std::min(tx_, (int)std::floor((u + ex) / TW) + 1);
+        const int y0 = std::max(0, (int)std::floor((v - ey) / TH));
+        const int y1 = std::min(ty_, (int)std::floor((v + ey) / TH) + 1);
+        if (x1 <= x0 || y1 <= y0) continue;
+        float* P = proj_.data() + 8 * i;
+        P[0] = u; P[1] = v;
+        P[2] = Cc * idet; P[3] = -B * idet; P[4] = A * idet;
+        P[5] = zc; P[6] = o[i]; P[7] = ey;
+        int* rc = rect_.data() + 4 * i;
+        rc[0] = x0; rc[1] = x1; rc[2] = y0; rc[3] = y1;
+        radius_[i] = rad;
+        vis_[i] = 1;
+      }
+    });
+  }
+
+  void sort_and_bin() {
+    order_.clear();
+    keys_.clear();
+    for (int64_t i = 0; i < N_; ++i) {
+      if (!vis_[i]) continue;
+      float z = proj_[8 * i + 5];
+      uint32_t k;
+      std::memcpy(&k, &z, 4);  // z > 0: the bit pattern sorts like the value
+      keys_.push_back(k);
+      order_.push_back((int32_t)i);
+    }
+    nvis_ = order_.size();
+    // LSD radix sort, 3 passes of 11 bits
+    tmp_keys_.resize(nvis_);
+    tmp_order_.resize(nvis_);
+    for (int pass = 0; pass < 3; ++pass) {
+      const int shift = pass * 11;
+      uint32_t hist[2048];
+      std::memset(hist, 0, sizeof(hist));
+      for (size_t j = 0; j < nvis_; ++j) hist[(keys_[j] >> shift) & 2047u]++;
+      uint32_t sum = 0;
+      for (int b = 0; b < 2048; ++b) {
+        uint32_t h = hist[b];
+        hist[b] = sum;
+        sum += h;
+      }
+      for (size_t j = 0; j < nvis_; ++j) {
+        uint32_t d = hist[(keys_[j] >> shift) & 2047u]++;
+        tmp_keys_[d] = keys_[j];
+        tmp_order_[d] = order_[j];
+      }
+      keys_.swap(tmp_keys_);
+      order_.swap(tmp_order_);
+    }
+    // tile binning in depth order
+    std::fill(tile_start_.begin(), tile_start_.end(), 0);
+    for (size_t j = 0; j < nvis_; ++j) {
+      const int* rc = rect_.data() + 4 * order_[j];
+      for (int ty = rc[2]; ty < rc[3]; ++ty)
+        for (int tx = rc[0]; tx < rc[1]; ++tx) tile_start_[ty * tx_ + tx + 1]++;
+    }
+    for (int t = 0; t < ntiles_; ++t) tile_start_[t + 1] += tile_start_[t];
+    tile_list_.resize(tile_start_[ntiles_]);
+    fill_pos_.assign(tile_start_.begin(), tile_start_.end() - 1);
+    for (size_t j = 0; j < nvis_; ++j) {
+      const int32_t g = order_[j];
+      const int* rc = rect_.data() + 4 * g;
+      for (int ty = rc[2]; ty < rc[3]; ++ty)
+        for (int tx = rc[0]; tx < rc[1]; ++tx) tile_list_[fill_pos_[ty * tx_ + tx]++] = g;
+    }
+  }
+
+  void composite() {
+    float* ov = out_vals_.data_ptr<float>();
+    float* od = out_depth_.data_ptr<float>();
+    float* oa = out_alpha_.data_ptr<float>();
+    const float* vals = values_.data_ptr<float>();
+    const int C = (int)C_;
+    at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
+      flush_denormals();
+      std::vector<float> acc((size_t)C * TP);
+      alignas(64) float px[TP], py[TP], T[TP], D[TP], w[TP], alive[TP];
+      alignas(64) int32_t last[TP];
+      for (int64_t tile = tb; tile < te; ++tile) {
+        const int x0 = (int)(tile % tx_) * TW, y0 = (int)(tile / tx_) * TH;
+        int nalive = 0;
+        for (int p = 0; p < TP; ++p) {
+          const int x = x0 + (p % TW), y = y0 + (p / TW);
+          px[p] = (float)x;
+          py[p] = (float)y;
+          const bool in = x < W_ && y < H_;
+          alive[p] = in ? 1.f : 0.f;
+          nalive += in;
+          T[p] = 1.f;
+          D[p] = 0.f;
+          last[p] = -1;
+        }
+        std::fill(acc.begin(), acc.end(), 0.f);
+        const int32_t s0 = tile_start_[tile], s1 = tile_start_[tile + 1];
+        int kmax = -1;
+        for (int32_t k = s0; k < s1; ++k) {
+          const int32_t g = tile_list_[k];
+          const float* P = proj_.data() + 8 * g;
+          const float u = P[0], v = P[1], a = P[2], b = P[3], c = P[4], z = P[5], o = P[6];
+          const int32_t kl = k - s0;
+          const int pb = TW * std::max(0, (int)std::floor(v - P[7]) - y0);
+          const int pe = TW * std::min(TH, (int)std::ceil(v + P[7]) - y0 + 1);
+          if (pe <= pb) continue;
+          int any = 0;
+#pragma omp simd reduction(+ : any)
+          for (int p = pb; p < pe; ++p) {
+            const float dx = px[p] - u, dy = py[p] - v;
+            const float power = -0.5f * (a * dx * dx + c * dy * dy) - b * dx * dy;
+            float al = std::min(ALPHA_MAX, o * std::exp(power));
+            const bool ok = (power <= 0.f) & (al >= ALPHA_MIN) & (alive[p] > 0.f);
+            al = ok ? al : 0.f;
+            const float tT = T[p] * (1.f - al);
+            const bool stop = ok & (tT < T_MIN);
+            al = stop ? 0.f : al;
+            alive[p] = stop ? 0.f : alive[p];
+            w[p] = al * T[p];
+            T[p] = (al > 0.f) ? tT : T[p];
+            last[p] = (al > 0.f) ? kl : last[p];
+            any += (al > 0.f);
+          }
+          if (!any) continue;
+          kmax = kl;
+          for (int ch = 0; ch < C; ++ch) {
+            const float val = vals[(int64_t)g * C + ch];
+            float* A = acc.data() + ch * TP;
+#pragma omp simd
+            for (int p = pb; p < pe; ++p) A[p] += val * w[p];
+          }
+#pragma omp simd
+          for (int p = pb; p < pe; ++p) D[p] += z * w[p];
+          if (((kl & 31) == 31)) {
+            float na = 0.f;
+            for (int p = 0; p < TP; ++p) na += alive[p];
+            if (na == 0.f) break;
+          }
+        }
+        tile_last_[tile] = kmax;
+        for (int p = 0; p < TP; ++p) {
+          const int x = x0 + (p % TW), y = y0 + (p / TW);
+          if (x >= W_ || y >= H_) continue;
+          const int64_t pix = (int64_t)y * W_ + x;
+          for (int ch = 0; ch < C; ++ch) ov[pix * C + ch] = acc[ch * TP + p];
+          od[pix] = D[p];
+          oa[pix] = 1.f - T[p];
+          tfinal_[pix] = T[p];
+          last_[pix] = last[p];
+        }
+      }
+    });
+  }
+
+  void composite_backward(const float* gv, const float* gd, const float* ga, int nthreads) {
+    const float* vals = values_.data_ptr<float>();
+    const int C = (int)C_;
+    const int64_t stride = G_NFIXED + C_;
+    at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
+      flush_denormals();
+      const int tid = std::min(nthreads - 1, std::max(0, at::get_thread_num()));
+      float* grad = tgrad_[tid].data();
+      if (!tdirty_[tid]) {
+        std::memset(grad, 0, sizeof(float) * (size_t)N_ * stride);
+        tdirty_[tid] = true;
+      }
+      std::vector<float> Bv((size_t)C * TP), GV((size_t)C * TP);
+      alignas(64) float px[TP], py[TP], T[TP], Tf[TP], Bd[TP], GD[TP], GA[TP], w[TP], Ti[TP], inv[TP], dal[TP], Gs[TP], msk[TP];
+      alignas(64) int32_t last[TP];
+      for (int64_t tile = tb; tile < te; ++tile) {
+        const int kmax = tile_last_[tile];
+        if (kmax < 0) continue;
+        const int x0 = (int)(tile % tx_) * TW, y0 = (int)(tile / tx_) * TH;
+        for (int p = 0; p < TP; ++p) {
+          const int x = x0 + (p % TW), y = y0 + (p / TW);
+          px[p] = (float)x;
+          py[p] = (float)y;
+          if (x < W_ && y < H_) {
+            const int64_t pix = (int64_t)y * W_ + x;
+            T[p] = Tf[p] = tfinal_[pix];
+            last[p] = last_[pix];
+            GD[p] = gd[pix];
+            GA[p] = ga[pix];
+            for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = gv[pix * C + ch];
+          } else {
+            T[p] = Tf[p] = 1.f;
+            last[p] = -1;
+            GD[p] = GA[p] = 0.f;
+            for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = 0.f;
+          }
+          Bd[p] = 0.f;
+        }
+        std::fill(Bv.begin(), Bv.end(), 0.f);
+        const int32_t s0 = tile_start_[tile];
+        for (int kl = kmax; kl >= 0; --kl) {
+          const int32_t g = tile_list_[s0 + kl];
+          const float* P = proj_.data() + 8 * g;
+          const float u = P[0], v = P[1], a = P[2], b = P[3], c = P[4], z = P[5], o = P[6];
+          const int pb = TW * std::max(0, (int)std::floor(v - P[7]) - y0);
+          const int pe = TW * std::min(TH, (int)std::ceil(v + P[7]) - y0 + 1);
+          if (pe <= pb) continue;
+          int any = 0;
+          float sdz = 0.f;
+#pragma omp simd reduction(+ : any, sdz)
+          for (int p = pb; p < pe; ++p) {
+            const float dx = px[p] - u, dy = py[p] - v;
+            const float power = -0.5f * (a * dx * dx + c * dy * dy) - b * dx * dy;
+            const float G = std::exp(power);
+            float al = std::min(ALPHA_MAX, o * G);
+            const bool ok = (power <= 0.f) & (al >= ALPHA_MIN) & (kl <= last[p]);
+            Gs[p] = G;
+            msk[p] = (ok & (o * G <= ALPHA_MAX)) ? 1.f : 0.f;
+            al = ok ? al : 0.f;
+            const float iv = 1.f / (1.f - al);
+            const float ti = T[p] * iv;
+            const float ww = al * ti;
+            inv[p] = iv;
+            Ti[p] = ti;
+            w[p] = ww;
+            dal[p] = GD[p] * (z * ti - Bd[p] * iv) + GA[p] * Tf[p] * iv;
+            Bd[p] += z * ww;
+            sdz += GD[p] * ww;
+            T[p] = ti;
+            any += ok;
+          }
+          if (!any) continue;
+          float* gr = grad + (int64_t)g * stride;
+          gr[G_Z] += sdz;
+          for (int ch = 0; ch < C; ++ch) {
+            const float val = vals[(int64_t)g * C + ch];
+            float* B = Bv.data() + ch * TP;
+            const float* G = GV.data() + ch * TP;
+            float sdv = 0.f;
+#pragma omp simd reduction(+ : sdv)
+            for (int p = pb; p < pe; ++p) {
+              sdv += G[p] * w[p];
+              dal[p] += G[p] * (val * Ti[p] - B[p] * inv[p]);
+              B[p] += val * w[p];
+            }
+            gr[G_NFIXED + ch] += sdv;
+          }
+          float su = 0.f, sv = 0.f, sa = 0.f, sb = 0.f, sc = 0.f, so = 0.f;
+#pragma omp simd reduction(+ : su, sv, sa, sb, sc, so)
+          for (int p = pb; p < pe; ++p) {
+            const float dx = px[p] - u, dy = py[p] - v;
+            const float G = Gs[p];
+            const float al = o * G;
+            const float dA = msk[p] * dal[p];
+            const float dp = dA * al;
+            so += dA * G;
+            su += dp * (a * dx + b * dy);
+            sv += dp * (b * dx + c * dy);
+            sa += dp * (-0.5f * dx * dx);
+            sb += dp * (-dx * dy);
+            sc += dp * (-0.5f * dy * dy);
+          }
+          gr[G_U] += su;
+          gr[G_V] += sv;
+          gr[G_A] += sa;
+          gr[G_B] += sb;
+          gr[G_C] += sc;
+          gr[G_O] += so;
+        }
+      }
+    });
+  }
+
+  void project_backward(int nthreads) {
+    const float* m = means_.data_ptr<float>();
+    const float* q = quats_.data_ptr<float>();
+    const float* s = scales_.data_ptr<float>();
+    float* gm = g_means_.data_ptr<float>();
+    float* gq = g_quats_.data_ptr<float>();
+    float* gs = g_scales_.data_ptr<float>();
+    float* go = g_opac_.data_ptr<float>();
+    float* gvl = g_values_.data_ptr<float>();
+    float* g2 = g_mean2d_.data_ptr<float>();
+    const int C = (int)C_;
+    const int64_t stride = G_NFIXED + C_;
+    const float limx_lo = -(cx_ + 0.15f * W_) / fx_, limx_hi = (W_ - cx_ + 0.15f * W_) / fx_;
+    const float limy_lo = -(cy_ + 0.15f * H_) / fy_, limy_hi = (H_ - cy_ + 0.15f * H_) / fy_;
+    at::parallel_for(0, N_, 1024, [&](int64_t b0, int64_t e0) {
+      flush_denormals();
+      std::vector<float> acc(stride);
+      for (int64_t i = b0; i < e0; ++i) {
+        std::fill(acc.begin(), acc.end(), 0.f);
+        for (int t = 0; t < nthreads; ++t) {
+          if (!tdirty_[t]) continue;
+          const float* src = tgrad_[t].data() + i * stride;
+          for (int64_t j = 0; j < stride; ++j) acc[j] += src[j];
+        }
+        for (int ch = 0; ch < C; ++ch) gvl[i * C + ch] = acc[G_NFIXED + ch];
+        go[i] = acc[G_O];
+        g2[2 * i] = acc[G_U];
+        g2[2 * i + 1] = acc[G_V];
+        float* gmi = gm + 3 * i;
+        float* gqi = gq + 4 * i;
+        float* gsi = gs + 3 * i;
+        gmi[0] = gmi[1] = gmi[2] = 0.f;
+        gqi[0] = gqi[1] = gqi[2] = gqi[3] = 0.f;
+        gsi[0] = gsi[1] = gsi[2] = 0.f;
+        if (!vis_[i]) continue;
+        const float* p = m + 3 * i;
+        const float xc = Rv_[0] * p[0] + Rv_[1] * p[1] + Rv_[2] * p[2] + tv_[0];
+        const float yc = Rv_[3] * p[0] + Rv_[4] * p[1] + Rv_[5] * p[2] + tv_[1];
+        const float zc = Rv_[6] * p[0] + Rv_[7] * p[1] + Rv_[8] * p[2] + tv_[2];
+        const float iz = 1.f / zc;
+        const float rx = xc * iz, ry = yc * iz;
+        const bool clx = rx < limx_lo || rx > limx_hi, cly = ry < limy_lo || ry > limy_hi;
+        const float txz = std::min(limx_hi, std::max(limx_lo, rx));
+        const float tyz = std::min(limy_hi, std::max(limy_lo, ry));
+        const float J00 = fx_ * iz, J02 = -fx_ * txz * iz, J11 = fy_ * iz, J12 = -fy_ * tyz * iz;
+        float Rq[9];
+        quat_to_rot(q + 4 * i, Rq);
+        const float* sc3 = s + 3 * i;
+        float M[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) M[r * 3 + c] = Rq[r * 3 + c] * sc3[c];
+        float S[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) S[r * 3 + c] = M[r * 3] * M[c * 3] + M[r * 3 + 1] * M[c * 3 + 1] + M[r * 3 + 2] * M[c * 3 + 2];
+        float Tm[6];
+        for (int c = 0; c < 3; ++c) {
+          Tm[c] = J00 * Rv_[c] + J02 * Rv_[6 + c];
+          Tm[3 + c] = J11 * Rv_[3 + c] + J12 * Rv_[6 + c];
+        }
+        // Sigma2 = T S T^T + dilation
+        float TS[6];
+        for (int r = 0; r < 2; ++r)
+          for (int c = 0; c < 3; ++c) TS[r * 3 + c] = Tm[r * 3] * S[c] + Tm[r * 3 + 1] * S[3 + c] + Tm[r * 3 + 2] * S[6 + c];
+        const float A = TS[0] * Tm[0] + TS[1] * Tm[1] + TS[2] * Tm[2] + DILATE;
+        const float B = TS[0] * Tm[3] + TS[1] * Tm[4] + TS[2] * Tm[5];
+        const float Cc = TS[3] * Tm[3] + TS[4] * Tm[4] + TS[5] * Tm[5] + DILATE;
+        const float idet = 1.f / (A * Cc - B * B);
+        const float qa = Cc * idet, qb = -B * idet, qc = A * idet;
+        // dL/dQ as a symmetric matrix; b appears twice in Q
+        const float Ga = acc[G_A], Gb = 0.5f * acc[G_B], Gc = acc[G_C];
+        // H = -Q G Q
+        const float QG00 = qa * Ga + qb * Gb, QG01 = qa * Gb + qb * Gc;
+        const float QG10 = qb * Ga + qc * Gb, QG11 = qb * Gb + qc * Gc;
+        const float H00 = -(QG00 * qa + QG01 * qb);
+        const float H01 = -(QG00 * qb + QG01 * qc);
+        const float H11 = -(QG10 * qb + QG11 * qc);
+        const float Hm[4] = {H00, H01, H01, H11};
+        // dL/dS = T^T H T (3x3)
+        float HT[6];
+        for (int r = 0; r < 2; ++r)
+          for (int c = 0; c < 3; ++c) HT[r * 3 + c] = Hm[r * 2] * Tm[c] + Hm[r * 2 + 1] * Tm[3 + c];
+        float dS[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) dS[r * 3 + c] = Tm[r] * HT[c] + Tm[3 + r] * HT[3 + c];
+        // dL/dT = 2 H T S (2x3)
+        float dT[6];
+        for (int r = 0; r < 2; ++r)
+          for (int c = 0; c < 3; ++c) dT[r * 3 + c] = 2.f * (HT[r * 3] * S[c] + HT[r * 3 + 1] * S[3 + c] + HT[r * 3 + 2] * S[6 + c]);
+        // dL/dJ = dT W^T, only the 4 non-zero entries of J matter
+        const float dJ00 = dT[0] * Rv_[0] + dT[1] * Rv_[1] + dT[2] * Rv_[2];
+        const float dJ02 = dT[0] * Rv_[6] + dT[1] * Rv_[7] + dT[2] * Rv_[8];
+        const float dJ11 = dT[3] * Rv_[3] + dT[4] * Rv_[4] + dT[5] * Rv_[5];
+        const float dJ12 = dT[3] * Rv_[6] + dT[4] * Rv_[7] + dT[5] * Rv_[8];
+        const float iz2 = iz * iz;
+        float dxc = acc[G_U] * fx_ * iz;
+        float dyc = acc[G_V] * fy_ * iz;
+        float dzc = acc[G_Z] - acc[G_U] * fx_ * xc * iz2 - acc[G_V] * fy_ * yc * iz2;
+        dzc += dJ00 * (-fx_ * iz2) + dJ11 * (-fy_ * iz2);
+        if (clx) {
+          dzc += dJ02 * (fx_ * txz * iz2);
+        } else {
+          dxc += dJ02 * (-fx_ * iz2);
+          dzc += dJ02 * (2.f * fx_ * xc * iz2 * iz);
+        }
+        if (cly) {
+          dzc += dJ12 * (fy_ * tyz * iz2);
+        } else {
+          dyc += dJ12 * (-fy_ * iz2);
+          dzc += dJ12 * (2.f * fy_ * yc * iz2 * iz);
+        }
+        for (int c = 0; c < 3; ++c) gmi[c] = Rv_[c] * dxc + Rv_[3 + c] * dyc + Rv_[6 + c] * dzc;
+        // S = M M^T: dM = 2 dS M (dS symmetrised)
+        float dSs[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) dSs[r * 3 + c] = 0.5f * (dS[r * 3 + c] + dS[c * 3 + r]);
+        float dM[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) dM[r * 3 + c] = 2.f * (dSs[r * 3] * M[c] + dSs[r * 3 + 1] * M[3 + c] + dSs[r * 3 + 2] * M[6 + c]);
+        float dR[9];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) {
+            gsi[c] += dM[r * 3 + c] * Rq[r * 3 + c];
+            dR[r * 3 + c] = dM[r * 3 + c] * sc3[c];
+          }
+        const float* qq = q + 4 * i;
+        const float w = qq[0], x = qq[1], y = qq[2], z = qq[3];
+        gqi[0] = 2.f * (-z * dR[1] + y * dR[2] + z * dR[3] - x * dR[5] - y * dR[6] + x * dR[7]);
+        gqi[1] = 2.f * (y * dR[1] + z * dR[2] + y * dR[3] - 2.f * x * dR[4] - w * dR[5] + z * dR[6] + w * dR[7] - 2.f * x * dR[8]);
+        gqi[2] = 2.f * (-2.f * y * dR[0] + x * dR[1] + w * dR[2] + x * dR[3] + z * dR[5] - w * dR[6] + z * dR[7] - 2.f * y * dR[8]);
+        gqi[3] = 2.f * (-2.f * z * dR[0] - w * dR[1] + x * dR[2] + w * dR[3] - 2.f * z * dR[4] + y * dR[5] + x * dR[6] + y * dR[7]);
+      }
+    });
+  }
+
+  // inputs of the last forward
+  torch::Tensor means_, quats_, scales_, opac_, values_;
+  int64_t N_ = -1, C_ = 0;
+  float Rv_[9] = {0}, tv_[3] = {0};
+  float fx_ = 1, fy_ = 1, cx_ = 0, cy_ = 0, near_ = 0.01f;
+  int W_ = 0, H_ = 0, tx_ = 0, ty_ = 0, ntiles_ = 0;
+  // projection
+  std::vector<float> proj_;
+  std::vector<int> rect_, radius_;
+  std::vector<uint8_t> vis_;
+  // sorting and binning
+  std::vector<uint32_t> keys_, tmp_keys_;
+  std::vector<int32_t> order_, tmp_order_, tile_start_, fill_pos_, tile_list_, tile_last_;
+  size_t nvis_ = 0;
+  // per pixel
+  std::vector<float> tfinal_;
+  std::vector<int32_t> last_;
+  torch::Tensor out_vals_, out_depth_, out_alpha_;
+  // backward
+  std::vector<std::vector<float>> tgrad_;
+  std::vector<uint8_t> tdirty_;
+  torch::Tensor g_means_, g_quats_, g_scales_, g_opac_, g_values_, g_mean2d_;
+};
+
+// Keep freed memory in the process: on these machines returning pages to the host and
+// touching them again made steady-state PyTorch loops several times slower.
+bool retain_freed_memory() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 1024 * 1024 * 1024);
+  return true;
+#else
+  return false;
+#endif
+}
+
+}  // namespace
+
+PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
+  m.doc() = "forecast-gs CPU Gaussian rasterizer";
+  pybind11::class_<View>(m, "View")
+      .def(pybind11::init<>())
+      .def("forward", &View::forward)
+      .def("backward", &View::backward)
+      .def("stats", &View::stats)
+      .def("radii", &View::radii);
+  m.def("retain_freed_memory", &retain_freed_memory);
+  m.def("tile_size", []() { return std::vector<int>{TW, TH}; });
+}

@@ -1,0 +1,143 @@
+"""The compiled CPU rasterizer against the PyTorch reference, and the reference against a
+plain per-pixel loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from fgs_gaussian.rasterizer import CPURasterizer, PinholeView, gsplat_available, make_rasterizer  # noqa: E402
+from fgs_gaussian.reference import ALPHA_MAX, ALPHA_MIN, T_MIN, project, rasterize_reference  # noqa: E402
+
+
+def _random_scene(n, channels=4, seed=0, spread=0.15, dtype=torch.float64):
+    g = torch.Generator().manual_seed(seed)
+    means = torch.randn(n, 3, generator=g, dtype=dtype) * spread + torch.tensor([0.0, 0.0, 1.0], dtype=dtype)
+    quats = torch.nn.functional.normalize(torch.randn(n, 4, generator=g, dtype=dtype), dim=-1)
+    scales = torch.rand(n, 3, generator=g, dtype=dtype) * 0.05 + 0.01
+    opac = torch.rand(n, generator=g, dtype=dtype) * 0.8 + 0.1
+    vals = torch.rand(n, channels, generator=g, dtype=dtype)
+    return [means, quats, scales, opac, vals]
+
+
+def _camera(width=37, height=29, angle=0.2):
+    R = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    vm = np.eye(4)
+    vm[:3, :3] = R
+    vm[:3, 3] = [0.05, -0.02, 0.1]
+    return PinholeView(vm, 40.0, 42.0, 18.3, 14.1, width, height)
+
+
+def _ref(params, cam):
+    return rasterize_reference(*params, torch.tensor(cam.viewmat), cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height)
+
+
+@pytest.fixture(scope="module")
+def rasterizer():
+    return CPURasterizer()
+
+
+def test_reference_matches_a_per_pixel_loop():
+    """Brute force: for every pixel, sort the Gaussians by depth and composite in a loop."""
+    params = _random_scene(6, channels=2, seed=3, spread=0.08)
+    cam = _camera(9, 7)
+    v, d, a = _ref(params, cam)
+    mean2d, conic, z, visible, _ = project(*params[:3], torch.tensor(cam.viewmat), cam.fx, cam.fy, cam.cx, cam.cy, 9, 7)
+    order = sorted(range(6), key=lambda i: float(z[i]))
+    for y in range(7):
+        for x in range(9):
+            T, acc, dep = 1.0, np.zeros(2), 0.0
+            for i in order:
+                if not visible[i]:
+                    continue
+                dx, dy = x - float(mean2d[i, 0]), y - float(mean2d[i, 1])
+                ca, cb, cc = (float(c) for c in conic[i])
+                power = -0.5 * (ca * dx * dx + cc * dy * dy) - cb * dx * dy
+                al = min(ALPHA_MAX, float(params[3][i]) * math.exp(power))
+                if power > 0 or al < ALPHA_MIN:
+                    continue
+                if T * (1 - al) < T_MIN:
+                    break
+                acc += params[4][i].numpy() * al * T
+                dep += float(z[i]) * al * T
+                T *= 1 - al
+            assert np.allclose(v[y, x].numpy(), acc, atol=1e-9)
+            assert abs(float(d[y, x]) - dep) < 1e-9
+            assert abs(float(a[y, x]) - (1 - T)) < 1e-9
+
+
+def test_single_gaussian_has_the_ewa_footprint():
+    """An isotropic Gaussian of std s at depth z facing the camera: a 2D Gaussian of std f s / z
+    (plus the 0.3 px^2 dilation) centred on its projection."""
+    means = torch.tensor([[0.0, 0.0, 2.0]], dtype=torch.float64)
+    params = [means, torch.tensor([[1.0, 0, 0, 0]], dtype=torch.float64), torch.full((1, 3), 0.02, dtype=torch.float64),
+              torch.tensor([0.8], dtype=torch.float64), torch.ones(1, 1, dtype=torch.float64)]
+    cam = PinholeView(np.eye(4), 100.0, 100.0, 10.0, 8.0, 21, 17)
+    v, d, a = _ref(params, cam)
+    var = (100.0 * 0.02 / 2.0) ** 2 + 0.3
+    ys, xs = np.mgrid[0:17, 0:21]
+    expect = 0.8 * np.exp(-0.5 * ((xs - 10.0) ** 2 + (ys - 8.0) ** 2) / var)
+    expect[expect < ALPHA_MIN] = 0
+    assert np.allclose(a.numpy(), expect, atol=1e-9)
+    assert np.allclose(d.numpy(), 2.0 * expect, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed,size", [(0, (37, 29)), (1, (16, 16)), (2, (50, 9))])
+def test_kernel_matches_reference_forward_and_gradients(rasterizer, seed, size):
+    params = _random_scene(60, channels=5, seed=seed)
+    # a few Gaussians behind the camera, near the image border and far outside it
+    params[0][0] = torch.tensor([0.0, 0.0, -0.5], dtype=torch.float64)
+    params[0][1] = torch.tensor([1.2, 0.1, 1.0], dtype=torch.float64)
+    params[0][2] = torch.tensor([-0.4, 0.5, 0.9], dtype=torch.float64)
+    cam = _camera(*size)
+    ref = [p.clone().requires_grad_(True) for p in params]
+    rv, rd, ra = _ref(ref, cam)
+    g = torch.Generator().manual_seed(seed + 10)
+    gv, gd, ga = (torch.randn(t.shape, generator=g, dtype=torch.float64) for t in (rv, rd, ra))
+    ((rv * gv).sum() + (rd * gd).sum() + (ra * ga).sum()).backward()
+    ker = [p.float().clone().requires_grad_(True) for p in params]
+    kv, kd, ka = rasterizer.render(*ker, cam)
+    assert torch.allclose(kv.double(), rv, atol=2e-5)
+    assert torch.allclose(kd.double(), rd, atol=2e-5)
+    assert torch.allclose(ka.double(), ra, atol=2e-5)
+    ((kv * gv.float()).sum() + (kd * gd.float()).sum() + (ka * ga.float()).sum()).backward()
+    for name, pk, pr in zip(["means", "quats", "scales", "opacities", "values"], ker, ref):
+        scale = float(pr.grad.abs().max()) + 1e-6
+        err = float((pk.grad.double() - pr.grad).abs().max())
+        assert err <= 2e-4 * scale + 1e-5, f"{name}: max error {err} vs gradient scale {scale}"
+
+
+def test_kernel_buffers_are_reused_across_sizes(rasterizer):
+    """The same view slot renders scenes of different sizes and channel counts correctly."""
+    for n, ch, size in [(80, 3, (40, 30)), (10, 1, (17, 33)), (80, 3, (40, 30))]:
+        params = _random_scene(n, channels=ch, seed=n + ch)
+        cam = _camera(*size)
+        rv, rd, ra = _ref(params, cam)
+        kv, kd, ka = rasterizer.render(*[p.float() for p in params], cam, slot="reuse")
+        assert kv.shape == (size[1], size[0], ch)
+        assert torch.allclose(kv.double(), rv, atol=2e-5) and torch.allclose(ka.double(), ra, atol=2e-5)
+
+
+def test_empty_and_invisible_scenes(rasterizer):
+    params = _random_scene(5, channels=3)
+    params[0][:, 2] = -1.0  # all behind the camera
+    kv, kd, ka = rasterizer.render(*[p.float() for p in params], _camera())
+    assert float(ka.abs().max()) == 0.0 and float(kv.abs().max()) == 0.0
+    assert rasterizer.stats()[0] == 0
+
+
+def test_unknown_backend_is_a_clear_error():
+    with pytest.raises(ValueError, match="valid: 'cpu', 'gsplat'"):
+        make_rasterizer("opengl")
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not gsplat_available(), reason="needs CUDA and gsplat")
+def test_gsplat_backend_matches_cpu(rasterizer):  # pragma: no cover - needs a GPU
+    params = [p.float() for p in _random_scene(200, channels=3, seed=5)]
+    cam = _camera(64, 48)
+    kv, kd, ka = rasterizer.render(*params, cam)
+    gv, gd, ga = make_rasterizer("gsplat").render(*params, cam)
+    assert torch.allclose(kv, gv, atol=2e-2) and torch.allclose(ka, ga, atol=2e-2)
