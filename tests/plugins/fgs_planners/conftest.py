@@ -43,3 +43,34 @@ def into_bowl(tabletop) -> Candidate:
 @pytest.fixture
 def home(ur5e) -> RobotState:
     return RobotState(joint_names=tuple(ur5e.arm_joints), positions=np.asarray(ur5e.home, dtype=float))
+
+
+@pytest.fixture(scope="session")
+def placo_ompl_planner(ur5e):
+    from fgs_planners.ompl_planner import PlacoOmplPlanner
+
+    return PlacoOmplPlanner(robot=vars(ur5e).copy())
+
+
+@pytest.fixture(scope="session")
+def ompl_planner(ur5e):
+    from fgs_planners.ompl_planner import OmplPlanner
+
+    return OmplPlanner(robot=vars(ur5e).copy())
+
+
+@pytest.fixture(scope="session")
+def panda() -> RobotConfig:
+    import os
+
+    import yaml
+
+    import fgs_core
+
+    path = os.path.join(os.path.dirname(os.path.dirname(fgs_core.__file__)), "conf", "robot", "panda.yaml")
+    if not os.path.isfile(path):  # installed layout: the configs ship as the package fgs_conf
+        import fgs_conf
+
+        path = os.path.join(os.path.dirname(fgs_conf.__file__), "robot", "panda.yaml")
+    with open(path) as f:
+        return RobotConfig(**yaml.safe_load(f))
