@@ -23,3 +23,37 @@ class SimDetectorConfig:
     label_swap_prob: float = 0.0
     mask_jitter_px: int = 0
     seed: int = 0
+
+
+@dataclass
+class ClipConfig:
+    """``features=clip``: dense CLIP features; the vocabulary is embedded by CLIP's text tower.
+
+    ``model_path``: a local directory with a CLIP model and tokenizer saved by transformers
+    (required; nothing is downloaded unless ``local_files_only=false``).
+    """
+
+    _target_: str = "fgs_features.clip.ClipFeatures"
+    model_path: Optional[str] = None
+    labels: List[str] = field(default_factory=list)
+    use_detection_labels: bool = True
+    prompt: str = "a photo of a {}."
+    input_size: Optional[int] = None  # short side in pixels; default: the model's image size
+    device: str = "cpu"
+    local_files_only: bool = True
+
+
+@dataclass
+class Dinov2Config:
+    """``features=dinov2``: dense DINOv2 features; labels are visual prototypes from the
+    frame's detections (DINOv2 has no text tower).
+
+    ``model_path``: a local directory with a DINOv2 model saved by transformers (required).
+    """
+
+    _target_: str = "fgs_features.dinov2.Dinov2Features"
+    model_path: Optional[str] = None
+    input_size: int = 224
+    min_confidence: float = 0.0
+    device: str = "cpu"
+    local_files_only: bool = True
