@@ -1,0 +1,102 @@
+"""Configuration of the simulated world (``env=sim``): dataclasses only, no heavy imports.
+
+Units: metres, seconds, radians unless a field name says ``_deg``; forces in newtons.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class DepthNoiseConfig:
+    """A structured-light depth sensor (Kinect/RealSense-like) applied to rendered depth.
+
+    Axial noise has standard deviation ``sigma_base_m + sigma_quad_m * (z - sigma_ref_depth_m)**2``
+    (the Nguyen et al. 2012 model); pixels at depth discontinuities larger than
+    ``edge_threshold_m`` drop out with ``edge_dropout_prob``; ``hole_rate`` small holes per pixel
+    of radius ``hole_radius_px``; independent pixel dropout ``pixel_dropout_prob``; depths outside
+    ``[min_range_m, max_range_m]`` are missing. Missing depth is 0.
+    """
+
+    sigma_base_m: float = 0.0012
+    sigma_quad_m: float = 0.0019
+    sigma_ref_depth_m: float = 0.4
+    lateral_sigma_px: float = 0.4
+    edge_threshold_m: float = 0.025
+    edge_dropout_prob: float = 0.6
+    hole_rate: float = 1.5e-4
+    hole_radius_px: list[int] = field(default_factory=lambda: [1, 3])
+    pixel_dropout_prob: float = 0.002
+    min_range_m: float = 0.15
+    max_range_m: float = 3.0
+
+
+@dataclass
+class DetectionNoiseConfig:
+    """Noise on the simulator's instance masks and labels, per object and camera.
+
+    ``miss_prob``: a visible object is not detected; masks are eroded or dilated by up to
+    ``max_mask_morph_px`` pixels; ``wrong_label_prob``: the label is replaced by another label of
+    the task's vocabulary; confidences are uniform in ``confidence_range``. Objects with fewer
+    than ``min_visible_px`` visible pixels are never detected (noise or not).
+    """
+
+    miss_prob: float = 0.03
+    max_mask_morph_px: int = 1
+    wrong_label_prob: float = 0.02
+    confidence_range: list[float] = field(default_factory=lambda: [0.7, 0.99])
+    min_visible_px: int = 20
+
+
+@dataclass
+class SimEnvConfig:
+    """The PyBullet table-top world with a suction-tool arm, cameras and a task from ``conf/task``.
+
+    Cameras look at ``camera_target`` from ``camera_distance_m`` (horizontal) and
+    ``camera_height_m`` at azimuths ``camera_azimuths_deg`` (about the vertical through the
+    target, 0 = +x, in front of the robot); the first ``num_cameras`` are used. The evaluation
+    camera is separate and never part of an ``Observation``.
+    """
+
+    _target_: str = "fgs_sim.env.SimEnv"
+    image_width: int = 320
+    image_height: int = 240
+    num_cameras: int = 3
+    camera_fov_deg: float = 50.0  # vertical field of view
+    camera_azimuths_deg: list[float] = field(default_factory=lambda: [0.0, 115.0, -115.0, 180.0])
+    camera_distance_m: float = 0.85
+    camera_height_m: float = 0.7
+    camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.02])
+    near_m: float = 0.05
+    far_m: float = 4.0
+    eval_camera_eye: list[float] = field(default_factory=lambda: [1.15, -0.55, 0.75])
+    eval_camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
+    eval_image_width: int = 640
+    eval_image_height: int = 480
+    depth_noise: bool = True
+    depth_noise_model: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
+    detection_noise: bool = True
+    detection_noise_model: DetectionNoiseConfig = field(default_factory=DetectionNoiseConfig)
+    # physics
+    physics_hz: int = 240
+    solver_iterations: int = 50
+    reset_settle_s: float = 0.5  # objects come to rest before the first observation
+    release_settle_s: float = 0.5  # free settling after execution, before the stability window
+    settle_time_s: float = 1.0  # the stability window of the success test
+    post_segment_hold_s: float = 0.1  # the arm converges on each segment's last waypoint
+    # arm control (position control through the joint motors)
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+    max_velocity_ratio: float = 1.2  # refuse trajectories faster than this times the URDF limits
+    start_tolerance_rad: float = 0.1  # a segment must start within this of the measured joints
+    # suction tool on robot.tool_frame; the cup's tip is robot.tcp_offset
+    suction_cup_radius_m: float = 0.018
+    suction_contact_distance_m: float = 0.004  # the cup seals within this gap (bellows compliance)
+    suction_max_force_n: float = 40.0
+    slip_distance_m: float = 0.015  # an attached object this far from its attach pose has slipped
+    # collisions of the arm (and the cup) with the table or objects other than the grasped one
+    collision_force_threshold_n: float = 5.0
+    stop_on_collision: bool = True
+    max_penetration_m: float = 0.01  # check_candidate: deeper initial interpenetration fails
+    gui: bool = False

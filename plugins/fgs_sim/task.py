@@ -1,0 +1,543 @@
+"""Tasks as data: the schema of ``conf/task/*.yaml``, its validation and the seeded initial scene.
+
+A task dict (from Hydra, or ``load_task_file``) is checked field by field; every error is a
+``ConfigError`` that names the task, its file and the dotted field. Nothing here imports
+pybullet or trimesh. Units: metres, kilograms, degrees where a key ends in ``_deg``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError
+
+__all__ = [
+    "ObjectSpec",
+    "TaskDef",
+    "SHAPE_KINDS",
+    "ROLES",
+    "parse_task",
+    "load_task_file",
+    "task_file_for",
+]
+
+ROLES = ("manipulated", "reference", "distractor")
+RELATIONS = ("inside", "on")
+
+# kind -> (required params, optional params with defaults); all lengths in metres.
+SHAPE_KINDS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
+    "sphere": (("radius",), {}),
+    "apple": (("radius",), {"squash": 0.9, "flat_bottom": 0.25}),
+    "ellipsoid": (("radii",), {"flat_bottom": 0.2}),
+    "box": (("size",), {"top_layer_height": 0.0, "top_layer_color": None}),
+    "cylinder": (("radius", "height"), {}),
+    "knife": (("length", "width", "height"), {"blade_length": 0.03, "blade_color": [0.75, 0.77, 0.8]}),
+    "bowl": (("diameter", "height"), {"wall": 0.006, "floor_diameter": None, "segments": 20}),
+    "open_box": (("size",), {"wall": 0.005, "floor": 0.005}),
+    "mesh": (("file",), {"scale": 1.0}),
+}
+CONTAINER_KINDS = ("bowl", "open_box")
+
+TOP_FIELDS_REQUIRED = ("name", "objects", "instructions", "target")
+TOP_FIELDS_OPTIONAL: dict[str, Any] = {
+    "description": "",
+    "distractors": True,
+    "keep_out": 0.03,
+    "max_placement_tries": 200,
+    "success": {},
+    "workspace": {"lower": [0.2, -0.4, 0.0], "upper": [0.8, 0.4, 0.4]},
+    "vocabulary": [],
+}
+OBJECT_FIELDS_REQUIRED = ("role", "shape")
+OBJECT_FIELDS_OPTIONAL: dict[str, Any] = {
+    "label": None,
+    "synonyms": [],
+    "color": [0.6, 0.6, 0.6],
+    "mass": 0.1,
+    "friction": 0.8,
+    "rolling_friction": 0.0005,
+    "spinning_friction": 0.001,
+    "restitution": 0.0,
+    "placement": None,
+}
+PLACEMENT_FIELDS = {"x": None, "y": None, "yaw_deg": [-180.0, 180.0]}
+TARGET_FIELDS_REQUIRED = ("object", "relation", "reference")
+TARGET_FIELDS_OPTIONAL: dict[str, Any] = {"region": {}}
+REGION_FIELDS: dict[str, Any] = {
+    "margin": 0.005,  # shrink the derived region's footprint by this much
+    "kind": None,  # explicit region: "cylinder" or "box" in the reference's frame
+    "center": [0.0, 0.0],
+    "radius": None,
+    "half_extents": None,
+    "z_range": None,  # [z_min, z_max] in the reference's frame
+}
+SUCCESS_FIELDS: dict[str, Any] = {
+    "fully_inside": True,  # every vertex of the object within the region's footprint (+ tolerance)
+    "footprint_tolerance": 0.01,
+    "rim_tolerance": 0.01,  # inside: the object's centre may rise this far above the rim
+    "on_height_tolerance": 0.015,  # on: the object's lowest point within this of the surface
+    "max_displacement": 0.005,  # stability: metres over the settle window
+    "max_rotation_deg": 5.0,
+    "max_speed": 0.02,  # m/s at the end of the window
+}
+
+
+def task_file_for(name: str | None) -> str | None:
+    """The shipped ``conf/task/<name>.yaml`` for a task name, if it exists."""
+    if not name:
+        return None
+    try:
+        import fgs_conf  # the installed conf/ package
+
+        base = os.path.dirname(fgs_conf.__file__)
+    except Exception:  # pragma: no cover - running from a source tree without install
+        base = os.path.join(os.path.dirname(__file__), "..", "..", "conf")
+    path = os.path.join(base, "task", f"{name}.yaml")
+    return os.path.normpath(path) if os.path.isfile(path) else None
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """One object of a task; ``shape`` is the validated shape dict (``kind`` plus params)."""
+
+    name: str
+    role: str
+    shape: Mapping[str, Any]
+    label: str
+    synonyms: tuple[str, ...]
+    color: tuple[float, float, float, float]
+    mass: float
+    friction: float
+    rolling_friction: float
+    spinning_friction: float
+    restitution: float
+    placement: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class TaskDef:
+    """A validated task. ``objects`` are the active ones (distractors filtered), in file order."""
+
+    name: str
+    source: str
+    description: str
+    objects: tuple[ObjectSpec, ...]
+    all_objects: tuple[ObjectSpec, ...]
+    instructions: tuple[str, ...]
+    target_object: str
+    relation: str
+    reference: str
+    region: Mapping[str, Any]
+    success: Mapping[str, Any]
+    keep_out: float
+    max_placement_tries: int
+    workspace_lower: np.ndarray
+    workspace_upper: np.ndarray
+    vocabulary: tuple[str, ...] = field(default=())
+
+    def object(self, name: str) -> ObjectSpec:
+        for o in self.objects:
+            if o.name == name:
+                return o
+        raise KeyError(name)
+
+    @property
+    def labels(self) -> dict[str, str]:
+        return {o.name: o.label for o in self.objects}
+
+
+class _Ctx:
+    """Builds error messages that name the task, its file and the field."""
+
+    def __init__(self, name: str, source: str) -> None:
+        self.name = name
+        self.source = source
+
+    def error(self, path: str, msg: str) -> ConfigError:
+        where = f"task {self.name!r}" + (f" ({self.source})" if self.source else "")
+        return ConfigError(f"{where}: field '{path}': {msg}" if path else f"{where}: {msg}")
+
+    def check_fields(self, d: Any, path: str, required: Sequence[str], optional: Mapping[str, Any]) -> dict:
+        if not isinstance(d, Mapping):
+            raise self.error(path, f"must be a mapping, got {type(d).__name__} {d!r}")
+        known = list(required) + list(optional)
+        for k in d:
+            if k not in known:
+                close = difflib.get_close_matches(str(k), known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise self.error(f"{path}.{k}" if path else str(k), f"unknown field{hint}; valid fields: {', '.join(known)}")
+        for k in required:
+            if k not in d or d[k] is None:
+                raise self.error(f"{path}.{k}" if path else k, "missing (required)")
+        out = {k: v for k, v in optional.items()}
+        out.update(dict(d))
+        return out
+
+    def number(self, v: Any, path: str, lo: float | None = None, hi: float | None = None, positive: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise self.error(path, f"must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.error(path, f"must be finite, got {v!r}")
+        if positive and v <= 0:
+            raise self.error(path, f"must be > 0, got {v}")
+        if lo is not None and v < lo:
+            raise self.error(path, f"must be >= {lo}, got {v}")
+        if hi is not None and v > hi:
+            raise self.error(path, f"must be <= {hi}, got {v}")
+        return v
+
+    def vector(self, v: Any, path: str, n: int | Sequence[int], positive: bool = False) -> list[float]:
+        ns = (n,) if isinstance(n, int) else tuple(n)
+        if isinstance(v, (str, bytes)) or not isinstance(v, Sequence) or len(v) not in ns:
+            raise self.error(path, f"must be a list of {' or '.join(map(str, ns))} numbers, got {v!r}")
+        return [self.number(x, f"{path}[{i}]", positive=positive) for i, x in enumerate(v)]
+
+    def interval(self, v: Any, path: str) -> list[float]:
+        lo, hi = self.vector(v, path, 2)
+        if lo > hi:
+            raise self.error(path, f"must be [low, high] with low <= high, got {v!r}")
+        return [lo, hi]
+
+
+def _to_plain(d: Any) -> Any:
+    """OmegaConf containers -> plain Python (without importing omegaconf when not needed)."""
+    mod = type(d).__module__
+    if mod.startswith("omegaconf"):
+        from omegaconf import OmegaConf
+
+        return OmegaConf.to_container(d, resolve=True)
+    return d
+
+
+def _parse_shape(ctx: _Ctx, shape: Any, path: str, task_dir: str | None) -> dict:
+    if not isinstance(shape, Mapping):
+        raise ctx.error(path, f"must be a mapping with a 'kind', got {shape!r}")
+    kind = shape.get("kind")
+    if kind not in SHAPE_KINDS:
+        raise ctx.error(f"{path}.kind", f"unknown shape kind {kind!r}; valid kinds: {', '.join(SHAPE_KINDS)}")
+    required, optional = SHAPE_KINDS[kind]
+    s = ctx.check_fields({k: v for k, v in shape.items() if k != "kind"}, path, required, optional)
+    out: dict[str, Any] = {"kind": kind}
+    for k, v in s.items():
+        p = f"{path}.{k}"
+        if v is None:
+            out[k] = None
+        elif k in ("radius", "height", "length", "width", "diameter", "wall", "floor", "blade_length", "floor_diameter"):
+            out[k] = ctx.number(v, p, positive=True)
+        elif k in ("size", "radii"):
+            out[k] = ctx.vector(v, p, 3, positive=True)
+        elif k in ("squash",):
+            out[k] = ctx.number(v, p, lo=0.3, hi=1.5)
+        elif k in ("flat_bottom",):
+            out[k] = ctx.number(v, p, lo=0.0, hi=0.8)
+        elif k == "top_layer_height":
+            out[k] = ctx.number(v, p, lo=0.0)
+        elif k in ("top_layer_color", "blade_color"):
+            out[k] = ctx.vector(v, p, (3, 4))
+        elif k == "segments":
+            out[k] = int(ctx.number(v, p, lo=6, hi=64))
+        elif k == "scale":
+            out[k] = ctx.number(v, p, positive=True) if not isinstance(v, Sequence) else ctx.vector(v, p, 3, positive=True)
+        elif k == "file":
+            f = os.path.expanduser(str(v))
+            if not os.path.isabs(f) and task_dir:
+                f = os.path.join(task_dir, f)
+            if not os.path.isfile(f):
+                raise ctx.error(p, f"mesh file {v!r} not found (looked at {f!r})")
+            out[k] = f
+        else:  # pragma: no cover - every optional key is handled above
+            out[k] = v
+    if kind == "bowl":
+        if out["wall"] * 2 >= out["diameter"] or out["wall"] >= out["height"]:
+            raise ctx.error(f"{path}.wall", f"wall {out['wall']} m is too thick for diameter {out['diameter']} and height {out['height']}")
+        if out["floor_diameter"] is not None and out["floor_diameter"] > out["diameter"]:
+            raise ctx.error(f"{path}.floor_diameter", "must not exceed diameter")
+    if kind == "open_box":
+        sx, sy, sz = out["size"]
+        if 2 * out["wall"] >= min(sx, sy) or out["floor"] >= sz:
+            raise ctx.error(f"{path}.wall", f"walls ({out['wall']}) or floor ({out['floor']}) too thick for size {out['size']}")
+    if kind == "knife" and out["blade_length"] >= out["length"]:
+        raise ctx.error(f"{path}.blade_length", "must be shorter than the knife's length")
+    if kind == "box" and out["top_layer_height"] >= out["size"][2]:
+        raise ctx.error(f"{path}.top_layer_height", "must be less than size[2]")
+    return out
+
+
+def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
+    """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field."""
+    task = _to_plain(task)
+    name = str(task.get("name", "<unnamed>")) if isinstance(task, Mapping) else "<unnamed>"
+    if source is None:
+        source = task_file_for(name) or ""
+    if task_dir is None and source:
+        task_dir = os.path.dirname(source)
+    ctx = _Ctx(name, source)
+    t = ctx.check_fields(task, "", TOP_FIELDS_REQUIRED, TOP_FIELDS_OPTIONAL)
+    if not isinstance(t["name"], str) or not t["name"].strip():
+        raise ctx.error("name", f"must be a non-empty string, got {t['name']!r}")
+    keep_out = ctx.number(t["keep_out"], "keep_out", lo=0.0)
+    tries = int(ctx.number(t["max_placement_tries"], "max_placement_tries", lo=1))
+    ws = ctx.check_fields(t["workspace"], "workspace", ("lower", "upper"), {})
+    lower = np.array(ctx.vector(ws["lower"], "workspace.lower", 3))
+    upper = np.array(ctx.vector(ws["upper"], "workspace.upper", 3))
+    if np.any(lower >= upper):
+        raise ctx.error("workspace", f"lower {lower.tolist()} must be below upper {upper.tolist()} on every axis")
+
+    objs_raw = t["objects"]
+    if not isinstance(objs_raw, Mapping) or not objs_raw:
+        raise ctx.error("objects", "must be a non-empty mapping of object name -> object fields")
+    all_objects: list[ObjectSpec] = []
+    for oname, o in objs_raw.items():
+        p = f"objects.{oname}"
+        od = ctx.check_fields(o, p, OBJECT_FIELDS_REQUIRED, OBJECT_FIELDS_OPTIONAL)
+        if od["role"] not in ROLES:
+            raise ctx.error(f"{p}.role", f"unknown role {od['role']!r}; valid roles: {', '.join(ROLES)}")
+        shape = _parse_shape(ctx, od["shape"], f"{p}.shape", task_dir)
+        color = ctx.vector(od["color"], f"{p}.color", (3, 4))
+        if any(c < 0 or c > 1 for c in color):
+            raise ctx.error(f"{p}.color", f"components must be in [0, 1], got {color}")
+        rgba = tuple(color) if len(color) == 4 else (*color, 1.0)
+        if od["placement"] is None:
+            raise ctx.error(f"{p}.placement", "missing (required): where the object starts, e.g. {x: [0.35, 0.65], y: [-0.25, 0.25]}")
+        pl = ctx.check_fields(od["placement"], f"{p}.placement", ("x", "y"), {"yaw_deg": PLACEMENT_FIELDS["yaw_deg"]})
+        placement = {
+            "x": ctx.interval(pl["x"], f"{p}.placement.x"),
+            "y": ctx.interval(pl["y"], f"{p}.placement.y"),
+            "yaw_deg": ctx.interval(pl["yaw_deg"], f"{p}.placement.yaw_deg"),
+        }
+        for ax, i in (("x", 0), ("y", 1)):
+            lo, hi = placement[ax]
+            if lo < lower[i] or hi > upper[i]:
+                raise ctx.error(f"{p}.placement.{ax}", f"range {placement[ax]} leaves the workspace [{lower[i]}, {upper[i]}]")
+        syn = od["synonyms"] or []
+        if isinstance(syn, str) or not isinstance(syn, Sequence):
+            raise ctx.error(f"{p}.synonyms", f"must be a list of strings, got {syn!r}")
+        label = str(od["label"] if od["label"] else oname)
+        all_objects.append(
+            ObjectSpec(
+                name=str(oname),
+                role=od["role"],
+                shape=shape,
+                label=label,
+                synonyms=tuple(str(s) for s in syn),
+                color=rgba,  # type: ignore[arg-type]
+                mass=ctx.number(od["mass"], f"{p}.mass", positive=True),
+                friction=ctx.number(od["friction"], f"{p}.friction", lo=0.0),
+                rolling_friction=ctx.number(od["rolling_friction"], f"{p}.rolling_friction", lo=0.0),
+                spinning_friction=ctx.number(od["spinning_friction"], f"{p}.spinning_friction", lo=0.0),
+                restitution=ctx.number(od["restitution"], f"{p}.restitution", lo=0.0, hi=1.0),
+                placement=placement,
+            )
+        )
+    names = [o.name for o in all_objects]
+    distractor_names = [o.name for o in all_objects if o.role == "distractor"]
+
+    # distractors: true (all of role distractor), false/none (none) or a list of names
+    dsel = t["distractors"]
+    if dsel is None or dsel is False:
+        active_d: list[str] = []
+    elif dsel is True:
+        active_d = distractor_names
+    elif isinstance(dsel, Sequence) and not isinstance(dsel, str):
+        active_d = []
+        for i, dn in enumerate(dsel):
+            if dn not in distractor_names:
+                raise ctx.error(
+                    f"distractors[{i}]",
+                    f"{dn!r} is not an object with role 'distractor'; choose from: {', '.join(distractor_names) or '(none)'}",
+                )
+            active_d.append(str(dn))
+    else:
+        raise ctx.error("distractors", f"must be true, false or a list of distractor names, got {dsel!r}")
+    active = tuple(o for o in all_objects if o.role != "distractor" or o.name in active_d)
+
+    tg = ctx.check_fields(t["target"], "target", TARGET_FIELDS_REQUIRED, TARGET_FIELDS_OPTIONAL)
+    for k in ("object", "reference"):
+        if tg[k] not in names:
+            raise ctx.error(f"target.{k}", f"{tg[k]!r} is not one of the task's objects: {', '.join(names)}")
+    if tg["object"] == tg["reference"]:
+        raise ctx.error("target.reference", "must differ from target.object")
+    if tg["relation"] is True:
+        raise ctx.error("target.relation", 'got the YAML boolean true: write relation: "on" in quotes')
+    if tg["relation"] not in RELATIONS:
+        raise ctx.error("target.relation", f"unknown relation {tg['relation']!r}; valid: {', '.join(RELATIONS)}")
+    by_name = {o.name: o for o in all_objects}
+    if by_name[tg["object"]].role != "manipulated":
+        raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
+    if by_name[tg["reference"]].role == "distractor":
+        raise ctx.error("target.reference", f"{tg['reference']!r} is a distractor; give it role 'reference'")
+    region = ctx.check_fields(tg["region"] or {}, "target.region", (), REGION_FIELDS)
+    region["margin"] = ctx.number(region["margin"], "target.region.margin", lo=0.0)
+    ref_kind = by_name[tg["reference"]].shape["kind"]
+    if region["kind"] is None:
+        if ref_kind not in CONTAINER_KINDS and tg["relation"] == "inside":
+            raise ctx.error(
+                "target.region.kind",
+                f"the reference {tg['reference']!r} is a {ref_kind!r}, not a container ({', '.join(CONTAINER_KINDS)}); "
+                "give an explicit region (kind: cylinder|box, center, radius|half_extents, z_range)",
+            )
+    else:
+        if region["kind"] not in ("cylinder", "box"):
+            raise ctx.error("target.region.kind", f"unknown region kind {region['kind']!r}; valid: cylinder, box")
+        region["center"] = ctx.vector(region["center"], "target.region.center", 2)
+        if region["kind"] == "cylinder":
+            if region["radius"] is None:
+                raise ctx.error("target.region.radius", "missing (required for a cylinder region)")
+            region["radius"] = ctx.number(region["radius"], "target.region.radius", positive=True)
+        else:
+            if region["half_extents"] is None:
+                raise ctx.error("target.region.half_extents", "missing (required for a box region)")
+            region["half_extents"] = ctx.vector(region["half_extents"], "target.region.half_extents", 2, positive=True)
+        if region["z_range"] is None:
+            raise ctx.error("target.region.z_range", "missing (required for an explicit region): [z_min, z_max] in the reference's frame")
+        region["z_range"] = ctx.interval(region["z_range"], "target.region.z_range")
+
+    succ = ctx.check_fields(t["success"] or {}, "success", (), SUCCESS_FIELDS)
+    for k, v in succ.items():
+        if k == "fully_inside":
+            if not isinstance(v, bool):
+                raise ctx.error("success.fully_inside", f"must be true or false, got {v!r}")
+        else:
+            succ[k] = ctx.number(v, f"success.{k}", lo=0.0)
+
+    instr = t["instructions"]
+    if isinstance(instr, str):
+        instr = [instr]
+    if not isinstance(instr, Sequence) or not instr:
+        raise ctx.error("instructions", "must be a non-empty list of templates, e.g. 'put the {object} in the {target}'")
+    for i, s in enumerate(instr):
+        if not isinstance(s, str) or not s.strip():
+            raise ctx.error(f"instructions[{i}]", f"must be a non-empty string, got {s!r}")
+        try:
+            s.format(object="x", target="y")
+        except (KeyError, IndexError, ValueError) as exc:
+            raise ctx.error(f"instructions[{i}]", f"bad template {s!r} ({exc!r}); use only the placeholders {{object}} and {{target}}") from None
+
+    vocab_extra = t["vocabulary"] or []
+    if isinstance(vocab_extra, str) or not isinstance(vocab_extra, Sequence):
+        raise ctx.error("vocabulary", f"must be a list of labels, got {vocab_extra!r}")
+    vocab: list[str] = []
+    for o in all_objects:
+        if o.label not in vocab:
+            vocab.append(o.label)
+    for v in vocab_extra:
+        if str(v) not in vocab:
+            vocab.append(str(v))
+
+    return TaskDef(
+        name=t["name"],
+        source=source,
+        description=str(t["description"] or ""),
+        objects=active,
+        all_objects=tuple(all_objects),
+        instructions=tuple(instr),
+        target_object=tg["object"],
+        relation=tg["relation"],
+        reference=tg["reference"],
+        region=region,
+        success=succ,
+        keep_out=keep_out,
+        max_placement_tries=tries,
+        workspace_lower=lower,
+        workspace_upper=upper,
+        vocabulary=tuple(vocab),
+    )
+
+
+def load_task_file(path: str) -> TaskDef:
+    """Read and validate one task YAML file (errors name the file)."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except OSError as exc:
+        raise ConfigError(f"task file {path!r}: cannot read it ({exc})") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"task file {path!r}: not valid YAML ({exc})") from None
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"task file {path!r}: must hold a mapping of task fields, got {type(data).__name__}")
+    return parse_task(data, source=path, task_dir=os.path.dirname(os.path.abspath(path)))
+
+
+def _seg_point_dist(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> float:
+    """Smallest distance from points P (N,2) to segments A->B (M,2 each)."""
+    AB = B - A
+    t = np.einsum("mk,nmk->nm", AB, P[:, None, :] - A[None]) / np.maximum(np.einsum("mk,mk->m", AB, AB), 1e-18)
+    t = np.clip(t, 0.0, 1.0)
+    closest = A[None] + t[..., None] * AB[None]
+    return float(np.sqrt(((P[:, None, :] - closest) ** 2).sum(-1)).min())
+
+
+def _overlap(P: np.ndarray, Q: np.ndarray) -> bool:
+    """Separating-axis test of two convex polygons (M,2)."""
+    for poly in (P, Q):
+        e = np.roll(poly, -1, axis=0) - poly
+        normals = np.stack([-e[:, 1], e[:, 0]], axis=1)
+        a, b = P @ normals.T, Q @ normals.T
+        if np.any((a.max(0) < b.min(0)) | (b.max(0) < a.min(0))):
+            return False
+    return True
+
+
+def polygon_distance(P: np.ndarray, Q: np.ndarray) -> float:
+    """Distance between two convex polygons (0 when they overlap)."""
+    if _overlap(P, Q):
+        return 0.0
+    return min(
+        _seg_point_dist(P, Q, np.roll(Q, -1, axis=0)),
+        _seg_point_dist(Q, P, np.roll(P, -1, axis=0)),
+    )
+
+
+def _place(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return poly @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def sample_layout(task: TaskDef, footprints: Mapping[str, np.ndarray], rng: np.random.Generator) -> dict[str, tuple[float, float, float]]:
+    """Seeded initial (x, y, yaw radians) of every active object.
+
+    ``footprints[name]`` is the object's convex footprint (M,2), counter-clockwise, in its own
+    frame; placed footprints keep ``keep_out`` metres of free space between them. Objects are
+    placed largest first. Raises ``ConfigError`` naming the object when it cannot be placed in
+    ``max_placement_tries`` tries.
+    """
+    placed: dict[str, tuple[float, float, float]] = {}
+    polys: dict[str, np.ndarray] = {}
+    radius = {n: float(np.hypot(*np.asarray(fp).T).max()) for n, fp in footprints.items()}
+    order = sorted(task.objects, key=lambda o: -radius[o.name])
+    for o in order:
+        pl = o.placement
+        fp = np.asarray(footprints[o.name], dtype=float)
+        for _ in range(task.max_placement_tries):
+            x = float(rng.uniform(*pl["x"]))
+            y = float(rng.uniform(*pl["y"]))
+            yaw = math.radians(float(rng.uniform(*pl["yaw_deg"])))
+            poly = _place(fp, x, y, yaw)
+            ok = True
+            for n, (px, py, _) in placed.items():
+                if math.hypot(x - px, y - py) >= radius[o.name] + radius[n] + task.keep_out:
+                    continue  # bounding circles already far enough apart
+                if polygon_distance(poly, polys[n]) < task.keep_out:
+                    ok = False
+                    break
+            if ok:
+                placed[o.name] = (x, y, yaw)
+                polys[o.name] = poly
+                break
+        else:
+            where = f"task {task.name!r}" + (f" ({task.source})" if task.source else "")
+            raise ConfigError(
+                f"{where}: field 'objects.{o.name}.placement': cannot place {o.name!r} "
+                f"with keep_out {task.keep_out} m away from {', '.join(placed) or 'nothing'} after "
+                f"{task.max_placement_tries} tries; widen its x/y ranges, reduce keep_out or remove distractors"
+            )
+    return {o.name: placed[o.name] for o in task.objects}
