@@ -79,21 +79,26 @@ def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[n
     return [((a + b) / 2, np.maximum(b - a, 1e-4)) for a, b in zip(lo, hi)]
 
 
-def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray):
+def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray) -> tuple[Any, np.ndarray, float]:
+    """An fcl shape for a pinocchio collision geometry, with a bounding sphere (local centre, radius)."""
     name = type(geom).__name__
+    zero = np.zeros(3)
     if name == "Sphere":
-        return fcl.Sphere(float(geom.radius))
+        return fcl.Sphere(float(geom.radius)), zero, float(geom.radius)
     if name == "Box":
-        return fcl.Box(*(2 * np.asarray(geom.halfSide, dtype=float)))
-    if name == "Cylinder":
-        return fcl.Cylinder(float(geom.radius), 2 * float(geom.halfLength))
-    if name == "Capsule":
-        return fcl.Capsule(float(geom.radius), 2 * float(geom.halfLength))
+        size = 2 * np.asarray(geom.halfSide, dtype=float)
+        return fcl.Box(*size), zero, float(np.linalg.norm(size) / 2)
+    if name in ("Cylinder", "Capsule"):
+        r, h = float(geom.radius), 2 * float(geom.halfLength)
+        shape = fcl.Cylinder(r, h) if name == "Cylinder" else fcl.Capsule(r, h)
+        return shape, zero, float(np.hypot(r, h / 2) + (r if name == "Capsule" else 0.0))
     if mesh_path:
         import trimesh
 
         mesh = trimesh.load(mesh_path, force="mesh", process=False)
-        return convex_from_points(np.asarray(mesh.vertices) * np.asarray(scale))
+        v = np.asarray(mesh.vertices) * np.asarray(scale)
+        c = (v.min(axis=0) + v.max(axis=0)) / 2
+        return convex_from_points(v), c, float(np.max(np.linalg.norm(v - c, axis=1)))
     raise ValueError(f"unsupported collision geometry {name}")
 
 
@@ -134,11 +139,13 @@ class RobotGeometry:
         self.link_names: list[str] = []
         self.link_objs: list[fcl.CollisionObject] = []
         self._geom_index: list[int] = []
+        self.spheres: list[tuple[np.ndarray, float]] = []  # bounding sphere of each part, in its frame
         for gi, g in enumerate(self.geom_model.geometryObjects):
             try:
-                shape = _geometry_to_fcl(g.geometry, g.meshPath, g.meshScale)
+                shape, centre, radius = _geometry_to_fcl(g.geometry, g.meshPath, g.meshScale)
             except Exception:
                 continue
+            self.spheres.append((centre, radius))
             self.link_names.append(g.name)
             self.link_objs.append(fcl.CollisionObject(shape, fcl.Transform()))
             self._geom_index.append(gi)
@@ -147,6 +154,7 @@ class RobotGeometry:
         self.tool_obj = fcl.CollisionObject(fcl.Cylinder(float(tool_radius), tool_len), fcl.Transform())
         self._T_tcp_toolgeom = np.eye(4)
         self._T_tcp_toolgeom[2, 3] = -tool_len / 2  # the cylinder ends at the TCP, along -z of the TCP
+        self._tool_sphere = (np.zeros(3), float(np.hypot(tool_radius, tool_len / 2)))
         # mounting parts: touching the table top (z = base height) in the home configuration
         table = fcl.CollisionObject(fcl.Box(6.0, 6.0, 0.4), _tf(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, model.T_world_base[2, 3] - 0.2 + 0.005], [0, 0, 0, 1.0]])))
         self.set_q(model.home)
@@ -164,6 +172,14 @@ class RobotGeometry:
             self.mounted.registerObjects(mounted)
             self.mounted.setup()
         self.has_mounted = bool(mounted)
+
+    def part_spheres(self) -> list[tuple["fcl.CollisionObject", np.ndarray, float]]:
+        """Every part (links and tool) at the current configuration with its world bounding sphere."""
+        out = []
+        for o, (c, r) in zip(self.link_objs + [self.tool_obj], self.spheres + [self._tool_sphere]):
+            R, t = o.getRotation(), o.getTranslation()
+            out.append((o, R @ c + t, r))
+        return out
 
     def set_q(self, q: np.ndarray) -> np.ndarray:
         """Move every part to configuration ``q`` (arm joints); returns the TCP world pose."""
@@ -201,6 +217,8 @@ class SceneCollisionChecker:
         margin: float = 0.005,
         voxel_size: float = 0.02,
         contact_tolerance: float = 0.02,
+        start_q: np.ndarray | None = None,
+        self_filter: float = 0.02,
     ) -> None:
         self.robot = robot
         self.model = robot.model
@@ -212,11 +230,21 @@ class SceneCollisionChecker:
         self.table_group = _Group([self.table])
         self.object_groups: dict[str, _Group] = {}
         obstacles = []
+        # the cameras see the arm too: drop scene boxes within ``self_filter`` of the arm at its
+        # start configuration (the robot self-filter), except those of the object to move
+        parts = None
+        if start_q is not None and self_filter >= 0:
+            robot.set_q(np.asarray(start_q, dtype=float))
+            parts = robot.part_spheres()
+        self.self_filtered: dict[str, int] = {}
         for o in scene.objects:
             pts = np.asarray(o.points, dtype=float).reshape(-1, 3)
             pts = pts[np.all(np.isfinite(pts), axis=1)]
+            vb = voxel_boxes(pts, voxel_size, self.margin)
+            if parts is not None and o.id != self.object_id and vb:
+                vb = self._self_filter(vb, parts, float(self_filter), o.id)
             boxes = [fcl.CollisionObject(fcl.Box(*size), _tf(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1]], [0, 0, 1, c[2]], [0, 0, 0, 1.0]])))
-                     for c, size in voxel_boxes(pts, voxel_size, self.margin)]
+                     for c, size in vb]
             self.object_groups[o.id] = _Group(boxes)
             if o.id != self.object_id:
                 obstacles.extend(boxes)
@@ -237,6 +265,22 @@ class SceneCollisionChecker:
             if _collide_managers(robot.mounted, self.target):
                 self._mount_hits.append(self.object_id)
         self.checks = 0
+
+    def _self_filter(self, boxes, parts, padding: float, object_id: str):
+        centres = np.array([c for c, _ in boxes])
+        half_diag = np.array([np.linalg.norm(size) / 2 for _, size in boxes])
+        drop = np.zeros(len(boxes), dtype=bool)
+        req = fcl.DistanceRequest()
+        for part, centre, radius in parts:
+            near = np.linalg.norm(centres - centre, axis=1) < radius + half_diag + padding
+            for k in np.nonzero(near & ~drop)[0]:
+                c, size = boxes[k]
+                box = fcl.CollisionObject(fcl.Box(*size), _tf(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1]], [0, 0, 1, c[2]], [0, 0, 0, 1.0]])))
+                if fcl.distance(part, box, req, fcl.DistanceResult()) < padding:
+                    drop[k] = True
+        if drop.any():
+            self.self_filtered[object_id] = int(drop.sum())
+        return [b for b, d in zip(boxes, drop) if not d]
 
     # ------------------------------------------------------------------ state
     def set_grasp(self, T_world_tcp_grasp: np.ndarray) -> None:

@@ -45,6 +45,7 @@ class PlacoPlannerConfig:
     tool_length: float = -1.0  # m; <= 0: the TCP offset's length
     contact_tolerance: float = 0.02  # m near the grasp/place where tool/object contact is expected
     collision_resolution: float = 0.01  # rad (max joint step) when checking a path densely
+    self_filter: float = 0.02  # m: scene points this close to the arm at the start are the arm itself (< 0: off)
     seed: int = 0  # random IK restarts
 
 

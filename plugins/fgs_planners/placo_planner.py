@@ -101,6 +101,7 @@ class PlacoPlanner:
         tool_length: float = -1.0,
         contact_tolerance: float = 0.02,
         collision_resolution: float = 0.01,
+        self_filter: float = 0.02,
         seed: int = 0,
         **extra: Any,
     ) -> None:
@@ -161,6 +162,7 @@ class PlacoPlanner:
             tool_radius=float(tool_radius),
             tool_length=float(tool_length) if tool_length > 0 else float(np.linalg.norm(self.model.config.tcp_offset)),
             contact_tolerance=float(contact_tolerance),
+            self_filter=float(self_filter),
         )
         self.collision_resolution = float(collision_resolution)
         self.seed = int(seed)
@@ -262,12 +264,12 @@ class PlacoPlanner:
         return _Waypoints(names, dict(zip(names, (pre_grasp, grasp_pose, lift, pre_place, place, retreat))))
 
     # ------------------------------------------------------------------ collision hooks
-    def _make_checker(self, scene: Scene, task: TaskSpec):
+    def _make_checker(self, scene: Scene, task: TaskSpec, q0: np.ndarray):
         if not self.check_collisions:
             return None
         from fgs_planners.collision import RobotGeometry, SceneCollisionChecker
 
-        key = (id(scene), task.object_id)
+        key = (id(scene), task.object_id, tuple(task.reference_ids), np.round(q0, 4).tobytes())
         if self._checker is not None and self._checker_key == key and self._checker_scene is scene:
             return self._checker
         if self._robot_geometry is None:
@@ -275,7 +277,8 @@ class PlacoPlanner:
             self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"])
         o = self.collision_options
         checker = SceneCollisionChecker(
-            self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"], contact_tolerance=o["contact_tolerance"]
+            self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"],
+            contact_tolerance=o["contact_tolerance"], start_q=q0, self_filter=o["self_filter"],
         )
         self._checker, self._checker_key, self._checker_scene = checker, key, scene
         return checker
@@ -400,8 +403,9 @@ class PlacoPlanner:
             )[: self.max_grasps]
             if not grasps:
                 raise PlanFailure("no_grasp", f"no suction grasp on object {obj_id!r}")
-            checker = self._make_checker(scene, task)
+            checker = self._make_checker(scene, task, q0)
             if checker is not None:
+                diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
                 bad = checker.first_invalid(np.array([q0]), "free", self.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)
