@@ -38,7 +38,7 @@ def render_forecast_grid(scene: Scene, forecast: Forecast, path: str, camera: Ca
         cand = forecast.candidates[index]
         tiles.append((index, scene.transform(cand.object_id, cand.T).render(camera).rgb))
     h, w = base.shape[:2]
-    text_h = 58
+    text_h = 72
     columns = max(1, min(columns, len(tiles)))
     rows = (len(tiles) + columns - 1) // columns
     canvas = Image.new("RGB", (columns * w, rows * (h + text_h)), (255, 255, 255))
