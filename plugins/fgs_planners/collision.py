@@ -50,6 +50,10 @@ def convex_from_points(points: np.ndarray) -> "fcl.Convex | fcl.Box":
 
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     try:
+        if len(p) > 64:  # keep the hull's vertices only (qhull in C), then build the mesh from them
+            from scipy.spatial import ConvexHull
+
+            p = p[ConvexHull(p).vertices]
         hull = trimesh.convex.convex_hull(p)
         if len(hull.faces) >= 4 and hull.volume > 1e-9:
             faces = np.hstack([np.full((len(hull.faces), 1), 3), hull.faces]).ravel().astype(np.int64)
@@ -135,6 +139,7 @@ class RobotGeometry:
         self.geom_model = pin.buildGeomFromUrdfString(self.pin_model, model.urdf_text, pin.GeometryType.COLLISION)
         self.geom_data = pin.GeometryData(self.geom_model)
         self._q = pin.neutral(self.pin_model)
+        self._base_is_identity = bool(np.allclose(model.T_world_base, np.eye(4)))
         self._q_index = np.array([self.pin_model.joints[self.pin_model.getJointId(j)].idx_q for j in model.joint_names])
         self.link_names: list[str] = []
         self.link_objs: list[fcl.CollisionObject] = []
@@ -164,7 +169,7 @@ class RobotGeometry:
             if fcl.collide(o, table, fcl.CollisionRequest(), res):
                 self.mount.add(i)
         self.moving = fcl.DynamicAABBTreeCollisionManager()
-        self.moving.registerObjects([o for i, o in enumerate(self.link_objs) if i not in self.mount])
+        self.moving.registerObjects([o for i, o in enumerate(self.link_objs) if i not in self.mount] + [self.tool_obj])
         self.moving.setup()
         self.mounted = fcl.DynamicAABBTreeCollisionManager()
         mounted = [o for i, o in enumerate(self.link_objs) if i in self.mount]
@@ -187,11 +192,23 @@ class RobotGeometry:
         pin.forwardKinematics(self.pin_model, self.pin_data, self._q)
         pin.updateGeometryPlacements(self.pin_model, self.pin_data, self.geom_model, self.geom_data)
         Tb = self.model.T_world_base
+        identity = self._base_is_identity
         for o, gi in zip(self.link_objs, self._geom_index):
-            o.setTransform(_tf(Tb @ self.geom_data.oMg[gi].homogeneous))
+            M = self.geom_data.oMg[gi]
+            if identity:
+                o.setRotation(M.rotation)
+                o.setTranslation(M.translation)
+            else:
+                T = Tb @ M.homogeneous
+                o.setRotation(T[:3, :3])
+                o.setTranslation(T[:3, 3])
         pin.updateFramePlacement(self.pin_model, self.pin_data, self._tcp_fid)
-        T_tcp = Tb @ self.pin_data.oMf[self._tcp_fid].homogeneous
-        self.tool_obj.setTransform(_tf(T_tcp @ self._T_tcp_toolgeom))
+        T_tcp = self.pin_data.oMf[self._tcp_fid].homogeneous
+        if not identity:
+            T_tcp = Tb @ T_tcp
+        Tg = T_tcp @ self._T_tcp_toolgeom
+        self.tool_obj.setRotation(Tg[:3, :3])
+        self.tool_obj.setTranslation(Tg[:3, 3])
         if hasattr(self, "moving"):
             self.moving.update()
         return T_tcp
@@ -309,14 +326,11 @@ class SceneCollisionChecker:
         arm = self.robot.moving
         for group, name in ((self.table_group, "table"), (self.others, "scene objects")) + (((self.target, self.object_id),) if target_static else ()):
             if _collide_managers(arm, group):
-                links = [self.robot.link_names[i] for i, o in enumerate(self.robot.link_objs) if i not in self.robot.mount and group.hits(o)]
-                out.append((links[0] if links else "arm", name))
-                if first_only:
-                    return out
-        tool = self.robot.tool_obj
-        for group, name in ((self.table_group, "table"), (self.others, "scene objects")) + (((self.target, self.object_id),) if mode == "free" else ()):
-            if group.hits(tool):
-                out.append(("tool", name))
+                parts = [(n, o) for i, (n, o) in enumerate(zip(self.robot.link_names, self.robot.link_objs)) if i not in self.robot.mount]
+                hit = [n for n, o in parts + [("tool", self.robot.tool_obj)] if group.hits(o)]
+                if hit == ["tool"] and group is self.target and mode != "free":
+                    continue  # the tool may touch the object to move while it approaches it
+                out.append((hit[0] if hit else "arm", name))
                 if first_only:
                     return out
         if attached:

@@ -89,14 +89,14 @@ def top_contact(points: np.ndarray, radius: float = 0.015, percentile: float = 9
     return contact, normal
 
 
-def horizontal_clearance(point: np.ndarray, obstacles: np.ndarray | None, height_band: float = 0.25) -> float:
-    """Distance in xy from ``point`` to the nearest obstacle point that is not far below it (m)."""
+def horizontal_clearance(point: np.ndarray, obstacles: np.ndarray | None, tree=None) -> float:
+    """Distance in xy from ``point`` to the nearest obstacle point (m); ``tree`` is an optional
+    ``scipy.spatial.cKDTree`` over the obstacles' xy."""
     if obstacles is None or len(obstacles) == 0:
         return float("inf")
+    if tree is not None:
+        return float(tree.query(np.asarray(point, dtype=float)[:2])[0])
     o = np.asarray(obstacles, dtype=float).reshape(-1, 3)
-    o = o[o[:, 2] > point[2] - height_band]
-    if len(o) == 0:
-        return float("inf")
     return float(np.min(np.linalg.norm(o[:, :2] - point[:2], axis=1)))
 
 
@@ -132,12 +132,17 @@ def suction_grasps(
             axis = np.array([-np.sin(az), np.cos(az), 0.0])  # horizontal axis to lean about
             R = Rotation.from_rotvec(axis * t).as_matrix() @ R0
             options.append((R, t, f"tilt{int(round(tilt))}_{k}"))
+    tree = None
+    if obstacles is not None and len(obstacles):
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(np.asarray(obstacles, dtype=float).reshape(-1, 3)[:, :2])
     out: list[Grasp] = []
     for R, tilt, kind in options:
         approach = R[:, 2]  # into the object
         # the cup's body extends back along -approach; sample its axis for clearance
         back = contact - approach * 0.10
-        clear = min(horizontal_clearance(contact, obstacles), horizontal_clearance(back, obstacles))
+        clear = min(horizontal_clearance(contact, obstacles, tree), horizontal_clearance(back, obstacles, tree))
         normal_dev = float(np.arccos(np.clip(-approach @ normal, -1.0, 1.0)))
         cost = tilt + 0.5 * normal_dev + max(0.0, clearance_target - clear) * 10.0
         T = np.eye(4)

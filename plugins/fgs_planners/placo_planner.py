@@ -175,6 +175,11 @@ class PlacoPlanner:
         self._checker = None
         self._checker_key = None
         self._checker_scene = None
+        if self.check_collisions:  # build the arm's collision geometry now, not during planning
+            from fgs_planners.collision import RobotGeometry
+
+            o = self.collision_options
+            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"])
 
     # ------------------------------------------------------------------ helpers
     @property

@@ -222,21 +222,27 @@ class RobotModel:
         reg = solver.add_regularization_task(1e-5)
         self._solver, self._task, self._reg = solver, task, reg
 
-    def _seeds(self, seed: np.ndarray | None, target: np.ndarray, restarts: int, rng: np.random.Generator) -> list[np.ndarray]:
-        seeds: list[np.ndarray] = []
+    def _seeds(self, seed: np.ndarray | None, target: np.ndarray, restarts: int, rng: np.random.Generator):
+        """IK starts, lazily: ``seed``, home, home turned toward the target, then random ones."""
+        count = 0
+        total = max(1, restarts + 1)
         if seed is not None:
-            seeds.append(np.clip(np.asarray(seed, dtype=float), self.lower, self.upper))
-        seeds.append(self.home.copy())
-        # the home posture turned toward the target about the base's vertical axis (first joint)
-        p_base = np.linalg.solve(self.T_world_base, np.append(target[:3, 3], 1.0))[:3]
-        turned = self.home.copy()
-        turned[0] = self.home[0] + np.arctan2(p_base[1], p_base[0])
-        seeds.append(np.clip(turned, self.lower, self.upper))
-        while len(seeds) < restarts + 1:
-            width = np.minimum(self.upper - self.lower, 2 * np.pi)
-            centre = self.home
-            seeds.append(np.clip(centre + (rng.random(len(centre)) - 0.5) * width * 0.6, self.lower, self.upper))
-        return seeds[: max(1, restarts + 1)]
+            yield np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
+            count += 1
+        if count < total:
+            yield self.home.copy()
+            count += 1
+        if count < total:
+            # the home posture turned toward the target about the base's vertical axis (first joint)
+            p_base = np.linalg.solve(self.T_world_base, np.append(target[:3, 3], 1.0))[:3]
+            turned = self.home.copy()
+            turned[0] = self.home[0] + np.arctan2(p_base[1], p_base[0])
+            yield np.clip(turned, self.lower, self.upper)
+            count += 1
+        width = np.minimum(self.upper - self.lower, 2 * np.pi)
+        while count < total:
+            yield np.clip(self.home + (rng.random(len(self.home)) - 0.5) * width * 0.6, self.lower, self.upper)
+            count += 1
 
     def ik(
         self,
@@ -262,8 +268,8 @@ class RobotModel:
         self._task.T_world_frame = target
         best: tuple[float, np.ndarray, float, float] | None = None
         iters = 0
-        seeds = self._seeds(None if seed is None else np.asarray(seed, dtype=float), target, restarts, rng)
-        for k, s in enumerate(seeds):
+        k = 0
+        for k, s in enumerate(self._seeds(None if seed is None else np.asarray(seed, dtype=float), target, restarts, rng)):
             self.set_q(s)
             for _ in range(max_iterations):
                 self._solver.solve(True)
@@ -279,4 +285,4 @@ class RobotModel:
             if best is None or cost < best[0]:
                 best = (cost, q, dp, dr)
         assert best is not None
-        return IKResult(best[1], False, best[2], best[3], iters, len(seeds) - 1, time.perf_counter() - t0)
+        return IKResult(best[1], False, best[2], best[3], iters, k, time.perf_counter() - t0)

@@ -106,15 +106,23 @@ def test_placo_ompl_keeps_free_straight_lines(placo_ompl_planner, tabletop, into
     assert plan.diagnostics["planning_time_s"] < 2.0
 
 
-def test_start_in_collision_is_a_status(placo_ompl_planner, tabletop, into_bowl, ur5e):
+def test_start_in_collision_is_a_status_and_self_filter(placo_ompl_planner, tabletop, into_bowl, ur5e):
+    from fgs_planners.ompl_planner import PlacoOmplPlanner
+
     scene, task = tabletop
     home_tcp = placo_ompl_planner.model.fk(ur5e.home)[:3, 3]
-    pts = scenes.sphere_points(home_tcp, 0.05)  # an obstacle right where the tool is
+    pts = scenes.sphere_points(home_tcp + [0, 0, 0.03], 0.03)  # points right on the tool at the start
     blob = SceneObject("blob_0", "ball", pts, np.zeros_like(pts), np.arange(len(pts)))
     s2 = Scene(list(scene.objects) + [blob], None, scene.workspace)
-    plan = placo_ompl_planner.plan(s2, task, into_bowl, None)
+    # without the self-filter the start configuration collides: a status, not an exception
+    raw = PlacoOmplPlanner(robot=vars(ur5e).copy(), self_filter=-1.0)
+    plan = raw.plan(s2, task, into_bowl, None)
     assert plan.status == "start_in_collision"
     assert "collision_pair" in plan.diagnostics
+    # by default, scene points on the arm at its start configuration are the arm itself
+    plan = placo_ompl_planner.plan(s2, task, into_bowl, None)
+    assert plan.ok, plan.diagnostics.get("message")
+    assert plan.diagnostics["self_filtered_boxes"].get("blob_0", 0) > 0
 
 
 def test_tiny_time_limit_gives_timeout_status(ur5e, walled):
