@@ -2,7 +2,7 @@
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_samplers.config import GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
+from fgs_samplers.config import CemSamplerConfig, GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
 
 
 @hookimpl
@@ -10,3 +10,4 @@ def fgs_register_components(registry):
     registry.add("sampler", "uniform", UniformSamplerConfig)
     registry.add("sampler", "sobol", SobolSamplerConfig)
     registry.add("sampler", "grid", GridSamplerConfig)
+    registry.add("sampler", "cem", CemSamplerConfig)

@@ -8,9 +8,11 @@ Geometry comes from the representation's points only:
   on every axis is what must not collide, so resting contact and reconstruction noise of a
   few millimetres are not collisions;
 * every other object: the convex hull of its points, except objects that offer a container
-  support (bowls, boxes), which are a union of ``voxel``-sized cubes over their points, so
-  their inside stays free;
-* the table: the half-space below ``scene.table_height`` (checked analytically).
+  support (bowls, boxes), which are boxes over the ``voxel`` cells their points occupy
+  (vertical runs merged), so their inside stays free;
+* the table: the half-space below ``scene.table_height``, and the floor of the container the
+  object is placed in (its support surface), both checked analytically; that container's
+  collision geometry is its cells above the floor (its walls).
 
 Obstacles are built once per scene and the moved object once; each candidate only sets the
 moved object's transform. Candidates whose bounding box (grown by ``clearance``) overlaps no
@@ -18,9 +20,12 @@ obstacle's box never reach fcl.
 
 Terms (m): ``Phi_collision``, an estimate of the penetration depth (0 when the core is free;
 else ``tolerance`` plus the largest further shrink of the object that still collides, tried
-at 25/50/75 % of its size); ``Phi_clearance`` = max(0, clearance - d), d the distance of the
-full hull to the nearest obstacle, the floor of the support it rests on excluded; ``Phi_fcl``
-= Phi_collision + w_clearance * Phi_clearance, the total.
+at 25/50/75 % of its size); ``Phi_clearance``, the missing free space around the object,
+measured with the hull grown by clearance/2 and by clearance (collision tests are about six
+times cheaper than fcl distance queries here): 0 when the hull grown by ``clearance`` is free,
+clearance/2 when only the one grown by clearance/2 is, ``clearance`` otherwise; the floor of
+the support it rests on is excluded. ``Phi_fcl`` = Phi_collision + w_clearance *
+Phi_clearance, the total.
 """
 
 from __future__ import annotations
@@ -30,11 +35,11 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.types import Candidate, Scene, TaskSpec
+from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_scorers.geometry import object_geometry
+from fgs_scorers.geometry import object_geometry, polygon_signed_distance
 
 try:
     import fcl
@@ -75,13 +80,29 @@ def _box_mesh(centers: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.nd
     return v.reshape(-1, 3), f.reshape(-1, 3)
 
 
-def voxel_mesh(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cubes of side ``voxel`` over the occupied cells of ``points``: (vertices, triangles,
-    cube centres (C,3))."""
+def column_boxes(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes covering the occupied ``voxel`` cells of ``points``, each vertical run of cells
+    merged into one box: (centres (B,3), half extents (B,3)), sorted by cell."""
+    cells = np.unique(np.floor(np.asarray(points, dtype=float).reshape(-1, 3) / voxel).astype(np.int64), axis=0)
+    same_col = np.all(cells[1:, :2] == cells[:-1, :2], axis=1) & (cells[1:, 2] == cells[:-1, 2] + 1)
+    starts = np.r_[0, np.flatnonzero(~same_col) + 1]
+    ends = np.r_[starts[1:], len(cells)] - 1
+    lo = cells[starts].astype(float) * voxel
+    hi = (cells[ends].astype(float) + 1.0) * voxel
+    return (lo + hi) / 2, (hi - lo) / 2
+
+
+def voxel_mesh(points: np.ndarray, voxel: float, min_z: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes over the occupied ``voxel`` cells of ``points`` (vertical runs merged), as a
+    mesh: (vertices, triangles, box centres (B,3)). ``min_z``: keep only the cells whose
+    bottom is above it (a container's walls without its floor)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    cells = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0)
-    centers = (cells + 0.5) * voxel
-    v, f = _box_mesh(centers, np.full((len(centers), 3), voxel))
+    if min_z is not None:
+        pts = pts[np.floor(pts[:, 2] / voxel) * voxel > min_z]
+    if len(pts) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3))
+    centers, halves = column_boxes(pts, voxel)
+    v, f = _box_mesh(centers, 2 * halves)
     return v, f, centers
 
 
@@ -109,8 +130,10 @@ class _World:
     obstacles: list[_Obstacle]
     centroid: np.ndarray
     shells: list["fcl.CollisionObject"]  # core, then cores shrunk by 25/50/75 % of the size
-    full: "fcl.CollisionObject"
+    grown: list["fcl.CollisionObject"]  # hulls grown by clearance/2 and clearance
     shrink: list[float]  # how much smaller (m) each shell is than the object
+    floor: SupportSurface | None  # the container floor the object rests on (analytic)
+    floor_owner: str | None
 
 
 class FclScorer(BatchScorer):
@@ -154,15 +177,14 @@ class FclScorer(BatchScorer):
             is_container = any(s.kind == "container" for s in o.supports)
             clear_obj = None
             if is_container and self.container_geometry == "voxels":
-                v, f, centers = voxel_mesh(pts, self.voxel)
-                geom = _bvh(v, f)
-                if o.id == owner:  # the walls only, for clearance: not the floor it rests on
-                    walls = centers[centers[:, 2] > surf.height + 1.5 * self.voxel]
-                    if len(walls):
-                        wv, wf = _box_mesh(walls, np.full((len(walls), 3), self.voxel))
-                        clear_obj = fcl.CollisionObject(_bvh(wv, wf), fcl.Transform())
+                if o.id == owner:  # its walls; the floor it rests on is checked analytically
+                    v, f, _ = voxel_mesh(pts, self.voxel, min_z=surf.height + 0.5 * self.voxel)
+                    if len(v) == 0:
+                        continue
                 else:
-                    clear_obj = fcl.CollisionObject(_bvh(v, f), fcl.Transform())
+                    v, f, _ = voxel_mesh(pts, self.voxel)
+                geom = _bvh(v, f)
+                clear_obj = fcl.CollisionObject(geom, fcl.Transform())
                 lo, hi = v.min(axis=0), v.max(axis=0)
             else:
                 v, f = hull_mesh(pts)
@@ -172,9 +194,7 @@ class FclScorer(BatchScorer):
                 lo, hi = v.min(axis=0), v.max(axis=0)
             obstacles.append(_Obstacle(o.id, fcl.CollisionObject(geom, fcl.Transform()), lo, hi, clear_obj))
         mg = object_geometry(scene.object(task.object_id), scene.table_height)
-        pts = np.asarray(scene.object(task.object_id).points, dtype=float)
-        pts = np.concatenate([pts, mg.hull])
-        v, f = hull_mesh(pts)
+        v, f = hull_mesh(mg.hull)  # at most 64 hull points: a light mesh
         c = mg.centroid
         half = np.maximum(np.abs(v - c).max(axis=0), 1e-4)
         size = float(half.max())
@@ -184,8 +204,12 @@ class FclScorer(BatchScorer):
             scale = np.maximum(half - d, 0.1 * half) / half
             shells.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
             shrink.append(d)
-        full = fcl.CollisionObject(_bvh(v, f), fcl.Transform())
-        w = _World(key, scene, obstacles, c, shells, full, shrink)
+        grown = []
+        for g in (0.5 * self.clearance, self.clearance):
+            scale = (half + g) / half
+            grown.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
+        container_owner = owner is not None and surf.kind == "container" and self.container_geometry == "voxels"
+        w = _World(key, scene, obstacles, c, shells, grown, shrink, surf if container_owner else None, owner)
         self._world = w
         return w
 
@@ -203,9 +227,14 @@ class FclScorer(BatchScorer):
         depth = np.maximum(depth, table_pen)
         for i in np.flatnonzero(table_pen > 0):
             hit_id[i] = "table"
-        dist = np.full(k, np.inf)
+        if world.floor is not None:  # the floor of the container it rests on, analytic too
+            over = polygon_signed_distance(world.floor.polygon, g.centroid[:, :2]) <= 0
+            floor_pen = np.where(over, np.maximum(world.floor.height - (g.bottom + self.tolerance), 0.0), 0.0)
+            for i in np.flatnonzero(floor_pen > depth):
+                hit_id[i] = f"{world.floor_owner} (floor)"
+            depth = np.maximum(depth, floor_pen)
+        clear_pen = np.zeros(k)
         creq = fcl.CollisionRequest()
-        dreq = fcl.DistanceRequest()
         m = self.clearance
         for ob in world.obstacles:
             near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1)
@@ -226,14 +255,16 @@ class FclScorer(BatchScorer):
                     if d > depth[i]:
                         depth[i] = d
                         hit_id[i] = ob.id
-                    dist[i] = 0.0
+                    clear_pen[i] = m
                     continue
-                if ob.clearance_obj is not None and m > 0 and dist[i] > 0:
-                    world.full.setTransform(tf)
-                    dres = fcl.DistanceResult()
-                    d = fcl.distance(world.full, ob.clearance_obj, dreq, dres)
-                    dist[i] = min(dist[i], max(float(d), 0.0))
-        clear_pen = np.where(np.isfinite(dist), np.maximum(m - dist, 0.0), 0.0)
+                if ob.clearance_obj is not None and m > 0 and clear_pen[i] < m:
+                    big = world.grown[1]
+                    big.setTransform(tf)
+                    if fcl.collide(big, ob.clearance_obj, creq, fcl.CollisionResult()) > 0:
+                        small = world.grown[0]
+                        small.setTransform(tf)
+                        hit = fcl.collide(small, ob.clearance_obj, creq, fcl.CollisionResult()) > 0
+                        clear_pen[i] = max(clear_pen[i], m if hit else 0.5 * m)
         clear_pen = np.where(depth > 0, m, clear_pen)
         total = depth + self.w_clearance * clear_pen
         table = TermTable(

@@ -30,13 +30,24 @@ def primary_relation(task: TaskSpec) -> Relation | None:
     return None
 
 
+_LAST: list = [None, None]  # (key, CandidateGeometry) of the last call: sub-scorers share it
+
+
 def moved_geometry(scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> CandidateGeometry:
-    """The moved object's geometry under every candidate's transform."""
+    """The moved object's geometry under every candidate's transform (the last result is
+    reused when the same scene, object and transforms come again, as they do for the
+    sub-scorers of a composite)."""
     for c in candidates:
         if c.object_id != task.object_id:
             raise ConfigError(f"candidate moves {c.object_id!r} but the task moves {task.object_id!r}")
     obj = scene.object(task.object_id)
-    return candidate_geometry(object_geometry(obj, scene.table_height), stack_transforms(candidates))
+    T = stack_transforms(candidates)
+    key = (id(scene), id(obj), scene.table_height, T.shape, hash(T.tobytes()))
+    if _LAST[0] == key and _LAST[1] is not None and _LAST[1].obj is object_geometry(obj, scene.table_height):
+        return _LAST[1]
+    g = candidate_geometry(object_geometry(obj, scene.table_height), T)
+    _LAST[0], _LAST[1] = key, g
+    return g
 
 
 def target_support(scene: Scene, task: TaskSpec) -> tuple[SupportSurface, str | None]:

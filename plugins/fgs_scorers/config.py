@@ -19,7 +19,8 @@ class ConstraintsScorerConfig:
     _target_: str = "fgs_scorers.constraints.ConstraintsScorer"
     weights: dict[str, float] = field(default_factory=dict)  # relation kind -> multiplier of its weight
     params: dict[str, Any] = field(default_factory=dict)  # relation kind -> default parameters
-    reject_above: Optional[float] = 0.05  # m
+    reject_above: Optional[float] = 0.05  # m, on the placement relation's energy
+    reject_secondary_above: Optional[float] = None  # m, on every other relation's (null: rank only)
     base_yaw: float = 0.0  # rad, the robot base's yaw in the world
 
 
@@ -69,11 +70,13 @@ class PyBulletScorerConfig:
 
     _target_: str = "fgs_scorers.physics.PyBulletScorer"
     settle_s: float = 0.3
-    timestep: float = 0.004167
+    timestep: float = 0.0041666666666666666  # s (1/240)
     mass: float = 0.1  # kg of the moved object
     friction: float = 0.8
     voxel: float = 0.01  # m, voxel size of containers' collision geometry
     reject_above: Optional[float] = 0.05  # m of displacement
+    rolling_friction: float = 0.005  # m, also spinning friction: resists rolling up to a 5 mm offset
+    solver_iterations: int = 20
 
 
 @dataclass

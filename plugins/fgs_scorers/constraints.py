@@ -11,7 +11,7 @@ from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
-from fgs_scorers.common import TermTable, moved_geometry
+from fgs_scorers.common import TermTable, moved_geometry, primary_relation
 from fgs_scorers.energies import ENERGIES, EnergyContext, check_kinds, relation_energy, validate_relation
 
 __all__ = ["ConstraintsScorer"]
@@ -23,7 +23,10 @@ class ConstraintsScorer(BatchScorer):
 
     ``weights``: kind -> multiplier of the relation's own weight (default 1).
     ``params``: kind -> default parameters for that kind (below a relation's own params).
-    ``reject_above``: candidates with E above this (m) are infeasible (None: never).
+    ``reject_above``: candidates whose placement relation (``common.primary_relation``: the
+    first inside/on, else the first with a reference) has E_k above this (m) are infeasible,
+    as the paper discards candidates inconsistent with the target relation (None: never);
+    ``reject_secondary_above``: the same for every other relation (None: they only rank).
     ``base_yaw``: the robot base's yaw in the world (rad), for ``frame="robot"``.
     """
 
@@ -35,6 +38,7 @@ class ConstraintsScorer(BatchScorer):
         params: Mapping[str, Mapping[str, Any]] | None = None,
         reject_above: float | None = 0.05,
         base_yaw: float = 0.0,
+        reject_secondary_above: float | None = None,
     ) -> None:
         self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
         self.params = {str(k): dict(v or {}) for k, v in dict(params or {}).items()}
@@ -46,6 +50,7 @@ class ConstraintsScorer(BatchScorer):
                     f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(ENERGIES[kind].params)}"
                 )
         self.reject_above = None if reject_above is None else float(reject_above)
+        self.reject_secondary_above = None if reject_secondary_above is None else float(reject_secondary_above)
         self.base_yaw = float(base_yaw)
 
     def term_names(self, task: TaskSpec) -> list[str]:
@@ -74,12 +79,11 @@ class ConstraintsScorer(BatchScorer):
             total = total + float(r.weight) * self.weights.get(r.kind, 1.0) * e
         terms["E"] = total
         table = TermTable(total=total, terms=terms, feasible=np.ones(k, dtype=bool), reasons=[""] * k)
-        if self.reject_above is not None:
-            names = [n for n in terms if n != "E"]
-
-            def why(i: int) -> str:
-                worst = max(names, key=lambda n: terms[n][i]) if names else "E"
-                return f"relation violated: E={total[i]:.3f} > {self.reject_above:g} ({worst}={terms[worst][i]:.3f})"
-
-            table.reject(total > self.reject_above, why)
+        primary = primary_relation(task)
+        for name, r in zip(self.term_names(task), task.relations):
+            thr = self.reject_above if r is primary else self.reject_secondary_above
+            if thr is None:
+                continue
+            e = terms[name]
+            table.reject(e > thr, lambda i, e=e, name=name, thr=thr: f"relation violated: {name}={e[i]:.3f} > {thr:g}")
         return table

@@ -92,14 +92,17 @@ def polygon_signed_distance(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
     pts = np.asarray(points, dtype=float)
     shape = pts.shape[:-1]
     q = pts.reshape(-1, 2)
-    a, b, e, length, normal = _edges(np.asarray(poly, dtype=float))
-    rel = q[:, None, :] - a[None, :, :]  # (P,M,2)
-    line = np.einsum("pmk,mk->pm", rel, normal)  # signed distance to each edge's line
-    inside_sd = line.max(axis=1)
-    t = np.clip(np.einsum("pmk,mk->pm", rel, e) / (length**2)[None, :], 0.0, 1.0)
-    closest = a[None] + t[..., None] * e[None]
-    seg = np.linalg.norm(q[:, None, :] - closest, axis=2).min(axis=1)
-    out = np.where(inside_sd <= 0.0, inside_sd, seg)
+    a, _, e, length, normal = _edges(np.asarray(poly, dtype=float))
+    rx = q[:, 0:1] - a[:, 0]  # (P,M)
+    ry = q[:, 1:2] - a[:, 1]
+    out = (rx * normal[:, 0] + ry * normal[:, 1]).max(axis=1)  # exact inside a convex polygon
+    o = out > 0
+    if o.any():
+        rxo, ryo = rx[o], ry[o]
+        t = np.clip((rxo * e[:, 0] + ryo * e[:, 1]) / length**2, 0.0, 1.0)
+        dx = rxo - t * e[:, 0]
+        dy = ryo - t * e[:, 1]
+        out[o] = np.sqrt((dx * dx + dy * dy).min(axis=1))
     return out.reshape(shape)
 
 
@@ -207,8 +210,8 @@ class ObjectGeometry:
     """A summary of one object's reconstructed points at its current pose (world frame).
 
     ``hull`` (V,3) are points on its convex hull (at most ``max_vertices``); ``footprint``
-    (F,3) points spread over its horizontal extent (hull vertices, the same pulled half-way to
-    the centroid, and the centroid) for overlap fractions; ``polygon`` its x,y convex hull;
+    (F,3) points spread over its horizontal extent at its bottom (at most 20 vertices of its
+    x,y hull, the same pulled half-way to the centroid, and the centroid) for overlaps; ``polygon`` its x,y convex hull;
     ``radius`` the largest horizontal distance of a point from the centroid; ``below`` and
     ``above`` how far the points reach under and over the centroid (so an object whose
     centroid is at height h rests on a surface at h - below); ``axis_yaw`` the yaw (rad) of
@@ -235,7 +238,7 @@ _GEOM_CACHE: dict[tuple, tuple[object, ObjectGeometry]] = {}
 SNAP_TO_TABLE = 0.02  # m: an object whose lowest point is this close to the table rests on it
 
 
-def object_geometry(obj: SceneObject, table_height: float | None = None, max_vertices: int = 64) -> ObjectGeometry:
+def object_geometry(obj: SceneObject, table_height: float | None = None, max_vertices: int = 48) -> ObjectGeometry:
     """The ``ObjectGeometry`` of a scene object (cached per object instance).
 
     The underside of an object is never seen, so when ``table_height`` is given and the
@@ -268,9 +271,10 @@ def object_geometry(obj: SceneObject, table_height: float | None = None, max_ver
     half_length = float(np.abs(xy @ major).max())
     half_width = float(np.abs(xy @ minor).max())
     z_min, z_max = float(pts[:, 2].min()), float(pts[:, 2].max())
-    low = hull[:, 2] <= z_min + 0.3 * (z_max - z_min) + 1e-9
-    base = hull[low] if low.sum() >= 3 else hull
-    footprint = np.concatenate([hull, c + 0.5 * (base - c), c[None]], axis=0)
+    ring = poly if len(poly) <= 20 else poly[np.round(np.linspace(0, len(poly) - 1, 20, endpoint=False)).astype(int)]
+    ring3 = np.c_[ring, np.full(len(ring), z_min)]
+    base_c = np.array([c[0], c[1], z_min])
+    footprint = np.concatenate([ring3, base_c + 0.5 * (ring3 - base_c), base_c[None]], axis=0)
     geom = ObjectGeometry(
         id=obj.id,
         centroid=c,

@@ -6,6 +6,7 @@ from fgs_scorers.config import (
     CompositeScorerConfig,
     ConstraintsScorerConfig,
     FclScorerConfig,
+    PyBulletScorerConfig,
     SupportScorerConfig,
     WorkspaceScorerConfig,
 )
@@ -17,4 +18,5 @@ def fgs_register_components(registry):
     registry.add("scorer", "workspace", WorkspaceScorerConfig)
     registry.add("scorer", "support", SupportScorerConfig)
     registry.add("scorer", "fcl", FclScorerConfig)
+    registry.add("scorer", "pybullet", PyBulletScorerConfig)
     registry.add("scorer", "composite", CompositeScorerConfig)
