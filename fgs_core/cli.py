@@ -20,6 +20,8 @@ COMMANDS = {
     "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
     "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
     "plugins": "List every registered component by kind, with its plugin and distribution.",
+    "capture": "Write an env's observation (env=sim reset(seed)) as a capture folder that env=recorded reads back.",
+    "view": "Serve a run directory in a browser 3D viewer: scene, candidates, scores, grasp, planned motion.",
 }
 
 _HYDRA_HELP = """Overrides (Hydra):
@@ -68,6 +70,7 @@ def _print_help(cmd: str) -> None:
         "run": "fgs run [OVERRIDES...]",
         "bench": "fgs bench [-m] [OVERRIDES...]   (trials=25 first_seed=0 task=... variant=...)",
         "ground": 'fgs ground "INSTRUCTION" [OVERRIDES...]',
+        "capture": "fgs capture [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per depth unit, the default)",
     }[cmd]
     print(f"usage: {usage}\n\n{COMMANDS[cmd]}\n\n{_HYDRA_HELP}\n{_groups_help()}")
 
@@ -193,6 +196,62 @@ def _task_ground(cfg: Any) -> None:
     print(json.dumps(out, indent=2))
 
 
+def _task_capture(cfg: Any) -> None:
+    """Reset the env for ``seed`` and write what it sees into the run directory as a capture
+    folder (``capture.json``, rgb/, depth/, masks/), with the robot state and the instruction."""
+    from omegaconf import OmegaConf
+
+    from fgs_core.pipeline import instantiate_component
+
+    try:
+        from fgs_recorded.capture import write_capture
+    except ImportError as exc:
+        _err(f"fgs capture needs the fgs_recorded plugin of forecast-gs ({exc})")
+    system = _system()
+    run_dir = _run_dir()
+    _save_plugins(run_dir, system)
+    cfg = _validated(cfg)
+    task = OmegaConf.to_container(cfg.task, resolve=True) if cfg.get("task") is not None else None
+    robot = OmegaConf.to_container(cfg.robot, resolve=True) if cfg.get("robot") is not None else None
+    try:
+        env = instantiate_component(cfg, "env", task=task, robot=robot)
+    except FgsError as exc:
+        _err(str(exc))
+    try:
+        seed = int(cfg.seed)
+        obs = env.reset(seed)
+        instruction = cfg.get("instruction") or env.instruction(seed)
+        scale = float(cfg.get("depth_scale", 1e-4) or 1e-4)  # 0.1 mm steps, up to 6.5 m
+        path = write_capture(
+            obs,
+            run_dir,
+            instruction=str(instruction),
+            task=(task or {}).get("name"),
+            seed=seed,
+            depth_scale=scale,
+            extra={"source": f"fgs capture env={_choices().get('env', '?')}"},
+        )
+    finally:
+        getattr(env, "close", lambda: None)()
+    print(f"wrote {path}: {len(obs.frames)} cameras, depth_scale {scale} m; instruction {instruction!r}")
+
+
+def _cmd_view(argv: list[str]) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="fgs view", description=COMMANDS["view"])
+    ap.add_argument("run_dir", metavar="RUN_DIR", help="a run directory of `fgs run` (episode.json, scene.ply)")
+    ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
+    ap.add_argument("--once", action="store_true", help="load, report and exit without serving (a check)")
+    args = ap.parse_args(argv)
+    try:
+        from fgs_viewer.app import serve_run_dir
+    except ImportError as exc:
+        _err(str(exc))
+    serve_run_dir(args.run_dir, host=args.host, port=args.port, block=not args.once)
+
+
 def _hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
     import hydra
 
@@ -264,6 +323,8 @@ def main(argv: list[str] | None = None) -> None:
             return _cmd_plugins(rest)
         if cmd == "report":
             return _cmd_report(rest)
+        if cmd == "view":
+            return _cmd_view(rest)
         if "-h" in rest or "--help" in rest:
             return _print_help(cmd)
         if cmd == "ground":
@@ -274,6 +335,8 @@ def main(argv: list[str] | None = None) -> None:
             rest = [a for a in rest if a != positional[0]]
             rest += ["hydra.output_subdir=null", "hydra/job_logging=disabled", "hydra/hydra_logging=disabled", "hydra.run.dir=."]
             return _hydra_app(_task_ground, "ground", rest)
+        if cmd == "capture":
+            return _hydra_app(_task_capture, cmd, rest)
         return _hydra_app(_task_run if cmd == "run" else _task_bench, cmd, rest)
     except FgsError as exc:
         _err(str(exc))
