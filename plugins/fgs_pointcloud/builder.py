@@ -93,6 +93,27 @@ def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, ce
     return cand[above < tp[:, 2] + 0.01]
 
 
+def _view_label_scores(pseg: np.ndarray, pview: np.ndarray, votes: np.ndarray, min_points: int) -> dict[int, np.ndarray]:
+    """Per segment, the label distribution with one vote per view: each view that sees the
+    segment with at least ``min_points`` points gives its mean per-point votes, and the views
+    are averaged (a view that missed or mislabelled the object is outvoted by the others)."""
+    ok = pseg >= 0
+    if not ok.any() or votes.shape[1] == 0:
+        return {}
+    nseg = int(pseg[ok].max()) + 1
+    nview = int(pview.max()) + 1
+    key = pseg[ok] * nview + pview[ok]
+    n = np.bincount(key, minlength=nseg * nview).reshape(nseg, nview).astype(np.float64)
+    sums = np.stack([np.bincount(key, weights=votes[ok, d], minlength=nseg * nview) for d in range(votes.shape[1])], 1)
+    sums = sums.reshape(nseg, nview, -1)
+    out: dict[int, np.ndarray] = {}
+    for s in range(nseg):
+        views = np.flatnonzero(n[s] >= min_points)
+        if len(views):
+            out[s] = (sums[s, views] / n[s, views, None]).mean(axis=0)
+    return out
+
+
 class PointCloudRepresentation:
     """Builds a ``PointCloudScene`` from multi-view RGB-D (see the module docstring).
 
@@ -101,10 +122,13 @@ class PointCloudRepresentation:
     measured table noise, up to ``max_table_margin``); ``edge_jump``: relative depth jump
     that marks a flying pixel (0 disables); ``min_object_voxels``: smaller clusters are
     dropped; ``split_min_fraction``: the vote share a second label needs to split a cluster;
-    ``merge_min_share``: the share of one 2D detection two clusters must each hold to be
-    merged; ``feature_temperature``: softmax temperature turning feature similarities into
-    votes; ``min_feature_score``: pixels whose best similarity is lower do not vote;
-    ``keep_unlabelled``: keep clusters no detection saw, labelled ``"object"``;
+    ``merge_min_share``: two same-label clusters merge when, in some view, at least this
+    share of each one's points falls in the same 2D detection; ``feature_temperature``:
+    softmax temperature turning feature similarities into votes; ``min_feature_score``: pixels whose best similarity is lower do not vote;
+    ``keep_unlabelled``: keep clusters no detection saw, labelled ``"object"`` (unlabelled
+    parts reaching the workspace's sides or top, such as the robot arm, always go);
+    ``min_view_points``: a view takes part in a cluster's vote when it sees at least this many
+    of its points; splitting a cluster by label needs the label in two views;
     ``text_encoder``: for ``scene.query``.
     """
 
@@ -118,10 +142,11 @@ class PointCloudRepresentation:
         min_neighbors: int = 2,
         min_object_voxels: int = 30,
         split_min_fraction: float = 0.2,
-        merge_min_share: float = 0.25,
+        merge_min_share: float = 0.5,
         feature_temperature: float = 0.05,
         min_feature_score: float = 0.0,
         keep_unlabelled: bool = True,
+        min_view_points: int = 15,
         estimate_supports: bool = True,
         container_min_wall: float = 0.012,
         text_encoder: str = "minilm",
@@ -143,6 +168,7 @@ class PointCloudRepresentation:
         self.feature_temperature = float(feature_temperature)
         self.min_feature_score = float(min_feature_score)
         self.keep_unlabelled = bool(keep_unlabelled)
+        self.min_view_points = int(min_view_points)
         self.estimate_supports = bool(estimate_supports)
         self.container_min_wall = float(container_min_wall)
         self.text_encoder = text_encoder
@@ -242,6 +268,7 @@ class PointCloudRepresentation:
                 VOT[start : start + len(votes)][:, cols] = votes
             start += len(votes)
         INST = np.concatenate(I_all) if I_all else np.zeros(0, np.int64)
+        VIEW = np.concatenate(view_all) if view_all else np.zeros(0, np.int32)
         vocabulary = sorted(vocab, key=lambda s: vocab[s])
 
         # -- table plane
@@ -290,13 +317,16 @@ class PointCloudRepresentation:
             vvotes = np.zeros((M, nV), dtype=np.float64)
             for d in range(nV):
                 vvotes[:, d] = np.bincount(inv, weights=VOT[fg, d], minlength=M)
-            seg = self._segment(coords, shape, vvotes, inv, INST[fg], cnt)
+            seg = self._segment(coords, shape, vvotes, inv, INST[fg], VIEW[fg], VOT[fg], vx, ws)
             t_seg = time.perf_counter()
             # -- objects
             records = []
+            view_scores = _view_label_scores(seg[inv], VIEW[fg], VOT[fg], self.min_view_points)
             for s in (s for s in np.unique(seg) if s >= 0):
                 members = np.flatnonzero(seg == s)
-                tv = vvotes[members].sum(axis=0)
+                tv = view_scores.get(int(s))
+                if tv is None:  # seen by no view well enough: fall back to the summed votes
+                    tv = vvotes[members].sum(axis=0)
                 total = float(tv.sum())
                 if total > 0:
                     order = np.argsort(-tv)
@@ -394,7 +424,10 @@ class PointCloudRepresentation:
         votes: np.ndarray,
         inv: np.ndarray,
         point_inst: np.ndarray,
-        cnt: np.ndarray,
+        point_view: np.ndarray,
+        point_votes: np.ndarray,
+        centers: np.ndarray,
+        workspace: Bounds,
     ) -> np.ndarray:
         """Segment id (>= 0) per voxel, -1 for dropped voxels."""
         from scipy import ndimage
@@ -414,19 +447,36 @@ class PointCloudRepresentation:
         comp = comp_grid[c[:, 0], c[:, 1], c[:, 2]] - 1
         comp[~keep] = -1
 
+        # voxels at the workspace's sides or top: what touches them continues outside (the arm)
+        tol = 1.5 * self.voxel_size
+        lo, hi = np.asarray(workspace.lower, float), np.asarray(workspace.upper, float)
+        at_border = (
+            np.any(centers[:, :2] < lo[:2] + tol, axis=1) | np.any(centers[:, :2] > hi[:2] - tol, axis=1) | (centers[:, 2] > hi[2] - tol)
+        )
+
         vlabel = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1) if votes.shape[1] else np.full(M, -1)
+        presence = self._label_presence(comp[inv], point_view, point_votes)
         seg = np.full(M, -1, dtype=np.int64)
         nseg = 0
         for k in range(ncomp):
             members = np.flatnonzero(comp == k)
             if len(members) == 0:
                 continue
+            members = self._drop_unlabelled_outside(members, coords, vlabel, at_border)
+            if len(members) == 0:
+                continue
             tv = votes[members].sum(axis=0)
             total = tv.sum()
             sig = []
             if total > 0:
+                nviews, present = presence.get(k, (0, {}))
+                need_views = min(2, max(nviews, 1))  # a label one view alone claims is a mislabel, not an object
                 for lab in np.argsort(-tv):
-                    if tv[lab] / total >= self.split_min_fraction and (vlabel[members] == lab).sum() >= self.min_object_voxels:
+                    if (
+                        tv[lab] / total >= self.split_min_fraction
+                        and (vlabel[members] == lab).sum() >= self.min_object_voxels
+                        and present.get(int(lab), 0) >= need_views
+                    ):
                         sig.append(int(lab))
             if len(sig) < 2:
                 seg[members] = nseg
@@ -434,31 +484,9 @@ class PointCloudRepresentation:
                 continue
             nseg = self._split(members, coords, vlabel, sig, seg, nseg)
 
-        # merge same-label segments that one 2D detection covers
+        # merge same-label segments that lie mostly inside one 2D detection (an object seen in pieces)
         if nseg > 1:
-            pseg = seg[inv]
-            ok = (pseg >= 0) & (point_inst >= 0)
-            if ok.any():
-                pairs, pc = np.unique(np.stack([pseg[ok], point_inst[ok]], 1), axis=0, return_counts=True)
-                inst_total = {}
-                for (s, i), n in zip(pairs, pc):
-                    inst_total[int(i)] = inst_total.get(int(i), 0) + int(n)
-                seg_label = {}
-                for s in range(nseg):
-                    m = np.flatnonzero(seg == s)
-                    tv = votes[m].sum(axis=0) if len(m) else np.zeros(votes.shape[1])
-                    seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
-                uf = _UnionFind(nseg)
-                by_inst: dict[int, list[int]] = {}
-                for (s, i), n in zip(pairs, pc):
-                    if n >= self.merge_min_share * inst_total[int(i)]:
-                        by_inst.setdefault(int(i), []).append(int(s))
-                for segs in by_inst.values():
-                    for a in segs[1:]:
-                        if seg_label[a] == seg_label[segs[0]] and seg_label[a] >= 0:
-                            uf.union(segs[0], a)
-                roots = np.array([uf.find(s) for s in range(nseg)])
-                seg = np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
+            seg = self._merge_by_detections(seg, nseg, votes, inv, point_inst, point_view)
 
         # drop tiny segments
         ids, sizes = np.unique(seg[seg >= 0], return_counts=True)
@@ -466,6 +494,89 @@ class PointCloudRepresentation:
         if small:
             seg = np.where(np.isin(seg, list(small)), -1, seg)
         return seg
+
+    def _label_presence(self, pcomp: np.ndarray, pview: np.ndarray, pvotes: np.ndarray) -> dict[int, tuple[int, dict[int, int]]]:
+        """Per component: (number of views that see it, {label: number of views in which that
+        label covers at least 10 % of the component's points and ``min_view_points``})."""
+        ok = pcomp >= 0
+        if not ok.any() or pvotes.shape[1] == 0:
+            return {}
+        plab = np.where(pvotes.sum(axis=1) > 0, pvotes.argmax(axis=1), -1)
+        out: dict[int, tuple[int, dict[int, int]]] = {}
+        cv, n_cv = np.unique(np.stack([pcomp[ok], pview[ok]], 1), axis=0, return_counts=True)
+        seen = {(int(c), int(v)): int(n) for (c, v), n in zip(cv, n_cv)}
+        sel = ok & (plab >= 0)
+        trip, n_t = np.unique(np.stack([pcomp[sel], pview[sel], plab[sel]], 1), axis=0, return_counts=True)
+        for (c, v), n in seen.items():
+            if n >= self.min_view_points:
+                views, present = out.get(c, (0, {}))
+                out[c] = (views + 1, present)
+        for (c, v, lab), n in zip(trip, n_t):
+            c, v, lab = int(c), int(v), int(lab)
+            if n >= self.min_view_points and n >= 0.1 * seen[(c, v)]:
+                views, present = out.get(c, (0, {}))
+                present[lab] = present.get(lab, 0) + 1
+                out[c] = (views, present)
+        return out
+
+    def _drop_unlabelled_outside(self, members, coords, vlabel, at_border) -> np.ndarray:
+        """Remove from a component the unlabelled parts (no detection voted for them, farther
+        than 3 cm from labelled voxels) that reach the workspace's sides or top: the robot arm
+        or clutter outside, not an object on the table. Fully unlabelled components that
+        reach the border go entirely."""
+        from scipy.spatial import cKDTree
+
+        unl = vlabel[members] < 0
+        if not unl.any():
+            return members
+        if unl.all():
+            return members[:0] if at_border[members].any() else members
+        far_r = 0.03 / self.voxel_size
+        xyz = coords[members].astype(np.float64)
+        d, _ = cKDTree(xyz[~unl]).query(xyz[unl], distance_upper_bound=far_r)
+        far = np.flatnonzero(unl)[~np.isfinite(d) | (d > far_r)]
+        if len(far) == 0 or not at_border[members[far]].any():
+            return members
+        # the connected pieces of the far unlabelled voxels, and which of them reach the border
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        pairs = cKDTree(xyz[far]).query_pairs(r=1.75, output_type="ndarray")
+        g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(far), len(far)))
+        n, cc = connected_components(g, directed=False)
+        border_piece = np.zeros(n, dtype=bool)
+        np.logical_or.at(border_piece, cc, at_border[members[far]])
+        drop = np.zeros(len(members), dtype=bool)
+        drop[far[border_piece[cc]]] = True
+        return members[~drop]
+
+    def _merge_by_detections(self, seg, nseg, votes, inv, point_inst, point_view) -> np.ndarray:
+        """Union segments of the same label when, in some view, most of each one's points fall
+        in the same detection mask."""
+        pseg = seg[inv]
+        valid = pseg >= 0
+        if not (valid & (point_inst >= 0)).any():
+            return seg
+        nviews = int(point_view.max()) + 1 if len(point_view) else 1
+        per_view = np.bincount(pseg[valid] * nviews + point_view[valid], minlength=nseg * nviews).reshape(nseg, nviews)
+        ok = valid & (point_inst >= 0)
+        pairs, pc = np.unique(np.stack([pseg[ok], point_inst[ok], point_view[ok]], 1), axis=0, return_counts=True)
+        seg_label = np.full(nseg, -1)
+        for s in range(nseg):
+            m = seg == s
+            tv = votes[m].sum(axis=0) if m.any() and votes.shape[1] else np.zeros(1)
+            seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
+        uf = _UnionFind(nseg)
+        by_inst: dict[int, list[int]] = {}
+        for (s, i, v), n in zip(pairs, pc):
+            if n >= 5 and n >= self.merge_min_share * per_view[s, v]:
+                by_inst.setdefault(int(i), []).append(int(s))
+        for segs in by_inst.values():
+            for a in segs[1:]:
+                if seg_label[a] >= 0 and seg_label[a] == seg_label[segs[0]]:
+                    uf.union(segs[0], a)
+        roots = np.array([uf.find(s) for s in range(nseg)])
+        return np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
 
     def _split(self, members, coords, vlabel, sig, seg, nseg) -> int:
         """Split one component along its voxels' labels; returns the next free segment id."""

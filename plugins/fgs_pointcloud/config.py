@@ -21,10 +21,11 @@ class PointCloudConfig:
     min_neighbors: int = 2             # voxels with fewer occupied neighbours are noise
     min_object_voxels: int = 30        # smaller clusters are dropped
     split_min_fraction: float = 0.2    # vote share a second label needs to split a cluster
-    merge_min_share: float = 0.25      # share of one 2D detection two clusters need to merge
+    merge_min_share: float = 0.5       # share of a cluster's points in a view that one 2D detection must cover to merge it with others of that detection
     feature_temperature: float = 0.05  # softmax temperature from feature similarity to votes
     min_feature_score: float = 0.0     # pixels whose best similarity is lower do not vote
     keep_unlabelled: bool = True       # keep clusters no detection saw (label "object")
+    min_view_points: int = 15          # points a view must see of a cluster to vote on its label
     estimate_supports: bool = True     # container floors and flat tops
     container_min_wall: float = 0.012  # least rim height above the floor for a container
     text_encoder: str = "minilm"       # for scene.query: minilm or hash

@@ -43,7 +43,8 @@ def estimate_supports(
     """The support surfaces of an object from its (N,3) world points (metres).
 
     Returns at most one surface: a ``container`` (interior polygon, floor height, wall height
-    above the floor) when the interior sits at least ``container_min_wall`` below the rim, or
+    above the floor) when the interior sits at least ``container_min_wall`` below the rim (or
+    is unseen inside a rim that high: a deep cup, floor taken at its lowest point), or
     a ``flat`` top when at least ``flat_min_fraction`` of the footprint cells lie within
     ``flat_tol`` of the top; otherwise none (a round fruit, a tool lying on its side).
     """
@@ -66,6 +67,9 @@ def estimate_supports(
     cxy = np.c_[X[filled], Y[filled]]
     hv = hm[filled]
     in_inner = points_in_polygon(cxy, inner)
+    inner_cells = points_in_polygon(np.c_[X.ravel(), Y.ravel()], inner).sum()
+    inner_fill = in_inner.sum() / max(int(inner_cells), 1)
+    floor_lo = float(pts[:, 2].min())
     if in_inner.sum() >= min_cells:
         interior_h = hv[in_inner]
         floor = float(np.percentile(interior_h, 20))
@@ -77,9 +81,15 @@ def estimate_supports(
                 poly = convex_hull_2d(low_xy)
                 if len(poly) >= 3:
                     return (SupportSurface(polygon=poly, height=floor, wall_height=float(wall), kind="container"),)
+    if inner_cells >= min_cells and inner_fill < 0.3 and rim - floor_lo >= container_min_wall:
+        # A deep, narrow container (a cup): the cameras see its rim and walls but not its
+        # floor. A solid object would show its top here. Floor at the lowest point seen.
+        poly = shrink_polygon(hull, 2 * cell)
+        return (SupportSurface(polygon=poly, height=floor_lo, wall_height=float(rim - floor_lo), kind="container"),)
     # Flat top.
     near_top = hv >= top - flat_tol
-    if near_top.sum() >= min_cells and near_top.mean() >= flat_min_fraction and top - table_height > 0.003:
+    top_covers_inside = inner_cells < min_cells or inner_fill >= 0.6
+    if near_top.sum() >= min_cells and near_top.mean() >= flat_min_fraction and top_covers_inside and top - table_height > 0.003:
         poly = convex_hull_2d(cxy[near_top])
         if len(poly) >= 3:
             return (SupportSurface(polygon=poly, height=float(np.median(hv[near_top])), wall_height=0.0, kind="flat"),)

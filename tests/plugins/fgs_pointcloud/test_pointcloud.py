@@ -43,6 +43,12 @@ def clean_scene(rep, clean_obs):
     return rep.build(clean_obs)
 
 
+@pytest.fixture(scope="module")
+def clean_features(clean_obs):
+    fx = SimDetectorFeatures(text_encoder="hash")
+    return [fx.extract(f) for f in clean_obs.frames]
+
+
 class TestPointCloudSuite(RepresentationSuite):
     @pytest.fixture
     def component(self, rep):
@@ -63,9 +69,8 @@ class TestPointCloudSuiteWithFeatures(RepresentationSuite):
         return clean_obs
 
     @pytest.fixture
-    def features(self, clean_obs):
-        fx = SimDetectorFeatures(text_encoder="hash")
-        return [fx.extract(f) for f in clean_obs.frames]
+    def features(self, clean_features):
+        return clean_features
 
 
 # ---------------------------------------------------------------- back-projection
@@ -192,9 +197,8 @@ def test_support_surfaces(clean_scene):
     assert clean_scene.object("apple_0").supports == ()
 
 
-def test_features_give_the_same_objects(rep, clean_obs, clean_scene):
-    fx = SimDetectorFeatures(text_encoder="hash")
-    scene = rep.build(clean_obs, [fx.extract(f) for f in clean_obs.frames])
+def test_features_give_the_same_objects(rep, clean_obs, clean_scene, clean_features):
+    scene = rep.build(clean_obs, clean_features)
     assert [o.id for o in scene.objects] == [o.id for o in clean_scene.objects]
     for a, b in zip(scene.objects, clean_scene.objects):
         assert abs(len(a.points) - len(b.points)) <= 0.02 * len(b.points)
@@ -315,7 +319,7 @@ def test_query_by_meaning_with_minilm(rep, clean_obs):
 # ---------------------------------------------------------------- bad input and speed
 
 
-def test_bad_observations_give_clear_errors(rep, clean_obs):
+def test_bad_observations_give_clear_errors(rep, clean_obs, clean_features):
     f0 = clean_obs.frames[0]
 
     def with_frame(f):
@@ -331,8 +335,7 @@ def test_bad_observations_give_clear_errors(rep, clean_obs):
     bad_T[:3, :3] *= 1.1
     with pytest.raises(ObservationError, match="frame 0.*orthonormal"):
         rep.build(with_frame(dataclasses.replace(f0, camera=dataclasses.replace(f0.camera, T_world_cam=bad_T))))
-    fx = SimDetectorFeatures(text_encoder="hash")
-    fms = [fx.extract(f) for f in clean_obs.frames]
+    fms = list(clean_features)
     with pytest.raises(ObservationError, match="frame 1.*vocabulary is empty"):
         rep.build(clean_obs, [fms[0], dataclasses.replace(fms[1], vocabulary=(), text_embeddings=np.zeros((0, 384)))] + fms[2:])
     with pytest.raises(ObservationError, match="one per frame"):

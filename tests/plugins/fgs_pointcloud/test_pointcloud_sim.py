@@ -1,0 +1,94 @@
+"""representation=pointcloud on real observations of the PyBullet world (env=sim): every task
+object is found once, with its label, and its fused points overlap the object's true surface
+(from the simulator's own segmentation and noise-free depth)."""
+
+from __future__ import annotations
+
+import importlib.resources
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.sim
+
+pytest.importorskip("pybullet")
+yaml = pytest.importorskip("yaml")
+
+
+def _conf(*parts) -> dict:
+    root = importlib.resources.files("fgs_conf")
+    return yaml.safe_load(root.joinpath(*parts).read_text())
+
+
+def _surface_iou(a: np.ndarray, b: np.ndarray, tau: float = 0.01) -> tuple[float, float, float]:
+    """Point-set IoU within ``tau`` metres: precision (a near b), recall (b near a), and
+    1 / (1/P + 1/R - 1)."""
+    from scipy.spatial import cKDTree
+
+    P = float((cKDTree(b).query(a)[0] < tau).mean())
+    R = float((cKDTree(a).query(b)[0] < tau).mean())
+    return 1.0 / (1.0 / max(P, 1e-9) + 1.0 / max(R, 1e-9) - 1.0), P, R
+
+
+def _true_surfaces(env) -> dict[str, np.ndarray]:
+    """Each object's visible surface in all observation cameras, noise-free (simulator truth)."""
+    from fgs_pointcloud.geometry import backproject
+
+    if not all(hasattr(env, a) for a in ("_render", "_objects", "_cameras")):
+        pytest.skip("this version of env=sim does not expose its renderer for ground truth")
+    out: dict[str, list] = {}
+    for cam in env._cameras:
+        _, depth, seg = env._render(cam)
+        for name, o in env._objects.items():
+            m = seg == o.body
+            if m.any():
+                out.setdefault(name, []).append(backproject(depth, cam, m)[0])
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+@pytest.fixture(scope="module", params=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
+def sim_case(request):
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    obs = env.reset(0)
+    truth = _true_surfaces(env)
+    labels = {name: o.label for name, o in env._objects.items()}
+    reference = env.task.target_reference if hasattr(env.task, "target_reference") else None
+    yield request.param, obs, truth, labels, reference
+    env.close()
+
+
+def test_sim_objects_match_the_true_objects(sim_case):
+    from fgs_pointcloud.builder import PointCloudRepresentation
+
+    task, obs, truth, labels, _ = sim_case
+    rep = PointCloudRepresentation(text_encoder="hash")
+    rep.build(obs)
+    t = time.perf_counter()
+    scene = rep.build(obs)
+    dt = time.perf_counter() - t
+    assert dt < 2.5, f"{task}: build took {dt:.2f} s"
+    assert sorted(o.label for o in scene.objects) == sorted(labels[n] for n in truth), [o.id for o in scene.objects]
+    for name, pts in truth.items():
+        (obj,) = [o for o in scene.objects if o.label == labels[name]]
+        iou, P, R = _surface_iou(np.asarray(obj.points), pts)
+        assert iou >= 0.9, f"{task}: {obj.id} IoU {iou:.2f} (precision {P:.2f}, recall {R:.2f})"
+
+
+def test_sim_reference_objects_offer_their_surfaces(sim_case):
+    from fgs_pointcloud.builder import PointCloudRepresentation
+
+    task, obs, truth, labels, _ = sim_case
+    scene = PointCloudRepresentation(text_encoder="hash").build(obs)
+    ref_label = {"apple_to_bowl": "bowl", "cutter_to_box": "box", "sponge_to_tray": "tray"}[task]
+    (ref,) = [o for o in scene.objects if o.label == ref_label]
+    (surface,) = ref.supports
+    assert surface.kind == "container" and surface.wall_height > 0.012
+    assert abs(surface.height - scene.table_height) < 0.02
+    # the interior polygon lies within the reference's footprint
+    from fgs_pointcloud.geometry import points_in_polygon, convex_hull_2d
+
+    hull = convex_hull_2d(np.asarray(ref.points)[:, :2])
+    assert points_in_polygon(surface.polygon, hull).mean() > 0.9
