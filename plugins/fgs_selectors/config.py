@@ -11,3 +11,26 @@ class AutoSelectorConfig:
     """The best-scored feasible candidate (argmin of the composite score)."""
 
     _target_: str = "fgs_selectors.auto.AutoSelector"
+
+
+@dataclass
+class HumanSelectorConfig:
+    """A person picks from the ranked candidates: terminal prompt, or a Python callback."""
+
+    _target_: str = "fgs_selectors.human.HumanSelector"
+    timeout_s: float = 60.0  # 0: wait forever
+    default: str = "best"  # best | none: taken on Enter, timeout or without a terminal
+    top: int = 10  # ranked candidates shown
+    show_infeasible: bool = True
+    callback: Optional[Any] = None  # "module:function" taking (forecast, context) -> index or None
+
+
+@dataclass
+class OracleSelectorConfig:
+    """Simulation only: the first ranked candidate that succeeds by ground truth (a
+    diagnostic upper bound, never the method)."""
+
+    _target_: str = "fgs_selectors.oracle.OracleSelector"
+    max_checks: int = 0  # 0: all
+    include_infeasible: bool = False
+    fallback: str = "best"  # best | none, when no candidate succeeds
