@@ -188,7 +188,8 @@ _rel("in_front_of", "in front of|ahead of|to the front of|at the front of|before
 _rel("behind", "behind|in back of|at the back of|to the back of|to the rear of|at the rear of|beyond")
 _rel("aligned_with", "aligned with|aligned to|parallel to|parallel with|in line with|lined up with|in alignment with|oriented like|square with|oriented with")
 _rel("away_from", "away from|far from|far away from|not near|not next to|clear of|apart from|well away from|at a distance from")
-_rel("default", "to|at|over to|over|onto the|back to|back into|back in|back on")
+_rel("default", "to|at|over to|over|back to")
+_rel("aligned_with", "align it with|align it to|aligning it with|and align it with|orient it along|orient it like|rotate it to match|turn it to match|line it up with")
 
 # Subject-only relations.
 UPRIGHT_PHRASES: tuple[tuple[str, ...], ...] = tuple(
@@ -221,30 +222,30 @@ CENTER_WORDS: frozenset[str] = frozenset("middle center centre".split())
 
 DETERMINERS: frozenset[str] = frozenset("the a an this that my your our its some any one's".split())
 GENERIC_HEADS: frozenset[str] = frozenset("one object thing item piece stuff".split())
-PARTITIVES: frozenset[str] = frozenset("piece bit kind type sort".split())
+PARTITIVES: frozenset[str] = frozenset("piece bit kind type sort bar roll chunk slice stick lump".split())
 QUANTIFIERS: frozenset[str] = frozenset("all every each both everything several many two three four".split())
 OTHER_WORDS: frozenset[str] = frozenset("other another second".split())
 
-# Colour names to reference RGB in [0,1].
-COLORS: dict[str, tuple[float, float, float]] = {
-    "red": (0.85, 0.12, 0.12),
-    "green": (0.15, 0.65, 0.2),
-    "blue": (0.12, 0.25, 0.85),
-    "yellow": (0.92, 0.85, 0.15),
-    "orange": (0.95, 0.5, 0.1),
-    "purple": (0.5, 0.2, 0.7),
-    "violet": (0.5, 0.2, 0.7),
-    "pink": (0.95, 0.55, 0.7),
-    "brown": (0.5, 0.32, 0.17),
-    "black": (0.05, 0.05, 0.05),
-    "white": (0.95, 0.95, 0.95),
-    "gray": (0.5, 0.5, 0.5),
-    "grey": (0.5, 0.5, 0.5),
-    "silver": (0.75, 0.75, 0.78),
-    "beige": (0.85, 0.75, 0.6),
-    "tan": (0.75, 0.6, 0.42),
-    "cyan": (0.1, 0.8, 0.85),
-    "teal": (0.1, 0.5, 0.5),
+# Colour names to reference RGB in [0,1]: one or more prototypes each (plain, light, dark).
+COLORS: dict[str, tuple[tuple[float, float, float], ...]] = {
+    "red": ((0.85, 0.12, 0.12), (0.55, 0.05, 0.08), (0.95, 0.35, 0.3)),
+    "green": ((0.15, 0.65, 0.2), (0.05, 0.35, 0.1), (0.5, 0.85, 0.45)),
+    "blue": ((0.12, 0.25, 0.85), (0.05, 0.1, 0.45), (0.35, 0.55, 0.85)),
+    "yellow": ((0.92, 0.85, 0.15), (0.98, 0.95, 0.5)),
+    "orange": ((0.95, 0.5, 0.1), (0.85, 0.35, 0.05)),
+    "purple": ((0.5, 0.2, 0.7), (0.3, 0.1, 0.45), (0.7, 0.5, 0.85)),
+    "violet": ((0.5, 0.2, 0.7), (0.7, 0.5, 0.85)),
+    "pink": ((0.95, 0.55, 0.7), (0.85, 0.25, 0.55)),
+    "brown": ((0.5, 0.32, 0.17), (0.72, 0.55, 0.36), (0.35, 0.2, 0.1)),
+    "black": ((0.05, 0.05, 0.05), (0.15, 0.15, 0.15)),
+    "white": ((0.95, 0.95, 0.95), (0.88, 0.88, 0.84)),
+    "gray": ((0.5, 0.5, 0.5), (0.3, 0.3, 0.32), (0.7, 0.7, 0.72)),
+    "grey": ((0.5, 0.5, 0.5), (0.3, 0.3, 0.32), (0.7, 0.7, 0.72)),
+    "silver": ((0.75, 0.75, 0.78),),
+    "beige": ((0.85, 0.75, 0.6),),
+    "tan": ((0.75, 0.6, 0.42),),
+    "cyan": ((0.1, 0.8, 0.85),),
+    "teal": ((0.1, 0.5, 0.5),),
 }
 COLOR_MODIFIERS: frozenset[str] = frozenset("dark light bright pale deep".split())
 COLOR_SUFFIXES = ("ish", "-ish", "-colored", "-coloured")
@@ -301,12 +302,14 @@ NEUTRAL_ADJECTIVES: frozenset[str] = frozenset(
 
 # Extra names for labels, used alongside the text embeddings. Configurable per grounder.
 DEFAULT_ALIASES: dict[str, list[str]] = {
-    "cutter": ["utility knife", "box cutter", "knife", "blade", "craft knife"],
-    "box": ["cardboard box", "carton", "open box"],
-    "sponge": ["scrubber", "scouring pad", "kitchen sponge"],
-    "tray": ["shallow tray", "serving tray"],
-    "mug": ["coffee mug", "cup"],
-    "cube": ["block", "toy block"],
+    "cutter": ["utility knife", "box cutter"],
+    "sponge": ["scrubber", "scouring pad"],
+    "mug": ["cup", "coffee mug"],
+    "cup": ["mug"],
+    "cube": ["block"],
+    "block": ["cube"],
+    "box": ["carton", "cardboard box"],
+    "eraser": ["rubber"],
 }
 
 # Concrete object names that the rule grounder recognises as naming *something else* when
@@ -326,12 +329,21 @@ KNOWN_OBJECT_NAMES: tuple[str, ...] = tuple(
     phone laptop keyboard mouse remote controller camera headphones charger cable battery calculator
     book notebook pen pencil marker eraser ruler scissors stapler tape glue paper envelope folder
     hammer screwdriver wrench pliers drill saw nail screw bolt
-    cutter
     shoe sock hat glove shirt wallet key keys watch glasses sunglasses ring
     lamp candle clock vase flower plant rock stone shell
     car truck train plane boat bike bicycle
     chair table desk sofa bed pillow blanket
     dog cat bird fish horse
     lid cap cork straw coaster frisbee
+    """.split()
+)
+
+# Category words: a scene name like "fruit" (a synonym of the apple) does not make a specific
+# name ("pear") acceptable for that object.
+CATEGORY_WORDS: frozenset[str] = frozenset(
+    """
+    fruit fruits vegetable vegetables food produce snack dish dishes container receptacle vessel tool
+    tools utensil utensils object thing item toy stationery kitchenware tableware crockery cutlery
+    furniture appliance device gadget supply supplies
     """.split()
 )

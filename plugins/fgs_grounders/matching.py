@@ -6,7 +6,7 @@ An object's score for a phrase is the best of
   ``Scene.query`` matches label words), and
 * the cosine similarity of text embeddings (the packaged MiniLM model through
   ``fgs_features.text.embed_texts``) between the phrase and each name of the object: its
-  label (weight 1), its other label scores (weight 0.5 + 0.5 * relative confidence) and the
+  label (weight 1), its other label scores (weight: confidence relative to the best) and the
   aliases of those labels (weight 0.9). For a compound phrase the core ("box cutter") and its
   head noun ("cutter") are averaged, so the head decides.
 
@@ -16,9 +16,14 @@ median colour to the colour name), sizes (bounding-box volume, height or width) 
 still matches several objects equally well is ambiguous: a ``GroundingError`` lists them,
 unless ``pick_best`` is set or the phrase is indefinite ("a mug").
 
+A category word that matches no name exactly (best score below ``exact_level``) makes every
+object scoring at least ``accept_level`` a candidate: "the fruit" with an apple and a banana
+is ambiguous, with an apple and a bowl it is the apple.
+
 Open-set rejection: a phrase whose head is a known concrete object name (``KNOWN_OBJECT_NAMES``:
-"banana", "phone") that no scene object carries, and that is not close to any scene name
-(similarity below ``close_threshold``), is an object the scene does not have.
+"banana", "phone") that no scene object carries is an object the scene does not have, unless a
+scene name outside that list is close to it (similarity of at least ``close_threshold``:
+"knife" and "cutter"). A reference phrase that names the moved object itself is an error.
 """
 
 from __future__ import annotations
@@ -66,13 +71,13 @@ def object_color(obj: SceneObject) -> np.ndarray:
 
 
 def color_score(rgb: np.ndarray, name: str) -> float:
-    """Similarity in [0, 1] of an RGB colour to a colour name (lightness counts half, since
-    shading changes it)."""
+    """Similarity in [0, 1] of an RGB colour to a colour name: a Gaussian of the CIELAB
+    distance to the nearest prototype of the name (lightness counts half: shading changes it)."""
     a = _srgb_to_lab(np.asarray(rgb, dtype=float))
-    b = _srgb_to_lab(np.asarray(L.COLORS[name], dtype=float))
-    d = a - b
-    d[0] *= 0.5
-    return float(np.exp(-((np.linalg.norm(d) / 45.0) ** 2)))
+    b = _srgb_to_lab(np.asarray(L.COLORS[name], dtype=float))  # (P, 3) prototypes
+    d = b - a
+    d[:, 0] *= 0.5
+    return float(np.exp(-((np.linalg.norm(d, axis=1).min() / 35.0) ** 2)))
 
 
 def _measure(obj: SceneObject, measure: str) -> float:
@@ -120,9 +125,13 @@ class ObjectMatcher:
     aliases: Mapping[str, Sequence[str]] = field(default_factory=lambda: dict(L.DEFAULT_ALIASES))
     min_score: float = 0.35
     margin: float = 0.05
-    attribute_window: float = 0.15
+    attribute_window: float = 0.25
+    accept_level: float = 0.5
+    exact_level: float = 0.8
+    self_gap: float = 0.2
     close_threshold: float = 0.6
     color_min: float = 0.2
+    color_ratio: float = 0.6
     pick_best: bool = False
     open_set: bool = True
 
@@ -137,17 +146,19 @@ class ObjectMatcher:
         self._embed(list(L.KNOWN_OBJECT_NAMES) + ["apple"])
         self._embed(["warm up the text model", "a second phrase"])  # first inference is slow
 
-    def object_names(self, obj: SceneObject) -> list[tuple[str, float]]:
-        """(name, weight) for every name of ``obj``: label, other label scores, aliases."""
-        names: dict[str, float] = {obj.label.lower().replace("_", " "): 1.0}
-        scores = {str(k).lower().replace("_", " "): float(v) for k, v in dict(obj.label_scores).items()}
+    def object_names(self, obj: SceneObject, scene: Scene | None = None) -> list[tuple[str, float]]:
+        """(name, weight) for every name of ``obj``: its label (1), its other label scores
+        (confidence relative to the best), and at weight 0.9 the aliases of those names and
+        the synonyms the scene declares (``scene.metadata["synonyms"]``: label -> names)."""
+        names: dict[str, float] = {_norm(obj.label): 1.0}
+        scores = {_norm(k): float(v) for k, v in dict(obj.label_scores).items()}
         top = max(scores.values(), default=1.0) or 1.0
         for k, v in scores.items():
-            w = 0.5 + 0.5 * max(0.0, v) / top
-            names[k] = max(names.get(k, 0.0), w)
+            names[k] = max(names.get(k, 0.0), max(0.0, v) / top)
+        synonyms = _scene_synonyms(scene)
         for k, w in list(names.items()):
-            for a in self.aliases.get(k, ()):  # aliases of each name
-                a = str(a).lower()
+            for a in list(self.aliases.get(k, ())) + list(synonyms.get(k, ())):
+                a = _norm(a)
                 names[a] = max(names.get(a, 0.0), 0.9 * w)
         return list(names.items())
 
@@ -156,7 +167,7 @@ class ObjectMatcher:
         objs = [o for o in scene.objects if o.id not in exclude]
         if np_.generic:
             return {o.id: 1.0 for o in objs}
-        per_obj = [self.object_names(o) for o in objs]
+        per_obj = [self.object_names(o, scene) for o in objs]
         flat = sorted({n for names in per_obj for n, _ in names})
         queries = [np_.core] if np_.core == np_.head else [np_.core, np_.head]
         E = self._embed(queries + flat)
@@ -172,20 +183,42 @@ class ObjectMatcher:
             out[o.id] = float(np.clip(max(s, float(qs.get(o.id, 0.0))), 0.0, 1.0))
         return out
 
+    def trim(self, np_: NounPhrase, scene: Scene) -> tuple[NounPhrase, list[str]]:
+        """Drop trailing words that are not part of the name ("the bowl pronto"): when the
+        core without them names a scene object exactly and the whole core does not, and the
+        last word is neither a known object name nor a word of a scene name. Returns the
+        phrase and the dropped words."""
+        words = np_.core.split()
+        if len(words) < 2 or np_.conjoined:
+            return np_, []
+        scene_words = {w for o in scene.objects for n, _ in self.object_names(o, scene) for w in n.split()}
+        if words[-1] in scene_words or words[-1] in L.KNOWN_OBJECT_NAMES or words[-1] in L.CATEGORY_WORDS:
+            return np_, []
+        full = max(self.label_scores(np_, scene).values(), default=0.0)
+        for k in range(len(words) - 1, 0, -1):
+            shorter = NounPhrase(**{**np_.__dict__, "core": " ".join(words[:k]), "head": words[k - 1], "conjoined": []})
+            if max(self.label_scores(shorter, scene).values(), default=0.0) >= self.exact_level > full:
+                return shorter, words[k:]
+        return np_, []
+
     def _open_set_check(self, np_: NounPhrase, scene: Scene) -> None:
-        head = np_.head
+        """Reject a known concrete object name the scene does not have. A scene name that is
+        itself a known name (a different category: "pen" is not "marker") never counts as
+        close; other scene names do when their similarity reaches ``close_threshold``."""
         known = set(L.KNOWN_OBJECT_NAMES)
+        head = np_.head
         if head not in known and head.endswith("s") and head[:-1] in known:
             head = head[:-1]
         if not self.open_set or head not in known:
             return
-        names = sorted({n for o in scene.objects for n, _ in self.object_names(o)})
-        if head in names or np_.core in names or any(head in n.split() for n in names):
+        names = sorted({n for o in scene.objects for n, _ in self.object_names(o, scene)})
+        if head in names or np_.core in names or any(head in n.split() or head + "s" == n for n in names):
             return
-        E = self._embed([head] + names)
-        close = float((E[1:] @ E[0]).max()) if names else 0.0
-        if close >= self.close_threshold:
-            return
+        open_names = [n for n in names if n not in known and n.split()[-1] not in known and n not in L.CATEGORY_WORDS]
+        if open_names:
+            E = self._embed([head] + open_names)
+            if float((E[1:] @ E[0]).max()) >= self.close_threshold:
+                return
         raise GroundingError(
             f"there is no {head!r} in the scene ({np_.text!r}); the scene has: {describe_scene(scene)}",
             candidates=[o.id for o in scene.objects],
@@ -219,17 +252,32 @@ class ObjectMatcher:
                 + f", below {self.min_score}); the scene has: {describe_scene(scene)}",
                 candidates=[i for i, _ in top],
             )
+        top_all = max(all_scores, key=all_scores.get)
+        if top_all in exclude and not np_.other and all_scores[top_all] - best > self.self_gap:
+            raise GroundingError(
+                f"{np_.text!r} names {scene.object(top_all).label} ({top_all}), the object being moved; "
+                f"name a different {role}; the scene has: {describe_scene(scene)}",
+                candidates=[top_all],
+            )
         has_attr = bool(np_.colors or np_.sizes or np_.positions or np_.post_positions)
         window = self.attribute_window if has_attr else self.margin
-        cands = [i for i in scores if scores[i] >= max(self.min_score, best - window)]
+        floor = max(self.min_score, best - window)
+        if best < self.exact_level or has_attr:  # a category word ("the fruit"), or attributes to choose by
+            floor = min(floor, max(self.min_score, self.accept_level))
+        cands = [i for i in scores if scores[i] >= floor]
         cands.sort(key=lambda i: -scores[i])
         notes: list[str] = []
         objs = {o.id: o for o in scene.objects}
 
         for color in np_.colors:
-            cs = {i: color_score(object_color(objs[i]), color) for i in cands}
+            cs = {}
+            for i in cands:  # relative to the object's own best colour name, so shading matters less
+                rgb = object_color(objs[i])
+                own = max(color_score(rgb, n) for n in L.COLORS)
+                c = color_score(rgb, color)
+                cs[i] = c if (c >= self.color_min and c >= self.color_ratio * own) else 0.0
             order = sorted(cands, key=lambda i: -cs[i])
-            if cs[order[0]] < self.color_min:
+            if cs[order[0]] <= 0.0:
                 raise GroundingError(
                     f"no {color} object matches {np_.text!r}: "
                     + ", ".join(f"{objs[i].label} ({i}) looks {_closest_color_name(object_color(objs[i]))}" for i in order)
@@ -276,6 +324,18 @@ class ObjectMatcher:
                     candidates=cands,
                 )
         return Match(object_id=cands[0], scores={k: round(v, 4) for k, v in all_scores.items()}, notes=notes, unused_positions=unused)
+
+
+def _norm(text: str) -> str:
+    return " ".join(str(text).lower().replace("_", " ").split())
+
+
+def _scene_synonyms(scene: Scene | None) -> dict[str, list[str]]:
+    meta = getattr(scene, "metadata", None) or {}
+    syn = meta.get("synonyms") if isinstance(meta, Mapping) else None
+    if not isinstance(syn, Mapping):
+        return {}
+    return {_norm(k): [str(v) for v in (vals or ())] for k, vals in syn.items()}
 
 
 def _closest_color_name(rgb: np.ndarray) -> str:

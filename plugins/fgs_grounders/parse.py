@@ -188,6 +188,8 @@ class _Parser:
             return True
         if tok in L.PARTICLES and (i + 1 >= self.n or _relation_at(self.t, i + 1) is not None or self.peek(i + 1) in (",", "and")):
             return True
+        if tok in L.PARTICLES and _relation_at(self.t, i) is not None:
+            return True
         if _match_at(self.t, i, L.COPULA) is not None and tok not in ("go",):
             return True
         if tok in ("then", "and", "but", "while", "so", "with", "keeping", "making"):
@@ -218,7 +220,7 @@ class _Parser:
                 # "X and Y": a second object, unless a verb, pronoun or goal follows the "and"
                 if tok == "and" and words:
                     nxt = self.peek(i + 1)
-                    if nxt and nxt not in L.PLACE_VERBS and nxt not in L.PRONOUNS and nxt != "then" and _relation_at(self.t, i + 1) is None \
+                    if nxt and nxt not in L.PLACE_VERBS and nxt not in L.PRONOUNS and nxt not in _CLAUSE_VERBS and _relation_at(self.t, i + 1) is None \
                             and _match_at(self.t, i + 1, L.UPRIGHT_PHRASES) is None and nxt not in L.FILLER:
                         other, i2 = self.parse_np(i + 1, goal=goal)
                         if goal and _relation_at(self.t, i2) is not None:
@@ -303,6 +305,8 @@ class _Parser:
         if self.peek(j) in L.REGION_NOUNS:
             noun = self.peek(j)
             j += 1
+            if noun == "side" and self.peek(i) in ("on", "to") and self.peek(j) == "of":
+                return None  # "on the left side of X": beside X (left_of), not a region of X
         elif after_comma and (self.peek(j) in ("", ",", "and")):
             noun = "side"
         else:
@@ -337,7 +341,7 @@ class _Parser:
             else:
                 name = tok
                 j += 2
-            frame = {"frame": "camera", "camera": name.replace("'s", "")}
+            frame = {"frame": "camera:" + name.replace("'s", "")}
         else:
             return None
         while self.peek(j) in ("point", "of", "view", "perspective", "side", "viewpoint", "pov"):
@@ -410,6 +414,11 @@ class _Parser:
         return clauses
 
     # -- whole instruction
+    def _skip_particles(self, i: int) -> int:
+        while (self.peek(i) in L.PARTICLES or self.peek(i) in L.FILLER) and _relation_at(self.t, i) is None:
+            i += 1
+        return i
+
     def strip_framing(self) -> None:
         changed = True
         while changed and self.t:
@@ -436,8 +445,7 @@ class _Parser:
             if self.peek(i) in L.PARTICLES:
                 i += 1
             moved, i = self.parse_np(i)
-            while self.peek(i) in L.PARTICLES or self.peek(i) in L.FILLER:
-                i += 1
+            i = self._skip_particles(i)
             saw_link = False
             while self.peek(i) in ("and", ",", "then"):
                 i += 1
@@ -462,8 +470,7 @@ class _Parser:
             if self.peek(i) in L.PARTICLES and self.peek(i + 1) in L.DETERMINERS:
                 i += 1
             moved, i = self.parse_np(i)
-            while self.peek(i) in L.PARTICLES or self.peek(i) in L.FILLER:
-                i += 1
+            i = self._skip_particles(i)
         else:
             f = _match_at(self.t, 0, L.OBJECT_FRAMES)
             if f is not None:
@@ -491,6 +498,8 @@ class _Parser:
                 "such as 'in the bowl', 'on the tray' or 'next to the mug'", unparsed=" ".join(self.unparsed))
         return Parsed(moved=moved, clauses=clauses, unparsed=self.unparsed, notes=self.notes, frame=self.frame)
 
+
+_CLAUSE_VERBS = frozenset("then align aligning orient rotate turn line keep make ensure leave stand".split())
 
 _ENGLISH = frozenset(
     "the a an to in on into onto of and it is be with from at by for this that my your please you can could would "

@@ -3,13 +3,17 @@ reinterpretations a reference forces (documented in ``docs/grounding.md``).
 
 * ``inside`` needs a reference whose support surface is a container; a flat one (a tray,
   a plate) turns it into ``on``, with a note.
-* ``on`` a container turns into ``inside``, with a note (resting on a container means inside it).
+* ``on`` a deep container (walls of ``DEEP_WALL`` or more: a bowl, a box) turns into ``inside``,
+  with a note; ``on`` a shallow one (a tray with a low rim) stays ``on`` its bed.
 * ``default`` (the prepositions "to", "at", "over to") becomes the reference's natural
   relation: ``inside`` a container, ``on`` a flat support, ``near`` anything else.
 * A region ("near the left edge", "in the middle") is a second relation: ``near`` the same
-  reference with ``params["region"]`` one of ``REGIONS``, weighted ``region_weight``.
+  reference with ``params["side"]`` (``left``, ``right``, ``front``, ``back`` or ``center``,
+  the anchor the constraints scorer puts on the reference) and ``params["frame"]``, weighted
+  ``region_weight``; a corner is two of them (``front`` and ``left``). ``REGION_SIDES`` maps
+  the region names of ``REGIONS`` to sides.
 * Directional relations carry ``params["frame"]``: ``robot`` (x forward, y to the robot's
-  left) or ``camera`` with ``params["camera"]`` the camera's name.
+  left) or ``camera:NAME``.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from typing import Mapping
 
 from fgs_core.types import SceneObject
 
-__all__ = ["REGIONS", "CONTAINER_LABELS", "FLAT_LABELS", "support_kind", "natural_relation", "fit_relation_to_reference"]
+__all__ = ["REGIONS", "REGION_SIDES", "CONTAINER_LABELS", "FLAT_LABELS", "support_kind", "natural_relation", "fit_relation_to_reference"]
 
 REGIONS: tuple[str, ...] = (
     "center",
@@ -32,10 +36,23 @@ REGIONS: tuple[str, ...] = (
     "back_right_corner",
 )
 
+REGION_SIDES: dict[str, tuple[str, ...]] = {
+    "center": ("center",),
+    "left_edge": ("left",),
+    "right_edge": ("right",),
+    "front_edge": ("front",),
+    "back_edge": ("back",),
+    "front_left_corner": ("front", "left"),
+    "front_right_corner": ("front", "right"),
+    "back_left_corner": ("back", "left"),
+    "back_right_corner": ("back", "right"),
+}
+
 # Used only when a reference offers no SupportSurface (a representation that does not
 # estimate them): its label decides.
 CONTAINER_LABELS = frozenset("bowl box basket bin bucket cup mug pot jar crate drawer container carton bag pan can vase glass".split())
 FLAT_LABELS = frozenset("tray plate table board saucer platter shelf mat coaster lid book cutting".split())
+DEEP_WALL = 0.035  # m: "on" a container with walls at least this high means inside it (a tray's rim is lower)
 TABLE_WORDS = frozenset("table tabletop table-top counter desk surface worktop bench".split())
 
 
@@ -71,9 +88,14 @@ def fit_relation_to_reference(kind: str, phrase: str, ref: SceneObject) -> tuple
         return new, None if sk else f"{ref.label} ({ref.id}) has no known support surface: {phrase!r} read as 'inside'"
     if kind == "inside" and sk == "flat":
         return "on", f"{ref.label} ({ref.id}) offers a flat surface, not an interior: {phrase!r} read as 'on'"
-    if kind == "on" and sk == "container":
-        return "inside", f"{ref.label} ({ref.id}) is a container: {phrase!r} read as 'inside'"
+    if kind == "on" and sk == "container" and _wall_height(ref) >= DEEP_WALL:
+        return "inside", f"{ref.label} ({ref.id}) is a deep container: {phrase!r} read as 'inside'"
     return kind, None
+
+
+def _wall_height(obj: SceneObject) -> float:
+    walls = [s.wall_height for s in obj.supports if s.kind == "container"]
+    return max(walls) if walls else DEEP_WALL  # a container known by its label only: deep
 
 
 def _what(sk: str | None) -> str:

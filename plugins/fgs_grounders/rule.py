@@ -11,13 +11,13 @@ from __future__ import annotations
 
 from typing import Mapping, Sequence
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.types import Relation, Scene, TaskSpec
 
 from fgs_grounders import lexicon as L
 from fgs_grounders.matching import Match, ObjectMatcher, describe_scene
 from fgs_grounders.parse import Clause, NounPhrase, parse
-from fgs_grounders.relations import TABLE_WORDS, fit_relation_to_reference, relation_params
+from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params
 
 __all__ = ["RuleGrounder"]
 
@@ -45,7 +45,7 @@ class RuleGrounder:
         preload: bool = True,
     ) -> None:
         if default_frame not in ("robot",) and not default_frame.startswith("camera:"):
-            raise ValueError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
+            raise ConfigError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
         self.matcher = ObjectMatcher(
             encoder=text_encoder,
             aliases=dict(L.DEFAULT_ALIASES if aliases is None else aliases),
@@ -64,9 +64,7 @@ class RuleGrounder:
     def _frame(self, parsed_frame: dict | None) -> dict:
         if parsed_frame:
             return dict(parsed_frame)
-        if self.default_frame.startswith("camera:"):
-            return {"frame": "camera", "camera": self.default_frame.split(":", 1)[1]}
-        return {"frame": "robot"}
+        return {"frame": self.default_frame}
 
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""
@@ -99,6 +97,19 @@ class RuleGrounder:
                 raise GroundingError(f"{c.phrase} {c.np.text!r}: which object is {c.np.text!r}? Name it (the scene has: {describe_scene(scene)})")
             if c.kind == "region" and c.np is None:
                 raise GroundingError(f"{c.phrase!r} in {instruction!r}: a region of which object? e.g. 'in the bowl, near the left edge'")
+
+        dropped: list[str] = []
+        parsed.moved, d = self.matcher.trim(parsed.moved, scene)
+        dropped += d
+        for c in clauses:
+            if c.np is not None:
+                c.np, d = self.matcher.trim(c.np, scene)
+                dropped += d
+        if dropped:
+            msg = "not understood: " + ", ".join(repr(u) for u in dropped)
+            if self.strict:
+                raise GroundingError(f"{msg} in {instruction!r} (strict=true)", unparsed=" ".join(dropped))
+            notes.append(msg)
 
         match_scores: dict[str, dict[str, float]] = {}
         ref_matches: dict[int, Match] = {}
@@ -147,9 +158,10 @@ class RuleGrounder:
                 Relation(kind=kind, subject=moved.object_id, reference=ref.id, params=relation_params(kind, frame), weight=self.weights.get(kind, 1.0))
             )
             for region in dict.fromkeys(regions):
-                relations.append(
-                    Relation(kind="near", subject=moved.object_id, reference=ref.id, params={"region": region}, weight=self.region_weight)
-                )
+                for side in REGION_SIDES[region]:
+                    relations.append(
+                        Relation(kind="near", subject=moved.object_id, reference=ref.id, params={"side": side, **frame}, weight=self.region_weight)
+                    )
             if ref.id not in references:
                 references.append(ref.id)
         return TaskSpec(

@@ -63,3 +63,141 @@ def test_grounding_is_fast(rule_grounder, scene):
     for _ in range(5):
         rule_grounder.ground("please put the red fruit into the dish, near the left edge", scene)
     assert (time.perf_counter() - t) / 5 < 0.05
+
+
+# ----------------------------------------------------------------------------- scenes as data
+
+from fgs_grounders.instruction_set import scene_from_spec  # noqa: E402
+
+
+def _scene(*objects):
+    return scene_from_spec({"objects": list(objects)})
+
+
+APPLE = {"id": "apple_0", "label": "apple", "shape": "sphere", "at": [0.42, 0.18], "radius": 0.04, "color": [0.8, 0.1, 0.1]}
+FLAT_TRAY = {"id": "tray_0", "label": "tray", "shape": "tray", "at": [0.52, -0.1], "size": [0.3, 0.22, 0.012], "support": "flat"}
+RED_MUG = {"id": "mug_0", "label": "mug", "shape": "cup", "at": [0.45, 0.2], "color": [0.85, 0.1, 0.1]}
+BLUE_MUG = {"id": "mug_1", "label": "mug", "shape": "cup", "at": [0.45, -0.2], "color": [0.1, 0.2, 0.85]}
+PLATE = {"id": "plate_0", "label": "plate", "shape": "plate", "at": [0.62, 0.0]}
+BOWL = {"id": "bowl_0", "label": "bowl", "shape": "bowl", "at": [0.55, -0.1]}
+
+
+def test_in_a_flat_tray_becomes_on_with_a_note(rule_grounder):
+    spec = rule_grounder.ground("put the apple in the tray", _scene(APPLE, FLAT_TRAY))
+    assert _kinds(spec) == [("on", "tray_0")]
+    assert any("flat" in n and "'on'" in n for n in spec.notes), spec.notes
+
+
+def test_ambiguous_reference_lists_candidates_unless_pick_best(rule_grounder, rule_grounder_pick_best):
+    scene = _scene(RED_MUG, BLUE_MUG, PLATE)
+    with pytest.raises(GroundingError) as e:
+        rule_grounder.ground("put the mug on the plate", scene)
+    assert set(e.value.candidates) == {"mug_0", "mug_1"} and "ambiguous" in str(e.value)
+    spec = rule_grounder_pick_best.ground("put the mug on the plate", scene)
+    assert spec.object_id in ("mug_0", "mug_1") and any("pick_best" in n for n in spec.notes)
+
+
+def test_attributes_pick_by_colour_and_position(rule_grounder):
+    scene = _scene(RED_MUG, BLUE_MUG, PLATE)
+    assert rule_grounder.ground("put the blue mug on the plate", scene).object_id == "mug_1"
+    assert rule_grounder.ground("put the mug on the left on the plate", scene).object_id == "mug_0"  # +y is left
+    assert rule_grounder.ground("put the rightmost mug on the plate", scene).object_id == "mug_1"
+    with pytest.raises(GroundingError, match="green"):
+        rule_grounder.ground("put the green mug on the plate", scene)
+
+
+def test_size_attribute(rule_grounder):
+    big = {"id": "box_0", "label": "box", "shape": "open_box", "at": [0.55, 0.16], "size": [0.3, 0.22, 0.08]}
+    small = {"id": "box_1", "label": "box", "shape": "open_box", "at": [0.55, -0.18], "size": [0.14, 0.12, 0.06]}
+    scene = _scene(APPLE, big, small)
+    assert rule_grounder.ground("put the apple in the larger box", scene).reference_id == "box_0"
+    assert rule_grounder.ground("put the apple in the smallest box", scene).reference_id == "box_1"
+
+
+def test_two_moved_objects_says_one_at_a_time(rule_grounder, scene):
+    for text in ("put the apple and the cube in the bowl", "put the apple in the bowl and the cube next to it"):
+        with pytest.raises(GroundingError, match="one object at a time"):
+            rule_grounder.ground(text, scene)
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("", "empty"),
+        ("put the apple in the bowl " + "and so on " * 60, "characters long"),
+        ("Mets la pomme dans le bol", "English"),
+        ("リンゴをボウルに入れて", "English"),
+        ("pick up the apple", "not where"),
+        ("put it in the bowl", "which object"),
+        ("put the apple in the apple", "the object being moved"),
+    ],
+)
+def test_bad_input_is_a_clear_grounding_error(rule_grounder, scene, text, match):
+    with pytest.raises(GroundingError, match=match):
+        rule_grounder.ground(text, scene)
+
+
+def test_unparsed_words_reported_and_strict_fails(scene):
+    from fgs_grounders.rule import RuleGrounder
+
+    lax = RuleGrounder(strict=False)
+    spec = lax.ground("put the apple in the bowl pronto", scene)
+    assert spec.object_id == "apple_0" and any("pronto" in n and "not understood" in n for n in spec.notes)
+    strict = RuleGrounder(strict=True)
+    with pytest.raises(GroundingError) as e:
+        strict.ground("put the apple in the bowl pronto", scene)
+    assert "pronto" in e.value.unparsed
+
+
+def test_region_and_direction_parameters(rule_grounder, scene):
+    spec = rule_grounder.ground("put the apple in the bowl, near the left edge", scene)
+    assert [(r.kind, dict(r.params)) for r in spec.relations] == [("inside", {}), ("near", {"side": "left", "frame": "robot"})]
+    assert spec.relations[1].weight < spec.relations[0].weight
+    spec = rule_grounder.ground("put the cube to the left of the bowl", scene)
+    assert dict(spec.relations[0].params) == {"frame": "robot"}
+    spec = rule_grounder.ground("put the cube behind the bowl as seen from camera front", scene)
+    assert dict(spec.relations[0].params) == {"frame": "camera:front"}
+    spec = rule_grounder.ground("put the apple in the bowl, in the back left corner", scene)
+    assert sorted(r.params.get("side") for r in spec.relations[1:]) == ["back", "left"]
+    spec = rule_grounder.ground("put the cube next to the bowl upright", scene)
+    assert [r.kind for r in spec.relations] == ["next_to", "upright"] and spec.relations[1].reference is None
+
+
+def test_relations_are_understood_by_the_constraints_scorer(rule_grounder, scene):
+    """Every parameter the grounder writes is one the energies know (no unknown-key warning)."""
+    energies = pytest.importorskip("fgs_scorers.energies")
+    import warnings
+
+    texts = [
+        "put the apple in the bowl, near the left edge",
+        "put the cube to the right of the bowl as seen from camera front",
+        "put the apple in front of the cube",
+        "put the cube aligned with the bowl",
+        "move the apple away from the cube",
+        "put the apple next to the bowl upright",
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for t in texts:
+            for r in rule_grounder.ground(t, scene).relations:
+                energies.resolve_params(r)
+
+
+def test_scene_synonyms_are_used(rule_grounder):
+    scene = _scene({**APPLE, "label": "apple"}, {"id": "lemon_0", "label": "lemon", "shape": "sphere", "at": [0.6, 0.1], "radius": 0.03, "color": [0.95, 0.85, 0.15]}, BOWL)
+    with pytest.raises(GroundingError, match="ambiguous"):  # both are fruit
+        rule_grounder.ground("put the fruit in the bowl", scene)
+    scene.metadata = {"synonyms": {"apple": ["fruit"]}}  # the task says the apple is "the fruit"
+    assert rule_grounder.ground("put the fruit in the bowl", scene).object_id == "apple_0"
+
+
+def test_config_is_registered_and_instantiates():
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from fgs_grounders.config import RuleGrounderConfig
+    from fgs_grounders.rule import RuleGrounder
+
+    cfg = OmegaConf.structured(RuleGrounderConfig(preload=False, text_encoder="hash"))
+    g = instantiate(cfg, _convert_="all")
+    assert isinstance(g, RuleGrounder)
