@@ -1,0 +1,42 @@
+"""Config of ``env=ur_rtde`` (a dataclass only; nothing heavy is imported here)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, Optional
+
+
+@dataclass
+class URRTDEEnvConfig:
+    """``env=ur_rtde``: a Universal Robots arm driven through ur-rtde (``pip install
+    forecast-gs[ur]``), observing the scene through a recorded observation.
+
+    ``dry_run`` (the default) prints the plan and checks it against the joint limits without
+    connecting; ``dry_run=false`` connects to ``host``, asks for confirmation (unless
+    ``confirm=false``) and streams the timed trajectory with servoJ at ``control_hz``, slowed
+    by ``speed_scale`` in (0, 1] (times divided, velocities multiplied by it). Limits: the
+    URDF's position and velocity limits of ``robot.arm_joints`` (``max_joint_velocity``, rad/s
+    per joint, overrides them), shrunk by ``position_margin_rad`` and ``velocity_margin``
+    (a fraction). ``suction_output``: the standard digital output that switches the suction
+    (null: no tool I/O); ``suction_on``: its level for "closed". ``observation`` is a capture
+    folder or transforms.json as for ``env=recorded`` (defaults to the top-level key).
+    """
+
+    _target_: str = "fgs_ur.env.URRTDEEnv"
+    host: Optional[str] = None
+    observation: Optional[str] = "${oc.select:observation,null}"
+    instruction: Optional[str] = None
+    dry_run: bool = True
+    confirm: bool = True
+    speed_scale: float = 0.25
+    control_hz: float = 125.0  # servoJ rate: 125 Hz (CB3) or 500 Hz (e-Series)
+    servo_lookahead_s: float = 0.1  # servoJ lookahead_time, in [0.03, 0.2]
+    servo_gain: float = 300.0  # servoJ gain, in [100, 2000]
+    max_joint_velocity: Optional[List[float]] = None  # rad/s per arm joint; null: the URDF's
+    velocity_margin: float = 0.9  # use at most this fraction of the velocity limits
+    position_margin_rad: float = 0.02  # stay this far inside the position limits
+    start_tolerance_rad: float = 0.05  # the plan must start this close to the measured joints
+    segment_gap_rad: float = 0.01  # consecutive segments must join within this
+    suction_output: Optional[int] = 0
+    suction_on: bool = True
+    gripper_settle_s: float = 0.3  # wait after switching the suction

@@ -1,0 +1,215 @@
+"""``env=ur_rtde``: the dry run, the joint-limit checks and the code path up to the connection.
+
+No arm is reachable here: connecting goes to 127.0.0.1, where no UR controller listens.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from fgs_core.config import RobotConfig
+from fgs_core.interfaces import ConfigError
+from fgs_core.testing import EnvSuite
+from fgs_core.types import JointTrajectory, Plan, PlanSegment
+from fgs_ur.env import ConnectionFailed, MotionDeclined, TrajectoryRejected, URRTDEEnv, import_rtde
+from fgs_ur.limits import JointLimits, check_plan, resample
+
+pytest.importorskip("airo_models")
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+SAMPLE = os.path.join(REPO, "docs", "examples", "sample_capture")
+ROBOT = dataclasses.asdict(RobotConfig())
+JOINTS = tuple(ROBOT["arm_joints"])
+HOME = np.asarray(ROBOT["home"], dtype=float)
+
+
+def _segment(name, q0, dq, duration, n=51, gripper="open"):
+    t = np.linspace(0.0, duration, n)
+    s = 0.5 - 0.5 * np.cos(np.pi * t / duration)  # smooth start and stop; peak speed pi/2 |dq| / T
+    q = np.asarray(q0)[None, :] + s[:, None] * np.asarray(dq)[None, :]
+    return PlanSegment(name, JointTrajectory(JOINTS, t, q), gripper)
+
+
+def _plan(dq0=0.5, duration=2.0, start=HOME):
+    dq = np.zeros(6)
+    dq[0] = dq0
+    a = _segment("approach", start, dq, duration)
+    b = _segment("lift", a.trajectory.positions[-1], -dq, duration, gripper="closed")
+    return Plan(status="ok", segments=(a, b))
+
+
+@pytest.fixture(scope="module")
+def limits():
+    from fgs_core.config import resolve_urdf
+
+    return JointLimits.from_urdf(resolve_urdf("airo:ur5e"), JOINTS)
+
+
+def _env(**kw):
+    kw.setdefault("observation", SAMPLE)
+    kw.setdefault("robot", ROBOT)
+    kw.setdefault("out", io.StringIO())
+    return URRTDEEnv(**kw)
+
+
+class TestURRTDEDryRun(EnvSuite):
+    @pytest.fixture
+    def component(self):
+        return _env()
+
+
+def test_urdf_limits_of_the_ur5e(limits):
+    assert limits.names == JOINTS
+    assert np.allclose(limits.velocity, np.pi)
+    assert limits.lower[2] == pytest.approx(-np.pi) and limits.upper[2] == pytest.approx(np.pi)  # the elbow
+    assert limits.upper[0] == pytest.approx(2 * np.pi)
+
+
+def test_a_slow_plan_passes(limits):
+    rep = check_plan(_plan(), limits, speed_scale=1.0, start=HOME)
+    assert rep.ok, rep.violations
+    peak = np.pi / 2 * 0.5 / 2.0  # rad/s of joint 0
+    assert rep.peak_velocity_ratio["shoulder_pan_joint"] == pytest.approx(peak / np.pi, rel=0.02)
+    assert rep.duration_s == pytest.approx(4.0)
+
+
+def test_dry_run_rejects_a_joint_speed_over_the_limit(limits):
+    fast = _plan(dq0=3.0, duration=1.0)  # peak about 4.7 rad/s, limit pi
+    rep = check_plan(fast, limits, speed_scale=1.0, start=HOME)
+    assert [v.kind for v in rep.violations] == ["velocity", "velocity"]
+    assert rep.violations[0].joint == "shoulder_pan_joint" and rep.violations[0].value > np.pi
+    out = io.StringIO()
+    env = _env(speed_scale=1.0, out=out)
+    env.reset(0)
+    with pytest.raises(TrajectoryRejected, match=r"shoulder_pan_joint moves at 4\.\d+ rad/s .* over its limit 2\.827 rad/s"):
+        env.execute(fast)
+    assert "VIOLATION (velocity)" in out.getvalue() and "dry run" in out.getvalue()
+    # the speed scale slows it below the limit: the same plan passes at 0.25
+    assert check_plan(fast, limits, speed_scale=0.25, start=HOME).ok
+
+
+def test_position_limit_start_gap_and_time(limits):
+    start = HOME.copy()
+    start[2] = 3.0
+    dq = np.zeros(6)
+    dq[2] = 0.5  # the elbow goes to 3.5 rad > pi
+    seg = _segment("reach", start, dq, 2.0)
+    rep = check_plan(Plan(status="ok", segments=(seg,)), limits, start=HOME, position_margin=0.02)
+    kinds = {v.kind for v in rep.violations}
+    assert kinds == {"position", "start"}
+    msg = [v.message for v in rep.violations if v.kind == "position"][0]
+    assert "elbow_joint at 3.1" in msg and "outside [-3.122, 3.122]" in msg
+    # a segment that does not start where the previous one ended
+    a = _segment("a", HOME, np.zeros(6), 1.0)
+    b = _segment("b", HOME + 0.2, np.zeros(6), 1.0)
+    rep = check_plan(Plan(status="ok", segments=(a, b)), limits, start=HOME)
+    assert [v.kind for v in rep.violations] == ["gap"] and "the end of segment 'a'" in rep.violations[0].message
+    # times that do not increase
+    t = a.trajectory.times.copy()
+    t[5] = t[4]
+    bad = PlanSegment("a", JointTrajectory(JOINTS, t, a.trajectory.positions), "open")
+    assert [v.kind for v in check_plan(Plan(status="ok", segments=(bad,)), limits).violations] == ["time"]
+    # the wrong joints
+    other = PlanSegment("x", JointTrajectory(tuple(reversed(JOINTS)), a.trajectory.times, a.trajectory.positions), "open")
+    assert [v.kind for v in check_plan(Plan(status="ok", segments=(other,)), limits).violations] == ["joints"]
+
+
+def test_dry_run_prints_and_moves_nothing():
+    out = io.StringIO()
+    env = _env(out=out)
+    obs = env.reset(0)
+    after = env.execute(_plan(start=np.asarray(obs.robot.positions)))
+    text = out.getvalue()
+    assert "dry run, nothing moves" in text and "limits: OK" in text and "approach" in text and "lift" in text
+    assert env._rtde is None  # never connected
+    assert np.allclose(after.robot.positions, obs.robot.positions)
+    outcome = env.evaluate(None)
+    assert outcome.success is False and outcome.failure_reason is None
+    assert outcome.details["executed"] is False and outcome.details["limits_ok"] is True
+
+
+def test_options_are_checked():
+    with pytest.raises(ConfigError, match=r"speed_scale must be in \(0, 1\]"):
+        _env(speed_scale=1.5)
+    with pytest.raises(ConfigError, match="needs the controller's address"):
+        _env(dry_run=False, host=None)
+    with pytest.raises(ConfigError, match="max_joint_velocity must be 6 positive values"):
+        _ = _env(max_joint_velocity=[1.0, 1.0]).limits
+    with pytest.raises(ConfigError, match="observation=PATH"):
+        _env(observation=None).reset(0)
+
+
+def test_a_lower_velocity_override_rejects_more():
+    env = _env(max_joint_velocity=[0.3] * 6, speed_scale=1.0)
+    obs = env.reset(0)
+    with pytest.raises(TrajectoryRejected, match="over its limit 0.270 rad/s"):
+        env.execute(_plan(start=np.asarray(obs.robot.positions)))
+
+
+def test_motion_needs_confirmation():
+    env = _env(dry_run=False, host="127.0.0.1")
+    from fgs_recorded.loaders import load_observation
+
+    obs = load_observation(SAMPLE)
+    env._obs = env._current = obs  # the live joint state would be read on connect
+    asked = []
+    env._input = lambda prompt: asked.append(prompt) or "no"
+    with pytest.raises(MotionDeclined, match="nothing moved"):
+        env.execute(_plan(start=np.asarray(obs.robot.positions)))
+    assert "Type 'yes'" in asked[0] and "emergency stop" in asked[0]
+
+    def eof(prompt):
+        raise EOFError
+
+    env._input = eof  # no terminal: no motion
+    with pytest.raises(MotionDeclined):
+        env.execute(_plan(start=np.asarray(obs.robot.positions)))
+
+
+def test_confirmed_motion_goes_as_far_as_the_connection():
+    pytest.importorskip("rtde_control")
+    env = _env(dry_run=False, host="127.0.0.1", input_fn=lambda prompt: "yes")
+    from fgs_recorded.loaders import load_observation
+
+    obs = load_observation(SAMPLE)
+    env._obs = env._current = obs
+    with pytest.raises(ConnectionFailed, match=r"could not connect to the UR controller at 127\.0\.0\.1 .*30004"):
+        env.execute(_plan(start=np.asarray(obs.robot.positions)))
+    with pytest.raises(ConnectionFailed):
+        env.reset(0)  # a live reset reads the joints from the controller
+
+
+def test_missing_ur_rtde_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "rtde_control", None)  # as if ur-rtde were not installed
+    with pytest.raises(ImportError, match=r"pip install forecast-gs\[ur\]"):
+        import_rtde()
+
+
+def test_resample_keeps_the_ends():
+    t = np.array([0.0, 1.0, 2.0])
+    q = np.array([[0.0], [1.0], [0.0]])
+    ts, qs = resample(t, q, 0.3)
+    assert ts[0] == 0.0 and ts[-1] == 2.0 and np.all(np.diff(ts) > 0) and np.all(np.diff(ts) <= 0.3 + 1e-12)
+    assert qs[0, 0] == 0.0 and qs[-1, 0] == 0.0 and qs.max() <= 1.0
+
+
+def test_hydra_composes_env_ur_rtde():
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from fgs_core.pipeline import instantiate_component
+    from fgs_core.registry import build_plugin_system, register_configs
+
+    register_configs(build_plugin_system(extra_modules=["fgs_ur.plugin", "fgs_recorded.plugin"]))
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        cfg = compose("config", overrides=["env=ur_rtde", f"+observation={SAMPLE}", "env.speed_scale=0.1"])
+        env = instantiate_component(cfg, "env", task={}, robot=ROBOT)
+    GlobalHydra.instance().clear()
+    assert isinstance(env, URRTDEEnv) and env.dry_run and env.speed_scale == 0.1 and env.observation == SAMPLE
