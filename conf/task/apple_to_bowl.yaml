@@ -10,6 +10,7 @@ objects:
     color: [0.75, 0.08, 0.07]
     mass: 0.18
     friction: 0.9
+    rolling_friction: 0.003   # a real apple is lumpy: it stops rolling quickly
     label: apple
     synonyms: [red apple, fruit]
     placement: {x: [0.35, 0.62], y: [-0.25, 0.25], yaw_deg: [-180, 180]}
@@ -27,6 +28,7 @@ objects:
     shape: {kind: ellipsoid, radii: [0.035, 0.026, 0.026]}
     color: [0.95, 0.85, 0.15]
     mass: 0.1
+    rolling_friction: 0.003
     label: lemon
     synonyms: [citrus]
     placement: {x: [0.33, 0.65], y: [-0.28, 0.28], yaw_deg: [-180, 180]}

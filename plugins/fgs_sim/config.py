@@ -82,7 +82,7 @@ class SimEnvConfig:
     physics_hz: int = 240
     solver_iterations: int = 50
     reset_settle_s: float = 0.5  # objects come to rest before the first observation
-    release_settle_s: float = 0.5  # free settling after execution, before the stability window
+    release_settle_s: float = 1.0  # free settling after execution, before the stability window
     settle_time_s: float = 1.0  # the stability window of the success test
     post_segment_hold_s: float = 0.1  # the arm converges on each segment's last waypoint
     # arm control (position control through the joint motors)

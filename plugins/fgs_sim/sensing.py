@@ -55,13 +55,17 @@ def ring_camera_poses(target, distance: float, height: float, azimuths_deg: Sequ
 
 
 def camera_info(name: str, T_world_cam: np.ndarray, width: int, height: int, fov_deg: float) -> CameraInfo:
-    """A pinhole camera with square pixels and vertical field of view ``fov_deg``.
+    """A pinhole camera with square pixels and vertical field of view ``fov_deg``, as PyBullet's
+    TinyRenderer images it.
 
-    Pixel (u, v) = (0, 0) is the centre of the top-left pixel (OpenCV), so the principal point
-    of a centred sensor is ((W-1)/2, (H-1)/2).
+    Pixel (u, v) = (0, 0) is the centre of the top-left pixel (OpenCV). TinyRenderer samples
+    pixel i at window coordinate i (not i + 0.5) and flips rows, so the principal point is
+    (W/2, H/2 - 1) rather than a centred sensor's ((W-1)/2, (H-1)/2); measured by
+    back-projecting rendered depth of the table plane (residual < 0.01 mm) and the centroids of
+    rendered spheres.
     """
     fy = (height / 2.0) / math.tan(math.radians(fov_deg) / 2.0)
-    K = np.array([[fy, 0.0, (width - 1) / 2.0], [0.0, fy, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
+    K = np.array([[fy, 0.0, width / 2.0], [0.0, fy, height / 2.0 - 1.0], [0.0, 0.0, 1.0]])
     return CameraInfo(name=name, K=K, width=int(width), height=int(height), T_world_cam=np.asarray(T_world_cam, float))
 
 

@@ -121,15 +121,23 @@ def _bowl(D: float, h: float, wall: float, floor_d: float | None, segments: int)
     Rf_in = max(Rf + wall * math.tan(alpha) - wh, 0.2 * Rf)
     profile = np.array([[0, 0], [Rf, 0], [R, h], [R_in, h], [Rf_in, wall], [0, wall], [0, 0]], float)
     vis = trimesh.creation.revolve(profile, sections=48)
-    parts = [CollisionPart("cylinder", np.array([0, 0, wall / 2]), _IDENTITY_Q.copy(), radius=Rf, height=wall)]
-    slant = h / math.cos(alpha)
+    # floor: two crossed square boxes make an octagon inscribed in the floor circle (cheaper
+    # contacts with the table than a cylinder)
+    a = Rf / math.sqrt(2.0)
+    parts = [
+        CollisionPart("box", np.array([0, 0, wall / 2]), Rotation.from_euler("z", ang).as_quat(), half_extents=np.array([a, a, wall / 2]))
+        for ang in (0.0, math.pi / 4)
+    ]
+    # walls: from the floor's top to the rim, so they never touch the table
+    zb = wall
+    slant = (h - zb) / math.cos(alpha)
     half_len = R * math.tan(math.pi / segments) * 1.15
-    r_c = (Rf + R) / 2.0 - wh / 2.0
+    r_c = Rf + ((zb + h) / 2.0) * math.tan(alpha) - wh / 2.0
     for k in range(segments):
         phi = 2 * math.pi * k / segments
         # local frame: x tangent, y radial (outward), z along the wall; tilt top outward by alpha
         rot = Rotation.from_euler("z", phi - math.pi / 2) * Rotation.from_euler("x", -alpha)
-        c = np.array([r_c * math.cos(phi), r_c * math.sin(phi), h / 2])
+        c = np.array([r_c * math.cos(phi), r_c * math.sin(phi), (zb + h) / 2])
         parts.append(CollisionPart("box", c, rot.as_quat(), half_extents=np.array([half_len, wall / 2, slant / 2])))
     interior = {"kind": "cylinder", "radius": R_in, "floor_radius": Rf_in, "z_floor": wall, "z_rim": h}
     return vis, parts, interior
@@ -148,6 +156,25 @@ def _open_box(size, wall: float, floor: float):
     parts = [_box_part(c, np.asarray(s) / 2) for c, s in boxes]
     interior = {"kind": "box", "half_extents": [sx / 2 - wall, sy / 2 - wall], "z_floor": floor, "z_rim": sz}
     return vis, parts, interior
+
+
+def _light_hull(m: "trimesh.Trimesh", max_vertices: int = 120) -> np.ndarray:
+    """Vertices of a convex hull of ``m`` with at most about ``max_vertices`` vertices (a
+    farthest-point subset of the hull's vertices; collision checks scale with the count)."""
+    v = np.asarray(m.convex_hull.vertices)
+    if len(v) <= max_vertices:
+        return v
+    idx = [int(np.argmax(v[:, 2])), int(np.argmin(v[:, 2]))]  # keep the top and the flat bottom
+    low = v[:, 2] <= v[:, 2].min() + 1e-6
+    idx += [int(i) for i in np.flatnonzero(low)[:: max(1, int(low.sum()) // 12)]]
+    d = np.full(len(v), np.inf)
+    for i in idx:
+        d = np.minimum(d, np.linalg.norm(v - v[i], axis=1))
+    while len(idx) < max_vertices:
+        i = int(np.argmax(d))
+        idx.append(i)
+        d = np.minimum(d, np.linalg.norm(v - v[i], axis=1))
+    return v[sorted(set(idx))]
 
 
 def _rgba(c) -> tuple[float, float, float, float]:
@@ -169,11 +196,11 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
     elif kind == "apple":
         body, stem = _apple(shape["radius"], shape["squash"], shape["flat_bottom"])
         visuals += [VisualPart(body, rgba), VisualPart(stem, (0.35, 0.22, 0.1, 1.0))]
-        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=np.asarray(body.convex_hull.vertices)))
+        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=_light_hull(body)))
     elif kind == "ellipsoid":
         m = _rounded_blob(shape["radii"], shape["flat_bottom"])
         visuals.append(VisualPart(m, rgba))
-        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=np.asarray(m.convex_hull.vertices)))
+        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=_light_hull(m)))
     elif kind == "box":
         sx, sy, sz = shape["size"]
         lh = shape["top_layer_height"]
@@ -186,7 +213,8 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
     elif kind == "cylinder":
         r, h = shape["radius"], shape["height"]
         visuals.append(VisualPart(trimesh.creation.cylinder(radius=r, height=h, sections=32), rgba))
-        parts.append(CollisionPart("cylinder", np.zeros(3), _IDENTITY_Q.copy(), radius=r, height=h))
+        prism = trimesh.creation.cylinder(radius=r, height=h, sections=24)
+        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=np.asarray(prism.vertices)))
     elif kind == "knife":
         L, W, H, bl = shape["length"], shape["width"], shape["height"], shape["blade_length"]
         hl = L - bl

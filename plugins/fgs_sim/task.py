@@ -61,7 +61,7 @@ OBJECT_FIELDS_OPTIONAL: dict[str, Any] = {
     "color": [0.6, 0.6, 0.6],
     "mass": 0.1,
     "friction": 0.8,
-    "rolling_friction": 0.0005,
+    "rolling_friction": 0.001,
     "spinning_friction": 0.001,
     "restitution": 0.0,
     "placement": None,

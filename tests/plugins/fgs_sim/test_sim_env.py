@@ -1,0 +1,235 @@
+"""The simulated world: conformance, seeding, suction, execution and the success test."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from fgs_core.testing import EnvSuite
+from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment
+
+from sim_scripted import DOWN, grasp_point, pick_place_plan, place_point, run_pick_place, segment
+
+pytestmark = pytest.mark.sim
+
+
+class TestSimEnvConformance(EnvSuite):
+    @pytest.fixture
+    def component(self, apple_env):
+        return apple_env
+
+
+def _frames_equal(a, b) -> bool:
+    for fa, fb in zip(a.frames, b.frames, strict=True):
+        if not (np.array_equal(fa.rgb, fb.rgb) and np.array_equal(fa.depth, fb.depth)):
+            return False
+        if [d.label for d in fa.detections] != [d.label for d in fb.detections]:
+            return False
+        if not all(np.array_equal(x.mask, y.mask) for x, y in zip(fa.detections, fb.detections)):
+            return False
+    return True
+
+
+def test_same_seed_same_trial_and_result(apple_env, ik):
+    obs_a, out_a = run_pick_place(apple_env, ik, 4)
+    other = apple_env.reset(5)  # another trial in between must not leak into the replay
+    obs_b, out_b = run_pick_place(apple_env, ik, 4)
+    assert _frames_equal(obs_a, obs_b)
+    assert not _frames_equal(obs_a, other)
+    assert out_a.success == out_b.success
+    np.testing.assert_array_equal(out_a.final_position, out_b.final_position)
+    assert out_a.details["initial_poses"] == out_b.details["initial_poses"]
+    assert out_a.details["seed"] == 4
+
+
+def test_seeds_vary_the_initial_scene(apple_env):
+    starts = []
+    for seed in range(4):
+        apple_env.reset(seed)
+        starts.append(np.round(apple_env.object_pose("apple")[:2, 3], 4))
+    assert len({tuple(s) for s in starts}) == 4
+    for s in starts:  # inside the task's placement ranges
+        assert 0.35 <= s[0] <= 0.62 and -0.25 <= s[1] <= 0.25
+
+
+def test_instruction_is_seeded_from_templates(apple_env):
+    texts = {apple_env.instruction(s) for s in range(12)}
+    assert len(texts) > 1
+    assert all("apple" in t and "bowl" in t for t in texts)
+    assert apple_env.instruction(3) == apple_env.instruction(3)
+
+
+def test_scripted_pick_and_place_succeeds(apple_env, ik):
+    _, out = run_pick_place(apple_env, ik, 1)
+    assert out.success, out.details
+    assert out.failure_reason is None
+    assert out.details["in_region"] and out.details["stable"]
+    assert "apple" in out.details["attached_objects"]
+    events = [e["event"] for e in out.details["events"]]
+    assert events.index("attached") < events.index("released")
+    assert out.target_error_cm < 5.0
+    bowl = np.asarray(out.details["final_poses"]["bowl"]["position"])
+    assert np.hypot(*(out.final_position[:2] - bowl[:2])) < 0.07
+
+
+def test_drop_outside_fails_with_outside_target(apple_env, ik):
+    apple_env.reset(2)
+    apple = apple_env.object_pose("apple")[:3, 3]
+    bowl = apple_env.object_pose("bowl")[:3, 3]
+    # a free spot on the table, away from every object
+    spot = None
+    for x in np.linspace(0.3, 0.7, 9):
+        for y in np.linspace(-0.3, 0.3, 13):
+            d = [np.hypot(x - p[0, 3], y - p[1, 3]) for p in (apple_env.object_pose(n) for n in apple_env.object_names)]
+            if min(d) > 0.14:
+                spot = (x, y)
+                break
+        if spot:
+            break
+    assert spot is not None
+    place = np.array([spot[0], spot[1], grasp_point(apple_env, "apple")[2] + 0.02])
+    plan = pick_place_plan(apple_env, ik, grasp_point(apple_env, "apple"), place)
+    apple_env.execute(plan)
+    T = np.eye(4)
+    T[:2, 3] = np.array(spot) - apple[:2]
+    out = apple_env.evaluate(Candidate("apple", T))
+    assert not out.success
+    assert out.failure_reason == "outside_target"
+    assert out.target_error_cm > 10.0
+    assert np.hypot(*(out.final_position[:2] - bowl[:2])) > 0.1
+    # forecast error: the candidate predicted the spot; the apple came to rest near it
+    assert out.forecast_error_cm is not None and out.forecast_error_cm < 3.0
+
+
+def _descend_plan(env, ik, stop_above: float, gripper_down: str) -> Plan:
+    q0 = env.joint_positions()
+    g = grasp_point(env, "apple")
+    q_pre = ik.solve([g[0], g[1], 0.2], q0)
+    q_low = ik.solve([g[0], g[1], g[2] + stop_above], q_pre)
+    return Plan(
+        status="ok",
+        segments=(
+            segment("approach", q0, q_pre, "open"),
+            segment("descend", q_pre, q_low, gripper_down, speed=0.3),
+            segment("lift", q_low, q_pre, gripper_down, speed=0.4),
+        ),
+    )
+
+
+def test_suction_attaches_only_on_contact(apple_env, ik):
+    # closed, but stopping 2 cm above the apple: no contact, no attachment
+    apple_env.reset(0)
+    start = apple_env.object_pose("apple")[:3, 3]
+    apple_env.execute(_descend_plan(apple_env, ik, 0.02, "closed"))
+    out = apple_env.evaluate()
+    assert out.details["attached_objects"] == []
+    assert out.failure_reason == "grasp_failed"
+    assert np.linalg.norm(apple_env.object_pose("apple")[:3, 3] - start) < 0.005
+    # touching, but open: no attachment either
+    apple_env.reset(0)
+    apple_env.execute(_descend_plan(apple_env, ik, -0.002, "open"))
+    assert apple_env.evaluate().details["attached_objects"] == []
+    # touching and closed: attached, and the lift carries the apple up
+    apple_env.reset(0)
+    apple_env.execute(_descend_plan(apple_env, ik, -0.002, "closed"))
+    assert apple_env._attached == "apple"
+    assert apple_env.object_pose("apple")[2, 3] > start[2] + 0.08
+
+
+def test_arm_hitting_the_table_is_a_collision(apple_env, ik):
+    apple_env.reset(0)
+    q0 = apple_env.joint_positions()
+    # a free spot away from the objects, pushed 3 cm into the table
+    xy = None
+    for x, y in [(0.3, -0.3), (0.3, 0.3), (0.7, -0.3), (0.7, 0.3), (0.25, 0.0)]:
+        if min(np.hypot(x - apple_env.object_pose(n)[0, 3], y - apple_env.object_pose(n)[1, 3]) for n in apple_env.object_names) > 0.12:
+            xy = (x, y)
+            break
+    q_pre = ik.solve([xy[0], xy[1], 0.15], q0)
+    q_in = ik.solve([xy[0], xy[1], -0.03], q_pre)
+    plan = Plan(status="ok", segments=(segment("approach", q0, q_pre, "open"), segment("into_table", q_pre, q_in, "open", speed=0.3)))
+    apple_env.execute(plan)
+    out = apple_env.evaluate()
+    assert out.failure_reason == "collision_during_motion"
+    assert out.details["collisions"] and out.details["collisions"][0]["other"] == "table"
+    assert out.details["aborted"]
+
+
+def test_refuses_bad_plans_without_moving(apple_env, ik):
+    from fgs_sim.env import ExecutionRefused
+
+    apple_env.reset(0)
+    q0 = apple_env.joint_positions()
+    with pytest.raises(ExecutionRefused, match="status 'no_ik'"):
+        apple_env.execute(Plan(status="no_ik"))
+    far = q0 + np.array([1.0, 0, 0, 0, 0, 0])
+    with pytest.raises(ExecutionRefused, match="rad/s"):  # a 1 rad jump in 0.1 s
+        apple_env.execute(Plan("ok", (PlanSegment("fast", JointTrajectory(("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"), np.array([0.0, 0.1]), np.stack([q0, far]))),)))
+    with pytest.raises(ExecutionRefused, match="starts"):
+        apple_env.execute(Plan("ok", (segment("elsewhere", far, far, "open"),)))
+    with pytest.raises(ExecutionRefused, match="arm_joints"):
+        apple_env.execute(Plan("ok", (PlanSegment("x", JointTrajectory(("a", "b"), np.array([0.0, 1.0]), np.zeros((2, 2)))),)))
+    np.testing.assert_allclose(apple_env.joint_positions(), q0, atol=1e-9)
+
+
+def test_check_candidate_is_ground_truth_and_restores_the_world(apple_env):
+    obs0 = apple_env.reset(3)
+    before = apple_env.ground_truth()
+    apple = apple_env.object_pose("apple")[:3, 3]
+    bowl = apple_env.object_pose("bowl")[:3, 3]
+    T_in = np.eye(4)
+    T_in[:3, 3] = bowl - apple + [0.0, 0.0, 0.02]
+    good = apple_env.check_candidate(Candidate("apple", T_in))
+    assert good["success"] and good["in_region"]
+    stay = apple_env.check_candidate(Candidate("apple", np.eye(4)))
+    assert not stay["success"] and stay["failure_reason"] == "outside_target"
+    assert apple_env.ground_truth() == before
+    # the trial continues exactly as if nothing had happened
+    obs1 = apple_env._observe()
+    assert all(np.array_equal(a.rgb, b.rgb) for a, b in zip(obs0.frames, obs1.frames))
+
+
+def test_concave_bowl_keeps_a_dropped_apple(apple_env):
+    apple_env.reset(6)
+    apple = apple_env.object_pose("apple")[:3, 3]
+    bowl = apple_env.object_pose("bowl")[:3, 3]
+    for dx, dy in [(0.0, 0.0), (0.03, 0.0), (0.0, -0.03)]:  # dropped 6 cm above, off-centre too
+        T = np.eye(4)
+        T[:3, 3] = bowl - apple + [dx, dy, 0.06]
+        res = apple_env.check_candidate(Candidate("apple", T))
+        assert res["in_region"] and res["stable"], res
+        # resting on the floor of the bowl, below its rim: really inside, not on a lid
+        assert res["final_position"][2] < bowl[2] + 0.03
+    # the same drop 12 cm beside the bowl stays outside
+    T = np.eye(4)
+    T[:3, 3] = bowl - apple + [0.0, 0.12, 0.03]
+    assert not apple_env.check_candidate(Candidate("apple", T))["in_region"]
+
+
+@pytest.mark.parametrize("task_name", ["cutter_to_box", "sponge_to_tray"])
+def test_other_tasks_scripted_success(task_dicts, robot_dict, task_name):
+    from fgs_sim.env import SimEnv
+    from sim_scripted import ScriptedIK
+
+    with SimEnv(task=copy.deepcopy(task_dicts[task_name]), robot=robot_dict) as env:
+        ik = ScriptedIK(env)
+        try:
+            obs, out = run_pick_place(env, ik, 0)
+        finally:
+            ik.close()
+        assert out.success, (out.failure_reason, out.details["notes"], out.details["events"])
+        labels = {d.label for f in obs.frames for d in f.detections}
+        assert env.task.object(env.task.target_object).label in labels
+
+
+def test_eval_image_is_separate_and_changes(apple_env, ik):
+    apple_env.reset(1)
+    before = apple_env.eval_image()
+    cams = apple_env.cameras
+    assert before.shape == (apple_env.eval_camera.height, apple_env.eval_camera.width, 3) and before.dtype == np.uint8
+    assert all(not np.allclose(c.T_world_cam, apple_env.eval_camera.T_world_cam) for c in cams)
+    _, out = run_pick_place(apple_env, ik, 1)
+    after = apple_env.eval_image()
+    assert np.abs(after.astype(int) - before.astype(int)).mean() > 0.5
