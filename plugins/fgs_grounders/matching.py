@@ -39,7 +39,7 @@ from fgs_core.types import Scene, SceneObject
 from fgs_grounders import lexicon as L
 from fgs_grounders.parse import NounPhrase
 
-__all__ = ["Match", "ObjectMatcher", "describe_scene", "object_color", "color_score"]
+__all__ = ["Match", "ObjectMatcher", "describe_scene", "object_color", "color_score", "color_name"]
 
 
 def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
@@ -280,7 +280,7 @@ class ObjectMatcher:
             if cs[order[0]] <= 0.0:
                 raise GroundingError(
                     f"no {color} object matches {np_.text!r}: "
-                    + ", ".join(f"{objs[i].label} ({i}) looks {_closest_color_name(object_color(objs[i]))}" for i in order)
+                    + ", ".join(f"{objs[i].label} ({i}) looks {color_name(object_color(objs[i]))}" for i in order)
                     + f"; the scene has: {describe_scene(scene)}",
                     candidates=order,
                 )
@@ -338,6 +338,7 @@ def _scene_synonyms(scene: Scene | None) -> dict[str, list[str]]:
     return {_norm(k): [str(v) for v in (vals or ())] for k, vals in syn.items()}
 
 
-def _closest_color_name(rgb: np.ndarray) -> str:
+def color_name(rgb: np.ndarray) -> str:
+    """The colour name closest to an RGB colour in [0, 1]."""
     names = [n for n in L.COLORS if n not in ("grey", "violet")]
     return max(names, key=lambda n: color_score(rgb, n))

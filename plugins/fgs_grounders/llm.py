@@ -1,0 +1,412 @@
+"""``grounder=llm``: grounding through any OpenAI-compatible chat-completions endpoint.
+
+The request carries the instruction and the scene's object list (ids, labels, centroids, sizes,
+support kinds, colour names) and asks for JSON matching ``TASK_SCHEMA`` (``response_format``
+``json_schema`` when ``structured_output`` is set; a server that refuses it is asked again with
+``json_object``, then with no ``response_format``). The reply is parsed as JSON data and
+validated against the scene: it is never executed. An invalid reply is sent back once (``retries``)
+with the validation error; if it is still invalid, ``GroundingError`` carries the reply.
+
+The API key is read from the environment variable named by ``api_key_env`` at request time. It is
+not stored on the grounder, in the cache, in notes or in error messages.
+
+With ``cache_dir`` set, each reply is stored as ``<sha256 of the request>.json`` (the request
+body and the reply, no headers), so a rerun of the same requests is offline and reproducible.
+HTTP goes through the standard library (``urllib``) only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import socket
+import tempfile
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from fgs_core.interfaces import ConfigError, GroundingError
+from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
+
+from fgs_grounders.matching import color_name, describe_scene, object_color
+from fgs_grounders.relations import fit_relation_to_reference, support_kind
+
+__all__ = ["LLMGrounder", "LLMConnectionError", "TASK_SCHEMA", "SYSTEM_PROMPT", "validate_reply", "extract_json"]
+
+log = logging.getLogger(__name__)
+
+SIDES = ("left", "right", "front", "back", "center")
+
+TASK_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["object", "object_phrase", "relations", "error"],
+    "properties": {
+        "object": {"type": ["string", "null"], "description": "id of the object to move (from the object list)"},
+        "object_phrase": {"type": ["string", "null"], "description": "the words of the instruction that name it"},
+        "relations": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "additionalProperties": False,
+                "required": ["kind", "reference", "reference_phrase", "side", "frame", "weight"],
+                "properties": {
+                    "kind": {"type": "string", "enum": list(RELATION_KINDS)},
+                    "reference": {"type": ["string", "null"], "description": "id of the reference object; null only for upright"},
+                    "reference_phrase": {"type": ["string", "null"]},
+                    "side": {"type": ["string", "null"], "enum": [*SIDES, None], "description": "for near/next_to: a side of the reference"},
+                    "frame": {"type": ["string", "null"], "description": "robot or camera:NAME, for left_of/right_of/in_front_of/behind"},
+                    "weight": {"type": ["number", "null"]},
+                },
+            },
+        },
+        "error": {"type": ["string", "null"], "description": "why the instruction cannot be grounded, else null"},
+    },
+}
+
+SYSTEM_PROMPT = """You ground pick-and-place instructions for a robot arm in a tabletop scene.
+You receive JSON with the instruction and the scene's objects (id, label, centroid and size in metres,
+support: "container", "flat" or null, colour). Reply with ONE JSON object and nothing else:
+{"object": <id of the ONE object to move>, "object_phrase": <its words in the instruction>,
+ "relations": [{"kind": <one of %(kinds)s>, "reference": <id or null (upright only)>,
+                "reference_phrase": <words>, "side": <left|right|front|back|center|null>,
+                "frame": <"robot" or "camera:NAME" or null>, "weight": <number or null>}],
+ "error": null}
+Conventions: world z up; the robot is at the origin looking along +x; left is +y, right is -y,
+in front of is towards the robot (-x), behind is away from it (+x). "inside" needs a container,
+"on" a flat support. A region of a reference ("in the bowl, near the left edge") is a second relation
+{"kind": "near", "reference": <the same id>, "side": "left"}. Use only ids from the list.
+If the instruction names an object that is not in the list, moves more than one object, or is not an
+instruction, reply {"object": null, "object_phrase": null, "relations": [], "error": <short reason>}.""" % {
+    "kinds": ", ".join(RELATION_KINDS)
+}
+
+
+class LLMConnectionError(GroundingError):
+    """The endpoint could not be reached, timed out or answered with an HTTP error."""
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def extract_json(text: str) -> Any:
+    """The first JSON object in ``text`` (code fences and surrounding prose allowed), parsed
+    with ``json`` (data only). Raises ``ValueError`` when there is none."""
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError("the reply is empty")
+    s = text.strip()
+    if s.startswith("```"):
+        s = s.split("\n", 1)[1] if "\n" in s else s[3:]
+        s = s.rsplit("```", 1)[0]
+    dec = json.JSONDecoder()
+    start = s.find("{")
+    while start >= 0:
+        try:
+            obj, _ = dec.raw_decode(s[start:])
+            return obj
+        except json.JSONDecodeError:
+            start = s.find("{", start + 1)
+    raise ValueError("the reply contains no JSON object")
+
+
+def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str = "robot") -> tuple[str, list[Relation], dict, list[str]]:
+    """Check a parsed reply against ``TASK_SCHEMA`` and the scene. Returns the moved object id,
+    the relations (container/flat reinterpretation applied), the match scores per phrase and
+    notes. Raises ``ValueError`` (a message fit to send back to the model) when invalid, and
+    ``GroundingError`` when the model itself says the instruction cannot be grounded."""
+    if not isinstance(data, dict):
+        raise ValueError(f"the reply must be a JSON object, got {type(data).__name__}")
+    unknown = set(data) - set(TASK_SCHEMA["properties"])
+    if unknown:
+        raise ValueError(f"unknown keys {sorted(unknown)}; allowed: {sorted(TASK_SCHEMA['properties'])}")
+    ids = [o.id for o in scene.objects]
+    err = data.get("error")
+    if err not in (None, ""):
+        if data.get("object") in (None, ""):
+            raise GroundingError(f"the language model could not ground {instruction!r}: {err}; the scene has: {describe_scene(scene)}",
+                                 candidates=ids)
+        raise ValueError("'error' must be null when 'object' is given")
+    obj = data.get("object")
+    if not isinstance(obj, str) or obj not in ids:
+        raise ValueError(f"'object' must be one of the ids {ids}, got {obj!r}")
+    rels = data.get("relations")
+    if not isinstance(rels, list) or not rels:
+        raise ValueError("'relations' must be a non-empty list")
+    notes: list[str] = []
+    relations: list[Relation] = []
+    match_scores: dict[str, dict[str, float]] = {}
+    phrase = data.get("object_phrase")
+    if isinstance(phrase, str) and phrase.strip():
+        match_scores[phrase.strip()] = {k: round(float(v), 4) for k, v in scene.query(phrase).items()}
+    for k, r in enumerate(rels):
+        where = f"relations[{k}]"
+        if not isinstance(r, dict):
+            raise ValueError(f"{where} must be an object")
+        extra = set(r) - set(TASK_SCHEMA["properties"]["relations"]["items"]["properties"])
+        if extra:
+            raise ValueError(f"{where}: unknown keys {sorted(extra)}")
+        kind = r.get("kind")
+        if kind not in RELATION_KINDS:
+            raise ValueError(f"{where}.kind must be one of {list(RELATION_KINDS)}, got {kind!r}")
+        ref = r.get("reference")
+        if kind == "upright":
+            if ref not in (None, ""):
+                raise ValueError(f"{where}: upright takes no reference (null), got {ref!r}")
+            ref = None
+        else:
+            if not isinstance(ref, str) or ref not in ids:
+                raise ValueError(f"{where}.reference must be one of the ids {ids}, got {ref!r}")
+            if ref == obj:
+                raise ValueError(f"{where}.reference is the moved object {obj!r} itself")
+        params: dict[str, Any] = {}
+        side = r.get("side")
+        if side not in (None, ""):
+            if kind not in ("near", "next_to") or side not in SIDES:
+                raise ValueError(f"{where}.side must be null, or one of {list(SIDES)} for near/next_to, got {side!r} for {kind}")
+            params["side"] = side
+        frame = r.get("frame")
+        if kind in ("left_of", "right_of", "in_front_of", "behind") or "side" in params:
+            frame = frame or default_frame
+            if not isinstance(frame, str) or not (frame == "robot" or (frame.startswith("camera:") and len(frame) > 7)):
+                raise ValueError(f"{where}.frame must be 'robot' or 'camera:NAME', got {frame!r}")
+            params["frame"] = frame
+        w = r.get("weight")
+        if w is None:
+            w = 1.0
+        if not isinstance(w, (int, float)) or isinstance(w, bool) or not (0.0 < float(w) <= 10.0):
+            raise ValueError(f"{where}.weight must be a number in (0, 10] or null, got {w!r}")
+        if ref is not None and kind in ("inside", "on"):
+            kind2, note = fit_relation_to_reference(kind, kind, scene.object(ref))
+            if note:
+                notes.append(note)
+            kind = kind2
+        relations.append(Relation(kind=kind, subject=obj, reference=ref, params=params, weight=float(w)))
+        rp = r.get("reference_phrase")
+        if ref is not None and isinstance(rp, str) and rp.strip() and rp.strip() not in match_scores:
+            match_scores[rp.strip()] = {i: round(float(v), 4) for i, v in scene.query(rp).items()}
+    return obj, relations, match_scores, notes
+
+
+# ----------------------------------------------------------------------------- grounder
+
+
+class LLMGrounder:
+    """Grounds instructions with a chat-completions model (see the module docstring).
+
+    Constructor arguments are the fields of ``LLMGrounderConfig``.
+    """
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:11434/v1",
+        model: str = "llama3.1",
+        api_key_env: str | None = "OPENAI_API_KEY",
+        timeout_s: float = 60.0,
+        temperature: float = 0.0,
+        max_tokens: int = 800,
+        structured_output: bool = True,
+        retries: int = 1,
+        cache_dir: str | None = None,
+        max_chars: int = 300,
+        default_frame: str = "robot",
+        extra_headers: Mapping[str, str] | None = None,
+        extra_body: Mapping[str, Any] | None = None,
+    ) -> None:
+        if not isinstance(base_url, str) or not base_url.startswith(("http://", "https://")):
+            raise ConfigError(f"grounder.base_url must be an http(s) URL such as http://127.0.0.1:11434/v1, got {base_url!r}")
+        if api_key_env is not None and (not isinstance(api_key_env, str) or not api_key_env.replace("_", "").isalnum()):
+            raise ConfigError(
+                f"grounder.api_key_env is the NAME of an environment variable (e.g. OPENAI_API_KEY), not the key; got an invalid name"
+            )
+        if any(k.lower() == "authorization" for k in (extra_headers or {})):
+            raise ConfigError("grounder.extra_headers must not hold Authorization: put the key in the variable named by api_key_env")
+        self.base_url = base_url.rstrip("/")
+        self.model = str(model)
+        self.api_key_env = api_key_env
+        self.timeout_s = float(timeout_s)
+        self.temperature = float(temperature)
+        self.max_tokens = int(max_tokens)
+        self.retries = max(0, int(retries))
+        self.cache_dir = Path(cache_dir) if cache_dir else None
+        self.max_chars = int(max_chars)
+        self.default_frame = default_frame
+        self.extra_headers = dict(extra_headers or {})
+        self.extra_body = dict(extra_body or {})
+        # response_format levels, best first; a server that refuses one moves down the list
+        self._formats: list[str] = ["json_schema", "json_object", "none"] if structured_output else ["none"]
+        self.requests_sent = 0
+        self.cache_hits = 0
+
+    # -- request
+    @property
+    def url(self) -> str:
+        return f"{self.base_url}/chat/completions"
+
+    def scene_payload(self, scene: Scene) -> list[dict]:
+        """The object list the model sees: ids, labels, centroids and sizes (m), supports, colours."""
+        out = []
+        for o in scene.objects:
+            ext = o.bounds.extent
+            out.append(
+                {
+                    "id": o.id,
+                    "label": o.label,
+                    "centroid": [round(float(v), 3) for v in o.centroid],
+                    "size": [round(float(v), 3) for v in ext],
+                    "support": support_kind(o),
+                    "color": color_name(object_color(o)),
+                }
+            )
+        return out
+
+    def _body(self, messages: list[dict], fmt: str) -> dict:
+        body: dict[str, Any] = {"model": self.model, "messages": messages, "temperature": self.temperature, "max_tokens": self.max_tokens}
+        if fmt == "json_schema":
+            body["response_format"] = {"type": "json_schema", "json_schema": {"name": "task_spec", "strict": True, "schema": TASK_SCHEMA}}
+        elif fmt == "json_object":
+            body["response_format"] = {"type": "json_object"}
+        body.update(self.extra_body)
+        return body
+
+    def _key(self) -> str | None:
+        if not self.api_key_env:
+            return None
+        return os.environ.get(self.api_key_env) or None
+
+    def _redact(self, text: str) -> str:
+        key = self._key()
+        return text.replace(key, "***") if key else text
+
+    def _post(self, body: dict) -> dict:
+        data = json.dumps(body).encode("utf-8")
+        headers = {"Content-Type": "application/json", "Accept": "application/json", **self.extra_headers}
+        key = self._key()
+        if key:
+            headers["Authorization"] = f"Bearer {key}"
+        req = urllib.request.Request(self.url, data=data, headers=headers, method="POST")
+        self.requests_sent += 1
+        try:
+            with urllib.request.urlopen(req, timeout=self.timeout_s) as resp:
+                raw = resp.read().decode("utf-8", errors="replace")
+        except urllib.error.HTTPError as e:
+            detail = self._redact(e.read().decode("utf-8", errors="replace")[:500])
+            raise _HTTPStatus(e.code, detail) from None
+        except (socket.timeout, TimeoutError):
+            raise LLMConnectionError(f"no reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)") from None
+        except urllib.error.URLError as e:
+            reason = e.reason
+            if isinstance(reason, (socket.timeout, TimeoutError)):
+                raise LLMConnectionError(f"no reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)") from None
+            raise LLMConnectionError(f"cannot reach {self.url}: {self._redact(str(reason))} (check grounder.base_url and that the server runs)") from None
+        try:
+            return json.loads(raw)
+        except json.JSONDecodeError:
+            raise LLMConnectionError(f"{self.url} answered with something that is not JSON: {self._redact(raw[:200])!r}") from None
+
+    def _cache_path(self, body: dict) -> Path | None:
+        if self.cache_dir is None:
+            return None
+        h = hashlib.sha256(json.dumps({"url": self.url, "body": body}, sort_keys=True).encode("utf-8")).hexdigest()
+        return self.cache_dir / f"{h}.json"
+
+    def _complete(self, messages: list[dict]) -> str:
+        """The assistant's reply text for ``messages`` (cached when ``cache_dir`` is set)."""
+        while True:
+            fmt = self._formats[0]
+            body = self._body(messages, fmt)
+            path = self._cache_path(body)
+            if path is not None and path.is_file():
+                self.cache_hits += 1
+                return json.loads(path.read_text())["reply"]
+            try:
+                resp = self._post(body)
+            except _HTTPStatus as e:
+                if e.code in (400, 422) and fmt != "none" and len(self._formats) > 1 and _mentions_format(e.detail):
+                    log.info("%s refused response_format %s; retrying with %s", self.url, fmt, self._formats[1])
+                    self._formats.pop(0)
+                    continue
+                hint = {401: " (check the key in the variable named by grounder.api_key_env)", 403: " (the key is not allowed to use this model)",
+                        404: " (check grounder.base_url and grounder.model)", 429: " (rate limited: try again later)"}.get(e.code, "")
+                raise LLMConnectionError(f"{self.url} answered HTTP {e.code}{hint}: {e.detail}") from None
+            reply = _reply_text(resp)
+            if reply is None:
+                raise LLMConnectionError(f"{self.url} sent no message content: {self._redact(json.dumps(resp)[:300])}")
+            if path is not None:
+                self.cache_dir.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(dir=self.cache_dir, suffix=".tmp")
+                with os.fdopen(fd, "w") as f:
+                    json.dump({"request": body, "reply": reply}, f, indent=1)
+                os.replace(tmp, path)
+            return reply
+
+    # -- grounding
+    def ground(self, instruction: str, scene: Scene) -> TaskSpec:
+        """Ask the model, validate its JSON reply against the scene, retry once with the error."""
+        if instruction is None or not str(instruction).strip():
+            raise GroundingError("the instruction is empty; say which object to move and where, e.g. 'put the apple in the bowl'")
+        instruction = str(instruction).strip()
+        if len(instruction) > self.max_chars:
+            raise GroundingError(f"the instruction is {len(instruction)} characters long (limit {self.max_chars})")
+        if not scene.objects:
+            raise GroundingError(f"the scene has no objects to ground {instruction!r} in")
+        user = json.dumps({"instruction": instruction, "objects": self.scene_payload(scene)})
+        messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": user}]
+        notes: list[str] = []
+        for attempt in range(self.retries + 1):
+            reply = self._complete(messages)
+            try:
+                data = extract_json(reply)
+                obj, relations, match_scores, vnotes = validate_reply(data, scene, instruction, self.default_frame)
+            except GroundingError as e:
+                e.reply = reply
+                raise
+            except ValueError as e:
+                if attempt >= self.retries:
+                    raise GroundingError(
+                        f"the language model's reply for {instruction!r} is invalid after {attempt + 1} tries: {e}",
+                        reply=reply,
+                    ) from None
+                notes.append(f"reply {attempt + 1} was invalid ({e}); asked again")
+                messages = messages + [
+                    {"role": "assistant", "content": reply},
+                    {"role": "user", "content": f"That reply is invalid: {e}. Reply again with only the JSON object described."},
+                ]
+                continue
+            refs = tuple(dict.fromkeys(r.reference for r in relations if r.reference is not None))
+            return TaskSpec(
+                instruction=instruction,
+                object_id=obj,
+                reference_ids=refs,
+                relations=tuple(relations),
+                match_scores=match_scores,
+                notes=tuple(notes + vnotes + [f"grounded by {self.model} at {self.base_url}"]),
+            )
+        raise AssertionError("unreachable")  # pragma: no cover
+
+
+class _HTTPStatus(Exception):
+    def __init__(self, code: int, detail: str):
+        super().__init__(code, detail)
+        self.code = code
+        self.detail = detail
+
+
+def _mentions_format(detail: str) -> bool:
+    d = detail.lower()
+    return any(w in d for w in ("response_format", "json_schema", "json_object", "structured", "schema"))
+
+
+def _reply_text(resp: Any) -> str | None:
+    try:
+        msg = resp["choices"][0]["message"]
+    except (KeyError, IndexError, TypeError):
+        return None
+    content = msg.get("content") if isinstance(msg, dict) else None
+    if isinstance(content, list):  # content parts
+        content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
+    if not content and isinstance(msg, dict) and msg.get("refusal"):
+        return json.dumps({"object": None, "object_phrase": None, "relations": [], "error": f"refused: {msg['refusal']}"})
+    return content if isinstance(content, str) else None
