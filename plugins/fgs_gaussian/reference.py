@@ -85,3 +85,24 @@ def rasterize_reference(means, quats, scales, opacities, values, viewmat, fx, fy
     out_d = (w @ z).reshape(height, width)
     out_a = w.sum(dim=1).reshape(height, width)
     return out_v, out_d, out_a
+
+
+def photometric_loss_reference(img, ref, ssim_weight=0.2):
+    """(1 - w) * mean |img - ref| + w * (1 - SSIM) of (H,W,C) images, SSIM with an 11-tap
+    Gaussian window (sigma 1.5) and zero padding: the reference of the kernel's loss."""
+    import torch.nn.functional as F
+
+    C = img.shape[2]
+    k = torch.exp(-0.5 * ((torch.arange(11, dtype=img.dtype) - 5) / 1.5) ** 2)
+    k = k / k.sum()
+    win = (k[:, None] * k[None, :]).expand(C, 1, 11, 11)
+    x, y = img.permute(2, 0, 1)[None], ref.permute(2, 0, 1)[None]
+
+    def blur(t):
+        return F.conv2d(t, win, padding=5, groups=C)
+
+    m1, m2 = blur(x), blur(y)
+    sxx, syy, sxy = blur(x * x) - m1 * m1, blur(y * y) - m2 * m2, blur(x * y) - m1 * m2
+    c1, c2 = 1e-4, 9e-4
+    ssim = ((2 * m1 * m2 + c1) * (2 * sxy + c2)) / ((m1 * m1 + m2 * m2 + c1) * (sxx + syy + c2))
+    return (1 - ssim_weight) * (img - ref).abs().mean() + ssim_weight * (1 - ssim.mean())

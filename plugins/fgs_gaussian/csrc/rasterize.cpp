@@ -642,6 +642,96 @@ class View {
   torch::Tensor g_means_, g_quats_, g_scales_, g_opac_, g_values_, g_mean2d_;
 };
 
+// ---------------------------------------------------------------------------------------
+// Photometric loss: (1 - lambda) * L1 + lambda * (1 - SSIM) between two (H,W,C) images, with
+// SSIM over an 11-tap Gaussian window (sigma 1.5, zero padding), and its gradient with
+// respect to the first image. Returns (loss scalar, grad (H,W,C)).
+
+void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int W, const float* w, int R) {
+  at::parallel_for(0, (int64_t)planes * H, 16, [&](int64_t b, int64_t e) {
+    flush_denormals();
+    for (int64_t r = b; r < e; ++r) {
+      const float* src = in + r * W;
+      float* dst = tmp + r * W;
+      for (int x = 0; x < W; ++x) {
+        float acc = 0.f;
+        const int k0 = std::max(-R, -x), k1 = std::min(R, W - 1 - x);
+        for (int k = k0; k <= k1; ++k) acc += w[k + R] * src[x + k];
+        dst[x] = acc;
+      }
+    }
+  });
+  at::parallel_for(0, (int64_t)planes * H, 16, [&](int64_t b, int64_t e) {
+    flush_denormals();
+    for (int64_t r = b; r < e; ++r) {
+      const int pl = (int)(r / H), y = (int)(r % H);
+      float* dst = out + r * W;
+      for (int x = 0; x < W; ++x) dst[x] = 0.f;
+      const int k0 = std::max(-R, -y), k1 = std::min(R, H - 1 - y);
+      for (int k = k0; k <= k1; ++k) {
+        const float wk = w[k + R];
+        const float* src = tmp + ((int64_t)pl * H + y + k) * W;
+#pragma omp simd
+        for (int x = 0; x < W; ++x) dst[x] += wk * src[x];
+      }
+    }
+  });
+}
+
+std::vector<torch::Tensor> photometric_loss(torch::Tensor img, torch::Tensor ref, double ssim_weight) {
+  TORCH_CHECK(img.dim() == 3 && img.sizes() == ref.sizes(), "img and ref must both be (H,W,C)");
+  flush_denormals();
+  const int H = (int)img.size(0), W = (int)img.size(1), C = (int)img.size(2);
+  auto X = img.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
+  auto Y = ref.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
+  const int64_t n = (int64_t)C * H * W;
+  const float* x = X.data_ptr<float>();
+  const float* y = Y.data_ptr<float>();
+  const int R = 5;
+  float w[2 * R + 1];
+  float ws = 0.f;
+  for (int k = -R; k <= R; ++k) ws += (w[k + R] = std::exp(-0.5f * k * k / (1.5f * 1.5f)));
+  for (int k = 0; k <= 2 * R; ++k) w[k] /= ws;
+  std::vector<float> in(5 * n), tmp(5 * n), bl(5 * n);
+  for (int64_t i = 0; i < n; ++i) {
+    in[i] = x[i];
+    in[n + i] = y[i];
+    in[2 * n + i] = x[i] * x[i];
+    in[3 * n + i] = y[i] * y[i];
+    in[4 * n + i] = x[i] * y[i];
+  }
+  blur_planes(in.data(), tmp.data(), bl.data(), 5 * C, H, W, w, R);
+  const float c1 = 1e-4f, c2 = 9e-4f;
+  const float lam = (float)ssim_weight;
+  const float invn = 1.f / (float)n;
+  // per-pixel partials of the mean SSIM w.r.t. mu_x, E[x^2], E[xy]
+  double ssim_sum = 0.0, l1_sum = 0.0;
+  for (int64_t i = 0; i < n; ++i) {
+    const float m1 = bl[i], m2 = bl[n + i];
+    const float sxx = bl[2 * n + i] - m1 * m1, syy = bl[3 * n + i] - m2 * m2, sxy = bl[4 * n + i] - m1 * m2;
+    const float A1 = 2.f * m1 * m2 + c1, A2 = 2.f * sxy + c2, B1 = m1 * m1 + m2 * m2 + c1, B2 = sxx + syy + c2;
+    const float iB = 1.f / (B1 * B2);
+    const float S = A1 * A2 * iB;
+    ssim_sum += S;
+    const float dmu = (2.f * m2 * A2 - 2.f * m2 * A1) * iB - S * (2.f * m1 / B1 - 2.f * m1 / B2);
+    in[i] = dmu;
+    in[n + i] = -S / B2;
+    in[2 * n + i] = 2.f * A1 * iB;
+    l1_sum += std::fabs(x[i] - y[i]);
+  }
+  blur_planes(in.data(), tmp.data(), bl.data(), 3 * C, H, W, w, R);
+  auto G = torch::empty({C, H, W}, torch::kFloat32);
+  float* g = G.data_ptr<float>();
+  for (int64_t i = 0; i < n; ++i) {
+    const float dssim = bl[i] + 2.f * x[i] * bl[n + i] + y[i] * bl[2 * n + i];
+    const float d = x[i] - y[i];
+    const float dl1 = d > 0.f ? 1.f : (d < 0.f ? -1.f : 0.f);
+    g[i] = invn * ((1.f - lam) * dl1 - lam * dssim);
+  }
+  const double loss = (1.0 - lam) * l1_sum / n + lam * (1.0 - ssim_sum / n);
+  return {torch::full({}, loss, torch::kFloat32), G.permute({1, 2, 0}).contiguous(), torch::full({}, ssim_sum / n, torch::kFloat64)};
+}
+
 // Keep freed memory in the process: on these machines returning pages to the host and
 // touching them again made steady-state PyTorch loops several times slower.
 bool retain_freed_memory() {
@@ -665,5 +755,6 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
       .def("stats", &View::stats)
       .def("radii", &View::radii);
   m.def("retain_freed_memory", &retain_freed_memory);
+  m.def("photometric_loss", &photometric_loss);
   m.def("tile_size", []() { return std::vector<int>{TW, TH}; });
 }

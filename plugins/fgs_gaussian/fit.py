@@ -1,0 +1,443 @@
+"""Fitting a semantic Gaussian field to multi-view RGB-D observations.
+
+``fit(obs, features, cfg)`` validates the input, initialises Gaussians from the back-projected
+depth of every view (or, without depth supervision, uniformly inside the workspace), optimises
+L1 + SSIM on colour plus a masked L1 on depth, densifies and prunes, and finally distils the
+per-pixel features into every Gaussian. Everything is in the world frame, metres.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ObservationError
+from fgs_core.types import FeatureMap, Observation
+from fgs_gaussian.model import SH_C0, GaussianModel
+
+MM_DEPTH_THRESHOLD = 20.0  # a median depth above this many "metres" is almost surely millimetres
+
+
+def _frame_name(i: int, frame) -> str:
+    name = getattr(frame.camera, "name", "") or ""
+    return f"frame {i} ({name})" if name else f"frame {i}"
+
+
+def validate(obs: Observation, features: Sequence[FeatureMap] | None, need_depth: bool = True) -> None:
+    """Raise ``ObservationError`` naming the frame and the problem for input the fit cannot use:
+    mismatched image sizes, depth in millimetres, no valid depth, a camera rotation that is not
+    orthonormal, features that do not match the frames or have an empty vocabulary."""
+    if not obs.frames:
+        raise ObservationError("the observation has no frames")
+    for i, f in enumerate(obs.frames):
+        name = _frame_name(i, f)
+        rgb, depth, cam = np.asarray(f.rgb), np.asarray(f.depth), f.camera
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ObservationError(f"{name}: rgb must be (H,W,3), got shape {rgb.shape}")
+        h, w = rgb.shape[:2]
+        if depth.shape != (h, w):
+            raise ObservationError(f"{name}: depth is {depth.shape[::-1] if depth.ndim == 2 else depth.shape} (W,H) but rgb is ({w}, {h})")
+        if (int(cam.width), int(cam.height)) != (w, h):
+            raise ObservationError(f"{name}: camera says {cam.width}x{cam.height} but the images are {w}x{h}")
+        K = np.asarray(cam.K, dtype=float)
+        if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise ObservationError(f"{name}: intrinsics K must be a finite 3x3 matrix with positive focal lengths")
+        T = np.asarray(cam.T_world_cam, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ObservationError(f"{name}: T_world_cam must be a finite 4x4 matrix")
+        R = T[:3, :3]
+        err = np.abs(R.T @ R - np.eye(3)).max()
+        if err > 1e-3 or np.linalg.det(R) < 0:
+            raise ObservationError(
+                f"{name}: the camera rotation is not orthonormal (|R^T R - I| = {err:.3g}, det = {np.linalg.det(R):.3g}); "
+                "T_world_cam must be a rigid transform"
+            )
+        if not np.allclose(T[3], [0, 0, 0, 1]):
+            raise ObservationError(f"{name}: the last row of T_world_cam must be [0, 0, 0, 1]")
+        if need_depth:
+            valid = np.isfinite(depth) & (depth > 0)
+            if not valid.any():
+                raise ObservationError(f"{name}: every depth pixel is missing (NaN or 0)")
+            med = float(np.median(depth[valid]))
+            if med > MM_DEPTH_THRESHOLD:
+                raise ObservationError(
+                    f"{name}: depth looks like millimetres (median {med:.1f}); depth must be in metres"
+                )
+    if features is not None:
+        if len(features) != len(obs.frames):
+            raise ObservationError(f"{len(features)} feature maps for {len(obs.frames)} frames")
+        for i, (fm, f) in enumerate(zip(features, obs.frames)):
+            name = _frame_name(i, f)
+            if len(fm.vocabulary) == 0:
+                raise ObservationError(f"{name}: the feature map's vocabulary is empty; nothing could be labelled")
+            feats = np.asarray(fm.features)
+            if feats.ndim != 3 or feats.shape[:2] != np.asarray(f.rgb).shape[:2]:
+                raise ObservationError(f"{name}: features have shape {feats.shape}, expected (H,W,D) with (H,W) = {np.asarray(f.rgb).shape[:2]}")
+            emb = np.asarray(fm.text_embeddings)
+            if emb.shape != (len(fm.vocabulary), feats.shape[2]):
+                raise ObservationError(
+                    f"{name}: text_embeddings have shape {emb.shape}, expected ({len(fm.vocabulary)}, {feats.shape[2]})"
+                )
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+class _PhotometricLoss:
+    """(1 - w) * L1 + w * (1 - SSIM) of two (H,W,3) images; the compiled kernel computes the
+    value and the gradient in one pass (11-tap Gaussian SSIM window, zero padding)."""
+
+    @staticmethod
+    def make():
+        import torch
+
+        from fgs_gaussian import _ext
+
+        ext = _ext.load()
+
+        class Fn(torch.autograd.Function):
+            @staticmethod
+            def forward(ctx, img, ref, weight):
+                loss, grad, _ = ext.photometric_loss(img.detach(), ref, float(weight))
+                ctx.save_for_backward(grad)
+                return loss
+
+            @staticmethod
+            def backward(ctx, g):
+                (grad,) = ctx.saved_tensors
+                return grad * g, None, None
+
+        return Fn.apply
+
+
+def _voxel_thin(points: np.ndarray, voxel: float, rng: np.random.Generator) -> np.ndarray:
+    """Indices of one random point per occupied voxel."""
+    if voxel <= 0 or len(points) == 0:
+        return np.arange(len(points))
+    keys = np.floor(points / voxel).astype(np.int64)
+    perm = rng.permutation(len(points))
+    _, first = np.unique(keys[perm], axis=0, return_index=True)
+    return np.sort(perm[first])
+
+
+@dataclass
+class _View:
+    cam: object  # PinholeView
+    rgb: object  # torch (H,W,3) float in [0,1]
+    depth: object  # torch (H,W), 0 where missing
+    mask: object  # torch (H,W) bool, valid depth
+    nvalid: int
+
+
+def _prepare_views(obs: Observation):
+    import torch
+
+    from fgs_gaussian.rasterizer import PinholeView
+
+    views = []
+    for f in obs.frames:
+        d = np.asarray(f.depth, dtype=np.float32)
+        valid = np.isfinite(d) & (d > 0)
+        views.append(
+            _View(
+                cam=PinholeView.from_camera(f.camera),
+                rgb=torch.from_numpy(np.asarray(f.rgb, dtype=np.float32) / 255.0),
+                depth=torch.from_numpy(np.where(valid, d, 0.0).astype(np.float32)),
+                mask=torch.from_numpy(valid),
+                nvalid=int(valid.sum()),
+            )
+        )
+    return views
+
+
+def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int, rng: np.random.Generator):
+    """Back-project every ``stride``-th valid depth pixel of every view: returns world points
+    (N,3), colours (N,3) in [0,1], per-point footprint std (N,) in metres and, per point, the
+    (frame, row, col) it came from."""
+    pts, cols, sizes, src = [], [], [], []
+    for i, f in enumerate(obs.frames):
+        d = np.asarray(f.depth, dtype=np.float64)
+        H, W = d.shape
+        vv, uu = np.mgrid[0:H:stride, 0:W:stride]
+        z = d[vv, uu]
+        ok = np.isfinite(z) & (z > 0)
+        vv, uu, z = vv[ok], uu[ok], z[ok]
+        K = np.asarray(f.camera.K, dtype=float)
+        x = (uu - K[0, 2]) / K[0, 0] * z
+        y = (vv - K[1, 2]) / K[1, 1] * z
+        pc = np.stack([x, y, z], axis=1)
+        T = np.asarray(f.camera.T_world_cam, dtype=float)
+        pts.append(pc @ T[:3, :3].T + T[:3, 3])
+        cols.append(np.asarray(f.rgb)[vv, uu].astype(np.float64) / 255.0)
+        sizes.append(z * stride / (0.5 * (K[0, 0] + K[1, 1])))
+        src.append(np.stack([np.full(len(z), i), vv, uu], axis=1))
+    P, Cc, S, SRC = (np.concatenate(a) for a in (pts, cols, sizes, src))
+    keep = _voxel_thin(P, voxel, rng)
+    if len(keep) > max_points:
+        keep = np.sort(rng.choice(keep, size=max_points, replace=False))
+    return P[keep], Cc[keep], S[keep], SRC[keep]
+
+
+def init_random(obs: Observation, n: int, rng: np.random.Generator):
+    """Without depth: ``n`` points uniform inside the workspace box, grey with noise."""
+    lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+    P = rng.uniform(lo, hi, size=(n, 3))
+    mean_col = np.mean([np.asarray(f.rgb, dtype=np.float64).reshape(-1, 3).mean(0) for f in obs.frames], axis=0) / 255.0
+    C = np.clip(mean_col + rng.normal(0, 0.1, size=(n, 3)), 0, 1)
+    spacing = float(np.prod(np.maximum(hi - lo, 1e-3)) / n) ** (1 / 3)
+    S = np.full(n, 0.5 * spacing)
+    return P, C, S
+
+
+# --------------------------------------------------------------------------- features
+
+
+def _feature_space(features: Sequence[FeatureMap], dim: int, rng: np.random.Generator):
+    """An orthonormal basis (F,D) spanning the text embeddings and the pixel features."""
+    rows = [np.asarray(fm.text_embeddings, dtype=np.float64) for fm in features]
+    for fm in features:
+        f = np.asarray(fm.features, dtype=np.float64).reshape(-1, fm.features.shape[-1])
+        nz = np.nonzero(np.linalg.norm(f, axis=1) > 1e-6)[0]
+        if len(nz):
+            rows.append(f[rng.choice(nz, size=min(len(nz), 1500), replace=False)])
+    A = np.concatenate(rows)
+    _, s, Vt = np.linalg.svd(A, full_matrices=False)
+    rank = int(np.sum(s > 1e-6 * s[0])) if len(s) else 0
+    F = max(1, min(dim, rank))
+    return Vt[:F].astype(np.float32)
+
+
+def _merge_vocabulary(features: Sequence[FeatureMap]):
+    vocab: list[str] = []
+    emb: list[np.ndarray] = []
+    for fm in features:
+        for lab, e in zip(fm.vocabulary, np.asarray(fm.text_embeddings)):
+            if lab not in vocab:
+                vocab.append(lab)
+                emb.append(np.asarray(e, dtype=np.float32))
+    return tuple(vocab), np.stack(emb)
+
+
+def features_from_detections(obs: Observation) -> list[FeatureMap] | None:
+    """One-hot label features from the frames' detections (used when no feature extractor is
+    configured); None when no frame has detections."""
+    labels: list[str] = []
+    for f in obs.frames:
+        for d in f.detections:
+            if d.label not in labels:
+                labels.append(d.label)
+    if not labels:
+        return None
+    eye = np.eye(len(labels), dtype=np.float32)
+    out = []
+    for f in obs.frames:
+        H, W = np.asarray(f.rgb).shape[:2]
+        feats = np.zeros((H, W, len(labels)), dtype=np.float32)
+        for d in sorted(f.detections, key=lambda d: d.confidence):
+            feats[np.asarray(d.mask, dtype=bool)] = eye[labels.index(d.label)]
+        out.append(FeatureMap(features=feats, vocabulary=tuple(labels), text_embeddings=eye))
+    return out
+
+
+def distill_features(rasterizer, params, views, features: Sequence[FeatureMap], basis: np.ndarray) -> np.ndarray:
+    """The minimiser of L_feat = sum_j sum_views w_j ||f_j - phi(I, x_j)||^2: for each Gaussian,
+    the mean of the (compressed) pixel features weighted by its blending weight in every pixel
+    of every view (so occluded Gaussians take no feature from pixels they do not reach).
+    The weighted sums come from one backward pass of the rasterizer per view."""
+    import torch
+
+    means, quats, scales, opac = params
+    N, F = len(means), basis.shape[0]
+    acc = torch.zeros(N, F + 1)
+    Bt = torch.from_numpy(basis.T.copy())
+    for vi, (v, fm) in enumerate(zip(views, features)):
+        phi = torch.from_numpy(np.asarray(fm.features, dtype=np.float32)) @ Bt  # (H,W,F)
+        g = torch.cat([phi, torch.ones(phi.shape[:2] + (1,))], dim=-1).contiguous()
+        view = rasterizer.view(("distill", vi))
+        cam = v.cam
+        view.forward(means, quats, scales, opac, torch.zeros(N, F + 1), cam.viewmat_tensor(), cam.fx, cam.fy, cam.cx, cam.cy,
+                     cam.width, cam.height, rasterizer.near)
+        H, W = phi.shape[:2]
+        out = view.backward(g, torch.zeros(H, W), torch.zeros(H, W))
+        acc += out[4]
+    w = acc[:, F:]
+    feats = torch.where(w > 1e-3, acc[:, :F] / w.clamp_min(1e-3), torch.zeros_like(acc[:, :F]))
+    return feats.numpy().astype(np.float32)
+
+
+# --------------------------------------------------------------------------- fitting
+
+
+def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> GaussianModel:
+    """Fit the field; ``cfg`` has the fields of ``GaussianConfig``. Returns the model with
+    ``info`` holding timings, losses, the number of Gaussians and the final PSNR per view."""
+    import torch
+
+    from fgs_gaussian import _ext
+    from fgs_gaussian.rasterizer import make_rasterizer
+
+    need_depth = bool(cfg.depth_supervision)
+    validate(obs, features, need_depth=need_depth)
+    t_start = time.perf_counter()
+    if cfg.num_threads and cfg.num_threads > 0:
+        torch.set_num_threads(int(cfg.num_threads))
+    prev_ftz = torch.set_flush_denormal(True)
+    if cfg.backend == "cpu":
+        _ext.load().retain_freed_memory()
+    rng = np.random.default_rng(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    views = _prepare_views(obs)
+    rast = make_rasterizer(cfg.backend)
+
+    if need_depth:
+        P, C, S, _ = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng)
+        op0 = 0.8
+    else:
+        P, C, S = init_random(obs, cfg.random_init_points, rng)
+        op0 = 0.3
+    if len(P) == 0:
+        raise ObservationError("no Gaussians could be initialised: the depth images have no valid pixel")
+    n = len(P)
+    means = torch.tensor(P, dtype=torch.float32, requires_grad=True)
+    log_scales = torch.tensor(np.log(np.repeat(np.maximum(S, 1e-4)[:, None], 3, axis=1)), dtype=torch.float32, requires_grad=True)
+    q0 = np.tile([1.0, 0, 0, 0], (n, 1)) + rng.normal(0, 0.01, size=(n, 4))
+    quats = torch.tensor(q0, dtype=torch.float32, requires_grad=True)
+    opac_logits = torch.full((n,), math.log(op0 / (1 - op0)), dtype=torch.float32, requires_grad=True)
+    f_dc = torch.tensor((np.clip(C, 0.02, 0.98) - 0.5) / SH_C0, dtype=torch.float32, requires_grad=True)
+    bg = torch.tensor(list(cfg.background), dtype=torch.float32)
+    photometric = _PhotometricLoss.make()
+
+    def make_opt():
+        return torch.optim.Adam(
+            [
+                {"params": [means], "lr": cfg.lr_means},
+                {"params": [log_scales], "lr": cfg.lr_scales},
+                {"params": [quats], "lr": cfg.lr_quats},
+                {"params": [opac_logits], "lr": cfg.lr_opacity},
+                {"params": [f_dc], "lr": cfg.lr_colors},
+            ],
+            eps=1e-15,
+        )
+
+    opt = make_opt()
+    grad_accum = torch.zeros(n)
+    grad_count = torch.zeros(n)
+    losses = []
+    ndens = 0
+    for it in range(int(cfg.iterations)):
+        qn = torch.nn.functional.normalize(quats, dim=-1)
+        sc = torch.exp(log_scales)
+        op = torch.sigmoid(opac_logits)
+        col = torch.clamp(0.5 + SH_C0 * f_dc, min=0.0)
+        densifying = cfg.densify and cfg.densify_from <= it < cfg.densify_until
+        stats: list = []
+        loss = 0.0
+        for vi, v in enumerate(views):
+            out_c, out_d, out_a = rast.render(means, qn, sc, op, col, v.cam, slot=vi, grad_stats=stats if densifying else None)
+            rgb = out_c + (1.0 - out_a)[..., None] * bg
+            lv = photometric(rgb, v.rgb, float(cfg.ssim_weight))
+            if need_depth and v.nvalid:
+                lv = lv + cfg.depth_weight * ((out_d - v.depth).abs() * v.mask).sum() / v.nvalid
+            loss = loss + lv / len(views)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+        if densifying:
+            for g2 in stats:
+                norm = g2.norm(dim=1)
+                grad_accum += norm
+                grad_count += (norm > 0).float()
+        if cfg.densify and cfg.densify_from < it <= cfg.densify_until and (it - cfg.densify_from) % cfg.densify_every == 0:
+            with torch.no_grad():
+                avg = grad_accum / grad_count.clamp_min(1)
+                op_now = torch.sigmoid(opac_logits)
+                keep = op_now > cfg.prune_opacity
+                budget = max(0, int(cfg.max_gaussians * 1.25) - int(keep.sum()))
+                cand = torch.nonzero((avg > cfg.densify_grad_threshold) & keep).flatten()
+                if len(cand) > budget:
+                    cand = cand[torch.argsort(avg[cand], descending=True)[:budget]]
+                # clone: a copy shifted along a random direction within the Gaussian, both shrunk
+                scale_now = torch.exp(log_scales[cand])
+                shift = torch.randn(len(cand), 3) * scale_now * 0.5
+                new = {
+                    "means": means[cand] + shift,
+                    "log_scales": log_scales[cand] - math.log(1.3),
+                    "quats": quats[cand],
+                    "opac": opac_logits[cand],
+                    "f_dc": f_dc[cand],
+                }
+                ls = log_scales.detach().clone()
+                ls[cand] -= math.log(1.3)
+                means = torch.cat([means.detach()[keep], new["means"]]).requires_grad_(True)
+                log_scales = torch.cat([ls[keep], new["log_scales"]]).requires_grad_(True)
+                quats = torch.cat([quats.detach()[keep], new["quats"]]).requires_grad_(True)
+                opac_logits = torch.cat([opac_logits.detach()[keep], new["opac"]]).requires_grad_(True)
+                f_dc = torch.cat([f_dc.detach()[keep], new["f_dc"]]).requires_grad_(True)
+                n = len(means)
+                grad_accum = torch.zeros(n)
+                grad_count = torch.zeros(n)
+                ndens += len(cand)
+                opt = make_opt()
+    # final prune
+    with torch.no_grad():
+        keep = torch.sigmoid(opac_logits) > cfg.prune_opacity
+        means, log_scales, quats, opac_logits, f_dc = (t.detach()[keep].contiguous() for t in (means, log_scales, quats, opac_logits, f_dc))
+        quats = torch.nn.functional.normalize(quats, dim=-1)
+    t_fit = time.perf_counter() - t_start
+
+    # quality on the input views
+    psnr = []
+    with torch.no_grad():
+        sc, op = torch.exp(log_scales), torch.sigmoid(opac_logits)
+        col = torch.clamp(0.5 + SH_C0 * f_dc, 0.0, 1.0)
+        for vi, v in enumerate(views):
+            out_c, _, out_a = rast.render(means, quats, sc, op, col, v.cam, slot=vi)
+            rgb = torch.clamp(out_c + (1.0 - out_a)[..., None] * bg, 0, 1)
+            mse = float(((rgb - v.rgb) ** 2).mean())
+            psnr.append(10 * math.log10(1.0 / max(mse, 1e-12)))
+
+    # semantic features
+    t0 = time.perf_counter()
+    fmaps = list(features) if features is not None else features_from_detections(obs)
+    feats = basis = emb = None
+    vocab: tuple[str, ...] = ()
+    if fmaps:
+        basis = _feature_space(fmaps, int(cfg.feature_dim), rng)
+        vocab, emb = _merge_vocabulary(fmaps)
+        if cfg.backend == "cpu":
+            feats = distill_features(rast, (means, quats, sc, op), views, fmaps, basis)
+        else:  # distillation uses the CPU kernel's backward
+            from fgs_gaussian.rasterizer import CPURasterizer
+
+            feats = distill_features(CPURasterizer(), (means, quats, sc, op), views, fmaps, basis)
+    t_feat = time.perf_counter() - t0
+    torch.set_flush_denormal(prev_ftz)
+    info = {
+        "fit_s": t_fit,
+        "features_s": t_feat,
+        "iterations": int(cfg.iterations),
+        "num_gaussians": int(len(means)),
+        "densified": int(ndens),
+        "loss_first": losses[0] if losses else None,
+        "loss_last": losses[-1] if losses else None,
+        "psnr_views": psnr,
+        "depth_supervision": need_depth,
+        "backend": cfg.backend,
+    }
+    return GaussianModel(
+        means=means.numpy().astype(np.float32),
+        quats=quats.numpy().astype(np.float32),
+        log_scales=log_scales.numpy().astype(np.float32),
+        opacity_logits=opac_logits.numpy().astype(np.float32),
+        f_dc=f_dc.numpy().astype(np.float32),
+        features=feats,
+        feature_basis=basis,
+        vocabulary=vocab,
+        text_embeddings=emb,
+        info=info,
+    )
