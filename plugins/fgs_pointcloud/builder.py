@@ -93,6 +93,23 @@ def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, ce
     return cand[above < tp[:, 2] + 0.01]
 
 
+def _unique_rows(cols: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(np.stack(cols, 1), axis=0, return_counts=True)`` for non-negative integer
+    columns, through one integer key (much faster than a row-wise unique)."""
+    cols = [np.asarray(c, dtype=np.int64) for c in cols]
+    if len(cols[0]) == 0:
+        return np.zeros((0, len(cols)), np.int64), np.zeros(0, np.int64)
+    sizes = [int(c.max()) + 1 for c in cols]
+    key = np.zeros(len(cols[0]), dtype=np.int64)
+    for c, n in zip(cols, sizes):
+        key = key * n + c
+    uk, counts = np.unique(key, return_counts=True)
+    rows = np.empty((len(uk), len(cols)), dtype=np.int64)
+    for j in range(len(cols) - 1, -1, -1):
+        uk, rows[:, j] = np.divmod(uk, sizes[j])
+    return rows, counts
+
+
 def _view_label_scores(pseg: np.ndarray, pview: np.ndarray, votes: np.ndarray, min_points: int) -> dict[int, np.ndarray]:
     """Per segment, the label distribution with one vote per view: each view that sees the
     segment with at least ``min_points`` points gives its mean per-point votes, and the views
@@ -409,6 +426,7 @@ class PointCloudRepresentation:
             text_encoder=self.text_encoder,
             table_color=table_color,
             metadata={
+                **dict(obs.metadata or {}),
                 "vocabulary": vocabulary,
                 "table_margin": margin,
                 "num_input_points": int(len(P)),
@@ -503,10 +521,10 @@ class PointCloudRepresentation:
             return {}
         plab = np.where(pvotes.sum(axis=1) > 0, pvotes.argmax(axis=1), -1)
         out: dict[int, tuple[int, dict[int, int]]] = {}
-        cv, n_cv = np.unique(np.stack([pcomp[ok], pview[ok]], 1), axis=0, return_counts=True)
+        cv, n_cv = _unique_rows([pcomp[ok], pview[ok]])
         seen = {(int(c), int(v)): int(n) for (c, v), n in zip(cv, n_cv)}
         sel = ok & (plab >= 0)
-        trip, n_t = np.unique(np.stack([pcomp[sel], pview[sel], plab[sel]], 1), axis=0, return_counts=True)
+        trip, n_t = _unique_rows([pcomp[sel], pview[sel], plab[sel]])
         for (c, v), n in seen.items():
             if n >= self.min_view_points:
                 views, present = out.get(c, (0, {}))
@@ -560,7 +578,7 @@ class PointCloudRepresentation:
         nviews = int(point_view.max()) + 1 if len(point_view) else 1
         per_view = np.bincount(pseg[valid] * nviews + point_view[valid], minlength=nseg * nviews).reshape(nseg, nviews)
         ok = valid & (point_inst >= 0)
-        pairs, pc = np.unique(np.stack([pseg[ok], point_inst[ok], point_view[ok]], 1), axis=0, return_counts=True)
+        pairs, pc = _unique_rows([pseg[ok], point_inst[ok], point_view[ok]])
         seg_label = np.full(nseg, -1)
         for s in range(nseg):
             m = seg == s

@@ -113,11 +113,16 @@ def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None =
     pix = np.flatnonzero(valid)
     z = depth.reshape(-1)[pix]
     v, u = np.divmod(pix, W)
-    Kinv = np.linalg.inv(np.asarray(camera.K, dtype=np.float64))
-    rays = np.stack([u, v, np.ones_like(u)], axis=1).astype(np.float64) @ Kinv.T
-    pc = rays * z[:, None]
+    # element-wise (no BLAS call for 3x3 products: it stalls on busy machines)
+    Ki = np.linalg.inv(np.asarray(camera.K, dtype=np.float64))
+    x = (Ki[0, 0] * u + Ki[0, 1] * v + Ki[0, 2]) * z
+    y = (Ki[1, 0] * u + Ki[1, 1] * v + Ki[1, 2]) * z
+    zc = (Ki[2, 0] * u + Ki[2, 1] * v + Ki[2, 2]) * z
     T = np.asarray(camera.T_world_cam, dtype=np.float64)
-    return pc @ T[:3, :3].T + T[:3, 3], pix
+    out = np.empty((len(pix), 3), dtype=np.float64)
+    for r in range(3):
+        out[:, r] = T[r, 0] * x + T[r, 1] * y + T[r, 2] * zc + T[r, 3]
+    return out, pix
 
 
 def depth_edge_mask(depth: np.ndarray, rel_jump: float) -> np.ndarray:
@@ -153,25 +158,18 @@ def voxel_ids(points: np.ndarray, voxel_size: float, origin: np.ndarray) -> tupl
 
 
 def convex_hull_2d(xy: np.ndarray) -> np.ndarray:
-    """Convex hull of (N,2) points, counter-clockwise (M,2); degenerate inputs give what they can."""
-    p = np.unique(np.asarray(xy, dtype=float).reshape(-1, 2), axis=0)
+    """Convex hull of (N,2) points, counter-clockwise (M,2); degenerate inputs (fewer than
+    three distinct or collinear points) give the distinct points."""
+    p = np.asarray(xy, dtype=float).reshape(-1, 2)
     if len(p) < 3:
-        return p
-    # Andrew's monotone chain
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+        return np.unique(p, axis=0)
+    from scipy.spatial import ConvexHull, QhullError
 
-    lower: list = []
-    for q in p:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
-            lower.pop()
-        lower.append(q)
-    upper: list = []
-    for q in p[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
-            upper.pop()
-        upper.append(q)
-    return np.array(lower[:-1] + upper[:-1])
+    try:
+        hull = ConvexHull(p)
+    except (QhullError, ValueError):
+        return np.unique(p, axis=0)
+    return p[hull.vertices]  # qhull gives 2-D hull vertices counter-clockwise
 
 
 def shrink_polygon(poly: np.ndarray, margin: float) -> np.ndarray:

@@ -140,30 +140,36 @@ class PointCloudScene(Scene):
 
     # -- semantics
     def query(self, text: str) -> dict[str, float]:
-        """Object id -> score in [0,1]: the best ``label_score * cos(query, label)`` over each
-        object's labels (text embeddings by ``text_encoder``), never below the base word match."""
+        """Object id -> score in [0,1]: the best ``label_score * cos(query, name)`` over each
+        object's labels and their synonyms (``metadata["synonyms"]``: label -> names, weighted
+        0.9), with text embeddings by ``text_encoder``; never below the base word match."""
         base = super().query(text)
-        labels: list[str] = []
-        for o in self.objects:
-            for lab in {o.label: 1.0, **dict(o.label_scores)}:
-                if lab not in labels:
-                    labels.append(lab)
-        if not labels or not str(text).strip():
+        if not self.objects or not str(text).strip():
             return base
+        syn = self.metadata.get("synonyms") or {}
+        per_obj: list[dict[str, float]] = []  # name -> weight (label score, 0.9 x for synonyms)
+        names: list[str] = []
+        for o in self.objects:
+            scores = {k: float(v) for k, v in o.label_scores.items()} or {o.label: 1.0}
+            w: dict[str, float] = {}
+            for lab, conf in scores.items():
+                w[lab] = max(w.get(lab, 0.0), conf)
+                for alias in syn.get(lab, ()) if isinstance(syn, dict) else ():
+                    w[str(alias)] = max(w.get(str(alias), 0.0), 0.9 * conf)
+            per_obj.append(w)
+            names.extend(n for n in w if n not in names)
         try:
             from fgs_features.text import embed_texts
 
-            e = embed_texts([text] + labels, self.text_encoder)
+            e = embed_texts([text] + names, self.text_encoder)
         except ImportError as err:  # no text model: fall back to word matching
             log.warning("query(%r): text embeddings unavailable (%s); using word matching", text, err)
             return base
-        sim = dict(zip(labels, np.clip(e[1:] @ e[0], 0.0, 1.0)))
-        out: dict[str, float] = {}
-        for o in self.objects:
-            scores = {k: float(v) for k, v in o.label_scores.items()} or {o.label: 1.0}
-            best = max(conf * float(sim[lab]) for lab, conf in scores.items())
-            out[o.id] = float(max(best, base.get(o.id, 0.0)))
-        return out
+        sim = dict(zip(names, np.clip(e[1:] @ e[0], 0.0, 1.0)))
+        return {
+            o.id: float(max(max(wt * float(sim[n]) for n, wt in w.items()), base.get(o.id, 0.0)))
+            for o, w in zip(self.objects, per_obj)
+        }
 
     # -- editing
     def transform(self, object_id: str, T: np.ndarray) -> "PointCloudScene":

@@ -350,3 +350,28 @@ def test_build_is_fast(rep, noisy_obs):
     rep.build(noisy_obs)
     dt = time.perf_counter() - t
     assert dt < 2.0, f"build of 4 views of 320x240 took {dt:.2f} s"
+
+
+def test_query_uses_the_observation_synonyms(rep, clean_obs):
+    obs = dataclasses.replace(clean_obs, metadata={"synonyms": {"bowl": ["basin"]}, "source": "test"})
+    scene = rep.build(obs)
+    assert scene.metadata["synonyms"] == {"bowl": ["basin"]} and scene.metadata["vocabulary"] == ["apple", "bowl", "sponge"]
+    q = scene.query("basin")
+    assert max(q, key=q.get) == "bowl_0" and q["bowl_0"] > 0.85
+
+
+def test_soft_features_vote_like_a_dense_model(rep, clean_obs, clean_features):
+    """Dense features that are only partly the label's direction (as CLIP/DINO features are)
+    still give the right objects and labels through the softmax vote."""
+    rng = np.random.default_rng(0)
+    soft = []
+    for fm in clean_features:
+        F = fm.features.copy()
+        seen = np.linalg.norm(F, axis=-1) > 0
+        noise = rng.normal(size=F.shape).astype(np.float32)
+        noise /= np.linalg.norm(noise, axis=-1, keepdims=True)
+        F = np.where(seen[..., None], 0.5 * F + 0.4 * noise, 0.3 * noise)  # every pixel has a feature now
+        F /= np.linalg.norm(F, axis=-1, keepdims=True)
+        soft.append(dataclasses.replace(fm, features=F.astype(np.float32)))
+    scene = rep.build(clean_obs, soft)
+    _check_objects(scene, default_shapes(), min_precision=0.9)
