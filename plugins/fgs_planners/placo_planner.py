@@ -360,6 +360,45 @@ class PlacoPlanner:
         }
         return segments, info
 
+    def waypoints_feasible(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> dict:
+        """Whether some grasp has IK solutions for all six waypoints whose configurations are
+        collision-free (the object attached from the lift on, checked strictly at the place).
+        A diagnostic for benchmarks: the planner should find a plan for such candidates."""
+        rng = np.random.default_rng(self.seed)
+        try:
+            q0 = self._start_q(robot_state)
+            pts = np.asarray(scene.object(task.object_id).points, dtype=float).reshape(-1, 3)
+        except (PlanFailure, KeyError) as exc:
+            return {"feasible": False, "reason": str(exc)}
+        if len(pts) == 0 or _check_rigid(candidate.T):
+            return {"feasible": False, "reason": "invalid input"}
+        others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != task.object_id and len(o.points)]
+        grasps = suction_grasps(pts, np.vstack(others) if others else None, yaw=self._natural_yaw(np.median(pts, axis=0)),
+                                tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
+                                contact_radius=self.contact_radius, z_percentile=self.z_percentile)[: self.max_grasps]
+        checker = self._make_checker(scene, task, q0) if self.check_collisions else None
+        modes = {"pre_grasp": "free", "grasp": "approach_object", "lift": "carry", "pre_place": "carry", "place": "carry", "retreat": "release_object"}
+        reasons = []
+        for g in grasps:
+            wp = self._waypoints(g, np.asarray(candidate.T, dtype=float))
+            q = q0
+            try:
+                qs = {}
+                for name in wp.names:
+                    q = qs[name] = self._ik(wp.poses[name], q, name, rng)
+                if checker is not None:
+                    checker.set_grasp(wp.poses["grasp"])
+                    checker.set_place(wp.poses["place"])
+                    for name, qq in qs.items():
+                        bad = checker.first_invalid(np.array([qq]), modes[name])
+                        if bad is not None:
+                            raise PlanFailure("goal_in_collision", f"{name} collides", waypoint=name)
+            except PlanFailure as f:
+                reasons.append(f"{g.kind}: {f}")
+                continue
+            return {"feasible": True, "grasp": g.kind}
+        return {"feasible": False, "reason": "; ".join(reasons[:3])}
+
     def plan(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> Plan:
         """Plan the pick of ``task.object_id`` and its place at ``candidate.T``; see the module docstring."""
         t0 = time.perf_counter()
