@@ -177,3 +177,32 @@ def test_extract_json_is_data_only():
     assert extract_json('text {"a": {"b": [1, 2]}} trailing') == {"a": {"b": [1, 2]}}
     with pytest.raises(ValueError):
         extract_json("no json here")
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_episode_with_llm_grounder_keeps_the_key_out_of_the_run_dir(tmp_path):
+    """`fgs run grounder=llm` against the loopback server completes; the key is in no file."""
+    import os
+    import subprocess
+    import sys
+
+    fgs = Path(sys.executable).with_name("fgs")
+    if not fgs.exists():
+        pytest.skip("the fgs command is not installed (pip install -e .)")
+    pytest.importorskip("pybullet")
+    out = tmp_path / "run"
+    with ChatServer(api_key=KEY) as srv:
+        p = subprocess.run(
+            [str(fgs), "run", "grounder=llm", f"grounder.base_url={srv.url}", "grounder.model=tiny-grounder",
+             f"grounder.api_key_env={ENV}", f"hydra.run.dir={out}"],
+            env={**os.environ, ENV: KEY}, capture_output=True, text=True, timeout=400,
+        )
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert len(srv.requests) >= 1
+    episode = json.loads((out / "episode.json").read_text())
+    assert episode["task_spec"]["object"].startswith("apple") and episode["task_spec"]["relations"][0]["kind"] == "inside"
+    assert any("tiny-grounder" in n for n in episode["task_spec"]["notes"])
+    files = [f for f in out.rglob("*") if f.is_file()]
+    assert files and not [f for f in files if KEY.encode() in f.read_bytes()]
+    assert KEY not in p.stdout and KEY not in p.stderr
