@@ -54,17 +54,25 @@ def robust_top(z: np.ndarray, band: float = 0.005, support: float = 0.3, percent
     return float(np.percentile(inside, percentile))
 
 
-def top_contact(points: np.ndarray, radius: float = 0.015, percentile: float = 90.0, min_points: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def top_contact(
+    points: np.ndarray, radius: float = 0.015, percentile: float = 90.0, min_points: int = 8, top_band: float = 0.01
+) -> tuple[np.ndarray, np.ndarray]:
     """Contact point on the top surface near the xy centre, and its surface normal.
 
-    The xy centre is the median of the points (robust to outliers); the height is that of the
+    The xy centre is the middle of the (5th to 95th percentile) xy extent of the points within
+    ``top_band`` of the object's top; the height is that of the
     highest well-supported surface (``robust_top``, with ``percentile`` inside its band) among
     the points within ``radius`` of it (widened until ``min_points`` are inside), so noisy
     points above the surface do not lift the contact. The normal is the smallest principal
     axis of the points near the contact, oriented up.
     """
     p = np.asarray(points, dtype=float).reshape(-1, 3)
-    centre = np.median(p[:, :2], axis=0)
+    # the xy centre of the top: the middle of the 5th-95th percentile extent of the points near
+    # the object's top (the median of all points leans toward the sides the cameras saw most)
+    top_all = robust_top(p[:, 2], percentile=50.0)
+    cap = p[p[:, 2] >= top_all - top_band]
+    cap = cap if len(cap) >= 3 else p
+    centre = 0.5 * (np.percentile(cap[:, :2], 5, axis=0) + np.percentile(cap[:, :2], 95, axis=0))
     d = np.linalg.norm(p[:, :2] - centre, axis=1)
     r = radius
     near = d <= r
