@@ -16,6 +16,7 @@ import dataclasses
 import math
 import os
 import shutil
+import weakref
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -107,17 +108,16 @@ def _build_config(kwargs: Mapping[str, Any]) -> SimEnvConfig:
 
 
 def _robot_config(robot: Any) -> RobotConfig:
-    if isinstance(robot, RobotConfig):
-        return robot
     if robot is None:
-        return RobotConfig()
-    d = dict(robot)
-    names = {f.name for f in dataclasses.fields(RobotConfig)}
-    unknown = sorted(set(d) - names - {"_target_"})
-    if unknown:
-        raise ConfigError(f"robot: unknown field(s) {', '.join(unknown)}; valid fields: {', '.join(sorted(names))}")
-    d.pop("_target_", None)
-    return RobotConfig(**d)
+        rc = RobotConfig()
+    elif isinstance(robot, RobotConfig):
+        rc = robot
+    else:
+        names = {f.name for f in dataclasses.fields(RobotConfig)}
+        rc = RobotConfig(**{k: v for k, v in dict(robot).items() if k in names})  # other fields are not ours
+    if rc.gripper != "suction":
+        raise ConfigError(f"robot.gripper={rc.gripper!r}: env=sim models a suction tool only; use robot.gripper=suction")
+    return rc
 
 
 @dataclasses.dataclass
@@ -219,6 +219,7 @@ class SimEnv:
             import tempfile
 
             self._tmpdir = tempfile.mkdtemp(prefix="fgs_sim_")
+            weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
             self._urdf_path = augment_urdf(urdf, rc.tool_frame, rc.tcp_offset, self.cfg.suction_cup_radius_m, self._tmpdir)
         orn = p.getQuaternionFromEuler(list(rc.base_rpy))
         try:

@@ -37,6 +37,25 @@ def _rpy_aligning_z(v: np.ndarray) -> tuple[float, float, float]:
     return tuple(float(a) for a in R.as_euler("xyz"))  # type: ignore[return-value]
 
 
+def _resolve_mesh(fn: str, base_dir: str) -> str | None:
+    """An absolute path for a URDF mesh reference, searched the way PyBullet does (relative to
+    the URDF; ``package://`` stripped, with or without its package name); None if not found."""
+    if not fn:
+        return None
+    if fn.startswith("file://"):
+        fn = fn[len("file://"):]
+    if os.path.isabs(fn):
+        return fn
+    rest = fn[len("package://"):] if fn.startswith("package://") else fn
+    tries = [os.path.join(base_dir, rest), os.path.join(os.path.dirname(base_dir), rest)]
+    if "/" in rest:
+        tries.append(os.path.join(base_dir, rest.split("/", 1)[1]))
+    for t in tries:
+        if os.path.isfile(t):
+            return os.path.normpath(t)
+    return None
+
+
 def _declare_prefixes(text: str) -> str:
     """Declare namespace prefixes a URDF uses without declaring them (e.g. ``drake:``), so
     that an XML parser accepts it; the attributes keep their meaning for PyBullet (ignored)."""
@@ -71,10 +90,9 @@ def augment_urdf(urdf_path: str, tool_frame: str, tcp_offset: Sequence[float], c
     base_dir = os.path.dirname(os.path.abspath(urdf_path))
     for mesh in root.iter("mesh"):
         fn = mesh.get("filename", "")
-        if fn.startswith("file://"):
-            fn = fn[len("file://"):]
-        if fn and not fn.startswith("package://") and not os.path.isabs(fn):
-            mesh.set("filename", os.path.normpath(os.path.join(base_dir, fn)))
+        resolved = _resolve_mesh(fn, base_dir)
+        if resolved is not None:
+            mesh.set("filename", resolved)
     off = np.asarray(tcp_offset, float)
     L = float(np.linalg.norm(off))
     if L < 0.02:

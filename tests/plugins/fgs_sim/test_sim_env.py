@@ -233,3 +233,42 @@ def test_eval_image_is_separate_and_changes(apple_env, ik):
     _, out = run_pick_place(apple_env, ik, 1)
     after = apple_env.eval_image()
     assert np.abs(after.astype(int) - before.astype(int)).mean() > 0.5
+
+
+def test_registered_and_built_by_hydra(task_dicts, robot_dict):
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from fgs_core.registry import build_plugin_system
+    from fgs_sim.config import SimEnvConfig
+    from fgs_sim.env import SimEnv
+
+    system = build_plugin_system(extra_modules=["fgs_sim.plugin"], autoload=False)
+    assert system.registry.get("env", "sim").config_class is SimEnvConfig
+    cfg = OmegaConf.merge(OmegaConf.structured(SimEnvConfig), OmegaConf.from_dotlist(["num_cameras=2", "detection_noise_model.miss_prob=0.5"]))
+    env = instantiate(cfg, _convert_="all", task=copy.deepcopy(task_dicts["sponge_to_tray"]), robot=robot_dict)
+    try:
+        assert isinstance(env, SimEnv)
+        assert env.cfg.detection_noise_model.miss_prob == 0.5
+        obs = env.reset(0)
+        assert len(obs.frames) == 2
+        assert env.instruction(0).split()[-1] == "tray"
+    finally:
+        env.close()
+
+
+def test_other_robot_by_config(apple_task, robot_dict):
+    import yaml
+
+    from conftest import CONF
+    from fgs_sim.env import SimEnv
+
+    with open(f"{CONF}/robot/panda.yaml", encoding="utf-8") as f:
+        panda = yaml.safe_load(f)
+    with SimEnv(task=apple_task, robot=panda) as env:
+        obs = env.reset(0)
+        assert obs.robot.joint_names == tuple(panda["arm_joints"])
+        np.testing.assert_allclose(obs.robot.positions, panda["home"], atol=1e-3)
+        # the cup's tip hangs above the table, pointing down
+        T = env.tcp_pose()
+        assert 0.1 < T[2, 3] < 0.8 and T[2, 2] < -0.9
