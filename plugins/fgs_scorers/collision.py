@@ -8,8 +8,8 @@ Geometry comes from the representation's points only:
   on every axis is what must not collide, so resting contact and reconstruction noise of a
   few millimetres are not collisions;
 * every other object: the convex hull of its points, except objects that offer a container
-  support (bowls, boxes), which are boxes over the ``voxel`` cells their points occupy
-  (vertical runs merged), so their inside stays free;
+  support (bowls, boxes), which are boxes hugging their points, one per vertical run of
+  occupied ``voxel`` cells (``column_boxes``), so their inside stays free;
 * the table: the half-space below ``scene.table_height``, and the floor of the container the
   object is placed in (its support surface), both checked analytically; that container's
   collision geometry is its cells above the floor (its walls).
@@ -80,15 +80,25 @@ def _box_mesh(centers: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.nd
     return v.reshape(-1, 3), f.reshape(-1, 3)
 
 
-def column_boxes(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
-    """Boxes covering the occupied ``voxel`` cells of ``points``, each vertical run of cells
-    merged into one box: (centres (B,3), half extents (B,3)), sorted by cell."""
-    cells = np.unique(np.floor(np.asarray(points, dtype=float).reshape(-1, 3) / voxel).astype(np.int64), axis=0)
+def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes over the occupied ``voxel`` cells of ``points``, each vertical run of cells
+    merged into one box that is the bounding box of the run's points grown by ``pad``
+    (so the boxes hug the surface instead of filling whole cells): (centres (B,3), half
+    extents (B,3)), sorted by cell."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    keys = np.floor(pts / voxel).astype(np.int64)
+    cells, inverse = np.unique(keys, axis=0, return_inverse=True)  # sorted x, y, z
+    inverse = inverse.reshape(-1)
     same_col = np.all(cells[1:, :2] == cells[:-1, :2], axis=1) & (cells[1:, 2] == cells[:-1, 2] + 1)
-    starts = np.r_[0, np.flatnonzero(~same_col) + 1]
-    ends = np.r_[starts[1:], len(cells)] - 1
-    lo = cells[starts].astype(float) * voxel
-    hi = (cells[ends].astype(float) + 1.0) * voxel
+    run_of_cell = np.r_[0, np.cumsum(~same_col)]
+    run = run_of_cell[inverse]
+    n = int(run_of_cell[-1]) + 1
+    lo = np.full((n, 3), np.inf)
+    hi = np.full((n, 3), -np.inf)
+    np.minimum.at(lo, run, pts)
+    np.maximum.at(hi, run, pts)
+    lo -= pad
+    hi += pad
     return (lo + hi) / 2, (hi - lo) / 2
 
 

@@ -235,7 +235,7 @@ class ObjectGeometry:
 
 _GEOM_CACHE: dict[tuple, tuple[object, ObjectGeometry]] = {}
 
-SNAP_TO_TABLE = 0.02  # m: an object whose lowest point is this close to the table rests on it
+SNAP_TO_TABLE = 0.04  # m: an object whose lowest seen point is this close to the table rests on it
 
 
 def object_geometry(obj: SceneObject, table_height: float | None = None, max_vertices: int = 48) -> ObjectGeometry:

@@ -3,8 +3,8 @@
 A private PyBullet (DIRECT) world is built once per scene from the *reconstructed* points
 only, never from a simulator's ground truth (and never in the simulator's own physics client): the table as a box whose top is
 ``scene.table_height``, every other object as a static body (the convex hull of its points,
-or for objects that offer a container support boxes over the ``voxel`` cells their points
-occupy, vertical runs merged), and the moved object as a dynamic convex hull of its points of mass ``mass``.
+or for objects that offer a container support boxes hugging their points, one per vertical
+run of occupied ``voxel`` cells), and the moved object as a dynamic convex hull of its points of mass ``mass``.
 For each candidate the moved object is created afresh at the candidate pose at rest (so no
 contact cache carries over and the result does not depend on the candidates before it), the world steps for
 ``settle_s`` seconds (or until it is at rest, checked every 8 steps after 50 ms, or until it
