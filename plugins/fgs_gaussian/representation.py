@@ -1,0 +1,43 @@
+"""``representation=gaussian``: builds a ``GaussianScene`` from an observation."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+from fgs_core.interfaces import ConfigError
+from fgs_core.types import FeatureMap, Observation
+from fgs_gaussian.config import GaussianConfig
+
+BACKENDS = ("cpu", "gsplat")
+
+
+class GaussianRepresentation:
+    """Fits semantic 3D Gaussians to the frames of an observation (see ``GaussianConfig`` for
+    the options) and extracts object-level subsets. Takes the config fields as keyword args."""
+
+    def __init__(self, **kwargs) -> None:
+        names = {f.name for f in dataclasses.fields(GaussianConfig)} - {"_target_"}
+        unknown = sorted(set(kwargs) - names)
+        if unknown:
+            raise ConfigError(f"representation=gaussian: unknown option(s) {unknown}; valid: {sorted(names)}")
+        self.cfg = GaussianConfig(**kwargs)
+        if self.cfg.backend not in BACKENDS:
+            raise ConfigError(f"representation.backend={self.cfg.backend!r} is not valid; choose one of {', '.join(BACKENDS)}")
+        if self.cfg.sh_degree != 0:
+            raise ConfigError("representation.sh_degree: only 0 (view-independent colour) is implemented")
+        if self.cfg.iterations < 0 or self.cfg.max_gaussians <= 0 or self.cfg.feature_dim <= 0:
+            raise ConfigError("representation: iterations must be >= 0, max_gaussians and feature_dim > 0")
+        self.last_model = None
+
+    def build(self, obs: Observation, features: Sequence[FeatureMap] | None = None):
+        from fgs_gaussian.fit import fit
+        from fgs_gaussian.scene import GaussianScene
+
+        model = fit(obs, features, self.cfg)
+        self.last_model = model
+        return GaussianScene.from_model(
+            model, obs.workspace, obs.table_height, label_threshold=self.cfg.label_threshold,
+            cluster_radius=self.cfg.cluster_radius, min_cluster_size=self.cfg.min_cluster_size,
+            backend=self.cfg.backend, text_encoder=self.cfg.text_encoder, background_color=self.cfg.background,
+        )

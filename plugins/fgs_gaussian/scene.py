@@ -1,0 +1,286 @@
+"""The Gaussian scene: object-level subsets of a fitted field, editing and rendering.
+
+Objects are found the paper's way: each Gaussian's open-vocabulary label scores (its distilled
+feature against the vocabulary's text embeddings) pick a label, and the Gaussians of a label are
+split into spatial clusters; every cluster large enough is one ``SceneObject``. The rest (table,
+background) is the scene's ``background``. ``transform`` moves an object's Gaussians rigidly
+(means x' = R x + t, covariances R Sigma R^T by composing rotations), ``render`` draws RGB,
+depth and instance ids from any camera, ``export`` writes the standard 3DGS PLY.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
+from fgs_gaussian.model import GaussianModel
+
+_render_lock = threading.Lock()
+_rasterizers: dict = {}
+
+
+def _rasterizer(backend: str):
+    from fgs_gaussian.rasterizer import make_rasterizer
+
+    r = _rasterizers.get(backend)
+    if r is None:
+        r = _rasterizers[backend] = make_rasterizer(backend)
+    return r
+
+
+# --------------------------------------------------------------------------- objects
+
+
+def _clusters(points: np.ndarray, radius: float) -> list[np.ndarray]:
+    """Connected components of the graph linking points closer than ``radius`` (metres),
+    largest first."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(points)
+    if n == 0:
+        return []
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) if len(pairs) else coo_matrix((n, n))
+    k, lab = connected_components(g, directed=False)
+    comps = [np.nonzero(lab == i)[0] for i in range(k)]
+    return sorted(comps, key=len, reverse=True)
+
+
+def _convex_polygon(xy: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull of (N,2) points."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(xy)
+        return xy[hull.vertices]  # scipy gives 2D hulls counter-clockwise
+    except (QhullError, ValueError):
+        lo, hi = xy.min(0), xy.max(0)
+        return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+
+
+def support_surfaces(points: np.ndarray, table_height: float = 0.0) -> tuple[SupportSurface, ...]:
+    """The surfaces an object offers, from its points (world frame, metres).
+
+    A container (bowl, box, tray with a rim): the points near the middle of its footprint lie
+    well below its rim; its floor is their low percentile, its wall the rim above that, its
+    polygon the footprint shrunk to the inside of the wall. A flat object (board, plate): wide
+    and thin, the surface is its top. Anything else offers none.
+    """
+    p = np.asarray(points, dtype=float)
+    if len(p) < 10:
+        return ()
+    xy, z = p[:, :2], p[:, 2]
+    top = float(np.percentile(z, 98))
+    height = top - table_height
+    poly = _convex_polygon(xy)
+    c = poly.mean(axis=0)
+    rad = np.linalg.norm(poly - c, axis=1)
+    extent = xy.max(0) - xy.min(0)
+    inner = np.linalg.norm(xy - c, axis=1) < 0.45 * float(np.median(rad))
+    if inner.sum() >= 5 and height > 0.015:
+        floor = float(np.percentile(z[inner], 20))
+        if floor < top - 0.4 * height:
+            shrink = c + (poly - c) * 0.85
+            return (SupportSurface(polygon=shrink, height=floor, wall_height=top - floor, kind="container"),)
+    if extent.min() > 0.08 and height < 0.04:
+        return (SupportSurface(polygon=poly, height=top, wall_height=0.0, kind="flat"),)
+    return ()
+
+
+def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float, label_threshold: float = 0.5,
+                    cluster_radius: float = 0.012, min_cluster_size: int = 30, min_opacity: float = 0.1):
+    """Split the field into objects and background: returns (objects, background indices)."""
+    means = np.asarray(model.means, dtype=float)
+    op = model.opacities
+    n = len(means)
+    lo, hi = np.asarray(workspace.lower, float), np.asarray(workspace.upper, float)
+    inside = np.all((means[:, :2] >= lo[:2]) & (means[:, :2] <= hi[:2]), axis=1) & (means[:, 2] > table_height + 0.003)
+    inside &= means[:, 2] <= hi[2]
+    scores = model.label_scores()
+    vocab = list(model.vocabulary)
+    if scores.shape[1] > 0:
+        best = scores.argmax(axis=1)
+        assigned = (scores.max(axis=1) > label_threshold) & inside & (op > min_opacity)
+    else:  # no semantics: everything standing on the table, one label
+        best = np.zeros(n, dtype=int)
+        assigned = inside & (op > min_opacity) & (means[:, 2] > table_height + 0.01)
+        vocab = ["object"]
+    objects: list[SceneObject] = []
+    used = np.zeros(n, dtype=bool)
+    colors = model.colors
+    for li, label in enumerate(vocab):
+        idx = np.nonzero(assigned & (best == li))[0]
+        if len(idx) < min_cluster_size:
+            continue
+        comps = [idx[c] for c in _clusters(means[idx], cluster_radius) if len(c) >= min_cluster_size]
+        for k, ind in enumerate(comps):
+            ind = np.sort(ind)
+            used[ind] = True
+            ls: dict[str, float] = {}
+            if scores.shape[1] > 0:
+                mean_scores = np.clip(scores[ind].mean(axis=0), 0.0, 1.0)
+                order = np.argsort(-mean_scores)
+                ls = {vocab[j]: float(mean_scores[j]) for j in order}
+            objects.append(
+                SceneObject(
+                    id=f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
+                    indices=ind, label_scores=ls, supports=support_surfaces(means[ind], table_height),
+                )
+            )
+    return objects, np.nonzero(~used)[0]
+
+
+# --------------------------------------------------------------------------- the scene
+
+
+def _rigid(T) -> np.ndarray:
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"transform must be a finite 4x4 matrix, got shape {T.shape}")
+    R = T[:3, :3]
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0:
+        raise ValueError("transform must be rigid: its rotation part is not orthonormal")
+    return T
+
+
+def _move_support(s: SupportSurface, T: np.ndarray) -> SupportSurface:
+    pts = np.column_stack([s.polygon, np.full(len(s.polygon), s.height)]) @ T[:3, :3].T + T[:3, 3]
+    return SupportSurface(polygon=pts[:, :2], height=float(pts[:, 2].mean()), wall_height=s.wall_height, kind=s.kind)
+
+
+class GaussianScene(Scene):
+    """A scene backed by a ``GaussianModel``: objects index its Gaussians."""
+
+    representation = "gaussian"
+
+    def __init__(self, model: GaussianModel, objects: Sequence[SceneObject], background: SceneObject | None,
+                 workspace: Bounds, table_height: float = 0.0, backend: str = "cpu", text_encoder: str | None = None,
+                 background_color: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        super().__init__(objects, background, workspace, table_height)
+        self.model = model
+        self.backend = backend
+        self.text_encoder = text_encoder
+        self.background_color = tuple(float(c) for c in background_color)
+
+    @classmethod
+    def from_model(cls, model: GaussianModel, workspace: Bounds, table_height: float = 0.0, label_threshold: float = 0.5,
+                   cluster_radius: float = 0.012, min_cluster_size: int = 30, **kwargs) -> "GaussianScene":
+        objects, bg = extract_objects(model, workspace, table_height, label_threshold, cluster_radius, min_cluster_size)
+        background = SceneObject(id="background", label="background", points=np.asarray(model.means)[bg].astype(float),
+                                 colors=model.colors[bg], indices=bg)
+        return cls(model, objects, background, workspace, table_height, **kwargs)
+
+    # -- semantics
+    def _encoder(self) -> str | None:
+        """The text encoder whose embeddings match the vocabulary's (checked on one label)."""
+        if self.text_encoder is not None:
+            return self.text_encoder
+        m = self.model
+        if not m.vocabulary or m.text_embeddings is None or np.asarray(m.text_embeddings).shape[1] != 384:
+            return None
+        try:
+            from fgs_features.text import embed_texts
+        except ImportError:
+            return None
+        ref = np.asarray(m.text_embeddings[0], dtype=float)
+        for enc in ("hash", "minilm"):
+            try:
+                e = embed_texts([m.vocabulary[0]], encoder=enc)[0]
+            except Exception:  # encoder not installed
+                continue
+            if float(np.dot(e, ref)) > 0.98 * np.linalg.norm(ref):
+                self.text_encoder = enc
+                return enc
+        return None
+
+    def query(self, text: str) -> dict[str, float]:
+        """Object id -> similarity in [0,1]: the best of the label match of the base class and
+        the mean over the object's Gaussians of (feature . embedding of ``text``)."""
+        out = super().query(text)
+        m = self.model
+        enc = self._encoder()
+        if enc is None or m.features is None or m.feature_basis is None:
+            return out
+        from fgs_features.text import embed_texts
+
+        q = np.asarray(m.feature_basis) @ embed_texts([text], encoder=enc)[0]
+        for o in self.objects:
+            s = float(np.clip(np.asarray(m.features)[o.indices].mean(axis=0) @ q, 0.0, 1.0))
+            out[o.id] = max(out.get(o.id, 0.0), s)
+        return out
+
+    # -- editing
+    def transform(self, object_id: str, T) -> "GaussianScene":
+        """A new scene with object ``object_id``'s Gaussians moved by the world-frame rigid
+        transform T; this scene is not modified."""
+        from scipy.spatial.transform import Rotation
+
+        T = _rigid(T)
+        obj = self.object(object_id)
+        R, t = T[:3, :3], T[:3, 3]
+        model = self.model.copy()
+        idx = np.asarray(obj.indices)
+        model.means[idx] = (np.asarray(model.means[idx], dtype=float) @ R.T + t).astype(model.means.dtype)
+        q = np.asarray(model.quats[idx], dtype=float)
+        rq = Rotation.from_matrix(R) * Rotation.from_quat(q[:, [1, 2, 3, 0]])  # scipy: (x, y, z, w)
+        model.quats[idx] = rq.as_quat()[:, [3, 0, 1, 2]].astype(model.quats.dtype)
+        objects = []
+        for o in self.objects:
+            if o.id == object_id:
+                o = SceneObject(id=o.id, label=o.label, points=np.asarray(o.points) @ R.T + t, colors=np.array(o.colors, copy=True),
+                                indices=np.array(o.indices, copy=True), label_scores=dict(o.label_scores),
+                                supports=tuple(_move_support(s, T) for s in o.supports))
+            objects.append(o)
+        return GaussianScene(model, objects, self.background, self.workspace, self.table_height, self.backend,
+                             self.text_encoder, self.background_color)
+
+    # -- output
+    def render(self, camera: CameraInfo) -> Rendering:
+        """RGB (uint8), depth (metres along the optical axis, 0 where the accumulated opacity is
+        under 0.5) and instance ids (index into ``object_ids``, -1 for background)."""
+        import torch
+
+        from fgs_gaussian.rasterizer import PinholeView
+
+        m = self.model
+        n, K = len(m), len(self.objects)
+        vals = np.zeros((n, 3 + K), dtype=np.float32)
+        vals[:, :3] = m.colors
+        for k, o in enumerate(self.objects):
+            vals[np.asarray(o.indices), 3 + k] = 1.0
+        args = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (m.means, m.quats, m.scales, m.opacities, vals)]
+        args[1] = torch.nn.functional.normalize(args[1], dim=-1)
+        with _render_lock, torch.no_grad():
+            prev = torch.set_flush_denormal(True)
+            try:
+                v, d, a = (t.numpy().copy() for t in _rasterizer(self.backend).render(*args, PinholeView.from_camera(camera), slot="render"))
+            finally:
+                torch.set_flush_denormal(prev)
+        bg = np.asarray(self.background_color, dtype=np.float32)
+        rgb = np.clip(v[..., :3] + (1.0 - a)[..., None] * bg, 0.0, 1.0)
+        depth = np.where(a > 0.5, d / np.maximum(a, 1e-6), 0.0).astype(np.float32)
+        inst = np.full(a.shape, -1, dtype=np.int32)
+        if K:
+            w = v[..., 3:]
+            best = w.argmax(axis=-1)
+            wb = np.take_along_axis(w, best[..., None], axis=-1)[..., 0]
+            inst = np.where((wb > a - w.sum(-1)) & (wb > 0.25), best, -1).astype(np.int32)
+        return Rendering(rgb=(rgb * 255.0 + 0.5).astype(np.uint8), depth=depth, instance=inst,
+                         object_ids=tuple(o.id for o in self.objects))
+
+    def export(self, path: str) -> None:
+        """Write the Gaussians in the standard 3DGS PLY layout."""
+        from fgs_gaussian.ply import save
+
+        save(path, self.model)
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        out["num_gaussians"] = int(len(self.model))
+        out["fit"] = {k: v for k, v in self.model.info.items() if isinstance(v, (int, float, str, bool, list))}
+        return out
