@@ -1,0 +1,289 @@
+"""The browser 3D viewer (viser): a run's scene, its forecast candidates, the grasp and the
+planned arm motion, and, when asked, a choice among the candidates.
+
+Scene tree: ``/scene`` (background and the objects at their observed poses), ``/candidates``
+(the moved object's primitives at each candidate's forecast pose: one shown at a time,
+stepped with the *candidate rank* slider, or all with *show all*), ``/selected`` (the chosen
+forecast, in its own colours), ``/grasp`` and ``/place`` (tool-centre-point frames) and
+``/motion`` (the tool-centre-point path and the arm's joint-frame skeleton at the *motion
+time* slider). The panel lists the instruction, the grounded task, the number of candidates
+and the current candidate's score and terms. ``ask(...)`` adds one *Choose* button per offered
+candidate and blocks until one is clicked.
+
+The server listens on 127.0.0.1 unless another host is given; a port already in use is an
+error (``ViewerError``), never silently another port. Port 0 picks a free one.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from fgs_viewer.data import Primitives, ViewData, ViewerError, from_run_dir
+
+__all__ = ["ForecastViewer", "serve_run_dir", "check_port", "import_viser"]
+
+EXTRA = "pip install forecast-gs[viewer]"
+_CANDIDATE_RGB = np.array([0.15, 0.55, 1.0])
+_SELECTED_RGB = np.array([0.1, 0.9, 0.2])
+
+
+def import_viser():
+    """The viser module, or an ImportError naming the extra."""
+    try:
+        import viser
+    except ImportError as exc:
+        raise ImportError(f"the viewer needs viser: install it with `{EXTRA}` ({exc})") from exc
+    return viser
+
+
+def check_port(host: str, port: int) -> None:
+    """``ViewerError`` when ``host:port`` cannot be bound (in use, or not an address here)."""
+    if port == 0:
+        return
+    if not 0 < int(port) < 65536:
+        raise ViewerError(f"viewer port {port} is not a TCP port (1-65535, or 0 for any free one)")
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    s = socket.socket(family, socket.SOCK_STREAM)
+    try:
+        s.bind((host, int(port)))
+    except OSError as exc:
+        in_use = getattr(exc, "errno", None) in (98, 48, 10048)
+        why = "is already in use (another viewer or server?)" if in_use else f"cannot be opened ({exc})"
+        raise ViewerError(f"viewer port {port} on {host} {why}; pass another port (--port N, or --port 0 for a free one)") from None
+    finally:
+        s.close()
+
+
+def _wxyz(T: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(np.asarray(T)[:3, :3]).as_quat()
+    return np.array([w, x, y, z])
+
+
+def _fmt(v: float) -> str:
+    return "nan" if not np.isfinite(v) else f"{v:.4f}"
+
+
+class ForecastViewer:
+    """A viser server showing one ``ViewData`` at a time (``show``), thread-safe for the
+    pipeline thread and viser's callback threads."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, point_size: float = 0.004, verbose: bool = False) -> None:
+        viser = import_viser()
+        check_port(host, port)
+        self.host = host
+        self.server = viser.ViserServer(host=host, port=int(port), verbose=verbose)
+        self.port = int(self.server.get_port())
+        self.point_size = float(point_size)
+        self._lock = threading.RLock()
+        self._nodes: list[Any] = []
+        self._gui: list[Any] = []
+        self._cand_nodes: dict[int, Any] = {}
+        self._view: ViewData | None = None
+        self._choice: int | None = None
+        self._chosen = threading.Event()
+        self._choice_buttons: list[Any] = []
+        self._arm: Any = None
+        self.keep_open_s = 0.0
+        self.server.scene.set_up_direction("+z")
+        # look at the table in front of the robot from behind and above the cameras
+        self.server.initial_camera.position = (1.35, -0.75, 0.85)
+        self.server.initial_camera.look_at = (0.45, 0.0, 0.05)
+
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
+        return f"http://{host}:{self.port}"
+
+    # ------------------------------------------------------------------ drawing
+    def _add_prims(self, name: str, p: Primitives, colors: np.ndarray | None = None, visible: bool = True) -> Any:
+        scn = self.server.scene
+        col = p.colors if colors is None else np.broadcast_to(colors, p.points.shape)
+        if p.covariances is not None and p.opacities is not None:
+            return scn.add_gaussian_splats(name, centers=p.points.astype(np.float32), covariances=p.covariances.astype(np.float32),
+                                           rgbs=np.asarray(col, np.float32), opacities=p.opacities.reshape(-1, 1).astype(np.float32), visible=visible)
+        return scn.add_point_cloud(name, points=p.points.astype(np.float32), colors=(np.asarray(col) * 255).astype(np.uint8),
+                                   point_size=self.point_size, point_shape="circle", visible=visible)
+
+    def _clear(self) -> None:
+        arm = [self._arm] if self._arm is not None else []
+        self._arm = None
+        self._remove(self._nodes + self._gui + self._choice_buttons + arm)
+        self._nodes, self._gui, self._choice_buttons, self._cand_nodes = [], [], [], {}
+
+    def show(self, view: ViewData) -> None:
+        """Replace what the viewer shows by ``view``."""
+        with self._lock:
+            self._clear()
+            self._view = view
+            scn, gui = self.server.scene, self.server.gui
+            if view.background is not None and len(view.background):
+                self._nodes.append(self._add_prims("/scene/background", view.background))
+            for oid, prim in view.objects.items():
+                if len(prim):
+                    self._nodes.append(self._add_prims(f"/scene/objects/{oid}", prim))
+            ranked = view.ranked()
+            moved = view.objects.get(view.moved) if view.moved else None
+            if moved is not None and len(moved):
+                for c in ranked:
+                    node = self._add_prims(f"/candidates/c{c['index']:03d}", moved.moved(c["T"]), colors=_CANDIDATE_RGB, visible=False)
+                    self._cand_nodes[c["index"]] = node
+                    self._nodes.append(node)
+                if view.selected is not None and 0 <= view.selected < len(view.candidates):
+                    c = next(c for c in view.candidates if c["index"] == view.selected)
+                    self._nodes.append(self._add_prims("/selected/object", moved.moved(c["T"])))
+            for name, T in (("grasp", view.grasp_pose), ("place", view.place_pose)):
+                if T is not None:
+                    self._nodes.append(scn.add_frame(f"/{name}", axes_length=0.06, axes_radius=0.003, wxyz=_wxyz(T), position=np.asarray(T)[:3, 3]))
+            arm = None
+            if view.arm_path is not None and len(view.arm_path) > 1:
+                tcp = view.arm_path[:, -1]
+                seg = np.stack([tcp[:-1], tcp[1:]], axis=1)
+                self._nodes.append(scn.add_line_segments("/motion/tcp_path", seg, colors=(255, 140, 0), thickness=0.004))
+                arm = self._arm_node(view.arm_path[0])
+            # -- panel
+            spec = view.task_spec or {}
+            lines = [f"**Instruction:** {view.instruction or '(none)'}"]
+            if spec:
+                rel = ", ".join(f"{r['kind']}({r['subject']}, {r.get('reference')})" for r in spec.get("relations", []))
+                lines.append(f"**Task:** move `{spec.get('object')}`; {rel}")
+            n_feas = sum(1 for c in view.candidates if c["feasible"])
+            lines.append(f"**{len(view.candidates)} candidates**, {n_feas} feasible")
+            sel = "none yet" if view.selected is None else f"candidate {view.selected}" + (f" (by {view.selector})" if view.selector else "")
+            lines.append(f"**Selected:** {sel}")
+            if view.plan_status:
+                lines.append(f"**Plan:** {view.plan_status}")
+            self._gui.append(gui.add_markdown("\n\n".join(lines)))
+            if ranked:
+                detail = gui.add_markdown("")
+                slider = gui.add_slider("candidate rank", min=1, max=max(len(ranked), 2), step=1, initial_value=1, disabled=len(ranked) < 2)
+                show_all = gui.add_checkbox("show all candidates", initial_value=False)
+                self._gui += [slider, show_all, detail]
+
+                def refresh(_=None) -> None:
+                    with self._lock:
+                        k = min(int(slider.value), len(ranked)) - 1
+                        cur = ranked[k]["index"]
+                        for idx, node in self._cand_nodes.items():
+                            node.visible = bool(show_all.value) or idx == cur
+                        c = ranked[k]
+                        terms = "\n".join(f"- {n}: {_fmt(v)}" for n, v in sorted(c["terms"].items()))
+                        detail.content = (
+                            f"**Rank {c['rank'] + 1}: candidate {c['index']}**, score {_fmt(c['score'])}, "
+                            f"{'feasible' if c['feasible'] else 'infeasible: ' + c['reason']}\n\n{terms}"
+                        )
+
+                slider.on_update(refresh)
+                show_all.on_update(refresh)
+                refresh()
+            if arm is not None:
+                times = view.arm_times
+                t_slider = gui.add_slider("motion time (s)", min=0.0, max=float(max(times[-1], 1e-3)), step=0.02, initial_value=0.0)
+                self._gui.append(t_slider)
+
+                def move_arm(_=None) -> None:
+                    k = int(np.clip(np.searchsorted(times, float(t_slider.value)), 0, len(times) - 1))
+                    with self._lock:
+                        self._arm_node(view.arm_path[k])
+
+                t_slider.on_update(move_arm)
+
+    def _arm_node(self, frames: np.ndarray) -> Any:
+        seg = np.stack([frames[:-1], frames[1:]], axis=1)
+        self._arm = self.server.scene.add_line_segments("/motion/arm", seg, colors=(90, 90, 90), thickness=0.012)
+        return self._arm
+
+    # ------------------------------------------------------------------ choosing
+    def ask(self, offered: Sequence[int], timeout_s: float = 0.0, on_choice: Callable[[int], None] | None = None) -> int | None:
+        """Offer candidates ``offered`` (indices, best first) as *Choose* buttons and wait
+        for a click; the chosen index, or None after ``timeout_s`` seconds (0: no limit)."""
+        view = self._view
+        if view is None:
+            raise ViewerError("nothing shown yet: call show() before ask()")
+        by_index = {c["index"]: c for c in view.candidates}
+        with self._lock:
+            self._chosen.clear()
+            self._choice = None
+            gui = self.server.gui
+            folder = gui.add_folder("Choose a forecast")
+            self._choice_buttons.append(folder)
+            with folder:
+                self._choice_buttons.append(gui.add_markdown(f"{len(offered)} candidates offered; pick the one to execute."))
+                for r, idx in enumerate(offered, start=1):
+                    c = by_index[int(idx)]
+                    b = gui.add_button(f"Choose candidate {idx} (#{c['rank'] + 1}, {_fmt(c['score'])})", hint=c["reason"] or None)
+
+                    def clicked(_event, _idx=int(idx)) -> None:
+                        self._choose(_idx)
+                        if on_choice is not None:
+                            on_choice(_idx)
+
+                    b.on_click(clicked)
+                    self._choice_buttons.append(b)
+        deadline = None if not timeout_s else time.monotonic() + float(timeout_s)
+        while not self._chosen.wait(0.1):
+            if deadline is not None and time.monotonic() > deadline:
+                break
+        with self._lock:
+            self._remove(self._choice_buttons)
+            self._choice_buttons = []
+        return self._choice
+
+    @staticmethod
+    def _remove(handles: list) -> None:
+        """Remove GUI/scene handles, children before their folder."""
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for h in reversed(handles):
+                try:
+                    h.remove()
+                except Exception:
+                    pass
+
+    def _choose(self, idx: int) -> None:
+        with self._lock:
+            if self._chosen.is_set():
+                return
+            self._choice = idx
+            view = self._view
+            if view is not None:
+                view.selected, view.selector = idx, "human"
+            self._chosen.set()
+
+    def client_count(self) -> int:
+        return len(self.server.get_clients())
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+def serve_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None) -> ForecastViewer | None:
+    """``fgs view RUN_DIR``: load the run, serve it, and (``block``) wait for Ctrl-C."""
+    import sys
+
+    out = out or sys.stdout
+    view = from_run_dir(run_dir)
+    n = sum(len(p) for p in view.objects.values()) + (len(view.background) if view.background is not None else 0)
+    summary = f"{run_dir}: {len(view.candidates)} candidates, selected {view.selected}, plan {view.plan_status}, {n} primitives"
+    if not block:
+        print(summary, file=out)
+        return None
+    viewer = ForecastViewer(host=host, port=port)
+    viewer.show(view)
+    print(f"{summary}\nviewer at {viewer.url} (Ctrl-C to stop)", file=out, flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+    return viewer

@@ -1,0 +1,67 @@
+"""Registers ``selector=human_viewer`` and the live viewer of ``fgs run +viewer.live=true``.
+
+The live viewer observes the pipeline through ``fgs_after_stage``: it opens after the scene
+is built, shows the candidates after selection and the planned motion after planning. It is
+off unless the config has ``viewer.live: true`` (``viewer.host``, ``viewer.port``,
+``viewer.keep_open_s``: how long to keep serving after the episode, default 0).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fgs_core.hookspecs import hookimpl
+
+from fgs_viewer.config import ViewerSelectorConfig
+
+
+@hookimpl
+def fgs_register_components(registry):
+    registry.add("selector", "human_viewer", ViewerSelectorConfig)
+
+
+def _viewer_cfg(context: dict) -> dict | None:
+    cfg = context.get("config")
+    try:
+        node = cfg.get("viewer") if cfg is not None else None
+    except Exception:
+        return None
+    if node is None or not bool(node.get("live", False)):
+        return None
+    return {"host": str(node.get("host", "127.0.0.1")), "port": int(node.get("port", 8080)),
+            "keep_open_s": float(node.get("keep_open_s", 0.0))}
+
+
+@hookimpl
+def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) -> None:
+    opts = _viewer_cfg(context)
+    if opts is None or stage not in ("representation", "selection", "planning"):
+        return
+    from fgs_viewer.data import from_live
+    from fgs_viewer.select import live_viewer
+
+    viewer = live_viewer(opts["host"], opts["port"])
+    viewer.keep_open_s = opts["keep_open_s"]
+    cfg = context.get("config")
+    robot = None
+    if stage == "planning":
+        from omegaconf import OmegaConf
+
+        robot = OmegaConf.to_container(cfg.robot, resolve=True) if cfg.get("robot") is not None else None
+    plan = result if stage == "planning" else None
+    forecast = result if stage == "selection" else context.get("forecast")
+    scene = result if stage == "representation" else context.get("scene")
+    viewer.show(from_live(scene, forecast, context.get("task"), plan=plan, robot=robot))
+
+
+@hookimpl
+def fgs_episode_finished(result: Any, run_dir: str) -> None:
+    import time
+
+    from fgs_viewer.select import _viewers
+
+    keep = 0.0
+    for v in list(_viewers.values()):
+        keep = max(keep, getattr(v, "keep_open_s", 0.0))
+    if keep > 0:
+        time.sleep(keep)
