@@ -57,3 +57,17 @@ def test_a_2x2_multirun_writes_four_episodes(tmp_path, launcher):
         sampler = "grid" if "sampler=grid" in overrides else "uniform"
         combos.add((json.loads(p.read_text())["seed"], sampler))
     assert combos == {(0, "uniform"), (0, "grid"), (1, "uniform"), (1, "grid")}
+
+
+def test_the_same_trial_twice_gives_the_same_result(tmp_path):
+    eps = []
+    for k in range(2):
+        out = fgs("run", "seed=1", f"hydra.run.dir={tmp_path / str(k)}", "save_images=false", "save_scene=false")
+        assert out.returncode == 0, out.stderr[-3000:]
+        eps.append(json.loads((tmp_path / str(k) / "episode.json").read_text()))
+    a, b = eps
+    assert a["outcome_details"]["initial_poses"] == b["outcome_details"]["initial_poses"]
+    assert a["success"] == b["success"] and a["selected"] == b["selected"]
+    assert a["candidates"][a["selected"]]["transform"] == b["candidates"][b["selected"]]["transform"]
+    # The resting pose agrees to well under a millimetre (contact solving is not bit-exact).
+    assert a["final_position"] == pytest.approx(b["final_position"], abs=5e-4)

@@ -1,0 +1,42 @@
+"""fgs bench: interrupted and rerun in the same directory, no trial is repeated or lost."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+
+def _bench_cmd(out_dir, trials):
+    return [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"hydra.run.dir={out_dir}",
+            "save_images=false", "save_scene=false", "num_candidates=32"]
+
+
+def test_interrupted_bench_resumes_without_repeating_or_losing_trials(tmp_path):
+    results = tmp_path / "results.jsonl"
+    proc = subprocess.Popen(_bench_cmd(tmp_path, 3), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 600
+    while time.time() < deadline and not (results.exists() and results.read_text().count("\n") >= 1):
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)  # no chance to clean up, as with a crash or a lost node
+    proc.wait()
+    first = [json.loads(l)["seed"] for l in results.read_text().splitlines() if l.strip()]
+    assert 1 <= len(first) < 3
+    out = subprocess.run(_bench_cmd(tmp_path, 3), capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    seeds = [json.loads(l)["seed"] for l in results.read_text().splitlines() if l.strip()]
+    assert sorted(seeds) == [0, 1, 2] and seeds[: len(first)] == first
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["trials"] == 3 and summary["seeds"] == [0, 1, 2]
+    assert (tmp_path / "table.md").exists()
+
+
+def test_a_bench_directory_refuses_a_different_configuration(tmp_path):
+    (tmp_path / "results.jsonl").write_text(json.dumps({"seed": 0, "success": True, "config_digest": "0000"}) + "\n")
+    out = subprocess.run(_bench_cmd(tmp_path, 1), capture_output=True, text=True, timeout=600)
+    assert out.returncode != 0 and "different configuration" in out.stderr
