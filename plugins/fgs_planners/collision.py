@@ -16,6 +16,10 @@ Modes say which contacts are expected (metres, world frame):
 * ``lower_object``: attached; the object may touch the scene within ``contact_tolerance`` of the
   place pose.
 * ``release_object``: the object stays at the place, the tool may touch it.
+
+In every mode the arm is also checked against itself (parts two or more joints apart that do
+not touch at home) and, while carrying, the object against the links three or more joints
+before the tool.
 """
 
 from __future__ import annotations
@@ -160,6 +164,9 @@ class RobotGeometry:
         self._T_tcp_toolgeom = np.eye(4)
         self._T_tcp_toolgeom[2, 3] = -tool_len / 2  # the cylinder ends at the TCP, along -z of the TCP
         self._tool_sphere = (np.zeros(3), float(np.hypot(tool_radius, tool_len / 2)))
+        self._local_centres = np.array([c for c, _ in self.spheres] + [np.zeros(3)])
+        self._radii = np.array([r for _, r in self.spheres] + [self._tool_sphere[1]])
+        self._centres = np.zeros((len(self.link_objs) + 1, 3))
         # mounting parts: touching the table top (z = base height) in the home configuration
         table = fcl.CollisionObject(fcl.Box(6.0, 6.0, 0.4), _tf(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, model.T_world_base[2, 3] - 0.2 + 0.005], [0, 0, 0, 1.0]])))
         self.set_q(model.home)
@@ -177,6 +184,43 @@ class RobotGeometry:
             self.mounted.registerObjects(mounted)
             self.mounted.setup()
         self.has_mounted = bool(mounted)
+        # self-collision pairs: parts two or more joints apart that are free at home
+        fid = self.pin_model.getFrameId(model.config.tool_frame)
+        frame = self.pin_model.frames[fid]
+        self.tool_joint = int(frame.parentJoint)
+        joints = [int(self.geom_model.geometryObjects[gi].parentJoint) for gi in self._geom_index] + [self.tool_joint]
+        parts = self.link_objs + [self.tool_obj]
+        self._req = fcl.CollisionRequest()
+        self.self_pairs: list[tuple[int, int]] = []
+        for a in range(len(parts)):
+            for b in range(a + 1, len(parts)):
+                if abs(joints[a] - joints[b]) < 2 or (a in self.mount and b in self.mount):
+                    continue
+                if not fcl.collide(parts[a], parts[b], self._req, fcl.CollisionResult()):
+                    self.self_pairs.append((a, b))
+        # the carried object may meet links three or more joints before the tool
+        self.carry_pairs = [i for i, j in enumerate(joints[:-1]) if j <= self.tool_joint - 3]
+        self._pa = np.array([a for a, _ in self.self_pairs], dtype=int)
+        self._pb = np.array([b for _, b in self.self_pairs], dtype=int)
+        self._pr = self._radii[self._pa] + self._radii[self._pb] if self.self_pairs else np.zeros(0)
+        self._parts = parts
+        self._names = self.link_names + ["tool"]
+
+    def self_collision(self, attached: "fcl.CollisionObject | None" = None) -> tuple[str, str] | None:
+        """The first colliding pair of the arm with itself (or with the carried object) at the
+        current configuration, else None."""
+        parts, req = self._parts, self._req
+        if len(self._pa):
+            C = self._centres
+            near = np.einsum("ij,ij->i", C[self._pa] - C[self._pb], C[self._pa] - C[self._pb]) < self._pr**2
+            for a, b in zip(self._pa[near], self._pb[near]):
+                if fcl.collide(parts[a], parts[b], req, fcl.CollisionResult()):
+                    return self._names[a], self._names[b]
+        if attached is not None:
+            for a in self.carry_pairs:
+                if fcl.collide(parts[a], attached, req, fcl.CollisionResult()):
+                    return self._names[a], "carried object"
+        return None
 
     def part_spheres(self) -> list[tuple["fcl.CollisionObject", np.ndarray, float]]:
         """Every part (links and tool) at the current configuration with its world bounding sphere."""
@@ -193,15 +237,17 @@ class RobotGeometry:
         pin.updateGeometryPlacements(self.pin_model, self.pin_data, self.geom_model, self.geom_data)
         Tb = self.model.T_world_base
         identity = self._base_is_identity
-        for o, gi in zip(self.link_objs, self._geom_index):
+        C = self._centres
+        for k, (o, gi) in enumerate(zip(self.link_objs, self._geom_index)):
             M = self.geom_data.oMg[gi]
             if identity:
-                o.setRotation(M.rotation)
-                o.setTranslation(M.translation)
+                R, t = M.rotation, M.translation
             else:
                 T = Tb @ M.homogeneous
-                o.setRotation(T[:3, :3])
-                o.setTranslation(T[:3, 3])
+                R, t = T[:3, :3], T[:3, 3]
+            o.setRotation(R)
+            o.setTranslation(t)
+            C[k] = R @ self._local_centres[k] + t
         pin.updateFramePlacement(self.pin_model, self.pin_data, self._tcp_fid)
         T_tcp = self.pin_data.oMf[self._tcp_fid].homogeneous
         if not identity:
@@ -209,6 +255,7 @@ class RobotGeometry:
         Tg = T_tcp @ self._T_tcp_toolgeom
         self.tool_obj.setRotation(Tg[:3, :3])
         self.tool_obj.setTranslation(Tg[:3, 3])
+        C[-1] = Tg[:3, 3]
         if hasattr(self, "moving"):
             self.moving.update()
         return T_tcp
@@ -236,8 +283,10 @@ class SceneCollisionChecker:
         contact_tolerance: float = 0.02,
         start_q: np.ndarray | None = None,
         self_filter: float = 0.02,
+        self_collision: bool = True,
     ) -> None:
         self.robot = robot
+        self.self_check = bool(self_collision)
         self.model = robot.model
         self.margin = float(margin)
         self.contact_tolerance = float(contact_tolerance)
@@ -346,7 +395,10 @@ class SceneCollisionChecker:
                         out.append((self.object_id, name))
                         if first_only:
                             return out
-            # the carried object must not hit the arm either (e.g. swung into the forearm)
+        if self.self_check:
+            pair = self.robot.self_collision(self.attached_obj if attached else None)
+            if pair is not None:
+                out.append(pair)
         return out
 
     def valid(self, q: Sequence[float], mode: str = "free") -> bool:
