@@ -91,7 +91,7 @@ class RecordedEnv:
 
     def evaluate(self, candidate: Candidate | None = None) -> Outcome:
         """Nothing to measure: success False, failure_reason None, details say why."""
-        details = {"executed": False, "reason": NOT_EXECUTED, "source": self.path}
+        details = {"executed": False, "measured": False, "reason": NOT_EXECUTED, "source": self.path}
         return Outcome(success=False, failure_reason=None, details=details)
 
     def close(self) -> None:
