@@ -48,7 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"instruction set: {args.set}")
     print(f"cases: {summary['cases']} ({summary['positive_cases']} positive, {summary['negative_cases']} negative)")
     print(f"accuracy: {summary['accuracy']:.1%}  (positive {summary['positive_accuracy']:.1%}, negatives rejected {summary['negatives_rejected']:.1%})")
-    print(f"grounding time: median {summary['median_ms']:.2f} ms, max {summary['max_ms']:.2f} ms")
+    print(f"grounding time: median {summary['median_ms']:.2f} ms, p90 {summary['p90_ms']:.2f} ms, max {summary['max_ms']:.2f} ms"
+          " (first pass: phrases not seen before are embedded on the spot)")
+    warm = summarize(evaluate(grounder, scenes, cases))
+    print(f"second pass (embeddings cached): median {warm['median_ms']:.2f} ms, max {warm['max_ms']:.2f} ms")
+    summary["second_pass_median_ms"] = warm["median_ms"]
     for t, v in summary["by_tag"].items():
         print(f"  {t:14s} {v['accuracy']:6.1%}  (n={v['n']})")
     if args.failures:

@@ -242,5 +242,6 @@ def summarize(results: list[CaseResult]) -> dict:
         "negative_cases": len(neg),
         "negatives_rejected": sum(r.ok for r in neg) / max(1, len(neg)),
         "median_ms": 1000 * statistics.median([r.seconds for r in results]) if results else 0.0,
+        "p90_ms": 1000 * sorted(r.seconds for r in results)[int(0.9 * (len(results) - 1))] if results else 0.0,
         "max_ms": 1000 * max((r.seconds for r in results), default=0.0),
     }

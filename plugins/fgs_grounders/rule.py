@@ -153,7 +153,7 @@ class RuleGrounder:
             if kind in ("inside", "on") and m.unused_positions:
                 for pos, _ in m.unused_positions:
                     regions.append(_POSITION_TO_REGION[pos])
-                    notes.append(f"{c.np.text!r}: only one {ref.label}, so {pos!r} is read as its {_POSITION_TO_REGION[pos]} region")
+                    notes.append(f"{c.np.text!r}: only one {ref.label}, so {pos!r} is read as a region of it ({_POSITION_TO_REGION[pos]})")
             relations.append(
                 Relation(kind=kind, subject=moved.object_id, reference=ref.id, params=relation_params(kind, frame), weight=self.weights.get(kind, 1.0))
             )
