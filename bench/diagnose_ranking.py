@@ -5,7 +5,9 @@ sample, score), then asks the simulator's ground-truth what-if (``env.check_cand
 about *every* candidate, and prints per seed: how many candidates succeed by ground truth,
 how many the scorer keeps (feasible), the confusion between the two, whether the automatic
 pick (the best feasible) succeeds and whether any candidate does (what an oracle could
-reach). Mis-ranked cases list the terms of the automatic pick and of the best successful one.
+reach). Mis-ranked cases list the terms of the automatic pick. ``--compare`` scores the same
+candidates with other composites and counts how often their automatic pick succeeds, to see
+which terms pay for themselves.
 
     python bench/diagnose_ranking.py task=apple_to_bowl --seeds 0-4 [scorer=... sampler=...]
 
@@ -37,6 +39,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--json", default=None, help="write the per-seed records here")
+    ap.add_argument(
+        "--compare", nargs="*", default=[],
+        help="composite variants to compare on the same candidates, each a comma-separated list of sub-scorers "
+        "(e.g. constraints,workspace constraints,workspace,fcl)",
+    )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. task=cutter_to_box scorer.lam=2")
     args = ap.parse_args()
 
@@ -50,6 +57,9 @@ def main() -> None:
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=list(args.overrides))
     c = build_components(cfg)
+    from fgs_scorers.composite import CompositeScorer
+
+    variants = {spec: CompositeScorer(scorers=spec.split(",")) for spec in args.compare}
     records = []
     try:
         for seed in _seeds(args.seeds):
@@ -81,6 +91,12 @@ def main() -> None:
                 "rejected_ok_reasons": sorted({scores[i].reason.split(" (")[0] for i in np.flatnonzero(~feas & ok)}),
                 "kept_fail_reasons": sorted({str(gt[i]["failure_reason"]) for i in np.flatnonzero(feas & ~ok)}),
             }
+            rec["variants"] = {}
+            for spec in args.compare:
+                sub = variants[spec].score(scene, task, cands)
+                vf = Forecast.rank(cands, sub)
+                pick = vf.feasible_ranking[0] if vf.feasible_ranking else None
+                rec["variants"][spec] = bool(ok[pick]) if pick is not None else False
             records.append(rec)
             print(
                 f"seed {seed}: gt ok {rec['gt_success']}/{rec['n']}, kept {rec['feasible']}, kept&ok {rec['feasible_and_ok']}, "
@@ -95,6 +111,8 @@ def main() -> None:
     n = len(records)
     print(f"\nauto picks that succeed: {sum(r['auto_ok'] for r in records)}/{n}; "
           f"seeds with any successful candidate: {sum(r['gt_success'] > 0 for r in records)}/{n}")
+    for spec in args.compare:
+        print(f"  variant {spec}: auto picks that succeed {sum(r['variants'][spec] for r in records)}/{n}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(records, f, indent=1, default=str)

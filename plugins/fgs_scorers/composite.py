@@ -31,6 +31,17 @@ def _import(path: str):
     return getattr(importlib.import_module(module), attr)
 
 
+def _is_scorer_name(name: str) -> bool:
+    if name in LOCAL_SCORERS:
+        return True
+    try:
+        from fgs_core.registry import get_plugin_system
+
+        return ("scorer", name) in get_plugin_system().registry
+    except Exception:  # pragma: no cover - plugin discovery failed: be strict
+        return False
+
+
 def build_scorer(spec: Any, options: Mapping[str, Any] | None = None):
     """A scorer from a name (``"fcl"``), a config mapping with ``_target_``, or an object that
     already has ``score``. ``options`` are keyword arguments for a named scorer."""
@@ -95,12 +106,13 @@ class CompositeScorer(BatchScorer):
             self.parts.append((name, sub))
         names = [n for n, _ in self.parts]
         self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
-        unknown = [k for k in self.weights if k not in names]
-        if unknown:
-            raise ConfigError(f"scorer.weights: {unknown} are not sub-scorers; sub-scorers are {names}")
-        stray = [k for k in options if k not in names]
-        if stray:
-            raise ConfigError(f"scorer.options: {stray} are not sub-scorers; sub-scorers are {names}")
+        # A weight or options for a known scorer that is not in the list is ignored (so
+        # `scorer.scorers=[constraints,fcl]` keeps working with the default weights); a name
+        # that is no scorer at all is a typo.
+        for field_name, keys in (("weights", self.weights), ("options", options)):
+            unknown = [k for k in keys if k not in names and not _is_scorer_name(k)]
+            if unknown:
+                raise ConfigError(f"scorer.{field_name}: {unknown} name no scorer; sub-scorers are {names}")
         self.lam = float(lam)
         self.reject = {str(k): float(v) for k, v in dict(reject or {}).items()}
 

@@ -85,7 +85,7 @@ class CompositeScorerConfig:
 
     _target_: str = "fgs_scorers.composite.CompositeScorer"
     scorers: list[Any] = field(default_factory=lambda: ["constraints", "workspace", "fcl", "support"])
-    weights: dict[str, float] = field(default_factory=lambda: {"constraints": 1.0, "workspace": 1.0, "fcl": 1.0, "support": 1.0})
+    weights: dict[str, float] = field(default_factory=dict)  # sub-scorer name -> w_j (default 1)
     lam: float = 1.0
     reject: dict[str, float] = field(default_factory=dict)  # term -> threshold
     options: dict[str, Any] = field(default_factory=dict)  # sub-scorer name -> options

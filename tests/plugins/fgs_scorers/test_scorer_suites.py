@@ -115,8 +115,9 @@ def test_composite_weights_scale_phi(scene, task):
 
 
 def test_composite_config_errors():
-    with pytest.raises(ConfigError, match="not sub-scorers"):
-        CompositeScorer(scorers=["constraints"], weights={"fcl": 2.0})
+    with pytest.raises(ConfigError, match="name no scorer"):
+        CompositeScorer(scorers=["constraints"], weights={"fcll": 2.0})
+    CompositeScorer(scorers=["constraints"], weights={"fcl": 2.0})  # a known scorer left out: ignored
     with pytest.raises(ConfigError, match="no scorer named"):
         CompositeScorer(scorers=["constraints", "nonexistent"])
 
