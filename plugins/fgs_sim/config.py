@@ -74,6 +74,7 @@ class SimEnvConfig:
     eval_camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
     eval_image_width: int = 640
     eval_image_height: int = 480
+    robot_visual: str = "collision"  # draw the arm with its collision meshes (fast) or "full" meshes
     depth_noise: bool = True
     depth_noise_model: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
     detection_noise: bool = True

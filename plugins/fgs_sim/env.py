@@ -102,6 +102,8 @@ def _build_config(kwargs: Mapping[str, Any]) -> SimEnvConfig:
         )
     if cfg.image_width < 8 or cfg.image_height < 8:
         raise ConfigError(f"env.image_width/image_height must be >= 8, got {cfg.image_width}x{cfg.image_height}")
+    if cfg.robot_visual not in ("collision", "full"):
+        raise ConfigError(f"env.robot_visual={cfg.robot_visual!r}: valid choices are collision, full")
     if cfg.physics_hz < 60:
         raise ConfigError(f"env.physics_hz={cfg.physics_hz}: must be >= 60")
     return cfg
@@ -220,7 +222,14 @@ class SimEnv:
 
             self._tmpdir = tempfile.mkdtemp(prefix="fgs_sim_")
             weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
-            self._urdf_path = augment_urdf(urdf, rc.tool_frame, rc.tcp_offset, self.cfg.suction_cup_radius_m, self._tmpdir)
+            self._urdf_path = augment_urdf(
+                urdf,
+                rc.tool_frame,
+                rc.tcp_offset,
+                self.cfg.suction_cup_radius_m,
+                self._tmpdir,
+                visual_from_collision=self.cfg.robot_visual == "collision",
+            )
         orn = p.getQuaternionFromEuler(list(rc.base_rpy))
         try:
             with _quiet_fds():

@@ -70,8 +70,18 @@ def _declare_prefixes(text: str) -> str:
     return re.sub(r"<robot\b", f"<robot {decl}", text, count=1)
 
 
-def augment_urdf(urdf_path: str, tool_frame: str, tcp_offset: Sequence[float], cup_radius: float, out_dir: str | None = None) -> str:
+def augment_urdf(
+    urdf_path: str,
+    tool_frame: str,
+    tcp_offset: Sequence[float],
+    cup_radius: float,
+    out_dir: str | None = None,
+    visual_from_collision: bool = False,
+) -> str:
     """Write a copy of ``urdf_path`` with a suction cup link on ``tool_frame``; return its path.
+
+    With ``visual_from_collision`` every link is drawn with its collision geometry (far fewer
+    triangles than detailed visual meshes, so rendering and loading are faster).
 
     Raises ``ConfigError`` when the file is not a URDF or has no link ``tool_frame``.
     """
@@ -93,6 +103,24 @@ def augment_urdf(urdf_path: str, tool_frame: str, tcp_offset: Sequence[float], c
         resolved = _resolve_mesh(fn, base_dir)
         if resolved is not None:
             mesh.set("filename", resolved)
+    if visual_from_collision:
+        for link_el in root.findall("link"):
+            cols = link_el.findall("collision")
+            if not cols:
+                continue
+            for v in link_el.findall("visual"):
+                link_el.remove(v)
+            for k, c in enumerate(cols):
+                v = ET.SubElement(link_el, "visual")
+                for child in c:
+                    v.append(child)
+                m = ET.SubElement(v, "material", name=f"fgs_robot_grey_{link_el.get('name')}_{k}")
+                ET.SubElement(m, "color", rgba="0.78 0.79 0.8 1")
+            # (ElementTree shares the children between collision and visual: write copies)
+            for v in link_el.findall("visual"):
+                for child in list(v):
+                    v.remove(child)
+                    v.append(ET.fromstring(ET.tostring(child)))
     off = np.asarray(tcp_offset, float)
     L = float(np.linalg.norm(off))
     if L < 0.02:
