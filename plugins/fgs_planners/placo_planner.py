@@ -167,9 +167,9 @@ class PlacoPlanner:
         self.collision_resolution = float(collision_resolution)
         self.seed = int(seed)
         home_tcp = self.model.fk(self.model.home)
+        self._home_tcp = home_tcp[:3, 3].copy()
         x = home_tcp[:3, 0]
         self._home_yaw = float(np.arctan2(x[1], x[0]))
-        self._home_tool_down = float(-home_tcp[2, 2])  # 1.0 when the tool points straight down at home
         self.last_ik: list[IKResult] = []
         self._robot_geometry = None
         self._checker = None
@@ -206,9 +206,10 @@ class PlacoPlanner:
     def _natural_yaw(self, p_world: np.ndarray) -> float:
         """Tool yaw for a top-down pose at ``p_world``: the home tool orientation turned with the base."""
         p_base = np.linalg.solve(self.model.T_world_base, np.append(p_world, 1.0))[:3]
-        turn = float(np.arctan2(p_base[1], p_base[0]))
-        base_yaw = float(np.arctan2(self.model.T_world_base[1, 0], self.model.T_world_base[0, 0]))
-        return self._home_yaw + turn + 0.0 * base_yaw
+        home_tcp = np.linalg.solve(self.model.T_world_base, np.append(self._home_tcp, 1.0))[:3]
+        # the turn of the first joint that brings the home TCP's bearing onto the target's
+        turn = float(np.arctan2(p_base[1], p_base[0]) - np.arctan2(home_tcp[1], home_tcp[0]))
+        return self._home_yaw + turn
 
     def _ik(self, target: np.ndarray, seed: np.ndarray, name: str, rng: np.random.Generator, restarts: int | None = None) -> np.ndarray:
         opts = dict(self.ik_options)
@@ -229,8 +230,9 @@ class PlacoPlanner:
         return res.q
 
     def _cartesian(self, T_a: np.ndarray, T_b: np.ndarray, q_a: np.ndarray, name: str, rng: np.random.Generator) -> np.ndarray:
-        """Joint path (M,n) along the straight TCP line from T_a to T_b (same orientation as T_b's
-        rotation interpolated linearly in position only when both rotations agree)."""
+        """Joint path (M,n) along the straight TCP line from T_a to T_b: positions interpolated
+        every ``cartesian_step`` with T_b's orientation (the callers' T_a has the same one), IK
+        seeded by the previous point; a jump above ``max_joint_step`` is a failure."""
         dist = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
         n = max(2, int(np.ceil(dist / self.cartesian_step)) + 1)
         path = [q_a]
