@@ -91,6 +91,7 @@ def test_fk_matches_pybullet(ur5e):
 
 def test_second_arm_by_config_panda(panda, tabletop, into_bowl):
     """Any URDF with a named tool frame works by config: the Panda from pybullet_data."""
+    pytest.importorskip("pybullet_data")
     from fgs_planners.placo_planner import PlacoPlanner
 
     planner = PlacoPlanner(robot=vars(panda).copy())
