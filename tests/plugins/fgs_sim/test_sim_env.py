@@ -272,3 +272,50 @@ def test_other_robot_by_config(apple_task, robot_dict):
         # the cup's tip hangs above the table, pointing down
         T = env.tcp_pose()
         assert 0.1 < T[2, 3] < 0.8 and T[2, 2] < -0.9
+
+
+def test_weak_suction_slips_in_transport(apple_task, robot_dict):
+    from fgs_sim.env import SimEnv
+    from sim_scripted import ScriptedIK
+
+    # a cup that holds at most 1 N cannot carry a 0.18 kg apple (1.8 N)
+    with SimEnv(task=apple_task, robot=robot_dict, suction_max_force_n=1.0) as env:
+        ik = ScriptedIK(env)
+        try:
+            _, out = run_pick_place(env, ik, 1)
+        finally:
+            ik.close()
+    events = [e["event"] for e in out.details["events"]]
+    assert "attached" in events and "slipped" in events
+    assert not out.success and out.failure_reason == "grasp_slipped"
+
+
+def test_motion_in_the_window_is_unstable(apple_task, robot_dict):
+    from fgs_sim.env import SimEnv
+
+    # no free settling before the window: an apple still falling into the bowl is not resting
+    with SimEnv(task=apple_task, robot=robot_dict, release_settle_s=0.0, settle_time_s=0.5) as env:
+        env.reset(0)
+        apple = env.object_pose("apple")[:3, 3]
+        bowl = env.object_pose("bowl")[:3, 3]
+        T = np.eye(4)
+        T[:3, 3] = bowl - apple + [0.0, 0.0, 0.1]
+        res = env.check_candidate(Candidate("apple", T))
+    assert res["in_region"] and not res["stable"] and res["failure_reason"] == "unstable_placement"
+    assert res["displacement_m"] > 0.05
+
+
+def test_sponge_on_tray_relation(task_dicts, robot_dict):
+    from fgs_sim.env import SimEnv
+
+    with SimEnv(task=copy.deepcopy(task_dicts["sponge_to_tray"]), robot=robot_dict) as env:
+        env.reset(0)
+        sponge = env.object_pose("sponge")[:3, 3]
+        tray = env.object_pose("tray")[:3, 3]
+        T = np.eye(4)
+        T[:3, 3] = tray - sponge + [0.02, -0.01, 0.03]
+        on = env.check_candidate(Candidate("sponge", T))
+        assert on["success"], on
+        T[:3, 3] = tray - sponge + [0.0, 0.16, 0.03]  # beside the tray
+        off = env.check_candidate(Candidate("sponge", T))
+        assert not off["success"] and off["failure_reason"] == "outside_target"
