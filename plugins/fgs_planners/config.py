@@ -46,6 +46,7 @@ class PlacoPlannerConfig:
     contact_tolerance: float = 0.02  # m near the grasp/place where tool/object contact is expected
     collision_resolution: float = 0.01  # rad (max joint step) when checking a path densely
     self_filter: float = 0.02  # m: scene points this close to the arm at the start are the arm itself (< 0: off)
+    max_planning_time_s: float = 5.0  # for one candidate, all grasps together; then status "timeout"
     seed: int = 0  # random IK restarts
 
 

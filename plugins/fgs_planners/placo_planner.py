@@ -30,7 +30,7 @@ from fgs_planners.robot_model import IKResult, RobotModel, pose
 from fgs_planners.timing import hold, time_parameterize
 
 # the order in which a failure is reported when several grasps fail differently
-_FAILURE_ORDER = ("collision", "goal_in_collision", "start_in_collision", "timeout", "no_ik", "unreachable", "no_grasp")
+_FAILURE_ORDER = ("collision", "timeout", "goal_in_collision", "start_in_collision", "no_ik", "unreachable", "no_grasp")
 
 
 class PlanFailure(Exception):
@@ -102,6 +102,7 @@ class PlacoPlanner:
         contact_tolerance: float = 0.02,
         collision_resolution: float = 0.01,
         self_filter: float = 0.02,
+        max_planning_time_s: float = 5.0,
         seed: int = 0,
         **extra: Any,
     ) -> None:
@@ -118,6 +119,7 @@ class PlacoPlanner:
             "ik_max_iterations": ik_max_iterations,
             "collision_resolution": collision_resolution,
             "voxel_size": voxel_size,
+            "max_planning_time_s": max_planning_time_s,
         }
         bad = [k for k, v in positive.items() if not (v > 0)]
         if bad:
@@ -165,6 +167,7 @@ class PlacoPlanner:
             self_filter=float(self_filter),
         )
         self.collision_resolution = float(collision_resolution)
+        self.max_planning_time_s = float(max_planning_time_s)
         self.seed = int(seed)
         home_tcp = self.model.fk(self.model.home)
         self._home_tcp = home_tcp[:3, 3].copy()
@@ -460,6 +463,10 @@ class PlacoPlanner:
             return finish(f.status)
 
         for i, g in enumerate(grasps):
+            if time.perf_counter() - t0 > self.max_planning_time_s:
+                attempts.append({"grasp": i, "kind": g.kind, "status": "timeout",
+                                 "message": f"planning time limit of {self.max_planning_time_s} s reached before this grasp"})
+                break
             ta = time.perf_counter()
             try:
                 segments, info = self._plan_grasp(g, T, q0, checker, rng)

@@ -122,3 +122,12 @@ def test_missing_tool_frame_is_a_clear_error(ur5e):
     cfg["tool_frame"] = "no_such_link"
     with pytest.raises(ConfigError, match=r"tool_frame='no_such_link'.*links are: .*tool0"):
         RobotModel(cfg)
+
+
+def test_planning_time_limit_is_a_timeout_status(ur5e, tabletop, into_bowl):
+    from fgs_planners.placo_planner import PlacoPlanner
+
+    scene, task = tabletop
+    planner = PlacoPlanner(robot=vars(ur5e).copy(), max_planning_time_s=1e-9)
+    plan = planner.plan(scene, task, into_bowl, None)
+    assert plan.status == "timeout" and "time limit" in plan.diagnostics["message"]
