@@ -15,8 +15,6 @@ import sys
 import numpy as np
 import pytest
 
-pytest.importorskip("pybullet")
-
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 SAMPLE = os.path.join(REPO, "docs", "examples", "sample_capture")
 
@@ -71,6 +69,7 @@ def system():
 @pytest.mark.sim
 @pytest.mark.slow
 def test_capture_then_recorded_matches_the_sim_run(tmp_path, system):
+    pytest.importorskip("pybullet")
     cap = tmp_path / "cap"
     proc = _fgs("capture", "task=apple_to_bowl", "seed=0", f"hydra.run.dir={cap}", cwd=str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -98,7 +97,6 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system):
     assert saved["plan"]["status"] == "ok" and saved["selected"] == rec.forecast.selected
 
 
-@pytest.mark.slow
 def test_the_sample_capture_loads_and_grounds():
     from fgs_recorded.env import RecordedEnv
 
