@@ -98,6 +98,31 @@ def test_page_shows_the_candidates_and_a_click_selects_one(browser):
 
 
 @pytest.mark.slow
+def test_the_terminal_selector_takes_the_click_through_its_callback(browser):
+    """selector=human selector.callback=fgs_viewer.select:choose_in_viewer"""
+    from omegaconf import OmegaConf
+
+    from fgs_selectors.human import HumanSelector
+    from fgs_viewer.select import close_live_viewers
+
+    scene, task, fc = make_forecast(5)
+    port = _free_port()
+    sel = HumanSelector(callback="fgs_viewer.select:choose_in_viewer")
+    ctx = {"scene": scene, "task": task, "config": OmegaConf.create({"viewer": {"port": port, "top": 3}})}
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault("index", sel.select(fc, ctx)), daemon=True)
+    th.start()
+    try:
+        viewer = _wait_for_viewer(port)
+        pick = fc.feasible_ranking[1]
+        _choose(browser, viewer.url, 5, 3, pick)
+        th.join(30)
+        assert out.get("index") == pick
+    finally:
+        close_live_viewers()
+
+
+@pytest.mark.slow
 def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path):
     """fgs run env=recorded selector=human_viewer: the pipeline plans the clicked candidate."""
     pytest.importorskip("open3d")
