@@ -171,6 +171,8 @@ class SimEnv:
         )
         self._seed: int | None = None
         self._clear_episode()
+        # fail early (with the task's file and field) when the layout cannot be drawn at all
+        sample_layout(self.task, {n: o.footprint for n, o in self._objects.items()}, np.random.default_rng([0, 0]))
 
     # ------------------------------------------------------------------ construction
 
@@ -324,6 +326,10 @@ class SimEnv:
             spinningFriction=spec.spinning_friction,
             restitution=spec.restitution,
         )
+        # Objects other than the task's may sleep when at rest (4x cheaper steps); contacts wake
+        # them. The task object never sleeps, so slow creeping still fails the stability test.
+        sleep = pb.ACTIVATION_STATE_ENABLE_SLEEPING if spec.name != self.task.target_object else pb.ACTIVATION_STATE_DISABLE_SLEEPING
+        p.changeDynamics(body, -1, activationState=sleep)
         return _Obj(spec.name, body, spec.label, geom, footprint(geom), spec)
 
     # ------------------------------------------------------------------ helpers
@@ -749,6 +755,7 @@ class SimEnv:
     def _attach(self, name: str) -> None:
         p = self._p
         o = self._objects[name]
+        p.changeDynamics(o.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
         cup = p.getLinkState(self.robot_id, self.cup_link, computeForwardKinematics=True)
         obj_pos, obj_q = p.getBasePositionAndOrientation(o.body)
         inv_pos, inv_q = p.invertTransform(cup[0], cup[1])
