@@ -72,7 +72,8 @@ def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, ce
     cand = np.flatnonzero(free)
     if len(cand) == 0 or len(obj_pts) < 20:
         return cand[:0]
-    hull = shrink_polygon(convex_hull_2d(obj_pts[:, :2]), cell)
+    # shrunk by 1 cm: mask bleed widens an object's footprint by a few millimetres
+    hull = shrink_polygon(convex_hull_2d(obj_pts[:, :2]), max(cell, 0.01))
     lo, hi = hull.min(axis=0), hull.max(axis=0)
     tp = table_pts[cand]
     box = np.all((tp[:, :2] >= lo) & (tp[:, :2] <= hi), axis=1)
@@ -91,6 +92,19 @@ def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, ce
     tij = np.clip(np.floor((tp[:, :2] - lo) / cell).astype(np.int64), 0, [nx - 1, ny - 1])
     above = hm[tij[:, 0], tij[:, 1]]
     return cand[above < tp[:, 2] + 0.01]
+
+
+def _edge_weights(label_img: np.ndarray) -> np.ndarray:
+    """(H,W) vote weights from a label image (-1 = none): 1 where the 5x5 neighbourhood has
+    one label, 0.6 where only the 3x3 one has, 0.2 at label changes (mask edges)."""
+    from scipy import ndimage
+
+    L = np.asarray(label_img, dtype=np.int64)
+    w = np.full(L.shape, 0.2, dtype=np.float32)
+    for size, val in ((3, 0.6), (5, 1.0)):
+        same = ndimage.minimum_filter(L, size=size, mode="nearest") == ndimage.maximum_filter(L, size=size, mode="nearest")
+        w[same] = val
+    return w
 
 
 def _unique_rows(cols: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -158,7 +172,7 @@ class PointCloudRepresentation:
         edge_jump: float = 0.04,
         min_neighbors: int = 2,
         min_object_voxels: int = 30,
-        split_min_fraction: float = 0.2,
+        split_min_fraction: float = 0.02,
         merge_min_share: float = 0.5,
         feature_temperature: float = 0.05,
         min_feature_score: float = 0.0,
@@ -192,41 +206,48 @@ class PointCloudRepresentation:
         self.last_timings: dict[str, float] = {}
 
     # ------------------------------------------------------------------ per frame
-    def _frame_votes(self, frame, fm: FeatureMap | None, pix: np.ndarray, vocab: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
-        """Label votes of the pixels ``pix`` of one frame: ``(votes (N, Vf), columns (Vf,))``,
-        the columns being the labels' indices in ``vocab`` (which grows as labels appear)."""
-        n = len(pix)
+    def _frame_votes(self, frame, fm: FeatureMap | None, pix: np.ndarray, vocab: dict[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Label votes of the pixels ``pix`` of one frame: ``(votes (N, Vf), columns (Vf,),
+        interior (N,) bool)``; the columns are the labels' indices in ``vocab`` (which grows as
+        labels appear). Votes near a change of the per-pixel label (mask edges, where masks
+        bleed onto neighbours) are down-weighted; ``interior`` marks the pixels away from one."""
+        H, W = np.asarray(frame.depth).shape
         if fm is not None:
             for lab in fm.vocabulary:
                 vocab.setdefault(lab, len(vocab))
-            F = np.asarray(fm.features).reshape(-1, np.asarray(fm.features).shape[-1])[pix]
+            Fa = np.asarray(fm.features)
             E = np.asarray(fm.text_embeddings, dtype=np.float32)
-            S = F.astype(np.float32) @ E.T  # (n, Vf)
-            norm = np.linalg.norm(F, axis=1)
-            best = S.max(axis=1) if S.shape[1] else np.zeros(n)
-            z = (S - best[:, None]) / max(self.feature_temperature, 1e-6)
+            S_all = Fa.reshape(-1, Fa.shape[-1]).astype(np.float32, copy=False) @ E.T  # (H*W, Vf)
+            norm_all = np.linalg.norm(Fa.reshape(-1, Fa.shape[-1]), axis=1)
+            best_all = S_all.max(axis=1) if S_all.shape[1] else np.zeros(H * W, np.float32)
+            w_all = (norm_all > 1e-6) & (best_all >= self.min_feature_score * np.maximum(norm_all, 1e-12))
+            lab_img = np.where(w_all, S_all.argmax(axis=1) if S_all.shape[1] else -1, -1)
+            wb = _edge_weights(lab_img.reshape(H, W)).reshape(-1)[pix]
+            S = S_all[pix]
+            z = (S - best_all[pix][:, None]) / max(self.feature_temperature, 1e-6)
             P = np.exp(z)
             P /= P.sum(axis=1, keepdims=True)
-            w = ((norm > 1e-6) & (best >= self.min_feature_score * np.maximum(norm, 1e-12))).astype(np.float32)
+            w = w_all[pix].astype(np.float32) * wb
             cols = np.array([vocab[lab] for lab in fm.vocabulary], dtype=np.int64)
-            return (P * w[:, None]).astype(np.float32), cols
+            return (P * w[:, None]).astype(np.float32), cols, wb >= 0.6
         dets = tuple(frame.detections or ())
         for d in dets:
             vocab.setdefault(d.label, len(vocab))
         labs = sorted({d.label for d in dets}, key=lambda s: vocab[s])
         col_of = {lab: i for i, lab in enumerate(labs)}
+        n = len(pix)
         V = np.zeros((n, len(labs)), dtype=np.float32)
-        H, W = np.asarray(frame.depth).shape
         best = np.full(H * W, -np.inf, dtype=np.float32)
         lab_img = np.full(H * W, -1, dtype=np.int64)
         for d in dets:
             m = np.asarray(d.mask, dtype=bool).reshape(-1) & (float(d.confidence) > best)
             lab_img[m] = col_of[d.label]
             best[m] = float(d.confidence)
+        wb = _edge_weights(lab_img.reshape(H, W)).reshape(-1)[pix]
         li = lab_img[pix]
         has = li >= 0
-        V[np.flatnonzero(has), li[has]] = best[pix][has]
-        return V, np.array([vocab[lab] for lab in labs], dtype=np.int64)
+        V[np.flatnonzero(has), li[has]] = best[pix][has] * wb[has]
+        return V, np.array([vocab[lab] for lab in labs], dtype=np.int64), wb >= 0.6
 
     @staticmethod
     def _frame_instances(frame, pix: np.ndarray, offset: int) -> np.ndarray:
@@ -251,7 +272,7 @@ class PointCloudRepresentation:
         lo, hi = np.asarray(ws.lower, float), np.asarray(ws.upper, float)
 
         vocab: dict[str, int] = {}
-        P_all, C_all, V_all, I_all, view_all = [], [], [], [], []
+        P_all, C_all, V_all, I_all, view_all, IN_all = [], [], [], [], [], []
         inst_label: dict[int, str] = {}
         inst_offset = 0
         for fi, (frame, fm) in enumerate(zip(obs.frames, feats)):
@@ -263,7 +284,7 @@ class PointCloudRepresentation:
             inside = np.all((pts >= lo) & (pts <= hi), axis=1)
             pts, pix = pts[inside], pix[inside]
             rgb = np.asarray(frame.rgb).reshape(-1, 3)[pix].astype(np.float32) / 255.0
-            votes, cols = self._frame_votes(frame, fm, pix, vocab)
+            votes, cols, interior = self._frame_votes(frame, fm, pix, vocab)
             inst = self._frame_instances(frame, pix, inst_offset)
             for j, d in enumerate(frame.detections or ()):
                 inst_label[inst_offset + j] = d.label
@@ -271,6 +292,7 @@ class PointCloudRepresentation:
             P_all.append(pts)
             C_all.append(rgb)
             V_all.append((votes, cols))
+            IN_all.append(interior)
             I_all.append(inst)
             view_all.append(np.full(len(pts), fi, dtype=np.int32))
         t_proj = time.perf_counter()
@@ -286,6 +308,7 @@ class PointCloudRepresentation:
             start += len(votes)
         INST = np.concatenate(I_all) if I_all else np.zeros(0, np.int64)
         VIEW = np.concatenate(view_all) if view_all else np.zeros(0, np.int32)
+        INTERIOR = np.concatenate(IN_all) if IN_all else np.zeros(0, bool)
         vocabulary = sorted(vocab, key=lambda s: vocab[s])
 
         # -- table plane
@@ -334,7 +357,7 @@ class PointCloudRepresentation:
             vvotes = np.zeros((M, nV), dtype=np.float64)
             for d in range(nV):
                 vvotes[:, d] = np.bincount(inv, weights=VOT[fg, d], minlength=M)
-            seg = self._segment(coords, shape, vvotes, inv, INST[fg], VIEW[fg], VOT[fg], vx, ws)
+            seg = self._segment(coords, shape, vvotes, inv, INST[fg], VIEW[fg], VOT[fg], INTERIOR[fg], vx, ws)
             t_seg = time.perf_counter()
             # -- objects
             records = []
@@ -444,6 +467,7 @@ class PointCloudRepresentation:
         point_inst: np.ndarray,
         point_view: np.ndarray,
         point_votes: np.ndarray,
+        point_interior: np.ndarray,
         centers: np.ndarray,
         workspace: Bounds,
     ) -> np.ndarray:
@@ -473,7 +497,7 @@ class PointCloudRepresentation:
         )
 
         vlabel = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1) if votes.shape[1] else np.full(M, -1)
-        presence = self._label_presence(comp[inv], point_view, point_votes)
+        presence = self._label_presence(comp[inv], point_view, point_votes, point_interior)
         seg = np.full(M, -1, dtype=np.int64)
         nseg = 0
         for k in range(ncomp):
@@ -513,28 +537,27 @@ class PointCloudRepresentation:
             seg = np.where(np.isin(seg, list(small)), -1, seg)
         return seg
 
-    def _label_presence(self, pcomp: np.ndarray, pview: np.ndarray, pvotes: np.ndarray) -> dict[int, tuple[int, dict[int, int]]]:
-        """Per component: (number of views that see it, {label: number of views in which that
-        label covers at least 10 % of the component's points and ``min_view_points``})."""
+    def _label_presence(self, pcomp, pview, pvotes, pinterior) -> dict[int, tuple[int, dict[int, int]]]:
+        """Per component: (number of views that see it with ``min_view_points`` points,
+        {label: number of views in which at least ``min_view_points`` of the component's
+        points away from mask edges carry that label})."""
         ok = pcomp >= 0
         if not ok.any() or pvotes.shape[1] == 0:
             return {}
         plab = np.where(pvotes.sum(axis=1) > 0, pvotes.argmax(axis=1), -1)
         out: dict[int, tuple[int, dict[int, int]]] = {}
         cv, n_cv = _unique_rows([pcomp[ok], pview[ok]])
-        seen = {(int(c), int(v)): int(n) for (c, v), n in zip(cv, n_cv)}
-        sel = ok & (plab >= 0)
-        trip, n_t = _unique_rows([pcomp[sel], pview[sel], plab[sel]])
-        for (c, v), n in seen.items():
+        for (c, v), n in zip(cv, n_cv):
             if n >= self.min_view_points:
-                views, present = out.get(c, (0, {}))
-                out[c] = (views + 1, present)
+                views, present = out.get(int(c), (0, {}))
+                out[int(c)] = (views + 1, present)
+        sel = ok & (plab >= 0) & pinterior
+        trip, n_t = _unique_rows([pcomp[sel], pview[sel], plab[sel]])
         for (c, v, lab), n in zip(trip, n_t):
-            c, v, lab = int(c), int(v), int(lab)
-            if n >= self.min_view_points and n >= 0.1 * seen[(c, v)]:
-                views, present = out.get(c, (0, {}))
-                present[lab] = present.get(lab, 0) + 1
-                out[c] = (views, present)
+            if n >= self.min_view_points:
+                views, present = out.get(int(c), (0, {}))
+                present[int(lab)] = present.get(int(lab), 0) + 1
+                out[int(c)] = (views, present)
         return out
 
     def _drop_unlabelled_outside(self, members, coords, vlabel, at_border) -> np.ndarray:
@@ -626,15 +649,23 @@ class PointCloudRepresentation:
         if not big:
             seg[members] = nseg
             return nseg + 1
-        # small pieces join the nearest big piece
-        big_idx = np.concatenate([pieces[i] for i in big])
-        big_seg = np.concatenate([np.full(len(pieces[i]), j) for j, i in enumerate(big)])
-        tree = cKDTree(xyz[big_idx])
-        local = np.empty(len(members), dtype=np.int64)
-        local[big_idx] = big_seg
-        rest = np.setdiff1d(np.arange(len(members)), big_idx)
-        if len(rest):
-            _, nn = tree.query(xyz[rest])
-            local[rest] = big_seg[nn]
+        # small pieces join the nearest big piece of their own label (islands of a container's
+        # floor poking above the table margin belong to the container, not to what lies in it),
+        # or the nearest big piece when their label has none
+        local = np.full(len(members), -1, dtype=np.int64)
+        for j, i in enumerate(big):
+            local[pieces[i]] = j
+        big_label = np.array([piece_label[i] for i in big])
+        for L in set(piece_label) | {-1}:
+            rest = np.flatnonzero((local < 0) & (lab == L)) if L >= 0 else np.flatnonzero(local < 0)
+            if len(rest) == 0:
+                continue
+            cand = np.flatnonzero(big_label == L) if L >= 0 else np.arange(len(big))
+            if len(cand) == 0:
+                continue
+            idx = np.concatenate([pieces[big[j]] for j in cand])
+            owner = np.concatenate([np.full(len(pieces[big[j]]), j) for j in cand])
+            _, nn = cKDTree(xyz[idx]).query(xyz[rest])
+            local[rest] = owner[nn]
         seg[members] = nseg + local
         return nseg + len(big)

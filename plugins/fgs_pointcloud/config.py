@@ -20,7 +20,7 @@ class PointCloudConfig:
     edge_jump: float = 0.04            # relative depth jump marking flying pixels (0: keep them)
     min_neighbors: int = 2             # voxels with fewer occupied neighbours are noise
     min_object_voxels: int = 30        # smaller clusters are dropped
-    split_min_fraction: float = 0.2    # vote share a second label needs to split a cluster
+    split_min_fraction: float = 0.02   # vote share a second label needs to split a cluster (it also needs two views)
     merge_min_share: float = 0.5       # share of a cluster's points in a view that one 2D detection must cover to merge it with others of that detection
     feature_temperature: float = 0.05  # softmax temperature from feature similarity to votes
     min_feature_score: float = 0.0     # pixels whose best similarity is lower do not vote

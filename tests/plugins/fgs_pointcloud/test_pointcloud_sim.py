@@ -92,3 +92,37 @@ def test_sim_reference_objects_offer_their_surfaces(sim_case):
 
     hull = convex_hull_2d(np.asarray(ref.points)[:, :2])
     assert points_in_polygon(surface.polygon, hull).mean() > 0.9
+
+
+@pytest.mark.parametrize(
+    "task,obj,ref,lift",
+    [("apple_to_bowl", "apple", "bowl", 0.05), ("cutter_to_box", "cutter", "box", 0.03), ("sponge_to_tray", "sponge", "tray", 0.03)],
+)
+def test_sim_object_resting_in_its_container_is_separated(task, obj, ref, lift):
+    """The scene after a successful place: the object lies in (on) the reference and touches
+    it; both must still come out as separate objects with their own points."""
+    from fgs_pointcloud.builder import PointCloudRepresentation
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    try:
+        env.reset(1)
+        p = env._p
+        ref_pos = env.ground_truth()[ref]["position"]
+        body = env._objects[obj].body
+        _, q = p.getBasePositionAndOrientation(body)
+        # the test arranges the world directly: drop the object into the container and let it settle
+        p.resetBasePositionAndOrientation(body, [ref_pos[0], ref_pos[1], ref_pos[2] + lift], q)
+        for _ in range(480):
+            p.stepSimulation()
+        obs = env._observe()
+        truth = _true_surfaces(env)
+        labels = {name: o.label for name, o in env._objects.items()}
+    finally:
+        env.close()
+    scene = PointCloudRepresentation(text_encoder="hash").build(obs)
+    assert sorted(o.label for o in scene.objects) == sorted(labels[n] for n in truth)
+    for name in (obj, ref):
+        (o,) = [x for x in scene.objects if x.label == labels[name]]
+        iou, P, R = _surface_iou(np.asarray(o.points), truth[name])
+        assert iou >= 0.85, f"{task}: {o.id} IoU {iou:.2f} (precision {P:.2f}, recall {R:.2f})"
