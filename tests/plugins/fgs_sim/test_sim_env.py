@@ -62,7 +62,12 @@ def test_instruction_is_seeded_from_templates(apple_env):
 
 
 def test_scripted_pick_and_place_succeeds(apple_env, ik):
-    _, out = run_pick_place(apple_env, ik, 1)
+    apple_env.reset(1)
+    plan = pick_place_plan(apple_env, ik, grasp_point(apple_env, "apple"), place_point(apple_env, "apple", "bowl"))
+    after = apple_env.execute(plan)
+    assert len(after.frames) == 3 and after.timestamp > 5.0  # seconds of simulated motion
+    np.testing.assert_allclose(after.robot.positions, apple_env.joint_positions())
+    out = apple_env.evaluate()
     assert out.success, out.details
     assert out.failure_reason is None
     assert out.details["in_region"] and out.details["stable"]
@@ -252,6 +257,12 @@ def test_registered_and_built_by_hydra(task_dicts, robot_dict):
         assert env.cfg.detection_noise_model.miss_prob == 0.5
         obs = env.reset(0)
         assert len(obs.frames) == 2
+    finally:
+        env.close()
+    env = instantiate(OmegaConf.merge(OmegaConf.structured(SimEnvConfig), OmegaConf.from_dotlist(["num_cameras=4"])), _convert_="all", task=copy.deepcopy(task_dicts["sponge_to_tray"]), robot=robot_dict)
+    try:
+        obs = env.reset(0)
+        assert len(obs.frames) == 4 and len({f.camera.name for f in obs.frames}) == 4
         assert env.instruction(0).split()[-1] == "tray"
     finally:
         env.close()
