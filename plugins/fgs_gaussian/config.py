@@ -31,7 +31,7 @@ class GaussianConfig:
     """
 
     _target_: str = "fgs_gaussian.representation.GaussianRepresentation"
-    iterations: int = 200
+    iterations: int = 80
     depth_supervision: bool = True
     backend: str = "cpu"
     sh_degree: int = 0
@@ -48,9 +48,9 @@ class GaussianConfig:
     ssim_weight: float = 0.2
     depth_weight: float = 1.0
     densify: bool = True
-    densify_from: int = 60
-    densify_until: int = 150
-    densify_every: int = 30
+    densify_from: int = 20
+    densify_until: int = 60
+    densify_every: int = 20
     densify_grad_threshold: float = 0.0004
     prune_opacity: float = 0.02
     label_threshold: float = 0.5

@@ -117,7 +117,13 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
         idx = np.nonzero(assigned & (best == li))[0]
         if len(idx) < min_cluster_size:
             continue
-        comps = [idx[c] for c in _clusters(means[idx], cluster_radius) if len(c) >= min_cluster_size]
+        # link neighbours at least a few Gaussian spacings apart, so that a coarse fit does
+        # not break one object into pieces
+        from scipy.spatial import cKDTree
+
+        nn = cKDTree(means[idx]).query(means[idx], k=2)[0][:, 1]
+        radius = max(cluster_radius, 2.5 * float(np.median(nn)))
+        comps = [idx[c] for c in _clusters(means[idx], radius) if len(c) >= min_cluster_size]
         for k, ind in enumerate(comps):
             ind = np.sort(ind)
             used[ind] = True

@@ -143,3 +143,27 @@ def render_observation(scene: SyntheticScene, cameras=None, depth_noise: float =
         frames.append(RGBDFrame(rgb=(rgb * 255 + 0.5).astype(np.uint8), depth=depth, camera=cam, detections=tuple(dets)))
     ws = Bounds(lower=np.array([0.15, -0.4, -0.02]), upper=np.array([0.85, 0.4, 0.3]))
     return Observation(frames=tuple(frames), robot=None, workspace=ws, table_height=0.0)
+
+
+def depth_error_on_objects(scene, obs) -> float:
+    """Median |rendered - observed| depth (metres) over the pixels the frames' detections mark."""
+    errs = []
+    for f in obs.frames:
+        r = scene.render(f.camera)
+        m = np.zeros(f.depth.shape, bool)
+        for d in f.detections:
+            m |= d.mask
+        m &= np.isfinite(f.depth) & (r.depth > 0)
+        errs.append(np.abs(r.depth[m] - f.depth[m]))
+    e = np.concatenate(errs)
+    return float(np.median(e)) if len(e) else float("inf")
+
+
+def psnr(scene, obs) -> float:
+    """Mean PSNR (dB) of the scene rendered from every frame's camera against the frame's rgb."""
+    vals = []
+    for f in obs.frames:
+        r = scene.render(f.camera)
+        mse = np.mean((r.rgb.astype(float) - f.rgb.astype(float)) ** 2) / 255.0**2
+        vals.append(10 * np.log10(1.0 / max(mse, 1e-12)))
+    return float(np.mean(vals))

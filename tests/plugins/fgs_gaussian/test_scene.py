@@ -1,0 +1,121 @@
+"""The Gaussian scene: conformance suite, objects, query, editing, rendering."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from fgs_core.testing import RepresentationSuite
+from fgs_core.types import make_transform
+
+
+
+class TestGaussianRepresentation(RepresentationSuite):
+    @pytest.fixture
+    def component(self, small_cfg):
+        from fgs_gaussian.representation import GaussianRepresentation
+
+        return GaussianRepresentation(**small_cfg)
+
+    @pytest.fixture
+    def observation(self, small_observation):
+        return small_observation
+
+    @pytest.fixture
+    def built(self, small_built):  # fitted once per session
+        return small_built
+
+
+def _precision_recall(obj, gt_scene, label, tol=0.012):
+    """Fraction of the object's points within ``tol`` of the true object, and fraction of the
+    true object's upper half (seen by the cameras) within ``tol`` of the object's points. The
+    true objects are 4 mm Gaussian blobs: the observed surface lies a few mm off their centres."""
+    from scipy.spatial import cKDTree
+
+    truth = gt_scene.means[gt_scene.instance == gt_scene.labels.index(label)]
+    precision = float(np.mean(cKDTree(truth).query(obj.points)[0] < tol))
+    upper = truth[truth[:, 2] > np.median(truth[:, 2])]
+    recall = float(np.mean(cKDTree(obj.points).query(upper)[0] < tol))
+    return precision, recall
+
+
+def test_objects_found_with_labels_and_supports(small_built, gt_scene):
+    labels = sorted(o.label for o in small_built.objects)
+    assert labels == ["apple", "block", "bowl"]
+    bowl = small_built.object("bowl_0")
+    assert bowl.supports and bowl.supports[0].kind == "container"
+    s = bowl.supports[0]
+    assert s.height < 0.02 and 0.03 < s.wall_height < 0.08
+    assert not small_built.object("apple_0").supports
+    apple = small_built.object("apple_0")
+    assert apple.label_scores["apple"] > 0.8 and list(apple.label_scores)[0] == "apple"
+    # the object's points are its Gaussians' means; the table is background
+    assert np.allclose(apple.points, small_built.model.means[apple.indices])
+    assert np.all(apple.points[:, 2] > 0.0)
+    bg = small_built.background
+    assert len(np.intersect1d(bg.indices, apple.indices)) == 0
+    assert np.median(bg.points[:, 2]) < 0.005
+    for o in small_built.objects:
+        precision, recall = _precision_recall(o, gt_scene, o.label)
+        assert precision > 0.9 and recall > 0.75, (o.id, precision, recall)
+
+
+def test_transform_moves_means_and_rotates_covariances(small_built):
+    obj = small_built.object("apple_0")
+    R = Rotation.from_euler("z", 40, degrees=True).as_matrix()
+    T = make_transform(R, [0.1, 0.05, 0.0])
+    before = small_built.model.means.copy()
+    moved = small_built.transform("apple_0", T)
+    idx = obj.indices
+    assert np.allclose(moved.model.means[idx], before[idx] @ R.T + T[:3, 3], atol=1e-5)
+    assert np.array_equal(small_built.model.means, before)  # original untouched
+
+    def cov(model, i):
+        Rq = Rotation.from_quat(model.quats[i][[1, 2, 3, 0]]).as_matrix()
+        S = np.diag(np.exp(model.log_scales[i]) ** 2)
+        return Rq @ S @ Rq.T
+
+    i = idx[0]
+    assert np.allclose(cov(moved.model, i), R @ cov(small_built.model, i) @ R.T, atol=1e-9)
+    other = small_built.object("bowl_0").indices
+    assert np.array_equal(moved.model.means[other], before[other])
+    with pytest.raises(ValueError, match="rigid"):
+        small_built.transform("apple_0", np.diag([2.0, 1, 1, 1]))
+    with pytest.raises(KeyError):
+        small_built.transform("pear_0", np.eye(4))
+
+
+def test_render_of_a_moved_object_shows_it_elsewhere(small_built, small_observation):
+    cam = small_observation.frames[0].camera
+    r0 = small_built.render(cam)
+    i0 = r0.object_ids.index("apple_0")
+    moved = small_built.transform("apple_0", make_transform(None, [0.0, 0.2, 0.0]))
+    r1 = moved.render(cam)
+    m0, m1 = r0.instance == i0, r1.instance == r1.object_ids.index("apple_0")
+    assert m0.sum() > 50 and m1.sum() > 50
+    c0 = np.argwhere(m0).mean(0)
+    c1 = np.argwhere(m1).mean(0)
+    assert np.linalg.norm(c1 - c0) > 10  # pixels
+    # rendered depth on the object is close to the observed depth
+    f = small_observation.frames[0]
+    ok = m0 & np.isfinite(f.depth)
+    assert np.median(np.abs(r0.depth[ok] - f.depth[ok])) < 0.005
+
+
+def test_query_uses_feature_similarity(small_built):
+    q = small_built.query("bowl")
+    assert max(q, key=q.get) == "bowl_0"
+    assert all(0.0 <= v <= 1.0 for v in q.values())
+
+
+def test_query_with_text_embeddings(small_observation, small_cfg):
+    pytest.importorskip("fgs_features.text")
+    from fgs_features.sim_detector import SimDetectorFeatures
+    from fgs_gaussian.representation import GaussianRepresentation
+
+    fx = SimDetectorFeatures(text_encoder="hash")
+    feats = [fx.extract(f) for f in small_observation.frames]
+    scene = GaussianRepresentation(**{**small_cfg, "iterations": 3}).build(small_observation, feats)
+    q = scene.query("the bowl")
+    assert max(q, key=q.get) == "bowl_0"
+    q = scene.query("a green block")
+    assert max(q, key=q.get) == "block_0"
