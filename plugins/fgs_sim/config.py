@@ -70,6 +70,10 @@ class SimEnvConfig:
     camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.02])
     near_m: float = 0.05
     far_m: float = 4.0
+    # calibration error of the reported extrinsics (the images are rendered from the true poses):
+    # per trial and camera, a seeded offset of this standard deviation (0 = perfectly calibrated)
+    calibration_noise_m: float = 0.0
+    calibration_noise_deg: float = 0.0
     eval_camera_eye: list[float] = field(default_factory=lambda: [1.15, -0.55, 0.75])
     eval_camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
     eval_image_width: int = 640

@@ -374,7 +374,8 @@ class SimEnv:
 
     @property
     def cameras(self) -> list[CameraInfo]:
-        """The reconstruction cameras (those of every Observation), in frame order."""
+        """The reconstruction cameras at their true poses, in frame order (an Observation reports
+        them with ``calibration_noise_*`` applied, when set)."""
         return list(self._cameras)
 
     @property
@@ -429,6 +430,7 @@ class SimEnv:
         self._sim_time = 0.0
         self._initial = {n: self._pose_record(n) for n in self._objects}
         self._sensor_rng = np.random.default_rng([seed, 1])
+        self._reported_cameras = self._calibrated_cameras(np.random.default_rng([seed, 3]))
         return self._observe()
 
     def instruction(self, seed: int) -> str:
@@ -915,16 +917,31 @@ class SimEnv:
         segm = np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width) if segmentation else None
         return rgb, depth, segm
 
+    def _calibrated_cameras(self, rng: np.random.Generator) -> list[CameraInfo]:
+        """The cameras as a calibration would report them: the true poses, perturbed by
+        ``calibration_noise_m``/``_deg`` (seeded per trial); exact when both are 0."""
+        sm, sd = float(self.cfg.calibration_noise_m), float(self.cfg.calibration_noise_deg)
+        if sm <= 0 and sd <= 0:
+            return list(self._cameras)
+        out = []
+        for cam in self._cameras:
+            dT = np.eye(4)
+            dT[:3, :3] = Rotation.from_rotvec(np.radians(rng.normal(0.0, sd, 3)) if sd > 0 else np.zeros(3)).as_matrix()
+            dT[:3, 3] = rng.normal(0.0, sm, 3) if sm > 0 else 0.0
+            out.append(dataclasses.replace(cam, T_world_cam=cam.T_world_cam @ dT))
+        return out
+
     def _observe(self) -> Observation:
         frames = []
         vocab = list(self.task.vocabulary)
-        for cam in self._cameras:
+        reported = getattr(self, "_reported_cameras", None) or self._cameras
+        for cam, cam_reported in zip(self._cameras, reported):
             rgb, depth, seg = self._render(cam)
             if self.cfg.depth_noise:
                 depth = apply_depth_noise(depth, self._sensor_rng, self.cfg.depth_noise_model)
             masks = [(seg == o.body, o.label) for o in self._objects.values()]
             dets = noisy_detections(masks, vocab, self._sensor_rng, self.cfg.detection_noise_model, enabled=self.cfg.detection_noise)
-            frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam, detections=dets))
+            frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam_reported, detections=dets))
         robot = RobotState(joint_names=tuple(self.robot.arm_joints), positions=self.joint_positions(), gripper=1.0 if self._suction_on else 0.0)
         ws = Bounds(lower=self.task.workspace_lower.copy(), upper=self.task.workspace_upper.copy())
         synonyms = {o.label: list(o.synonyms) for o in self.task.all_objects}

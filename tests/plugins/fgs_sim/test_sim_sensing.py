@@ -153,3 +153,22 @@ def test_capture_of_all_cameras_is_fast(apple_env):
     per = (time.perf_counter() - t) / 3
     # 0.5 s is the target on an idle machine; allow for a busy test machine
     assert per < 1.5, per
+
+
+def test_calibration_error_changes_only_the_reported_pose(task_dicts, robot_dict, clean_env):
+    from fgs_sim.env import SimEnv
+
+    exact = clean_env.reset(0)
+    with SimEnv(
+        task=copy.deepcopy(task_dicts["apple_to_bowl"]), robot=robot_dict, depth_noise=False, detection_noise=False,
+        calibration_noise_m=0.005, calibration_noise_deg=0.5,
+    ) as env:
+        a = env.reset(0)
+        b = env.reset(0)
+    for fe, fa, fb in zip(exact.frames, a.frames, b.frames):
+        np.testing.assert_array_equal(fe.depth, fa.depth)  # rendered from the true pose
+        d = np.linalg.norm(fa.camera.T_world_cam[:3, 3] - fe.camera.T_world_cam[:3, 3])
+        assert 1e-4 < d < 0.03
+        np.testing.assert_array_equal(fa.camera.T_world_cam, fb.camera.T_world_cam)  # seeded
+        R = fa.camera.T_world_cam[:3, :3]
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
