@@ -189,7 +189,7 @@ _rel("behind", "behind|in back of|at the back of|to the back of|to the rear of|a
 _rel("aligned_with", "aligned with|aligned to|parallel to|parallel with|in line with|lined up with|in alignment with|oriented like|square with|oriented with")
 _rel("away_from", "away from|far from|far away from|not near|not next to|clear of|apart from|well away from|at a distance from")
 _rel("default", "to|at|over to|over|back to")
-_rel("aligned_with", "align it with|align it to|aligning it with|and align it with|orient it along|orient it like|rotate it to match|turn it to match|line it up with")
+_rel("aligned_with", "along|lengthwise along|align it with|align it to|aligning it with|and align it with|orient it along|orient it like|rotate it to match|turn it to match|line it up with")
 
 # Subject-only relations.
 UPRIGHT_PHRASES: tuple[tuple[str, ...], ...] = tuple(
@@ -347,3 +347,9 @@ CATEGORY_WORDS: frozenset[str] = frozenset(
     furniture appliance device gadget supply supplies
     """.split()
 )
+
+# Words before a position that only strengthen it ("the far left", "the very back").
+INTENSIFIERS: frozenset[str] = frozenset("far very extreme outer".split())
+
+# Parts of an object named with a possessive ("parallel to its long side").
+PART_NOUNS: frozenset[str] = frozenset("side edge edges axis wall rim length width end face".split())

@@ -286,12 +286,12 @@ class ObjectMatcher:
             for i in cands:  # relative to the object's own best colour name, so shading matters less
                 rgb = object_color(objs[i])
                 own = max(color_score(rgb, n) for n in L.COLORS)
-                c = color_score(rgb, color)
+                c = max(color_score(rgb, alt) for alt in color.split("|"))  # "green|yellow": either
                 cs[i] = c if (c >= self.color_min and c >= self.color_ratio * own) else 0.0
             order = sorted(cands, key=lambda i: -cs[i])
             if cs[order[0]] <= 0.0:
                 raise GroundingError(
-                    f"no {color} object matches {np_.text!r}: "
+                    f"no {color.replace('|', ' or ')} object matches {np_.text!r}: "
                     + ", ".join(f"{objs[i].label} ({i}) looks {color_name(object_color(objs[i]))}" for i in order)
                     + f"; the scene has: {describe_scene(scene)}",
                     candidates=order,

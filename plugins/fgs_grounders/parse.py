@@ -35,7 +35,7 @@ class NounPhrase:
     text: str
     core: str = ""
     head: str = ""
-    colors: list[str] = field(default_factory=list)
+    colors: list[str] = field(default_factory=list)  # "green|yellow": either matches
     sizes: list[tuple[str, int]] = field(default_factory=list)
     positions: list[str] = field(default_factory=list)
     post_positions: list[tuple[str, bool]] = field(default_factory=list)  # (position, written with a region noun)
@@ -43,6 +43,7 @@ class NounPhrase:
     quantified: bool = False
     pronoun: bool = False
     conjoined: list["NounPhrase"] = field(default_factory=list)
+    part_of_previous: str = ""  # "its long side": a part of the previous reference
 
     @property
     def generic(self) -> bool:
@@ -160,6 +161,8 @@ class _Parser:
         j += 1
         if self.peek(j) in L.DETERMINERS:
             j += 1
+        if self.peek(j) in L.INTENSIFIERS and self.peek(j + 1) in L.POSITIONS:
+            j += 1  # "the far left", "the very back"
         word = self.peek(j)
         pos = L.POSITIONS.get(word)
         if pos is None:
@@ -218,6 +221,11 @@ class _Parser:
                 continue
             if self._np_stop(i):
                 # "X and Y": a second object, unless a verb, pronoun or goal follows the "and"
+                # "the green and yellow sponge": colours joined by "and" describe one object
+                if tok == "and" and words and _color_word(words[-1]) and _color_word(self.peek(i + 1)):
+                    words.append("|")
+                    i += 1
+                    continue
                 if tok == "and" and words:
                     nxt = self.peek(i + 1)
                     if nxt and nxt not in L.PLACE_VERBS and nxt not in L.PRONOUNS and nxt not in _CLAUSE_VERBS and _relation_at(self.t, i + 1) is None \
@@ -237,6 +245,9 @@ class _Parser:
         return np_, i
 
     def _classify(self, np_: NounPhrase, words: list[str]) -> None:
+        if len(words) >= 2 and words[0] in ("its", "their") and words[-1] in L.PART_NOUNS:
+            np_.part_of_previous = " ".join(words[1:])  # "its long side"
+            return
         core: list[str] = []
         for k, w in enumerate(words):
             if w in L.DETERMINERS and not core:
@@ -253,7 +264,14 @@ class _Parser:
             if w in L.FILLER:
                 continue
             last = k == len(words) - 1
+            if w == "|":  # join this colour to the previous one: either may match
+                continue
+            if w in L.INTENSIFIERS and k + 1 < len(words) and words[k + 1] in L.POSITIONS:
+                continue
             c = _color_word(w)
+            if c is not None and k > 0 and words[k - 1] == "|" and np_.colors:
+                np_.colors[-1] = np_.colors[-1] + "|" + c
+                continue
             if c is not None and not (last and not core and w in ("orange",)):
                 np_.colors.append(c)
                 continue

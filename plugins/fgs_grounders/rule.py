@@ -116,11 +116,17 @@ class RuleGrounder:
         moved_np = parsed.moved
 
         def resolve_refs(exclude: Sequence[str]) -> None:
+            last: Match | None = None
             for k, c in enumerate(clauses):
                 if c.np is None:
                     continue
+                if c.np.part_of_previous:  # "parallel to its long side": the previous reference
+                    if last is None:
+                        raise GroundingError(f"{c.phrase} {c.np.text!r}: whose {c.np.part_of_previous}? Name the object")
+                    ref_matches[k] = last
+                    continue
                 m = self.matcher.resolve(c.np, scene, exclude=exclude, role="reference")
-                ref_matches[k] = m
+                ref_matches[k] = last = m
 
         if moved_np.generic:  # "the one on the left": references first, then the rest
             resolve_refs(())
@@ -154,8 +160,14 @@ class RuleGrounder:
                 for pos, _ in m.unused_positions:
                     regions.append(_POSITION_TO_REGION[pos])
                     notes.append(f"{c.np.text!r}: only one {ref.label}, so {pos!r} is read as a region of it ({_POSITION_TO_REGION[pos]})")
+            params = relation_params(kind, frame)
+            part = c.np.part_of_previous.split()
+            if kind == "aligned_with" and part and (part[0] in ("short", "narrow") or part[-1] == "width"):
+                params["offset_deg"] = 90.0  # along the short side: across the principal axis
+            if part and relations and relations[-1].kind == kind and relations[-1].reference == ref.id:
+                relations.pop()  # "aligned with the box along its short side": one relation, refined
             relations.append(
-                Relation(kind=kind, subject=moved.object_id, reference=ref.id, params=relation_params(kind, frame), weight=self.weights.get(kind, 1.0))
+                Relation(kind=kind, subject=moved.object_id, reference=ref.id, params=params, weight=self.weights.get(kind, 1.0))
             )
             for region in dict.fromkeys(regions):
                 for side in REGION_SIDES[region]:

@@ -336,3 +336,46 @@ instructions:
   - {scene: desk, text: "Place the stapler on top of the notebook", object: stapler_0, reference: notebook_0, relation: "on", tags: [heldout]}
   - {scene: desk, text: "Put the notebook next to the basket", object: notebook_0, reference: basket_0, relation: next_to, tags: [heldout]}
   - {scene: desk, text: "Put the scissors in the basket", error: true, tags: [heldout, negative, missing]}
+
+  # ---------------------------------------------------------------- held-out, second batch
+  # Written after docs/grounding.md reported the first batch, run once before any change.
+  - {scene: apple_to_bowl, text: "Carefully drop the apple in the bowl.", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Put the red apple into the white bowl", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Place the apple so that it is in the bowl", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Move the apple over to the bowl", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Put the apple in the cup", object: apple_0, reference: cup_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Place the lemon to the left of the apple", object: lemon_0, reference: apple_0, relation: left_of, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Put the bowl next to the apple", object: bowl_0, reference: apple_0, relation: next_to, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Put the apple in the bowl please thanks", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: apple_to_bowl, text: "Put the cup upside down", error: true, tags: [heldout2, negative, no_goal]}
+  - {scene: apple_to_bowl, text: "Throw the apple away", error: true, tags: [heldout2, negative, no_goal]}
+  - {scene: cutter_to_box, text: "Place the utility knife inside the box, near the right side", object: cutter_0, reference: box_0, relation: inside, tags: [heldout2]}
+  - {scene: cutter_to_box, text: "Put the cutter in the box, parallel to its long side", object: cutter_0, reference: box_0, relation: inside, tags: [heldout2]}
+  - {scene: cutter_to_box, text: "Put the tape in the box", object: tape_0, reference: box_0, relation: inside, tags: [heldout2]}
+  - {scene: cutter_to_box, text: "Move the eraser next to the cutter", object: eraser_0, reference: cutter_0, relation: next_to, tags: [heldout2]}
+  - {scene: cutter_to_box, text: "Can you put the orange knife in the brown box?", object: cutter_0, reference: box_0, relation: inside, tags: [heldout2]}
+  - {scene: cutter_to_box, text: "Put the cutter in the basket", error: true, tags: [heldout2, negative, missing]}
+  - {scene: sponge_to_tray, text: "Set the sponge down on the tray", object: sponge_0, reference: tray_0, relation: "on", tags: [heldout2]}
+  - {scene: sponge_to_tray, text: "Put the sponge on the tray next to the cup", object: sponge_0, reference: tray_0, relation: "on", tags: [heldout2]}
+  - {scene: sponge_to_tray, text: "Place the green and yellow sponge on the tray", object: sponge_0, reference: tray_0, relation: "on", tags: [heldout2]}
+  - {scene: sponge_to_tray, text: "Put the soap behind the sponge", object: soap_0, reference: sponge_0, relation: behind, tags: [heldout2]}
+  - {scene: sponge_to_tray, text: "Move the tray", error: true, tags: [heldout2, negative, no_goal]}
+  - {scene: sponge_to_tray, text: "Put the sponge in the cup", object: sponge_0, reference: cup_0, relation: inside, tags: [heldout2]}
+  - {scene: sponge_to_tray, text: "Place the sponge at the center of the tray", object: sponge_0, reference: tray_0, relation: inside, tags: [heldout2]}
+  - {scene: mugs, text: "Put the red mug between the plate and the cube", error: true, tags: [heldout2, negative, unsupported]}
+  - {scene: mugs, text: "Put the cube on the plate, then put the red mug next to it", error: true, tags: [heldout2, negative, two_objects]}
+  - {scene: mugs, text: "Put the blue mug behind the red one", object: mug_1, reference: mug_0, relation: behind, tags: [heldout2]}
+  - {scene: mugs, text: "Hand me the red mug", error: true, tags: [heldout2, negative, no_goal]}
+  - {scene: boxes, text: "Put the ball in the larger of the two boxes", object: ball_0, reference: box_0, relation: inside, tags: [heldout2]}
+  - {scene: boxes, text: "Drop the block into the box that is smaller", object: block_0, reference: box_1, relation: inside, tags: [heldout2]}
+  - {scene: boxes, text: "Put the ball to the left of the block", object: ball_0, reference: block_0, relation: left_of, tags: [heldout2]}
+  - {scene: cubes, text: "Put the green cube between the red and blue cubes", error: true, tags: [heldout2, negative, unsupported]}
+  - {scene: cubes, text: "Stack the blue cube onto the red cube", object: cube_2, reference: cube_0, relation: "on", tags: [heldout2]}
+  - {scene: cubes, text: "Put the cube on the far left into the bowl", object: cube_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: kitchen, text: "Put the banana next to the apple", object: banana_0, reference: apple_0, relation: next_to, tags: [heldout2]}
+  - {scene: kitchen, text: "Put the apple in the bowl, away from the banana", object: apple_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: kitchen, text: "Put the black mug on the plate", object: mug_0, reference: plate_0, relation: "on", tags: [heldout2]}
+  - {scene: kitchen, text: "Put the yellow banana in the blue bowl", object: banana_0, reference: bowl_0, relation: inside, tags: [heldout2]}
+  - {scene: desk, text: "Put the notebook under the stapler", error: true, tags: [heldout2, negative, unsupported]}
+  - {scene: desk, text: "Drop the marker in the basket on the right", object: marker_0, reference: basket_0, relation: inside, tags: [heldout2]}
+  - {scene: desk, text: "Put the stapler to the right of the marker", object: stapler_0, reference: marker_0, relation: right_of, tags: [heldout2]}

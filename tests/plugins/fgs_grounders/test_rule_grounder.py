@@ -201,3 +201,30 @@ def test_config_is_registered_and_instantiates():
     cfg = OmegaConf.structured(RuleGrounderConfig(preload=False, text_encoder="hash"))
     g = instantiate(cfg, _convert_="all")
     assert isinstance(g, RuleGrounder)
+
+
+def test_possessive_part_refines_alignment(rule_grounder):
+    cutter = {"id": "cutter_0", "label": "cutter", "shape": "knife", "at": [0.4, 0.15]}
+    box = {"id": "box_0", "label": "box", "shape": "open_box", "at": [0.52, -0.08]}
+    scene = _scene(cutter, box)
+    spec = rule_grounder.ground("put the cutter in the box, parallel to its long side", scene)
+    assert [(r.kind, r.reference, dict(r.params)) for r in spec.relations] == [("inside", "box_0", {}), ("aligned_with", "box_0", {})]
+    spec = rule_grounder.ground("place the cutter aligned with the box along its short side", scene)
+    assert [(r.kind, dict(r.params)) for r in spec.relations] == [("aligned_with", {"offset_deg": 90.0})]
+    with pytest.raises(GroundingError, match="whose"):
+        rule_grounder.ground("put the cutter parallel to its long side", scene)
+
+
+def test_colour_pairs_and_intensified_positions(rule_grounder):
+    two_tone = {"id": "sponge_0", "label": "sponge", "shape": "box", "at": [0.4, 0.18], "size": [0.1, 0.07, 0.03], "color": [0.98, 0.85, 0.2]}
+    tray = {"id": "tray_0", "label": "tray", "shape": "tray", "at": [0.53, -0.08]}
+    assert rule_grounder.ground("place the green and yellow sponge on the tray", _scene(two_tone, tray)).object_id == "sponge_0"
+    cubes = [
+        {"id": f"cube_{k}", "label": "cube", "shape": "box", "at": [0.45, y], "color": c}
+        for k, (y, c) in enumerate([(0.2, [0.85, 0.1, 0.1]), (0.0, [0.15, 0.65, 0.2]), (-0.2, [0.1, 0.2, 0.85])])
+    ]
+    scene = _scene(*cubes, BOWL)
+    assert rule_grounder.ground("put the cube on the far left into the bowl", scene).object_id == "cube_0"
+    assert rule_grounder.ground("put the cube on the far right into the bowl", scene).object_id == "cube_2"
+    with pytest.raises(GroundingError, match="purple"):
+        rule_grounder.ground("put the purple cube in the bowl", scene)
