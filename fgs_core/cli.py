@@ -70,7 +70,7 @@ def _print_help(cmd: str) -> None:
         "run": "fgs run [OVERRIDES...]",
         "bench": "fgs bench [-m] [OVERRIDES...]   (trials=25 first_seed=0 task=... variant=...)",
         "ground": 'fgs ground "INSTRUCTION" [OVERRIDES...]',
-        "capture": "fgs capture [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per depth unit, the default)",
+        "capture": "fgs capture [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per unit of the 16-bit depth PNGs, the default; +depth_format=npy for lossless float32 depth)",
     }[cmd]
     print(f"usage: {usage}\n\n{COMMANDS[cmd]}\n\n{_HYDRA_HELP}\n{_groups_help()}")
 
@@ -222,6 +222,9 @@ def _task_capture(cfg: Any) -> None:
         obs = env.reset(seed)
         instruction = cfg.get("instruction") or env.instruction(seed)
         scale = float(cfg.get("depth_scale", 1e-4) or 1e-4)  # 0.1 mm steps, up to 6.5 m
+        depth_format = str(cfg.get("depth_format", "png"))  # png (16-bit) or npy (float32, lossless)
+        if depth_format not in ("png", "npy"):
+            _err(f"depth_format={depth_format!r}: valid are png (16-bit PNG, scaled) and npy (float32 metres, lossless)")
         path = write_capture(
             obs,
             run_dir,
@@ -229,6 +232,7 @@ def _task_capture(cfg: Any) -> None:
             task=(task or {}).get("name"),
             seed=seed,
             depth_scale=scale,
+            depth_format=depth_format,
             extra={"source": f"fgs capture env={_choices().get('env', '?')}"},
         )
     finally:

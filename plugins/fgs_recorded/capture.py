@@ -6,6 +6,7 @@ Layout (paths inside ``capture.json`` are relative to the folder; this layout is
     capture.json            the manifest (below)
     rgb/<camera>.png        colour, 8-bit RGB (PNG or JPEG)
     depth/<camera>.png      depth, 16-bit PNG; metres = value * depth_scale; 0 = missing
+                            (or <camera>.npy: float32 metres, lossless, depth_scale unused)
     masks/<camera>/<k>.png  optional instance masks, one 1-bit PNG per detection
 
 ``capture.json`` (format ``fgs-capture``, version 1)::
@@ -254,17 +255,21 @@ def write_capture(
     seed: int | None = None,
     depth_scale: float = 0.001,
     write_detections: bool = True,
+    depth_format: str = "png",
     extra: Mapping[str, Any] | None = None,
 ) -> str:
     """Write ``obs`` as a capture folder; returns the manifest's path.
 
     Depth is stored as 16-bit PNG with ``depth_scale`` metres per unit (0.001: 1 mm steps up
     to 65.5 m; 0.0001: 0.1 mm up to 6.55 m); depths beyond the range become missing (0).
+    ``depth_format="npy"`` stores float32 metres instead (lossless, for exact round trips).
     """
     from PIL import Image
 
     if not (depth_scale > 0):
         raise ValueError(f"depth_scale must be positive, got {depth_scale}")
+    if depth_format not in ("png", "npy"):
+        raise ValueError(f"depth_format must be 'png' (16-bit, scaled) or 'npy' (float32 metres), got {depth_format!r}")
     os.makedirs(folder, exist_ok=True)
     cams = []
     names: set[str] = set()
@@ -273,14 +278,17 @@ def write_capture(
         while name in names:
             name = f"{name}_{i}"
         names.add(name)
-        rgb_rel, depth_rel = f"rgb/{name}.png", f"depth/{name}.png"
+        rgb_rel, depth_rel = f"rgb/{name}.png", f"depth/{name}.{depth_format}"
         os.makedirs(os.path.join(folder, "rgb"), exist_ok=True)
         os.makedirs(os.path.join(folder, "depth"), exist_ok=True)
         Image.fromarray(np.asarray(f.rgb, dtype=np.uint8)).save(os.path.join(folder, rgb_rel), optimize=True)
         d = np.asarray(f.depth, dtype=np.float64)
-        q = np.where(np.isfinite(d) & (d > 0), np.rint(d / depth_scale), 0.0)
-        q[q > 65535] = 0.0
-        Image.fromarray(q.astype(np.uint16)).save(os.path.join(folder, depth_rel), optimize=True)
+        if depth_format == "npy":
+            np.save(os.path.join(folder, depth_rel), np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32))
+        else:
+            q = np.where(np.isfinite(d) & (d > 0), np.rint(d / depth_scale), 0.0)
+            q[q > 65535] = 0.0
+            Image.fromarray(q.astype(np.uint16)).save(os.path.join(folder, depth_rel), optimize=True)
         entry: dict[str, Any] = {
             "name": name,
             "rgb": rgb_rel,

@@ -209,3 +209,12 @@ def test_nerfstudio_alignment_and_missing_depth(obs, tmp_path):
     os.remove(tmp_path / "ns" / "depth" / "frame_00000.png")
     with pytest.raises(ObservationError, match=r"frame_00000\.png' does not exist"):
         read_nerfstudio(str(p))
+
+
+def test_lossless_float_depth(obs, tmp_path):
+    write_capture(obs, str(tmp_path / "f"), depth_format="npy")
+    back = read_capture(str(tmp_path / "f"))
+    for a, b in zip(obs.frames, back.frames):
+        assert np.array_equal(a.depth, b.depth)
+    with pytest.raises(ValueError, match="depth_format must be 'png'"):
+        write_capture(obs, str(tmp_path / "g"), depth_format="exr")

@@ -2,7 +2,7 @@
 
 The sim episode (env=sim, seed 0) and the recorded one (env=recorded on the capture of the same
 seed) must ground the same task, and their selected candidates must put the object within
-1 cm of each other. The shipped sample capture must load and ground too.
+1 cm of each other; with lossless depth, at the same place. The shipped sample capture must load and ground too.
 """
 
 from __future__ import annotations
@@ -95,6 +95,16 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system):
     assert not rec.success
     saved = json.loads((tmp_path / "rec" / "episode.json").read_text())
     assert saved["plan"]["status"] == "ok" and saved["selected"] == rec.forecast.selected
+
+    # With lossless depth (float32 .npy) nothing but float rounding separates the two runs:
+    # the 16-bit PNG's 0.1 mm steps above are the only loss of the capture format.
+    lossless = tmp_path / "cap_npy"
+    proc = _fgs("capture", "task=apple_to_bowl", "seed=0", "+depth_format=npy", f"hydra.run.dir={lossless}", cwd=str(tmp_path))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (lossless / "depth" / "cam0.npy").is_file()
+    exact = _episode(["task=apple_to_bowl", "seed=0", "env=recorded", f"+observation={lossless}", "save_images=false"], tmp_path / "exact", system)
+    assert exact.forecast.selected == sim.forecast.selected
+    assert float(np.linalg.norm(_forecast_position(sim) - _forecast_position(exact))) < 1e-4
 
 
 def test_the_sample_capture_loads_and_grounds():
