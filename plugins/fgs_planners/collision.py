@@ -110,6 +110,24 @@ def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray) -> tuple[Any,
     raise ValueError(f"unsupported collision geometry {name}")
 
 
+def _subtree_links(urdf_text: str, root: str) -> set[str]:
+    """Names of ``root`` and every link below it in a URDF."""
+    import xml.etree.ElementTree as ET
+
+    children: dict[str, list[str]] = {}
+    for j in ET.fromstring(urdf_text).findall("joint"):
+        parent, child = j.find("parent"), j.find("child")
+        if parent is not None and child is not None:
+            children.setdefault(parent.get("link"), []).append(child.get("link"))
+    out, stack = set(), [root]
+    while stack:
+        link = stack.pop()
+        if link not in out:
+            out.add(link)
+            stack.extend(children.get(link, []))
+    return out
+
+
 class _Group:
     """Static obstacles in one fcl broad-phase manager."""
 
@@ -136,13 +154,20 @@ class RobotGeometry:
     are never checked against the table.
     """
 
-    def __init__(self, model: RobotModel, tool_radius: float = 0.02, tool_length: float = 0.10) -> None:
+    def __init__(self, model: RobotModel, tool_radius: float = 0.02, tool_length: float = 0.10, gripper: str = "suction") -> None:
         self.model = model
+        self.gripper = gripper
         self.pin_model = pin.buildModelFromXML(model.urdf_text)
         self.pin_data = self.pin_model.createData()
         self.geom_model = pin.buildGeomFromUrdfString(self.pin_model, model.urdf_text, pin.GeometryType.COLLISION)
         self.geom_data = pin.GeometryData(self.geom_model)
         self._q = pin.neutral(self.pin_model)
+        if gripper == "parallel":  # the hand's own joints (fingers) open, as they approach the object
+            for j in model.passive_joints:
+                jid = self.pin_model.getJointId(j)
+                if jid < self.pin_model.njoints:
+                    iq = self.pin_model.joints[jid].idx_q
+                    self._q[iq] = self.pin_model.upperPositionLimit[iq]
         self._base_is_identity = bool(np.allclose(model.T_world_base, np.eye(4)))
         self._q_index = np.array([self.pin_model.joints[self.pin_model.getJointId(j)].idx_q for j in model.joint_names])
         self.link_names: list[str] = []
@@ -205,6 +230,14 @@ class RobotGeometry:
         self._pr = self._radii[self._pa] + self._radii[self._pb] if self.self_pairs else np.zeros(0)
         self._parts = parts
         self._names = self.link_names + ["tool"]
+        # parts that may touch the object to move while grasping it: the tool, and for a
+        # parallel gripper the links below the tool frame in the URDF (the fingers)
+        self.contact_parts = {"tool"}
+        if gripper == "parallel":
+            below = _subtree_links(model.urdf_text, model.config.tool_frame) - {model.config.tool_frame}
+            for gi, name in zip(self._geom_index, self.link_names):
+                if self.pin_model.frames[self.geom_model.geometryObjects[gi].parentFrame].name in below:
+                    self.contact_parts.add(name)
 
     def self_collision(self, attached: "fcl.CollisionObject | None" = None) -> tuple[str, str] | None:
         """The first colliding pair of the arm with itself (or with the carried object) at the
@@ -377,7 +410,7 @@ class SceneCollisionChecker:
             if _collide_managers(arm, group):
                 parts = [(n, o) for i, (n, o) in enumerate(zip(self.robot.link_names, self.robot.link_objs)) if i not in self.robot.mount]
                 hit = [n for n, o in parts + [("tool", self.robot.tool_obj)] if group.hits(o)]
-                if hit == ["tool"] and group is self.target and mode != "free":
+                if hit and set(hit) <= self.robot.contact_parts and group is self.target and mode != "free":
                     continue  # the tool may touch the object to move while it approaches it
                 out.append((hit[0] if hit else "arm", name))
                 if first_only:

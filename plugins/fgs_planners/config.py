@@ -46,6 +46,9 @@ class PlacoPlannerConfig:
     contact_tolerance: float = 0.02  # m near the grasp/place where tool/object contact is expected
     collision_resolution: float = 0.01  # rad (max joint step) when checking a path densely
     self_filter: float = 0.02  # m: scene points this close to the arm at the start are the arm itself (< 0: off)
+    max_opening: float = 0.08  # m, parallel gripper (robot.gripper=parallel): the jaws' full opening
+    finger_depth: float = 0.02  # m below the object's top where the jaws close
+    finger_clearance: float = 0.01  # m on each side of the object when the jaws open
     max_planning_time_s: float = 5.0  # for one candidate, all grasps together; then status "timeout"
     seed: int = 0  # random IK restarts
 

@@ -159,3 +159,81 @@ def suction_grasps(
         out.append(Grasp(T, contact.copy(), normal.copy(), tilt, clear, cost, kind, {"normal_deviation": normal_dev}))
     out.sort(key=lambda g: g.cost)
     return out
+
+
+def parallel_grasps(
+    points: np.ndarray,
+    obstacles: np.ndarray | None = None,
+    *,
+    yaw: float = 0.0,
+    max_opening: float = 0.08,
+    finger_depth: float = 0.02,
+    finger_clearance: float = 0.01,
+    floor: float = 0.0,
+    floor_clearance: float = 0.02,
+    tilts_deg: Sequence[float] = (15.0,),
+    clearance_target: float = 0.06,
+) -> list[Grasp]:
+    """Parallel-jaw grasps across the object's narrow horizontal axis, best first.
+
+    The TCP is the point between the fingertips: its z axis the approach (straight down, or
+    leaning by ``tilts_deg`` within the plane across the jaws), its y axis the closing
+    direction. The jaws close across the narrow principal axis of the points' footprint (then
+    the long one, if it fits too), ``finger_depth`` below the robust top but at least ``floor_clearance``
+    above ``floor`` (fingertips reach a little beyond the TCP). A grasp is kept only when the width across the jaws plus ``finger_clearance`` on
+    each side fits within ``max_opening``; ``info["opening"]`` is the opening to command (m).
+    Of the two symmetric yaws, the one nearer ``yaw`` is used.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) < 3:
+        return []
+    top = robust_top(p[:, 2], percentile=50.0)
+    xy = p[:, :2]
+    mean = xy.mean(axis=0)
+    _, _, vt = np.linalg.svd(xy - mean, full_matrices=False)
+    long_axis, narrow_axis = vt[0], vt[1]
+    proj = {k: (xy - mean) @ a for k, a in (("long", long_axis), ("narrow", narrow_axis))}
+    lo = {k: np.percentile(v, 2) for k, v in proj.items()}
+    hi = {k: np.percentile(v, 98) for k, v in proj.items()}
+    centre_xy = mean + long_axis * (lo["long"] + hi["long"]) / 2 + narrow_axis * (lo["narrow"] + hi["narrow"]) / 2
+    bottom = float(np.percentile(p[:, 2], 2))
+    z = max(top - min(finger_depth, 0.6 * (top - bottom)), floor + floor_clearance)
+    centre = np.array([centre_xy[0], centre_xy[1], z])
+    tree = None
+    if obstacles is not None and len(obstacles):
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(np.asarray(obstacles, dtype=float).reshape(-1, 3)[:, :2])
+    out: list[Grasp] = []
+    for name, close_axis in (("narrow", narrow_axis), ("long", long_axis)):
+        width = float(hi[name] - lo[name])
+        opening = width + 2 * finger_clearance
+        if opening > max_opening:
+            continue
+        # TCP y along the closing axis, z down; of the two yaws choose the one nearer ``yaw``
+        y_axis = np.array([close_axis[0], close_axis[1], 0.0])
+        best = None
+        for sign in (1.0, -1.0):
+            yv = sign * y_axis
+            zv = np.array([0.0, 0.0, -1.0])
+            xv = np.cross(yv, zv)
+            a = np.arctan2(xv[1], xv[0])
+            d = abs((a - yaw + np.pi) % (2 * np.pi) - np.pi)
+            if best is None or d < best[0]:
+                best = (d, np.column_stack([xv, yv, zv]))
+        R0 = best[1]
+        for tilt in (0.0, *[float(t) for t in tilts_deg]):
+            for side in ((1.0,) if tilt == 0.0 else (1.0, -1.0)):
+                R = Rotation.from_rotvec(R0[:, 1] * side * np.deg2rad(tilt)).as_matrix() @ R0
+                T = np.eye(4)
+                T[:3, :3] = R
+                T[:3, 3] = centre
+                # fingers reach out along the closing axis: clearance from their tips
+                tips = [centre + R[:, 1] * (opening / 2 + 0.01), centre - R[:, 1] * (opening / 2 + 0.01)]
+                clear = min(horizontal_clearance(t, obstacles, tree) for t in tips)
+                cost = np.deg2rad(tilt) + 0.3 * opening / max_opening + (0.0 if name == "narrow" else 0.2) + max(0.0, clearance_target - clear) * 10.0
+                kind = f"parallel_{name}" + (f"_tilt{int(round(tilt))}{'+' if side > 0 else '-'}" if tilt else "")
+                out.append(Grasp(T, centre.copy(), np.array([0.0, 0.0, 1.0]), np.deg2rad(tilt), clear, float(cost), kind,
+                                 {"opening": opening, "width": width}))
+    out.sort(key=lambda g: g.cost)
+    return out

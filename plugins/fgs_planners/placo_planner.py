@@ -25,7 +25,7 @@ import numpy as np
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
-from fgs_planners.grasps import Grasp, suction_grasps
+from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
 from fgs_planners.robot_model import IKResult, RobotModel, pose
 from fgs_planners.timing import hold, time_parameterize
 
@@ -103,6 +103,9 @@ class PlacoPlanner:
         collision_resolution: float = 0.01,
         self_filter: float = 0.02,
         max_planning_time_s: float = 5.0,
+        max_opening: float = 0.08,
+        finger_depth: float = 0.02,
+        finger_clearance: float = 0.01,
         seed: int = 0,
         **extra: Any,
     ) -> None:
@@ -168,6 +171,12 @@ class PlacoPlanner:
         )
         self.collision_resolution = float(collision_resolution)
         self.max_planning_time_s = float(max_planning_time_s)
+        self.gripper = str(self.robot_config.gripper)
+        if self.gripper not in ("suction", "parallel"):
+            raise ConfigError(f"robot.gripper={self.gripper!r}: the planners support 'suction' and 'parallel'")
+        self.max_opening = float(max_opening)
+        self.finger_depth = float(finger_depth)
+        self.finger_clearance = float(finger_clearance)
         self.seed = int(seed)
         home_tcp = self.model.fk(self.model.home)
         self._home_tcp = home_tcp[:3, 3].copy()
@@ -182,7 +191,7 @@ class PlacoPlanner:
             from fgs_planners.collision import RobotGeometry
 
             o = self.collision_options
-            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"])
+            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"], gripper=self.gripper)
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -260,7 +269,8 @@ class PlacoPlanner:
         pre_grasp = Tg.copy()
         pre_grasp[:3, 3] = Tg[:3, 3] - approach * self.pregrasp_height
         grasp_pose = Tg.copy()
-        grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.press_depth
+        if self.gripper == "suction":  # press the cup onto the surface; jaws close where they are
+            grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.press_depth
         lift = grasp_pose.copy()
         lift[:3, 3] = grasp_pose[:3, 3] + up * self.lift_height
         place_contact = T @ Tg
@@ -284,7 +294,7 @@ class PlacoPlanner:
             return self._checker
         if self._robot_geometry is None:
             o = self.collision_options
-            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"])
+            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"], gripper=self.gripper)
         o = self.collision_options
         checker = SceneCollisionChecker(
             self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"],
@@ -365,6 +375,17 @@ class PlacoPlanner:
         }
         return segments, info
 
+    def _grasps(self, pts: np.ndarray, obstacles: np.ndarray | None, scene: Scene) -> list[Grasp]:
+        """Ranked grasps of the object's points for the configured gripper."""
+        yaw = self._natural_yaw(np.median(pts, axis=0))
+        if self.gripper == "parallel":
+            grasps = parallel_grasps(pts, obstacles, yaw=yaw, max_opening=self.max_opening, finger_depth=self.finger_depth,
+                                     finger_clearance=self.finger_clearance, floor=scene.table_height, tilts_deg=self.tilts_deg)
+        else:
+            grasps = suction_grasps(pts, obstacles, yaw=yaw, tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
+                                    contact_radius=self.contact_radius, z_percentile=self.z_percentile)
+        return grasps[: self.max_grasps]
+
     def waypoints_feasible(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> dict:
         """Whether some grasp has IK solutions for all six waypoints whose configurations are
         collision-free (the object attached from the lift on, checked strictly at the place).
@@ -378,9 +399,7 @@ class PlacoPlanner:
         if len(pts) == 0 or _check_rigid(candidate.T):
             return {"feasible": False, "reason": "invalid input"}
         others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != task.object_id and len(o.points)]
-        grasps = suction_grasps(pts, np.vstack(others) if others else None, yaw=self._natural_yaw(np.median(pts, axis=0)),
-                                tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
-                                contact_radius=self.contact_radius, z_percentile=self.z_percentile)[: self.max_grasps]
+        grasps = self._grasps(pts, np.vstack(others) if others else None, scene)
         checker = self._make_checker(scene, task, q0) if self.check_collisions else None
         modes = {"pre_grasp": "free", "grasp": "approach_object", "lift": "carry", "pre_place": "carry", "place": "carry", "retreat": "release_object"}
         reasons = []
@@ -440,18 +459,10 @@ class PlacoPlanner:
             T = np.asarray(candidate.T, dtype=float)
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
             obstacles = np.vstack(others) if others else None
-            centre = np.median(pts, axis=0)
-            grasps = suction_grasps(
-                pts,
-                obstacles,
-                yaw=self._natural_yaw(centre),
-                tilts_deg=self.tilts_deg,
-                tilt_directions=self.tilt_directions,
-                contact_radius=self.contact_radius,
-                z_percentile=self.z_percentile,
-            )[: self.max_grasps]
+            grasps = self._grasps(pts, obstacles, scene)
             if not grasps:
-                raise PlanFailure("no_grasp", f"no suction grasp on object {obj_id!r}")
+                why = f"wider than the gripper's opening of {self.max_opening} m" if self.gripper == "parallel" else "no top surface found"
+                raise PlanFailure("no_grasp", f"no {self.gripper} grasp on object {obj_id!r} ({why})")
             checker = self._make_checker(scene, task, q0)
             if checker is not None:
                 diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
@@ -477,7 +488,7 @@ class PlacoPlanner:
             attempts.append({"grasp": i, "kind": g.kind, "tilt_deg": float(np.rad2deg(g.tilt)), "clearance_m": g.clearance,
                              "status": "ok", "time_s": time.perf_counter() - ta})
             diagnostics.update(
-                grasp={"index": i, "kind": g.kind, "contact": g.contact, "normal": g.normal, "tilt_deg": float(np.rad2deg(g.tilt)),
+                grasp={"index": i, "kind": g.kind, "gripper": self.gripper, "opening_m": g.info.get("opening"), "contact": g.contact, "normal": g.normal, "tilt_deg": float(np.rad2deg(g.tilt)),
                        "clearance_m": g.clearance, "T_world_tcp_contact": g.T_world_tcp},
                 **info,
             )
