@@ -219,7 +219,7 @@ class SimEnv:
         p = self._p
         rc = self.robot
         urdf = resolve_urdf(rc.urdf)
-        if self._urdf_path is None:
+        if self._urdf_path is None or not os.path.isfile(self._urdf_path):  # (a tmp cleaner may remove it)
             import tempfile
 
             self._tmpdir = tempfile.mkdtemp(prefix="fgs_sim_")
