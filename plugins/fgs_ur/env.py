@@ -10,9 +10,9 @@ controller. ``execute(plan)``:
    ``TrajectoryRejected`` and nothing moves;
 3. in a dry run (the default) stops there, having connected to nothing;
 4. otherwise asks for confirmation on the terminal (type ``yes``; no terminal means no),
-   connects through ur-rtde, checks that the arm is where the plan starts, and streams each
-   segment with ``servoJ`` at ``control_hz``, switching the suction output at each segment's
-   start.
+   connects through ur-rtde, checks that the arm is within ``start_tolerance_rad`` of the
+   plan's start (closing that gap with a slow ``moveJ``), and streams each segment with
+   ``servoJ`` at ``control_hz``, switching the suction output at each segment's start.
 
 There is no ground truth on a real rig: ``evaluate`` returns ``success=False`` with
 ``failure_reason=None`` and ``details["measured"] = False``; judge the placement by eye.
@@ -248,16 +248,20 @@ class URRTDEEnv:
         live = self.check(plan, start=q_now)
         if not live.ok:
             raise TrajectoryRejected("the arm is not where the plan starts: " + live.violations[0].message, live)
-        self._run(plan)
+        self._run(plan, q_now)
         self.executed = True
         q_end = self.measured_joints()
         self._current = dataclasses.replace(obs, robot=RobotState(joint_names=self.joint_names, positions=q_end))
         return self._current
 
-    def _run(self, plan: Plan) -> None:
+    def _run(self, plan: Plan, q_now: np.ndarray) -> None:
         control, _, io = self._rtde
         dt = 1.0 / self.control_hz
         try:
+            q_start = np.asarray(plan.segments[0].trajectory.positions[0], dtype=float)
+            if np.abs(q_start - q_now).max() > 1e-3:
+                # close the (checked, small) gap to the plan's start slowly rather than with a servo jump
+                control.moveJ(q_start.tolist(), 0.1, 0.3)
             for seg in plan.segments:
                 if io is not None and self.suction_output is not None:
                     on = seg.gripper == "closed"

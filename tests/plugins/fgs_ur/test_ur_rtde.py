@@ -213,3 +213,49 @@ def test_hydra_composes_env_ur_rtde():
         env = instantiate_component(cfg, "env", task={}, robot=ROBOT)
     GlobalHydra.instance().clear()
     assert isinstance(env, URRTDEEnv) and env.dry_run and env.speed_scale == 0.1 and env.observation == SAMPLE
+
+
+class _RecordingController:
+    """Stands in for the arm past the connection (no UR controller here): records what the
+    env streams, so the timing, the speed scale and the suction switching can be checked."""
+
+    def __init__(self):
+        self.calls = []
+
+    def initPeriod(self):
+        return 0
+
+    def waitPeriod(self, t0):
+        pass
+
+    def servoJ(self, q, speed, acc, dt, lookahead, gain):
+        self.calls.append(("servoJ", list(q), dt, lookahead, gain))
+
+    def servoStop(self):
+        self.calls.append(("servoStop",))
+
+    def moveJ(self, q, speed, acc):
+        self.calls.append(("moveJ", list(q), speed, acc))
+
+    def setStandardDigitalOut(self, pin, level):
+        self.calls.append(("io", pin, level))
+
+
+def test_streaming_follows_the_timing_at_the_speed_scale():
+    env = _env(dry_run=False, host="127.0.0.1", speed_scale=0.5, control_hz=100.0, gripper_settle_s=0.0, suction_output=2)
+    ctrl = _RecordingController()
+    env._rtde = (ctrl, None, ctrl)
+    plan = _plan(dq0=0.5, duration=2.0)
+    env._run(plan, HOME + 0.01)  # 0.01 rad off the start: a slow moveJ first
+    kinds = [c[0] for c in ctrl.calls]
+    assert kinds[0] == "moveJ" and np.allclose(ctrl.calls[0][1], HOME)
+    servo = [c for c in ctrl.calls if c[0] == "servoJ"]
+    # each 2 s segment runs 4 s at half speed: 400 periods of 10 ms plus the last sample
+    assert len(servo) == 2 * 401
+    assert all(c[2] == pytest.approx(0.01) for c in servo)
+    q = np.array([c[1] for c in servo])
+    assert np.abs(np.diff(q, axis=0)).max() <= 0.5 * np.pi / 2 / 2.0 * 0.5 * 0.01 * 1.01 + 1e-9  # peak speed x scale x dt
+    assert np.allclose(q[400], HOME + [0.5, 0, 0, 0, 0, 0]) and np.allclose(q[-1], HOME)
+    io = [c for c in ctrl.calls if c[0] == "io"]
+    assert io == [("io", 2, False), ("io", 2, True)]  # open for the approach, closed for the lift
+    assert kinds.index("io") < kinds.index("servoJ") and kinds[-1] == "servoStop"
