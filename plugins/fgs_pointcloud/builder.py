@@ -94,6 +94,24 @@ def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, ce
     return cand[above < tp[:, 2] + 0.01]
 
 
+def _own_base(obj_pts, obj_cols, table_pts, table_cols, candidates, table_rgb, reach: float = 0.012) -> np.ndarray:
+    """Indices of table-band points that are the bottom of an object: voted for its label,
+    within ``reach`` (xy) of its points, and coloured more like the object than like the
+    table (a mask bleeding onto the table is table-coloured)."""
+    from scipy.spatial import cKDTree
+
+    cand = np.flatnonzero(candidates)
+    if len(cand) == 0 or len(obj_pts) == 0:
+        return cand
+    d, _ = cKDTree(obj_pts[:, :2]).query(table_pts[cand, :2], distance_upper_bound=reach)
+    cand = cand[np.isfinite(d)]
+    if len(cand) == 0:
+        return cand
+    c_obj = np.median(obj_cols, axis=0)
+    c = table_cols[cand]
+    return cand[np.linalg.norm(c - c_obj, axis=1) < np.linalg.norm(c - table_rgb, axis=1)]
+
+
 def _edge_weights(label_img: np.ndarray) -> np.ndarray:
     """(H,W) vote weights from a label image (-1 = none): 1 where the 5x5 neighbourhood has
     one label, 0.6 where only the 3x3 one has, 0.2 at label changes (mask edges)."""
@@ -340,7 +358,12 @@ class PointCloudRepresentation:
             bcnt = np.bincount(binv, minlength=Mb).astype(np.float64)
             bpts = np.stack([np.bincount(binv, weights=P[bg, d], minlength=Mb) for d in range(3)], 1) / bcnt[:, None]
             bcol = np.stack([np.bincount(binv, weights=C[bg, d], minlength=Mb) for d in range(3)], 1) / bcnt[:, None]
+            bvotes = np.stack([np.bincount(binv, weights=VOT[bg, d], minlength=Mb) for d in range(nV)], 1) if nV else np.zeros((Mb, 0))
+        else:
+            bvotes = np.zeros((0, nV))
         bg_free = np.ones(len(bpts), dtype=bool)
+        bg_label = np.where(bvotes.sum(axis=1) > 0, bvotes.argmax(axis=1), -1) if nV else np.full(len(bpts), -1)
+        table_rgb = np.median(bcol[bg_label < 0], axis=0) if (bg_label < 0).any() else None
 
         # -- foreground voxels
         Pf = P[fg]
@@ -386,7 +409,9 @@ class PointCloudRepresentation:
                 counts[label] = k + 1
                 pts, cols = vx[members], vc[members]
                 floor = _open_floor(pts, bpts, bg_free, cell=2 * vs)
-                if len(floor):  # a container's floor, or a tray's bed, within the table band
+                if label in vocab and table_rgb is not None:  # its own base, cut with the table
+                    floor = np.union1d(floor, _own_base(pts, cols, bpts, bcol, bg_free & (bg_label == vocab[label]), table_rgb))
+                if len(floor):  # a container's floor, a tray's bed, an object's base, within the table band
                     bg_free[floor] = False
                     pts = np.concatenate([pts, bpts[floor]])
                     cols = np.concatenate([cols, bcol[floor]])

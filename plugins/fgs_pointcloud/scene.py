@@ -16,7 +16,7 @@ import numpy as np
 
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 
-__all__ = ["PointCloudScene", "transform_support", "splat", "read_ply"]
+__all__ = ["PointCloudScene", "transform_support", "splat", "read_ply", "apply_rigid", "project"]
 
 log = logging.getLogger(__name__)
 
@@ -29,12 +29,32 @@ def _ro(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def apply_rigid(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``p @ R.T + t`` for (N,3) points, element-wise (a BLAS call for a 3x3 product can stall
+    for hundreds of milliseconds on a busy machine with threaded BLAS)."""
+    p = np.asarray(p, dtype=np.float64)
+    out = np.empty_like(p)
+    for r in range(3):
+        out[:, r] = T[r, 0] * p[:, 0] + T[r, 1] * p[:, 1] + T[r, 2] * p[:, 2] + T[r, 3]
+    return out
+
+
+def project(camera: CameraInfo, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``camera.project`` done element-wise: (N,2) pixel coordinates (u, v) and depth (N,)."""
+    pc = apply_rigid(np.linalg.inv(np.asarray(camera.T_world_cam, dtype=np.float64)), points)
+    K = np.asarray(camera.K, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x, y = pc[:, 0] / pc[:, 2], pc[:, 1] / pc[:, 2]
+    uv = np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=1)
+    return uv, pc[:, 2]
+
+
 def transform_support(s: SupportSurface, T: np.ndarray) -> SupportSurface:
     """A support surface moved by the rigid transform T (world frame). The polygon is moved
     in 3D at the surface's height and projected back onto the xy plane."""
     poly = np.asarray(s.polygon, dtype=float)
     p3 = np.c_[poly, np.full(len(poly), s.height)]
-    q = p3 @ T[:3, :3].T + T[:3, 3]
+    q = apply_rigid(T, p3)
     from fgs_pointcloud.geometry import convex_hull_2d
 
     hull = convex_hull_2d(q[:, :2]) if len(q) >= 3 else q[:, :2]
@@ -61,7 +81,7 @@ def splat(
     out_ids = np.full((H, W), -1, dtype=np.int32)
     if len(points) == 0:
         return rgb, depth, out_ids
-    uv, z = camera.project(points)
+    uv, z = project(camera, points)
     f = float(camera.K[0, 0])
     ok = np.isfinite(z) & (z > 1e-3) & np.all(np.isfinite(uv), axis=1)
     ok &= (uv[:, 0] > -max_radius_px) & (uv[:, 0] < W + max_radius_px)
@@ -89,15 +109,13 @@ def splat(
     pix = np.concatenate(vs) * W + np.concatenate(us)
     zc = np.concatenate(zs)
     sc = np.concatenate(src)
-    order = np.lexsort((zc, pix))
-    pix_s = pix[order]
-    first = np.ones(len(pix_s), dtype=bool)
-    first[1:] = pix_s[1:] != pix_s[:-1]
-    win = order[first]
-    p = pix[win]
+    zbuf = np.full(H * W, np.inf)
+    np.minimum.at(zbuf, pix, zc)  # the z-buffer
+    win = zc <= zbuf[pix]  # the nearest candidate of each pixel (exact ties: either)
+    p, s_win = pix[win], sc[win]
     depth.reshape(-1)[p] = zc[win]
-    rgb.reshape(-1, 3)[p] = np.asarray(colors)[sc[win]]
-    out_ids.reshape(-1)[p] = np.asarray(ids)[sc[win]]
+    rgb.reshape(-1, 3)[p] = np.asarray(colors)[s_win]
+    out_ids.reshape(-1)[p] = np.asarray(ids)[s_win]
     return rgb, depth, out_ids
 
 
@@ -185,7 +203,7 @@ class PointCloudScene(Scene):
         k = [o.id for o in self.objects].index(object_id)
         idx = np.asarray(obj.indices, dtype=np.int64)
         pts = np.array(self.points, copy=True)
-        pts[idx] = pts[idx] @ R.T + T[:3, 3]
+        pts[idx] = apply_rigid(T, pts[idx])
         moved_pts = pts[idx]
         moved_pts.setflags(write=False)
         new_obj = SceneObject(
@@ -240,15 +258,16 @@ class PointCloudScene(Scene):
                 return
             color = np.median(self.colors[bg], axis=0)
         vv, uu = np.nonzero(empty)
-        Kinv = np.linalg.inv(np.asarray(camera.K, dtype=float))
-        rays_c = np.stack([uu, vv, np.ones_like(uu)], axis=1) @ Kinv.T  # z = 1 in the camera
+        Ki = np.linalg.inv(np.asarray(camera.K, dtype=float))
         T = np.asarray(camera.T_world_cam, dtype=float)
-        rays_w = rays_c @ T[:3, :3].T
+        # ray directions in the world for camera rays with z = 1 (element-wise, see apply_rigid)
+        rc = [Ki[r, 0] * uu + Ki[r, 1] * vv + Ki[r, 2] for r in range(3)]
+        rw = [T[r, 0] * rc[0] + T[r, 1] * rc[1] + T[r, 2] * rc[2] for r in range(3)]
         o = T[:3, 3]
         with np.errstate(divide="ignore", invalid="ignore"):
-            s = (self.table_height - o[2]) / rays_w[:, 2]  # s is also the depth along the optical axis
+            s = (self.table_height - o[2]) / rw[2]  # s is also the depth along the optical axis
+        xy = np.stack([o[0] + rw[0] * s, o[1] + rw[1] * s], axis=1)
         hit = np.isfinite(s) & (s > 0)
-        xy = o[:2] + rays_w[:, :2] * s[:, None]
         lo, hi = np.asarray(self.workspace.lower), np.asarray(self.workspace.upper)
         hit &= np.all((xy >= lo[:2]) & (xy <= hi[:2]), axis=1)
         depth[vv[hit], uu[hit]] = s[hit]
