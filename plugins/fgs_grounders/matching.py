@@ -179,6 +179,9 @@ class ObjectMatcher:
         objs = [o for o in scene.objects if o.id not in exclude]
         if np_.generic:
             return {o.id: 1.0 for o in objs}
+        as_id = np_.core.replace(" ", "_")
+        if any(o.id == as_id for o in scene.objects):  # "put cube_0 in bowl_0": an object id
+            return {o.id: 1.0 if o.id == as_id else 0.0 for o in objs}
         per_obj = [self.object_names(o, scene) for o in objs]
         flat = sorted({n for names in per_obj for n, _ in names})
         queries = [np_.core] if np_.core == np_.head else [np_.core, np_.head]
@@ -221,7 +224,7 @@ class ObjectMatcher:
         head = np_.head
         if head not in known and head.endswith("s") and head[:-1] in known:
             head = head[:-1]
-        if not self.open_set or head not in known:
+        if not self.open_set or head not in known or any(o.id == np_.core.replace(" ", "_") for o in scene.objects):
             return
         names = sorted({n for o in scene.objects for n, _ in self.object_names(o, scene)})
         if head in names or np_.core in names or any(head in n.split() or head + "s" == n for n in names):

@@ -73,7 +73,7 @@ class Parsed:
 
 # ----------------------------------------------------------------------------- tokens
 
-_TOKEN = re.compile(r"[a-z0-9]+(?:['\-][a-z0-9]+)*|,")
+_TOKEN = re.compile(r"[a-z0-9_]+(?:['\-][a-z0-9_]+)*|,")
 _REPLACEMENTS = [
     (r"\bcentre\b", "center"),
     (r"\bgrey\b", "gray"),

@@ -228,3 +228,8 @@ def test_colour_pairs_and_intensified_positions(rule_grounder):
     assert rule_grounder.ground("put the cube on the far right into the bowl", scene).object_id == "cube_2"
     with pytest.raises(GroundingError, match="purple"):
         rule_grounder.ground("put the purple cube in the bowl", scene)
+
+
+def test_object_ids_can_be_named_directly(rule_grounder, scene):
+    spec = rule_grounder.ground("put cube_0 in bowl_0", scene)
+    assert spec.object_id == "cube_0" and spec.reference_ids == ("bowl_0",)
