@@ -273,9 +273,11 @@ class PlacoPlanner:
             grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.press_depth
         lift = grasp_pose.copy()
         lift[:3, 3] = grasp_pose[:3, 3] + up * self.lift_height
-        place_contact = T @ Tg
-        place = place_contact.copy()
-        place[:3, 3] = place_contact[:3, 3] + up * self.place_gap
+        # the object is carried as it was held at the (pressed) grasp pose, so the place is that
+        # pose moved by T, raised by the release gap
+        place_held = T @ grasp_pose
+        place = place_held.copy()
+        place[:3, 3] = place_held[:3, 3] + up * self.place_gap
         pre_place = place.copy()
         pre_place[:3, 3] = place[:3, 3] + up * self.lift_height
         retreat = place.copy()

@@ -44,8 +44,7 @@ def test_plan_segments_waypoints_and_limits(placo_planner, tabletop, ur5e, into_
     g = plan.grasp_pose
     assert g[2, 2] < -0.99  # tool axis straight down
     assert top - 0.012 < g[2, 3] < top
-    contact = plan.diagnostics["grasp"]["T_world_tcp_contact"]
-    expected_place = cand.T @ contact
+    expected_place = cand.T @ plan.grasp_pose  # the held (pressed) grasp carried by T
     assert np.allclose(plan.place_pose[:3, :3], expected_place[:3, :3], atol=1e-9)
     assert plan.place_pose[2, 3] - expected_place[2, 3] == pytest.approx(placo_planner.place_gap)
     # FK of the waypoint solutions reaches the waypoint poses
