@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional
 
 
@@ -26,7 +26,8 @@ class GaussianConfig:
     Objects: Gaussians whose best label score exceeds ``label_threshold`` are grouped per label
     and split into spatial clusters (``cluster_radius`` metres, at least
     ``min_cluster_size`` Gaussians).
-    ``backend``: ``cpu`` (compiled kernel) or ``gsplat`` (CUDA only). ``num_threads`` 0 keeps
+    ``background``: the RGB colour in [0,1] behind all Gaussians; null estimates it from the
+    pixels without depth (sky, far plane). ``backend``: ``cpu`` (compiled kernel) or ``gsplat`` (CUDA only). ``num_threads`` 0 keeps
     torch's setting.
     """
 
@@ -51,12 +52,12 @@ class GaussianConfig:
     densify_from: int = 20
     densify_until: int = 60
     densify_every: int = 20
-    densify_grad_threshold: float = 0.0004
+    densify_grad_threshold: float = 0.02
     prune_opacity: float = 0.02
     label_threshold: float = 0.5
     cluster_radius: float = 0.012
     min_cluster_size: int = 30
-    background: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    background: Optional[List[float]] = None
     num_threads: int = 0
     seed: int = 0
     text_encoder: Optional[str] = None

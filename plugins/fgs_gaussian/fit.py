@@ -154,10 +154,12 @@ def _prepare_views(obs: Observation):
     return views
 
 
-def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int, rng: np.random.Generator):
+def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int, rng: np.random.Generator, workspace=None,
+                    backdrop: bool = False):
     """Back-project every ``stride``-th valid depth pixel of every view: returns world points
     (N,3), colours (N,3) in [0,1], per-point footprint std (N,) in metres and, per point, the
-    (frame, row, col) it came from."""
+    (frame, row, col) it came from. ``backdrop`` adds Gaussians far behind large regions
+    without depth (only for colour; the depth loss ignores those pixels)."""
     pts, cols, sizes, src = [], [], [], []
     for i, f in enumerate(obs.frames):
         d = np.asarray(f.depth, dtype=np.float64)
@@ -175,11 +177,57 @@ def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int
         cols.append(np.asarray(f.rgb)[vv, uu].astype(np.float64) / 255.0)
         sizes.append(z * stride / (0.5 * (K[0, 0] + K[1, 1])))
         src.append(np.stack([np.full(len(z), i), vv, uu], axis=1))
+        if backdrop and ok.any():
+            # large regions without depth (sky, beyond the sensor's range): a backdrop of
+            # Gaussians behind everything, so their colour is explained; small holes are skipped
+            from scipy.ndimage import binary_erosion
+
+            miss = ~(np.isfinite(d) & (d > 0))
+            miss = binary_erosion(miss, iterations=3, border_value=1)
+            s2 = 2 * stride
+            bv, bu = np.mgrid[0:H:s2, 0:W:s2]
+            m = miss[bv, bu]
+            bv, bu = bv[m], bu[m]
+            if len(bv):
+                zb = np.full(len(bv), 1.3 * float(np.max(z)))
+                pcb = np.stack([(bu - K[0, 2]) / K[0, 0] * zb, (bv - K[1, 2]) / K[1, 1] * zb, zb], axis=1)
+                pts.append(pcb @ T[:3, :3].T + T[:3, 3])
+                cols.append(np.asarray(f.rgb)[bv, bu].astype(np.float64) / 255.0)
+                sizes.append(zb * s2 / (0.5 * (K[0, 0] + K[1, 1])))
+                src.append(np.stack([np.full(len(bv), i), bv, bu], axis=1))
     P, Cc, S, SRC = (np.concatenate(a) for a in (pts, cols, sizes, src))
-    keep = _voxel_thin(P, voxel, rng)
-    if len(keep) > max_points:
-        keep = np.sort(rng.choice(keep, size=max_points, replace=False))
+    # the workspace gets the budget first (voxel ``voxel``); the rest of the view (floor, walls)
+    # is thinned 3x coarser and fills what is left
+    inside = np.ones(len(P), dtype=bool) if workspace is None else workspace.contains(P)
+    ins = np.nonzero(inside)[0]
+    out = np.nonzero(~inside)[0]
+    ins = ins[_voxel_thin(P[ins], voxel, rng)]
+    out = out[_voxel_thin(P[out], 3 * voxel, rng)]
+    if len(ins) > max_points:
+        ins = rng.choice(ins, size=max_points, replace=False)
+    left = max_points - len(ins)
+    if len(out) > left:
+        out = rng.choice(out, size=left, replace=False)
+    S = S.copy()
+    S[out] = np.maximum(S[out], 1.5 * voxel)
+    keep = np.sort(np.concatenate([ins, out]))
     return P[keep], Cc[keep], S[keep], SRC[keep]
+
+
+def estimate_background(obs: Observation) -> np.ndarray:
+    """The colour behind everything (RGB in [0,1]): the median colour of the pixels without
+    depth when they are at least 2% of the views (sky, far plane), else black."""
+    cols = []
+    n = 0
+    for f in obs.frames:
+        d = np.asarray(f.depth)
+        miss = ~(np.isfinite(d) & (d > 0))
+        n += d.size
+        cols.append(np.asarray(f.rgb)[miss].reshape(-1, 3))
+    c = np.concatenate(cols) if cols else np.zeros((0, 3))
+    if len(c) < 0.02 * max(n, 1):
+        return np.zeros(3)
+    return np.median(c, axis=0).astype(np.float64) / 255.0
 
 
 def init_random(obs: Observation, n: int, rng: np.random.Generator):
@@ -294,7 +342,7 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
     rast = make_rasterizer(cfg.backend)
 
     if need_depth:
-        P, C, S, _ = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng)
+        P, C, S, _ = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng, obs.workspace, backdrop=True)
         op0 = 0.8
     else:
         P, C, S = init_random(obs, cfg.random_init_points, rng)
@@ -308,7 +356,8 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
     quats = torch.tensor(q0, dtype=torch.float32, requires_grad=True)
     opac_logits = torch.full((n,), math.log(op0 / (1 - op0)), dtype=torch.float32, requires_grad=True)
     f_dc = torch.tensor((np.clip(C, 0.02, 0.98) - 0.5) / SH_C0, dtype=torch.float32, requires_grad=True)
-    bg = torch.tensor(list(cfg.background), dtype=torch.float32)
+    bg_rgb = estimate_background(obs) if cfg.background is None else np.asarray(cfg.background, dtype=float)
+    bg = torch.tensor(bg_rgb, dtype=torch.float32)
     photometric = _PhotometricLoss.make()
 
     def make_opt():
@@ -328,6 +377,7 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
     grad_count = torch.zeros(n)
     losses = []
     ndens = 0
+    grad_pct: list = []
     for it in range(int(cfg.iterations)):
         qn = torch.nn.functional.normalize(quats, dim=-1)
         sc = torch.exp(log_scales)
@@ -348,13 +398,15 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
         opt.step()
         losses.append(float(loss.detach()))
         if densifying:
-            for g2 in stats:
-                norm = g2.norm(dim=1)
+            for g2, v in zip(stats, views):
+                # resolution- and view-count-independent: per-pixel loss units
+                norm = g2.norm(dim=1) * (v.cam.width * v.cam.height * len(views))
                 grad_accum += norm
                 grad_count += (norm > 0).float()
         if cfg.densify and cfg.densify_from < it <= cfg.densify_until and (it - cfg.densify_from) % cfg.densify_every == 0:
             with torch.no_grad():
                 avg = grad_accum / grad_count.clamp_min(1)
+                grad_pct = [float(x) for x in torch.quantile(avg[grad_count > 0], torch.tensor([0.5, 0.9, 0.99]))] if (grad_count > 0).any() else []
                 op_now = torch.sigmoid(opac_logits)
                 keep = op_now > cfg.prune_opacity
                 budget = max(0, int(cfg.max_gaussians * 1.25) - int(keep.sum()))
@@ -423,11 +475,13 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
         "iterations": int(cfg.iterations),
         "num_gaussians": int(len(means)),
         "densified": int(ndens),
+        "densify_grad_quantiles": grad_pct,
         "loss_first": losses[0] if losses else None,
         "loss_last": losses[-1] if losses else None,
         "psnr_views": psnr,
         "depth_supervision": need_depth,
         "backend": cfg.backend,
+        "background": [float(c) for c in bg_rgb],
     }
     return GaussianModel(
         means=means.numpy().astype(np.float32),

@@ -82,9 +82,16 @@ def support_surfaces(points: np.ndarray, table_height: float = 0.0) -> tuple[Sup
     rad = np.linalg.norm(poly - c, axis=1)
     extent = xy.max(0) - xy.min(0)
     inner = np.linalg.norm(xy - c, axis=1) < 0.45 * float(np.median(rad))
-    if inner.sum() >= 5 and height > 0.015:
-        floor = float(np.percentile(z[inner], 20))
-        if floor < top - 0.4 * height:
+    if height > 0.015:
+        if inner.sum() >= 5:
+            floor = float(np.percentile(z[inner], 20))
+            # a container is hollow: few of the points over the middle of its footprint are high
+            high = float(np.mean(z[inner] > top - 0.3 * height))
+            hollow = floor < top - 0.4 * height and high < 0.3
+        else:  # nothing seen over the middle of a tall object: open at the top, floor unseen
+            floor = float(np.percentile(z, 2))
+            hollow = height > 0.02 and extent.min() > 0.03
+        if hollow:
             shrink = c + (poly - c) * 0.85
             return (SupportSurface(polygon=shrink, height=floor, wall_height=top - floor, kind="container"),)
     if extent.min() > 0.08 and height < 0.04:

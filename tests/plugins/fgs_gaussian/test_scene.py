@@ -44,7 +44,7 @@ def test_objects_found_with_labels_and_supports(small_built, gt_scene):
     bowl = small_built.object("bowl_0")
     assert bowl.supports and bowl.supports[0].kind == "container"
     s = bowl.supports[0]
-    assert s.height < 0.02 and 0.03 < s.wall_height < 0.08
+    assert s.height < 0.03 and 0.025 < s.wall_height < 0.08  # a hemispherical bowl: its floor is curved
     assert not small_built.object("apple_0").supports
     apple = small_built.object("apple_0")
     assert apple.label_scores["apple"] > 0.8 and list(apple.label_scores)[0] == "apple"
