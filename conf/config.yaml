@@ -23,6 +23,12 @@ save_images: true       # forecast.png and the evaluation camera's before/after 
 save_scene: true        # scene.ply
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
+observation: null       # env=recorded: the capture folder or transforms.json to load
+viewer:                 # the browser viewer (fgs view RUN_DIR; live=true during fgs run)
+  live: false
+  host: 127.0.0.1
+  port: 8080
+  keep_open_s: 0
 
 hydra:
   job:

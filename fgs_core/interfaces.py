@@ -78,6 +78,10 @@ class Env(Protocol):
     instruction; ``execute(plan)`` runs a plan and returns the new observation (it must refuse
     a plan whose status is not ``ok``); ``evaluate(candidate)`` measures the outcome, with
     ``candidate`` the executed forecast so the forecast error can be measured.
+
+    An env that can only observe (a recording) sets ``can_execute = False``: the pipeline then
+    plans but skips execution. An env without ground truth (a real arm) returns an Outcome
+    whose ``details["measured"]`` is False, and the episode is not counted as a failure.
     """
 
     def reset(self, seed: int) -> "Observation": ...

@@ -234,13 +234,19 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             result.failure_reason = "planning"
             return
         _write_trajectory(plan, run_dir, result)
+        if not getattr(c.env, "can_execute", True):
+            # A recording (env=recorded) plans but cannot move anything: no execution stage.
+            result.outcome = c.env.evaluate(forecast.candidates[executed])
+            result.failure_reason = result.outcome.failure_reason
+            return
 
         with timer.stage("execution") as st:
             c.env.execute(plan)
             outcome = c.env.evaluate(forecast.candidates[executed])
             st["result"] = outcome
         result.outcome = outcome
-        result.failure_reason = None if outcome.success else (outcome.failure_reason or "outside_target")
+        unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
+        result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
         if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
             result.files["after"] = _save_png(c.env.eval_image(), run_dir, "after.png")
     except Exception as exc:  # a plugin raised: record it, never lose the trial
