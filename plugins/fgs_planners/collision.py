@@ -192,6 +192,7 @@ class RobotGeometry:
         self._local_centres = np.array([c for c, _ in self.spheres] + [np.zeros(3)])
         self._radii = np.array([r for _, r in self.spheres] + [self._tool_sphere[1]])
         self._centres = np.zeros((len(self.link_objs) + 1, 3))
+        self._rotations = np.zeros((len(self.link_objs), 3, 3))
         # mounting parts: touching the table top (z = base height) in the home configuration
         table = fcl.CollisionObject(fcl.Box(6.0, 6.0, 0.4), _tf(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, model.T_world_base[2, 3] - 0.2 + 0.005], [0, 0, 0, 1.0]])))
         self.set_q(model.home)
@@ -270,9 +271,10 @@ class RobotGeometry:
         pin.updateGeometryPlacements(self.pin_model, self.pin_data, self.geom_model, self.geom_data)
         Tb = self.model.T_world_base
         identity = self._base_is_identity
-        C = self._centres
+        C, Rs = self._centres, self._rotations
+        oMg = self.geom_data.oMg
         for k, (o, gi) in enumerate(zip(self.link_objs, self._geom_index)):
-            M = self.geom_data.oMg[gi]
+            M = oMg[gi]
             if identity:
                 R, t = M.rotation, M.translation
             else:
@@ -280,7 +282,10 @@ class RobotGeometry:
                 R, t = T[:3, :3], T[:3, 3]
             o.setRotation(R)
             o.setTranslation(t)
-            C[k] = R @ self._local_centres[k] + t
+            Rs[k] = R
+            C[k] = t
+        n = len(self.link_objs)
+        C[:n] += np.einsum("kij,kj->ki", Rs, self._local_centres[:n])
         pin.updateFramePlacement(self.pin_model, self.pin_data, self._tcp_fid)
         T_tcp = self.pin_data.oMf[self._tcp_fid].homogeneous
         if not identity:
