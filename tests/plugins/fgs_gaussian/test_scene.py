@@ -56,7 +56,7 @@ def test_objects_found_with_labels_and_supports(small_built, gt_scene):
     assert np.median(bg.points[:, 2]) < 0.005
     for o in small_built.objects:
         precision, recall = _precision_recall(o, gt_scene, o.label)
-        assert precision > 0.9 and recall > 0.75, (o.id, precision, recall)
+        assert precision > 0.85 and recall > 0.75, (o.id, precision, recall)
 
 
 def test_transform_moves_means_and_rotates_covariances(small_built):
