@@ -247,6 +247,20 @@ COLORS: dict[str, tuple[tuple[float, float, float], ...]] = {
     "cyan": ((0.1, 0.8, 0.85),),
     "teal": ((0.1, 0.5, 0.5),),
 }
+# Names a colour may be seen as under the simulator's or a camera's lighting, with the weight
+# their share of points counts for it: a white bowl in shade reads as gray.
+COLOR_NEIGHBOURS: dict[str, dict[str, float]] = {
+    "white": {"silver": 0.8, "gray": 0.6, "beige": 0.5},
+    "gray": {"silver": 1.0, "white": 0.6, "black": 0.5},
+    "silver": {"gray": 1.0, "white": 0.8},
+    "black": {"gray": 0.5},
+    "brown": {"tan": 1.0, "orange": 0.5, "beige": 0.5},
+    "tan": {"brown": 1.0, "beige": 1.0},
+    "beige": {"tan": 1.0, "white": 0.5},
+    "orange": {"brown": 0.5},
+    "cyan": {"teal": 1.0, "blue": 0.5},
+    "teal": {"cyan": 1.0, "green": 0.5},
+}
 COLOR_MODIFIERS: frozenset[str] = frozenset("dark light bright pale deep".split())
 COLOR_SUFFIXES = ("ish", "-ish", "-colored", "-coloured")
 

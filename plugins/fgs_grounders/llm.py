@@ -31,7 +31,7 @@ from typing import Any, Mapping, Sequence
 from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
 
-from fgs_grounders.matching import color_name, describe_scene, object_color
+from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.relations import fit_relation_to_reference, support_kind
 
 __all__ = ["LLMGrounder", "LLMConnectionError", "TASK_SCHEMA", "SYSTEM_PROMPT", "validate_reply", "extract_json"]
@@ -257,7 +257,7 @@ class LLMGrounder:
                     "centroid": [round(float(v), 3) for v in o.centroid],
                     "size": [round(float(v), 3) for v in ext],
                     "support": support_kind(o),
-                    "color": color_name(object_color(o)),
+                    "color": describe_colors(o),
                 }
             )
         return out

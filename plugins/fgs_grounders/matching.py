@@ -10,8 +10,8 @@ An object's score for a phrase is the best of
   aliases of those labels (weight 0.9). For a compound phrase the core ("box cutter") and its
   head noun ("cutter") are averaged, so the head decides.
 
-Attributes then narrow the best-scoring objects: colours (CIELAB distance of the object's
-median colour to the colour name), sizes (bounding-box volume, height or width) and positions
+Attributes then narrow the best-scoring objects: colours (the share of the object's points
+whose nearest colour name, by CIELAB distance, is the one asked for; at least ``color_min``), sizes (bounding-box volume, height or width) and positions
 (robot frame: left = +y, right = -y, front = towards the robot = -x, back = +x). A phrase that
 still matches several objects equally well is ambiguous: a ``GroundingError`` lists them,
 unless ``pick_best`` is set or the phrase is indefinite ("a mug").
@@ -40,7 +40,7 @@ from fgs_core.types import Scene, SceneObject
 from fgs_grounders import lexicon as L
 from fgs_grounders.parse import NounPhrase
 
-__all__ = ["Match", "ObjectMatcher", "describe_scene", "object_color", "color_score", "color_name"]
+__all__ = ["Match", "ObjectMatcher", "describe_scene", "object_color", "color_score", "color_name", "color_shares", "describe_colors"]
 
 
 def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
@@ -79,6 +79,30 @@ def color_score(rgb: np.ndarray, name: str) -> float:
     d = b - a
     d[:, 0] *= 0.5
     return float(np.exp(-((np.linalg.norm(d, axis=1).min() / 35.0) ** 2)))
+
+
+_NAMES = tuple(n for n in L.COLORS if n not in ("grey", "violet"))  # one name per colour
+_PROTO_LAB = [_srgb_to_lab(np.asarray(L.COLORS[n], dtype=float)) for n in _NAMES]
+
+
+def color_shares(obj: SceneObject, max_points: int = 600) -> dict[str, float]:
+    """The fraction of an object's points whose nearest colour name is each name (points
+    subsampled evenly to ``max_points``), largest first. Two-tone objects (a sponge with a
+    green scouring layer on a yellow body) get both names; shading moves few points."""
+    c = np.asarray(obj.colors, dtype=float).reshape(-1, 3)
+    if c.size == 0:
+        return {}
+    if c.max() > 1.0:
+        c = c / 255.0
+    if len(c) > max_points:
+        c = c[np.linspace(0, len(c) - 1, max_points).astype(int)]
+    lab = _srgb_to_lab(c)
+    d = np.stack(
+        [np.min(np.linalg.norm((lab[:, None, :] - P[None]) * np.array([0.5, 1.0, 1.0]), axis=2), axis=1) for P in _PROTO_LAB], axis=1
+    )
+    counts = np.bincount(np.argmin(d, axis=1), minlength=len(_NAMES)) / len(c)
+    order = np.argsort(-counts)
+    return {_NAMES[k]: float(counts[k]) for k in order if counts[k] > 0}
 
 
 def _measure(obj: SceneObject, measure: str) -> float:
@@ -132,7 +156,6 @@ class ObjectMatcher:
     self_gap: float = 0.2
     close_threshold: float = 0.6
     color_min: float = 0.2
-    color_ratio: float = 0.6
     pick_best: bool = False
     open_set: bool = True
 
@@ -286,16 +309,15 @@ class ObjectMatcher:
 
         for color in np_.colors:
             cs = {}
-            for i in cands:  # relative to the object's own best colour name, so shading matters less
-                rgb = object_color(objs[i])
-                own = max(color_score(rgb, n) for n in L.COLORS)
-                c = max(color_score(rgb, alt) for alt in color.split("|"))  # "green|yellow": either
-                cs[i] = c if (c >= self.color_min and c >= self.color_ratio * own) else 0.0
+            for i in cands:  # the share of the object's points of that colour ("green|yellow": either)
+                shares = color_shares(objs[i])
+                c = max(_color_match(shares, alt) for alt in color.split("|"))
+                cs[i] = c if c >= self.color_min else 0.0
             order = sorted(cands, key=lambda i: -cs[i])
             if cs[order[0]] <= 0.0:
                 raise GroundingError(
                     f"no {color.replace('|', ' or ')} object matches {np_.text!r}: "
-                    + ", ".join(f"{objs[i].label} ({i}) looks {color_name(object_color(objs[i]))}" for i in order)
+                    + ", ".join(f"{objs[i].label} ({i}) looks {describe_colors(objs[i])}" for i in order)
                     + f"; the scene has: {describe_scene(scene)}",
                     candidates=order,
                 )
@@ -351,6 +373,20 @@ def _scene_synonyms(scene: Scene | None) -> dict[str, list[str]]:
     if not isinstance(syn, Mapping):
         return {}
     return {_norm(k): [str(v) for v in (vals or ())] for k, vals in syn.items()}
+
+
+def _color_match(shares: Mapping[str, float], name: str) -> float:
+    """The share of points of colour ``name``, plus its neighbours' shares at their weights
+    (``lexicon.COLOR_NEIGHBOURS``: white under shade reads as gray)."""
+    extra = L.COLOR_NEIGHBOURS.get(name, {})
+    return min(1.0, shares.get(name, 0.0) + sum(w * shares.get(n, 0.0) for n, w in extra.items()))
+
+
+def describe_colors(obj: SceneObject, min_share: float = 0.2) -> str:
+    """``yellow and green``: the colour names covering at least ``min_share`` of the object."""
+    shares = color_shares(obj)
+    names = [n for n, v in shares.items() if v >= min_share] or list(shares)[:1] or ["of no colour"]
+    return " and ".join(names)
 
 
 def color_name(rgb: np.ndarray) -> str:

@@ -129,7 +129,7 @@ def _relation_at(tokens: list[str], i: int) -> tuple[tuple[str, ...], str, dict]
 
 def _color_word(tok: str) -> str | None:
     if tok in L.COLORS:
-        return "gray" if tok == "grey" else tok
+        return {"grey": "gray", "violet": "purple"}.get(tok, tok)
     for suf in L.COLOR_SUFFIXES:
         if tok.endswith(suf) and tok[: -len(suf)] in L.COLORS:
             return tok[: -len(suf)]

@@ -233,3 +233,23 @@ def test_colour_pairs_and_intensified_positions(rule_grounder):
 def test_object_ids_can_be_named_directly(rule_grounder, scene):
     spec = rule_grounder.ground("put cube_0 in bowl_0", scene)
     assert spec.object_id == "cube_0" and spec.reference_ids == ("bowl_0",)
+
+
+def test_colours_by_share_of_points(rule_grounder):
+    """A two-tone object answers to both colours; a white object in shade (gray pixels) to white."""
+    import dataclasses
+
+    sponge = {"id": "sponge_0", "label": "sponge", "shape": "box", "at": [0.4, 0.18], "size": [0.1, 0.07, 0.03]}
+    soap = {"id": "soap_0", "label": "soap", "shape": "box", "at": [0.6, 0.2], "size": [0.09, 0.055, 0.03]}
+    scene = _scene(sponge, soap, BOWL)
+    objs = list(scene.objects)
+    n = len(objs[0].points)
+    two_tone = np.where((np.arange(n) < 0.7 * n)[:, None], [0.1, 0.55, 0.2], [0.98, 0.85, 0.2])  # 70 % green top
+    objs[0] = dataclasses.replace(objs[0], colors=two_tone)
+    objs[1] = dataclasses.replace(objs[1], colors=np.tile([0.62, 0.63, 0.66], (len(objs[1].points), 1)))  # lit white
+    scene = type(scene)(objs, None, scene.workspace)
+    assert rule_grounder.ground("put the yellow sponge in the bowl", scene).object_id == "sponge_0"
+    assert rule_grounder.ground("put the green thing in the bowl", scene).object_id == "sponge_0"
+    assert rule_grounder.ground("put the white soap in the bowl", scene).object_id == "soap_0"
+    with pytest.raises(GroundingError, match="looks"):
+        rule_grounder.ground("put the red sponge in the bowl", scene)
