@@ -98,6 +98,8 @@ class SimEnvConfig:
     # suction tool on robot.tool_frame; the cup's tip is robot.tcp_offset
     suction_cup_radius_m: float = 0.018
     suction_contact_distance_m: float = 0.004  # the cup seals within this gap (bellows compliance)
+    suction_seal_gap_m: float = 0.01  # the surface under the cup's centre must be this close (bellows)
+    suction_max_angle_deg: float = 45.0  # ... and this square to the cup's axis
     suction_max_force_n: float = 40.0
     slip_distance_m: float = 0.015  # an attached object this far from its attach pose has slipped
     # collisions of the arm (and the cup) with the table or objects other than the grasped one

@@ -208,6 +208,7 @@ class SimEnv:
             basePosition=[0, 0, -0.76],
         )
         self._load_robot()
+        self._probe = p.createCollisionShape(pb.GEOM_SPHERE, radius=0.0005)  # for the suction seal test
         self._objects: dict[str, _Obj] = {}
         for spec in self.task.objects:
             self._objects[spec.name] = self._make_object(spec)
@@ -745,14 +746,36 @@ class SimEnv:
         self._check_collisions()
 
     def _try_attach(self) -> None:
+        """Attach the first object the cup seals on: its lip touches the object (within
+        ``suction_contact_distance_m`` of the tip's face), the surface on the cup's axis is
+        within ``suction_seal_gap_m`` of the tip (the bellows' give) and square to the axis
+        within ``suction_max_angle_deg``."""
         p = self._p
-        tip = self.tcp_pose()[:3, 3]
+        T = self.tcp_pose()
+        tip = T[:3, 3]
+        axis = T[:3, :3] @ (self._tcp_offset / np.linalg.norm(self._tcp_offset))  # out of the cup
+        cos_max = math.cos(math.radians(self.cfg.suction_max_angle_deg))
         reach = self.cfg.suction_cup_radius_m + 0.003
         for name, o in self._objects.items():
-            for c in p.getClosestPoints(self.robot_id, o.body, self.cfg.suction_contact_distance_m, linkIndexA=self.cup_link):
-                if np.linalg.norm(np.asarray(c[5]) - tip) <= reach:
-                    self._attach(name)
-                    return
+            touching = any(
+                np.linalg.norm(np.asarray(c[5]) - tip) <= reach
+                for c in p.getClosestPoints(self.robot_id, o.body, self.cfg.suction_contact_distance_m, linkIndexA=self.cup_link)
+            )
+            if not touching:
+                continue
+            # the surface on the cup's axis: at the tip itself (touching or pressed in), else
+            # a ray from the cup's face along its axis
+            at_tip = p.getClosestPoints(bodyA=o.body, bodyB=-1, distance=0.001, collisionShapeB=self._probe, collisionShapePositionB=tip.tolist())
+            if at_tip:
+                n_out = -np.asarray(at_tip[0][7], float)
+            else:
+                hit = p.rayTest((tip + axis * 0.0005).tolist(), (tip + axis * self.cfg.suction_seal_gap_m).tolist())[0]
+                if hit[0] != o.body:
+                    continue
+                n_out = np.asarray(hit[4], float)
+            if float(np.dot(n_out, -axis)) >= cos_max * max(float(np.linalg.norm(n_out)), 1e-9):
+                self._attach(name)
+                return
 
     def _attach(self, name: str) -> None:
         p = self._p

@@ -330,3 +330,18 @@ def test_sponge_on_tray_relation(task_dicts, robot_dict):
         T[:3, 3] = tray - sponge + [0.0, 0.16, 0.03]  # beside the tray
         off = env.check_candidate(Candidate("sponge", T))
         assert not off["success"] and off["failure_reason"] == "outside_target"
+
+
+def test_suction_needs_a_square_contact(apple_env, ik):
+    # pressing down on the apple's flank (normal about 70 degrees from the cup's axis) does not seal
+    apple_env.reset(0)
+    q0 = apple_env.joint_positions()
+    c = apple_env.object_pose("apple")[:3, 3]
+    r = 0.04
+    side = c + np.array([0.0, r * np.sin(np.radians(72)), r * np.cos(np.radians(72))])
+    q_pre = ik.solve([side[0], side[1], 0.2], q0)
+    q_touch = ik.solve(side, q_pre)
+    apple_env.execute(Plan("ok", (segment("approach", q0, q_pre, "open"), segment("touch", q_pre, q_touch, "closed", speed=0.3), segment("up", q_touch, q_pre, "closed"))))
+    out = apple_env.evaluate()
+    assert "apple" not in out.details["attached_objects"]
+    # the same press on the top seals (see test_suction_attaches_only_on_contact)
