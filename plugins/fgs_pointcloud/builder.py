@@ -112,6 +112,34 @@ def _own_base(obj_pts, obj_cols, table_pts, table_cols, candidates, table_rgb, r
     return cand[np.linalg.norm(c - c_obj, axis=1) < np.linalg.norm(c - table_rgb, axis=1)]
 
 
+def _voxel_pairs(coords: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All pairs (i < j by offset order) of occupied voxels within Chebyshev distance
+    ``radius``: returns ``(i, j, distance)``. Sparse: sorted integer keys and binary search,
+    so the cost follows the number of occupied voxels, not the size of the box they span."""
+    c = np.asarray(coords, dtype=np.int64) + radius
+    S = c.max(axis=0) + radius + 1 if len(c) else np.ones(3, np.int64)
+    key = (c[:, 0] * S[1] + c[:, 1]) * S[2] + c[:, 2]
+    order = np.argsort(key)
+    sk = key[order]
+    rows, cols, dist = [], [], []
+    rng = range(-radius, radius + 1)
+    for di in rng:
+        for dj in rng:
+            for dk in rng:
+                if (di, dj, dk) <= (0, 0, 0):  # each unordered pair once
+                    continue
+                q = key + (di * S[1] + dj) * S[2] + dk
+                pos = np.minimum(np.searchsorted(sk, q), len(sk) - 1)
+                hit = sk[pos] == q
+                i = np.flatnonzero(hit)
+                rows.append(i)
+                cols.append(order[pos[hit]])
+                dist.append(np.full(len(i), max(abs(di), abs(dj), abs(dk)), dtype=np.int8))
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int8)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(dist)
+
+
 def _edge_weights(label_img: np.ndarray) -> np.ndarray:
     """(H,W) vote weights from a label image (-1 = none): 1 where the 5x5 neighbourhood has
     one label, 0.6 where only the 3x3 one has, 0.2 at label changes (mask edges)."""
@@ -497,22 +525,24 @@ class PointCloudRepresentation:
         workspace: Bounds,
     ) -> np.ndarray:
         """Segment id (>= 0) per voxel, -1 for dropped voxels."""
-        from scipy import ndimage
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
 
         M = len(coords)
-        grid_shape = tuple(int(s) + 2 for s in shape)
-        c = coords + 1
-        occ = np.zeros(grid_shape, dtype=bool)
-        occ[c[:, 0], c[:, 1], c[:, 2]] = True
-        # isolated voxels (noise) go
-        nb = ndimage.convolve(occ.astype(np.uint8), np.ones((3, 3, 3), np.uint8), mode="constant") - occ
-        keep = nb[c[:, 0], c[:, 1], c[:, 2]] >= self.min_neighbors
-        occ[c[~keep, 0], c[~keep, 1], c[~keep, 2]] = False
-        # connected components, bridging one-voxel gaps
-        bridged = ndimage.binary_dilation(occ, structure=np.ones((3, 3, 3), bool))
-        comp_grid, ncomp = ndimage.label(bridged, structure=np.ones((3, 3, 3), bool))
-        comp = comp_grid[c[:, 0], c[:, 1], c[:, 2]] - 1
+        a, b, cheb = _voxel_pairs(coords, radius=2)
+        # isolated voxels (noise) go: fewer than min_neighbors of their 26 neighbours occupied
+        near = cheb == 1
+        nb = np.bincount(a[near], minlength=M) + np.bincount(b[near], minlength=M)
+        keep = nb >= self.min_neighbors
+        # connected components of the rest, bridging one-voxel gaps (Chebyshev distance <= 2)
+        both = keep[a] & keep[b]
+        g = coo_matrix((np.ones(int(both.sum())), (a[both], b[both])), shape=(M, M))
+        ncomp, comp = connected_components(g, directed=False)
+        comp = comp.astype(np.int64)
         comp[~keep] = -1
+        _, comp = np.unique(comp, return_inverse=True)  # renumber densely, -1 first
+        comp = comp.reshape(-1) - (1 if (~keep).any() else 0)
+        ncomp = int(comp.max()) + 1 if len(comp) else 0
 
         # voxels at the workspace's sides or top: what touches them continues outside (the arm)
         tol = 1.5 * self.voxel_size

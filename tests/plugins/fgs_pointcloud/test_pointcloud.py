@@ -375,3 +375,19 @@ def test_soft_features_vote_like_a_dense_model(rep, clean_obs, clean_features):
         soft.append(dataclasses.replace(fm, features=F.astype(np.float32)))
     scene = rep.build(clean_obs, soft)
     _check_objects(scene, default_shapes(), min_precision=0.9)
+
+
+def test_objects_keep_their_base_and_leave_no_outline_when_moved(clean_scene, clean_obs):
+    sponge = clean_scene.object("sponge_0")
+    assert np.asarray(sponge.points)[:, 2].min() < 0.004  # the bottom cut with the table came back
+    bg = np.asarray(clean_scene.background.points)
+    yellow = np.asarray(clean_scene.background.colors)
+    near = np.linalg.norm(bg[:, :2] - [0.6, -0.15], axis=1) < 0.07
+    is_yellow = (yellow[:, 0] > 0.7) & (yellow[:, 1] > 0.6) & (yellow[:, 2] < 0.35)
+    assert (near & is_yellow).sum() <= 3  # no sponge-coloured points left on the table
+    moved = clean_scene.transform("sponge_0", make_transform(None, [-0.25, 0.25, 0.0]))
+    r = moved.render(clean_obs.frames[0].camera)
+    uv, _ = clean_obs.frames[0].camera.project(np.array([[0.6, -0.15, 0.0]]))
+    u, v = np.rint(uv[0]).astype(int)
+    patch = r.rgb[v - 6 : v + 7, u - 6 : u + 7].reshape(-1, 3).astype(int)
+    assert ((patch[:, 0] > 180) & (patch[:, 1] > 150) & (patch[:, 2] < 90)).sum() == 0
