@@ -26,7 +26,7 @@ import tempfile
 import urllib.error
 import urllib.request
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
@@ -219,7 +219,7 @@ class LLMGrounder:
             raise ConfigError(f"grounder.base_url must be an http(s) URL such as http://127.0.0.1:11434/v1, got {base_url!r}")
         if api_key_env is not None and (not isinstance(api_key_env, str) or not api_key_env.replace("_", "").isalnum()):
             raise ConfigError(
-                f"grounder.api_key_env is the NAME of an environment variable (e.g. OPENAI_API_KEY), not the key; got an invalid name"
+                "grounder.api_key_env is the NAME of an environment variable (e.g. OPENAI_API_KEY), not the key; got an invalid name"
             )
         if any(k.lower() == "authorization" for k in (extra_headers or {})):
             raise ConfigError("grounder.extra_headers must not hold Authorization: put the key in the variable named by api_key_env")

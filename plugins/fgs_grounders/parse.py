@@ -291,8 +291,6 @@ class _Parser:
             core = core[2:]
         if core and core[-1] in L.GENERIC_HEADS:
             core = core[:-1]
-        if core and core[0] in L.NEUTRAL_ADJECTIVES and len(core) > 1:
-            np_.core = " ".join(core)
         np_.core = " ".join(core)
         if "of" in core:
             np_.head = core[core.index("of") - 1] if core.index("of") > 0 else core[-1]

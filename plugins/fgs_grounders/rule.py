@@ -16,7 +16,7 @@ from fgs_core.types import Relation, Scene, TaskSpec
 
 from fgs_grounders import lexicon as L
 from fgs_grounders.matching import Match, ObjectMatcher, describe_scene
-from fgs_grounders.parse import Clause, NounPhrase, parse
+from fgs_grounders.parse import Clause, parse
 from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params
 
 __all__ = ["RuleGrounder"]
