@@ -16,7 +16,7 @@ import numpy as np
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import FeatureMap, RGBDFrame
 
-from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, resolve_model_dir
+from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir
 
 __all__ = ["ClipFeatures"]
 
@@ -25,6 +25,7 @@ CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
 
 
 def _load(model_dir: str, device: str, local_files_only: bool):
+    require_vision()
     from transformers import AutoTokenizer, CLIPModel
 
     model = CLIPModel.from_pretrained(model_dir, local_files_only=local_files_only).to(device).eval()

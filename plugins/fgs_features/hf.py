@@ -14,16 +14,17 @@ import numpy as np
 
 from fgs_core.interfaces import ConfigError
 
-__all__ = ["resolve_model_dir", "load_cached", "preprocess", "patch_grid_to_pixels", "read_norm"]
+__all__ = ["require_vision", "resolve_model_dir", "load_cached", "preprocess", "patch_grid_to_pixels", "read_norm"]
 
 _lock = threading.Lock()
 _cache: dict[tuple, Any] = {}
 
 
-def _import_torch():
+def require_vision():
+    """Import torch and transformers, or raise an ImportError naming the extra to install."""
     try:
         import torch
-        import transformers  # noqa: F401
+        import transformers  # noqa: F401  (checked here so the message names the extra)
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ImportError("features=clip and features=dinov2 need torch and transformers: pip install forecast-gs[vision]") from e
     return torch
@@ -78,7 +79,7 @@ def read_norm(model_dir: str, default_mean, default_std) -> tuple[np.ndarray, np
 def preprocess(rgb: np.ndarray, short_side: int, patch: int, mean: np.ndarray, std: np.ndarray):
     """(H,W,3) uint8 -> (1,3,h,w) float tensor, resized so the short side is about
     ``short_side`` and both sides are multiples of ``patch``, then normalised."""
-    torch = _import_torch()
+    torch = require_vision()
     import torch.nn.functional as F
 
     H, W = rgb.shape[:2]
@@ -94,7 +95,7 @@ def preprocess(rgb: np.ndarray, short_side: int, patch: int, mean: np.ndarray, s
 def patch_grid_to_pixels(tokens, grid: tuple[int, int], size: tuple[int, int]) -> np.ndarray:
     """(N, D) patch tokens on a ``grid`` (rows, cols) -> (H, W, D) float32 unit features,
     bilinearly upsampled to ``size`` (H, W)."""
-    torch = _import_torch()
+    require_vision()
     import torch.nn.functional as F
 
     gh, gw = grid

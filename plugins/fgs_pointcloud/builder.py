@@ -10,15 +10,17 @@ Steps of ``build(obs, features)``:
    become the background;
 4. give every foreground point label votes: from the feature maps (``features @
    text_embeddings.T`` through a softmax) when given, else from the frame's detections
-   (label one-hot times confidence); and the id of the 2D detection it fell in;
-5. fuse into voxels of ``voxel_size`` (summing votes over views: majority and
-   confidence-weighted voting, so a missed mask or a wrong label in one view is outvoted),
-   drop isolated voxels, and find connected components;
-6. split a component holding two well-supported labels (an apple in a bowl) along the
-   voxels' labels, merge same-label components that the same 2D detection covers (one object
-   seen in pieces), drop tiny ones;
-7. make ``SceneObject``s (id ``<label>_<k>``, label scores = vote shares, support surfaces)
-   and the ``PointCloudScene``.
+   (label one-hot times confidence), down-weighted near mask edges; and the id of the 2D
+   detection it fell in;
+5. fuse into voxels of ``voxel_size``, drop isolated voxels, and find connected components
+   on a sparse voxel adjacency;
+6. split a component holding a second label seen away from mask edges in two views (an apple
+   in a bowl) along the voxels' labels, merge same-label components that the same 2D
+   detection covers (one object seen in pieces), remove unlabelled parts reaching the
+   workspace border (the robot arm), drop tiny ones;
+7. make ``SceneObject``s (id ``<label>_<k>``, label scores with one vote per view, so a
+   missed mask or a wrong label in one view is outvoted; support surfaces; the floor and base
+   points that fell in the table band given back) and the ``PointCloudScene``.
 """
 
 from __future__ import annotations
@@ -319,7 +321,6 @@ class PointCloudRepresentation:
 
         vocab: dict[str, int] = {}
         P_all, C_all, V_all, I_all, view_all, IN_all = [], [], [], [], [], []
-        inst_label: dict[int, str] = {}
         inst_offset = 0
         for fi, (frame, fm) in enumerate(zip(obs.frames, feats)):
             depth = np.asarray(frame.depth)
@@ -332,8 +333,6 @@ class PointCloudRepresentation:
             rgb = np.asarray(frame.rgb).reshape(-1, 3)[pix].astype(np.float32) / 255.0
             votes, cols, interior = self._frame_votes(frame, fm, pix, vocab)
             inst = self._frame_instances(frame, pix, inst_offset)
-            for j, d in enumerate(frame.detections or ()):
-                inst_label[inst_offset + j] = d.label
             inst_offset += len(frame.detections or ())
             P_all.append(pts)
             C_all.append(rgb)

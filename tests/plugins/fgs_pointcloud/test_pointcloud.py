@@ -13,7 +13,7 @@ import pytest
 from fgs_core.interfaces import ObservationError
 from fgs_core.testing import RepresentationSuite
 from fgs_core.testing.scenes import look_at_camera
-from fgs_core.types import Bounds, CameraInfo, Observation, RGBDFrame, make_transform
+from fgs_core.types import CameraInfo, Observation, make_transform
 from fgs_features.sim_detector import SimDetectorFeatures
 from fgs_pointcloud.builder import PointCloudRepresentation
 from fgs_pointcloud.geometry import backproject, points_in_polygon
