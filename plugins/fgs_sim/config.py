@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 class DepthNoiseConfig:
     """A structured-light depth sensor (Kinect/RealSense-like) applied to rendered depth.
 
-    Axial noise has standard deviation ``sigma_base_m + sigma_quad_m * (z - sigma_ref_depth_m)**2``
+    The projector ``baseline_m`` to the right of the camera casts shadows (missing depth)
+    beside nearer surfaces. Axial noise has standard deviation ``sigma_base_m + sigma_quad_m * (z - sigma_ref_depth_m)**2``
     (the Nguyen et al. 2012 model); pixels at depth discontinuities larger than
     ``edge_threshold_m`` drop out with ``edge_dropout_prob``; ``hole_rate`` small holes per pixel
     of radius ``hole_radius_px``; independent pixel dropout ``pixel_dropout_prob``; depths outside
@@ -23,6 +24,8 @@ class DepthNoiseConfig:
     sigma_quad_m: float = 0.0019
     sigma_ref_depth_m: float = 0.4
     lateral_sigma_px: float = 0.4
+    baseline_m: float = 0.05  # projector to camera, along the image's +u axis (shadows)
+    max_shadow_px: int = 12
     edge_threshold_m: float = 0.025
     edge_dropout_prob: float = 0.6
     hole_rate: float = 1.5e-4

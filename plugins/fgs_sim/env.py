@@ -961,7 +961,7 @@ class SimEnv:
         for cam, cam_reported in zip(self._cameras, reported):
             rgb, depth, seg = self._render(cam)
             if self.cfg.depth_noise:
-                depth = apply_depth_noise(depth, self._sensor_rng, self.cfg.depth_noise_model)
+                depth = apply_depth_noise(depth, self._sensor_rng, self.cfg.depth_noise_model, fx=float(cam.K[0, 0]))
             masks = [(seg == o.body, o.label) for o in self._objects.values()]
             dets = noisy_detections(masks, vocab, self._sensor_rng, self.cfg.detection_noise_model, enabled=self.cfg.detection_noise)
             frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam_reported, detections=dets))

@@ -103,11 +103,13 @@ def _disk(radius: int) -> np.ndarray:
     return (xx * xx + yy * yy) <= r * r + 0.25
 
 
-def apply_depth_noise(depth: np.ndarray, rng: np.random.Generator, model) -> np.ndarray:
-    """A structured-light sensor's depth: lateral jitter, axial noise growing with depth^2,
-    dropout at depth discontinuities, random holes and isolated missing pixels (0 = missing).
+def apply_depth_noise(depth: np.ndarray, rng: np.random.Generator, model, fx: float = 0.0) -> np.ndarray:
+    """A structured-light sensor's depth: lateral jitter, projector shadows beside nearer
+    surfaces, axial noise growing with depth^2, dropout at depth discontinuities, random holes
+    and isolated missing pixels (0 = missing).
 
-    ``model`` is a ``fgs_sim.config.DepthNoiseConfig``. ``depth`` (H,W) metres, 0 = missing.
+    ``model`` is a ``fgs_sim.config.DepthNoiseConfig``; ``depth`` (H,W) metres, 0 = missing;
+    ``fx`` the focal length in pixels (0: no shadows).
     """
     d = np.asarray(depth, dtype=np.float32)
     H, W = d.shape
@@ -120,6 +122,21 @@ def apply_depth_noise(depth: np.ndarray, rng: np.random.Generator, model) -> np.
         xx = np.clip(np.arange(W)[None, :] + dx, 0, W - 1)
         d = d[yy, xx]
         valid = d > 0
+    # projector shadow: the projector sits ``baseline_m`` to the camera's right (+u), so a
+    # background pixel k columns left of a nearer surface is not lit when the disparity jump
+    # f b (1/z_near - 1/z_far) reaches k (the nearer surface blocks the projector's ray)
+    if model.baseline_m > 0 and fx > 0:
+        fb = float(fx) * float(model.baseline_m)
+        inv = np.where(valid, 1.0 / np.maximum(d, 1e-6), 0.0)
+        shadow = np.zeros((H, W), dtype=bool)
+        kmax = int(min(model.max_shadow_px, W - 1))
+        for k in range(1, kmax + 1):
+            right = np.zeros_like(inv)
+            right[:, :-k] = inv[:, k:]  # the surface k pixels to the right
+            shadow |= valid & (right > 0) & (fb * (right - inv) >= k)
+        valid_before_shadow = valid
+        d = np.where(shadow, 0.0, d).astype(np.float32)
+        valid = valid_before_shadow & ~shadow
     # axial noise (Nguyen et al.): sigma(z) = a + b (z - z0)^2
     sigma = model.sigma_base_m + model.sigma_quad_m * (d - model.sigma_ref_depth_m) ** 2
     out = d + rng.normal(0.0, 1.0, size=(H, W)).astype(np.float32) * sigma.astype(np.float32)

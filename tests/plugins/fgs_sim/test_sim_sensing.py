@@ -74,7 +74,8 @@ def test_depth_noise_statistics(task_dicts, robot_dict, clean_env):
     ideal = clean_env.reset(0).frames[0].depth
     rng = np.random.default_rng(0)
     model = DepthNoiseConfig()
-    noisy = apply_depth_noise(ideal, rng, model)
+    fx = float(clean_env.cameras[0].K[0, 0])
+    noisy = apply_depth_noise(ideal, rng, model, fx=fx)
     valid0 = ideal > 0
     valid1 = noisy > 0
     assert valid1.sum() < valid0.sum()  # holes and edge dropout
@@ -96,6 +97,23 @@ def test_depth_noise_statistics(task_dicts, robot_dict, clean_env):
     miss_edge = 1.0 - valid1[edges].mean()
     miss_interior = 1.0 - valid1[interior].mean()
     assert miss_edge > 0.3 and miss_interior < 0.05 and miss_edge > 5 * miss_interior
+    # projector shadows fall on the background left of nearer surfaces (projector at +u)
+    quiet = DepthNoiseConfig(lateral_sigma_px=0, sigma_base_m=0, sigma_quad_m=0, edge_dropout_prob=0, hole_rate=0, pixel_dropout_prob=0)
+    inrange = valid0 & (ideal >= quiet.min_range_m) & (ideal <= quiet.max_range_m)
+    shadowed = (apply_depth_noise(ideal, np.random.default_rng(0), quiet, fx=fx) == 0) & inrange
+    assert shadowed.sum() > 20
+    vs, us = np.nonzero(shadowed)
+
+    def nearer_within(sign: int) -> np.ndarray:
+        hit = np.zeros(len(vs), dtype=bool)
+        for k in range(1, quiet.max_shadow_px + 1):
+            u2 = np.clip(us + sign * k, 0, ideal.shape[1] - 1)
+            z2 = ideal[vs, u2]
+            hit |= (z2 > 0) & (z2 < ideal[vs, us] - 0.005)
+        return hit
+
+    assert nearer_within(+1).mean() > 0.95  # every shadow has a nearer surface to its right
+    assert nearer_within(-1).mean() < nearer_within(+1).mean()
     # the env applies it by default and not with depth_noise=false
     with SimEnv(task=copy.deepcopy(task_dicts["apple_to_bowl"]), robot=robot_dict) as env:
         d_on = env.reset(0).frames[0].depth
