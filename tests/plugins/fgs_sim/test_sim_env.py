@@ -345,3 +345,15 @@ def test_suction_needs_a_square_contact(apple_env, ik):
     out = apple_env.evaluate()
     assert "apple" not in out.details["attached_objects"]
     # the same press on the top seals (see test_suction_attaches_only_on_contact)
+
+
+def test_outcome_is_json_ready(apple_env, ik):
+    import json
+
+    from fgs_core.types import to_jsonable
+
+    _, out = run_pick_place(apple_env, ik, 2)
+    text = json.dumps(to_jsonable(dict(out.details)))
+    back = json.loads(text)
+    assert back["seed"] == 2 and back["object"] == "apple" and "initial_poses" in back and "region" in back
+    assert set(back["initial_poses"]) == set(apple_env.object_names)
