@@ -42,11 +42,12 @@ def moved_geometry(scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]
             raise ConfigError(f"candidate moves {c.object_id!r} but the task moves {task.object_id!r}")
     obj = scene.object(task.object_id)
     T = stack_transforms(candidates)
-    key = (id(scene), id(obj), scene.table_height, T.shape, hash(T.tobytes()))
-    if _LAST[0] == key and _LAST[1] is not None and _LAST[1].obj is object_geometry(obj, scene.table_height):
+    key = (scene.table_height, T.shape, hash(T.tobytes()))
+    last = _LAST[0]
+    if last is not None and last[0] is scene and last[1] is obj and last[2] == key and np.array_equal(_LAST[1].T, T):
         return _LAST[1]
     g = candidate_geometry(object_geometry(obj, scene.table_height), T)
-    _LAST[0], _LAST[1] = key, g
+    _LAST[0], _LAST[1] = (scene, obj, key), g  # strong references: ids cannot be reused
     return g
 
 

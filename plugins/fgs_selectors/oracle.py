@@ -40,6 +40,12 @@ class OracleSelector:
         self.last_checks: list[tuple[int, dict]] = []
 
     @staticmethod
+    def check_env(env: Any) -> None:
+        """Raise ConfigError unless ``env`` can check candidates against ground truth; call it
+        when the components are built, to fail before the first episode."""
+        OracleSelector._checker({"env": env})
+
+    @staticmethod
     def _checker(context: dict[str, Any]):
         env = (context or {}).get("env")
         fn = getattr(env, "check_candidate", None)

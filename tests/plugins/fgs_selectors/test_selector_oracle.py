@@ -20,6 +20,8 @@ def test_refuses_an_env_without_ground_truth():
         OracleSelector().select(fc, {"env": object()})
     with pytest.raises(ConfigError, match="no env"):
         OracleSelector().select(fc, {})
+    with pytest.raises(ConfigError, match="needs the simulator"):
+        OracleSelector.check_env(object())
 
 
 def test_bad_config():
