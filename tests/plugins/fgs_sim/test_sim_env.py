@@ -10,7 +10,7 @@ import pytest
 from fgs_core.testing import EnvSuite
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment
 
-from sim_scripted import DOWN, grasp_point, pick_place_plan, place_point, run_pick_place, segment
+from sim_scripted import grasp_point, pick_place_plan, place_point, run_pick_place, segment
 
 pytestmark = pytest.mark.sim
 

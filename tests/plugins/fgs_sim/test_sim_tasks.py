@@ -4,7 +4,6 @@ task is a YAML file."""
 from __future__ import annotations
 
 import copy
-import math
 import os
 
 import numpy as np
