@@ -20,7 +20,7 @@ from fgs_pointcloud.geometry import backproject, points_in_polygon
 from fgs_pointcloud.scene import PointCloudScene, read_ply
 
 sys.path.insert(0, str(Path(__file__).parent))
-from synth import Shape, default_shapes, make_observation  # noqa: E402
+from pc_synth import Shape, default_shapes, make_observation  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -366,13 +366,12 @@ def test_soft_features_vote_like_a_dense_model(rep, clean_obs, clean_features):
     rng = np.random.default_rng(0)
     soft = []
     for fm in clean_features:
-        F = fm.features.copy()
-        seen = np.linalg.norm(F, axis=-1) > 0
-        noise = rng.normal(size=F.shape).astype(np.float32)
-        noise /= np.linalg.norm(noise, axis=-1, keepdims=True)
-        F = np.where(seen[..., None], 0.5 * F + 0.4 * noise, 0.3 * noise)  # every pixel has a feature now
+        # every pixel gets a feature: label pixels 0.5 label + 0.4 noise, the rest pure noise
+        F = rng.standard_normal(fm.features.shape, dtype=np.float32)
+        F *= (0.4 / np.sqrt(F.shape[-1]))
+        F += 0.5 * fm.features
         F /= np.linalg.norm(F, axis=-1, keepdims=True)
-        soft.append(dataclasses.replace(fm, features=F.astype(np.float32)))
+        soft.append(dataclasses.replace(fm, features=F))
     scene = rep.build(clean_obs, soft)
     _check_objects(scene, default_shapes(), min_precision=0.9)
 
