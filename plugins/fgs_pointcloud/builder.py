@@ -265,17 +265,20 @@ class PointCloudRepresentation:
                 vocab.setdefault(lab, len(vocab))
             Fa = np.asarray(fm.features)
             E = np.asarray(fm.text_embeddings, dtype=np.float32)
-            S_all = Fa.reshape(-1, Fa.shape[-1]).astype(np.float32, copy=False) @ E.T  # (H*W, Vf)
-            norm_all = np.linalg.norm(Fa.reshape(-1, Fa.shape[-1]), axis=1)
-            best_all = S_all.max(axis=1) if S_all.shape[1] else np.zeros(H * W, np.float32)
-            w_all = (norm_all > 1e-6) & (best_all >= self.min_feature_score * np.maximum(norm_all, 1e-12))
-            lab_img = np.where(w_all, S_all.argmax(axis=1) if S_all.shape[1] else -1, -1)
+            Fp = Fa.reshape(-1, Fa.shape[-1])[pix].astype(np.float32, copy=False)  # the points' pixels only
+            S = Fp @ E.T  # (n, Vf)
+            best = S.max(axis=1) if S.shape[1] else np.zeros(len(pix), np.float32)
+            norm = np.sqrt(np.einsum("ij,ij->i", Fp, Fp))
+            ok = (norm > 1e-6) & (best >= self.min_feature_score * np.maximum(norm, 1e-12))
+            # label image for the mask-edge weights; pixels without a point count as unlabelled
+            lab_img = np.full(H * W, -1, dtype=np.int64)
+            if S.shape[1]:
+                lab_img[pix[ok]] = S[ok].argmax(axis=1)
             wb = _edge_weights(lab_img.reshape(H, W)).reshape(-1)[pix]
-            S = S_all[pix]
-            z = (S - best_all[pix][:, None]) / max(self.feature_temperature, 1e-6)
+            z = (S - best[:, None]) / max(self.feature_temperature, 1e-6)
             P = np.exp(z)
             P /= P.sum(axis=1, keepdims=True)
-            w = w_all[pix].astype(np.float32) * wb
+            w = ok.astype(np.float32) * wb
             cols = np.array([vocab[lab] for lab in fm.vocabulary], dtype=np.int64)
             return (P * w[:, None]).astype(np.float32), cols, wb >= 0.6
         dets = tuple(frame.detections or ())
