@@ -1,6 +1,7 @@
 # forecast-gs root config. Every component kind is a config group; pick one with
 # `fgs run planner=placo`, set its fields with `planner.restarts=8`.
 defaults:
+  - _self_               # first: the groups and the experiment below override these values
   - env: sim
   - features: sim_detector
   - representation: pointcloud
@@ -12,7 +13,6 @@ defaults:
   - robot: ur5e
   - task: apple_to_bowl
   - optional experiment: null
-  - _self_
 
 seed: 0                 # trial index; trial k of a task is seeded by k
 instruction: null       # null: the task's template chosen by the seed

@@ -260,9 +260,10 @@ def _hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -
     import hydra
 
     _system()
-    sys.argv = [f"fgs-{job_name}"] + argv
-    if not any(a.startswith("hydra.job.name=") for a in argv):
-        sys.argv.append(f"hydra.job.name={job_name}")
+    # Our own overrides go first: argparse takes positional overrides in one run, so they must
+    # not follow options such as `--cfg job`.
+    ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
+    sys.argv = [f"fgs-{job_name}"] + ours + argv
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)
     app()
 

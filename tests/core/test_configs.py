@@ -1,0 +1,51 @@
+"""Every experiment and every option of every group composes (no heavy import needed)."""
+
+import os
+
+import pytest
+from hydra import compose, initialize_config_module
+
+import fgs_conf
+from fgs_core.interfaces import KINDS
+from fgs_core.registry import get_plugin_system, register_configs
+
+CONF = os.path.dirname(fgs_conf.__file__)
+EXPERIMENTS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "experiment")) if f.endswith(".yaml"))
+TASKS = sorted(f[:-5] for f in os.listdir(os.path.join(CONF, "task")) if f.endswith(".yaml"))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _store():
+    register_configs(get_plugin_system())
+
+
+def _compose(*overrides):
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_experiment_composes_and_names_its_variant(experiment):
+    cfg = _compose(f"experiment={experiment}")
+    assert cfg.variant == experiment
+    assert cfg.seed == 0
+
+
+def test_the_paper_columns_exist():
+    assert {"no_depth", "auto", "oracle", "rekep"} <= set(EXPERIMENTS)
+    assert {"cutter_to_box", "apple_to_bowl", "sponge_to_tray"} <= set(TASKS)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_option_of_every_group_composes(kind):
+    names = get_plugin_system().registry.names(kind)
+    assert names
+    for name in names:
+        cfg = _compose(f"{kind}={name}")
+        assert isinstance(cfg[kind]["_target_"], str)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_tasks_compose_with_a_name(task):
+    cfg = _compose(f"task={task}")
+    assert cfg.task.name == task
