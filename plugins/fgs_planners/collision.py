@@ -317,7 +317,7 @@ class SceneCollisionChecker:
         task: TaskSpec,
         *,
         margin: float = 0.005,
-        voxel_size: float = 0.02,
+        voxel_size: float = 0.01,
         contact_tolerance: float = 0.02,
         start_q: np.ndarray | None = None,
         self_filter: float = 0.02,

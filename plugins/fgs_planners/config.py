@@ -40,7 +40,7 @@ class PlacoPlannerConfig:
     velocity_scale: float = 1.0  # fraction of robot.max_joint_velocity/acceleration, in (0, 1]
     check_collisions: bool = True  # validate the path against the reconstructed scene (python-fcl)
     collision_margin: float = 0.005  # m of padding on the scene's obstacles
-    voxel_size: float = 0.02  # m: object points become boxes of this size (tight to the points)
+    voxel_size: float = 0.01  # m: object points become boxes of at most this size (tight to the points)
     tool_radius: float = 0.02  # m: the suction tool as a capsule from the tool frame to the TCP
     tool_length: float = -1.0  # m; <= 0: the TCP offset's length
     contact_tolerance: float = 0.02  # m near the grasp/place where tool/object contact is expected

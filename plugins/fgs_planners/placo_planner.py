@@ -96,7 +96,7 @@ class PlacoPlanner:
         velocity_scale: float = 1.0,
         check_collisions: bool = True,
         collision_margin: float = 0.005,
-        voxel_size: float = 0.02,
+        voxel_size: float = 0.01,
         tool_radius: float = 0.02,
         tool_length: float = -1.0,
         contact_tolerance: float = 0.02,
