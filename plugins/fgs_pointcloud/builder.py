@@ -142,6 +142,30 @@ def _voxel_pairs(coords: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarra
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(dist)
 
 
+def _give_unclaimed_labels(records: list, vocabulary: list[str], min_score: float = 0.2) -> list:
+    """Labels are exclusive unless the evidence says otherwise: when a detected label ended
+    up on no object while two objects share another label, the weaker holder of the shared
+    label whose scores give the unclaimed one at least ``min_score`` takes it (a mislabelled
+    view that tied with the right one). ``records`` are (label, x, y, members, scores)."""
+    records = list(records)
+    claimed = {r[0] for r in records}
+    for missing in [lab for lab in vocabulary if lab not in claimed]:
+        best = None
+        for i, (label, _, _, _, scores) in enumerate(records):
+            holders = [j for j, r in enumerate(records) if r[0] == label]
+            if len(holders) < 2 or scores.get(missing, 0.0) < min_score:
+                continue
+            top = max(holders, key=lambda j: records[j][4].get(label, 0.0))
+            if i == top:
+                continue  # the most convincing holder keeps its label
+            if best is None or scores[missing] > records[best][4][missing]:
+                best = i
+        if best is not None:
+            label, x, y, members, scores = records[best]
+            records[best] = (missing, x, y, members, scores)
+    return records
+
+
 def _edge_weights(label_img: np.ndarray) -> np.ndarray:
     """(H,W) vote weights from a label image (-1 = none): 1 where the 5x5 neighbourhood has
     one label, 0.6 where only the 3x3 one has, 0.2 at label changes (mask edges)."""
@@ -431,6 +455,7 @@ class PointCloudRepresentation:
                     label, scores = UNKNOWN, {}
                 c = vx[members].mean(axis=0)
                 records.append((label, float(c[0]), float(c[1]), members, scores))
+            records = _give_unclaimed_labels(records, vocabulary)
             records.sort(key=lambda r: (r[0], r[1], r[2]))
             counts: dict[str, int] = {}
             offset = 0

@@ -390,3 +390,12 @@ def test_objects_keep_their_base_and_leave_no_outline_when_moved(clean_scene, cl
     u, v = np.rint(uv[0]).astype(int)
     patch = r.rgb[v - 6 : v + 7, u - 6 : u + 7].reshape(-1, 3).astype(int)
     assert ((patch[:, 0] > 180) & (patch[:, 1] > 150) & (patch[:, 2] < 90)).sum() == 0
+
+
+def test_a_tied_mislabel_yields_to_an_unclaimed_label(rep):
+    # the sponge: called "apple" by view 0, "sponge" by view 1, missed by views 2 and 3; the
+    # real apple holds "apple" beyond doubt, so the sponge takes the label nobody else has
+    obs, _ = make_observation(seed=4, missed={2: [2], 3: [2]}, wrong_labels={0: {2: "apple"}})
+    scene = rep.build(obs)
+    assert sorted(o.id for o in scene.objects) == ["apple_0", "bowl_0", "sponge_0"]
+    assert scene.object("apple_0").label_scores["apple"] > 0.95
