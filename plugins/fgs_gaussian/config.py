@@ -41,7 +41,7 @@ class GaussianConfig:
     init_stride: int = 2
     init_voxel: float = 0.003
     random_init_points: int = 20000
-    lr_means: float = 0.0005
+    lr_means: float = 0.0001
     lr_scales: float = 0.005
     lr_quats: float = 0.001
     lr_opacity: float = 0.05

@@ -155,28 +155,37 @@ def _prepare_views(obs: Observation):
 
 
 def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int, rng: np.random.Generator, workspace=None,
-                    backdrop: bool = False):
+                    backdrop: bool = False, object_masks=None):
     """Back-project every ``stride``-th valid depth pixel of every view: returns world points
     (N,3), colours (N,3) in [0,1], per-point footprint std (N,) in metres and, per point, the
-    (frame, row, col) it came from. ``backdrop`` adds Gaussians far behind large regions
+    (frame, row, col) it came from and the surface normal (N,3) facing the camera.
+    ``object_masks`` (one (H,W) bool per frame, optional) mark
+    pixels of objects: all of them are used, thinned finer, and served first from the budget
+    (then the rest of the workspace, then what lies outside it). ``backdrop`` adds Gaussians far behind large regions
     without depth (only for colour; the depth loss ignores those pixels)."""
-    pts, cols, sizes, src = [], [], [], []
+    pts, cols, sizes, src, objflag, nrm = [], [], [], [], [], []
     for i, f in enumerate(obs.frames):
         d = np.asarray(f.depth, dtype=np.float64)
         H, W = d.shape
-        vv, uu = np.mgrid[0:H:stride, 0:W:stride]
+        grid = np.zeros((H, W), dtype=bool)
+        grid[::stride, ::stride] = True
+        om = np.zeros((H, W), dtype=bool) if object_masks is None else np.asarray(object_masks[i], dtype=bool)
+        grid |= om  # every pixel of a detected object, every stride-th elsewhere
+        ok = grid & np.isfinite(d) & (d > 0)
+        vv, uu = np.nonzero(ok)
         z = d[vv, uu]
-        ok = np.isfinite(z) & (z > 0)
-        vv, uu, z = vv[ok], uu[ok], z[ok]
+        on_obj = om[vv, uu]
         K = np.asarray(f.camera.K, dtype=float)
         x = (uu - K[0, 2]) / K[0, 0] * z
         y = (vv - K[1, 2]) / K[1, 1] * z
         pc = np.stack([x, y, z], axis=1)
         T = np.asarray(f.camera.T_world_cam, dtype=float)
         pts.append(pc @ T[:3, :3].T + T[:3, 3])
+        nrm.append(_normals(d, K, vv, uu) @ T[:3, :3].T)
         cols.append(np.asarray(f.rgb)[vv, uu].astype(np.float64) / 255.0)
         sizes.append(z * stride / (0.5 * (K[0, 0] + K[1, 1])))
         src.append(np.stack([np.full(len(z), i), vv, uu], axis=1))
+        objflag.append(on_obj)
         if backdrop and ok.any():
             # large regions without depth (sky, beyond the sensor's range): a backdrop of
             # Gaussians behind everything, so their colour is explained; small holes are skipped
@@ -195,23 +204,86 @@ def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int
                 cols.append(np.asarray(f.rgb)[bv, bu].astype(np.float64) / 255.0)
                 sizes.append(zb * s2 / (0.5 * (K[0, 0] + K[1, 1])))
                 src.append(np.stack([np.full(len(bv), i), bv, bu], axis=1))
-    P, Cc, S, SRC = (np.concatenate(a) for a in (pts, cols, sizes, src))
+                objflag.append(np.zeros(len(bv), dtype=bool))
+                nrm.append(-pcb / np.linalg.norm(pcb, axis=1, keepdims=True) @ T[:3, :3].T)
+    P, Cc, S, SRC, OBJ, NRM = (np.concatenate(a) for a in (pts, cols, sizes, src, objflag, nrm))
     # the workspace gets the budget first (voxel ``voxel``); the rest of the view (floor, walls)
     # is thinned 3x coarser and fills what is left
     inside = np.ones(len(P), dtype=bool) if workspace is None else workspace.contains(P)
-    ins = np.nonzero(inside)[0]
+    objs = np.nonzero(OBJ & inside)[0]
+    ins = np.nonzero(inside & ~OBJ)[0]
     out = np.nonzero(~inside)[0]
+    objs = objs[_voxel_thin(P[objs], 0.6 * voxel, rng)]
     ins = ins[_voxel_thin(P[ins], voxel, rng)]
     out = out[_voxel_thin(P[out], 3 * voxel, rng)]
-    if len(ins) > max_points:
-        ins = rng.choice(ins, size=max_points, replace=False)
+    if len(objs) > max_points:
+        objs = rng.choice(objs, size=max_points, replace=False)
+    if len(ins) > max_points - len(objs):
+        ins = rng.choice(ins, size=max_points - len(objs), replace=False)
+    ins = np.concatenate([objs, ins])
     left = max_points - len(ins)
     if len(out) > left:
         out = rng.choice(out, size=left, replace=False)
     S = S.copy()
     S[out] = np.maximum(S[out], 1.5 * voxel)
     keep = np.sort(np.concatenate([ins, out]))
-    return P[keep], Cc[keep], S[keep], SRC[keep]
+    P, S = P[keep], S[keep]
+    if len(P) > 4:
+        # std from the spacing of the kept points (as 3DGS does), within [0.5, 6] pixel footprints
+        from scipy.spatial import cKDTree
+
+        dist = cKDTree(P).query(P, k=4)[0][:, 1:]
+        spacing = np.sqrt(np.mean(dist**2, axis=1))
+        S = np.clip(0.5 * spacing, 0.5 * S / stride, 6.0 * S)
+    return P, Cc[keep], S, SRC[keep], NRM[keep]
+
+
+def _normals(depth: np.ndarray, K: np.ndarray, vv: np.ndarray, uu: np.ndarray) -> np.ndarray:
+    """Camera-frame unit normals at pixels (vv, uu) from central differences of the
+    back-projected depth, facing the camera; the viewing direction where a neighbour is missing."""
+    H, W = depth.shape
+    d = np.where(np.isfinite(depth) & (depth > 0), depth, np.nan)
+
+    def point(v, u):
+        v, u = np.clip(v, 0, H - 1), np.clip(u, 0, W - 1)
+        z = d[v, u]
+        return np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=1)
+
+    du = point(vv, uu + 1) - point(vv, uu - 1)
+    dv = point(vv + 1, uu) - point(vv - 1, uu)
+    n = np.cross(du, dv)
+    c = point(vv, uu)
+    norm = np.linalg.norm(n, axis=1)
+    # reject missing neighbours and depth jumps (edges), where the difference is not a surface
+    span = np.maximum(np.linalg.norm(du, axis=1), np.linalg.norm(dv, axis=1))
+    good = np.isfinite(norm) & (norm > 0) & (span < 0.05 * c[:, 2])
+    ray = -c / np.linalg.norm(c, axis=1, keepdims=True)
+    n = np.where(good[:, None], n / np.where(norm > 0, norm, 1.0)[:, None], ray)
+    n = np.where(np.sum(n * ray, axis=1, keepdims=True) < 0, -n, n)
+    return n
+
+
+def quats_from_normals(n: np.ndarray) -> np.ndarray:
+    """(N,4) unit quaternions (w, x, y, z) rotating +z onto the unit normals n."""
+    w = 1.0 + n[:, 2]
+    q = np.stack([w, -n[:, 1], n[:, 0], np.zeros(len(n))], axis=1)
+    flip = w < 1e-6
+    q[flip] = [0.0, 1.0, 0.0, 0.0]
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _object_masks(obs: Observation, features):
+    """Per frame, the pixels that belong to some object: a detection's mask or a non-zero
+    feature."""
+    out = []
+    for i, f in enumerate(obs.frames):
+        m = np.zeros(np.asarray(f.depth).shape, dtype=bool)
+        for d in f.detections:
+            m |= np.asarray(d.mask, dtype=bool)
+        if features is not None:
+            m |= np.linalg.norm(np.asarray(features[i].features), axis=-1) > 1e-6
+        out.append(m)
+    return out
 
 
 def estimate_background(obs: Observation) -> np.ndarray:
@@ -342,17 +414,22 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
     rast = make_rasterizer(cfg.backend)
 
     if need_depth:
-        P, C, S, _ = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng, obs.workspace, backdrop=True)
+        P, C, S, _, NRM = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng, obs.workspace,
+                                          backdrop=True, object_masks=_object_masks(obs, features))
         op0 = 0.8
+        # surfels: flat discs on the observed surface (a thick blob would pull depth forward)
+        q0 = quats_from_normals(NRM)
+        s0 = np.stack([S, S, 0.25 * S], axis=1)
     else:
         P, C, S = init_random(obs, cfg.random_init_points, rng)
         op0 = 0.3
+        q0 = np.tile([1.0, 0, 0, 0], (len(P), 1)) + rng.normal(0, 0.01, size=(len(P), 4))
+        s0 = np.stack([S, S, S], axis=1)
     if len(P) == 0:
         raise ObservationError("no Gaussians could be initialised: the depth images have no valid pixel")
     n = len(P)
     means = torch.tensor(P, dtype=torch.float32, requires_grad=True)
-    log_scales = torch.tensor(np.log(np.repeat(np.maximum(S, 1e-4)[:, None], 3, axis=1)), dtype=torch.float32, requires_grad=True)
-    q0 = np.tile([1.0, 0, 0, 0], (n, 1)) + rng.normal(0, 0.01, size=(n, 4))
+    log_scales = torch.tensor(np.log(np.maximum(s0, 1e-4)), dtype=torch.float32, requires_grad=True)
     quats = torch.tensor(q0, dtype=torch.float32, requires_grad=True)
     opac_logits = torch.full((n,), math.log(op0 / (1 - op0)), dtype=torch.float32, requires_grad=True)
     f_dc = torch.tensor((np.clip(C, 0.02, 0.98) - 0.5) / SH_C0, dtype=torch.float32, requires_grad=True)

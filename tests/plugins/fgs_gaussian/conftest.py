@@ -8,7 +8,7 @@ pytest.importorskip("torch")
 
 from fgs_gaussian import synthetic  # noqa: E402
 
-SMALL_CFG = dict(iterations=15, max_gaussians=6000, init_stride=1, init_voxel=0.004, min_cluster_size=15, densify=False,
+SMALL_CFG = dict(iterations=15, max_gaussians=12000, init_stride=1, init_voxel=0.004, min_cluster_size=15, densify=False,
                  num_threads=1)
 
 

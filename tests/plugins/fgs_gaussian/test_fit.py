@@ -83,7 +83,8 @@ def test_missing_depth_is_masked_not_zero(small_observation):
     d[::3] = np.nan
     d[1::3] = 0.0
     obs = _with_frame(small_observation, 0, depth=d)
-    P, C, S, src = init_from_depth(obs, 1, 0.0, 10**9, np.random.default_rng(0))
+    P, C, S, src, normals = init_from_depth(obs, 1, 0.0, 10**9, np.random.default_rng(0))
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
     from0 = src[:, 0] == 0
     assert from0.sum() == int((np.isfinite(d) & (d > 0)).sum())
     cam_centre = f.camera.T_world_cam[:3, 3]

@@ -1,0 +1,249 @@
+"""Benchmark of the Gaussian representation: quality and speed.
+
+    python bench/bench_gaussian.py                       # simulator tasks, 3 seeds each
+    python bench/bench_gaussian.py --seeds 5 --tasks apple_to_bowl
+    python bench/bench_gaussian.py --synthetic           # no simulator: synthetic tabletop
+    python bench/bench_gaussian.py --raster-only         # rasterizer timings only
+
+Measures, per task and seed, with and without depth supervision: PSNR of the re-rendered input
+views, median |rendered - true| depth on the objects' pixels (true depth and masks from a
+noise-free twin of the simulator with the same seed), voxel IoU (1 cm) of each extracted object
+with the true object's visible surface, fit time and the render time of one view; then the
+rasterizer's time per call against the number of Gaussians and pixels. Prints a markdown
+report and writes it (and the raw records as JSON) with ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_yaml(path):
+    import yaml
+
+    with open(path) as fh:
+        return yaml.safe_load(fh)
+
+
+def rasterizer_timings(counts=(10000, 30000, 60000), sizes=((160, 120), (320, 240), (640, 480)), reps=10):
+    """ms per forward and per forward+backward of one view of a synthetic tabletop."""
+    import torch
+
+    from fgs_gaussian import _ext
+    from fgs_gaussian.rasterizer import CPURasterizer, PinholeView
+
+    _ext.load().retain_freed_memory()
+    torch.set_flush_denormal(True)
+    rows = []
+    for n in counts:
+        g = torch.Generator().manual_seed(0)
+        means = torch.cat([torch.rand(n, 2, generator=g) * 0.6 - 0.3, torch.rand(n, 1, generator=g) * 0.05], 1)
+        quats = torch.nn.functional.normalize(torch.randn(n, 4, generator=g), dim=-1)
+        # density-matched footprint: the table area is covered about three times over
+        s = float(np.sqrt(0.36 * 3 / n / np.pi))
+        scales = torch.full((n, 3), s)
+        op = torch.full((n,), 0.7)
+        vals = torch.rand(n, 3, generator=g)
+        for w, h in sizes:
+            T = np.eye(4)
+            T[:3, :3] = np.diag([1, -1, -1])
+            T[:3, 3] = [0, 0, 0.7]
+            f = 0.5 * w / np.tan(np.radians(30))
+            cam = PinholeView(np.linalg.inv(T), f, f, (w - 1) / 2, (h - 1) / 2, w, h)
+            r = CPURasterizer()
+            params = [t.clone().requires_grad_(True) for t in (means, quats, scales, op, vals)]
+            fwd, both = [], []
+            for i in range(reps + 2):
+                t0 = time.perf_counter()
+                with torch.no_grad():
+                    r.render(*params, cam)
+                t1 = time.perf_counter()
+                v, d, a = r.render(*params, cam)
+                (v.sum() + d.sum()).backward()
+                t2 = time.perf_counter()
+                if i >= 2:
+                    fwd.append(t1 - t0)
+                    both.append(t2 - t1)
+            rows.append({"gaussians": n, "width": w, "height": h, "forward_ms": 1e3 * statistics.median(fwd),
+                         "forward_backward_ms": 1e3 * statistics.median(both), "tile_entries": r.stats()[1]})
+            print(f"  raster N={n:6d} {w}x{h}: fwd {rows[-1]['forward_ms']:.1f} ms, fwd+bwd {rows[-1]['forward_backward_ms']:.1f} ms",
+                  flush=True)
+    return rows
+
+
+def _voxels(points, voxel=0.01):
+    return {tuple(v) for v in np.floor(np.asarray(points) / voxel).astype(int)}
+
+
+def _true_surfaces(obs_true):
+    """label -> (M,3) world points of its visible surface, from true depth and true masks."""
+    out: dict[str, list] = {}
+    for f in obs_true.frames:
+        K, T = np.asarray(f.camera.K), np.asarray(f.camera.T_world_cam)
+        for d in f.detections:
+            m = d.mask & np.isfinite(f.depth) & (f.depth > 0)
+            vv, uu = np.nonzero(m)
+            z = f.depth[vv, uu]
+            pc = np.stack([(uu - K[0, 2]) / K[0, 0] * z, (vv - K[1, 2]) / K[1, 1] * z, z], axis=1)
+            out.setdefault(d.label, []).append(pc @ T[:3, :3].T + T[:3, 3])
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+def _depth_error(scene, obs_true):
+    errs = []
+    for f in obs_true.frames:
+        r = scene.render(f.camera)
+        m = np.zeros(f.depth.shape, bool)
+        for d in f.detections:
+            m |= d.mask
+        m &= np.isfinite(f.depth) & (f.depth > 0) & (r.depth > 0)
+        errs.append(np.abs(r.depth[m] - f.depth[m]))
+        # pixels of objects the render leaves empty count as a miss of 10 cm
+        miss = np.zeros(f.depth.shape, bool)
+        for d in f.detections:
+            miss |= d.mask
+        miss &= np.isfinite(f.depth) & (f.depth > 0) & (r.depth <= 0)
+        errs.append(np.full(int(miss.sum()), 0.1))
+    e = np.concatenate(errs)
+    return float(np.median(e)) if len(e) else float("nan")
+
+
+def evaluate(scene, obs, obs_true, labels):
+    from fgs_gaussian.synthetic import psnr
+
+    truth = _true_surfaces(obs_true)
+    ious = {}
+    for lab in labels:
+        if lab not in truth:
+            continue
+        tv = _voxels(truth[lab])
+        best = 0.0
+        for o in scene.objects:
+            if o.label != lab:
+                continue
+            ov = _voxels(o.points)
+            best = max(best, len(ov & tv) / max(1, len(ov | tv)))
+        ious[lab] = best
+    cam = obs.frames[0].camera
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        scene.render(cam)
+        times.append(time.perf_counter() - t0)
+    return {"psnr_db": psnr(scene, obs), "depth_err_mm": 1e3 * _depth_error(scene, obs_true), "iou": ious,
+            "render_s": statistics.median(times)}
+
+
+def sim_cases(tasks, seeds, num_cameras):
+    from fgs_sim.env import SimEnv
+
+    robot = _load_yaml(ROOT / "conf" / "robot" / "ur5e.yaml")
+    for task in tasks:
+        tdict = _load_yaml(ROOT / "conf" / "task" / f"{task}.yaml")
+        labels = [o.get("label", k) for k, o in tdict["objects"].items() if o.get("role") in ("manipulated", "reference")]
+        env = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras)
+        twin = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras, depth_noise=False, detection_noise=False)
+        for seed in seeds:
+            yield task, seed, env.reset(seed), twin.reset(seed), labels
+        env.close()
+        twin.close()
+
+
+def synthetic_cases(seeds):
+    from fgs_gaussian import synthetic
+
+    for seed in seeds:
+        gt = synthetic.make_scene(seed=seed)
+        obs = synthetic.render_observation(gt, depth_noise=0.002, seed=seed)
+        truth = synthetic.render_observation(gt)
+        yield "synthetic", seed, obs, truth, ["apple", "bowl"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", nargs="+", default=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
+    ap.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per task")
+    ap.add_argument("--cameras", type=int, default=4)
+    ap.add_argument("--synthetic", action="store_true", help="use the synthetic tabletop instead of the simulator")
+    ap.add_argument("--raster-only", action="store_true")
+    ap.add_argument("--no-raster", action="store_true")
+    ap.add_argument("--iterations", type=int, default=None, help="override GaussianConfig.iterations")
+    ap.add_argument("--text-encoder", default="minilm", choices=["minilm", "hash"])
+    ap.add_argument("--out", default=None, help="write report.md and records.json into this folder")
+    args = ap.parse_args(argv)
+
+    import torch
+
+    from fgs_gaussian.representation import GaussianRepresentation
+
+    records = []
+    if not args.raster_only:
+        from fgs_features.sim_detector import SimDetectorFeatures
+
+        fx = SimDetectorFeatures(text_encoder=args.text_encoder)
+        cases = synthetic_cases(range(args.seeds)) if args.synthetic else sim_cases(args.tasks, range(args.seeds), args.cameras)
+        for task, seed, obs, obs_true, labels in cases:
+            feats = [fx.extract(f) for f in obs.frames]
+            for depth_sup in (True, False):
+                kw = {"depth_supervision": depth_sup}
+                if args.iterations is not None:
+                    kw["iterations"] = args.iterations
+                rep = GaussianRepresentation(**kw)
+                t0 = time.perf_counter()
+                c0 = time.process_time()
+                scene = rep.build(obs, feats)
+                build_s, cpu_s = time.perf_counter() - t0, time.process_time() - c0
+                rec = {"task": task, "seed": seed, "depth_supervision": depth_sup, "views": len(obs.frames),
+                       "width": obs.frames[0].camera.width, "height": obs.frames[0].camera.height,
+                       "build_s": build_s, "build_cpu_s": cpu_s, "fit_s": rep.last_model.info["fit_s"],
+                       "features_s": rep.last_model.info["features_s"], "gaussians": len(scene.model),
+                       "objects": [o.id for o in scene.objects]}
+                rec.update(evaluate(scene, obs, obs_true, labels))
+                records.append(rec)
+                print(f"  {task} seed {seed} depth={depth_sup}: PSNR {rec['psnr_db']:.1f} dB, depth err {rec['depth_err_mm']:.1f} mm, "
+                      f"IoU {rec['iou']}, build {build_s:.1f} s (cpu {cpu_s:.1f} s), render {rec['render_s']:.3f} s", flush=True)
+    raster = [] if args.no_raster else rasterizer_timings()
+
+    lines = ["# Gaussian representation benchmark", "",
+             f"Command: `python bench/bench_gaussian.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
+             f"Machine: {os.cpu_count()} CPUs, torch {torch.__version__}, {torch.get_num_threads()} threads", ""]
+    if records:
+        lines += ["| task | depth | PSNR (dB) | depth err. objects (mm, median) | object IoU (mean) | fit (s) | build (s) | render (s) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        groups: dict = {}
+        for r in records:
+            groups.setdefault((r["task"], r["depth_supervision"]), []).append(r)
+        for (task, ds), rs in groups.items():
+            ious = [v for r in rs for v in r["iou"].values()]
+            lines.append(
+                f"| {task} | {'yes' if ds else 'no'} | {statistics.median(r['psnr_db'] for r in rs):.1f} "
+                f"| {statistics.median(r['depth_err_mm'] for r in rs):.1f} | {np.mean(ious) if ious else float('nan'):.2f} "
+                f"| {statistics.median(r['fit_s'] for r in rs):.1f} | {statistics.median(r['build_s'] for r in rs):.1f} "
+                f"| {statistics.median(r['render_s'] for r in rs):.3f} |")
+        lines += ["", f"{len(records)} fits, medians over seeds; {records[0]['views']} views of {records[0]['width']}x{records[0]['height']}.", ""]
+    if raster:
+        lines += ["| Gaussians | image | forward (ms) | forward+backward (ms) | tile entries |", "|---|---|---|---|---|"]
+        for r in raster:
+            lines.append(f"| {r['gaussians']} | {r['width']}x{r['height']} | {r['forward_ms']:.1f} | {r['forward_backward_ms']:.1f} | {r['tile_entries']} |")
+    report = "\n".join(lines) + "\n"
+    print(report)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "report.md").write_text(report)
+        (out / "records.json").write_text(json.dumps({"fits": records, "raster": raster}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
