@@ -12,7 +12,8 @@ Geometry comes from the representation's points only:
   occupied ``voxel`` cells (``column_boxes``), so their inside stays free;
 * the table: the half-space below ``scene.table_height``, and the floor of the container the
   object is placed in (its support surface), both checked analytically; that container's
-  collision geometry is its cells above the floor (its walls).
+  collision geometry is its points more than ``floor_band`` (1.2 cm) above the floor, in
+  cells of at least two points (its walls, without the depth noise of its floor).
 
 Obstacles are built once per scene and the moved object once; each candidate only sets the
 moved object's transform. Candidates whose bounding box (grown by ``clearance``) overlaps no
@@ -102,13 +103,19 @@ def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple
     return (lo + hi) / 2, (hi - lo) / 2
 
 
-def voxel_mesh(points: np.ndarray, voxel: float, min_z: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Boxes over the occupied ``voxel`` cells of ``points`` (vertical runs merged), as a
-    mesh: (vertices, triangles, box centres (B,3)). ``min_z``: keep only the cells whose
-    bottom is above it (a container's walls without its floor)."""
+def voxel_mesh(
+    points: np.ndarray, voxel: float, min_z: float | None = None, min_points: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes hugging ``points`` (``column_boxes``) as a mesh: (vertices, triangles, box
+    centres (B,3)). ``min_z``: only the points above it (a container's walls without its
+    floor); ``min_points``: only cells holding at least this many points (drops stray
+    noisy points)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if min_z is not None:
-        pts = pts[np.floor(pts[:, 2] / voxel) * voxel > min_z]
+        pts = pts[pts[:, 2] > min_z]
+    if min_points > 1 and len(pts):
+        _, inv, counts = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0, return_inverse=True, return_counts=True)
+        pts = pts[counts[inv.reshape(-1)] >= min_points]
     if len(pts) == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3))
     centers, halves = column_boxes(pts, voxel)
@@ -155,10 +162,11 @@ class FclScorer(BatchScorer):
         self,
         clearance: float = 0.01,
         tolerance: float = 0.004,
-        voxel: float = 0.008,
+        voxel: float = 0.005,
         container_geometry: str = "voxels",
         w_clearance: float = 1.0,
         reject_above: float | None = 0.0,
+        floor_band: float = 0.012,
     ) -> None:
         if container_geometry not in ("voxels", "hull"):
             raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {container_geometry!r}")
@@ -169,6 +177,7 @@ class FclScorer(BatchScorer):
         self.voxel = float(voxel)
         self.container_geometry = container_geometry
         self.w_clearance = float(w_clearance)
+        self.floor_band = float(floor_band)
         self.reject_above = None if reject_above is None else float(reject_above)
         self._world: _World | None = None
 
@@ -188,7 +197,7 @@ class FclScorer(BatchScorer):
             clear_obj = None
             if is_container and self.container_geometry == "voxels":
                 if o.id == owner:  # its walls; the floor it rests on is checked analytically
-                    v, f, _ = voxel_mesh(pts, self.voxel, min_z=surf.height + 0.5 * self.voxel)
+                    v, f, _ = voxel_mesh(pts, self.voxel, min_z=surf.height + self.floor_band, min_points=2)
                     if len(v) == 0:
                         continue
                 else:

@@ -57,10 +57,11 @@ class FclScorerConfig:
     _target_: str = "fgs_scorers.collision.FclScorer"
     clearance: float = 0.01  # m, wanted free space around the object
     tolerance: float = 0.004  # m, contact allowed (the object's collision core is shrunk by it)
-    voxel: float = 0.008  # m, voxel size of containers' collision geometry
+    voxel: float = 0.005  # m, voxel size of containers' collision geometry
     container_geometry: str = "voxels"  # voxels | hull
     w_clearance: float = 1.0
     reject_above: Optional[float] = 0.0  # m of penetration (any core collision)
+    floor_band: float = 0.012  # m above the target container's floor left to the analytic floor check
 
 
 @dataclass
