@@ -256,16 +256,39 @@ def _cmd_view(argv: list[str]) -> None:
     serve_run_dir(args.run_dir, host=args.host, port=args.port, block=not args.once)
 
 
+_VALUE_OPTIONS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--experimental-rerun"}
+_INFO_CHOICES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+
+
+def _options_then_overrides(argv: list[str]) -> list[str]:
+    """Hydra's argparse takes the positional overrides in one run, so put every option (with
+    its value) before every override: `fgs run -m a=1 --cfg job b=2` then parses."""
+    options, overrides, i = [], [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a.startswith("-"):
+            options.append(a)
+            takes = a in _VALUE_OPTIONS or (a == "--info" and i + 1 < len(argv) and argv[i + 1] in _INFO_CHOICES)
+            if takes and "=" not in a and i + 1 < len(argv):
+                options.append(argv[i + 1])
+                i += 1
+        else:
+            overrides.append(a)
+        i += 1
+    return options + overrides
+
+
 def _hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
     import hydra
 
     _system()
-    # Our own overrides go first: argparse takes positional overrides in one run, so they must
-    # not follow options such as `--cfg job`.
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
-    sys.argv = [f"fgs-{job_name}"] + ours + argv
+    sys.argv = [f"fgs-{job_name}"] + _options_then_overrides(argv + ours)
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)
-    app()
+    try:
+        app()
+    except ValueError as exc:  # Hydra's own usage errors (e.g. --cfg together with -m)
+        _err(str(exc))
 
 
 def _cmd_plugins(argv: list[str]) -> None:

@@ -57,3 +57,16 @@ def test_typo_in_an_override_is_a_clear_error(tmp_path):
 def test_report_of_an_empty_directory_is_a_clear_error(tmp_path):
     out = fgs("report", str(tmp_path))
     assert out.returncode != 0 and "no summary.json" in out.stderr
+
+
+def test_options_and_overrides_may_come_in_any_order():
+    from fgs_core.cli import _options_then_overrides
+
+    assert _options_then_overrides(["a=1", "-m", "b=2", "--cfg", "job", "c=3"]) == ["-m", "--cfg", "job", "a=1", "b=2", "c=3"]
+    assert _options_then_overrides(["--info", "x=1"]) == ["--info", "x=1"]
+
+
+def test_cfg_job_prints_the_composed_config_after_overrides():
+    out = fgs("run", "experiment=oracle", "--cfg", "job")
+    assert out.returncode == 0, out.stderr
+    assert "variant: oracle" in out.stdout
