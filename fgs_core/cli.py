@@ -12,7 +12,12 @@ import os
 import sys
 from typing import Any, Callable
 
-from fgs_core.interfaces import KINDS, FgsError
+# numpy's threaded BLAS makes the many small (N,3)@(3,3) products of the pipeline slower, not
+# faster, on a few cores (measured: 50x on a loaded 2-core machine). Set before numpy loads;
+# export OPENBLAS_NUM_THREADS yourself to choose otherwise.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from fgs_core.interfaces import KINDS, FgsError  # noqa: E402
 
 COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
