@@ -15,7 +15,7 @@ from pathlib import Path
 _lock = threading.Lock()
 _module = None
 
-SOURCE = Path(__file__).with_name("csrc") / "rasterize.cpp"
+SOURCE = Path(__file__).with_name("rasterize.cpp")  # shipped as package data (*.cpp)
 
 
 def build_dir() -> Path:

@@ -1,6 +1,6 @@
 """A small pure-PyTorch Gaussian rasterizer: the reference the compiled kernel is tested against.
 
-It follows the same rules as ``csrc/rasterize.cpp`` (EWA projection with a 0.3 px^2 dilation,
+It follows the same rules as ``rasterize.cpp`` (EWA projection with a 0.3 px^2 dilation,
 the same frustum clamp of the Jacobian, alpha = min(0.99, o * exp(power)), contributions below
 1/255 skipped, a pixel stops when its transmittance would fall under 1e-4) but evaluates every
 Gaussian at every pixel, so it is only for tiny scenes. Gradients come from autograd.

@@ -141,3 +141,19 @@ def test_gsplat_backend_matches_cpu(rasterizer):  # pragma: no cover - needs a G
     kv, kd, ka = rasterizer.render(*params, cam)
     gv, gd, ga = make_rasterizer("gsplat").render(*params, cam)
     assert torch.allclose(kv, gv, atol=2e-2) and torch.allclose(ka, ga, atol=2e-2)
+
+
+def test_photometric_loss_kernel_matches_reference():
+    from fgs_gaussian.fit import _PhotometricLoss
+    from fgs_gaussian.reference import photometric_loss_reference
+
+    g = torch.Generator().manual_seed(4)
+    a = torch.rand(21, 30, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    b = torch.rand(21, 30, 3, generator=g, dtype=torch.float64)
+    ref = photometric_loss_reference(a, b, 0.3)
+    ref.backward()
+    a32 = a.detach().float().requires_grad_(True)
+    out = _PhotometricLoss.make()(a32, b.float(), 0.3)
+    out.backward()
+    assert abs(float(out) - float(ref)) < 1e-5
+    assert torch.allclose(a32.grad.double(), a.grad, atol=1e-7)
