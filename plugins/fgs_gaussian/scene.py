@@ -117,8 +117,7 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
         best = np.zeros(n, dtype=int)
         assigned = inside & (op > min_opacity) & (means[:, 2] > table_height + 0.01)
         vocab = ["object"]
-    objects: list[SceneObject] = []
-    used = np.zeros(n, dtype=bool)
+    groups: list[tuple[str, np.ndarray]] = []
     colors = model.colors
     for li, label in enumerate(vocab):
         idx = np.nonzero(assigned & (best == li))[0]
@@ -131,20 +130,40 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
         nn = cKDTree(means[idx]).query(means[idx], k=2)[0][:, 1]
         radius = max(cluster_radius, 2.5 * float(np.median(nn)))
         comps = [idx[c] for c in _clusters(means[idx], radius) if len(c) >= min_cluster_size]
-        for k, ind in enumerate(comps):
-            ind = np.sort(ind)
-            used[ind] = True
-            ls: dict[str, float] = {}
-            if scores.shape[1] > 0:
-                mean_scores = np.clip(scores[ind].mean(axis=0), 0.0, 1.0)
-                order = np.argsort(-mean_scores)
-                ls = {vocab[j]: float(mean_scores[j]) for j in order}
-            objects.append(
-                SceneObject(
-                    id=f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
-                    indices=ind, label_scores=ls, supports=support_surfaces(means[ind], table_height),
-                )
+        groups += [(label, c) for c in comps]
+    # spatial consistency: Gaussians above the table that no label claims (mask edges, parts a
+    # detector missed) join the object they touch
+    free = np.nonzero(inside & ~assigned & (op > min_opacity) & (means[:, 2] > table_height + 0.005))[0]
+    if groups and len(free):
+        from scipy.spatial import cKDTree
+
+        owner = np.concatenate([np.full(len(c), g) for g, (_, c) in enumerate(groups)])
+        pts = np.concatenate([c for _, c in groups])
+        dist, near = cKDTree(means[pts]).query(means[free], distance_upper_bound=cluster_radius)
+        hit = np.isfinite(dist)
+        for g in range(len(groups)):
+            extra = free[hit][owner[near[hit]] == g]
+            if len(extra):
+                groups[g] = (groups[g][0], np.concatenate([groups[g][1], extra]))
+    objects: list[SceneObject] = []
+    used = np.zeros(n, dtype=bool)
+    count: dict[str, int] = {}
+    for label, ind in groups:
+        k = count.get(label, 0)
+        count[label] = k + 1
+        ind = np.sort(ind)
+        used[ind] = True
+        ls: dict[str, float] = {}
+        if scores.shape[1] > 0:
+            mean_scores = np.clip(scores[ind].mean(axis=0), 0.0, 1.0)
+            order = np.argsort(-mean_scores)
+            ls = {vocab[j]: float(mean_scores[j]) for j in order}
+        objects.append(
+            SceneObject(
+                id=f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
+                indices=ind, label_scores=ls, supports=support_surfaces(means[ind], table_height),
             )
+        )
     return objects, np.nonzero(~used)[0]
 
 
