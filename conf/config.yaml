@@ -9,7 +9,7 @@ defaults:
   - sampler: uniform
   - scorer: composite
   - selector: auto
-  - planner: placo
+  - planner: placo_ompl
   - robot: ur5e
   - task: apple_to_bowl
   - optional experiment: null
