@@ -78,7 +78,7 @@ def build_components(cfg: Any) -> Components:
     """Instantiate every component of the config (heavy imports happen here)."""
     task = _plain(cfg.get("task"))
     robot = _plain(cfg.get("robot"))
-    return Components(
+    components = Components(
         env=instantiate_component(cfg, "env", task=task, robot=robot),
         features=instantiate_component(cfg, "features"),
         representation=instantiate_component(cfg, "representation"),
@@ -88,6 +88,17 @@ def build_components(cfg: Any) -> Components:
         selector=instantiate_component(cfg, "selector"),
         planner=instantiate_component(cfg, "planner", robot=robot),
     )
+    # A component that only works with some envs (the oracle needs the simulator) says so now,
+    # before the first episode, through an optional `check_env(env)` that raises ConfigError.
+    for component in vars(components).values():
+        check = getattr(component, "check_env", None)
+        if callable(check) and component is not components.env:
+            try:
+                check(components.env)
+            except Exception:
+                components.close()
+                raise
+    return components
 
 
 class _StageTimer:

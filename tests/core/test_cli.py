@@ -70,3 +70,11 @@ def test_cfg_job_prints_the_composed_config_after_overrides():
     out = fgs("run", "experiment=oracle", "--cfg", "job")
     assert out.returncode == 0, out.stderr
     assert "variant: oracle" in out.stdout
+
+
+@pytest.mark.sim
+def test_the_oracle_is_refused_outside_the_simulator_before_any_episode(tmp_path):
+    sample = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "examples", "sample_capture")
+    out = fgs("run", "env=recorded", f"observation={os.path.abspath(sample)}", "selector=oracle", f"hydra.run.dir={tmp_path}")
+    assert out.returncode != 0 and "oracle" in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "episode.json").exists()
