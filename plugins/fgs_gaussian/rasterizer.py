@@ -57,7 +57,6 @@ class _RasterizeCPU(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx, g_v, g_d, g_a):
-        H, W, C = g_v.shape if g_v is not None else (0, 0, 0)
         gm, gq, gs, go, gval, g2d = ctx.view.backward(
             g_v if g_v is not None else torch.zeros(0),
             g_d if g_d is not None else torch.zeros(0),

@@ -1,7 +1,6 @@
 """Small synthetic RGB-D observations (Gaussian tabletops rendered by the kernel) shared by the
 Gaussian representation's tests."""
 
-import numpy as np
 import pytest
 
 pytest.importorskip("torch")
