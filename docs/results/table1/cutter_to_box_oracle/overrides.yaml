@@ -1,0 +1,4 @@
+- task=cutter_to_box
+- experiment=oracle
+- trials=25
+- save_scene=False

@@ -1,0 +1,4 @@
+- task=cutter_to_box
+- experiment=rekep
+- trials=25
+- save_scene=False
