@@ -17,71 +17,15 @@ import numpy as np
 
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import FeatureMap, Observation
+from fgs_core.validation import validate_observation
 from fgs_gaussian.model import SH_C0, GaussianModel
 
-MM_DEPTH_THRESHOLD = 20.0  # a median depth above this many "metres" is almost surely millimetres
-
-
-def _frame_name(i: int, frame) -> str:
-    name = getattr(frame.camera, "name", "") or ""
-    return f"frame {i} ({name})" if name else f"frame {i}"
 
 
 def validate(obs: Observation, features: Sequence[FeatureMap] | None, need_depth: bool = True) -> None:
-    """Raise ``ObservationError`` naming the frame and the problem for input the fit cannot use:
-    mismatched image sizes, depth in millimetres, no valid depth, a camera rotation that is not
-    orthonormal, features that do not match the frames or have an empty vocabulary."""
-    if not obs.frames:
-        raise ObservationError("the observation has no frames")
-    for i, f in enumerate(obs.frames):
-        name = _frame_name(i, f)
-        rgb, depth, cam = np.asarray(f.rgb), np.asarray(f.depth), f.camera
-        if rgb.ndim != 3 or rgb.shape[2] != 3:
-            raise ObservationError(f"{name}: rgb must be (H,W,3), got shape {rgb.shape}")
-        h, w = rgb.shape[:2]
-        if depth.shape != (h, w):
-            raise ObservationError(f"{name}: depth is {depth.shape[::-1] if depth.ndim == 2 else depth.shape} (W,H) but rgb is ({w}, {h})")
-        if (int(cam.width), int(cam.height)) != (w, h):
-            raise ObservationError(f"{name}: camera says {cam.width}x{cam.height} but the images are {w}x{h}")
-        K = np.asarray(cam.K, dtype=float)
-        if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-            raise ObservationError(f"{name}: intrinsics K must be a finite 3x3 matrix with positive focal lengths")
-        T = np.asarray(cam.T_world_cam, dtype=float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise ObservationError(f"{name}: T_world_cam must be a finite 4x4 matrix")
-        R = T[:3, :3]
-        err = np.abs(R.T @ R - np.eye(3)).max()
-        if err > 1e-3 or np.linalg.det(R) < 0:
-            raise ObservationError(
-                f"{name}: the camera rotation is not orthonormal (|R^T R - I| = {err:.3g}, det = {np.linalg.det(R):.3g}); "
-                "T_world_cam must be a rigid transform"
-            )
-        if not np.allclose(T[3], [0, 0, 0, 1]):
-            raise ObservationError(f"{name}: the last row of T_world_cam must be [0, 0, 0, 1]")
-        if need_depth:
-            valid = np.isfinite(depth) & (depth > 0)
-            if not valid.any():
-                raise ObservationError(f"{name}: every depth pixel is missing (NaN or 0)")
-            med = float(np.median(depth[valid]))
-            if med > MM_DEPTH_THRESHOLD:
-                raise ObservationError(
-                    f"{name}: depth looks like millimetres (median {med:.1f}); depth must be in metres"
-                )
-    if features is not None:
-        if len(features) != len(obs.frames):
-            raise ObservationError(f"{len(features)} feature maps for {len(obs.frames)} frames")
-        for i, (fm, f) in enumerate(zip(features, obs.frames)):
-            name = _frame_name(i, f)
-            if len(fm.vocabulary) == 0:
-                raise ObservationError(f"{name}: the feature map's vocabulary is empty; nothing could be labelled")
-            feats = np.asarray(fm.features)
-            if feats.ndim != 3 or feats.shape[:2] != np.asarray(f.rgb).shape[:2]:
-                raise ObservationError(f"{name}: features have shape {feats.shape}, expected (H,W,D) with (H,W) = {np.asarray(f.rgb).shape[:2]}")
-            emb = np.asarray(fm.text_embeddings)
-            if emb.shape != (len(fm.vocabulary), feats.shape[2]):
-                raise ObservationError(
-                    f"{name}: text_embeddings have shape {emb.shape}, expected ({len(fm.vocabulary)}, {feats.shape[2]})"
-                )
+    """Raise ``ObservationError`` naming the frame and the problem for input the fit cannot use
+    (the checks every representation shares, ``fgs_core.validation``)."""
+    validate_observation(obs, features, need_depth=need_depth)
 
 
 # --------------------------------------------------------------------------- helpers

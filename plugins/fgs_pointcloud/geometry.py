@@ -6,12 +6,10 @@ camera frame), 0 or NaN missing; ``T_world_cam`` maps camera points to the world
 
 from __future__ import annotations
 
-from typing import Sequence
-
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
-from fgs_core.types import CameraInfo, FeatureMap, Observation, RGBDFrame
+from fgs_core.types import CameraInfo
+from fgs_core.validation import validate_observation  # re-exported: the pointcloud's input checks are the shared ones
 
 __all__ = [
     "validate_observation",
@@ -22,81 +20,6 @@ __all__ = [
     "shrink_polygon",
     "points_in_polygon",
 ]
-
-MAX_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
-
-
-def _name(i: int, frame: RGBDFrame) -> str:
-    return f"frame {i} (camera {getattr(frame.camera, 'name', '?')!r})"
-
-
-def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None) -> None:
-    """Raise ``ObservationError`` naming the frame and the problem for malformed input.
-
-    Checks: at least one frame; rgb (H,W,3); depth (H,W) matching rgb and the camera's size;
-    a finite 3x3 K; an orthonormal, right-handed rotation in ``T_world_cam``; some valid
-    depth; depth in metres (median below 20 m); masks of the image's size; and, when features
-    are given, one per frame, of the frame's size, with a non-empty vocabulary.
-    """
-    frames = tuple(obs.frames)
-    if not frames:
-        raise ObservationError("the observation has no frames")
-    for i, f in enumerate(frames):
-        n = _name(i, f)
-        rgb = np.asarray(f.rgb)
-        depth = np.asarray(f.depth)
-        if rgb.ndim != 3 or rgb.shape[2] != 3:
-            raise ObservationError(f"{n}: rgb must be (H,W,3), got shape {rgb.shape}")
-        if depth.ndim != 2 or depth.shape != rgb.shape[:2]:
-            raise ObservationError(f"{n}: depth shape {depth.shape} does not match the rgb image {rgb.shape[:2]}")
-        cam = f.camera
-        if (int(cam.height), int(cam.width)) != depth.shape:
-            raise ObservationError(
-                f"{n}: the camera says {cam.width}x{cam.height} (WxH) but the images are {depth.shape[1]}x{depth.shape[0]}"
-            )
-        K = np.asarray(cam.K, dtype=float)
-        if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-            raise ObservationError(f"{n}: K must be a finite 3x3 intrinsic matrix with positive focal lengths, got {K.tolist()}")
-        T = np.asarray(cam.T_world_cam, dtype=float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise ObservationError(f"{n}: T_world_cam must be a finite 4x4 matrix, got shape {T.shape}")
-        R = T[:3, :3]
-        if not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
-            raise ObservationError(
-                f"{n}: the rotation of T_world_cam is not orthonormal and right-handed (R^T R deviates by "
-                f"{np.abs(R.T @ R - np.eye(3)).max():.3g}, det {np.linalg.det(R):.3g})"
-            )
-        valid = np.isfinite(depth) & (depth > 0)
-        if not valid.any():
-            raise ObservationError(f"{n}: the depth image has no valid pixel (all 0 or NaN)")
-        med = float(np.median(depth[valid]))
-        if med > MAX_DEPTH_M:
-            raise ObservationError(
-                f"{n}: median depth {med:.1f} looks like millimetres; depth must be in metres (divide by 1000)"
-            )
-        for j, det in enumerate(f.detections or ()):
-            if np.asarray(det.mask).shape != depth.shape:
-                raise ObservationError(
-                    f"{n}: detection {j} ({det.label!r}) has a mask of shape {np.asarray(det.mask).shape}, the image is {depth.shape}"
-                )
-    if features is not None:
-        features = tuple(features)
-        if len(features) != len(frames):
-            raise ObservationError(f"{len(features)} feature maps for {len(frames)} frames; give one per frame, in frame order")
-        for i, (f, fm) in enumerate(zip(frames, features)):
-            n = _name(i, f)
-            F = np.asarray(fm.features)
-            if F.ndim != 3 or F.shape[:2] != np.asarray(f.depth).shape:
-                raise ObservationError(f"{n}: features of shape {F.shape} do not match the image {np.asarray(f.depth).shape}")
-            if len(fm.vocabulary) == 0:
-                raise ObservationError(f"{n}: the features' vocabulary is empty; the extractor saw no labels")
-            E = np.asarray(fm.text_embeddings)
-            if E.shape != (len(fm.vocabulary), F.shape[2]):
-                raise ObservationError(
-                    f"{n}: text_embeddings of shape {E.shape} do not match the vocabulary ({len(fm.vocabulary)}) "
-                    f"and feature dimension ({F.shape[2]})"
-                )
-
 
 def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """World points of the valid pixels of a depth image.

@@ -1,0 +1,98 @@
+"""Checks of an Observation (and its feature maps) that every representation runs before it
+builds anything, so bad input fails early with the frame and the problem named."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ObservationError
+from fgs_core.types import FeatureMap, Observation, RGBDFrame
+
+MAX_MEDIAN_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
+
+
+def frame_name(i: int, frame: RGBDFrame) -> str:
+    """How errors name a frame: ``frame 2 (cam2)``."""
+    name = getattr(frame.camera, "name", "") or ""
+    return f"frame {i} ({name})" if name else f"frame {i}"
+
+
+def _check_camera(n: str, frame: RGBDFrame, shape: tuple[int, int]) -> None:
+    cam = frame.camera
+    if (int(cam.height), int(cam.width)) != shape:
+        raise ObservationError(f"{n}: the camera says {cam.width}x{cam.height} (WxH) but the images are {shape[1]}x{shape[0]}")
+    K = np.asarray(cam.K, dtype=float)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ObservationError(f"{n}: K must be a finite 3x3 intrinsic matrix with positive focal lengths, got {K.tolist()}")
+    T = np.asarray(cam.T_world_cam, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ObservationError(f"{n}: T_world_cam must be a finite 4x4 matrix, got shape {T.shape}")
+    R = T[:3, :3]
+    err = float(np.abs(R.T @ R - np.eye(3)).max())
+    if err > 1e-4 or np.linalg.det(R) < 0:
+        raise ObservationError(
+            f"{n}: the rotation of T_world_cam is not orthonormal and right-handed (|R^T R - I| = {err:.3g}, "
+            f"det {np.linalg.det(R):.3g}); T_world_cam must be a rigid transform"
+        )
+    if not np.allclose(T[3], [0, 0, 0, 1]):
+        raise ObservationError(f"{n}: the last row of T_world_cam must be [0, 0, 0, 1]")
+
+
+def _check_depth(n: str, depth: np.ndarray) -> None:
+    valid = np.isfinite(depth) & (depth > 0)
+    if not valid.any():
+        raise ObservationError(f"{n}: every depth pixel is missing (no valid pixel: all 0 or NaN)")
+    med = float(np.median(depth[valid]))
+    if med > MAX_MEDIAN_DEPTH_M:
+        raise ObservationError(f"{n}: median depth {med:.1f} looks like millimetres; depth must be in metres (divide by 1000)")
+
+
+def _check_features(frames: Sequence[RGBDFrame], features: Sequence[FeatureMap]) -> None:
+    features = tuple(features)
+    if len(features) != len(frames):
+        raise ObservationError(f"{len(features)} feature maps for {len(frames)} frames; give one per frame, in frame order")
+    for i, (f, fm) in enumerate(zip(frames, features)):
+        n = frame_name(i, f)
+        F = np.asarray(fm.features)
+        shape = np.asarray(f.rgb).shape[:2]
+        if F.ndim != 3 or F.shape[:2] != shape:
+            raise ObservationError(f"{n}: features of shape {F.shape} do not match the image {shape}; expected (H,W,D)")
+        if len(fm.vocabulary) == 0:
+            raise ObservationError(f"{n}: the features' vocabulary is empty; the extractor saw no labels")
+        E = np.asarray(fm.text_embeddings)
+        if E.shape != (len(fm.vocabulary), F.shape[2]):
+            raise ObservationError(
+                f"{n}: text_embeddings of shape {E.shape} do not match the vocabulary ({len(fm.vocabulary)}) "
+                f"and feature dimension ({F.shape[2]})"
+            )
+
+
+def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None, need_depth: bool = True) -> None:
+    """Raise ``ObservationError`` naming the frame and the problem for malformed input.
+
+    Checks: at least one frame; rgb (H,W,3); depth (H,W) matching rgb and the camera's size; a
+    finite 3x3 K with positive focal lengths; a rigid ``T_world_cam`` (orthonormal, right-handed
+    rotation, last row 0 0 0 1); detection masks of the image's size; with ``need_depth``, some
+    valid depth and depth in metres (median below 20 m); and, when features are given, one per
+    frame, of the frame's size, with a non-empty vocabulary embedded in the features' space.
+    """
+    frames = tuple(obs.frames)
+    if not frames:
+        raise ObservationError("the observation has no frames")
+    for i, f in enumerate(frames):
+        n = frame_name(i, f)
+        rgb, depth = np.asarray(f.rgb), np.asarray(f.depth)
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ObservationError(f"{n}: rgb must be (H,W,3), got shape {rgb.shape}")
+        if depth.ndim != 2 or depth.shape != rgb.shape[:2]:
+            raise ObservationError(f"{n}: depth shape {depth.shape} does not match the rgb image {rgb.shape[:2]}")
+        _check_camera(n, f, depth.shape)
+        for j, det in enumerate(f.detections or ()):
+            if np.asarray(det.mask).shape != depth.shape:
+                raise ObservationError(f"{n}: detection {j} ({det.label!r}) has a mask of shape {np.asarray(det.mask).shape}, the image is {depth.shape}")
+        if need_depth:
+            _check_depth(n, depth)
+    if features is not None:
+        _check_features(frames, features)
