@@ -128,7 +128,7 @@ def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
     if with_paper:
         for v in ["no_depth", "auto", "human", "rekep"]:
             bars.append((f"paper (real): {v}", {t: PAPER_TABLE_I[t][v]["successes"] / PAPER_TRIALS for t in tasks if t in PAPER_TABLE_I}))
-    fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(tasks)), 4))
+    fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(tasks)), 4.8))
     width = 0.8 / max(1, len(bars))
     for k, (label, vals) in enumerate(bars):
         xs = [i + k * width for i, t in enumerate(tasks) if t in vals]
@@ -138,7 +138,7 @@ def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
     ax.set_xticklabels([TASK_TITLES.get(t, t) for t in tasks])
     ax.set_ylabel("successful place rate")
     ax.set_ylim(0, 1.05)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
     ax.set_title("Success rate: ours (simulation) vs. the paper (real robot)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
