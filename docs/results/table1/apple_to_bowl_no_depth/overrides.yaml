@@ -1,0 +1,4 @@
+- task=apple_to_bowl
+- experiment=no_depth
+- trials=25
+- save_scene=False

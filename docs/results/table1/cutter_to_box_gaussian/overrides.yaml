@@ -1,0 +1,4 @@
+- task=cutter_to_box
+- experiment=gaussian
+- trials=25
+- save_scene=False

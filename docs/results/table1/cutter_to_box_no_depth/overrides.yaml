@@ -1,0 +1,4 @@
+- task=cutter_to_box
+- experiment=no_depth
+- trials=25
+- save_scene=False

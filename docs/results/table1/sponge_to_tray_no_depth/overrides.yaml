@@ -1,0 +1,4 @@
+- task=sponge_to_tray
+- experiment=no_depth
+- trials=25
+- save_scene=False
