@@ -13,19 +13,8 @@ Usage, in a plugin's tests::
 Each suite needs a ``component`` fixture (the instance under test). Suites that work on a
 scene use the ``scene`` and ``task`` fixtures, defaulting to the synthetic tabletop of
 ``fgs_core.testing.scenes``; override them to test on your own data. The suites are plain
-pytest classes: importing this module requires pytest.
+pytest classes: using them requires pytest.
 """
-
-from fgs_core.testing.suites import (
-    EnvSuite,
-    FeaturesSuite,
-    GrounderSuite,
-    PlannerSuite,
-    RepresentationSuite,
-    SamplerSuite,
-    ScorerSuite,
-    SelectorSuite,
-)
 
 __all__ = [
     "EnvSuite",
@@ -37,3 +26,13 @@ __all__ = [
     "ScorerSuite",
     "SelectorSuite",
 ]
+
+
+def __getattr__(name: str):
+    # The suites need pytest; importing them lazily lets `fgs_core.testing.scenes` (synthetic
+    # data for benchmarks too) be used without it.
+    if name in __all__:
+        from fgs_core.testing import suites
+
+        return getattr(suites, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

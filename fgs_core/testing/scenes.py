@@ -98,8 +98,10 @@ def apple_in_bowl_task(scene: Scene | None = None) -> TaskSpec:
     )
 
 
-def look_at_camera(name: str, eye, target, width: int = 160, height: int = 120, fov_deg: float = 60.0) -> CameraInfo:
-    """A pinhole camera at ``eye`` looking at ``target`` (OpenCV frame, world z up)."""
+def look_at_camera(name: str, eye, target, width: int = 160, height: int = 120, fov_deg: float = 60.0, pixel_centers: bool = False) -> CameraInfo:
+    """A pinhole camera at ``eye`` looking at ``target`` (OpenCV frame, world z up). The
+    principal point is the image centre, ``(W/2, H/2)``, or with ``pixel_centers`` the centre
+    pixel's centre, ``((W-1)/2, (H-1)/2)``."""
     eye = np.asarray(eye, dtype=float)
     z = np.asarray(target, dtype=float) - eye
     z /= np.linalg.norm(z)
@@ -113,5 +115,6 @@ def look_at_camera(name: str, eye, target, width: int = 160, height: int = 120, 
     T[:3, :3] = np.stack([x, y, z], axis=1)
     T[:3, 3] = eye
     f = 0.5 * width / np.tan(np.radians(fov_deg) / 2)
-    K = np.array([[f, 0, width / 2], [0, f, height / 2], [0, 0, 1.0]])
+    c = 0.5 if pixel_centers else 0.0
+    K = np.array([[f, 0, width / 2 - c], [0, f, height / 2 - c], [0, 0, 1.0]])
     return CameraInfo(name=name, K=K, width=width, height=height, T_world_cam=T)

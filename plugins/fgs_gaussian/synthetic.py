@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import Bounds, CameraInfo, Detection, Observation, RGBDFrame
 
 
@@ -30,19 +31,9 @@ class SyntheticScene:
 
 
 def look_at(name: str, eye, target, width: int = 320, height: int = 240, fov_deg: float = 60.0) -> CameraInfo:
-    """A pinhole camera at ``eye`` looking at ``target`` (OpenCV frame, world z up)."""
-    eye = np.asarray(eye, dtype=float)
-    z = np.asarray(target, dtype=float) - eye
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, y, z], axis=1)
-    T[:3, 3] = eye
-    f = 0.5 * width / np.tan(np.radians(fov_deg) / 2)
-    K = np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1.0]])
-    return CameraInfo(name=name, K=K, width=width, height=height, T_world_cam=T)
+    """A pinhole camera at ``eye`` looking at ``target`` (OpenCV frame, world z up), principal
+    point at the centre pixel's centre."""
+    return look_at_camera(name, eye, target, width, height, fov_deg, pixel_centers=True)
 
 
 def default_cameras(width: int = 320, height: int = 240, n: int = 4) -> list[CameraInfo]:
