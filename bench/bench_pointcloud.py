@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fgs_pointcloud.evaluation import true_surfaces
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -34,19 +36,6 @@ def surface_iou(a: np.ndarray, b: np.ndarray, tau: float = 0.01) -> tuple[float,
     P = float((cKDTree(b).query(a)[0] < tau).mean())
     R = float((cKDTree(a).query(b)[0] < tau).mean())
     return 1.0 / (1.0 / max(P, 1e-9) + 1.0 / max(R, 1e-9) - 1.0), P, R
-
-
-def true_surfaces(env) -> dict[str, np.ndarray]:
-    from fgs_pointcloud.geometry import backproject
-
-    out: dict[str, list] = {}
-    for cam in env._cameras:
-        _, depth, seg = env._render(cam)
-        for name, o in env._objects.items():
-            m = seg == o.body
-            if m.any():
-                out.setdefault(name, []).append(backproject(depth, cam, m)[0])
-    return {k: np.concatenate(v) for k, v in out.items()}
 
 
 def main(argv: list[str] | None = None) -> int:

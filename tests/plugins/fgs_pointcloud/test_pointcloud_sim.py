@@ -10,6 +10,8 @@ import time
 import numpy as np
 import pytest
 
+from fgs_pointcloud.evaluation import true_surfaces
+
 pytestmark = pytest.mark.sim
 
 pytest.importorskip("pybullet")
@@ -33,18 +35,9 @@ def _surface_iou(a: np.ndarray, b: np.ndarray, tau: float = 0.01) -> tuple[float
 
 def _true_surfaces(env) -> dict[str, np.ndarray]:
     """Each object's visible surface in all observation cameras, noise-free (simulator truth)."""
-    from fgs_pointcloud.geometry import backproject
-
     if not all(hasattr(env, a) for a in ("_render", "_objects", "_cameras")):
         pytest.skip("this version of env=sim does not expose its renderer for ground truth")
-    out: dict[str, list] = {}
-    for cam in env._cameras:
-        _, depth, seg = env._render(cam)
-        for name, o in env._objects.items():
-            m = seg == o.body
-            if m.any():
-                out.setdefault(name, []).append(backproject(depth, cam, m)[0])
-    return {k: np.concatenate(v) for k, v in out.items()}
+    return true_surfaces(env)
 
 
 @pytest.fixture(scope="module", params=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
