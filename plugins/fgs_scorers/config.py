@@ -38,7 +38,8 @@ class WorkspaceScorerConfig:
 
 @dataclass
 class SupportScorerConfig:
-    """Phi_support: centre of mass over the support polygon, overhang, tilt, height gap."""
+    """Phi_support: centre of mass over the support polygon, overhang, tilt, height gap, and a
+    small preference for room between the footprint and the support's edge."""
 
     _target_: str = "fgs_scorers.support.SupportScorer"
     margin: float = 0.005
@@ -47,6 +48,8 @@ class SupportScorerConfig:
     w_overhang: float = 1.0
     w_tilt: float = 1.0
     w_gap: float = 1.0
+    preferred_room: float = 0.05  # m between the footprint and the support's edge wanted
+    w_room: float = 0.2  # weight of the shortfall; 0 turns the preference off
     reject_above: Optional[float] = None
 
 

@@ -22,6 +22,7 @@ __all__ = [
     "polygon_signed_distance",
     "shrink_polygon",
     "sample_polygon",
+    "polygon_centroid",
     "support_function",
     "yaw_rotations",
     "yaw_transforms",
@@ -137,23 +138,64 @@ def shrink_polygon(poly: np.ndarray, distance: float) -> np.ndarray | None:
 
 
 def sample_polygon(poly: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Map unit-square samples u (n,2) to points uniformly distributed over a convex polygon
-    (triangle fan from vertex 0; u[:,0] picks the triangle by area and is reused inside it,
-    so low-discrepancy input stays well spread)."""
-    poly = np.asarray(poly, dtype=float)
+    """Map unit-square samples u (n,2) to points uniformly distributed over a convex polygon.
+
+    A polar, area-preserving map about the polygon's area centroid g: ``u[:,1]`` is the
+    fraction of the area swept counter-clockwise from the ray g + t (1, 0) (world +x), which
+    picks a boundary point e; ``u[:,0]`` places the point at g + sqrt(u0) (e - g). Both the
+    centroid and the swept boundary point move continuously with the polygon's boundary, so a
+    slightly different polygon (another vertex count, another first vertex, as a re-observed
+    container gives) moves each sample slightly; a triangle fan from vertex 0 would not.
+    """
+    poly = _ccw(np.asarray(poly, dtype=float))
     u = np.asarray(u, dtype=float).reshape(-1, 2)
-    a = poly[0]
-    b = poly[1:-1]
-    c = poly[2:]
-    areas = 0.5 * np.abs((b[:, 0] - a[0]) * (c[:, 1] - a[1]) - (b[:, 1] - a[1]) * (c[:, 0] - a[0]))
-    cdf = np.cumsum(areas) / areas.sum()
-    tri = np.minimum(np.searchsorted(cdf, u[:, 0], side="right"), len(areas) - 1)
+    g = polygon_centroid(poly)
+    start = _split_at_ray(poly, g)
+    a = start
+    b = np.roll(start, -1, axis=0)
+    areas = 0.5 * np.abs((a[:, 0] - g[0]) * (b[:, 1] - g[1]) - (a[:, 1] - g[1]) * (b[:, 0] - g[0]))
+    total = float(areas.sum())
+    if total <= 0:
+        return np.repeat(g[None], len(u), axis=0)
+    cdf = np.cumsum(areas) / total
+    tri = np.minimum(np.searchsorted(cdf, u[:, 1], side="right"), len(areas) - 1)
     lo = np.where(tri > 0, cdf[np.maximum(tri - 1, 0)], 0.0)
     width = np.where(cdf[tri] - lo > 0, cdf[tri] - lo, 1.0)
-    s = np.clip((u[:, 0] - lo) / width, 0.0, 1.0)
-    r1 = np.sqrt(s)
-    r2 = u[:, 1]
-    return (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b[tri] + (r1 * r2)[:, None] * c[tri]
+    t = np.clip((u[:, 1] - lo) / width, 0.0, 1.0)  # the triangle's area is linear in t
+    e = a[tri] + t[:, None] * (b[tri] - a[tri])
+    return g + np.sqrt(u[:, 0])[:, None] * (e - g)
+
+
+def polygon_centroid(poly: np.ndarray) -> np.ndarray:
+    """The area centroid (2,) of a simple polygon (the vertex mean when it has no area)."""
+    poly = np.asarray(poly, dtype=float)
+    x, y = poly[:, 0], poly[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = 0.5 * cross.sum()
+    if abs(area) < 1e-14:
+        return poly.mean(axis=0)
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
+
+
+def _ccw(poly: np.ndarray) -> np.ndarray:
+    return poly[::-1].copy() if polygon_area(poly) < 0 else poly
+
+
+def _split_at_ray(poly: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The vertices of convex CCW ``poly`` starting at the point where the ray from ``g``
+    along +x leaves it (inserted as a vertex)."""
+    a = poly - g
+    b = np.roll(a, -1, axis=0)
+    # the edge crossed by the ray: y changes sign from below to at/above, crossing at x > 0
+    cross = (a[:, 1] < 0) & (b[:, 1] >= 0)
+    for i in np.flatnonzero(cross):
+        s = -a[i, 1] / (b[i, 1] - a[i, 1])
+        x = a[i, 0] + s * (b[i, 0] - a[i, 0])
+        if x > 0:
+            p = g + np.array([x, 0.0])
+            return np.concatenate([p[None], np.roll(poly, -(i + 1), axis=0), p[None]], axis=0)[:-1]
+    return poly
 
 
 def support_function(points: np.ndarray, center: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ __all__ = ["SupportScorer"]
 
 class SupportScorer(BatchScorer):
     """Phi_support (m) = w_com * com + w_overhang * overhang * radius + w_tilt * tilt *
-    half_height + w_gap * gap, over the surface the object is meant to rest on (the
+    half_height + w_gap * gap + w_room * room, over the surface the object is meant to rest on (the
     reference's container floor or flat surface for ``inside``/``on``, else the table):
 
     * ``support_com_m``: how far the centroid (the centre of mass, for a uniform object) lies
@@ -25,7 +25,12 @@ class SupportScorer(BatchScorer):
     * ``support_overhang``: the fraction of the footprint outside the polygon (0..1);
     * ``support_tilt_rad``: the tilt of the object's vertical (rad);
     * ``support_gap_m``: |bottom - surface height| beyond ``height_tol`` (a floating or sunk
-      object; m).
+      object; m);
+    * ``support_room_m``: how much less than ``preferred_room`` (m) the footprint's nearest
+      point is from the polygon's edge (a container's walls, a tray's rim). A small, smooth
+      preference for placements with room to spare: it orders the many candidates the hinge
+      terms above all score 0, so the choice among them is stable under small changes of the
+      scene (a re-observed container) and leaves room for the error of a real placement.
 
     Candidates with Phi_support > ``reject_above`` are infeasible (None: never).
     """
@@ -40,17 +45,22 @@ class SupportScorer(BatchScorer):
         w_overhang: float = 1.0,
         w_tilt: float = 1.0,
         w_gap: float = 1.0,
+        preferred_room: float = 0.05,
+        w_room: float = 0.2,
         reject_above: float | None = None,
     ) -> None:
         self.margin, self.height_tol = float(margin), float(height_tol)
-        self.w = dict(com=float(w_com), overhang=float(w_overhang), tilt=float(w_tilt), gap=float(w_gap))
+        self.w = dict(com=float(w_com), overhang=float(w_overhang), tilt=float(w_tilt), gap=float(w_gap), room=float(w_room))
+        self.preferred_room = float(preferred_room)
         self.reject_above = None if reject_above is None else float(reject_above)
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)
         surf, _ = target_support(scene, task)
         com = np.maximum(polygon_signed_distance(surf.polygon, g.centroid[:, :2]) + self.margin, 0.0)
-        overhang = (polygon_signed_distance(surf.polygon, g.footprint[..., :2]) > 0).mean(axis=1)
+        sd_foot = polygon_signed_distance(surf.polygon, g.footprint[..., :2])
+        overhang = (sd_foot > 0).mean(axis=1)
+        room = np.maximum(self.preferred_room + sd_foot.max(axis=1), 0.0)
         tilt = g.tilt
         gap = np.maximum(np.abs(g.bottom - surf.height) - self.height_tol, 0.0)
         half_h = 0.5 * (g.obj.above + g.obj.below)
@@ -59,6 +69,7 @@ class SupportScorer(BatchScorer):
             + self.w["overhang"] * overhang * g.obj.radius
             + self.w["tilt"] * tilt * half_h
             + self.w["gap"] * gap
+            + self.w["room"] * room
         )
         k = len(candidates)
         table = TermTable(
@@ -69,6 +80,7 @@ class SupportScorer(BatchScorer):
                 "support_overhang": overhang,
                 "support_tilt_rad": tilt,
                 "support_gap_m": gap,
+                "support_room_m": room,
             },
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,

@@ -68,17 +68,20 @@ def system():
 
 @pytest.mark.sim
 @pytest.mark.slow
-def test_capture_then_recorded_matches_the_sim_run(tmp_path, system):
+# Seed 4 is one where the 16-bit depth's rounding changes the bowl's floor polygon (another
+# vertex count and first vertex): the candidates must not move with it.
+@pytest.mark.parametrize("seed", [0, 4])
+def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
     pytest.importorskip("pybullet")
     cap = tmp_path / "cap"
-    proc = _fgs("capture", "task=apple_to_bowl", "seed=0", f"hydra.run.dir={cap}", cwd=str(tmp_path))
+    proc = _fgs("capture", "task=apple_to_bowl", f"seed={seed}", f"hydra.run.dir={cap}", cwd=str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-3000:]
     manifest = json.loads((cap / "capture.json").read_text())
     assert manifest["format"] == "fgs-capture" and len(manifest["cameras"]) == 3
     assert manifest["instruction"] and manifest["robot"]["positions"]
 
-    sim = _episode(["task=apple_to_bowl", "seed=0", "env=sim"], tmp_path / "sim", system)
-    rec = _episode(["task=apple_to_bowl", "seed=0", "env=recorded", f"+observation={cap}"], tmp_path / "rec", system)
+    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim"], tmp_path / "sim", system)
+    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}"], tmp_path / "rec", system)
 
     assert sim.instruction == rec.instruction == manifest["instruction"]
     a, b = sim.task_spec.to_json(), rec.task_spec.to_json()
@@ -95,6 +98,8 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system):
     assert not rec.success
     saved = json.loads((tmp_path / "rec" / "episode.json").read_text())
     assert saved["plan"]["status"] == "ok" and saved["selected"] == rec.forecast.selected
+    if seed != 0:
+        return
 
     # With lossless depth (float32 .npy) nothing but float rounding separates the two runs:
     # the 16-bit PNG's 0.1 mm steps above are the only loss of the capture format.

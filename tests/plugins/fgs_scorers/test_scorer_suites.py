@@ -144,6 +144,12 @@ def test_support_penalises_overhang_and_floating(scene, task):
     edge = place(scene, "apple_0", [0.5, -0.12 + 0.075], z_bottom=0.013)
     floating = place(scene, "apple_0", [0.5, -0.12], z_bottom=0.10)
     s = sup.score(scene, task, [centre, edge, floating])
-    assert s[0].terms["Phi_support"] == 0
+    assert all(s[0].terms[t] == 0 for t in ("support_com_m", "support_overhang", "support_tilt_rad", "support_gap_m"))
     assert s[1].terms["support_com_m"] > 0 and s[1].terms["support_overhang"] > 0.3
     assert s[2].terms["support_gap_m"] > 0.05
+    # the room preference: smooth, smaller in the middle than near the edge, off with w_room=0
+    off_centre = place(scene, "apple_0", [0.5, -0.12 + 0.02], z_bottom=0.013)
+    r = sup.score(scene, task, [centre, off_centre])
+    assert 0 <= r[0].terms["support_room_m"] < r[1].terms["support_room_m"]
+    assert r[0].terms["Phi_support"] == pytest.approx(0.2 * r[0].terms["support_room_m"])
+    assert SupportScorer(w_room=0.0).score(scene, task, [centre])[0].terms["Phi_support"] == 0

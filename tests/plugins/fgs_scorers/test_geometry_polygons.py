@@ -1,0 +1,56 @@
+"""The polygon helpers the samplers and scorers share: the unit-square map onto a polygon."""
+
+import numpy as np
+import pytest
+
+from fgs_scorers.geometry import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
+
+
+def _ngon(n, r=0.1, phase=0.3, center=(0.6, 0.05)):
+    th = phase + 2 * np.pi * np.arange(n) / n
+    return np.asarray(center) + r * np.stack([np.cos(th), np.sin(th)], axis=1)
+
+
+@pytest.mark.parametrize("poly", [_ngon(3), _ngon(7), np.array([[0.0, 0.0], [0.3, 0.0], [0.3, 0.1], [0.0, 0.1]])])
+def test_the_map_is_area_uniform_and_stays_inside(poly):
+    u = np.random.default_rng(0).random((40000, 2))
+    p = sample_polygon(poly, u)
+    assert np.all(polygon_signed_distance(poly, p) <= 1e-9)
+    # the share of samples in each half-plane through the centroid matches its area share
+    g = polygon_centroid(poly)
+    for d in (np.array([1.0, 0.0]), np.array([0.6, 0.8])):
+        clipped = poly[(poly - g) @ d <= 0]
+        pts = np.concatenate([clipped, _cut(poly, g, d)])
+        share = abs(polygon_area(convex_hull_2d(pts))) / abs(polygon_area(poly))
+        assert abs(np.mean((p - g) @ d <= 0) - share) < 0.01
+
+
+def _cut(poly, g, d):
+    """The points where the line through g normal to d crosses the polygon's edges."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    sa, sb = (a - g) @ d, (b - g) @ d
+    m = sa * sb < 0
+    t = sa[m] / (sa[m] - sb[m])
+    return a[m] + t[:, None] * (b[m] - a[m])
+
+
+def test_a_redescribed_polygon_maps_each_sample_to_nearly_the_same_point():
+    """A re-observed container gives its floor polygon with other vertices: another first
+    vertex, an extra vertex on an edge, sub-millimetre noise. The samples must barely move
+    (a triangle fan from vertex 0 moved some by centimetres)."""
+    poly = _ngon(9, r=0.05)
+    u = np.random.default_rng(1).random((2000, 2))
+    base = sample_polygon(poly, u)
+    rolled = np.roll(poly, 4, axis=0)
+    extra = np.insert(poly, 3, 0.5 * (poly[2] + poly[3]), axis=0)
+    noisy = poly + np.random.default_rng(2).normal(0, 5e-5, poly.shape)
+    for other, tol in ((rolled, 1e-12), (extra, 1e-12), (noisy, 1e-3)):
+        moved = np.linalg.norm(sample_polygon(other, u) - base, axis=1)
+        assert moved.max() < tol, moved.max()
+    clockwise = sample_polygon(poly[::-1], u)
+    assert np.abs(clockwise - base).max() < 1e-12
+
+
+def test_the_centroid_of_a_rectangle_is_its_middle():
+    rect = np.array([[0.0, 0.0], [0.4, 0.0], [0.4, 0.2], [0.0, 0.2]])
+    assert np.allclose(polygon_centroid(rect), [0.2, 0.1])
