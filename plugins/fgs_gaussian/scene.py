@@ -99,6 +99,29 @@ def support_surfaces(points: np.ndarray, table_height: float = 0.0) -> tuple[Sup
     return ()
 
 
+def _open_floor(obj_pts: np.ndarray, low_pts: np.ndarray, inset: float = 0.01, cell: float = 0.01) -> np.ndarray:
+    """Boolean mask of ``low_pts`` (near the table plane) that are the floor of the object of
+    ``obj_pts``: at least ``inset`` m inside its x,y hull (mask bleed widens a footprint by a
+    few mm) with none of its points more than 1 cm above them (a box's or tray's bed, as
+    opposed to the table seen under a round object's bulge)."""
+    if len(low_pts) == 0 or len(obj_pts) < 10:
+        return np.zeros(len(low_pts), dtype=bool)
+    poly = _convex_polygon(obj_pts[:, :2])
+    edge = np.roll(poly, -1, axis=0) - poly
+    normal = np.stack([edge[:, 1], -edge[:, 0]], axis=1) / np.maximum(np.linalg.norm(edge, axis=1), 1e-12)[:, None]
+    depth_in = -((low_pts[:, None, :2] - poly[None]) * normal[None]).sum(-1).max(axis=1)  # CCW: outward normals
+    ok = depth_in >= inset
+    if not ok.any():
+        return ok
+    lo = obj_pts[:, :2].min(axis=0)
+    cells = {}
+    for key, z in zip(map(tuple, np.floor((obj_pts[:, :2] - lo) / cell).astype(int)), obj_pts[:, 2]):
+        cells[key] = max(cells.get(key, -np.inf), float(z))
+    keys = map(tuple, np.floor((low_pts[:, :2] - lo) / cell).astype(int))
+    above = np.array([cells.get(k, -np.inf) for k in keys])
+    return ok & (above < low_pts[:, 2] + 0.01)
+
+
 def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float, label_threshold: float = 0.5,
                     cluster_radius: float = 0.012, min_cluster_size: int = 30, min_opacity: float = 0.1):
     """Split the field into objects and background: returns (objects, background indices)."""
@@ -106,8 +129,8 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
     op = model.opacities
     n = len(means)
     lo, hi = np.asarray(workspace.lower, float), np.asarray(workspace.upper, float)
-    inside = np.all((means[:, :2] >= lo[:2]) & (means[:, :2] <= hi[:2]), axis=1) & (means[:, 2] > table_height + 0.003)
-    inside &= means[:, 2] <= hi[2]
+    in_xy = np.all((means[:, :2] >= lo[:2]) & (means[:, :2] <= hi[:2]), axis=1)
+    inside = in_xy & (means[:, 2] > table_height + 0.003) & (means[:, 2] <= hi[2])
     scores = model.label_scores()
     vocab = list(model.vocabulary)
     if scores.shape[1] > 0:
@@ -145,6 +168,20 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
             extra = free[hit][owner[near[hit]] == g]
             if len(extra):
                 groups[g] = (groups[g][0], np.concatenate([groups[g][1], extra]))
+    # a container's floor (a box's base, a tray's bed) can lie within the depth noise of the
+    # table plane, below the height cut above: the low Gaussians of its label inside its
+    # footprint with nothing of it above them join it (the table seen through a tape roll's
+    # hole has the table's features, not the roll's)
+    low = np.nonzero(in_xy & ~inside & (means[:, 2] > table_height - 0.01) & (op > min_opacity))[0]
+    low_label = best[low] if scores.shape[1] > 0 else np.zeros(len(low), dtype=int)
+    low_conf = scores[low].max(axis=1) > label_threshold if scores.shape[1] > 0 else np.ones(len(low), dtype=bool)
+    for g, (label, ind) in enumerate(groups):
+        if len(low) == 0:
+            break
+        floor = _open_floor(means[ind], means[low]) & low_conf & (low_label == vocab.index(label))
+        if floor.any():
+            groups[g] = (label, np.concatenate([ind, low[floor]]))
+            low, low_label, low_conf = low[~floor], low_label[~floor], low_conf[~floor]
     objects: list[SceneObject] = []
     used = np.zeros(n, dtype=bool)
     count: dict[str, int] = {}

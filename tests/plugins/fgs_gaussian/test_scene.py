@@ -119,3 +119,43 @@ def test_query_with_text_embeddings(small_observation, small_cfg):
     assert max(q, key=q.get) == "bowl_0"
     q = scene.query("a green block")
     assert max(q, key=q.get) == "block_0"
+
+
+def _labelled_model(points_by_label: dict[str, np.ndarray], vocabulary: tuple[str, ...]):
+    """A model whose Gaussians carry one-hot features of their label ('' for none)."""
+    from fgs_gaussian.model import GaussianModel
+
+    pts = np.concatenate(list(points_by_label.values())).astype(np.float32)
+    feats = np.concatenate([np.tile(np.eye(len(vocabulary))[vocabulary.index(k)] if k else np.zeros(len(vocabulary)), (len(v), 1))
+                            for k, v in points_by_label.items()]).astype(np.float32)
+    n = len(pts)
+    return GaussianModel(
+        means=pts, quats=np.tile([1.0, 0, 0, 0], (n, 1)).astype(np.float32), log_scales=np.full((n, 3), np.log(0.003), np.float32),
+        opacity_logits=np.full(n, 3.0, np.float32), f_dc=np.zeros((n, 3), np.float32), features=feats,
+        feature_basis=np.eye(len(vocabulary), dtype=np.float32), vocabulary=vocabulary, text_embeddings=np.eye(len(vocabulary), dtype=np.float32),
+    )
+
+
+def test_a_container_floor_within_the_table_noise_joins_the_container_and_a_ring_hole_does_not():
+    """A box's base 2 mm above the table (under the height cut) is the box's; the table seen
+    through a tape roll's hole is not the roll's, though it lies inside the roll's hull."""
+    from fgs_core.types import Bounds
+    from fgs_gaussian.scene import extract_objects
+
+    g = np.stack(np.meshgrid(np.arange(0.0, 0.2, 0.005), np.arange(0.0, 0.12, 0.005), indexing="ij"), -1).reshape(-1, 2)
+    rim = g[(g[:, 0] < 0.01) | (g[:, 0] > 0.185) | (g[:, 1] < 0.01) | (g[:, 1] > 0.105)]
+    walls = np.concatenate([np.c_[rim, np.full(len(rim), z)] for z in np.arange(0.005, 0.06, 0.005)])
+    floor = np.c_[g, np.full(len(g), 0.002)]
+    th = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    ring = np.concatenate([np.c_[0.45 + r * np.cos(th), 0.05 + r * np.sin(th), np.full(60, z)] for r in (0.03, 0.045) for z in np.arange(0.004, 0.03, 0.004)])
+    hole = np.stack(np.meshgrid(np.arange(0.43, 0.47, 0.005), np.arange(0.03, 0.07, 0.005), indexing="ij"), -1).reshape(-1, 2)
+    hole = np.c_[hole, np.full(len(hole), 0.001)]
+    model = _labelled_model({"box": np.concatenate([walls, floor]), "tape": ring, "": hole}, ("box", "tape"))
+    objects, background = extract_objects(model, Bounds((-0.1, -0.1, -0.05), (0.6, 0.3, 0.3)), 0.0)
+    by_label = {o.label: o for o in objects}
+    assert set(by_label) == {"box", "tape"}
+    box_floor = np.nonzero(np.isclose(model.means[:, 2], 0.002))[0]
+    assert np.mean(np.isin(box_floor, by_label["box"].indices)) > 0.5  # all but a 1 cm band along the walls
+    hole_idx = np.arange(len(model.means) - len(hole), len(model.means))
+    assert not np.isin(hole_idx, by_label["tape"].indices).any()
+    assert np.isin(hole_idx, background).all()
