@@ -4,11 +4,14 @@
     python bench/bench_gaussian.py --seeds 5 --tasks apple_to_bowl
     python bench/bench_gaussian.py --synthetic           # no simulator: synthetic tabletop
     python bench/bench_gaussian.py --raster-only         # rasterizer timings only
+    python bench/bench_gaussian.py --seeds 25 --depth yes --no-raster   # the 25-seed IoU
 
 Measures, per task and seed, with and without depth supervision: PSNR of the re-rendered input
 views, median |rendered - true| depth on the objects' pixels (true depth and masks from a
-noise-free twin of the simulator with the same seed), voxel IoU (1 cm) of each extracted object
-with the true object's visible surface, fit time and the render time of one view; then the
+noise-free twin of the simulator with the same seed), the surface IoU within 1 cm of every
+object (task objects and distractors; ``fgs_pointcloud.evaluation.surface_iou``, the measure
+``bench/bench_pointcloud.py`` reports) and, for comparison, the IoU of their occupied 1 cm
+voxels (which penalises a sparser sampling of the same surface), fit time and the render time of one view; then the
 rasterizer's time per call against the number of Gaussians and pixels. Prints a markdown
 report and writes it (and the raw records as JSON) with ``--out``.
 """
@@ -118,30 +121,37 @@ def _depth_error(scene, obs_true):
     return float(np.median(e)) if len(e) else float("nan")
 
 
-def evaluate(scene, obs, obs_true, labels):
+def evaluate(scene, obs, obs_true, labels, twin=None):
+    """Quality figures of ``scene``; ``twin`` (the noise-free SimEnv after its reset) gives
+    each simulated object's true surface, else the true masks of ``obs_true`` do (per label)."""
     from fgs_gaussian.synthetic import psnr
 
-    truth = _true_surfaces(obs_true)
-    ious = {}
-    for lab in labels:
-        if lab not in truth:
-            continue
-        tv = _voxels(truth[lab])
-        best = 0.0
-        for o in scene.objects:
-            if o.label != lab:
-                continue
-            ov = _voxels(o.points)
-            best = max(best, len(ov & tv) / max(1, len(ov | tv)))
-        ious[lab] = best
+    surface, voxel = {}, {}
+    if twin is not None:
+        from fgs_pointcloud.evaluation import object_ious, true_surfaces
+
+        surface = {k: v[0] for k, v in object_ious(scene, twin).items()}
+        names = {n: o.label for n, o in twin._objects.items()}
+        truth = {names[k]: v for k, v in true_surfaces(twin).items()}
+    else:
+        from fgs_pointcloud.evaluation import surface_iou
+
+        truth = {k: v for k, v in _true_surfaces(obs_true).items() if k in labels}
+        for lab, pts in truth.items():
+            objs = [o for o in scene.objects if o.label == lab]
+            surface[lab] = surface_iou(np.asarray(objs[0].points), pts)[0] if len(objs) == 1 else 0.0
+    for lab, pts in truth.items():
+        tv = _voxels(pts)
+        voxel[lab] = max([len(_voxels(o.points) & tv) / max(1, len(_voxels(o.points) | tv)) for o in scene.objects if o.label == lab],
+                         default=0.0)
     cam = obs.frames[0].camera
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
         scene.render(cam)
         times.append(time.perf_counter() - t0)
-    return {"psnr_db": psnr(scene, obs), "depth_err_mm": 1e3 * _depth_error(scene, obs_true), "iou": ious,
-            "render_s": statistics.median(times)}
+    return {"psnr_db": psnr(scene, obs), "depth_err_mm": 1e3 * _depth_error(scene, obs_true), "iou": surface,
+            "voxel_iou": voxel, "render_s": statistics.median(times)}
 
 
 def sim_cases(tasks, seeds, num_cameras):
@@ -154,7 +164,7 @@ def sim_cases(tasks, seeds, num_cameras):
         env = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras)
         twin = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras, depth_noise=False, detection_noise=False)
         for seed in seeds:
-            yield task, seed, env.reset(seed), twin.reset(seed), labels
+            yield task, seed, env.reset(seed), twin.reset(seed), labels, twin
         env.close()
         twin.close()
 
@@ -166,7 +176,7 @@ def synthetic_cases(seeds):
         gt = synthetic.make_scene(seed=seed)
         obs = synthetic.render_observation(gt, depth_noise=0.002, seed=seed)
         truth = synthetic.render_observation(gt)
-        yield "synthetic", seed, obs, truth, ["apple", "bowl"]
+        yield "synthetic", seed, obs, truth, ["apple", "bowl"], None
 
 
 def main(argv=None):
@@ -178,6 +188,7 @@ def main(argv=None):
     ap.add_argument("--raster-only", action="store_true")
     ap.add_argument("--no-raster", action="store_true")
     ap.add_argument("--iterations", type=int, default=None, help="override GaussianConfig.iterations")
+    ap.add_argument("--depth", default="both", choices=["both", "yes", "no"], help="with depth supervision, without, or both")
     ap.add_argument("--text-encoder", default="minilm", choices=["minilm", "hash"])
     ap.add_argument("--out", default=None, help="write report.md and records.json into this folder")
     args = ap.parse_args(argv)
@@ -192,9 +203,10 @@ def main(argv=None):
 
         fx = SimDetectorFeatures(text_encoder=args.text_encoder)
         cases = synthetic_cases(range(args.seeds)) if args.synthetic else sim_cases(args.tasks, range(args.seeds), args.cameras)
-        for task, seed, obs, obs_true, labels in cases:
+        modes = {"both": (True, False), "yes": (True,), "no": (False,)}[args.depth]
+        for task, seed, obs, obs_true, labels, twin in cases:
             feats = [fx.extract(f) for f in obs.frames]
-            for depth_sup in (True, False):
+            for depth_sup in modes:
                 kw = {"depth_supervision": depth_sup}
                 if args.iterations is not None:
                     kw["iterations"] = args.iterations
@@ -208,26 +220,29 @@ def main(argv=None):
                        "build_s": build_s, "build_cpu_s": cpu_s, "fit_s": rep.last_model.info["fit_s"],
                        "features_s": rep.last_model.info["features_s"], "gaussians": len(scene.model),
                        "objects": [o.id for o in scene.objects]}
-                rec.update(evaluate(scene, obs, obs_true, labels))
+                rec.update(evaluate(scene, obs, obs_true, labels, twin))
                 records.append(rec)
                 print(f"  {task} seed {seed} depth={depth_sup}: PSNR {rec['psnr_db']:.1f} dB, depth err {rec['depth_err_mm']:.1f} mm, "
-                      f"IoU {rec['iou']}, build {build_s:.1f} s (cpu {cpu_s:.1f} s), render {rec['render_s']:.3f} s", flush=True)
+                      f"IoU { {k: round(v, 3) for k, v in rec['iou'].items()} }, build {build_s:.1f} s (cpu {cpu_s:.1f} s), render {rec['render_s']:.3f} s", flush=True)
     raster = [] if args.no_raster else rasterizer_timings()
 
     lines = ["# Gaussian representation benchmark", "",
              f"Command: `python bench/bench_gaussian.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
              f"Machine: {os.cpu_count()} CPUs, torch {torch.__version__}, {torch.get_num_threads()} threads", ""]
     if records:
-        lines += ["| task | depth | PSNR (dB) | depth err. objects (mm, median) | object IoU (mean) | fit (s) | build (s) | render (s) |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += ["| task | depth | PSNR (dB) | depth err. objects (mm, median) | surface IoU (mean) | surface IoU (min) "
+                  "| voxel IoU (mean) | fit (s) | build (s) | render (s) |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         groups: dict = {}
         for r in records:
             groups.setdefault((r["task"], r["depth_supervision"]), []).append(r)
         for (task, ds), rs in groups.items():
             ious = [v for r in rs for v in r["iou"].values()]
+            vox = [v for r in rs for v in r["voxel_iou"].values()]
             lines.append(
                 f"| {task} | {'yes' if ds else 'no'} | {statistics.median(r['psnr_db'] for r in rs):.1f} "
-                f"| {statistics.median(r['depth_err_mm'] for r in rs):.1f} | {np.mean(ious) if ious else float('nan'):.2f} "
+                f"| {statistics.median(r['depth_err_mm'] for r in rs):.1f} | {np.mean(ious) if ious else float('nan'):.3f} "
+                f"| {min(ious) if ious else float('nan'):.2f} | {np.mean(vox) if vox else float('nan'):.2f} "
                 f"| {statistics.median(r['fit_s'] for r in rs):.1f} | {statistics.median(r['build_s'] for r in rs):.1f} "
                 f"| {statistics.median(r['render_s'] for r in rs):.3f} |")
         lines += ["", f"{len(records)} fits, medians over seeds; {records[0]['views']} views of {records[0]['width']}x{records[0]['height']}.", ""]

@@ -25,17 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fgs_pointcloud.evaluation import true_surfaces
+from fgs_pointcloud.evaluation import surface_iou, true_surfaces
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def surface_iou(a: np.ndarray, b: np.ndarray, tau: float = 0.01) -> tuple[float, float, float]:
-    from scipy.spatial import cKDTree
-
-    P = float((cKDTree(b).query(a)[0] < tau).mean())
-    R = float((cKDTree(a).query(b)[0] < tau).mean())
-    return 1.0 / (1.0 / max(P, 1e-9) + 1.0 / max(R, 1e-9) - 1.0), P, R
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -122,6 +122,23 @@ def _open_floor(obj_pts: np.ndarray, low_pts: np.ndarray, inset: float = 0.01, c
     return ok & (above < low_pts[:, 2] + 0.01)
 
 
+def _merge_touching(groups: list[tuple[str, np.ndarray]], means: np.ndarray, link: dict[str, float]) -> list[tuple[str, np.ndarray]]:
+    """Merge groups of one label that come within its linking distance of each other, largest
+    first: a patch of a box's floor poking above the height cut is cut off from the walls
+    until the floor below the cut has joined them."""
+    from scipy.spatial import cKDTree
+
+    out: list[tuple[str, np.ndarray]] = []
+    for label, ind in sorted(groups, key=lambda g: len(g[1]), reverse=True):
+        for k, (other_label, other) in enumerate(out):
+            if other_label == label and np.isfinite(cKDTree(means[other]).query(means[ind], distance_upper_bound=link.get(label, 0.0))[0]).any():
+                out[k] = (label, np.concatenate([other, ind]))
+                break
+        else:
+            out.append((label, ind))
+    return out
+
+
 def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float, label_threshold: float = 0.5,
                     cluster_radius: float = 0.012, min_cluster_size: int = 30, min_opacity: float = 0.1):
     """Split the field into objects and background: returns (objects, background indices)."""
@@ -141,6 +158,7 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
         assigned = inside & (op > min_opacity) & (means[:, 2] > table_height + 0.01)
         vocab = ["object"]
     groups: list[tuple[str, np.ndarray]] = []
+    link: dict[str, float] = {}  # label -> the linking distance of its clusters (m)
     colors = model.colors
     for li, label in enumerate(vocab):
         idx = np.nonzero(assigned & (best == li))[0]
@@ -152,6 +170,7 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
 
         nn = cKDTree(means[idx]).query(means[idx], k=2)[0][:, 1]
         radius = max(cluster_radius, 2.5 * float(np.median(nn)))
+        link[label] = radius
         comps = [idx[c] for c in _clusters(means[idx], radius) if len(c) >= min_cluster_size]
         groups += [(label, c) for c in comps]
     # spatial consistency: Gaussians above the table that no label claims (mask edges, parts a
@@ -182,6 +201,7 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
         if floor.any():
             groups[g] = (label, np.concatenate([ind, low[floor]]))
             low, low_label, low_conf = low[~floor], low_label[~floor], low_conf[~floor]
+    groups = _merge_touching(groups, means, link)
     objects: list[SceneObject] = []
     used = np.zeros(n, dtype=bool)
     count: dict[str, int] = {}

@@ -137,24 +137,27 @@ def _labelled_model(points_by_label: dict[str, np.ndarray], vocabulary: tuple[st
 
 
 def test_a_container_floor_within_the_table_noise_joins_the_container_and_a_ring_hole_does_not():
-    """A box's base 2 mm above the table (under the height cut) is the box's; the table seen
-    through a tape roll's hole is not the roll's, though it lies inside the roll's hull."""
+    """A box's base 2 mm above the table (under the height cut) is the box's, and a patch of it
+    above the cut is no second box; the table seen through a tape roll's hole is not the
+    roll's, though it lies inside the roll's hull."""
     from fgs_core.types import Bounds
     from fgs_gaussian.scene import extract_objects
 
     g = np.stack(np.meshgrid(np.arange(0.0, 0.2, 0.005), np.arange(0.0, 0.12, 0.005), indexing="ij"), -1).reshape(-1, 2)
     rim = g[(g[:, 0] < 0.01) | (g[:, 0] > 0.185) | (g[:, 1] < 0.01) | (g[:, 1] > 0.105)]
     walls = np.concatenate([np.c_[rim, np.full(len(rim), z)] for z in np.arange(0.005, 0.06, 0.005)])
-    floor = np.c_[g, np.full(len(g), 0.002)]
+    # the base 2 mm up, but for a patch 4.5 mm up (noise): above the cut, cut off from the walls
+    patch = (np.abs(g[:, 0] - 0.1) <= 0.02) & (np.abs(g[:, 1] - 0.06) <= 0.02)
+    floor = np.c_[g, np.where(patch, 0.0045, 0.002)]
     th = np.linspace(0, 2 * np.pi, 60, endpoint=False)
-    ring = np.concatenate([np.c_[0.45 + r * np.cos(th), 0.05 + r * np.sin(th), np.full(60, z)] for r in (0.03, 0.045) for z in np.arange(0.004, 0.03, 0.004)])
+    ring = np.concatenate([np.c_[0.45 + r * np.cos(th), 0.05 + r * np.sin(th), np.full(60, z)] for r in (0.03, 0.0375, 0.045) for z in np.arange(0.004, 0.03, 0.004)])
     hole = np.stack(np.meshgrid(np.arange(0.43, 0.47, 0.005), np.arange(0.03, 0.07, 0.005), indexing="ij"), -1).reshape(-1, 2)
     hole = np.c_[hole, np.full(len(hole), 0.001)]
     model = _labelled_model({"box": np.concatenate([walls, floor]), "tape": ring, "": hole}, ("box", "tape"))
     objects, background = extract_objects(model, Bounds((-0.1, -0.1, -0.05), (0.6, 0.3, 0.3)), 0.0)
+    assert sorted(o.label for o in objects) == ["box", "tape"], [o.id for o in objects]
     by_label = {o.label: o for o in objects}
-    assert set(by_label) == {"box", "tape"}
-    box_floor = np.nonzero(np.isclose(model.means[:, 2], 0.002))[0]
+    box_floor = np.nonzero(np.isclose(model.means[:, 2], 0.002) | np.isclose(model.means[:, 2], 0.0045))[0]
     assert np.mean(np.isin(box_floor, by_label["box"].indices)) > 0.5  # all but a 1 cm band along the walls
     hole_idx = np.arange(len(model.means) - len(hole), len(model.means))
     assert not np.isin(hole_idx, by_label["tape"].indices).any()

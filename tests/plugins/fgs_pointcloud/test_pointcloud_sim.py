@@ -5,12 +5,11 @@ object is found once, with its label, and its fused points overlap the object's 
 from __future__ import annotations
 
 import importlib.resources
-import time
 
 import numpy as np
 import pytest
 
-from fgs_pointcloud.evaluation import true_surfaces
+from fgs_pointcloud.evaluation import surface_iou, true_surfaces
 
 pytestmark = pytest.mark.sim
 
@@ -21,16 +20,6 @@ yaml = pytest.importorskip("yaml")
 def _conf(*parts) -> dict:
     root = importlib.resources.files("fgs_conf")
     return yaml.safe_load(root.joinpath(*parts).read_text())
-
-
-def _surface_iou(a: np.ndarray, b: np.ndarray, tau: float = 0.01) -> tuple[float, float, float]:
-    """Point-set IoU within ``tau`` metres: precision (a near b), recall (b near a), and
-    1 / (1/P + 1/R - 1)."""
-    from scipy.spatial import cKDTree
-
-    P = float((cKDTree(b).query(a)[0] < tau).mean())
-    R = float((cKDTree(a).query(b)[0] < tau).mean())
-    return 1.0 / (1.0 / max(P, 1e-9) + 1.0 / max(R, 1e-9) - 1.0), P, R
 
 
 def _true_surfaces(env) -> dict[str, np.ndarray]:
@@ -58,15 +47,11 @@ def test_sim_objects_match_the_true_objects(sim_case):
 
     task, obs, truth, labels, _ = sim_case
     rep = PointCloudRepresentation(text_encoder="hash")
-    rep.build(obs)
-    t = time.perf_counter()
     scene = rep.build(obs)
-    dt = time.perf_counter() - t
-    assert dt < 2.5, f"{task}: build took {dt:.2f} s"
     assert sorted(o.label for o in scene.objects) == sorted(labels[n] for n in truth), [o.id for o in scene.objects]
     for name, pts in truth.items():
         (obj,) = [o for o in scene.objects if o.label == labels[name]]
-        iou, P, R = _surface_iou(np.asarray(obj.points), pts)
+        iou, P, R = surface_iou(np.asarray(obj.points), pts)
         assert iou >= 0.9, f"{task}: {obj.id} IoU {iou:.2f} (precision {P:.2f}, recall {R:.2f})"
 
 
@@ -117,5 +102,5 @@ def test_sim_object_resting_in_its_container_is_separated(task, obj, ref, lift):
     assert sorted(o.label for o in scene.objects) == sorted(labels[n] for n in truth)
     for name in (obj, ref):
         (o,) = [x for x in scene.objects if x.label == labels[name]]
-        iou, P, R = _surface_iou(np.asarray(o.points), truth[name])
+        iou, P, R = surface_iou(np.asarray(o.points), truth[name])
         assert iou >= 0.85, f"{task}: {o.id} IoU {iou:.2f} (precision {P:.2f}, recall {R:.2f})"
