@@ -39,6 +39,6 @@ class GaussianRepresentation:
         background = model.info.get("background", [0.0, 0.0, 0.0])
         return GaussianScene.from_model(
             model, obs.workspace, obs.table_height, label_threshold=self.cfg.label_threshold,
-            cluster_radius=self.cfg.cluster_radius, min_cluster_size=self.cfg.min_cluster_size,
+            cluster_radius=self.cfg.cluster_radius, min_cluster_size=self.cfg.min_cluster_size, frames=obs.frames,
             backend=self.cfg.backend, text_encoder=self.cfg.text_encoder, background_color=background,
         )

@@ -139,9 +139,81 @@ def _merge_touching(groups: list[tuple[str, np.ndarray]], means: np.ndarray, lin
     return out
 
 
+def _dominant_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[list[int | None]]:
+    """Per frame, per group: the index of the detection covering most of the group's
+    Gaussians that the frame sees (its mean within 1 cm of the observed depth at its pixel), or
+    None when the frame sees fewer than 10 of them or no detection covers a fifth of those."""
+    out = []
+    for f in frames:
+        dets = list(getattr(f, "detections", ()) or ())
+        if not dets:
+            out.append([None] * len(groups))
+            continue
+        depth = np.asarray(f.depth, dtype=float)
+        H, W = depth.shape
+        inst = np.full((H, W), -1, dtype=np.int64)
+        for k in sorted(range(len(dets)), key=lambda k: dets[k].confidence):  # the surest on top
+            inst[np.asarray(dets[k].mask, dtype=bool)] = k
+        K = np.asarray(f.camera.K, dtype=float)
+        T = np.linalg.inv(np.asarray(f.camera.T_world_cam, dtype=float))
+        row = []
+        for _, ind in groups:
+            pc = means[ind] @ T[:3, :3].T + T[:3, 3]
+            z = pc[:, 2]
+            ok = z > 1e-3
+            u = np.round(K[0, 0] * pc[ok, 0] / z[ok] + K[0, 2]).astype(int)
+            v = np.round(K[1, 1] * pc[ok, 1] / z[ok] + K[1, 2]).astype(int)
+            zin = z[ok]
+            inb = (u >= 0) & (u < W) & (v >= 0) & (v < H)
+            u, v, zin = u[inb], v[inb], zin[inb]
+            d = depth[v, u]
+            seen = np.isfinite(d) & (d > 0) & (np.abs(d - zin) < 0.01)
+            ids = inst[v[seen], u[seen]]
+            if len(ids) < 10:
+                row.append(None)
+                continue
+            counts = np.bincount(ids[ids >= 0], minlength=len(dets)) if (ids >= 0).any() else np.zeros(len(dets), int)
+            k = int(np.argmax(counts))
+            row.append(k if counts[k] >= 0.2 * len(ids) else None)
+        out.append(row)
+    return out
+
+
+def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[tuple[str, np.ndarray]]:
+    """Merge groups of different labels that one 2D detection covers in some frame, and label
+    the result by the frames' votes (one per frame: the label of the detection that covers most
+    of it; ties go to the larger group's label). One view's wrong label can claim a patch of an
+    object that only that view sees well (part of an apple as a 'cup'); in that view the same
+    detection covers the rest of the apple. An apple in a bowl has its own mask in every view."""
+    while True:
+        dom = _dominant_detections(groups, means, frames)
+        pair = None
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                if groups[i][0] != groups[j][0] and any(r[i] is not None and r[i] == r[j] for r in dom):
+                    pair = (i, j)
+                    break
+            if pair:
+                break
+        if pair is None:
+            return groups
+        i, j = sorted(pair, key=lambda g: len(groups[g][1]), reverse=True)
+        merged = np.concatenate([groups[i][1], groups[j][1]])
+        votes: dict[str, int] = {}
+        for f, r in zip(frames, _dominant_detections([("", merged)], means, frames)):
+            if r[0] is not None:
+                lab = f.detections[r[0]].label
+                votes[lab] = votes.get(lab, 0) + 1
+        best = max(votes.values(), default=0)
+        label = groups[i][0] if votes.get(groups[i][0], 0) == best else max(votes, key=votes.get)
+        groups = [g for k, g in enumerate(groups) if k not in pair] + [(label, merged)]
+
+
 def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float, label_threshold: float = 0.5,
-                    cluster_radius: float = 0.012, min_cluster_size: int = 30, min_opacity: float = 0.1):
-    """Split the field into objects and background: returns (objects, background indices)."""
+                    cluster_radius: float = 0.012, min_cluster_size: int = 30, min_opacity: float = 0.1, frames=None):
+    """Split the field into objects and background: returns (objects, background indices).
+    ``frames`` (the observation's ``RGBDFrame``s, optional): their detections merge groups of
+    different labels that one detection covers (``_merge_by_detections``)."""
     means = np.asarray(model.means, dtype=float)
     op = model.opacities
     n = len(means)
@@ -191,7 +263,7 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
     # table plane, below the height cut above: the low Gaussians of its label inside its
     # footprint with nothing of it above them join it (the table seen through a tape roll's
     # hole has the table's features, not the roll's)
-    low = np.nonzero(in_xy & ~inside & (means[:, 2] > table_height - 0.01) & (op > min_opacity))[0]
+    low = np.nonzero(in_xy & (means[:, 2] > table_height - 0.01) & (means[:, 2] <= table_height + 0.003) & (op > min_opacity))[0]
     low_label = best[low] if scores.shape[1] > 0 else np.zeros(len(low), dtype=int)
     low_conf = scores[low].max(axis=1) > label_threshold if scores.shape[1] > 0 else np.ones(len(low), dtype=bool)
     for g, (label, ind) in enumerate(groups):
@@ -202,6 +274,8 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
             groups[g] = (label, np.concatenate([ind, low[floor]]))
             low, low_label, low_conf = low[~floor], low_label[~floor], low_conf[~floor]
     groups = _merge_touching(groups, means, link)
+    if frames and scores.shape[1] > 0:
+        groups = _merge_by_detections(groups, means, frames)
     objects: list[SceneObject] = []
     used = np.zeros(n, dtype=bool)
     count: dict[str, int] = {}
@@ -258,8 +332,9 @@ class GaussianScene(Scene):
 
     @classmethod
     def from_model(cls, model: GaussianModel, workspace: Bounds, table_height: float = 0.0, label_threshold: float = 0.5,
-                   cluster_radius: float = 0.012, min_cluster_size: int = 30, **kwargs) -> "GaussianScene":
-        objects, bg = extract_objects(model, workspace, table_height, label_threshold, cluster_radius, min_cluster_size)
+                   cluster_radius: float = 0.012, min_cluster_size: int = 30, frames=None, **kwargs) -> "GaussianScene":
+        objects, bg = extract_objects(model, workspace, table_height, label_threshold, cluster_radius, min_cluster_size,
+                                      frames=frames)
         background = SceneObject(id="background", label="background", points=np.asarray(model.means)[bg].astype(float),
                                  colors=model.colors[bg], indices=bg)
         return cls(model, objects, background, workspace, table_height, **kwargs)

@@ -162,3 +162,60 @@ def test_a_container_floor_within_the_table_noise_joins_the_container_and_a_ring
     hole_idx = np.arange(len(model.means) - len(hole), len(model.means))
     assert not np.isin(hole_idx, by_label["tape"].indices).any()
     assert np.isin(hole_idx, background).all()
+
+
+def _sphere(center, radius, spacing=0.004):
+    n = int(4 * np.pi * radius**2 / spacing**2)
+    k = np.arange(n) + 0.5
+    phi, theta = np.arccos(1 - 2 * k / n), np.pi * (1 + 5**0.5) * k  # a Fibonacci sphere
+    return np.asarray(center) + radius * np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
+
+
+def _frame_of_points(camera, groups: dict[str, np.ndarray]):
+    """An RGBDFrame of point sets seen by ``camera``: a z-buffered depth image (each point
+    covers 3x3 pixels) and one detection per named set (its visible pixels)."""
+    from fgs_core.types import Detection, RGBDFrame
+
+    K, T = np.asarray(camera.K), np.linalg.inv(np.asarray(camera.T_world_cam))
+    H, W = camera.height, camera.width
+    depth = np.full((H, W), np.inf)
+    owner = np.full((H, W), -1)
+    names = list(groups)
+    for gi, name in enumerate(names):
+        pc = groups[name] @ T[:3, :3].T + T[:3, 3]
+        u = np.round(K[0, 0] * pc[:, 0] / pc[:, 2] + K[0, 2]).astype(int)
+        v = np.round(K[1, 1] * pc[:, 1] / pc[:, 2] + K[1, 2]).astype(int)
+        for du in (-1, 0, 1):
+            for dv in (-1, 0, 1):
+                uu, vv = np.clip(u + du, 0, W - 1), np.clip(v + dv, 0, H - 1)
+                for a, b, z in zip(vv, uu, pc[:, 2]):
+                    if z < depth[a, b]:
+                        depth[a, b], owner[a, b] = z, gi
+    depth[~np.isfinite(depth)] = 0.0
+    dets = tuple(Detection(mask=owner == gi, label=name) for gi, name in enumerate(names))
+    return RGBDFrame(rgb=np.zeros((H, W, 3), np.uint8), depth=depth.astype(np.float32), camera=camera, detections=dets)
+
+
+def test_a_patch_with_another_label_joins_its_object_but_an_apple_in_a_bowl_stays_apart():
+    """A wrong label can claim a patch of an apple (a second 'cup' on its surface) while the
+    apple's detection covers the whole apple: the patch is the apple's. An apple resting in a
+    bowl has its own detection and stays its own object."""
+    from fgs_core.types import Bounds
+    from fgs_gaussian.scene import extract_objects
+    from fgs_gaussian.synthetic import look_at
+
+    bowl = _sphere([0.5, 0.0, 0.08], 0.075)
+    bowl = bowl[(bowl[:, 2] < 0.07) & (bowl[:, 2] > 0.01)]  # an open shell
+    apple = _sphere([0.5, 0.0, 0.05], 0.035)
+    apple = apple[apple[:, 2] > 0.035]  # the part above the bowl's base
+    patch = (apple[:, 0] - 0.5) > 0.02  # one side of the apple, with the features of 'cup'
+    model = _labelled_model({"bowl": bowl, "apple": apple[~patch], "cup": apple[patch]}, ("bowl", "apple", "cup"))
+    frames = [_frame_of_points(look_at(f"c{i}", eye, [0.5, 0.0, 0.04], 160, 120), {"bowl": bowl, "apple": apple})
+              for i, eye in enumerate([[0.85, 0.0, 0.35], [0.5, -0.35, 0.4], [0.5, 0.35, 0.4]])]
+    ws = Bounds((0.2, -0.3, -0.05), (0.8, 0.3, 0.3))
+    alone, _ = extract_objects(model, ws, 0.0, min_cluster_size=20)
+    assert sorted(o.label for o in alone) == ["apple", "bowl", "cup"]  # the features alone split the apple
+    objects, _ = extract_objects(model, ws, 0.0, min_cluster_size=20, frames=frames)
+    assert sorted(o.label for o in objects) == ["apple", "bowl"], [(o.id, len(o.points)) for o in objects]
+    (a,) = [o for o in objects if o.label == "apple"]
+    assert len(a.points) == len(apple)
