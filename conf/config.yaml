@@ -4,7 +4,7 @@ defaults:
   - _self_               # first: the groups and the experiment below override these values
   - env: sim
   - features: sim_detector
-  - representation: pointcloud
+  - representation: gaussian
   - grounder: rule
   - sampler: uniform
   - scorer: composite

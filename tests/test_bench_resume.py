@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 def _bench_cmd(out_dir, trials):
     return [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"hydra.run.dir={out_dir}",
-            "save_images=false", "save_scene=false", "num_candidates=32"]
+            "save_images=false", "save_scene=false", "num_candidates=32", "representation=pointcloud"]
 
 
 def test_interrupted_bench_resumes_without_repeating_or_losing_trials(tmp_path):

@@ -36,7 +36,7 @@ def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
 
 
 def test_grounding_an_absent_object_is_a_clear_error(tmp_path):
-    out = fgs("run", f"hydra.run.dir={tmp_path}", "instruction=put the banana in the bowl", "save_images=false")
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "instruction=put the banana in the bowl", "save_images=false", "representation=pointcloud")
     assert out.returncode != 0
     assert "banana" in out.stderr and "Traceback" not in out.stderr
     assert json.loads((tmp_path / "episode.json").read_text())["failure_reason"] == "grounding"
@@ -44,7 +44,7 @@ def test_grounding_an_absent_object_is_a_clear_error(tmp_path):
 
 @pytest.mark.parametrize("launcher", ["basic", "joblib"])
 def test_a_2x2_multirun_writes_four_episodes(tmp_path, launcher):
-    args = ["run", "-m", f"hydra.sweep.dir={tmp_path}", "seed=0,1", "sampler=uniform,grid", "save_images=false", "save_scene=false"]
+    args = ["run", "-m", f"hydra.sweep.dir={tmp_path}", "seed=0,1", "sampler=uniform,grid", "save_images=false", "save_scene=false", "representation=pointcloud"]
     if launcher == "joblib":
         args += ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
     out = fgs(*args, timeout=1200)
@@ -62,7 +62,7 @@ def test_a_2x2_multirun_writes_four_episodes(tmp_path, launcher):
 def test_the_same_trial_twice_gives_the_same_result(tmp_path):
     eps = []
     for k in range(2):
-        out = fgs("run", "seed=1", f"hydra.run.dir={tmp_path / str(k)}", "save_images=false", "save_scene=false")
+        out = fgs("run", "seed=1", f"hydra.run.dir={tmp_path / str(k)}", "save_images=false", "save_scene=false", "representation=pointcloud")
         assert out.returncode == 0, out.stderr[-3000:]
         eps.append(json.loads((tmp_path / str(k) / "episode.json").read_text()))
     a, b = eps

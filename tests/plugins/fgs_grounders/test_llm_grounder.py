@@ -195,7 +195,7 @@ def test_episode_with_llm_grounder_keeps_the_key_out_of_the_run_dir(tmp_path):
     with ChatServer(api_key=KEY) as srv:
         p = subprocess.run(
             [str(fgs), "run", "grounder=llm", f"grounder.base_url={srv.url}", "grounder.model=tiny-grounder",
-             f"grounder.api_key_env={ENV}", f"hydra.run.dir={out}"],
+             f"grounder.api_key_env={ENV}", f"hydra.run.dir={out}", "representation=pointcloud"],
             env={**os.environ, ENV: KEY}, capture_output=True, text=True, timeout=400,
         )
     assert p.returncode == 0, p.stderr[-3000:]

@@ -80,8 +80,8 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
     assert manifest["format"] == "fgs-capture" and len(manifest["cameras"]) == 3
     assert manifest["instruction"] and manifest["robot"]["positions"]
 
-    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim"], tmp_path / "sim", system)
-    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}"], tmp_path / "rec", system)
+    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim", "representation=pointcloud"], tmp_path / "sim", system)
+    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}", "representation=pointcloud"], tmp_path / "rec", system)
 
     assert sim.instruction == rec.instruction == manifest["instruction"]
     a, b = sim.task_spec.to_json(), rec.task_spec.to_json()
@@ -107,7 +107,7 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
     proc = _fgs("capture", "task=apple_to_bowl", "seed=0", "+depth_format=npy", f"hydra.run.dir={lossless}", cwd=str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert (lossless / "depth" / "cam0.npy").is_file()
-    exact = _episode(["task=apple_to_bowl", "seed=0", "env=recorded", f"+observation={lossless}", "save_images=false"], tmp_path / "exact", system)
+    exact = _episode(["task=apple_to_bowl", "seed=0", "env=recorded", f"+observation={lossless}", "save_images=false", "representation=pointcloud"], tmp_path / "exact", system)
     assert exact.forecast.selected == sim.forecast.selected
     assert float(np.linalg.norm(_forecast_position(sim) - _forecast_position(exact))) < 1e-4
 

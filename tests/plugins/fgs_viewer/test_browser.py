@@ -141,7 +141,7 @@ def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path):
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[
             "env=recorded", f"+observation={SAMPLE}", "selector=human_viewer", f"selector.port={port}",
-            "selector.top=4", "selector.timeout_s=180", "save_images=false", "num_candidates=32",
+            "selector.top=4", "selector.timeout_s=180", "save_images=false", "num_candidates=32", "representation=pointcloud",
         ])
     GlobalHydra.instance().clear()
     comps = build_components(cfg)
