@@ -70,8 +70,9 @@ def system():
 @pytest.mark.slow
 # Seed 4 is one where the 16-bit depth's rounding changes the bowl's floor polygon (another
 # vertex count and first vertex): the candidates must not move with it.
-@pytest.mark.parametrize("seed", [0, 4])
-def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
+# The default representation (Gaussians) once; the point cloud on both seeds, faster.
+@pytest.mark.parametrize("representation,seed", [("pointcloud", 0), ("pointcloud", 4), ("gaussian", 0)])
+def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, representation, seed):
     pytest.importorskip("pybullet")
     cap = tmp_path / "cap"
     proc = _fgs("capture", "task=apple_to_bowl", f"seed={seed}", f"hydra.run.dir={cap}", cwd=str(tmp_path))
@@ -80,8 +81,9 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
     assert manifest["format"] == "fgs-capture" and len(manifest["cameras"]) == 3
     assert manifest["instruction"] and manifest["robot"]["positions"]
 
-    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim", "representation=pointcloud"], tmp_path / "sim", system)
-    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}", "representation=pointcloud"], tmp_path / "rec", system)
+    rep = f"representation={representation}"
+    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim", rep, "save_images=false"], tmp_path / "sim", system)
+    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}", rep], tmp_path / "rec", system)
 
     assert sim.instruction == rec.instruction == manifest["instruction"]
     a, b = sim.task_spec.to_json(), rec.task_spec.to_json()
@@ -98,7 +100,7 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, seed):
     assert not rec.success
     saved = json.loads((tmp_path / "rec" / "episode.json").read_text())
     assert saved["plan"]["status"] == "ok" and saved["selected"] == rec.forecast.selected
-    if seed != 0:
+    if (representation, seed) != ("pointcloud", 0):
         return
 
     # With lossless depth (float32 .npy) nothing but float rounding separates the two runs:
