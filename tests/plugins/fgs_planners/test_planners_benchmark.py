@@ -13,7 +13,7 @@ def test_benchmark_one_trial(tmp_path, capsys):
     pytest.importorskip("pybullet")
     from fgs_planners.benchmark import main
 
-    assert main(["--tasks", "apple_to_bowl", "--trials", "1", "--candidates", "2", "--planners", "placo_ompl", "--out", str(tmp_path)]) == 0
+    assert main(["--tasks", "apple_to_bowl", "--trials", "1", "--candidates", "2", "--planners", "placo_ompl", "--out", str(tmp_path), "representation=pointcloud"]) == 0
     out = json.load(open(tmp_path / "planning_results.json"))
     s = out["summary"]["placo_ompl"]
     assert s["candidates"] == 2 and sum(s["statuses"].values()) == 2

@@ -1,4 +1,4 @@
-- task=apple_to_bowl
 - experiment=auto
+- task=apple_to_bowl
 - trials=25
 - save_scene=False

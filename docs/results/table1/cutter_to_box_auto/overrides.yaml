@@ -1,4 +1,4 @@
-- task=cutter_to_box
 - experiment=auto
+- task=cutter_to_box
 - trials=25
 - save_scene=False

@@ -1,4 +1,4 @@
-- task=cutter_to_box
 - experiment=oracle
+- task=cutter_to_box
 - trials=25
 - save_scene=False

@@ -1,4 +1,4 @@
-- task=sponge_to_tray
 - experiment=oracle
+- task=sponge_to_tray
 - trials=25
 - save_scene=False

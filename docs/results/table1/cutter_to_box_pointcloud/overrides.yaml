@@ -1,4 +1,4 @@
+- experiment=pointcloud
 - task=cutter_to_box
-- experiment=gaussian
 - trials=25
 - save_scene=False

@@ -1,4 +1,4 @@
+- experiment=pointcloud
 - task=apple_to_bowl
-- experiment=gaussian
 - trials=25
 - save_scene=False

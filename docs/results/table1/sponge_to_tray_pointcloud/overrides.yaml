@@ -1,4 +1,4 @@
+- experiment=pointcloud
 - task=sponge_to_tray
-- experiment=gaussian
 - trials=25
 - save_scene=False
