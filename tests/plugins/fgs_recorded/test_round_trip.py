@@ -81,10 +81,14 @@ def test_capture_then_recorded_matches_the_sim_run(tmp_path, system, representat
     assert manifest["format"] == "fgs-capture" and len(manifest["cameras"]) == 3
     assert manifest["instruction"] and manifest["robot"]["positions"]
 
-    rep = f"representation={representation}"
-    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim", rep, "save_images=false"], tmp_path / "sim", system)
-    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}", rep], tmp_path / "rec", system)
+    # One thread: the Gaussian fit's multi-threaded gradient sums are not bit-reproducible,
+    # and under a loaded test run that once changed which objects the two runs found.
+    rep = [f"representation={representation}"] + (["representation.num_threads=1"] if representation == "gaussian" else [])
+    sim = _episode(["task=apple_to_bowl", f"seed={seed}", "env=sim", *rep, "save_images=false"], tmp_path / "sim", system)
+    rec = _episode(["task=apple_to_bowl", f"seed={seed}", "env=recorded", f"+observation={cap}", *rep], tmp_path / "rec", system)
 
+    for run in (sim, rec):
+        assert run.task_spec is not None, f"{run.failure_reason}: {run.error}"
     assert sim.instruction == rec.instruction == manifest["instruction"]
     a, b = sim.task_spec.to_json(), rec.task_spec.to_json()
     assert (a["object"], a["references"]) == (b["object"], b["references"])
