@@ -269,7 +269,15 @@ def _feature_space(features: Sequence[FeatureMap], dim: int, rng: np.random.Gene
         if len(nz):
             rows.append(f[rng.choice(nz, size=min(len(nz), 1500), replace=False)])
     A = np.concatenate(rows)
-    _, s, Vt = np.linalg.svd(A, full_matrices=False)
+    A = A[np.all(np.isfinite(A), axis=1)]  # a pixel with a NaN feature must not poison the basis
+    try:
+        _, s, Vt = np.linalg.svd(A, full_matrices=False)
+    except np.linalg.LinAlgError:
+        # LAPACK's divide-and-conquer SVD can fail to converge; the Gram matrix's eigenvectors
+        # span the same space (rows of Vt, by decreasing singular value)
+        w, V = np.linalg.eigh(A.T @ A)
+        order = np.argsort(w)[::-1]
+        s, Vt = np.sqrt(np.clip(w[order], 0.0, None)), V[:, order].T
     rank = int(np.sum(s > 1e-6 * s[0])) if len(s) else 0
     F = max(1, min(dim, rank))
     return Vt[:F].astype(np.float32)
