@@ -2,8 +2,10 @@
 
 The segments of the plan are concatenated on one clock (seconds from the plan's start). The
 JSON file holds ``joint_names``, ``times``, ``positions`` (rad), ``velocities`` (rad/s), and
-the gripper command per sample with the segment it belongs to; the CSV holds one row per
-sample: ``time, segment, gripper, <joint>..., v_<joint>...``.
+the gripper command per sample with the segment it belongs to, and the names of the guarded
+probe segments (``until_contact_segments``: a driver plays them only while it watches the
+grasp sensor, see ``PlanSegment``); the CSV holds one row per sample:
+``time, segment, gripper, <joint>..., v_<joint>...``.
 """
 
 from __future__ import annotations
@@ -55,6 +57,23 @@ def flatten_plan(plan: Plan) -> dict[str, Any]:
     }
 
 
+def retrace_index(positions: np.ndarray, k: int) -> int:
+    """Where a guarded probe (``PlanSegment.until_contact``) goes on after contact at sample
+    ``k``: the sample on its way back (after the sample farthest from the first) nearest in
+    joint space to sample ``k``. ``k`` itself when contact comes on the way back already.
+
+    ``positions``: (N, n) joint positions of the probe's trajectory, out and back along one
+    path. The result is the index of the sample to command next (rad, the same joints)."""
+    q = np.asarray(positions, dtype=float)
+    if q.ndim != 2 or not 0 <= k < len(q):
+        raise ValueError(f"retrace_index: sample {k} of positions of shape {q.shape}")
+    turn = int(np.argmax(np.abs(q - q[0]).max(axis=1)))
+    if k >= turn:
+        return k
+    back = q[turn:]
+    return turn + int(np.argmin(np.abs(back - q[k]).max(axis=1)))
+
+
 def write_trajectory(plan: Plan, stem: str) -> dict[str, str]:
     """Write ``stem.json`` and ``stem.csv``; returns {"trajectory_json": path, "trajectory_csv": path}."""
     flat = flatten_plan(plan)
@@ -69,6 +88,7 @@ def write_trajectory(plan: Plan, stem: str) -> dict[str, str]:
                 "velocities": flat["velocities"].tolist(),
                 "segments": flat["segments"],
                 "gripper": flat["gripper"],
+                "until_contact_segments": [seg.name for seg in plan.segments if seg.until_contact],
             },
             f,
         )

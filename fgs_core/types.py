@@ -510,14 +510,23 @@ class JointTrajectory:
 @dataclass(frozen=True)
 class PlanSegment:
     """One piece of a plan: a trajectory executed with the gripper held at ``gripper``
-    (``"open"`` or ``"closed"``, commanded at the segment's start)."""
+    (``"open"`` or ``"closed"``, commanded at the segment's start).
+
+    ``until_contact``: a guarded probe. Its trajectory goes out along a path and comes back
+    along the same path to its first waypoint (so the next segment starts there either way).
+    An executor that can sense the grasp (the suction seals, the jaws touch) skips the segment
+    when the grasp is already made when it starts, and otherwise follows it until the grasp is
+    made, then retraces from there (``fgs_core.trajectory.retrace_index``). An executor that
+    cannot sense the grasp must skip the segment, never play it blind.
+    """
 
     name: str
     trajectory: JointTrajectory
     gripper: Literal["open", "closed"] = "open"
+    until_contact: bool = False
 
     def to_json(self) -> dict:
-        return {"name": self.name, "gripper": self.gripper, "trajectory": self.trajectory.to_json()}
+        return {"name": self.name, "gripper": self.gripper, "until_contact": self.until_contact, "trajectory": self.trajectory.to_json()}
 
 
 @dataclass(frozen=True)

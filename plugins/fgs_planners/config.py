@@ -24,6 +24,10 @@ class PlacoPlannerConfig:
     unreachable_distance: float = 0.02  # m: an IK miss larger than this is "unreachable", else "no_ik"
     pregrasp_height: float = 0.10  # m back along the approach axis
     press_depth: float = 0.005  # m the cup is pushed into the surface so it makes contact
+    # guarded probe (suction): if the cup has not sealed at the grasp, go on down this far along
+    # the approach (at most to the object's mid-height) until it seals, then back; 0 = no probe
+    probe_depth: float = 0.015
+    probe_velocity_scale: float = 0.1  # of the joint limits, for the probe's slow descent
     lift_height: float = 0.15  # m straight up after grasping, and above the place pose
     place_gap: float = 0.008  # m above the forecast pose where the object is released
     retreat_height: float = 0.10  # m back along the tool axis after release

@@ -8,13 +8,14 @@ period, which streaming drivers (position servoing at 125-500 Hz) expect.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Any
 
 import numpy as np
 
 from fgs_core.trajectory import flatten_plan, read_trajectory, write_trajectory as _write_stem
-from fgs_core.types import JointTrajectory, Plan, PlanSegment
+from fgs_core.types import JointTrajectory, Plan
 
 
 def resample(plan: Plan, rate_hz: float) -> Plan:
@@ -43,7 +44,7 @@ def resample(plan: Plan, rate_hz: float) -> Plan:
         d00, d10, d01, d11 = (6 * s**2 - 6 * s) / h, 3 * s**2 - 4 * s + 1, (-6 * s**2 + 6 * s) / h, 3 * s**2 - 2 * s
         vn = d00 * q[k] + d10 * v[k] + d01 * q[k + 1] + d11 * v[k + 1]
         qn[-1], vn[-1] = q[-1], v[-1]
-        segments.append(PlanSegment(seg.name, JointTrajectory(tr.joint_names, tn, qn, vn), seg.gripper))
+        segments.append(dataclasses.replace(seg, trajectory=JointTrajectory(tr.joint_names, tn, qn, vn)))
     return Plan(plan.status, tuple(segments), plan.grasp_pose, plan.place_pose, plan.candidate_index, plan.diagnostics)
 
 

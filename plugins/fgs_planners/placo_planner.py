@@ -8,7 +8,9 @@ place pose (``T_place = candidate.T @ T_grasp``), solves IK (placo) for the wayp
     forecast pose) -> retreat
 
 and returns the plan as eight ``PlanSegment`` s (approach, descend, grasp, lift, transport,
-lower, release, retreat). Vertical moves near the object are Cartesian straight lines (dense
+lower, release, retreat), with a guarded ``probe`` after ``grasp`` for the suction tool
+(``probe_depth`` further along the approach and back, ``until_contact``: the executor plays it
+only when the cup has not sealed yet, and turns back once it seals). Vertical moves near the object are Cartesian straight lines (dense
 IK); the free moves are joint-space lines. With ``check_collisions`` the whole path is checked
 against the reconstructed scene and a colliding plan is returned as status ``collision``, never
 ``ok``. Expected failures are statuses with diagnostics, never exceptions.
@@ -23,7 +25,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
-from fgs_core.types import Candidate, Plan, PlanSegment, RobotState, Scene, TaskSpec
+from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
 from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
 from fgs_planners.robot_model import IKResult, RobotModel, pose
@@ -80,6 +82,8 @@ class PlacoPlanner:
         unreachable_distance: float = 0.02,
         pregrasp_height: float = 0.10,
         press_depth: float = 0.005,
+        probe_depth: float = 0.015,
+        probe_velocity_scale: float = 0.1,
         lift_height: float = 0.15,
         place_gap: float = 0.008,
         retreat_height: float = 0.10,
@@ -127,13 +131,15 @@ class PlacoPlanner:
         bad = [k for k, v in positive.items() if not (v > 0)]
         if bad:
             raise ConfigError(f"planner={self.name}: option(s) {bad} must be > 0")
-        nonneg = {"press_depth": press_depth, "place_gap": place_gap, "retreat_height": retreat_height,
+        nonneg = {"press_depth": press_depth, "probe_depth": probe_depth, "place_gap": place_gap, "retreat_height": retreat_height,
                   "grasp_hold_s": grasp_hold_s, "release_hold_s": release_hold_s, "ik_restarts": ik_restarts}
         bad = [k for k, v in nonneg.items() if v < 0]
         if bad:
             raise ConfigError(f"planner={self.name}: option(s) {bad} must be >= 0")
         if velocity_scale > 1.0:
             raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {velocity_scale}")
+        if not 0.0 < probe_velocity_scale <= 1.0:
+            raise ConfigError(f"planner={self.name}: probe_velocity_scale must be in (0, 1], got {probe_velocity_scale}")
         self.model = RobotModel(robot, package_dirs=package_dirs)
         self.robot_config = self.model.config
         self.ik_options = dict(
@@ -145,6 +151,8 @@ class PlacoPlanner:
         self.unreachable_distance = float(unreachable_distance)
         self.pregrasp_height = float(pregrasp_height)
         self.press_depth = float(press_depth)
+        self.probe_depth = float(probe_depth)
+        self.probe_velocity_scale = float(probe_velocity_scale)
         self.lift_height = float(lift_height)
         self.place_gap = float(place_gap)
         self.retreat_height = float(retreat_height)
@@ -285,6 +293,34 @@ class PlacoPlanner:
         names = ("pre_grasp", "grasp", "lift", "pre_place", "place", "retreat")
         return _Waypoints(names, dict(zip(names, (pre_grasp, grasp_pose, lift, pre_place, place, retreat))))
 
+    def _probe(self, grasp_pose: np.ndarray, q_grasp: np.ndarray, floor_z: float, checker, rng: np.random.Generator) -> tuple[JointTrajectory | None, dict]:
+        """The guarded probe after the grasp: the Cartesian line ``probe_depth`` further along
+        the approach axis, out and back (``PlanSegment.until_contact``). It stops short of the
+        lower half of the object (``floor_z``: the object's bottom, m) so a probe that finds
+        nothing cannot press the object into its support; a probe whose line has no IK or
+        collides is left out (``None``) rather than failing the plan."""
+        if self.gripper != "suction" or self.probe_depth <= 0:
+            return None, {}
+        approach = grasp_pose[:3, 2]
+        down = max(float(-approach[2]), 1e-6)  # vertical share of the approach direction
+        room = 0.5 * (float(grasp_pose[2, 3]) + self.press_depth * down - floor_z) - self.press_depth * down
+        depth = min(self.probe_depth, room / down)
+        if depth < 0.002:
+            return None, {"probe": "left out: the object is too thin to probe", "probe_depth_m": 0.0}
+        end = grasp_pose.copy()
+        end[:3, 3] = grasp_pose[:3, 3] + approach * depth
+        try:
+            path = self._cartesian(grasp_pose, end, q_grasp, "probe", rng)
+            self._validate(checker, path, "approach_object", "probe")
+        except PlanFailure as f:
+            return None, {"probe": f"left out: {f}", "probe_depth_m": 0.0}
+        s = self.probe_velocity_scale
+        out = time_parameterize(path, self.joint_names, self.vmax * s, self.amax * s, self.dt)
+        t, q, v = np.asarray(out.times), np.asarray(out.positions), np.asarray(out.velocities)
+        back = t[-1] + (t[-1] - t[::-1])[1:]
+        traj = JointTrajectory(out.joint_names, np.concatenate([t, back]), np.concatenate([q, q[::-1][1:]]), np.concatenate([v, -v[::-1][1:]]))
+        return traj, {"probe_depth_m": depth}
+
     # ------------------------------------------------------------------ collision hooks
     def _make_checker(self, scene: Scene, task: TaskSpec, q0: np.ndarray):
         if not self.check_collisions:
@@ -322,7 +358,8 @@ class PlacoPlanner:
             raise PlanFailure("collision", f"the {name} segment collides", segment=name, **bad)
 
     # ------------------------------------------------------------------ planning
-    def _plan_grasp(self, grasp: Grasp, T: np.ndarray, q0: np.ndarray, checker, rng: np.random.Generator) -> tuple[list[PlanSegment], dict]:
+    def _plan_grasp(self, grasp: Grasp, T: np.ndarray, q0: np.ndarray, checker, rng: np.random.Generator,
+                    floor_z: float = -np.inf) -> tuple[list[PlanSegment], dict]:
         wp = self._waypoints(grasp, T)
         P = wp.poses
         # IK for the main waypoints first (cheap rejection of unreachable grasps and places)
@@ -353,6 +390,8 @@ class PlacoPlanner:
         self._validate(checker, lift, "lift_object", "lift")
         self._validate(checker, lower, "lower_object", "lower")
         self._validate(checker, retreat, "release_object", "retreat")
+        # its own random stream, so adding the probe leaves the rest of the plan as it was
+        probe, probe_info = self._probe(P["grasp"], q_grasp, floor_z, checker, np.random.default_rng(self.seed + 1))
         # free moves
         approach, info_a = self._connect(checker, q0, q_pre, "free", "approach")
         transport, info_t = self._connect(checker, q_lift, q_pre_place, "carry", "transport")
@@ -362,6 +401,7 @@ class PlacoPlanner:
             PlanSegment("approach", tp(approach, stop=len(approach) > 2), "open"),
             PlanSegment("descend", tp(descend), "open"),
             PlanSegment("grasp", hold(q_grasp, names, self.grasp_hold_s, self.dt), "closed"),
+            *([PlanSegment("probe", probe, "closed", until_contact=True)] if probe is not None else []),
             PlanSegment("lift", tp(lift), "closed"),
             PlanSegment("transport", tp(transport, stop=len(transport) > 2), "closed"),
             PlanSegment("lower", tp(lower), "closed"),
@@ -374,6 +414,7 @@ class PlacoPlanner:
             "waypoint_ik_ms": [1e3 * r.time_s for r in waypoint_ik],
             "approach": info_a,
             "transport": info_t,
+            **probe_info,
         }
         return segments, info
 
@@ -462,6 +503,7 @@ class PlacoPlanner:
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
             obstacles = np.vstack(others) if others else None
             grasps = self._grasps(pts, obstacles, scene)
+            floor_z = float(np.percentile(pts[:, 2], 5))  # the object's bottom, for the probe's depth
             if not grasps:
                 why = f"wider than the gripper's opening of {self.max_opening} m" if self.gripper == "parallel" else "no top surface found"
                 raise PlanFailure("no_grasp", f"no {self.gripper} grasp on object {obj_id!r} ({why})")
@@ -482,7 +524,7 @@ class PlacoPlanner:
                 break
             ta = time.perf_counter()
             try:
-                segments, info = self._plan_grasp(g, T, q0, checker, rng)
+                segments, info = self._plan_grasp(g, T, q0, checker, rng, floor_z=floor_z)
             except PlanFailure as f:
                 attempts.append({"grasp": i, "kind": g.kind, "tilt_deg": float(np.rad2deg(g.tilt)), "clearance_m": g.clearance,
                                  "status": f.status, "time_s": time.perf_counter() - ta, **f.info})

@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 
 from fgs_core.config import RobotConfig, resolve_urdf
 from fgs_core.interfaces import ConfigError
+from fgs_core.trajectory import retrace_index
 from fgs_core.types import Bounds, Candidate, CameraInfo, Observation, Outcome, Plan, RGBDFrame, RobotState
 
 from fgs_sim.config import DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
@@ -444,6 +445,9 @@ class SimEnv:
     def execute(self, plan: Plan) -> Observation:
         """Run ``plan`` through the arm's joint motors (position control, 240 Hz physics),
         commanding the suction at each segment's start; returns the observation afterwards.
+        A guarded probe (``PlanSegment.until_contact``) is skipped when the cup has sealed
+        already, and otherwise turned back where the cup seals (events ``probe_skipped`` and
+        ``probe_contact`` with the depth reached, m).
 
         Raises ``ExecutionRefused`` (nothing moves) for a plan whose status is not ``ok``, with
         unknown joints, faster than the joints' limits, or not starting at the arm's state.
@@ -458,8 +462,14 @@ class SimEnv:
                 break
             self._segment = seg.name
             self._command_gripper(seg.gripper)
+            guarded = bool(getattr(seg, "until_contact", False))
+            if guarded and self._constraint is not None:  # the cup sealed already: no probe
+                self._events.append({"t": self._sim_time, "segment": seg.name, "event": "probe_skipped"})
+                continue
             hold = int(math.ceil(self.cfg.post_segment_hold_s / self.dt))
-            for i in range(len(ts) + hold):
+            start_tip = self.tcp_pose()[:3, 3] if guarded else None
+            i = 0
+            while i < len(ts) + hold:
                 k = min(i, len(ts) - 1)
                 qd = QD[k] if i < len(ts) else np.zeros(Q.shape[1])
                 self._command_arm(Q[k], qd)
@@ -470,6 +480,13 @@ class SimEnv:
                     q_now = self.joint_positions()
                     self._command_arm(q_now, np.zeros(len(q_now)))  # protective stop: hold where it is
                     break
+                if guarded and self._constraint is not None and i < len(ts):
+                    # sealed: turn back along the probe from here (the next segment starts at its start)
+                    depth = float(np.linalg.norm(self.tcp_pose()[:3, 3] - start_tip))
+                    self._events.append({"t": self._sim_time, "segment": seg.name, "event": "probe_contact", "depth_m": depth})
+                    i = retrace_index(Q, k)
+                    guarded = False
+                i += 1
         self._segment = "after_plan"
         return self._observe()
 

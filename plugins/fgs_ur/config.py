@@ -18,7 +18,9 @@ class URRTDEEnvConfig:
     URDF's position and velocity limits of ``robot.arm_joints`` (``max_joint_velocity``, rad/s
     per joint, overrides them), shrunk by ``position_margin_rad`` and ``velocity_margin``
     (a fraction). ``suction_output``: the standard digital output that switches the suction
-    (null: no tool I/O); ``suction_on``: its level for "closed". ``observation`` is a capture
+    (null: no tool I/O); ``suction_on``: its level for "closed". ``seal_input``: the standard
+    digital input wired to the suction's vacuum switch, high while the cup is sealed (null: no
+    sensor, and the plan's guarded probes are skipped, never played blind). ``observation`` is a capture
     folder or transforms.json as for ``env=recorded`` (defaults to the top-level key).
     """
 
@@ -40,3 +42,4 @@ class URRTDEEnvConfig:
     suction_output: Optional[int] = 0
     suction_on: bool = True
     gripper_settle_s: float = 0.3  # wait after switching the suction
+    seal_input: Optional[int] = None  # standard digital input of the vacuum switch (null: none)

@@ -13,6 +13,9 @@ controller. ``execute(plan)``:
    connects through ur-rtde, checks that the arm is within ``start_tolerance_rad`` of the
    plan's start (closing that gap with a slow ``moveJ``), and streams each segment with
    ``servoJ`` at ``control_hz``, switching the suction output at each segment's start.
+   A guarded probe (``PlanSegment.until_contact``) is streamed only with a vacuum switch on
+   ``seal_input``: skipped when the cup is sealed already, turned back where it seals. With no
+   such input it is skipped and a note printed.
 
 There is no ground truth on a real rig: ``evaluate`` returns ``success=False`` with
 ``failure_reason=None`` and ``details["measured"] = False``; judge the placement by eye.
@@ -28,6 +31,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from fgs_core.interfaces import ConfigError, FgsError
+from fgs_core.trajectory import retrace_index
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
 
 from fgs_ur.limits import JointLimits, TrajectoryReport, check_plan, format_report, resample
@@ -89,6 +93,7 @@ class URRTDEEnv:
         suction_output: int | None = 0,
         suction_on: bool = True,
         gripper_settle_s: float = 0.3,
+        seal_input: int | None = None,
         task: Mapping[str, Any] | None = None,
         robot: Mapping[str, Any] | None = None,
         input_fn: Callable[[str], str] | None = None,
@@ -123,6 +128,7 @@ class URRTDEEnv:
         self.suction_output = None if suction_output is None else int(suction_output)
         self.suction_on = bool(suction_on)
         self.gripper_settle_s = float(gripper_settle_s)
+        self.seal_input = None if seal_input is None else int(seal_input)
         self.robot_cfg = dict(robot or {})
         self.task = dict(task or {})
         self._input = input_fn or input
@@ -267,19 +273,35 @@ class URRTDEEnv:
                     on = seg.gripper == "closed"
                     io.setStandardDigitalOut(self.suction_output, self.suction_on if on else not self.suction_on)
                     time.sleep(self.gripper_settle_s)
+                guarded = bool(seg.until_contact)
+                if guarded and self.seal_input is None:
+                    self._print(f"[ur_rtde] skipping the guarded segment {seg.name!r}: no vacuum switch (set env.seal_input)")
+                    continue
+                if guarded and self._sealed():
+                    continue
                 t = np.asarray(seg.trajectory.times, dtype=float) / self.speed_scale
                 ts, qs = resample(t, np.asarray(seg.trajectory.positions, dtype=float), dt)
-                for q in qs:
+                k = 0
+                while k < len(qs):
                     t0 = control.initPeriod()
                     # velocity and acceleration arguments are unused by servoJ but must be given
-                    control.servoJ(q.tolist(), 0.5, 0.5, dt, self.lookahead, self.gain)
+                    control.servoJ(qs[k].tolist(), 0.5, 0.5, dt, self.lookahead, self.gain)
                     control.waitPeriod(t0)
+                    if guarded and self._sealed():
+                        k, guarded = retrace_index(qs, k), False  # sealed: back along the probe
+                    k += 1
                 control.servoStop()
         finally:
             try:
                 control.servoStop()
             except Exception:  # pragma: no cover - best effort on a real arm
                 pass
+
+    def _sealed(self) -> bool:
+        """The vacuum switch on ``seal_input`` (False without one)."""
+        if self.seal_input is None or self._rtde is None:
+            return False
+        return bool(self._rtde[1].getDigitalInState(self.seal_input))
 
     def evaluate(self, candidate: Candidate | None = None) -> Outcome:
         """No ground truth on a real rig: success False, failure_reason None, not measured."""

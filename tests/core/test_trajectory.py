@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from fgs_core.trajectory import flatten_plan, read_trajectory, write_trajectory
+from fgs_core.trajectory import flatten_plan, read_trajectory, retrace_index, write_trajectory
 from fgs_core.types import JointTrajectory, Plan, PlanSegment
 
 NAMES = ("j1", "j2")
@@ -34,3 +34,21 @@ def test_segments_join_on_one_clock(tmp_path):
 def test_a_plan_without_segments_cannot_be_exported():
     with pytest.raises(ValueError, match="no segments"):
         flatten_plan(Plan(status="no_ik"))
+
+
+def test_retrace_index_turns_back_along_an_out_and_back_path():
+    out = np.column_stack([np.linspace(0, 1, 11), np.linspace(0, -2, 11)])
+    q = np.vstack([out, out[::-1][1:]])  # 21 samples, deepest at 10
+    assert retrace_index(q, 3) == 17 and np.allclose(q[17], q[3])
+    assert retrace_index(q, 0) == 20  # contact at once: straight back to the end, which is the start
+    assert retrace_index(q, 12) == 12  # already on the way back
+    with pytest.raises(ValueError, match="sample 30"):
+        retrace_index(q, 30)
+
+
+def test_guarded_segments_are_named_in_the_export(tmp_path):
+    probe = PlanSegment("probe", _seg("p", [1, 1], [1, 1]).trajectory, "closed", until_contact=True)
+    plan = Plan(status="ok", segments=(_seg("a", [0, 0], [1, 1]), probe))
+    assert plan.to_json()["segments"][1]["until_contact"] is True
+    back = read_trajectory(write_trajectory(plan, str(tmp_path / "traj"))["trajectory_json"])
+    assert back["until_contact_segments"] == ["probe"]

@@ -58,6 +58,8 @@ def test_resample_fixed_rate_keeps_the_path(ok_plan, ur5e):
             q = np.interp(a.trajectory.times, t, b.trajectory.positions[:, j])
             assert np.max(np.abs(q - a.trajectory.positions[:, j])) < 2e-3
         assert np.max(np.abs(b.trajectory.velocities)) <= ur5e.max_joint_velocity * 1.05
+        assert (b.name, b.gripper, b.until_contact) == (a.name, a.gripper, a.until_contact)
+    assert any(s.until_contact for s in fast.segments)  # the guarded probe stays guarded
 
 
 def test_refuses_a_failed_plan(tmp_path):

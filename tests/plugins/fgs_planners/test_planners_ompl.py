@@ -15,6 +15,7 @@ SEGMENT_MODES = {
     "approach": "free",
     "descend": "approach_object",
     "grasp": "approach_object",
+    "probe": "approach_object",
     "lift": "lift_object",
     "transport": "carry",
     "lower": "lower_object",

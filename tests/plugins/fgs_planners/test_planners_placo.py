@@ -9,8 +9,8 @@ from fgs_core.interfaces import ConfigError
 from fgs_core.testing.suites import PlannerSuite
 from fgs_core.types import Candidate, Scene, SceneObject
 
-SEGMENTS = ["approach", "descend", "grasp", "lift", "transport", "lower", "release", "retreat"]
-GRIPPER = ["open", "open", "closed", "closed", "closed", "closed", "open", "open"]
+SEGMENTS = ["approach", "descend", "grasp", "probe", "lift", "transport", "lower", "release", "retreat"]
+GRIPPER = ["open", "open", "closed", "closed", "closed", "closed", "closed", "open", "open"]
 
 
 class TestPlacoConformance(PlannerSuite):
@@ -63,6 +63,54 @@ def test_descend_is_a_straight_line(placo_planner, tabletop, ur5e, into_bowl, ho
     off = np.linalg.norm(np.cross(p - a, d), axis=1)
     assert off.max() < 2e-3
     assert abs(d[2]) > 0.99
+
+
+def test_probe_goes_down_the_approach_and_back(placo_planner, tabletop, into_bowl, home):
+    scene, task = tabletop
+    plan = placo_planner.plan(scene, task, into_bowl, home)
+    probes = [s for s in plan.segments if s.until_contact]
+    assert [s.name for s in probes] == ["probe"]
+    seg = probes[0]
+    q = np.asarray(seg.trajectory.positions)
+    assert np.allclose(q[0], q[-1], atol=1e-9)  # back where it started: the lift starts there
+    tips = np.array([placo_planner.model.fk(x)[:3, 3] for x in q])
+    g = plan.grasp_pose[:3, 3]
+    depth = np.linalg.norm(tips - g, axis=1)
+    assert depth.max() == pytest.approx(plan.diagnostics["probe_depth_m"], abs=1e-3)
+    assert plan.diagnostics["probe_depth_m"] == pytest.approx(placo_planner.probe_depth)
+    deepest = tips[int(np.argmax(depth))]
+    assert deepest[2] < g[2] - 0.9 * placo_planner.probe_depth  # straight down, as the descent
+    # slow: at most probe_velocity_scale of the joint speed limits
+    assert np.abs(seg.trajectory.velocities).max() <= np.max(placo_planner.vmax) * placo_planner.probe_velocity_scale + 1e-9
+    # the out and back halves are mirror images, so a turn at any sample retraces the path
+    from fgs_core.trajectory import retrace_index
+
+    k = len(q) // 4
+    assert np.allclose(q[retrace_index(q, k)], q[k], atol=1e-9)
+
+
+def test_probe_depth_zero_plans_no_probe(ur5e, tabletop, into_bowl, home):
+    from fgs_planners.placo_planner import PlacoPlanner
+
+    scene, task = tabletop
+    plan = PlacoPlanner(robot=vars(ur5e).copy(), probe_depth=0.0).plan(scene, task, into_bowl, home)
+    assert plan.ok and [s.name for s in plan.segments] == [n for n in SEGMENTS if n != "probe"]
+
+
+def test_probe_stops_at_a_thin_objects_mid_height(placo_planner, tabletop, into_bowl, home):
+    scene, task = tabletop
+    apple = scene.object(task.object_id)
+    flat = apple.points.copy()
+    bottom = np.percentile(flat[:, 2], 5)
+    flat[:, 2] = bottom + 0.15 * (flat[:, 2] - bottom)  # the apple squashed to about 1.2 cm
+    obj = SceneObject(apple.id, apple.label, flat, np.zeros_like(flat), np.arange(len(flat)))
+    thin = Scene([obj] + [o for o in scene.objects if o.id != apple.id], None, scene.workspace)
+    plan = placo_planner.plan(thin, task, into_bowl, home)
+    assert plan.ok, plan.diagnostics.get("message")
+    top = float(np.percentile(flat[:, 2], 99))
+    limit = 0.5 * (top - bottom) - placo_planner.press_depth
+    assert plan.diagnostics.get("probe_depth_m", 0.0) <= max(limit, 0.0) + 2e-3
+    assert plan.diagnostics.get("probe_depth_m", 0.0) < placo_planner.probe_depth
 
 
 def test_grasp_height_robust_to_outliers(placo_planner, tabletop, ur5e, into_bowl, home):

@@ -143,6 +143,47 @@ def test_suction_attaches_only_on_contact(apple_env, ik):
     assert apple_env.object_pose("apple")[2, 3] > start[2] + 0.08
 
 
+def _probe_plan(env, ik, stop_above: float, probe: float) -> Plan:
+    """Descend to ``stop_above`` m over the apple's top with the suction on, then a guarded
+    probe ``probe`` m further down and back, then lift."""
+    q0 = env.joint_positions()
+    g = grasp_point(env, "apple")
+    q_pre = ik.solve([g[0], g[1], 0.2], q0)
+    q_low = ik.solve([g[0], g[1], g[2] + stop_above], q_pre)
+    q_deep = ik.solve([g[0], g[1], g[2] + stop_above - probe], q_low)
+    out = segment("probe", q_low, q_deep, "closed", speed=0.05, n=40).trajectory
+    t, q = np.asarray(out.times), np.asarray(out.positions)
+    back = JointTrajectory(out.joint_names, np.concatenate([t, t[-1] + (t[-1] - t[::-1])[1:]]), np.concatenate([q, q[::-1][1:]]))
+    return Plan(
+        status="ok",
+        segments=(
+            segment("approach", q0, q_pre, "open"),
+            segment("descend", q_pre, q_low, "closed", speed=0.3),
+            PlanSegment("probe", back, "closed", until_contact=True),
+            segment("lift", q_low, q_pre, "closed", speed=0.4),
+        ),
+    )
+
+
+def test_guarded_probe_finds_the_surface_and_turns_back(apple_env, ik):
+    # the descent stops 1 cm above the apple (a grasp planned from a surface seen too high):
+    # the probe goes on down, the cup seals, the probe turns back and the lift carries the apple
+    apple_env.reset(0)
+    start = apple_env.object_pose("apple")[:3, 3]
+    apple_env.execute(_probe_plan(apple_env, ik, 0.01, 0.03))
+    events = apple_env.evaluate().details["events"]
+    contact = [e for e in events if e["event"] == "probe_contact"]
+    assert len(contact) == 1 and 0.003 < contact[0]["depth_m"] < 0.012, events  # sealed about 1 cm down, not 3
+    assert apple_env._attached == "apple"
+    assert apple_env.object_pose("apple")[2, 3] > start[2] + 0.08
+    # sealed already when the probe starts: it is skipped
+    apple_env.reset(0)
+    apple_env.execute(_probe_plan(apple_env, ik, -0.002, 0.03))
+    events = apple_env.evaluate().details["events"]
+    assert [e["event"] for e in events if "probe" in e["event"]] == ["probe_skipped"]
+    assert apple_env._attached == "apple"
+
+
 def test_arm_hitting_the_table_is_a_collision(apple_env, ik):
     apple_env.reset(0)
     q0 = apple_env.joint_positions()

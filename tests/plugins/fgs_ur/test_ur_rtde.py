@@ -259,3 +259,63 @@ def test_streaming_follows_the_timing_at_the_speed_scale():
     io = [c for c in ctrl.calls if c[0] == "io"]
     assert io == [("io", 2, False), ("io", 2, True)]  # open for the approach, closed for the lift
     assert kinds.index("io") < kinds.index("servoJ") and kinds[-1] == "servoStop"
+
+
+class _VacuumSwitch:
+    """The receive interface's digital input of a vacuum switch that reads sealed from the
+    ``seal_after``-th poll on (None: never)."""
+
+    def __init__(self, pin, seal_after=None):
+        self.pin, self.seal_after, self.polls = pin, seal_after, 0
+
+    def getDigitalInState(self, pin):
+        assert pin == self.pin
+        self.polls += 1
+        return self.seal_after is not None and self.polls > self.seal_after
+
+
+def _probe_plan(depth=0.2, duration=1.0):
+    down = np.zeros(6)
+    down[1] = depth
+    a = _segment("approach", HOME, down * 0.5, duration)
+    q0 = a.trajectory.positions[-1]
+    out = _segment("probe", q0, down, duration, gripper="closed").trajectory
+    t, q = np.asarray(out.times), np.asarray(out.positions)
+    probe = PlanSegment("probe", JointTrajectory(JOINTS, np.concatenate([t, t[-1] + (t[-1] - t[::-1])[1:]]), np.concatenate([q, q[::-1][1:]])),
+                        "closed", until_contact=True)
+    lift = _segment("lift", q0, -down * 0.5, duration, gripper="closed")
+    return Plan(status="ok", segments=(a, probe, lift)), q0
+
+
+def test_a_guarded_probe_without_a_vacuum_switch_is_skipped():
+    out = io.StringIO()
+    env = _env(dry_run=False, host="127.0.0.1", control_hz=100.0, speed_scale=1.0, gripper_settle_s=0.0, out=out)
+    ctrl = _RecordingController()
+    env._rtde = (ctrl, None, ctrl)
+    plan, q0 = _probe_plan()
+    env._run(plan, HOME)
+    servo = np.array([c[1] for c in ctrl.calls if c[0] == "servoJ"])
+    assert len(servo) == 2 * 101  # approach and lift only
+    assert servo[:, 1].max() <= q0[1] + 1e-9  # never beyond the probe's start
+    assert "skipping the guarded segment 'probe'" in out.getvalue()
+
+
+@pytest.mark.parametrize("seal_after", [30, None])
+def test_a_guarded_probe_turns_back_where_the_cup_seals(seal_after):
+    env = _env(dry_run=False, host="127.0.0.1", control_hz=100.0, speed_scale=1.0, gripper_settle_s=0.0, seal_input=3)
+    ctrl = _RecordingController()
+    switch = _VacuumSwitch(3, seal_after)
+    env._rtde = (ctrl, switch, ctrl)
+    plan, q0 = _probe_plan()
+    env._run(plan, HOME)
+    servo = np.array([c[1] for c in ctrl.calls if c[0] == "servoJ"])
+    probe = servo[101:-101]
+    deepest = probe[:, 1].max()
+    if seal_after is None:  # never sealed: the whole probe, out and back
+        assert len(probe) == 201 and deepest == pytest.approx(q0[1] + 0.2)
+    else:  # sealed on the 30th sample (one poll before the probe): it turns back there, retracing the path
+        assert q0[1] < deepest < q0[1] + 0.2 and len(probe) < 201
+        k = int(np.argmax(probe[:, 1]))
+        assert k == seal_after - 1
+        assert np.all(np.diff(probe[k:, 1]) <= 1e-9)  # only back up from there
+    assert np.allclose(probe[-1], q0, atol=1e-3) and np.allclose(servo[-101], q0, atol=1e-9)  # the lift starts at the probe's start
