@@ -91,7 +91,8 @@ def summarize(records: list[dict], task: str, variant: str) -> dict[str, Any]:
     records = sorted(records, key=lambda r: r["seed"])
     succ = [bool(r.get("success")) for r in records]
     runs = runs_of_successes(succ)
-    errs = [r["forecast_error_cm"] for r in records if r.get("forecast_error_cm") is not None]
+    # an object that was never picked was not placed: its distance to the forecast is no placement error
+    errs = [r["forecast_error_cm"] for r in records if r.get("forecast_error_cm") is not None and r.get("failure_reason") != "grasp_failed"]
     terr = [r["target_error_cm"] for r in records if r.get("target_error_cm") is not None]
     stages = sorted({k for r in records for k in (r.get("timings_s") or {})})
     med = {}

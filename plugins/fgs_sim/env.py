@@ -496,7 +496,7 @@ class SimEnv:
         Success: the task object rests inside the target region and stays (displacement and
         rotation over ``settle_time_s`` below the task's thresholds). ``forecast_error_cm``: the
         distance between ``candidate.T`` applied to the object's true initial position and its
-        resting position; ``target_error_cm``: xy distance to the target region's centre.
+        resting position, None when the object was never picked (nothing was placed); ``target_error_cm``: xy distance to the target region's centre.
         """
         if self._seed is None:
             raise RuntimeError("call reset(seed) before evaluate()")
@@ -535,7 +535,8 @@ class SimEnv:
             T = np.asarray(candidate.T, float)
             p0 = np.asarray(self._initial[name]["position"])
             predicted = T[:3, :3] @ p0 + T[:3, 3]
-            fc_err = float(np.linalg.norm(predicted - final) * 100.0)
+            if name in self._ever_attached:  # an object never picked was not placed: no error
+                fc_err = float(np.linalg.norm(predicted - final) * 100.0)
         details = {
             "task": self.task.name,
             "seed": self._seed,

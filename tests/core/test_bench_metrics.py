@@ -24,6 +24,13 @@ def test_summary_matches_the_paper_definitions():
     assert s["failure_reasons"] == {"outside_target": 1}
 
 
+def test_position_error_leaves_out_objects_never_picked():
+    placed = {"seed": 0, "success": False, "forecast_error_cm": 4.0, "failure_reason": "outside_target"}
+    missed = {"seed": 1, "success": False, "forecast_error_cm": 30.0, "failure_reason": "grasp_failed"}  # still where it stood
+    s = summarize([placed, missed], "apple_to_bowl", "auto")
+    assert s["position_error_cm_mean"] == pytest.approx(4.0)
+
+
 def test_a_torn_last_line_is_ignored_and_repaired(tmp_path):
     path = str(tmp_path / "results.jsonl")
     append_result(path, {"seed": 0})

@@ -128,9 +128,12 @@ def test_suction_attaches_only_on_contact(apple_env, ik):
     apple_env.reset(0)
     start = apple_env.object_pose("apple")[:3, 3]
     apple_env.execute(_descend_plan(apple_env, ik, 0.02, "closed"))
-    out = apple_env.evaluate()
+    T = np.eye(4)
+    T[0, 3] = 0.1
+    out = apple_env.evaluate(Candidate("apple", T))
     assert out.details["attached_objects"] == []
     assert out.failure_reason == "grasp_failed"
+    assert out.forecast_error_cm is None  # never picked, so never placed: no position error
     assert np.linalg.norm(apple_env.object_pose("apple")[:3, 3] - start) < 0.005
     # touching, but open: no attachment either
     apple_env.reset(0)
