@@ -10,8 +10,8 @@ place pose (``T_place = candidate.T @ T_grasp``), solves IK (placo) for the wayp
 and returns the plan as eight ``PlanSegment`` s (approach, descend, grasp, lift, transport,
 lower, release, retreat), with a guarded ``probe`` after ``grasp`` for the suction tool
 (``probe_depth`` further along the approach and back, ``until_contact``: the executor plays it
-only when the cup has not sealed yet, and turns back once it seals). Vertical moves near the object are Cartesian straight lines (dense
-IK); the free moves are joint-space lines. With ``check_collisions`` the whole path is checked
+only when the cup has not sealed yet, and turns back once it seals). Vertical moves near the
+object are Cartesian straight lines (dense IK); the free moves are joint-space lines. With ``check_collisions`` the whole path is checked
 against the reconstructed scene and a colliding plan is returned as status ``collision``, never
 ``ok``. Expected failures are statuses with diagnostics, never exceptions.
 """

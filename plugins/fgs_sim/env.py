@@ -496,7 +496,8 @@ class SimEnv:
         Success: the task object rests inside the target region and stays (displacement and
         rotation over ``settle_time_s`` below the task's thresholds). ``forecast_error_cm``: the
         distance between ``candidate.T`` applied to the object's true initial position and its
-        resting position, None when the object was never picked (nothing was placed); ``target_error_cm``: xy distance to the target region's centre.
+        resting position, None when the object was never picked (nothing was placed);
+        ``target_error_cm``: xy distance to the target region's centre.
         """
         if self._seed is None:
             raise RuntimeError("call reset(seed) before evaluate()")
