@@ -2,6 +2,9 @@
 
 Tasks are column groups, variants columns, and the five metric rows of the paper follow. The
 paper's own numbers (real UR5, 25 trials) are printed beside ours (simulation), labelled.
+Summaries that share a variant (a sweep over ``env=...`` or ``sampler=...`` without an
+experiment) are told apart by the overrides of their jobs that differ, as ``auto
+[env=sim_miscalibrated]``; none is dropped.
 """
 
 from __future__ import annotations
@@ -47,8 +50,47 @@ ROWS = [
 ]
 
 
+# overrides that name the job's place in the grid, not its pipeline
+_NOT_A_VARIANT = ("task=", "trials=", "first_seed=", "save_scene=", "save_images=", "hydra.", "hydra/")
+
+
+def _overrides(summary_path: str) -> list[str]:
+    """The job's command-line overrides, from Hydra's ``.hydra/overrides.yaml`` beside the
+    summary (or a copied ``overrides.yaml``); [] when neither is there."""
+    import yaml
+
+    d = os.path.dirname(summary_path)
+    for p in (os.path.join(d, ".hydra", "overrides.yaml"), os.path.join(d, "overrides.yaml")):
+        if os.path.isfile(p):
+            with open(p) as f:
+                return [str(o) for o in (yaml.safe_load(f) or [])]
+    return []
+
+
+def label_columns(summaries: list[dict]) -> None:
+    """Set each summary's ``_label``: its variant, followed by the overrides that tell it apart
+    from other summaries of the same variant; a summary still ambiguous within its task gets
+    its directory's name too."""
+    by_variant: dict[str, list[dict]] = {}
+    for s in summaries:
+        by_variant.setdefault(s["variant"], []).append(s)
+    for v, group in by_variant.items():
+        sets = [{o for o in s.get("_overrides", []) if not o.startswith(_NOT_A_VARIANT)} for s in group]
+        common = set.intersection(*sets) if sets else set()
+        for s, own in zip(group, sets):
+            extra = sorted(own - common)
+            s["_label"] = f"{v} [{', '.join(extra)}]" if extra else v
+    seen: dict[tuple[str, str], int] = {}
+    for s in summaries:
+        seen[(s["task"], s["_label"])] = seen.get((s["task"], s["_label"]), 0) + 1
+    for s in summaries:
+        if seen[(s["task"], s["_label"])] > 1:
+            s["_label"] += f" ({os.path.basename(os.path.dirname(s.get('_path', '')))})"
+
+
 def find_summaries(dirs: list[str]) -> list[dict]:
-    """Every summary.json under the given directories (recursively)."""
+    """Every summary.json under the given directories (recursively), with ``_path``,
+    ``_overrides`` and ``_label`` (``label_columns``) added."""
     out = []
     for d in dirs:
         if os.path.isfile(d) and d.endswith(".json"):
@@ -61,7 +103,9 @@ def find_summaries(dirs: list[str]) -> list[dict]:
             with open(p) as f:
                 s = json.load(f)
             s["_path"] = p
+            s["_overrides"] = _overrides(p)
             out.append(s)
+    label_columns(out)
     return out
 
 
@@ -83,7 +127,7 @@ def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[st
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     columns: list[tuple[str, str, str, dict | None]] = []
     for t in tasks:
-        mine = {s["variant"]: s for s in summaries if s["task"] == t}
+        mine = {s.get("_label", s["variant"]): s for s in summaries if s["task"] == t}
         for v in sorted(mine):
             columns.append((t, "ours (sim)", v, mine[v]))
         if with_paper and t in PAPER_TABLE_I:
@@ -123,8 +167,8 @@ def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
     tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     bars: list[tuple[str, dict[str, float]]] = []
-    for v in sorted({s["variant"] for s in summaries}):
-        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if s["variant"] == v}))
+    for v in sorted({s.get("_label", s["variant"]) for s in summaries}):
+        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if s.get("_label", s["variant"]) == v}))
     if with_paper:
         for v in ["no_depth", "auto", "human", "rekep"]:
             bars.append((f"paper (real): {v}", {t: PAPER_TABLE_I[t][v]["successes"] / PAPER_TRIALS for t in tasks if t in PAPER_TABLE_I}))

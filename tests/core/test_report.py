@@ -5,8 +5,12 @@ import os
 from fgs_core.report import write_report
 
 
-def _summary(d, task, variant, succ):
+def _summary(d, task, variant, succ, overrides=None):
     os.makedirs(d, exist_ok=True)
+    if overrides is not None:  # as Hydra writes them beside a multirun job
+        os.makedirs(os.path.join(d, ".hydra"), exist_ok=True)
+        with open(os.path.join(d, ".hydra", "overrides.yaml"), "w") as f:
+            f.write("".join(f"- {o}\n" for o in overrides))
     with open(os.path.join(d, "summary.json"), "w") as f:
         json.dump({"task": task, "variant": variant, "trials": 25, "successes": succ, "success_rate": succ / 25,
                    "max_consecutive": 5, "mean_consecutive": 2.5, "position_error_cm_mean": 0.8, "position_error_cm_std": 0.2}, f)
@@ -32,3 +36,17 @@ def test_report_without_summaries_is_a_clear_error(tmp_path):
 
     with pytest.raises(FileNotFoundError, match="no summary.json"):
         write_report([str(tmp_path)], str(tmp_path))
+
+
+def test_summaries_of_one_variant_are_told_apart_by_their_overrides(tmp_path):
+    # a sweep over env without an experiment: both jobs are variant "auto"; neither may vanish
+    _summary(tmp_path / "0", "apple_to_bowl", "auto", 25, ["experiment=auto", "task=apple_to_bowl", "trials=25"])
+    _summary(tmp_path / "1", "apple_to_bowl", "auto", 21, ["env=sim_miscalibrated", "experiment=auto", "task=apple_to_bowl", "trials=25"])
+    _summary(tmp_path / "2", "apple_to_bowl", "rekep", 20)  # no overrides file: labelled by its variant
+    _summary(tmp_path / "3", "apple_to_bowl", "rekep", 19)
+    paths = write_report([str(tmp_path)], str(tmp_path / "report"), with_paper=False)
+    header, *rows = list(csv.reader(open(paths["csv"])))
+    assert header[1:] == ["Apple to Bowl / ours (sim) / auto", "Apple to Bowl / ours (sim) / auto [env=sim_miscalibrated]",
+                          "Apple to Bowl / ours (sim) / rekep (2)", "Apple to Bowl / ours (sim) / rekep (3)"]
+    rate = next(r for r in rows if r[0] == "Successful Place Rate")
+    assert rate[1:] == ["25/25", "21/25", "20/25", "19/25"]
