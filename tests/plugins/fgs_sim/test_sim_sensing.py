@@ -190,3 +190,24 @@ def test_calibration_error_changes_only_the_reported_pose(task_dicts, robot_dict
         np.testing.assert_array_equal(fa.camera.T_world_cam, fb.camera.T_world_cam)  # seeded
         R = fa.camera.T_world_cam[:3, :3]
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
+
+
+def test_env_sim_miscalibrated_is_the_simulator_with_calibration_error():
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from fgs_core.registry import build_plugin_system, register_configs
+
+    register_configs(build_plugin_system(extra_modules=["fgs_sim.plugin"]))
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+            plain = compose("config", overrides=[])
+            off = compose("config", overrides=["env=sim_miscalibrated", "env.num_cameras=4"])
+    finally:
+        GlobalHydra.instance().clear()
+    assert off.env._target_ == plain.env._target_ == "fgs_sim.env.SimEnv"
+    assert (plain.env.calibration_noise_m, plain.env.calibration_noise_deg) == (0.0, 0.0)
+    assert (off.env.calibration_noise_m, off.env.calibration_noise_deg) == (0.002, 0.2)
+    assert off.env.num_cameras == 4  # the simulator's other fields are there to override
+    assert off.env.depth_noise and off.env.detection_noise
