@@ -76,7 +76,8 @@ class Env(Protocol):
     ``reset(seed)`` puts the world in the initial state of trial ``seed`` (same seed, same
     state) and returns what the sensors see; ``instruction(seed)`` gives the trial's language
     instruction; ``execute(plan)`` runs a plan and returns the new observation (it must refuse
-    a plan whose status is not ``ok``); ``evaluate(candidate)`` measures the outcome, with
+    a plan whose status is not ``ok``, and play a guarded segment, ``PlanSegment.until_contact``,
+    only if it can sense the grasp, skipping it otherwise); ``evaluate(candidate)`` measures the outcome, with
     ``candidate`` the executed forecast so the forecast error can be measured.
 
     An env that can only observe (a recording) sets ``can_execute = False``: the pipeline then
