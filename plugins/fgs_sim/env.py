@@ -462,7 +462,7 @@ class SimEnv:
                 break
             self._segment = seg.name
             self._command_gripper(seg.gripper)
-            guarded = bool(getattr(seg, "until_contact", False))
+            guarded = seg.until_contact
             if guarded and self._constraint is not None:  # the cup sealed already: no probe
                 self._events.append({"t": self._sim_time, "segment": seg.name, "event": "probe_skipped"})
                 continue
