@@ -24,6 +24,12 @@ def robot_dict() -> dict:
 
 
 @pytest.fixture(scope="session")
+def panda_dict() -> dict:
+    """The Panda preset of conf/robot (a fixture, so tests never import this module by name)."""
+    return load_yaml("robot", "panda.yaml")
+
+
+@pytest.fixture(scope="session")
 def task_dicts() -> dict:
     return {n: load_yaml("task", f"{n}.yaml") for n in ("apple_to_bowl", "cutter_to_box", "sponge_to_tray")}
 

@@ -312,14 +312,10 @@ def test_registered_and_built_by_hydra(task_dicts, robot_dict):
         env.close()
 
 
-def test_other_robot_by_config(apple_task, robot_dict):
-    import yaml
-
-    from conftest import CONF
+def test_other_robot_by_config(apple_task, panda_dict):
     from fgs_sim.env import SimEnv
 
-    with open(f"{CONF}/robot/panda.yaml", encoding="utf-8") as f:
-        panda = yaml.safe_load(f)
+    panda = panda_dict
     with SimEnv(task=apple_task, robot=panda) as env:
         obs = env.reset(0)
         assert obs.robot.joint_names == tuple(panda["arm_joints"])
