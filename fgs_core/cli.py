@@ -22,6 +22,7 @@ from fgs_core.interfaces import KINDS, FgsError  # noqa: E402
 COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
     "bench": "Run N seeded trials of a task; append results.jsonl, write summary.json and table.md; resumes.",
+    "merge": "Pool benchmark runs split by seed (shards, or an extension run later) into one bench directory per task and variant.",
     "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
     "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
     "plugins": "List every registered component by kind, with its plugin and distribution.",
@@ -339,6 +340,31 @@ def _cmd_report(argv: list[str]) -> None:
     print("wrote " + ", ".join(paths.values()))
 
 
+def _cmd_merge(argv: list[str]) -> None:
+    import argparse
+
+    from fgs_core.merge import merge_runs
+
+    ap = argparse.ArgumentParser(
+        prog="fgs merge",
+        description=COMMANDS["merge"],
+        epilog="Only trials of the same configuration (config digest) are pooled; a seed in two shards is an error. "
+        "Then `fgs report OUT` reads the pooled summaries.",
+    )
+    ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench or multirun directories (searched for results.jsonl)")
+    ap.add_argument("--out", required=True, help="output directory: one <task>_<variant>/ per configuration")
+    args = ap.parse_args(argv)
+    try:
+        summaries = merge_runs(args.dirs, args.out)
+    except (FileNotFoundError, ValueError) as exc:
+        _err(str(exc))
+    for s in summaries:
+        seeds = s["seeds"]
+        print(f"{s['dir']}: {s['task']}/{s['variant']} {s['successes']}/{s['trials']} (seeds {seeds[0]}..{seeds[-1]}, from {len(s['merged_from'])} run(s))")
+        for note in s.get("notes", []):
+            print(f"  note: {note}")
+
+
 def main(argv: list[str] | None = None) -> None:
     global _ground_instruction
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -356,6 +382,8 @@ def main(argv: list[str] | None = None) -> None:
             return _cmd_plugins(rest)
         if cmd == "report":
             return _cmd_report(rest)
+        if cmd == "merge":
+            return _cmd_merge(rest)
         if cmd == "view":
             return _cmd_view(rest)
         if "-h" in rest or "--help" in rest:

@@ -17,11 +17,11 @@ def fgs(*args, env=None, cwd=None):
 def test_top_level_help_lists_the_commands():
     out = fgs("--help")
     assert out.returncode == 0
-    for cmd in ["run", "bench", "report", "ground", "plugins"]:
+    for cmd in ["run", "bench", "merge", "report", "ground", "plugins"]:
         assert cmd in out.stdout
 
 
-@pytest.mark.parametrize("cmd", ["run", "bench", "ground", "report", "plugins"])
+@pytest.mark.parametrize("cmd", ["run", "bench", "ground", "merge", "report", "plugins"])
 def test_every_command_has_help(cmd):
     out = fgs(cmd, "--help")
     assert out.returncode == 0, out.stderr
@@ -78,3 +78,8 @@ def test_the_oracle_is_refused_outside_the_simulator_before_any_episode(tmp_path
     out = fgs("run", "env=recorded", f"observation={os.path.abspath(sample)}", "selector=oracle", f"hydra.run.dir={tmp_path}")
     assert out.returncode != 0 and "oracle" in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "episode.json").exists()
+
+
+def test_merge_of_an_empty_directory_is_a_clear_error(tmp_path):
+    out = fgs("merge", str(tmp_path), "--out", str(tmp_path / "pooled"))
+    assert out.returncode != 0 and "no results.jsonl" in out.stderr and "Traceback" not in out.stderr
