@@ -330,9 +330,11 @@ def _cmd_report(argv: list[str]) -> None:
     ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench or multirun directories (searched for summary.json)")
     ap.add_argument("--out", default=None, help="output directory (default: the first DIR)")
     ap.add_argument("--no-paper", action="store_true", help="leave out the paper's numbers")
+    ap.add_argument("--against", default=None, metavar="COLUMN",
+                    help="also compare every column's successes with this column's (e.g. rekep): difference and Fisher's exact p, per task and pooled")
     args = ap.parse_args(argv)
     try:
-        paths = write_report(args.dirs, args.out or args.dirs[0], with_paper=not args.no_paper)
+        paths = write_report(args.dirs, args.out or args.dirs[0], with_paper=not args.no_paper, against=args.against)
     except (FileNotFoundError, KeyError, ValueError) as exc:
         _err(str(exc))
     with open(paths["markdown"]) as f:

@@ -138,18 +138,68 @@ def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[st
     return header, rows
 
 
-def write_report(dirs: list[str], out_dir: str, with_paper: bool = True) -> dict[str, str]:
-    """Write table.md, table.csv and success.png into ``out_dir``; returns their paths."""
+def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], list[list[str]]]:
+    """Each column's successes against the ``against`` column's, per task and over the tasks
+    both ran: the counts, the difference in success rate and Fisher's exact two-sided p-value."""
+    labels = sorted({s.get("_label", s["variant"]) for s in summaries})
+    if against not in labels:
+        raise ValueError(f"--against {against!r}: no such column; the columns are {', '.join(labels)}")
+    by = {(s["task"], s.get("_label", s["variant"])): s for s in summaries}
+    tasks = [t for t in TASK_ORDER if (t, against) in by] + sorted({t for t, v in by if v == against} - set(TASK_ORDER))
+    header = ["column", "task", "successes", f"{against}", "difference", "Fisher p (two-sided)"]
+    rows = []
+    for label in labels:
+        if label == against:
+            continue
+        pooled = [0, 0, 0, 0]
+        for t in tasks:
+            if (t, label) not in by:
+                continue
+            mine, base = by[(t, label)], by[(t, against)]
+            counts = (int(mine["successes"]), int(mine["trials"]), int(base["successes"]), int(base["trials"]))
+            pooled = [p + c for p, c in zip(pooled, counts)]
+            rows.append(_comparison_row(label, TASK_TITLES.get(t, t), *counts, _fisher_p))
+        if pooled[1] and len([t for t in tasks if (t, label) in by]) > 1:
+            rows.append(_comparison_row(label, "all tasks", *pooled, _fisher_p))
+    return header, rows
+
+
+def _fisher_p(a: int, n_a: int, b: int, n_b: int) -> float:
+    from scipy.stats import fisher_exact
+
+    return float(fisher_exact([[a, n_a - a], [b, n_b - b]], alternative="two-sided")[1])
+
+
+def _comparison_row(label: str, task: str, a: int, n_a: int, b: int, n_b: int, test) -> list[str]:
+    diff = a / n_a - b / n_b
+    return [label, task, f"{a}/{n_a}", f"{b}/{n_b}", f"{100 * diff:+.1f} pp", f"{test(a, n_a, b, n_b):.3g}"]
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against: str | None = None) -> dict[str, str]:
+    """Write table.md, table.csv and success.png into ``out_dir``; returns their paths. With
+    ``against`` (a column's label, e.g. ``rekep``), table.md also compares every column's
+    successes with that one's (``build_comparison``) and comparison.csv holds that table."""
     summaries = find_summaries(dirs)
     if not summaries:
         raise FileNotFoundError(f"no summary.json under {', '.join(dirs)}: run `fgs bench` (or `fgs bench -m ...`) first")
+    comparison = build_comparison(summaries, against) if against else None
     os.makedirs(out_dir, exist_ok=True)
     header, rows = build_table(summaries, with_paper)
-    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+    md = _markdown(header, rows)
     note = "\nOurs: measured in simulation by `fgs bench`. Paper: Table I of the paper, a real UR5 (human-assisted = `human`)."
     paths = {"markdown": os.path.join(out_dir, "table.md"), "csv": os.path.join(out_dir, "table.csv"), "plot": os.path.join(out_dir, "success.png")}
+    md += [note]
+    if comparison:
+        md += ["", f"Against `{against}` (ours, simulation; Fisher's exact test of the success counts):", "", *_markdown(*comparison)]
+        paths["comparison"] = os.path.join(out_dir, "comparison.csv")
+        with open(paths["comparison"], "w", newline="") as f:
+            csv.writer(f).writerows([comparison[0], *comparison[1]])
     with open(paths["markdown"], "w") as f:
-        f.write("\n".join(md) + "\n" + note + "\n")
+        f.write("\n".join(md) + "\n")
     with open(paths["csv"], "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)

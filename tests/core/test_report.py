@@ -50,3 +50,22 @@ def test_summaries_of_one_variant_are_told_apart_by_their_overrides(tmp_path):
                           "Apple to Bowl / ours (sim) / rekep (2)", "Apple to Bowl / ours (sim) / rekep (3)"]
     rate = next(r for r in rows if r[0] == "Successful Place Rate")
     assert rate[1:] == ["25/25", "21/25", "20/25", "19/25"]
+
+
+def test_report_compares_every_column_with_a_baseline(tmp_path):
+    import pytest
+
+    for k, (task, variant, succ) in enumerate([("cutter_to_box", "auto", 25), ("cutter_to_box", "rekep", 15),
+                                               ("apple_to_bowl", "auto", 23), ("apple_to_bowl", "rekep", 23)]):
+        _summary(tmp_path / str(k), task, variant, succ)
+    paths = write_report([str(tmp_path)], str(tmp_path / "report"), with_paper=False, against="rekep")
+    header, *rows = list(csv.reader(open(paths["comparison"])))
+    assert header[:4] == ["column", "task", "successes", "rekep"]
+    by_task = {r[1]: r for r in rows}
+    assert by_task["Cutter to Box"][2:5] == ["25/25", "15/25", "+40.0 pp"]
+    assert float(by_task["Cutter to Box"][5]) == pytest.approx(0.000636, abs=1e-6)  # Fisher, two-sided: 2 * C(40,25)/C(50,25)
+    assert by_task["Apple to Bowl"][4:] == ["+0.0 pp", "1"]
+    assert by_task["all tasks"][2:4] == ["48/50", "38/50"]
+    assert "Against `rekep`" in open(paths["markdown"]).read()
+    with pytest.raises(ValueError, match="no such column; the columns are auto, rekep"):
+        write_report([str(tmp_path)], str(tmp_path / "report"), against="ReKep")
