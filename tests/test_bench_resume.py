@@ -12,12 +12,12 @@ import pytest
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 
-def _bench_cmd(out_dir, trials):
-    return [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"hydra.run.dir={out_dir}",
+def _bench_cmd(out_dir, trials, first_seed=0):
+    return [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"first_seed={first_seed}", f"hydra.run.dir={out_dir}",
             "save_images=false", "save_scene=false", "num_candidates=32", "representation=pointcloud"]
 
 
-def test_interrupted_bench_resumes_without_repeating_or_losing_trials(tmp_path):
+def test_interrupted_bench_resumes_without_repeating_or_losing_trials_and_pools_with_more(tmp_path):
     results = tmp_path / "results.jsonl"
     proc = subprocess.Popen(_bench_cmd(tmp_path, 3), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 600
@@ -34,6 +34,17 @@ def test_interrupted_bench_resumes_without_repeating_or_losing_trials(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["trials"] == 3 and summary["seeds"] == [0, 1, 2]
     assert (tmp_path / "table.md").exists()
+
+    # a later run of more seeds in its own directory pools with this one (fgs merge)
+    out = subprocess.run(_bench_cmd(tmp_path / "more", 1, first_seed=3), capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "merge", str(tmp_path), "--out", str(tmp_path / "pooled")],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    (pooled,) = [p for p in (tmp_path / "pooled").iterdir() if p.is_dir()]
+    merged = json.loads((pooled / "summary.json").read_text())
+    assert merged["seeds"] == [0, 1, 2, 3] and merged["config_digest"] == summary["config_digest"]
+    assert merged["successes"] == summary["successes"] + json.loads((tmp_path / "more" / "summary.json").read_text())["successes"]
 
 
 def test_a_bench_directory_refuses_a_different_configuration(tmp_path):
