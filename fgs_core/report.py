@@ -146,7 +146,7 @@ def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], li
         raise ValueError(f"--against {against!r}: no such column; the columns are {', '.join(labels)}")
     by = {(s["task"], s.get("_label", s["variant"])): s for s in summaries}
     tasks = [t for t in TASK_ORDER if (t, against) in by] + sorted({t for t, v in by if v == against} - set(TASK_ORDER))
-    header = ["column", "task", "successes", f"{against}", "difference", "Fisher p (two-sided)"]
+    header = ["column", "task", "successes", against, "difference", "Fisher p (two-sided)"]
     rows = []
     for label in labels:
         if label == against:
@@ -158,9 +158,9 @@ def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], li
             mine, base = by[(t, label)], by[(t, against)]
             counts = (int(mine["successes"]), int(mine["trials"]), int(base["successes"]), int(base["trials"]))
             pooled = [p + c for p, c in zip(pooled, counts)]
-            rows.append(_comparison_row(label, TASK_TITLES.get(t, t), *counts, _fisher_p))
+            rows.append(_comparison_row(label, TASK_TITLES.get(t, t), *counts))
         if pooled[1] and len([t for t in tasks if (t, label) in by]) > 1:
-            rows.append(_comparison_row(label, "all tasks", *pooled, _fisher_p))
+            rows.append(_comparison_row(label, "all tasks", *pooled))
     return header, rows
 
 
@@ -170,9 +170,9 @@ def _fisher_p(a: int, n_a: int, b: int, n_b: int) -> float:
     return float(fisher_exact([[a, n_a - a], [b, n_b - b]], alternative="two-sided")[1])
 
 
-def _comparison_row(label: str, task: str, a: int, n_a: int, b: int, n_b: int, test) -> list[str]:
+def _comparison_row(label: str, task: str, a: int, n_a: int, b: int, n_b: int) -> list[str]:
     diff = a / n_a - b / n_b
-    return [label, task, f"{a}/{n_a}", f"{b}/{n_b}", f"{100 * diff:+.1f} pp", f"{test(a, n_a, b, n_b):.3g}"]
+    return [label, task, f"{a}/{n_a}", f"{b}/{n_b}", f"{100 * diff:+.1f} pp", f"{_fisher_p(a, n_a, b, n_b):.3g}"]
 
 
 def _markdown(header: list[str], rows: list[list[str]]) -> list[str]:
