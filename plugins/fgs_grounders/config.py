@@ -13,6 +13,9 @@ class RuleGrounderConfig:
 
     ``text_encoder``: ``minilm`` (the packaged all-MiniLM-L6-v2) or ``hash`` (spelling only).
     ``pick_best``: on an ambiguous reference, take the best match instead of failing.
+    ``confidence_margin``: objects that match a phrase equally well by name are told apart by
+    the detector's confidence in that name when the best exceeds the others by this much
+    (label scores in [0, 1]; null: never, they are ambiguous).
     ``min_score``: the least match score (cosine similarity) an object needs;
     ``ambiguity_margin``: two objects closer than this are ambiguous.
     ``strict``: fail on any word the grammar did not understand (else it is reported in
@@ -34,6 +37,7 @@ class RuleGrounderConfig:
     region_weight: float = 0.5
     aliases: Optional[Dict[str, List[str]]] = None
     preload: bool = True
+    confidence_margin: Optional[float] = 0.15
 
 
 @dataclass

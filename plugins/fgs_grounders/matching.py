@@ -13,8 +13,11 @@ An object's score for a phrase is the best of
 Attributes then narrow the best-scoring objects: colours (the share of the object's points
 whose nearest colour name, by CIELAB distance, is the one asked for; at least ``color_min``), sizes (bounding-box volume, height or width) and positions
 (robot frame: left = +y, right = -y, front = towards the robot = -x, back = +x). A phrase that
-still matches several objects equally well is ambiguous: a ``GroundingError`` lists them,
-unless ``pick_best`` is set or the phrase is indefinite ("a mug").
+still matches several objects equally well is ambiguous. Then the detector's confidence
+decides when it is clear: an object whose label score for the name the phrase matches exceeds
+every other candidate's by ``confidence_margin`` is taken (a cup mislabelled "apple" in one view
+scores 0.55 against the apple's 0.85). Otherwise a ``GroundingError`` lists them, unless
+``pick_best`` is set or the phrase is indefinite ("a mug").
 
 A category word that matches no name exactly (best score below ``exact_level``) makes every
 object scoring at least ``accept_level`` a candidate: "the fruit" with an apple and a banana
@@ -158,6 +161,7 @@ class ObjectMatcher:
     color_min: float = 0.2
     pick_best: bool = False
     open_set: bool = True
+    confidence_margin: float | None = 0.15
 
     # -- text
     def _embed(self, texts: Sequence[str]) -> np.ndarray:
@@ -219,6 +223,30 @@ class ObjectMatcher:
         for o, names in zip(objs, per_obj):
             s = max(w * float(sim[col[n]]) for n, w in names)
             out[o.id] = float(np.clip(max(s, float(qs.get(o.id, 0.0))), 0.0, 1.0))
+        return out
+
+    def label_confidence(self, np_: NounPhrase, objs: Sequence[SceneObject]) -> dict[str, float]:
+        """Each object's detector confidence in the name ``np_`` matches: the label score of
+        its label that matches the phrase best (text similarity times the label's confidence
+        relative to its best, as in ``object_names``). An object without label scores is 1.0
+        sure of its label, so objects told apart by name alone ("the fruit": an apple and a
+        lemon) stay tied."""
+        per_obj = []
+        for o in objs:
+            sc = {_norm(k): float(v) for k, v in dict(o.label_scores).items()} or {_norm(o.label): 1.0}
+            sc.setdefault(_norm(o.label), max(sc.values()))
+            per_obj.append(sc)
+        labels = sorted({k for sc in per_obj for k in sc})
+        queries = [np_.core] if np_.core == np_.head else [np_.core, np_.head]
+        E = self._embed(queries + labels)
+        sim = E[: len(queries)] @ E[len(queries) :].T
+        sim = sim.mean(axis=0) if len(queries) > 1 else sim[0]
+        col = {n: k for k, n in enumerate(labels)}
+        out = {}
+        for o, sc in zip(objs, per_obj):
+            top = max(sc.values()) or 1.0
+            matched = max(sc, key=lambda k: max(0.0, sc[k]) / top * float(sim[col[k]]))
+            out[o.id] = sc[matched]
         return out
 
     def trim(self, np_: NounPhrase, scene: Scene) -> tuple[NounPhrase, list[str]]:
@@ -347,11 +375,19 @@ class ObjectMatcher:
                 cands = [order[0]]
         if len(cands) > 1:
             indefinite = np_.text.split()[:1] in (["a"], ["an"], ["any"])
+            conf = self.label_confidence(np_, [objs[i] for i in cands]) if self.confidence_margin is not None else {}
+            by_conf = sorted(cands, key=lambda i: -conf[i]) if conf else []
             if self.pick_best or indefinite:
                 chosen = cands[0]
                 why = "pick_best is set" if self.pick_best else f"{np_.text!r} is indefinite"
                 notes.append(f"{np_.text!r} matches {', '.join(cands)} equally well; picked {chosen} because {why}")
                 cands = [chosen]
+            elif by_conf and conf[by_conf[0]] - conf[by_conf[1]] >= self.confidence_margin:
+                notes.append(
+                    f"{np_.text!r} matches {', '.join(cands)} equally well by name; {by_conf[0]} is the confident one "
+                    f"(label confidence {conf[by_conf[0]]:.2f} against {conf[by_conf[1]]:.2f})"
+                )
+                cands = [by_conf[0]]
             else:
                 raise GroundingError(
                     f"{np_.text!r} is ambiguous: it matches "

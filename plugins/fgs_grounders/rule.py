@@ -43,6 +43,7 @@ class RuleGrounder:
         region_weight: float = 0.5,
         aliases: Mapping[str, Sequence[str]] | None = None,
         preload: bool = True,
+        confidence_margin: float | None = 0.15,
     ) -> None:
         if default_frame not in ("robot",) and not default_frame.startswith("camera:"):
             raise ConfigError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
@@ -52,6 +53,7 @@ class RuleGrounder:
             min_score=float(min_score),
             margin=float(ambiguity_margin),
             pick_best=bool(pick_best),
+            confidence_margin=None if confidence_margin is None else float(confidence_margin),
         )
         self.strict = bool(strict)
         self.max_chars = int(max_chars)

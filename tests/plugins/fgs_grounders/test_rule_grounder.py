@@ -253,3 +253,41 @@ def test_colours_by_share_of_points(rule_grounder):
     assert rule_grounder.ground("put the white soap in the bowl", scene).object_id == "soap_0"
     with pytest.raises(GroundingError, match="looks"):
         rule_grounder.ground("put the red sponge in the bowl", scene)
+
+
+def _with_label_scores(scene, **scores):
+    """``scene`` with the detector's label scores set per object id (as a fitted scene has)."""
+    import dataclasses
+
+    from fgs_core.types import Scene
+
+    objs = [dataclasses.replace(o, label_scores=scores.get(o.id, o.label_scores)) for o in scene.objects]
+    return Scene(objs, scene.background, scene.workspace, scene.table_height)
+
+
+CUP_AS_APPLE = {"id": "apple_1", "label": "apple", "shape": "cup", "at": [0.6, 0.0]}  # a cup labelled "apple" in some views
+
+
+def test_a_name_tie_is_broken_by_a_clearly_higher_label_confidence(rule_grounder):
+    scene = _with_label_scores(_scene(APPLE, CUP_AS_APPLE, BOWL),
+                               apple_0={"apple": 0.85, "bowl": 0.2}, apple_1={"apple": 0.55, "cup": 0.5}, bowl_0={"bowl": 0.9})
+    spec = rule_grounder.ground("put the apple in the bowl", scene)
+    assert spec.object_id == "apple_0" and any("label confidence 0.85 against 0.55" in n for n in spec.notes), spec.notes
+    # a second label counts with its own confidence: the tape that some views called "cutter"
+    tape = {"id": "tape_0", "label": "tape", "shape": "cylinder", "at": [0.46, -0.28], "radius": 0.04, "height": 0.05}
+    cutter = {"id": "cutter_0", "label": "cutter", "shape": "box", "at": [0.56, -0.2], "size": [0.12, 0.03, 0.02]}
+    scene = _with_label_scores(_scene(cutter, tape, BOWL), cutter_0={"cutter": 0.84, "tape": 0.28},
+                               tape_0={"cutter": 0.65, "tape": 0.61}, bowl_0={"bowl": 0.9})
+    assert rule_grounder.ground("put the cutter in the bowl", scene).object_id == "cutter_0"
+
+
+def test_close_label_confidences_stay_ambiguous(rule_grounder):
+    from fgs_grounders.rule import RuleGrounder
+
+    scene = _with_label_scores(_scene(APPLE, CUP_AS_APPLE, BOWL),
+                               apple_0={"apple": 0.85}, apple_1={"apple": 0.78}, bowl_0={"bowl": 0.9})
+    with pytest.raises(GroundingError, match="ambiguous"):
+        rule_grounder.ground("put the apple in the bowl", scene)
+    clear = _with_label_scores(scene, apple_1={"apple": 0.55})
+    with pytest.raises(GroundingError, match="ambiguous"):  # confidence_margin=null: names alone decide
+        RuleGrounder(confidence_margin=None, preload=False).ground("put the apple in the bowl", clear)
