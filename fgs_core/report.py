@@ -190,7 +190,7 @@ def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against
     os.makedirs(out_dir, exist_ok=True)
     header, rows = build_table(summaries, with_paper)
     md = _markdown(header, rows)
-    note = "\nOurs: measured in simulation by `fgs bench`. Paper: Table I of the paper, a real UR5 (human-assisted = `human`)."
+    note = "\nOurs: measured in simulation by `fgs bench`." + (" Paper: Table I of the paper, a real UR5 (human-assisted = `human`)." if with_paper else "")
     paths = {"markdown": os.path.join(out_dir, "table.md"), "csv": os.path.join(out_dir, "table.csv"), "plot": os.path.join(out_dir, "success.png")}
     md += [note]
     if comparison:
