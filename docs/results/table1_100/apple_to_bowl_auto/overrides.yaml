@@ -1,0 +1,5 @@
+- experiment=auto
+- task=apple_to_bowl
+- trials=25
+- first_seed=0
+- save_scene=False

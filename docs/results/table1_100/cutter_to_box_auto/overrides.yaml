@@ -1,0 +1,5 @@
+- experiment=auto
+- task=cutter_to_box
+- trials=25
+- first_seed=0
+- save_scene=False

@@ -1,0 +1,5 @@
+- experiment=auto
+- task=sponge_to_tray
+- trials=25
+- first_seed=0
+- save_scene=False
