@@ -249,6 +249,16 @@ class ObjectMatcher:
             out[o.id] = sc[matched]
         return out
 
+    def _confident_one(self, np_: NounPhrase, objs: Sequence[SceneObject]) -> tuple[str, float, float] | None:
+        """(id, its confidence, the runner-up's) of the object whose ``label_confidence``
+        leads every other by ``confidence_margin``; None when none does or the margin is off."""
+        if self.confidence_margin is None or len(objs) < 2:
+            return None
+        conf = self.label_confidence(np_, objs)
+        order = sorted(conf, key=lambda i: -conf[i])
+        lead, runner_up = conf[order[0]], conf[order[1]]
+        return (order[0], lead, runner_up) if lead - runner_up >= self.confidence_margin else None
+
     def trim(self, np_: NounPhrase, scene: Scene) -> tuple[NounPhrase, list[str]]:
         """Drop trailing words that are not part of the name ("the bowl pronto"): when the
         core without them names a scene object exactly and the whole core does not, and the
@@ -375,19 +385,19 @@ class ObjectMatcher:
                 cands = [order[0]]
         if len(cands) > 1:
             indefinite = np_.text.split()[:1] in (["a"], ["an"], ["any"])
-            conf = self.label_confidence(np_, [objs[i] for i in cands]) if self.confidence_margin is not None else {}
-            by_conf = sorted(cands, key=lambda i: -conf[i]) if conf else []
+            confident = None if self.pick_best or indefinite else self._confident_one(np_, [objs[i] for i in cands])
             if self.pick_best or indefinite:
                 chosen = cands[0]
                 why = "pick_best is set" if self.pick_best else f"{np_.text!r} is indefinite"
                 notes.append(f"{np_.text!r} matches {', '.join(cands)} equally well; picked {chosen} because {why}")
                 cands = [chosen]
-            elif by_conf and conf[by_conf[0]] - conf[by_conf[1]] >= self.confidence_margin:
+            elif confident is not None:
+                chosen, lead, runner_up = confident
                 notes.append(
-                    f"{np_.text!r} matches {', '.join(cands)} equally well by name; {by_conf[0]} is the confident one "
-                    f"(label confidence {conf[by_conf[0]]:.2f} against {conf[by_conf[1]]:.2f})"
+                    f"{np_.text!r} matches {', '.join(cands)} equally well by name; {chosen} is the confident one "
+                    f"(label confidence {lead:.2f} against {runner_up:.2f})"
                 )
-                cands = [by_conf[0]]
+                cands = [chosen]
             else:
                 raise GroundingError(
                     f"{np_.text!r} is ambiguous: it matches "
