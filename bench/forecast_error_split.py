@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import os
 import sys
 
 import numpy as np
+
+from fgs_core.bench import read_results
 
 
 def split(records: list[dict]) -> dict | None:
@@ -44,22 +45,23 @@ def split(records: list[dict]) -> dict | None:
             "horizontal_mm_mean": float(np.mean(dxy)), "horizontal_mm_max": float(np.max(dxy))}
 
 
+def _job_order(path: str) -> list:
+    """Sort key: multirun job folders 0, 1, ..., 10 in numeric order."""
+    return [int(x) if x.isdigit() else x for x in path.split(os.sep)]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dirs", nargs="+", help="fgs bench job or multirun directories")
     args = ap.parse_args(argv)
-    def job_order(p: str) -> list:  # multirun job folders 0, 1, ..., 10 in numeric order
-        return [int(x) if x.isdigit() else x for x in p.split(os.sep)]
-
-    paths = sorted((p for d in args.dirs for p in glob.glob(os.path.join(d, "**", "results.jsonl"), recursive=True)), key=job_order)
+    paths = sorted((p for d in args.dirs for p in glob.glob(os.path.join(d, "**", "results.jsonl"), recursive=True)), key=_job_order)
     if not paths:
         print(f"no results.jsonl under {', '.join(args.dirs)}: run fgs bench first", file=sys.stderr)
         return 1
     print("| job | task / variant | trials | vertical (mm, mean) | vertical (mm, std) | horizontal (mm, mean) | horizontal (mm, max) |")
     print("|---|---|---|---|---|---|---|")
     for p in paths:
-        with open(p) as f:
-            records = [json.loads(line) for line in f if line.strip().endswith("}")]
+        records = read_results(p)
         s = split(records)
         if s is None or not records:
             continue

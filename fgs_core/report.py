@@ -88,6 +88,11 @@ def label_columns(summaries: list[dict]) -> None:
             s["_label"] += f" ({os.path.basename(os.path.dirname(s.get('_path', '')))})"
 
 
+def _label(summary: dict) -> str:
+    """The column name of a summary: ``label_columns``' label, else its variant."""
+    return summary.get("_label", summary["variant"])
+
+
 def find_summaries(dirs: list[str]) -> list[dict]:
     """Every summary.json under the given directories (recursively), with ``_path``,
     ``_overrides`` and ``_label`` (``label_columns``) added."""
@@ -127,7 +132,7 @@ def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[st
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     columns: list[tuple[str, str, str, dict | None]] = []
     for t in tasks:
-        mine = {s.get("_label", s["variant"]): s for s in summaries if s["task"] == t}
+        mine = {_label(s): s for s in summaries if s["task"] == t}
         for v in sorted(mine):
             columns.append((t, "ours (sim)", v, mine[v]))
         if with_paper and t in PAPER_TABLE_I:
@@ -141,10 +146,10 @@ def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[st
 def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], list[list[str]]]:
     """Each column's successes against the ``against`` column's, per task and over the tasks
     both ran: the counts, the difference in success rate and Fisher's exact two-sided p-value."""
-    labels = sorted({s.get("_label", s["variant"]) for s in summaries})
+    labels = sorted({_label(s) for s in summaries})
     if against not in labels:
         raise ValueError(f"--against {against!r}: no such column; the columns are {', '.join(labels)}")
-    by = {(s["task"], s.get("_label", s["variant"])): s for s in summaries}
+    by = {(s["task"], _label(s)): s for s in summaries}
     tasks = [t for t in TASK_ORDER if (t, against) in by] + sorted({t for t, v in by if v == against} - set(TASK_ORDER))
     header = ["column", "task", "successes", against, "difference", "Fisher p (two-sided)"]
     rows = []
@@ -217,8 +222,8 @@ def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
     tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     bars: list[tuple[str, dict[str, float]]] = []
-    for v in sorted({s.get("_label", s["variant"]) for s in summaries}):
-        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if s.get("_label", s["variant"]) == v}))
+    for v in sorted({_label(s) for s in summaries}):
+        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if _label(s) == v}))
     if with_paper:
         for v in ["no_depth", "auto", "human", "rekep"]:
             bars.append((f"paper (real): {v}", {t: PAPER_TABLE_I[t][v]["successes"] / PAPER_TRIALS for t in tasks if t in PAPER_TABLE_I}))
