@@ -180,17 +180,21 @@ def _dominant_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray
 
 
 def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[tuple[str, np.ndarray]]:
-    """Merge groups of different labels that one 2D detection covers in some frame, and label
-    the result by the frames' votes (one per frame: the label of the detection that covers most
-    of it; ties go to the larger group's label). One view's wrong label can claim a patch of an
-    object that only that view sees well (part of an apple as a 'cup'); in that view the same
-    detection covers the rest of the apple. An apple in a bowl has its own mask in every view."""
+    """Merge groups that one 2D detection covers in some frame, and label the result by the
+    frames' votes (one per frame: the label of the detection that covers most of it; ties go to
+    the larger group's label). One view's wrong label can claim a patch of an object that only
+    that view sees well (part of an apple as a 'cup'); in that view the same detection covers
+    the rest of the apple. Groups of one label are merged the same way: views that disagree by
+    a calibration error of a few millimetres leave an object in pieces further apart than the
+    linking distance (a tray's rim beside its bed), and each view's mask still covers them all.
+    An apple in a bowl has its own mask in every view, so distinct objects stay apart unless a
+    detector draws one mask over both."""
     while True:
         dom = _dominant_detections(groups, means, frames)
         pair = None
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
-                if groups[i][0] != groups[j][0] and any(r[i] is not None and r[i] == r[j] for r in dom):
+                if any(r[i] is not None and r[i] == r[j] for r in dom):
                     pair = (i, j)
                     break
             if pair:

@@ -171,9 +171,10 @@ def _sphere(center, radius, spacing=0.004):
     return np.asarray(center) + radius * np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
 
 
-def _frame_of_points(camera, groups: dict[str, np.ndarray]):
+def _frame_of_points(camera, groups: dict[str, np.ndarray], labels=None):
     """An RGBDFrame of point sets seen by ``camera``: a z-buffered depth image (each point
-    covers 3x3 pixels) and one detection per named set (its visible pixels)."""
+    covers 3x3 pixels) and one detection per named set (its visible pixels), labelled by its
+    name or by ``labels`` (one per set)."""
     from fgs_core.types import Detection, RGBDFrame
 
     K, T = np.asarray(camera.K), np.linalg.inv(np.asarray(camera.T_world_cam))
@@ -192,7 +193,8 @@ def _frame_of_points(camera, groups: dict[str, np.ndarray]):
                     if z < depth[a, b]:
                         depth[a, b], owner[a, b] = z, gi
     depth[~np.isfinite(depth)] = 0.0
-    dets = tuple(Detection(mask=owner == gi, label=name) for gi, name in enumerate(names))
+    labels = list(labels) if labels is not None else names
+    dets = tuple(Detection(mask=owner == gi, label=labels[gi]) for gi in range(len(names)))
     return RGBDFrame(rgb=np.zeros((H, W, 3), np.uint8), depth=depth.astype(np.float32), camera=camera, detections=dets)
 
 
@@ -219,3 +221,26 @@ def test_a_patch_with_another_label_joins_its_object_but_an_apple_in_a_bowl_stay
     assert sorted(o.label for o in objects) == ["apple", "bowl"], [(o.id, len(o.points)) for o in objects]
     (a,) = [o for o in objects if o.label == "apple"]
     assert len(a.points) == len(apple)
+
+
+def test_pieces_of_one_label_under_one_detection_join_and_two_detected_apples_stay_two():
+    """Views a few millimetres out of calibration leave an apple in two pieces of the same label,
+    further apart than the linking distance; each view's mask covers both, so they are one
+    apple. Two apples, each with its own mask, stay two."""
+    from fgs_core.types import Bounds
+    from fgs_gaussian.scene import extract_objects
+    from fgs_gaussian.synthetic import look_at
+
+    apple = _sphere([0.45, 0.0, 0.04], 0.035)
+    apple = apple[apple[:, 2] > 0.01]
+    gap = np.abs(apple[:, 0] - 0.45) < 0.015  # a 3 cm band with no Gaussians: two caps
+    other = _sphere([0.6, 0.0, 0.04], 0.035)
+    other = other[other[:, 2] > 0.01]
+    model = _labelled_model({"apple": np.concatenate([apple[~gap], other])}, ("apple",))
+    frames = [_frame_of_points(look_at(f"c{i}", eye, [0.52, 0.0, 0.04], 160, 120), {"a": apple, "b": other}, labels=["apple", "apple"])
+              for i, eye in enumerate([[0.52, -0.45, 0.4], [0.52, 0.45, 0.4], [0.52, 0.0, 0.6]])]
+    ws = Bounds((0.2, -0.3, -0.05), (0.8, 0.3, 0.3))
+    alone, _ = extract_objects(model, ws, 0.0, min_cluster_size=20)
+    assert len(alone) == 3  # the features and the distances alone: two caps and the other apple
+    objects, _ = extract_objects(model, ws, 0.0, min_cluster_size=20, frames=frames)
+    assert sorted(len(o.points) for o in objects) == sorted([int((~gap).sum()), len(other)]), [(o.id, len(o.points)) for o in objects]
