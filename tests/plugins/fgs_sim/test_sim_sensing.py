@@ -211,3 +211,27 @@ def test_env_sim_miscalibrated_is_the_simulator_with_calibration_error():
     assert (off.env.calibration_noise_m, off.env.calibration_noise_deg) == (0.002, 0.2)
     assert off.env.num_cameras == 4  # the simulator's other fields are there to override
     assert off.env.depth_noise and off.env.detection_noise
+
+
+def test_env_sim_hard_adds_detection_errors_to_a_worse_calibration():
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from fgs_core.registry import build_plugin_system, register_configs
+    from fgs_sim.config import DetectionNoiseConfig
+
+    register_configs(build_plugin_system(extra_modules=["fgs_sim.plugin"]))
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+            hard = compose("config", overrides=["env=sim_hard"])
+    finally:
+        GlobalHydra.instance().clear()
+    default = DetectionNoiseConfig()
+    assert hard.env._target_ == "fgs_sim.env.SimEnv"
+    assert (hard.env.calibration_noise_m, hard.env.calibration_noise_deg) == (0.005, 0.5)
+    noise = hard.env.detection_noise_model
+    assert noise.miss_prob > default.miss_prob and noise.wrong_label_prob > default.wrong_label_prob
+    assert noise.max_mask_morph_px > default.max_mask_morph_px
+    assert noise.min_visible_px == default.min_visible_px  # the fields it does not set keep their defaults
+    assert hard.env.depth_noise and hard.env.detection_noise
