@@ -1,0 +1,67 @@
+"""How far off an env preset's reported camera poses put the scene.
+
+    python bench/calibration_error.py --env sim_hard             # seeds 0..24
+    python bench/calibration_error.py --env sim_miscalibrated --seeds 5
+
+For each trial it compares the extrinsics the observation reports with the cameras' true
+poses and prints, in millimetres, where a point at the workspace centre (on the table) lands
+when seen through each reported camera (its distance from the true point), and how far apart
+two cameras put it (what the fusion of their views has to absorb). Only the simulator's
+cameras are touched: nothing is fitted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import statistics
+import sys
+
+import numpy as np
+
+
+def _displacement(T_reported: np.ndarray, T_true: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Where world point ``p`` seen by the true camera is placed by the reported one."""
+    D = np.asarray(T_reported) @ np.linalg.inv(np.asarray(T_true))
+    return D[:3, :3] @ p + D[:3, 3]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--env", default="sim_hard", help="an env preset of conf/env (or sim)")
+    ap.add_argument("--task", default="apple_to_bowl")
+    ap.add_argument("--seeds", type=int, default=25)
+    args = ap.parse_args(argv)
+
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from fgs_core.pipeline import _plain, instantiate_component
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    register_configs(get_plugin_system())
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        cfg = compose("config", overrides=[f"env={args.env}", f"task={args.task}"])
+    env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
+    per_camera, pairs = [], []
+    try:
+        for seed in range(args.seeds):
+            obs = env.reset(seed)
+            lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+            p = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, obs.table_height])
+            seen = [_displacement(f.camera.T_world_cam, cam.T_world_cam, p) for f, cam in zip(obs.frames, env.cameras)]
+            cams = [1000 * float(np.linalg.norm(q - p)) for q in seen]
+            apart = [1000 * float(np.linalg.norm(a - b)) for a, b in itertools.combinations(seen, 2)]
+            per_camera += cams
+            pairs += apart
+            print(f"seed {seed:3d}: per camera {' '.join(f'{c:5.1f}' for c in cams)} mm; between cameras {' '.join(f'{c:5.1f}' for c in apart)} mm")
+    finally:
+        env.close()
+    for name, v in (("per camera", per_camera), ("between two cameras", pairs)):
+        print(f"{name}: median {statistics.median(v):.1f} mm, range {min(v):.1f} to {max(v):.1f} mm ({len(v)} values)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

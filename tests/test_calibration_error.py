@@ -1,0 +1,41 @@
+"""bench/calibration_error.py: how far a preset's reported cameras put the scene."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+from fgs_core.types import make_transform
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("calibration_error", os.path.join(ROOT, "bench", "calibration_error.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_camera_reported_1_cm_off_along_its_axis_places_a_point_1_cm_off():
+    mod = _module()
+    T_true = make_transform(np.eye(3), [1.0, 0.0, 0.7])
+    T_reported = T_true @ make_transform(np.eye(3), [0.0, 0.0, 0.01])  # 1 cm further along the optical axis
+    p = np.array([0.5, 0.0, 0.0])
+    assert np.linalg.norm(mod._displacement(T_reported, T_true, p) - p) == pytest.approx(0.01)
+    assert np.allclose(mod._displacement(T_true, T_true, p), p)
+
+
+def test_exact_extrinsics_report_zero_and_sim_hard_more_than_sim_miscalibrated(capsys):
+    pytest.importorskip("pybullet")
+    mod = _module()
+    medians = {}
+    for env in ("sim", "sim_miscalibrated", "sim_hard"):
+        assert mod.main(["--env", env, "--seeds", "2"]) == 0
+        line = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("per camera:")][0]
+        medians[env] = float(line.split("median ")[1].split(" mm")[0])
+    assert medians["sim"] == 0.0
+    assert 0.0 < medians["sim_miscalibrated"] < medians["sim_hard"]
