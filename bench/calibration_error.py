@@ -2,12 +2,14 @@
 
     python bench/calibration_error.py --env sim_hard             # seeds 0..24
     python bench/calibration_error.py --env sim_miscalibrated --seeds 5
+    python bench/calibration_error.py --env sim_hard --level     # after level_cameras
 
 For each trial it compares the extrinsics the observation reports with the cameras' true
 poses and prints, in millimetres, where a point at the workspace centre (on the table) lands
 when seen through each reported camera (its distance from the true point), and how far apart
-two cameras put it (what the fusion of their views has to absorb). Only the simulator's
-cameras are touched: nothing is fitted.
+two cameras put it (what the fusion of their views has to absorb), and the vertical part of
+the first. With ``--level`` the poses are first re-levelled on the table as
+``level_cameras.enabled=true`` does (``fgs_core.extrinsics``). Nothing else is fitted.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--env", default="sim_hard", help="an env preset of conf/env (or sim)")
     ap.add_argument("--task", default="apple_to_bowl")
     ap.add_argument("--seeds", type=int, default=25)
+    ap.add_argument("--level", action="store_true", help="re-level the reported poses on the table first")
     args = ap.parse_args(argv)
 
     from hydra import compose, initialize_config_module
@@ -44,21 +47,28 @@ def main(argv: list[str] | None = None) -> int:
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"env={args.env}", f"task={args.task}"])
     env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
-    per_camera, pairs = [], []
+    per_camera, pairs, vertical = [], [], []
     try:
         for seed in range(args.seeds):
             obs = env.reset(seed)
+            if args.level:
+                from fgs_core.extrinsics import level_cameras_on_table
+
+                obs, _ = level_cameras_on_table(obs)
             lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
             p = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, obs.table_height])
             seen = [_displacement(f.camera.T_world_cam, cam.T_world_cam, p) for f, cam in zip(obs.frames, env.cameras)]
             cams = [1000 * float(np.linalg.norm(q - p)) for q in seen]
             apart = [1000 * float(np.linalg.norm(a - b)) for a, b in itertools.combinations(seen, 2)]
+            up = [1000 * float(abs(q[2] - p[2])) for q in seen]
             per_camera += cams
             pairs += apart
-            print(f"seed {seed:3d}: per camera {' '.join(f'{c:5.1f}' for c in cams)} mm; between cameras {' '.join(f'{c:5.1f}' for c in apart)} mm")
+            vertical += up
+            print(f"seed {seed:3d}: per camera {' '.join(f'{c:5.1f}' for c in cams)} mm (vertical {' '.join(f'{c:5.1f}' for c in up)}); "
+                  f"between cameras {' '.join(f'{c:5.1f}' for c in apart)} mm")
     finally:
         env.close()
-    for name, v in (("per camera", per_camera), ("between two cameras", pairs)):
+    for name, v in (("per camera", per_camera), ("vertical, per camera", vertical), ("between two cameras", pairs)):
         print(f"{name}: median {statistics.median(v):.1f} mm, range {min(v):.1f} to {max(v):.1f} mm ({len(v)} values)")
     return 0
 

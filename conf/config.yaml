@@ -24,6 +24,10 @@ save_scene: true        # scene.ply
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
 observation: null       # env=recorded: the capture folder or transforms.json to load
+level_cameras:          # re-level each camera's reported pose on the table plane before the scene is
+  enabled: false        # built (its tilt and height; fgs_core/extrinsics.py, docs/real-robot.md)
+  max_tilt_deg: 3.0     # a larger correction is refused: the camera keeps its pose, the record says why
+  max_shift_m: 0.03
 viewer:                 # the browser viewer (fgs view RUN_DIR; live=true during fgs run)
   live: false
   host: 127.0.0.1

@@ -665,6 +665,7 @@ class EpisodeResult:
     plugins: list[dict] = field(default_factory=list)
     files: dict[str, str] = field(default_factory=dict)
     scene: dict | None = None
+    camera_corrections: list[dict] | None = None  # level_cameras: one record per camera (fgs_core.extrinsics)
     error: str | None = None
     traceback: str | None = None
 
@@ -697,6 +698,7 @@ class EpisodeResult:
             "plugins": to_jsonable(self.plugins),
             "files": dict(self.files),
             "scene": self.scene,
+            "camera_corrections": to_jsonable(self.camera_corrections),
             "error": self.error,
             "traceback": self.traceback,
         }

@@ -39,3 +39,16 @@ def test_exact_extrinsics_report_zero_and_sim_hard_more_than_sim_miscalibrated(c
         medians[env] = float(line.split("median ")[1].split(" mm")[0])
     assert medians["sim"] == 0.0
     assert 0.0 < medians["sim_miscalibrated"] < medians["sim_hard"]
+
+
+def test_levelling_on_the_table_removes_the_vertical_error(capsys):
+    pytest.importorskip("pybullet")
+    mod = _module()
+
+    def vertical(*extra):
+        assert mod.main(["--env", "sim_hard", "--seeds", "2", *extra]) == 0
+        line = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("vertical, per camera:")][0]
+        return float(line.split("range ")[1].split(" to ")[1].split(" mm")[0])  # the largest
+
+    assert vertical() > 5.0
+    assert vertical("--level") < 1.0

@@ -28,11 +28,24 @@ def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
     for stage in STAGES:
         assert stage in ep["timings_s"], stage
     assert ep["task"] == "apple_to_bowl" and ep["seed"] == 0
+    assert ep["camera_corrections"] is None  # level_cameras is off by default
     assert ep["candidates"] and all({"transform", "score", "terms", "feasible"} <= set(c) for c in ep["candidates"])
     assert ep["plan"]["status"] in ("ok", "no_ik", "no_grasp", "collision", "unreachable", "timeout", "goal_in_collision", "start_in_collision")
     assert (tmp_path / "forecast.png").stat().st_size > 1000
     assert (tmp_path / ".hydra" / "plugins.json").exists()
     assert (tmp_path / ".hydra" / "config.yaml").exists()
+
+
+def test_level_cameras_corrects_each_miscalibrated_camera_and_records_it(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_hard", "representation=pointcloud", "level_cameras.enabled=true",
+              "save_images=false", "save_scene=false", "seed=4")
+    assert out.returncode in (0, 1), out.stderr[-4000:]
+    ep = json.loads((tmp_path / "episode.json").read_text())
+    recs = ep["camera_corrections"]
+    assert [r["camera"] for r in recs] == ["cam0", "cam1", "cam2"]
+    assert all(r["applied"] and r["inliers"] > 500 for r in recs), recs
+    # through the reported poses of seed 4 (env=sim_hard) the table lies 11 to 16 mm off at the workspace centre
+    assert max(abs(r["shift_m"]) for r in recs) > 0.005 and all(0.0 < r["tilt_deg"] < 3.0 for r in recs)
 
 
 def test_grounding_an_absent_object_is_a_clear_error(tmp_path):
