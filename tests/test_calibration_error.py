@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-import os
-
 import numpy as np
 import pytest
 
 from fgs_core.types import make_transform
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-
-def _module():
-    spec = importlib.util.spec_from_file_location("calibration_error", os.path.join(ROOT, "bench", "calibration_error.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_a_camera_reported_1_cm_off_along_its_axis_places_a_point_1_cm_off():
-    mod = _module()
+def test_a_camera_reported_1_cm_off_along_its_axis_places_a_point_1_cm_off(bench_script):
+    mod = bench_script("calibration_error")
     T_true = make_transform(np.eye(3), [1.0, 0.0, 0.7])
     T_reported = T_true @ make_transform(np.eye(3), [0.0, 0.0, 0.01])  # 1 cm further along the optical axis
     p = np.array([0.5, 0.0, 0.0])
@@ -29,9 +17,9 @@ def test_a_camera_reported_1_cm_off_along_its_axis_places_a_point_1_cm_off():
     assert np.allclose(mod._displacement(T_true, T_true, p), p)
 
 
-def test_exact_extrinsics_report_zero_and_sim_hard_more_than_sim_miscalibrated(capsys):
+def test_exact_extrinsics_report_zero_and_sim_hard_more_than_sim_miscalibrated(capsys, bench_script):
     pytest.importorskip("pybullet")
-    mod = _module()
+    mod = bench_script("calibration_error")
     medians = {}
     for env in ("sim", "sim_miscalibrated", "sim_hard"):
         assert mod.main(["--env", env, "--seeds", "2"]) == 0
@@ -41,9 +29,9 @@ def test_exact_extrinsics_report_zero_and_sim_hard_more_than_sim_miscalibrated(c
     assert 0.0 < medians["sim_miscalibrated"] < medians["sim_hard"]
 
 
-def test_levelling_on_the_table_removes_the_vertical_error(capsys):
+def test_levelling_on_the_table_removes_the_vertical_error(capsys, bench_script):
     pytest.importorskip("pybullet")
-    mod = _module()
+    mod = bench_script("calibration_error")
 
     def vertical(*extra):
         assert mod.main(["--env", "sim_hard", "--seeds", "2", *extra]) == 0

@@ -2,21 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import os
 
 import numpy as np
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("forecast_error_split", os.path.join(ROOT, "bench", "forecast_error_split.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _record(seed, moved, rest_offset, failure=None):
@@ -32,8 +21,8 @@ def _record(seed, moved, rest_offset, failure=None):
                                 "final_poses": {"apple": {"position": pf.tolist()}}}}
 
 
-def test_split_into_vertical_and_horizontal(tmp_path, capsys):
-    mod = _module()
+def test_split_into_vertical_and_horizontal(tmp_path, capsys, bench_script):
+    mod = bench_script("forecast_error_split")
     recs = [_record(0, [0.1, 0.0, 0.0], [0.0, 0.001, -0.003]), _record(1, [0.0, 0.1, 0.01], [0.002, 0.0, -0.005]),
             _record(2, [0.1, 0.1, 0.0], [0.3, 0.0, 0.0], failure="grasp_failed")]  # never picked: left out
     s = mod.split(recs)
