@@ -18,6 +18,7 @@ import argparse
 import itertools
 import statistics
 import sys
+import time
 
 import numpy as np
 
@@ -47,14 +48,16 @@ def main(argv: list[str] | None = None) -> int:
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"env={args.env}", f"task={args.task}"])
     env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
-    per_camera, pairs, vertical = [], [], []
+    per_camera, pairs, vertical, level_ms = [], [], [], []
     try:
         for seed in range(args.seeds):
             obs = env.reset(seed)
             if args.level:
                 from fgs_core.extrinsics import level_cameras_on_table
 
+                t0 = time.perf_counter()
                 obs, _ = level_cameras_on_table(obs)
+                level_ms.append(1000 * (time.perf_counter() - t0))
             lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
             p = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, obs.table_height])
             seen = [_displacement(f.camera.T_world_cam, cam.T_world_cam, p) for f, cam in zip(obs.frames, env.cameras)]
@@ -70,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
     for name, v in (("per camera", per_camera), ("vertical, per camera", vertical), ("between two cameras", pairs)):
         print(f"{name}: median {statistics.median(v):.1f} mm, range {min(v):.1f} to {max(v):.1f} mm ({len(v)} values)")
+    if level_ms:
+        print(f"level_cameras: median {statistics.median(level_ms):.0f} ms an observation")
     return 0
 
 

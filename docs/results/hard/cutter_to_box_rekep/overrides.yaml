@@ -1,0 +1,5 @@
+- env=sim_hard
+- experiment=rekep
+- task=cutter_to_box
+- trials=25
+- save_scene=False

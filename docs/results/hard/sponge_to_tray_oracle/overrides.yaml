@@ -1,0 +1,5 @@
+- env=sim_hard
+- experiment=oracle
+- task=sponge_to_tray
+- trials=25
+- save_scene=False
