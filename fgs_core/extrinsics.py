@@ -31,8 +31,7 @@ def _table_points(frame: RGBDFrame, lower: np.ndarray, upper: np.ndarray, table_
     """World points (N,3), through the frame's reported pose, of the depth pixels no detection
     covers that fall inside the workspace's x-y footprint within ``band_m`` of the table."""
     depth = np.asarray(frame.depth, dtype=float)
-    H, W = depth.shape
-    free = depth > 0
+    free = np.isfinite(depth) & (depth > 0)
     for det in frame.detections or ():
         free &= ~np.asarray(det.mask, dtype=bool)
     keep = np.zeros_like(free)
@@ -80,8 +79,10 @@ def level_cameras_on_table(
     seed: int = 0,
 ) -> tuple[Observation, list[dict[str, Any]]]:
     """The observation with each frame's ``T_world_cam`` re-levelled on the table, and one
-    record per frame: ``camera``, ``applied``, ``tilt_deg`` (the rotation applied), ``shift_m``
-    (the vertical shift), ``inliers`` and, when not applied, ``reason``.
+    record per frame: ``camera``, ``applied``, ``tilt_deg`` and ``shift_m`` (the rotation and
+    the vertical shift found, applied or not), ``inliers`` (table points on the plane) and,
+    when not applied, ``reason``. Frames without detections use every depth pixel near the
+    table; the RANSAC threshold ``inlier_m`` keeps low parts of objects out of the plane.
 
     A frame is left as reported when it sees fewer than ``min_points`` table points, or when
     the correction would exceed ``max_tilt_deg`` or ``max_shift_m`` (then the plane found is

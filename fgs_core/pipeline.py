@@ -183,6 +183,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         with timer.stage("observe") as st:
             obs = c.env.reset(int(seed))
             level = cfg.get("level_cameras")
+            if isinstance(level, bool):  # level_cameras=true on the command line
+                level = {"enabled": level}
             if level is not None and level.get("enabled", False):
                 from fgs_core.extrinsics import level_cameras_on_table
 
