@@ -185,7 +185,7 @@ def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray
     the larger group's label). One view's wrong label can claim a patch of an object that only
     that view sees well (part of an apple as a 'cup'); in that view the same detection covers
     the rest of the apple. Groups of one label are merged the same way: views that disagree by
-    a calibration error of a few millimetres leave an object in pieces further apart than the
+    a calibration error of a centimetre or so leave an object in pieces further apart than the
     linking distance (a tray's rim beside its bed), and each view's mask still covers them all.
     An apple in a bowl has its own mask in every view, so distinct objects stay apart unless a
     detector draws one mask over both."""

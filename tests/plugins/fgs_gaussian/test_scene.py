@@ -224,7 +224,7 @@ def test_a_patch_with_another_label_joins_its_object_but_an_apple_in_a_bowl_stay
 
 
 def test_pieces_of_one_label_under_one_detection_join_and_two_detected_apples_stay_two():
-    """Views a few millimetres out of calibration leave an apple in two pieces of the same label,
+    """Views a centimetre out of calibration leave an apple in two pieces of the same label,
     further apart than the linking distance; each view's mask covers both, so they are one
     apple. Two apples, each with its own mask, stay two."""
     from fgs_core.types import Bounds
