@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.geometry import backproject
 from fgs_core.types import Observation, RGBDFrame
 
 
@@ -31,17 +32,11 @@ def _table_points(frame: RGBDFrame, lower: np.ndarray, upper: np.ndarray, table_
     """World points (N,3), through the frame's reported pose, of the depth pixels no detection
     covers that fall inside the workspace's x-y footprint within ``band_m`` of the table."""
     depth = np.asarray(frame.depth, dtype=float)
-    free = np.isfinite(depth) & (depth > 0)
-    for det in frame.detections or ():
-        free &= ~np.asarray(det.mask, dtype=bool)
-    keep = np.zeros_like(free)
+    keep = np.zeros(depth.shape, dtype=bool)
     keep[::stride, ::stride] = True
-    v, u = np.nonzero(free & keep)
-    z = depth[v, u]
-    K = np.asarray(frame.camera.K, dtype=float)
-    pc = np.stack([(u - K[0, 2]) / K[0, 0] * z, (v - K[1, 2]) / K[1, 1] * z, z], axis=1)
-    T = np.asarray(frame.camera.T_world_cam, dtype=float)
-    pw = pc @ T[:3, :3].T + T[:3, 3]
+    for det in frame.detections or ():
+        keep &= ~np.asarray(det.mask, dtype=bool)
+    pw, _ = backproject(depth, frame.camera, keep)
     inside = np.all((pw[:, :2] >= lower[:2]) & (pw[:, :2] <= upper[:2]), axis=1) & (np.abs(pw[:, 2] - table_height) <= band_m)
     return pw[inside]
 
