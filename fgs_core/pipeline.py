@@ -188,8 +188,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             if level is not None and level.get("enabled", False):
                 from fgs_core.extrinsics import level_cameras_on_table
 
-                obs, result.camera_corrections = level_cameras_on_table(
-                    obs, max_tilt_deg=float(level.get("max_tilt_deg", 3.0)), max_shift_m=float(level.get("max_shift_m", 0.03)))
+                limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
+                obs, result.camera_corrections = level_cameras_on_table(obs, **limits)
             st["result"] = obs
         context["observation"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))

@@ -36,16 +36,19 @@ def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
     assert (tmp_path / ".hydra" / "config.yaml").exists()
 
 
-def test_level_cameras_corrects_each_miscalibrated_camera_and_records_it(tmp_path):
+def test_level_cameras_corrects_each_miscalibrated_camera_within_its_limits_and_records_it(tmp_path):
     out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_hard", "representation=pointcloud", "level_cameras.enabled=true",
-              "save_images=false", "save_scene=false", "seed=4")
+              "level_cameras.max_shift_m=0.006", "save_images=false", "save_scene=false", "seed=4")
     assert out.returncode in (0, 1), out.stderr[-4000:]
     ep = json.loads((tmp_path / "episode.json").read_text())
     recs = ep["camera_corrections"]
     assert [r["camera"] for r in recs] == ["cam0", "cam1", "cam2"]
-    assert all(r["applied"] and r["inliers"] > 500 for r in recs), recs
-    # through the reported poses of seed 4 (env=sim_hard) the table lies 11 to 16 mm off at the workspace centre
-    assert max(abs(r["shift_m"]) for r in recs) > 0.005 and all(0.0 < r["tilt_deg"] < 3.0 for r in recs)
+    assert all(r["inliers"] > 500 and 0.0 < r["tilt_deg"] < 3.0 for r in recs), recs
+    # through the reported poses of seed 4 (env=sim_hard) the table lies 11 to 16 mm off at the
+    # workspace centre: two cameras need a shift beyond the 6 mm allowed here, and keep their pose
+    refused = [r for r in recs if not r["applied"]]
+    assert refused and all(abs(r["shift_m"]) > 0.006 and "max_shift_m=0.006" in r["reason"] for r in refused), recs
+    assert any(r["applied"] for r in recs), recs
 
 
 def test_grounding_an_absent_object_is_a_clear_error(tmp_path):
