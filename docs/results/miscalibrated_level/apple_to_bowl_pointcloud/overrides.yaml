@@ -1,0 +1,6 @@
+- env=sim_miscalibrated
+- level_cameras.enabled=True
+- experiment=pointcloud
+- task=apple_to_bowl
+- trials=25
+- save_scene=False

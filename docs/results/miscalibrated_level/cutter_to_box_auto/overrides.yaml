@@ -1,0 +1,6 @@
+- env=sim_miscalibrated
+- level_cameras.enabled=True
+- experiment=auto
+- task=cutter_to_box
+- trials=25
+- save_scene=False

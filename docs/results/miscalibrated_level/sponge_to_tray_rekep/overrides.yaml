@@ -1,0 +1,6 @@
+- env=sim_miscalibrated
+- level_cameras.enabled=True
+- experiment=rekep
+- task=sponge_to_tray
+- trials=25
+- save_scene=False
