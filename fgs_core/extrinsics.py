@@ -85,8 +85,6 @@ def level_cameras_on_table(
     be the fix). Depth and images are not touched; the result is deterministic (``seed``)."""
     from scipy.spatial.transform import Rotation
 
-    if obs.table_height is None:
-        raise ValueError("level_cameras needs Observation.table_height (the z of the table top in the world frame); the env did not set it")
     lower, upper = np.asarray(obs.workspace.lower, dtype=float), np.asarray(obs.workspace.upper, dtype=float)
     table = float(obs.table_height)
     frames, records = [], []
