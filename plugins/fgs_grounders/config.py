@@ -23,6 +23,8 @@ class RuleGrounderConfig:
     ``weights``: w_k per relation kind (default 1.0); ``region_weight``: w of a region
     sub-relation ("near the left edge"). ``aliases``: extra names per label (null: built-ins).
     ``preload``: load the text model when the grounder is built, not on the first instruction.
+    ``resolve_by_fit``: objects that still tie by name are told apart by the placement: of two
+    "box"es, the one that can take the moved object is meant (``fgs_grounders.fit``).
     """
 
     _target_: str = "fgs_grounders.rule.RuleGrounder"
@@ -38,6 +40,7 @@ class RuleGrounderConfig:
     aliases: Optional[Dict[str, List[str]]] = None
     preload: bool = True
     confidence_margin: Optional[float] = 0.15
+    resolve_by_fit: bool = True
 
 
 @dataclass

@@ -17,7 +17,11 @@ still matches several objects equally well is ambiguous. Then the detector's con
 decides when it is clear: an object whose label score for the name the phrase matches exceeds
 every other candidate's by ``confidence_margin`` is taken (a cup mislabelled "apple" in one view
 scores 0.55 against the apple's 0.85). Otherwise a ``GroundingError`` lists them, unless
-``pick_best`` is set or the phrase is indefinite ("a mug").
+``pick_best`` is set or the phrase is indefinite ("a mug"). Before giving up, a tie among
+objects that all carry the asked name (scores of at least ``exact_level``) is settled by the
+relation when the caller passes ``fit`` (``fgs_grounders.fit.HoldTest``): of "the box"es, the
+only one that can take the moved object is meant. An ambiguity raises ``AmbiguousMatch``, a
+``GroundingError`` that keeps every candidate's score.
 
 A category word that matches no name exactly (best score below ``exact_level``) makes every
 object scoring at least ``accept_level`` a candidate: "the fruit" with an apple and a banana
@@ -33,7 +37,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -43,7 +47,17 @@ from fgs_core.types import Scene, SceneObject
 from fgs_grounders import lexicon as L
 from fgs_grounders.parse import NounPhrase
 
-__all__ = ["Match", "ObjectMatcher", "describe_scene", "object_color", "color_score", "color_name", "color_shares", "describe_colors"]
+__all__ = ["AmbiguousMatch", "Match", "ObjectMatcher", "describe_scene", "object_color", "color_score", "color_name", "color_shares", "describe_colors"]
+
+
+class AmbiguousMatch(GroundingError):
+    """A phrase names several objects equally well; ``scores`` scores every scene object and
+    ``name_match`` says whether every candidate carries the asked name (not a category word)."""
+
+    def __init__(self, message: str, *, candidates, scores: Mapping[str, float], name_match: bool):
+        super().__init__(message, candidates=candidates)
+        self.scores = dict(scores)
+        self.name_match = bool(name_match)
 
 
 def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
@@ -301,10 +315,13 @@ class ObjectMatcher:
         )
 
     # -- resolution
-    def resolve(self, np_: NounPhrase, scene: Scene, exclude: Sequence[str] = (), role: str = "object") -> Match:
+    def resolve(
+        self, np_: NounPhrase, scene: Scene, exclude: Sequence[str] = (), role: str = "object", fit: Callable[[SceneObject], bool] | None = None
+    ) -> Match:
         """Choose the scene object ``np_`` names among those not in ``exclude`` (``role`` is
-        ``object`` or ``reference``, for messages); raises ``GroundingError`` when none or
-        several match. ``Match.scores`` scores every scene object, excluded ones too."""
+        ``object`` or ``reference``, for messages); raises ``GroundingError`` when none match
+        and ``AmbiguousMatch`` when several do. ``fit`` (a ``HoldTest``) settles a tie by name
+        that nothing else settled. ``Match.scores`` scores every scene object, excluded ones too."""
         if np_.quantified:
             raise GroundingError(f"{np_.text!r} names several objects; one object at a time is supported")
         if np_.conjoined:
@@ -386,6 +403,8 @@ class ObjectMatcher:
         if len(cands) > 1:
             indefinite = np_.text.split()[:1] in (["a"], ["an"], ["any"])
             confident = None if self.pick_best or indefinite else self._confident_one(np_, [objs[i] for i in cands])
+            by_name = min(scores[i] for i in cands) >= self.exact_level
+            able = [i for i in cands if fit(objs[i])] if fit is not None and by_name and confident is None else []
             if self.pick_best or indefinite:
                 chosen = cands[0]
                 why = "pick_best is set" if self.pick_best else f"{np_.text!r} is indefinite"
@@ -398,13 +417,19 @@ class ObjectMatcher:
                     f"(label confidence {lead:.2f} against {runner_up:.2f})"
                 )
                 cands = [chosen]
+            elif len(able) == 1:
+                how = fit.describe() if hasattr(fit, "describe") else "fits"
+                notes.append(f"{np_.text!r} matches {', '.join(cands)} equally well by name; only {able[0]} {how}")
+                cands = able
             else:
-                raise GroundingError(
+                raise AmbiguousMatch(
                     f"{np_.text!r} is ambiguous: it matches "
                     + ", ".join(f"{objs[i].label} ({i}, score {scores[i]:.2f})" for i in cands)
                     + "; name one by colour, size or position ('the red ...', 'the larger ...', 'the one on the left'), "
                     "or set pick_best=true",
                     candidates=cands,
+                    scores=all_scores,
+                    name_match=by_name,
                 )
         return Match(object_id=cands[0], scores={k: round(v, 4) for k, v in all_scores.items()}, notes=notes, unused_positions=unused)
 

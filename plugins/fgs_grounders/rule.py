@@ -12,10 +12,11 @@ from __future__ import annotations
 from typing import Mapping, Sequence
 
 from fgs_core.interfaces import ConfigError, GroundingError
-from fgs_core.types import Relation, Scene, TaskSpec
+from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 
 from fgs_grounders import lexicon as L
-from fgs_grounders.matching import Match, ObjectMatcher, describe_scene
+from fgs_grounders.fit import PLACEMENT_RELATIONS, HoldTest
+from fgs_grounders.matching import AmbiguousMatch, Match, ObjectMatcher, describe_scene
 from fgs_grounders.parse import Clause, parse
 from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params
 
@@ -44,6 +45,7 @@ class RuleGrounder:
         aliases: Mapping[str, Sequence[str]] | None = None,
         preload: bool = True,
         confidence_margin: float | None = 0.15,
+        resolve_by_fit: bool = True,
     ) -> None:
         if default_frame not in ("robot",) and not default_frame.startswith("camera:"):
             raise ConfigError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
@@ -56,6 +58,7 @@ class RuleGrounder:
             confidence_margin=None if confidence_margin is None else float(confidence_margin),
         )
         self.strict = bool(strict)
+        self.resolve_by_fit = bool(resolve_by_fit)
         self.max_chars = int(max_chars)
         self.default_frame = default_frame
         self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
@@ -117,7 +120,12 @@ class RuleGrounder:
         ref_matches: dict[int, Match] = {}
         moved_np = parsed.moved
 
-        def resolve_refs(exclude: Sequence[str]) -> None:
+        def hold_test(c: Clause, moved_obj: SceneObject | None) -> HoldTest | None:
+            if not self.resolve_by_fit or moved_obj is None or c.kind not in PLACEMENT_RELATIONS:
+                return None
+            return HoldTest(moved_obj, c.kind)
+
+        def resolve_refs(exclude: Sequence[str], moved_obj: SceneObject | None = None) -> None:
             last: Match | None = None
             for k, c in enumerate(clauses):
                 if c.np is None:
@@ -127,16 +135,46 @@ class RuleGrounder:
                         raise GroundingError(f"{c.phrase} {c.np.text!r}: whose {c.np.part_of_previous}? Name the object")
                     ref_matches[k] = last
                     continue
-                m = self.matcher.resolve(c.np, scene, exclude=exclude, role="reference")
+                m = self.matcher.resolve(c.np, scene, exclude=exclude, role="reference", fit=hold_test(c, moved_obj))
                 ref_matches[k] = last = m
+
+        def moved_by_fit(amb: AmbiguousMatch) -> Match | None:
+            """The one candidate for the moved object that every placement reference can take."""
+            placements = [(k, c) for k, c in enumerate(clauses) if c.np is not None and not c.np.part_of_previous and c.kind in PLACEMENT_RELATIONS]
+            if not (self.resolve_by_fit and amb.name_match and placements):
+                return None
+            viable: list[tuple[str, list[str]]] = []
+            for cand in amb.candidates:
+                obj = scene.object(cand)
+                try:
+                    resolve_refs((cand,), obj)
+                except GroundingError:
+                    continue
+                refs = [ref_matches[k].object_id for k, _ in placements]
+                if all(HoldTest(obj, c.kind)(scene.object(r)) for (_, c), r in zip(placements, refs)):
+                    viable.append((cand, refs))
+            if len(viable) != 1:
+                return None
+            cand, refs = viable[0]
+            note = (
+                f"{moved_np.text!r} matches {', '.join(amb.candidates)} equally well by name; only {cand} "
+                f"fits {', '.join(dict.fromkeys(refs))} (the others are not taken by any reference named)"
+            )
+            return Match(object_id=cand, scores={k: round(v, 4) for k, v in amb.scores.items()}, notes=[note])
 
         if moved_np.generic:  # "the one on the left": references first, then the rest
             resolve_refs(())
             ref_ids = [m.object_id for m in ref_matches.values()]
             moved = self.matcher.resolve(moved_np, scene, exclude=ref_ids, role="object")
         else:
-            moved = self.matcher.resolve(moved_np, scene, role="object")
-            resolve_refs((moved.object_id,))
+            try:
+                moved = self.matcher.resolve(moved_np, scene, role="object")
+            except AmbiguousMatch as amb:
+                found = moved_by_fit(amb)
+                if found is None:
+                    raise
+                moved = found
+            resolve_refs((moved.object_id,), scene.object(moved.object_id))
         match_scores[moved_np.text] = moved.scores
         notes.extend(moved.notes)
 

@@ -291,3 +291,67 @@ def test_close_label_confidences_stay_ambiguous(rule_grounder):
     clear = _with_label_scores(scene, apple_1={"apple": 0.55})
     with pytest.raises(GroundingError, match="ambiguous"):  # confidence_margin=null: names alone decide
         RuleGrounder(confidence_margin=None, preload=False).ground("put the apple in the bowl", clear)
+
+
+# ----------------------------------------------------------------------------- ties settled by fit
+
+OPEN_BOX = {"id": "box_0", "label": "box", "shape": "open_box", "at": [0.58, 0.0], "size": [0.3, 0.25, 0.08]}
+BOX_CRUMB = {"id": "box_1", "label": "box", "shape": "box", "at": [0.4, -0.02], "size": [0.05, 0.05, 0.017]}  # a fragment called "box"
+CUTTER = {"id": "cutter_0", "label": "cutter", "shape": "knife", "at": [0.45, 0.2], "size": [0.13, 0.03, 0.02]}
+
+
+def test_a_reference_tie_is_settled_by_which_one_can_take_the_object(rule_grounder):
+    scene = _scene(CUTTER, OPEN_BOX, BOX_CRUMB)
+    spec = rule_grounder.ground("place the cutter into the box", scene)
+    assert spec.reference_ids == ("box_0",) and _kinds(spec) == [("inside", "box_0")]
+    assert any("only box_0 can take cutter_0" in n for n in spec.notes), spec.notes
+    # "on" a support half the cutter's size would do: a 5 cm crumb still cannot take a 13 cm cutter
+    assert rule_grounder.ground("put the cutter on the box", scene).reference_ids == ("box_0",)
+
+
+def test_a_moved_object_tie_is_settled_by_what_fits_the_reference(rule_grounder):
+    # the box, called "cutter" in one view: a tie by name and by confidence (0.56 against 0.49)
+    box_called_cutter = {**OPEN_BOX, "id": "cutter_1", "label": "cutter", "labels": {"box": 0.51}}
+    scene = _with_label_scores(_scene(CUTTER, box_called_cutter), cutter_0={"cutter": 0.56}, cutter_1={"box": 0.51, "cutter": 0.49})
+    spec = rule_grounder.ground("place the cutter into the box", scene)
+    assert spec.object_id == "cutter_0" and spec.reference_ids == ("cutter_1",)
+    assert any("only cutter_0 fits cutter_1" in n for n in spec.notes), spec.notes
+
+
+def test_fit_does_not_settle_what_both_fit_nor_a_vague_word(rule_grounder):
+    from fgs_grounders.rule import RuleGrounder
+
+    two_apples = _with_label_scores(_scene(APPLE, {**APPLE, "id": "apple_1", "at": [0.4, -0.2]}, BOWL),
+                                    apple_0={"apple": 0.85}, apple_1={"apple": 0.8}, bowl_0={"bowl": 0.9})
+    with pytest.raises(GroundingError, match="ambiguous") as e:
+        rule_grounder.ground("put the apple in the bowl", two_apples)  # both fit the bowl
+    assert set(e.value.candidates) == {"apple_0", "apple_1"}
+    # a category word: "the dish" names the plate and the bowl by kind, not by name, so the fit
+    # (only the bowl has an interior) does not decide what it means
+    with pytest.raises(GroundingError, match="ambiguous"):
+        rule_grounder.ground("put the apple in the dish", _scene(APPLE, BOWL, {**PLATE, "at": [0.4, -0.25]}))
+    with pytest.raises(GroundingError, match="ambiguous"):  # resolve_by_fit=false: the names alone decide
+        RuleGrounder(resolve_by_fit=False, preload=False).ground("place the cutter into the box", _scene(CUTTER, OPEN_BOX, BOX_CRUMB))
+
+
+@pytest.mark.parametrize(
+    "relation, support, fits",
+    [("inside", "container", True), ("inside", "flat", False), ("on", "flat", True), ("near", "container", False)],
+)
+def test_hold_test_by_relation_and_support_kind(relation, support, fits):
+    from fgs_grounders.fit import HoldTest
+
+    scene = _scene(CUTTER, {**OPEN_BOX, "support": support})
+    cutter, box = scene.object("cutter_0"), scene.object("box_0")
+    assert HoldTest(cutter, relation)(box) is fits
+    assert HoldTest(cutter, relation)(cutter) is False  # an object never takes itself
+
+
+def test_footprint_extents_follow_the_object_not_the_axes():
+    from fgs_grounders.fit import footprint_extents
+
+    t = np.deg2rad(45.0)
+    rect = np.array([[x, y] for x in np.linspace(-0.06, 0.06, 13) for y in np.linspace(-0.015, 0.015, 4)])
+    turned = rect @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+    long_, short = footprint_extents(turned)
+    assert long_ == pytest.approx(0.12, abs=1e-6) and short == pytest.approx(0.03, abs=1e-6)
