@@ -404,7 +404,8 @@ class ObjectMatcher:
             indefinite = np_.text.split()[:1] in (["a"], ["an"], ["any"])
             confident = None if self.pick_best or indefinite else self._confident_one(np_, [objs[i] for i in cands])
             by_name = min(scores[i] for i in cands) >= self.exact_level
-            able = [i for i in cands if fit(objs[i])] if fit is not None and by_name and confident is None else []
+            settle_by_fit = fit is not None and by_name and confident is None and not (self.pick_best or indefinite)
+            able = [i for i in cands if fit(objs[i])] if settle_by_fit else []
             if self.pick_best or indefinite:
                 chosen = cands[0]
                 why = "pick_best is set" if self.pick_best else f"{np_.text!r} is indefinite"
