@@ -188,13 +188,18 @@ def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray
     a calibration error of a centimetre or so leave an object in pieces further apart than the
     linking distance (a tray's rim beside its bed), and each view's mask still covers them all.
     An apple in a bowl has its own mask in every view, so distinct objects stay apart unless a
-    detector draws one mask over both."""
+    detector draws one mask over both. A view that covers the two groups with two different
+    detections keeps them apart, whatever another view draws: a cutter lying against a box is
+    covered by the box's mask in a view that missed the cutter and whose box mask spills over
+    its edge, and by its own mask in the others."""
     while True:
         dom = _dominant_detections(groups, means, frames)
         pair = None
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
-                if any(r[i] is not None and r[i] == r[j] for r in dom):
+                shared = any(r[i] is not None and r[i] == r[j] for r in dom)
+                apart = any(r[i] is not None and r[j] is not None and r[i] != r[j] for r in dom)
+                if shared and not apart:
                     pair = (i, j)
                     break
             if pair:

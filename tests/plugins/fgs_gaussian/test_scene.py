@@ -244,3 +244,30 @@ def test_pieces_of_one_label_under_one_detection_join_and_two_detected_apples_st
     assert len(alone) == 3  # the features and the distances alone: two caps and the other apple
     objects, _ = extract_objects(model, ws, 0.0, min_cluster_size=20, frames=frames)
     assert sorted(len(o.points) for o in objects) == sorted([int((~gap).sum()), len(other)]), [(o.id, len(o.points)) for o in objects]
+
+
+def test_a_view_whose_box_mask_spills_over_a_cutter_does_not_merge_them_when_other_views_tell_them_apart():
+    """A cutter lying against a box: one view misses the cutter and its box mask spills over
+    it; the two other views detect each on its own. They stay two objects."""
+    import dataclasses
+
+    from fgs_core.types import Bounds, Detection
+    from fgs_gaussian.scene import extract_objects
+    from fgs_gaussian.synthetic import look_at
+
+    g = np.stack(np.meshgrid(np.arange(0.40, 0.60, 0.005), np.arange(-0.10, 0.10, 0.005), indexing="ij"), -1).reshape(-1, 2)
+    rim = g[(g[:, 0] < 0.41) | (g[:, 0] > 0.59) | (g[:, 1] < -0.09) | (g[:, 1] > 0.09)]
+    box = np.concatenate([np.c_[rim, np.full(len(rim), z)] for z in np.arange(0.005, 0.06, 0.005)])
+    c = np.stack(np.meshgrid(np.arange(0.44, 0.57, 0.004), np.arange(0.108, 0.132, 0.004), indexing="ij"), -1).reshape(-1, 2)
+    cutter = np.concatenate([np.c_[c, np.full(len(c), z)] for z in (0.008, 0.016)])  # 1.3 cm from the box's wall
+    model = _labelled_model({"box": box, "cutter": cutter}, ("box", "cutter"))
+    cams = [look_at(f"c{i}", eye, [0.5, 0.02, 0.03], 160, 120) for i, eye in enumerate([[0.5, 0.45, 0.45], [0.9, 0.1, 0.4], [0.1, 0.1, 0.45]])]
+    frames = [_frame_of_points(cam, {"box": box, "cutter": cutter}) for cam in cams]
+    spilled = Detection(mask=frames[2].detections[0].mask | frames[2].detections[1].mask, label="box")
+    frames[2] = dataclasses.replace(frames[2], detections=(spilled,))
+    ws = Bounds((0.2, -0.3, -0.05), (0.8, 0.3, 0.3))
+    objects, _ = extract_objects(model, ws, 0.0, min_cluster_size=20, frames=frames)
+    assert sorted((o.label, len(o.points)) for o in objects) == [("box", len(box)), ("cutter", len(cutter))]
+    # with the spilling view alone, one mask over both is all the evidence there is: one object
+    merged, _ = extract_objects(model, ws, 0.0, min_cluster_size=20, frames=frames[2:])
+    assert [len(o.points) for o in merged] == [len(box) + len(cutter)]
