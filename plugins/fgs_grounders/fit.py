@@ -62,12 +62,9 @@ class HoldTest:
 
     def _fits(self, support: SupportSurface, need: tuple[float, float]) -> bool:
         if support.kind == "container":
-            if self.relation == "on":
-                frac = self.on_fraction
-            else:
-                frac = self.inside_fraction
+            frac = self.on_fraction if self.relation == "on" else self.inside_fraction
         elif self.relation == "inside":
-            return False
+            return False  # "into" needs an interior
         else:
             frac = self.on_fraction
         have = footprint_extents(support.polygon)
