@@ -21,6 +21,7 @@ anything. The grounder uses the test only among candidates that all carry the as
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -57,7 +58,9 @@ class HoldTest:
         """True for the placement relations; other relations make no demand on a reference."""
         return self.relation in PLACEMENT_RELATIONS
 
+    @cached_property
     def footprint(self) -> tuple[float, float]:
+        """(long, short) extents of the moved object's footprint, computed once per test."""
         return footprint_extents(np.asarray(self.moved.points)[:, :2])
 
     def _fits(self, support: SupportSurface, need: tuple[float, float]) -> bool:
@@ -74,9 +77,9 @@ class HoldTest:
         """True when one of ``ref``'s support surfaces can take the moved object."""
         if not self.applies or ref.id == self.moved.id:
             return False
-        need = self.footprint()
+        need = self.footprint
         return any(self._fits(s, need) for s in ref.supports)
 
     def describe(self) -> str:
-        long_, short = self.footprint()
+        long_, short = self.footprint
         return f"can take {self.moved.id} ({100 * long_:.0f} x {100 * short:.0f} cm) {self.relation!r} it"
