@@ -2,7 +2,9 @@
 # `fgs run planner=placo`, set its fields with `planner.restarts=8`.
 defaults:
   - _self_               # first: the groups and the experiment below override these values
-  - env: sim
+  - labeller: null       # names the detector's instances; null: they stay object_0, object_1, ...
+  - env: sim             # (after labeller: env=sim_nomask sets labeller=sim)
+  - detector: geometric  # runs only on frames that came without instance masks (a real camera's)
   - features: sim_detector
   - representation: gaussian
   - grounder: rule
@@ -24,6 +26,9 @@ save_scene: true        # scene.ply
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
 observation: null       # env=recorded: the capture folder or transforms.json to load
+detection:              # the detector stage (fgs_core/detection.py, docs/perception.md)
+  labels: []            # extra names the detector may give, beside the instruction's nouns and the task's names
+  replace_existing: false  # true: detect on every frame, replacing masks that came with it
 level_cameras:          # re-level each camera's reported pose on the table plane before the scene is
   enabled: false        # built (its tilt and height; fgs_core/extrinsics.py, docs/real-robot.md)
   max_tilt_deg: 3.0     # a larger correction is refused: the camera keeps its pose, the record says why

@@ -151,8 +151,8 @@ def _task_run(cfg: Any) -> None:
         f"forecast error {fe if fe is None else round(fe, 2)} cm; {result.timings_s['total']:.1f} s; "
         f"wrote {os.path.join(run_dir, 'episode.json')}"
     )
-    if result.failure_reason in ("grounding", "error") and not _is_multirun():
-        _err(f"{result.failure_reason}: {result.error}" + ("" if result.failure_reason == "grounding" else " (traceback in episode.json)"))
+    if result.failure_reason in ("detection", "grounding", "error") and not _is_multirun():
+        _err(f"{result.failure_reason}: {result.error}" + ("" if result.failure_reason != "error" else " (traceback in episode.json)"))
 
 
 def _task_bench(cfg: Any) -> None:

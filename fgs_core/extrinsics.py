@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.geometry import backproject
+from fgs_core.geometry import backproject, fit_plane
 from fgs_core.types import Observation, RGBDFrame
 
 
@@ -39,27 +39,6 @@ def _table_points(frame: RGBDFrame, lower: np.ndarray, upper: np.ndarray, table_
     pw, _ = backproject(depth, frame.camera, keep)
     inside = np.all((pw[:, :2] >= lower[:2]) & (pw[:, :2] <= upper[:2]), axis=1) & (np.abs(pw[:, 2] - table_height) <= band_m)
     return pw[inside]
-
-
-def _fit_plane(points: np.ndarray, inlier_m: float, iterations: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
-    """RANSAC then least squares: (point on the plane, unit normal with z > 0, inlier count)."""
-    best = None
-    n = len(points)
-    for _ in range(iterations):
-        a, b, c = points[rng.choice(n, 3, replace=False)]
-        normal = np.cross(b - a, c - a)
-        length = np.linalg.norm(normal)
-        if length < 1e-9:
-            continue
-        inl = np.abs((points - a) @ (normal / length)) < inlier_m
-        if best is None or inl.sum() > best.sum():
-            best = inl
-    if best is None:
-        return points.mean(axis=0), np.array([0.0, 0.0, 1.0]), 0
-    inliers = points[best]
-    centre = inliers.mean(axis=0)
-    normal = np.linalg.svd(inliers - centre, full_matrices=False)[2][2]
-    return centre, normal * np.sign(normal[2] or 1.0), int(best.sum())
 
 
 def level_cameras_on_table(
@@ -96,7 +75,7 @@ def level_cameras_on_table(
             frames.append(frame)
             records.append(rec)
             continue
-        centre, normal, inliers = _fit_plane(pts, inlier_m, iterations, np.random.default_rng(seed))
+        centre, normal, inliers = fit_plane(pts, inlier_m, iterations, np.random.default_rng(seed))
         rot = Rotation.align_vectors([[0.0, 0.0, 1.0]], [normal])[0]
         R = rot.as_matrix()
         T = np.asarray(frame.camera.T_world_cam, dtype=float)

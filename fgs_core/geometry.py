@@ -1,4 +1,4 @@
-"""Camera geometry shared by the core and the plugins (numpy only).
+"""Camera and point geometry shared by the core and the plugins (numpy only).
 
 Frames follow ``fgs_core.types``: depth in metres along the camera's optical axis (OpenCV
 camera frame), 0 or NaN missing; ``T_world_cam`` maps camera points to the world.
@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from fgs_core.types import CameraInfo
+
+__all__ = ["backproject", "depth_edge_mask", "voxel_ids", "fit_plane"]
 
 
 def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -36,3 +38,56 @@ def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None =
     for r in range(3):
         out[:, r] = T[r, 0] * x + T[r, 1] * y + T[r, 2] * zc + T[r, 3]
     return out, pix
+
+
+def depth_edge_mask(depth: np.ndarray, rel_jump: float) -> np.ndarray:
+    """True at pixels whose depth jumps by more than ``rel_jump * depth`` to a 4-neighbour
+    (flying pixels between a foreground edge and the background)."""
+    d = np.asarray(depth, dtype=np.float32)
+    d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
+    jump = np.zeros(d.shape, dtype=np.float32)
+    for axis in (0, 1):
+        diff = np.abs(np.diff(d, axis=axis))
+        diff = np.nan_to_num(diff, nan=0.0)
+        if axis == 0:
+            jump[1:, :] = np.maximum(jump[1:, :], diff)
+            jump[:-1, :] = np.maximum(jump[:-1, :], diff)
+        else:
+            jump[:, 1:] = np.maximum(jump[:, 1:], diff)
+            jump[:, :-1] = np.maximum(jump[:, :-1], diff)
+    with np.errstate(invalid="ignore"):
+        return jump > rel_jump * np.nan_to_num(d, nan=np.inf)
+
+
+def voxel_ids(points: np.ndarray, voxel_size: float, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Group points by voxel: returns ``(inverse, coords, shape)`` where ``inverse[i]`` is the
+    voxel of point i, ``coords`` (M,3) int the voxels' integer coordinates from ``origin``,
+    ``shape`` the grid size that holds them."""
+    ijk = np.floor((np.asarray(points) - origin) / voxel_size).astype(np.int64)
+    ijk -= ijk.min(axis=0) if len(ijk) else 0
+    shape = ijk.max(axis=0) + 1 if len(ijk) else np.zeros(3, np.int64)
+    key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
+    uniq, inverse = np.unique(key, return_inverse=True)
+    coords = np.stack(np.unravel_index(uniq, tuple(int(s) for s in shape)), axis=1)
+    return inverse.reshape(-1), coords, shape
+
+
+def fit_plane(points: np.ndarray, inlier_m: float, iterations: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
+    """RANSAC then least squares: (point on the plane, unit normal with z > 0, inlier count)."""
+    best = None
+    n = len(points)
+    for _ in range(iterations):
+        a, b, c = points[rng.choice(n, 3, replace=False)]
+        normal = np.cross(b - a, c - a)
+        length = np.linalg.norm(normal)
+        if length < 1e-9:
+            continue
+        inl = np.abs((points - a) @ (normal / length)) < inlier_m
+        if best is None or inl.sum() > best.sum():
+            best = inl
+    if best is None:
+        return points.mean(axis=0), np.array([0.0, 0.0, 1.0]), 0
+    inliers = points[best]
+    centre = inliers.mean(axis=0)
+    normal = np.linalg.svd(inliers - centre, full_matrices=False)[2][2]
+    return centre, normal * np.sign(normal[2] or 1.0), int(best.sum())

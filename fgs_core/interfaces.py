@@ -16,6 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
         Candidate,
         FeatureMap,
         Forecast,
+        ObjectInstance,
         Observation,
         Outcome,
         Plan,
@@ -28,6 +29,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 KINDS: tuple[str, ...] = (
     "env",
+    "detector",
+    "labeller",
     "features",
     "representation",
     "grounder",
@@ -55,6 +58,11 @@ class GroundingError(FgsError):
         self.candidates = list(candidates)
         self.unparsed = unparsed
         self.reply = reply
+
+
+class DetectionError(FgsError):
+    """A detector could not produce instances from an observation: model weights missing, a
+    vocabulary it found nothing for (the message names what it found instead)."""
 
 
 class ConfigError(FgsError):
@@ -92,6 +100,36 @@ class Env(Protocol):
     def execute(self, plan: "Plan") -> "Observation": ...
 
     def evaluate(self, candidate: "Candidate | None" = None) -> "Outcome": ...
+
+
+@runtime_checkable
+class Detector(Protocol):
+    """Finds object instances in frames that came without detections (a real camera's).
+
+    ``detect(obs, vocabulary)`` returns a new ``Observation`` whose frames carry
+    ``detections``: instance masks (H,W) bool, labels and confidences in [0, 1]. Everything
+    else of the observation (images, cameras, order) is unchanged and ``obs`` is not modified.
+    ``vocabulary`` is what the run may ask for (the instruction's nouns, the task's names and
+    synonyms, a user's label list); a detector names instances from it where it can, and
+    labels an instance nothing names ``object_<k>`` (``fgs_core.types.UNNAMED_PREFIX``). A
+    detector that associates instances across views in 3D gives each the same
+    ``Detection.instance_id`` in every frame. Raises ``DetectionError`` with a one-line reason
+    (weights missing, nothing found for the vocabulary: say what was found instead).
+    """
+
+    def detect(self, obs: "Observation", vocabulary: Sequence[str]) -> "Observation": ...
+
+
+@runtime_checkable
+class Labeller(Protocol):
+    """Names class-agnostic instances (those of ``detector=geometric``).
+
+    ``label(obs, instances, vocabulary)`` returns one mapping per instance, in order, from
+    labels of ``vocabulary`` to scores in [0, 1], best first; an empty mapping leaves the
+    instance unnamed. Must not modify its inputs.
+    """
+
+    def label(self, obs: "Observation", instances: "Sequence[ObjectInstance]", vocabulary: Sequence[str]) -> "list[dict[str, float]]": ...
 
 
 @runtime_checkable
@@ -155,8 +193,36 @@ class Planner(Protocol):
     def plan(self, scene: "Scene", task: "TaskSpec", candidate: "Candidate", robot_state: "RobotState") -> "Plan": ...
 
 
+@runtime_checkable
+class NounSource(Protocol):
+    """Capability of a grounder: the object names an instruction uses ("put the red apple in
+    the bowl" -> ["apple", "bowl"]), read before the scene exists, for a detector's
+    vocabulary."""
+
+    def nouns(self, instruction: str) -> list[str]: ...
+
+
+@runtime_checkable
+class EnvBound(Protocol):
+    """Capability of a component that reads the env it runs with (``labeller=sim`` reads the
+    simulator's true masks): ``bind_env(env)`` is called once when the components are built,
+    and raises ``ConfigError`` when the env cannot give what it needs."""
+
+    def bind_env(self, env: Any) -> None: ...
+
+
+@runtime_checkable
+class NeedsDetections(Protocol):
+    """Capability flag of a feature extractor that paints instance masks (``sim_detector``):
+    frames without detections need a detector first."""
+
+    needs_detections: bool
+
+
 PROTOCOLS: dict[str, type] = {
     "env": Env,
+    "detector": Detector,
+    "labeller": Labeller,
     "features": FeatureExtractor,
     "representation": Representation,
     "grounder": Grounder,

@@ -1,6 +1,6 @@
 """The one place that runs the stages in order.
 
-observe -> representation (features + build) -> grounding -> sampling -> scoring -> selection
+observe -> detection (only for frames without masks) -> representation (features + build) -> grounding -> sampling -> scoring -> selection
 -> planning (walking down the ranking) -> execution (execute + evaluate). Each stage is timed
 and followed by the ``fgs_after_stage`` hook. Expected failures end the episode with a
 ``failure_reason``; an exception inside a plugin is recorded with its traceback.
@@ -18,11 +18,11 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError, FgsError, GroundingError
+from fgs_core.interfaces import ConfigError, DetectionError, EnvBound, FgsError, GroundingError, NeedsDetections, NounSource
 from fgs_core.registry import PluginSystem
 from fgs_core.types import EpisodeResult, Forecast, Plan
 
-STAGES = ("observe", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
+STAGES = ("observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
 
 
 @dataclass
@@ -30,6 +30,8 @@ class Components:
     """The instantiated components of one pipeline configuration."""
 
     env: Any
+    detector: Any
+    labeller: Any
     features: Any
     representation: Any
     grounder: Any
@@ -78,8 +80,12 @@ def build_components(cfg: Any) -> Components:
     """Instantiate every component of the config (heavy imports happen here)."""
     task = _plain(cfg.get("task"))
     robot = _plain(cfg.get("robot"))
+    labeller = instantiate_component(cfg, "labeller")
     components = Components(
         env=instantiate_component(cfg, "env", task=task, robot=robot),
+        labeller=labeller,
+        # every detector is built with the configured labeller (or None) to name what it finds
+        detector=instantiate_component(cfg, "detector", labeller=labeller) if cfg.get("detector") is not None else None,
         features=instantiate_component(cfg, "features"),
         representation=instantiate_component(cfg, "representation"),
         grounder=instantiate_component(cfg, "grounder"),
@@ -91,13 +97,17 @@ def build_components(cfg: Any) -> Components:
     # A component that only works with some envs (the oracle needs the simulator) says so now,
     # before the first episode, through an optional `check_env(env)` that raises ConfigError.
     for component in vars(components).values():
-        check = getattr(component, "check_env", None)
-        if callable(check) and component is not components.env:
-            try:
+        if component is components.env or component is None:
+            continue
+        try:
+            check = getattr(component, "check_env", None)
+            if callable(check):
                 check(components.env)
-            except Exception:
-                components.close()
-                raise
+            if isinstance(component, EnvBound):
+                component.bind_env(components.env)
+        except Exception:
+            components.close()
+            raise
     return components
 
 
@@ -118,6 +128,16 @@ class _StageTimer:
             self.timings[name] = self.timings.get(name, 0.0) + dt
         if self.system is not None:
             self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
+
+
+def _choice(cfg: Any, group: str) -> str:
+    """The option chosen for ``group`` in this Hydra run ("" outside one)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return str(HydraConfig.get().runtime.choices.get(group, "") or "")
+    except Exception:
+        return ""
 
 
 def _selector_name(cfg: Any) -> str:
@@ -191,9 +211,18 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
                 limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
                 obs, result.camera_corrections = level_cameras_on_table(obs, **limits)
             st["result"] = obs
-        context["observation"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)
+
+        with timer.stage("detection") as st:
+            try:
+                obs, result.detection = _detect(cfg, c, obs, result.instruction)
+            except (DetectionError, ConfigError) as exc:  # no detector for maskless frames, weights missing
+                result.failure_reason = "detection"
+                result.error = str(exc)
+                return
+            st["result"] = obs
+        context["observation"] = obs
         if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
             result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
 
@@ -272,6 +301,34 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
         result.traceback = traceback.format_exc()
+
+
+def _detect(cfg: Any, c: Components, obs, instruction: str):
+    """The detection stage (``fgs_core.detection``): masks for the frames without them."""
+    from fgs_core.detection import run_detection
+
+    opts = cfg.get("detection") or {}
+    nouns = c.grounder.nouns(instruction) if isinstance(c.grounder, NounSource) else []
+    available: list[str] = []
+    if c.detector is None:
+        from fgs_core.registry import get_plugin_system
+
+        available = get_plugin_system().registry.names("detector")
+    try:
+        name = str(cfg.detector.get("_target_", "")).rsplit(".", 1)[-1] if cfg.get("detector") is not None else ""
+    except AttributeError:
+        name = ""
+    return run_detection(
+        obs,
+        c.detector,
+        instruction,
+        nouns=nouns,
+        labels=list(opts.get("labels") or []),
+        replace_existing=bool(opts.get("replace_existing", False)),
+        needs_detections=isinstance(c.features, NeedsDetections) and bool(c.features.needs_detections),
+        detector_name=_choice(cfg, "detector") or name,
+        available=available,
+    )
 
 
 def _plan_down_the_ranking(cfg, c: Components, scene, task, forecast: Forecast, obs, result: EpisodeResult) -> tuple[Plan | None, int | None]:

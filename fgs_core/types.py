@@ -29,6 +29,8 @@ __all__ = [
     "Bounds",
     "CameraInfo",
     "Detection",
+    "ObjectInstance",
+    "UNNAMED_PREFIX",
     "RGBDFrame",
     "RobotState",
     "Observation",
@@ -159,11 +161,35 @@ class CameraInfo:
 
 @dataclass(frozen=True)
 class Detection:
-    """One instance mask from a detector: a boolean (H,W) mask, a label and its confidence."""
+    """One instance mask from a detector: a boolean (H,W) mask, a label and its confidence.
+
+    ``instance_id`` (>= 0) is set by detectors that associate instances across views (in 3D):
+    detections of different frames with the same id are the same physical object; -1 when
+    unknown (a per-image detector, the simulator's masks).
+    """
 
     mask: np.ndarray
     label: str
     confidence: float = 1.0
+    instance_id: int = -1
+
+
+UNNAMED_PREFIX = "object_"  # label of an instance nothing has named yet: object_0, object_1, ...
+
+
+@dataclass(frozen=True)
+class ObjectInstance:
+    """One class-agnostic object instance found in an observation, before it is named.
+
+    ``masks`` holds one (H,W) boolean mask per frame of the observation, in frame order, or
+    None where the instance is not visible; ``points`` (N,3) metres in the world frame and
+    ``colors`` (N,3) in [0,1] are samples of its fused visible surface.
+    """
+
+    id: int
+    masks: tuple[np.ndarray | None, ...]
+    points: np.ndarray
+    colors: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -616,6 +642,7 @@ class Forecast:
 # --------------------------------------------------------------------------- outcome
 
 FAILURE_REASONS: tuple[str, ...] = (
+    "detection",
     "grounding",
     "no_feasible_candidate",
     "planning",
@@ -666,6 +693,7 @@ class EpisodeResult:
     files: dict[str, str] = field(default_factory=dict)
     scene: dict | None = None
     camera_corrections: list[dict] | None = None  # level_cameras: one record per camera (fgs_core.extrinsics)
+    detection: dict | None = None  # the detector stage: which frames it ran on, what it found (fgs_core.detection)
     error: str | None = None
     traceback: str | None = None
 
@@ -699,6 +727,7 @@ class EpisodeResult:
             "files": dict(self.files),
             "scene": self.scene,
             "camera_corrections": to_jsonable(self.camera_corrections),
+            "detection": to_jsonable(self.detection),
             "error": self.error,
             "traceback": self.traceback,
         }

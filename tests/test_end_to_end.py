@@ -12,7 +12,7 @@ pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 EPISODE_KEYS = ["task", "seed", "instruction", "task_spec", "candidates", "selected", "selector", "plan", "success",
                 "forecast_error_cm", "target_error_cm", "failure_reason", "timings_s", "plugins"]
-STAGES = ["observe", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution", "total"]
+STAGES = ["observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution", "total"]
 
 
 def fgs(*args, timeout=900):
@@ -87,3 +87,25 @@ def test_the_same_trial_twice_gives_the_same_result(tmp_path):
     assert a["candidates"][a["selected"]]["transform"] == b["candidates"][b["selected"]]["transform"]
     # The resting pose agrees to well under a millimetre (contact solving is not bit-exact).
     assert a["final_position"] == pytest.approx(b["final_position"], abs=5e-4)
+
+
+def test_masks_withheld_the_system_segments_names_and_succeeds(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_nomask", "representation=pointcloud", "save_images=false", "save_scene=false")
+    assert out.returncode == 0, out.stderr[-4000:]
+    ep = json.loads((tmp_path / "episode.json").read_text())
+    assert ep["success"], ep["failure_reason"]
+    det = ep["detection"]
+    assert det["detector"] == "geometric" and [f["frame"] for f in det["frames"]] == [0, 1, 2]
+    assert det["instances"] == 4 and det["unnamed"] == []
+    assert "detection" in ep["timings_s"]
+    assert {"apple", "bowl"} <= set(det["vocabulary"])
+
+
+def test_masks_withheld_without_a_labeller_or_a_detector_say_what_to_do(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path / 'a'}", "env=sim_nomask", "~labeller", "representation=pointcloud", "save_images=false")
+    assert out.returncode != 0 and "Traceback" not in out.stderr
+    assert "object_0" in out.stderr and "labeller" in out.stderr
+    out = fgs("run", f"hydra.run.dir={tmp_path / 'b'}", "env=sim_nomask", "~detector", "representation=pointcloud", "save_images=false")
+    assert out.returncode != 0 and "Traceback" not in out.stderr
+    assert "detector=<name> (installed: geometric" in out.stderr
+    assert json.loads((tmp_path / "b" / "episode.json").read_text())["failure_reason"] == "detection"

@@ -17,9 +17,11 @@ pytest classes: using them requires pytest.
 """
 
 __all__ = [
+    "DetectorSuite",
     "EnvSuite",
     "FeaturesSuite",
     "GrounderSuite",
+    "LabellerSuite",
     "PlannerSuite",
     "RepresentationSuite",
     "SamplerSuite",

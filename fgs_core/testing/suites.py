@@ -258,6 +258,85 @@ class FeaturesSuite:
         assert np.array_equal(frame.rgb, rgb) and np.array_equal(frame.depth, depth, equal_nan=True)
 
 
+class DetectorSuite:
+    """A detector fills frames that came without masks: one (H,W) boolean mask per detection,
+    labels from the vocabulary or ``object_<k>``, confidences in [0, 1], the rest of the
+    observation unchanged. Needs an ``observation`` fixture (frames without detections, the
+    default a synthetic tabletop of ``fgs_core.testing.frames``) and a ``vocabulary``."""
+
+    @pytest.fixture
+    def observation(self) -> Observation:
+        from fgs_core.testing.frames import make_observation
+
+        return make_observation(with_detections=False)[0]
+
+    @pytest.fixture
+    def vocabulary(self) -> list[str]:
+        return ["apple", "bowl", "sponge"]
+
+    def test_implements_protocol(self, component):
+        assert isinstance(component, interfaces.Detector)
+
+    def test_fills_every_frame_with_valid_detections(self, component, observation, vocabulary):
+        from fgs_core.types import UNNAMED_PREFIX
+
+        out = component.detect(observation, vocabulary)
+        assert isinstance(out, Observation) and len(out.frames) == len(observation.frames)
+        assert any(f.detections for f in out.frames), "found nothing in a scene of three objects"
+        for f_in, f_out in zip(observation.frames, out.frames):
+            assert f_out.camera == f_in.camera and f_out.rgb is f_in.rgb
+            for d in f_out.detections:
+                m = np.asarray(d.mask)
+                assert m.shape == f_in.depth.shape and m.dtype == bool and m.any()
+                assert 0.0 <= float(d.confidence) <= 1.0
+                assert d.label in vocabulary or d.label.startswith(UNNAMED_PREFIX), d.label
+
+    def test_does_not_modify_the_observation(self, component, observation, vocabulary):
+        before = [(f.rgb.copy(), f.depth.copy(), tuple(f.detections)) for f in observation.frames]
+        component.detect(observation, vocabulary)
+        for f, (rgb, depth, dets) in zip(observation.frames, before):
+            assert np.array_equal(f.rgb, rgb) and np.array_equal(f.depth, depth, equal_nan=True)
+            assert tuple(f.detections) == dets
+
+    def test_associated_instances_are_one_per_frame(self, component, observation, vocabulary):
+        out = component.detect(observation, vocabulary)
+        for f in out.frames:
+            ids = [d.instance_id for d in f.detections if d.instance_id >= 0]
+            assert len(ids) == len(set(ids)), "an instance id appears twice in one frame"
+
+
+class LabellerSuite:
+    """A labeller gives one {label: score} per instance, labels from the vocabulary, scores in
+    [0, 1]. Needs ``observation``, ``instances`` and ``vocabulary`` fixtures; the defaults are
+    the geometric segmentation of a synthetic tabletop."""
+
+    @pytest.fixture
+    def observation(self) -> Observation:
+        from fgs_core.testing.frames import make_observation
+
+        return make_observation(with_detections=False)[0]
+
+    @pytest.fixture
+    def instances(self, observation):
+        from fgs_core.testing.frames import true_instances
+
+        return true_instances(observation)
+
+    @pytest.fixture
+    def vocabulary(self) -> list[str]:
+        return ["apple", "bowl", "sponge"]
+
+    def test_implements_protocol(self, component):
+        assert isinstance(component, interfaces.Labeller)
+
+    def test_one_mapping_per_instance(self, component, observation, instances, vocabulary):
+        names = component.label(observation, instances, vocabulary)
+        assert len(names) == len(instances)
+        for scores in names:
+            assert all(lab in vocabulary for lab in scores), scores
+            assert all(0.0 <= float(v) <= 1.0 for v in scores.values()), scores
+
+
 class SelectorSuite:
     """A selector picks a feasible candidate index (or None when none is feasible)."""
 

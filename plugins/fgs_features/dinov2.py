@@ -39,6 +39,8 @@ class Dinov2Features:
     default 224); ``min_confidence``: detections below it make no prototype.
     """
 
+    needs_detections = True  # paints instance masks: frames without them need a detector first
+
     def __init__(
         self,
         model_path: str | None = None,

@@ -92,6 +92,8 @@ class SimDetectorFeatures:
     eroded or dilated by up to this many pixels), seeded by ``seed``.
     """
 
+    needs_detections = True  # paints instance masks: frames without them need a detector first
+
     def __init__(
         self,
         text_encoder: str = "minilm",

@@ -32,6 +32,7 @@ from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
 
 from fgs_grounders.matching import describe_colors, describe_scene
+from fgs_grounders.parse import instruction_nouns
 from fgs_grounders.relations import fit_relation_to_reference, support_kind
 
 __all__ = ["LLMGrounder", "LLMConnectionError", "TASK_SCHEMA", "SYSTEM_PROMPT", "validate_reply", "extract_json"]
@@ -343,6 +344,11 @@ class LLMGrounder:
             return reply
 
     # -- grounding
+    def nouns(self, instruction: str) -> list[str]:
+        """The object names ``instruction`` uses, for a detector's vocabulary: read by the rule
+        grounder's parser (no request is sent before the scene exists)."""
+        return instruction_nouns(instruction, max_chars=self.max_chars)
+
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """Ask the model, validate its JSON reply against the scene, retry once with the error."""
         if instruction is None or not str(instruction).strip():

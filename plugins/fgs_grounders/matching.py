@@ -42,7 +42,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from fgs_core.interfaces import GroundingError
-from fgs_core.types import Scene, SceneObject
+from fgs_core.types import UNNAMED_PREFIX, Scene, SceneObject
 
 from fgs_grounders import lexicon as L
 from fgs_grounders.parse import NounPhrase
@@ -63,7 +63,13 @@ class AmbiguousMatch(GroundingError):
 def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
     """``apple (apple_0), bowl (bowl_0)``: the scene's objects for error messages."""
     objs = [o for o in scene.objects if ids is None or o.id in ids]
-    return ", ".join(f"{o.label} ({o.id})" for o in objs) or "(no objects)"
+    text = ", ".join(f"{o.label} ({o.id})" for o in objs) or "(no objects)"
+    if any(o.label.startswith(UNNAMED_PREFIX) for o in objs):
+        text += (
+            f" ({UNNAMED_PREFIX}<k>: instances a class-agnostic detector found but nothing named; "
+            "configure a labeller, e.g. labeller=clip with a local CLIP model: docs/perception.md)"
+        )
+    return text
 
 
 # ----------------------------------------------------------------------------- colour

@@ -24,7 +24,7 @@ from fgs_core.interfaces import GroundingError
 
 from fgs_grounders import lexicon as L
 
-__all__ = ["NounPhrase", "Clause", "Parsed", "parse", "tokenize"]
+__all__ = ["NounPhrase", "Clause", "Parsed", "parse", "tokenize", "instruction_nouns"]
 
 
 @dataclass
@@ -548,3 +548,19 @@ def parse(text: str, max_chars: int = 300) -> Parsed:
     if not tokens:
         raise GroundingError(f"the instruction {text!r} has no words; say which object to move and where")
     return _Parser(text, tokens).parse()
+
+
+def instruction_nouns(text: str, max_chars: int = 300) -> list[str]:
+    """The object names an instruction uses ("the red apple" -> "apple"), moved object first,
+    for a detector's vocabulary; [] when it cannot be parsed."""
+    try:
+        parsed = parse(text, max_chars=max_chars)
+    except Exception:  # a detector's vocabulary is best effort; grounding reports the error
+        return []
+    phrases = [parsed.moved, *[c.np for c in parsed.clauses if c.np is not None]]
+    out: list[str] = []
+    for np_ in phrases:
+        for p in [np_, *np_.conjoined]:
+            if p.core and not p.pronoun and p.core not in out:
+                out.append(p.core)
+    return out

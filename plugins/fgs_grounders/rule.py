@@ -17,7 +17,7 @@ from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 from fgs_grounders import lexicon as L
 from fgs_grounders.fit import PLACEMENT_RELATIONS, HoldTest
 from fgs_grounders.matching import AmbiguousMatch, Match, ObjectMatcher, describe_scene
-from fgs_grounders.parse import Clause, parse
+from fgs_grounders.parse import Clause, instruction_nouns, parse
 from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params
 
 __all__ = ["RuleGrounder"]
@@ -70,6 +70,10 @@ class RuleGrounder:
         if parsed_frame:
             return dict(parsed_frame)
         return {"frame": self.default_frame}
+
+    def nouns(self, instruction: str) -> list[str]:
+        """The object names ``instruction`` uses, for a detector's vocabulary (``fgs_core.interfaces.NounSource``)."""
+        return instruction_nouns(instruction, max_chars=self.max_chars)
 
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""

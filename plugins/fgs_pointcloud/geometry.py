@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.geometry import backproject  # re-exported: fgs_core levels cameras with it too
+from fgs_core.geometry import backproject, depth_edge_mask, voxel_ids  # re-exported: shared with the core and the detectors
 from fgs_core.validation import validate_observation  # re-exported: the pointcloud's input checks are the shared ones
 
 __all__ = [
@@ -20,37 +20,6 @@ __all__ = [
     "shrink_polygon",
     "points_in_polygon",
 ]
-
-def depth_edge_mask(depth: np.ndarray, rel_jump: float) -> np.ndarray:
-    """True at pixels whose depth jumps by more than ``rel_jump * depth`` to a 4-neighbour
-    (flying pixels between a foreground edge and the background)."""
-    d = np.asarray(depth, dtype=np.float32)
-    d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
-    jump = np.zeros(d.shape, dtype=np.float32)
-    for axis in (0, 1):
-        diff = np.abs(np.diff(d, axis=axis))
-        diff = np.nan_to_num(diff, nan=0.0)
-        if axis == 0:
-            jump[1:, :] = np.maximum(jump[1:, :], diff)
-            jump[:-1, :] = np.maximum(jump[:-1, :], diff)
-        else:
-            jump[:, 1:] = np.maximum(jump[:, 1:], diff)
-            jump[:, :-1] = np.maximum(jump[:, :-1], diff)
-    with np.errstate(invalid="ignore"):
-        return jump > rel_jump * np.nan_to_num(d, nan=np.inf)
-
-
-def voxel_ids(points: np.ndarray, voxel_size: float, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Group points by voxel: returns ``(inverse, coords, shape)`` where ``inverse[i]`` is the
-    voxel of point i, ``coords`` (M,3) int the voxels' integer coordinates from ``origin``,
-    ``shape`` the grid size that holds them."""
-    ijk = np.floor((np.asarray(points) - origin) / voxel_size).astype(np.int64)
-    ijk -= ijk.min(axis=0) if len(ijk) else 0
-    shape = ijk.max(axis=0) + 1 if len(ijk) else np.zeros(3, np.int64)
-    key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
-    uniq, inverse = np.unique(key, return_inverse=True)
-    coords = np.stack(np.unravel_index(uniq, tuple(int(s) for s in shape)), axis=1)
-    return inverse.reshape(-1), coords, shape
 
 
 def convex_hull_2d(xy: np.ndarray) -> np.ndarray:

@@ -86,6 +86,13 @@ class SimEnvConfig:
     depth_noise_model: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
     detection_noise: bool = True
     detection_noise_model: DetectionNoiseConfig = field(default_factory=DetectionNoiseConfig)
+    # false: frames come without instance masks, as from a real camera (env=sim_nomask); the
+    # true masks stay inside the env, for labeller=sim (the stand-in for a vision-language model)
+    provide_masks: bool = True
+    # pairs of objects placed in contact (gap <= touching_gap_m) after the seeded layout, by
+    # object name or role (manipulated, reference, distractor: the first object of that role)
+    touching_pairs: list[list[str]] = field(default_factory=list)
+    touching_gap_m: float = 0.002
     # physics
     physics_hz: int = 240
     solver_iterations: int = 50
@@ -110,3 +117,22 @@ class SimEnvConfig:
     stop_on_collision: bool = True
     max_penetration_m: float = 0.01  # check_candidate: deeper initial interpenetration fails
     gui: bool = False
+
+
+@dataclass
+class SimLabellerConfig:
+    """``labeller=sim``: the benchmark's stand-in for a vision-language model that names the
+    instances a class-agnostic detector found (as ``sim_detector`` stands in for Detic).
+
+    An instance is named after the simulated object that covers most of its mask pixels, over
+    all views, when that object covers at least ``min_share`` of them (else it stays unnamed);
+    with ``wrong_label_prob`` the name is another label of the task (the confusion noise of
+    ``env=sim``'s detector); scores are the share times a confidence drawn from
+    ``confidence_range``. Draws are seeded by ``seed`` and the trial. Needs ``env=sim``.
+    """
+
+    _target_: str = "fgs_sim.labeller.SimLabeller"
+    min_share: float = 0.5
+    wrong_label_prob: float = 0.02
+    confidence_range: list[float] = field(default_factory=lambda: [0.7, 0.99])
+    seed: int = 0

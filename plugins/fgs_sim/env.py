@@ -38,7 +38,7 @@ from fgs_sim.config import DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
 from fgs_sim.robot import SUCTION_LINK, augment_urdf
 from fgs_sim.sensing import apply_depth_noise, camera_info, depth_from_buffer, gl_matrices, look_at, noisy_detections, ring_camera_poses
 from fgs_sim.shapes import ShapeGeometry, build_shape, footprint
-from fgs_sim.task import TaskDef, parse_task, sample_layout
+from fgs_sim.task import TaskDef, parse_task, place_in_contact, sample_layout
 
 __all__ = ["SimEnv", "ExecutionRefused"]
 
@@ -420,7 +420,11 @@ class SimEnv:
             self._shadow.close()
             self._shadow = None
         rng = np.random.default_rng([seed, 0])
-        layout = sample_layout(self.task, {n: o.footprint for n, o in self._objects.items()}, rng)
+        footprints = {n: o.footprint for n, o in self._objects.items()}
+        layout = sample_layout(self.task, footprints, rng)
+        self._touching: list[dict] = []
+        if self.cfg.touching_pairs:
+            layout, self._touching = place_in_contact(self.task, footprints, layout, self.cfg.touching_pairs, gap=self.cfg.touching_gap_m)
         for name, (x, y, yaw) in layout.items():
             o = self._objects[name]
             z = -o.geom.z_min + 0.001
@@ -643,6 +647,16 @@ class SimEnv:
         """RGB (H,W,3) uint8 from the evaluation camera (not part of any Observation)."""
         rgb, _, _ = self._render(self._eval_camera, segmentation=False)
         return rgb
+
+    def true_instance_masks(self, obs: Observation) -> list[dict[str, tuple[str, np.ndarray]]]:
+        """Ground truth for the labeller stand-in (``labeller=sim``): per frame of the env's
+        latest observation, object name -> (label, (H,W) bool mask of its visible pixels).
+        Raises ValueError for an observation this env did not just make."""
+        key = ((obs.metadata or {}).get("seed"), obs.timestamp)
+        if getattr(self, "_truth_masks", None) is None or key != self._truth_key:
+            raise ValueError("true_instance_masks: the observation is not the env's latest one")
+        labels = {n: o.label for n, o in self._objects.items()}
+        return [{n: (labels[n], m) for n, m in frame.items()} for frame in self._truth_masks]
 
     def ground_truth(self) -> dict:
         """World poses of every task object now: name -> {position, quat_wxyz}."""
@@ -975,6 +989,7 @@ class SimEnv:
 
     def _observe(self) -> Observation:
         frames = []
+        truth: list[dict[str, np.ndarray]] = []
         vocab = list(self.task.vocabulary)
         reported = getattr(self, "_reported_cameras", None) or self._cameras
         for cam, cam_reported in zip(self._cameras, reported):
@@ -983,15 +998,25 @@ class SimEnv:
                 depth = apply_depth_noise(depth, self._sensor_rng, self.cfg.depth_noise_model, fx=float(cam.K[0, 0]))
             masks = [(seg == o.body, o.label) for o in self._objects.values()]
             dets = noisy_detections(masks, vocab, self._sensor_rng, self.cfg.detection_noise_model, enabled=self.cfg.detection_noise)
-            frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam_reported, detections=dets))
+            truth.append({name: seg == o.body for name, o in self._objects.items()})
+            frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam_reported, detections=dets if self.cfg.provide_masks else ()))
         robot = RobotState(joint_names=tuple(self.robot.arm_joints), positions=self.joint_positions(), gripper=1.0 if self._suction_on else 0.0)
         ws = Bounds(lower=self.task.workspace_lower.copy(), upper=self.task.workspace_upper.copy())
         synonyms = {o.label: list(o.synonyms) for o in self.task.all_objects}
+        self._truth_masks = truth
+        self._truth_key = (self._seed, self._sim_time)
         return Observation(
             frames=tuple(frames),
             robot=robot,
             workspace=ws,
             timestamp=self._sim_time,
             table_height=0.0,
-            metadata={"source": "sim", "task": self.task.name, "seed": self._seed, "vocabulary": vocab, "synonyms": synonyms},
+            metadata={
+                "source": "sim",
+                "task": self.task.name,
+                "seed": self._seed,
+                "vocabulary": vocab,
+                "synonyms": synonyms,
+                **({"touching": list(self._touching)} if getattr(self, "_touching", None) else {}),
+            },
         )

@@ -541,3 +541,65 @@ def sample_layout(task: TaskDef, footprints: Mapping[str, np.ndarray], rng: np.r
                 f"{task.max_placement_tries} tries; widen its x/y ranges, reduce keep_out or remove distractors"
             )
     return {o.name: placed[o.name] for o in task.objects}
+
+
+def resolve_object(task: TaskDef, token: str) -> str:
+    """An active object's name from its name or its role (the first active object of that role);
+    raises ConfigError listing the choices."""
+    names = [o.name for o in task.objects]
+    if token in names:
+        return token
+    for o in task.objects:
+        if o.role == token:
+            return o.name
+    raise ConfigError(
+        f"task {task.name!r}: no active object named or with the role {token!r}; "
+        f"objects: {', '.join(names)}; roles: {', '.join(sorted({o.role for o in task.objects}))}"
+    )
+
+
+def place_in_contact(
+    task: TaskDef,
+    footprints: Mapping[str, np.ndarray],
+    layout: Mapping[str, tuple[float, float, float]],
+    pairs: Sequence[Sequence[str]],
+    gap: float = 0.002,
+    clearance: float = 0.005,
+) -> tuple[dict[str, tuple[float, float, float]], list[dict]]:
+    """Slide the second object of each pair straight towards the first until their footprints
+    are within ``gap`` metres (objects that touch: the hard case for segmentation).
+
+    Returns the new layout and one record per pair (``touching`` False when the slide would
+    come within ``clearance`` of a third object; that object then stays where it was). Pure
+    geometry on the footprints of ``sample_layout``; deterministic.
+    """
+    out = dict(layout)
+    records = []
+    for pair in pairs:
+        if len(pair) != 2:
+            raise ConfigError(f"env.touching_pairs: each pair names two objects, got {list(pair)}")
+        a, b = (resolve_object(task, str(t)) for t in pair)
+        if a == b:
+            raise ConfigError(f"env.touching_pairs: {list(pair)} names {a!r} twice")
+        ax, ay, ayaw = out[a]
+        bx, by, byaw = out[b]
+        pa = _place(np.asarray(footprints[a], float), ax, ay, ayaw)
+        fb = np.asarray(footprints[b], float)
+
+        def at(s: float) -> tuple[float, float]:
+            return bx + s * (ax - bx), by + s * (ay - by)
+
+        lo, hi = 0.0, 1.0  # distance(lo) > gap, distance(hi) == 0 (b's centre on a's)
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if polygon_distance(_place(fb, *at(mid), byaw), pa) > gap:
+                lo = mid
+            else:
+                hi = mid
+        x, y = at(lo)
+        poly = _place(fb, x, y, byaw)
+        clear = all(polygon_distance(poly, _place(np.asarray(footprints[n], float), *out[n])) >= clearance for n in out if n not in (a, b))
+        if clear:
+            out[b] = (x, y, byaw)
+        records.append({"pair": [a, b], "touching": bool(clear), "gap_m": float(polygon_distance(poly, pa)) if clear else None})
+    return out, records

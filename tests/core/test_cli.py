@@ -38,7 +38,7 @@ def test_plugins_lists_every_kind_with_its_distribution():
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     kinds = {c["kind"] for c in data["components"]}
-    assert kinds == {"env", "features", "representation", "grounder", "sampler", "scorer", "selector", "planner"}
+    assert kinds == {"env", "detector", "labeller", "features", "representation", "grounder", "sampler", "scorer", "selector", "planner"}
     assert all(c["distribution"] == "forecast-gs" for c in data["components"])
 
 

@@ -49,3 +49,14 @@ def test_every_option_of_every_group_composes(kind):
 def test_tasks_compose_with_a_name(task):
     cfg = _compose(f"task={task}")
     assert cfg.task.name == task
+
+
+def test_sim_nomask_withholds_masks_and_names_with_the_stand_in():
+    cfg = _compose("env=sim_nomask")
+    assert cfg.env.provide_masks is False
+    assert cfg.labeller._target_ == "fgs_sim.labeller.SimLabeller"
+    assert cfg.detector._target_ == "fgs_detectors.geometric.GeometricDetector"
+    # the default keeps the simulator's masks and names nothing on its own
+    cfg = _compose()
+    assert cfg.env.provide_masks is True and cfg.get("labeller") is None
+    assert _compose("env=sim_nomask", "~labeller").get("labeller") is None

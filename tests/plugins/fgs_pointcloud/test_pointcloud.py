@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +17,7 @@ from fgs_pointcloud.builder import PointCloudRepresentation
 from fgs_pointcloud.geometry import backproject, points_in_polygon
 from fgs_pointcloud.scene import PointCloudScene, read_ply
 
-sys.path.insert(0, str(Path(__file__).parent))
-from pc_synth import Shape, default_shapes, make_observation  # noqa: E402
+from fgs_core.testing.frames import Shape, default_shapes, make_observation
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 
 Shapes: spheres (an apple), axis-aligned boxes (a sponge, a block), open bowls (a spherical
 cap shell). Each frame gets the true per-pixel instance ids, detections made from them (with
-optional noise: a missed mask, a wrong label) and depth noise.
+optional noise: a missed mask, a wrong label, or none at all) and depth noise. Numpy only:
+conformance suites, plugin tests and benchmarks use it without a simulator.
 """
 
 from __future__ import annotations
@@ -163,12 +164,14 @@ def make_observation(
     missed: dict | None = None,
     wrong_labels: dict | None = None,
     confidence: float = 0.9,
+    with_detections: bool = True,
 ) -> tuple[Observation, list[np.ndarray]]:
     """An observation of ``shapes`` from ``cameras`` with detections from the true instances.
 
     ``missed`` maps a frame index to shape indices whose mask that frame misses;
     ``wrong_labels`` maps a frame index to {shape index: wrong label}. Returns the
-    observation and the true instance images.
+    observation and the true instance images (shape index, -1 table, -2 nothing).
+    ``with_detections=False`` gives frames without masks, as a real camera delivers them.
     """
     shapes = default_shapes() if shapes is None else shapes
     cameras = default_cameras() if cameras is None else cameras
@@ -177,7 +180,7 @@ def make_observation(
     for fi, cam in enumerate(cameras):
         rgb, depth, inst = render_frame(shapes, cam, rng, depth_noise, dropout)
         dets = []
-        for i, s in enumerate(shapes):
+        for i, s in enumerate(shapes if with_detections else ()):
             if missed and i in missed.get(fi, ()):
                 continue
             m = inst == i
@@ -189,3 +192,28 @@ def make_observation(
         truth.append(inst)
     obs = Observation(frames=tuple(frames), robot=None, workspace=WORKSPACE, table_height=0.0)
     return obs, truth
+
+
+def true_instances(obs: Observation, truth: list[np.ndarray] | None = None, shapes=None):
+    """``ObjectInstance``s of the shapes from their true instance images (``make_observation``'s
+    second result; recomputed by ray casting when not given): the ideal class-agnostic
+    segmentation, for testing labellers without a detector."""
+    from fgs_core.geometry import backproject
+    from fgs_core.types import ObjectInstance
+
+    shapes = default_shapes() if shapes is None else shapes
+    if truth is None:
+        truth = [render_frame(shapes, f.camera)[2] for f in obs.frames]
+    out = []
+    for i in range(len(shapes)):
+        masks = tuple((t == i) if (t == i).any() else None for t in truth)
+        pts, cols = [], []
+        for f, m in zip(obs.frames, masks):
+            if m is None:
+                continue
+            p, pix = backproject(f.depth, f.camera, m)
+            pts.append(p)
+            cols.append(np.asarray(f.rgb).reshape(-1, 3)[pix] / 255.0)
+        if pts:
+            out.append(ObjectInstance(id=len(out), masks=masks, points=np.concatenate(pts), colors=np.concatenate(cols)))
+    return out

@@ -1,0 +1,194 @@
+"""Class-agnostic segmentation quality and speed of detector=geometric, masks withheld.
+
+    python bench/bench_detector.py                          # env=sim_nomask, 3 tasks x 25 seeds
+    python bench/bench_detector.py --env sim_hard           # the harder rig's noise and calibration
+    python bench/bench_detector.py --touching               # two pairs of objects placed in contact
+    python bench/bench_detector.py --hd --seeds 5           # one 1280x720 camera: segmentation time
+
+Each trial observes the simulated scene with the instance masks withheld and runs
+``GeometricDetector.segment``. Every instance is matched to the simulated object that covers
+most of its mask pixels over all views (by the simulator's own segmentation), when that object
+covers at least half of them. A trial finds its objects *exactly once* when every task object
+and distractor is the match of exactly one instance; instances matched to nothing (the arm, a
+fragment of table) are counted as extras. Per object the surface IoU within 1 cm of the
+instance's fused points against the object's true visible surface is reported (the measure
+of ``bench/bench_pointcloud.py``; the truth is back-projected through the cameras as the
+observation reports them, so a miscalibrated rig's IoU measures the segmentation alone), and with ``--touching`` whether each pair that was placed
+in contact came out as two instances. Results are appended per trial to ``--out``/trials.jsonl
+as they are produced; the summary goes to ``--out``/summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+TASKS = "cutter_to_box,apple_to_bowl,sponge_to_tray"
+TOUCHING = [["manipulated", "reference"], ["distractor", "manipulated"]]
+
+
+def _yaml(path: Path) -> dict:
+    import yaml
+
+    return yaml.safe_load(path.read_text())
+
+
+def env_options(env: str, touching: bool, hd: bool) -> dict:
+    """SimEnv keyword arguments of an env preset (``conf/env/<env>.yaml``) with masks withheld."""
+    opts: dict = {}
+    if env != "sim":
+        node = _yaml(ROOT / "conf" / "env" / f"{env}.yaml")
+        opts.update({k: v for k, v in node.items() if k != "defaults"})
+    opts["provide_masks"] = False
+    if touching:
+        opts["touching_pairs"] = TOUCHING
+    if hd:
+        opts.update(image_width=1280, image_height=720, num_cameras=1)
+    return opts
+
+
+def match_instances(instances, truth_masks) -> list[tuple[str | None, float]]:
+    """(object name or None, its share of the instance's mask pixels) per instance."""
+    out = []
+    for inst in instances:
+        counts: dict[str, int] = {}
+        total = 0
+        for fi, m in enumerate(inst.masks):
+            if m is None:
+                continue
+            total += int(m.sum())
+            for name, (_, tm) in truth_masks[fi].items():
+                k = int(np.count_nonzero(m & tm))
+                if k:
+                    counts[name] = counts.get(name, 0) + k
+        if not counts:
+            out.append((None, 0.0))
+            continue
+        best = max(counts, key=counts.get)
+        share = counts[best] / max(total, 1)
+        out.append((best if share >= 0.5 else None, share))
+    return out
+
+
+def true_surfaces_as_reported(env, obs) -> dict[str, np.ndarray]:
+    """Each object's visible surface, noise-free, back-projected through the cameras as the
+    observation reports them: with a miscalibrated rig the truth sits where the views put it,
+    so the IoU measures the segmentation, not the calibration error."""
+    from fgs_core.geometry import backproject
+
+    out: dict[str, list] = {}
+    for cam, frame in zip(env._cameras, obs.frames):
+        _, depth, seg = env._render(cam)
+        for name, o in env._objects.items():
+            m = seg == o.body
+            if m.any():
+                out.setdefault(name, []).append(backproject(depth, frame.camera, m)[0])
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+def evaluate_trial(env, detector, obs) -> dict:
+    """One trial's record (see the module doc)."""
+    from fgs_pointcloud.evaluation import surface_iou
+
+    t0 = time.perf_counter()
+    seg = detector.segment(obs)
+    seconds = time.perf_counter() - t0
+    matches = match_instances(seg.instances, env.true_instance_masks(obs))
+    truth = true_surfaces_as_reported(env, obs)
+    found = {name: [i for i, (m, _) in enumerate(matches) if m == name] for name in truth}
+    iou = {}
+    for name, idx in found.items():
+        iou[name] = round(surface_iou(np.asarray(seg.instances[idx[0]].points), truth[name])[0], 4) if len(idx) == 1 else 0.0
+    touching = []
+    for rec in (obs.metadata or {}).get("touching", []):
+        if rec.get("touching"):
+            a, b = rec["pair"]
+            touching.append({"pair": [a, b], "split": len(found.get(a, [])) == 1 and len(found.get(b, [])) == 1})
+    return {
+        "exact": all(len(v) == 1 for v in found.values()),
+        "found": {k: len(v) for k, v in found.items()},
+        "extras": sum(1 for m, _ in matches if m is None),
+        "iou": iou,
+        "touching": touching,
+        "seconds": round(seconds, 4),
+        "timings_s": {k: round(v, 4) for k, v in seg.timings_s.items()},
+        "image": [obs.frames[0].camera.width, obs.frames[0].camera.height, len(obs.frames)],
+    }
+
+
+def summarize(records: list[dict]) -> dict:
+    """Totals over trial records: exact-once rate, IoU per object kind, touching splits, time."""
+    ious = [v for r in records for v in r["iou"].values()]
+    pairs = [t for r in records for t in r["touching"]]
+    return {
+        "trials": len(records),
+        "exact": sum(r["exact"] for r in records),
+        "exact_rate": round(sum(r["exact"] for r in records) / max(len(records), 1), 4),
+        "iou_mean": round(float(np.mean(ious)), 4) if ious else None,
+        "iou_min": round(float(np.min(ious)), 4) if ious else None,
+        "extras": sum(r["extras"] for r in records),
+        "touching_pairs": len(pairs),
+        "touching_split": sum(t["split"] for t in pairs),
+        "seconds_median": round(statistics.median(r["seconds"] for r in records), 4) if records else None,
+        "seconds_max": round(max(r["seconds"] for r in records), 4) if records else None,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tasks", default=TASKS)
+    ap.add_argument("--seeds", type=int, default=25)
+    ap.add_argument("--env", default="sim", help="an env preset of conf/env (sim, sim_hard, sim_miscalibrated)")
+    ap.add_argument("--touching", action="store_true", help="place two pairs of objects in contact")
+    ap.add_argument("--hd", action="store_true", help="one 1280x720 camera instead of the preset's views")
+    ap.add_argument("--out", default=None, help="folder for trials.jsonl and summary.json")
+    args = ap.parse_args(argv)
+
+    from fgs_detectors.geometric import GeometricDetector
+    from fgs_sim.env import SimEnv
+
+    robot = _yaml(ROOT / "conf" / "robot" / "ur5e.yaml")
+    detector = GeometricDetector()
+    out = Path(args.out) if args.out else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    records: dict[str, list[dict]] = {}
+    for task in args.tasks.split(","):
+        env = SimEnv(task=_yaml(ROOT / "conf" / "task" / f"{task}.yaml"), robot=robot, **env_options(args.env, args.touching, args.hd))
+        try:
+            for seed in range(args.seeds):
+                obs = env.reset(seed)
+                if seed == 0:
+                    detector.segment(obs)  # warm-up: imports
+                rec = {"task": task, "seed": seed, **evaluate_trial(env, detector, obs)}
+                records.setdefault(task, []).append(rec)
+                if out:
+                    with open(out / "trials.jsonl", "a") as f:
+                        f.write(json.dumps(rec) + "\n")
+                if not rec["exact"] or any(not t["split"] for t in rec["touching"]):
+                    print(f"  {task} seed {seed}: found {rec['found']}, extras {rec['extras']}, touching {rec['touching']}")
+        finally:
+            env.close()
+        s = summarize(records[task])
+        print(f"{task}: exactly once {s['exact']}/{s['trials']}; IoU mean {s['iou_mean']} min {s['iou_min']}; "
+              f"touching split {s['touching_split']}/{s['touching_pairs']}; extras {s['extras']}; "
+              f"segmentation {s['seconds_median']} s median, {s['seconds_max']} s max")
+    summary = {"env": args.env, "touching": args.touching, "hd": args.hd, "tasks": {t: summarize(r) for t, r in records.items()},
+               "all": summarize([r for rs in records.values() for r in rs])}
+    a = summary["all"]
+    print(f"all: exactly once {a['exact']}/{a['trials']} ({a['exact_rate']:.1%}); IoU mean {a['iou_mean']}; "
+          f"touching split {a['touching_split']}/{a['touching_pairs']}; segmentation {a['seconds_median']} s median")
+    if out:
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

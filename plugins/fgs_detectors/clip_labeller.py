@@ -1,0 +1,237 @@
+"""``labeller=clip``: names class-agnostic instances by zero-shot CLIP classification of crops.
+
+For each instance (of ``detector=geometric``), the ``max_views`` frames where its mask is
+largest (at least ``min_pixels`` pixels) are used: the mask's bounding box, widened by
+``crop_margin`` of its size on each side, is cropped with the pixels outside the mask greyed,
+resized to the model's image size and embedded by CLIP's image tower. The unit embeddings are
+averaged over the views and compared with the prompted text embeddings of the vocabulary; the
+softmax (at CLIP's learnt logit scale) gives each label's score. Labels under 0.01 are left
+out, the best one is always kept.
+
+torch and transformers are imported on first use only; the model is loaded once per process
+from a local directory saved by transformers (``save_pretrained``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.types import ObjectInstance, Observation
+
+__all__ = ["ClipLabeller", "crop_instance"]
+
+CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)
+CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
+_EXTRA = "pip install 'forecast-gs[vision]'"
+_GREY = 128
+
+_lock = threading.Lock()
+_cache: dict[tuple, Any] = {}
+
+
+def _require_vision(component: str):
+    try:
+        import torch
+        import transformers  # noqa: F401
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise DetectionError(f"{component} needs torch and transformers: {_EXTRA}") from e
+    return torch
+
+
+def _resolve_model_dir(model_path: str | os.PathLike | None, component: str, key: str, local_files_only: bool) -> str:
+    """``model_path`` as a string: a local directory with config.json, or (only when
+    ``local_files_only`` is false) a hub id for transformers to fetch."""
+    if model_path is None or str(model_path).strip() == "":
+        raise ConfigError(
+            f"{component} needs {key}.model_path: a local directory with a model saved by transformers "
+            f"(config.json and weights; needs {_EXTRA}); no weights are downloaded by default, "
+            f"set {key}.local_files_only=false with a hub id as {key}.model_path to allow a download"
+        )
+    p = Path(os.path.expanduser(str(model_path)))
+    if p.is_dir() and (p / "config.json").is_file():
+        return str(p)
+    if local_files_only:
+        what = "does not exist" if not p.exists() else "has no config.json (not a saved transformers model)"
+        raise ConfigError(
+            f"{component}: the model directory {str(p.resolve())!r} ({key}.model_path={str(model_path)!r}) {what}; "
+            f"save a model there with transformers (needs {_EXTRA}), or set {key}.local_files_only=false "
+            f"with a hub id as {key}.model_path to allow a download"
+        )
+    return str(model_path)
+
+
+def _load_cached(key: tuple, loader):
+    with _lock:
+        if key not in _cache:
+            _cache[key] = loader()
+        return _cache[key]
+
+
+def _read_norm(model_dir: str, default_mean, default_std) -> tuple[np.ndarray, np.ndarray]:
+    path = Path(model_dir) / "preprocessor_config.json"
+    mean, std = default_mean, default_std
+    if path.is_file():
+        try:
+            data = json.loads(path.read_text())
+            mean = data.get("image_mean", mean)
+            std = data.get("image_std", std)
+        except (OSError, ValueError):
+            pass
+    return np.asarray(mean, dtype=np.float32), np.asarray(std, dtype=np.float32)
+
+
+def crop_instance(rgb: np.ndarray, mask: np.ndarray, margin: float) -> np.ndarray:
+    """The (h,w,3) uint8 crop of ``mask``'s bounding box widened by ``margin`` of its size on
+    each side (clipped to the image), pixels outside the mask set to grey."""
+    rgb = np.asarray(rgb)
+    mask = np.asarray(mask, dtype=bool)
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        raise ValueError("empty mask")
+    H, W = mask.shape
+    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    my, mx = int(round(margin * (y1 - y0))), int(round(margin * (x1 - x0)))
+    y0, y1, x0, x1 = max(0, y0 - my), min(H, y1 + my), max(0, x0 - mx), min(W, x1 + mx)
+    crop = rgb[y0:y1, x0:x1].copy()
+    crop[~mask[y0:y1, x0:x1]] = _GREY
+    return crop
+
+
+class ClipLabeller:
+    """Implements ``fgs_core.interfaces.Labeller``; options are the fields of
+    ``fgs_detectors.config.ClipLabellerConfig``."""
+
+    def __init__(
+        self,
+        model_path: str | None = None,
+        prompt: str = "a photo of a {}.",
+        min_pixels: int = 50,
+        crop_margin: float = 0.1,
+        device: str = "cpu",
+        local_files_only: bool = True,
+        max_views: int = 4,
+        min_score: float = 0.01,
+        **_: object,
+    ) -> None:
+        if "{}" not in prompt:
+            raise ConfigError(f"labeller.prompt must contain '{{}}' for the label, got {prompt!r}")
+        if int(max_views) < 1:
+            raise ConfigError(f"labeller.max_views must be >= 1, got {max_views}")
+        if float(crop_margin) < 0:
+            raise ConfigError(f"labeller.crop_margin must be >= 0, got {crop_margin}")
+        self.model_dir = _resolve_model_dir(model_path, "labeller=clip", "labeller", bool(local_files_only))
+        self.prompt = prompt
+        self.min_pixels = int(min_pixels)
+        self.crop_margin = float(crop_margin)
+        self.device = device
+        self.local_files_only = bool(local_files_only)
+        self.max_views = int(max_views)
+        self.min_score = float(min_score)
+        self._model = None
+        self._tokenizer = None
+        self._text_cache: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ model
+    def _ensure_model(self):
+        if self._model is None:
+            _require_vision("labeller=clip")
+
+            def load():
+                from transformers import AutoTokenizer, CLIPModel
+
+                try:
+                    model = CLIPModel.from_pretrained(self.model_dir, local_files_only=self.local_files_only).to(self.device).eval()
+                    tok = AutoTokenizer.from_pretrained(self.model_dir, local_files_only=self.local_files_only)
+                except (OSError, ValueError) as e:
+                    raise DetectionError(
+                        f"labeller=clip could not load a CLIP model and tokenizer from {self.model_dir!r}: {e}"
+                    ) from e
+                return model, tok
+
+            self._model, self._tokenizer = _load_cached(("clip_labeller", self.model_dir, self.device), load)
+            self.mean, self.std = _read_norm(self.model_dir, CLIP_MEAN, CLIP_STD)
+        return self._model
+
+    def embed_text(self, labels: Sequence[str]) -> np.ndarray:
+        """(N, D) unit text embeddings of the prompted ``labels``."""
+        import torch
+
+        model = self._ensure_model()
+        missing = [lab for lab in dict.fromkeys(labels) if lab not in self._text_cache]
+        if missing:
+            tok = self._tokenizer([self.prompt.format(lab) for lab in missing], padding=True, return_tensors="pt")
+            with torch.inference_mode():
+                out = model.text_model(input_ids=tok["input_ids"].to(self.device), attention_mask=tok["attention_mask"].to(self.device))
+                emb = torch.nn.functional.normalize(model.text_projection(out.pooler_output), dim=-1)
+            for lab, e in zip(missing, emb.cpu().numpy().astype(np.float32)):
+                self._text_cache[lab] = e
+        return np.stack([self._text_cache[lab] for lab in labels])
+
+    def embed_crops(self, crops: Sequence[np.ndarray]) -> np.ndarray:
+        """(N, D) unit image embeddings of (h,w,3) uint8 crops."""
+        import torch
+        import torch.nn.functional as F
+
+        model = self._ensure_model()
+        size = int(model.config.vision_config.image_size)
+        xs = []
+        for c in crops:
+            x = torch.from_numpy(np.ascontiguousarray(c)).permute(2, 0, 1)[None].float() / 255.0
+            xs.append(F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False, antialias=True))
+        x = torch.cat(xs)
+        x = (x - torch.from_numpy(self.mean)[None, :, None, None]) / torch.from_numpy(self.std)[None, :, None, None]
+        with torch.inference_mode():
+            out = model.vision_model(pixel_values=x.to(self.device))
+            emb = torch.nn.functional.normalize(model.visual_projection(out.pooler_output), dim=-1)
+        return emb.cpu().numpy().astype(np.float32)
+
+    # ------------------------------------------------------------------ labeller contract
+    def _views(self, obs: Observation, inst: ObjectInstance) -> list[int]:
+        sizes = []
+        for fi, m in enumerate(inst.masks):
+            if m is None or fi >= len(obs.frames):
+                continue
+            n = int(np.count_nonzero(m))
+            if n >= self.min_pixels:
+                sizes.append((n, fi))
+        sizes.sort(key=lambda t: (-t[0], t[1]))
+        return [fi for _, fi in sizes[: self.max_views]]
+
+    def label(self, obs: Observation, instances: Sequence[ObjectInstance], vocabulary: Sequence[str]) -> list[dict[str, float]]:
+        """One {label: probability} per instance, best first; {} for an instance seen in no view
+        with at least ``min_pixels`` pixels."""
+        vocab = [str(v) for v in dict.fromkeys(vocabulary) if str(v).strip()]
+        if not vocab:
+            raise DetectionError(
+                "labeller=clip was given an empty vocabulary: there is nothing to name the instances with; "
+                "give the run an instruction with object nouns, a task with object names or a label list"
+            )
+        if not instances:
+            return []
+        import torch
+
+        text = self.embed_text(vocab)
+        scale = float(self._model.logit_scale.exp().item()) if hasattr(self._model, "logit_scale") else 100.0
+        out: list[dict[str, float]] = []
+        for inst in instances:
+            views = self._views(obs, inst)
+            if not views:
+                out.append({})
+                continue
+            crops = [crop_instance(obs.frames[fi].rgb, inst.masks[fi], self.crop_margin) for fi in views]
+            emb = self.embed_crops(crops).mean(axis=0)
+            emb = emb / max(float(np.linalg.norm(emb)), 1e-12)
+            logits = torch.from_numpy(scale * (text @ emb).astype(np.float64))
+            probs = torch.softmax(logits, dim=0).numpy()
+            order = np.argsort(-probs, kind="stable")
+            scores = {vocab[i]: float(np.clip(probs[i], 0.0, 1.0)) for i in order if probs[i] >= self.min_score or i == order[0]}
+            out.append(scores)
+        return out

@@ -1,0 +1,494 @@
+"""``detector=geometric``: class-agnostic object instances from fused RGB-D, no model weights.
+
+The views are fused in the world frame, the table plane is found and removed, and what stands
+on it is split into instances along colour edges in a voxel graph (see
+``fgs_detectors.config.GeometricDetectorConfig`` for every step and option). Each instance is
+one physical object seen from every view at once (so it has the same ``instance_id`` in each
+frame's detections), projected back into each view as a mask. A labeller names the instances;
+without one they are ``object_0``, ``object_1``, ... in order of x, then y.
+
+Numpy and scipy only; the frames' cameras (``T_world_cam``) must be calibrated to the world.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from fgs_core.geometry import backproject, depth_edge_mask, fit_plane, voxel_ids
+from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
+from fgs_core.validation import validate_observation
+
+from fgs_detectors.config import GeometricDetectorConfig
+
+__all__ = ["GeometricDetector", "Segmentation", "color_features"]
+
+_REFERENCE_PIXELS = 320 * 240  # the sizes in pixels of the options are for this image size
+
+
+def color_features(rgb01: np.ndarray) -> np.ndarray:
+    """(N,4) colour features of (N,3) RGB in [0, 1]: the chromaticity (RGB minus its mean, over
+    the mean plus 0.1, so a shaded face of an object keeps its value) and 0.3 times the mean
+    brightness."""
+    rgb01 = np.asarray(rgb01, dtype=np.float32)
+    lum = rgb01.mean(axis=1, keepdims=True)
+    chroma = (rgb01 - lum) / (lum + 0.1)
+    return np.concatenate([chroma, 0.3 * lum], axis=1)
+
+
+def _neighbour_pairs(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j), i != j, of voxels that are 26-neighbours; each pair once."""
+    c = np.asarray(coords, dtype=np.int64) + 1
+    dims = c.max(axis=0) + 2 if len(c) else np.ones(3, np.int64)
+    key = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+    order = np.argsort(key)
+    skey = key[order]
+    ii, jj = [], []
+    for off in [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]:
+        if off <= (0, 0, 0):  # half of the 26 offsets: every pair once
+            continue
+        k2 = ((c[:, 0] + off[0]) * dims[1] + (c[:, 1] + off[1])) * dims[2] + (c[:, 2] + off[2])
+        pos = np.searchsorted(skey, k2)
+        pos = np.minimum(pos, len(skey) - 1)
+        hit = skey[pos] == k2
+        ii.append(np.flatnonzero(hit))
+        jj.append(order[pos[hit]])
+    if not ii:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(ii), np.concatenate(jj)
+
+
+def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = coo_matrix((np.ones(len(i), np.int8), (i, j)), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+def _voxel_normals(M: int, i: np.ndarray, j: np.ndarray, centres: np.ndarray, view_dir: np.ndarray) -> np.ndarray:
+    """(M,3) unit surface normals of voxels: the least-variance direction of each voxel's
+    centre and its 26 neighbours' centres, turned towards the cameras that saw it."""
+    a = np.concatenate([i, j, np.arange(M)])
+    b = np.concatenate([j, i, np.arange(M)])
+    n = np.bincount(a, minlength=M).astype(np.float64)
+    c = centres[b]
+    mu = np.stack([np.bincount(a, weights=c[:, k], minlength=M) for k in range(3)], 1) / n[:, None]
+    cov = np.zeros((M, 3, 3))
+    for r in range(3):
+        for q in range(r, 3):
+            cov[:, r, q] = np.bincount(a, weights=c[:, r] * c[:, q], minlength=M) / n - mu[:, r] * mu[:, q]
+            cov[:, q, r] = cov[:, r, q]
+    normals = np.linalg.eigh(cov)[1][:, :, 0]
+    flip = np.einsum("ij,ij->i", normals, view_dir) < 0
+    normals[flip] *= -1
+    return normals
+
+
+def _share_inside(xy: np.ndarray, other_xy: np.ndarray, grow: float) -> float:
+    """Share of the points ``xy`` (N,2) within ``grow`` metres of the convex hull of ``other_xy``."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(xy) == 0 or len(other_xy) < 3:
+        return 0.0
+    try:
+        eq = ConvexHull(other_xy).equations  # rows (nx, ny, c): n.p + c <= 0 inside, n unit
+    except QhullError:
+        return 0.0
+    return float(np.mean((xy @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= grow))
+
+
+@dataclass
+class Segmentation:
+    """The class-agnostic result of ``GeometricDetector.segment``: the instances (masks per
+    frame, fused points) and the table plane (a point on it and its unit normal, world frame)."""
+
+    instances: list[ObjectInstance]
+    table_point: np.ndarray
+    table_normal: np.ndarray
+    timings_s: dict[str, float]
+
+
+class GeometricDetector:
+    """Implements ``fgs_core.interfaces.Detector``. ``options`` are the fields of
+    ``GeometricDetectorConfig`` (declared there only; ``self.cfg`` holds them);
+    ``labeller`` (any ``fgs_core.interfaces.Labeller``, or None) names the instances."""
+
+    def __init__(self, labeller: Any = None, **options: Any) -> None:
+        fields = {f.name for f in dataclasses.fields(GeometricDetectorConfig)} - {"_target_"}
+        unknown = sorted(set(options) - fields - {"_target_"})
+        if unknown:
+            raise ConfigError(f"detector=geometric has no option {', '.join(unknown)}; options: {', '.join(sorted(fields))}")
+        cfg = GeometricDetectorConfig(**{k: v for k, v in options.items() if k != "_target_"})
+        for name in ("voxel_size", "color_threshold", "mixed_threshold", "fragment_gap"):
+            if not float(getattr(cfg, name)) > 0:
+                raise ConfigError(f"detector.{name} must be > 0, got {getattr(cfg, name)}")
+        if cfg.table_margin < 0 or cfg.max_table_margin < cfg.table_margin:
+            raise ConfigError(f"detector.table_margin ({cfg.table_margin}) must be >= 0 and <= max_table_margin ({cfg.max_table_margin})")
+        if not 0.0 <= float(cfg.unnamed_confidence) <= 1.0:
+            raise ConfigError(f"detector.unnamed_confidence must be in [0, 1], got {cfg.unnamed_confidence}")
+        self.cfg = cfg
+        self.labeller = labeller
+        self.last_segmentation: Segmentation | None = None
+
+    # ------------------------------------------------------------------ detector contract
+    def detect(self, obs: Observation, vocabulary: Sequence[str]) -> Observation:
+        """Every frame's detections: one per instance visible in it (see the module doc)."""
+        seg = self.segment(obs)
+        self.last_segmentation = seg
+        names: list[dict[str, float]] = [{} for _ in seg.instances]
+        if self.labeller is not None and seg.instances:
+            names = list(self.labeller.label(obs, seg.instances, list(vocabulary)))
+            if len(names) != len(seg.instances):
+                raise DetectionError(f"the labeller named {len(names)} of {len(seg.instances)} instances; it must return one mapping each")
+        labels: list[tuple[str, float]] = []
+        unnamed = 0
+        for scores in names:
+            best = max(scores.items(), key=lambda kv: kv[1]) if scores else None
+            if best is not None and float(best[1]) >= self.cfg.min_label_score:
+                labels.append((str(best[0]), float(min(1.0, best[1]))))
+            else:
+                labels.append((f"{UNNAMED_PREFIX}{unnamed}", self.cfg.unnamed_confidence))
+                unnamed += 1
+        frames = []
+        for fi, frame in enumerate(obs.frames):
+            dets = tuple(
+                Detection(mask=inst.masks[fi], label=lab, confidence=conf, instance_id=inst.id)
+                for inst, (lab, conf) in zip(seg.instances, labels)
+                if inst.masks[fi] is not None
+            )
+            frames.append(dataclasses.replace(frame, detections=dets))
+        return dataclasses.replace(obs, frames=tuple(frames))
+
+    # ------------------------------------------------------------------ segmentation
+    def segment(self, obs: Observation) -> Segmentation:
+        """The class-agnostic instances of ``obs`` (no labeller involved)."""
+        validate_observation(obs)
+        t0 = time.perf_counter()
+        lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+        P, C, F, view, pix, eyes = [], [], [], [], [], []
+        unknown = []  # per frame: pixels without a usable depth (missing or flying)
+        for fi, frame in enumerate(obs.frames):
+            depth = np.asarray(frame.depth)
+            keep = ~depth_edge_mask(depth, self.cfg.edge_jump) if self.cfg.edge_jump > 0 else None
+            pts, px = backproject(depth, frame.camera, keep)
+            inside = np.all((pts >= lo) & (pts <= hi), axis=1)
+            pts, px = pts[inside], px[inside]
+            rgb = np.asarray(frame.rgb).reshape(-1, 3)[px].astype(np.float32) / 255.0
+            P.append(pts)
+            C.append(rgb)
+            view.append(np.full(len(pts), fi, np.int32))
+            pix.append(px)
+            eyes.append(np.asarray(frame.camera.T_world_cam, float)[:3, 3])
+            valid = np.isfinite(depth) & (depth > 0)
+            if keep is not None:
+                valid &= keep
+            unknown.append(~valid)
+        P = np.concatenate(P) if P else np.zeros((0, 3))
+        C = np.concatenate(C) if C else np.zeros((0, 3), np.float32)
+        VIEW = np.concatenate(view) if view else np.zeros(0, np.int32)
+        PIX = np.concatenate(pix) if pix else np.zeros(0, np.int64)
+        if len(P) < 100:
+            raise DetectionError(
+                f"the views hold {len(P)} depth points inside the workspace {lo.round(3).tolist()}..{hi.round(3).tolist()}; "
+                "check the depth units (metres), the cameras' T_world_cam and the workspace bounds"
+            )
+        F = color_features(C)
+        t_fuse = time.perf_counter()
+
+        centre, normal, height, margin = self._table(P, float(obs.table_height), VIEW)
+        fg = height > margin
+        band = (height <= margin) & (height > -3.0 * margin)
+        # a tray's bed or a bowl's floor lies within the table band: its points join the
+        # objects' when their colour is not the table's
+        tf = np.median(F[band], axis=0) if band.any() else np.zeros(F.shape[1])
+        dist = np.linalg.norm(F - tf, axis=1)
+        spread = 1.4826 * float(np.median(dist[band])) if band.any() else 0.0
+        not_table = band & (dist > max(self.cfg.table_color_distance, 3.0 * spread))
+        fg = np.flatnonzero(fg | not_table)
+        band = np.flatnonzero(band & ~not_table)
+        t_table = time.perf_counter()
+
+        point_inst = np.full(len(P), -1, dtype=np.int64)
+        instances_pts: list[np.ndarray] = []
+        if len(fg):
+            inv, coords, _ = voxel_ids(P[fg], self.cfg.voxel_size, lo)
+            M = len(coords)
+            cnt = np.bincount(inv, minlength=M).astype(np.float64)
+            mean = np.stack([np.bincount(inv, weights=F[fg, d], minlength=M) for d in range(F.shape[1])], 1) / cnt[:, None]
+            sq = np.bincount(inv, weights=np.einsum("ij,ij->i", F[fg], F[fg]), minlength=M) / cnt
+            spread = np.sqrt(np.maximum(sq - np.einsum("ij,ij->i", mean, mean), 0.0))
+            centres = np.stack([np.bincount(inv, weights=P[fg, d], minlength=M) for d in range(3)], 1) / cnt[:, None]
+            to_eye = np.asarray(eyes)[VIEW[fg]] - P[fg]
+            to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
+            view_dir = np.stack([np.bincount(inv, weights=to_eye[:, d], minlength=M) for d in range(3)], 1)
+            vlabel = self._split(coords, mean, spread, cnt, centres, view_dir)
+            vlabel = self._drop(vlabel, centres, lo, hi)
+            point_inst[fg] = vlabel[inv]
+            self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
+        t_seg = time.perf_counter()
+
+        ids = [int(k) for k in np.unique(point_inst) if k >= 0]
+        # deterministic order: by x, then y of the instance's centroid
+        cents = {k: P[point_inst == k].mean(axis=0) for k in ids}
+        ids.sort(key=lambda k: (round(float(cents[k][0]), 4), round(float(cents[k][1]), 4)))
+        instances: list[ObjectInstance] = []
+        for new_id, k in enumerate(ids):
+            sel = point_inst == k
+            masks = []
+            for fi, frame in enumerate(obs.frames):
+                masks.append(self._mask(frame, PIX[sel & (VIEW == fi)], unknown[fi]))
+            instances.append(ObjectInstance(id=new_id, masks=tuple(masks), points=P[sel], colors=C[sel]))
+        # masks of one frame must not overlap: a pixel filled for two instances goes to neither
+        for fi in range(len(obs.frames)):
+            ms = [inst.masks[fi] for inst in instances if inst.masks[fi] is not None]
+            if len(ms) > 1:
+                over = np.sum(ms, axis=0) > 1
+                for m in ms:
+                    m &= ~over
+        t_masks = time.perf_counter()
+        return Segmentation(
+            instances=instances,
+            table_point=centre,
+            table_normal=normal,
+            timings_s={
+                "fuse_s": t_fuse - t0,
+                "table_s": t_table - t_fuse,
+                "segment_s": t_seg - t_table,
+                "masks_s": t_masks - t_seg,
+                "total_s": t_masks - t0,
+            },
+        )
+
+    # ------------------------------------------------------------------ steps
+    def _table(self, P: np.ndarray, table_height: float, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The table plane near ``table_height``: (point, unit normal of the plane fitted to all
+        views, every point's height above the plane of its own view, the object margin).
+
+        Each view's height is measured from the plane fitted to that view alone, so a camera
+        whose reported pose is tilted or raised by its calibration error still cuts its own
+        table cleanly (the views then disagree only along the table)."""
+        rng = np.random.default_rng(self.cfg.seed)
+        near = np.abs(P[:, 2] - table_height) < 0.03
+        if near.sum() < 200:
+            raise DetectionError(
+                f"found no table plane: {int(near.sum())} depth points within 3 cm of the table height {table_height:.3f} m; "
+                "set the observation's table_height (the z of the table top in the world frame) or check the extrinsics"
+            )
+
+        def plane(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+            sample = P[rng.choice(idx, min(len(idx), 6000), replace=False)]
+            c, n, _ = fit_plane(sample, inlier_m=0.004, iterations=80, rng=rng)
+            h = (P[idx] - c) @ n
+            inl = np.abs(h) < 0.006
+            sigma = 1.4826 * float(np.median(np.abs(h[inl]))) if inl.sum() > 50 else 0.0
+            return c, n, sigma
+
+        centre, normal, sigma = plane(np.flatnonzero(near))
+        height = (P - centre) @ normal
+        sigmas = [sigma]
+        for v in np.unique(view):
+            idx = np.flatnonzero(near & (view == v))
+            if len(idx) < 200:
+                continue  # too little table in this view: the fused plane stands
+            c, n, sg = plane(idx)
+            sel = view == v
+            height[sel] = (P[sel] - c) @ n
+            sigmas.append(sg)
+        margin = float(np.clip(4.0 * max(sigmas), self.cfg.table_margin, self.cfg.max_table_margin))
+        return centre, normal, height, margin
+
+    def _split(self, coords, mean, spread, cnt, centres, view_dir) -> np.ndarray:
+        """Instance label per voxel (-1: none) by colour edges in the 26-neighbour voxel graph,
+        then pieces of different colours rejoined where they meet without a concave crease."""
+        M = len(coords)
+        i, j = _neighbour_pairs(coords)
+        diff = np.linalg.norm(mean[i] - mean[j], axis=1)
+        mixed = spread > self.cfg.mixed_threshold
+        keep = (diff < self.cfg.color_threshold) & ~mixed[i] & ~mixed[j]
+        comp = _components(M, i[keep], j[keep])
+        sizes = np.bincount(comp, minlength=comp.max() + 1 if M else 0)
+        label = np.where(sizes[comp] >= max(3, self.cfg.min_object_voxels // 3), comp, -1)
+        # mixed voxels and small pieces join the neighbouring instance of the nearest colour
+        for _ in range(64):
+            todo = label < 0
+            if not todo.any():
+                break
+            a = np.concatenate([i, j])
+            b = np.concatenate([j, i])
+            cand = todo[a] & (label[b] >= 0)
+            if not cand.any():
+                break
+            a, b = a[cand], b[cand]
+            lab = label[b]
+            cost = np.linalg.norm(mean[a] - mean[b], axis=1)
+            order = np.lexsort((cost, a))
+            first = np.ones(len(order), bool)
+            first[1:] = a[order][1:] != a[order][:-1]
+            label[a[order][first]] = lab[order][first]
+        normals = _voxel_normals(len(coords), i, j, centres, view_dir)
+        return self._merge_pieces(label, i, j, mean, cnt, centres, normals)
+
+    def _merge_pieces(self, label, i, j, mean, cnt, centres, normals) -> np.ndarray:
+        """Merge neighbouring pieces that are one object: their point-weighted mean colours
+        are within ``merge_threshold`` (a shading gradient), or they meet without a concave
+        crease (a printed box, a two-tone sponge); touching objects meet in a crease, where
+        each one's surface turns towards the other (at least ``concave_share`` of the voxel
+        pairs along the junction bend inwards by ``concave_min``)."""
+        ok = label >= 0
+        if not ok.any():
+            return label
+        _, lab = np.unique(label[ok], return_inverse=True)
+        dense = np.full(len(label), -1, np.int64)
+        dense[ok] = lab
+        K = int(lab.max()) + 1
+        w = cnt[ok]
+        seg_mean = np.stack([np.bincount(lab, weights=mean[ok, d] * w, minlength=K) for d in range(mean.shape[1])], 1)
+        seg_mean /= np.bincount(lab, weights=w, minlength=K)[:, None]
+        a, b = dense[i], dense[j]
+        touch = (a >= 0) & (b >= 0) & (a != b)
+        ii, jj = i[touch], j[touch]
+        a, b = a[touch], b[touch]
+        d = centres[ii] - centres[jj]
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        concave = np.einsum("ij,ij->i", normals[ii] - normals[jj], d) < -self.cfg.concave_min
+        lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+        key = lo_ * K + hi_
+        uk, inv_k = np.unique(key, return_inverse=True)
+        n_pairs = np.bincount(inv_k)
+        n_concave = np.bincount(inv_k, weights=concave.astype(np.float64))
+        pa, pb = uk // K, uk % K
+        close = np.linalg.norm(seg_mean[pa] - seg_mean[pb], axis=1) < self.cfg.merge_threshold
+        # pieces of two colours are one object when one stands within the other's footprint
+        # (a sponge's top layer on its body, a label on a box's side) and they do not meet in
+        # a crease (an apple in a bowl)
+        sizes = np.bincount(lab, minlength=K)
+        stacked = np.zeros(len(pa), bool)
+        for q in np.flatnonzero(~close & (n_concave < self.cfg.concave_share * n_pairs)):
+            small, big = (pa[q], pb[q]) if sizes[pa[q]] <= sizes[pb[q]] else (pb[q], pa[q])
+            xy_small = centres[dense == small, :2]
+            stacked[q] = _share_inside(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
+        join = close | stacked
+        merged = _components(K, pa[join], pb[join])
+        merged = self._join_fragments(merged, dense, centres, mean, cnt)
+        return np.where(dense >= 0, merged[np.maximum(dense, 0)], -1)
+
+    def _join_fragments(self, merged: np.ndarray, dense: np.ndarray, centres: np.ndarray, mean: np.ndarray, cnt: np.ndarray) -> np.ndarray:
+        """Join pieces of about one colour (``fragment_color_threshold``) whose footprints come
+        within ``fragment_gap`` of each other on the table, at heights within twice that: the walls of a tray whose bed one view missed, a bowl's outside and
+        inside that a single view sees apart (its rim hides the inside next to it)."""
+        from scipy.spatial import cKDTree
+
+        ok = dense >= 0
+        lab = merged[np.maximum(dense, 0)]
+        lab = np.where(ok, lab, -1)
+        K = int(lab.max()) + 1 if ok.any() else 0
+        if K < 2:
+            return merged
+        w = cnt[ok]
+        seg_mean = np.stack([np.bincount(lab[ok], weights=mean[ok, d] * w, minlength=K) for d in range(mean.shape[1])], 1)
+        seg_mean /= np.maximum(np.bincount(lab[ok], weights=w, minlength=K), 1e-9)[:, None]
+        idx = np.flatnonzero(ok)
+        pairs = cKDTree(centres[idx, :2]).query_pairs(self.cfg.fragment_gap, output_type="ndarray")
+        # near on the table and at about the same height (not the arm above an object)
+        pairs = pairs[np.abs(centres[idx[pairs[:, 0]], 2] - centres[idx[pairs[:, 1]], 2]) <= 2.0 * self.cfg.fragment_gap] if len(pairs) else pairs
+        if not len(pairs):
+            return merged
+        a, b = lab[idx[pairs[:, 0]]], lab[idx[pairs[:, 1]]]
+        diff = a != b
+        a, b = a[diff], b[diff]
+        same = np.linalg.norm(seg_mean[a] - seg_mean[b], axis=1) < self.cfg.fragment_color_threshold
+        joined = _components(K, a[same], b[same])
+        return joined[merged]
+
+    def _drop(self, label: np.ndarray, centres: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Drop instances that are too small or that run into the workspace's sides or top."""
+        out = label.copy()
+        bm = self.cfg.boundary_margin
+        at_edge = (
+            (centres[:, 0] < lo[0] + bm) | (centres[:, 0] > hi[0] - bm) | (centres[:, 1] < lo[1] + bm) | (centres[:, 1] > hi[1] - bm) | (centres[:, 2] > hi[2] - bm)
+        )
+        for k in np.unique(label[label >= 0]):
+            sel = label == k
+            if sel.sum() < self.cfg.min_object_voxels or int(np.count_nonzero(at_edge & sel)) >= self.cfg.fixture_voxels:
+                out[sel] = -1
+        return out
+
+    def _claim_base(self, P, F, band, point_inst, centres, vlabel, vmean) -> None:
+        """Give the points of the table band (an object's lowest centimetre) to the instance
+        beside them when their colour is nearer that instance's than the table's."""
+        have = vlabel >= 0
+        if not len(band) or not have.any():
+            return
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(centres[have])
+        d, k = tree.query(P[band], distance_upper_bound=1.5 * self.cfg.voxel_size)
+        near = np.isfinite(d)
+        if not near.any():
+            return
+        table_f = np.median(F[band[~near]], axis=0) if (~near).sum() > 50 else np.median(F[band], axis=0)
+        vox = np.flatnonzero(have)[k[near]]
+        pts = band[near]
+        own = np.linalg.norm(F[pts] - vmean[vox], axis=1) < np.linalg.norm(F[pts] - table_f, axis=1)
+        point_inst[pts[own]] = vlabel[vox[own]]
+        self._claim_floors(P, band, point_inst, centres, vlabel)
+
+    def _claim_floors(self, P, band, point_inst, centres, vlabel) -> None:
+        """Give an open object its floor (a box's bottom, a bowl's): the band points at least a
+        centimetre inside its xy hull with nothing of it above them, whatever their colour."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        free = band[point_inst[band] < 0]
+        cell = 2.0 * self.cfg.voxel_size
+        for k in np.unique(vlabel[vlabel >= 0]):
+            c = centres[vlabel == k]
+            if len(c) < 20:
+                continue
+            try:
+                eq = ConvexHull(c[:, :2]).equations
+            except QhullError:
+                continue
+            lo, hi = c[:, :2].min(axis=0), c[:, :2].max(axis=0)
+            cand = free[np.all((P[free, :2] >= lo) & (P[free, :2] <= hi), axis=1)]
+            if not len(cand):
+                continue
+            cand = cand[(P[cand, :2] @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= -0.01]
+            if not len(cand):
+                continue
+            # nothing of the object above: not the table under an apple's bulge
+            n = (np.floor((hi - lo) / cell).astype(np.int64) + 1).tolist()
+            top = np.full(n, -np.inf)
+            ij = np.minimum(np.floor((c[:, :2] - lo) / cell).astype(np.int64), np.array(n) - 1)
+            np.maximum.at(top, (ij[:, 0], ij[:, 1]), c[:, 2])
+            tij = np.minimum(np.floor((P[cand, :2] - lo) / cell).astype(np.int64), np.array(n) - 1)
+            floor = cand[top[tij[:, 0], tij[:, 1]] < P[cand, 2] + 0.01]
+            point_inst[floor] = k
+            free = np.setdiff1d(free, floor, assume_unique=True)
+
+    def _mask(self, frame, pix: np.ndarray, unknown: np.ndarray) -> np.ndarray | None:
+        """An instance's mask in one frame from its points' pixels, with the pixels of missing
+        depth beside and inside it filled; None when too small."""
+        from scipy import ndimage
+
+        H, W = unknown.shape
+        scale = (H * W) / _REFERENCE_PIXELS
+        if len(pix) < max(1, int(round(self.cfg.min_mask_px * scale))):
+            return None
+        mask = np.zeros(H * W, dtype=bool)
+        mask[pix] = True
+        mask = mask.reshape(H, W)
+        r = max(1, int(round(self.cfg.fill_px * np.sqrt(scale)))) if self.cfg.fill_px > 0 else 0
+        if r:
+            v, u = np.divmod(pix, W)
+            y0, y1 = max(int(v.min()) - 2 * r, 0), min(int(v.max()) + 2 * r + 1, H)
+            x0, x1 = max(int(u.min()) - 2 * r, 0), min(int(u.max()) + 2 * r + 1, W)
+            sub = mask[y0:y1, x0:x1]
+            filled = ndimage.binary_fill_holes(ndimage.binary_closing(sub, structure=np.ones((2 * r + 1, 2 * r + 1), bool)))
+            mask[y0:y1, x0:x1] = sub | (filled & unknown[y0:y1, x0:x1])
+        return mask
