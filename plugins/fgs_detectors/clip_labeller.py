@@ -14,77 +14,19 @@ from a local directory saved by transformers (``save_pretrained``).
 
 from __future__ import annotations
 
-import json
-import os
-import threading
-from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.models import load_cached, read_norm, require_vision, resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
 
 __all__ = ["ClipLabeller", "crop_instance"]
 
 CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)
 CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
-_EXTRA = "pip install 'forecast-gs[vision]'"
 _GREY = 128
-
-_lock = threading.Lock()
-_cache: dict[tuple, Any] = {}
-
-
-def _require_vision(component: str):
-    try:
-        import torch
-        import transformers  # noqa: F401
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise DetectionError(f"{component} needs torch and transformers: {_EXTRA}") from e
-    return torch
-
-
-def _resolve_model_dir(model_path: str | os.PathLike | None, component: str, key: str, local_files_only: bool) -> str:
-    """``model_path`` as a string: a local directory with config.json, or (only when
-    ``local_files_only`` is false) a hub id for transformers to fetch."""
-    if model_path is None or str(model_path).strip() == "":
-        raise ConfigError(
-            f"{component} needs {key}.model_path: a local directory with a model saved by transformers "
-            f"(config.json and weights; needs {_EXTRA}); no weights are downloaded by default, "
-            f"set {key}.local_files_only=false with a hub id as {key}.model_path to allow a download"
-        )
-    p = Path(os.path.expanduser(str(model_path)))
-    if p.is_dir() and (p / "config.json").is_file():
-        return str(p)
-    if local_files_only:
-        what = "does not exist" if not p.exists() else "has no config.json (not a saved transformers model)"
-        raise ConfigError(
-            f"{component}: the model directory {str(p.resolve())!r} ({key}.model_path={str(model_path)!r}) {what}; "
-            f"save a model there with transformers (needs {_EXTRA}), or set {key}.local_files_only=false "
-            f"with a hub id as {key}.model_path to allow a download"
-        )
-    return str(model_path)
-
-
-def _load_cached(key: tuple, loader):
-    with _lock:
-        if key not in _cache:
-            _cache[key] = loader()
-        return _cache[key]
-
-
-def _read_norm(model_dir: str, default_mean, default_std) -> tuple[np.ndarray, np.ndarray]:
-    path = Path(model_dir) / "preprocessor_config.json"
-    mean, std = default_mean, default_std
-    if path.is_file():
-        try:
-            data = json.loads(path.read_text())
-            mean = data.get("image_mean", mean)
-            std = data.get("image_std", std)
-        except (OSError, ValueError):
-            pass
-    return np.asarray(mean, dtype=np.float32), np.asarray(std, dtype=np.float32)
 
 
 def crop_instance(rgb: np.ndarray, mask: np.ndarray, margin: float) -> np.ndarray:
@@ -127,7 +69,7 @@ class ClipLabeller:
             raise ConfigError(f"labeller.max_views must be >= 1, got {max_views}")
         if float(crop_margin) < 0:
             raise ConfigError(f"labeller.crop_margin must be >= 0, got {crop_margin}")
-        self.model_dir = _resolve_model_dir(model_path, "labeller=clip", "labeller", bool(local_files_only))
+        self.model_dir = resolve_model_dir(model_path, "labeller=clip", "labeller.model_path", bool(local_files_only))
         self.prompt = prompt
         self.min_pixels = int(min_pixels)
         self.crop_margin = float(crop_margin)
@@ -142,7 +84,7 @@ class ClipLabeller:
     # ------------------------------------------------------------------ model
     def _ensure_model(self):
         if self._model is None:
-            _require_vision("labeller=clip")
+            require_vision("labeller=clip")
 
             def load():
                 from transformers import AutoTokenizer, CLIPModel
@@ -156,8 +98,8 @@ class ClipLabeller:
                     ) from e
                 return model, tok
 
-            self._model, self._tokenizer = _load_cached(("clip_labeller", self.model_dir, self.device), load)
-            self.mean, self.std = _read_norm(self.model_dir, CLIP_MEAN, CLIP_STD)
+            self._model, self._tokenizer = load_cached(("clip_labeller", self.model_dir, self.device), load)
+            self.mean, self.std = read_norm(self.model_dir, CLIP_MEAN, CLIP_STD)
         return self._model
 
     def embed_text(self, labels: Sequence[str]) -> np.ndarray:

@@ -215,7 +215,6 @@ class GeometricDetector:
         t_table = time.perf_counter()
 
         point_inst = np.full(len(P), -1, dtype=np.int64)
-        instances_pts: list[np.ndarray] = []
         if len(fg):
             inv, coords, _ = voxel_ids(P[fg], self.cfg.voxel_size, lo)
             M = len(coords)

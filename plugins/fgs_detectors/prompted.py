@@ -15,67 +15,24 @@ local directories saved by transformers (``save_pretrained``, with their process
 from __future__ import annotations
 
 import dataclasses
-import os
-import threading
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from fgs_core.geometry import backproject
 from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.models import load_cached, require_vision, resolve_model_dir
 from fgs_core.types import Detection, Observation
 from fgs_core.validation import validate_observation
 
 __all__ = ["Owlv2SamDetector", "GroundingDinoSamDetector", "associate", "box_nms"]
 
-_EXTRA = "pip install 'forecast-gs[vision]'"
-_lock = threading.Lock()
-_cache: dict[tuple, Any] = {}
 
 
 # --------------------------------------------------------------------------- helpers
-def _require_vision(component: str):
-    try:
-        import torch
-        import transformers  # noqa: F401
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise DetectionError(f"{component} needs torch and transformers: {_EXTRA}") from e
-    return torch
-
-
-def _resolve_model_dir(model_path, component: str, key: str, local_files_only: bool) -> str:
-    """``model_path`` as a string: a local directory with config.json, or (only when
-    ``local_files_only`` is false) a hub id for transformers to fetch."""
-    if model_path is None or str(model_path).strip() == "":
-        raise ConfigError(
-            f"{component} needs {key}: a local directory with a model and its processor saved by transformers "
-            f"(needs {_EXTRA}); no weights are downloaded by default, set detector.local_files_only=false "
-            f"with a hub id as {key} to allow a download"
-        )
-    p = Path(os.path.expanduser(str(model_path)))
-    if p.is_dir() and (p / "config.json").is_file():
-        return str(p)
-    if local_files_only:
-        what = "does not exist" if not p.exists() else "has no config.json (not a saved transformers model)"
-        raise ConfigError(
-            f"{component}: the model directory {str(p.resolve())!r} ({key}={str(model_path)!r}) {what}; "
-            f"save a model there with transformers (needs {_EXTRA}), or set detector.local_files_only=false "
-            f"with a hub id as {key} to allow a download"
-        )
-    return str(model_path)
-
-
-def _load_cached(key: tuple, loader):
-    with _lock:
-        if key not in _cache:
-            _cache[key] = loader()
-        return _cache[key]
-
-
 def _load_pair(model_cls_name: str, path: str, device: str, local_files_only: bool, component: str):
     """(model, processor) from ``path``, once per process."""
-    _require_vision(component)
+    require_vision(component)
 
     def load():
         import transformers
@@ -88,7 +45,7 @@ def _load_pair(model_cls_name: str, path: str, device: str, local_files_only: bo
             raise DetectionError(f"{component} could not load {model_cls_name} and its processor from {path!r}: {e}") from e
         return model, proc
 
-    return _load_cached((model_cls_name, path, device), load)
+    return load_cached((model_cls_name, path, device), load)
 
 
 def box_nms(boxes: np.ndarray, scores: np.ndarray, iou: float) -> np.ndarray:
@@ -203,8 +160,8 @@ class _BoxSamDetector:
             raise ConfigError(f"detector.max_detections must be >= 1, got {max_detections}")
         self.labeller = labeller  # accepted for the pipeline's sake; the box proposer names the instances
         self.local_files_only = bool(local_files_only)
-        self.detector_path = _resolve_model_dir(detector_path, self.component, "detector.detector_path", self.local_files_only)
-        self.sam_path = _resolve_model_dir(sam_path, self.component, "detector.sam_path", self.local_files_only)
+        self.detector_path = resolve_model_dir(detector_path, self.component, "detector.detector_path", self.local_files_only)
+        self.sam_path = resolve_model_dir(sam_path, self.component, "detector.sam_path", self.local_files_only)
         self.box_threshold = float(box_threshold)
         self.mask_threshold = float(mask_threshold)
         self.device = device

@@ -25,7 +25,7 @@ CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
 
 
 def _load(model_dir: str, device: str, local_files_only: bool):
-    require_vision()
+    require_vision("features=clip")
     from transformers import AutoTokenizer, CLIPModel
 
     model = CLIPModel.from_pretrained(model_dir, local_files_only=local_files_only).to(device).eval()
@@ -53,7 +53,7 @@ class ClipFeatures:
         local_files_only: bool = True,
         **_: object,
     ) -> None:
-        self.model_dir = resolve_model_dir(model_path, "clip", local_files_only)
+        self.model_dir = resolve_model_dir(model_path, "features=clip", "features.model_path", local_files_only)
         if "{}" not in prompt:
             raise ValueError(f"features.prompt must contain '{{}}' for the label, got {prompt!r}")
         self.labels = tuple(labels)

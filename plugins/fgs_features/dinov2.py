@@ -25,7 +25,7 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 
 
 def _load(model_dir: str, device: str, local_files_only: bool):
-    require_vision()
+    require_vision("features=dinov2")
     from transformers import AutoModel
 
     return AutoModel.from_pretrained(model_dir, local_files_only=local_files_only).to(device).eval()
@@ -50,7 +50,7 @@ class Dinov2Features:
         local_files_only: bool = True,
         **_: object,
     ) -> None:
-        self.model_dir = resolve_model_dir(model_path, "dinov2", local_files_only)
+        self.model_dir = resolve_model_dir(model_path, "features=dinov2", "features.model_path", local_files_only)
         self.device = device
         self.model = load_cached(("dinov2", self.model_dir, device), lambda: _load(self.model_dir, device, local_files_only))
         cfg = self.model.config

@@ -17,32 +17,13 @@ transformers = pytest.importorskip("transformers")
 VOCAB = ["apple", "bowl", "sponge"]
 
 
-def _tiny_clip(d):
-    from tokenizers import pre_tokenizers
-    from transformers import CLIPConfig, CLIPModel, CLIPTokenizer
-
-    vocab = {"<|startoftext|>": 0, "<|endoftext|>": 1}
-    chars = sorted(pre_tokenizers.ByteLevel.alphabet())
-    for c in chars:
-        vocab[c] = len(vocab)
-    for c in chars:
-        vocab[c + "</w>"] = len(vocab)
-    CLIPTokenizer(vocab=vocab, merges=[]).save_pretrained(d)
-    torch.manual_seed(0)
-    cfg = CLIPConfig(
-        text_config=dict(vocab_size=len(vocab), hidden_size=32, intermediate_size=64, num_hidden_layers=1,
-                         num_attention_heads=2, max_position_embeddings=40, bos_token_id=0, eos_token_id=1, pad_token_id=1),
-        vision_config=dict(hidden_size=32, intermediate_size=64, num_hidden_layers=1, num_attention_heads=2,
-                           image_size=32, patch_size=8),
-        projection_dim=24,
-    )
-    CLIPModel(cfg).eval().save_pretrained(d)
-    return str(d)
-
-
 @pytest.fixture(scope="module")
 def clip_dir(tmp_path_factory):
-    return _tiny_clip(tmp_path_factory.mktemp("clip"))
+    from fgs_core.testing.tiny_models import save_tiny_clip
+
+    d = tmp_path_factory.mktemp("clip")
+    save_tiny_clip(d)
+    return str(d)
 
 
 @pytest.fixture(scope="module")

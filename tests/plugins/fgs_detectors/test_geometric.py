@@ -11,7 +11,7 @@ import pytest
 
 from fgs_core.interfaces import ConfigError, DetectionError
 from fgs_core.testing import DetectorSuite
-from fgs_core.testing.frames import Shape, default_cameras, default_shapes, make_observation, true_instances
+from fgs_core.testing.frames import Shape, default_shapes, make_observation, true_instances
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import UNNAMED_PREFIX, Observation
 from fgs_detectors.geometric import GeometricDetector

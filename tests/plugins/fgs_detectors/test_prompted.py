@@ -12,6 +12,7 @@ import pytest
 from fgs_core.interfaces import ConfigError, DetectionError, Detector
 from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import default_shapes, make_observation
+from fgs_core.testing.tiny_models import char_clip_vocab
 from fgs_core.types import Detection
 
 VOCAB = ["apple", "bowl", "sponge"]
@@ -117,18 +118,6 @@ def test_registered():
 # --------------------------------------------------------------------------- tiny models
 
 
-def _char_vocab(first=("<|endoftext|>", "<|startoftext|>")):
-    from tokenizers import pre_tokenizers
-
-    vocab = {t: i for i, t in enumerate(first)}
-    chars = sorted(pre_tokenizers.ByteLevel.alphabet())
-    for c in chars:
-        vocab[c] = len(vocab)
-    for c in chars:
-        vocab[c + "</w>"] = len(vocab)
-    return vocab
-
-
 @pytest.fixture(scope="module")
 def sam_dir(tmp_path_factory):
     torch = pytest.importorskip("torch")
@@ -157,7 +146,7 @@ def owl_dir(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("owlv2")
     # OWLv2 masks out text queries whose first token id is 0: the start token must not be id 0
-    vocab = _char_vocab()
+    vocab = char_clip_vocab(first=("<|endoftext|>", "<|startoftext|>"))  # OWLv2 drops queries starting with id 0
     tok = CLIPTokenizer(vocab=vocab, merges=[], model_max_length=48)
     torch.manual_seed(0)
     cfg = Owlv2Config(

@@ -1,0 +1,47 @@
+"""Tiny randomly initialised transformers models saved to a directory, for testing the real
+loading code of model-backed plugins without downloading weights. They claim no accuracy.
+
+Needs torch, transformers and tokenizers (``pip install 'forecast-gs[vision]'``); imported
+only when called.
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["char_clip_vocab", "save_tiny_clip"]
+
+
+def char_clip_vocab(first: tuple[str, str] = ("<|startoftext|>", "<|endoftext|>")) -> dict[str, int]:
+    """A byte-level CLIP vocabulary with no merges: every character is a token (``first`` get
+    ids 0 and 1)."""
+    from tokenizers import pre_tokenizers
+
+    vocab = {first[0]: 0, first[1]: 1}
+    chars = sorted(pre_tokenizers.ByteLevel.alphabet())
+    for c in chars:
+        vocab[c] = len(vocab)
+    for c in chars:
+        vocab[c + "</w>"] = len(vocab)
+    return vocab
+
+
+def save_tiny_clip(directory: str | os.PathLike, layers: int = 1, seed: int = 0):
+    """Save a CLIP model (32-d towers, ``layers`` layers, 32x32 images) and its tokenizer into
+    ``directory``; returns the model."""
+    import torch
+    from transformers import CLIPConfig, CLIPModel, CLIPTokenizer
+
+    vocab = char_clip_vocab()
+    CLIPTokenizer(vocab=vocab, merges=[]).save_pretrained(directory)
+    torch.manual_seed(seed)
+    cfg = CLIPConfig(
+        text_config=dict(vocab_size=len(vocab), hidden_size=32, intermediate_size=64, num_hidden_layers=layers,
+                         num_attention_heads=2, max_position_embeddings=40, bos_token_id=0, eos_token_id=1, pad_token_id=1),
+        vision_config=dict(hidden_size=32, intermediate_size=64, num_hidden_layers=layers, num_attention_heads=2,
+                           image_size=32, patch_size=8),
+        projection_dim=24,
+    )
+    model = CLIPModel(cfg).eval()
+    model.save_pretrained(directory)
+    return model
