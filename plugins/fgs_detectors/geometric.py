@@ -26,7 +26,7 @@ from fgs_core.validation import validate_observation
 
 from fgs_detectors.config import GeometricDetectorConfig
 
-__all__ = ["GeometricDetector", "Segmentation", "color_features"]
+__all__ = ["GeometricDetector", "Segmentation", "color_features", "merge_named_fragments"]
 
 _REFERENCE_PIXELS = 320 * 240  # the sizes in pixels of the options are for this image size
 
@@ -103,6 +103,46 @@ def _share_inside(xy: np.ndarray, other_xy: np.ndarray, grow: float) -> float:
     return float(np.mean((xy @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= grow))
 
 
+def merge_named_fragments(
+    instances: Sequence[ObjectInstance], labels: Sequence[tuple[str, float]], share: float = 0.5, grow: float = 0.01
+) -> tuple[list[ObjectInstance], list[tuple[str, float]]]:
+    """Merge instances given the same name when one lies within the other's footprint (at
+    least ``share`` of its points within ``grow`` metres of the other's xy hull): the pieces of
+    one object that the segmentation left apart (an open box seen from one camera), which would
+    make its name ambiguous. Two objects of one name side by side stay two. Unnamed instances
+    are never merged. Returns the instances (masks and points joined, the first one's id) and
+    their labels (the higher confidence)."""
+    out = list(instances)
+    labs = list(labels)
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                if labs[i][0] != labs[j][0] or labs[i][0].startswith(UNNAMED_PREFIX):
+                    continue
+                a, b = (out[i], out[j]) if len(out[i].points) <= len(out[j].points) else (out[j], out[i])
+                if _share_inside(np.asarray(a.points)[:, :2], np.asarray(b.points)[:, :2], grow) < share:
+                    continue
+                masks = tuple(
+                    None if ma is None and mb is None else (ma if mb is None else mb if ma is None else ma | mb)
+                    for ma, mb in zip(out[i].masks, out[j].masks)
+                )
+                out[i] = ObjectInstance(
+                    id=out[i].id,
+                    masks=masks,
+                    points=np.concatenate([out[i].points, out[j].points]),
+                    colors=np.concatenate([out[i].colors, out[j].colors]),
+                )
+                labs[i] = (labs[i][0], max(labs[i][1], labs[j][1]))
+                del out[j], labs[j]
+                merged = True
+                break
+            if merged:
+                break
+    return out, labs
+
+
 @dataclass
 class Segmentation:
     """The class-agnostic result of ``GeometricDetector.segment``: the instances (masks per
@@ -155,11 +195,12 @@ class GeometricDetector:
             else:
                 labels.append((f"{UNNAMED_PREFIX}{unnamed}", self.cfg.unnamed_confidence))
                 unnamed += 1
+        instances, labels = merge_named_fragments(seg.instances, labels)
         frames = []
         for fi, frame in enumerate(obs.frames):
             dets = tuple(
                 Detection(mask=inst.masks[fi], label=lab, confidence=conf, instance_id=inst.id)
-                for inst, (lab, conf) in zip(seg.instances, labels)
+                for inst, (lab, conf) in zip(instances, labels)
                 if inst.masks[fi] is not None
             )
             frames.append(dataclasses.replace(frame, detections=dets))

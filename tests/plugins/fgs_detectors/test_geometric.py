@@ -169,3 +169,27 @@ def test_true_instances_helper_matches_the_shapes():
     inst = true_instances(obs, truth)
     assert len(inst) == 3 and all(isinstance(i.masks, tuple) for i in inst)
     assert isinstance(obs, Observation)
+
+
+def _instance(i, xy_lo, xy_hi, n=200, seed=0):
+    from fgs_core.types import ObjectInstance
+
+    rng = np.random.default_rng(seed + i)
+    pts = np.column_stack([rng.uniform(xy_lo[0], xy_hi[0], n), rng.uniform(xy_lo[1], xy_hi[1], n), rng.uniform(0.0, 0.05, n)])
+    m = np.zeros((4, 4), bool)
+    m[i % 4, i % 4] = True
+    return ObjectInstance(id=i, masks=(m,), points=pts, colors=np.full((n, 3), 0.5))
+
+
+def test_pieces_given_one_name_merge_when_one_lies_within_the_other():
+    from fgs_detectors.geometric import merge_named_fragments
+
+    box = _instance(0, (0.4, -0.1), (0.66, 0.1), n=600)
+    wall = _instance(1, (0.41, -0.1), (0.43, 0.1), n=100)  # a front wall inside the box's footprint
+    other = _instance(2, (0.7, -0.1), (0.8, 0.0))  # another box beside it
+    out, labels = merge_named_fragments([box, wall, other], [("box", 0.8), ("box", 0.9), ("box", 0.7)])
+    assert [i.id for i in out] == [0, 2] and labels == [("box", 0.9), ("box", 0.7)]
+    assert len(out[0].points) == 700 and out[0].masks[0].sum() == 2
+    # unnamed pieces stay apart whatever their shape
+    out, _ = merge_named_fragments([box, wall], [("object_0", 0.5), ("object_0", 0.5)])
+    assert len(out) == 2
