@@ -187,14 +187,12 @@ class GeometricDetector:
             if len(names) != len(seg.instances):
                 raise DetectionError(f"the labeller named {len(names)} of {len(seg.instances)} instances; it must return one mapping each")
         labels: list[tuple[str, float]] = []
-        unnamed = 0
-        for scores in names:
+        for inst, scores in zip(seg.instances, names):
             best = max(scores.items(), key=lambda kv: kv[1]) if scores else None
             if best is not None and float(best[1]) >= self.cfg.min_label_score:
                 labels.append((str(best[0]), float(min(1.0, best[1]))))
-            else:
-                labels.append((f"{UNNAMED_PREFIX}{unnamed}", self.cfg.unnamed_confidence))
-                unnamed += 1
+            else:  # numbered by the instance, as the viewer shows it, whatever else is named
+                labels.append((f"{UNNAMED_PREFIX}{inst.id}", self.cfg.unnamed_confidence))
         instances, labels = merge_named_fragments(seg.instances, labels)
         frames = []
         for fi, frame in enumerate(obs.frames):
@@ -212,7 +210,7 @@ class GeometricDetector:
         validate_observation(obs)
         t0 = time.perf_counter()
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
-        P, C, F, view, pix, eyes = [], [], [], [], [], []
+        P, C, view, pix, eyes = [], [], [], [], []
         unknown = []  # per frame: pixels without a usable depth (missing or flying)
         for fi, frame in enumerate(obs.frames):
             depth = np.asarray(frame.depth)
@@ -249,8 +247,8 @@ class GeometricDetector:
         # objects' when their colour is not the table's
         tf = np.median(F[band], axis=0) if band.any() else np.zeros(F.shape[1])
         dist = np.linalg.norm(F - tf, axis=1)
-        spread = 1.4826 * float(np.median(dist[band])) if band.any() else 0.0
-        not_table = band & (dist > max(self.cfg.table_color_distance, 3.0 * spread))
+        table_spread = 1.4826 * float(np.median(dist[band])) if band.any() else 0.0
+        not_table = band & (dist > max(self.cfg.table_color_distance, 3.0 * table_spread))
         fg = np.flatnonzero(fg | not_table)
         band = np.flatnonzero(band & ~not_table)
         t_table = time.perf_counter()
@@ -277,20 +275,21 @@ class GeometricDetector:
         # deterministic order: by x, then y of the instance's centroid
         cents = {k: P[point_inst == k].mean(axis=0) for k in ids}
         ids.sort(key=lambda k: (round(float(cents[k][0]), 4), round(float(cents[k][1]), 4)))
-        instances: list[ObjectInstance] = []
-        for new_id, k in enumerate(ids):
-            sel = point_inst == k
-            masks = []
-            for fi, frame in enumerate(obs.frames):
-                masks.append(self._mask(frame, PIX[sel & (VIEW == fi)], unknown[fi]))
-            instances.append(ObjectInstance(id=new_id, masks=tuple(masks), points=P[sel], colors=C[sel]))
+        masks = [[self._mask(PIX[(point_inst == k) & (VIEW == fi)], unknown[fi]) for fi in range(len(obs.frames))] for k in ids]
         # masks of one frame must not overlap: a pixel filled for two instances goes to neither
         for fi in range(len(obs.frames)):
-            ms = [inst.masks[fi] for inst in instances if inst.masks[fi] is not None]
+            ms = [m[fi] for m in masks if m[fi] is not None]
             if len(ms) > 1:
                 over = np.sum(ms, axis=0) > 1
-                for m in ms:
-                    m &= ~over
+                for m in masks:
+                    if m[fi] is not None:
+                        m[fi] = m[fi] & ~over
+                        if not m[fi].any():
+                            m[fi] = None
+        instances = [
+            ObjectInstance(id=new_id, masks=tuple(m), points=P[point_inst == k], colors=C[point_inst == k])
+            for new_id, (k, m) in enumerate(zip(ids, masks))
+        ]
         t_masks = time.perf_counter()
         return Segmentation(
             instances=instances,
@@ -511,7 +510,7 @@ class GeometricDetector:
             point_inst[floor] = k
             free = np.setdiff1d(free, floor, assume_unique=True)
 
-    def _mask(self, frame, pix: np.ndarray, unknown: np.ndarray) -> np.ndarray | None:
+    def _mask(self, pix: np.ndarray, unknown: np.ndarray) -> np.ndarray | None:
         """An instance's mask in one frame from its points' pixels, with the pixels of missing
         depth beside and inside it filled; None when too small."""
         from scipy import ndimage

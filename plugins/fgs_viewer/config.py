@@ -1,4 +1,4 @@
-"""Config of ``selector=human_viewer`` (a dataclass only; viser is imported when it runs)."""
+"""Configs of ``selector=human_viewer`` and ``labeller=human_viewer`` (dataclasses only; viser is imported when they run)."""
 
 from __future__ import annotations
 
@@ -19,3 +19,23 @@ class ViewerSelectorConfig:
     timeout_s: float = 0.0
     default: str = "best"
     show_infeasible: bool = False
+
+
+@dataclass
+class ViewerLabellerConfig:
+    """``labeller=human_viewer``: a person names the instances of a class-agnostic detector
+    (``detector=geometric``) in the browser viewer at ``host:port``: a button per vocabulary
+    word (the first ``max_words``, the instruction's nouns first), a text box for any other
+    name, *Skip* and *Done naming*. ``timeout_s``: 0 waits forever; after it, the instances
+    not named yet stay unnamed. ``show_scene`` draws the rest of the observation in grey;
+    ``pick_distance`` (metres) is how near a click's ray must pass an instance's points to
+    choose it. The same viewer serves a later ``selector=human_viewer`` on the same port."""
+
+    _target_: str = "fgs_viewer.naming.ViewerLabeller"
+    host: str = "127.0.0.1"
+    port: int = 8080
+    timeout_s: float = 0.0
+    max_words: int = 24
+    point_size: float = 0.004
+    show_scene: bool = True
+    pick_distance: float = 0.02

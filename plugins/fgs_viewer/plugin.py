@@ -1,4 +1,4 @@
-"""Registers ``selector=human_viewer`` and the live viewer of ``fgs run +viewer.live=true``.
+"""Registers ``selector=human_viewer``, ``labeller=human_viewer`` and the live viewer of ``fgs run +viewer.live=true``.
 
 The live viewer observes the pipeline through ``fgs_after_stage``: it opens after the scene
 is built, shows the candidates after selection and the planned motion after planning. It is
@@ -12,12 +12,13 @@ from typing import Any
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_viewer.config import ViewerSelectorConfig
+from fgs_viewer.config import ViewerLabellerConfig, ViewerSelectorConfig
 
 
 @hookimpl
 def fgs_register_components(registry):
     registry.add("selector", "human_viewer", ViewerSelectorConfig)
+    registry.add("labeller", "human_viewer", ViewerLabellerConfig)
 
 
 def _viewer_cfg(context: dict) -> dict | None:

@@ -159,9 +159,10 @@ def test_a_labeller_names_the_instances():
     det = GeometricDetector(labeller=_FixedLabeller([("apple", (0.42, -0.12))]))
     out = det.detect(obs, ["apple", "bowl"])
     labels = sorted({d.label for f in out.frames for d in f.detections})
-    assert labels == ["apple", f"{UNNAMED_PREFIX}0", f"{UNNAMED_PREFIX}1"]
+    # the apple is instance 0 (smallest x); the others keep their instance's number
+    assert labels == ["apple", f"{UNNAMED_PREFIX}1", f"{UNNAMED_PREFIX}2"]
     conf = {d.label: d.confidence for f in out.frames for d in f.detections}
-    assert conf["apple"] == pytest.approx(0.9) and conf[f"{UNNAMED_PREFIX}0"] == pytest.approx(0.5)
+    assert conf["apple"] == pytest.approx(0.9) and conf[f"{UNNAMED_PREFIX}1"] == pytest.approx(0.5)
 
 
 def test_true_instances_helper_matches_the_shapes():

@@ -1,0 +1,284 @@
+"""``labeller=human_viewer``: name cleaning, clicking near the points, the timeout, the
+conformance suite, and a person naming three synthetic instances in a real headless Chromium
+(Debian's ``chromium`` driven by Playwright; skipped without them, like test_browser.py)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from fgs_core.testing.frames import make_observation, true_instances
+from fgs_core.testing.suites import LabellerSuite
+
+pytest.importorskip("viser")
+
+CHROMIUM = os.environ.get("FGS_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+VOCAB = ["apple", "bowl", "sponge"]
+
+
+def _free_port() -> int:
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.fixture(scope="module")
+def scene():
+    obs = make_observation(with_detections=False)[0]
+    return obs, true_instances(obs)
+
+
+@pytest.fixture
+def closing():
+    yield
+    from fgs_viewer.select import close_live_viewers
+
+    close_live_viewers()
+
+
+# ---------------------------------------------------------------------- no browser
+def test_names_are_cleaned_and_empty_ones_refused():
+    from fgs_viewer.naming import clean_name, clean_vocabulary
+
+    assert clean_name("  Red   Mug\t") == "red mug"
+    assert clean_name("SPONGE") == "sponge"
+    for bad in ("", "   ", "\n\t", None, "object_3", " Object_12 "):
+        with pytest.raises(ValueError):
+            clean_name(bad)
+    assert clean_name("object_holder") == "object_holder"
+    assert clean_vocabulary(["Apple", "apple ", "", "big  bowl", "object_0", "sponge"]) == ["apple", "big bowl", "sponge"]
+    assert clean_vocabulary(["a", "b", "c"], limit=2) == ["a", "b"]
+
+
+def test_a_click_ray_picks_the_nearest_instance_it_passes(scene):
+    from fgs_viewer.naming import pick_instance
+
+    _, inst = scene
+    for k, target in enumerate(inst):
+        c = target.points.mean(axis=0)
+        top = target.points[np.argmax(target.points[:, 2])]
+        origin = top + np.array([0.0, 0.0, 0.5])
+        assert pick_instance(inst, origin, top - origin) == k
+    assert pick_instance(inst, (0.0, 0.0, 1.0), (0.0, 0.0, 1.0)) is None  # looking away
+    assert pick_instance(inst, (5.0, 5.0, 1.0), (0.0, 0.0, -1.0)) is None  # far from everything
+    assert pick_instance(inst, c, (0.0, 0.0, 0.0)) is None
+
+
+def test_the_config_is_registered_and_checked():
+    from fgs_core.interfaces import ConfigError
+    from fgs_viewer.config import ViewerLabellerConfig
+    from fgs_viewer.naming import ViewerLabeller
+
+    class Reg:
+        def __init__(self):
+            self.added = []
+
+        def add(self, kind, name, cfg):
+            self.added.append((kind, name, cfg))
+
+    from fgs_viewer.plugin import fgs_register_components
+
+    reg = Reg()
+    fgs_register_components(reg)
+    assert ("labeller", "human_viewer", ViewerLabellerConfig) in reg.added
+    cfg = ViewerLabellerConfig()
+    assert cfg._target_ == "fgs_viewer.naming.ViewerLabeller" and cfg.timeout_s == 0.0 and cfg.port == 8080
+    with pytest.raises(ConfigError):
+        ViewerLabeller(timeout_s=-1)
+    assert ViewerLabeller().label(None, [], VOCAB) == []  # nothing to name: no viewer started
+
+
+def test_after_the_timeout_everything_stays_unnamed(scene, closing):
+    from fgs_viewer.naming import ViewerLabeller
+    from fgs_viewer.select import _viewers
+
+    obs, inst = scene
+    port = _free_port()
+    lab = ViewerLabeller(port=port, timeout_s=0.3)
+    t0 = time.monotonic()
+    assert lab.label(obs, inst, VOCAB) == [{}, {}, {}]
+    assert lab.timed_out and time.monotonic() - t0 < 10
+    viewer = _viewers[("127.0.0.1", port)]
+    assert lab.viewer is viewer  # the process's live viewer, for a later selector=human_viewer
+
+
+def test_names_given_before_the_timeout_are_kept(scene, closing):
+    from fgs_viewer.naming import ViewerLabeller
+
+    obs, inst = scene
+    lab = ViewerLabeller(port=_free_port(), timeout_s=1.5)
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault("names", lab.label(obs, inst, VOCAB)), daemon=True)
+    th.start()
+    deadline = time.monotonic() + 20
+    while getattr(lab, "_decide", None) is None or lab._session is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    lab._select(1)
+    lab._decide("bowl")  # what a vocabulary button does
+    th.join(20)
+    assert out["names"] == [{}, {"bowl": 1.0}, {}] and lab.timed_out
+
+
+class TestConformance(LabellerSuite):
+    @pytest.fixture
+    def component(self, closing):
+        from fgs_viewer.naming import ViewerLabeller
+
+        return ViewerLabeller(port=_free_port(), timeout_s=0.2)
+
+
+# ---------------------------------------------------------------------- in the browser
+@pytest.fixture(scope="module")
+def browser():
+    if not CHROMIUM:
+        pytest.skip("no chromium binary (apt-get install chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--use-gl=swiftshader"],
+        )
+        yield b
+        b.close()
+
+
+def _control(page, label: str):
+    """The input or select of the GUI row labelled ``label`` (viser's <label for> does not name
+    the input's id, so get_by_label finds nothing)."""
+    return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                        "//*[self::input or self::select]").first
+
+
+def _screen_fraction(viewer, point) -> tuple[float, float]:
+    """Where ``point`` (world) appears on the browser's canvas, as fractions of its width and
+    height, from the connected client's camera (viser: OpenCV convention, vertical fov)."""
+    from scipy.spatial.transform import Rotation
+
+    _until(lambda: any(c.camera.update_timestamp for c in viewer.server.get_clients().values()), "the client's camera")
+    cam = next(c.camera for c in viewer.server.get_clients().values() if c.camera.update_timestamp)
+    w, x, y, z = cam.wxyz
+    R = Rotation.from_quat([x, y, z, w]).as_matrix()  # R_world_camera
+    p = R.T @ (np.asarray(point, float) - cam.position)
+    f = 0.5 / np.tan(cam.fov / 2)  # in canvas heights
+    return 0.5 + f * p[0] / p[2] / cam.aspect, 0.5 + f * p[1] / p[2]
+
+
+def _until(cond, what: str, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene, closing):
+    from fgs_viewer.naming import ViewerLabeller
+
+    obs, inst = scene
+    # without the grey scene points: software WebGL draws them slowly (30 s more on a loaded machine)
+    lab = ViewerLabeller(port=_free_port(), timeout_s=120, show_scene=False)
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault("names", lab.label(obs, inst, ["bowl", "Apple", "sponge"])), daemon=True)
+    th.start()
+    _until(lambda: getattr(lab, "_decide", None) is not None, "the naming page")
+    s = lab._session
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    try:
+        page.goto(lab.viewer.url)
+        page.get_by_text("3 objects found.").wait_for(timeout=60_000)
+        words = page.get_by_role("button", name="apple", exact=True)
+        words.wait_for(timeout=30_000)
+        # the vocabulary's words as buttons, in its order (cleaned)
+        for w in ("bowl", "apple", "sponge"):
+            assert page.get_by_role("button", name=w, exact=True).count() == 1
+        # a click near object_2's points in the 3D view chooses it
+        sponge = inst[2].points
+        u, v = _screen_fraction(lab.viewer, sponge[np.argmax(sponge[:, 2])] * 0.5 + sponge.mean(axis=0) * 0.5)
+        canvas = page.locator("canvas").first.bounding_box()
+        page.mouse.click(canvas["x"] + u * canvas["width"], canvas["y"] + v * canvas["height"])
+        _until(lambda: s.current == 2, "object_2 chosen by a click on its points")
+        assert lab._labels[2].text == "▶ object_2"  # its label in the 3D view marks it
+        choose = _control(page, "object")  # back to object_0 with the dropdown
+        if choose.evaluate("e => e.tagName") == "SELECT":
+            choose.select_option("object_0")
+        else:
+            choose.click()
+            page.get_by_role("option", name="object_0", exact=True).click()
+        _until(lambda: s.current == 0, "object_0 chosen in the dropdown")
+        words.click()
+        _until(lambda: s.names[0] == "apple" and s.current == 1, "apple for object_0, then object_1 offered")
+        page.get_by_role("button", name="Skip (leave unnamed)").click()
+        _until(lambda: s.decided[1] and s.current == 2, "object_1 skipped, then object_2 offered")
+        box = _control(page, "other name")
+        box.fill("  Blue   DISH ")
+        _until(lambda: lab._text.value == "  Blue   DISH ", "the typed name on the server")
+        page.get_by_role("button", name="Use this name").click()
+        _until(lambda: s.names[2] == "blue dish", "the typed name for object_2")
+        _until(lambda: _control(page, "other name").input_value() == "", "the text box cleared")
+        page.locator("li", has_text="blue dish").wait_for(timeout=10_000)  # the panel's list
+        assert lab._labels[2].text.endswith("object_2: blue dish") and lab._labels[0].text == "object_0: apple"
+        page.get_by_role("button", name="Done naming").click()
+        th.join(20)
+    finally:
+        page.close()
+    assert out.get("names") == [{"apple": 1.0}, {}, {"blue dish": 1.0}]
+    assert not lab.timed_out
+
+
+def test_labeller_human_viewer_composes_with_detector_geometric():
+    """fgs run env=recorded observation=CAPTURE detector=geometric labeller=human_viewer"""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from fgs_core.pipeline import instantiate_component
+    from fgs_core.registry import build_plugin_system, register_configs
+    from fgs_viewer.naming import ViewerLabeller
+
+    register_configs(build_plugin_system(extra_modules=["fgs_recorded.plugin", "fgs_viewer.plugin"]))
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+            cfg = compose("config", overrides=["env=recorded", "observation=CAPTURE", "detector=geometric", "labeller=human_viewer",
+                                               "labeller.port=8123", "labeller.timeout_s=30"])
+    finally:
+        GlobalHydra.instance().clear()
+    lab = instantiate_component(cfg, "labeller")
+    assert isinstance(lab, ViewerLabeller) and (lab.port, lab.timeout_s) == (8123, 30.0)
+    detector = instantiate_component(cfg, "detector", labeller=lab)
+    assert detector.labeller is lab
+
+
+def test_the_geometric_detector_takes_the_names(scene, closing):
+    from fgs_detectors.geometric import GeometricDetector
+    from fgs_viewer.naming import ViewerLabeller
+
+    obs, _ = scene
+    lab = ViewerLabeller(port=_free_port(), timeout_s=60, show_scene=False)
+    det = GeometricDetector(labeller=lab)
+
+    def person():
+        _until(lambda: getattr(lab, "_decide", None) is not None and lab._session is not None and not lab._session.done.is_set(),
+               "the naming page", 60)
+        lab._select(1)
+        lab._decide("bowl")
+        lab._session.done.set()  # what Done naming does
+
+    th = threading.Thread(target=person, daemon=True)
+    th.start()
+    out = det.detect(obs, VOCAB)
+    th.join(10)
+    labels = sorted({d.label for f in out.frames for d in f.detections})
+    n = len(det.last_segmentation.instances)
+    assert "bowl" in labels and len(labels) == n
+    # the others keep the number the page showed them with
+    assert sorted(lab for lab in labels if lab != "bowl") == [f"object_{k}" for k in range(n) if k != 1]
