@@ -109,3 +109,13 @@ def test_masks_withheld_without_a_labeller_or_a_detector_say_what_to_do(tmp_path
     assert out.returncode != 0 and "Traceback" not in out.stderr
     assert "detector=<name> (installed: geometric" in out.stderr
     assert json.loads((tmp_path / "b" / "episode.json").read_text())["failure_reason"] == "detection"
+
+
+def test_one_hd_camera_without_masks_runs_the_whole_episode(tmp_path):
+    # a real rig's case: one 1280x720 RGB-D camera with the depth noise of env=sim, no masks
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_nomask", "env.image_width=1280", "env.image_height=720", "env.num_cameras=1",
+              "representation=pointcloud", "save_images=false", "save_scene=false")
+    assert out.returncode == 0, out.stderr[-4000:]
+    ep = json.loads((tmp_path / "episode.json").read_text())
+    assert ep["success"], ep["failure_reason"]
+    assert sorted(ep["detection"]["frames"][0]["labels"]) == ["apple", "bowl", "cup", "lemon"]

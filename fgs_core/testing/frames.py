@@ -115,7 +115,7 @@ def render_frame(shapes, cam: CameraInfo, rng=None, depth_noise: float = 0.0, dr
         best[closer] = t[closer]
         inst[closer] = i
     hit = np.isfinite(best)
-    p = o + best[:, None] * dunit
+    p = o + np.where(hit, best, 0.0)[:, None] * dunit  # rays that hit nothing: unused
     rgb = np.zeros((H * W, 3))
     rgb[inst == -1] = TABLE_COLOR
     light = np.array([0.3, -0.2, 0.93])
