@@ -37,9 +37,10 @@ def fgs_register_components(registry: "ComponentRegistry") -> None:
 def fgs_after_stage(stage: str, result: Any, context: "dict[str, Any]", elapsed_s: float) -> None:
     """Observe a pipeline stage that just finished.
 
-    ``stage`` is one of ``observe``, ``representation``, ``grounding``, ``sampling``,
-    ``scoring``, ``selection``, ``planning``, ``execution``; ``result`` is what the stage
-    produced (the Observation, Scene, TaskSpec, candidates, scores, Forecast, Plan, Outcome);
+    ``stage`` is one of ``observe``, ``detection``, ``representation``, ``grounding``,
+    ``sampling``, ``scoring``, ``selection``, ``planning``, ``execution``; ``result`` is what
+    the stage produced (the Observation, the Observation with detections, Scene, TaskSpec,
+    candidates, scores, Forecast, Plan, Outcome);
     ``context`` the episode's shared state (read it, do not modify it); ``elapsed_s`` the
     stage's wall time. Return values are ignored; an exception here fails the episode.
     """

@@ -1,7 +1,8 @@
 """The one place that runs the stages in order.
 
-observe -> detection (only for frames without masks) -> representation (features + build) -> grounding -> sampling -> scoring -> selection
--> planning (walking down the ranking) -> execution (execute + evaluate). Each stage is timed
+observe -> detection (frames without masks only) -> representation (features + build) ->
+grounding -> sampling -> scoring -> selection -> planning (walking down the ranking) ->
+execution (execute + evaluate). Each stage is timed
 and followed by the ``fgs_after_stage`` hook. Expected failures end the episode with a
 ``failure_reason``; an exception inside a plugin is recorded with its traceback.
 """
@@ -130,23 +131,14 @@ class _StageTimer:
             self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
 
 
-def _choice(cfg: Any, group: str) -> str:
-    """The option chosen for ``group`` in this Hydra run ("" outside one)."""
+def _component_name(cfg: Any, kind: str) -> str:
+    """The option chosen for ``kind`` in this Hydra run; outside one, its class name."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
-        return str(HydraConfig.get().runtime.choices.get(group, "") or "")
+        return str(HydraConfig.get().runtime.choices.get(kind, ""))
     except Exception:
-        return ""
-
-
-def _selector_name(cfg: Any) -> str:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return str(HydraConfig.get().runtime.choices.get("selector", ""))
-    except Exception:
-        node = cfg.get("selector")
+        node = cfg.get(kind)
         return str(node.get("_target_", "")).rsplit(".", 1)[-1] if node is not None else ""
 
 
@@ -213,6 +205,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)
+        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
+            result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
 
         with timer.stage("detection") as st:
             try:
@@ -223,8 +217,6 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
                 return
             st["result"] = obs
         context["observation"] = obs
-        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
-            result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
 
         with timer.stage("representation") as st:
             feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
@@ -260,7 +252,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
         with timer.stage("selection") as st:
             index = c.selector.select(forecast, context) if forecast.candidates else None
-            forecast = forecast.with_selection(index, _selector_name(cfg))
+            forecast = forecast.with_selection(index, _component_name(cfg, "selector"))
             st["result"] = forecast
         result.forecast = forecast
         context["forecast"] = forecast
@@ -314,10 +306,6 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         from fgs_core.registry import get_plugin_system
 
         available = get_plugin_system().registry.names("detector")
-    try:
-        name = str(cfg.detector.get("_target_", "")).rsplit(".", 1)[-1] if cfg.get("detector") is not None else ""
-    except AttributeError:
-        name = ""
     return run_detection(
         obs,
         c.detector,
@@ -326,7 +314,7 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         labels=list(opts.get("labels") or []),
         replace_existing=bool(opts.get("replace_existing", False)),
         needs_detections=isinstance(c.features, NeedsDetections) and bool(c.features.needs_detections),
-        detector_name=_choice(cfg, "detector") or name,
+        detector_name=_component_name(cfg, "detector"),
         available=available,
     )
 
