@@ -1,0 +1,5 @@
+- env=sim_nomask
+- experiment=rekep
+- task=apple_to_bowl
+- trials=25
+- save_scene=False

@@ -1,0 +1,5 @@
+- env=sim_nomask
+- experiment=pointcloud
+- task=cutter_to_box
+- trials=25
+- save_scene=False

@@ -1,0 +1,5 @@
+- env=sim_nomask
+- experiment=rekep
+- task=sponge_to_tray
+- trials=25
+- save_scene=False
