@@ -1,4 +1,4 @@
-"""The contracts of the eight component kinds.
+"""The contracts of the component kinds (``KINDS``) and the capabilities a stage may declare.
 
 Each kind is a ``typing.Protocol`` with one main method. A plugin implements the protocol (no
 base class is required) and is checked by the conformance suite of its kind in
