@@ -207,7 +207,8 @@ def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene,
         canvas = page.locator("canvas").first.bounding_box()
         page.mouse.click(canvas["x"] + u * canvas["width"], canvas["y"] + v * canvas["height"])
         _until(lambda: s.current == 2, "object_2 chosen by a click on its points")
-        assert lab._labels[2].text == "▶ object_2"  # its label in the 3D view marks it
+        # its label in the 3D view marks it (redrawn just after the choice, in the server's thread)
+        _until(lambda: lab._labels[2].text == "▶ object_2", "object_2's label marked as chosen")
         choose = _control(page, "object")  # back to object_0 with the dropdown
         if choose.evaluate("e => e.tagName") == "SELECT":
             choose.select_option("object_0")
@@ -226,7 +227,8 @@ def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene,
         _until(lambda: s.names[2] == "blue dish", "the typed name for object_2")
         _until(lambda: _control(page, "other name").input_value() == "", "the text box cleared")
         page.locator("li", has_text="blue dish").wait_for(timeout=10_000)  # the panel's list
-        assert lab._labels[2].text.endswith("object_2: blue dish") and lab._labels[0].text == "object_0: apple"
+        _until(lambda: lab._labels[2].text.endswith("object_2: blue dish") and lab._labels[0].text == "object_0: apple",
+               "the 3D labels show the names")
         page.get_by_role("button", name="Done naming").click()
         th.join(20)
     finally:
