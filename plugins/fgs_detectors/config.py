@@ -117,21 +117,13 @@ class Owlv2SamConfig:
 
 
 @dataclass
-class GroundingDinoSamConfig:
+class GroundingDinoSamConfig(Owlv2SamConfig):
     """``detector=grounding_dino_sam``: like ``owlv2_sam`` with Grounding DINO
     (``detector_path``) proposing the boxes for the whole vocabulary at once, as the text
     "apple. bowl. sponge." (each word through ``prompt``, lower-cased); a box's label is the
-    word whose tokens score best. SAM, thresholds and 3D association as in ``owlv2_sam``."""
+    word whose tokens score best. SAM, thresholds and 3D association as in ``owlv2_sam`` (the
+    same fields; only the defaults below differ)."""
 
     _target_: str = "fgs_detectors.prompted.GroundingDinoSamDetector"
-    detector_path: Optional[str] = None
-    sam_path: Optional[str] = None
     box_threshold: float = 0.3
-    mask_threshold: float = 0.0
-    device: str = "cpu"
-    local_files_only: bool = True
     prompt: str = "{}"
-    association_distance: float = 0.06
-    nms_iou: float = 0.5
-    max_detections: int = 20
-    min_mask_px: int = 10

@@ -4,8 +4,6 @@ conformance suite, and a person naming three synthetic instances in a real headl
 
 from __future__ import annotations
 
-import os
-import shutil
 import threading
 import time
 
@@ -17,7 +15,6 @@ from fgs_core.testing.suites import LabellerSuite
 
 pytest.importorskip("viser")
 
-CHROMIUM = os.environ.get("FGS_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
 VOCAB = ["apple", "bowl", "sponge"]
 
 
@@ -138,20 +135,6 @@ class TestConformance(LabellerSuite):
 
 
 # ---------------------------------------------------------------------- in the browser
-@pytest.fixture(scope="module")
-def browser():
-    if not CHROMIUM:
-        pytest.skip("no chromium binary (apt-get install chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(
-            executable_path=CHROMIUM,
-            args=["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--use-gl=swiftshader"],
-        )
-        yield b
-        b.close()
-
-
 def _control(page, label: str):
     """The input or select of the GUI row labelled ``label`` (viser's <label for> does not name
     the input's id, so get_by_label finds nothing)."""
