@@ -24,3 +24,17 @@ def browser():
         )
         yield b
         b.close()
+
+
+@pytest.fixture
+def free_port():
+    """A function giving a TCP port of 127.0.0.1 that is free now."""
+
+    def pick() -> int:
+        import socket
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            return s.getsockname()[1]
+
+    return pick

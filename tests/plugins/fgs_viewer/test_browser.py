@@ -27,16 +27,6 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
 SAMPLE = os.path.join(REPO, "docs", "examples", "sample_capture")
 
 
-def _free_port() -> int:
-    import socket
-
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 def _wait_for_viewer(port: int, timeout: float = 60.0):
     """The process's live viewer on ``port`` once the selector has started it."""
     import time
@@ -67,11 +57,11 @@ def _choose(browser, url: str, n_candidates: int, n_offered: int, pick: int):
 
 
 @pytest.mark.slow
-def test_page_shows_the_candidates_and_a_click_selects_one(browser):
+def test_page_shows_the_candidates_and_a_click_selects_one(browser, free_port):
     from fgs_viewer.select import ViewerSelector, close_live_viewers
 
     scene, task, fc = make_forecast(6)
-    port = _free_port()
+    port = free_port()
     sel = ViewerSelector(port=port, top=6, show_infeasible=True, timeout_s=120)
     out: dict = {}
     th = threading.Thread(target=lambda: out.setdefault("index", sel.select(fc, {"scene": scene, "task": task})), daemon=True)
@@ -87,7 +77,7 @@ def test_page_shows_the_candidates_and_a_click_selects_one(browser):
 
 
 @pytest.mark.slow
-def test_the_terminal_selector_takes_the_click_through_its_callback(browser):
+def test_the_terminal_selector_takes_the_click_through_its_callback(browser, free_port):
     """selector=human selector.callback=fgs_viewer.select:choose_in_viewer"""
     from omegaconf import OmegaConf
 
@@ -95,7 +85,7 @@ def test_the_terminal_selector_takes_the_click_through_its_callback(browser):
     from fgs_viewer.select import close_live_viewers
 
     scene, task, fc = make_forecast(5)
-    port = _free_port()
+    port = free_port()
     sel = HumanSelector(callback="fgs_viewer.select:choose_in_viewer")
     ctx = {"scene": scene, "task": task, "config": OmegaConf.create({"viewer": {"port": port, "top": 3}})}
     out: dict = {}
@@ -112,7 +102,7 @@ def test_the_terminal_selector_takes_the_click_through_its_callback(browser):
 
 
 @pytest.mark.slow
-def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path):
+def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path, free_port):
     """fgs run env=recorded selector=human_viewer: the pipeline plans the clicked candidate."""
     pytest.importorskip("open3d")
     pytest.importorskip("placo")
@@ -125,7 +115,7 @@ def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path):
 
     system = build_plugin_system(extra_modules=["fgs_recorded.plugin", "fgs_viewer.plugin"])
     register_configs(system)
-    port = _free_port()
+    port = free_port()
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[

@@ -18,16 +18,6 @@ pytest.importorskip("viser")
 VOCAB = ["apple", "bowl", "sponge"]
 
 
-def _free_port() -> int:
-    import socket
-
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 @pytest.fixture(scope="module")
 def scene():
     obs = make_observation(with_detections=False)[0]
@@ -94,12 +84,12 @@ def test_the_config_is_registered_and_checked():
     assert ViewerLabeller().label(None, [], VOCAB) == []  # nothing to name: no viewer started
 
 
-def test_after_the_timeout_everything_stays_unnamed(scene, closing):
+def test_after_the_timeout_everything_stays_unnamed(scene, closing, free_port):
     from fgs_viewer.naming import ViewerLabeller
     from fgs_viewer.select import _viewers
 
     obs, inst = scene
-    port = _free_port()
+    port = free_port()
     lab = ViewerLabeller(port=port, timeout_s=0.3)
     t0 = time.monotonic()
     assert lab.label(obs, inst, VOCAB) == [{}, {}, {}]
@@ -108,11 +98,11 @@ def test_after_the_timeout_everything_stays_unnamed(scene, closing):
     assert lab.viewer is viewer  # the process's live viewer, for a later selector=human_viewer
 
 
-def test_names_given_before_the_timeout_are_kept(scene, closing):
+def test_names_given_before_the_timeout_are_kept(scene, closing, free_port):
     from fgs_viewer.naming import ViewerLabeller
 
     obs, inst = scene
-    lab = ViewerLabeller(port=_free_port(), timeout_s=1.5)
+    lab = ViewerLabeller(port=free_port(), timeout_s=1.5)
     out: dict = {}
     th = threading.Thread(target=lambda: out.setdefault("names", lab.label(obs, inst, VOCAB)), daemon=True)
     th.start()
@@ -128,10 +118,10 @@ def test_names_given_before_the_timeout_are_kept(scene, closing):
 
 class TestConformance(LabellerSuite):
     @pytest.fixture
-    def component(self, closing):
+    def component(self, closing, free_port):
         from fgs_viewer.naming import ViewerLabeller
 
-        return ViewerLabeller(port=_free_port(), timeout_s=0.2)
+        return ViewerLabeller(port=free_port(), timeout_s=0.2)
 
 
 # ---------------------------------------------------------------------- in the browser
@@ -164,12 +154,12 @@ def _until(cond, what: str, timeout: float = 20.0) -> None:
 
 
 @pytest.mark.slow
-def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene, closing):
+def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene, closing, free_port):
     from fgs_viewer.naming import ViewerLabeller
 
     obs, inst = scene
     # without the grey scene points: software WebGL draws them slowly (30 s more on a loaded machine)
-    lab = ViewerLabeller(port=_free_port(), timeout_s=120, show_scene=False)
+    lab = ViewerLabeller(port=free_port(), timeout_s=120, show_scene=False)
     out: dict = {}
     th = threading.Thread(target=lambda: out.setdefault("names", lab.label(obs, inst, ["bowl", "Apple", "sponge"])), daemon=True)
     th.start()
@@ -243,12 +233,12 @@ def test_labeller_human_viewer_composes_with_detector_geometric():
     assert detector.labeller is lab
 
 
-def test_the_geometric_detector_takes_the_names(scene, closing):
+def test_the_geometric_detector_takes_the_names(scene, closing, free_port):
     from fgs_detectors.geometric import GeometricDetector
     from fgs_viewer.naming import ViewerLabeller
 
     obs, _ = scene
-    lab = ViewerLabeller(port=_free_port(), timeout_s=60, show_scene=False)
+    lab = ViewerLabeller(port=free_port(), timeout_s=60, show_scene=False)
     det = GeometricDetector(labeller=lab)
 
     def person():
