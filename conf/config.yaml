@@ -29,6 +29,8 @@ observation: null       # env=recorded: the capture folder or transforms.json to
 detection:              # the detector stage (fgs_core/detection.py, docs/perception.md)
   labels: []            # extra names the detector may give, beside the instruction's nouns and the task's names
   replace_existing: false  # true: detect on every frame, replacing masks that came with it
+  names: null           # a names file of `fgs view RUN_DIR --name` (RUN_DIR/names.json): a person's names for the instances
+  name_match_m: 0.04    # an entry names the instance whose centroid is nearest, within this many metres
 level_cameras:          # re-level each camera's reported pose on the table plane before the scene is
   enabled: false        # built (its tilt and height; fgs_core/extrinsics.py, docs/real-robot.md)
   max_tilt_deg: 3.0     # a larger correction is refused: the camera keeps its pose, the record says why

@@ -254,11 +254,28 @@ def _cmd_view(argv: list[str]) -> None:
     ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
     ap.add_argument("--once", action="store_true", help="load, report and exit without serving (a check)")
+    ap.add_argument("--name", action="store_true",
+                    help="name the run's unnamed objects (object_<k>) in the browser; writes RUN_DIR/names.json and "
+                         "prints the `fgs run ... detection.names=...` command that reruns with them")
+    ap.add_argument("--all", action="store_true", help="with --name: offer every object, named or not")
+    ap.add_argument("--timeout", type=float, default=0.0, metavar="S", help="with --name: stop waiting after S seconds (0: no limit)")
     args = ap.parse_args(argv)
+    if (args.all or args.timeout) and not args.name:
+        _err("--all and --timeout go with --name")
+    if args.timeout < 0:
+        _err(f"--timeout must be >= 0 seconds (0: no limit), got {args.timeout:g}")
     try:
-        from fgs_viewer.app import serve_run_dir
+        from fgs_viewer.app import name_run_dir, serve_run_dir
     except ImportError as exc:
         _err(str(exc))
+    if args.name:
+        from fgs_viewer.select import close_live_viewers
+
+        try:
+            name_run_dir(args.run_dir, host=args.host, port=args.port, timeout_s=args.timeout, all_objects=args.all)
+        finally:
+            close_live_viewers()
+        return
     serve_run_dir(args.run_dir, host=args.host, port=args.port, block=not args.once)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
+import sys
 import time
 import traceback
 from dataclasses import dataclass
@@ -306,7 +307,7 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         from fgs_core.registry import get_plugin_system
 
         available = get_plugin_system().registry.names("detector")
-    return run_detection(
+    obs, record = run_detection(
         obs,
         c.detector,
         instruction,
@@ -317,6 +318,18 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         detector_name=_component_name(cfg, "detector"),
         available=available,
     )
+    if opts.get("names"):  # names a person gave in `fgs view RUN_DIR --name` (fgs_core/names_file.py)
+        from fgs_core.names_file import apply_names, read_names
+
+        path = str(opts["names"])
+        obs, applied = apply_names(obs, read_names(path), float(opts.get("name_match_m", 0.04)))
+        record = dict(record or {"detector": None})
+        record["names"] = {"file": os.path.abspath(path), **applied}
+        for u in applied["unmatched"]:
+            near = "no instance" if u["nearest_m"] is None else f"the nearest instance is {100 * u['nearest_m']:.1f} cm away"
+            print(f"[detection] the name {u['name']!r} of {path} matched no instance within "
+                  f"{100 * applied['match_m']:.1f} cm ({near}); raise detection.name_match_m if the scene moved", file=sys.stderr)
+    return obs, record
 
 
 def _plan_down_the_ranking(cfg, c: Components, scene, task, forecast: Forecast, obs, result: EpisodeResult) -> tuple[Plan | None, int | None]:

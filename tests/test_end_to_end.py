@@ -2,6 +2,7 @@
 
 import json
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -109,6 +110,81 @@ def test_masks_withheld_without_a_labeller_or_a_detector_say_what_to_do(tmp_path
     assert out.returncode != 0 and "Traceback" not in out.stderr
     assert "detector=<name> (installed: geometric" in out.stderr
     assert json.loads((tmp_path / "b" / "episode.json").read_text())["failure_reason"] == "detection"
+
+
+def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_names(tmp_path):
+    # masks withheld, nothing to name the instances: grounding fails and says what to do
+    run = tmp_path / "unnamed"
+    out = fgs("run", f"hydra.run.dir={run}", "env=sim_nomask", "~labeller", "representation=pointcloud", "save_images=false")
+    assert out.returncode != 0 and "fgs view" in out.stderr and "--name" in out.stderr
+    # the truth, for the person: where the simulator put the apple and the bowl in seed 0
+    import importlib.resources
+    import threading
+    import time
+
+    import numpy as np
+    import yaml
+
+    from fgs_sim.env import SimEnv
+
+    root = importlib.resources.files("fgs_conf")
+    env = SimEnv(task=yaml.safe_load(root.joinpath("task", "apple_to_bowl.yaml").read_text()),
+                 robot=yaml.safe_load(root.joinpath("robot", "ur5e.yaml").read_text()))
+    env.reset(0)
+    truth = {n: env.object_pose(n)[:3, 3] for n in env.object_names}
+    labels = {n: o.label for n, o in env._objects.items()}
+    env.close()
+
+    from fgs_viewer.app import name_run_dir
+    from fgs_viewer.naming import ViewerLabeller
+    from fgs_viewer.select import close_live_viewers
+
+    ep = json.loads((run / "episode.json").read_text())
+    objects = ep["scene"]["objects"]
+    assert all(o["label"].startswith("object_") for o in objects)
+    lab = ViewerLabeller(port=0, timeout_s=120, show_scene=False)
+    printed, result = [], {}
+
+    class Out:
+        def write(self, text):
+            printed.append(text)
+
+        def flush(self):
+            pass
+
+    th = threading.Thread(target=lambda: result.setdefault("path", name_run_dir(str(run), labeller=lab, out=Out())), daemon=True)
+    th.start()
+    try:
+        deadline = time.monotonic() + 60
+        while getattr(lab, "_decide", None) is None or lab._session is None:
+            assert time.monotonic() < deadline, "the naming page did not come up"
+            time.sleep(0.05)
+        named = {}
+        for k, o in enumerate(objects):  # name the apple and the bowl, as a person at the page would
+            nearest = min(truth, key=lambda n: np.linalg.norm(np.asarray(o["centroid"])[:2] - truth[n][:2]))
+            if labels[nearest] in ("apple", "bowl") and np.linalg.norm(np.asarray(o["centroid"])[:2] - truth[nearest][:2]) < 0.03:
+                lab._select(k)
+                lab._decide(labels[nearest])
+                named[o["id"]] = labels[nearest]
+        assert sorted(named.values()) == ["apple", "bowl"]
+        lab._session.done.set()  # what Done naming does
+        th.join(30)
+    finally:
+        close_live_viewers()
+    names = json.loads((run / "names.json").read_text())
+    assert result["path"] == str(run / "names.json")
+    assert {e["id"]: e["name"] for e in names["names"]} == named
+    text = "".join(printed)
+    command = shlex.split(text.split("rerun with these names:")[1].strip().splitlines()[0])
+    assert command[:2] == ["fgs", "run"] and f"detection.names={run / 'names.json'}" in command
+    # the printed command, with this test's extra switches, succeeds with the names given
+    rerun = fgs(*command[1:], "save_images=false", "save_scene=false")
+    assert rerun.returncode == 0, rerun.stderr[-4000:]
+    ep2 = json.loads((tmp_path / "unnamed-named" / "episode.json").read_text())
+    assert ep2["success"], ep2["failure_reason"]
+    applied = ep2["detection"]["names"]
+    assert sorted(a["name"] for a in applied["applied"]) == ["apple", "bowl"] and applied["unmatched"] == []
+    assert all(a["distance_m"] < 0.02 for a in applied["applied"])
 
 
 def test_one_hd_camera_without_masks_runs_the_whole_episode(tmp_path):

@@ -67,7 +67,8 @@ def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
     if any(o.label.startswith(UNNAMED_PREFIX) for o in objs):
         text += (
             f" ({UNNAMED_PREFIX}<k>: instances a class-agnostic detector found but nothing named; "
-            "configure a labeller, e.g. labeller=clip with a local CLIP model: docs/perception.md)"
+            "configure a labeller (labeller=clip with a local CLIP model, labeller=human_viewer to name them in the "
+            "browser), or name this run's instances with `fgs view RUN_DIR --name` and rerun: docs/perception.md)"
         )
     return text
 

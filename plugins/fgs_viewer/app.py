@@ -16,6 +16,8 @@ error (``ViewerError``), never silently another port. Port 0 picks a free one.
 
 from __future__ import annotations
 
+import json
+import os
 import socket
 import threading
 import time
@@ -25,7 +27,7 @@ import numpy as np
 
 from fgs_viewer.data import Primitives, ViewData, ViewerError, from_run_dir
 
-__all__ = ["ForecastViewer", "serve_run_dir", "check_port", "import_viser"]
+__all__ = ["ForecastViewer", "serve_run_dir", "name_run_dir", "rerun_command", "check_port", "import_viser"]
 
 EXTRA = "pip install forecast-gs[viewer]"
 _CANDIDATE_RGB = np.array([0.15, 0.55, 1.0])
@@ -287,3 +289,69 @@ def serve_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, block
     finally:
         viewer.close()
     return viewer
+
+
+def rerun_command(run_dir: str, names_path: str) -> str:
+    """The ``fgs run`` command line that repeats the run of ``run_dir`` (its Hydra overrides)
+    with the names of ``names_path`` applied, into a new directory beside it."""
+    import shlex
+
+    overrides: list[str] = []
+    path = os.path.join(run_dir, ".hydra", "overrides.yaml")
+    if os.path.isfile(path):
+        from omegaconf import OmegaConf
+
+        try:
+            overrides = [str(o) for o in OmegaConf.load(path)]
+        except Exception:
+            overrides = []
+    keep = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith(("detection.names", "hydra."))]
+    target = os.path.abspath(run_dir).rstrip(os.sep) + "-named"
+    args = ["fgs", "run", *keep, f"detection.names={os.path.abspath(names_path)}", f"hydra.run.dir={target}"]
+    return " ".join(shlex.quote(a) for a in args)
+
+
+def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeout_s: float = 0.0, all_objects: bool = False,
+                 out=None, labeller: Any = None) -> str | None:
+    """``fgs view RUN_DIR --name``: a person names the run's unnamed objects (``object_<k>``;
+    every object with ``all_objects``) in the browser; the names go to ``RUN_DIR/names.json``
+    (``fgs_core.names_file``) and the command that reruns with them is printed. Returns the
+    file's path, or None when nothing was named (no file is written then)."""
+    import sys
+
+    from fgs_core.names_file import NameEntry, write_names
+    from fgs_core.types import UNNAMED_PREFIX, ObjectInstance
+
+    from fgs_viewer.naming import ViewerLabeller, dimmed
+
+    out = out or sys.stdout
+    view = from_run_dir(run_dir)
+    with open(os.path.join(run_dir, "episode.json")) as fh:
+        ep = json.load(fh)
+    objects = [o for o in (ep.get("scene") or {}).get("objects") or [] if o.get("id") in view.objects]
+    todo = [o for o in objects if all_objects or str(o.get("label", o["id"])).startswith(UNNAMED_PREFIX)]
+    if not todo:
+        print(f"{run_dir}: every object already has a name ({', '.join(o['id'] for o in objects) or 'none'}); "
+              "pass --all to rename them", file=out)
+        return None
+    instances = [ObjectInstance(k, (), view.objects[o["id"]].points, view.objects[o["id"]].colors) for k, o in enumerate(todo)]
+    background = view.background
+    rest = [view.objects[o["id"]] for o in objects if o not in todo]
+    pts = [p.points for p in ([background] if background is not None else []) + rest]
+    cols = [p.colors for p in ([background] if background is not None else []) + rest]
+    bg = dimmed(np.concatenate(pts), np.concatenate(cols)) if pts else None
+    vocabulary = list((ep.get("detection") or {}).get("vocabulary") or [])
+    lab = labeller or ViewerLabeller(host=host, port=port, timeout_s=timeout_s)
+    print(f"{run_dir}: {len(todo)} objects to name; instruction {view.instruction!r}", file=out, flush=True)
+    given = lab.name(instances, vocabulary, ids=[o["id"] for o in todo], background=bg)
+    entries = [
+        NameEntry(o["id"], next(iter(g)), tuple(float(v) for v in (o.get("centroid") or view.objects[o["id"]].points.mean(axis=0))))
+        for o, g in zip(todo, given) if g
+    ]
+    if not entries:
+        print("nothing was named; no names file written", file=out)
+        return None
+    path = write_names(os.path.join(run_dir, "names.json"), entries, source=os.path.abspath(run_dir))
+    listing = ", ".join(f"{e.id} = {e.name}" for e in entries)
+    print(f"wrote {path}: {listing}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
+    return path

@@ -32,7 +32,7 @@ import numpy as np
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
 
-__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "pick_instance"]
+__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "pick_instance"]
 
 # distinct colours (tab10 without grey), cycled
 _PALETTE = np.array([
@@ -127,7 +127,13 @@ def _scene_points(obs: Observation, instances: Sequence[ObjectInstance]) -> tupl
         P, C = P[inside], C[inside]
     except Exception:
         pass
-    P, C = _subsample(P, C, _MAX_SCENE_POINTS)
+    return dimmed(P, C)
+
+
+def dimmed(points: np.ndarray, colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Background points for the naming page: at most a fixed number of them, their colours
+    (in [0,1]) dimmed towards grey."""
+    P, C = _subsample(np.asarray(points, float).reshape(-1, 3), np.asarray(colors, float).reshape(-1, 3), _MAX_SCENE_POINTS)
     return P, 0.35 * C + 0.65 * 0.6
 
 
@@ -177,9 +183,23 @@ class ViewerLabeller:
     def label(self, obs: Observation, instances: Sequence[ObjectInstance], vocabulary: Sequence[str]) -> list[dict[str, float]]:
         """One ``{name: 1.0}`` per instance the person named, ``{}`` for the others, in order."""
         instances = list(instances)
+        if not instances:
+            return []
+        background = _scene_points(obs, instances) if self.show_scene else None
+        return self.name(instances, vocabulary, background=background)
+
+    def name(self, instances: Sequence[ObjectInstance], vocabulary: Sequence[str], ids: Sequence[str] | None = None,
+             background: tuple[np.ndarray, np.ndarray] | None = None) -> list[dict[str, float]]:
+        """``label`` without an observation: name ``instances`` (only their points and colours
+        are used), shown as ``ids`` (default ``object_<k>``), with ``background`` (points,
+        colours in [0,1]) drawn grey behind them. What ``fgs view RUN_DIR --name`` runs."""
+        instances = list(instances)
         self.timed_out = False
         if not instances:
             return []
+        ids = [f"{UNNAMED_PREFIX}{k}" for k in range(len(instances))] if ids is None else [str(i) for i in ids]
+        if len(ids) != len(instances) or len(set(ids)) != len(ids):
+            raise ValueError(f"need one distinct id per instance, got {ids} for {len(instances)} instances")
         from fgs_viewer.select import live_viewer
 
         viewer = live_viewer(self.host, self.port)
@@ -190,7 +210,7 @@ class ViewerLabeller:
         click_cb = None
         try:
             with viewer._lock:
-                click_cb = self._build(viewer, obs, instances, clean_vocabulary(vocabulary, self.max_words), session, handles)
+                click_cb = self._build(viewer, instances, ids, clean_vocabulary(vocabulary, self.max_words), background, session, handles)
             print(f"[viewer] name {len(instances)} objects at {viewer.url}; click Done naming when finished",
                   file=sys.stderr, flush=True)
             deadline = None if not self.timeout_s else time.monotonic() + self.timeout_s
@@ -211,12 +231,11 @@ class ViewerLabeller:
         return session.result()
 
     # ------------------------------------------------------------------ the page
-    def _build(self, viewer: Any, obs: Observation, instances: list[ObjectInstance], words: list[str],
-               session: _Session, handles: list[Any]) -> Any:
+    def _build(self, viewer: Any, instances: list[ObjectInstance], ids: list[str], words: list[str],
+               background: tuple[np.ndarray, np.ndarray] | None, session: _Session, handles: list[Any]) -> Any:
         scn, gui = viewer.server.scene, viewer.server.gui
-        ids = [f"{UNNAMED_PREFIX}{k}" for k in range(len(instances))]
-        if self.show_scene:
-            P, C = _scene_points(obs, instances)
+        if background is not None:
+            P, C = background
             if len(P):
                 handles.append(scn.add_point_cloud("/naming/scene", points=P.astype(np.float32), colors=(C * 255).astype(np.uint8),
                                                    point_size=self.point_size, point_shape="circle"))

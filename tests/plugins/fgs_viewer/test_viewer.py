@@ -220,6 +220,30 @@ def test_fgs_view_command(tmp_path):
         busy.close()
 
 
+def test_fgs_view_name_checks_its_switches_and_names_nothing_when_all_have_names(tmp_path):
+    write_run_dir(str(tmp_path / "run"))  # objects named apple and bowl
+    p = _fgs("view", str(tmp_path / "run"), "--all", cwd=str(tmp_path))
+    assert p.returncode == 2 and "--all and --timeout go with --name" in p.stderr
+    p = _fgs("view", str(tmp_path / "run"), "--name", "--timeout", "-1", cwd=str(tmp_path))
+    assert p.returncode == 2 and "--timeout must be >= 0" in p.stderr
+    p = _fgs("view", str(tmp_path / "run"), "--name", "--port", "0", cwd=str(tmp_path))
+    assert p.returncode == 0 and "every object already has a name" in p.stdout and "--all" in p.stdout
+    assert not (tmp_path / "run" / "names.json").exists()
+
+
+def test_the_rerun_command_keeps_the_runs_overrides_but_its_directory_and_old_names(tmp_path):
+    from fgs_viewer.app import rerun_command
+
+    (tmp_path / "run" / ".hydra").mkdir(parents=True)
+    (tmp_path / "run" / ".hydra" / "overrides.yaml").write_text(
+        "- env=sim_nomask\n- ~labeller\n- instruction=put the apple in the bowl\n- detection.names=/old/names.json\n")
+    cmd = rerun_command(str(tmp_path / "run"), str(tmp_path / "run" / "names.json"))
+    import shlex
+
+    assert shlex.split(cmd) == ["fgs", "run", "env=sim_nomask", "~labeller", "instruction=put the apple in the bowl",
+                                f"detection.names={tmp_path / 'run' / 'names.json'}", f"hydra.run.dir={tmp_path / 'run'}-named"]
+
+
 def test_live_viewer_follows_the_stages():
     from omegaconf import OmegaConf
 
