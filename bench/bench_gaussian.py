@@ -84,6 +84,13 @@ def rasterizer_timings(counts=(10000, 30000, 60000), sizes=((160, 120), (320, 24
     return rows
 
 
+def _peak_rss_gb() -> float:
+    """The process's peak resident memory so far (GB; Linux reports ru_maxrss in KiB)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+
 def _voxels(points, voxel=0.01):
     return {tuple(v) for v in np.floor(np.asarray(points) / voxel).astype(int)}
 
@@ -154,15 +161,17 @@ def evaluate(scene, obs, obs_true, labels, twin=None):
             "voxel_iou": voxel, "render_s": statistics.median(times)}
 
 
-def sim_cases(tasks, seeds, num_cameras):
+def sim_cases(tasks, seeds, num_cameras, size=None):
     from fgs_sim.env import SimEnv
+
+    extra = {} if size is None else {"image_width": size[0], "image_height": size[1]}
 
     robot = _load_yaml(ROOT / "conf" / "robot" / "ur5e.yaml")
     for task in tasks:
         tdict = _load_yaml(ROOT / "conf" / "task" / f"{task}.yaml")
         labels = [o.get("label", k) for k, o in tdict["objects"].items() if o.get("role") in ("manipulated", "reference")]
-        env = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras)
-        twin = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras, depth_noise=False, detection_noise=False)
+        env = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras, **extra)
+        twin = SimEnv(task=tdict, robot=robot, num_cameras=num_cameras, depth_noise=False, detection_noise=False, **extra)
         for seed in seeds:
             yield task, seed, env.reset(seed), twin.reset(seed), labels, twin
         env.close()
@@ -184,6 +193,8 @@ def main(argv=None):
     ap.add_argument("--tasks", nargs="+", default=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
     ap.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per task")
     ap.add_argument("--cameras", type=int, default=4)
+    ap.add_argument("--size", default=None, metavar="WxH", help="simulated image size (default: env=sim's 320x240), e.g. 1280x720")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="GaussianConfig options, e.g. fit_pixels=0")
     ap.add_argument("--synthetic", action="store_true", help="use the synthetic tabletop instead of the simulator")
     ap.add_argument("--raster-only", action="store_true")
     ap.add_argument("--no-raster", action="store_true")
@@ -202,12 +213,16 @@ def main(argv=None):
         from fgs_features.sim_detector import SimDetectorFeatures
 
         fx = SimDetectorFeatures(text_encoder=args.text_encoder)
-        cases = synthetic_cases(range(args.seeds)) if args.synthetic else sim_cases(args.tasks, range(args.seeds), args.cameras)
+        size = None if not args.size else tuple(int(v) for v in args.size.lower().split("x"))
+        cases = synthetic_cases(range(args.seeds)) if args.synthetic else sim_cases(args.tasks, range(args.seeds), args.cameras, size)
+        import yaml
+
+        options = {k: yaml.safe_load(v) for k, v in (kv.split("=", 1) for kv in args.set)}
         modes = {"both": (True, False), "yes": (True,), "no": (False,)}[args.depth]
         for task, seed, obs, obs_true, labels, twin in cases:
             feats = [fx.extract(f) for f in obs.frames]
             for depth_sup in modes:
-                kw = {"depth_supervision": depth_sup}
+                kw = {"depth_supervision": depth_sup, **options}
                 if args.iterations is not None:
                     kw["iterations"] = args.iterations
                 rep = GaussianRepresentation(**kw)
@@ -219,10 +234,12 @@ def main(argv=None):
                        "width": obs.frames[0].camera.width, "height": obs.frames[0].camera.height,
                        "build_s": build_s, "build_cpu_s": cpu_s, "fit_s": rep.last_model.info["fit_s"],
                        "features_s": rep.last_model.info["features_s"], "gaussians": len(scene.model),
-                       "objects": [o.id for o in scene.objects]}
+                       "objects": [o.id for o in scene.objects], "fit_scale": rep.last_model.info.get("fit_scale"),
+                       "budget": rep.last_model.info.get("budget"), "peak_rss_gb": _peak_rss_gb()}
                 rec.update(evaluate(scene, obs, obs_true, labels, twin))
                 records.append(rec)
-                print(f"  {task} seed {seed} depth={depth_sup}: PSNR {rec['psnr_db']:.1f} dB, depth err {rec['depth_err_mm']:.1f} mm, "
+                print(f"  {task} seed {seed} depth={depth_sup}: {rec['gaussians']} Gaussians (scale {rec['fit_scale']}, {rec['budget']}), "
+                      f"peak RSS {rec['peak_rss_gb']:.2f} GB, PSNR {rec['psnr_db']:.1f} dB, depth err {rec['depth_err_mm']:.1f} mm, "
                       f"IoU { {k: round(v, 3) for k, v in rec['iou'].items()} }, build {build_s:.1f} s (cpu {cpu_s:.1f} s), render {rec['render_s']:.3f} s", flush=True)
     raster = [] if args.no_raster else rasterizer_timings()
 

@@ -15,8 +15,14 @@ class GaussianConfig:
     ``depth_weight`` * masked L1 on depth (metres) when ``depth_supervision``.
     ``depth_supervision=false`` is the "w/o Depth" ablation: no depth in the initialisation
     (``random_init_points`` Gaussians spread inside the workspace) and no depth loss.
+    Working resolution: the fit runs on the views downscaled by the smallest integer factor
+    that brings their total pixel count to at most ``fit_pixels`` (0: full resolution; the
+    default keeps env=sim's four 320x240 views whole and fits one 1280x720 view at 640x360).
+    Renders of the scene (forecasts, checks) are drawn at any camera's full size.
     Initialisation back-projects every ``init_stride``-th pixel of every view and keeps at most
-    ``max_gaussians`` after voxel thinning (``init_voxel`` metres). Densification (clone/split
+    ``max_gaussians`` after voxel thinning (``init_voxel`` metres), split between the objects,
+    the rest of the workspace (the table) and what lies outside it (floor, walls, the backdrop
+    behind pixels without depth) by the pixels each covers, so that none is left empty. Densification (clone/split
     of Gaussians whose screen-space gradient exceeds ``densify_grad_threshold``) runs every
     ``densify_every`` steps between ``densify_from`` and ``densify_until``; Gaussians whose
     opacity falls below ``prune_opacity`` are removed.
@@ -38,6 +44,7 @@ class GaussianConfig:
     sh_degree: int = 0
     feature_dim: int = 16
     max_gaussians: int = 30000
+    fit_pixels: int = 320000
     init_stride: int = 2
     init_voxel: float = 0.003
     random_init_points: int = 20000

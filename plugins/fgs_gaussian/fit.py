@@ -98,14 +98,46 @@ def _prepare_views(obs: Observation):
     return views
 
 
+# Gaussians per candidate pixel of each class when the budget is split (``budget_split``): the
+# floor, walls and backdrop outside the workspace are thinned 3x coarser, so count a third
+_CLASS_WEIGHT = {"objects": 1.0, "workspace": 1.0, "outside": 1.0 / 3.0}
+
+
+def budget_split(max_points: int, pixels: dict[str, int], counts: dict[str, int]) -> dict[str, int]:
+    """How many of each class's ``counts`` candidates (after thinning) to keep within
+    ``max_points``: each class's fair share is proportional to the pixels it covers
+    (``pixels``, weighted by ``_CLASS_WEIGHT``); a class with fewer candidates than its share
+    keeps them all and the rest is shared again among the others (water filling). So no class
+    can take the whole budget and leave another empty (at 1280x720 the objects' pixels alone
+    exceed it), and when everything fits, everything is kept."""
+    alloc: dict[str, int] = {}
+    active = [k for k in counts if counts[k] > 0]
+    alloc.update({k: 0 for k in counts if counts[k] <= 0})
+    remaining = int(max_points)
+    while active:
+        w = {k: _CLASS_WEIGHT[k] * max(1, int(pixels.get(k, 0))) for k in active}
+        tot = sum(w.values())
+        fits = [k for k in active if counts[k] <= remaining * w[k] / tot]
+        if not fits:
+            alloc.update({k: int(remaining * w[k] / tot) for k in active})
+            break
+        for k in fits:
+            alloc[k] = int(counts[k])
+            remaining -= int(counts[k])
+            active.remove(k)
+    return alloc
+
+
 def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int, rng: np.random.Generator, workspace=None,
-                    backdrop: bool = False, object_masks=None):
+                    backdrop: bool = False, object_masks=None, budget: dict | None = None):
     """Back-project every ``stride``-th valid depth pixel of every view: returns world points
     (N,3), colours (N,3) in [0,1], per-point footprint std (N,) in metres and, per point, the
     (frame, row, col) it came from and the surface normal (N,3) facing the camera.
     ``object_masks`` (one (H,W) bool per frame, optional) mark
     pixels of objects: all of them are used, thinned finer, and served first from the budget
-    (then the rest of the workspace, then what lies outside it). ``backdrop`` adds Gaussians far behind large regions
+    (then the rest of the workspace, then what lies outside it), within each class's share of
+    the budget (``budget_split``); ``budget`` (a dict, optional) receives how many each kept.
+    ``backdrop`` adds Gaussians far behind large regions
     without depth (only for colour; the depth loss ignores those pixels)."""
     pts, cols, sizes, src, objflag, nrm = [], [], [], [], [], []
     for i, f in enumerate(obs.frames):
@@ -157,17 +189,21 @@ def init_from_depth(obs: Observation, stride: int, voxel: float, max_points: int
     objs = np.nonzero(OBJ & inside)[0]
     ins = np.nonzero(inside & ~OBJ)[0]
     out = np.nonzero(~inside)[0]
+    pixels = {"objects": len(objs), "workspace": len(ins), "outside": len(out)}
     objs = objs[_voxel_thin(P[objs], 0.6 * voxel, rng)]
     ins = ins[_voxel_thin(P[ins], voxel, rng)]
     out = out[_voxel_thin(P[out], 3 * voxel, rng)]
-    if len(objs) > max_points:
-        objs = rng.choice(objs, size=max_points, replace=False)
-    if len(ins) > max_points - len(objs):
-        ins = rng.choice(ins, size=max_points - len(objs), replace=False)
+    quota = budget_split(max_points, pixels, {"objects": len(objs), "workspace": len(ins), "outside": len(out)})
+    if len(objs) > quota["objects"]:
+        objs = rng.choice(objs, size=quota["objects"], replace=False)
+    if len(ins) > quota["workspace"]:
+        ins = rng.choice(ins, size=quota["workspace"], replace=False)
     ins = np.concatenate([objs, ins])
     left = max_points - len(ins)
     if len(out) > left:
         out = rng.choice(out, size=left, replace=False)
+    if budget is not None:
+        budget.update({"objects": int(len(objs)), "workspace": int(len(ins) - len(objs)), "outside": int(len(out))})
     S = S.copy()
     S[out] = np.maximum(S[out], 1.5 * voxel)
     keep = np.sort(np.concatenate([ins, out]))
@@ -255,6 +291,73 @@ def init_random(obs: Observation, n: int, rng: np.random.Generator):
     spacing = float(np.prod(np.maximum(hi - lo, 1e-3)) / n) ** (1 / 3)
     S = np.full(n, 0.5 * spacing)
     return P, C, S
+
+
+# --------------------------------------------------------------------------- working resolution
+
+
+def working_scale(obs: Observation, fit_pixels: int) -> int:
+    """The smallest integer factor s >= 1 that brings the views' total pixel count, each view
+    downscaled by s, to at most ``fit_pixels`` (0: always 1, the full resolution)."""
+    if not fit_pixels or fit_pixels <= 0:
+        return 1
+    total = sum(int(f.camera.width) * int(f.camera.height) for f in obs.frames)
+    s = max(1, math.ceil(math.sqrt(total / float(fit_pixels))))
+    while s > 1 and total / float((s - 1) ** 2) <= fit_pixels:  # guard against rounding up one too many
+        s -= 1
+    return s
+
+
+def _block(a: np.ndarray, s: int) -> np.ndarray:
+    """(H//s, W//s, s*s, ...) blocks of an (H, W, ...) array (the last rows and columns that do
+    not fill a block are dropped)."""
+    H, W = a.shape[0] // s * s, a.shape[1] // s * s
+    b = a[:H, :W].reshape(H // s, s, W // s, s, *a.shape[2:])
+    return np.moveaxis(b, 2, 1).reshape(H // s, W // s, s * s, *a.shape[2:])
+
+
+def downscale_depth(depth: np.ndarray, s: int) -> np.ndarray:
+    """Depth downscaled by s: per block, the lower median of its valid samples (always one of
+    them, so an edge keeps a depth of one side instead of one in between); 0 where fewer than
+    half of the block's pixels have depth."""
+    b = _block(np.where(np.isfinite(depth) & (depth > 0), depth, np.nan).astype(np.float64), s)
+    n = np.sum(np.isfinite(b), axis=-1)
+    srt = np.sort(b, axis=-1)  # NaN last
+    pick = np.take_along_axis(srt, np.clip((n - 1) // 2, 0, s * s - 1)[..., None], axis=-1)[..., 0]
+    return np.where(n * 2 >= s * s, pick, 0.0).astype(np.float32)
+
+
+def downscale_frame(frame, s: int):
+    """An ``RGBDFrame`` downscaled by the integer factor s: colour averaged per block, depth by
+    ``downscale_depth``, each detection's mask where at least half the block is in it, and the
+    intrinsics moved so that pixel centres stay where they were (u' = (u - (s-1)/2) / s)."""
+    import dataclasses
+
+    if s == 1:
+        return frame
+    cam = frame.camera
+    K = np.asarray(cam.K, dtype=float).copy()
+    K[0, 0] /= s
+    K[1, 1] /= s
+    K[0, 2] = (K[0, 2] - (s - 1) / 2.0) / s
+    K[1, 2] = (K[1, 2] - (s - 1) / 2.0) / s
+    rgb = np.round(_block(np.asarray(frame.rgb, dtype=np.float32), s).mean(axis=2)).astype(np.uint8)
+    dets = tuple(dataclasses.replace(d, mask=_block(np.asarray(d.mask, dtype=bool), s).mean(axis=2) >= 0.5) for d in frame.detections)
+    H, W = rgb.shape[:2]
+    return dataclasses.replace(frame, rgb=rgb, depth=downscale_depth(np.asarray(frame.depth), s), detections=dets,
+                               camera=dataclasses.replace(cam, K=K, width=W, height=H))
+
+
+def downscale_features(fm: FeatureMap, s: int) -> FeatureMap:
+    """A feature map downscaled by s: each block's centre pixel (features are not averaged:
+    a mix of two objects' features would be neither)."""
+    import dataclasses
+
+    if s == 1:
+        return fm
+    f = np.asarray(fm.features)
+    H, W = f.shape[0] // s * s, f.shape[1] // s * s
+    return dataclasses.replace(fm, features=np.ascontiguousarray(f[s // 2:H:s, s // 2:W:s]))
 
 
 # --------------------------------------------------------------------------- features
@@ -362,12 +465,20 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
         _ext.load().retain_freed_memory()
     rng = np.random.default_rng(cfg.seed)
     torch.manual_seed(cfg.seed)
+    # fit at a working resolution (the renders of the scene keep any camera's full size)
+    scale = working_scale(obs, int(getattr(cfg, "fit_pixels", 0) or 0))
+    if scale > 1:
+        import dataclasses
+
+        obs = dataclasses.replace(obs, frames=tuple(downscale_frame(f, scale) for f in obs.frames))
+        features = None if features is None else [downscale_features(fm, scale) for fm in features]
     views = _prepare_views(obs)
+    init_budget: dict = {}
     rast = make_rasterizer(cfg.backend)
 
     if need_depth:
         P, C, S, _, NRM = init_from_depth(obs, cfg.init_stride, cfg.init_voxel, cfg.max_gaussians, rng, obs.workspace,
-                                          backdrop=True, object_masks=_object_masks(obs, features))
+                                          backdrop=True, object_masks=_object_masks(obs, features), budget=init_budget)
         op0 = 0.8
         # surfels: flat discs on the observed surface (a thick blob would pull depth forward)
         q0 = quats_from_normals(NRM)
@@ -511,6 +622,9 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
         "depth_supervision": need_depth,
         "backend": cfg.backend,
         "background": [float(c) for c in bg_rgb],
+        "fit_scale": int(scale),
+        "fit_size": [int(obs.frames[0].camera.width), int(obs.frames[0].camera.height)],
+        "budget": init_budget,
     }
     return GaussianModel(
         means=means.numpy().astype(np.float32),

@@ -28,6 +28,8 @@ class GaussianRepresentation:
             raise ConfigError("representation.sh_degree: only 0 (view-independent colour) is implemented")
         if self.cfg.iterations < 0 or self.cfg.max_gaussians <= 0 or self.cfg.feature_dim <= 0:
             raise ConfigError("representation: iterations must be >= 0, max_gaussians and feature_dim > 0")
+        if self.cfg.fit_pixels < 0:
+            raise ConfigError(f"representation.fit_pixels must be >= 0 (0: fit at full resolution), got {self.cfg.fit_pixels}")
         self.last_model = None
 
     def build(self, obs: Observation, features: Sequence[FeatureMap] | None = None):
