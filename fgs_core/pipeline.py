@@ -195,6 +195,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
     try:
         with timer.stage("observe") as st:
             obs = c.env.reset(int(seed))
+            result.task = observed_task(obs, result.task)
             level = cfg.get("level_cameras")
             if isinstance(level, bool):  # level_cameras=true on the command line
                 level = {"enabled": level}
@@ -294,6 +295,20 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
         result.traceback = traceback.format_exc()
+
+
+def observed_task(obs, configured: str) -> str:
+    """What the episode is of: the task the observation says it shows (``metadata["task"]``:
+    the simulator's task, a capture's recorded one), else the capture folder's name, else the
+    configured task (``task.name``; for a recorded capture, the config's default sim task would
+    be a wrong name)."""
+    meta = dict(getattr(obs, "metadata", None) or {})
+    if meta.get("task"):
+        return str(meta["task"])
+    source = meta.get("source")
+    if source and source != "sim":
+        return os.path.basename(os.path.normpath(str(source))) or configured
+    return configured
 
 
 def _detect(cfg: Any, c: Components, obs, instruction: str):

@@ -83,3 +83,40 @@ def test_the_oracle_is_refused_outside_the_simulator_before_any_episode(tmp_path
 def test_merge_of_an_empty_directory_is_a_clear_error(tmp_path):
     out = fgs("merge", str(tmp_path), "--out", str(tmp_path / "pooled"))
     assert out.returncode != 0 and "no results.jsonl" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_the_episode_line_says_what_a_run_did():
+    from fgs_core.cli import episode_summary
+    from fgs_core.types import EpisodeResult, Outcome, Plan
+
+    def result(**kw):
+        r = EpisodeResult(task="apple_to_bowl", seed=3, instruction="put the apple in the bowl")
+        r.timings_s = {"total": 2.5}
+        for k, v in kw.items():
+            setattr(r, k, v)
+        return r
+
+    ok = result(outcome=Outcome(success=True, forecast_error_cm=0.123), plan=Plan(status="ok"))
+    assert episode_summary(ok) == "apple_to_bowl seed 3: success; instruction 'put the apple in the bowl'; forecast error 0.12 cm; 2.5 s"
+    failed = result(outcome=Outcome(success=False, failure_reason="outside_target"), failure_reason="outside_target")
+    assert "seed 3: failure (outside_target);" in episode_summary(failed)
+    recorded = result(outcome=Outcome(success=False, details={"executed": False, "measured": False}), plan=Plan(status="ok"))
+    line = episode_summary(recorded)
+    assert "plan ok; not executed" in line and "failure" not in line and "forecast error" not in line
+    real_arm = result(outcome=Outcome(success=False, details={"executed": True, "measured": False}), plan=Plan(status="ok"))
+    assert "plan ok; executed, not measured" in episode_summary(real_arm)
+    grounding = result(failure_reason="grounding")
+    assert "failure (grounding)" in episode_summary(grounding)
+
+
+def test_the_episode_is_named_after_what_the_observation_shows():
+    from fgs_core.pipeline import observed_task
+    from fgs_core.types import Observation
+
+    def obs(meta):
+        return Observation(frames=(), robot=None, workspace=None, metadata=meta)
+
+    assert observed_task(obs({"source": "sim", "task": "cutter_to_box"}), "apple_to_bowl") == "cutter_to_box"
+    assert observed_task(obs({"source": "/data/captures/kitchen_01/", "task": None}), "apple_to_bowl") == "kitchen_01"
+    assert observed_task(obs({"source": "/data/captures/kitchen_01", "task": "banana_on_box"}), "apple_to_bowl") == "banana_on_box"
+    assert observed_task(obs({}), "apple_to_bowl") == "apple_to_bowl"
