@@ -2,7 +2,9 @@
 
 The extension is compiled by ``torch.utils.cpp_extension.load`` into
 ``$TORCH_EXTENSIONS_DIR`` when that is set, else ``~/.cache/forecast-gs/torch_extensions``
-(``$XDG_CACHE_HOME`` respected). A rebuild happens only when the source or the flags change.
+(``$XDG_CACHE_HOME`` respected), in a folder named by the torch and Python versions and a hash
+of the source and the flags: two installs of different versions each keep their own build
+instead of rebuilding it in turn.
 ``FGS_GS_NATIVE=0`` compiles without ``-march=native`` (for caches shared between machines).
 """
 
@@ -27,6 +29,25 @@ def build_dir() -> Path:
     return cache / "forecast-gs" / "torch_extensions"
 
 
+def compile_flags() -> list[str]:
+    """The compiler flags of this machine's build."""
+    flags = ["-O3", "-ffast-math", "-fopenmp", "-std=c++17"]
+    if os.environ.get("FGS_GS_NATIVE", "1") != "0":
+        flags.append("-march=native")
+    return flags
+
+
+def versioned_build_dir(torch_version: str, flags: list[str], source: Path | None = None) -> Path:
+    """``build_dir()/torch-<version>-py<major><minor>-<hash>``: the hash covers the source's
+    bytes and the flags, so a changed kernel or flag never loads a stale build."""
+    import hashlib
+    import sys
+
+    h = hashlib.sha256(Path(source or SOURCE).read_bytes())
+    h.update("\0".join(flags).encode())
+    return build_dir() / f"torch-{torch_version}-py{sys.version_info[0]}{sys.version_info[1]}-{h.hexdigest()[:12]}"
+
+
 def load():
     """The compiled module (``View``, ``retain_freed_memory``), built on the first call."""
     global _module
@@ -40,10 +61,8 @@ def load():
             from torch.utils import cpp_extension
         except ImportError as exc:  # pragma: no cover - depends on the install
             raise ImportError("the Gaussian representation needs torch: pip install forecast-gs[gaussian]") from exc
-        flags = ["-O3", "-ffast-math", "-fopenmp", "-std=c++17"]
-        if os.environ.get("FGS_GS_NATIVE", "1") != "0":
-            flags.append("-march=native")
-        directory = build_dir() / f"torch-{torch.__version__}"
+        flags = compile_flags()
+        directory = versioned_build_dir(torch.__version__, flags)
         directory.mkdir(parents=True, exist_ok=True)
         try:
             _module = cpp_extension.load(

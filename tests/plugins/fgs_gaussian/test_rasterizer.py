@@ -157,3 +157,20 @@ def test_photometric_loss_kernel_matches_reference():
     out.backward()
     assert abs(float(out) - float(ref)) < 1e-5
     assert torch.allclose(a32.grad.double(), a.grad, atol=1e-7)
+
+
+def test_the_build_folder_is_keyed_by_the_source_and_the_flags(tmp_path, monkeypatch):
+    from fgs_gaussian import _ext
+
+    monkeypatch.setenv("TORCH_EXTENSIONS_DIR", str(tmp_path))
+    src = tmp_path / "kernel.cpp"
+    src.write_text("int f() { return 1; }\n")
+    a = _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], src)
+    assert a.parent == tmp_path and a.name.startswith("torch-2.5.1+cpu-py")
+    assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], src) == a  # stable
+    assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3", "-march=native"], src) != a
+    assert _ext.versioned_build_dir("2.6.0+cpu", ["-O3"], src) != a
+    src.write_text("int f() { return 2; }\n")  # another version of the kernel: another folder
+    assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], src) != a
+    monkeypatch.setenv("FGS_GS_NATIVE", "0")
+    assert "-march=native" not in _ext.compile_flags()
