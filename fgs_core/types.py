@@ -260,6 +260,11 @@ class SceneObject:
     ``points`` (N,3) metres and ``colors`` (N,3) in [0,1] are samples of its visible surface;
     ``indices`` are the indices of its primitives (points or Gaussians) in the representation;
     ``label_scores`` maps vocabulary labels to [0,1] confidences, best first.
+    ``supports`` are the surfaces it offers (``fgs_core.supports``) and ``support_evidence``
+    says where they came from: ``"geometry"`` when the representation measured them from
+    the object's shape (then no ``supports`` means the shape offers none: a round fruit),
+    ``"unknown"`` when nothing was measured (too little of the shape seen, or a scene made
+    without estimating them); only then may a consumer guess from the label.
     """
 
     id: str
@@ -269,6 +274,7 @@ class SceneObject:
     indices: np.ndarray
     label_scores: Mapping[str, float] = field(default_factory=dict)
     supports: tuple[SupportSurface, ...] = ()
+    support_evidence: Literal["geometry", "unknown"] = "unknown"
 
     @property
     def bounds(self) -> Bounds:
@@ -288,6 +294,7 @@ class SceneObject:
             "centroid": to_jsonable(self.centroid),
             "bounds": b.to_json(),
             "supports": [s.to_json() for s in self.supports],
+            "support_evidence": self.support_evidence,
         }
 
 

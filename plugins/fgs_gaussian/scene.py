@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 from fgs_gaussian.model import GaussianModel
 
@@ -61,42 +62,6 @@ def _convex_polygon(xy: np.ndarray) -> np.ndarray:
     except (QhullError, ValueError):
         lo, hi = xy.min(0), xy.max(0)
         return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-
-
-def support_surfaces(points: np.ndarray, table_height: float = 0.0) -> tuple[SupportSurface, ...]:
-    """The surfaces an object offers, from its points (world frame, metres).
-
-    A container (bowl, box, tray with a rim): the points near the middle of its footprint lie
-    well below its rim; its floor is their low percentile, its wall the rim above that, its
-    polygon the footprint shrunk to the inside of the wall. A flat object (board, plate): wide
-    and thin, the surface is its top. Anything else offers none.
-    """
-    p = np.asarray(points, dtype=float)
-    if len(p) < 10:
-        return ()
-    xy, z = p[:, :2], p[:, 2]
-    top = float(np.percentile(z, 98))
-    height = top - table_height
-    poly = _convex_polygon(xy)
-    c = poly.mean(axis=0)
-    rad = np.linalg.norm(poly - c, axis=1)
-    extent = xy.max(0) - xy.min(0)
-    inner = np.linalg.norm(xy - c, axis=1) < 0.45 * float(np.median(rad))
-    if height > 0.015:
-        if inner.sum() >= 5:
-            floor = float(np.percentile(z[inner], 20))
-            # a container is hollow: few of the points over the middle of its footprint are high
-            high = float(np.mean(z[inner] > top - 0.3 * height))
-            hollow = floor < top - 0.4 * height and high < 0.3
-        else:  # nothing seen over the middle of a tall object: open at the top, floor unseen
-            floor = float(np.percentile(z, 2))
-            hollow = height > 0.02 and extent.min() > 0.03
-        if hollow:
-            shrink = c + (poly - c) * 0.85
-            return (SupportSurface(polygon=shrink, height=floor, wall_height=top - floor, kind="container"),)
-    if extent.min() > 0.08 and height < 0.04:
-        return (SupportSurface(polygon=poly, height=top, wall_height=0.0, kind="flat"),)
-    return ()
 
 
 def _open_floor(obj_pts: np.ndarray, low_pts: np.ndarray, inset: float = 0.01, cell: float = 0.01) -> np.ndarray:
@@ -298,10 +263,11 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
             mean_scores = np.clip(scores[ind].mean(axis=0), 0.0, 1.0)
             order = np.argsort(-mean_scores)
             ls = {vocab[j]: float(mean_scores[j]) for j in order}
+        est = estimate_supports(means[ind], table_height)  # the core's one rule, as for the point cloud
         objects.append(
             SceneObject(
                 id=f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
-                indices=ind, label_scores=ls, supports=support_surfaces(means[ind], table_height),
+                indices=ind, label_scores=ls, supports=est.supports, support_evidence=est.evidence,
             )
         )
     return objects, np.nonzero(~used)[0]
@@ -407,7 +373,7 @@ class GaussianScene(Scene):
             if o.id == object_id:
                 o = SceneObject(id=o.id, label=o.label, points=np.asarray(o.points) @ R.T + t, colors=np.array(o.colors, copy=True),
                                 indices=np.array(o.indices, copy=True), label_scores=dict(o.label_scores),
-                                supports=tuple(_move_support(s, T) for s in o.supports))
+                                supports=tuple(_move_support(s, T) for s in o.supports), support_evidence=o.support_evidence)
             objects.append(o)
         return GaussianScene(model, objects, self.background, self.workspace, self.table_height, self.backend,
                              self.text_encoder, self.background_color)

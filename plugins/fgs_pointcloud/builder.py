@@ -31,11 +31,11 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
 
 from fgs_pointcloud.geometry import backproject, depth_edge_mask, validate_observation, voxel_ids
 from fgs_pointcloud.scene import PointCloudScene
-from fgs_pointcloud.supports import estimate_supports
 
 __all__ = ["PointCloudRepresentation"]
 
@@ -470,9 +470,10 @@ class PointCloudRepresentation:
                     bg_free[floor] = False
                     pts = np.concatenate([pts, bpts[floor]])
                     cols = np.concatenate([cols, bcol[floor]])
-                supports = ()
+                supports, evidence = (), "unknown"
                 if self.estimate_supports:
-                    supports = estimate_supports(pts, th, container_min_wall=self.container_min_wall)
+                    est = estimate_supports(pts, th, container_min_wall=self.container_min_wall)
+                    supports, evidence = est.supports, est.evidence
                 idx = np.arange(offset, offset + len(pts), dtype=np.int64)
                 offset += len(pts)
                 objects.append(
@@ -484,6 +485,7 @@ class PointCloudRepresentation:
                         indices=idx,
                         label_scores=scores,
                         supports=supports,
+                        support_evidence=evidence,
                     )
                 )
                 obj_pts.append(pts)

@@ -214,6 +214,7 @@ class PointCloudScene(Scene):
             indices=obj.indices,
             label_scores=dict(obj.label_scores),
             supports=tuple(transform_support(s, T) for s in obj.supports),
+            support_evidence=obj.support_evidence,
         )
         objects = list(self.objects)
         objects[k] = new_obj
