@@ -3,6 +3,7 @@
     python bench/calibration_error.py --env sim_hard             # seeds 0..24
     python bench/calibration_error.py --env sim_miscalibrated --seeds 5
     python bench/calibration_error.py --env sim_hard --level     # after level_cameras
+    python bench/calibration_error.py --env sim_hard --level --refine   # then refine_cameras
 
 For each trial it compares the extrinsics the observation reports with the cameras' true
 poses and prints, in millimetres, where a point at the workspace centre (on the table) lands
@@ -35,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default="apple_to_bowl")
     ap.add_argument("--seeds", type=int, default=25)
     ap.add_argument("--level", action="store_true", help="re-level the reported poses on the table first")
+    ap.add_argument("--refine", action="store_true", help="then align the views in x, y and yaw (fgs_core.alignment)")
     args = ap.parse_args(argv)
 
     from hydra import compose, initialize_config_module
@@ -48,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"env={args.env}", f"task={args.task}"])
     env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
-    per_camera, pairs, vertical, level_ms = [], [], [], []
+    per_camera, pairs, vertical, level_ms, refine_ms, refused, at_objects = [], [], [], [], [], [], []
     try:
         for seed in range(args.seeds):
             obs = env.reset(seed)
@@ -58,12 +60,23 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 obs, _ = level_cameras_on_table(obs)
                 level_ms.append(1000 * (time.perf_counter() - t0))
+            if args.refine:
+                from fgs_core.alignment import align_cameras
+
+                t0 = time.perf_counter()
+                obs, recs = align_cameras(obs)
+                refine_ms.append(1000 * (time.perf_counter() - t0))
+                refused += [r["reason"] for r in recs if not r["applied"]]
             lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
             p = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, obs.table_height])
             seen = [_displacement(f.camera.T_world_cam, cam.T_world_cam, p) for f, cam in zip(obs.frames, env.cameras)]
             cams = [1000 * float(np.linalg.norm(q - p)) for q in seen]
             apart = [1000 * float(np.linalg.norm(a - b)) for a, b in itertools.combinations(seen, 2)]
             up = [1000 * float(abs(q[2] - p[2])) for q in seen]
+            for name in env.object_names:  # where the cameras disagree about each object
+                q = np.asarray(env.object_pose(name))[:3, 3]
+                at = [_displacement(f.camera.T_world_cam, cam.T_world_cam, q) for f, cam in zip(obs.frames, env.cameras)]
+                at_objects.extend(1000 * float(np.linalg.norm(a - b)) for a, b in itertools.combinations(at, 2))
             per_camera += cams
             pairs += apart
             vertical += up
@@ -71,10 +84,14 @@ def main(argv: list[str] | None = None) -> int:
                   f"between cameras {' '.join(f'{c:5.1f}' for c in apart)} mm")
     finally:
         env.close()
-    for name, v in (("per camera", per_camera), ("vertical, per camera", vertical), ("between two cameras", pairs)):
+    for name, v in (("per camera", per_camera), ("vertical, per camera", vertical), ("between two cameras", pairs),
+                    ("between two cameras, at the objects", at_objects)):
         print(f"{name}: median {statistics.median(v):.1f} mm, range {min(v):.1f} to {max(v):.1f} mm ({len(v)} values)")
     if level_ms:
         print(f"level_cameras: median {statistics.median(level_ms):.0f} ms an observation")
+    if refine_ms:
+        print(f"refine_cameras: median {statistics.median(refine_ms):.0f} ms an observation; {len(refused)} corrections refused"
+              + (f" ({'; '.join(sorted(set(refused)))})" if refused else ""))
     return 0
 
 

@@ -204,6 +204,15 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
                 limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
                 obs, result.camera_corrections = level_cameras_on_table(obs, **limits)
+            refine = cfg.get("refine_cameras")
+            if isinstance(refine, bool):  # refine_cameras=true on the command line
+                refine = {"enabled": refine}
+            if refine is not None and refine.get("enabled", False):
+                from fgs_core.alignment import align_cameras
+
+                limits = {k: float(refine[k]) for k in ("max_shift_m", "max_yaw_deg") if refine.get(k) is not None}
+                obs, aligned = align_cameras(obs, **limits)
+                result.camera_corrections = list(result.camera_corrections or []) + aligned
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)

@@ -39,10 +39,15 @@ def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
 
 def test_level_cameras_corrects_each_miscalibrated_camera_within_its_limits_and_records_it(tmp_path):
     out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_hard", "representation=pointcloud", "level_cameras.enabled=true",
-              "level_cameras.max_shift_m=0.006", "save_images=false", "save_scene=false", "seed=4")
+              "level_cameras.max_shift_m=0.006", "refine_cameras.enabled=true", "save_images=false", "save_scene=false", "seed=4")
     assert out.returncode in (0, 1), out.stderr[-4000:]
     ep = json.loads((tmp_path / "episode.json").read_text())
-    recs = ep["camera_corrections"]
+    recs = [r for r in ep["camera_corrections"] if r.get("method") != "align"]
+    aligned = [r for r in ep["camera_corrections"] if r.get("method") == "align"]
+    # then each camera's x, y and yaw, from the views of the objects, recorded after the levelling
+    assert ep["camera_corrections"][3:] == aligned and [r["camera"] for r in aligned] == ["cam0", "cam1", "cam2"]
+    assert all(r["applied"] and r["pairs"] > 50 and abs(r["yaw_deg"]) < 3.0 for r in aligned), aligned
+    assert abs(sum(r["shift_xy_m"][0] for r in aligned)) < 1e-9  # the rig's average stays
     assert [r["camera"] for r in recs] == ["cam0", "cam1", "cam2"]
     assert all(r["inliers"] > 500 and 0.0 < r["tilt_deg"] < 3.0 for r in recs), recs
     # through the reported poses of seed 4 (env=sim_hard) the table lies 11 to 16 mm off at the
