@@ -6,6 +6,7 @@ Units: metres, seconds, radians unless a field name says ``_deg``; forces in new
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 
 @dataclass
@@ -50,6 +51,48 @@ class DetectionNoiseConfig:
     wrong_label_prob: float = 0.02
     confidence_range: list[float] = field(default_factory=lambda: [0.7, 0.99])
     min_visible_px: int = 20
+
+
+@dataclass
+class CalibrationBoardConfig:
+    """A ChArUco calibration board drawn in the world, for ``fgs calibrate``
+    (``env.calibration_board.enabled=true``; needs OpenCV: ``pip install 'forecast-gs[calibrate]'``,
+    imported only when enabled).
+
+    The board is OpenCV's ``CharucoBoard((squares_x, squares_y), square_length_m,
+    marker_length_m, dictionary)`` (``dictionary`` an ArUco name such as ``DICT_4X4_50``). Its
+    frame is OpenCV's: the origin at the top-left corner of the board's image, x along the
+    image's top edge, y down its left edge, z into the board (away from the printed face).
+
+    ``pose`` = ``[x, y, z, yaw_deg]``: the board lies face up with its origin at (x, y, z) in the
+    world (z: the height of the printed face) and its x axis turned ``yaw_deg`` about the
+    vertical from the world's +x (counter-clockwise seen from above); its y axis then points at
+    yaw - 90 degrees. The default puts a 0.55 m x 0.40 m board (11 x 8 squares of 5 cm) in the
+    middle of the workspace (its centre at x 0.5, y 0), turned 45 degrees so that its edges run
+    obliquely across the pixel grid of every default camera: the renderer does not
+    anti-alias, so an edge along a pixel row lands on a pixel boundary and biased every
+    corner of that row by up to half a pixel (measured: 3.8 mm of camera position).
+
+    ``tool_pose`` = ``[x, y, z, roll_deg, pitch_deg, yaw_deg]``: the board is held by the arm
+    instead, rigidly at this pose in the tool-centre-point frame (``SimEnv.tcp_pose()``;
+    extrinsic x-y-z angles, as a URDF's rpy), and ``pose`` is unused. Every observation then
+    carries the measured tool-centre-point pose as ``metadata["T_world_gripper"]`` (4x4, the
+    world is the robot base frame), as a real arm's controller reports it, for
+    ``fgs calibrate --hand-eye``.
+
+    The board is drawn only (no collision shape: the objects stand as they would without it),
+    as a texture of ``texture_px_per_m`` pixels per metre.
+    """
+
+    enabled: bool = False
+    squares_x: int = 11
+    squares_y: int = 8
+    square_length_m: float = 0.05
+    marker_length_m: float = 0.035
+    dictionary: str = "DICT_4X4_50"
+    pose: list[float] = field(default_factory=lambda: [0.165, -0.053, 0.001, 45.0])
+    tool_pose: Optional[list[float]] = None
+    texture_px_per_m: float = 4000.0
 
 
 @dataclass
@@ -116,6 +159,8 @@ class SimEnvConfig:
     collision_force_threshold_n: float = 5.0
     stop_on_collision: bool = True
     max_penetration_m: float = 0.01  # check_candidate: deeper initial interpenetration fails
+    # a ChArUco board in view of the cameras (off unless enabled), for fgs calibrate
+    calibration_board: CalibrationBoardConfig = field(default_factory=CalibrationBoardConfig)
     gui: bool = False
 
 

@@ -34,7 +34,7 @@ from fgs_core.interfaces import ConfigError
 from fgs_core.trajectory import retrace_index
 from fgs_core.types import Bounds, Candidate, CameraInfo, Observation, Outcome, Plan, RGBDFrame, RobotState
 
-from fgs_sim.config import DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
+from fgs_sim.config import CalibrationBoardConfig, DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
 from fgs_sim.robot import SUCTION_LINK, augment_urdf
 from fgs_sim.sensing import apply_depth_noise, camera_info, depth_from_buffer, gl_matrices, look_at, noisy_detections, ring_camera_poses
 from fgs_sim.shapes import ShapeGeometry, build_shape, footprint
@@ -88,7 +88,11 @@ def _build_config(kwargs: Mapping[str, Any]) -> SimEnvConfig:
     if unknown:
         raise ConfigError(f"env=sim: unknown option(s) {', '.join(unknown)}; valid options: {', '.join(sorted(names - {'_target_'}))}")
     kw = {k: v for k, v in kwargs.items() if k != "_target_"}
-    for key, cls in (("depth_noise_model", DepthNoiseConfig), ("detection_noise_model", DetectionNoiseConfig)):
+    for key, cls in (
+        ("depth_noise_model", DepthNoiseConfig),
+        ("detection_noise_model", DetectionNoiseConfig),
+        ("calibration_board", CalibrationBoardConfig),
+    ):
         v = kw.get(key)
         if isinstance(v, Mapping):
             sub = {f.name for f in dataclasses.fields(cls)}
@@ -107,6 +111,10 @@ def _build_config(kwargs: Mapping[str, Any]) -> SimEnvConfig:
         raise ConfigError(f"env.robot_visual={cfg.robot_visual!r}: valid choices are collision, full")
     if cfg.physics_hz < 60:
         raise ConfigError(f"env.physics_hz={cfg.physics_hz}: must be >= 60")
+    if cfg.calibration_board.enabled:
+        from fgs_sim.board import check_board
+
+        check_board(cfg.calibration_board)  # OpenCV only when a board is asked for
     return cfg
 
 
@@ -152,6 +160,7 @@ class SimEnv:
         self.dt = 1.0 / float(self.cfg.physics_hz)
         self._tmpdir: str | None = None
         self._urdf_path: str | None = None
+        self._board_texture: str | None = None
         self._p: Any = None
         self._connect()
         self._build_world()
@@ -216,6 +225,7 @@ class SimEnv:
         self._body_to_name = {o.body: n for n, o in self._objects.items()}
         self._body_to_name[self.table] = "table"
         self._body_to_name[self.floor] = "floor"
+        self._board: int | None = self._make_board() if self.cfg.calibration_board.enabled else None
 
     def _load_robot(self) -> None:
         p = self._p
@@ -273,6 +283,33 @@ class SimEnv:
                 p.setCollisionFilterPair(self.robot_id, self.table, j, -1, 0)
                 self._table_exempt.add(j)
         p.changeDynamics(self.robot_id, self.cup_link, lateralFriction=1.0)
+
+    def _make_board(self) -> int:
+        """The calibration board: a textured grid, drawn only (no collision shape)."""
+        from fgs_sim.board import board_mesh, board_size, table_pose, write_texture
+
+        p = self._p
+        bc = self.cfg.calibration_board
+        if self._board_texture is None or not os.path.isfile(self._board_texture):
+            self._board_texture = write_texture(bc, self._tmpdir)
+        visual = p.createVisualShape(pb.GEOM_MESH, rgbaColor=[1, 1, 1, 1], **board_mesh(*board_size(bc)))
+        T = table_pose(bc.pose)
+        body = p.createMultiBody(0, -1, visual, basePosition=T[:3, 3].tolist(), baseOrientation=Rotation.from_matrix(T[:3, :3]).as_quat().tolist())
+        p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(self._board_texture))
+        return body
+
+    def calibration_board_pose(self) -> np.ndarray | None:
+        """Ground truth: the calibration board's world pose now (4x4, OpenCV's board frame),
+        None unless ``env.calibration_board.enabled``. A board on the tool follows the arm."""
+        if self._board is None:
+            return None
+        bc = self.cfg.calibration_board
+        if bc.tool_pose is not None:
+            from fgs_sim.board import tool_transform
+
+            return self.tcp_pose() @ tool_transform(bc.tool_pose)
+        pos, q = self._p.getBasePositionAndOrientation(self._board)
+        return _pose_matrix(pos, q)
 
     def _make_object(self, spec) -> _Obj:
         p = self._p
@@ -992,6 +1029,10 @@ class SimEnv:
         truth: list[dict[str, np.ndarray]] = []
         vocab = list(self.task.vocabulary)
         reported = getattr(self, "_reported_cameras", None) or self._cameras
+        held_board = self._board is not None and self.cfg.calibration_board.tool_pose is not None
+        if held_board:  # the board held by the tool: where the arm holds it now
+            T = self.calibration_board_pose()
+            self._p.resetBasePositionAndOrientation(self._board, T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist())
         for cam, cam_reported in zip(self._cameras, reported):
             rgb, depth, seg = self._render(cam)
             if self.cfg.depth_noise:
@@ -1018,5 +1059,7 @@ class SimEnv:
                 "vocabulary": vocab,
                 "synonyms": synonyms,
                 **({"touching": list(self._touching)} if getattr(self, "_touching", None) else {}),
+                # what a real arm's controller reports, for fgs calibrate --hand-eye
+                **({"T_world_gripper": self.tcp_pose().tolist()} if held_board else {}),
             },
         )
