@@ -302,8 +302,8 @@ _CALIBRATE_EPILOG = """modes (one of):
                                x, y and yaw from --base-xy and --heading-deg (only as good as those numbers)
 
 examples:
-  fgs calibrate CAPTURE --board 9,7,0.06,0.045,DICT_4X4_50 --board-pose 0.16,-0.04,0.001,45
-  fgs calibrate CAPTURE --board 7,5,0.05,0.037,DICT_4X4_50 --hand-eye poses/0 poses/1 poses/2 poses/3 poses/4
+  fgs calibrate CAPTURE --board 11,8,0.05,0.035,DICT_4X4_50 --board-pose 0.165,-0.053,0.001,45
+  fgs calibrate CAPTURE --board 7,5,0.05,0.035,DICT_4X4_50 --hand-eye poses/*
   fgs calibrate CAPTURE --table-fallback --camera cam0 --base-xy 1.35,0 --heading-deg 180
 
 A camera that does not find the board, finds too few corners or fits them worse than --max-error-px is
