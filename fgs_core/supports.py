@@ -2,24 +2,32 @@
 
 An object's points (world frame, metres, z up; the table is the plane z = ``table_height``)
 say what it offers to an object put on or into it. The estimator reads them as a top-down
-height map (the highest point in each ``cell`` x ``cell`` column) and decides, in this order:
+height map (the highest point in each ``cell`` x ``cell`` column; the point cloud's voxel
+centres and the Gaussians' means alike) and, where the top is sampled sparsely, the same map
+at cells twice as large. The *middle* of the footprint is its x,y hull shrunk by 30 % of its
+smaller extent; the *top* is the 98th percentile of the map. It decides, in this order:
 
-1. **container** (a bowl, an open box, a tray with a rim): the middle of the footprint (the
-   hull shrunk by 30 % of its smaller extent) lies at least ``container_min_wall`` below the
-   rim. The surface is the hull of the cells lower than mid-wall, at the floor's height (the
-   20th percentile of the middle's heights), ``wall_height`` the rim above it. A deep, narrow
-   container whose inside the cameras cannot see (a cup) is recognised by its rim around an
-   unseen middle, which a solid object's top would have filled: floor at its lowest point.
+1. **container** (a bowl, an open box, a tray with a rim): the middle lies at least
+   ``container_min_wall`` below the top (its median at least half that), seen as a surface
+   (at least 15 % of its cells) and not covered by the top at the coarse cells (a closed box
+   seen at a grazing angle puts a few stray points there). The surface is the hull of the
+   cells lower than mid-wall, at the floor's height (the 20th percentile of the middle's
+   heights), ``wall_height`` the top above it. A deep, narrow container whose inside no camera
+   sees (a cup) is recognised by its rim around an empty middle (under 30 % of its cells
+   filled, under 15 % at the coarse cells, which a solid object's top would fill), provided
+   the rim is seen all around (60 % of the hull's perimeter, 7 of 8 directions from its
+   centre: not a closed box's top seen from one end, nor its two edges seen along one face):
+   floor at its lowest point.
 2. **flat** top (a closed box of any height, a book, a plate, a sponge): the cells within
-   ``flat_tol`` of the top form a solid patch (they fill at least 60 % of their own hull:
-   not a rim, not scattered points) that is level (a quadratic fitted to it bends by less
-   than half of ``flat_tol``: not the crown of a fruit), and either make up
-   ``flat_min_fraction`` of the cells seen (with the middle of the footprint seen), or, where
-   part of the top is hidden, cover ``flat_min_fraction`` of the footprint's area. Side faces
-   seen from an oblique camera fall on the footprint's edge and do not count against it. The
-   surface is the hull of those cells at their median height.
-3. **none**, with enough evidence: the footprint is seen (at least ``min_coverage`` of its
-   cells) and offers neither (a round fruit, a tool on its side, a curved top).
+   ``flat_tol`` of the top are at least ``flat_min_fraction`` of the cells seen, their hull
+   covers at least 70 % of the footprint's area (the side faces an oblique camera sees fall
+   on the footprint's edge), they are level (a quadratic fitted to them falls less than half of
+   ``flat_tol`` from their middle to their edge: not the crown of a fruit, nor a tool lying on
+   its side) and the top covers the middle (60 % of its cells filled, or, for a top seen
+   sparsely, 60 % of its coarse cells within ``flat_tol`` of the top). The surface is the hull
+   of those cells at their median height.
+3. **none**, with enough evidence: at least ``min_coverage`` of the footprint's coarse cells
+   are seen and the shape offers neither (a round fruit, a tool on its side, a curved top).
 4. **unknown**: too few points or cells, or too little of the footprint seen, to say.
 
 ``estimate_supports`` returns a ``SupportEstimate``: the surfaces (at most one), whether the
@@ -27,6 +35,10 @@ geometry decided (``evidence="geometry"``: the surfaces are what the shape offer
 included) or could not (``"unknown"``: the grounder may fall back to the object's label), and
 a one-line reason for notes and logs. Representations store ``supports`` and ``evidence`` on
 their ``SceneObject``s (``SceneObject.supports``, ``SceneObject.support_evidence``).
+
+What it cannot do: a camera within a few centimetres of a closed box's top sees only its
+edges, which can still look like a cup's rim from every side; an object whose points are
+noisier than ``flat_tol`` (a Gaussian fit at a very low resolution) shows no level top.
 
 numpy and scipy only (the hull); pure functions.
 """
@@ -89,6 +101,13 @@ def _area(poly: np.ndarray) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
 
 
+def _extents(poly: np.ndarray) -> tuple[float, float]:
+    """(long, short) extents in metres of a polygon along its principal axes."""
+    c = poly - poly.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    return tuple(float(v) for v in np.sort(np.ptp(c @ vecs, axis=0))[::-1])
+
+
 def _fall(xy: np.ndarray, z: np.ndarray) -> float:
     """How far (m) the heights ``z`` over ``xy`` fall from the middle of their patch to its
     edge, along its long or its short axis, whichever falls more: a quadratic in the patch's
@@ -140,6 +159,14 @@ def _rim_coverage(hull: np.ndarray, rim_xy: np.ndarray, reach: float, step: floa
     return float(np.mean(d <= reach))
 
 
+def _sectors(xy: np.ndarray, centre: np.ndarray, n: int = 8) -> int:
+    """In how many of ``n`` equal angular sectors around ``centre`` the points ``xy`` lie."""
+    if len(xy) == 0:
+        return 0
+    ang = np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0])
+    return len(np.unique(np.floor((ang + np.pi) / (2 * np.pi / n)).astype(int) % n))
+
+
 def estimate_supports(
     points: np.ndarray,
     table_height: float,
@@ -168,7 +195,8 @@ def estimate_supports(
     coarse = _Grid(pts, 2 * cell, hull, inner, flat_tol)  # where the top is sampled sparsely
     top = rim = g.top
     floor_lo = float(pts[:, 2].min())
-    if g.in_inner.sum() >= max(min_cells, 0.15 * g.inner_cells):  # a floor seen as a surface, not a few stray points
+    # a floor seen as a surface (not a few stray points), and not under a top seen at 1 cm cells
+    if g.in_inner.sum() >= max(min_cells, 0.15 * g.inner_cells) and coarse.inner_top < 0.3:
         interior_h = g.h[g.in_inner]
         floor = float(np.percentile(interior_h, 20))
         wall = rim - floor
@@ -181,8 +209,9 @@ def estimate_supports(
                     surface = SupportSurface(polygon=poly, height=floor, wall_height=float(wall), kind="container")
                     return SupportEstimate((surface,), "geometry", f"container: its floor lies {100 * wall:.1f} cm below its rim")
     if (
-        g.inner_cells >= min_cells and g.inner_fill < 0.3 and rim - floor_lo >= container_min_wall
-        and _rim_coverage(hull, g.xy[g.near_top], reach=2 * cell) >= 0.6  # a rim all around, not a top seen from one end
+        g.inner_cells >= min_cells and g.inner_fill < 0.3 and coarse.inner_fill < 0.15 and rim - floor_lo >= container_min_wall
+        # a rim all around (not a top seen from one end, nor its two edges seen along a face)
+        and _rim_coverage(hull, g.xy[g.near_top], reach=2 * cell) >= 0.6 and _sectors(g.xy[g.near_top], hull.mean(axis=0)) >= 7
     ):
         # A deep, narrow container (a cup): the cameras see its rim and walls but not its
         # floor. A solid object would show its top here. Floor at the lowest point seen.
@@ -201,7 +230,7 @@ def estimate_supports(
         covers = g.inner_cells < min_cells or g.inner_fill >= 0.6 or coarse.inner_top >= 0.6
         if level and broad and most and covers:
             height = float(np.median(g.h[g.near_top]))
-            ext = np.ptp(patch, axis=0)
+            ext = _extents(patch)
             surface = SupportSurface(polygon=patch, height=height, wall_height=0.0, kind="flat")
             return SupportEstimate(
                 (surface,), "geometry",
