@@ -33,7 +33,7 @@ from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
 
 from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.parse import instruction_nouns
-from fgs_grounders.relations import fit_relation_to_reference, support_kind
+from fgs_grounders.relations import fit_relation_to_reference, support_kind, support_note
 
 __all__ = ["LLMGrounder", "LLMConnectionError", "TASK_SCHEMA", "SYSTEM_PROMPT", "validate_reply", "extract_json"]
 
@@ -180,6 +180,8 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
         if not isinstance(w, (int, float)) or isinstance(w, bool) or not (0.0 < float(w) <= 10.0):
             raise ValueError(f"{where}.weight must be a number in (0, 10] or null, got {w!r}")
         if ref is not None and kind in ("inside", "on"):
+            if support_note(scene.object(ref)) not in notes:  # shape or label: say which decided
+                notes.append(support_note(scene.object(ref)))
             kind2, note = fit_relation_to_reference(kind, kind, scene.object(ref))
             if note:
                 notes.append(note)

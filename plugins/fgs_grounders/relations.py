@@ -1,6 +1,9 @@
 """From grounded clauses to ``Relation``s: the relation vocabulary, its parameters, and the
 reinterpretations a reference forces (documented in ``docs/grounding.md``).
 
+* What a reference offers (``support_kind``) comes from its shape: its ``SupportSurface``s,
+  or none when its ``support_evidence`` is ``"geometry"``; its label decides only when the
+  geometry could not say. ``support_note`` says which decided, for the task's notes.
 * ``inside`` needs a reference whose support surface is a container; a flat one (a tray,
   a plate) turns it into ``on``, with a note.
 * ``on`` a deep container (walls of ``DEEP_WALL`` or more: a bowl, a box) turns into ``inside``,
@@ -22,7 +25,16 @@ from typing import Mapping
 
 from fgs_core.types import SceneObject
 
-__all__ = ["REGIONS", "REGION_SIDES", "CONTAINER_LABELS", "FLAT_LABELS", "support_kind", "natural_relation", "fit_relation_to_reference"]
+__all__ = [
+    "REGIONS",
+    "REGION_SIDES",
+    "CONTAINER_LABELS",
+    "FLAT_LABELS",
+    "support_kind",
+    "support_note",
+    "natural_relation",
+    "fit_relation_to_reference",
+]
 
 REGIONS: tuple[str, ...] = (
     "center",
@@ -48,27 +60,61 @@ REGION_SIDES: dict[str, tuple[str, ...]] = {
     "back_right_corner": ("back", "right"),
 }
 
-# Used only when a reference offers no SupportSurface (a representation that does not
-# estimate them): its label decides.
+# Used only when the geometry could not say what a reference offers (no SupportSurface and
+# ``support_evidence`` "unknown": too little of its shape seen, or a representation that does
+# not estimate them): then its label decides.
 CONTAINER_LABELS = frozenset("bowl box basket bin bucket cup mug pot jar crate drawer container carton bag pan can vase glass".split())
 FLAT_LABELS = frozenset("tray plate table board saucer platter shelf mat coaster lid book cutting".split())
 DEEP_WALL = 0.035  # m: "on" a container with walls at least this high means inside it (a tray's rim is lower)
 TABLE_WORDS = frozenset("table tabletop table-top counter desk surface worktop bench".split())
 
 
+def _label_kind(obj: SceneObject) -> tuple[str | None, str | None]:
+    """The support kind ``obj``'s label names, and the word that names it."""
+    words = obj.label.lower().replace("_", " ").split()
+    for word in words:
+        if word in CONTAINER_LABELS:
+            return "container", word
+    for word in words:
+        if word in FLAT_LABELS:
+            return "flat", word
+    return None, None
+
+
 def support_kind(obj: SceneObject) -> str | None:
-    """``container``, ``flat`` or None (unknown) for a reference object."""
+    """``container``, ``flat`` or None (neither, or unknown) for a reference object.
+
+    Geometry before words: the object's ``supports`` decide; an object without any whose
+    ``support_evidence`` is ``"geometry"`` offers none (its shape was seen: a closed box
+    called "box" that showed no interior is no container). Only when the geometry could not
+    say (``"unknown"``) does the label decide (``CONTAINER_LABELS``, ``FLAT_LABELS``).
+    """
     kinds = {s.kind for s in obj.supports}
     if "container" in kinds:
         return "container"
     if "flat" in kinds:
         return "flat"
-    words = set(obj.label.lower().replace("_", " ").split())
-    if words & CONTAINER_LABELS:
-        return "container"
-    if words & FLAT_LABELS:
-        return "flat"
-    return None
+    if obj.support_evidence == "geometry":
+        return None
+    return _label_kind(obj)[0]
+
+
+def support_note(obj: SceneObject) -> str:
+    """Which decided what reference ``obj`` offers, its shape or its label, in words for
+    ``TaskSpec.notes``: "box (box_0): a flat top, from its shape"."""
+    name = f"{obj.label} ({obj.id})"
+    kinds = {s.kind for s in obj.supports}
+    kind = "container" if "container" in kinds else "flat" if "flat" in kinds else None
+    what = {"container": "a container", "flat": "a flat top"}
+    if kind is not None:
+        source = "from its shape" if obj.support_evidence == "geometry" else "from the support surfaces the scene gives it"
+        return f"{name}: {what[kind]}, {source}"
+    if obj.support_evidence == "geometry":
+        return f"{name}: neither a container nor a flat top, from its shape"
+    by_label, word = _label_kind(obj)
+    if by_label is None:
+        return f"{name}: too little of its shape seen, and its label names neither a container nor a flat support"
+    return f"{name}: too little of its shape seen; {word!r} read as {what[by_label]} by its label"
 
 
 def natural_relation(obj: SceneObject) -> str:

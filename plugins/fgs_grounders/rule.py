@@ -18,7 +18,7 @@ from fgs_grounders import lexicon as L
 from fgs_grounders.fit import PLACEMENT_RELATIONS, HoldTest
 from fgs_grounders.matching import AmbiguousMatch, Match, ObjectMatcher, describe_scene
 from fgs_grounders.parse import Clause, instruction_nouns, parse
-from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params
+from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params, support_note
 
 __all__ = ["RuleGrounder"]
 
@@ -196,6 +196,8 @@ class RuleGrounder:
             ref = scene.object(m.object_id)
             if ref.id == moved.object_id:
                 raise GroundingError(f"{moved_np.text!r} and {c.np.text!r} are the same object ({ref.id}); name a different reference")
+            if c.kind in PLACEMENT_RELATIONS and support_note(ref) not in notes:  # shape or label: say which decided
+                notes.append(support_note(ref))
             kind, note = fit_relation_to_reference(c.kind, c.phrase, ref)
             if note:
                 notes.append(note)

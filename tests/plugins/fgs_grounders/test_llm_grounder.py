@@ -206,3 +206,14 @@ def test_episode_with_llm_grounder_keeps_the_key_out_of_the_run_dir(tmp_path):
     files = [f for f in out.rglob("*") if f.is_file()]
     assert files and not [f for f in files if KEY.encode() in f.read_bytes()]
     assert KEY not in p.stdout and KEY not in p.stderr
+
+
+def test_validated_reply_notes_say_what_decided_the_reference_support(scene):
+    from fgs_grounders.llm import validate_reply
+
+    bowl = next(o for o in scene.objects if o.label == "bowl")
+    apple = next(o for o in scene.objects if o.label == "apple")
+    reply = {"object": apple.id, "relations": [{"kind": "inside", "reference": bowl.id}]}
+    _, relations, _, notes = validate_reply(reply, scene, "put the apple in the bowl")
+    assert [(r.kind, r.reference) for r in relations] == [("inside", bowl.id)]
+    assert any(n.startswith(f"bowl ({bowl.id}): a container") for n in notes), notes

@@ -355,3 +355,60 @@ def test_footprint_extents_follow_the_object_not_the_axes():
     turned = rect @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
     long_, short = footprint_extents(turned)
     assert long_ == pytest.approx(0.12, abs=1e-6) and short == pytest.approx(0.03, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- geometry before words
+
+CLOSED_BOX = {"id": "box_0", "label": "box", "shape": "box", "at": [0.55, 0.05], "size": [0.16, 0.06, 0.21]}  # a cracker box
+BANANA = {"id": "banana_0", "label": "banana", "shape": "box", "at": [0.4, -0.18], "size": [0.12, 0.035, 0.032], "support": "none"}
+
+
+def _box_as(scene, supports, evidence):
+    """``scene`` with box_0's supports and support evidence replaced (what a representation measured)."""
+    import dataclasses
+
+    scene.objects = tuple(
+        dataclasses.replace(o, supports=supports(o), support_evidence=evidence) if o.id == "box_0" else o for o in scene.objects
+    )
+    return scene
+
+
+def test_a_closed_box_whose_shape_shows_a_flat_top_takes_the_banana_on_it(rule_grounder):
+    scene = _box_as(_scene(BANANA, CLOSED_BOX), lambda o: o.supports, "geometry")
+    spec = rule_grounder.ground("put the banana on the box", scene)
+    assert _kinds(spec) == [("on", "box_0")]
+    assert "box (box_0): a flat top, from its shape" in spec.notes, spec.notes
+    # "in" a closed box with a flat top is read as "on" it, and the note says why
+    spec = rule_grounder.ground("put the banana in the box", scene)
+    assert _kinds(spec) == [("on", "box_0")] and any("offers a flat surface" in n for n in spec.notes), spec.notes
+
+
+def test_geometry_that_saw_no_interior_overrides_the_word_box(rule_grounder):
+    # the shape was seen and offers no surface: "box" must not make it a container (the word
+    # would have turned "on" into "inside" a deep container)
+    scene = _box_as(_scene(BANANA, CLOSED_BOX), lambda o: (), "geometry")
+    spec = rule_grounder.ground("put the banana on the box", scene)
+    assert _kinds(spec) == [("on", "box_0")]
+    assert "box (box_0): neither a container nor a flat top, from its shape" in spec.notes, spec.notes
+    assert rule_grounder.ground("move the banana to the box", scene).relations[0].kind == "near"
+
+
+def test_the_label_decides_only_when_the_geometry_could_not(rule_grounder):
+    scene = _box_as(_scene(BANANA, CLOSED_BOX), lambda o: (), "unknown")
+    spec = rule_grounder.ground("put the banana on the box", scene)
+    assert _kinds(spec) == [("inside", "box_0")]  # "box" names a container; "on" a deep one is inside it
+    assert "box (box_0): too little of its shape seen; 'box' read as a container by its label" in spec.notes, spec.notes
+    spec = rule_grounder.ground("put the apple in the bowl", _scene(APPLE, BOWL))
+    assert "bowl (bowl_0): a container, from the support surfaces the scene gives it" in spec.notes, spec.notes
+
+
+def test_support_kind_reads_the_evidence():
+    from fgs_grounders.relations import support_kind
+
+    scene = _scene(BANANA, CLOSED_BOX)
+    box = scene.object("box_0")
+    assert support_kind(box) == "flat"  # its supports decide, whatever the evidence
+    import dataclasses
+
+    assert support_kind(dataclasses.replace(box, supports=(), support_evidence="geometry")) is None
+    assert support_kind(dataclasses.replace(box, supports=(), support_evidence="unknown")) == "container"
