@@ -1,0 +1,86 @@
+"""'put the banana on the box' with a closed box (issue 18): the whole pipeline in the simulator.
+
+The scene (``tests/data/banana_on_closed_box.yaml``) stands a 16 x 6 x 21 cm closed cracker box,
+labelled "box", on the table. The word makes it a container; its shape shows a flat top. The
+grounder must take the shape's word for it ("on", with a note that the shape decided), and
+the simulator must find the banana resting on the box's top, within its footprint. The
+representation is the point cloud (a second); ``tests/plugins/fgs_gaussian`` checks the
+Gaussians' support surfaces on the same scene.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.sim
+
+pytest.importorskip("pybullet")
+yaml = pytest.importorskip("yaml")
+
+TASK_FILE = os.path.join(os.path.dirname(__file__), "data", "banana_on_closed_box.yaml")
+BOX_SIZE = np.array([0.16, 0.06, 0.21])
+BANANA_HALF_HEIGHT = 0.016
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf, open_dict
+
+    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    register_configs(get_plugin_system())
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["representation=pointcloud", "save_images=false", "save_scene=false"])
+    with open(TASK_FILE, encoding="utf-8") as f:
+        task = yaml.safe_load(f)
+    with open_dict(cfg):
+        cfg.task = OmegaConf.create(task)
+    components = build_components(cfg)
+    run_dir = str(tmp_path_factory.mktemp("closed_box"))
+    try:
+        run_episode(cfg, components, 0, run_dir)
+    finally:
+        components.close()
+    with open(os.path.join(run_dir, "episode.json"), encoding="utf-8") as f:
+        return json.load(f)
+
+
+def _in_box_frame(ep, xyz):
+    """``xyz`` (world) in the box's frame, from the simulator's final pose of the box."""
+    from scipy.spatial.transform import Rotation
+
+    pose = ep["outcome_details"]["final_poses"]["box"]
+    w, x, y, z = pose["quat_wxyz"]
+    return Rotation.from_quat([x, y, z, w]).inv().apply(np.asarray(xyz) - np.asarray(pose["position"]))
+
+
+def test_the_grounder_puts_the_banana_on_the_box_because_its_shape_shows_a_top(episode):
+    spec = episode["task_spec"]
+    assert [(r["kind"], r["reference"]) for r in spec["relations"]] == [("on", "box_0")], spec
+    assert "box (box_0): a flat top, from its shape" in spec["notes"], spec["notes"]
+    (box,) = [o for o in episode["scene"]["objects"] if o["id"] == "box_0"]
+    assert box["support_evidence"] == "geometry" and [s["kind"] for s in box["supports"]] == ["flat"]
+    assert abs(box["supports"][0]["height"] - 0.21) < 0.005, box["supports"]
+
+
+def test_the_forecast_and_the_plan_put_it_on_the_top(episode):
+    assert episode["plan"]["status"] == "ok", episode["failure_reason"]
+    predicted = episode["outcome_details"]["predicted_position"]  # the selected candidate's banana centre
+    local = _in_box_frame(episode, predicted)
+    assert np.all(np.abs(local[:2]) <= BOX_SIZE[:2] / 2), local
+    assert 0.0 < local[2] - (BOX_SIZE[2] / 2 + BANANA_HALF_HEIGHT) < 0.015, local  # above the top, not inside
+    place = np.asarray(episode["plan"]["place_pose"])[:3, 3]  # the tool's tip as it lets go
+    assert place[2] > BOX_SIZE[2] + BANANA_HALF_HEIGHT, place
+
+
+def test_the_simulator_finds_the_banana_resting_on_the_top(episode):
+    assert episode["success"], (episode["failure_reason"], episode["outcome_details"].get("notes"))
+    local = _in_box_frame(episode, episode["outcome_details"]["final_poses"]["banana"]["position"])
+    assert np.all(np.abs(local[:2]) <= BOX_SIZE[:2] / 2), local
+    assert abs(local[2] - (BOX_SIZE[2] / 2 + BANANA_HALF_HEIGHT)) < 0.006, local  # resting on the top face
