@@ -1,0 +1,215 @@
+"""Old vs new support surfaces on the simulated Table I tasks (a check, not a test).
+
+The support surfaces of every object used to come from two estimators, one per
+representation (``fgs_pointcloud/supports.py`` and ``support_surfaces`` in
+``fgs_gaussian/scene.py``); they now come from one, ``fgs_core.supports``. This script takes
+the old code from a git revision (by default the last one that has the old function), builds
+each trial's scene once (``env=sim``, the default config),
+runs both estimators on the same object points, and reports per task and object label how
+often the kind differs, how far the heights of matching kinds are apart, and whether the rule
+grounder grounds the trial's instruction to the same relations and references with either.
+
+    python bench/compare_supports.py --representation pointcloud --seeds 0-24
+    python bench/compare_supports.py --representation gaussian --seeds 0-24 --cache /tmp/gs_objects
+
+``--cache DIR`` keeps each trial's object points (``<task>_<seed>.npz``) so that a second run
+(say, after tuning) does not fit the Gaussians again. Extra arguments are Hydra overrides.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import subprocess
+import sys
+import types
+
+import numpy as np
+
+TASKS = ("apple_to_bowl", "cutter_to_box", "sponge_to_tray")
+OLD_SOURCES = {"pointcloud": ("plugins/fgs_pointcloud/supports.py", "estimate_supports"),
+               "gaussian": ("plugins/fgs_gaussian/scene.py", "support_surfaces")}
+
+
+def _seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out.extend(range(int(a), int(b or a) + 1))
+    return out
+
+
+def _git(*args: str) -> str:
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return subprocess.run(["git", "-C", root, *args], check=True, capture_output=True, text=True).stdout
+
+
+def old_estimator(representation: str, rev: str):
+    """The old estimator of ``representation`` at git revision ``rev``: points, table -> supports."""
+    path, name = OLD_SOURCES[representation]
+    mod = types.ModuleType(f"_old_{representation}_supports")
+    exec(compile(_git("show", f"{rev}:{path}"), f"{rev}:{path}", "exec"), mod.__dict__)
+    return getattr(mod, name)
+
+
+def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: list[int], cache: str | None):
+    """Yield (seed, instruction, scene) per trial: the representation's scene, or, for a trial
+    held in the cache, a plain ``Scene`` of the cached objects (ids, labels, label scores,
+    points; its ``query`` matches words instead of the representation's text embeddings)."""
+    from fgs_core.types import Bounds, Scene, SceneObject
+
+    env = fx = rep = None
+    try:
+        for seed in seeds:
+            path = os.path.join(cache, f"{task}_{seed:03d}.npz") if cache else None
+            if path and os.path.exists(path):
+                d = np.load(path)
+                scores = json.loads(str(d["label_scores"]))
+                objs = [SceneObject(id=str(i), label=str(lab), points=d["pts_" + str(i)], colors=np.zeros_like(d["pts_" + str(i)]),
+                                    indices=np.arange(len(d["pts_" + str(i)])), label_scores=scores.get(str(i), {str(lab): 1.0}))
+                        for i, lab in zip(d["ids"], d["labels"])]
+                ws = Bounds(np.asarray(d["workspace"][0]), np.asarray(d["workspace"][1]))
+                yield seed, str(d["instruction"]), Scene(objs, None, ws, float(d["table_height"]))
+                continue
+            if env is None:
+                from hydra import compose, initialize_config_module
+
+                from fgs_core.pipeline import _plain, instantiate_component
+                from fgs_core.registry import get_plugin_system, register_configs
+
+                register_configs(get_plugin_system())
+                with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+                    cfg = compose(config_name="config", overrides=[f"representation={representation}", f"task={task}", *cfg_overrides])
+                env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
+                fx = instantiate_component(cfg, "features")
+                rep = instantiate_component(cfg, "representation")
+            obs = env.reset(seed)
+            scene = rep.build(obs, [fx.extract(f) for f in obs.frames] if fx is not None else None)
+            instruction = env.instruction(seed)
+            if path:
+                os.makedirs(cache, exist_ok=True)
+                np.savez_compressed(
+                    path, instruction=instruction, table_height=scene.table_height, ids=[o.id for o in scene.objects],
+                    labels=[o.label for o in scene.objects], workspace=np.stack([scene.workspace.lower, scene.workspace.upper]),
+                    label_scores=json.dumps({o.id: dict(o.label_scores) for o in scene.objects}),
+                    **{"pts_" + o.id: np.asarray(o.points, dtype=float) for o in scene.objects},
+                )
+            yield seed, instruction, scene
+    finally:
+        if env is not None:
+            env.close()
+
+
+def _kind(supports) -> str:
+    return supports[0].kind if supports else "none"
+
+
+def _ground(grounder, instruction: str, scene, supports: dict, evidence: dict):
+    """The relations the rule grounder makes of ``instruction`` over ``scene`` with the given
+    supports (a shallow copy of the scene with its objects replaced)."""
+    import copy
+    import dataclasses
+
+    from fgs_core.interfaces import GroundingError
+
+    s = copy.copy(scene)
+    s.objects = tuple(dataclasses.replace(o, supports=supports[o.id], support_evidence=evidence[o.id]) for o in scene.objects)
+    try:
+        spec = grounder.ground(instruction, s)
+    except GroundingError as exc:
+        return f"error: {exc}"
+    return [(r.kind, r.reference) for r in spec.relations]
+
+
+def _iou(a: np.ndarray, b: np.ndarray, step: float = 0.002) -> float:
+    """Intersection over union of two convex polygons (rasterised on a ``step`` grid)."""
+    from fgs_core.geometry import points_in_polygon
+
+    both = np.concatenate([a, b])
+    lo, hi = both.min(axis=0), both.max(axis=0)
+    X, Y = np.meshgrid(np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step))
+    xy = np.c_[X.ravel(), Y.ravel()]
+    ia, ib = points_in_polygon(xy, a), points_in_polygon(xy, b)
+    return float((ia & ib).sum() / max((ia | ib).sum(), 1))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--representation", choices=sorted(OLD_SOURCES), default="pointcloud")
+    ap.add_argument("--tasks", default=",".join(TASKS))
+    ap.add_argument("--seeds", default="0-24")
+    ap.add_argument("--old-rev", default=None, help="git revision of the old estimators (default: the last one with the old function)")
+    ap.add_argument("--cache", default=None, help="directory for the trials' object points")
+    ap.add_argument("--tolerance-m", type=float, default=0.002)
+    ap.add_argument("--json", default=None, help="write every object's comparison here")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. env.depth_noise=false")
+    args = ap.parse_args()
+
+    rev = args.old_rev
+    if rev is None:  # the parent of the last commit that added or removed the old function
+        path, name = OLD_SOURCES[args.representation]
+        changed = _git("log", "--format=%H", "-S", f"def {name}(", "--", path).split()
+        rev = f"{changed[0]}^" if changed else "HEAD"
+    old = old_estimator(args.representation, rev)
+    from fgs_core.supports import estimate_supports
+    from fgs_grounders.rule import RuleGrounder
+
+    grounder = RuleGrounder()
+    rows = []
+    for task in args.tasks.split(","):
+        for seed, instruction, scene in _objects(args.overrides, args.representation, task, _seeds(args.seeds), args.cache):
+            th = scene.table_height
+            sup_old, sup_new, ev_new = {}, {}, {}
+            for obj in scene.objects:
+                pts = np.asarray(obj.points, dtype=float)
+                o = tuple(old(pts, th))
+                e = estimate_supports(pts, th)
+                sup_old[obj.id], sup_new[obj.id], ev_new[obj.id] = o, e.supports, e.evidence
+                rows.append({
+                    "task": task, "seed": seed, "object": obj.id, "label": obj.label,
+                    "old": _kind(o), "new": e.kind, "reason": e.reason,
+                    "old_height": o[0].height if o else None, "new_height": e.supports[0].height if e.supports else None,
+                    "polygon_iou": _iou(o[0].polygon, e.supports[0].polygon) if o and e.supports and o[0].kind == e.supports[0].kind else None,
+                })
+            # the old scenes carried no evidence: the grounder read an object without supports by its label
+            g_old = _ground(grounder, instruction, scene, sup_old, {k: "unknown" for k in sup_old})
+            g_new = _ground(grounder, instruction, scene, sup_new, ev_new)
+            rows.append({"task": task, "seed": seed, "grounding_old": g_old, "grounding_new": g_new})
+            kinds = [(r["object"], r["old"], r["new"]) for r in rows if r.get("seed") == seed and r.get("task") == task and "object" in r]
+            same = "same" if g_old == g_new else f"DIFFERENT: {g_old} -> {g_new}"
+            print(f"{task} seed {seed}: {kinds} grounding {same}", flush=True)
+
+    print(f"\nold: {args.representation} at {rev}; new: fgs_core.supports; tolerance {1000 * args.tolerance_m:.0f} mm")
+    stats: dict = collections.defaultdict(lambda: {"n": 0, "kind_differs": 0, "height_differs": 0, "max_dh": 0.0, "unknown": 0})
+    for r in rows:
+        if "object" not in r:
+            continue
+        s = stats[(r["task"], r["label"])]
+        s["n"] += 1
+        new_kind = "none" if r["new"] == "unknown" else r["new"]
+        s["unknown"] += r["new"] == "unknown"
+        if new_kind != r["old"]:
+            s["kind_differs"] += 1
+        elif r["old_height"] is not None:
+            dh = abs(r["old_height"] - r["new_height"])
+            s["max_dh"] = max(s["max_dh"], dh)
+            s["height_differs"] += dh > args.tolerance_m
+    print(f"{'task':16s} {'label':8s} {'n':>3s} {'kind differs':>12s} {'height > tol':>12s} {'max dh mm':>9s} {'min IoU':>7s} {'unknown':>7s}")
+    for (task, label), s in sorted(stats.items()):
+        ious = [r["polygon_iou"] for r in rows if r.get("task") == task and r.get("label") == label and r.get("polygon_iou") is not None]
+        iou = f"{min(ious):7.2f}" if ious else f"{'-':>7s}"
+        print(f"{task:16s} {label:8s} {s['n']:3d} {s['kind_differs']:12d} {s['height_differs']:12d} {1000 * s['max_dh']:9.2f} {iou} {s['unknown']:7d}")
+    g = [r for r in rows if "grounding_old" in r]
+    print(f"grounding: {sum(r['grounding_old'] == r['grounding_new'] for r in g)}/{len(g)} trials grounded the same")
+    for r in rows:
+        if "object" in r and ("none" if r["new"] == "unknown" else r["new"]) != r["old"]:
+            print(f"  {r['task']} seed {r['seed']} {r['object']}: {r['old']} -> {r['new']} ({r['reason']})")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
