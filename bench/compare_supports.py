@@ -4,14 +4,17 @@ The support surfaces of every object used to come from two estimators, one per
 representation (``fgs_pointcloud/supports.py`` and ``support_surfaces`` in
 ``fgs_gaussian/scene.py``); they now come from one, ``fgs_core.supports``. This script takes
 the old code from a git revision (by default the last one that has the old function), builds
-each trial's scene once (``env=sim``, the default config),
-runs both estimators on the same object points, and reports per task and object label how
-often the kind differs, how far the heights of matching kinds are apart, and whether the rule
+each trial's scene once (``env=sim``, the default config), runs both estimators on the same
+object points, and reports per task and object label how often the kind differs, how far the
+heights of matching kinds are apart, how much the polygons overlap, and whether the rule
 grounder grounds the trial's instruction to the same relations and references with either.
 
     python bench/compare_supports.py --representation pointcloud --seeds 0-24
     python bench/compare_supports.py --representation gaussian --seeds 0-24 --cache /tmp/gs_objects
 
+``--forecast`` also samples and scores each trial with either set of supports (the default
+sampler and scorer) and reports how far apart the selected placements are; ``--check`` asks
+the simulator's what-if (``check_candidate``, a diagnostic) whether each would succeed.
 ``--cache DIR`` keeps each trial's object points (``<task>_<seed>.npz``) so that a second run
 (say, after tuning) does not fit the Gaussians again. Extra arguments are Hydra overrides.
 """
@@ -54,6 +57,16 @@ def old_estimator(representation: str, rev: str):
     return getattr(mod, name)
 
 
+def _compose(representation: str, task: str, overrides: list[str]):
+    from hydra import compose, initialize_config_module
+
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    register_configs(get_plugin_system())
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        return compose(config_name="config", overrides=[f"representation={representation}", f"task={task}", *overrides])
+
+
 def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: list[int], cache: str | None):
     """Yield (seed, instruction, scene) per trial: the representation's scene, or, for a trial
     held in the cache, a plain ``Scene`` of the cached objects (ids, labels, label scores,
@@ -74,14 +87,9 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
                 yield seed, str(d["instruction"]), Scene(objs, None, ws, float(d["table_height"]))
                 continue
             if env is None:
-                from hydra import compose, initialize_config_module
-
                 from fgs_core.pipeline import _plain, instantiate_component
-                from fgs_core.registry import get_plugin_system, register_configs
 
-                register_configs(get_plugin_system())
-                with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
-                    cfg = compose(config_name="config", overrides=[f"representation={representation}", f"task={task}", *cfg_overrides])
+                cfg = _compose(representation, task, cfg_overrides)
                 env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
                 fx = instantiate_component(cfg, "features")
                 rep = instantiate_component(cfg, "representation")
@@ -106,21 +114,62 @@ def _kind(supports) -> str:
     return supports[0].kind if supports else "none"
 
 
-def _ground(grounder, instruction: str, scene, supports: dict, evidence: dict):
-    """The relations the rule grounder makes of ``instruction`` over ``scene`` with the given
-    supports (a shallow copy of the scene with its objects replaced)."""
+def _with_supports(scene, supports: dict, evidence: dict):
+    """A shallow copy of ``scene`` whose objects carry the given supports and evidence."""
     import copy
     import dataclasses
 
-    from fgs_core.interfaces import GroundingError
-
     s = copy.copy(scene)
     s.objects = tuple(dataclasses.replace(o, supports=supports[o.id], support_evidence=evidence[o.id]) for o in scene.objects)
+    return s
+
+
+def _ground(grounder, instruction: str, scene):
+    """The rule grounder's TaskSpec of ``instruction`` over ``scene``, or the error's message."""
+    from fgs_core.interfaces import GroundingError
+
     try:
-        spec = grounder.ground(instruction, s)
+        return grounder.ground(instruction, scene)
     except GroundingError as exc:
         return f"error: {exc}"
-    return [(r.kind, r.reference) for r in spec.relations]
+
+
+def _relations(spec) -> list | str:
+    return spec if isinstance(spec, str) else [(r.kind, r.reference) for r in spec.relations]
+
+
+class _Forecaster:
+    """The default sampler and scorer (and, with ``check``, the simulator's what-if) for the
+    forecast a trial's scene gives with one set of supports."""
+
+    def __init__(self, cfg, check: bool) -> None:
+        from fgs_core.pipeline import _plain, instantiate_component
+
+        self.k = int(cfg.num_candidates)
+        self.sampler = instantiate_component(cfg, "sampler")
+        self.scorer = instantiate_component(cfg, "scorer")
+        self.env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot)) if check else None
+
+    def __call__(self, scene, spec, seed: int) -> dict:
+        from fgs_core.types import Forecast
+
+        if isinstance(spec, str):
+            return {"selected": None}
+        cands = self.sampler.sample(scene, spec, self.k, np.random.default_rng(seed))
+        fc = Forecast.rank(cands, self.scorer.score(scene, spec, cands))
+        if not fc.feasible_ranking:
+            return {"selected": None}
+        c = cands[fc.feasible_ranking[0]]
+        T = np.asarray(c.T, dtype=float)
+        out = {"selected": c, "position": T[:3, :3] @ scene.object(spec.object_id).centroid + T[:3, 3]}
+        if self.env is not None:
+            self.env.reset(seed)
+            out["success"] = bool(self.env.check_candidate(c)["success"])
+        return out
+
+    def close(self) -> None:
+        if self.env is not None:
+            self.env.close()
 
 
 def _iou(a: np.ndarray, b: np.ndarray, step: float = 0.002) -> float:
@@ -144,6 +193,9 @@ def main() -> None:
     ap.add_argument("--cache", default=None, help="directory for the trials' object points")
     ap.add_argument("--tolerance-m", type=float, default=0.002)
     ap.add_argument("--json", default=None, help="write every object's comparison here")
+    ap.add_argument("--forecast", action="store_true",
+                    help="also sample and score each trial with either set of supports (the default sampler and scorer) and compare the selected placements")
+    ap.add_argument("--check", action="store_true", help="with --forecast: the simulator's what-if (check_candidate) says whether each selected placement succeeds")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. env.depth_noise=false")
     args = ap.parse_args()
 
@@ -159,6 +211,7 @@ def main() -> None:
     grounder = RuleGrounder()
     rows = []
     for task in args.tasks.split(","):
+        forecaster = _Forecaster(_compose(args.representation, task, args.overrides), args.check) if args.forecast else None
         for seed, instruction, scene in _objects(args.overrides, args.representation, task, _seeds(args.seeds), args.cache):
             th = scene.table_height
             sup_old, sup_new, ev_new = {}, {}, {}
@@ -174,12 +227,28 @@ def main() -> None:
                     "polygon_iou": _iou(o[0].polygon, e.supports[0].polygon) if o and e.supports and o[0].kind == e.supports[0].kind else None,
                 })
             # the old scenes carried no evidence: the grounder read an object without supports by its label
-            g_old = _ground(grounder, instruction, scene, sup_old, {k: "unknown" for k in sup_old})
-            g_new = _ground(grounder, instruction, scene, sup_new, ev_new)
-            rows.append({"task": task, "seed": seed, "grounding_old": g_old, "grounding_new": g_new})
+            s_old = _with_supports(scene, sup_old, {k: "unknown" for k in sup_old})
+            s_new = _with_supports(scene, sup_new, ev_new)
+            spec_old, spec_new = _ground(grounder, instruction, s_old), _ground(grounder, instruction, s_new)
+            g_old, g_new = _relations(spec_old), _relations(spec_new)
+            trial = {"task": task, "seed": seed, "grounding_old": g_old, "grounding_new": g_new}
             kinds = [(r["object"], r["old"], r["new"]) for r in rows if r.get("seed") == seed and r.get("task") == task and "object" in r]
-            same = "same" if g_old == g_new else f"DIFFERENT: {g_old} -> {g_new}"
-            print(f"{task} seed {seed}: {kinds} grounding {same}", flush=True)
+            line = f"{task} seed {seed}: {kinds} grounding {'same' if g_old == g_new else f'DIFFERENT: {g_old} -> {g_new}'}"
+            if forecaster is not None:
+                f_old, f_new = forecaster(s_old, spec_old, seed), forecaster(s_new, spec_new, seed)
+                if f_old["selected"] is not None and f_new["selected"] is not None:
+                    trial["forecast_shift_cm"] = 100 * float(np.linalg.norm(f_old["position"] - f_new["position"]))
+                    line += f"; selected placements {trial['forecast_shift_cm']:.2f} cm apart"
+                for name, f in (("old", f_old), ("new", f_new)):
+                    trial[f"feasible_{name}"] = f["selected"] is not None
+                    if "success" in f:
+                        trial[f"what_if_success_{name}"] = f["success"]
+                if "success" in f_old or "success" in f_new:
+                    line += f"; what-if success old {f_old.get('success')} new {f_new.get('success')}"
+            rows.append(trial)
+            print(line, flush=True)
+        if forecaster is not None:
+            forecaster.close()
 
     print(f"\nold: {args.representation} at {rev}; new: fgs_core.supports; tolerance {1000 * args.tolerance_m:.0f} mm")
     stats: dict = collections.defaultdict(lambda: {"n": 0, "kind_differs": 0, "height_differs": 0, "max_dh": 0.0, "unknown": 0})
@@ -203,6 +272,16 @@ def main() -> None:
         print(f"{task:16s} {label:8s} {s['n']:3d} {s['kind_differs']:12d} {s['height_differs']:12d} {1000 * s['max_dh']:9.2f} {iou} {s['unknown']:7d}")
     g = [r for r in rows if "grounding_old" in r]
     print(f"grounding: {sum(r['grounding_old'] == r['grounding_new'] for r in g)}/{len(g)} trials grounded the same")
+    if args.forecast:
+        for task in args.tasks.split(","):
+            t = [r for r in g if r["task"] == task]
+            shifts = [r["forecast_shift_cm"] for r in t if "forecast_shift_cm" in r]
+            line = f"forecast {task}: feasible old {sum(r['feasible_old'] for r in t)}/{len(t)}, new {sum(r['feasible_new'] for r in t)}/{len(t)}"
+            if shifts:
+                line += f"; selected placements apart by median {np.median(shifts):.2f} cm, max {max(shifts):.2f} cm; identical in {sum(x < 1e-6 for x in shifts)}"
+            if any("what_if_success_old" in r for r in t):
+                line += f"; what-if successes old {sum(r.get('what_if_success_old', False) for r in t)}, new {sum(r.get('what_if_success_new', False) for r in t)}"
+            print(line)
     for r in rows:
         if "object" in r and ("none" if r["new"] == "unknown" else r["new"]) != r["old"]:
             print(f"  {r['task']} seed {r['seed']} {r['object']}: {r['old']} -> {r['new']} ({r['reason']})")
