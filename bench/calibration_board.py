@@ -1,8 +1,8 @@
 """Measure `fgs calibrate --board-pose` against the simulator's true camera poses, per
 resolution, over several seeds (the numbers in docs/real-robot.md, "Calibrating the cameras").
 
-    python tests/plugins/fgs_calibrate/measure_sim.py --resolutions 320x240,640x480,960x720,1280x960 --seeds 0-4
-    python tests/plugins/fgs_calibrate/measure_sim.py --resolutions 320x240 --board 7,5,0.1,0.07
+    python bench/calibration_board.py --resolutions 320x240,640x480,960x720,1280x960 --seeds 0-4
+    python bench/calibration_board.py --resolutions 320x240 --board 7,5,0.1,0.07
 
 The board is centred at (0.5, 0) on the table, turned 45 degrees (the simulator's default
 board unless --board says otherwise); each seed is a different layout of the Apple-to-Bowl
@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _seeds(text: str) -> list[int]:
