@@ -224,6 +224,22 @@ class RepresentationSuite:
             if o.id != obj.id:
                 assert np.allclose(o.points, before[o.id])
 
+    def test_support_surfaces_are_well_formed_and_move_with_their_object(self, built):
+        for o in built.objects:
+            assert o.support_evidence in ("geometry", "unknown"), (o.id, o.support_evidence)
+            for s in o.supports:
+                assert s.kind in ("container", "flat") and s.polygon.ndim == 2 and s.polygon.shape[1] == 2
+                assert np.isfinite(s.height) and s.wall_height >= 0.0
+        obj = next((o for o in built.objects if o.supports), built.objects[0])
+        T = np.eye(4)
+        T[:3, 3] = [0.05, -0.02, 0.01]
+        moved = built.transform(obj.id, T).object(obj.id)
+        assert moved.support_evidence == obj.support_evidence and len(moved.supports) == len(obj.supports)
+        for a, b in zip(obj.supports, moved.supports):  # (a representation may re-order the polygon's vertices)
+            assert np.allclose(b.polygon.min(axis=0), a.polygon.min(axis=0) + T[:2, 3], atol=1e-6)
+            assert np.allclose(b.polygon.max(axis=0), a.polygon.max(axis=0) + T[:2, 3], atol=1e-6)
+            assert b.kind == a.kind and abs(b.height - a.height - T[2, 3]) < 1e-6
+
     def test_render_shapes(self, built, observation):
         cam = observation.frames[0].camera
         r = built.render(cam)
