@@ -15,6 +15,7 @@ grounder grounds the trial's instruction to the same relations and references wi
 ``--forecast`` also samples and scores each trial with either set of supports (the default
 sampler and scorer) and reports how far apart the selected placements are; ``--check`` asks
 the simulator's what-if (``check_candidate``, a diagnostic) whether each would succeed.
+Frames without masks (``env=sim_nomask``) go through the pipeline's detection stage first.
 ``--cache DIR`` keeps each trial's object points (``<task>_<seed>.npz``) so that a second run
 (say, after tuning) does not fit the Gaussians again. Extra arguments are Hydra overrides.
 """
@@ -73,7 +74,7 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
     points; its ``query`` matches words instead of the representation's text embeddings)."""
     from fgs_core.types import Bounds, Scene, SceneObject
 
-    env = fx = rep = None
+    c = cfg = None
     try:
         for seed in seeds:
             path = os.path.join(cache, f"{task}_{seed:03d}.npz") if cache else None
@@ -86,16 +87,18 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
                 ws = Bounds(np.asarray(d["workspace"][0]), np.asarray(d["workspace"][1]))
                 yield seed, str(d["instruction"]), Scene(objs, None, ws, float(d["table_height"]))
                 continue
-            if env is None:
-                from fgs_core.pipeline import _plain, instantiate_component
+            if c is None:
+                from fgs_core.pipeline import build_components
 
                 cfg = _compose(representation, task, cfg_overrides)
-                env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
-                fx = instantiate_component(cfg, "features")
-                rep = instantiate_component(cfg, "representation")
-            obs = env.reset(seed)
-            scene = rep.build(obs, [fx.extract(f) for f in obs.frames] if fx is not None else None)
-            instruction = env.instruction(seed)
+                c = build_components(cfg)
+            obs = c.env.reset(seed)
+            instruction = c.env.instruction(seed)
+            if not all(f.detections for f in obs.frames):  # masks withheld (env=sim_nomask): the detection stage
+                from fgs_core.pipeline import _detect
+
+                obs, _ = _detect(cfg, c, obs, instruction)
+            scene = c.representation.build(obs, [c.features.extract(f) for f in obs.frames] if c.features is not None else None)
             if path:
                 os.makedirs(cache, exist_ok=True)
                 np.savez_compressed(
@@ -106,8 +109,8 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
                 )
             yield seed, instruction, scene
     finally:
-        if env is not None:
-            env.close()
+        if c is not None:
+            c.close()
 
 
 def _kind(supports) -> str:
