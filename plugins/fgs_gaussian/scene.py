@@ -347,7 +347,11 @@ class GaussianScene(Scene):
             return out
         from fgs_features.text import embed_texts
 
-        q = np.asarray(m.feature_basis) @ embed_texts([text], encoder=enc)[0]
+        e = embed_texts([text], encoder=enc)[0]
+        basis = np.asarray(m.feature_basis)
+        if basis.shape[1] != len(e):  # features of another space (one-hot labels of the detections): labels decide
+            return out
+        q = basis @ e
         for o in self.objects:
             s = float(np.clip(np.asarray(m.features)[o.indices].mean(axis=0) @ q, 0.0, 1.0))
             out[o.id] = max(out.get(o.id, 0.0), s)

@@ -121,6 +121,17 @@ def test_query_with_text_embeddings(small_observation, small_cfg):
     assert max(q, key=q.get) == "block_0"
 
 
+def test_a_text_query_on_features_of_another_space_falls_back_to_the_labels(small_observation, small_cfg):
+    # no feature extractor: the features are one-hot labels of the detections (3 dimensions),
+    # which a text encoder's 384-dimensional embedding cannot be compared with
+    pytest.importorskip("fgs_features.text")
+    from fgs_gaussian.representation import GaussianRepresentation
+
+    scene = GaussianRepresentation(**{**small_cfg, "iterations": 3, "text_encoder": "hash"}).build(small_observation)
+    q = scene.query("bowl")
+    assert max(q, key=q.get) == "bowl_0" and all(0.0 <= v <= 1.0 for v in q.values())
+
+
 def _labelled_model(points_by_label: dict[str, np.ndarray], vocabulary: tuple[str, ...]):
     """A model whose Gaussians carry one-hot features of their label ('' for none)."""
     from fgs_gaussian.model import GaussianModel
