@@ -26,27 +26,39 @@ BOX_SIZE = np.array([0.16, 0.06, 0.21])
 BANANA_HALF_HEIGHT = 0.016
 
 
+_RUN = """
+import sys
+import yaml
+from hydra import compose, initialize_config_module
+from omegaconf import OmegaConf, open_dict
+from fgs_core.pipeline import build_components, run_episode
+from fgs_core.registry import get_plugin_system, register_configs
+
+register_configs(get_plugin_system())
+with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+    cfg = compose(config_name="config", overrides=["representation=pointcloud", "save_images=false", "save_scene=false"])
+with open(sys.argv[1], encoding="utf-8") as f:
+    task = yaml.safe_load(f)
+with open_dict(cfg):
+    cfg.task = OmegaConf.create(task)
+components = build_components(cfg)
+try:
+    run_episode(cfg, components, 0, sys.argv[2])
+finally:
+    components.close()
+"""
+
+
 @pytest.fixture(scope="module")
 def episode(tmp_path_factory):
-    from hydra import compose, initialize_config_module
-    from omegaconf import OmegaConf, open_dict
+    # in a process of its own, like the fgs command: a test worker that has loaded every other
+    # test's native libraries (OpenCV's among them) once crashed inside scipy here
+    import subprocess
+    import sys
 
-    from fgs_core.pipeline import build_components, run_episode
-    from fgs_core.registry import get_plugin_system, register_configs
-
-    register_configs(get_plugin_system())
-    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["representation=pointcloud", "save_images=false", "save_scene=false"])
-    with open(TASK_FILE, encoding="utf-8") as f:
-        task = yaml.safe_load(f)
-    with open_dict(cfg):
-        cfg.task = OmegaConf.create(task)
-    components = build_components(cfg)
     run_dir = str(tmp_path_factory.mktemp("closed_box"))
-    try:
-        run_episode(cfg, components, 0, run_dir)
-    finally:
-        components.close()
+    out = subprocess.run([sys.executable, "-c", _RUN, TASK_FILE, run_dir], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-4000:]
     with open(os.path.join(run_dir, "episode.json"), encoding="utf-8") as f:
         return json.load(f)
 
