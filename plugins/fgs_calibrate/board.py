@@ -11,9 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgs_core.extras import import_cv2_aruco
 from fgs_core.interfaces import ConfigError
 
-from fgs_calibrate.config import EXTRA, BoardSpec
+from fgs_calibrate.config import BoardSpec
 
 __all__ = ["import_cv2", "Board", "BoardView", "BoardPose", "project", "rigid"]
 
@@ -25,14 +26,8 @@ OUTLIER_MIN_PX = 1.0
 
 
 def import_cv2():
-    """The cv2 module with ArUco's ChArUco detector, or a ``ConfigError`` naming the extra."""
-    try:
-        import cv2
-    except ImportError as exc:
-        raise ConfigError(f"fgs calibrate needs OpenCV: {EXTRA} ({exc})") from None
-    if not hasattr(cv2, "aruco") or not hasattr(cv2.aruco, "CharucoDetector"):
-        raise ConfigError(f"fgs calibrate needs OpenCV >= 4.7 with the aruco module (cv2.aruco.CharucoDetector): {EXTRA}")
-    return cv2
+    """The cv2 module with its ArUco part, or a ``ConfigError`` naming the extra."""
+    return import_cv2_aruco("fgs calibrate", "CharucoDetector")
 
 
 def rigid(rvec, tvec) -> np.ndarray:

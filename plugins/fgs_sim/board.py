@@ -17,22 +17,17 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from fgs_core.extras import CALIBRATE_EXTRA, import_cv2_aruco
 from fgs_core.interfaces import ConfigError
 
 __all__ = ["import_cv2", "check_board", "board_size", "write_texture", "table_pose", "tool_transform", "board_mesh"]
 
-EXTRA = "pip install 'forecast-gs[calibrate]'"
+EXTRA = CALIBRATE_EXTRA
 
 
 def import_cv2():
     """The cv2 module with its ArUco part, or a ``ConfigError`` naming the extra."""
-    try:
-        import cv2
-    except ImportError as exc:
-        raise ConfigError(f"env.calibration_board needs OpenCV: {EXTRA} ({exc})") from None
-    if not hasattr(cv2, "aruco") or not hasattr(cv2.aruco, "CharucoBoard"):
-        raise ConfigError(f"env.calibration_board needs OpenCV >= 4.7 with its aruco module: {EXTRA}")
-    return cv2
+    return import_cv2_aruco("env.calibration_board", "CharucoBoard")
 
 
 def _numbers(value: Any, n: int, what: str) -> list[float]:
