@@ -4,13 +4,18 @@
     python bench/calibration_error.py --env sim_miscalibrated --seeds 5
     python bench/calibration_error.py --env sim_hard --level     # after level_cameras
     python bench/calibration_error.py --env sim_hard --level --refine   # then refine_cameras
+    python bench/calibration_error.py --env sim_hard --level --robot --refine  # against the arm first
 
 For each trial it compares the extrinsics the observation reports with the cameras' true
 poses and prints, in millimetres, where a point at the workspace centre (on the table) lands
 when seen through each reported camera (its distance from the true point), and how far apart
 two cameras put it (what the fusion of their views has to absorb), and the vertical part of
 the first. With ``--level`` the poses are first re-levelled on the table as
-``level_cameras.enabled=true`` does (``fgs_core.extrinsics``). Nothing else is fitted.
+``level_cameras.enabled=true`` does (``fgs_core.extrinsics``); with ``--robot`` each camera is
+then aligned with the arm it sees (``fgs_core.alignment.align_to_robot``, as
+``refine_cameras.robot=true``) and with ``--refine`` the views with one another. Nothing else is
+fitted. Besides the centre point it prints each camera's error at the objects (absolute) and
+between two cameras there.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default="apple_to_bowl")
     ap.add_argument("--seeds", type=int, default=25)
     ap.add_argument("--level", action="store_true", help="re-level the reported poses on the table first")
+    ap.add_argument("--robot", action="store_true", help="then align each camera with the arm it sees (fgs_core.alignment.align_to_robot)")
     ap.add_argument("--refine", action="store_true", help="then align the views in x, y and yaw (fgs_core.alignment)")
     args = ap.parse_args(argv)
 
@@ -50,7 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"env={args.env}", f"task={args.task}"])
     env = instantiate_component(cfg, "env", task=_plain(cfg.task), robot=_plain(cfg.robot))
+    planner = instantiate_component(cfg, "planner", robot=_plain(cfg.robot)) if args.robot else None
     per_camera, pairs, vertical, level_ms, refine_ms, refused, at_objects = [], [], [], [], [], [], []
+    robot_ms, at_objects_abs = [], []
     try:
         for seed in range(args.seeds):
             obs = env.reset(seed)
@@ -60,11 +68,21 @@ def main(argv: list[str] | None = None) -> int:
                 t0 = time.perf_counter()
                 obs, _ = level_cameras_on_table(obs)
                 level_ms.append(1000 * (time.perf_counter() - t0))
+            if args.robot:
+                from fgs_core.alignment import align_to_robot
+
+                t0 = time.perf_counter()
+                pts, nrm = planner.robot_surface(obs.robot, 0.005, getattr(env, "robot_geometry", "visual"))
+                obs, recs = align_to_robot(obs, pts, nrm)
+                placed = [r["camera"] for r in recs if r["applied"]]
+                robot_ms.append(1000 * (time.perf_counter() - t0))
+                refused += [r["reason"] for r in recs if not r["applied"]]
             if args.refine:
                 from fgs_core.alignment import align_cameras
 
                 t0 = time.perf_counter()
-                obs, recs = align_cameras(obs)
+                # as the pipeline does: the cameras the arm placed are references
+                obs, recs = align_cameras(obs, fixed=placed if args.robot else ())
                 refine_ms.append(1000 * (time.perf_counter() - t0))
                 refused += [r["reason"] for r in recs if not r["applied"]]
             lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
@@ -77,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                 q = np.asarray(env.object_pose(name))[:3, 3]
                 at = [_displacement(f.camera.T_world_cam, cam.T_world_cam, q) for f, cam in zip(obs.frames, env.cameras)]
                 at_objects.extend(1000 * float(np.linalg.norm(a - b)) for a, b in itertools.combinations(at, 2))
+                at_objects_abs.extend(1000 * float(np.linalg.norm(a - q)) for a in at)
             per_camera += cams
             pairs += apart
             vertical += up
@@ -84,11 +103,15 @@ def main(argv: list[str] | None = None) -> int:
                   f"between cameras {' '.join(f'{c:5.1f}' for c in apart)} mm")
     finally:
         env.close()
+        if planner is not None and hasattr(planner, "close"):
+            planner.close()
     for name, v in (("per camera", per_camera), ("vertical, per camera", vertical), ("between two cameras", pairs),
-                    ("between two cameras, at the objects", at_objects)):
+                    ("per camera, at the objects", at_objects_abs), ("between two cameras, at the objects", at_objects)):
         print(f"{name}: median {statistics.median(v):.1f} mm, range {min(v):.1f} to {max(v):.1f} mm ({len(v)} values)")
     if level_ms:
         print(f"level_cameras: median {statistics.median(level_ms):.0f} ms an observation")
+    if robot_ms:
+        print(f"refine_cameras.robot: median {statistics.median(robot_ms):.0f} ms an observation (with the arm's surface)")
     if refine_ms:
         print(f"refine_cameras: median {statistics.median(refine_ms):.0f} ms an observation; {len(refused)} corrections refused"
               + (f" ({'; '.join(sorted(set(refused)))})" if refused else ""))

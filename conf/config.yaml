@@ -35,8 +35,12 @@ level_cameras:          # re-level each camera's reported pose on the table plan
   enabled: false        # built (its tilt and height; fgs_core/extrinsics.py, docs/real-robot.md)
   max_tilt_deg: 3.0     # a larger correction is refused: the camera keeps its pose, the record says why
   max_shift_m: 0.03
-refine_cameras:         # then move each camera in x, y and yaw so that the views of the objects agree
-  enabled: false        # (fgs_core/alignment.py); the rig's average pose stays as calibrated
+refine_cameras:         # then move each camera in x, y and yaw (fgs_core/alignment.py, docs/real-robot.md):
+  enabled: false
+  robot: true           # first against the arm it sees (the URDF at the captured joint state)
+  views: true           # then the cameras the arm did not place, so that the views of the objects agree
+  robot_geometry: null  # the URDF's geometry the cameras see: visual, collision; null: the env's (visual)
+  robot_spacing_m: 0.005  # the arm's surface sampled about this finely
   max_shift_m: 0.03     # a larger correction is refused: the camera keeps its pose, the record says why
   max_yaw_deg: 3.0
 viewer:                 # the browser viewer (fgs view RUN_DIR; live=true during fgs run)

@@ -15,6 +15,11 @@ whole stays where its calibration put it (with independent errors, the remaining
 about that of the average camera, 1/sqrt(n) of one camera's). A correction above the limits,
 or one that does not converge, is refused for that camera and recorded; its pose is kept.
 
+``align_to_robot`` does the same for each camera on its own against an absolute reference:
+the arm it sees, whose surface at the captured joint state comes from the URDF
+(``fgs_core.interfaces.RobotSurface``). Where the arm is in view it fixes the rig's placement
+too, which aligning the views with one another cannot.
+
 Assumes the table is horizontal (z up) and the cameras have been levelled first (or were
 level). Metres and degrees; world frame. numpy and scipy only.
 """
@@ -23,14 +28,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
 from fgs_core.geometry import backproject
 from fgs_core.types import Observation
 
-__all__ = ["align_cameras"]
+__all__ = ["align_cameras", "align_to_robot"]
 
 
 def _object_points(frame, lower: np.ndarray, upper: np.ndarray, table: float, above_m: float, stride: int) -> np.ndarray:
@@ -108,12 +113,15 @@ def align_cameras(
     min_points: int = 150,
     stride: int = 2,
     tolerance_m: float = 0.0005,
+    fixed: Sequence[str] = (),
 ) -> tuple[Observation, list[dict[str, Any]]]:
     """The observation with each camera's ``T_world_cam`` moved in x, y and yaw so that the
     views agree (see the module doc), and one record per camera: ``camera``, ``applied``,
     ``shift_xy_m`` ([dx, dy], world), ``yaw_deg``, ``pairs`` and ``rmse_m`` (point-to-plane, after)
     and, when not applied, ``reason``. With fewer than two cameras that see enough of the
-    objects, nothing changes. Depth and images are not touched; deterministic."""
+    objects, nothing changes. Cameras named in ``fixed`` (placed already, against the arm)
+    are references that do not move, and then the rig's average is not held: the others
+    are aligned to them. Depth and images are not touched; deterministic."""
     lower, upper = np.asarray(obs.workspace.lower, dtype=float), np.asarray(obs.workspace.upper, dtype=float)
     table = float(obs.table_height)
     clouds = [_object_points(f, lower, upper, table, above_table_m, stride) for f in obs.frames]
@@ -127,12 +135,16 @@ def align_cameras(
         for n in names
     ]
     usable = [i for i, c in enumerate(clouds) if len(c) >= min_points]
+    anchors = {i for i, n in enumerate(names) if n in set(fixed)}
+    for i in anchors:
+        records[i]["reason"] = "placed already (fixed)"
     for i, c in enumerate(clouds):
         if i not in usable:
             records[i]["reason"] = f"{len(c)} object points seen, fewer than {min_points}"
-    if len(usable) < 2:
+    if len(usable) < 2 or not set(usable) - anchors:
         for i in usable:
-            records[i]["reason"] = "no other camera sees enough of the objects to align with"
+            if i not in anchors:
+                records[i]["reason"] = "no other camera sees enough of the objects to align with"
         return obs, records
     normals = {i: _normals(clouds[i]) for i in usable}
     x = {i: np.zeros(3) for i in usable}
@@ -142,6 +154,8 @@ def align_cameras(
         before = {i: x[i].copy() for i in usable}
         moved = {i: _apply(clouds[i], x[i], pivot) for i in usable}
         for i in usable:
+            if i in anchors:
+                continue
             others = [k for k in usable if k != i]
             dst = np.concatenate([moved[k] for k in others])
             # normals turn with their cloud's yaw
@@ -155,15 +169,14 @@ def align_cameras(
                 continue
             dx, pairs, rmse = got
             # compose the small step with the current correction (about the same pivot)
-            c, s = math.cos(dx[2]), math.sin(dx[2])
-            x[i] = np.array([c * x[i][0] - s * x[i][1] + dx[0], s * x[i][0] + c * x[i][1] + dx[1], x[i][2] + dx[2]])
+            x[i] = _compose(x[i], dx)
             stats[i] = (pairs, rmse)
             moved[i] = _apply(clouds[i], x[i], pivot)
         # the rig as a whole is free to drift while its cameras chase one another: hold its
         # average where the calibration put it, and measure convergence on what is left
         ids = [i for i in usable if i in stats]
         if ids:
-            mean = np.mean([x[i] for i in ids], axis=0)
+            mean = np.zeros(3) if anchors else np.mean([x[i] for i in ids], axis=0)
             for i in ids:
                 x[i] = x[i] - mean
                 d = x[i] - before[i]
@@ -173,6 +186,8 @@ def align_cameras(
     frames = list(obs.frames)
     for i in usable:
         rec = records[i]
+        if i in anchors:
+            continue
         if i not in stats:
             rec["reason"] = "too few points near the other cameras' surfaces to align"
             continue
@@ -181,16 +196,155 @@ def align_cameras(
         if last[i] > tolerance_m:
             rec["reason"] = f"did not converge (last step {1000 * last[i]:.1f} mm after {rounds} rounds)"
             continue
-        if float(np.hypot(xi[0], xi[1])) > max_shift_m or abs(rec["yaw_deg"]) > max_yaw_deg:
-            rec["reason"] = (f"correction of {100 * float(np.hypot(xi[0], xi[1])):.1f} cm and {rec['yaw_deg']:.2f} deg exceeds "
-                             f"max_shift_m={max_shift_m} or max_yaw_deg={max_yaw_deg}")
+        refused = _refused(rec, xi, max_shift_m, max_yaw_deg)
+        if refused:
+            rec["reason"] = refused
             continue
-        c, s = math.cos(xi[2]), math.sin(xi[2])
-        C = np.eye(4)
-        C[:2, :2] = [[c, -s], [s, c]]
-        C[:3, 3] = pivot - C[:3, :3] @ pivot
-        C[:2, 3] += xi[:2]
         T = np.asarray(frames[i].camera.T_world_cam, dtype=float)
-        frames[i] = dataclasses.replace(frames[i], camera=dataclasses.replace(frames[i].camera, T_world_cam=C @ T))
+        frames[i] = dataclasses.replace(frames[i], camera=dataclasses.replace(frames[i].camera, T_world_cam=_correction(xi, pivot) @ T))
+        rec["applied"] = True
+    return dataclasses.replace(obs, frames=tuple(frames)), records
+
+
+def seen_through(frame, surface_points: np.ndarray, surface_normals: np.ndarray, tolerance_m: float = 0.02) -> tuple[float, int]:
+    """How much of the surface facing a camera the camera sees through: of the surface points
+    in front of the camera that face it and fall on a pixel with depth, the fraction whose
+    pixel shows something more than ``tolerance_m`` behind them (an arm where the joint
+    state says cannot be there), and how many points were judged. Points with something in
+    front of them (occluded) count neither way."""
+    cam = frame.camera
+    T = np.asarray(cam.T_world_cam, dtype=float)
+    R, t = T[:3, :3], T[:3, 3]
+    pc = (np.asarray(surface_points, dtype=float) - t) @ R
+    nc = np.asarray(surface_normals, dtype=float) @ R
+    front = (pc[:, 2] > 0.05) & (np.einsum("ij,ij->i", nc, pc) < 0.0)
+    pc = pc[front]
+    K = np.asarray(cam.K, dtype=float)
+    u = np.round(K[0, 0] * pc[:, 0] / pc[:, 2] + K[0, 2]).astype(int)
+    v = np.round(K[1, 1] * pc[:, 1] / pc[:, 2] + K[1, 2]).astype(int)
+    depth = np.asarray(frame.depth, dtype=float)
+    inside = (u >= 0) & (u < depth.shape[1]) & (v >= 0) & (v < depth.shape[0])
+    d = depth[v[inside], u[inside]]
+    z = pc[inside, 2]
+    valid = np.isfinite(d) & (d > 0)
+    d, z = d[valid], z[valid]
+    behind = d > z + tolerance_m
+    agree = np.abs(d - z) <= tolerance_m
+    judged = int(behind.sum() + agree.sum())
+    return (float(behind.sum()) / judged if judged else 1.0), judged
+
+
+def _correction(x: np.ndarray, pivot: np.ndarray) -> np.ndarray:
+    """The 4x4 world-frame motion of (dx, dy, yaw) about the vertical axis through ``pivot``."""
+    c, s = math.cos(x[2]), math.sin(x[2])
+    C = np.eye(4)
+    C[:2, :2] = [[c, -s], [s, c]]
+    C[:3, 3] = pivot - C[:3, :3] @ pivot
+    C[:2, 3] += x[:2]
+    return C
+
+
+def _compose(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """The correction ``dx`` after ``x``, both about the same pivot."""
+    c, s = math.cos(dx[2]), math.sin(dx[2])
+    return np.array([c * x[0] - s * x[1] + dx[0], s * x[0] + c * x[1] + dx[1], x[2] + dx[2]])
+
+
+def _refused(rec: dict[str, Any], x: np.ndarray, max_shift_m: float, max_yaw_deg: float) -> str | None:
+    shift = float(np.hypot(x[0], x[1]))
+    if shift > max_shift_m or abs(rec["yaw_deg"]) > max_yaw_deg:
+        return (f"correction of {100 * shift:.1f} cm and {rec['yaw_deg']:.2f} deg exceeds "
+                f"max_shift_m={max_shift_m} or max_yaw_deg={max_yaw_deg}")
+    return None
+
+
+def align_to_robot(
+    obs: Observation,
+    surface_points: np.ndarray,
+    surface_normals: np.ndarray,
+    max_shift_m: float = 0.03,
+    max_yaw_deg: float = 3.0,
+    above_table_m: float = 0.01,
+    max_pair_m: float = 0.03,
+    rounds: int = 30,
+    min_points: int = 150,
+    max_points_per_camera: int = 250000,
+    tolerance_m: float = 0.0003,
+    max_seen_through: float = 0.12,
+) -> tuple[Observation, list[dict[str, Any]]]:
+    """The observation with each camera's ``T_world_cam`` moved in x, y and yaw so that its
+    depth points on the arm lie on the arm's surface (``surface_points``/``_normals``, world,
+    at the joint state the frames were captured at), and one record per camera as
+    ``align_cameras`` gives, with ``method`` "robot". A camera's points are those more than
+    ``above_table_m`` above the table and, round by round, within a shrinking distance of the
+    surface (``max_pair_m`` first); a camera that sees fewer than ``min_points`` of them, or whose
+    correction does not converge or exceeds the limits, keeps its pose and the record says
+    why. So does a camera that, through its corrected pose, sees through more than
+    ``max_seen_through`` of the arm's surface facing it (``seen_through``, recorded): the arm is
+    not where the joint state puts it (frames and joint state not captured together, another
+    robot model). Each camera is turned about the middle of what it sees of the arm.
+    Deterministic."""
+    from scipy.spatial import cKDTree
+
+    model = np.asarray(surface_points, dtype=float).reshape(-1, 3)
+    model_n = np.asarray(surface_normals, dtype=float).reshape(-1, 3)
+    table = float(obs.table_height)
+    records: list[dict[str, Any]] = []
+    frames = list(obs.frames)
+    if len(model) == 0:
+        return obs, [{"camera": f.camera.name, "method": "robot", "applied": False, "shift_xy_m": [0.0, 0.0], "yaw_deg": 0.0,
+                      "pairs": 0, "rmse_m": None, "reason": "the arm's model has no surface"} for f in obs.frames]
+    tree = cKDTree(model)
+    weight = np.ones(len(model))
+    for i, frame in enumerate(obs.frames):
+        rec: dict[str, Any] = {"camera": frame.camera.name, "method": "robot", "applied": False, "shift_xy_m": [0.0, 0.0],
+                               "yaw_deg": 0.0, "pairs": 0, "rmse_m": None}
+        records.append(rec)
+        depth = np.asarray(frame.depth, dtype=float)
+        stride = max(1, int(math.ceil(math.sqrt(depth.size / max_points_per_camera))))
+        keep = np.zeros(depth.shape, dtype=bool)
+        keep[::stride, ::stride] = True
+        p, _ = backproject(depth, frame.camera, keep)
+        p = p[p[:, 2] > table + above_table_m]
+        # the arm's points: near its surface within the largest correction allowed, and then some
+        near = tree.query(p, distance_upper_bound=max_shift_m + max_pair_m)[0]
+        src = p[np.isfinite(near)]
+        if len(src) < min_points:
+            rec["reason"] = f"{len(src)} points near the arm seen, fewer than {min_points}"
+            continue
+        src_n = _normals(src)[0]
+        pivot = np.array([src[:, 0].mean(), src[:, 1].mean(), table])
+        x = np.zeros(3)
+        step_m, got = np.inf, None
+        for r in range(int(rounds)):
+            reach = max(0.01, max_pair_m * 0.5 ** (r // 4))
+            moved = _apply(src, x, pivot)
+            sn = _apply(src_n, np.array([0.0, 0.0, x[2]]), np.zeros(3))
+            got = _step(moved, sn, model, model_n, weight, pivot, reach, min_points)
+            if got is None:
+                break
+            x = _compose(x, got[0])
+            step_m = float(np.hypot(got[0][0], got[0][1]) + abs(got[0][2]) * 0.3)
+            if step_m <= tolerance_m and reach <= 0.01:
+                break
+        if got is None:
+            rec["reason"] = f"fewer than {min_points} of the camera's points lie on the arm's surface"
+            continue
+        rec.update(shift_xy_m=[float(x[0]), float(x[1])], yaw_deg=math.degrees(float(x[2])), pairs=got[1], rmse_m=got[2])
+        if step_m > tolerance_m:
+            rec["reason"] = f"did not converge (last step {1000 * step_m:.1f} mm after {rounds} rounds)"
+            continue
+        refused = _refused(rec, x, max_shift_m, max_yaw_deg)
+        if refused:
+            rec["reason"] = refused
+            continue
+        T = np.asarray(frame.camera.T_world_cam, dtype=float)
+        moved = dataclasses.replace(frame, camera=dataclasses.replace(frame.camera, T_world_cam=_correction(x, pivot) @ T))
+        rec["seen_through"], judged = seen_through(moved, model, model_n)
+        if rec["seen_through"] > max_seen_through:
+            rec["reason"] = (f"sees through {100 * rec['seen_through']:.0f}% of the arm's surface facing it ({judged} points; "
+                             f"max_seen_through={max_seen_through}): is the joint state the one the frames were captured at?")
+            continue
+        frames[i] = moved
         rec["applied"] = True
     return dataclasses.replace(obs, frames=tuple(frames)), records

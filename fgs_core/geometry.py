@@ -19,6 +19,7 @@ __all__ = [
     "convex_hull_2d",
     "shrink_polygon",
     "points_in_polygon",
+    "urdf_origin",
 ]
 
 
@@ -145,3 +146,15 @@ def points_in_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
     rel = xy[:, None, :] - a[None, :, :]
     cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
     return np.all(cross >= -1e-12, axis=1)
+
+
+def urdf_origin(xyz: str | None, rpy: str | None) -> np.ndarray:
+    """The 4x4 transform of a URDF ``<origin xyz=".." rpy="..">`` (strings as in the file,
+    either may be None for zero): translation in metres, then fixed-axis roll, pitch, yaw in
+    radians, as the URDF specification defines them."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", [float(v) for v in (rpy or "0 0 0").split()]).as_matrix()
+    T[:3, 3] = [float(v) for v in (xyz or "0 0 0").split()]
+    return T

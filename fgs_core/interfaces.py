@@ -194,6 +194,27 @@ class Planner(Protocol):
 
 
 @runtime_checkable
+class RobotSurface(Protocol):
+    """Capability of a planner that knows the arm's geometry: world points (N,3, metres) on
+    the arm's surface at the joint state ``robot`` and their unit outward normals (N,3),
+    about one point per ``spacing_m`` squared, from the URDF's ``geometry`` elements
+    ("visual": what a camera sees of a real arm; "collision"). Used to refine the cameras
+    against the arm they see (``refine_cameras.robot``). Raises ``ConfigError`` when
+    ``robot`` lacks joints of the model."""
+
+    def robot_surface(self, robot: "RobotState", spacing_m: float = 0.01, geometry: str = "visual") -> "tuple[Any, Any]": ...
+
+
+@runtime_checkable
+class RobotAppearance(Protocol):
+    """Capability of an env that draws its arm with other geometry than the URDF's visual
+    meshes (the simulator draws the collision meshes, for speed): ``robot_geometry`` is
+    "visual" or "collision", which the cameras see."""
+
+    robot_geometry: str
+
+
+@runtime_checkable
 class NounSource(Protocol):
     """Capability of a grounder: the object names an instruction uses ("put the red apple in
     the bowl" -> ["apple", "bowl"]), read before the scene exists, for a detector's

@@ -22,7 +22,7 @@ import numpy as np
 
 from fgs_core.interfaces import ConfigError, DetectionError, EnvBound, FgsError, GroundingError, NeedsDetections, NounSource
 from fgs_core.registry import PluginSystem
-from fgs_core.types import EpisodeResult, Forecast, Plan
+from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
 STAGES = ("observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
 
@@ -188,6 +188,36 @@ def write_episode(result: EpisodeResult, run_dir: str) -> str:
     return path
 
 
+def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Observation, list[dict]]:
+    """``refine_cameras``: each camera against the arm it sees (``robot``, where the planner
+    knows the arm and the observation has its joint state), then the cameras the arm did not
+    place against the others (``views``). One record per camera and method."""
+    from fgs_core.alignment import align_cameras, align_to_robot
+    from fgs_core.interfaces import RobotAppearance, RobotSurface
+
+    limits = {k: float(refine[k]) for k in ("max_shift_m", "max_yaw_deg") if refine.get(k) is not None}
+    records: list[dict] = []
+    placed: list[str] = []
+    if refine.get("robot", True):
+        why = None
+        if obs.robot is None:
+            why = "the observation has no joint state of the arm"
+        elif not isinstance(c.planner, RobotSurface):
+            why = f"planner {type(c.planner).__name__} has no model of the arm's surface (robot_surface)"
+        if why is None:
+            geometry = refine.get("robot_geometry") or (c.env.robot_geometry if isinstance(c.env, RobotAppearance) else "visual")
+            points, normals = c.planner.robot_surface(obs.robot, float(refine.get("robot_spacing_m", 0.005)), str(geometry))
+            obs, recs = align_to_robot(obs, points, normals, **limits)
+            placed = [r["camera"] for r in recs if r["applied"]]
+        else:
+            recs = [{"camera": f.camera.name, "method": "robot", "applied": False, "reason": why} for f in obs.frames]
+        records += recs
+    if refine.get("views", True) and len(placed) < len(obs.frames):
+        obs, recs = align_cameras(obs, fixed=placed, **limits)
+        records += recs
+    return obs, records
+
+
 def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: PluginSystem | None, result: EpisodeResult) -> None:
     context: dict[str, Any] = {"config": cfg, "seed": seed, "run_dir": run_dir, "env": c.env}
     timer = _StageTimer(system, context)
@@ -208,10 +238,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             if isinstance(refine, bool):  # refine_cameras=true on the command line
                 refine = {"enabled": refine}
             if refine is not None and refine.get("enabled", False):
-                from fgs_core.alignment import align_cameras
-
-                limits = {k: float(refine[k]) for k in ("max_shift_m", "max_yaw_deg") if refine.get(k) is not None}
-                obs, aligned = align_cameras(obs, **limits)
+                obs, aligned = _refine_cameras(refine, c, obs)
                 result.camera_corrections = list(result.camera_corrections or []) + aligned
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))

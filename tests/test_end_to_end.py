@@ -42,12 +42,12 @@ def test_level_cameras_corrects_each_miscalibrated_camera_within_its_limits_and_
               "level_cameras.max_shift_m=0.006", "refine_cameras.enabled=true", "save_images=false", "save_scene=false", "seed=4")
     assert out.returncode in (0, 1), out.stderr[-4000:]
     ep = json.loads((tmp_path / "episode.json").read_text())
-    recs = [r for r in ep["camera_corrections"] if r.get("method") != "align"]
-    aligned = [r for r in ep["camera_corrections"] if r.get("method") == "align"]
-    # then each camera's x, y and yaw, from the views of the objects, recorded after the levelling
-    assert ep["camera_corrections"][3:] == aligned and [r["camera"] for r in aligned] == ["cam0", "cam1", "cam2"]
-    assert all(r["applied"] and r["pairs"] > 50 and abs(r["yaw_deg"]) < 3.0 for r in aligned), aligned
-    assert abs(sum(r["shift_xy_m"][0] for r in aligned)) < 1e-9  # the rig's average stays
+    recs = [r for r in ep["camera_corrections"] if r.get("method") is None]
+    placed = [r for r in ep["camera_corrections"] if r.get("method") == "robot"]
+    # then each camera's x, y and yaw against the arm it sees, recorded after the levelling; every
+    # camera placed, so the views are not aligned with one another
+    assert ep["camera_corrections"][3:] == placed and [r["camera"] for r in placed] == ["cam0", "cam1", "cam2"]
+    assert all(r["applied"] and r["pairs"] > 500 and abs(r["yaw_deg"]) < 3.0 and r["seen_through"] < 0.1 for r in placed), placed
     assert [r["camera"] for r in recs] == ["cam0", "cam1", "cam2"]
     assert all(r["inliers"] > 500 and 0.0 < r["tilt_deg"] < 3.0 for r in recs), recs
     # through the reported poses of seed 4 (env=sim_hard) the table lies 11 to 16 mm off at the
@@ -55,6 +55,16 @@ def test_level_cameras_corrects_each_miscalibrated_camera_within_its_limits_and_
     refused = [r for r in recs if not r["applied"]]
     assert refused and all(abs(r["shift_m"]) > 0.006 and "max_shift_m=0.006" in r["reason"] for r in refused), recs
     assert any(r["applied"] for r in recs), recs
+
+
+def test_refine_cameras_without_the_arm_aligns_the_views_and_keeps_the_rigs_average(tmp_path):
+    out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_hard", "representation=pointcloud", "level_cameras.enabled=true",
+              "refine_cameras.enabled=true", "refine_cameras.robot=false", "save_images=false", "save_scene=false", "seed=4")
+    assert out.returncode in (0, 1), out.stderr[-4000:]
+    aligned = json.loads((tmp_path / "episode.json").read_text())["camera_corrections"][3:]
+    assert [r["method"] for r in aligned] == ["align"] * 3 and [r["camera"] for r in aligned] == ["cam0", "cam1", "cam2"]
+    assert all(r["applied"] and r["pairs"] > 50 and abs(r["yaw_deg"]) < 3.0 for r in aligned), aligned
+    assert abs(sum(r["shift_xy_m"][0] for r in aligned)) < 1e-9  # the rig's average stays
 
 
 def test_grounding_an_absent_object_is_a_clear_error(tmp_path):

@@ -466,6 +466,14 @@ class PlacoPlanner:
             return {"feasible": True, "grasp": g.kind}
         return {"feasible": False, "reason": "; ".join(reasons[:3])}
 
+    def robot_surface(self, robot: RobotState, spacing_m: float = 0.01, geometry: str = "visual") -> tuple[np.ndarray, np.ndarray]:
+        """The arm's visible surface at the joint state ``robot`` (``fgs_core.interfaces.RobotSurface``)."""
+        try:
+            q = self._start_q(robot)
+        except PlanFailure as exc:
+            raise ConfigError(f"planner={self.name}: cannot place the arm's surface: {exc}") from None
+        return self.model.surface(q, spacing_m, geometry)
+
     def plan(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> Plan:
         """Plan the pick of ``task.object_id`` and its place at ``candidate.T``; see the module docstring."""
         t0 = time.perf_counter()

@@ -181,6 +181,7 @@ class RobotModel:
         self._solver = None
         self._task = None
         self._reg = None
+        self._surfaces: dict[str, Any] = {}
         self.set_q(self.home)
 
     # ----------------------------------------------------------------- kinematics
@@ -205,6 +206,24 @@ class RobotModel:
         """World poses of several frames at ``q`` (one kinematics update)."""
         self.set_q(q)
         return [np.array(self.robot.get_T_world_frame(f)) for f in frames]
+
+    def surface(self, q: Sequence[float], spacing_m: float = 0.01, geometry: str = "visual") -> tuple[np.ndarray, np.ndarray]:
+        """World points (N,3) on the arm's surface at ``q`` and their unit outward normals
+        (N,3): each link's ``geometry`` ("visual" or "collision") sampled once
+        (``robot_surface``), about one point per ``spacing_m`` squared, then placed by forward
+        kinematics."""
+        from fgs_planners.robot_surface import link_surfaces
+
+        key = (round(float(spacing_m), 6), geometry)
+        if self._surfaces.get("key") != key:
+            self._surfaces = {"key": key, "links": link_surfaces(self.urdf_text, spacing_m, geometry)}
+        links = {k: v for k, v in self._surfaces["links"].items() if k in self.link_names}
+        poses = self.frame_poses(q, list(links))
+        pts = [p @ T[:3, :3].T + T[:3, 3] for (p, _), T in zip(links.values(), poses)]
+        nrm = [n @ T[:3, :3].T for (_, n), T in zip(links.values(), poses)]
+        if not pts:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        return np.concatenate(pts), np.concatenate(nrm)
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-6) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))

@@ -391,6 +391,11 @@ class SimEnv:
             velocityGains=[self.cfg.velocity_gain] * len(self.arm),
         )
 
+    @property
+    def robot_geometry(self) -> str:
+        """Which of the URDF's geometries the cameras see (``fgs_core.interfaces.RobotAppearance``)."""
+        return "collision" if self.cfg.robot_visual == "collision" else "visual"
+
     def joint_positions(self) -> np.ndarray:
         """Measured arm joint positions (radians), in ``robot.arm_joints`` order."""
         return np.array([s[0] for s in self._p.getJointStates(self.robot_id, self.arm)])

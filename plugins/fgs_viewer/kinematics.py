@@ -16,18 +16,13 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from fgs_core.geometry import urdf_origin
+
 __all__ = ["Chain", "load_chain"]
 
 
 def _origin(el: ET.Element | None) -> np.ndarray:
-    T = np.eye(4)
-    if el is None:
-        return T
-    xyz = [float(v) for v in (el.get("xyz") or "0 0 0").split()]
-    rpy = [float(v) for v in (el.get("rpy") or "0 0 0").split()]
-    T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
-    T[:3, 3] = xyz
-    return T
+    return np.eye(4) if el is None else urdf_origin(el.get("xyz"), el.get("rpy"))
 
 
 @dataclass(frozen=True)

@@ -95,3 +95,70 @@ def test_with_one_camera_nothing_moves_and_the_record_says_why(truth):
     empty = dataclasses.replace(truth, frames=tuple(dataclasses.replace(f, depth=np.zeros_like(f.depth)) for f in truth.frames))
     _, records = align_cameras(empty)
     assert all(not r["applied"] and "object points seen, fewer than" in r["reason"] for r in records)
+
+
+def _absolute_mm(obs, truth) -> list[float]:
+    """How far each camera puts each object's centre from where it is."""
+    out = []
+    for p in OBJECTS:
+        for f, t in zip(obs.frames, truth.frames):
+            D = np.asarray(f.camera.T_world_cam) @ np.linalg.inv(np.asarray(t.camera.T_world_cam))
+            out.append(1000 * float(np.linalg.norm(D[:3, :3] @ p + D[:3, 3] - p)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def model():
+    """A known surface to align with (here the objects, as the arm's URDF is for a real rig):
+    the noise-free points of every true view above the table, outward normals."""
+    from fgs_core.alignment import _normals
+    from fgs_core.geometry import backproject
+
+    exact, _ = make_observation(depth_noise=0.0, seed=3)
+    pts, towards = [], []
+    for f in exact.frames:
+        p, _ = backproject(np.asarray(f.depth, float), f.camera)
+        p = p[p[:, 2] > 0.01]
+        pts.append(p)
+        towards.append(np.broadcast_to(np.asarray(f.camera.T_world_cam)[:3, 3], p.shape))
+    pts, towards = np.concatenate(pts), np.concatenate(towards)
+    n = _normals(pts)[0]
+    n *= np.sign(np.einsum("ij,ij->i", n, towards - pts))[:, None]  # towards the cameras: outward
+    return pts, n
+
+
+def test_each_camera_aligned_with_a_known_surface_lands_where_it_is(truth, model):
+    from fgs_core.alignment import align_to_robot
+
+    bad = _miscalibrated(truth)
+    fixed, records = align_to_robot(bad, *model)
+    assert all(r["method"] == "robot" and r["applied"] and r["seen_through"] < 0.05 for r in records), records
+    before, after = _absolute_mm(bad, truth), _absolute_mm(fixed, truth)
+    # absolute, not only relative: unlike align_cameras, the rig's placement is corrected too
+    assert min(before) > 2.0 and max(after) < 2.0, (before, after)
+
+
+def test_a_surface_that_is_not_where_the_camera_sees_it_is_refused(truth, model):
+    from fgs_core.alignment import align_to_robot
+
+    pts, n = model
+    elsewhere = pts + np.array([0.0, 0.0, 0.05])  # 5 cm up: the camera sees the table through it
+    fixed, records = align_to_robot(truth, elsewhere, n)
+    assert not any(r["applied"] for r in records), records
+    assert all(r["reason"] for r in records)
+    for f0, f1 in zip(truth.frames, fixed.frames):
+        assert np.array_equal(f0.camera.T_world_cam, f1.camera.T_world_cam)
+    _, records = align_to_robot(truth, np.zeros((0, 3)), np.zeros((0, 3)))
+    assert all("no surface" in r["reason"] for r in records)
+
+
+def test_cameras_placed_already_stay_and_the_others_are_aligned_to_them(truth):
+    errors = [(0.0, 0.0, 0.0)] + ERRORS[1:]
+    bad = _miscalibrated(truth, errors)
+    fixed, records = align_cameras(bad, fixed=[bad.frames[0].camera.name])
+    assert np.array_equal(fixed.frames[0].camera.T_world_cam, bad.frames[0].camera.T_world_cam)
+    assert records[0]["applied"] is False and "fixed" in records[0]["reason"]
+    assert all(r["applied"] for r in records[1:]), records
+    # the rig's average is not held at the miscalibration: the others come to the placed one
+    before, after = _absolute_mm(bad, truth), _absolute_mm(fixed, truth)
+    assert max(after) < 0.5 * max(before) and np.median(after) < 3.0, (before, after)
