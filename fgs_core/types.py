@@ -699,7 +699,7 @@ class EpisodeResult:
     plugins: list[dict] = field(default_factory=list)
     files: dict[str, str] = field(default_factory=dict)
     scene: dict | None = None
-    camera_corrections: list[dict] | None = None  # level_cameras (fgs_core.extrinsics), then refine_cameras (method "align", fgs_core.alignment): one record per camera each
+    camera_corrections: list[dict] | None = None  # level_cameras (fgs_core.extrinsics), then refine_cameras (method "robot", then "align"; fgs_core.alignment): one record per camera each
     detection: dict | None = None  # the detector stage: which frames it ran on, what it found (fgs_core.detection)
     error: str | None = None
     traceback: str | None = None
