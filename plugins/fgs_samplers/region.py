@@ -15,7 +15,7 @@ the surface it rests on:
   table.
 
 A reference without support surfaces gets one derived from its points
-(``fgs_scorers.geometry.reference_surface``). ``map_unit`` sends (n,2) samples of the unit
+(``fgs_core.placement.reference_surface``). ``map_unit`` sends (n,2) samples of the unit
 square onto the region's area uniformly, so uniform, Sobol and grid samplers share it.
 """
 
@@ -26,11 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fgs_core.types import Scene, TaskSpec
-
-from fgs_scorers.common import primary_relation
-from fgs_scorers.energies import relation_direction, resolve_params
-from fgs_scorers.geometry import (
+from fgs_core.placement import (
     ObjectGeometry,
     object_geometry,
     polygon_signed_distance,
@@ -38,6 +34,8 @@ from fgs_scorers.geometry import (
     sample_polygon,
     shrink_polygon,
 )
+from fgs_core.relations import primary_relation, relation_direction, resolve_params
+from fgs_core.types import Scene, TaskSpec
 
 __all__ = ["TargetRegion", "target_region"]
 

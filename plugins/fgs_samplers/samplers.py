@@ -18,7 +18,7 @@ import numpy as np
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.region import TargetRegion, target_region
-from fgs_scorers.geometry import ObjectGeometry, polygon_area, yaw_transforms
+from fgs_core.placement import ObjectGeometry, polygon_area, yaw_transforms
 
 __all__ = ["RegionSampler", "UniformSampler", "SobolSampler", "GridSampler", "make_candidates"]
 

@@ -40,7 +40,7 @@ from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_scorers.geometry import object_geometry, polygon_signed_distance
+from fgs_core.placement import object_geometry, polygon_signed_distance
 
 try:
     import fcl

@@ -9,26 +9,11 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
-from fgs_core.types import Candidate, Relation, Scene, Score, SupportSurface, TaskSpec
-
-from fgs_scorers.geometry import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
+from fgs_core.placement import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
+from fgs_core.relations import PLACEMENT_KINDS, primary_relation  # noqa: F401 (re-exported)
+from fgs_core.types import Candidate, Scene, Score, SupportSurface, TaskSpec
 
 __all__ = ["primary_relation", "moved_geometry", "target_support", "make_scores", "TermTable"]
-
-PLACEMENT_KINDS = ("inside", "on")
-
-
-def primary_relation(task: TaskSpec) -> Relation | None:
-    """The relation that decides where the object goes: the first ``inside``/``on`` relation
-    with a reference, else the first relation with a reference, else None."""
-    for r in task.relations:
-        if r.kind in PLACEMENT_KINDS and r.reference:
-            return r
-    for r in task.relations:
-        if r.reference:
-            return r
-    return None
-
 
 _LAST: list = [None, None]  # (key, CandidateGeometry) of the last call: sub-scorers share it
 

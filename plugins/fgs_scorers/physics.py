@@ -31,7 +31,7 @@ from fgs_core.types import Candidate, Scene, TaskSpec
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.collision import column_boxes, hull_mesh
 from fgs_scorers.common import TermTable, moved_geometry
-from fgs_scorers.geometry import object_geometry
+from fgs_core.placement import object_geometry
 
 __all__ = ["PyBulletScorer"]
 

@@ -10,7 +10,7 @@ from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_scorers.geometry import polygon_signed_distance
+from fgs_core.placement import polygon_signed_distance
 
 __all__ = ["SupportScorer"]
 

@@ -1,4 +1,5 @@
-"""Pure, vectorised geometry shared by the samplers and the scorers.
+"""Placement geometry shared by the samplers and the scorers: an object's footprint and
+extent, its candidate poses, the convex polygons of support surfaces (pure, vectorised).
 
 Everything is in the world frame (z up, metres). Polygons are (M,2) arrays of x,y vertices,
 convex and counter-clockwise. Batched arrays put the candidate axis first: K candidates of

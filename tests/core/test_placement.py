@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fgs_scorers.geometry import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
+from fgs_core.placement import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
 
 
 def _ngon(n, r=0.1, phase=0.3, center=(0.6, 0.05)):
