@@ -69,3 +69,43 @@ def fgs_run_episode(config: Any, seed: int, run: "Callable[[], EpisodeResult]") 
 @hookspec
 def fgs_episode_finished(result: "EpisodeResult", run_dir: str) -> None:
     """Called once an episode's record is written into ``run_dir``: add your own files there."""
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fgs_core.interfaces import TextEncoder
+
+
+@hookspec
+def fgs_text_encoders() -> "dict[str, Callable[[], TextEncoder]]":
+    """Contribute text encoders (``fgs_core.interfaces.TextEncoder``): return a dict from
+    encoder name to a factory that builds it.
+
+    Every plugin's dict is collected; a name offered by two plugins is a ``ConfigError``
+    naming both. A factory is called with no arguments (a factory may accept keyword options,
+    such as ``device``, which ``fgs_core.text.text_encoder(name, **options)`` passes), at most
+    once per name and options in a process, on first use: import the model there, not here.
+    """
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fgs_core.commands import Command
+
+
+@hookspec
+def fgs_add_commands() -> "list[Command]":
+    """Contribute ``fgs`` commands: return a list of ``fgs_core.commands.Command`` (name, one-line
+    help, ``run``, and optionally ``add_arguments`` to fill the command's argparse parser).
+
+    ``fgs --help`` lists them after the built-in commands; ``fgs NAME ARGS...`` runs one.
+    ``run`` returns the exit status: None or 0 for success, another int to exit with it.
+    Report a user's error as the built-in commands do, in one line ``fgs: error: MESSAGE``
+    (exit status 2): raise an ``fgs_core.interfaces.FgsError`` (``ConfigError``,
+    ``ObservationError``...), or call ``fgs_core.commands.error(message)`` (inside a Hydra app,
+    ``fgs_core.commands.hydra_command``, call it: Hydra would print the exception's traceback).
+    Anything else is a bug and shows its traceback.
+    This hook runs on every ``fgs`` invocation: build the Command objects only, and import
+    what the command needs (and any optional library, with an error naming the extra to
+    install) inside ``run``. A name that is a built-in command or another plugin's command is a
+    ``ConfigError`` naming the plugins, so every ``fgs`` invocation fails with that one line
+    until one of them is renamed or removed.
+    """

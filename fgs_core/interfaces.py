@@ -233,11 +233,79 @@ class EnvBound(Protocol):
 
 
 @runtime_checkable
+class ChecksEnv(Protocol):
+    """Capability of a component that works only with some envs (the oracle selector needs
+    the simulator's what-ifs): ``check_env(env)`` is called once when the components are
+    built, before any episode, and raises ``ConfigError`` saying what the env lacks."""
+
+    def check_env(self, env: Any) -> None: ...
+
+
+@runtime_checkable
+class ShowsOutcome(Protocol):
+    """Capability of an env that can show the table as a person would see it:
+    ``eval_image()`` is an (H,W,3) uint8 RGB image (``before.png``, ``after.png``)."""
+
+    def eval_image(self) -> Any: ...
+
+
+@runtime_checkable
+class EvalCamera(Protocol):
+    """Capability of an env with a camera of its own for pictures (``eval_camera``, a
+    ``CameraInfo``): ``forecast.png`` is drawn from it, else from the first view."""
+
+    eval_camera: Any
+
+
+@runtime_checkable
+class MayNotExecute(Protocol):
+    """Capability flag of an env that may only observe (a recording): with ``can_execute``
+    False the pipeline plans and stops before execution."""
+
+    can_execute: bool
+
+
+@runtime_checkable
+class Closeable(Protocol):
+    """A component holding resources (a simulator, a connection, a server): ``close()`` is
+    called once when the run ends, and must not raise."""
+
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class NeedsScorer(Protocol):
+    """Capability of a component that scores candidates itself (``sampler=cem`` ranks its
+    rounds): ``bind_scorer(scorer)`` is called once when the components are built, with the
+    configured scorer."""
+
+    def bind_scorer(self, scorer: Any) -> None: ...
+
+
+@runtime_checkable
 class NeedsDetections(Protocol):
     """Capability flag of a feature extractor that paints instance masks (``sim_detector``):
     frames without detections need a detector first."""
 
     needs_detections: bool
+
+
+@runtime_checkable
+class TextEncoder(Protocol):
+    """Embeds strings (labels, noun phrases) in one vector space; not a component kind, but a
+    service plugins contribute through the ``fgs_text_encoders`` hook and everyone reaches
+    through ``fgs_core.text``.
+
+    ``name`` is the encoder's registered name, ``dim`` its embedding dimension D.
+    ``embed(texts)`` returns a float32 array of shape (N, D), one unit row per text in input
+    order (cosine similarity is a dot product), and (0, D) for no texts. It is deterministic:
+    the same text gives the same row, whatever else is in the call. Must not modify ``texts``.
+    """
+
+    name: str
+    dim: int
+
+    def embed(self, texts: Sequence[str]) -> "np.ndarray": ...
 
 
 PROTOCOLS: dict[str, type] = {

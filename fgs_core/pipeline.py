@@ -20,7 +20,21 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError, DetectionError, EnvBound, FgsError, GroundingError, NeedsDetections, NounSource
+from fgs_core.interfaces import (
+    ChecksEnv,
+    Closeable,
+    ConfigError,
+    DetectionError,
+    EnvBound,
+    EvalCamera,
+    FgsError,
+    GroundingError,
+    MayNotExecute,
+    NeedsDetections,
+    NeedsScorer,
+    NounSource,
+    ShowsOutcome,
+)
 from fgs_core.registry import PluginSystem
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
@@ -44,10 +58,9 @@ class Components:
 
     def close(self) -> None:
         for c in vars(self).values():
-            closer = getattr(c, "close", None)
-            if callable(closer):
+            if isinstance(c, Closeable):
                 with contextlib.suppress(Exception):
-                    closer()
+                    c.close()
 
 
 def _plain(node: Any) -> Any:
@@ -102,11 +115,12 @@ def build_components(cfg: Any) -> Components:
         if component is components.env or component is None:
             continue
         try:
-            check = getattr(component, "check_env", None)
-            if callable(check):
-                check(components.env)
+            if isinstance(component, ChecksEnv):
+                component.check_env(components.env)
             if isinstance(component, EnvBound):
                 component.bind_env(components.env)
+            if isinstance(component, NeedsScorer) and components.scorer is not None:
+                component.bind_scorer(components.scorer)
         except Exception:
             components.close()
             raise
@@ -243,7 +257,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)
-        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
+        if cfg.get("save_images", True) and isinstance(c.env, ShowsOutcome):
             result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
 
         with timer.stage("detection") as st:
@@ -312,7 +326,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             result.failure_reason = "planning"
             return
         _write_trajectory(plan, run_dir, result)
-        if not getattr(c.env, "can_execute", True):
+        if isinstance(c.env, MayNotExecute) and not c.env.can_execute:
             # A recording (env=recorded) plans but cannot move anything: no execution stage.
             result.outcome = c.env.evaluate(forecast.candidates[executed])
             result.failure_reason = result.outcome.failure_reason
@@ -325,7 +339,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.outcome = outcome
         unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
         result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
-        if cfg.get("save_images", True) and hasattr(c.env, "eval_image"):
+        if cfg.get("save_images", True) and isinstance(c.env, ShowsOutcome):
             result.files["after"] = _save_png(c.env.eval_image(), run_dir, "after.png")
     except Exception as exc:  # a plugin raised: record it, never lose the trial
         result.failure_reason = "error"
@@ -338,7 +352,7 @@ def observed_task(obs, configured: str) -> str:
     the simulator's task, a capture's recorded one), else the capture folder's name, else the
     configured task (``task.name``; for a recorded capture, the config's default sim task would
     be a wrong name)."""
-    meta = dict(getattr(obs, "metadata", None) or {})
+    meta = dict(obs.metadata or {})
     if meta.get("task"):
         return str(meta["task"])
     source = meta.get("source")
@@ -415,7 +429,7 @@ def _save_forecast_image(cfg, c: Components, obs, scene, forecast: Forecast, run
         return
     from fgs_core.forecast_image import render_forecast_grid
 
-    camera = getattr(c.env, "eval_camera", None) or obs.frames[0].camera
+    camera = (c.env.eval_camera if isinstance(c.env, EvalCamera) else None) or obs.frames[0].camera
     try:
         render_forecast_grid(scene, forecast, os.path.join(run_dir, "forecast.png"), camera=camera)
         result.files["forecast"] = "forecast.png"

@@ -91,6 +91,15 @@ class ComponentRegistry:
     def names(self, kind: str) -> list[str]:
         return sorted(n for (k, n) in self._components if k == kind)
 
+    def build(self, kind: str, name: str, **options: Any) -> Any:
+        """An instance of ``kind/name``: its config's defaults, ``options`` over them,
+        instantiated by Hydra as ``fgs run`` would (the heavy imports happen here)."""
+        from hydra.utils import instantiate
+        from omegaconf import OmegaConf
+
+        node = OmegaConf.merge(OmegaConf.structured(self.get(kind, name).config_class), options)
+        return instantiate(node, _convert_="all")
+
     def all(self) -> list[ComponentInfo]:
         return sorted(self._components.values(), key=lambda c: (KINDS.index(c.kind), c.name))
 
@@ -139,6 +148,21 @@ def _entry_point_plugins() -> list[tuple[str, str, str, str]]:
     return out
 
 
+def _unknown_hooks(pm: pluggy.PluginManager, module: Any) -> list[str]:
+    """The names of ``module``'s ``@hookimpl`` functions that match no hook specification,
+    each with the closest specification's name when there is one."""
+    import difflib
+
+    known = sorted(n for n in dir(hookspecs) if n.startswith("fgs_"))
+    out = []
+    for caller in pm.get_hookcallers(module) or []:
+        if caller.has_spec():
+            continue
+        close = difflib.get_close_matches(caller.name, known, n=1)
+        out.append(f"{caller.name!r}" + (f" (did you mean {close[0]!r}?)" if close else f" (hooks: {', '.join(known)})"))
+    return out
+
+
 def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool | None = None) -> PluginSystem:
     """Create a plugin manager, load plugins and collect their components (no global state)."""
     from fgs_core import builtin
@@ -177,6 +201,14 @@ def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool |
         if pm.is_registered(module):
             continue
         pm.register(module, name=module_name)
+        misspelled = _unknown_hooks(pm, module)
+        if misspelled:
+            # a hook implementation pluggy would never call (a misspelled name): refuse the plugin
+            pm.unregister(module)
+            message = f"plugin {name!r} (module {module_name!r}) implements unknown hook(s): " + "; ".join(misspelled)
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+            broken.append({"name": name, "module": module_name, "distribution": dist, "error": message})
+            continue
         registry._current_plugin = (module_name, dist, version)
         impl = getattr(module, "fgs_register_components", None)
         if impl is not None:
@@ -213,3 +245,31 @@ def active_plugins(system: PluginSystem, choices: dict[str, str] | None = None) 
         if kind in KINDS and (kind, name) in system.registry:
             rows.append({"type": "component", **system.registry.get(kind, name).to_json()})
     return rows
+
+
+def load_recorded_observation(path: str, options: Any = None, system: PluginSystem | None = None,
+                              fallback: Any = None, formats: tuple[str, ...] = ()) -> Any:
+    """Load the recorded observation at ``path`` through the plugins' ``fgs_load_observation``
+    loaders (the first that recognises it wins), then ``fallback(path, options)`` if given.
+    ``ObservationError`` when the path is missing, when nobody recognises it (naming the
+    plugins that load observations, and ``formats`` when given) or when a loader returns
+    something other than an ``Observation``."""
+    from fgs_core.interfaces import ObservationError
+    from fgs_core.types import Observation
+
+    if not path:
+        raise ObservationError("no observation path given: set observation=PATH (a capture folder or transforms.json)")
+    path = os.path.expanduser(str(path))
+    if not os.path.exists(path):
+        raise ObservationError(f"observation {path!r} does not exist; give a capture folder or a transforms.json")
+    system = system or get_plugin_system()
+    obs = system.hook.fgs_load_observation(path=path, config=dict(options or {}))
+    if obs is None and fallback is not None:
+        obs = fallback(path, options)
+    if obs is None:
+        loaders = sorted({system.pm.get_name(impl.plugin) for impl in system.hook.fgs_load_observation.get_hookimpls()})
+        known = "; known formats: " + "; ".join(formats) if formats else ""
+        raise ObservationError(f"no observation loader recognises {path!r} (loaders from: {', '.join(loaders) or 'no plugin'}){known}")
+    if not isinstance(obs, Observation):
+        raise ObservationError(f"the loader for {path!r} returned {type(obs).__name__}, not an Observation")
+    return obs

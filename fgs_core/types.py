@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal, Mapping, Sequence
 
 import numpy as np
@@ -328,6 +329,11 @@ class Scene:
     """
 
     representation: str = "abstract"
+    #: the cameras the scene was built from, by name or in order (``relation frame="camera:NAME"``);
+    #: none unless a representation keeps them
+    cameras: "Mapping[str, CameraInfo] | Sequence[CameraInfo]" = ()
+    #: what the observation said about itself (``Observation.metadata``), when a representation keeps it
+    metadata: Mapping[str, Any] = MappingProxyType({})
 
     def __init__(
         self,
@@ -620,6 +626,17 @@ class Forecast:
     @property
     def feasible_ranking(self) -> tuple[int, ...]:
         return tuple(i for i in self.ranking if self.scores[i].feasible)
+
+    def checked_index(self, index: Any, source: str = "selector callback") -> int | None:
+        """``index`` as a candidate index, or None; anything else (a bool, a float, out of
+        range) raises ``ConfigError`` naming ``source``: what a person's answer must be."""
+        from fgs_core.interfaces import ConfigError
+
+        if index is None:
+            return None
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= int(index) < len(self.candidates):
+            raise ConfigError(f"{source} returned {index!r}; expected a candidate index in [0, {len(self.candidates)}) or None")
+        return int(index)
 
     def with_selection(self, index: int | None, selector: str) -> "Forecast":
         return dataclasses.replace(self, selected=index, selector=selector)

@@ -1,6 +1,6 @@
-"""The calibration plugin: it contributes the ``fgs calibrate`` command (``fgs_core/cli.py``
-imports ``fgs_calibrate.calibrate`` when the command runs) and no pipeline component, so it
-registers none; listing it here makes ``fgs plugins --json`` show its distribution."""
+"""The calibration plugin: it contributes the ``fgs calibrate`` command
+(``fgs_calibrate.command``) and no pipeline component. The implementation
+(``fgs_calibrate.calibrate``) and OpenCV are imported when the command runs."""
 
 from __future__ import annotations
 
@@ -8,5 +8,7 @@ from fgs_core.hookspecs import hookimpl
 
 
 @hookimpl
-def fgs_register_components(registry) -> None:  # noqa: ARG001 - no component kind to add
-    return None
+def fgs_add_commands():
+    from fgs_calibrate.command import CALIBRATE
+
+    return [CALIBRATE]

@@ -322,15 +322,13 @@ class GaussianScene(Scene):
         m = self.model
         if not m.vocabulary or m.text_embeddings is None or np.asarray(m.text_embeddings).shape[1] != 384:
             return None
-        try:
-            from fgs_features.text import embed_texts
-        except ImportError:
-            return None
+        from fgs_core.text import embed_texts
+
         ref = np.asarray(m.text_embeddings[0], dtype=float)
         for enc in ("hash", "minilm"):
             try:
                 e = embed_texts([m.vocabulary[0]], encoder=enc)[0]
-            except Exception:  # encoder not installed
+            except Exception:  # encoder not registered, or its model not installed
                 continue
             if float(np.dot(e, ref)) > 0.98 * np.linalg.norm(ref):
                 self.text_encoder = enc
@@ -345,7 +343,7 @@ class GaussianScene(Scene):
         enc = self._encoder()
         if enc is None or m.features is None or m.feature_basis is None:
             return out
-        from fgs_features.text import embed_texts
+        from fgs_core.text import embed_texts
 
         e = embed_texts([text], encoder=enc)[0]
         basis = np.asarray(m.feature_basis)

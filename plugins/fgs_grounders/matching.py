@@ -5,7 +5,7 @@ An object's score for a phrase is the best of
 * the scene's own ``query`` (semantic features when the representation has them; the base
   ``Scene.query`` matches label words), and
 * the cosine similarity of text embeddings (the packaged MiniLM model through
-  ``fgs_features.text.embed_texts``) between the phrase and each name of the object: its
+  ``fgs_core.text.embed_texts``) between the phrase and each name of the object: its
   label (weight 1), its other label scores (weight: confidence relative to the best) and the
   aliases of those labels (weight 0.9). For a compound phrase the core ("box cutter") and its
   head noun ("cutter") are averaged, so the head decides.
@@ -186,10 +186,10 @@ class ObjectMatcher:
 
     # -- text
     def _embed(self, texts: Sequence[str]) -> np.ndarray:
-        """Unit text embeddings (cached per text by ``fgs_features.text``). A few short
-        phrases encode fastest on one thread: torch's thread pool is narrowed while encoding
-        (on a busy 2-core machine this took a new phrase from ~1.5 s to ~50 ms)."""
-        from fgs_features.text import embed_texts
+        """Unit text embeddings (``fgs_core.text``; the encoder caches them per text). A few
+        short phrases encode fastest on one thread: torch's thread pool is narrowed while
+        encoding (on a busy 2-core machine this took a new phrase from ~1.5 s to ~50 ms)."""
+        from fgs_core.text import embed_texts
 
         torch = sys.modules.get("torch") if self.encoder != "hash" else None
         if torch is None:
@@ -447,7 +447,7 @@ def _norm(text: str) -> str:
 
 
 def _scene_synonyms(scene: Scene | None) -> dict[str, list[str]]:
-    meta = getattr(scene, "metadata", None) or {}
+    meta = (scene.metadata if scene is not None else None) or {}
     syn = meta.get("synonyms") if isinstance(meta, Mapping) else None
     if not isinstance(syn, Mapping):
         return {}

@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.interfaces import ConfigError
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 
 __all__ = ["PointCloudScene", "transform_support", "splat", "read_ply", "apply_rigid", "project"]
@@ -176,12 +177,17 @@ class PointCloudScene(Scene):
                     w[str(alias)] = max(w.get(str(alias), 0.0), 0.9 * conf)
             per_obj.append(w)
             names.extend(n for n in w if n not in names)
-        try:
-            from fgs_features.text import embed_texts
+        from fgs_core.text import embed_texts, text_encoder_names
 
+        try:
             e = embed_texts([text] + names, self.text_encoder)
         except ImportError as err:  # no text model: fall back to word matching
             log.warning("query(%r): text embeddings unavailable (%s); using word matching", text, err)
+            return base
+        except ConfigError as err:
+            if text_encoder_names():  # encoders exist, the name is wrong: say so
+                raise
+            log.warning("query(%r): no text encoder installed (%s); using word matching", text, err)
             return base
         sim = dict(zip(names, np.clip(e[1:] @ e[0], 0.0, 1.0)))
         return {

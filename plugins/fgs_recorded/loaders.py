@@ -7,10 +7,8 @@ any third party's, registered by ``fgs_recorded.plugin``.
 
 from __future__ import annotations
 
-import os
 from typing import Any, Mapping
 
-from fgs_core.interfaces import ObservationError
 from fgs_core.types import Observation
 
 __all__ = ["FORMATS", "load_observation", "load_builtin"]
@@ -36,20 +34,6 @@ def load_builtin(path: str, options: Mapping[str, Any] | None = None) -> Observa
 def load_observation(path: str, options: Mapping[str, Any] | None = None, system: Any = None) -> Observation:
     """Load ``path`` through the plugins' loaders (then this package's, if its plugin is not
     registered); ``ObservationError`` listing the known formats when nobody recognises it."""
-    if not path:
-        raise ObservationError("no observation path given: set observation=PATH (a capture folder or transforms.json)")
-    path = os.path.expanduser(str(path))
-    if not os.path.exists(path):
-        raise ObservationError(f"observation {path!r} does not exist; give a capture folder or a transforms.json")
-    if system is None:
-        from fgs_core.registry import get_plugin_system
+    from fgs_core.registry import load_recorded_observation
 
-        system = get_plugin_system()
-    obs = system.hook.fgs_load_observation(path=path, config=dict(options or {}))
-    if obs is None:
-        obs = load_builtin(path, options)
-    if obs is None:
-        raise ObservationError(f"no observation loader recognises {path!r}; known formats: " + "; ".join(FORMATS))
-    if not isinstance(obs, Observation):
-        raise ObservationError(f"the loader for {path!r} returned {type(obs).__name__}, not an Observation")
-    return obs
+    return load_recorded_observation(path, options, system=system, fallback=load_builtin, formats=FORMATS)

@@ -1,4 +1,4 @@
-"""Registers ``env=recorded`` and the observation loaders of fgs_recorded."""
+"""Registers ``env=recorded``, the observation loaders of fgs_recorded and the ``fgs capture`` command."""
 
 from __future__ import annotations
 
@@ -21,3 +21,10 @@ def fgs_load_observation(path: str, config: Any):
 
     options = dict(config) if isinstance(config, dict) else {}
     return load_builtin(path, options)
+
+
+@hookimpl
+def fgs_add_commands():
+    from fgs_recorded.command import CAPTURE
+
+    return [CAPTURE]

@@ -8,24 +8,42 @@ candidates from it, projects them back into the region and scores them. The resu
 ``n`` best of all rounds, best first, each with its round and score in ``provenance``.
 
 The scorer that ranks the rounds is ``scorer``: a scorer object, a config with ``_target_``
-(Hydra instantiates it before it gets here) or a scorer name (``fcl``, ``composite``...); by
-default a ``composite`` of constraints, workspace, fcl and support, the pipeline's default.
-The pipeline scores the returned candidates again with its own scorer, so with the default
-every candidate is scored ``rounds`` + 1 times in all.
+(Hydra instantiates it before it gets here) or a registered scorer's name (``fcl``,
+``composite``...). By default (null) it is the pipeline's configured scorer, bound when the
+components are built (``bind_scorer``); on its own, a ``composite`` with its config's
+defaults. The pipeline scores the returned candidates again with its own scorer, so every
+candidate is scored ``rounds`` + 1 times in all.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
+from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.samplers import RegionSampler, make_candidates
 
 __all__ = ["CemSampler"]
+
+
+def _build_scorer(spec: Any) -> Any:
+    """A scorer from an object with ``score``, a registered scorer's name, or a config with
+    ``_target_`` (through the component registry and Hydra, like any component)."""
+    if hasattr(spec, "score"):
+        return spec
+    if isinstance(spec, str):
+        from fgs_core.registry import get_plugin_system
+
+        return get_plugin_system().registry.build("scorer", spec)
+    if isinstance(spec, Mapping) and spec.get("_target_"):
+        from hydra.utils import instantiate
+
+        return instantiate(dict(spec), _convert_="all")
+    raise ConfigError(f"sampler.scorer: a scorer name, a config with _target_ or null, got {spec!r}")
 
 
 class CemSampler(RegionSampler):
@@ -59,12 +77,16 @@ class CemSampler(RegionSampler):
         self._scorer = None
         self.last_history: list[dict] = []
 
+    def bind_scorer(self, scorer: Any) -> None:
+        """The pipeline's configured scorer (``fgs_core.interfaces.NeedsScorer``): it ranks the
+        rounds unless ``sampler.scorer`` names another."""
+        if self._scorer_spec is None:
+            self._scorer = scorer
+
     @property
     def scorer(self):
         if self._scorer is None:
-            from fgs_scorers.composite import CompositeScorer, build_scorer
-
-            self._scorer = CompositeScorer() if self._scorer_spec is None else build_scorer(self._scorer_spec)
+            self._scorer = _build_scorer("composite" if self._scorer_spec is None else self._scorer_spec)
         return self._scorer
 
     def _rank_keys(self, scores) -> np.ndarray:

@@ -103,12 +103,7 @@ class HumanSelector:
     def select(self, forecast: Forecast, context: dict[str, Any] | None = None) -> int | None:
         context = context or {}
         if self.callback is not None:
-            idx = self.callback(forecast, context)
-            if idx is None:
-                return None
-            if isinstance(idx, bool) or not isinstance(idx, int) or not 0 <= idx < len(forecast.candidates):
-                raise ConfigError(f"selector callback returned {idx!r}; expected a candidate index in [0, {len(forecast.candidates)}) or None")
-            return int(idx)
+            return forecast.checked_index(self.callback(forecast, context))
         return self._ask(forecast, context)
 
     # -- terminal

@@ -192,9 +192,9 @@ class URRTDEEnv:
         if self._obs is None:
             if not self.observation:
                 raise ConfigError("env=ur_rtde observes through a recording: add observation=PATH (a capture folder or transforms.json)")
-            from fgs_recorded.loaders import load_observation
+            from fgs_core.registry import load_recorded_observation
 
-            self._obs = load_observation(self.observation)
+            self._obs = load_recorded_observation(self.observation)
         obs = self._obs
         if not self.dry_run:
             q = self.measured_joints()

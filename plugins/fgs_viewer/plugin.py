@@ -1,4 +1,5 @@
-"""Registers ``selector=human_viewer``, ``labeller=human_viewer`` and the live viewer of ``fgs run +viewer.live=true``.
+"""Registers ``selector=human_viewer``, ``labeller=human_viewer``, the live viewer of ``fgs run +viewer.live=true``
+and the ``fgs view`` command (``fgs_viewer.command``).
 
 The live viewer observes the pipeline through ``fgs_after_stage``: it opens after the scene
 is built, shows the candidates after selection and the planned motion after planning. It is
@@ -66,3 +67,10 @@ def fgs_episode_finished(result: Any, run_dir: str) -> None:
         keep = max(keep, getattr(v, "keep_open_s", 0.0))
     if keep > 0:
         time.sleep(keep)
+
+
+@hookimpl
+def fgs_add_commands():
+    from fgs_viewer.command import VIEW
+
+    return [VIEW]

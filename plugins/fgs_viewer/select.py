@@ -8,8 +8,8 @@ Two ways in, the same viewer:
   selector's callback slot, with the viewer options read from the config's optional
   ``viewer`` block (``+viewer.port=8081``).
 
-Both hand the choice to ``fgs_selectors.human.HumanSelector``'s callback path, which checks
-the returned index. The viewer stays up for the rest of the process (``live_viewer``), so the
+Both check the returned index with ``Forecast.checked_index``, as ``selector=human``'s
+callback path does. The viewer stays up for the rest of the process (``live_viewer``), so the
 planned motion is added to it after planning when the ``fgs_viewer`` plugin is active.
 """
 
@@ -112,15 +112,12 @@ class ViewerSelector:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8080, top: int = 10, timeout_s: float = 0.0,
                  default: str = "best", show_infeasible: bool = False) -> None:
-        from fgs_selectors.human import HumanSelector
-
         if default not in ("best", "none"):
             raise ConfigError(f"selector.default must be 'best' or 'none', got {default!r}")
         if top < 1 or timeout_s < 0:
             raise ConfigError(f"selector: need top >= 1 and timeout_s >= 0, got {top}, {timeout_s}")
         self.host, self.port, self.top = str(host), int(port), int(top)
         self.timeout_s, self.default, self.show_infeasible = float(timeout_s), default, bool(show_infeasible)
-        self._human = HumanSelector(callback=self._callback, default=default, top=top, show_infeasible=show_infeasible)
         self.timed_out = False
 
     def _callback(self, forecast: Forecast, context: Mapping[str, Any]) -> int | None:
@@ -131,4 +128,4 @@ class ViewerSelector:
         return idx
 
     def select(self, forecast: Forecast, context: dict[str, Any] | None = None) -> int | None:
-        return self._human.select(forecast, context or {})
+        return forecast.checked_index(self._callback(forecast, context or {}))

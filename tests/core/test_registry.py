@@ -99,3 +99,15 @@ def test_components_land_in_the_config_store(plugin_module, monkeypatch):
     register_configs(build_plugin_system())
     node = ConfigStore.instance().load("selector/test_first.yaml").node
     assert node["_target_"] == "fgs_test_plugin_mod.Sel" and node["bias"] == 0.0
+
+
+def test_a_misspelled_hook_refuses_the_plugin_and_names_the_hook_meant(tmp_path, monkeypatch):
+    (tmp_path / "typo_plugin.py").write_text(
+        "from fgs_core.hookspecs import hookimpl\n\n@hookimpl\ndef fgs_after_stag(stage, result, context, elapsed_s):\n    pass\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.warns(RuntimeWarning, match="unknown hook"):
+        system = build_plugin_system(extra_modules=["typo_plugin"], autoload=False)
+    assert [b["module"] for b in system.broken] == ["typo_plugin"]
+    assert "'fgs_after_stag' (did you mean 'fgs_after_stage'?)" in system.broken[0]["error"]
+    assert "typo_plugin" not in [p["module"] for p in system.plugins]

@@ -58,3 +58,22 @@ def test_cem_bad_options():
         CemSampler(rounds=0)
     with pytest.raises(ValueError, match="init"):
         CemSampler(init="grid")
+
+
+def test_the_pipeline_binds_its_configured_scorer_into_cem():
+    """``sampler=cem`` ranks its rounds with the scorer the config chose, not one of its own."""
+    from hydra import compose, initialize_config_module
+
+    from fgs_core.pipeline import build_components
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    register_configs(get_plugin_system())
+    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+        cfg = compose("config", overrides=["sampler=cem", "scorer=constraints", "representation=pointcloud", "env=sim"])
+    comps = build_components(cfg)
+    try:
+        assert comps.sampler.scorer is comps.scorer and isinstance(comps.scorer, ConstraintsScorer)
+    finally:
+        comps.close()
+    alone = CemSampler(rounds=2)  # outside a pipeline: a composite with its config's defaults
+    assert type(alone.scorer).__name__ == "CompositeScorer"

@@ -1,0 +1,221 @@
+"""Commands that plugins add to ``fgs``, and the helpers a command uses.
+
+A plugin adds a command by implementing ``fgs_add_commands`` (``fgs_core/hookspecs.py``) and
+returning :class:`Command` objects. The helpers below give a plugin's command the conventions
+of the built-in ones: ``error`` for the one-line ``fgs: error: ...`` message, and
+``hydra_command`` (with ``plugin_system``, ``run_dir``, ``choices``, ``save_plugins``,
+``validated``) for a command that takes Hydra overrides like ``fgs run``.
+
+This module imports nothing heavy and no plugin.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, NoReturn
+
+from fgs_core.interfaces import KINDS, ConfigError, FgsError
+
+__all__ = [
+    "Command", "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
+    "run_dir", "choices", "save_plugins", "validated",
+]
+
+
+@dataclass(frozen=True)
+class Command:
+    """One ``fgs NAME`` command.
+
+    ``help``: one line, listed by ``fgs --help`` and used as the description of ``fgs NAME --help``.
+    ``run``: returns the exit status (None or 0: success). With ``add_arguments``, fgs builds an
+    ``argparse.ArgumentParser(prog="fgs NAME", description=help)``, lets ``add_arguments`` add
+    to it (it may also set ``parser.epilog`` and ``parser.formatter_class``) and calls
+    ``run(namespace)``; without, ``run(argv)`` gets the arguments after NAME as a list and
+    parses them itself (``hydra_command`` for Hydra overrides).
+    """
+
+    name: str
+    help: str
+    run: Callable[[Any], "int | None"]
+    add_arguments: "Callable[[argparse.ArgumentParser], None] | None" = None
+
+    def __call__(self, argv: list[str]) -> int:
+        if self.add_arguments is None:
+            code = self.run(list(argv))
+        else:
+            parser = argparse.ArgumentParser(prog=f"fgs {self.name}", description=self.help)
+            self.add_arguments(parser)
+            code = self.run(parser.parse_args(argv))
+        return int(code or 0)
+
+
+def collect_commands(system: Any, builtin: Iterable[str]) -> "dict[str, tuple[Command, str]]":
+    """The commands of every loaded plugin by name, as ``(command, plugin module)``, in the
+    order the plugins were loaded. A plugin that returns something other than Command objects,
+    or a name that a built-in command or another plugin has already, is a ``ConfigError``
+    naming the plugin(s)."""
+    taken = set(builtin)
+    out: dict[str, tuple[Command, str]] = {}
+    # get_hookimpls() lists implementations in registration order (pluggy calls them in reverse)
+    for impl in system.pm.hook.fgs_add_commands.get_hookimpls():
+        if impl.hookwrapper or getattr(impl, "wrapper", False):
+            continue
+        plugin = impl.plugin_name
+        result = impl.function()
+        if result is None:
+            continue
+        if isinstance(result, Command) or not isinstance(result, (list, tuple)):
+            raise ConfigError(f"plugin {plugin!r}: fgs_add_commands must return a list of fgs_core.commands.Command, got {type(result).__name__}")
+        for command in result:
+            if not isinstance(command, Command):
+                raise ConfigError(f"plugin {plugin!r}: fgs_add_commands returned {command!r}, not a fgs_core.commands.Command")
+            name = command.name
+            if not isinstance(name, str) or not name or name.startswith("-") or any(c.isspace() for c in name):
+                raise ConfigError(f"plugin {plugin!r} adds a command named {name!r}; a name is one word, not starting with '-'")
+            if name in taken:
+                raise ConfigError(f"plugin {plugin!r} adds the command {name!r}, a built-in command of fgs; rename it")
+            if name in out:
+                raise ConfigError(f"command {name!r} added twice: by plugin {out[name][1]!r} and by plugin {plugin!r}; rename one of them")
+            out[name] = (command, plugin)
+    return out
+
+
+def error(msg: str, code: int = 2) -> NoReturn:
+    """Print ``fgs: error: MSG`` on stderr and exit with ``code``: the CLI's one-line error.
+    Outside a Hydra app raising an ``FgsError`` does the same; inside one (a ``hydra_command``
+    task) call this instead, or Hydra reports the exception with a traceback."""
+    print(f"fgs: error: {msg}", file=sys.stderr)
+    sys.exit(code)
+
+
+def plugin_system():
+    """The process-wide plugin system, with every component in Hydra's ConfigStore."""
+    from fgs_core.registry import get_plugin_system, register_configs
+
+    system = get_plugin_system()
+    register_configs(system)
+    return system
+
+
+_HYDRA_HELP = """Overrides (Hydra):
+  KEY=VALUE              set a value, e.g. seed=3 num_candidates=128
+  GROUP=OPTION           pick a component, e.g. planner=placo sampler=sobol
+  -m / --multirun        sweep: sampler=uniform,grid seed=0,1 (add hydra/launcher=joblib for parallel jobs)
+  --cfg job              print the composed config and exit
+  hydra.run.dir=DIR      where the run writes its files
+"""
+
+
+def _groups_help() -> str:
+    from fgs_core.registry import get_plugin_system
+
+    reg = get_plugin_system().registry
+    lines = ["Component groups (GROUP=OPTION):"]
+    for kind in KINDS:
+        lines.append(f"  {kind:<15} {', '.join(reg.names(kind)) or '(none installed)'}")
+    import fgs_conf
+
+    conf_dir = os.path.dirname(fgs_conf.__file__)
+    for group in ("task", "robot", "experiment"):
+        d = os.path.join(conf_dir, group)
+        names = sorted(f[:-5] for f in os.listdir(d) if f.endswith(".yaml")) if os.path.isdir(d) else []
+        lines.append(f"  {group:<15} {', '.join(names) or '(none)'}")
+    return "\n".join(lines)
+
+
+def hydra_help(usage: str, description: str) -> str:
+    """The ``--help`` text of a Hydra command: usage, description, override syntax, component groups."""
+    return f"usage: {usage}\n\n{description}\n\n{_HYDRA_HELP}\n{_groups_help()}"
+
+
+_VALUE_OPTIONS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd", "--experimental-rerun"}
+_INFO_CHOICES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+
+
+def options_then_overrides(argv: list[str]) -> list[str]:
+    """Hydra's argparse takes the positional overrides in one run, so put every option (with
+    its value) before every override: `fgs run -m a=1 --cfg job b=2` then parses."""
+    options, overrides, i = [], [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a.startswith("-"):
+            options.append(a)
+            takes = a in _VALUE_OPTIONS or (a == "--info" and i + 1 < len(argv) and argv[i + 1] in _INFO_CHOICES)
+            if takes and "=" not in a and i + 1 < len(argv):
+                options.append(argv[i + 1])
+                i += 1
+        else:
+            overrides.append(a)
+        i += 1
+    return options + overrides
+
+
+def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
+    """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...)."""
+    import hydra
+
+    plugin_system()
+    ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
+    sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
+    app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)
+    try:
+        app()
+    except ValueError as exc:  # Hydra's own usage errors (e.g. --cfg together with -m)
+        error(str(exc))
+
+
+def hydra_command(task_fn: Callable[[Any], None], name: str, argv: list[str], usage: str, description: str) -> None:
+    """A command over Hydra overrides, as ``fgs run``: ``-h``/``--help`` prints ``hydra_help``,
+    otherwise ``task_fn(cfg)`` runs on the composed config in its run directory (``run_dir()``)."""
+    if "-h" in argv or "--help" in argv:
+        print(hydra_help(usage, description))
+        return
+    hydra_app(task_fn, name, argv)
+
+
+def run_dir() -> str:
+    """The run directory of the Hydra app that is running."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return HydraConfig.get().runtime.output_dir
+
+
+def choices() -> dict[str, str]:
+    """The selected option of each config group (``env``, ``planner``, ``task``...) of the running Hydra app."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return {k: str(v) for k, v in HydraConfig.get().runtime.choices.items() if not k.startswith("hydra/")}
+
+
+def save_plugins(run_dir: str, system) -> list[dict]:
+    """Write the active plugins with distributions and versions beside Hydra's saved config."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from fgs_core.registry import active_plugins
+
+    rows = active_plugins(system, choices())
+    sub = HydraConfig.get().output_subdir
+    target = os.path.join(run_dir, sub) if sub else run_dir
+    os.makedirs(target, exist_ok=True)
+    with open(os.path.join(target, "plugins.json"), "w") as f:
+        json.dump(rows, f, indent=1)
+    return rows
+
+
+def validated(cfg: Any) -> Any:
+    """Check the robot block against its schema before anything heavy is built."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from fgs_core.config import RobotConfig
+
+    if cfg.get("robot") is not None:
+        try:
+            OmegaConf.merge(OmegaConf.structured(RobotConfig), cfg.robot)
+        except OmegaConfBaseException as exc:
+            raise FgsError(f"robot config: {exc.msg if hasattr(exc, 'msg') else exc}") from None
+    return cfg
