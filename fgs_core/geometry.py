@@ -15,9 +15,11 @@ __all__ = [
     "backproject",
     "depth_edge_mask",
     "voxel_ids",
+    "voxel_boxes",
     "fit_plane",
+    "polygon_area",
     "convex_hull_2d",
-    "shrink_polygon",
+    "pull_towards_centroid",
     "points_in_polygon",
     "urdf_origin",
 ]
@@ -82,6 +84,33 @@ def voxel_ids(points: np.ndarray, voxel_size: float, origin: np.ndarray) -> tupl
     return inverse.reshape(-1), coords, shape
 
 
+def voxel_boxes(points: np.ndarray, voxel: float, pad: float = 0.0, columns: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned boxes over the ``voxel`` cells that (N,3) ``points`` occupy, each the
+    bounding box of its points grown by ``pad`` on every side, so the boxes hug the surface
+    and a hollow object stays hollow: (centres (B,3), half extents (B,3)), sorted by cell.
+    With ``columns`` each vertical run of occupied cells is one box. Metres, the points'
+    frame."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    cells, inverse = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0, return_inverse=True)  # sorted x, y, z
+    inverse = inverse.reshape(-1)
+    if columns:
+        same_column = np.all(cells[1:, :2] == cells[:-1, :2], axis=1) & (cells[1:, 2] == cells[:-1, 2] + 1)
+        group_of_cell = np.r_[0, np.cumsum(~same_column)]
+    else:
+        group_of_cell = np.arange(len(cells))
+    group = group_of_cell[inverse]
+    n = int(group_of_cell[-1]) + 1
+    lo = np.full((n, 3), np.inf)
+    hi = np.full((n, 3), -np.inf)
+    np.minimum.at(lo, group, pts)
+    np.maximum.at(hi, group, pts)
+    lo -= pad
+    hi += pad
+    return (lo + hi) / 2, (hi - lo) / 2
+
+
 def fit_plane(points: np.ndarray, inlier_m: float, iterations: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
     """RANSAC then least squares: (point on the plane, unit normal with z > 0, inlier count)."""
     best = None
@@ -106,24 +135,58 @@ def fit_plane(points: np.ndarray, inlier_m: float, iterations: int, rng: np.rand
 # --------------------------------------------------------------------------- 2-D polygons (x, y in metres)
 
 
-def convex_hull_2d(xy: np.ndarray) -> np.ndarray:
-    """Convex hull of (N,2) points, counter-clockwise (M,2); degenerate inputs (fewer than
-    three distinct or collinear points) give the distinct points."""
+def polygon_area(poly: np.ndarray) -> float:
+    """Signed area (m^2) of a polygon (M,2), positive for a counter-clockwise one."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def convex_hull_2d(
+    xy: np.ndarray,
+    degenerate: str = "points",
+    pad: float = 1e-4,
+    min_area: float = 1e-10,
+    decimals: int | None = None,
+    from_lowest: bool = False,
+) -> np.ndarray:
+    """Convex hull of (N,2) points, counter-clockwise (M,2), collinear points dropped (qhull).
+
+    Degenerate input (fewer than three distinct points, all collinear) gives, with
+    ``degenerate="points"``, the distinct points; with ``degenerate="box"``, the axis-aligned
+    bounding box grown by ``pad`` (m), which is also what a hull of less than ``min_area``
+    (m^2) gives (a footprint must have an inside). ``box`` of no points is a ValueError.
+    ``decimals`` rounds the points first (nearly equal points become one); ``from_lowest``
+    starts the polygon at its vertex of lowest x (then y), so that code that takes every
+    k-th vertex gets the same ones whatever order the points came in."""
+    if degenerate not in ("points", "box"):
+        raise ValueError(f"degenerate must be 'points' or 'box', got {degenerate!r}")
     p = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if len(p) < 3:
-        return np.unique(p, axis=0)
-    from scipy.spatial import ConvexHull, QhullError
+    if decimals is not None:
+        p = np.unique(np.round(p, decimals), axis=0)
+    hull = None
+    if len(p) >= 3:
+        from scipy.spatial import ConvexHull, QhullError
 
-    try:
-        hull = ConvexHull(p)
-    except (QhullError, ValueError):
-        return np.unique(p, axis=0)
-    return p[hull.vertices]  # qhull gives 2-D hull vertices counter-clockwise
+        try:
+            hull = p[ConvexHull(p).vertices]  # qhull gives 2-D hull vertices counter-clockwise
+        except (QhullError, ValueError):
+            hull = None
+    if hull is not None and from_lowest:
+        hull = np.roll(hull, -int(np.lexsort((hull[:, 1], hull[:, 0]))[0]), axis=0)
+    if degenerate == "points":
+        return hull if hull is not None else np.unique(p, axis=0)
+    if hull is not None and polygon_area(hull) > min_area:
+        return hull
+    if len(p) == 0:
+        raise ValueError("convex_hull_2d: no points")
+    lo, hi = p.min(axis=0) - pad, p.max(axis=0) + pad
+    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
 
 
-def shrink_polygon(poly: np.ndarray, margin: float) -> np.ndarray:
-    """Move the vertices of a convex polygon towards its centroid by ``margin`` metres
-    (at most to half their distance)."""
+def pull_towards_centroid(poly: np.ndarray, margin: float) -> np.ndarray:
+    """Move the vertices of a convex polygon towards their mean by ``margin`` metres each
+    (at most to half their distance). Not an inset by a distance (edges do not move by
+    ``margin``): that is ``fgs_core.placement.shrink_polygon``."""
     poly = np.asarray(poly, dtype=float)
     if len(poly) == 0 or margin <= 0:
         return poly

@@ -15,6 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.geometry import convex_hull_2d as _hull
+from fgs_core.geometry import polygon_area
 from fgs_core.types import SceneObject, SupportSurface
 
 __all__ = [
@@ -41,41 +43,11 @@ __all__ = [
 
 def convex_hull_2d(points: np.ndarray, pad: float = 1e-4) -> np.ndarray:
     """Convex hull of (N,2) points as a CCW polygon (M,2). Degenerate input (fewer than three
-    distinct points, or collinear points) gives the axis-aligned bounding box grown by ``pad``."""
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(p) == 0:
-        raise ValueError("convex_hull_2d: no points")
-    p = np.unique(np.round(p, 9), axis=0)
-    if len(p) >= 3:
-        # Andrew's monotone chain: sorted by x then y, lower and upper chains.
-        order = np.lexsort((p[:, 1], p[:, 0]))
-        p = p[order]
-
-        def chain(pts):
-            out: list[np.ndarray] = []
-            for q in pts:
-                while len(out) >= 2:
-                    a, b = out[-2], out[-1]
-                    if (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]) <= 1e-14:
-                        out.pop()
-                    else:
-                        break
-                out.append(q)
-            return out
-
-        lower = chain(p)
-        upper = chain(p[::-1])
-        hull = np.array(lower[:-1] + upper[:-1])
-        if len(hull) >= 3 and polygon_area(hull) > 1e-10:
-            return hull
-    lo, hi = p.min(axis=0) - pad, p.max(axis=0) + pad
-    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-
-
-def polygon_area(poly: np.ndarray) -> float:
-    """Signed area (m^2), positive for a counter-clockwise polygon."""
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    distinct points, or collinear points) gives the axis-aligned bounding box grown by ``pad``
+    (``fgs_core.geometry.convex_hull_2d`` with ``degenerate="box"``). The points are rounded
+    to the nanometre and the polygon starts at its lowest-x vertex: ``object_geometry`` keeps
+    every k-th vertex of a large hull as the footprint's ring."""
+    return _hull(points, degenerate="box", pad=pad, decimals=9, from_lowest=True)
 
 
 def _edges(poly: np.ndarray):

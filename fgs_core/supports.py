@@ -50,7 +50,7 @@ from typing import Literal
 
 import numpy as np
 
-from fgs_core.geometry import convex_hull_2d, points_in_polygon, shrink_polygon
+from fgs_core.geometry import convex_hull_2d, points_in_polygon, pull_towards_centroid
 from fgs_core.types import SupportSurface
 
 __all__ = ["SupportEstimate", "estimate_supports", "height_map"]
@@ -188,7 +188,7 @@ def estimate_supports(
     if len(hull) < 3:
         return SupportEstimate((), "unknown", "its footprint is a line")
     # Interior: the hull shrunk well away from the walls.
-    inner = shrink_polygon(hull, 0.3 * float(min(np.ptp(hull, axis=0))))
+    inner = pull_towards_centroid(hull, 0.3 * float(min(np.ptp(hull, axis=0))))
     g = _Grid(pts, cell, hull, inner, flat_tol)
     if g.filled.sum() < min_cells:
         return SupportEstimate((), "unknown", f"too small a footprint seen ({int(g.filled.sum())} cells of {100 * cell:.1f} cm)")
@@ -202,7 +202,7 @@ def estimate_supports(
         wall = rim - floor
         if wall >= container_min_wall and float(np.median(interior_h)) < rim - 0.5 * container_min_wall:
             low = g.h < floor + 0.5 * wall
-            low_xy = g.xy[low & points_in_polygon(g.xy, shrink_polygon(hull, 0.5 * cell))]
+            low_xy = g.xy[low & points_in_polygon(g.xy, pull_towards_centroid(hull, 0.5 * cell))]
             if len(low_xy) >= 3:
                 poly = convex_hull_2d(low_xy)
                 if len(poly) >= 3:
@@ -215,7 +215,7 @@ def estimate_supports(
     ):
         # A deep, narrow container (a cup): the cameras see its rim and walls but not its
         # floor. A solid object would show its top here. Floor at the lowest point seen.
-        poly = shrink_polygon(hull, 2 * cell)
+        poly = pull_towards_centroid(hull, 2 * cell)
         surface = SupportSurface(polygon=poly, height=floor_lo, wall_height=float(rim - floor_lo), kind="container")
         return SupportEstimate((surface,), "geometry", "container: a rim around an unseen inside")
 

@@ -16,20 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
+from fgs_core.ply import PlyError, read_vertices
 from fgs_gaussian.model import GaussianModel
 
 REQUIRED = ["x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "scale_0", "scale_1", "scale_2",
             "rot_0", "rot_1", "rot_2", "rot_3"]
 N_REST = 45  # degree-3 spherical harmonics, 15 coefficients x 3 channels
 
-_PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
-}
-
-
-class PLYFormatError(ValueError):
+class PLYFormatError(PlyError):
     """A PLY file is not a readable 3DGS file; the message names the file and the problem."""
 
 
@@ -59,78 +53,15 @@ def save(path, model: GaussianModel) -> None:
         fh.write(data.tobytes())
 
 
-def _parse_header(fh, path):
-    first = fh.readline()
-    if first.strip() != b"ply":
-        raise PLYFormatError(f"{path}: not a PLY file (the first line is {first[:20]!r}, expected 'ply')")
-    fmt = None
-    elements: list[tuple[str, int, list[tuple[str, str]]]] = []
-    while True:
-        line = fh.readline()
-        if not line:
-            raise PLYFormatError(f"{path}: the header has no 'end_header' line")
-        parts = line.decode("ascii", errors="replace").split()
-        if not parts or parts[0] in ("comment", "obj_info"):
-            continue
-        if parts[0] == "end_header":
-            break
-        if parts[0] == "format":
-            if len(parts) < 2 or parts[1] not in ("ascii", "binary_little_endian", "binary_big_endian"):
-                raise PLYFormatError(f"{path}: unknown PLY format line {line.strip()!r}")
-            fmt = parts[1]
-        elif parts[0] == "element":
-            if len(parts) != 3 or not parts[2].isdigit():
-                raise PLYFormatError(f"{path}: malformed element line {line.strip()!r}")
-            elements.append((parts[1], int(parts[2]), []))
-        elif parts[0] == "property":
-            if not elements:
-                raise PLYFormatError(f"{path}: a property comes before any element")
-            if parts[1] == "list":
-                if elements[-1][0] == "vertex":
-                    raise PLYFormatError(f"{path}: list properties in the vertex element are not supported")
-                elements[-1][2].append((parts[-1], "list"))
-                continue
-            if len(parts) != 3 or parts[1] not in _PLY_TYPES:
-                raise PLYFormatError(f"{path}: malformed property line {line.strip()!r}")
-            elements[-1][2].append((parts[2], _PLY_TYPES[parts[1]]))
-        else:
-            raise PLYFormatError(f"{path}: unexpected header line {line.strip()!r}")
-    if fmt is None:
-        raise PLYFormatError(f"{path}: the header has no format line")
-    return fmt, elements
-
-
 def load_model(path) -> GaussianModel:
     """Read a 3DGS PLY file into a ``GaussianModel``; ``PLYFormatError`` when it is malformed."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file")
-    with open(path, "rb") as fh:
-        fmt, elements = _parse_header(fh, path)
-        if not elements or elements[0][0] != "vertex":
-            raise PLYFormatError(f"{path}: the first element must be 'vertex' (found {[e[0] for e in elements]})")
-        _, n, props = elements[0]
-        names = [p[0] for p in props]
-        missing = [r for r in REQUIRED if r not in names]
-        if missing:
-            raise PLYFormatError(f"{path}: not a 3D Gaussian splatting file: missing vertex properties {missing}")
-        if fmt == "ascii":
-            rows = []
-            for i in range(n):
-                line = fh.readline()
-                vals = line.split()
-                if len(vals) != len(props):
-                    raise PLYFormatError(f"{path}: vertex {i} has {len(vals)} values, the header declares {len(props)}")
-                rows.append([float(v) for v in vals])
-            arr = {name: np.array([r[j] for r in rows], dtype=np.float64) for j, name in enumerate(names)}
-        else:
-            end = "<" if fmt == "binary_little_endian" else ">"
-            dtype = np.dtype([(name, end + t) for name, t in props])
-            raw = fh.read(dtype.itemsize * n)
-            if len(raw) < dtype.itemsize * n:
-                raise PLYFormatError(f"{path}: truncated: {n} vertices declared, {len(raw) // dtype.itemsize} present")
-            rec = np.frombuffer(raw, dtype=dtype, count=n)
-            arr = {name: rec[name].astype(np.float64) for name in names}
+    try:
+        ply = read_vertices(path, require=REQUIRED, kind="a 3D Gaussian splatting file")
+    except PlyError as exc:
+        raise PLYFormatError(str(exc)) from None
+    names = list(ply.properties)
+    arr = {name: np.asarray(v, dtype=np.float64) for name, v in ply.properties.items()}
 
     def stack(keys):
         return np.stack([arr[k] for k in keys], axis=1).astype(np.float32)

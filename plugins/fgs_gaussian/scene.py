@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.geometry import convex_hull_2d
 from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 from fgs_gaussian.model import GaussianModel
@@ -53,15 +54,8 @@ def _clusters(points: np.ndarray, radius: float) -> list[np.ndarray]:
 
 
 def _convex_polygon(xy: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull of (N,2) points."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    try:
-        hull = ConvexHull(xy)
-        return xy[hull.vertices]  # scipy gives 2D hulls counter-clockwise
-    except (QhullError, ValueError):
-        lo, hi = xy.min(0), xy.max(0)
-        return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    """Counter-clockwise convex hull of (N,2) points; the bounding box when it has none."""
+    return convex_hull_2d(xy, degenerate="box", pad=0.0, min_area=0.0)
 
 
 def _open_floor(obj_pts: np.ndarray, low_pts: np.ndarray, inset: float = 0.01, cell: float = 0.01) -> np.ndarray:

@@ -37,6 +37,7 @@ try:
 except ImportError as exc:  # pragma: no cover
     raise ImportError("fgs_planners needs pinocchio: pip install forecast-gs[planning]") from exc
 
+from fgs_core import geometry
 from fgs_core.types import Scene, TaskSpec
 
 from fgs_planners.robot_model import RobotModel
@@ -70,21 +71,9 @@ def convex_from_points(points: np.ndarray) -> "fcl.Convex | fcl.Box":
 
 def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """(centre, full size) of boxes covering the points of each occupied voxel, each box tight
-    to its points and padded by ``margin`` on every side."""
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    if len(p) == 0:
-        return []
-    keys = np.floor(p / voxel).astype(np.int64)
-    _, inverse = np.unique(keys, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    m = int(inverse.max()) + 1
-    lo = np.full((m, 3), np.inf)
-    hi = np.full((m, 3), -np.inf)
-    np.minimum.at(lo, inverse, p)
-    np.maximum.at(hi, inverse, p)
-    lo -= margin
-    hi += margin
-    return [((a + b) / 2, np.maximum(b - a, 1e-4)) for a, b in zip(lo, hi)]
+    to its points and padded by ``margin`` on every side (``fgs_core.geometry.voxel_boxes``)."""
+    centres, halves = geometry.voxel_boxes(points, voxel, margin)
+    return [(c, np.maximum(2 * h, 1e-4)) for c, h in zip(centres, halves)]
 
 
 def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray) -> tuple[Any, np.ndarray, float]:

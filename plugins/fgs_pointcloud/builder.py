@@ -49,33 +49,32 @@ def _safe_id(label: str) -> str:
     return "_".join(p for p in s.split("_") if p) or UNKNOWN
 
 
-class _UnionFind:
-    def __init__(self, n: int) -> None:
-        self.p = list(range(n))
+def _component_minimum(n: int, edges: list[tuple[int, int]]) -> np.ndarray:
+    """For each of ``n`` nodes, the smallest node of its connected component under ``edges``
+    (scipy's connected components)."""
+    if not edges:
+        return np.arange(n)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def find(self, a: int) -> int:
-        while self.p[a] != a:
-            self.p[a] = self.p[self.p[a]]
-            a = self.p[a]
-        return a
-
-    def union(self, a: int, b: int) -> None:
-        ra, rb = self.find(a), self.find(b)
-        if ra != rb:
-            self.p[max(ra, rb)] = min(ra, rb)
+    a, b = np.asarray(edges, dtype=np.int64).T
+    _, lab = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
+    smallest = np.full(lab.max() + 1, n, dtype=np.int64)
+    np.minimum.at(smallest, lab, np.arange(n))
+    return smallest[lab]
 
 
 def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, cell: float) -> np.ndarray:
     """Indices of table-band points that are the floor of an open object: inside the
     object's xy hull (shrunk by a cell) with nothing of the object above them (a bowl's
     bottom, a tray's bed), as opposed to table seen under a round object's bulge."""
-    from fgs_pointcloud.geometry import convex_hull_2d, points_in_polygon, shrink_polygon
+    from fgs_pointcloud.geometry import convex_hull_2d, points_in_polygon, pull_towards_centroid
 
     cand = np.flatnonzero(free)
     if len(cand) == 0 or len(obj_pts) < 20:
         return cand[:0]
     # shrunk by 1 cm: mask bleed widens an object's footprint by a few millimetres
-    hull = shrink_polygon(convex_hull_2d(obj_pts[:, :2]), max(cell, 0.01))
+    hull = pull_towards_centroid(convex_hull_2d(obj_pts[:, :2]), max(cell, 0.01))
     lo, hi = hull.min(axis=0), hull.max(axis=0)
     tp = table_pts[cand]
     box = np.all((tp[:, :2] >= lo) & (tp[:, :2] <= hi), axis=1)
@@ -691,16 +690,12 @@ class PointCloudRepresentation:
             m = seg == s
             tv = votes[m].sum(axis=0) if m.any() and votes.shape[1] else np.zeros(1)
             seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
-        uf = _UnionFind(nseg)
         by_inst: dict[int, list[int]] = {}
         for (s, i, v), n in zip(pairs, pc):
             if n >= 5 and n >= self.merge_min_share * per_view[s, v]:
                 by_inst.setdefault(int(i), []).append(int(s))
-        for segs in by_inst.values():
-            for a in segs[1:]:
-                if seg_label[a] >= 0 and seg_label[a] == seg_label[segs[0]]:
-                    uf.union(segs[0], a)
-        roots = np.array([uf.find(s) for s in range(nseg)])
+        edges = [(segs[0], a) for segs in by_inst.values() for a in segs[1:] if seg_label[a] >= 0 and seg_label[a] == seg_label[segs[0]]]
+        roots = _component_minimum(nseg, edges)
         return np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
 
     def _split(self, members, coords, vlabel, sig, seg, nseg) -> int:

@@ -11,7 +11,7 @@ from fgs_core.geometry import (  # re-exported: shared with the core, the detect
     convex_hull_2d,
     depth_edge_mask,
     points_in_polygon,
-    shrink_polygon,
+    pull_towards_centroid,
     voxel_ids,
 )
 from fgs_core.validation import validate_observation  # re-exported: the pointcloud's input checks are the shared ones
@@ -22,6 +22,6 @@ __all__ = [
     "depth_edge_mask",
     "voxel_ids",
     "convex_hull_2d",
-    "shrink_polygon",
+    "pull_towards_centroid",
     "points_in_polygon",
 ]

@@ -311,37 +311,10 @@ class PointCloudScene(Scene):
 
 
 def read_ply(path: str) -> dict[str, np.ndarray]:
-    """Read a binary little-endian PLY written by ``PointCloudScene.export`` (or any PLY with
-    only a vertex element of scalar properties): property name -> array."""
-    types = {"float": "<f4", "float32": "<f4", "double": "<f8", "uchar": "u1", "uint8": "u1", "char": "i1",
-             "int": "<i4", "int32": "<i4", "uint": "<u4", "short": "<i2", "ushort": "<u2"}
-    with open(path, "rb") as fh:
-        if fh.readline().strip() != b"ply":
-            raise ValueError(f"{path}: not a PLY file")
-        fields: list[tuple[str, str]] = []
-        n = 0
-        fmt = ""
-        while True:
-            line = fh.readline()
-            if not line:
-                raise ValueError(f"{path}: PLY header has no end_header")
-            parts = line.decode("ascii", "replace").split()
-            if not parts:
-                continue
-            if parts[0] == "format":
-                fmt = parts[1]
-            elif parts[0] == "element":
-                if parts[1] != "vertex":
-                    raise ValueError(f"{path}: only a vertex element is supported, found {parts[1]!r}")
-                n = int(parts[2])
-            elif parts[0] == "property":
-                if parts[1] == "list" or parts[1] not in types:
-                    raise ValueError(f"{path}: unsupported property {' '.join(parts[1:])!r}")
-                fields.append((parts[2], types[parts[1]]))
-            elif parts[0] == "end_header":
-                break
-        if fmt != "binary_little_endian":
-            raise ValueError(f"{path}: only binary_little_endian PLY is supported, found {fmt!r}")
-        data = np.frombuffer(fh.read(), dtype=np.dtype(fields), count=n)
-    return {name: np.array(data[name]) for name, _ in fields}
+    """The vertex properties of a PLY written by ``PointCloudScene.export`` (or any PLY whose
+    first element is ``vertex``): property name -> array (``fgs_core.ply``; ``ValueError``
+    when it cannot be read)."""
+    from fgs_core.ply import read_vertices
+
+    return read_vertices(path).properties
 

@@ -36,6 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.geometry import voxel_boxes
 from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer
@@ -85,22 +86,8 @@ def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple
     """Boxes over the occupied ``voxel`` cells of ``points``, each vertical run of cells
     merged into one box that is the bounding box of the run's points grown by ``pad``
     (so the boxes hug the surface instead of filling whole cells): (centres (B,3), half
-    extents (B,3)), sorted by cell."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    keys = np.floor(pts / voxel).astype(np.int64)
-    cells, inverse = np.unique(keys, axis=0, return_inverse=True)  # sorted x, y, z
-    inverse = inverse.reshape(-1)
-    same_col = np.all(cells[1:, :2] == cells[:-1, :2], axis=1) & (cells[1:, 2] == cells[:-1, 2] + 1)
-    run_of_cell = np.r_[0, np.cumsum(~same_col)]
-    run = run_of_cell[inverse]
-    n = int(run_of_cell[-1]) + 1
-    lo = np.full((n, 3), np.inf)
-    hi = np.full((n, 3), -np.inf)
-    np.minimum.at(lo, run, pts)
-    np.maximum.at(hi, run, pts)
-    lo -= pad
-    hi += pad
-    return (lo + hi) / 2, (hi - lo) / 2
+    extents (B,3)), sorted by cell (``fgs_core.geometry.voxel_boxes``)."""
+    return voxel_boxes(points, voxel, pad, columns=True)
 
 
 def voxel_mesh(

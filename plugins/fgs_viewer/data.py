@@ -83,49 +83,15 @@ class ViewData:
 
 # --------------------------------------------------------------------------- PLY
 
-_PLY_TYPES = {"float": "<f4", "float32": "<f4", "double": "<f8", "float64": "<f8", "uchar": "u1", "uint8": "u1",
-              "char": "i1", "int8": "i1", "short": "<i2", "int16": "<i2", "ushort": "<u2", "uint16": "<u2",
-              "int": "<i4", "int32": "<i4", "uint": "<u4", "uint32": "<u4"}
-
-
 def read_ply(path: str) -> tuple[dict[str, np.ndarray], list[str]]:
-    """The vertex properties of a binary little-endian PLY (name -> array) and its comments."""
-    with open(path, "rb") as fh:
-        if fh.readline().strip() != b"ply":
-            raise ViewerError(f"{path}: not a PLY file")
-        props: list[tuple[str, str]] = []
-        comments: list[str] = []
-        n = 0
-        fmt = ""
-        in_vertex = False
-        while True:
-            line = fh.readline()
-            if not line:
-                raise ViewerError(f"{path}: the PLY header has no end_header")
-            s = line.decode("ascii", "replace").strip()
-            if s == "end_header":
-                break
-            parts = s.split()
-            if not parts:
-                continue
-            if parts[0] == "format":
-                fmt = parts[1]
-            elif parts[0] == "comment":
-                comments.append(s[len("comment "):])
-            elif parts[0] == "element":
-                in_vertex = parts[1] == "vertex"
-                if in_vertex:
-                    n = int(parts[2])
-            elif parts[0] == "property" and in_vertex:
-                if parts[1] == "list":
-                    raise ViewerError(f"{path}: list properties in the vertex element are not supported")
-                if parts[1] not in _PLY_TYPES:
-                    raise ViewerError(f"{path}: unknown PLY type {parts[1]!r}")
-                props.append((parts[2], _PLY_TYPES[parts[1]]))
-        if fmt != "binary_little_endian":
-            raise ViewerError(f"{path}: PLY format {fmt!r}; only binary_little_endian is read")
-        data = np.frombuffer(fh.read(np.dtype(props).itemsize * n), dtype=np.dtype(props), count=n)
-    return {name: np.asarray(data[name]) for name, _ in props}, comments
+    """The vertex properties of a PLY (name -> array) and its comments (``fgs_core.ply``)."""
+    from fgs_core.ply import PlyError, read_vertices
+
+    try:
+        ply = read_vertices(path)
+    except (PlyError, OSError) as exc:
+        raise ViewerError(str(exc)) from None
+    return ply.properties, ply.comments
 
 
 def _primitives_from_ply(props: Mapping[str, np.ndarray]) -> Primitives:

@@ -54,3 +54,21 @@ def test_a_redescribed_polygon_maps_each_sample_to_nearly_the_same_point():
 def test_the_centroid_of_a_rectangle_is_its_middle():
     rect = np.array([[0.0, 0.0], [0.4, 0.0], [0.4, 0.2], [0.0, 0.2]])
     assert np.allclose(polygon_centroid(rect), [0.2, 0.1])
+
+
+def test_one_hull_for_footprints_and_point_sets():
+    from fgs_core import geometry
+
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(200, 2))
+    a, b = geometry.convex_hull_2d(pts), convex_hull_2d(pts)
+    # the same qhull hull, counter-clockwise; the footprint's rounded to the nanometre and
+    # started at its lowest-x vertex
+    assert len(a) == len(b) and np.allclose(np.sort(a, axis=0), np.sort(b, axis=0), atol=1e-9)
+    assert polygon_area(a) > 0 and polygon_area(b) > 0 and np.argmin(b[:, 0]) == 0
+    line = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
+    assert np.array_equal(geometry.convex_hull_2d(line), line)  # points: the distinct points
+    box = convex_hull_2d(line, pad=0.1)  # a footprint must have an inside: the padded box
+    assert box.shape == (4, 2) and polygon_area(box) == pytest.approx(2.2 * 2.2)
+    with pytest.raises(ValueError):
+        convex_hull_2d(np.zeros((0, 2)))
