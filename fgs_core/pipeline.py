@@ -220,7 +220,11 @@ def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Obser
             why = f"planner {type(c.planner).__name__} has no model of the arm's surface (robot_surface)"
         if why is None:
             geometry = refine.get("robot_geometry") or (c.env.robot_geometry if isinstance(c.env, RobotAppearance) else "visual")
-            points, normals = c.planner.robot_surface(obs.robot, float(refine.get("robot_spacing_m", 0.005)), str(geometry))
+            try:
+                points, normals = c.planner.robot_surface(obs.robot, float(refine.get("robot_spacing_m", 0.005)), str(geometry))
+            except ConfigError as exc:  # a joint state of another arm: the views may still agree
+                why = str(exc)
+        if why is None:
             obs, recs = align_to_robot(obs, points, normals, **limits)
             placed = [r["camera"] for r in recs if r["applied"]]
         else:

@@ -162,3 +162,28 @@ def test_cameras_placed_already_stay_and_the_others_are_aligned_to_them(truth):
     # the rig's average is not held at the miscalibration: the others come to the placed one
     before, after = _absolute_mm(bad, truth), _absolute_mm(fixed, truth)
     assert max(after) < 0.5 * max(before) and np.median(after) < 3.0, (before, after)
+
+
+def test_refine_cameras_says_why_the_arm_could_not_place_a_camera_and_aligns_the_views(truth):
+    import types
+
+    from fgs_core.interfaces import ConfigError
+    from fgs_core.pipeline import _refine_cameras
+
+    bad = _miscalibrated(truth)
+    no_model = types.SimpleNamespace(planner=object(), env=object())
+    _, recs = _refine_cameras({"enabled": True}, no_model, bad)
+    robot, views = recs[: len(bad.frames)], recs[len(bad.frames):]
+    assert all(r["method"] == "robot" and not r["applied"] for r in robot), robot
+    assert ("no joint state" in robot[0]["reason"]) if bad.robot is None else ("no model of the arm" in robot[0]["reason"])
+    assert [r["method"] for r in views] == ["align"] * len(bad.frames) and all(r["applied"] for r in views)
+
+    class OtherArm:
+        def robot_surface(self, robot, spacing_m=0.01, geometry="visual"):
+            raise ConfigError("robot_state lacks joint(s) ['elbow_joint']")
+
+    from fgs_core.types import RobotState
+
+    with_state = dataclasses.replace(bad, robot=RobotState(joint_names=("a",), positions=np.zeros(1)))
+    _, recs = _refine_cameras({"enabled": True, "views": False}, types.SimpleNamespace(planner=OtherArm(), env=object()), with_state)
+    assert len(recs) == len(bad.frames) and all("lacks joint" in r["reason"] for r in recs)
