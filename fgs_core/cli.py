@@ -39,7 +39,7 @@ COMMANDS = {
     "merge": "Pool benchmark runs split by seed (shards, or an extension run later) into one bench directory per task and variant.",
     "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
     "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
-    "plugins": "List every registered component by kind, with its plugin and distribution.",
+    "plugins": "List every registered component by kind and every relation kind, with its plugin and distribution.",
 }
 
 # The commands of first-party plugins, named here (never imported) so that `fgs --help` lists them
@@ -162,10 +162,27 @@ def _cmd_plugins(argv: list[str]) -> None:
     args = ap.parse_args(argv)
     from fgs_core.registry import get_plugin_system
 
+    from fgs_core.relations import relation_kinds, relation_plugins
+
     system = get_plugin_system()
     comps = [c.to_json() for c in system.registry.all()]
+    by_module = {p["module"]: p for p in system.plugins}
+    relations = [
+        {
+            "kind": k,
+            "summary": v.summary,
+            "reference": v.needs_reference,
+            "support": v.support,
+            "direction": v.direction,
+            "judged": v.holds is not None,
+            "params": {n: {"default": p.default, "unit": p.unit} for n, p in v.params.items()},
+            "plugin": relation_plugins(system)[k],
+            "distribution": by_module.get(relation_plugins(system)[k], {}).get("distribution", "<unknown>"),
+        }
+        for k, v in relation_kinds(system).items()
+    ]
     if args.json:
-        print(json.dumps({"plugins": system.plugins, "components": comps}, indent=1))
+        print(json.dumps({"plugins": system.plugins, "components": comps, "relations": relations}, indent=1, default=str))
         return
     for kind in KINDS:
         rows = [c for c in comps if c["kind"] == kind]
@@ -174,6 +191,9 @@ def _cmd_plugins(argv: list[str]) -> None:
             print("  (none)")
         for c in rows:
             print(f"  {c['name']:<16} {c['target']:<52} {c['distribution']} {c['version']}")
+    print("relation kinds (judged: a task may name it as its goal):")
+    for r in relations:
+        print(f"  {r['kind']:<16} {r['plugin']:<32} {r['distribution']}{'  judged' if r['judged'] else ''}")
     for b in system.broken:
         print(f"broken plugin {b['name']} ({b['module']}, {b['distribution']}): {b['error']}")
 

@@ -109,3 +109,21 @@ def fgs_add_commands() -> "list[Command]":
     ``ConfigError`` naming the plugins, so every ``fgs`` invocation fails with that one line
     until one of them is renamed or removed.
     """
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fgs_core.relations import RelationKind
+
+
+@hookspec
+def fgs_relations() -> "list[RelationKind]":
+    """Contribute spatial relation kinds: return a list of ``fgs_core.relations.RelationKind``
+    (its parameters, energy, target region, success test, direction and phrases).
+
+    Every plugin's list is collected in registration order into ``relation_kinds()``; a kind
+    offered by two plugins is a ``ConfigError`` naming both. Grounders, samplers, scorers and
+    the simulator's task files read that registry, so a kind registered here is grounded
+    (the LLM grounder's schema lists it; the rule grounder knows its ``phrases``), sampled,
+    scored and judged with no other change. Called once per plugin system, on first use:
+    numpy-level imports only.
+    """

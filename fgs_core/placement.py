@@ -10,6 +10,7 @@ Nothing here imports anything heavier than numpy and scipy.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from fgs_core.geometry import convex_hull_2d as _hull
 from fgs_core.geometry import polygon_area
-from fgs_core.types import SceneObject, SupportSurface
+from fgs_core.types import Relation, Scene, SceneObject, SupportSurface
 
 __all__ = [
     "convex_hull_2d",
@@ -35,6 +36,10 @@ __all__ = [
     "candidate_geometry",
     "stack_transforms",
     "reference_surface",
+    "TargetRegion",
+    "inset_polygon",
+    "support_region",
+    "band_region",
 ]
 
 
@@ -421,3 +426,164 @@ def reference_surface(obj: SceneObject, kind: str) -> SupportSurface:
         mask = np.zeros(len(pts), dtype=bool)
     floor = float(np.percentile(pts[mask, 2], 10)) if mask.sum() >= 3 else float(pts[:, 2].min())
     return SupportSurface(polygon=poly_in, height=floor, wall_height=max(z_top - floor, 0.0), kind="container")
+
+
+# --------------------------------------------------------------------------- target regions
+
+
+@dataclass(frozen=True)
+class TargetRegion:
+    """Where centroids go: ``kind`` is ``polygon`` (``polygon`` (M,2)) or ``band`` (an annulus
+    about ``center`` (2,) from ``r_min`` to ``r_max`` m, within ``half_angle`` rad of the
+    direction ``heading`` rad, or all round when ``heading`` is None). ``height`` is the z of
+    the surface the object rests on; ``rest_z`` the z its centroid takes there."""
+
+    kind: str
+    height: float
+    rest_z: float
+    polygon: np.ndarray | None = None
+    center: np.ndarray | None = None
+    r_min: float = 0.0
+    r_max: float = 0.0
+    heading: float | None = None
+    half_angle: float = math.pi
+    reference_id: str | None = None
+    relation: str | None = None
+
+    def map_unit(self, u: np.ndarray) -> np.ndarray:
+        """(n,2) points of the unit square -> (n,2) x,y in the region, area-uniform."""
+        u = np.clip(np.asarray(u, dtype=float).reshape(-1, 2), 0.0, 1.0)
+        if self.kind == "polygon":
+            return sample_polygon(self.polygon, u)
+        r = np.sqrt(self.r_min**2 + u[:, 0] * (self.r_max**2 - self.r_min**2))
+        if self.heading is None:
+            phi = 2 * math.pi * u[:, 1]
+        else:
+            phi = self.heading + (2 * u[:, 1] - 1) * self.half_angle
+        return self.center + np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
+
+    def contains(self, xy: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+        """Boolean (n,) mask of points in the region."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if self.kind == "polygon":
+            return polygon_signed_distance(self.polygon, xy) <= tol
+        d = xy - self.center
+        r = np.linalg.norm(d, axis=1)
+        ok = (r >= self.r_min - tol) & (r <= self.r_max + tol)
+        if self.heading is not None:
+            ang = np.abs((np.arctan2(d[:, 1], d[:, 0]) - self.heading + math.pi) % (2 * math.pi) - math.pi)
+            ok &= ang <= self.half_angle + tol
+        return ok
+
+    def project(self, xy: np.ndarray) -> np.ndarray:
+        """The nearest region point of each of (n,2) points (points inside are unchanged)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2).copy()
+        if self.kind == "polygon":
+            out = ~self.contains(xy)
+            if out.any():
+                xy[out] = _nearest_on_polygon(self.polygon, xy[out])
+            return xy
+        d = xy - self.center
+        r = np.clip(np.linalg.norm(d, axis=1), self.r_min, self.r_max)
+        phi = np.arctan2(d[:, 1], d[:, 0])
+        if self.heading is not None:
+            rel = (phi - self.heading + math.pi) % (2 * math.pi) - math.pi
+            phi = self.heading + np.clip(rel, -self.half_angle, self.half_angle)
+        return self.center + np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper x,y corners of a box around the region."""
+        if self.kind == "polygon":
+            return self.polygon.min(axis=0), self.polygon.max(axis=0)
+        return self.center - self.r_max, self.center + self.r_max
+
+    def to_json(self) -> dict:
+        return {
+            "kind": self.kind,
+            "height": self.height,
+            "rest_z": self.rest_z,
+            "polygon": None if self.polygon is None else self.polygon.tolist(),
+            "center": None if self.center is None else self.center.tolist(),
+            "r_min": self.r_min,
+            "r_max": self.r_max,
+            "heading": self.heading,
+            "half_angle": self.half_angle,
+            "reference": self.reference_id,
+            "relation": self.relation,
+        }
+
+
+def _nearest_on_polygon(poly: np.ndarray, q: np.ndarray) -> np.ndarray:
+    a = poly
+    e = np.roll(poly, -1, axis=0) - a
+    rel = q[:, None, :] - a[None]
+    t = np.clip(np.einsum("pmk,mk->pm", rel, e) / np.maximum((e**2).sum(axis=1), 1e-12), 0, 1)
+    c = a[None] + t[..., None] * e[None]
+    d = np.linalg.norm(q[:, None, :] - c, axis=2)
+    return c[np.arange(len(q)), np.argmin(d, axis=1)]
+
+
+def inset_polygon(poly: np.ndarray, distance: float) -> np.ndarray:
+    """Shrink by ``distance``; when nothing would be left, by less (halving), and at worst a
+    5 mm disc about the polygon's centroid."""
+    d = float(distance)
+    for _ in range(8):
+        out = shrink_polygon(poly, d)
+        if out is not None:
+            return out
+        d *= 0.5
+    g = poly.mean(axis=0)
+    th = np.linspace(0, 2 * math.pi, 8, endpoint=False)
+    return g + 0.005 * np.stack([np.cos(th), np.sin(th)], axis=1)
+
+
+def support_region(scene: Scene, relation: Relation, obj: ObjectGeometry, params: dict, options) -> TargetRegion:
+    """The default region of a kind with a ``support``: the reference's support polygon
+    (``reference_surface`` for the kind's support) shrunk by the object's radius times the
+    options' ``inset_inside`` or ``inset_on``; the object rests on that surface.
+    ``options`` is a ``fgs_core.relations.RegionOptions``."""
+    from fgs_core.relations import relation_kind
+
+    support = relation_kind(relation.kind).support or "on"
+    ref = scene.object(relation.reference)
+    surf = reference_surface(ref, support)
+    frac = options.inset_inside if support == "inside" else options.inset_on
+    poly = inset_polygon(np.asarray(surf.polygon, dtype=float), frac * obj.radius)
+    return TargetRegion("polygon", surf.height, surf.height + obj.below + options.clearance, polygon=poly,
+                        reference_id=ref.id, relation=relation.kind)
+
+
+def band_region(
+    scene: Scene,
+    relation: Relation,
+    obj: ObjectGeometry,
+    params: dict,
+    options,
+    min_gap: float | None = None,
+    max_gap: float | None = None,
+) -> TargetRegion:
+    """The default region of a kind without a ``support``: an annulus about the reference
+    from r_ref + r_obj + min_gap to r_ref + r_obj + max_gap (``min_gap``/``max_gap`` given, else
+    the relation's parameters of those names, a missing ``max_gap`` being min_gap + the
+    options' ``band_width``), a sector of +-``sector_half_angle_deg`` about the kind's
+    direction for a directional kind; the object rests on the table."""
+    from fgs_core.relations import relation_direction
+
+    ref = object_geometry(scene.object(relation.reference))
+    lo = float(params.get("min_gap", 0.0)) if min_gap is None else float(min_gap)
+    hi = float(params.get("max_gap", lo + options.band_width)) if max_gap is None else float(max_gap)
+    base = ref.radius + obj.radius
+    direction = relation_direction(relation, scene, options.base_yaw)
+    heading = None if direction is None else float(math.atan2(direction[1], direction[0]))
+    return TargetRegion(
+        "band",
+        scene.table_height,
+        scene.table_height + obj.below + options.clearance,
+        center=ref.centroid[:2].copy(),
+        r_min=max(base + lo, 0.0),
+        r_max=max(base + hi, base + lo + 1e-3),
+        heading=heading,
+        half_angle=math.radians(options.sector_half_angle_deg) if heading is not None else math.pi,
+        reference_id=ref.id,
+        relation=relation.kind,
+    )

@@ -1,11 +1,16 @@
-"""The spatial relations' definitions: for each kind, whether it needs a reference object,
-its parameters (default, unit, meaning) and a one-line summary; how parameters resolve; the
-frames that give directional relations their direction.
+"""The contract of spatial relations, and the registry that plugins fill.
 
-One definition per kind, used by the grounders (which kinds exist), the samplers (the target
-region's parameters and direction) and the scorers (whose energies, in
-``fgs_scorers.energies``, read the resolved parameters). ``docs/relations.md`` gives each
-relation's meaning in words and numbers.
+A relation kind (``inside``, ``left_of``, ...) is one ``RelationKind``: whether it needs a
+reference object, its parameters (default, unit, meaning), its energy for the constraints
+scorer, the target region samplers draw from, the success test a simulator applies to the
+final state, its direction for directional kinds, and the phrases a rule-based grounder maps
+to it. Plugins contribute kinds with the ``fgs_relations`` hook, the first-party ones
+(``fgs_relations``) exactly as a third-party package does; the core holds the contract and the
+registry, not the list. ``relation_kinds()`` is the registry of the process-wide plugin
+system; grounders (the LLM grounder's schema), samplers, scorers and the simulator's task
+files all read it, so a kind registered by a package is grounded, sampled, scored and judged
+without any first-party file changing. ``docs/relations.md`` gives each first-party kind's
+meaning in words and numbers; ``docs/plugins.md`` shows how to write one.
 
 Frames for directions: ``frame="robot"`` (the default) is the robot base frame with x forward
 (away from the base) and y to the left, seen by a viewer standing at the base looking along
@@ -20,27 +25,39 @@ numpy only.
 from __future__ import annotations
 
 import math
+import re
+import threading
 import warnings
-from dataclasses import dataclass
-from typing import Any, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
-from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
+from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fgs_core.placement import CandidateGeometry, ObjectGeometry, TargetRegion
+    from fgs_core.registry import PluginSystem
 
 __all__ = [
     "Param",
-    "RelationSpec",
-    "RELATIONS",
-    "DIRECTIONAL",
-    "PLACEMENT_KINDS",
+    "RelationKind",
+    "EnergyContext",
+    "RegionOptions",
+    "FinalState",
+    "SUPPORTS",
+    "SIDES",
+    "relation_kinds",
+    "relation_kind",
+    "check_kinds",
     "resolve_params",
     "validate_relation",
-    "check_kinds",
     "frame_axes",
+    "direction_of",
     "relation_direction",
     "primary_relation",
+    "placement_kinds",
 ]
 
 
@@ -53,18 +70,230 @@ class Param:
     doc: str
 
 
+@dataclass
+class EnergyContext:
+    """What energies may need besides the two objects: the scene (for cameras and the table)
+    and the robot base's yaw in the world (rad) for ``frame="robot"``; ``cache`` is scratch
+    space shared by the energies of one scoring call."""
+
+    scene: Scene
+    base_yaw: float = 0.0
+    cache: dict = field(default_factory=dict)
+
+
 @dataclass(frozen=True)
-class RelationSpec:
-    """A relation kind: whether it needs a reference object, its parameters, a summary."""
+class RegionOptions:
+    """The samplers' settings a target region is built with.
+
+    ``inset_inside``/``inset_on``: a support polygon is shrunk by this fraction of the moved
+    object's horizontal radius; ``clearance`` (m): the object is released this far above its
+    support; ``sector_half_angle_deg``: half the angle of a directional band's sector;
+    ``band_width`` (m): a band's radial width when the relation has no ``max_gap``;
+    ``base_yaw`` (rad): the robot base's yaw in the world."""
+
+    inset_inside: float = 1.0
+    inset_on: float = 0.5
+    clearance: float = 0.005
+    sector_half_angle_deg: float = 35.0
+    band_width: float = 0.15
+    base_yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class FinalState:
+    """The true final state a simulator judges a relation on (world frame, metres).
+
+    ``object_pose`` (4x4, world from object) and ``object_hull`` (N,3, its convex hull's
+    vertices in its own frame) of the moved object once it has settled; ``reference_pose``
+    and ``reference_hull`` of the reference (None without one); ``region``: the target region the task declares in the reference's frame
+    (``kind`` ``box`` or ``cylinder``, ``center`` (2,), ``half_extents`` (2,) or ``radius``,
+    ``z_floor``, ``z_rim``; None when it declares none); ``tolerances``: the task's success
+    tolerances (``fully_inside``, ``footprint_tolerance``, ``rim_tolerance``,
+    ``on_height_tolerance``, ...); ``table_height`` (m); ``base_yaw`` (rad)."""
+
+    object_pose: np.ndarray
+    object_hull: np.ndarray
+    reference_pose: np.ndarray | None = None
+    reference_hull: np.ndarray | None = None
+    region: Mapping[str, Any] | None = None
+    tolerances: Mapping[str, Any] = field(default_factory=dict)
+    table_height: float = 0.0
+    base_yaw: float = 0.0
+
+    def in_reference_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """The moved object's origin (3,) and hull vertices (N,3) in the reference's frame,
+        the frame ``region`` is given in."""
+        if self.reference_pose is None:
+            raise ValueError("this success test needs the reference's pose, and the state has none")
+        T = np.linalg.inv(np.asarray(self.reference_pose, dtype=float)) @ np.asarray(self.object_pose, dtype=float)
+        return T[:3, 3], np.asarray(self.object_hull, dtype=float) @ T[:3, :3].T + T[:3, 3]
+
+    @staticmethod
+    def _world(pose, hull) -> np.ndarray | None:
+        if pose is None or hull is None:
+            return None
+        T = np.asarray(pose, dtype=float)
+        return np.asarray(hull, dtype=float) @ T[:3, :3].T + T[:3, 3]
+
+    @property
+    def object_vertices(self) -> np.ndarray:
+        """The moved object's hull vertices (N,3) in the world."""
+        return self._world(self.object_pose, self.object_hull)
+
+    @property
+    def reference_vertices(self) -> np.ndarray | None:
+        """The reference's hull vertices (M,3) in the world (None without a reference)."""
+        return self._world(self.reference_pose, self.reference_hull)
+
+
+EnergyFn = Callable[["CandidateGeometry", "SceneObject | None", dict, EnergyContext], np.ndarray]
+RegionFn = Callable[[Scene, Relation, "ObjectGeometry", dict, RegionOptions], "TargetRegion"]
+HoldsFn = Callable[[FinalState, dict], bool]
+
+SUPPORTS = ("inside", "on")
+SIDES = ("left", "right", "front", "back")
+_SIDES = ("left", "right", "front", "back", "center")
+_KIND_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class RelationKind:
+    """One relation kind, as a plugin registers it.
+
+    ``energy(cand, ref, params, ctx)`` returns the (K,) violations (m, 0 when the relation
+    holds) of K candidate placements (``fgs_core.placement.CandidateGeometry``) against the
+    reference (a ``SceneObject``, None for a kind without one), with ``params`` resolved
+    (defaults filled in) and an ``EnergyContext``. ``support``: ``"inside"`` or ``"on"`` when
+    the object comes to rest in or on the reference (its container floor or its top, from
+    ``fgs_core.placement.reference_surface``): such a kind decides where the object goes
+    (``primary_relation``) and what it rests on; None for a kind whose object rests on the
+    table. ``direction``: ``left``, ``right``, ``front`` or ``back`` for a directional kind
+    (its ``params["frame"]`` picks the frame). ``region(scene, relation, obj, params,
+    options)`` returns the ``TargetRegion`` samplers draw centroids from; None takes the
+    default: the reference's support polygon for a ``support`` kind
+    (``placement.support_region``), else a band about the reference from the ``min_gap`` and
+    ``max_gap`` parameters, a sector for a directional kind (``placement.band_region``).
+    ``holds(state, params)`` is the success test on a simulator's true ``FinalState``; None: a
+    simulator cannot judge the kind (a task cannot use it as its goal). ``phrases``: the
+    prepositional phrases ("in the middle of") a rule-based grounder maps to the kind."""
 
     kind: str
-    needs_reference: bool
-    params: Mapping[str, Param]
     summary: str
+    energy: EnergyFn
+    needs_reference: bool = True
+    params: Mapping[str, Param] = field(default_factory=dict)
+    support: str | None = None
+    direction: str | None = None
+    region: RegionFn | None = None
+    holds: HoldsFn | None = None
+    phrases: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, str) or not _KIND_NAME.match(self.kind):
+            raise ConfigError(f"relation kind {self.kind!r}: a kind is a lower-case identifier such as 'left_of'")
+        if not callable(self.energy):
+            raise ConfigError(f"relation kind {self.kind!r}: energy must be a function (cand, ref, params, ctx) -> (K,) array")
+        if self.support not in (None, *SUPPORTS):
+            raise ConfigError(f"relation kind {self.kind!r}: support must be None, 'inside' or 'on', got {self.support!r}")
+        if self.direction not in (None, *SIDES):
+            raise ConfigError(f"relation kind {self.kind!r}: direction must be None or one of {', '.join(SIDES)}, got {self.direction!r}")
+        if self.direction is not None and "frame" not in self.params:
+            raise ConfigError(f"relation kind {self.kind!r}: a directional kind needs a 'frame' parameter")
+        for name, p in self.params.items():
+            if not isinstance(p, Param):
+                raise ConfigError(f"relation kind {self.kind!r}: parameter {name!r} must be a fgs_core.relations.Param")
+        for fn_name in ("region", "holds"):
+            fn = getattr(self, fn_name)
+            if fn is not None and not callable(fn):
+                raise ConfigError(f"relation kind {self.kind!r}: {fn_name} must be a function or None")
+        if self.support is not None and not self.needs_reference:
+            raise ConfigError(f"relation kind {self.kind!r}: a support kind rests on its reference, so it needs one")
+        if isinstance(self.phrases, str):
+            object.__setattr__(self, "phrases", (self.phrases,))
 
 
-DIRECTIONAL = ("left_of", "right_of", "in_front_of", "behind")
-_SIDES = ("left", "right", "front", "back", "center")
+# --------------------------------------------------------------------------- the registry
+
+_lock = threading.Lock()
+# id(system) -> (system, {kind: (plugin, RelationKind)}); the system is kept so that its id
+# cannot be reused while the entry lives.
+_slots: dict[int, tuple[Any, dict[str, tuple[str, RelationKind]]]] = {}
+
+
+def _collect(system: "PluginSystem") -> dict[str, tuple[str, RelationKind]]:
+    out: dict[str, tuple[str, RelationKind]] = {}
+    for impl in system.hook.fgs_relations.get_hookimpls():  # in registration order
+        if impl.wrapper or impl.hookwrapper:
+            continue
+        offered = impl.function()
+        if offered is None:
+            continue
+        if isinstance(offered, RelationKind):
+            offered = [offered]
+        for spec in offered:
+            if not isinstance(spec, RelationKind):
+                raise ConfigError(
+                    f"plugin {impl.plugin_name!r}: fgs_relations must return RelationKind objects, got {type(spec).__name__}"
+                )
+            if spec.kind in out:
+                raise ConfigError(
+                    f"relation kind {spec.kind!r} registered twice: by {out[spec.kind][0]} and by {impl.plugin_name}; "
+                    "rename one of them"
+                )
+            out[spec.kind] = (impl.plugin_name, spec)
+    return out
+
+
+def _slot(system: "PluginSystem | None") -> dict[str, tuple[str, RelationKind]]:
+    if system is None:
+        from fgs_core.registry import get_plugin_system
+
+        system = get_plugin_system()
+    with _lock:
+        slot = _slots.get(id(system))
+        if slot is None or slot[0] is not system:
+            slot = (system, _collect(system))
+            _slots[id(system)] = slot
+        return slot[1]
+
+
+def relation_kinds(system: "PluginSystem | None" = None) -> dict[str, RelationKind]:
+    """Every registered relation kind, by name, in registration order (the process-wide
+    plugin system unless ``system`` is given)."""
+    return {k: v[1] for k, v in _slot(system).items()}
+
+
+def relation_plugins(system: "PluginSystem | None" = None) -> dict[str, str]:
+    """Relation kind -> the plugin module that registered it."""
+    return {k: v[0] for k, v in _slot(system).items()}
+
+
+def relation_kind(kind: str, system: "PluginSystem | None" = None) -> RelationKind:
+    """The registered kind ``kind``; a ``ConfigError`` listing the registered kinds otherwise."""
+    kinds = _slot(system)
+    if kind not in kinds:
+        check_kinds([kind], system)
+    return kinds[kind][1]
+
+
+def check_kinds(kinds, system: "PluginSystem | None" = None) -> None:
+    """Raise ConfigError for relation kinds no plugin registers, naming the registered ones."""
+    known = _slot(system)
+    unknown = [k for k in kinds if k not in known]
+    if unknown:
+        import difflib
+
+        close = [m for k in unknown for m in difflib.get_close_matches(str(k), list(known), n=1)]
+        hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+        raise ConfigError(
+            f"unknown relation kind(s) {unknown}{hint}; registered kinds: {', '.join(known) or 'none'} "
+            "(a plugin adds one with the fgs_relations hook, docs/plugins.md)"
+        )
+
+
+def placement_kinds(system: "PluginSystem | None" = None) -> tuple[str, ...]:
+    """The kinds with a ``support``: those that decide where the object comes to rest."""
+    return tuple(k for k, v in relation_kinds(system).items() if v.support is not None)
 
 
 # --------------------------------------------------------------------------- frames
@@ -125,102 +354,25 @@ def _direction_of(word: str, fwd: np.ndarray, left: np.ndarray) -> np.ndarray:
     }[word]
 
 
+def direction_of(side: str, forward: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """The x,y unit vector of ``side`` (``left``, ``right``, ``front``, ``back``, or a
+    directional kind's name such as ``left_of``) for a frame's ``forward`` and ``left`` axes."""
+    return _direction_of(side, forward, left)
+
+
 def relation_direction(relation: Relation, scene: Scene, base_yaw: float = 0.0) -> np.ndarray | None:
-    """The world x,y unit direction a directional relation points to (None for others)."""
-    if relation.kind not in DIRECTIONAL:
+    """The world x,y unit direction a directional relation points to (None for a kind
+    without ``direction``)."""
+    spec = relation_kind(relation.kind)
+    if spec.direction is None:
         return None
     p = resolve_params(relation)
-    fwd, left = frame_axes(p["frame"], scene, p, base_yaw)
-    return _direction_of(relation.kind, fwd, left)
+    fwd, left = frame_axes(p.get("frame", "robot"), scene, p, base_yaw)
+    return _direction_of(spec.direction, fwd, left)
 
 
-# --------------------------------------------------------------------------- definitions
 
-
-_FRAME = Param("robot", "-", "direction frame: 'robot' (x forward, y left) or 'camera:NAME'")
-
-RELATIONS: dict[str, RelationSpec] = {
-    "inside": RelationSpec(
-        "inside", True,
-        {
-            "margin": Param(0.01, "m", "the centroid must be at least this far inside the container's interior polygon"),
-            "footprint_weight": Param(1.0, "-", "weight of the mean overhang of the footprint beyond the interior polygon"),
-            "height_tol": Param(0.01, "m", "how far the bottom may sink below the floor"),
-        },
-        "containment in a container's interior, a margin from the walls, below the rim",
-    ),
-    "on": RelationSpec(
-        "on", True,
-        {
-            "margin": Param(0.0, "m", "the centroid must be at least this far inside the surface polygon"),
-            "overlap": Param(0.6, "fraction", "the fraction of the footprint that must lie over the surface"),
-            "height_tol": Param(0.01, "m", "allowed gap between the object's bottom and the surface"),
-        },
-        "resting on a support surface with enough footprint overlap",
-    ),
-    "near": RelationSpec(
-        "near", True,
-        {
-            "min_gap": Param(0.0, "m", "smallest clearance to the reference (or distance to the side anchor)"),
-            "max_gap": Param(0.08, "m", "largest clearance to the reference (or distance to the side anchor)"),
-            "side": Param(None, "-", "optional anchor on the reference: left, right, front, back or center"),
-            "side_fraction": Param(0.8, "fraction", "how far from the reference's centre towards its edge the anchor lies"),
-            "frame": _FRAME,
-        },
-        "a clearance band to the reference, or closeness to a side of it",
-    ),
-    "next_to": RelationSpec(
-        "next_to", True,
-        {
-            "min_gap": Param(0.0, "m", "smallest clearance to the reference"),
-            "max_gap": Param(0.04, "m", "largest clearance to the reference"),
-            "side": Param(None, "-", "optional anchor on the reference: left, right, front, back or center"),
-            "side_fraction": Param(0.8, "fraction", "how far from the reference's centre towards its edge the anchor lies"),
-            "frame": _FRAME,
-        },
-        "a tight clearance band to the reference",
-    ),
-    "away_from": RelationSpec(
-        "away_from", True,
-        {"min_gap": Param(0.10, "m", "smallest clearance to the reference")},
-        "keep-out: at least min_gap of clearance from the reference",
-    ),
-    "aligned_with": RelationSpec(
-        "aligned_with", True,
-        {
-            "offset_deg": Param(0.0, "deg", "wanted angle between the two principal axes (90: perpendicular)"),
-            "tolerance_deg": Param(10.0, "deg", "allowed deviation before the energy grows"),
-            "symmetric": Param(True, "bool", "axes are undirected (180 deg periodic)"),
-        },
-        "yaw alignment of the object's principal axis with the reference's",
-    ),
-    "upright": RelationSpec(
-        "upright", False,
-        {"max_tilt_deg": Param(10.0, "deg", "allowed tilt of the object's current vertical")},
-        "the object keeps its current vertical",
-    ),
-}
-for _k in DIRECTIONAL:
-    RELATIONS[_k] = RelationSpec(
-        _k, True,
-        {
-            "min_gap": Param(0.01, "m", "smallest clearance along the direction"),
-            "max_gap": Param(0.20, "m", "largest clearance along the direction"),
-            "lateral_slack": Param(0.03, "m", "allowed sideways offset beyond the reference's half width"),
-            "frame": _FRAME,
-        },
-        f"{_k.replace('_', ' ')} the reference, seen from the frame's viewer",
-    )
-
-
-def check_kinds(kinds) -> None:
-    """Raise ConfigError for a relation kind without a definition here."""
-    unknown = [k for k in kinds if k not in RELATIONS]
-    if unknown:
-        raise ConfigError(f"unknown relation kind(s) {unknown}; the constraints scorer knows: {', '.join(sorted(RELATIONS))}")
-
-
-check_kinds(RELATION_KINDS)  # every kind of fgs_core.types has a definition
+# --------------------------------------------------------------------------- parameters
 
 _warned: set[tuple[str, str]] = set()
 
@@ -228,9 +380,7 @@ _warned: set[tuple[str, str]] = set()
 def resolve_params(relation: Relation, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The relation's parameters with defaults filled in: defaults < ``overrides`` (config) <
     ``relation.params``. Values are type-checked; unknown keys are ignored with a warning."""
-    spec = RELATIONS.get(relation.kind)
-    if spec is None:
-        check_kinds([relation.kind])
+    spec = relation_kind(relation.kind)
     out = {k: v.default for k, v in spec.params.items()}
     for source in (overrides or {}), relation.params or {}:
         for k, v in dict(source).items():
@@ -263,8 +413,7 @@ def resolve_params(relation: Relation, overrides: Mapping[str, Any] | None = Non
 def validate_relation(relation: Relation, scene: Scene | None = None) -> dict[str, Any]:
     """Check a relation against its definition (kind, reference, parameters); returns its
     resolved parameters. Raises ConfigError with the problem named."""
-    check_kinds([relation.kind])
-    spec = RELATIONS[relation.kind]
+    spec = relation_kind(relation.kind)
     if spec.needs_reference and not relation.reference:
         raise ConfigError(f"relation {relation.kind!r} on {relation.subject!r} needs a reference object")
     if scene is not None and relation.reference:
@@ -274,14 +423,15 @@ def validate_relation(relation: Relation, scene: Scene | None = None) -> dict[st
     return resolve_params(relation)
 
 
-PLACEMENT_KINDS = ("inside", "on")
-
 
 def primary_relation(task: TaskSpec) -> Relation | None:
-    """The relation that decides where the object goes: the first ``inside``/``on`` relation
-    with a reference, else the first relation with a reference, else None."""
+    """The relation that decides where the object goes: the first relation of a kind with a
+    ``support`` (``inside``, ``on``, ...) and a reference, else the first relation with a
+    reference, else None."""
+    kinds = relation_kinds()
     for r in task.relations:
-        if r.kind in PLACEMENT_KINDS and r.reference:
+        spec = kinds.get(r.kind)
+        if spec is not None and spec.support is not None and r.reference:
             return r
     for r in task.relations:
         if r.reference:

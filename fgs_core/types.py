@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal, Mapping, Sequence
@@ -41,7 +42,6 @@ __all__ = [
     "Rendering",
     "FeatureMap",
     "Relation",
-    "RELATION_KINDS",
     "TaskSpec",
     "Candidate",
     "Score",
@@ -402,27 +402,17 @@ class Scene:
 # --------------------------------------------------------------------------- task
 
 
-RELATION_KINDS: tuple[str, ...] = (
-    "inside",
-    "on",
-    "near",
-    "next_to",
-    "left_of",
-    "right_of",
-    "in_front_of",
-    "behind",
-    "aligned_with",
-    "upright",
-    "away_from",
-)
+_RELATION_KIND_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 @dataclass(frozen=True)
 class Relation:
     """One spatial constraint on the moved object (``subject``) relative to ``reference``.
 
-    ``kind`` is one of ``RELATION_KINDS``; ``params`` hold its parameters (margins in metres,
-    distance bands, frames), ``weight`` is w_k in E = sum_k w_k E_k.
+    ``kind`` names a registered relation kind (``fgs_core.relations.relation_kinds()``: the
+    registry plugins fill, checked by ``validate_relation`` where a relation is used);
+    ``params`` hold its parameters (margins in metres, distance bands, frames), ``weight`` is
+    w_k in E = sum_k w_k E_k.
     """
 
     kind: str
@@ -432,8 +422,8 @@ class Relation:
     weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.kind not in RELATION_KINDS:
-            raise ValueError(f"unknown relation kind {self.kind!r}; valid kinds: {', '.join(RELATION_KINDS)}")
+        if not isinstance(self.kind, str) or not _RELATION_KIND_NAME.match(self.kind):
+            raise ValueError(f"relation kind {self.kind!r} is not a kind name (a lower-case identifier such as 'left_of')")
 
     def to_json(self) -> dict:
         return {

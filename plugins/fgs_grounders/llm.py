@@ -1,7 +1,7 @@
 """``grounder=llm``: grounding through any OpenAI-compatible chat-completions endpoint.
 
 The request carries the instruction and the scene's object list (ids, labels, centroids, sizes,
-support kinds, colour names) and asks for JSON matching ``TASK_SCHEMA`` (``response_format``
+support kinds, colour names) and asks for JSON matching ``task_schema()`` (``response_format``
 ``json_schema`` when ``structured_output`` is set; a server that refuses it is asked again with
 ``json_object``, then with no ``response_format``). The reply is parsed as JSON data and
 validated against the scene: it is never executed. An invalid reply is sent back once (``retries``)
@@ -29,46 +29,52 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from fgs_core.interfaces import ConfigError, GroundingError
-from fgs_core.types import RELATION_KINDS, Relation, Scene, TaskSpec
+from fgs_core.relations import relation_kinds, relation_plugins
+from fgs_core.types import Relation, Scene, TaskSpec
 
 from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.parse import instruction_nouns
 from fgs_grounders.relations import fit_relation_to_reference, support_kind, support_note
 
-__all__ = ["LLMGrounder", "LLMConnectionError", "TASK_SCHEMA", "SYSTEM_PROMPT", "validate_reply", "extract_json"]
+__all__ = ["LLMGrounder", "LLMConnectionError", "task_schema", "system_prompt", "validate_reply", "extract_json"]
 
 log = logging.getLogger(__name__)
 
 SIDES = ("left", "right", "front", "back", "center")
 
-TASK_SCHEMA: dict[str, Any] = {
-    "type": "object",
-    "additionalProperties": False,
-    "required": ["object", "object_phrase", "relations", "error"],
-    "properties": {
-        "object": {"type": ["string", "null"], "description": "id of the object to move (from the object list)"},
-        "object_phrase": {"type": ["string", "null"], "description": "the words of the instruction that name it"},
-        "relations": {
-            "type": "array",
-            "items": {
-                "type": "object",
-                "additionalProperties": False,
-                "required": ["kind", "reference", "reference_phrase", "side", "frame", "weight"],
-                "properties": {
-                    "kind": {"type": "string", "enum": list(RELATION_KINDS)},
-                    "reference": {"type": ["string", "null"], "description": "id of the reference object; null only for upright"},
-                    "reference_phrase": {"type": ["string", "null"]},
-                    "side": {"type": ["string", "null"], "enum": [*SIDES, None], "description": "for near/next_to: a side of the reference"},
-                    "frame": {"type": ["string", "null"], "description": "robot or camera:NAME, for left_of/right_of/in_front_of/behind"},
-                    "weight": {"type": ["number", "null"]},
+
+def task_schema() -> dict[str, Any]:
+    """The JSON schema of a reply: its relation kinds are the registered ones
+    (``fgs_core.relations.relation_kinds()``), a plugin's included."""
+    return {
+        "type": "object",
+        "additionalProperties": False,
+        "required": ["object", "object_phrase", "relations", "error"],
+        "properties": {
+            "object": {"type": ["string", "null"], "description": "id of the object to move (from the object list)"},
+            "object_phrase": {"type": ["string", "null"], "description": "the words of the instruction that name it"},
+            "relations": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "required": ["kind", "reference", "reference_phrase", "side", "frame", "weight"],
+                    "properties": {
+                        "kind": {"type": "string", "enum": list(relation_kinds())},
+                        "reference": {"type": ["string", "null"], "description": "id of the reference object; null only for upright"},
+                        "reference_phrase": {"type": ["string", "null"]},
+                        "side": {"type": ["string", "null"], "enum": [*SIDES, None], "description": "for near/next_to: a side of the reference"},
+                        "frame": {"type": ["string", "null"], "description": "robot or camera:NAME, for left_of/right_of/in_front_of/behind"},
+                        "weight": {"type": ["number", "null"]},
+                    },
                 },
             },
+            "error": {"type": ["string", "null"], "description": "why the instruction cannot be grounded, else null"},
         },
-        "error": {"type": ["string", "null"], "description": "why the instruction cannot be grounded, else null"},
-    },
-}
+    }
 
-SYSTEM_PROMPT = """You ground pick-and-place instructions for a robot arm in a tabletop scene.
+
+_PROMPT = """You ground pick-and-place instructions for a robot arm in a tabletop scene.
 You receive JSON with the instruction and the scene's objects (id, label, centroid and size in metres,
 support: "container", "flat" or null, colour). Reply with ONE JSON object and nothing else:
 {"object": <id of the ONE object to move>, "object_phrase": <its words in the instruction>,
@@ -81,9 +87,20 @@ in front of is towards the robot (-x), behind is away from it (+x). "inside" nee
 "on" a flat support. A region of a reference ("in the bowl, near the left edge") is a second relation
 {"kind": "near", "reference": <the same id>, "side": "left"}. Use only ids from the list.
 If the instruction names an object that is not in the list, moves more than one object, or is not an
-instruction, reply {"object": null, "object_phrase": null, "relations": [], "error": <short reason>}.""" % {
-    "kinds": ", ".join(RELATION_KINDS)
-}
+instruction, reply {"object": null, "object_phrase": null, "relations": [], "error": <short reason>}."""
+
+
+def system_prompt() -> str:
+    """The system prompt: the registered kinds, and for a kind a plugin registers (not
+    ``fgs_relations``, whose kinds the conventions already explain) its summary."""
+    kinds = relation_kinds()
+    text = _PROMPT % {"kinds": ", ".join(kinds)}
+    by = relation_plugins()
+    extra = [f'"{k}": {v.summary}' + ("" if v.needs_reference else " (no reference)")
+             for k, v in kinds.items() if not by[k].startswith("fgs_relations")]
+    if extra:
+        text += "\nOther kinds: " + "; ".join(extra) + "."
+    return text
 
 
 class LLMConnectionError(GroundingError):
@@ -120,9 +137,11 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
     ``GroundingError`` when the model itself says the instruction cannot be grounded."""
     if not isinstance(data, dict):
         raise ValueError(f"the reply must be a JSON object, got {type(data).__name__}")
-    unknown = set(data) - set(TASK_SCHEMA["properties"])
+    schema = task_schema()
+    kinds = relation_kinds()
+    unknown = set(data) - set(schema["properties"])
     if unknown:
-        raise ValueError(f"unknown keys {sorted(unknown)}; allowed: {sorted(TASK_SCHEMA['properties'])}")
+        raise ValueError(f"unknown keys {sorted(unknown)}; allowed: {sorted(schema['properties'])}")
     ids = [o.id for o in scene.objects]
     err = data.get("error")
     if err not in (None, ""):
@@ -146,16 +165,17 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
         where = f"relations[{k}]"
         if not isinstance(r, dict):
             raise ValueError(f"{where} must be an object")
-        extra = set(r) - set(TASK_SCHEMA["properties"]["relations"]["items"]["properties"])
+        extra = set(r) - set(schema["properties"]["relations"]["items"]["properties"])
         if extra:
             raise ValueError(f"{where}: unknown keys {sorted(extra)}")
         kind = r.get("kind")
-        if kind not in RELATION_KINDS:
-            raise ValueError(f"{where}.kind must be one of {list(RELATION_KINDS)}, got {kind!r}")
+        if kind not in kinds:
+            raise ValueError(f"{where}.kind must be one of {list(kinds)}, got {kind!r}")
+        spec = kinds[kind]
         ref = r.get("reference")
-        if kind == "upright":
+        if not spec.needs_reference:
             if ref not in (None, ""):
-                raise ValueError(f"{where}: upright takes no reference (null), got {ref!r}")
+                raise ValueError(f"{where}: {kind} takes no reference (null), got {ref!r}")
             ref = None
         else:
             if not isinstance(ref, str) or ref not in ids:
@@ -165,11 +185,12 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
         params: dict[str, Any] = {}
         side = r.get("side")
         if side not in (None, ""):
-            if kind not in ("near", "next_to") or side not in SIDES:
-                raise ValueError(f"{where}.side must be null, or one of {list(SIDES)} for near/next_to, got {side!r} for {kind}")
+            if "side" not in spec.params or side not in SIDES:
+                with_side = [k for k, v in kinds.items() if "side" in v.params]
+                raise ValueError(f"{where}.side must be null, or one of {list(SIDES)} for {'/'.join(with_side)}, got {side!r} for {kind}")
             params["side"] = side
         frame = r.get("frame")
-        if kind in ("left_of", "right_of", "in_front_of", "behind") or "side" in params:
+        if spec.direction is not None or "side" in params:
             frame = frame or default_frame
             if not isinstance(frame, str) or not (frame == "robot" or (frame.startswith("camera:") and len(frame) > 7)):
                 raise ValueError(f"{where}.frame must be 'robot' or 'camera:NAME', got {frame!r}")
@@ -268,7 +289,7 @@ class LLMGrounder:
     def _body(self, messages: list[dict], fmt: str) -> dict:
         body: dict[str, Any] = {"model": self.model, "messages": messages, "temperature": self.temperature, "max_tokens": self.max_tokens}
         if fmt == "json_schema":
-            body["response_format"] = {"type": "json_schema", "json_schema": {"name": "task_spec", "strict": True, "schema": TASK_SCHEMA}}
+            body["response_format"] = {"type": "json_schema", "json_schema": {"name": "task_spec", "strict": True, "schema": task_schema()}}
         elif fmt == "json_object":
             body["response_format"] = {"type": "json_object"}
         body.update(self.extra_body)
@@ -361,7 +382,7 @@ class LLMGrounder:
         if not scene.objects:
             raise GroundingError(f"the scene has no objects to ground {instruction!r} in")
         user = json.dumps({"instruction": instruction, "objects": self.scene_payload(scene)})
-        messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": user}]
+        messages = [{"role": "system", "content": system_prompt()}, {"role": "user", "content": user}]
         notes: list[str] = []
         for attempt in range(self.retries + 1):
             reply = self._complete(messages)

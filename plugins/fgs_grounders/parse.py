@@ -116,13 +116,32 @@ def _match_at(tokens: list[str], i: int, phrases) -> tuple[str, ...] | None:
     return best
 
 
-_REL_BY_LEN = sorted(L.RELATION_PHRASES, key=len, reverse=True)
+_PHRASES: list = [None, None]  # (the plugins' phrases, (phrase table, phrases longest first))
+
+
+def relation_phrases() -> dict[tuple[str, ...], tuple[str, dict]]:
+    """The lexicon's relation phrases, and those of every registered kind that brings its own
+    (``RelationKind.phrases``, from a plugin): a plugin's phrase replaces the lexicon's."""
+    from fgs_core.relations import relation_kinds
+
+    key = tuple((k, v.phrases) for k, v in relation_kinds().items() if v.phrases)
+    if _PHRASES[0] != key:
+        table = dict(L.RELATION_PHRASES)
+        for kind, phrases in key:
+            for phrase in phrases:
+                words = tuple(tokenize(phrase))
+                if words:
+                    table[words] = (kind, {})
+        _PHRASES[0], _PHRASES[1] = key, (table, sorted(table, key=len, reverse=True))
+    return _PHRASES[1][0]
 
 
 def _relation_at(tokens: list[str], i: int) -> tuple[tuple[str, ...], str, dict] | None:
-    for p in _REL_BY_LEN:
+    relation_phrases()
+    table, by_len = _PHRASES[1]
+    for p in by_len:
         if tuple(tokens[i : i + len(p)]) == p:
-            kind, params = L.RELATION_PHRASES[p]
+            kind, params = table[p]
             return p, kind, dict(params)
     return None
 

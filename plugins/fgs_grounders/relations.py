@@ -149,7 +149,11 @@ def _what(sk: str | None) -> str:
 
 
 def relation_params(kind: str, frame: Mapping[str, str] | None, default_frame: str = "robot") -> dict:
-    """The minimal parameters of a relation kind (the scorer supplies the rest)."""
-    if kind in ("left_of", "right_of", "in_front_of", "behind"):
+    """The minimal parameters of a relation kind (the scorer supplies the rest): a frame for
+    a directional kind (one whose registered kind has a ``direction``)."""
+    from fgs_core.relations import relation_kinds
+
+    spec = relation_kinds().get(kind)
+    if spec is not None and spec.direction is not None:
         return dict(frame) if frame else {"frame": default_frame}
     return {}

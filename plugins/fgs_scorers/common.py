@@ -10,7 +10,7 @@ import numpy as np
 
 from fgs_core.interfaces import ConfigError
 from fgs_core.placement import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
-from fgs_core.relations import PLACEMENT_KINDS, primary_relation  # noqa: F401 (re-exported)
+from fgs_core.relations import primary_relation, relation_kind  # primary_relation re-exported
 from fgs_core.types import Candidate, Scene, Score, SupportSurface, TaskSpec
 
 __all__ = ["primary_relation", "moved_geometry", "target_support", "make_scores", "TermTable"]
@@ -38,11 +38,12 @@ def moved_geometry(scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]
 
 def target_support(scene: Scene, task: TaskSpec) -> tuple[SupportSurface, str | None]:
     """The surface the moved object is meant to rest on, and the id of the object offering it
-    (None for the table): the reference's container or flat surface for ``inside``/``on``, the
+    (None for the table): the reference's container or flat surface for a kind with a support (``inside``/``on``), the
     table (the workspace's x,y rectangle at ``scene.table_height``) otherwise."""
     rel = primary_relation(task)
-    if rel is not None and rel.kind in PLACEMENT_KINDS:
-        return reference_surface(scene.object(rel.reference), rel.kind), rel.reference
+    support = None if rel is None else relation_kind(rel.kind).support
+    if support is not None:
+        return reference_surface(scene.object(rel.reference), support), rel.reference
     lo, hi = np.asarray(scene.workspace.lower, dtype=float), np.asarray(scene.workspace.upper, dtype=float)
     poly = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     return SupportSurface(polygon=poly, height=scene.table_height, wall_height=0.0, kind="flat"), None

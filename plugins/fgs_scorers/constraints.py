@@ -1,5 +1,5 @@
 """``scorer=constraints``: the task-consistency energy E = sum_k w_k E_k over the task's
-relations (``fgs_scorers.energies``)."""
+relations (their registered kinds' energies, ``fgs_scorers.energies``)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,12 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
+from fgs_core.relations import relation_kind
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, primary_relation
-from fgs_scorers.energies import ENERGIES, EnergyContext, check_kinds, relation_energy, validate_relation
+from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, validate_relation
 
 __all__ = ["ConstraintsScorer"]
 
@@ -24,7 +25,7 @@ class ConstraintsScorer(BatchScorer):
     ``weights``: kind -> multiplier of the relation's own weight (default 1).
     ``params``: kind -> default parameters for that kind (below a relation's own params).
     ``reject_above``: candidates whose placement relation (``common.primary_relation``: the
-    first inside/on, else the first with a reference) has E_k above this (m) are infeasible,
+    first of a kind with a support, such as inside/on, else the first with a reference) has E_k above this (m) are infeasible,
     as the paper discards candidates inconsistent with the target relation (None: never);
     ``reject_secondary_above``: the same for every other relation (None: they only rank).
     ``base_yaw``: the robot base's yaw in the world (rad), for ``frame="robot"``.
@@ -44,11 +45,10 @@ class ConstraintsScorer(BatchScorer):
         self.params = {str(k): dict(v or {}) for k, v in dict(params or {}).items()}
         check_kinds(list(self.weights) + list(self.params))
         for kind, p in self.params.items():
-            bad = [k for k in p if k not in ENERGIES[kind].params]
+            known = relation_kind(kind).params
+            bad = [k for k in p if k not in known]
             if bad:
-                raise ConfigError(
-                    f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(ENERGIES[kind].params)}"
-                )
+                raise ConfigError(f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(known)}")
         self.reject_above = None if reject_above is None else float(reject_above)
         self.reject_secondary_above = None if reject_secondary_above is None else float(reject_secondary_above)
         self.base_yaw = float(base_yaw)

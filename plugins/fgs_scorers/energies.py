@@ -1,49 +1,33 @@
-"""Energies E_k of the spatial relations (pure functions, vectorised over candidates).
+"""The energy E_k of one relation, from its registered kind (``fgs_core.relations``).
 
-Each energy takes the moved object's geometry under K candidate transforms
-(``geometry.CandidateGeometry``), the reference object (``SceneObject`` or None), the
+A kind's energy takes the moved object's geometry under K candidate transforms
+(``fgs_core.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
 relation's parameters (defaults merged in) and an ``EnergyContext``, and returns a (K,) array
-of violations: 0 when the relation holds, growing with how badly it is broken. Energies are
-in metres (angles are turned into metres by an arm length), so weights w_k are comparable
-across kinds. ``docs/relations.md`` gives every formula and parameter.
-
-Parameters, frames and which kinds need a reference are the relations' definitions in
-``fgs_core.relations``; this module adds each kind's energy.
+of violations: 0 when the relation holds, growing with how badly it is broken, in metres.
+The first-party kinds' energies are ``fgs_relations.energies``; a plugin's kinds bring their
+own. ``docs/relations.md`` gives every formula and parameter.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
-from fgs_core.placement import (
-    CandidateGeometry,
-    object_geometry,
-    polygon_signed_distance,
-    reference_surface,
-    support_function,
-)
-from fgs_core.relations import (  # the definitions, re-exported for the scorer's users
-    DIRECTIONAL,
-    RELATIONS,
-    Param,
-    _direction_of,
+from fgs_core.placement import CandidateGeometry
+from fgs_core.relations import (  # re-exported for the scorer's users
+    EnergyContext,
     check_kinds,
     frame_axes,
     relation_direction,
+    relation_kind,
     resolve_params,
     validate_relation,
 )
-from fgs_core.types import RELATION_KINDS, Relation, Scene, SceneObject
+from fgs_core.types import Relation
 
 __all__ = [
-    "Param",
-    "EnergySpec",
-    "ENERGIES",
     "EnergyContext",
     "resolve_params",
     "validate_relation",
@@ -51,167 +35,7 @@ __all__ = [
     "relation_direction",
     "relation_energy",
     "check_kinds",
-    "DIRECTIONAL",
 ]
-
-
-@dataclass(frozen=True)
-class EnergySpec:
-    """A relation kind's energy: the function, whether it needs a reference, its parameters."""
-
-    kind: str
-    fn: Callable[..., np.ndarray]
-    needs_reference: bool
-    params: Mapping[str, Param]
-    summary: str
-
-
-@dataclass
-class EnergyContext:
-    """What energies may need besides the two objects: the scene (for cameras and the table)
-    and the robot base's yaw in the world (rad) for ``frame="robot"``."""
-
-    scene: Scene
-    base_yaw: float = 0.0
-    cache: dict = field(default_factory=dict)
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def _xy(a: np.ndarray) -> np.ndarray:
-    return a[..., :2]
-
-
-def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.linalg.norm(v, axis=-1)
-    safe = np.where(n > 1e-9, n, 1.0)
-    u = v / safe[..., None]
-    u = np.where((n > 1e-9)[..., None], u, np.array([1.0, 0.0]))
-    return u, n
-
-
-def _gap(cand: CandidateGeometry, ref: SceneObject) -> np.ndarray:
-    """Horizontal clearance (m) between the moved object and the reference along the line of
-    their centroids: centroid distance minus each one's extent along that line."""
-    rg = object_geometry(ref)
-    d = _xy(cand.centroid) - rg.centroid[:2]
-    u, dist = _unit(d)
-    ext_ref = support_function(rg.polygon, rg.centroid[:2], u)
-    ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), -u)
-    return dist - ext_ref - ext_obj
-
-
-def _relu(x: np.ndarray) -> np.ndarray:
-    return np.maximum(x, 0.0)
-
-
-def _wrap(a: np.ndarray, period: float) -> np.ndarray:
-    return (a + period / 2) % period - period / 2
-
-
-# --------------------------------------------------------------------------- energies
-
-
-def energy_inside(cand, ref, p, ctx):
-    surf = reference_surface(ref, "inside")
-    sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
-    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
-    rim = surf.height + surf.wall_height
-    e = _relu(sd_c + p["margin"])
-    e = e + p["footprint_weight"] * _relu(sd_f).mean(axis=1)
-    e = e + _relu(cand.bottom - (rim + p["height_tol"] if surf.wall_height <= 0 else rim))
-    e = e + _relu(surf.height - p["height_tol"] - cand.bottom)
-    return e
-
-
-def energy_on(cand, ref, p, ctx):
-    surf = reference_surface(ref, "on")
-    sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
-    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
-    frac = (sd_f <= 0.0).mean(axis=1)
-    e = _relu(sd_c + p["margin"])
-    e = e + _relu(p["overlap"] - frac) * cand.obj.radius
-    e = e + _relu(np.abs(cand.bottom - surf.height) - p["height_tol"])
-    return e
-
-
-def _side_anchor(ref: SceneObject, p, ctx) -> np.ndarray:
-    rg = object_geometry(ref)
-    if p["side"] in (None, "", "center"):
-        return rg.centroid[:2]
-    fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
-    u = _direction_of(p["side"], fwd, left)
-    return rg.centroid[:2] + u * float(support_function(rg.polygon, rg.centroid[:2], u[None])[0]) * p["side_fraction"]
-
-
-def _energy_band(cand, ref, p, ctx):
-    if p["side"] is not None:
-        dist = np.linalg.norm(_xy(cand.centroid) - _side_anchor(ref, p, ctx), axis=1)
-        return _relu(p["min_gap"] - dist) + _relu(dist - p["max_gap"])
-    gap = _gap(cand, ref)
-    return _relu(p["min_gap"] - gap) + _relu(gap - p["max_gap"])
-
-
-def energy_near(cand, ref, p, ctx):
-    return _energy_band(cand, ref, p, ctx)
-
-
-def energy_next_to(cand, ref, p, ctx):
-    return _energy_band(cand, ref, p, ctx)
-
-
-def _energy_direction(kind):
-    def fn(cand, ref, p, ctx):
-        fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
-        a = _direction_of(kind, fwd, left)
-        perp = np.array([-a[1], a[0]])
-        rg = object_geometry(ref)
-        d = _xy(cand.centroid) - rg.centroid[:2]
-        along = d @ a
-        ext_ref = float(support_function(rg.polygon, rg.centroid[:2], a[None])[0])
-        ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), np.broadcast_to(-a, (len(cand), 2)))
-        gap = along - ext_ref - ext_obj
-        half_width = float(max(support_function(rg.polygon, rg.centroid[:2], perp[None])[0],
-                               support_function(rg.polygon, rg.centroid[:2], -perp[None])[0]))
-        lateral = np.abs(d @ perp)
-        return _relu(p["min_gap"] - gap) + _relu(gap - p["max_gap"]) + _relu(lateral - half_width - p["lateral_slack"])
-
-    fn.__name__ = f"energy_{kind}"
-    return fn
-
-
-def energy_aligned_with(cand, ref, p, ctx):
-    rg = object_geometry(ref)
-    period = math.pi if p["symmetric"] else 2 * math.pi
-    target = rg.axis_yaw + math.radians(p["offset_deg"])
-    delta = np.abs(_wrap(cand.obj.axis_yaw + cand.yaw - target, period))
-    return cand.obj.half_length * _relu(delta - math.radians(p["tolerance_deg"]))
-
-
-def energy_upright(cand, ref, p, ctx):
-    half_height = 0.5 * (cand.obj.above + cand.obj.below)
-    return half_height * _relu(cand.tilt - math.radians(p["max_tilt_deg"]))
-
-
-def energy_away_from(cand, ref, p, ctx):
-    return _relu(p["min_gap"] - _gap(cand, ref))
-
-
-_FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
-    "inside": energy_inside,
-    "on": energy_on,
-    "near": energy_near,
-    "next_to": energy_next_to,
-    "away_from": energy_away_from,
-    "aligned_with": energy_aligned_with,
-    "upright": energy_upright,
-    **{k: _energy_direction(k) for k in DIRECTIONAL},
-}
-ENERGIES: dict[str, EnergySpec] = {
-    k: EnergySpec(k, _FUNCTIONS[k], d.needs_reference, d.params, d.summary) for k, d in RELATIONS.items()
-}
-assert set(ENERGIES) >= set(RELATION_KINDS), "every kind of fgs_core.types has an energy"
 
 
 def relation_energy(
@@ -220,15 +44,16 @@ def relation_energy(
     ctx: EnergyContext,
     overrides: Mapping[str, Any] | None = None,
 ) -> np.ndarray:
-    """E_k (K,) of one relation for the candidates ``cand`` (unweighted)."""
-    spec = ENERGIES.get(relation.kind)
-    if spec is None:
-        check_kinds([relation.kind])
+    """E_k (K,) of one relation for the candidates ``cand`` (unweighted); NaN and infinity
+    (a kind's energy that failed on a degenerate candidate) become 1000 m."""
+    spec = relation_kind(relation.kind)
     params = resolve_params(relation, overrides)
     ref = ctx.scene.object(relation.reference) if relation.reference else None
     if spec.needs_reference and ref is None:
         raise ConfigError(f"relation {relation.kind!r} on {relation.subject!r} needs a reference object")
     if len(cand) == 0:
         return np.zeros(0)
-    e = spec.fn(cand, ref, params, ctx)
-    return np.nan_to_num(np.asarray(e, dtype=float), nan=1e3, posinf=1e3)
+    e = np.asarray(spec.energy(cand, ref, params, ctx), dtype=float)
+    if e.shape != (len(cand),):
+        raise ValueError(f"relation kind {relation.kind!r}: its energy returned shape {e.shape}, expected ({len(cand)},)")
+    return np.nan_to_num(e, nan=1e3, posinf=1e3)

@@ -16,8 +16,11 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
+from fgs_core.relations import relation_kinds, resolve_params
+from fgs_core.types import Relation
 
 __all__ = [
+    "judged_relations",
     "ObjectSpec",
     "TaskDef",
     "SHAPE_KINDS",
@@ -28,7 +31,11 @@ __all__ = [
 ]
 
 ROLES = ("manipulated", "reference", "distractor")
-RELATIONS = ("inside", "on")
+
+
+def judged_relations() -> list[str]:
+    """The registered relation kinds a task may name as its goal: those with a success test."""
+    return [k for k, v in relation_kinds().items() if v.holds is not None]
 
 # kind -> (required params, optional params with defaults); all lengths in metres.
 SHAPE_KINDS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
@@ -68,7 +75,7 @@ OBJECT_FIELDS_OPTIONAL: dict[str, Any] = {
 }
 PLACEMENT_FIELDS = {"x": None, "y": None, "yaw_deg": [-180.0, 180.0]}
 TARGET_FIELDS_REQUIRED = ("object", "relation", "reference")
-TARGET_FIELDS_OPTIONAL: dict[str, Any] = {"region": {}}
+TARGET_FIELDS_OPTIONAL: dict[str, Any] = {"region": {}, "params": {}}
 REGION_FIELDS: dict[str, Any] = {
     "margin": 0.005,  # shrink the derived region's footprint by this much
     "kind": None,  # explicit region: "cylinder" or "box" in the reference's frame
@@ -140,6 +147,7 @@ class TaskDef:
     workspace_lower: np.ndarray
     workspace_upper: np.ndarray
     vocabulary: tuple[str, ...] = field(default=())
+    relation_params: Mapping[str, Any] = field(default_factory=dict)
 
     def object(self, name: str) -> ObjectSpec:
         for o in self.objects:
@@ -366,8 +374,20 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
         raise ctx.error("target.reference", "must differ from target.object")
     if tg["relation"] is True:
         raise ctx.error("target.relation", 'got the YAML boolean true: write relation: "on" in quotes')
-    if tg["relation"] not in RELATIONS:
-        raise ctx.error("target.relation", f"unknown relation {tg['relation']!r}; valid: {', '.join(RELATIONS)}")
+    judged = judged_relations()
+    if tg["relation"] not in judged:
+        others = [k for k in relation_kinds() if k not in judged]
+        raise ctx.error(
+            "target.relation",
+            f"unknown relation {tg['relation']!r}; a task's goal needs a registered relation with a success test: "
+            f"{', '.join(judged)}" + (f" (registered without one: {', '.join(others)})" if others else ""),
+        )
+    if not isinstance(tg["params"] or {}, Mapping):
+        raise ctx.error("target.params", f"must be a mapping of the relation's parameters, got {tg['params']!r}")
+    try:
+        rel_params = dict(resolve_params(Relation(tg["relation"], tg["object"], tg["reference"], dict(tg["params"] or {}))))
+    except ConfigError as exc:
+        raise ctx.error("target.params", str(exc)) from None
     by_name = {o.name: o for o in all_objects}
     if by_name[tg["object"]].role != "manipulated":
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
@@ -441,6 +461,7 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
         target_object=tg["object"],
         relation=tg["relation"],
         reference=tg["reference"],
+        relation_params=rel_params,
         region=region,
         success=succ,
         keep_out=keep_out,

@@ -6,9 +6,10 @@ import pytest
 from fgs_core.types import Bounds, Candidate, EpisodeResult, Forecast, Plan, Relation, Score, to_jsonable
 
 
-def test_relation_kind_is_checked():
-    with pytest.raises(ValueError, match="valid kinds"):
-        Relation(kind="levitating", subject="a")
+def test_relation_kind_must_be_a_kind_name():
+    with pytest.raises(ValueError, match="not a kind name"):
+        Relation(kind="Left Of", subject="a")
+    Relation(kind="levitating", subject="a")  # any name: the registry decides where it is used
 
 
 def test_plan_status_is_checked():

@@ -10,7 +10,8 @@ from fgs_core.testing import scenes
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 from fgs_scorers.common import moved_geometry
 from fgs_scorers.constraints import ConstraintsScorer
-from fgs_scorers.energies import ENERGIES, EnergyContext, frame_axes, relation_energy, resolve_params
+from fgs_core.relations import relation_kinds
+from fgs_scorers.energies import EnergyContext, frame_axes, relation_energy, resolve_params
 
 from scorer_helpers import place
 
@@ -30,11 +31,11 @@ def energies(scene, kind, placements, ref="bowl_0", **params):
 
 
 def test_every_relation_kind_has_an_energy_with_documented_params():
-    from fgs_core.types import RELATION_KINDS
-
-    for kind in RELATION_KINDS:
-        spec = ENERGIES[kind]
-        assert spec.summary and all(p.unit and p.doc for p in spec.params.values())
+    kinds = relation_kinds()
+    assert {"inside", "on", "near", "next_to", "left_of", "right_of", "in_front_of", "behind", "aligned_with",
+            "upright", "away_from"} <= set(kinds)
+    for spec in kinds.values():
+        assert callable(spec.energy) and spec.summary and all(p.unit and p.doc for p in spec.params.values())
 
 
 def test_inside(scene):
@@ -170,7 +171,7 @@ def test_relation_weights_multiply(scene):
 
 
 def test_params_defaults_and_validation():
-    assert resolve_params(Relation("near", "a", "b"))["max_gap"] == ENERGIES["near"].params["max_gap"].default
+    assert resolve_params(Relation("near", "a", "b"))["max_gap"] == relation_kinds()["near"].params["max_gap"].default
     assert resolve_params(Relation("near", "a", "b", {"max_gap": "0.2"}))["max_gap"] == 0.2
     with pytest.raises(ConfigError, match="must be a number"):
         resolve_params(Relation("near", "a", "b", {"max_gap": "far"}))

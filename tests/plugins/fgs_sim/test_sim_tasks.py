@@ -151,3 +151,21 @@ def test_config_has_no_heavy_imports():
     code = "import sys, fgs_sim.config, fgs_sim.plugin; heavy=[m for m in ('pybullet','trimesh','torch','open3d') if m in sys.modules]; print(heavy)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]"
+
+
+def test_the_goal_relation_is_one_the_registry_can_judge(apple_task):
+    t = copy.deepcopy(apple_task)
+    t["target"]["relation"] = "next_to"  # registered, but without a success test
+    msg = _err(t)
+    assert "target.relation" in msg and "inside, on" in msg and "registered without one: near, next_to" in msg
+    t = copy.deepcopy(apple_task)
+    t["target"]["relation"] = "levitating"
+    assert "unknown relation 'levitating'" in _err(t)
+    t = copy.deepcopy(apple_task)
+    t["target"]["params"] = {"margn": 0.01}
+    with pytest.warns(UserWarning, match="unknown parameter 'margn'"):
+        parse_task(t)
+    t["target"]["params"] = {"margin": "wide"}
+    assert "target.params" in _err(t) and "must be a number" in _err(t)
+    t["target"]["params"] = {"margin": 0.02}
+    assert parse_task(t).relation_params["margin"] == 0.02

@@ -1,0 +1,1 @@
+"""forecast-gs first-party spatial relations: definitions, energies, success tests."""

@@ -1,0 +1,164 @@
+"""The first-party relations' energies E_k (pure functions, vectorised over candidates).
+
+Each energy takes the moved object's geometry under K candidate transforms
+(``fgs_core.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
+relation's parameters (defaults merged in) and an ``fgs_core.relations.EnergyContext``, and
+returns a (K,) array of violations: 0 when the relation holds, growing with how badly it is
+broken. Energies are in metres (angles are turned into metres by an arm length), so weights
+w_k are comparable across kinds. ``docs/relations.md`` gives every formula and parameter.
+numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fgs_core.placement import (
+    CandidateGeometry,
+    object_geometry,
+    polygon_signed_distance,
+    reference_surface,
+    support_function,
+)
+from fgs_core.relations import direction_of as _direction_of
+from fgs_core.relations import frame_axes
+from fgs_core.types import SceneObject
+
+__all__ = [
+    "energy_inside",
+    "energy_on",
+    "energy_near",
+    "energy_next_to",
+    "energy_away_from",
+    "energy_aligned_with",
+    "energy_upright",
+    "energy_direction",
+    "gap",
+]
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _xy(a: np.ndarray) -> np.ndarray:
+    return a[..., :2]
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.linalg.norm(v, axis=-1)
+    safe = np.where(n > 1e-9, n, 1.0)
+    u = v / safe[..., None]
+    u = np.where((n > 1e-9)[..., None], u, np.array([1.0, 0.0]))
+    return u, n
+
+
+def gap(cand: CandidateGeometry, ref: SceneObject) -> np.ndarray:
+    """Horizontal clearance (m) between the moved object and the reference along the line of
+    their centroids: centroid distance minus each one's extent along that line."""
+    rg = object_geometry(ref)
+    d = _xy(cand.centroid) - rg.centroid[:2]
+    u, dist = _unit(d)
+    ext_ref = support_function(rg.polygon, rg.centroid[:2], u)
+    ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), -u)
+    return dist - ext_ref - ext_obj
+
+
+def _relu(x: np.ndarray) -> np.ndarray:
+    return np.maximum(x, 0.0)
+
+
+def _wrap(a: np.ndarray, period: float) -> np.ndarray:
+    return (a + period / 2) % period - period / 2
+
+
+# --------------------------------------------------------------------------- energies
+
+
+def energy_inside(cand, ref, p, ctx):
+    surf = reference_surface(ref, "inside")
+    sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
+    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
+    rim = surf.height + surf.wall_height
+    e = _relu(sd_c + p["margin"])
+    e = e + p["footprint_weight"] * _relu(sd_f).mean(axis=1)
+    e = e + _relu(cand.bottom - (rim + p["height_tol"] if surf.wall_height <= 0 else rim))
+    e = e + _relu(surf.height - p["height_tol"] - cand.bottom)
+    return e
+
+
+def energy_on(cand, ref, p, ctx):
+    surf = reference_surface(ref, "on")
+    sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
+    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
+    frac = (sd_f <= 0.0).mean(axis=1)
+    e = _relu(sd_c + p["margin"])
+    e = e + _relu(p["overlap"] - frac) * cand.obj.radius
+    e = e + _relu(np.abs(cand.bottom - surf.height) - p["height_tol"])
+    return e
+
+
+def _side_anchor(ref: SceneObject, p, ctx) -> np.ndarray:
+    rg = object_geometry(ref)
+    if p["side"] in (None, "", "center"):
+        return rg.centroid[:2]
+    fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
+    u = _direction_of(p["side"], fwd, left)
+    return rg.centroid[:2] + u * float(support_function(rg.polygon, rg.centroid[:2], u[None])[0]) * p["side_fraction"]
+
+
+def _energy_band(cand, ref, p, ctx):
+    if p["side"] is not None:
+        dist = np.linalg.norm(_xy(cand.centroid) - _side_anchor(ref, p, ctx), axis=1)
+        return _relu(p["min_gap"] - dist) + _relu(dist - p["max_gap"])
+    g = gap(cand, ref)
+    return _relu(p["min_gap"] - g) + _relu(g - p["max_gap"])
+
+
+def energy_near(cand, ref, p, ctx):
+    return _energy_band(cand, ref, p, ctx)
+
+
+def energy_next_to(cand, ref, p, ctx):
+    return _energy_band(cand, ref, p, ctx)
+
+
+def energy_direction(kind):
+    """The energy of the directional kind ``kind`` (``left_of``, ``right_of``, ``in_front_of``, ``behind``)."""
+    def fn(cand, ref, p, ctx):
+        fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
+        a = _direction_of(kind, fwd, left)
+        perp = np.array([-a[1], a[0]])
+        rg = object_geometry(ref)
+        d = _xy(cand.centroid) - rg.centroid[:2]
+        along = d @ a
+        ext_ref = float(support_function(rg.polygon, rg.centroid[:2], a[None])[0])
+        ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), np.broadcast_to(-a, (len(cand), 2)))
+        gap = along - ext_ref - ext_obj
+        half_width = float(max(support_function(rg.polygon, rg.centroid[:2], perp[None])[0],
+                               support_function(rg.polygon, rg.centroid[:2], -perp[None])[0]))
+        lateral = np.abs(d @ perp)
+        return _relu(p["min_gap"] - gap) + _relu(gap - p["max_gap"]) + _relu(lateral - half_width - p["lateral_slack"])
+
+    fn.__name__ = f"energy_{kind}"
+    return fn
+
+
+def energy_aligned_with(cand, ref, p, ctx):
+    rg = object_geometry(ref)
+    period = math.pi if p["symmetric"] else 2 * math.pi
+    target = rg.axis_yaw + math.radians(p["offset_deg"])
+    delta = np.abs(_wrap(cand.obj.axis_yaw + cand.yaw - target, period))
+    return cand.obj.half_length * _relu(delta - math.radians(p["tolerance_deg"]))
+
+
+def energy_upright(cand, ref, p, ctx):
+    half_height = 0.5 * (cand.obj.above + cand.obj.below)
+    return half_height * _relu(cand.tilt - math.radians(p["max_tilt_deg"]))
+
+
+def energy_away_from(cand, ref, p, ctx):
+    return _relu(p["min_gap"] - gap(cand, ref))
+
+

@@ -1,0 +1,189 @@
+"""``env=sim``, the success test: settling, the stability window, the task relation's test (its
+registered kind's ``holds``) and the outcome: one part of ``fgs_sim.env.SimEnv``, a mixin of
+its methods that uses the state ``SimEnv.__init__`` sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from fgs_core.relations import FinalState, relation_kind
+from fgs_core.types import Candidate, Outcome
+
+from fgs_sim.world import _quat_wxyz
+
+
+class SuccessJudging:
+    """The success test: settling, the stability window, the task relation's test (its registered
+    kind's ``holds``) and the outcome (mixed into ``SimEnv``)."""
+
+    def evaluate(self, candidate: Candidate | None = None) -> Outcome:
+        """Let the world settle and measure the outcome from ground truth (see the module doc).
+
+        Success: the task object rests inside the target region and stays (displacement and
+        rotation over ``settle_time_s`` below the task's thresholds). ``forecast_error_cm``: the
+        distance between ``candidate.T`` applied to the object's true initial position and its
+        resting position, None when the object was never picked (nothing was placed);
+        ``target_error_cm``: xy distance to the target region's centre.
+        """
+        if self._seed is None:
+            raise RuntimeError("call reset(seed) before evaluate()")
+        name = self.task.target_object
+        if self._settled is None:
+            self._settled = self._settle_and_measure(name)
+        m = self._settled
+        reason: str | None
+        success = False
+        notes: list[str] = []
+        if not self._executed:
+            reason = "grasp_failed"
+            notes.append("no plan was executed")
+        elif self._aborted:
+            reason = "collision_during_motion"
+            notes.append(self._aborted)
+        elif name not in self._ever_attached:
+            reason = "grasp_failed"
+            if self._ever_attached:
+                notes.append(f"the suction picked {', '.join(self._ever_attached)} instead of {name}")
+        elif m["in_region"] and m["stable"] and self._attached is None:
+            success, reason = True, None
+        elif self._slipped:
+            reason = "grasp_slipped"
+        elif self._attached == name:
+            reason = "outside_target" if not m["in_region"] else "unstable_placement"
+            notes.append("the object was still held by the suction at evaluation (never released)")
+        elif not m["in_region"]:
+            reason = "outside_target"
+        else:
+            reason = "unstable_placement"
+        final = np.asarray(m["final_position"])
+        fc_err = None
+        predicted = None
+        if candidate is not None:
+            T = np.asarray(candidate.T, float)
+            p0 = np.asarray(self._initial[name]["position"])
+            predicted = T[:3, :3] @ p0 + T[:3, 3]
+            if name in self._ever_attached:  # an object never picked was not placed: no error
+                fc_err = float(np.linalg.norm(predicted - final) * 100.0)
+        details = {
+            "task": self.task.name,
+            "seed": self._seed,
+            "object": name,
+            "reference": self.task.reference,
+            "relation": self.task.relation,
+            "initial_poses": self._initial,
+            "final_poses": {n: self._pose_record(n) for n in self._objects},
+            "predicted_position": None if predicted is None else predicted.tolist(),
+            "moved_cm": {
+                n: float(np.linalg.norm(np.asarray(self._pose_record(n)["position"]) - np.asarray(self._initial[n]["position"])) * 100)
+                for n in self._objects
+            },
+            "attached_objects": list(self._ever_attached),
+            "held_at_evaluation": self._attached,
+            "events": list(self._events),
+            "collisions": self._collisions[:20],
+            "num_collisions": len(self._collisions),
+            "aborted": self._aborted,
+            "in_region": m["in_region"],
+            "stable": m["stable"],
+            "displacement_m": m["displacement_m"],
+            "rotation_deg": m["rotation_deg"],
+            "final_speed_mps": m["final_speed_mps"],
+            "region": m["region"],
+            "sim_time_s": self._sim_time,
+            "max_tracking_error_rad": self._tracking_error,
+            "notes": notes,
+        }
+        return Outcome(
+            success=success,
+            failure_reason=reason,
+            final_position=final,
+            target_error_cm=m["target_error_cm"],
+            forecast_error_cm=fc_err,
+            details=details,
+        )
+
+    def _region(self) -> dict | None:
+        """The target region now (in the reference's frame, which moves with it, and its centre in
+        the world); None when the task declares none and the reference has no interior."""
+        ref = self._objects[self.task.reference]
+        if not self.task.region.get("kind") and not ref.geom.interior:
+            return None
+        T_ref = self.object_pose(self.task.reference)
+        reg = dict(self.task.region)
+        margin = float(reg.get("margin", 0.0))
+        if reg.get("kind"):
+            out = {"kind": reg["kind"], "center": list(reg["center"]), "z_floor": reg["z_range"][0], "z_rim": reg["z_range"][1]}
+            if reg["kind"] == "cylinder":
+                out["radius"] = reg["radius"]
+            else:
+                out["half_extents"] = list(reg["half_extents"])
+        else:
+            it = ref.geom.interior or {}
+            out = {"kind": it["kind"], "center": list(it.get("center", [0, 0])), "z_floor": it["z_floor"], "z_rim": it["z_rim"]}
+            if it["kind"] == "cylinder":
+                out["radius"] = max(it["radius"] - margin, 1e-3)
+            else:
+                out["half_extents"] = [max(h - margin, 1e-3) for h in it["half_extents"]]
+        c_world = T_ref[:3, :3] @ np.array([*out["center"], out["z_floor"]]) + T_ref[:3, 3]
+        out["center_world"] = c_world.tolist()
+        out["T_world_ref"] = T_ref
+        return out
+
+    def _in_region(self, name: str, reg: dict | None) -> bool:
+        """The task relation's success test (its registered kind's ``holds``) on the true state."""
+        o = self._objects[name]
+        T_obj = self.object_pose(name)
+        ref = self._objects[self.task.reference]
+        T_ref = reg["T_world_ref"] if reg is not None else self.object_pose(self.task.reference)
+        state = FinalState(
+            object_pose=T_obj,
+            object_hull=o.geom.hull,
+            reference_pose=T_ref,
+            reference_hull=ref.geom.hull,
+            region=None if reg is None else {k: v for k, v in reg.items() if k not in ("T_world_ref", "center_world")},
+            tolerances=dict(self.task.success),
+            table_height=0.0,  # the table top is the world's z = 0
+            base_yaw=0.0,
+        )
+        return bool(relation_kind(self.task.relation).holds(state, dict(self.task.relation_params)))
+
+    def _settle_and_measure(self, name: str) -> dict:
+        """Free settling, then the stability window; returns the measurements of the success test."""
+        p = self._p
+        body = self._objects[name].body
+        for _ in range(int(round(self.cfg.release_settle_s / self.dt))):
+            self._step()
+        p0, q0 = p.getBasePositionAndOrientation(body)
+        p0 = np.asarray(p0)
+        r0 = Rotation.from_quat(q0)
+        disp = rot = 0.0
+        for _ in range(int(round(self.cfg.settle_time_s / self.dt))):
+            self._step()
+            pos, q = p.getBasePositionAndOrientation(body)
+            disp = max(disp, float(np.linalg.norm(np.asarray(pos) - p0)))
+            rot = max(rot, float(np.degrees((Rotation.from_quat(q) * r0.inv()).magnitude())))
+        v, _ = p.getBaseVelocity(body)
+        speed = float(np.linalg.norm(v))
+        s = self.task.success
+        stable = disp <= s["max_displacement"] and rot <= s["max_rotation_deg"] and speed <= s["max_speed"]
+        reg = self._region()
+        final = np.asarray(p.getBasePositionAndOrientation(body)[0])
+        in_region = self._in_region(name, reg)
+        cw = np.asarray(reg["center_world"]) if reg is not None else self.object_pose(self.task.reference)[:3, 3]
+        region_json = None if reg is None else {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in reg.items() if k != "T_world_ref"}
+        return {
+            "in_region": bool(in_region),
+            "stable": bool(stable),
+            "displacement_m": disp,
+            "rotation_deg": rot,
+            "final_speed_mps": speed,
+            "final_position": final.tolist(),
+            "target_error_cm": float(np.hypot(*(final[:2] - cw[:2])) * 100.0),
+            "region": region_json,
+        }
+
+    def _pose_record(self, name: str) -> dict:
+        pos, q = self._p.getBasePositionAndOrientation(self._objects[name].body)
+        return {"position": [float(v) for v in pos], "quat_wxyz": _quat_wxyz(q)}

@@ -1,0 +1,267 @@
+"""``env=sim``, the world: the physics client, the table, the robot (its URDF with the suction
+link), the calibration board and the task's objects: one part of ``fgs_sim.env.SimEnv``, a
+mixin of its methods that uses the state ``SimEnv.__init__`` sets.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import os
+import shutil
+import weakref
+from typing import Any, Sequence
+
+import numpy as np
+
+try:
+    import pybullet as pb
+    from pybullet_utils import bullet_client
+except ImportError as exc:  # pragma: no cover
+    raise ImportError("env=sim needs PyBullet: install it with `pip install forecast-gs[sim]`") from exc
+
+from scipy.spatial.transform import Rotation
+
+from fgs_core.config import resolve_urdf
+from fgs_core.interfaces import ConfigError
+
+from fgs_sim.robot import SUCTION_LINK, augment_urdf
+from fgs_sim.shapes import ShapeGeometry, build_shape, footprint
+
+
+TABLE_HALF = (0.65, 0.6, 0.025)
+
+
+TABLE_CENTER = (0.35, 0.0, -0.025)
+
+
+@contextlib.contextmanager
+def _quiet_fds():
+    """Silence PyBullet's C-level prints (URDF importer warnings) on stdout/stderr."""
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # pragma: no cover - no real file descriptors
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+def _quat_wxyz(q_xyzw: Sequence[float]) -> list[float]:
+    return [float(q_xyzw[3]), float(q_xyzw[0]), float(q_xyzw[1]), float(q_xyzw[2])]
+
+
+def _pose_matrix(pos, q_xyzw) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(q_xyzw).as_matrix()
+    T[:3, 3] = pos
+    return T
+
+
+@dataclasses.dataclass
+class _Obj:
+    name: str
+    body: int
+    label: str
+    geom: ShapeGeometry
+    footprint: np.ndarray
+    spec: Any
+
+
+class WorldBuilding:
+    """The world: the physics client, the table, the robot (its URDF with the suction link), the
+    calibration board and the task's objects (mixed into ``SimEnv``)."""
+
+    def _connect(self) -> None:
+        mode = pb.GUI if self.cfg.gui else pb.DIRECT
+        with _quiet_fds():
+            self._p = bullet_client.BulletClient(connection_mode=mode)
+        self._configure_physics()
+
+    def _configure_physics(self) -> None:
+        p = self._p
+        p.setGravity(0, 0, -9.81)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self.dt,
+            numSolverIterations=int(self.cfg.solver_iterations),
+            deterministicOverlappingPairs=1,
+        )
+
+    def _build_world(self) -> None:
+        p = self._p
+        # table (top at z = 0) and a floor below it
+        self.table = p.createMultiBody(
+            0,
+            p.createCollisionShape(pb.GEOM_BOX, halfExtents=TABLE_HALF),
+            p.createVisualShape(pb.GEOM_BOX, halfExtents=TABLE_HALF, rgbaColor=[0.62, 0.5, 0.38, 1]),
+            basePosition=TABLE_CENTER,
+        )
+        p.changeDynamics(self.table, -1, lateralFriction=0.8)
+        self.floor = p.createMultiBody(
+            0,
+            p.createCollisionShape(pb.GEOM_BOX, halfExtents=[3, 3, 0.01]),
+            p.createVisualShape(pb.GEOM_BOX, halfExtents=[3, 3, 0.01], rgbaColor=[0.35, 0.35, 0.38, 1]),
+            basePosition=[0, 0, -0.76],
+        )
+        self._load_robot()
+        self._probe = p.createCollisionShape(pb.GEOM_SPHERE, radius=0.0005)  # for the suction seal test
+        self._objects: dict[str, _Obj] = {}
+        for spec in self.task.objects:
+            self._objects[spec.name] = self._make_object(spec)
+        self._body_to_name = {o.body: n for n, o in self._objects.items()}
+        self._body_to_name[self.table] = "table"
+        self._body_to_name[self.floor] = "floor"
+        self._board: int | None = self._make_board() if self.cfg.calibration_board.enabled else None
+
+    def _load_robot(self) -> None:
+        p = self._p
+        rc = self.robot
+        urdf = resolve_urdf(rc.urdf)
+        if self._urdf_path is None or not os.path.isfile(self._urdf_path):  # (a tmp cleaner may remove it)
+            import tempfile
+
+            self._tmpdir = tempfile.mkdtemp(prefix="fgs_sim_")
+            weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
+            self._urdf_path = augment_urdf(
+                urdf,
+                rc.tool_frame,
+                rc.tcp_offset,
+                self.cfg.suction_cup_radius_m,
+                self._tmpdir,
+                visual_from_collision=self.cfg.robot_visual == "collision",
+            )
+        orn = p.getQuaternionFromEuler(list(rc.base_rpy))
+        try:
+            with _quiet_fds():
+                self.robot_id = p.loadURDF(self._urdf_path, basePosition=list(rc.base_xyz), baseOrientation=orn, useFixedBase=True)
+        except pb.error as exc:
+            raise ConfigError(f"robot.urdf={rc.urdf!r} ({urdf}): PyBullet could not load it ({exc})") from None
+        self._joint_index: dict[str, int] = {}
+        self._link_index: dict[str, int] = {}
+        limits = {}
+        for j in range(p.getNumJoints(self.robot_id)):
+            info = p.getJointInfo(self.robot_id, j)
+            jname, lname = info[1].decode(), info[12].decode()
+            self._joint_index[jname] = j
+            self._link_index[lname] = j
+            limits[jname] = (float(info[8]), float(info[9]), float(info[10]), float(info[11]))
+        missing = [n for n in rc.arm_joints if n not in self._joint_index]
+        if missing:
+            raise ConfigError(
+                f"robot.arm_joints: {', '.join(missing)} not in {rc.urdf!r}; joints: {', '.join(self._joint_index)}"
+            )
+        if len(rc.home) != len(rc.arm_joints):
+            raise ConfigError(f"robot.home has {len(rc.home)} values for {len(rc.arm_joints)} arm_joints")
+        self.arm = [self._joint_index[n] for n in rc.arm_joints]
+        self._max_force = [limits[n][2] if limits[n][2] > 0 else 100.0 for n in rc.arm_joints]
+        self._max_vel = np.array([limits[n][3] if limits[n][3] > 0 else math.pi for n in rc.arm_joints])
+        self.cup_link = self._link_index[SUCTION_LINK]
+        self.tool_link = self._link_index[rc.tool_frame]
+        self._tcp_offset = np.asarray(rc.tcp_offset, float)
+        self._home = np.asarray(rc.home, float)
+        self._set_arm(self._home)
+        # the links resting on the table (the base) never count as touching it
+        self._table_exempt: set[int] = {-1}
+        p.setCollisionFilterPair(self.robot_id, self.table, -1, -1, 0)
+        for j in range(p.getNumJoints(self.robot_id)):
+            lo, _ = p.getAABB(self.robot_id, j)
+            if lo[2] < 0.01 and j != self.cup_link:
+                p.setCollisionFilterPair(self.robot_id, self.table, j, -1, 0)
+                self._table_exempt.add(j)
+        p.changeDynamics(self.robot_id, self.cup_link, lateralFriction=1.0)
+
+    def _make_board(self) -> int:
+        """The calibration board: a textured grid, drawn only (no collision shape)."""
+        from fgs_sim.board import board_mesh, board_size, table_pose, write_texture
+
+        p = self._p
+        bc = self.cfg.calibration_board
+        if self._board_texture is None or not os.path.isfile(self._board_texture):
+            self._board_texture = write_texture(bc, self._tmpdir)
+        visual = p.createVisualShape(pb.GEOM_MESH, rgbaColor=[1, 1, 1, 1], **board_mesh(*board_size(bc)))
+        T = table_pose(bc.pose)
+        body = p.createMultiBody(0, -1, visual, basePosition=T[:3, 3].tolist(), baseOrientation=Rotation.from_matrix(T[:3, :3]).as_quat().tolist())
+        p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(self._board_texture))
+        return body
+
+    def calibration_board_pose(self) -> np.ndarray | None:
+        """Ground truth: the calibration board's world pose now (4x4, OpenCV's board frame),
+        None unless ``env.calibration_board.enabled``. A board on the tool follows the arm."""
+        if self._board is None:
+            return None
+        bc = self.cfg.calibration_board
+        if bc.tool_pose is not None:
+            from fgs_sim.board import tool_transform
+
+            return self.tcp_pose() @ tool_transform(bc.tool_pose)
+        pos, q = self._p.getBasePositionAndOrientation(self._board)
+        return _pose_matrix(pos, q)
+
+    def _make_object(self, spec) -> _Obj:
+        p = self._p
+        geom = build_shape(spec.shape, spec.color)
+        types, kw = [], {"halfExtents": [], "radii": [], "lengths": [], "collisionFramePositions": [], "collisionFrameOrientations": []}
+        mesh_shape = None
+        if len(geom.collisions) == 1 and geom.collisions[0].kind == "mesh":
+            c = geom.collisions[0]
+            mesh_shape = p.createCollisionShape(pb.GEOM_MESH, vertices=np.asarray(c.vertices).tolist(), collisionFramePosition=c.pos.tolist())
+        else:
+            for c in geom.collisions:
+                if c.kind == "mesh":
+                    raise ValueError(f"object {spec.name!r}: mesh collision parts must be alone")
+                types.append({"box": pb.GEOM_BOX, "cylinder": pb.GEOM_CYLINDER, "sphere": pb.GEOM_SPHERE}[c.kind])
+                kw["halfExtents"].append(list(c.half_extents) if c.half_extents is not None else [0.0, 0.0, 0.0])
+                kw["radii"].append(float(c.radius))
+                kw["lengths"].append(float(c.height))
+                kw["collisionFramePositions"].append(c.pos.tolist())
+                kw["collisionFrameOrientations"].append(list(c.quat_xyzw))
+        col = mesh_shape if mesh_shape is not None else p.createCollisionShapeArray(types, **kw)
+        vis_ids = []
+        for vp in geom.visuals:
+            vis_ids.append(
+                p.createVisualShape(
+                    pb.GEOM_MESH,
+                    vertices=np.asarray(vp.mesh.vertices).tolist(),
+                    indices=np.asarray(vp.mesh.faces).reshape(-1).tolist(),
+                    rgbaColor=list(vp.rgba),
+                )
+            )
+        extra = vis_ids[1:]
+        body = p.createMultiBody(
+            baseMass=spec.mass,
+            baseCollisionShapeIndex=col,
+            baseVisualShapeIndex=vis_ids[0],
+            basePosition=[0, 0, 1.0 + 0.3 * len(self._objects)],
+            linkMasses=[0.0] * len(extra),
+            linkCollisionShapeIndices=[-1] * len(extra),
+            linkVisualShapeIndices=extra,
+            linkPositions=[[0, 0, 0]] * len(extra),
+            linkOrientations=[[0, 0, 0, 1]] * len(extra),
+            linkInertialFramePositions=[[0, 0, 0]] * len(extra),
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * len(extra),
+            linkParentIndices=[0] * len(extra),
+            linkJointTypes=[pb.JOINT_FIXED] * len(extra),
+            linkJointAxis=[[0, 0, 1]] * len(extra),
+        )
+        p.changeDynamics(
+            body,
+            -1,
+            lateralFriction=spec.friction,
+            rollingFriction=spec.rolling_friction,
+            spinningFriction=spec.spinning_friction,
+            restitution=spec.restitution,
+        )
+        # Objects other than the task's may sleep when at rest (4x cheaper steps); contacts wake
+        # them. The task object never sleeps, so slow creeping still fails the stability test.
+        sleep = pb.ACTIVATION_STATE_ENABLE_SLEEPING if spec.name != self.task.target_object else pb.ACTIVATION_STATE_DISABLE_SLEEPING
+        p.changeDynamics(body, -1, activationState=sleep)
+        return _Obj(spec.name, body, spec.label, geom, footprint(geom), spec)
