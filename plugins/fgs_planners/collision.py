@@ -38,35 +38,14 @@ except ImportError as exc:  # pragma: no cover
     raise ImportError("fgs_planners needs pinocchio: pip install forecast-gs[planning]") from exc
 
 from fgs_core import geometry
+from fgs_core.collision import ObstacleGroup as _Group
+from fgs_core.collision import box_objects, convex_from_points
+from fgs_core.collision import transform as _tf
 from fgs_core.types import Scene, TaskSpec
 
 from fgs_planners.robot_model import RobotModel
 
 MODES = ("free", "approach_object", "lift_object", "carry", "lower_object", "release_object")
-
-
-def _tf(T: np.ndarray) -> "fcl.Transform":
-    return fcl.Transform(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
-
-
-def convex_from_points(points: np.ndarray) -> "fcl.Convex | fcl.Box":
-    """The convex hull of (N,3) points as an fcl.Convex (a small box for degenerate sets)."""
-    import trimesh
-
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    try:
-        if len(p) > 64:  # keep the hull's vertices only (qhull in C), then build the mesh from them
-            from scipy.spatial import ConvexHull
-
-            p = p[ConvexHull(p).vertices]
-        hull = trimesh.convex.convex_hull(p)
-        if len(hull.faces) >= 4 and hull.volume > 1e-9:
-            faces = np.hstack([np.full((len(hull.faces), 1), 3), hull.faces]).ravel().astype(np.int64)
-            return fcl.Convex(np.asarray(hull.vertices, dtype=float), len(hull.faces), faces)
-    except Exception:  # qhull fails on flat or tiny sets
-        pass
-    ext = np.maximum(p.max(axis=0) - p.min(axis=0), 1e-3)
-    return fcl.Box(*ext)
 
 
 def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -115,24 +94,6 @@ def _subtree_links(urdf_text: str, root: str) -> set[str]:
             out.add(link)
             stack.extend(children.get(link, []))
     return out
-
-
-class _Group:
-    """Static obstacles in one fcl broad-phase manager."""
-
-    def __init__(self, objects: Sequence["fcl.CollisionObject"]) -> None:
-        self.objects = list(objects)
-        self.manager = fcl.DynamicAABBTreeCollisionManager()
-        if self.objects:
-            self.manager.registerObjects(self.objects)
-            self.manager.setup()
-
-    def hits(self, obj: "fcl.CollisionObject") -> bool:
-        if not self.objects:
-            return False
-        data = fcl.CollisionData()
-        self.manager.collide(obj, data, fcl.defaultCollisionCallback)
-        return bool(data.result.is_collision)
 
 
 class RobotGeometry:
@@ -336,8 +297,7 @@ class SceneCollisionChecker:
             vb = voxel_boxes(pts, voxel_size, self.margin)
             if parts is not None and o.id != self.object_id and vb:
                 vb = self._self_filter(vb, parts, float(self_filter), o.id)
-            boxes = [fcl.CollisionObject(fcl.Box(*size), _tf(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1]], [0, 0, 1, c[2]], [0, 0, 0, 1.0]])))
-                     for c, size in vb]
+            boxes = box_objects(np.array([c for c, _ in vb]).reshape(-1, 3), np.array([size for _, size in vb]).reshape(-1, 3))
             self.object_groups[o.id] = _Group(boxes)
             if o.id != self.object_id:
                 obstacles.extend(boxes)
@@ -368,7 +328,7 @@ class SceneCollisionChecker:
             near = np.linalg.norm(centres - centre, axis=1) < radius + half_diag + padding
             for k in np.nonzero(near & ~drop)[0]:
                 c, size = boxes[k]
-                box = fcl.CollisionObject(fcl.Box(*size), _tf(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1]], [0, 0, 1, c[2]], [0, 0, 0, 1.0]])))
+                (box,) = box_objects(c[None], np.asarray(size)[None])
                 if fcl.distance(part, box, req, fcl.DistanceResult()) < padding:
                     drop[k] = True
         if drop.any():

@@ -9,7 +9,7 @@ Geometry comes from the representation's points only:
   few millimetres are not collisions;
 * every other object: the convex hull of its points, except objects that offer a container
   support (bowls, boxes), which are boxes hugging their points, one per vertical run of
-  occupied ``voxel`` cells (``column_boxes``), so their inside stays free;
+  occupied ``voxel`` cells (``fgs_core.geometry.column_mesh``), so their inside stays free;
 * the table: the half-space below ``scene.table_height``, and the floor of the container the
   object is placed in (its support surface), both checked analytically; that container's
   collision geometry is its points more than ``floor_band`` (1.2 cm) above the floor, in
@@ -36,86 +36,18 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.geometry import voxel_boxes
+from fgs_core.collision import bvh as _bvh
+from fgs_core.collision import fcl_module
+from fgs_core.geometry import column_mesh, hull_mesh
+from fgs_core.placement import object_geometry, polygon_signed_distance
 from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_core.placement import object_geometry, polygon_signed_distance
 
-try:
-    import fcl
-except ImportError as exc:  # pragma: no cover - depends on the environment
-    raise ImportError("scorer=fcl needs python-fcl: pip install forecast-gs[collision]") from exc
+fcl = fcl_module()  # scorer=fcl needs python-fcl: an ImportError naming the extra otherwise
 
-__all__ = ["FclScorer", "hull_mesh", "voxel_mesh"]
-
-
-def hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (V,3), triangles (F,3)) of the convex hull of ``points``."""
-    from scipy.spatial import ConvexHull
-
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    try:
-        h = ConvexHull(pts)
-        used = np.unique(h.simplices)
-        remap = -np.ones(len(pts), dtype=int)
-        remap[used] = np.arange(len(used))
-        return pts[used], remap[h.simplices]
-    except Exception:  # flat point sets: their bounding box, 1 mm thick at least
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        hi = np.maximum(hi, lo + 1e-3)
-        return _box_mesh(((lo + hi) / 2)[None], (hi - lo)[None])
-
-
-_CUBE_V = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
-_CUBE_F = np.array(
-    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
-)
-
-
-def _box_mesh(centers: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = len(centers)
-    v = centers[:, None, :] + _CUBE_V[None] * np.asarray(sizes).reshape(-1, 1, 3)
-    f = _CUBE_F[None] + 8 * np.arange(n)[:, None, None]
-    return v.reshape(-1, 3), f.reshape(-1, 3)
-
-
-def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple[np.ndarray, np.ndarray]:
-    """Boxes over the occupied ``voxel`` cells of ``points``, each vertical run of cells
-    merged into one box that is the bounding box of the run's points grown by ``pad``
-    (so the boxes hug the surface instead of filling whole cells): (centres (B,3), half
-    extents (B,3)), sorted by cell (``fgs_core.geometry.voxel_boxes``)."""
-    return voxel_boxes(points, voxel, pad, columns=True)
-
-
-def voxel_mesh(
-    points: np.ndarray, voxel: float, min_z: float | None = None, min_points: int = 1
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Boxes hugging ``points`` (``column_boxes``) as a mesh: (vertices, triangles, box
-    centres (B,3)). ``min_z``: only the points above it (a container's walls without its
-    floor); ``min_points``: only cells holding at least this many points (drops stray
-    noisy points)."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    if min_z is not None:
-        pts = pts[pts[:, 2] > min_z]
-    if min_points > 1 and len(pts):
-        _, inv, counts = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0, return_inverse=True, return_counts=True)
-        pts = pts[counts[inv.reshape(-1)] >= min_points]
-    if len(pts) == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3))
-    centers, halves = column_boxes(pts, voxel)
-    v, f = _box_mesh(centers, 2 * halves)
-    return v, f, centers
-
-
-def _bvh(v: np.ndarray, f: np.ndarray) -> "fcl.BVHModel":
-    m = fcl.BVHModel()
-    m.beginModel(len(v), len(f))
-    m.addSubModel(np.ascontiguousarray(v, dtype=float), np.ascontiguousarray(f, dtype=np.int64))
-    m.endModel()
-    return m
+__all__ = ["FclScorer"]
 
 
 @dataclass
@@ -184,11 +116,11 @@ class FclScorer(BatchScorer):
             clear_obj = None
             if is_container and self.container_geometry == "voxels":
                 if o.id == owner:  # its walls; the floor it rests on is checked analytically
-                    v, f, _ = voxel_mesh(pts, self.voxel, min_z=surf.height + self.floor_band, min_points=2)
+                    v, f, _ = column_mesh(pts, self.voxel, min_z=surf.height + self.floor_band, min_points=2)
                     if len(v) == 0:
                         continue
                 else:
-                    v, f, _ = voxel_mesh(pts, self.voxel)
+                    v, f, _ = column_mesh(pts, self.voxel)
                 geom = _bvh(v, f)
                 clear_obj = fcl.CollisionObject(geom, fcl.Transform())
                 lo, hi = v.min(axis=0), v.max(axis=0)

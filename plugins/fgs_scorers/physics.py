@@ -29,7 +29,7 @@ import numpy as np
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
-from fgs_scorers.collision import column_boxes, hull_mesh
+from fgs_core.geometry import column_boxes, hull_mesh
 from fgs_scorers.common import TermTable, moved_geometry
 from fgs_core.placement import object_geometry
 
