@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -216,6 +217,35 @@ def _view_label_scores(pseg: np.ndarray, pview: np.ndarray, votes: np.ndarray, m
     return out
 
 
+@dataclass
+class _Fused:
+    """Every frame's points fused: positions (N,3), colours, label votes (N,V), detection ids,
+    views, mask-interior flags; the vocabulary (label -> column, and in column order); the
+    workspace's lower corner (the voxel grid's origin)."""
+
+    P: np.ndarray
+    C: np.ndarray
+    VOT: np.ndarray
+    INST: np.ndarray
+    VIEW: np.ndarray
+    INTERIOR: np.ndarray
+    vocab: dict
+    vocabulary: list
+    lo: np.ndarray
+
+
+@dataclass
+class _Table:
+    """The table's voxels: points, colours, whether no object took it as its base yet, its
+    voted label (-1: none) and the median colour of the unlabelled ones."""
+
+    points: np.ndarray
+    colors: np.ndarray
+    free: np.ndarray
+    label: np.ndarray
+    rgb: np.ndarray | None
+
+
 class PointCloudRepresentation:
     """Builds a ``PointCloudScene`` from multi-view RGB-D (see the module docstring).
 
@@ -338,13 +368,30 @@ class PointCloudRepresentation:
 
     # ------------------------------------------------------------------ build
     def build(self, obs: Observation, features: Sequence[FeatureMap] | None = None) -> PointCloudScene:
-        """Fuse ``obs`` (and the per-frame ``features``, in frame order) into a scene."""
+        """Fuse ``obs`` (and the per-frame ``features``, in frame order) into a scene: the frames'
+        points with their label votes and detection ids (``_fuse_frames``), the table plane
+        (``_table_plane``), the table's voxels (``_background_voxels``), the objects segmented
+        from the rest (``_objects``), then the scene (``_assemble``)."""
         t0 = time.perf_counter()
         validate_observation(obs, features)
         feats = tuple(features) if features is not None else (None,) * len(obs.frames)
+        fused = self._fuse_frames(obs, feats)
+        t_proj = time.perf_counter()
+        th, margin = self._table_plane(fused.P, float(obs.table_height))
+        P = fused.P
+        is_bg = P[:, 2] < th + margin
+        fg = np.flatnonzero(~is_bg)
+        bg = np.flatnonzero(is_bg & (P[:, 2] > th - 3 * margin))
+        table = self._background_voxels(fused, bg)
+        t_seg = time.perf_counter()
+        objects, obj_pts, obj_cols, t_seg = self._objects(fused, fg, table, th, obs.workspace, t_seg)
+        return self._assemble(obs, fused, objects, obj_pts, obj_cols, table, th, margin, (t0, t_proj, t_seg))
+
+    def _fuse_frames(self, obs: Observation, feats) -> "_Fused":
+        """Every frame's points in the workspace (world frame) with their colours, label votes,
+        detection ids, views and mask-interior flags, concatenated."""
         ws: Bounds = obs.workspace
         lo, hi = np.asarray(ws.lower, float), np.asarray(ws.upper, float)
-
         vocab: dict[str, int] = {}
         P_all, C_all, V_all, I_all, view_all, IN_all = [], [], [], [], [], []
         inst_offset = 0
@@ -366,8 +413,6 @@ class PointCloudRepresentation:
             IN_all.append(interior)
             I_all.append(inst)
             view_all.append(np.full(len(pts), fi, dtype=np.int32))
-        t_proj = time.perf_counter()
-
         P = np.concatenate(P_all) if P_all else np.zeros((0, 3))
         C = np.concatenate(C_all) if C_all else np.zeros((0, 3), np.float32)
         nV = len(vocab)
@@ -381,9 +426,11 @@ class PointCloudRepresentation:
         VIEW = np.concatenate(view_all) if view_all else np.zeros(0, np.int32)
         INTERIOR = np.concatenate(IN_all) if IN_all else np.zeros(0, bool)
         vocabulary = sorted(vocab, key=lambda s: vocab[s])
+        return _Fused(P, C, VOT, INST, VIEW, INTERIOR, vocab, vocabulary, lo)
 
-        # -- table plane
-        th = float(obs.table_height)
+    def _table_plane(self, P: np.ndarray, th: float) -> tuple[float, float]:
+        """The table's height (refined from the points near the given one when
+        ``refine_table``) and the margin above it below which points are the table (m)."""
         near = np.abs(P[:, 2] - th) < 0.02
         margin = self.table_margin
         if self.refine_table and near.sum() > 100:
@@ -397,16 +444,16 @@ class PointCloudRepresentation:
                 th = float(np.median(zz))
                 sigma = 1.4826 * float(np.median(np.abs(zz - th)))
                 margin = float(np.clip(4.0 * sigma, self.table_margin, self.max_table_margin))
-        is_bg = P[:, 2] < th + margin
-        fg = np.flatnonzero(~is_bg)
-        bg = np.flatnonzero(is_bg & (P[:, 2] > th - 3 * margin))
+        return th, margin
 
-        # -- background (table) voxels, averaged like the objects'
+    def _background_voxels(self, fused: "_Fused", bg: np.ndarray) -> "_Table":
+        """The table's points averaged per voxel like the objects', with their label votes."""
+        P, C, VOT, nV = fused.P, fused.C, fused.VOT, len(fused.vocab)
         vs = self.voxel_size
         bpts = np.zeros((0, 3))
         bcol = np.zeros((0, 3))
         if len(bg):
-            binv, bcoords, _ = voxel_ids(P[bg], vs, lo)
+            binv, bcoords, _ = voxel_ids(P[bg], vs, fused.lo)
             Mb = len(bcoords)
             bcnt = np.bincount(binv, minlength=Mb).astype(np.float64)
             bpts = np.stack([np.bincount(binv, weights=P[bg, d], minlength=Mb) for d in range(3)], 1) / bcnt[:, None]
@@ -417,15 +464,22 @@ class PointCloudRepresentation:
         bg_free = np.ones(len(bpts), dtype=bool)
         bg_label = np.where(bvotes.sum(axis=1) > 0, bvotes.argmax(axis=1), -1) if nV else np.full(len(bpts), -1)
         table_rgb = np.median(bcol[bg_label < 0], axis=0) if (bg_label < 0).any() else None
+        return _Table(bpts, bcol, bg_free, bg_label, table_rgb)
 
-        # -- foreground voxels
+    def _objects(self, fused: "_Fused", fg: np.ndarray, table: "_Table", th: float, ws: Bounds, t_seg: float):
+        """Segment the points above the table into objects, label them by the views' votes and
+        give each its base from the table band and its support surfaces. Returns the objects,
+        their points and colours, and the time the segmentation ended."""
+        P, C, VOT, INST, VIEW, INTERIOR = fused.P, fused.C, fused.VOT, fused.INST, fused.VIEW, fused.INTERIOR
+        vocab, vocabulary, nV = fused.vocab, fused.vocabulary, len(fused.vocab)
+        bpts, bcol, bg_free, bg_label, table_rgb = table.points, table.colors, table.free, table.label, table.rgb
+        vs = self.voxel_size
         Pf = P[fg]
         objects: list[SceneObject] = []
         obj_pts: list[np.ndarray] = []
         obj_cols: list[np.ndarray] = []
-        t_seg = time.perf_counter()
         if len(fg):
-            inv, coords, shape = voxel_ids(Pf, vs, lo)
+            inv, coords, shape = voxel_ids(Pf, vs, fused.lo)
             M = len(coords)
             cnt = np.bincount(inv, minlength=M).astype(np.float64)
             vx = np.stack([np.bincount(inv, weights=Pf[:, d], minlength=M) for d in range(3)], 1) / cnt[:, None]
@@ -489,10 +543,14 @@ class PointCloudRepresentation:
                 )
                 obj_pts.append(pts)
                 obj_cols.append(cols)
+        return objects, obj_pts, obj_cols, t_seg
 
+    def _assemble(self, obs, fused, objects, obj_pts, obj_cols, table, th, margin, times) -> PointCloudScene:
+        """The scene: the objects, the table's voxels no object took as its base, the timings."""
+        t0, t_proj, t_seg = times
         n_obj = sum(len(p) for p in obj_pts)
         background = None
-        bpts, bcol = bpts[bg_free], bcol[bg_free]
+        bpts, bcol = table.points[table.free], table.colors[table.free]
         if len(bpts):
             background = SceneObject(
                 id="background",
@@ -521,19 +579,19 @@ class PointCloudRepresentation:
         return PointCloudScene(
             objects,
             background,
-            ws,
+            obs.workspace,
             th,
             points,
             colors,
             point_object,
-            voxel_size=vs,
+            voxel_size=self.voxel_size,
             text_encoder=self.text_encoder,
             table_color=table_color,
             metadata={
                 **dict(obs.metadata or {}),
-                "vocabulary": vocabulary,
+                "vocabulary": fused.vocabulary,
                 "table_margin": margin,
-                "num_input_points": int(len(P)),
+                "num_input_points": int(len(fused.P)),
                 "timings_s": dict(self.last_timings),
             },
         )
