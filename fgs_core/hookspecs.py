@@ -41,8 +41,14 @@ def fgs_after_stage(stage: str, result: Any, context: "dict[str, Any]", elapsed_
     ``sampling``, ``scoring``, ``selection``, ``planning``, ``execution``; ``result`` is what
     the stage produced (the Observation, the Observation with detections, Scene, TaskSpec,
     candidates, scores, Forecast, Plan, Outcome);
-    ``context`` the episode's shared state (read it, do not modify it); ``elapsed_s`` the
-    stage's wall time. Return values are ignored; an exception here fails the episode.
+    ``context`` the episode's shared state: ``config``, ``seed``, ``run_dir``, ``env``, then as
+    the stages produce them ``observation``, ``scene``, ``task``, ``forecast`` (the selected
+    candidate replaced by the one planned for, after ``planning``); read it, do not modify it,
+    except ``context["files"]`` (name -> path relative to ``run_dir``, the episode's
+    ``EpisodeResult.files``), where a recorder adds what it writes into ``run_dir``.
+    ``elapsed_s`` the stage's wall time. The built-in recorder (``fgs_core.recorder``) writes
+    the episode's images, scene and trajectory on this hook, first. Return values are
+    ignored; an exception here fails the episode.
     """
 
 

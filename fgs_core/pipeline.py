@@ -26,14 +26,12 @@ from fgs_core.interfaces import (
     ConfigError,
     DetectionError,
     EnvBound,
-    EvalCamera,
     FgsError,
     GroundingError,
     MayNotExecute,
     NeedsDetections,
     NeedsScorer,
     NounSource,
-    ShowsOutcome,
 )
 from fgs_core.registry import PluginSystem
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
@@ -144,6 +142,10 @@ class _StageTimer:
             self.timings[name] = self.timings.get(name, 0.0) + dt
         if self.system is not None:
             self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
+        else:  # no plugin system: the built-in recorder still writes the episode's files
+            from fgs_core import recorder
+
+            recorder.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
 
 
 def _component_name(cfg: Any, kind: str) -> str:
@@ -237,7 +239,7 @@ def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Obser
 
 
 def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: PluginSystem | None, result: EpisodeResult) -> None:
-    context: dict[str, Any] = {"config": cfg, "seed": seed, "run_dir": run_dir, "env": c.env}
+    context: dict[str, Any] = {"config": cfg, "seed": seed, "run_dir": run_dir, "env": c.env, "files": result.files}
     timer = _StageTimer(system, context)
     result.timings_s = timer.timings
     try:
@@ -261,8 +263,6 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)
-        if cfg.get("save_images", True) and isinstance(c.env, ShowsOutcome):
-            result.files["before"] = _save_png(c.env.eval_image(), run_dir, "before.png")
 
         with timer.stage("detection") as st:
             try:
@@ -278,12 +278,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
             scene = c.representation.build(obs, feats)
             st["result"] = scene
-        context["scene"] = scene
+            context["scene"] = scene
         result.scene = scene.to_json()
-        if cfg.get("save_scene", True):
-            with contextlib.suppress(NotImplementedError):
-                scene.export(os.path.join(run_dir, "scene.ply"))
-                result.files["scene"] = "scene.ply"
 
         with timer.stage("grounding") as st:
             try:
@@ -310,26 +306,24 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             index = c.selector.select(forecast, context) if forecast.candidates else None
             forecast = forecast.with_selection(index, _component_name(cfg, "selector"))
             st["result"] = forecast
+            context["forecast"] = forecast
         result.forecast = forecast
-        context["forecast"] = forecast
 
         if index is None:
             result.failure_reason = "no_feasible_candidate"
-            _save_forecast_image(cfg, c, obs, scene, forecast, run_dir, result)
             return
 
         with timer.stage("planning") as st:
             plan, executed = _plan_down_the_ranking(cfg, c, scene, task, forecast, obs, result)
+            if executed is not None and executed != forecast.selected:  # planned for a lower-ranked one
+                forecast = dataclasses.replace(forecast, selected=executed)
+                context["forecast"] = forecast
             st["result"] = plan
         result.plan = plan
-        if executed is not None and executed != forecast.selected:
-            forecast = dataclasses.replace(forecast, selected=executed)
-            result.forecast = forecast
-        _save_forecast_image(cfg, c, obs, scene, forecast, run_dir, result)
+        result.forecast = forecast
         if plan is None or not plan.ok:
             result.failure_reason = "planning"
             return
-        _write_trajectory(plan, run_dir, result)
         if isinstance(c.env, MayNotExecute) and not c.env.can_execute:
             # A recording (env=recorded) plans but cannot move anything: no execution stage.
             result.outcome = c.env.evaluate(forecast.candidates[executed])
@@ -343,8 +337,6 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.outcome = outcome
         unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
         result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
-        if cfg.get("save_images", True) and isinstance(c.env, ShowsOutcome):
-            result.files["after"] = _save_png(c.env.eval_image(), run_dir, "after.png")
     except Exception as exc:  # a plugin raised: record it, never lose the trial
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
@@ -418,34 +410,6 @@ def _plan_down_the_ranking(cfg, c: Components, scene, task, forecast: Forecast, 
         if plan.ok:
             return plan, index
     return last, None
-
-
-def _save_png(image: np.ndarray, run_dir: str, name: str) -> str:
-    from PIL import Image
-
-    Image.fromarray(np.asarray(image, dtype=np.uint8)).save(os.path.join(run_dir, name))
-    return name
-
-
-def _save_forecast_image(cfg, c: Components, obs, scene, forecast: Forecast, run_dir: str, result: EpisodeResult) -> None:
-    """Render the ranked candidates from the env's evaluation camera (else the first view)."""
-    if not cfg.get("save_images", True):
-        return
-    from fgs_core.forecast_image import render_forecast_grid
-
-    camera = (c.env.eval_camera if isinstance(c.env, EvalCamera) else None) or obs.frames[0].camera
-    try:
-        render_forecast_grid(scene, forecast, os.path.join(run_dir, "forecast.png"), camera=camera)
-        result.files["forecast"] = "forecast.png"
-    except NotImplementedError:
-        pass
-
-
-def _write_trajectory(plan: Plan, run_dir: str, result: EpisodeResult) -> None:
-    from fgs_core.trajectory import write_trajectory
-
-    paths = write_trajectory(plan, os.path.join(run_dir, "trajectory"))
-    result.files.update({k: os.path.basename(v) for k, v in paths.items()})
 
 
 __all__ = ["Components", "STAGES", "build_components", "instantiate_component", "run_episode", "write_episode"]

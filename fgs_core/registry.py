@@ -165,11 +165,12 @@ def _unknown_hooks(pm: pluggy.PluginManager, module: Any) -> list[str]:
 
 def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool | None = None) -> PluginSystem:
     """Create a plugin manager, load plugins and collect their components (no global state)."""
-    from fgs_core import builtin
+    from fgs_core import builtin, recorder
 
     pm = pluggy.PluginManager(hookspecs.PROJECT_NAME)
     pm.add_hookspecs(hookspecs)
     pm.register(builtin, name="fgs_core.builtin")
+    pm.register(recorder, name="fgs_core.recorder")  # the episode's files; pm.set_blocked("fgs_core.recorder") turns it off
     loaded: list[dict] = []
     if autoload is None:
         autoload = os.environ.get(ENV_DISABLE_AUTOLOAD, "").strip().lower() not in ("1", "true", "yes")
