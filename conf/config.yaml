@@ -1,7 +1,8 @@
 # forecast-gs root config. Every component kind is a config group; pick one with
 # `fgs run planner=placo`, set its fields with `planner.restarts=8`.
 defaults:
-  - _self_               # first: the groups and the experiment below override these values
+  - fgs_schema           # the schema (fgs_core.config.RootConfig): the values below are typed
+  - _self_               # then: the groups and the experiment below override these values
   - labeller: null       # names the detector's instances; null: they stay object_0, object_1, ...
   - env: sim             # (after labeller: env=sim_nomask sets labeller=sim)
   - detector: geometric  # runs only on frames that came without instance masks (a real camera's)
@@ -14,6 +15,7 @@ defaults:
   - planner: placo_ompl
   - robot: ur5e
   - task: apple_to_bowl
+  - optional viewer: default  # the viewer plugin's settings (fgs_viewer): viewer.live=true during fgs run
   - optional experiment: null
 
 seed: 0                 # trial index; trial k of a task is seeded by k
@@ -43,11 +45,6 @@ refine_cameras:         # then move each camera in x, y and yaw (fgs_core/alignm
   robot_spacing_m: 0.005  # the arm's surface sampled about this finely
   max_shift_m: 0.03     # a larger correction is refused: the camera keeps its pose, the record says why
   max_yaw_deg: 3.0
-viewer:                 # the browser viewer (fgs view RUN_DIR; live=true during fgs run)
-  live: false
-  host: 127.0.0.1
-  port: 8080
-  keep_open_s: 0
 
 hydra:
   job:

@@ -7,7 +7,7 @@ Component configs (one per plugin component) are registered by the plugins thems
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
 
 @dataclass
@@ -70,3 +70,49 @@ def resolve_urdf(spec: str) -> str:
     if not os.path.isfile(path):
         raise ConfigError(f"robot.urdf={spec!r}: no such file {path!r}")
     return path
+
+
+@dataclass
+class DetectionSettings:
+    """``detection``: the detector stage (``fgs_core/detection.py``, docs/perception.md)."""
+
+    labels: list[str] = field(default_factory=list)
+    replace_existing: bool = False
+    names: Optional[str] = None
+    name_match_m: float = 0.04
+
+
+@dataclass
+class RootConfig:
+    """The schema of ``conf/config.yaml``: the pipeline's own settings, typed (so ``seed=abc``
+    or ``num_candidates=many`` is refused when the config is composed, naming the key), and one
+    untyped slot per component group and plugin settings group (their own dataclasses type
+    them). ``level_cameras`` and ``refine_cameras`` take a mapping or a bare ``true``/``false``.
+    The values are in ``conf/config.yaml``, which documents each one."""
+
+    seed: int = 0
+    instruction: Optional[str] = None
+    num_candidates: int = 64
+    max_plan_attempts: int = 5
+    variant: str = "default"
+    save_images: bool = True
+    save_scene: bool = True
+    trials: int = 25
+    first_seed: int = 0
+    observation: Optional[str] = None
+    detection: DetectionSettings = field(default_factory=DetectionSettings)
+    level_cameras: Any = None
+    refine_cameras: Any = None
+    labeller: Any = None
+    env: Any = None
+    detector: Any = None
+    features: Any = None
+    representation: Any = None
+    grounder: Any = None
+    sampler: Any = None
+    scorer: Any = None
+    selector: Any = None
+    planner: Any = None
+    robot: Any = None
+    task: Any = None
+    viewer: Any = None

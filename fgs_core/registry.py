@@ -60,7 +60,29 @@ class ComponentRegistry:
 
     def __init__(self) -> None:
         self._components: dict[tuple[str, str], ComponentInfo] = {}
+        self._settings: dict[tuple[str, str], tuple[type, str]] = {}
         self._current_plugin: tuple[str, str, str] = ("<unknown>", "<unknown>", "")
+
+    def add_settings(self, group: str, name: str, config_class: type) -> None:
+        """Register a plugin's own settings (a dataclass, no ``_target_``) as the config group
+        ``group`` (option ``name``), for the root config's defaults list to select; the root
+        config declares the groups it selects (``fgs_core.config.RootConfig``)."""
+        from fgs_core.config import RootConfig
+
+        if group in KINDS or group not in {f.name for f in dataclasses.fields(RootConfig)}:
+            raise ConfigError(
+                f"plugin {self._current_plugin[0]!r}: settings group {group!r} is not one of the root config's "
+                "settings groups (fgs_core.config.RootConfig)"
+            )
+        if not dataclasses.is_dataclass(config_class):
+            raise ConfigError(f"settings {group}/{name}: {config_class!r} must be a dataclass")
+        if (group, name) in self._settings:
+            raise ConfigError(f"settings {group}/{name} registered twice: by {self._settings[(group, name)][1]} and by {self._current_plugin[0]}")
+        self._settings[(group, name)] = (config_class, self._current_plugin[1])
+
+    def settings(self) -> list[tuple[str, str, type, str]]:
+        """(group, name, dataclass, distribution) of every registered settings group."""
+        return [(g, n, c, d) for (g, n), (c, d) in sorted(self._settings.items())]
 
     def add(self, kind: str, name: str, config_class: type) -> None:
         """Register ``config_class`` (a dataclass with a string ``_target_``) as ``kind/name``."""
@@ -229,12 +251,18 @@ def get_plugin_system(reload: bool = False) -> PluginSystem:
 
 
 def register_configs(system: PluginSystem) -> None:
-    """Put every registered component into Hydra's ConfigStore under group = kind."""
+    """Put the root config's schema (``fgs_schema``), every registered component (group = kind)
+    and every plugin's settings group into Hydra's ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
+    from fgs_core.config import RootConfig
+
     cs = ConfigStore.instance()
+    cs.store(name="fgs_schema", node=RootConfig, provider="forecast-gs")
     for info in system.registry.all():
         cs.store(group=info.kind, name=info.name, node=info.config_class, provider=info.distribution)
+    for group, name, config_class, distribution in system.registry.settings():
+        cs.store(group=group, name=name, node=config_class, provider=distribution)
 
 
 def active_plugins(system: PluginSystem, choices: dict[str, str] | None = None) -> list[dict]:

@@ -39,3 +39,15 @@ class ViewerLabellerConfig:
     point_size: float = 0.004
     show_scene: bool = True
     pick_distance: float = 0.02
+
+
+@dataclass
+class ViewerSettings:
+    """``viewer``: the browser viewer during ``fgs run``. ``live``: show the scene, the ranked
+    candidates and the plan as the stages produce them, at ``host:port``; ``keep_open_s``: how
+    long the viewer stays up after the episode (``fgs view RUN_DIR`` shows a finished run)."""
+
+    live: bool = False
+    host: str = "127.0.0.1"
+    port: int = 8080
+    keep_open_s: float = 0.0

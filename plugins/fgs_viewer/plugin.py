@@ -13,13 +13,14 @@ from typing import Any
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_viewer.config import ViewerLabellerConfig, ViewerSelectorConfig
+from fgs_viewer.config import ViewerLabellerConfig, ViewerSelectorConfig, ViewerSettings
 
 
 @hookimpl
 def fgs_register_components(registry):
     registry.add("selector", "human_viewer", ViewerSelectorConfig)
     registry.add("labeller", "human_viewer", ViewerLabellerConfig)
+    registry.add_settings("viewer", "default", ViewerSettings)
 
 
 def _viewer_cfg(context: dict) -> dict | None:

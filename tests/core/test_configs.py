@@ -60,3 +60,41 @@ def test_sim_nomask_withholds_masks_and_names_with_the_stand_in():
     cfg = _compose()
     assert cfg.env.provide_masks is True and cfg.get("labeller") is None
     assert _compose("env=sim_nomask", "~labeller").get("labeller") is None
+
+
+@pytest.mark.parametrize("override, key", [("seed=abc", "seed"), ("num_candidates=many", "num_candidates"),
+                                           ("save_images=perhaps", "save_images"), ("detection.name_match_m=near", "name_match_m")])
+def test_the_root_schema_refuses_a_value_of_the_wrong_type_naming_the_key(override, key):
+    from hydra.errors import ConfigCompositionException
+
+    with pytest.raises(ConfigCompositionException) as e:
+        _compose(override)
+    assert key in str(e.value) or key in str(e.value.__cause__)
+
+
+def test_the_root_schema_types_the_pipelines_settings():
+    cfg = _compose("seed=3", "num_candidates=16", "level_cameras=true")
+    assert cfg.seed == 3 and cfg.num_candidates == 16 and cfg.level_cameras is True
+
+
+def test_the_viewers_settings_come_from_its_plugin():
+    cfg = _compose("viewer.live=true", "viewer.port=9000")
+    assert cfg.viewer.live is True and cfg.viewer.port == 9000 and cfg.viewer.keep_open_s == 0.0
+    with open(os.path.join(CONF, "config.yaml")) as f:
+        assert "\nviewer:" not in f.read()  # no plugin's settings in the root file
+
+
+def test_a_settings_group_the_root_config_does_not_select_is_refused():
+    from dataclasses import dataclass
+
+    from fgs_core.interfaces import ConfigError
+    from fgs_core.registry import ComponentRegistry
+
+    @dataclass
+    class Mine:
+        x: int = 1
+
+    with pytest.raises(ConfigError, match="not one of the root config's settings groups"):
+        ComponentRegistry().add_settings("my_plugin", "default", Mine)
+    with pytest.raises(ConfigError, match="not one of the root config's settings groups"):
+        ComponentRegistry().add_settings("planner", "default", Mine)  # a component kind

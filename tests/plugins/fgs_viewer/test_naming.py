@@ -62,21 +62,15 @@ def test_a_click_ray_picks_the_nearest_instance_it_passes(scene):
 
 def test_the_config_is_registered_and_checked():
     from fgs_core.interfaces import ConfigError
-    from fgs_viewer.config import ViewerLabellerConfig
+    from fgs_core.registry import ComponentRegistry
+    from fgs_viewer.config import ViewerLabellerConfig, ViewerSettings
     from fgs_viewer.naming import ViewerLabeller
-
-    class Reg:
-        def __init__(self):
-            self.added = []
-
-        def add(self, kind, name, cfg):
-            self.added.append((kind, name, cfg))
-
     from fgs_viewer.plugin import fgs_register_components
 
-    reg = Reg()
+    reg = ComponentRegistry()
     fgs_register_components(reg)
-    assert ("labeller", "human_viewer", ViewerLabellerConfig) in reg.added
+    assert reg.get("labeller", "human_viewer").config_class is ViewerLabellerConfig
+    assert ("viewer", "default", ViewerSettings) in [(g, n, c) for g, n, c, _ in reg.settings()]
     cfg = ViewerLabellerConfig()
     assert cfg._target_ == "fgs_viewer.naming.ViewerLabeller" and cfg.timeout_s == 0.0 and cfg.port == 8080
     with pytest.raises(ConfigError):
