@@ -116,3 +116,29 @@ class RootConfig:
     robot: Any = None
     task: Any = None
     viewer: Any = None
+
+
+def component_options(config_class: type, options: Any, where: str) -> Any:
+    """A component's options as an instance of its config dataclass, the one place they are
+    declared: ``options`` (keyword arguments, a mapping or an OmegaConf node; ``_target_``
+    ignored) over the dataclass's defaults, each value checked and converted to its field's
+    type by OmegaConf. An unknown option or a value of the wrong type is a ``ConfigError``
+    that starts with ``where`` (``"planner=placo"``) and names the valid options."""
+    import dataclasses
+
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from fgs_core.interfaces import ConfigError
+
+    given = {k: v for k, v in dict(options or {}).items() if k != "_target_"}
+    names = [f.name for f in dataclasses.fields(config_class) if f.name != "_target_"]
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        raise ConfigError(f"{where}: unknown option(s) {unknown}; valid options: {', '.join(names)}")
+    try:
+        node = OmegaConf.merge(OmegaConf.structured(config_class), given)
+        return OmegaConf.to_object(node)
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or getattr(exc, "key", None)
+        raise ConfigError(f"{where}: option {key!r}: {str(exc).splitlines()[0]}") from None

@@ -19,6 +19,7 @@ import numpy as np
 
 from fgs_core.interfaces import ConfigError
 
+from fgs_planners.config import OmplPlannerConfig, PlacoOmplPlannerConfig
 from fgs_planners.placo_planner import PlacoPlanner, PlanFailure
 
 try:
@@ -48,37 +49,29 @@ class OmplPlanner(PlacoPlanner):
     """Placo waypoints joined by OMPL joint-space paths; see the module docstring."""
 
     name = "ompl"
+    config_class = OmplPlannerConfig
 
-    def __init__(
-        self,
-        robot: Mapping[str, Any] | Any = None,
-        *,
-        ompl_planner: str = "RRTConnect",
-        time_limit_s: float = 1.0,
-        simplify_time_s: float = 0.1,
-        always_plan: bool = True,
-        joint_window: float = np.pi,
-        ompl_resolution: float = 0.03,
-        **options: Any,
-    ) -> None:
-        if ompl_planner not in PLANNERS or not hasattr(og, ompl_planner):
-            valid = [p for p in PLANNERS if hasattr(og, p)]
-            raise ConfigError(f"planner.ompl_planner={ompl_planner!r} is not available; choose one of: {', '.join(valid)}")
-        if not time_limit_s > 0:
-            raise ConfigError(f"planner.time_limit_s must be > 0 seconds, got {time_limit_s!r}")
-        if simplify_time_s < 0:
-            raise ConfigError(f"planner.simplify_time_s must be >= 0, got {simplify_time_s!r}")
+    def __init__(self, robot: Mapping[str, Any] | Any = None, **options: Any) -> None:
+        """``options``: the fields of ``config_class`` (``fgs_planners.config.OmplPlannerConfig``)."""
         if options.get("check_collisions") is False:
             raise ConfigError(f"planner={self.name} plans around obstacles: check_collisions cannot be false")
         super().__init__(robot, **options)
-        self.ompl_planner = ompl_planner
-        self.time_limit_s = float(time_limit_s)
-        self.simplify_time_s = float(simplify_time_s)
-        self.always_plan = bool(always_plan)
-        self.joint_window = float(joint_window)
-        if not ompl_resolution > 0:
-            raise ConfigError(f"planner.ompl_resolution must be > 0 rad, got {ompl_resolution!r}")
-        self.ompl_resolution = float(ompl_resolution)
+        o = self.options
+        if o.ompl_planner not in PLANNERS or not hasattr(og, o.ompl_planner):
+            valid = [p for p in PLANNERS if hasattr(og, p)]
+            raise ConfigError(f"planner.ompl_planner={o.ompl_planner!r} is not available; choose one of: {', '.join(valid)}")
+        if not o.time_limit_s > 0:
+            raise ConfigError(f"planner.time_limit_s must be > 0 seconds, got {o.time_limit_s!r}")
+        if o.simplify_time_s < 0:
+            raise ConfigError(f"planner.simplify_time_s must be >= 0, got {o.simplify_time_s!r}")
+        if not o.ompl_resolution > 0:
+            raise ConfigError(f"planner.ompl_resolution must be > 0 rad, got {o.ompl_resolution!r}")
+        self.ompl_planner = o.ompl_planner
+        self.time_limit_s = o.time_limit_s
+        self.simplify_time_s = o.simplify_time_s
+        self.always_plan = o.always_plan
+        self.joint_window = o.joint_window
+        self.ompl_resolution = o.ompl_resolution
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
         _seed_ompl(self.seed)
 
@@ -179,6 +172,4 @@ class PlacoOmplPlanner(OmplPlanner):
     """``placo_ompl``: straight joint lines where they are free, OMPL where they are not."""
 
     name = "placo_ompl"
-
-    def __init__(self, robot: Mapping[str, Any] | Any = None, *, always_plan: bool = False, **options: Any) -> None:
-        super().__init__(robot, always_plan=always_plan, **options)
+    config_class = PlacoOmplPlannerConfig

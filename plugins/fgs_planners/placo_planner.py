@@ -20,15 +20,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
 from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
-from fgs_planners.robot_model import IKResult, RobotModel, pose
+from fgs_planners.config import PlacoPlannerConfig
+from fgs_planners.robot_model import IKResult, RobotModel
 from fgs_planners.timing import hold, time_parameterize
 
 # the order in which a failure is reported when several grasps fail differently
@@ -69,123 +71,82 @@ class PlacoPlanner:
     """
 
     name = "placo"
+    config_class = PlacoPlannerConfig
 
-    def __init__(
-        self,
-        robot: Mapping[str, Any] | Any = None,
-        *,
-        package_dirs: Sequence[str] = (),
-        ik_restarts: int = 4,
-        ik_max_iterations: int = 60,
-        ik_position_tolerance: float = 1e-4,
-        ik_orientation_tolerance: float = 1e-3,
-        unreachable_distance: float = 0.02,
-        pregrasp_height: float = 0.10,
-        press_depth: float = 0.005,
-        probe_depth: float = 0.015,
-        probe_velocity_scale: float = 0.1,
-        lift_height: float = 0.15,
-        place_gap: float = 0.008,
-        retreat_height: float = 0.10,
-        grasp_hold_s: float = 0.3,
-        release_hold_s: float = 0.3,
-        tilts_deg: Sequence[float] = (15.0, 30.0),
-        tilt_directions: int = 4,
-        max_grasps: int = 9,
-        contact_radius: float = 0.015,
-        z_percentile: float = 90.0,
-        cartesian_step: float = 0.01,
-        max_joint_step: float = 0.3,
-        dt: float = 0.02,
-        velocity_scale: float = 1.0,
-        check_collisions: bool = True,
-        collision_margin: float = 0.005,
-        voxel_size: float = 0.01,
-        tool_radius: float = 0.02,
-        tool_length: float = -1.0,
-        contact_tolerance: float = 0.02,
-        collision_resolution: float = 0.01,
-        self_filter: float = 0.02,
-        max_planning_time_s: float = 5.0,
-        max_opening: float = 0.08,
-        finger_depth: float = 0.02,
-        finger_clearance: float = 0.01,
-        seed: int = 0,
-        **extra: Any,
-    ) -> None:
-        extra.pop("_target_", None)
-        if extra:
-            raise ConfigError(f"planner={self.name}: unknown option(s) {sorted(extra)}")
+    def __init__(self, robot: Mapping[str, Any] | Any = None, **options: Any) -> None:
+        """``robot``: a ``RobotConfig`` or a dict of its fields; ``options``: the fields of
+        ``config_class`` (``fgs_planners.config.PlacoPlannerConfig``), declared there once."""
+        o = self.options = component_options(self.config_class, options, f"planner={self.name}")
         positive = {
-            "pregrasp_height": pregrasp_height,
-            "lift_height": lift_height,
-            "cartesian_step": cartesian_step,
-            "max_joint_step": max_joint_step,
-            "dt": dt,
-            "velocity_scale": velocity_scale,
-            "ik_max_iterations": ik_max_iterations,
-            "collision_resolution": collision_resolution,
-            "voxel_size": voxel_size,
-            "max_planning_time_s": max_planning_time_s,
+            "pregrasp_height": o.pregrasp_height,
+            "lift_height": o.lift_height,
+            "cartesian_step": o.cartesian_step,
+            "max_joint_step": o.max_joint_step,
+            "dt": o.dt,
+            "velocity_scale": o.velocity_scale,
+            "ik_max_iterations": o.ik_max_iterations,
+            "collision_resolution": o.collision_resolution,
+            "voxel_size": o.voxel_size,
+            "max_planning_time_s": o.max_planning_time_s,
         }
         bad = [k for k, v in positive.items() if not (v > 0)]
         if bad:
             raise ConfigError(f"planner={self.name}: option(s) {bad} must be > 0")
-        nonneg = {"press_depth": press_depth, "probe_depth": probe_depth, "place_gap": place_gap, "retreat_height": retreat_height,
-                  "grasp_hold_s": grasp_hold_s, "release_hold_s": release_hold_s, "ik_restarts": ik_restarts}
+        nonneg = {"press_depth": o.press_depth, "probe_depth": o.probe_depth, "place_gap": o.place_gap, "retreat_height": o.retreat_height,
+                  "grasp_hold_s": o.grasp_hold_s, "release_hold_s": o.release_hold_s, "ik_restarts": o.ik_restarts}
         bad = [k for k, v in nonneg.items() if v < 0]
         if bad:
             raise ConfigError(f"planner={self.name}: option(s) {bad} must be >= 0")
-        if velocity_scale > 1.0:
-            raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {velocity_scale}")
-        if not 0.0 < probe_velocity_scale <= 1.0:
-            raise ConfigError(f"planner={self.name}: probe_velocity_scale must be in (0, 1], got {probe_velocity_scale}")
-        self.model = RobotModel(robot, package_dirs=package_dirs)
+        if o.velocity_scale > 1.0:
+            raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {o.velocity_scale}")
+        if not 0.0 < o.probe_velocity_scale <= 1.0:
+            raise ConfigError(f"planner={self.name}: probe_velocity_scale must be in (0, 1], got {o.probe_velocity_scale}")
+        self.model = RobotModel(robot, package_dirs=o.package_dirs)
         self.robot_config = self.model.config
         self.ik_options = dict(
-            restarts=int(ik_restarts),
-            max_iterations=int(ik_max_iterations),
-            position_tolerance=float(ik_position_tolerance),
-            orientation_tolerance=float(ik_orientation_tolerance),
+            restarts=o.ik_restarts,
+            max_iterations=o.ik_max_iterations,
+            position_tolerance=o.ik_position_tolerance,
+            orientation_tolerance=o.ik_orientation_tolerance,
         )
-        self.unreachable_distance = float(unreachable_distance)
-        self.pregrasp_height = float(pregrasp_height)
-        self.press_depth = float(press_depth)
-        self.probe_depth = float(probe_depth)
-        self.probe_velocity_scale = float(probe_velocity_scale)
-        self.lift_height = float(lift_height)
-        self.place_gap = float(place_gap)
-        self.retreat_height = float(retreat_height)
-        self.grasp_hold_s = float(grasp_hold_s)
-        self.release_hold_s = float(release_hold_s)
-        self.tilts_deg = tuple(float(t) for t in tilts_deg)
-        self.tilt_directions = int(tilt_directions)
-        self.max_grasps = int(max_grasps)
-        self.contact_radius = float(contact_radius)
-        self.z_percentile = float(z_percentile)
-        self.cartesian_step = float(cartesian_step)
-        self.max_joint_step = float(max_joint_step)
-        self.dt = float(dt)
-        self.vmax = self.model.max_velocity * float(velocity_scale)
-        self.amax = self.model.max_acceleration * float(velocity_scale)
-        self.check_collisions = bool(check_collisions)
+        self.unreachable_distance = o.unreachable_distance
+        self.pregrasp_height = o.pregrasp_height
+        self.press_depth = o.press_depth
+        self.probe_depth = o.probe_depth
+        self.probe_velocity_scale = o.probe_velocity_scale
+        self.lift_height = o.lift_height
+        self.place_gap = o.place_gap
+        self.retreat_height = o.retreat_height
+        self.grasp_hold_s = o.grasp_hold_s
+        self.release_hold_s = o.release_hold_s
+        self.tilts_deg = tuple(o.tilts_deg)
+        self.tilt_directions = o.tilt_directions
+        self.max_grasps = o.max_grasps
+        self.contact_radius = o.contact_radius
+        self.z_percentile = o.z_percentile
+        self.cartesian_step = o.cartesian_step
+        self.max_joint_step = o.max_joint_step
+        self.dt = o.dt
+        self.vmax = self.model.max_velocity * o.velocity_scale
+        self.amax = self.model.max_acceleration * o.velocity_scale
+        self.check_collisions = o.check_collisions
         self.collision_options = dict(
-            margin=float(collision_margin),
-            voxel_size=float(voxel_size),
-            tool_radius=float(tool_radius),
-            tool_length=float(tool_length) if tool_length > 0 else float(np.linalg.norm(self.model.config.tcp_offset)),
-            contact_tolerance=float(contact_tolerance),
-            self_filter=float(self_filter),
+            margin=o.collision_margin,
+            voxel_size=o.voxel_size,
+            tool_radius=o.tool_radius,
+            tool_length=o.tool_length if o.tool_length > 0 else float(np.linalg.norm(self.model.config.tcp_offset)),
+            contact_tolerance=o.contact_tolerance,
+            self_filter=o.self_filter,
         )
-        self.collision_resolution = float(collision_resolution)
-        self.max_planning_time_s = float(max_planning_time_s)
+        self.collision_resolution = o.collision_resolution
+        self.max_planning_time_s = o.max_planning_time_s
         self.gripper = str(self.robot_config.gripper)
         if self.gripper not in ("suction", "parallel"):
             raise ConfigError(f"robot.gripper={self.gripper!r}: the planners support 'suction' and 'parallel'")
-        self.max_opening = float(max_opening)
-        self.finger_depth = float(finger_depth)
-        self.finger_clearance = float(finger_clearance)
-        self.seed = int(seed)
+        self.max_opening = o.max_opening
+        self.finger_depth = o.finger_depth
+        self.finger_clearance = o.finger_clearance
+        self.seed = o.seed
         home_tcp = self.model.fk(self.model.home)
         self._home_tcp = home_tcp[:3, 3].copy()
         x = home_tcp[:3, 0]
