@@ -207,11 +207,14 @@ def _cmd_report(argv: list[str]) -> None:
     ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench or multirun directories (searched for summary.json)")
     ap.add_argument("--out", default=None, help="output directory (default: the first DIR)")
     ap.add_argument("--no-paper", action="store_true", help="leave out the paper's numbers")
+    ap.add_argument("--paper", default=None, metavar="FILE",
+                    help="another paper's table (YAML in the layout of fgs_core/data/paper_table1.yaml, the default)")
     ap.add_argument("--against", default=None, metavar="COLUMN",
                     help="also compare every column's successes with this column's (e.g. rekep): difference and Fisher's exact p, per task and pooled")
     args = ap.parse_args(argv)
     try:
-        paths = write_report(args.dirs, args.out or args.dirs[0], with_paper=not args.no_paper, against=args.against)
+        paths = write_report(args.dirs, args.out or args.dirs[0], with_paper=not args.no_paper, against=args.against,
+                             paper_table=args.paper)
     except (FileNotFoundError, KeyError, ValueError) as exc:
         _err(str(exc))
     with open(paths["markdown"]) as f:

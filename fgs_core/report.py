@@ -1,7 +1,9 @@
 """``fgs report``: the paper's Table I layout from the summaries of a multirun.
 
-Tasks are column groups, variants columns, and the five metric rows of the paper follow. The
-paper's own numbers (real UR5, 25 trials) are printed beside ours (simulation), labelled.
+Tasks are column groups, variants columns, and the metric rows of the paper follow. The
+layout and the paper's own numbers (real UR5, 25 trials) are data, ``fgs_core/data/
+paper_table1.yaml`` (``fgs report --paper FILE`` takes another paper's), printed beside ours
+(simulation), labelled.
 Summaries that share a variant (a sweep over ``env=...`` or ``sampler=...`` without an
 experiment) are told apart by the overrides of their jobs that differ, as ``auto
 [env=sim_miscalibrated]``; none is dropped.
@@ -13,41 +15,46 @@ import csv
 import glob
 import json
 import os
-from typing import Any
+from dataclasses import dataclass
 
-TASK_ORDER = ["cutter_to_box", "apple_to_bowl", "sponge_to_tray"]
-TASK_TITLES = {"cutter_to_box": "Cutter to Box", "apple_to_bowl": "Apple to Bowl", "sponge_to_tray": "Sponge to Tray"}
+PAPER_TABLE = os.path.join(os.path.dirname(__file__), "data", "paper_table1.yaml")
 
-# Table I of the paper (real robot, 25 trials each). None = not reported ("—").
-PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
-    "cutter_to_box": {
-        "no_depth": {"successes": 0, "max_consecutive": 0, "mean_consecutive": 0.0, "position_error_cm_mean": None, "position_error_cm_std": None},
-        "auto": {"successes": 21, "max_consecutive": 8, "mean_consecutive": 6.4, "position_error_cm_mean": 1.8, "position_error_cm_std": 0.7},
-        "human": {"successes": 23, "max_consecutive": 11, "mean_consecutive": 9.6, "position_error_cm_mean": 1.5, "position_error_cm_std": 0.6},
-        "rekep": {"successes": 15, "max_consecutive": 6, "mean_consecutive": 4.2, "position_error_cm_mean": None, "position_error_cm_std": None},
-    },
-    "apple_to_bowl": {
-        "no_depth": {"successes": 3, "max_consecutive": 2, "mean_consecutive": 0.5, "position_error_cm_mean": 6.1, "position_error_cm_std": 2.5},
-        "auto": {"successes": 23, "max_consecutive": 11, "mean_consecutive": 9.3, "position_error_cm_mean": 5.6, "position_error_cm_std": 2.1},
-        "human": {"successes": 24, "max_consecutive": 13, "mean_consecutive": 11.8, "position_error_cm_mean": 5.0, "position_error_cm_std": 1.8},
-        "rekep": {"successes": 19, "max_consecutive": 7, "mean_consecutive": 6.5, "position_error_cm_mean": None, "position_error_cm_std": None},
-    },
-    "sponge_to_tray": {
-        "no_depth": {"successes": 0, "max_consecutive": 0, "mean_consecutive": 0.0, "position_error_cm_mean": None, "position_error_cm_std": None},
-        "auto": {"successes": 16, "max_consecutive": 6, "mean_consecutive": 5.3, "position_error_cm_mean": 3.8, "position_error_cm_std": 1.3},
-        "human": {"successes": 19, "max_consecutive": 7, "mean_consecutive": 7.6, "position_error_cm_mean": 3.3, "position_error_cm_std": 1.1},
-        "rekep": {"successes": 10, "max_consecutive": 4, "mean_consecutive": 3.9, "position_error_cm_mean": None, "position_error_cm_std": None},
-    },
-}
-PAPER_TRIALS = 25
 
-ROWS = [
-    ("Max Consecutive", "max_consecutive", 0),
-    ("Mean Consecutive", "mean_consecutive", 1),
-    ("Successful Place Rate", "rate", None),
-    ("Mean Position Error (cm)", "position_error_cm_mean", 2),
-    ("Std Position Error (cm)", "position_error_cm_std", 2),
-]
+@dataclass(frozen=True)
+class PaperTable:
+    """A paper's table as data (``fgs_core/data/paper_table1.yaml`` is the default): the task
+    order and titles, the metric rows (title, summary key or ``rate``, decimals), the paper's
+    figures per task and variant, its number of trials and the label of its columns."""
+
+    tasks: tuple[str, ...]
+    titles: dict
+    rows: tuple[tuple[str, str, int | None], ...]
+    columns: dict
+    trials: int
+    source: str
+    title: str = ""
+
+
+def load_paper_table(path: str | None = None) -> PaperTable:
+    """The table layout and the paper's figures from ``path`` (YAML, the layout of
+    ``fgs_core/data/paper_table1.yaml``); a ``ValueError`` naming the file and the field for a
+    malformed one."""
+    import yaml
+
+    path = path or PAPER_TABLE
+    try:
+        with open(path) as f:
+            d = yaml.safe_load(f)
+    except OSError as exc:
+        raise FileNotFoundError(f"--paper {path}: {exc.strerror}") from None
+    try:
+        tasks = tuple(str(t["name"]) for t in d["tasks"])
+        titles = {str(t["name"]): str(t.get("title", t["name"])) for t in d["tasks"]}
+        rows = tuple((str(r["title"]), str(r["key"]), r.get("decimals")) for r in d["rows"])
+        columns = {str(t): {str(v): dict(m) for v, m in (vs or {}).items()} for t, vs in (d.get("columns") or {}).items()}
+        return PaperTable(tasks, titles, rows, columns, int(d["trials"]), str(d.get("source", "paper")), str(d.get("title", "")))
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{path}: not a paper table ({type(exc).__name__}: {exc}); see {PAPER_TABLE} for the layout") from None
 
 
 # overrides that name the job's place in the grid, not its pipeline
@@ -126,31 +133,34 @@ def _cell(summary: dict | None, key: str, nd: int | None, trials: int | None = N
     return f"{v:.{nd}f}" if nd else f"{int(round(v))}"
 
 
-def build_table(summaries: list[dict], with_paper: bool = True) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the Table I layout; columns are (task, source, variant)."""
-    tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
+def build_table(summaries: list[dict], with_paper: bool = True, paper: PaperTable | None = None) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the paper's table layout (``paper``, default the shipped Table I);
+    columns are (task, source, variant)."""
+    paper = paper or load_paper_table()
+    tasks = [t for t in paper.tasks if any(s["task"] == t for s in summaries)]
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     columns: list[tuple[str, str, str, dict | None]] = []
     for t in tasks:
         mine = {_label(s): s for s in summaries if s["task"] == t}
         for v in sorted(mine):
             columns.append((t, "ours (sim)", v, mine[v]))
-        if with_paper and t in PAPER_TABLE_I:
-            for v, s in PAPER_TABLE_I[t].items():
-                columns.append((t, "paper (real UR5)", v, {**s, "trials": PAPER_TRIALS}))
-    header = ["metric"] + [f"{TASK_TITLES.get(t, t)} / {src} / {v}" for t, src, v, _ in columns]
-    rows = [[title] + [_cell(s, key, nd) for _, _, _, s in columns] for title, key, nd in ROWS]
+        if with_paper and t in paper.columns:
+            for v, s in paper.columns[t].items():
+                columns.append((t, paper.source, v, {**s, "trials": paper.trials}))
+    header = ["metric"] + [f"{paper.titles.get(t, t)} / {src} / {v}" for t, src, v, _ in columns]
+    rows = [[title] + [_cell(s, key, nd) for _, _, _, s in columns] for title, key, nd in paper.rows]
     return header, rows
 
 
-def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], list[list[str]]]:
+def build_comparison(summaries: list[dict], against: str, paper: PaperTable | None = None) -> tuple[list[str], list[list[str]]]:
     """Each column's successes against the ``against`` column's, per task and over the tasks
     both ran: the counts, the difference in success rate and Fisher's exact two-sided p-value."""
+    paper = paper or load_paper_table()
     labels = sorted({_label(s) for s in summaries})
     if against not in labels:
         raise ValueError(f"--against {against!r}: no such column; the columns are {', '.join(labels)}")
     by = {(s["task"], _label(s)): s for s in summaries}
-    tasks = [t for t in TASK_ORDER if (t, against) in by] + sorted({t for t, v in by if v == against} - set(TASK_ORDER))
+    tasks = [t for t in paper.tasks if (t, against) in by] + sorted({t for t, v in by if v == against} - set(paper.tasks))
     header = ["column", "task", "successes", against, "difference", "Fisher p (two-sided)"]
     rows = []
     for label in labels:
@@ -163,7 +173,7 @@ def build_comparison(summaries: list[dict], against: str) -> tuple[list[str], li
             mine, base = by[(t, label)], by[(t, against)]
             counts = (int(mine["successes"]), int(mine["trials"]), int(base["successes"]), int(base["trials"]))
             pooled = [p + c for p, c in zip(pooled, counts)]
-            rows.append(_comparison_row(label, TASK_TITLES.get(t, t), *counts))
+            rows.append(_comparison_row(label, paper.titles.get(t, t), *counts))
         if pooled[1] and len([t for t in tasks if (t, label) in by]) > 1:
             rows.append(_comparison_row(label, "all tasks", *pooled))
     return header, rows
@@ -184,18 +194,21 @@ def _markdown(header: list[str], rows: list[list[str]]) -> list[str]:
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
-def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against: str | None = None) -> dict[str, str]:
+def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against: str | None = None,
+                 paper_table: str | None = None) -> dict[str, str]:
     """Write table.md, table.csv and success.png into ``out_dir``; returns their paths. With
     ``against`` (a column's label, e.g. ``rekep``), table.md also compares every column's
-    successes with that one's (``build_comparison``) and comparison.csv holds that table."""
+    successes with that one's (``build_comparison``) and comparison.csv holds that table.
+    ``paper_table``: a YAML file of another paper's table (default: the shipped Table I)."""
+    paper = load_paper_table(paper_table)
     summaries = find_summaries(dirs)
     if not summaries:
         raise FileNotFoundError(f"no summary.json under {', '.join(dirs)}: run `fgs bench` (or `fgs bench -m ...`) first")
-    comparison = build_comparison(summaries, against) if against else None
+    comparison = build_comparison(summaries, against, paper) if against else None
     os.makedirs(out_dir, exist_ok=True)
-    header, rows = build_table(summaries, with_paper)
+    header, rows = build_table(summaries, with_paper, paper)
     md = _markdown(header, rows)
-    note = "\nOurs: measured in simulation by `fgs bench`." + (" Paper: Table I of the paper, a real UR5 (human-assisted = `human`)." if with_paper else "")
+    note = "\nOurs: measured in simulation by `fgs bench`." + (f" Paper: {paper.title or paper.source}." if with_paper else "")
     paths = {"markdown": os.path.join(out_dir, "table.md"), "csv": os.path.join(out_dir, "table.csv"), "plot": os.path.join(out_dir, "success.png")}
     md += [note]
     if comparison:
@@ -209,32 +222,34 @@ def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against
         w = csv.writer(f)
         w.writerow(header)
         w.writerows(rows)
-    _plot(summaries, paths["plot"], with_paper)
+    _plot(summaries, paths["plot"], with_paper, paper)
     return paths
 
 
-def _plot(summaries: list[dict], path: str, with_paper: bool) -> None:
+def _plot(summaries: list[dict], path: str, with_paper: bool, paper: PaperTable) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tasks = [t for t in TASK_ORDER if any(s["task"] == t for s in summaries)]
+    tasks = [t for t in paper.tasks if any(s["task"] == t for s in summaries)]
     tasks += sorted({s["task"] for s in summaries} - set(tasks))
     bars: list[tuple[str, dict[str, float]]] = []
+    n_ours = len({_label(s) for s in summaries})
     for v in sorted({_label(s) for s in summaries}):
         bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if _label(s) == v}))
     if with_paper:
-        for v in ["no_depth", "auto", "human", "rekep"]:
-            bars.append((f"paper (real): {v}", {t: PAPER_TABLE_I[t][v]["successes"] / PAPER_TRIALS for t in tasks if t in PAPER_TABLE_I}))
+        variants = list(dict.fromkeys(v for t in tasks for v in paper.columns.get(t, {})))
+        for v in variants:
+            bars.append((f"{paper.source}: {v}", {t: paper.columns[t][v]["successes"] / paper.trials for t in tasks if v in paper.columns.get(t, {})}))
     fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(tasks)), 4.8))
     width = 0.8 / max(1, len(bars))
     for k, (label, vals) in enumerate(bars):
         xs = [i + k * width for i, t in enumerate(tasks) if t in vals]
         ys = [vals[t] for t in tasks if t in vals]
-        ax.bar(xs, ys, width, label=label, hatch="//" if label.startswith("paper") else None, alpha=0.85)
+        ax.bar(xs, ys, width, label=label, hatch="//" if k >= n_ours else None, alpha=0.85)
     ax.set_xticks([i + 0.4 - width / 2 for i in range(len(tasks))])
-    ax.set_xticklabels([TASK_TITLES.get(t, t) for t in tasks])
+    ax.set_xticklabels([paper.titles.get(t, t) for t in tasks])
     ax.set_ylabel("successful place rate")
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)

@@ -69,3 +69,27 @@ def test_report_compares_every_column_with_a_baseline(tmp_path):
     assert "Against `rekep`" in open(paths["markdown"]).read()
     with pytest.raises(ValueError, match="no such column; the columns are auto, rekep"):
         write_report([str(tmp_path)], str(tmp_path / "report"), against="ReKep")
+
+
+def test_the_papers_table_is_data_and_another_can_be_given(tmp_path):
+    import pytest
+
+    from fgs_core.report import load_paper_table
+
+    shipped = load_paper_table()
+    assert shipped.tasks == ("cutter_to_box", "apple_to_bowl", "sponge_to_tray") and shipped.trials == 25
+    assert shipped.columns["apple_to_bowl"]["auto"]["successes"] == 23
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text(json.dumps({"task": "stack_cups", "variant": "auto", "trials": 10, "successes": 7,
+                                                  "success_rate": 0.7, "max_consecutive": 4, "mean_consecutive": 2.3}))
+    other = tmp_path / "paper.yaml"
+    other.write_text("source: their robot\ntrials: 20\ntasks: [{name: stack_cups, title: Stack Cups}]\n"
+                     "rows: [{title: Rate, key: rate, decimals: null}]\ncolumns: {stack_cups: {theirs: {successes: 12}}}\n")
+    paths = write_report([str(run)], str(tmp_path / "out"), paper_table=str(other))
+    table = open(paths["markdown"]).read()
+    assert "Stack Cups / ours (sim) / auto" in table and "Stack Cups / their robot / theirs" in table
+    assert "| Rate | 7/10 | 12/20 |" in table
+    (tmp_path / "bad.yaml").write_text("tasks: 3\n")
+    with pytest.raises(ValueError, match="bad.yaml: not a paper table"):
+        write_report([str(run)], str(tmp_path / "out2"), paper_table=str(tmp_path / "bad.yaml"))
