@@ -132,13 +132,18 @@ def component_options(config_class: type, options: Any, where: str) -> Any:
     from fgs_core.interfaces import ConfigError
 
     given = {k: v for k, v in dict(options or {}).items() if k != "_target_"}
-    names = [f.name for f in dataclasses.fields(config_class) if f.name != "_target_"]
-    unknown = sorted(set(given) - set(names))
+    fields = {f.name: f for f in dataclasses.fields(config_class) if f.name != "_target_"}
+    unknown = sorted(set(given) - set(fields))
     if unknown:
-        raise ConfigError(f"{where}: unknown option(s) {unknown}; valid options: {', '.join(names)}")
+        raise ConfigError(f"{where}: unknown option(s) {unknown}; valid options: {', '.join(fields)}")
+    # a field typed Any may hold an object (a component built already): it is passed as it is
+    raw = {k: given.pop(k) for k in list(given) if str(fields[k].type).replace("Optional[Any]", "Any") == "Any"}
     try:
         node = OmegaConf.merge(OmegaConf.structured(config_class), given)
-        return OmegaConf.to_object(node)
+        out = OmegaConf.to_object(node)
+        for k, v in raw.items():
+            setattr(out, k, OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v)
+        return out
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or getattr(exc, "key", None)
         raise ConfigError(f"{where}: option {key!r}: {str(exc).splitlines()[0]}") from None

@@ -25,6 +25,7 @@ import numpy as np
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, Scene, TaskSpec
 
+from fgs_samplers.config import CemSamplerConfig
 from fgs_samplers.samplers import RegionSampler, make_candidates
 
 __all__ = ["CemSampler"]
@@ -51,29 +52,23 @@ class CemSampler(RegionSampler):
 
     name = "cem"
 
-    def __init__(
-        self,
-        rounds: int = 4,
-        elite_fraction: float = 0.2,
-        init: str = "sobol",
-        min_std_m: float = 0.004,
-        min_std_yaw_deg: float = 5.0,
-        scorer: Any = None,
-        **kw,
-    ) -> None:
-        super().__init__(**kw)
-        if rounds < 1:
-            raise ValueError(f"sampler.rounds must be >= 1, got {rounds}")
-        if not 0 < elite_fraction <= 1:
-            raise ValueError(f"sampler.elite_fraction must be in (0, 1], got {elite_fraction}")
-        if init not in ("sobol", "uniform"):
-            raise ValueError(f"sampler.init must be sobol or uniform, got {init!r}")
-        self.rounds = int(rounds)
-        self.elite_fraction = float(elite_fraction)
-        self.init = init
-        self.min_std_m = float(min_std_m)
-        self.min_std_yaw = math.radians(float(min_std_yaw_deg))
-        self._scorer_spec = scorer
+    config_class = CemSamplerConfig
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        o = self.options
+        if o.rounds < 1:
+            raise ValueError(f"sampler.rounds must be >= 1, got {o.rounds}")
+        if not 0 < o.elite_fraction <= 1:
+            raise ValueError(f"sampler.elite_fraction must be in (0, 1], got {o.elite_fraction}")
+        if o.init not in ("sobol", "uniform"):
+            raise ValueError(f"sampler.init must be sobol or uniform, got {o.init!r}")
+        self.rounds = o.rounds
+        self.elite_fraction = o.elite_fraction
+        self.init = o.init
+        self.min_std_m = o.min_std_m
+        self.min_std_yaw = math.radians(o.min_std_yaw_deg)
+        self._scorer_spec = o.scorer
         self._scorer = None
         self.last_history: list[dict] = []
 

@@ -11,14 +11,16 @@ the ``rng`` given to ``sample``; the work is vectorised.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 
+from fgs_core.config import component_options
+from fgs_core.placement import ObjectGeometry, polygon_area, yaw_transforms
 from fgs_core.types import Candidate, Scene, TaskSpec
 
+from fgs_samplers.config import GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
 from fgs_samplers.region import TargetRegion, target_region
-from fgs_core.placement import ObjectGeometry, polygon_area, yaw_transforms
 
 __all__ = ["RegionSampler", "UniformSampler", "SobolSampler", "GridSampler", "make_candidates"]
 
@@ -58,28 +60,24 @@ class RegionSampler:
 
     name = "region"
 
-    def __init__(
-        self,
-        yaw_range_deg: Sequence[float] = (-180.0, 180.0),
-        clearance: float = 0.005,
-        inset_inside: float = 1.0,
-        inset_on: float = 0.5,
-        sector_half_angle_deg: float = 35.0,
-        band_width: float = 0.15,
-        base_yaw: float = 0.0,
-    ) -> None:
-        lo, hi = (float(v) for v in yaw_range_deg)
+    config_class: type = UniformSamplerConfig
+
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of the sampler's ``config_class`` (``fgs_samplers.config``),
+        declared there once."""
+        o = self.options = component_options(self.config_class, options, f"sampler={self.name}")
+        lo, hi = (float(v) for v in o.yaw_range_deg)
         if hi < lo:
-            raise ValueError(f"sampler.yaw_range_deg must be [min, max] with min <= max, got {list(yaw_range_deg)}")
+            raise ValueError(f"sampler.yaw_range_deg must be [min, max] with min <= max, got {list(o.yaw_range_deg)}")
         self.yaw_lo, self.yaw_hi = math.radians(lo), math.radians(hi)
-        self.clearance = float(clearance)
+        self.clearance = o.clearance
         self.region_kw = dict(
-            inset_inside=float(inset_inside),
-            inset_on=float(inset_on),
-            clearance=float(clearance),
-            sector_half_angle_deg=float(sector_half_angle_deg),
-            band_width=float(band_width),
-            base_yaw=float(base_yaw),
+            inset_inside=o.inset_inside,
+            inset_on=o.inset_on,
+            clearance=o.clearance,
+            sector_half_angle_deg=o.sector_half_angle_deg,
+            band_width=o.band_width,
+            base_yaw=o.base_yaw,
         )
 
     def region(self, scene: Scene, task: TaskSpec) -> tuple[TargetRegion, ObjectGeometry]:
@@ -105,6 +103,7 @@ class UniformSampler(RegionSampler):
     """Independent uniform samples of (x, y) over the region's area and of yaw."""
 
     name = "uniform"
+    config_class = UniformSamplerConfig
 
     def unit_samples(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return rng.random((n, 3))
@@ -115,6 +114,7 @@ class SobolSampler(RegionSampler):
     rng; the first n points of a 2^m sequence, so any n keeps the low-discrepancy prefix."""
 
     name = "sobol"
+    config_class = SobolSamplerConfig
 
     def unit_samples(self, n: int, rng: np.random.Generator) -> np.ndarray:
         from scipy.stats import qmc
@@ -133,13 +133,15 @@ class GridSampler(RegionSampler):
     from the rng (a randomly shifted grid); False makes the sampler deterministic."""
 
     name = "grid"
+    config_class = GridSamplerConfig
 
-    def __init__(self, yaw_steps: int = 8, random_offset: bool = True, **kw) -> None:
-        super().__init__(**kw)
-        if yaw_steps < 1:
-            raise ValueError(f"sampler.yaw_steps must be >= 1, got {yaw_steps}")
-        self.yaw_steps = int(yaw_steps)
-        self.random_offset = bool(random_offset)
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        o = self.options
+        if o.yaw_steps < 1:
+            raise ValueError(f"sampler.yaw_steps must be >= 1, got {o.yaw_steps}")
+        self.yaw_steps = o.yaw_steps
+        self.random_offset = o.random_offset
 
     @property
     def deterministic(self) -> bool:

@@ -32,10 +32,11 @@ Phi_clearance, the total.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.collision import bvh as _bvh
 from fgs_core.collision import fcl_module
 from fgs_core.geometry import column_mesh, hull_mesh
@@ -44,6 +45,7 @@ from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
+from fgs_scorers.config import FclScorerConfig
 
 fcl = fcl_module()  # scorer=fcl needs python-fcl: an ImportError naming the extra otherwise
 
@@ -77,27 +79,20 @@ class FclScorer(BatchScorer):
 
     name = "fcl"
 
-    def __init__(
-        self,
-        clearance: float = 0.01,
-        tolerance: float = 0.004,
-        voxel: float = 0.005,
-        container_geometry: str = "voxels",
-        w_clearance: float = 1.0,
-        reject_above: float | None = 0.0,
-        floor_band: float = 0.012,
-    ) -> None:
-        if container_geometry not in ("voxels", "hull"):
-            raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {container_geometry!r}")
-        if voxel <= 0:
-            raise ValueError(f"scorer fcl: voxel must be > 0 m, got {voxel}")
-        self.clearance = float(clearance)
-        self.tolerance = float(tolerance)
-        self.voxel = float(voxel)
-        self.container_geometry = container_geometry
-        self.w_clearance = float(w_clearance)
-        self.floor_band = float(floor_band)
-        self.reject_above = None if reject_above is None else float(reject_above)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.FclScorerConfig``, declared there once."""
+        o = self.options = component_options(FclScorerConfig, options, "scorer=fcl")
+        if o.container_geometry not in ("voxels", "hull"):
+            raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {o.container_geometry!r}")
+        if o.voxel <= 0:
+            raise ValueError(f"scorer fcl: voxel must be > 0 m, got {o.voxel}")
+        self.clearance = o.clearance
+        self.tolerance = o.tolerance
+        self.voxel = o.voxel
+        self.container_geometry = o.container_geometry
+        self.w_clearance = o.w_clearance
+        self.floor_band = o.floor_band
+        self.reject_above = None if o.reject_above is None else o.reject_above
         self._world: _World | None = None
 
     # -- building (once per scene and moved object)

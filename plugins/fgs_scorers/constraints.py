@@ -3,10 +3,11 @@ relations (their registered kinds' energies, ``fgs_scorers.energies``)."""
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.relations import relation_kind
 from fgs_core.types import Candidate, Scene, TaskSpec
@@ -14,6 +15,7 @@ from fgs_core.types import Candidate, Scene, TaskSpec
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, primary_relation
 from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, validate_relation
+from fgs_scorers.config import ConstraintsScorerConfig
 
 __all__ = ["ConstraintsScorer"]
 
@@ -33,25 +35,20 @@ class ConstraintsScorer(BatchScorer):
 
     name = "constraints"
 
-    def __init__(
-        self,
-        weights: Mapping[str, float] | None = None,
-        params: Mapping[str, Mapping[str, Any]] | None = None,
-        reject_above: float | None = 0.05,
-        base_yaw: float = 0.0,
-        reject_secondary_above: float | None = None,
-    ) -> None:
-        self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
-        self.params = {str(k): dict(v or {}) for k, v in dict(params or {}).items()}
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.ConstraintsScorerConfig``, declared there once."""
+        o = self.options = component_options(ConstraintsScorerConfig, options, "scorer=constraints")
+        self.weights = {str(k): float(v) for k, v in dict(o.weights or {}).items()}
+        self.params = {str(k): dict(v or {}) for k, v in dict(o.params or {}).items()}
         check_kinds(list(self.weights) + list(self.params))
         for kind, p in self.params.items():
             known = relation_kind(kind).params
             bad = [k for k in p if k not in known]
             if bad:
                 raise ConfigError(f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(known)}")
-        self.reject_above = None if reject_above is None else float(reject_above)
-        self.reject_secondary_above = None if reject_secondary_above is None else float(reject_secondary_above)
-        self.base_yaw = float(base_yaw)
+        self.reject_above = None if o.reject_above is None else o.reject_above
+        self.reject_secondary_above = None if o.reject_secondary_above is None else o.reject_secondary_above
+        self.base_yaw = o.base_yaw
 
     def term_names(self, task: TaskSpec) -> list[str]:
         seen: dict[str, int] = {}

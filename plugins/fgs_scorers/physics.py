@@ -22,16 +22,18 @@ small vertical settle of up to 1 cm, the release height, is free). Terms: ``Phi_
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_core.geometry import column_boxes, hull_mesh
 from fgs_scorers.common import TermTable, moved_geometry
 from fgs_core.placement import object_geometry
+from fgs_scorers.config import PyBulletScorerConfig
 
 __all__ = ["PyBulletScorer"]
 
@@ -51,24 +53,16 @@ class PyBulletScorer(BatchScorer):
 
     name = "pybullet"
 
-    def __init__(
-        self,
-        settle_s: float = 0.3,
-        timestep: float = 1.0 / 240.0,
-        mass: float = 0.1,
-        friction: float = 0.8,
-        voxel: float = 0.01,
-        reject_above: float | None = 0.05,
-        rolling_friction: float = 0.005,
-        solver_iterations: int = 20,
-    ) -> None:
-        if settle_s <= 0 or timestep <= 0:
-            raise ValueError(f"scorer pybullet: settle_s and timestep must be > 0, got {settle_s}, {timestep}")
-        self.settle_s, self.timestep = float(settle_s), float(timestep)
-        self.mass, self.friction, self.voxel = float(mass), float(friction), float(voxel)
-        self.rolling_friction = float(rolling_friction)
-        self.solver_iterations = int(solver_iterations)
-        self.reject_above = None if reject_above is None else float(reject_above)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.PyBulletScorerConfig``, declared there once."""
+        o = self.options = component_options(PyBulletScorerConfig, options, "scorer=pybullet")
+        if o.settle_s <= 0 or o.timestep <= 0:
+            raise ValueError(f"scorer pybullet: settle_s and timestep must be > 0, got {o.settle_s}, {o.timestep}")
+        self.settle_s, self.timestep = o.settle_s, o.timestep
+        self.mass, self.friction, self.voxel = o.mass, o.friction, o.voxel
+        self.rolling_friction = o.rolling_friction
+        self.solver_iterations = o.solver_iterations
+        self.reject_above = None if o.reject_above is None else o.reject_above
         self._cid: int | None = None
         self._key = None
         self._body: int | None = None

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
 from fgs_core.placement import polygon_signed_distance
+from fgs_scorers.config import SupportScorerConfig
 
 __all__ = ["SupportScorer"]
 
@@ -37,22 +39,13 @@ class SupportScorer(BatchScorer):
 
     name = "support"
 
-    def __init__(
-        self,
-        margin: float = 0.005,
-        height_tol: float = 0.015,
-        w_com: float = 1.0,
-        w_overhang: float = 1.0,
-        w_tilt: float = 1.0,
-        w_gap: float = 1.0,
-        preferred_room: float = 0.05,
-        w_room: float = 0.2,
-        reject_above: float | None = None,
-    ) -> None:
-        self.margin, self.height_tol = float(margin), float(height_tol)
-        self.w = dict(com=float(w_com), overhang=float(w_overhang), tilt=float(w_tilt), gap=float(w_gap), room=float(w_room))
-        self.preferred_room = float(preferred_room)
-        self.reject_above = None if reject_above is None else float(reject_above)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.SupportScorerConfig``, declared there once."""
+        o = self.options = component_options(SupportScorerConfig, options, "scorer=support")
+        self.margin, self.height_tol = o.margin, o.height_tol
+        self.w = dict(com=o.w_com, overhang=o.w_overhang, tilt=o.w_tilt, gap=o.w_gap, room=o.w_room)
+        self.preferred_room = o.preferred_room
+        self.reject_above = None if o.reject_above is None else o.reject_above
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)

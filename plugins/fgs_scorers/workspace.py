@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry
+from fgs_scorers.config import WorkspaceScorerConfig
 
 __all__ = ["WorkspaceScorer"]
 
@@ -26,20 +28,15 @@ class WorkspaceScorer(BatchScorer):
 
     name = "workspace"
 
-    def __init__(
-        self,
-        base_xyz: Sequence[float] = (0.0, 0.0, 0.0),
-        min_reach: float = 0.20,
-        max_reach: float = 0.80,
-        margin: float = 0.0,
-        reject_above: float | None = 0.01,
-    ) -> None:
-        self.base = np.asarray(base_xyz, dtype=float).reshape(3)
-        self.min_reach, self.max_reach = float(min_reach), float(max_reach)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.WorkspaceScorerConfig``, declared there once."""
+        o = self.options = component_options(WorkspaceScorerConfig, options, "scorer=workspace")
+        self.base = np.asarray(o.base_xyz, dtype=float).reshape(3)
+        self.min_reach, self.max_reach = o.min_reach, o.max_reach
         if not 0 <= self.min_reach < self.max_reach:
-            raise ValueError(f"scorer workspace: need 0 <= min_reach < max_reach, got {min_reach}, {max_reach}")
-        self.margin = float(margin)
-        self.reject_above = None if reject_above is None else float(reject_above)
+            raise ValueError(f"scorer workspace: need 0 <= min_reach < max_reach, got {o.min_reach}, {o.max_reach}")
+        self.margin = o.margin
+        self.reject_above = None if o.reject_above is None else o.reject_above
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)

@@ -13,7 +13,9 @@ from fgs_core.interfaces import ConfigError
 from fgs_core.registry import get_plugin_system
 
 # the components whose __init__ takes **options only, read through fgs_core.config.component_options
-DECLARED_ONCE = {("planner", "placo"), ("planner", "ompl"), ("planner", "placo_ompl")}
+DECLARED_ONCE = {("planner", "placo"), ("planner", "ompl"), ("planner", "placo_ompl"),
+                 ("scorer", "constraints"), ("scorer", "workspace"), ("scorer", "support"), ("scorer", "fcl"), ("scorer", "pybullet"),
+                 ("sampler", "uniform"), ("sampler", "sobol"), ("sampler", "grid"), ("sampler", "cem")}
 
 
 def _nothing(v):
