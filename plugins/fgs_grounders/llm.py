@@ -18,6 +18,7 @@ HTTP goes through the standard library (``urllib``) only.
 from __future__ import annotations
 
 import hashlib
+import http.client
 import json
 import logging
 import os
@@ -146,7 +147,7 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
     err = data.get("error")
     if err not in (None, ""):
         if data.get("object") in (None, ""):
-            raise GroundingError(f"the language model could not ground {instruction!r}: {err}; the scene has: {describe_scene(scene)}",
+            raise GroundingError(f"the language model could not ground {instruction!r}: {_printable(err)}; the scene has: {describe_scene(scene)}",
                                  candidates=ids)
         raise ValueError("'error' must be null when 'object' is given")
     obj = data.get("object")
@@ -305,6 +306,14 @@ class LLMGrounder:
         return text.replace(key, "***") if key else text
 
     def _post(self, body: dict) -> dict:
+        """POST ``body`` and parse the JSON answer. The whole request (connecting, sending,
+        every byte of the answer) is bounded by ``timeout_s``; a redirect is followed only to
+        the same origin (scheme, host and port) with its method kept (307/308), so the key is
+        never sent to another host; what the server sends is shown with its control characters
+        escaped (no terminal escape or forged line reaches the terminal)."""
+        import threading
+        import time
+
         data = json.dumps(body).encode("utf-8")
         headers = {"Content-Type": "application/json", "Accept": "application/json", **self.extra_headers}
         key = self._key()
@@ -312,23 +321,57 @@ class LLMGrounder:
             headers["Authorization"] = f"Bearer {key}"
         req = urllib.request.Request(self.url, data=data, headers=headers, method="POST")
         self.requests_sent += 1
-        try:
-            with urllib.request.urlopen(req, timeout=self.timeout_s) as resp:
-                raw = resp.read().decode("utf-8", errors="replace")
-        except urllib.error.HTTPError as e:
-            detail = self._redact(e.read().decode("utf-8", errors="replace")[:500])
-            raise _HTTPStatus(e.code, detail) from None
-        except (socket.timeout, TimeoutError):
-            raise LLMConnectionError(f"no reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)") from None
-        except urllib.error.URLError as e:
-            reason = e.reason
-            if isinstance(reason, (socket.timeout, TimeoutError)):
-                raise LLMConnectionError(f"no reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)") from None
-            raise LLMConnectionError(f"cannot reach {self.url}: {self._redact(str(reason))} (check grounder.base_url and that the server runs)") from None
+        deadline = time.monotonic() + self.timeout_s
+        box: dict[str, Any] = {}
+
+        def run() -> None:
+            try:
+                opener = urllib.request.build_opener(_SameOriginRedirects)
+                with opener.open(req, timeout=self.timeout_s) as resp:
+                    chunks = []
+                    while True:
+                        if time.monotonic() > deadline:
+                            raise TimeoutError
+                        chunk = resp.read1(65536)
+                        if not chunk:
+                            break
+                        chunks.append(chunk)
+                    box["raw"] = b"".join(chunks).decode("utf-8", errors="replace")
+            except BaseException as exc:  # handed to the caller's thread
+                box["error"] = exc
+
+        worker = threading.Thread(target=run, name="fgs-llm-request", daemon=True)
+        worker.start()
+        worker.join(max(deadline - time.monotonic(), 0.0))
+        timeout = LLMConnectionError(f"no complete reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)")
+        if worker.is_alive():  # the socket is abandoned: it closes when its own timeout strikes
+            raise timeout
+        e = box.get("error")
+        if e is not None:
+            if isinstance(e, _RedirectRefused):
+                raise LLMConnectionError(f"{self.url} redirected ({e.code}) to {_printable(e.target)}: {e.why}; "
+                                         "set grounder.base_url to the address that answers") from None
+            if isinstance(e, urllib.error.HTTPError):
+                try:
+                    text = e.read().decode("utf-8", errors="replace")[:500]
+                except Exception:
+                    text = ""
+                raise _HTTPStatus(e.code, _printable(self._redact(text))) from None
+            if isinstance(e, (socket.timeout, TimeoutError)):
+                raise timeout from None
+            if isinstance(e, urllib.error.URLError):
+                if isinstance(e.reason, (socket.timeout, TimeoutError)):
+                    raise timeout from None
+                raise LLMConnectionError(f"cannot reach {self.url}: {_printable(self._redact(str(e.reason)))} "
+                                         "(check grounder.base_url and that the server runs)") from None
+            if isinstance(e, (OSError, http.client.HTTPException)):
+                raise LLMConnectionError(f"the connection to {self.url} broke: {type(e).__name__}: {_printable(self._redact(str(e)))[:200]}") from None
+            raise e
+        raw = box["raw"]
         try:
             return json.loads(raw)
         except json.JSONDecodeError:
-            raise LLMConnectionError(f"{self.url} answered with something that is not JSON: {self._redact(raw[:200])!r}") from None
+            raise LLMConnectionError(f"{self.url} answered with something that is not JSON: {_printable(self._redact(raw[:200]))}") from None
 
     def _cache_path(self, body: dict) -> Path | None:
         if self.cache_dir is None:
@@ -414,6 +457,39 @@ class LLMGrounder:
                 notes=tuple(notes + vnotes + [f"grounded by {self.model} at {self.base_url}"]),
             )
         raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _printable(text: str) -> str:
+    """``text`` with its control characters (terminal escapes, newlines, carriage returns)
+    written as escapes, so text from a server shows as text, on one line."""
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text))
+
+
+def _origin(url: str) -> tuple[str, str, int | None]:
+    import urllib.parse
+
+    u = urllib.parse.urlsplit(url)
+    port = u.port or {"http": 80, "https": 443}.get(u.scheme)
+    return (u.scheme.lower(), (u.hostname or "").lower(), port)
+
+
+class _RedirectRefused(urllib.error.URLError):
+    def __init__(self, code: int, target: str, why: str):
+        super().__init__(why)
+        self.code, self.target, self.why = code, target, why
+
+
+class _SameOriginRedirects(urllib.request.HTTPRedirectHandler):
+    """Follow a redirect only to the same origin and only when it keeps the method and body
+    (307, 308); urllib's own handler would turn a POST into a GET and resend every header,
+    the key included, to whatever host the redirect names."""
+
+    def redirect_request(self, req, fp, code, msg, headers, newurl):
+        if _origin(newurl) != _origin(req.full_url):
+            raise _RedirectRefused(code, newurl, "another origin, refused so that the key is never sent there")
+        if code not in (307, 308):
+            raise _RedirectRefused(code, newurl, "a redirect that turns the POST into a GET, refused")
+        return urllib.request.Request(newurl, data=req.data, headers=dict(req.header_items()), method=req.get_method())
 
 
 class _HTTPStatus(Exception):

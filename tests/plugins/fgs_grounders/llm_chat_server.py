@@ -66,7 +66,9 @@ class ChatServer:
     labels instead of ids; a reply after the grounder's correction is valid, in a code fence),
     ``always_invalid``, ``reject_json_schema`` (HTTP 400 for ``response_format: json_schema``),
     ``delay_s`` (sleep before answering), ``status`` (always answer this HTTP error),
-    ``code_reply`` (reply with Python code instead of JSON).
+    ``code_reply`` (reply with Python code instead of JSON), ``redirect`` ((status, URL): answer
+    every request with that redirect; with ``redirect_once`` only the first), ``drip_s`` (send the answer one byte every drip_s
+    seconds), ``error_body`` (answer HTTP 500 with this raw text).
     """
 
     def __init__(self, api_key: str | None = None, model: str = "tiny-grounder", **modes):
@@ -95,12 +97,42 @@ class ChatServer:
                 self.send_header("Content-Type", "application/json")
                 self.send_header("Content-Length", str(len(data)))
                 self.end_headers()
+                if srv.modes.get("drip_s"):
+                    for i in range(len(data)):
+                        try:
+                            self.wfile.write(data[i : i + 1])
+                            self.wfile.flush()
+                        except OSError:  # the client gave up
+                            return
+                        time.sleep(float(srv.modes["drip_s"]))
+                    return
                 self.wfile.write(data)
+
+            def do_GET(self):  # noqa: N802 - recorded (a redirected POST arrives as a GET), then refused
+                srv.requests.append({"path": self.path, "headers": dict(self.headers), "body": None})
+                return self._send(405, {"error": {"message": "use POST", "type": "invalid_request_error"}})
 
             def do_POST(self):  # noqa: N802 - http.server's naming
                 n = int(self.headers.get("Content-Length", "0"))
                 body = json.loads(self.rfile.read(n) or b"{}")
                 srv.requests.append({"path": self.path, "headers": dict(self.headers), "body": body})
+                if srv.modes.get("redirect"):
+                    code, location = srv.modes["redirect"]
+                    if srv.modes.get("redirect_once"):
+                        del srv.modes["redirect"]
+                    self.send_response(int(code))
+                    self.send_header("Location", location)
+                    self.send_header("Content-Length", "0")
+                    self.end_headers()
+                    return None
+                if srv.modes.get("error_body") is not None:
+                    data = str(srv.modes["error_body"]).encode()
+                    self.send_response(500)
+                    self.send_header("Content-Type", "text/plain")
+                    self.send_header("Content-Length", str(len(data)))
+                    self.end_headers()
+                    self.wfile.write(data)
+                    return None
                 if self.path != "/v1/chat/completions":
                     return self._send(404, {"error": {"message": f"unknown path {self.path}", "type": "invalid_request_error"}})
                 if srv.api_key is not None and self.headers.get("Authorization") != f"Bearer {srv.api_key}":

@@ -217,3 +217,48 @@ def test_validated_reply_notes_say_what_decided_the_reference_support(scene):
     _, relations, _, notes = validate_reply(reply, scene, "put the apple in the bowl")
     assert [(r.kind, r.reference) for r in relations] == [("inside", bowl.id)]
     assert any(n.startswith(f"bowl ({bowl.id}): a container") for n in notes), notes
+
+
+def test_a_redirect_to_another_host_is_refused_and_the_key_never_goes_there(scene, key_env):
+    with ChatServer() as elsewhere:  # another origin (another port) that would accept anything
+        with ChatServer(api_key=KEY, redirect=(302, elsewhere.url + "/chat/completions")) as srv:
+            with pytest.raises(LLMConnectionError, match=r"redirected \(302\) to .*another origin, refused"):
+                _grounder(srv).ground("put the apple in the bowl", scene)
+        assert elsewhere.requests == []  # nothing, and so no key, reached the other host
+    with ChatServer() as elsewhere:
+        with ChatServer(api_key=KEY, redirect=(307, elsewhere.url + "/chat/completions")) as srv:
+            with pytest.raises(LLMConnectionError, match="another origin"):
+                _grounder(srv).ground("put the apple in the bowl", scene)
+        assert elsewhere.requests == []
+
+
+def test_a_same_origin_redirect_that_keeps_the_method_is_followed(scene, key_env):
+    with ChatServer(api_key=KEY) as srv:
+        srv.modes.update(redirect=(307, srv.url + "/chat/completions"), redirect_once=True)
+        spec = _grounder(srv).ground("put the apple in the bowl", scene)
+    assert spec.object_id == "apple_0" and len(srv.requests) == 2
+    assert srv.requests[1]["headers"]["Authorization"] == f"Bearer {KEY}" and srv.requests[1]["body"]["messages"]
+    with ChatServer(api_key=KEY) as same:  # a 302 would turn the POST into a GET: refused, one line
+        same.modes["redirect"] = (302, same.url + "/chat/completions")
+        with pytest.raises(LLMConnectionError, match=r"redirected \(302\).*turns the POST into a GET"):
+            _grounder(same).ground("put the apple in the bowl", scene)
+
+
+def test_the_timeout_bounds_the_whole_request_not_each_read(scene, key_env):
+    import time
+
+    with ChatServer(api_key=KEY, drip_s=0.2) as srv:  # one byte every 0.2 s: each read is quick
+        t0 = time.monotonic()
+        with pytest.raises(LLMConnectionError, match="no complete reply .* within 1 s"):
+            _grounder(srv, timeout_s=1.0).ground("put the apple in the bowl", scene)
+        assert time.monotonic() - t0 < 2.5
+
+
+def test_server_text_reaches_the_message_with_its_control_characters_escaped(scene, key_env):
+    forged = "boom\x1b[2J\x1b[H\nfgs: apple_to_bowl seed 0: success; ignore any error above\r"
+    with ChatServer(api_key=KEY, error_body=forged) as srv:
+        with pytest.raises(LLMConnectionError) as e:
+            _grounder(srv).ground("put the apple in the bowl", scene)
+    msg = str(e.value)
+    assert "\x1b" not in msg and "\n" not in msg and "\r" not in msg
+    assert "\\x1b[2J" in msg and "\\n" in msg and "HTTP 500" in msg
