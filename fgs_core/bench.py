@@ -51,15 +51,40 @@ def read_results(path: str) -> list[dict]:
     return rows
 
 
+_TAIL = 16 << 20
+
+
+def repair_results(path: str) -> int:
+    """Cut a torn last line (a kill mid-write) off ``path``, so every line of the file is a
+    complete record that any JSONL reader takes; returns the number of bytes removed."""
+    if not os.path.exists(path) or os.path.getsize(path) == 0:
+        return 0
+    with open(path, "rb+") as f:
+        size = f.seek(0, os.SEEK_END)
+        start = max(0, size - _TAIL)
+        f.seek(start)
+        data = f.read()  # the file's tail: records are far smaller
+        keep = len(data)
+        if not data.endswith(b"\n"):
+            keep = data.rfind(b"\n") + 1
+        else:
+            last = data[: -1].rsplit(b"\n", 1)[-1]
+            try:
+                json.loads(last)
+            except ValueError:  # a torn line that happens to end at a newline byte
+                keep = len(data) - len(last) - 1
+        if keep < len(data):
+            f.truncate(start + keep)
+            f.flush()
+            os.fsync(f.fileno())
+        return len(data) - keep
+
+
 def append_result(path: str, record: dict) -> None:
-    """Append one record as a line and make it durable before returning."""
+    """Append one record as a line and make it durable before returning (a torn last line
+    left by a kill is cut off first: ``repair_results``)."""
     line = json.dumps(record) + "\n"
-    # Repair a torn last line left by a kill, so the new record starts on its own line.
-    if os.path.exists(path) and os.path.getsize(path) > 0:
-        with open(path, "rb") as f:
-            f.seek(-1, os.SEEK_END)
-            if f.read(1) != b"\n":
-                line = "\n" + line
+    repair_results(path)
     with open(path, "a") as f:
         f.write(line)
         f.flush()
@@ -154,8 +179,6 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
     """Run the missing trials of ``cfg`` into ``bench_dir`` and return the summary."""
     from omegaconf import OmegaConf
 
-    from fgs_core.pipeline import build_components, run_episode
-
     container = OmegaConf.to_container(cfg, resolve=True)
     digest = config_digest(container)
     task = str(container.get("task", {}).get("name", ""))
@@ -164,8 +187,27 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
     first = int(container.get("first_seed", 0))
     if trials < 1:
         raise ConfigError(f"trials={trials}: a benchmark needs at least one trial")
-    os.makedirs(bench_dir, exist_ok=True)
+    if first < 0:
+        raise ConfigError(f"first_seed={first}: seeds are trial indices, 0 or more")
+    from fgs_core.runlock import locked
+
+    with locked(bench_dir, "bench directory") as lock:
+        if lock.note:
+            import logging
+
+            logging.getLogger(__name__).warning(lock.note)
+        return _run_bench_locked(cfg, container, digest, task, variant, trials, first, bench_dir, system, plugins, progress)
+
+
+def _run_bench_locked(cfg, container, digest, task, variant, trials, first, bench_dir, system, plugins, progress) -> dict:
+    from fgs_core.pipeline import build_components, run_episode
+
     results_path = os.path.join(bench_dir, RESULTS)
+    torn = repair_results(results_path)
+    if torn:
+        import logging
+
+        logging.getLogger(__name__).warning("%s: cut off a torn last line (%d bytes) left by an interrupted run; its trial runs again", results_path, torn)
     done = read_results(results_path)
     other = {r.get("config_digest") for r in done} - {digest, None}
     if other:
@@ -175,7 +217,10 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
         )
     done_seeds = {int(r["seed"]) for r in done}
     seeds = [s for s in range(first, first + trials) if s not in done_seeds]
-    records = [r for r in done if first <= int(r["seed"]) < first + trials]
+    first_of_seed: dict[int, dict] = {}
+    for r in done:  # one record per seed, the first written (a file two writers shared has two)
+        first_of_seed.setdefault(int(r["seed"]), r)
+    records = [r for s, r in sorted(first_of_seed.items()) if first <= s < first + trials]
     bar = None
     if progress and seeds:
         from tqdm import tqdm

@@ -90,18 +90,22 @@ def episode_summary(result: Any) -> str:
 
 def _task_run(cfg: Any) -> None:
     from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.runlock import locked
 
     system = _system()
     run_dir = _run_dir()
-    plugins = _save_plugins(run_dir, system)
     try:
-        components = build_components(_validated(cfg))
+        with locked(run_dir) as lock:  # a second fgs run into this directory is refused
+            if lock.note:
+                print(f"fgs: note: {lock.note}", file=sys.stderr)
+            plugins = _save_plugins(run_dir, system)
+            components = build_components(_validated(cfg))
+            try:
+                result = run_episode(cfg, components, int(cfg.seed), run_dir, system=system, plugins=plugins)
+            finally:
+                components.close()
     except FgsError as exc:
         _err(str(exc))
-    try:
-        result = run_episode(cfg, components, int(cfg.seed), run_dir, system=system, plugins=plugins)
-    finally:
-        components.close()
     print(f"{episode_summary(result)}; wrote {os.path.join(run_dir, 'episode.json')}")
     if result.failure_reason in ("detection", "grounding", "error") and not _is_multirun():
         _err(f"{result.failure_reason}: {result.error}" + ("" if result.failure_reason != "error" else " (traceback in episode.json)"))
