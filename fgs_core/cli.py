@@ -108,7 +108,9 @@ def _task_run(cfg: Any) -> None:
         _err(str(exc))
     print(f"{episode_summary(result)}; wrote {os.path.join(run_dir, 'episode.json')}")
     if result.failure_reason in ("detection", "grounding", "error") and not _is_multirun():
-        _err(f"{result.failure_reason}: {result.error}" + ("" if result.failure_reason != "error" else " (traceback in episode.json)"))
+        if result.failure_reason == "error":  # a user's error is its own message; a bug points at its traceback
+            _err(str(result.error) + (" (traceback in episode.json)" if result.traceback else ""))
+        _err(f"{result.failure_reason}: {result.error}")
 
 
 def _task_bench(cfg: Any) -> None:

@@ -207,11 +207,26 @@ def save_plugins(run_dir: str, system) -> list[dict]:
 
 
 def validated(cfg: Any) -> Any:
-    """Check the robot block against its schema before anything heavy is built."""
+    """Check what the schema cannot before anything heavy is built: the robot block against
+    its schema, and the pipeline's counts (``num_candidates``, ``max_plan_attempts``,
+    ``trials`` at least 1; ``first_seed`` and ``seed`` at least 0; an ``instruction`` given
+    but empty)."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
     from fgs_core.config import RobotConfig
+
+    at_least = {"num_candidates": 1, "max_plan_attempts": 1, "trials": 1, "first_seed": 0, "seed": 0}
+    for key, low in at_least.items():
+        v = cfg.get(key)
+        if isinstance(v, int) and not isinstance(v, bool) and v < low:
+            meaning = {"num_candidates": "candidates to forecast", "max_plan_attempts": "candidates to try planning for",
+                       "trials": "trials", "first_seed": "the first trial index", "seed": "the trial index"}[key]
+            raise FgsError(f"{key}={v}: {meaning} must be at least {low}")
+    instruction = cfg.get("instruction")
+    if instruction is not None and not str(instruction).strip():
+        raise FgsError('instruction="" is empty: give the words ("put the apple in the bowl"), or leave instruction out '
+                       "to use the task's (or the capture's) own")
 
     if cfg.get("robot") is not None:
         try:

@@ -337,6 +337,9 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.outcome = outcome
         unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
         result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
+    except FgsError as exc:  # bad input or config met inside a stage: its message says what to do
+        result.failure_reason = "error"
+        result.error = str(exc)
     except Exception as exc:  # a plugin raised: record it, never lose the trial
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"

@@ -34,13 +34,21 @@ def _check_camera(n: str, frame: RGBDFrame, shape: tuple[int, int]) -> None:
     if err > 1e-4 or np.linalg.det(R) < 0:
         raise ObservationError(
             f"{n}: the rotation of T_world_cam is not orthonormal and right-handed (|R^T R - I| = {err:.3g}, "
-            f"det {np.linalg.det(R):.3g}); T_world_cam must be a rigid transform"
+            f"det {np.linalg.det(R):.6f}); T_world_cam must be a rigid transform"
         )
     if not np.allclose(T[3], [0, 0, 0, 1]):
         raise ObservationError(f"{n}: the last row of T_world_cam must be [0, 0, 0, 1]")
 
 
 def _check_depth(n: str, depth: np.ndarray) -> None:
+    if not np.issubdtype(depth.dtype, np.number):
+        raise ObservationError(f"{n}: depth must be numbers (metres), got dtype {depth.dtype}")
+    inf = int(np.isinf(depth).sum())
+    if inf:
+        raise ObservationError(f"{n}: depth has {inf} infinite values; a pixel without depth is 0 or NaN")
+    neg = int((depth < 0).sum())
+    if neg:
+        raise ObservationError(f"{n}: depth has {neg} negative values (min {float(np.nanmin(depth)):.3g}); depth is a distance in metres, 0 or NaN where missing")
     valid = np.isfinite(depth) & (depth > 0)
     if not valid.any():
         raise ObservationError(f"{n}: every depth pixel is missing (no valid pixel: all 0 or NaN)")
@@ -72,15 +80,22 @@ def _check_features(frames: Sequence[RGBDFrame], features: Sequence[FeatureMap])
 def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None, need_depth: bool = True) -> None:
     """Raise ``ObservationError`` naming the frame and the problem for malformed input.
 
-    Checks: at least one frame; rgb (H,W,3); depth (H,W) matching rgb and the camera's size; a
+    Checks: at least one frame; unique camera names; rgb (H,W,3); depth (H,W) matching rgb and the camera's size; a
     finite 3x3 K with positive focal lengths; a rigid ``T_world_cam`` (orthonormal, right-handed
     rotation, last row 0 0 0 1); detection masks of the image's size; with ``need_depth``, some
-    valid depth and depth in metres (median below 20 m); and, when features are given, one per
+    valid depth, none infinite or negative (0 or NaN is missing), and depth in metres (median below 20 m); and, when features are given, one per
     frame, of the frame's size, with a non-empty vocabulary embedded in the features' space.
     """
     frames = tuple(obs.frames)
     if not frames:
         raise ObservationError("the observation has no frames")
+    seen: dict[str, int] = {}
+    for i, f in enumerate(frames):
+        name = getattr(f.camera, "name", "") or ""
+        if name and name in seen:
+            raise ObservationError(f"frames {seen[name]} and {i} both name their camera {name!r}; camera names must be unique "
+                                   "(corrections, relation frames and the viewer key cameras by name)")
+        seen.setdefault(name, i)
     for i, f in enumerate(frames):
         n = frame_name(i, f)
         rgb, depth = np.asarray(f.rgb), np.asarray(f.depth)

@@ -162,7 +162,7 @@ def check_rigid(T: Any, what: str, tol: float = 1e-3) -> np.ndarray:
     if dev > tol or det < 0:
         raise ObservationError(
             f"{what}: not a rigid transform: its rotation deviates from orthonormal by {dev:.3g} and has determinant "
-            f"{det:.3g} (must be 1); scaled, sheared or mirrored extrinsics usually mean a wrong calibration file"
+            f"{det:.6f} (must be 1); scaled, sheared or mirrored extrinsics usually mean a wrong calibration file"
         )
     # Re-orthonormalise within the tolerance so downstream checks (1e-4..1e-6) pass.
     U, _, Vt = np.linalg.svd(R)

@@ -120,3 +120,31 @@ def test_the_episode_is_named_after_what_the_observation_shows():
     assert observed_task(obs({"source": "/data/captures/kitchen_01/", "task": None}), "apple_to_bowl") == "kitchen_01"
     assert observed_task(obs({"source": "/data/captures/kitchen_01", "task": "banana_on_box"}), "apple_to_bowl") == "banana_on_box"
     assert observed_task(obs({}), "apple_to_bowl") == "apple_to_bowl"
+
+
+@pytest.mark.parametrize("override, message", [
+    ("num_candidates=0", "num_candidates=0: candidates to forecast must be at least 1"),
+    ("num_candidates=-3", "num_candidates=-3"),
+    ("max_plan_attempts=0", "max_plan_attempts=0: candidates to try planning for must be at least 1"),
+    ('instruction=""', 'instruction="" is empty'),
+    ("seed=-1", "seed=-1: the trial index must be at least 0"),
+])
+def test_values_that_mean_nothing_are_refused_before_anything_runs(tmp_path, override, message):
+    out = fgs("run", override, f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 2 and f"fgs: error: {message}" in out.stderr, out.stderr[-500:]
+    assert not (tmp_path / "episode.json").exists()
+
+
+@pytest.mark.parametrize("override", ["seed=abc", "trials=abc"])
+def test_a_value_of_the_wrong_type_names_the_key(tmp_path, override):
+    out = fgs("bench" if override.startswith("trials") else "run", override, f"hydra.run.dir={tmp_path}")
+    assert out.returncode != 0 and "could not be converted to Integer" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_users_error_inside_a_stage_is_one_line_without_error_error(tmp_path):
+    (tmp_path / "empty").mkdir()
+    out = fgs("run", "env=recorded", f"observation={tmp_path / 'empty'}", f"hydra.run.dir={tmp_path / 'run'}")
+    assert out.returncode == 2
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("fgs: error: no observation loader recognises") and "error: error" not in last
+    assert "traceback" not in last
