@@ -126,13 +126,31 @@ def read_depth(path: str, scale: float, what: str = "depth") -> np.ndarray:
     return (raw.astype(np.float64) * float(scale)).astype(np.float32)
 
 
+def inside_folder(root: str, rel: object, what: str) -> str:
+    """The file ``rel`` names, relative to the capture folder ``root``; an absolute path, one
+    that climbs out of the folder (``../``, or a link that leads outside) or one that is not a
+    string is an ``ObservationError``: a capture from someone else reads only its own files."""
+    if not isinstance(rel, str) or not rel.strip():
+        raise ObservationError(f"{what}: a file path must be a non-empty string relative to the capture folder, got {rel!r}")
+    if os.path.isabs(rel) or rel.startswith(("~", "\\")):
+        raise ObservationError(f"{what}: {rel!r} is an absolute path; paths in a capture are relative to its folder {root}")
+    base = os.path.realpath(root)
+    path = os.path.realpath(os.path.join(base, rel))
+    if os.path.commonpath([base, path]) != base:
+        raise ObservationError(f"{what}: {rel!r} leads out of the capture folder {root}; a capture reads only files inside it")
+    return path
+
+
 def _read_mask(path: str, shape: tuple[int, int], what: str) -> np.ndarray:
     from PIL import Image
 
     if not os.path.isfile(path):
         raise ObservationError(f"{what}: the mask {path!r} does not exist")
-    with Image.open(path) as im:
-        m = np.asarray(im.convert("L")) > 0
+    try:
+        with Image.open(path) as im:
+            m = np.asarray(im.convert("L")) > 0
+    except (OSError, ValueError) as exc:  # not an image (PIL's UnidentifiedImageError is an OSError)
+        raise ObservationError(f"{what}: cannot read the mask {path!r} as an image: {type(exc).__name__}") from None
     if m.shape != shape:
         raise ObservationError(f"{what}: the mask {path!r} is {m.shape[1]}x{m.shape[0]} (WxH), the image is {shape[1]}x{shape[0]}")
     return m
@@ -395,8 +413,8 @@ def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observa
         for key in ("rgb", "depth"):
             if key not in cam:
                 raise ObservationError(f"{what}: missing \"{key}\" (a path relative to the capture folder)")
-        rgb_path = os.path.join(root, cam["rgb"])
-        depth_path = os.path.join(root, cam["depth"])
+        rgb_path = inside_folder(root, cam["rgb"], f"{what}.rgb")
+        depth_path = inside_folder(root, cam["depth"], f"{what}.depth")
         scale = float(opts.get("depth_scale") or cam.get("depth_scale", base_scale))
         rgb = read_rgb(rgb_path, what)
         depth = read_depth(depth_path, scale, what)
@@ -419,7 +437,7 @@ def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observa
             dw = f"{what}.detections[{k}]"
             if not isinstance(det, dict) or "mask" not in det or "label" not in det:
                 raise ObservationError(f"{dw}: needs \"label\" and \"mask\" (a 1-bit/8-bit PNG, non-zero = the object)")
-            mask = _read_mask(os.path.join(root, det["mask"]), (H, W), dw)
+            mask = _read_mask(inside_folder(root, det["mask"], f"{dw}.mask"), (H, W), dw)
             dets.append(Detection(mask=mask, label=str(det["label"]), confidence=float(det.get("confidence", 1.0))))
         frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=camera, detections=tuple(dets)))
     robot = None

@@ -27,6 +27,7 @@ from fgs_core.types import CameraInfo, Observation, RGBDFrame, RobotState, to_js
 
 from fgs_recorded.capture import (
     DEFAULT_WORKSPACE,
+    inside_folder,
     ObservationWarning,
     _bounds,
     check_depth_plausible,
@@ -95,8 +96,8 @@ def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Obse
         K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
         if fx <= 0 or fy <= 0:
             raise ObservationError(f"{what}: focal lengths must be positive, got fl_x={fx}, fl_y={fy}")
-        rgb = read_rgb(os.path.join(root, fr["file_path"]), what)
-        depth = read_depth(os.path.join(root, fr["depth_file_path"]), scale, what)
+        rgb = read_rgb(inside_folder(root, fr["file_path"], f"{what}.file_path"), what)
+        depth = read_depth(inside_folder(root, fr["depth_file_path"], f"{what}.depth_file_path"), scale, what)
         if rgb.shape[:2] != depth.shape:
             raise ObservationError(
                 f"{what}: the image {fr['file_path']!r} is {rgb.shape[1]}x{rgb.shape[0]} but the depth "
@@ -109,7 +110,7 @@ def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Obse
         if fr.get("mask_path"):
             from fgs_recorded.capture import _read_mask
 
-            keep = _read_mask(os.path.join(root, fr["mask_path"]), (H, W), what)
+            keep = _read_mask(inside_folder(root, fr["mask_path"], f"{what}.mask_path"), (H, W), what)
             depth = np.where(keep, depth, 0.0).astype(np.float32)
         T_gl = check_rigid(fr["transform_matrix"], f"{what}.transform_matrix")
         T = T_align @ T_gl @ _GL_TO_CV

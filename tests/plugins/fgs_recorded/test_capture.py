@@ -218,3 +218,44 @@ def test_lossless_float_depth(obs, tmp_path):
         assert np.array_equal(a.depth, b.depth)
     with pytest.raises(ValueError, match="depth_format must be 'png'"):
         write_capture(obs, str(tmp_path / "g"), depth_format="exr")
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("rgb", "../outside.png", "leads out of the capture folder"),
+    ("depth", "rgb/../../outside.png", "leads out of the capture folder"),
+    ("rgb", "/etc/hostname", "is an absolute path"),
+    ("rgb", 7, "must be a non-empty string"),
+])
+def test_a_capture_reads_only_files_inside_its_folder(capture, tmp_path, key, value, message):
+    outside = tmp_path / "outside.png"
+    shutil.copy(os.path.join(capture, "rgb", os.listdir(os.path.join(capture, "rgb"))[0]), outside)
+    m = _manifest(capture)
+    m["cameras"][0][key] = value
+    _save_manifest(capture, m)
+    with pytest.raises(ObservationError, match=rf"cameras\[0\].*{message}"):
+        read_capture(capture)
+
+
+def test_a_link_out_of_the_folder_is_refused_too(capture, tmp_path):
+    target = tmp_path / "secret.png"
+    shutil.copy(os.path.join(capture, "rgb", os.listdir(os.path.join(capture, "rgb"))[0]), target)
+    os.symlink(target, os.path.join(capture, "rgb", "link.png"))
+    m = _manifest(capture)
+    m["cameras"][0]["rgb"] = "rgb/link.png"
+    _save_manifest(capture, m)
+    with pytest.raises(ObservationError, match="leads out of the capture folder"):
+        read_capture(capture)
+
+
+def test_a_mask_outside_or_not_an_image_is_one_clear_error(capture):
+    m = _manifest(capture)
+    m["cameras"][0]["detections"] = [{"label": "apple", "mask": "../../mask.png"}]
+    _save_manifest(capture, m)
+    with pytest.raises(ObservationError, match="leads out of the capture folder"):
+        read_capture(capture)
+    with open(os.path.join(capture, "notes.png"), "w") as f:
+        f.write("not a picture")
+    m["cameras"][0]["detections"] = [{"label": "apple", "mask": "notes.png"}]
+    _save_manifest(capture, m)
+    with pytest.raises(ObservationError, match="cannot read the mask .* as an image"):
+        read_capture(capture)
