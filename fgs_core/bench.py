@@ -235,7 +235,11 @@ def _run_bench_locked(cfg, container, digest, task, variant, trials, first, benc
             record = result.to_json()
             record["config_digest"] = digest
             record["trial_dir"] = os.path.relpath(trial_dir, bench_dir)
-            append_result(results_path, record)
+            try:
+                append_result(results_path, record)
+            except OSError as exc:
+                raise ConfigError(f"cannot append to {results_path}: {exc.strerror or exc}; the {len(records)} trials "
+                                  "written before are kept: free space and rerun the same command to resume") from None
             records.append(record)
             if bar is not None:
                 ok = sum(bool(r.get("success")) for r in records)

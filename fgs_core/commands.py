@@ -154,11 +154,28 @@ def options_then_overrides(argv: list[str]) -> list[str]:
     return options + overrides
 
 
+def _check_output_dirs(argv: list[str]) -> None:
+    """Refuse a ``hydra.run.dir``/``hydra.sweep.dir`` that cannot be a writable folder (a file on
+    its path, a folder that cannot be written) in one line, before Hydra trips over it."""
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if not sep or key.lstrip("+") not in ("hydra.run.dir", "hydra.sweep.dir") or "${" in value or not value:
+            continue
+        p = os.path.abspath(os.path.expanduser(value))
+        while not os.path.exists(p) and os.path.dirname(p) != p:
+            p = os.path.dirname(p)
+        if not os.path.isdir(p):
+            error(f"{key}={value}: {p} is a file, not a folder; choose another folder")
+        if not os.access(p, os.W_OK | os.X_OK):
+            error(f"{key}={value}: the folder {p} cannot be written; choose another folder")
+
+
 def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
     """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...)."""
     import hydra
 
     plugin_system()
+    _check_output_dirs(argv)
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)

@@ -198,9 +198,17 @@ def write_episode(result: EpisodeResult, run_dir: str) -> str:
 
     path = os.path.join(run_dir, "episode.json")
     tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(result.to_json(), f, indent=1)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            json.dump(result.to_json(), f, indent=1)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a read-only folder: no half-written record is left behind
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk or write elsewhere "
+                       "(hydra.run.dir=... / hydra.sweep.dir=...)") from None
     return path
 
 

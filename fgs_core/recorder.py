@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from fgs_core.hookspecs import hookimpl
-from fgs_core.interfaces import EvalCamera, ShowsOutcome
+from fgs_core.interfaces import EvalCamera, FgsError, ShowsOutcome
 
 __all__ = ["fgs_after_stage", "save_png"]
 
@@ -67,9 +67,19 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
         name = "before.png" if stage == "observe" else "after.png"
         files[name[:-4]] = save_png(env.eval_image(), run_dir, name)
     elif stage == "representation" and _option(context, "save_scene"):
-        with contextlib.suppress(NotImplementedError):
-            result.export(os.path.join(run_dir, "scene.ply"))
+        path = os.path.join(run_dir, "scene.ply")
+        tmp = os.path.join(run_dir, "scene.tmp.ply")
+        try:
+            result.export(tmp)
+            os.replace(tmp, path)  # never a truncated scene.ply
             files["scene"] = "scene.ply"
+        except NotImplementedError:
+            pass
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.remove(tmp)
+            raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk, write elsewhere "
+                           "(hydra.run.dir=...) or save_scene=false") from None
     elif stage == "selection" and result is not None and result.selected is None:
         _forecast_image(context, result)
     elif stage == "planning":
