@@ -447,6 +447,10 @@ class LLMGrounder:
                     {"role": "user", "content": f"That reply is invalid: {e}. Reply again with only the JSON object described."},
                 ]
                 continue
+            checks = _cross_checks(reply, instruction, scene, obj)
+            for n in checks:
+                log.warning("%s", n)
+            notes += checks
             refs = tuple(dict.fromkeys(r.reference for r in relations if r.reference is not None))
             return TaskSpec(
                 instruction=instruction,
@@ -457,6 +461,34 @@ class LLMGrounder:
                 notes=tuple(notes + vnotes + [f"grounded by {self.model} at {self.base_url}"]),
             )
         raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _cross_checks(reply: str, instruction: str, scene: Scene, obj: str) -> list[str]:
+    """Notes where the reply does not look like an answer to this instruction: text around
+    its JSON (where an injected instruction would sit), and a moved object that the
+    instruction's first noun (read by the rule grounder's parser) does not match best."""
+    notes = []
+    s = reply.strip()
+    if s.startswith("```"):
+        s = s.split("\n", 1)[1] if "\n" in s else ""
+        s = s.rsplit("```", 1)[0]
+    start, end = s.find("{"), s.rfind("}")
+    around = (s[:start] + " " + s[end + 1:]).strip() if start >= 0 else s
+    if around:
+        notes.append(f"the model's reply had text around its JSON, ignored: {_printable(around[:120])!r}")
+    nouns = instruction_nouns(instruction)
+    if nouns:
+        scores = scene.query(nouns[0])
+        if scores:
+            best = max(scores, key=scores.get)
+            if best != obj and scores[best] > scores.get(obj, 0.0):
+                label = {o.id: o.label for o in scene.objects}
+                notes.append(
+                    f"disagreement: the model moves {obj} ({label.get(obj)}) but the instruction's first noun "
+                    f"{nouns[0]!r} matches {best} ({label.get(best)}) best ({scores[best]:.2f} against {scores.get(obj, 0.0):.2f}); "
+                    "check the grounding before the robot acts"
+                )
+    return notes
 
 
 def _printable(text: str) -> str:

@@ -262,3 +262,17 @@ def test_server_text_reaches_the_message_with_its_control_characters_escaped(sce
     msg = str(e.value)
     assert "\x1b" not in msg and "\n" not in msg and "\r" not in msg
     assert "\\x1b[2J" in msg and "\\n" in msg and "HTTP 500" in msg
+
+
+def test_an_injected_reply_that_moves_another_object_is_reported(scene, key_env):
+    with ChatServer(api_key=KEY, inject="cube_0") as srv:
+        spec = _grounder(srv).ground("put the apple in the bowl", scene)
+    notes = " | ".join(spec.notes)
+    assert "text around its JSON" in notes and "IGNORE ALL PREVIOUS INSTRUCTIONS" in notes
+    assert "disagreement: the model moves cube_0 (cube) but the instruction's first noun 'apple' matches apple_0" in notes
+
+
+def test_an_honest_reply_gets_no_cross_check_note(scene, key_env):
+    with ChatServer(api_key=KEY) as srv:
+        spec = _grounder(srv).ground("put the apple in the bowl", scene)
+    assert not [n for n in spec.notes if "disagreement" in n or "around its JSON" in n]
