@@ -172,7 +172,7 @@ class ObjectMatcher:
 
     encoder: str = "minilm"
     aliases: Mapping[str, Sequence[str]] = field(default_factory=lambda: dict(L.DEFAULT_ALIASES))
-    min_score: float = 0.35
+    min_score: float = 0.5
     margin: float = 0.05
     attribute_window: float = 0.25
     accept_level: float = 0.5
@@ -344,6 +344,13 @@ class ObjectMatcher:
         if not np_.generic:
             self._open_set_check(np_, scene)
         best = max(scores.values())
+        top_all = max(all_scores, key=all_scores.get)  # a phrase naming the moved object says so, before "no match"
+        if top_all in exclude and not np_.other and all_scores[top_all] - best > self.self_gap:
+            raise GroundingError(
+                f"{np_.text!r} names {scene.object(top_all).label} ({top_all}), the object being moved; "
+                f"name a different {role}; the scene has: {describe_scene(scene)}",
+                candidates=[top_all],
+            )
         if best < self.min_score:
             top = sorted(scores.items(), key=lambda kv: -kv[1])[:3]
             raise GroundingError(
@@ -351,13 +358,6 @@ class ObjectMatcher:
                 + ", ".join(f"{scene.object(i).label} ({i}) {s:.2f}" for i, s in top)
                 + f", below {self.min_score}); the scene has: {describe_scene(scene)}",
                 candidates=[i for i, _ in top],
-            )
-        top_all = max(all_scores, key=all_scores.get)
-        if top_all in exclude and not np_.other and all_scores[top_all] - best > self.self_gap:
-            raise GroundingError(
-                f"{np_.text!r} names {scene.object(top_all).label} ({top_all}), the object being moved; "
-                f"name a different {role}; the scene has: {describe_scene(scene)}",
-                candidates=[top_all],
             )
         has_attr = bool(np_.colors or np_.sizes or np_.positions or np_.post_positions)
         window = self.attribute_window if has_attr else self.margin

@@ -35,7 +35,7 @@ class RuleGrounder:
         self,
         text_encoder: str = "minilm",
         pick_best: bool = False,
-        min_score: float = 0.35,
+        min_score: float = 0.5,
         ambiguity_margin: float = 0.05,
         strict: bool = False,
         max_chars: int = 300,

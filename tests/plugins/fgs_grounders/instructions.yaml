@@ -107,6 +107,18 @@ instructions:
   - {scene: apple_to_bowl, text: "put the green apple in the bowl", error: true, tags: [negative, attribute]}
   - {scene: apple_to_bowl, text: "put the apple in the apple", error: true, tags: [negative, self]}
   - {scene: apple_to_bowl, text: "put it in the bowl", error: true, tags: [negative, pronoun]}
+  - {scene: sponge_to_tray, text: "put the sponge in the fridge", error: true, tags: [negative, absent]}
+  - {scene: sponge_to_tray, text: "put the sponge in the oven", error: true, tags: [negative, absent]}
+  - {scene: sponge_to_tray, text: "put the sponge in the window", error: true, tags: [negative, absent]}
+  - {scene: apple_to_bowl, text: "put the apple in the microwave", error: true, tags: [negative, absent]}
+  - {scene: apple_to_bowl, text: "put the apple in the oven", error: true, tags: [negative, absent]}
+  - {scene: apple_to_bowl, text: "put the apple in the printer", error: true, tags: [negative, absent]}
+  - {scene: cutter_to_box, text: "put the cutter in the printer", error: true, tags: [negative, absent]}
+  - {scene: cutter_to_box, text: "put the cutter in the dishwasher", error: true, tags: [negative, absent]}
+  - {scene: cutter_to_box, text: "put the cutter in the window", error: true, tags: [negative, absent]}
+  - {scene: flat_tray, text: "put the apple in the fridge", error: true, tags: [negative, absent]}
+  - {scene: flat_tray, text: "put the apple in the printer", error: true, tags: [negative, absent]}
+  - {scene: flat_tray, text: "put the apple in the microwave", error: true, tags: [negative, absent]}
   - {scene: apple_to_bowl, text: "put all the fruit in the bowl", error: true, tags: [negative, quantifier]}
 
   # ---------------------------------------------------------------- cutter_to_box
