@@ -9,7 +9,7 @@ from fgs_core.placement import band_region
 from fgs_core.relations import Param, RelationKind
 
 from fgs_relations import energies as E
-from fgs_relations.success import holds_inside, holds_on
+from fgs_relations.success import holds_away, holds_band, holds_direction, holds_inside, holds_on, holds_upright
 
 __all__ = ["first_party_kinds", "DIRECTIONAL"]
 
@@ -59,11 +59,13 @@ def first_party_kinds() -> list[RelationKind]:
             support="on", holds=holds_on,
         ),
         RelationKind("near", "a clearance band to the reference, or closeness to a side of it", E.energy_near,
-                     params=_band_params(0.08)),
-        RelationKind("next_to", "a tight clearance band to the reference", E.energy_next_to, params=_band_params(0.04)),
+                     params=_band_params(0.08), holds=holds_band),
+        RelationKind("next_to", "a tight clearance band to the reference", E.energy_next_to, params=_band_params(0.04),
+                     holds=holds_band),
         RelationKind(
             "away_from", "keep-out: at least min_gap of clearance from the reference", E.energy_away_from,
             params={"min_gap": Param(0.10, "m", "smallest clearance to the reference")}, region=_away_region,
+            holds=holds_away,
         ),
         RelationKind(
             "aligned_with", "yaw alignment of the object's principal axis with the reference's", E.energy_aligned_with,
@@ -77,6 +79,7 @@ def first_party_kinds() -> list[RelationKind]:
         RelationKind(
             "upright", "the object keeps its current vertical", E.energy_upright, needs_reference=False,
             params={"max_tilt_deg": Param(10.0, "deg", "allowed tilt of the object's current vertical")},
+            holds=holds_upright,
         ),
     ]
     for kind, side in DIRECTIONAL.items():
@@ -90,6 +93,7 @@ def first_party_kinds() -> list[RelationKind]:
                     "frame": _FRAME,
                 },
                 direction=side,
+                holds=holds_direction(side),
             )
         )
     order = ["inside", "on", "near", "next_to", *DIRECTIONAL, "aligned_with", "upright", "away_from"]

@@ -5,8 +5,12 @@ the reference's frame (``FinalState.region``): its centroid over the region's fo
 or a cylinder), with ``tolerances["fully_inside"]`` every hull vertex too (within
 ``footprint_tolerance``); then, for ``inside``, the centroid between the floor (less 5 mm) and
 the rim (plus ``rim_tolerance``); for ``on``, the lowest hull vertex within 1 cm below and
-``on_height_tolerance`` above the region's floor. Stability (the object at rest) is the
-simulator's own part of the test. numpy only.
+``on_height_tolerance`` above the region's floor. The kinds beside a reference judge the
+footprints (the x,y convex hulls of the true hulls): ``near``/``next_to`` a clearance band,
+``away_from`` a least clearance, the directional kinds a clearance along the direction in the
+robot frame and a sideways offset, each resting on the table; ``upright`` the tilt of the
+object's own vertical. ``footprint_tolerance`` widens every band. Stability (the object at rest)
+is the simulator's own part of the test. numpy and the core's geometry only.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import numpy as np
 
 from fgs_core.relations import FinalState
 
-__all__ = ["holds_inside", "holds_on", "over_region"]
+__all__ = ["holds_inside", "holds_on", "over_region", "holds_band", "holds_away", "holds_direction", "holds_upright", "footprint_gap"]
 
 
 def over_region(region, pts: np.ndarray, grow: float) -> np.ndarray:
@@ -52,3 +56,98 @@ def holds_on(state: FinalState, params: dict) -> bool:
     reg, s = state.region, state.tolerances
     low = float(verts[:, 2].min())
     return bool(ok and reg["z_floor"] - 0.01 <= low <= reg["z_floor"] + float(s.get("on_height_tolerance", 0.0)))
+
+
+# --------------------------------------------------------------------------- on the table, beside the reference
+
+
+def _footprint(vertices: np.ndarray) -> np.ndarray:
+    from fgs_core.geometry import convex_hull_2d
+
+    return convex_hull_2d(np.asarray(vertices, dtype=float)[:, :2])
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two convex polygons overlap (no separating axis among their edge normals)."""
+    for poly in (a, b):
+        e = np.roll(poly, -1, axis=0) - poly
+        normals = np.stack([e[:, 1], -e[:, 0]], axis=1)
+        for n in normals:
+            pa, pb = a @ n, b @ n
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return False
+    return True
+
+
+def footprint_gap(state: FinalState) -> float:
+    """The horizontal clearance (m) between the object's and the reference's footprints (the
+    x,y convex hulls of their hulls): 0 when they overlap."""
+    from fgs_core.placement import polygon_signed_distance
+
+    a, b = _footprint(state.object_vertices), _footprint(state.reference_vertices)
+    if _overlap(a, b):
+        return 0.0
+    return float(min(polygon_signed_distance(b, a).min(), polygon_signed_distance(a, b).min()))
+
+
+def _on_the_table(state: FinalState) -> bool:
+    low = float(np.asarray(state.object_vertices)[:, 2].min())
+    tol = float(state.tolerances.get("on_height_tolerance", 0.015))
+    return state.table_height - 0.01 <= low <= state.table_height + tol
+
+
+def _slack(state: FinalState) -> float:
+    return float(state.tolerances.get("footprint_tolerance", 0.0))
+
+
+def holds_band(state: FinalState, params: dict) -> bool:
+    """``near``/``next_to``: resting on the table with its footprint's clearance to the
+    reference's in [min_gap, max_gap] (less/plus ``footprint_tolerance``); with ``side``, its
+    centre within max_gap of that side's anchor instead."""
+    if not _on_the_table(state):
+        return False
+    if params.get("side") not in (None, "", "center"):
+        raise ValueError("a task's near/next_to goal with a side is not judged yet; give the side as the relation left_of/right_of/...")
+    gap = footprint_gap(state)
+    return bool(params["min_gap"] - _slack(state) <= gap <= params["max_gap"] + _slack(state))
+
+
+def holds_away(state: FinalState, params: dict) -> bool:
+    """``away_from``: at least ``min_gap`` of clearance between the footprints."""
+    return bool(footprint_gap(state) >= params["min_gap"] - _slack(state))
+
+
+def holds_direction(side: str):
+    """The success test of a directional kind: resting on the table, beyond the reference along
+    the direction (robot frame: the base's yaw) by a clearance in [min_gap, max_gap], and not
+    more than its half width + ``lateral_slack`` to the side."""
+    from fgs_core.relations import direction_of
+
+    def holds(state: FinalState, params: dict) -> bool:
+        frame = str(params.get("frame", "robot"))
+        if frame not in ("robot", "base", "world"):
+            raise ValueError(f"a task's directional goal is judged in the robot frame; frame={frame!r} is not judged yet")
+        if not _on_the_table(state):
+            return False
+        fwd = np.array([np.cos(state.base_yaw), np.sin(state.base_yaw)])
+        left = np.array([-fwd[1], fwd[0]])
+        u = direction_of(side, fwd, left)
+        perp = np.array([-u[1], u[0]])
+        a, b = _footprint(state.object_vertices), _footprint(state.reference_vertices)
+        gap = float((a @ u).min() - (b @ u).max())
+        centre = a.mean(axis=0) - b.mean(axis=0)
+        half_width = 0.5 * float((b @ perp).max() - (b @ perp).min())
+        slack = _slack(state)
+        return bool(params["min_gap"] - slack <= gap <= params["max_gap"] + slack
+                    and abs(float(centre @ perp)) <= half_width + params["lateral_slack"] + slack)
+
+    holds.__name__ = f"holds_{side}"
+    return holds
+
+
+def holds_upright(state: FinalState, params: dict) -> bool:
+    """``upright``: the object's own vertical (its frame's z axis) within ``max_tilt_deg`` of
+    the world's."""
+    z = np.asarray(state.object_pose, dtype=float)[:3, 2]
+    tilt = float(np.degrees(np.arccos(np.clip(z[2] / max(np.linalg.norm(z), 1e-12), -1.0, 1.0))))
+    return tilt <= params["max_tilt_deg"]

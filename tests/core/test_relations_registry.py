@@ -30,7 +30,7 @@ def test_first_party_kinds_are_registered_by_their_plugin_like_any_other():
     assert kinds["left_of"].direction == "left" and kinds["behind"].direction == "back"
     assert not kinds["upright"].needs_reference
     assert set(placement_kinds()) == {"inside", "on"}
-    assert {k for k, v in kinds.items() if v.holds is not None} == {"inside", "on"}
+    assert {k for k, v in kinds.items() if v.holds is None} == {"aligned_with"}  # every other kind can be a task's goal
 
 
 def test_an_unknown_kind_is_refused_naming_the_registered_ones():

@@ -155,9 +155,11 @@ def test_config_has_no_heavy_imports():
 
 def test_the_goal_relation_is_one_the_registry_can_judge(apple_task):
     t = copy.deepcopy(apple_task)
-    t["target"]["relation"] = "next_to"  # registered, but without a success test
+    t["target"]["relation"] = "aligned_with"  # registered, but without a success test
     msg = _err(t)
-    assert "target.relation" in msg and "inside, on" in msg and "registered without one: near, next_to" in msg
+    assert "target.relation" in msg and "inside, on, near, next_to" in msg and "registered without one: aligned_with" in msg
+    t["target"]["relation"] = "next_to"
+    assert parse_task(t).relation == "next_to"
     t = copy.deepcopy(apple_task)
     t["target"]["relation"] = "levitating"
     assert "unknown relation 'levitating'" in _err(t)
