@@ -154,6 +154,53 @@ def options_then_overrides(argv: list[str]) -> list[str]:
     return options + overrides
 
 
+def task_file_overrides(argv: list[str]) -> list[str]:
+    """``task=path/to/file.yaml`` (or a comma list of files and names in a multirun): each file
+    is linked as ``task/<stem>.yaml`` into a folder of its own that joins ``hydra.searchpath``,
+    and the override names the stem. The simulator then finds the file through the search path
+    and resolves the task's relative mesh paths from the file's own folder."""
+    import hashlib
+    import tempfile
+
+    out, extra = [], []
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if not sep or key.lstrip("+~") != "task" or not any(v.strip().endswith((".yaml", ".yml")) or os.sep in v for v in value.split(",")):
+            out.append(a)
+            continue
+        names = []
+        for v in (x.strip() for x in value.split(",")):
+            if not (v.endswith((".yaml", ".yml")) or os.sep in v):
+                names.append(v)
+                continue
+            path = os.path.abspath(os.path.expanduser(v))
+            if not os.path.isfile(path):
+                error(f"task={v}: no such task file ({path}); give a task name (fgs run --help lists them) or a YAML file")
+            stem = os.path.splitext(os.path.basename(path))[0]
+            if stem in names:
+                error(f"task={value}: two task files are both called {stem!r}; rename one")
+            folder = os.path.join(tempfile.gettempdir(), f"fgs-tasks-{os.getuid()}", hashlib.sha1(path.encode()).hexdigest()[:12])
+            os.makedirs(os.path.join(folder, "task"), exist_ok=True)
+            link = os.path.join(folder, "task", f"{stem}.yaml")
+            if os.path.islink(link) and os.readlink(link) != path:
+                os.remove(link)
+            if not os.path.lexists(link):
+                os.symlink(path, link)
+            extra.append(folder)
+            names.append(stem)
+        out.append(f"{key}={','.join(names)}")
+    if not extra:
+        return out
+    paths = ",".join(f"file://{f}" for f in dict.fromkeys(extra))
+    for i, a in enumerate(out):
+        key, _, value = a.partition("=")
+        if key.lstrip("+") == "hydra.searchpath" and value.startswith("[") and value.endswith("]"):
+            inner = value[1:-1].strip()
+            out[i] = f"{key}=[{inner + ',' if inner else ''}{paths}]"
+            return out
+    return out + [f"hydra.searchpath=[{paths}]"]
+
+
 def _check_output_dirs(argv: list[str]) -> None:
     """Refuse a ``hydra.run.dir``/``hydra.sweep.dir`` that cannot be a writable folder (a file on
     its path, a folder that cannot be written) in one line, before Hydra trips over it."""
@@ -176,6 +223,7 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) ->
 
     plugin_system()
     _check_output_dirs(argv)
+    argv = task_file_overrides(argv)
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)

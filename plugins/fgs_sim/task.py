@@ -96,17 +96,50 @@ SUCCESS_FIELDS: dict[str, Any] = {
 
 
 def task_file_for(name: str | None) -> str | None:
-    """The shipped ``conf/task/<name>.yaml`` for a task name, if it exists."""
+    """The file a task of this name was read from: the first ``task/<name>.yaml`` on the running
+    Hydra app's config search path (the shipped ``conf/``, then ``hydra.searchpath``; a
+    ``task=path/to/file.yaml`` override is put on it by ``fgs``), with links resolved, else the
+    shipped ``conf/task/<name>.yaml``; None when there is none."""
     if not name:
         return None
+    bases: list[str] = []
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        for src in HydraConfig.get().runtime.config_sources:
+            if src.schema == "file":
+                bases.append(src.path)
+            elif src.schema == "pkg":
+                import importlib
+
+                mod = importlib.import_module(src.path.replace("/", "."))
+                bases.append(os.path.dirname(mod.__file__))
+    except Exception:  # outside a Hydra app (a test, a script): the shipped configs
+        pass
     try:
         import fgs_conf  # the installed conf/ package
 
-        base = os.path.dirname(fgs_conf.__file__)
+        bases.append(os.path.dirname(fgs_conf.__file__))
     except Exception:  # pragma: no cover - running from a source tree without install
-        base = os.path.join(os.path.dirname(__file__), "..", "..", "conf")
-    path = os.path.join(base, "task", f"{name}.yaml")
-    return os.path.normpath(path) if os.path.isfile(path) else None
+        bases.append(os.path.join(os.path.dirname(__file__), "..", "..", "conf"))
+    for base in bases:
+        path = os.path.join(base, "task", f"{name}.yaml")
+        if os.path.isfile(path):
+            return os.path.realpath(path)
+    import glob
+
+    import yaml
+
+    for base in bases:  # a file whose stem is not the task's name (task=path/to/any_name.yaml)
+        for path in sorted(glob.glob(os.path.join(base, "task", "*.yaml"))):
+            try:
+                with open(path) as f:
+                    data = yaml.safe_load(f)
+            except Exception:
+                continue
+            if isinstance(data, Mapping) and data.get("name") == name:
+                return os.path.realpath(path)
+    return None
 
 
 @dataclass(frozen=True)
@@ -278,6 +311,21 @@ def _parse_shape(ctx: _Ctx, shape: Any, path: str, task_dir: str | None) -> dict
     return out
 
 
+def _warn_shared_names(task: str, source: str, objects: Sequence["ObjectSpec"]) -> None:
+    """Warn when two of a task's objects answer to one name (a label or a synonym): the
+    grounder may take one for the other, and a person reading the instruction too."""
+    import warnings
+
+    owner: dict[str, str] = {}
+    for o in objects:
+        for n in {str(o.label).lower(), *(str(x).lower() for x in (o.synonyms or ()))}:
+            if n in owner and owner[n] != o.name:
+                where = f"task {task!r}" + (f" ({source})" if source else "")
+                warnings.warn(f"{where}: objects {owner[n]!r} and {o.name!r} both answer to {n!r}; "
+                              "an instruction naming it may move either: rename a label or a synonym", UserWarning, stacklevel=3)
+            owner.setdefault(n, o.name)
+
+
 def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
     """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field."""
     task = _to_plain(task)
@@ -365,6 +413,7 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
     else:
         raise ctx.error("distractors", f"must be true, false or a list of distractor names, got {dsel!r}")
     active = tuple(o for o in all_objects if o.role != "distractor" or o.name in active_d)
+    _warn_shared_names(name, source, active)
 
     tg = ctx.check_fields(t["target"], "target", TARGET_FIELDS_REQUIRED, TARGET_FIELDS_OPTIONAL)
     for k in ("object", "reference"):

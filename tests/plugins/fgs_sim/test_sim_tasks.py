@@ -171,3 +171,41 @@ def test_the_goal_relation_is_one_the_registry_can_judge(apple_task):
     assert "target.params" in _err(t) and "must be a number" in _err(t)
     t["target"]["params"] = {"margin": 0.02}
     assert parse_task(t).relation_params["margin"] == 0.02
+
+
+CUBE_OBJ = "".join(f"v {x} {y} {z}\n" for x in (-0.02, 0.02) for y in (-0.02, 0.02) for z in (0.0, 0.04)) + (
+    "f 1 2 4 3\nf 5 7 8 6\nf 1 5 6 2\nf 3 4 8 7\nf 1 3 7 5\nf 2 6 8 4\n")
+
+
+def test_two_objects_answering_to_one_name_are_warned_about(apple_task):
+    t = copy.deepcopy(apple_task)
+    t["objects"]["lemon"]["synonyms"] = ["fruit"]  # the apple's synonym too
+    with pytest.warns(UserWarning, match=r"objects 'apple' and 'lemon' both answer to 'fruit'"):
+        parse_task(t)
+
+
+@pytest.mark.slow
+def test_a_task_file_anywhere_with_a_relative_mesh_runs_from_another_folder(apple_task, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import yaml
+
+    folder = tmp_path / "my_tasks"
+    (folder / "meshes").mkdir(parents=True)
+    (folder / "meshes" / "block.obj").write_text(CUBE_OBJ)
+    t = copy.deepcopy(apple_task)
+    t["name"] = "apple_with_a_mesh_block"
+    t["objects"]["lemon"]["shape"] = {"kind": "mesh", "file": "meshes/block.obj"}
+    (folder / "any_file_name.yaml").write_text(yaml.safe_dump(t))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"task={folder / 'any_file_name.yaml'}",
+                          "representation=pointcloud", "save_scene=false", "save_images=false", f"hydra.run.dir={tmp_path / 'run'}"],
+                         capture_output=True, text=True, timeout=600, cwd=elsewhere)
+    assert out.returncode == 0, out.stderr[-3000:]
+    ep = json.loads((tmp_path / "run" / "episode.json").read_text())
+    assert ep["task"] == "apple_with_a_mesh_block" and "lemon" in ep["outcome_details"]["final_poses"]
+    missing = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"task={folder / 'nope.yaml'}"], capture_output=True, text=True, timeout=120)
+    assert missing.returncode == 2 and "no such task file" in missing.stderr.strip().splitlines()[-1]
