@@ -35,7 +35,7 @@ class SuccessJudging:
         m = self._settled
         reason: str | None
         success = False
-        notes: list[str] = []
+        notes: list[str] = list(m.get("notes", ()))  # what the goal's own test found (tilted, not alone)
         if not self._executed:
             reason = "grasp_failed"
             notes.append("no plan was executed")
@@ -132,7 +132,8 @@ class SuccessJudging:
         return out
 
     def _in_region(self, name: str, reg: dict | None) -> bool:
-        """The task relation's success test (its registered kind's ``holds``) on the true state."""
+        """The task relation's success test (its registered kind's ``holds``) on the true state
+        of object ``name``."""
         o = self._objects[name]
         T_obj = self.object_pose(name)
         ref = self._objects[self.task.reference]
@@ -171,6 +172,18 @@ class SuccessJudging:
         reg = self._region()
         final = np.asarray(p.getBasePositionAndOrientation(body)[0])
         in_region = self._in_region(name, reg)
+        extra_notes = []
+        if in_region and s.get("max_tilt_deg") is not None:  # upright
+            z = self.object_pose(name)[:3, 2]
+            tilt = float(np.degrees(np.arccos(np.clip(z[2] / np.linalg.norm(z), -1.0, 1.0))))
+            if tilt > float(s["max_tilt_deg"]):
+                in_region = False
+                extra_notes.append(f"{name} came to rest tilted {tilt:.0f} deg, above success.max_tilt_deg {s['max_tilt_deg']:g}")
+        if in_region and s.get("exclusive"):  # only this object
+            also = [n for n in self._objects if n not in (name, self.task.reference) and self._in_region(n, reg)]
+            if also:
+                in_region = False
+                extra_notes.append(f"{', '.join(also)} also ended meeting the goal, and success.exclusive asks for {name} only")
         cw = np.asarray(reg["center_world"]) if reg is not None else self.object_pose(self.task.reference)[:3, 3]
         region_json = None if reg is None else {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in reg.items() if k != "T_world_ref"}
         return {
@@ -182,6 +195,7 @@ class SuccessJudging:
             "final_position": final.tolist(),
             "target_error_cm": float(np.hypot(*(final[:2] - cw[:2])) * 100.0),
             "region": region_json,
+            "notes": extra_notes,
         }
 
     def _pose_record(self, name: str) -> dict:

@@ -92,6 +92,8 @@ SUCCESS_FIELDS: dict[str, Any] = {
     "max_displacement": 0.005,  # stability: metres over the settle window
     "max_rotation_deg": 5.0,
     "max_speed": 0.02,  # m/s at the end of the window
+    "max_tilt_deg": None,  # upright: the object's own vertical within this of the world's (null: not judged)
+    "exclusive": False,  # only this object: no other object of the task ends meeting the goal too
 }
 
 
@@ -470,9 +472,11 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
 
     succ = ctx.check_fields(t["success"] or {}, "success", (), SUCCESS_FIELDS)
     for k, v in succ.items():
-        if k == "fully_inside":
+        if k in ("fully_inside", "exclusive"):
             if not isinstance(v, bool):
-                raise ctx.error("success.fully_inside", f"must be true or false, got {v!r}")
+                raise ctx.error(f"success.{k}", f"must be true or false, got {v!r}")
+        elif k == "max_tilt_deg" and v is None:
+            pass
         else:
             succ[k] = ctx.number(v, f"success.{k}", lo=0.0)
 

@@ -397,3 +397,39 @@ def test_outcome_is_json_ready(apple_env, ik):
     back = json.loads(text)
     assert back["seed"] == 2 and back["object"] == "apple" and "initial_poses" in back and "region" in back
     assert set(back["initial_poses"]) == set(apple_env.object_names)
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("success, other_beside, tilt_deg, expect, note", [
+    ({}, True, 0.0, True, None),
+    ({"exclusive": True}, True, 0.0, False, "lemon also ended meeting the goal"),
+    ({"exclusive": True}, False, 0.0, True, None),
+    ({"max_tilt_deg": 10}, False, 40.0, False, "tilted"),
+])
+def test_the_goal_test_judges_only_this_object_and_upright_when_asked(task_dicts, robot_dict, success, other_beside, tilt_deg, expect, note):
+    """A next_to goal, objects put by hand where the test needs them (the judge only; no arm moves)."""
+    from scipy.spatial.transform import Rotation
+
+    from fgs_sim.env import SimEnv
+
+    task = copy.deepcopy(task_dicts["apple_to_bowl"])
+    task["target"] = {"object": "apple", "relation": "next_to", "reference": "bowl"}
+    task["success"] = {**(task.get("success") or {}), **success}
+    env = SimEnv(task=task, robot=robot_dict)
+    try:
+        env.reset(0)
+        p, bowl = env._p, env.object_pose("bowl")[:3, 3]
+        for name in ("cup", "lemon"):  # out of the way
+            p.resetBasePositionAndOrientation(env._objects[name].body, [0.3, -0.4 if name == "cup" else 0.4, 0.05], [0, 0, 0, 1])
+        q = Rotation.from_euler("x", tilt_deg, degrees=True).as_quat()
+        p.resetBasePositionAndOrientation(env._objects["apple"].body, [bowl[0], bowl[1] + 0.13, 0.045], q)
+        if other_beside:
+            p.resetBasePositionAndOrientation(env._objects["lemon"].body, [bowl[0], bowl[1] - 0.12, 0.03], [0, 0, 0, 1])
+        m = env._settle_and_measure("apple")
+        if tilt_deg:  # the tilt test reads the settled pose: check it is still tilted
+            z = env.object_pose("apple")[:3, 2]
+            assert np.degrees(np.arccos(z[2])) > 10
+        assert m["in_region"] == expect, m
+        assert (note is None and not m["notes"]) or any(note in n for n in m["notes"]), m["notes"]
+    finally:
+        env.close()

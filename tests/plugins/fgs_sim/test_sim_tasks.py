@@ -209,3 +209,13 @@ def test_a_task_file_anywhere_with_a_relative_mesh_runs_from_another_folder(appl
     assert ep["task"] == "apple_with_a_mesh_block" and "lemon" in ep["outcome_details"]["final_poses"]
     missing = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"task={folder / 'nope.yaml'}"], capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and "no such task file" in missing.stderr.strip().splitlines()[-1]
+
+
+def test_the_upright_and_exclusive_success_fields_are_checked(apple_task):
+    t = copy.deepcopy(apple_task)
+    t["success"] = {"max_tilt_deg": 10, "exclusive": True}
+    task = parse_task(t)
+    assert task.success["max_tilt_deg"] == 10 and task.success["exclusive"] is True
+    assert parse_task(apple_task).success["max_tilt_deg"] is None and parse_task(apple_task).success["exclusive"] is False
+    t["success"] = {"exclusive": "yes"}
+    assert "success.exclusive" in _err(t) and "true or false" in _err(t)
