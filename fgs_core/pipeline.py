@@ -295,6 +295,9 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             except GroundingError as exc:
                 result.failure_reason = "grounding"
                 result.error = str(exc)
+                warned = [str(w) for w in (dict(obs.metadata or {}).get("warnings") or ())]
+                if warned and not scene.objects:  # the likely cause was said when the observation was read
+                    result.error += "; the observation's loader warned: " + " | ".join(warned)
                 return
             st["result"] = task
         result.task_spec = task

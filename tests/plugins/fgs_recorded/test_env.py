@@ -137,3 +137,14 @@ def test_hydra_composes_env_recorded(capture_dir):
         with pytest.raises(ConfigError, match="observation=PATH"):
             instantiate_component(cfg, "env", task={}, robot=ROBOT)
     GlobalHydra.instance().clear()
+
+
+def test_an_empty_scene_from_a_wrong_depth_scale_says_what_the_loader_warned(capture_dir, tmp_path):
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "env=recorded", f"observation={capture_dir}",
+                          "env.depth_scale=1e-7", "representation=pointcloud", f"hydra.run.dir={tmp_path}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2
+    last = out.stderr.strip().splitlines()[-1]
+    assert "no objects" in last and "the observation's loader warned" in last and "depth_scale too small" in last
