@@ -1,0 +1,63 @@
+# Apple-left-of-Bowl: the robot's left (+y), 1 to 20 cm clear of the bowl, at most its half
+# width + 3 cm to the side. The bowl stands on the right half so that the left has room.
+# Part of the relations suite (docs/relations.md): one task per relation kind, judged by the
+# kind's own success test. Units: metres, kilograms, degrees (keys ending in _deg).
+name: apple_left_of_bowl
+description: Put the apple to the left of the bowl, seen from the robot; a lemon and a cup are distractors.
+objects:
+  apple:
+    role: manipulated
+    shape: {kind: apple, radius: 0.04}
+    color: [0.75, 0.08, 0.07]
+    mass: 0.18
+    friction: 0.9
+    rolling_friction: 0.003
+    label: apple
+    synonyms: [red apple, fruit]
+    placement:
+      x: [0.35, 0.62]
+      y: [-0.25, 0.25]
+      yaw_deg: [-180, 180]
+  bowl:
+    role: reference
+    shape: {kind: bowl, diameter: 0.16, height: 0.06, wall: 0.006, floor_diameter: 0.09}
+    color: [0.92, 0.92, 0.88]
+    mass: 0.35
+    friction: 0.8
+    label: bowl
+    synonyms: [dish, basin]
+    placement:
+      x: [0.38, 0.62]
+      y: [-0.22, 0.0]
+      yaw_deg: [-180, 180]
+  lemon:
+    role: distractor
+    shape:
+      kind: ellipsoid
+      radii: [0.035, 0.026, 0.026]
+    color: [0.95, 0.85, 0.15]
+    mass: 0.1
+    rolling_friction: 0.003
+    label: lemon
+    synonyms: [citrus]
+    placement:
+      x: [0.33, 0.65]
+      y: [-0.28, 0.28]
+      yaw_deg: [-180, 180]
+  cup:
+    role: distractor
+    shape: {kind: bowl, diameter: 0.08, height: 0.09, wall: 0.005, floor_diameter: 0.07}
+    color: [0.15, 0.35, 0.8]
+    mass: 0.25
+    label: cup
+    synonyms: [mug]
+    placement:
+      x: [0.33, 0.65]
+      y: [-0.28, 0.28]
+      yaw_deg: [-180, 180]
+distractors: true
+keep_out: 0.03
+max_placement_tries: 200
+instructions: ['put the {object} to the left of the {target}', 'place the {object} on the left side of the {target}']
+target: {object: apple, relation: left_of, reference: bowl}
+success: {max_displacement: 0.005, max_speed: 0.02}
