@@ -50,6 +50,7 @@ __all__ = [
     "SIDES",
     "relation_kinds",
     "relation_kind",
+    "relation_plugins",
     "check_kinds",
     "resolve_params",
     "validate_relation",
@@ -105,8 +106,8 @@ class FinalState:
 
     ``object_pose`` (4x4, world from object) and ``object_hull`` (N,3, its convex hull's
     vertices in its own frame) of the moved object once it has settled; ``reference_pose``
-    and ``reference_hull`` of the reference (None without one); ``region``: the target region the task declares in the reference's frame
-    (``kind`` ``box`` or ``cylinder``, ``center`` (2,), ``half_extents`` (2,) or ``radius``,
+    and ``reference_hull`` of the reference (None without one); ``region``: the target region
+    the task declares in the reference's frame (``kind`` ``box`` or ``cylinder``, ``center`` (2,), ``half_extents`` (2,) or ``radius``,
     ``z_floor``, ``z_rim``; None when it declares none); ``tolerances``: the task's success
     tolerances (``fully_inside``, ``footprint_tolerance``, ``rim_tolerance``,
     ``on_height_tolerance``, ...); ``table_height`` (m); ``base_yaw`` (rad)."""
