@@ -388,7 +388,8 @@ class _Parser:
         after_sep = False
         while i < self.n:
             tok = self.t[i]
-            if tok in (",", "and", "but", "then", "while", "so", "with", "keeping", "making", "sure", "it", "is", "being", "that", "also", "make", "ensure", "leave", "leaving", "place", "put", "set", "ideally", "preferably", "somewhere", "exactly", "right", "directly", "just", "stand", "stands", "be", "keep", "should", "stays", "stay", "remains", "remain", "facing", "sitting", "sits"):
+            if tok in (",", "and", "but", "then", "while", "so", "with", "keeping", "making", "sure", "it", "is", "being", "that", "also", "make", "ensure", "leave", "leaving", "place", "put", "set", "ideally", "preferably", "somewhere", "exactly", "right", "directly", "just", "stand", "stands", "be", "keep", "should", "stays", "stay", "remains", "remain", "facing", "sitting", "sits") and _relation_at(self.t, i) is None:
+                # skipped unless a relation starts here ("right of the tray" is right_of, "right next to" skips "right")
                 # "and the sponge in the tray": a second moved object
                 if tok == "and" and i + 1 < self.n and self.peek(i + 1) in L.DETERMINERS:
                     other, j = self.parse_np(i + 1)

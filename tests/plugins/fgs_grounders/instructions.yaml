@@ -93,6 +93,9 @@ instructions:
   - {scene: apple_to_bowl, text: "move the apple near the lemon", object: apple_0, reference: lemon_0, relation: near}
   - {scene: apple_to_bowl, text: "move the apple away from the cup", object: apple_0, reference: cup_0, relation: away_from}
   - {scene: apple_to_bowl, text: "put the blue cup to the right of the bowl", object: cup_0, reference: bowl_0, relation: right_of, tags: [attribute]}
+  - {scene: sponge_to_tray, text: "place the sponge right of the tray", object: sponge_0, reference: tray_0, relation: right_of, tags: [directional]}
+  - {scene: sponge_to_tray, text: "put the sponge right next to the tray", object: sponge_0, reference: tray_0, relation: next_to, tags: [directional]}
+  - {scene: apple_to_bowl, text: "place the apple left of the bowl", object: apple_0, reference: bowl_0, relation: left_of, tags: [directional]}
   - {scene: apple_to_bowl, text: "put the apple into the dish, please", object: apple_0, reference: bowl_0, relation: inside, tags: [synonym]}
   - {scene: apple_to_bowl, text: "Kindly place the apple in the center of the bowl.", object: apple_0, reference: bowl_0, relation: inside, tags: [region]}
   - {scene: apple_to_bowl, text: "toss the apple into the bowl", object: apple_0, reference: bowl_0, relation: inside}
