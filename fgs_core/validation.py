@@ -10,6 +10,12 @@ import numpy as np
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import FeatureMap, Observation, RGBDFrame
 
+def printable(text: object) -> str:
+    """``text`` with its control characters (terminal escapes, newlines, carriage returns)
+    written as escapes, so text from a file or a server shows as text, on one line."""
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text))
+
+
 MAX_MEDIAN_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
 
 

@@ -170,7 +170,7 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
         if extra:
             raise ValueError(f"{where}: unknown keys {sorted(extra)}")
         kind = r.get("kind")
-        if kind not in kinds:
+        if not isinstance(kind, str) or kind not in kinds:
             raise ValueError(f"{where}.kind must be one of {list(kinds)}, got {kind!r}")
         spec = kinds[kind]
         ref = r.get("reference")
@@ -492,9 +492,10 @@ def _cross_checks(reply: str, instruction: str, scene: Scene, obj: str) -> list[
 
 
 def _printable(text: str) -> str:
-    """``text`` with its control characters (terminal escapes, newlines, carriage returns)
-    written as escapes, so text from a server shows as text, on one line."""
-    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text))
+    """``text`` on one line, its control characters escaped (``fgs_core.validation.printable``)."""
+    from fgs_core.validation import printable
+
+    return printable(text)
 
 
 def _origin(url: str) -> tuple[str, str, int | None]:

@@ -377,6 +377,20 @@ def _bounds(d: Any, what: str) -> Bounds:
 
 
 def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observation:
+    """See ``_read_capture``; a value of a kind no check foresaw (a mapping where a number belongs) is
+    still one ``ObservationError`` line naming the file."""
+    try:
+        return _read_capture(path, options)
+    except ObservationError:
+        raise
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
+        from fgs_core.validation import printable
+
+        raise ObservationError(printable(f"{path}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
+                                         "see docs/real-robot.md for the format")) from None
+
+
+def _read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observation:
     """Load a capture folder (or its ``capture.json``) as an ``Observation``.
 
     ``options``: ``depth_scale`` overrides the manifest's; ``check_depth`` (default True)

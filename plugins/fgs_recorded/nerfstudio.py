@@ -57,6 +57,20 @@ def is_nerfstudio(path: str) -> str | None:
 
 
 def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Observation:
+    """See ``_read_nerfstudio``; a value of a kind no check foresaw (a mapping where a number belongs) is
+    still one ``ObservationError`` line naming the file."""
+    try:
+        return _read_nerfstudio(path, options)
+    except ObservationError:
+        raise
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
+        from fgs_core.validation import printable
+
+        raise ObservationError(printable(f"{path}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
+                                         "see docs/real-robot.md for the format")) from None
+
+
+def _read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Observation:
     """Load every frame of a nerfstudio ``transforms.json`` that has a depth image."""
     opts = dict(options or {})
     manifest = is_nerfstudio(path)

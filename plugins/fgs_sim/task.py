@@ -203,8 +203,10 @@ class _Ctx:
         self.source = source
 
     def error(self, path: str, msg: str) -> ConfigError:
-        where = f"task {self.name!r}" + (f" ({self.source})" if self.source else "")
-        return ConfigError(f"{where}: field '{path}': {msg}" if path else f"{where}: {msg}")
+        from fgs_core.validation import printable
+
+        where = f"task {printable(self.name)!r}" + (f" ({self.source})" if self.source else "")
+        return ConfigError(printable(f"{where}: field '{path}': {msg}" if path else f"{where}: {msg}"))
 
     def check_fields(self, d: Any, path: str, required: Sequence[str], optional: Mapping[str, Any]) -> dict:
         if not isinstance(d, Mapping):
@@ -263,13 +265,15 @@ def _parse_shape(ctx: _Ctx, shape: Any, path: str, task_dir: str | None) -> dict
     if not isinstance(shape, Mapping):
         raise ctx.error(path, f"must be a mapping with a 'kind', got {shape!r}")
     kind = shape.get("kind")
-    if kind not in SHAPE_KINDS:
+    if not isinstance(kind, str) or kind not in SHAPE_KINDS:
         raise ctx.error(f"{path}.kind", f"unknown shape kind {kind!r}; valid kinds: {', '.join(SHAPE_KINDS)}")
     required, optional = SHAPE_KINDS[kind]
     s = ctx.check_fields({k: v for k, v in shape.items() if k != "kind"}, path, required, optional)
     out: dict[str, Any] = {"kind": kind}
     for k, v in s.items():
         p = f"{path}.{k}"
+        if v is None and k in required:
+            raise ctx.error(p, "must be given, got null")
         if v is None:
             out[k] = None
         elif k in ("radius", "height", "length", "width", "diameter", "wall", "floor", "blade_length", "floor_diameter"):
@@ -329,6 +333,23 @@ def _warn_shared_names(task: str, source: str, objects: Sequence["ObjectSpec"]) 
 
 
 def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
+    """Validate a task dict (see the module docstring); every problem is one ``ConfigError``
+    line naming the task, its file and the field (a value of a kind no check foresaw is still
+    one line, naming the task and its file)."""
+    try:
+        return _parse_task(task, source, task_dir)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
+        name = task.get("name", "?") if isinstance(task, Mapping) else "?"
+        where = f"task {name!r}" + (f" ({source})" if source else "")
+        from fgs_core.validation import printable
+
+        raise ConfigError(printable(f"{where}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
+                                    "check the file against docs/tasks.md")) from None
+
+
+def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
     """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field."""
     task = _to_plain(task)
     name = str(task.get("name", "<unnamed>")) if isinstance(task, Mapping) else "<unnamed>"
