@@ -51,3 +51,14 @@ def test_a_bench_directory_refuses_a_different_configuration(tmp_path):
     (tmp_path / "results.jsonl").write_text(json.dumps({"seed": 0, "success": True, "config_digest": "0000"}) + "\n")
     out = subprocess.run(_bench_cmd(tmp_path, 1), capture_output=True, text=True, timeout=600)
     assert out.returncode != 0 and "different configuration" in out.stderr
+
+
+def test_the_kill_and_resume_script_finds_nothing_lost_or_doubled(tmp_path):
+    """bench/kill_resume.py, small: three SIGKILLs at random moments, then the resume."""
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "bench" / "kill_resume.py"
+    out = subprocess.run([sys.executable, str(script), "--kills", "3", "--trials", "2", "--max-wait", "8", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "OK: 3 kills, 2 records, summary equal to the clean run's" in out.stdout
