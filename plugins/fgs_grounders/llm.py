@@ -37,7 +37,7 @@ from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.parse import instruction_nouns
 from fgs_grounders.relations import fit_relation_to_reference, support_kind, support_note
 
-__all__ = ["LLMGrounder", "LLMConnectionError", "task_schema", "system_prompt", "validate_reply", "extract_json"]
+__all__ = ["LLMGrounder", "LLMConnectionError", "InvalidReply", "task_schema", "system_prompt", "validate_reply", "extract_json"]
 
 log = logging.getLogger(__name__)
 
@@ -104,6 +104,12 @@ def system_prompt() -> str:
     return text
 
 
+class InvalidReply(GroundingError, ValueError):
+    """The model's reply does not match the schema or the scene; its message is what the
+    grounder sends back to the model when it asks again (an ``FgsError``, and a ``ValueError``
+    for callers of ``extract_json``/``validate_reply`` that catch that)."""
+
+
 class LLMConnectionError(GroundingError):
     """The endpoint could not be reached, timed out or answered with an HTTP error."""
 
@@ -113,9 +119,9 @@ class LLMConnectionError(GroundingError):
 
 def extract_json(text: str) -> Any:
     """The first JSON object in ``text`` (code fences and surrounding prose allowed), parsed
-    with ``json`` (data only). Raises ``ValueError`` when there is none."""
+    with ``json`` (data only). Raises ``InvalidReply`` when there is none."""
     if not isinstance(text, str) or not text.strip():
-        raise ValueError("the reply is empty")
+        raise InvalidReply("the reply is empty")
     s = text.strip()
     if s.startswith("```"):
         s = s.split("\n", 1)[1] if "\n" in s else s[3:]
@@ -128,34 +134,34 @@ def extract_json(text: str) -> Any:
             return obj
         except json.JSONDecodeError:
             start = s.find("{", start + 1)
-    raise ValueError("the reply contains no JSON object")
+    raise InvalidReply("the reply contains no JSON object")
 
 
 def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str = "robot") -> tuple[str, list[Relation], dict, list[str]]:
     """Check a parsed reply against ``TASK_SCHEMA`` and the scene. Returns the moved object id,
     the relations (container/flat reinterpretation applied), the match scores per phrase and
-    notes. Raises ``ValueError`` (a message fit to send back to the model) when invalid, and
+    notes. Raises ``InvalidReply`` (a message fit to send back to the model) when invalid, and
     ``GroundingError`` when the model itself says the instruction cannot be grounded."""
     if not isinstance(data, dict):
-        raise ValueError(f"the reply must be a JSON object, got {type(data).__name__}")
+        raise InvalidReply(f"the reply must be a JSON object, got {type(data).__name__}")
     schema = task_schema()
     kinds = relation_kinds()
     unknown = set(data) - set(schema["properties"])
     if unknown:
-        raise ValueError(f"unknown keys {sorted(unknown)}; allowed: {sorted(schema['properties'])}")
+        raise InvalidReply(f"unknown keys {sorted(unknown)}; allowed: {sorted(schema['properties'])}")
     ids = [o.id for o in scene.objects]
     err = data.get("error")
     if err not in (None, ""):
         if data.get("object") in (None, ""):
             raise GroundingError(f"the language model could not ground {instruction!r}: {_printable(err)}; the scene has: {describe_scene(scene)}",
                                  candidates=ids)
-        raise ValueError("'error' must be null when 'object' is given")
+        raise InvalidReply("'error' must be null when 'object' is given")
     obj = data.get("object")
     if not isinstance(obj, str) or obj not in ids:
-        raise ValueError(f"'object' must be one of the ids {ids}, got {obj!r}")
+        raise InvalidReply(f"'object' must be one of the ids {ids}, got {obj!r}")
     rels = data.get("relations")
     if not isinstance(rels, list) or not rels:
-        raise ValueError("'relations' must be a non-empty list")
+        raise InvalidReply("'relations' must be a non-empty list")
     notes: list[str] = []
     relations: list[Relation] = []
     match_scores: dict[str, dict[str, float]] = {}
@@ -165,42 +171,42 @@ def validate_reply(data: Any, scene: Scene, instruction: str, default_frame: str
     for k, r in enumerate(rels):
         where = f"relations[{k}]"
         if not isinstance(r, dict):
-            raise ValueError(f"{where} must be an object")
+            raise InvalidReply(f"{where} must be an object")
         extra = set(r) - set(schema["properties"]["relations"]["items"]["properties"])
         if extra:
-            raise ValueError(f"{where}: unknown keys {sorted(extra)}")
+            raise InvalidReply(f"{where}: unknown keys {sorted(extra)}")
         kind = r.get("kind")
         if not isinstance(kind, str) or kind not in kinds:
-            raise ValueError(f"{where}.kind must be one of {list(kinds)}, got {kind!r}")
+            raise InvalidReply(f"{where}.kind must be one of {list(kinds)}, got {kind!r}")
         spec = kinds[kind]
         ref = r.get("reference")
         if not spec.needs_reference:
             if ref not in (None, ""):
-                raise ValueError(f"{where}: {kind} takes no reference (null), got {ref!r}")
+                raise InvalidReply(f"{where}: {kind} takes no reference (null), got {ref!r}")
             ref = None
         else:
             if not isinstance(ref, str) or ref not in ids:
-                raise ValueError(f"{where}.reference must be one of the ids {ids}, got {ref!r}")
+                raise InvalidReply(f"{where}.reference must be one of the ids {ids}, got {ref!r}")
             if ref == obj:
-                raise ValueError(f"{where}.reference is the moved object {obj!r} itself")
+                raise InvalidReply(f"{where}.reference is the moved object {obj!r} itself")
         params: dict[str, Any] = {}
         side = r.get("side")
         if side not in (None, ""):
             if "side" not in spec.params or side not in SIDES:
                 with_side = [k for k, v in kinds.items() if "side" in v.params]
-                raise ValueError(f"{where}.side must be null, or one of {list(SIDES)} for {'/'.join(with_side)}, got {side!r} for {kind}")
+                raise InvalidReply(f"{where}.side must be null, or one of {list(SIDES)} for {'/'.join(with_side)}, got {side!r} for {kind}")
             params["side"] = side
         frame = r.get("frame")
         if spec.direction is not None or "side" in params:
             frame = frame or default_frame
             if not isinstance(frame, str) or not (frame == "robot" or (frame.startswith("camera:") and len(frame) > 7)):
-                raise ValueError(f"{where}.frame must be 'robot' or 'camera:NAME', got {frame!r}")
+                raise InvalidReply(f"{where}.frame must be 'robot' or 'camera:NAME', got {frame!r}")
             params["frame"] = frame
         w = r.get("weight")
         if w is None:
             w = 1.0
         if not isinstance(w, (int, float)) or isinstance(w, bool) or not (0.0 < float(w) <= 10.0):
-            raise ValueError(f"{where}.weight must be a number in (0, 10] or null, got {w!r}")
+            raise InvalidReply(f"{where}.weight must be a number in (0, 10] or null, got {w!r}")
         if ref is not None and kind in ("inside", "on"):
             if support_note(scene.object(ref)) not in notes:  # shape or label: say which decided
                 notes.append(support_note(scene.object(ref)))
@@ -432,10 +438,7 @@ class LLMGrounder:
             try:
                 data = extract_json(reply)
                 obj, relations, match_scores, vnotes = validate_reply(data, scene, instruction, self.default_frame)
-            except GroundingError as e:
-                e.reply = reply
-                raise
-            except ValueError as e:
+            except InvalidReply as e:  # before GroundingError, which it is: this one asks again
                 if attempt >= self.retries:
                     raise GroundingError(
                         f"the language model's reply for {instruction!r} is invalid after {attempt + 1} tries: {e}",
@@ -447,6 +450,9 @@ class LLMGrounder:
                     {"role": "user", "content": f"That reply is invalid: {e}. Reply again with only the JSON object described."},
                 ]
                 continue
+            except GroundingError as e:  # the model says the instruction cannot be grounded
+                e.reply = reply
+                raise
             checks = _cross_checks(reply, instruction, scene, obj)
             for n in checks:
                 log.warning("%s", n)

@@ -1,7 +1,7 @@
 """Property tests over the inputs a user does not write: random corruptions of valid task
 files, capture manifests and model replies give a valid result or one clear error (an
-``FgsError``, or for a reply the ``ValueError`` that asks the model again), one line, never
-another exception."""
+``FgsError``: for a reply, ``InvalidReply``, which asks the model again), one line, never another
+exception."""
 
 from __future__ import annotations
 
@@ -102,5 +102,5 @@ def test_a_corrupted_reply_validates_or_asks_again_in_one_line(reply):
 
     try:
         validate_reply(copy.deepcopy(reply), SCENE, "put the apple in the bowl")
-    except (ValueError, FgsError) as exc:
+    except FgsError as exc:  # InvalidReply (asked again) or GroundingError (the model says it cannot)
         _one_line(exc)
