@@ -97,7 +97,8 @@ def read_rgb(path: str, what: str = "rgb") -> np.ndarray:
 
 def read_depth(path: str, scale: float, what: str = "depth") -> np.ndarray:
     """Depth in metres (H,W) float32 from a 16-bit PNG (value * ``scale``; 0 = missing) or a
-    ``.npy`` array already in metres (``scale`` ignored); NaN becomes 0."""
+    ``.npy`` array already in metres (``scale`` ignored; NaN is missing, with a warning that
+    counts it; an infinite or negative value is an ``ObservationError``)."""
     from PIL import Image
 
     if not os.path.isfile(path):
@@ -109,6 +110,16 @@ def read_depth(path: str, scale: float, what: str = "depth") -> np.ndarray:
             raise ObservationError(f"{what}: cannot read the depth array {path!r}: {exc}") from exc
         if d.ndim != 2:
             raise ObservationError(f"{what}: the depth array {path!r} has shape {d.shape}; it must be (H,W) metres")
+        inf, neg = int(np.isinf(d).sum()), int((d < 0).sum())
+        if inf or neg:
+            raise ObservationError(f"{what}: the depth array {path!r} has {inf} infinite and {neg} negative values; "
+                                   "depth is metres, 0 or NaN where missing")
+        nan = int(np.isnan(d).sum())
+        if nan:
+            import warnings
+
+            warnings.warn(f"{what}: {nan} NaN pixels of {path!r} ({100 * nan / d.size:.1f} %) read as missing depth",
+                          ObservationWarning, stacklevel=2)
         return np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise ObservationError(f"{what}: depth_scale must be a positive number of metres per unit, got {scale!r}")

@@ -259,3 +259,18 @@ def test_a_mask_outside_or_not_an_image_is_one_clear_error(capture):
     _save_manifest(capture, m)
     with pytest.raises(ObservationError, match="cannot read the mask .* as an image"):
         read_capture(capture)
+
+
+def test_npy_depth_nan_is_missing_with_a_word_and_inf_is_refused(obs, tmp_path):
+    write_capture(obs, str(tmp_path / "c"), depth_format="npy")
+    m = _manifest(tmp_path / "c")
+    path = tmp_path / "c" / m["cameras"][0]["depth"]
+    d = np.load(path)
+    d[:4, :4] = np.nan
+    np.save(path, d)
+    with pytest.warns(ObservationWarning, match="16 NaN pixels .* read as missing depth"):
+        read_capture(tmp_path / "c")
+    d[:2, :2] = np.inf
+    np.save(path, d)
+    with pytest.raises(ObservationError, match="4 infinite and 0 negative values"):
+        read_capture(tmp_path / "c")
