@@ -121,12 +121,26 @@ def find_summaries(dirs: list[str]) -> list[dict]:
     return out
 
 
+def rate_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a success rate k/n (scipy's ``binomtest``)."""
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
 def _cell(summary: dict | None, key: str, nd: int | None, trials: int | None = None) -> str:
     if summary is None:
         return ""
     if key == "rate":
         n = summary.get("trials", trials)
         return f"{summary['successes']}/{n}"
+    if key == "rate_ci":
+        n = summary.get("trials", trials)
+        if not n:
+            return "—"
+        lo, hi = rate_interval(summary["successes"], n)
+        return f"{100 * lo:.0f}–{100 * hi:.0f} %"
     v = summary.get(key)
     if v is None:
         return "—"
@@ -237,23 +251,27 @@ def _plot(summaries: list[dict], path: str, with_paper: bool, paper: PaperTable)
     bars: list[tuple[str, dict[str, float]]] = []
     n_ours = len({_label(s) for s in summaries})
     for v in sorted({_label(s) for s in summaries}):
-        bars.append((f"ours (sim): {v}", {s["task"]: s["success_rate"] for s in summaries if _label(s) == v}))
+        bars.append((f"ours (sim): {v}", {s["task"]: (s["successes"] / s["trials"], (s["successes"], s["trials"]))
+                                          for s in summaries if _label(s) == v and s.get("trials")}))
     if with_paper:
         variants = list(dict.fromkeys(v for t in tasks for v in paper.columns.get(t, {})))
         for v in variants:
-            bars.append((f"{paper.source}: {v}", {t: paper.columns[t][v]["successes"] / paper.trials for t in tasks if v in paper.columns.get(t, {})}))
+            bars.append((f"{paper.source}: {v}", {t: (paper.columns[t][v]["successes"] / paper.trials, (paper.columns[t][v]["successes"], paper.trials))
+                                                  for t in tasks if v in paper.columns.get(t, {})}))
     fig, ax = plt.subplots(figsize=(max(6, 2.5 * len(tasks)), 4.8))
     width = 0.8 / max(1, len(bars))
     for k, (label, vals) in enumerate(bars):
         xs = [i + k * width for i, t in enumerate(tasks) if t in vals]
-        ys = [vals[t] for t in tasks if t in vals]
-        ax.bar(xs, ys, width, label=label, hatch="//" if k >= n_ours else None, alpha=0.85)
+        ys = [vals[t][0] for t in tasks if t in vals]
+        cis = [rate_interval(*vals[t][1]) for t in tasks if t in vals]  # the 95 % Wilson interval as an error bar
+        err = [[y - lo for y, (lo, _) in zip(ys, cis)], [hi - y for y, (_, hi) in zip(ys, cis)]]
+        ax.bar(xs, ys, width, label=label, hatch="//" if k >= n_ours else None, alpha=0.85, yerr=err, capsize=2)
     ax.set_xticks([i + 0.4 - width / 2 for i in range(len(tasks))])
     ax.set_xticklabels([paper.titles.get(t, t) for t in tasks])
     ax.set_ylabel("successful place rate")
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False)
-    ax.set_title("Success rate: ours (simulation) vs. the paper (real robot)")
+    ax.set_title("Success rate with its 95 % interval: ours (simulation) vs. the paper (real robot)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -1,6 +1,7 @@
 # The layout and numbers of the paper's Table I, which `fgs report` prints beside ours.
 # tasks: the column groups in order (name: the task's name, title: as printed); rows: the metric
-# rows (key: a summary.json field, or "rate" for k/n; decimals: null prints k/n); columns: per
+# rows (key: a summary.json field, "rate" for k/n, "rate_ci" for its 95 % Wilson interval;
+# decimals: null for those two); columns: per
 # task, per variant, the paper's figures (null: not reported). `fgs report --paper FILE` takes
 # another file of this layout.
 title: Table I of the paper, a real UR5 (human-assisted = `human`)
@@ -22,6 +23,9 @@ rows:
   decimals: 1
 - title: Successful Place Rate
   key: rate
+  decimals: null
+- title: 95 % interval (Wilson)
+  key: rate_ci
   decimals: null
 - title: Mean Position Error (cm)
   key: position_error_cm_mean

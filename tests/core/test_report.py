@@ -25,7 +25,7 @@ def test_report_writes_table_i_layout_and_plot(tmp_path):
     assert "24/25" in md and "25/25" in md and "20/25" in md
     assert "paper (real UR5)" in md and "ours (sim)" in md
     header, *rows = list(csv.reader(open(paths["csv"])))
-    assert [r[0] for r in rows] == ["Max Consecutive", "Mean Consecutive", "Successful Place Rate", "Mean Position Error (cm)", "Std Position Error (cm)"]
+    assert [r[0] for r in rows] == ["Max Consecutive", "Mean Consecutive", "Successful Place Rate", "95 % interval (Wilson)", "Mean Position Error (cm)", "Std Position Error (cm)"]
     # Cutter to Box columns come before Apple to Bowl ones, as in the paper.
     assert header.index("Cutter to Box / ours (sim) / auto") < header.index("Apple to Bowl / ours (sim) / auto")
     assert os.path.getsize(paths["plot"]) > 1000
@@ -93,3 +93,27 @@ def test_the_papers_table_is_data_and_another_can_be_given(tmp_path):
     (tmp_path / "bad.yaml").write_text("tasks: 3\n")
     with pytest.raises(ValueError, match="bad.yaml: not a paper table"):
         write_report([str(run)], str(tmp_path / "out2"), paper_table=str(tmp_path / "bad.yaml"))
+
+
+def test_every_rate_has_its_95_percent_wilson_interval(tmp_path):
+    import math
+
+    import pytest
+
+    from fgs_core.report import rate_interval
+
+    def wilson(k, n, z=1.959963984540054):
+        p = k / n
+        centre, half = (p + z * z / (2 * n)) / (1 + z * z / n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return centre - half, centre + half
+
+    for k, n in [(21, 25), (25, 25), (0, 25), (7, 10)]:
+        assert rate_interval(k, n) == pytest.approx(wilson(k, n), abs=1e-9)
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text(json.dumps({"task": "apple_to_bowl", "variant": "auto", "trials": 25, "successes": 21,
+                                                  "success_rate": 0.84, "max_consecutive": 9, "mean_consecutive": 5.0}))
+    table = open(write_report([str(run)], str(tmp_path / "out"))["markdown"]).read()
+    row = next(line for line in table.splitlines() if line.startswith("| 95 % interval (Wilson)"))
+    assert row.split(" | ")[1] == "65–94 %"  # ours, 21/25: 0.654-0.944
+    assert "75–98 %" in row  # the paper's auto, 23/25
