@@ -14,13 +14,16 @@ from a local directory saved by transformers (``save_pretrained``).
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, DetectionError
 from fgs_core.models import load_cached, read_norm, require_vision, resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
+
+from fgs_detectors.config import ClipLabellerConfig
 
 __all__ = ["ClipLabeller", "crop_instance"]
 
@@ -51,32 +54,24 @@ class ClipLabeller:
     """Implements ``fgs_core.interfaces.Labeller``; options are the fields of
     ``fgs_detectors.config.ClipLabellerConfig``."""
 
-    def __init__(
-        self,
-        model_path: str | None = None,
-        prompt: str = "a photo of a {}.",
-        min_pixels: int = 50,
-        crop_margin: float = 0.1,
-        device: str = "cpu",
-        local_files_only: bool = True,
-        max_views: int = 4,
-        min_score: float = 0.01,
-        **_: object,
-    ) -> None:
-        if "{}" not in prompt:
-            raise ConfigError(f"labeller.prompt must contain '{{}}' for the label, got {prompt!r}")
-        if int(max_views) < 1:
-            raise ConfigError(f"labeller.max_views must be >= 1, got {max_views}")
-        if float(crop_margin) < 0:
-            raise ConfigError(f"labeller.crop_margin must be >= 0, got {crop_margin}")
-        self.model_dir = resolve_model_dir(model_path, "labeller=clip", "labeller.model_path", bool(local_files_only))
-        self.prompt = prompt
-        self.min_pixels = int(min_pixels)
-        self.crop_margin = float(crop_margin)
-        self.device = device
-        self.local_files_only = bool(local_files_only)
-        self.max_views = int(max_views)
-        self.min_score = float(min_score)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_detectors.config.ClipLabellerConfig``, declared there once."""
+        opt = self.options = component_options(ClipLabellerConfig, options, "labeller=clip")
+        _ = {}
+        if "{}" not in opt.prompt:
+            raise ConfigError(f"labeller.prompt must contain '{{}}' for the label, got {opt.prompt!r}")
+        if opt.max_views < 1:
+            raise ConfigError(f"labeller.max_views must be >= 1, got {opt.max_views}")
+        if opt.crop_margin < 0:
+            raise ConfigError(f"labeller.crop_margin must be >= 0, got {opt.crop_margin}")
+        self.model_dir = resolve_model_dir(opt.model_path, "labeller=clip", "labeller.model_path", opt.local_files_only)
+        self.prompt = opt.prompt
+        self.min_pixels = opt.min_pixels
+        self.crop_margin = opt.crop_margin
+        self.device = opt.device
+        self.local_files_only = opt.local_files_only
+        self.max_views = opt.max_views
+        self.min_score = opt.min_score
         self._model = None
         self._tokenizer = None
         self._text_cache: dict[str, np.ndarray] = {}

@@ -9,14 +9,16 @@ the text tower with a prompt template, in the same space.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import FeatureMap, RGBDFrame
 
 from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir
+from fgs_features.config import ClipConfig
 
 __all__ = ["ClipFeatures"]
 
@@ -42,30 +44,23 @@ class ClipFeatures:
     short side (pixels) the image is resized to (default: the model's image size).
     """
 
-    def __init__(
-        self,
-        model_path: str | None = None,
-        labels: Sequence[str] = (),
-        use_detection_labels: bool = True,
-        prompt: str = "a photo of a {}.",
-        input_size: int | None = None,
-        device: str = "cpu",
-        local_files_only: bool = True,
-        **_: object,
-    ) -> None:
-        self.model_dir = resolve_model_dir(model_path, "features=clip", "features.model_path", local_files_only)
-        if "{}" not in prompt:
-            raise ValueError(f"features.prompt must contain '{{}}' for the label, got {prompt!r}")
-        self.labels = tuple(labels)
-        self.use_detection_labels = bool(use_detection_labels)
-        self.prompt = prompt
-        self.device = device
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_features.config.ClipConfig``, declared there once."""
+        opt = self.options = component_options(ClipConfig, options, "features=clip")
+        _ = {}
+        self.model_dir = resolve_model_dir(opt.model_path, "features=clip", "features.model_path", opt.local_files_only)
+        if "{}" not in opt.prompt:
+            raise ValueError(f"features.prompt must contain '{{}}' for the label, got {opt.prompt!r}")
+        self.labels = tuple(opt.labels)
+        self.use_detection_labels = opt.use_detection_labels
+        self.prompt = opt.prompt
+        self.device = opt.device
         self.model, self.tokenizer = load_cached(
-            ("clip", self.model_dir, device), lambda: _load(self.model_dir, device, local_files_only)
+            ("clip", self.model_dir, opt.device), lambda: _load(self.model_dir, opt.device, opt.local_files_only)
         )
         vc = self.model.config.vision_config
         self.patch = int(vc.patch_size)
-        self.input_size = int(input_size or vc.image_size)
+        self.input_size = int(opt.input_size or vc.image_size)
         self.mean, self.std = read_norm(self.model_dir, CLIP_MEAN, CLIP_STD)
         self._text_cache: dict[str, np.ndarray] = {}
 

@@ -9,14 +9,16 @@ feature inside that label's masks (a visual prototype in the same space), so tha
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import FeatureMap, RGBDFrame
 
 from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir
+from fgs_features.config import Dinov2Config
 
 __all__ = ["Dinov2Features"]
 
@@ -41,25 +43,20 @@ class Dinov2Features:
 
     needs_detections = True  # paints instance masks: frames without them need a detector first
 
-    def __init__(
-        self,
-        model_path: str | None = None,
-        input_size: int = 224,
-        min_confidence: float = 0.0,
-        device: str = "cpu",
-        local_files_only: bool = True,
-        **_: object,
-    ) -> None:
-        self.model_dir = resolve_model_dir(model_path, "features=dinov2", "features.model_path", local_files_only)
-        self.device = device
-        self.model = load_cached(("dinov2", self.model_dir, device), lambda: _load(self.model_dir, device, local_files_only))
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_features.config.Dinov2Config``, declared there once."""
+        opt = self.options = component_options(Dinov2Config, options, "features=dinov2")
+        _ = {}
+        self.model_dir = resolve_model_dir(opt.model_path, "features=dinov2", "features.model_path", opt.local_files_only)
+        self.device = opt.device
+        self.model = load_cached(("dinov2", self.model_dir, opt.device), lambda: _load(self.model_dir, opt.device, opt.local_files_only))
         cfg = self.model.config
         if getattr(cfg, "model_type", "") not in ("dinov2", "dinov2_with_registers"):
             raise ValueError(f"features.model_path={self.model_dir!r} holds a {cfg.model_type!r} model, not DINOv2")
         self.patch = int(cfg.patch_size)
         self.num_registers = int(getattr(cfg, "num_register_tokens", 0) or 0)
-        self.input_size = int(input_size)
-        self.min_confidence = float(min_confidence)
+        self.input_size = opt.input_size
+        self.min_confidence = opt.min_confidence
         self.mean, self.std = read_norm(self.model_dir, IMAGENET_MEAN, IMAGENET_STD)
 
     @property

@@ -9,14 +9,16 @@ robustness studies.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ObservationError
 from fgs_core.types import Detection, FeatureMap, RGBDFrame
 
 from fgs_features.text import embed_texts, text_dim
+from fgs_features.config import SimDetectorConfig
 
 __all__ = ["SimDetectorFeatures", "detections_to_features"]
 
@@ -94,33 +96,26 @@ class SimDetectorFeatures:
 
     needs_detections = True  # paints instance masks: frames without them need a detector first
 
-    def __init__(
-        self,
-        text_encoder: str = "minilm",
-        min_confidence: float = 0.0,
-        extra_labels: Sequence[str] = (),
-        drop_prob: float = 0.0,
-        label_swap_prob: float = 0.0,
-        mask_jitter_px: int = 0,
-        seed: int = 0,
-        **_: object,
-    ) -> None:
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_features.config.SimDetectorConfig``, declared there once."""
+        opt = self.options = component_options(SimDetectorConfig, options, "features=sim_detector")
+        _ = {}
         from fgs_features.text import ENCODERS
 
-        if text_encoder not in ENCODERS:
-            raise ValueError(f"features.text_encoder={text_encoder!r} is not known; valid: {', '.join(ENCODERS)}")
-        for name, p in (("drop_prob", drop_prob), ("label_swap_prob", label_swap_prob)):
+        if opt.text_encoder not in ENCODERS:
+            raise ValueError(f"features.text_encoder={opt.text_encoder!r} is not known; valid: {', '.join(ENCODERS)}")
+        for name, p in (("drop_prob", opt.drop_prob), ("label_swap_prob", opt.label_swap_prob)):
             if not 0.0 <= float(p) <= 1.0:
                 raise ValueError(f"features.{name} must be in [0, 1], got {p}")
-        if int(mask_jitter_px) < 0:
-            raise ValueError(f"features.mask_jitter_px must be >= 0, got {mask_jitter_px}")
-        self.text_encoder = text_encoder
-        self.min_confidence = float(min_confidence)
-        self.extra_labels = tuple(extra_labels)
-        self.drop_prob = float(drop_prob)
-        self.label_swap_prob = float(label_swap_prob)
-        self.mask_jitter_px = int(mask_jitter_px)
-        self._rng = np.random.default_rng(seed)
+        if opt.mask_jitter_px < 0:
+            raise ValueError(f"features.mask_jitter_px must be >= 0, got {opt.mask_jitter_px}")
+        self.text_encoder = opt.text_encoder
+        self.min_confidence = opt.min_confidence
+        self.extra_labels = tuple(opt.extra_labels)
+        self.drop_prob = opt.drop_prob
+        self.label_swap_prob = opt.label_swap_prob
+        self.mask_jitter_px = opt.mask_jitter_px
+        self._rng = np.random.default_rng(opt.seed)
 
     @property
     def dim(self) -> int:

@@ -27,8 +27,9 @@ import tempfile
 import urllib.error
 import urllib.request
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.relations import relation_kinds, relation_plugins
 from fgs_core.types import Relation, Scene, TaskSpec
@@ -36,6 +37,7 @@ from fgs_core.types import Relation, Scene, TaskSpec
 from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.parse import instruction_nouns
 from fgs_grounders.relations import fit_relation_to_reference, support_kind, support_note
+from fgs_grounders.config import LLMGrounderConfig
 
 __all__ = ["LLMGrounder", "LLMConnectionError", "InvalidReply", "task_schema", "system_prompt", "validate_reply", "extract_json"]
 
@@ -230,44 +232,31 @@ class LLMGrounder:
     Constructor arguments are the fields of ``LLMGrounderConfig``.
     """
 
-    def __init__(
-        self,
-        base_url: str = "http://127.0.0.1:11434/v1",
-        model: str = "llama3.1",
-        api_key_env: str | None = "OPENAI_API_KEY",
-        timeout_s: float = 60.0,
-        temperature: float = 0.0,
-        max_tokens: int = 800,
-        structured_output: bool = True,
-        retries: int = 1,
-        cache_dir: str | None = None,
-        max_chars: int = 300,
-        default_frame: str = "robot",
-        extra_headers: Mapping[str, str] | None = None,
-        extra_body: Mapping[str, Any] | None = None,
-    ) -> None:
-        if not isinstance(base_url, str) or not base_url.startswith(("http://", "https://")):
-            raise ConfigError(f"grounder.base_url must be an http(s) URL such as http://127.0.0.1:11434/v1, got {base_url!r}")
-        if api_key_env is not None and (not isinstance(api_key_env, str) or not api_key_env.replace("_", "").isalnum()):
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_grounders.config.LLMGrounderConfig``, declared there once."""
+        opt = self.options = component_options(LLMGrounderConfig, options, "grounder=llm")
+        if not isinstance(opt.base_url, str) or not opt.base_url.startswith(("http://", "https://")):
+            raise ConfigError(f"grounder.base_url must be an http(s) URL such as http://127.0.0.1:11434/v1, got {opt.base_url!r}")
+        if opt.api_key_env is not None and (not isinstance(opt.api_key_env, str) or not opt.api_key_env.replace("_", "").isalnum()):
             raise ConfigError(
                 "grounder.api_key_env is the NAME of an environment variable (e.g. OPENAI_API_KEY), not the key; got an invalid name"
             )
-        if any(k.lower() == "authorization" for k in (extra_headers or {})):
+        if any(k.lower() == "authorization" for k in (opt.extra_headers or {})):
             raise ConfigError("grounder.extra_headers must not hold Authorization: put the key in the variable named by api_key_env")
-        self.base_url = base_url.rstrip("/")
-        self.model = str(model)
-        self.api_key_env = api_key_env
-        self.timeout_s = float(timeout_s)
-        self.temperature = float(temperature)
-        self.max_tokens = int(max_tokens)
-        self.retries = max(0, int(retries))
-        self.cache_dir = Path(cache_dir) if cache_dir else None
-        self.max_chars = int(max_chars)
-        self.default_frame = default_frame
-        self.extra_headers = dict(extra_headers or {})
-        self.extra_body = dict(extra_body or {})
+        self.base_url = opt.base_url.rstrip("/")
+        self.model = str(opt.model)
+        self.api_key_env = opt.api_key_env
+        self.timeout_s = opt.timeout_s
+        self.temperature = opt.temperature
+        self.max_tokens = opt.max_tokens
+        self.retries = max(0, opt.retries)
+        self.cache_dir = Path(opt.cache_dir) if opt.cache_dir else None
+        self.max_chars = opt.max_chars
+        self.default_frame = opt.default_frame
+        self.extra_headers = dict(opt.extra_headers or {})
+        self.extra_body = dict(opt.extra_body or {})
         # response_format levels, best first; a server that refuses one moves down the list
-        self._formats: list[str] = ["json_schema", "json_object", "none"] if structured_output else ["none"]
+        self._formats: list[str] = ["json_schema", "json_object", "none"] if opt.structured_output else ["none"]
         self.requests_sent = 0
         self.cache_hits = 0
 

@@ -9,8 +9,9 @@ reinterpreted is said in ``TaskSpec.notes``; anything it cannot ground raises
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Any, Sequence
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 
@@ -19,6 +20,7 @@ from fgs_grounders.fit import PLACEMENT_RELATIONS, HoldTest
 from fgs_grounders.matching import AmbiguousMatch, Match, ObjectMatcher, describe_scene
 from fgs_grounders.parse import Clause, instruction_nouns, parse
 from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params, support_note
+from fgs_grounders.config import RuleGrounderConfig
 
 __all__ = ["RuleGrounder"]
 
@@ -31,39 +33,26 @@ class RuleGrounder:
     Constructor arguments are the fields of ``RuleGrounderConfig``.
     """
 
-    def __init__(
-        self,
-        text_encoder: str = "minilm",
-        pick_best: bool = False,
-        min_score: float = 0.5,
-        ambiguity_margin: float = 0.05,
-        strict: bool = False,
-        max_chars: int = 300,
-        default_frame: str = "robot",
-        weights: Mapping[str, float] | None = None,
-        region_weight: float = 0.5,
-        aliases: Mapping[str, Sequence[str]] | None = None,
-        preload: bool = True,
-        confidence_margin: float | None = 0.15,
-        resolve_by_fit: bool = True,
-    ) -> None:
-        if default_frame not in ("robot",) and not default_frame.startswith("camera:"):
-            raise ConfigError(f"grounder.default_frame={default_frame!r}; valid: 'robot' or 'camera:<name>'")
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_grounders.config.RuleGrounderConfig``, declared there once."""
+        opt = self.options = component_options(RuleGrounderConfig, options, "grounder=rule")
+        if opt.default_frame not in ("robot",) and not opt.default_frame.startswith("camera:"):
+            raise ConfigError(f"grounder.default_frame={opt.default_frame!r}; valid: 'robot' or 'camera:<name>'")
         self.matcher = ObjectMatcher(
-            encoder=text_encoder,
-            aliases=dict(L.DEFAULT_ALIASES if aliases is None else aliases),
-            min_score=float(min_score),
-            margin=float(ambiguity_margin),
-            pick_best=bool(pick_best),
-            confidence_margin=None if confidence_margin is None else float(confidence_margin),
+            encoder=opt.text_encoder,
+            aliases=dict(L.DEFAULT_ALIASES if opt.aliases is None else opt.aliases),
+            min_score=opt.min_score,
+            margin=opt.ambiguity_margin,
+            pick_best=opt.pick_best,
+            confidence_margin=None if opt.confidence_margin is None else opt.confidence_margin,
         )
-        self.strict = bool(strict)
-        self.resolve_by_fit = bool(resolve_by_fit)
-        self.max_chars = int(max_chars)
-        self.default_frame = default_frame
-        self.weights = {str(k): float(v) for k, v in dict(weights or {}).items()}
-        self.region_weight = float(region_weight)
-        if preload:
+        self.strict = opt.strict
+        self.resolve_by_fit = opt.resolve_by_fit
+        self.max_chars = opt.max_chars
+        self.default_frame = opt.default_frame
+        self.weights = {str(k): float(v) for k, v in dict(opt.weights or {}).items()}
+        self.region_weight = opt.region_weight
+        if opt.preload:
             self.matcher.warm_up()
 
     def _frame(self, parsed_frame: dict | None) -> dict:

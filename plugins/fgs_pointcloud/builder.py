@@ -28,15 +28,17 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
 
 from fgs_pointcloud.geometry import backproject, depth_edge_mask, validate_observation, voxel_ids
 from fgs_pointcloud.scene import PointCloudScene
+from fgs_pointcloud.config import PointCloudConfig
 
 __all__ = ["PointCloudRepresentation"]
 
@@ -264,46 +266,30 @@ class PointCloudRepresentation:
     ``text_encoder``: for ``scene.query``.
     """
 
-    def __init__(
-        self,
-        voxel_size: float = 0.004,
-        table_margin: float = 0.006,
-        max_table_margin: float = 0.015,
-        refine_table: bool = True,
-        edge_jump: float = 0.04,
-        min_neighbors: int = 2,
-        min_object_voxels: int = 30,
-        split_min_fraction: float = 0.02,
-        merge_min_share: float = 0.5,
-        feature_temperature: float = 0.05,
-        min_feature_score: float = 0.0,
-        keep_unlabelled: bool = True,
-        min_view_points: int = 15,
-        estimate_supports: bool = True,
-        container_min_wall: float = 0.012,
-        text_encoder: str = "minilm",
-        **_: object,
-    ) -> None:
-        if voxel_size <= 0:
-            raise ValueError(f"representation.voxel_size must be > 0 metres, got {voxel_size}")
-        if table_margin < 0 or max_table_margin < table_margin:
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_pointcloud.config.PointCloudConfig``, declared there once."""
+        opt = self.options = component_options(PointCloudConfig, options, "representation=pointcloud")
+        _ = {}
+        if opt.voxel_size <= 0:
+            raise ValueError(f"representation.voxel_size must be > 0 metres, got {opt.voxel_size}")
+        if opt.table_margin < 0 or opt.max_table_margin < opt.table_margin:
             raise ValueError("representation.table_margin must be >= 0 and <= max_table_margin")
-        self.voxel_size = float(voxel_size)
-        self.table_margin = float(table_margin)
-        self.max_table_margin = float(max_table_margin)
-        self.refine_table = bool(refine_table)
-        self.edge_jump = float(edge_jump)
-        self.min_neighbors = int(min_neighbors)
-        self.min_object_voxels = int(min_object_voxels)
-        self.split_min_fraction = float(split_min_fraction)
-        self.merge_min_share = float(merge_min_share)
-        self.feature_temperature = float(feature_temperature)
-        self.min_feature_score = float(min_feature_score)
-        self.keep_unlabelled = bool(keep_unlabelled)
-        self.min_view_points = int(min_view_points)
-        self.estimate_supports = bool(estimate_supports)
-        self.container_min_wall = float(container_min_wall)
-        self.text_encoder = text_encoder
+        self.voxel_size = opt.voxel_size
+        self.table_margin = opt.table_margin
+        self.max_table_margin = opt.max_table_margin
+        self.refine_table = opt.refine_table
+        self.edge_jump = opt.edge_jump
+        self.min_neighbors = opt.min_neighbors
+        self.min_object_voxels = opt.min_object_voxels
+        self.split_min_fraction = opt.split_min_fraction
+        self.merge_min_share = opt.merge_min_share
+        self.feature_temperature = opt.feature_temperature
+        self.min_feature_score = opt.min_feature_score
+        self.keep_unlabelled = opt.keep_unlabelled
+        self.min_view_points = opt.min_view_points
+        self.estimate_supports = opt.estimate_supports
+        self.container_min_wall = opt.container_min_wall
+        self.text_encoder = opt.text_encoder
         self.last_timings: dict[str, float] = {}
 
     # ------------------------------------------------------------------ per frame

@@ -12,7 +12,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, SceneObject, Score, TaskSpec
+
+from fgs_rekep.config import ReKepSubgoalConfig
 
 KEYPOINT_SEED = 0  # keypoints are a function of the scene alone, so scorer and sampler agree
 
@@ -148,19 +151,20 @@ class ReKepSubgoalSampler:
     """Solves the keypoint subgoal ``n`` times from different global-stage seeds (``n = 1`` is
     the baseline: one subgoal, no candidate set)."""
 
-    def __init__(self, object_keypoints=4, reference_keypoints=6, feature_weight=0.05, global_iterations=60, local_method="L-BFGS-B",
-                 collision_weight=5.0, reach_weight=1.0, reach_radius=0.8, base_xy=(0.0, 0.0), clearance=0.01, search_radius=0.35):
-        self.object_keypoints = int(object_keypoints)
-        self.reference_keypoints = int(reference_keypoints)
-        self.feature_weight = float(feature_weight)
-        self.global_iterations = int(global_iterations)
-        self.local_method = str(local_method)
-        self.collision_weight = float(collision_weight)
-        self.reach_weight = float(reach_weight)
-        self.reach_radius = float(reach_radius)
-        self.base_xy = tuple(float(x) for x in base_xy)
-        self.clearance = float(clearance)
-        self.search_radius = float(search_radius)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_rekep.config.ReKepSubgoalConfig``, declared there once."""
+        opt = self.options = component_options(ReKepSubgoalConfig, options, "sampler=rekep")
+        self.object_keypoints = opt.object_keypoints
+        self.reference_keypoints = opt.reference_keypoints
+        self.feature_weight = opt.feature_weight
+        self.global_iterations = opt.global_iterations
+        self.local_method = str(opt.local_method)
+        self.collision_weight = opt.collision_weight
+        self.reach_weight = opt.reach_weight
+        self.reach_radius = opt.reach_radius
+        self.base_xy = tuple(float(x) for x in opt.base_xy)
+        self.clearance = opt.clearance
+        self.search_radius = opt.search_radius
 
     def sample(self, scene: Scene, task: TaskSpec, n: int, rng: np.random.Generator) -> list[Candidate]:
         from scipy.optimize import dual_annealing, minimize

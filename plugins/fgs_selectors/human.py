@@ -14,8 +14,11 @@ import os
 import sys
 from typing import IO, Any, Callable
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Forecast
+
+from fgs_selectors.config import HumanSelectorConfig
 
 __all__ = ["HumanSelector", "format_table"]
 
@@ -75,23 +78,16 @@ class HumanSelector:
 
     name = "human"
 
-    def __init__(
-        self,
-        timeout_s: float = 60.0,
-        default: str = "best",
-        top: int = 10,
-        show_infeasible: bool = True,
-        callback: Any = None,
-        stdin: IO[str] | None = None,
-        stdout: IO[str] | None = None,
-    ) -> None:
-        if default not in ("best", "none"):
-            raise ConfigError(f"selector.default must be 'best' or 'none', got {default!r}")
-        if timeout_s < 0 or top < 1:
-            raise ConfigError(f"selector: need timeout_s >= 0 and top >= 1, got {timeout_s}, {top}")
-        self.timeout_s, self.default, self.top = float(timeout_s), default, int(top)
-        self.show_infeasible = bool(show_infeasible)
-        self.callback = _resolve_callback(callback)
+    def __init__(self, *, stdin: IO[str] | None = None, stdout: IO[str] | None = None, **options: Any) -> None:
+        """``options``: the fields of ``fgs_selectors.config.HumanSelectorConfig``, declared there once."""
+        opt = self.options = component_options(HumanSelectorConfig, options, "selector=human")
+        if opt.default not in ("best", "none"):
+            raise ConfigError(f"selector.default must be 'best' or 'none', got {opt.default!r}")
+        if opt.timeout_s < 0 or opt.top < 1:
+            raise ConfigError(f"selector: need timeout_s >= 0 and top >= 1, got {opt.timeout_s}, {opt.top}")
+        self.timeout_s, self.default, self.top = opt.timeout_s, opt.default, opt.top
+        self.show_infeasible = opt.show_infeasible
+        self.callback = _resolve_callback(opt.callback)
         self._stdin, self._stdout = stdin, stdout
         self.last_answer: str | None = None
 

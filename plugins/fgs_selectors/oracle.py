@@ -12,8 +12,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Forecast
+
+from fgs_selectors.config import OracleSelectorConfig
 
 __all__ = ["OracleSelector"]
 
@@ -29,14 +32,16 @@ class OracleSelector:
 
     name = "oracle"
 
-    def __init__(self, max_checks: int = 0, include_infeasible: bool = False, fallback: str = "best") -> None:
-        if fallback not in ("best", "none"):
-            raise ConfigError(f"selector.fallback must be 'best' or 'none', got {fallback!r}")
-        if max_checks < 0:
-            raise ConfigError(f"selector.max_checks must be >= 0, got {max_checks}")
-        self.max_checks = int(max_checks)
-        self.include_infeasible = bool(include_infeasible)
-        self.fallback = fallback
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_selectors.config.OracleSelectorConfig``, declared there once."""
+        opt = self.options = component_options(OracleSelectorConfig, options, "selector=oracle")
+        if opt.fallback not in ("best", "none"):
+            raise ConfigError(f"selector.fallback must be 'best' or 'none', got {opt.fallback!r}")
+        if opt.max_checks < 0:
+            raise ConfigError(f"selector.max_checks must be >= 0, got {opt.max_checks}")
+        self.max_checks = opt.max_checks
+        self.include_infeasible = opt.include_infeasible
+        self.fallback = opt.fallback
         self.last_checks: list[tuple[int, dict]] = []
 
     @staticmethod

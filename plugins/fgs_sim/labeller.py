@@ -12,8 +12,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import ObjectInstance, Observation
+
+from fgs_sim.config import SimLabellerConfig
 
 __all__ = ["SimLabeller"]
 
@@ -21,18 +24,20 @@ __all__ = ["SimLabeller"]
 class SimLabeller:
     """See ``fgs_sim.config.SimLabellerConfig`` for the options."""
 
-    def __init__(self, min_share: float = 0.5, wrong_label_prob: float = 0.02, confidence_range: Sequence[float] = (0.7, 0.99), seed: int = 0) -> None:
-        if not 0.0 < float(min_share) <= 1.0:
-            raise ConfigError(f"labeller.min_share must be in (0, 1], got {min_share}")
-        if not 0.0 <= float(wrong_label_prob) <= 1.0:
-            raise ConfigError(f"labeller.wrong_label_prob must be in [0, 1], got {wrong_label_prob}")
-        lo, hi = float(confidence_range[0]), float(confidence_range[-1])
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_sim.config.SimLabellerConfig``, declared there once."""
+        opt = self.options = component_options(SimLabellerConfig, options, "labeller=sim")
+        if not 0.0 < opt.min_share <= 1.0:
+            raise ConfigError(f"labeller.min_share must be in (0, 1], got {opt.min_share}")
+        if not 0.0 <= opt.wrong_label_prob <= 1.0:
+            raise ConfigError(f"labeller.wrong_label_prob must be in [0, 1], got {opt.wrong_label_prob}")
+        lo, hi = float(opt.confidence_range[0]), float(opt.confidence_range[-1])
         if not 0.0 <= lo <= hi <= 1.0:
-            raise ConfigError(f"labeller.confidence_range must be [lo, hi] within [0, 1], got {list(confidence_range)}")
-        self.min_share = float(min_share)
-        self.wrong_label_prob = float(wrong_label_prob)
+            raise ConfigError(f"labeller.confidence_range must be [lo, hi] within [0, 1], got {list(opt.confidence_range)}")
+        self.min_share = opt.min_share
+        self.wrong_label_prob = opt.wrong_label_prob
         self.confidence_range = (lo, hi)
-        self.seed = int(seed)
+        self.seed = opt.seed
         self._env: Any = None
 
     def bind_env(self, env: Any) -> None:

@@ -29,8 +29,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
+
+from fgs_viewer.config import ViewerLabellerConfig
 
 __all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "pick_instance"]
 
@@ -164,17 +167,18 @@ class ViewerLabeller:
 
     name = "human_viewer"
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, timeout_s: float = 0.0, max_words: int = 24,
-                 point_size: float = 0.004, show_scene: bool = True, pick_distance: float = 0.02) -> None:
-        if float(timeout_s) < 0:
-            raise ConfigError(f"labeller.timeout_s must be >= 0 (0 waits forever), got {timeout_s}")
-        if int(max_words) < 0:
-            raise ConfigError(f"labeller.max_words must be >= 0, got {max_words}")
-        if not float(point_size) > 0 or not float(pick_distance) > 0:
-            raise ConfigError(f"labeller.point_size and labeller.pick_distance must be > 0, got {point_size}, {pick_distance}")
-        self.host, self.port = str(host), int(port)
-        self.timeout_s, self.max_words = float(timeout_s), int(max_words)
-        self.point_size, self.show_scene, self.pick_distance = float(point_size), bool(show_scene), float(pick_distance)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_viewer.config.ViewerLabellerConfig``, declared there once."""
+        opt = self.options = component_options(ViewerLabellerConfig, options, "labeller=human_viewer")
+        if opt.timeout_s < 0:
+            raise ConfigError(f"labeller.timeout_s must be >= 0 (0 waits forever), got {opt.timeout_s}")
+        if opt.max_words < 0:
+            raise ConfigError(f"labeller.max_words must be >= 0, got {opt.max_words}")
+        if not opt.point_size > 0 or not opt.pick_distance > 0:
+            raise ConfigError(f"labeller.point_size and labeller.pick_distance must be > 0, got {opt.point_size}, {opt.pick_distance}")
+        self.host, self.port = str(opt.host), opt.port
+        self.timeout_s, self.max_words = opt.timeout_s, opt.max_words
+        self.point_size, self.show_scene, self.pick_distance = opt.point_size, opt.show_scene, opt.pick_distance
         self.timed_out = False
         self.viewer: Any = None
         self._session: _Session | None = None

@@ -19,10 +19,12 @@ import sys
 import threading
 from typing import Any, Mapping
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Forecast
 
 from fgs_viewer.data import from_live
+from fgs_viewer.config import ViewerSelectorConfig
 
 __all__ = ["ViewerSelector", "choose_in_viewer", "live_viewer", "close_live_viewers"]
 
@@ -110,14 +112,15 @@ class ViewerSelector:
 
     name = "human_viewer"
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, top: int = 10, timeout_s: float = 0.0,
-                 default: str = "best", show_infeasible: bool = False) -> None:
-        if default not in ("best", "none"):
-            raise ConfigError(f"selector.default must be 'best' or 'none', got {default!r}")
-        if top < 1 or timeout_s < 0:
-            raise ConfigError(f"selector: need top >= 1 and timeout_s >= 0, got {top}, {timeout_s}")
-        self.host, self.port, self.top = str(host), int(port), int(top)
-        self.timeout_s, self.default, self.show_infeasible = float(timeout_s), default, bool(show_infeasible)
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_viewer.config.ViewerSelectorConfig``, declared there once."""
+        opt = self.options = component_options(ViewerSelectorConfig, options, "selector=human_viewer")
+        if opt.default not in ("best", "none"):
+            raise ConfigError(f"selector.default must be 'best' or 'none', got {opt.default!r}")
+        if opt.top < 1 or opt.timeout_s < 0:
+            raise ConfigError(f"selector: need top >= 1 and timeout_s >= 0, got {opt.top}, {opt.timeout_s}")
+        self.host, self.port, self.top = str(opt.host), opt.port, opt.top
+        self.timeout_s, self.default, self.show_infeasible = opt.timeout_s, opt.default, opt.show_infeasible
         self.timed_out = False
 
     def _callback(self, forecast: Forecast, context: Mapping[str, Any]) -> int | None:

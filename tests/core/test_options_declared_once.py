@@ -15,7 +15,10 @@ from fgs_core.registry import get_plugin_system
 # the components whose __init__ takes **options only, read through fgs_core.config.component_options
 DECLARED_ONCE = {("planner", "placo"), ("planner", "ompl"), ("planner", "placo_ompl"),
                  ("scorer", "constraints"), ("scorer", "workspace"), ("scorer", "support"), ("scorer", "fcl"), ("scorer", "pybullet"),
-                 ("sampler", "uniform"), ("sampler", "sobol"), ("sampler", "grid"), ("sampler", "cem")}
+                 ("sampler", "uniform"), ("sampler", "sobol"), ("sampler", "grid"), ("sampler", "cem"), ("sampler", "rekep"),
+                 ("features", "sim_detector"), ("features", "clip"), ("features", "dinov2"), ("labeller", "clip"), ("labeller", "sim"),
+                 ("labeller", "human_viewer"), ("representation", "pointcloud"), ("grounder", "rule"), ("grounder", "llm"),
+                 ("selector", "human"), ("selector", "oracle"), ("selector", "human_viewer")}
 
 
 def _nothing(v):

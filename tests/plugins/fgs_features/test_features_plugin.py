@@ -24,16 +24,19 @@ def test_registered_and_instantiable():
         assert f.name != "_target_" or isinstance(f.default, str)
 
 
-def test_config_fields_match_the_constructors():
+def test_the_constructors_take_their_options_from_the_config_only():
     import importlib
     import inspect
 
+    import pytest
+
+    from fgs_core.interfaces import ConfigError
     from fgs_features import config
 
     for cls in (config.SimDetectorConfig, config.ClipConfig, config.Dinov2Config):
-        target = cls._target_
-        mod, name = target.rsplit(".", 1)
+        mod, name = cls._target_.rsplit(".", 1)
         ctor = getattr(importlib.import_module(mod), name)
-        params = {p for p in inspect.signature(ctor).parameters if p != "_"}
-        fields = {f.name for f in dataclasses.fields(cls)} - {"_target_"}
-        assert fields == params, cls.__name__
+        kinds = {p.kind for p in inspect.signature(ctor).parameters.values()}
+        assert kinds == {inspect.Parameter.VAR_KEYWORD}, cls.__name__  # declared once: in the dataclass
+        with pytest.raises(ConfigError, match="unknown option"):
+            ctor(not_an_option=1)

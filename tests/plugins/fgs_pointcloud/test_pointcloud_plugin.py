@@ -6,6 +6,8 @@ import dataclasses
 import inspect
 import sys
 
+import pytest
+
 from fgs_core.registry import build_plugin_system
 
 
@@ -19,12 +21,16 @@ def test_registered_and_instantiable():
     assert type(rep).__name__ == "PointCloudRepresentation" and rep.voxel_size == 0.005
 
 
-def test_config_fields_match_the_constructor():
+def test_the_constructor_takes_its_options_from_the_config_only():
+    from fgs_core.interfaces import ConfigError
     from fgs_pointcloud.builder import PointCloudRepresentation
     from fgs_pointcloud.config import PointCloudConfig
 
-    params = {p for p in inspect.signature(PointCloudRepresentation).parameters if p != "_"}
-    assert {f.name for f in dataclasses.fields(PointCloudConfig)} - {"_target_"} == params
+    kinds = {p.kind for p in inspect.signature(PointCloudRepresentation).parameters.values()}
+    assert kinds == {inspect.Parameter.VAR_KEYWORD}  # declared once: in PointCloudConfig
+    assert PointCloudRepresentation(voxel_size="0.01").voxel_size == 0.01  # typed by the dataclass
+    with pytest.raises(ConfigError, match="valid options: " + ", ".join(f.name for f in dataclasses.fields(PointCloudConfig) if f.name != "_target_")):
+        PointCloudRepresentation(voxel_sise=0.01)
 
 
 def test_config_module_is_light():
