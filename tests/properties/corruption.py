@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 JSON_LEAVES = st.one_of(
     st.none(), st.booleans(), st.integers(min_value=-10**12, max_value=10**12),
-    st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=False),  # other tests load -ffast-math libraries (flush-to-zero) st.sampled_from([math.nan, math.inf, -1.0, 0.0, 1e9, -1e-9]),
+    # no subnormals: other tests in the same worker load -ffast-math libraries (flush-to-zero)
+    st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=False), st.sampled_from([math.nan, math.inf, -1.0, 0.0, 1e9, -1e-9]),
     st.text(max_size=12), st.sampled_from(["", "../etc/passwd", "/etc/hostname", "nan", "on", "\x1b[2J", "${oc.env:HOME}"]),
 )
 JSON_VALUES = st.recursive(JSON_LEAVES, lambda inner: st.one_of(st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)), max_leaves=8)

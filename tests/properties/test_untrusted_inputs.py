@@ -38,7 +38,7 @@ with open(os.path.join(CONF, "task", "apple_to_bowl.yaml")) as _f:
 @SETTINGS
 @given(task=corrupted(APPLE))
 def test_a_corrupted_task_is_valid_or_one_config_error(task):
-    from fgs_sim.task import parse_task, sample_layout
+    from fgs_sim.task import parse_task
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
