@@ -60,14 +60,7 @@ def collect_commands(system: Any, builtin: Iterable[str]) -> "dict[str, tuple[Co
     naming the plugin(s)."""
     taken = set(builtin)
     out: dict[str, tuple[Command, str]] = {}
-    # get_hookimpls() lists implementations in registration order (pluggy calls them in reverse)
-    for impl in system.pm.hook.fgs_add_commands.get_hookimpls():
-        if impl.hookwrapper or getattr(impl, "wrapper", False):
-            continue
-        plugin = impl.plugin_name
-        result = impl.function()
-        if result is None:
-            continue
+    for plugin, result in system.offered("fgs_add_commands"):  # in registration order
         if isinstance(result, Command) or not isinstance(result, (list, tuple)):
             raise ConfigError(f"plugin {plugin!r}: fgs_add_commands must return a list of fgs_core.commands.Command, got {type(result).__name__}")
         for command in result:

@@ -142,6 +142,19 @@ class PluginSystem:
     def hook(self) -> Any:
         return self.pm.hook
 
+    def offered(self, hook_name: str) -> list[tuple[str, Any]]:
+        """(plugin name, result) of every plain implementation of a contribution hook
+        (``fgs_text_encoders``, ``fgs_relations``, ``fgs_add_commands``), in registration
+        order (pluggy calls them in reverse); wrappers and None results are left out."""
+        out = []
+        for impl in getattr(self.pm.hook, hook_name).get_hookimpls():
+            if impl.hookwrapper or getattr(impl, "wrapper", False):
+                continue
+            result = impl.function()
+            if result is not None:
+                out.append((impl.plugin_name, result))
+        return out
+
 
 _lock = threading.Lock()
 _system: PluginSystem | None = None

@@ -223,25 +223,20 @@ _slots: dict[int, tuple[Any, dict[str, tuple[str, RelationKind]]]] = {}
 
 def _collect(system: "PluginSystem") -> dict[str, tuple[str, RelationKind]]:
     out: dict[str, tuple[str, RelationKind]] = {}
-    for impl in system.hook.fgs_relations.get_hookimpls():  # in registration order
-        if impl.wrapper or impl.hookwrapper:
-            continue
-        offered = impl.function()
-        if offered is None:
-            continue
+    for plugin, offered in system.offered("fgs_relations"):
         if isinstance(offered, RelationKind):
             offered = [offered]
         for spec in offered:
             if not isinstance(spec, RelationKind):
                 raise ConfigError(
-                    f"plugin {impl.plugin_name!r}: fgs_relations must return RelationKind objects, got {type(spec).__name__}"
+                    f"plugin {plugin!r}: fgs_relations must return RelationKind objects, got {type(spec).__name__}"
                 )
             if spec.kind in out:
                 raise ConfigError(
-                    f"relation kind {spec.kind!r} registered twice: by {out[spec.kind][0]} and by {impl.plugin_name}; "
+                    f"relation kind {spec.kind!r} registered twice: by {out[spec.kind][0]} and by {plugin}; "
                     "rename one of them"
                 )
-            out[spec.kind] = (impl.plugin_name, spec)
+            out[spec.kind] = (plugin, spec)
     return out
 
 

@@ -40,25 +40,20 @@ def _system(system: "PluginSystem | None") -> "PluginSystem":
 
 def _collect(system: "PluginSystem") -> dict[str, tuple[str, Callable[..., TextEncoder]]]:
     out: dict[str, tuple[str, Callable[..., TextEncoder]]] = {}
-    for impl in system.hook.fgs_text_encoders.get_hookimpls():  # in registration order
-        if impl.wrapper or impl.hookwrapper:
-            continue
-        offered = impl.function()
-        if offered is None:
-            continue
+    for plugin, offered in system.offered("fgs_text_encoders"):
         if not isinstance(offered, dict):
             raise ConfigError(
-                f"plugin {impl.plugin_name!r}: fgs_text_encoders must return a dict of name -> factory, "
+                f"plugin {plugin!r}: fgs_text_encoders must return a dict of name -> factory, "
                 f"got {type(offered).__name__}"
             )
         for name, factory in offered.items():
             if not isinstance(name, str) or not callable(factory):
-                raise ConfigError(f"plugin {impl.plugin_name!r}: text encoder {name!r} needs a string name and a callable factory")
+                raise ConfigError(f"plugin {plugin!r}: text encoder {name!r} needs a string name and a callable factory")
             if name in out:
                 raise ConfigError(
-                    f"text encoder {name!r} registered twice: by {out[name][0]} and by {impl.plugin_name}; rename one of them"
+                    f"text encoder {name!r} registered twice: by {out[name][0]} and by {plugin}; rename one of them"
                 )
-            out[name] = (impl.plugin_name, factory)
+            out[name] = (plugin, factory)
     return out
 
 

@@ -36,11 +36,12 @@ pixel (OpenCV). Depth is measured along the optical axis (a z-buffer, not a ray 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 import warnings
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -387,21 +388,27 @@ def _bounds(d: Any, what: str) -> Bounds:
     return Bounds(lower=lo, upper=hi)
 
 
+def one_line_errors(reader: Callable[..., Observation]) -> Callable[..., Observation]:
+    """Wrap a reader ``reader(path, options)`` so that a value of a kind no check foresaw (a
+    mapping where a number belongs) is still one ``ObservationError`` line naming the file."""
+
+    @functools.wraps(reader)
+    def read(path: str, options: Mapping[str, Any] | None = None) -> Observation:
+        try:
+            return reader(path, options)
+        except ObservationError:
+            raise
+        except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
+            from fgs_core.validation import printable
+
+            raise ObservationError(printable(f"{path}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
+                                             "see docs/real-robot.md for the format")) from None
+
+    return read
+
+
+@one_line_errors
 def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observation:
-    """See ``_read_capture``; a value of a kind no check foresaw (a mapping where a number belongs) is
-    still one ``ObservationError`` line naming the file."""
-    try:
-        return _read_capture(path, options)
-    except ObservationError:
-        raise
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
-        from fgs_core.validation import printable
-
-        raise ObservationError(printable(f"{path}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
-                                         "see docs/real-robot.md for the format")) from None
-
-
-def _read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observation:
     """Load a capture folder (or its ``capture.json``) as an ``Observation``.
 
     ``options``: ``depth_scale`` overrides the manifest's; ``check_depth`` (default True)

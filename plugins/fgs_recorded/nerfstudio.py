@@ -28,6 +28,7 @@ from fgs_core.types import CameraInfo, Observation, RGBDFrame, RobotState, to_js
 from fgs_recorded.capture import (
     DEFAULT_WORKSPACE,
     inside_folder,
+    one_line_errors,
     ObservationWarning,
     _bounds,
     check_depth_plausible,
@@ -56,21 +57,8 @@ def is_nerfstudio(path: str) -> str | None:
     return p if isinstance(data, dict) and isinstance(data.get("frames"), list) else None
 
 
+@one_line_errors
 def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Observation:
-    """See ``_read_nerfstudio``; a value of a kind no check foresaw (a mapping where a number belongs) is
-    still one ``ObservationError`` line naming the file."""
-    try:
-        return _read_nerfstudio(path, options)
-    except ObservationError:
-        raise
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError) as exc:
-        from fgs_core.validation import printable
-
-        raise ObservationError(printable(f"{path}: a field has a value of the wrong kind ({type(exc).__name__}: {exc}); "
-                                         "see docs/real-robot.md for the format")) from None
-
-
-def _read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Observation:
     """Load every frame of a nerfstudio ``transforms.json`` that has a depth image."""
     opts = dict(options or {})
     manifest = is_nerfstudio(path)
