@@ -19,11 +19,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.geometry import backproject
 from fgs_core.interfaces import ConfigError, DetectionError
 from fgs_core.models import load_cached, require_vision, resolve_model_dir
 from fgs_core.types import Detection, Observation
 from fgs_core.validation import validate_observation
+
+from .config import GroundingDinoSamConfig, Owlv2SamConfig
 
 __all__ = ["Owlv2SamDetector", "GroundingDinoSamDetector", "associate", "box_nms"]
 
@@ -135,41 +138,29 @@ class _BoxSamDetector:
 
     component = "detector"
     detector_class = ""
+    config_class: type = Owlv2SamConfig
 
-    def __init__(
-        self,
-        labeller: Any = None,
-        detector_path: str | None = None,
-        sam_path: str | None = None,
-        box_threshold: float = 0.2,
-        mask_threshold: float = 0.0,
-        device: str = "cpu",
-        local_files_only: bool = True,
-        prompt: str = "a photo of a {}",
-        association_distance: float = 0.06,
-        nms_iou: float = 0.5,
-        max_detections: int = 20,
-        min_mask_px: int = 10,
-        **_: object,
-    ) -> None:
-        if "{}" not in prompt:
-            raise ConfigError(f"detector.prompt must contain '{{}}' for the label, got {prompt!r}")
-        if not float(association_distance) > 0:
-            raise ConfigError(f"detector.association_distance must be > 0 (metres), got {association_distance}")
-        if int(max_detections) < 1:
-            raise ConfigError(f"detector.max_detections must be >= 1, got {max_detections}")
+    def __init__(self, labeller: Any = None, **options: Any) -> None:
+        """``options``: the fields of ``config_class``, declared there once."""
+        opt = self.options = component_options(self.config_class, options, self.component)
+        if "{}" not in opt.prompt:
+            raise ConfigError(f"detector.prompt must contain '{{}}' for the label, got {opt.prompt!r}")
+        if not opt.association_distance > 0:
+            raise ConfigError(f"detector.association_distance must be > 0 (metres), got {opt.association_distance}")
+        if opt.max_detections < 1:
+            raise ConfigError(f"detector.max_detections must be >= 1, got {opt.max_detections}")
         self.labeller = labeller  # accepted for the pipeline's sake; the box proposer names the instances
-        self.local_files_only = bool(local_files_only)
-        self.detector_path = resolve_model_dir(detector_path, self.component, "detector.detector_path", self.local_files_only)
-        self.sam_path = resolve_model_dir(sam_path, self.component, "detector.sam_path", self.local_files_only)
-        self.box_threshold = float(box_threshold)
-        self.mask_threshold = float(mask_threshold)
-        self.device = device
-        self.prompt = prompt
-        self.association_distance = float(association_distance)
-        self.nms_iou = float(nms_iou)
-        self.max_detections = int(max_detections)
-        self.min_mask_px = int(min_mask_px)
+        self.local_files_only = opt.local_files_only
+        self.detector_path = resolve_model_dir(opt.detector_path, self.component, "detector.detector_path", self.local_files_only)
+        self.sam_path = resolve_model_dir(opt.sam_path, self.component, "detector.sam_path", self.local_files_only)
+        self.box_threshold = opt.box_threshold
+        self.mask_threshold = opt.mask_threshold
+        self.device = opt.device
+        self.prompt = opt.prompt
+        self.association_distance = opt.association_distance
+        self.nms_iou = opt.nms_iou
+        self.max_detections = opt.max_detections
+        self.min_mask_px = opt.min_mask_px
 
     # ------------------------------------------------------------------ models
     def _box_model(self):
@@ -276,9 +267,7 @@ class GroundingDinoSamDetector(_BoxSamDetector):
 
     component = "detector=grounding_dino_sam"
     detector_class = "GroundingDinoForObjectDetection"
-
-    def __init__(self, labeller: Any = None, prompt: str = "{}", **kw: Any) -> None:
-        super().__init__(labeller=labeller, prompt=prompt, **kw)
+    config_class = GroundingDinoSamConfig
 
     def _text(self, vocab: list[str]) -> tuple[str, list[tuple[int, int]]]:
         parts, spans, pos = [], [], 0

@@ -15,8 +15,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, FgsError
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
+
+from fgs_recorded.config import RecordedEnvConfig
 
 __all__ = ["RecordedEnv", "ExecutionRefused"]
 
@@ -32,24 +35,17 @@ class RecordedEnv:
 
     can_execute = False
 
-    def __init__(
-        self,
-        observation: str | None = None,
-        instruction: str | None = None,
-        depth_scale: float | None = None,
-        check_depth: bool = True,
-        task: Mapping[str, Any] | None = None,
-        robot: Mapping[str, Any] | None = None,
-        **_: Any,
-    ) -> None:
-        if not observation:
+    def __init__(self, task: Mapping[str, Any] | None = None, robot: Mapping[str, Any] | None = None, **options: Any) -> None:
+        """``options``: the fields of ``fgs_recorded.config.RecordedEnvConfig``, declared there once."""
+        opt = component_options(RecordedEnvConfig, options, "env=recorded")
+        if not opt.observation:
             raise ConfigError(
                 "env=recorded needs a recorded observation: add observation=PATH (a capture folder or a "
                 "nerfstudio transforms.json), e.g. fgs run env=recorded observation=docs/examples/sample_capture"
             )
-        self.path = str(observation)
-        self._instruction = instruction
-        self.options = {"depth_scale": depth_scale, "check_depth": bool(check_depth)}
+        self.path = str(opt.observation)
+        self._instruction = opt.instruction
+        self.options = {"depth_scale": opt.depth_scale, "check_depth": opt.check_depth}
         self.robot_cfg = dict(robot or {})
         self.task = dict(task or {})
         self._obs: Observation | None = None

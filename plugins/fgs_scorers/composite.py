@@ -7,11 +7,13 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, Scene, Score, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable
+from fgs_scorers.config import CompositeScorerConfig
 
 __all__ = ["CompositeScorer", "build_scorer", "LOCAL_SCORERS"]
 
@@ -88,14 +90,10 @@ class CompositeScorer(BatchScorer):
 
     name = "composite"
 
-    def __init__(
-        self,
-        scorers: Sequence[Any] = ("constraints", "workspace", "fcl", "support"),
-        weights: Mapping[str, float] | None = None,
-        lam: float = 1.0,
-        reject: Mapping[str, float] | None = None,
-        options: Mapping[str, Mapping[str, Any]] | None = None,
-    ) -> None:
+    def __init__(self, **options: Any) -> None:
+        """``options``: the fields of ``fgs_scorers.config.CompositeScorerConfig``, declared there once."""
+        opt = self.options = component_options(CompositeScorerConfig, options, "scorer=composite")
+        scorers, weights, lam, reject, options = opt.scorers, opt.weights, opt.lam, opt.reject, opt.options
         if not scorers:
             raise ConfigError("scorer.scorers: the composite needs at least one sub-scorer")
         options = {str(k): dict(v or {}) for k, v in dict(options or {}).items()}

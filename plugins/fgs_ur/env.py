@@ -30,10 +30,12 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, FgsError
 from fgs_core.trajectory import retrace_index
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
 
+from fgs_ur.config import URRTDEEnvConfig
 from fgs_ur.limits import JointLimits, TrajectoryReport, check_plan, format_report, resample
 
 __all__ = ["URRTDEEnv", "TrajectoryRejected", "ConnectionFailed", "MotionDeclined", "import_rtde"]
@@ -76,64 +78,49 @@ class URRTDEEnv:
 
     def __init__(
         self,
-        host: str | None = None,
-        observation: str | None = None,
-        instruction: str | None = None,
-        dry_run: bool = True,
-        confirm: bool = True,
-        speed_scale: float = 0.25,
-        control_hz: float = 125.0,
-        servo_lookahead_s: float = 0.1,
-        servo_gain: float = 300.0,
-        max_joint_velocity: list[float] | None = None,
-        velocity_margin: float = 0.9,
-        position_margin_rad: float = 0.02,
-        start_tolerance_rad: float = 0.05,
-        segment_gap_rad: float = 0.01,
-        suction_output: int | None = 0,
-        suction_on: bool = True,
-        gripper_settle_s: float = 0.3,
-        seal_input: int | None = None,
         task: Mapping[str, Any] | None = None,
         robot: Mapping[str, Any] | None = None,
         input_fn: Callable[[str], str] | None = None,
         out: Any = None,
-        **_: Any,
+        **options: Any,
     ) -> None:
-        if not 0.0 < float(speed_scale) <= 1.0:
-            raise ConfigError(f"env.speed_scale must be in (0, 1], got {speed_scale}")
-        if not 0.0 < float(velocity_margin) <= 1.0:
-            raise ConfigError(f"env.velocity_margin must be in (0, 1], got {velocity_margin}")
-        if not 10.0 <= float(control_hz) <= 1000.0:
-            raise ConfigError(f"env.control_hz must be in [10, 1000] Hz (125 for CB3, 500 for e-Series), got {control_hz}")
-        if not 0.03 <= float(servo_lookahead_s) <= 0.2:
-            raise ConfigError(f"env.servo_lookahead_s must be in [0.03, 0.2] s (ur-rtde's servoJ range), got {servo_lookahead_s}")
-        if not 100.0 <= float(servo_gain) <= 2000.0:
-            raise ConfigError(f"env.servo_gain must be in [100, 2000], got {servo_gain}")
-        if not dry_run and not host:
+        """``options``: the fields of ``fgs_ur.config.URRTDEEnvConfig``, declared there once;
+        ``input_fn``/``out``: the operator's prompt and the printed report (tests pass their own)."""
+        opt = self.options = component_options(URRTDEEnvConfig, options, "env=ur_rtde")
+        if not 0.0 < opt.speed_scale <= 1.0:
+            raise ConfigError(f"env.speed_scale must be in (0, 1], got {opt.speed_scale}")
+        if not 0.0 < opt.velocity_margin <= 1.0:
+            raise ConfigError(f"env.velocity_margin must be in (0, 1], got {opt.velocity_margin}")
+        if not 10.0 <= opt.control_hz <= 1000.0:
+            raise ConfigError(f"env.control_hz must be in [10, 1000] Hz (125 for CB3, 500 for e-Series), got {opt.control_hz}")
+        if not 0.03 <= opt.servo_lookahead_s <= 0.2:
+            raise ConfigError(f"env.servo_lookahead_s must be in [0.03, 0.2] s (ur-rtde's servoJ range), got {opt.servo_lookahead_s}")
+        if not 100.0 <= opt.servo_gain <= 2000.0:
+            raise ConfigError(f"env.servo_gain must be in [100, 2000], got {opt.servo_gain}")
+        if not opt.dry_run and not opt.host:
             raise ConfigError("env=ur_rtde with dry_run=false needs the controller's address: env.host=ROBOT_IP")
-        self.host = host
-        self.observation = observation
-        self._instruction = instruction
-        self.dry_run = bool(dry_run)
-        self.confirm = bool(confirm)
-        self.speed_scale = float(speed_scale)
-        self.control_hz = float(control_hz)
-        self.lookahead = float(servo_lookahead_s)
-        self.gain = float(servo_gain)
-        self.velocity_margin = float(velocity_margin)
-        self.position_margin = float(position_margin_rad)
-        self.start_tolerance = float(start_tolerance_rad)
-        self.segment_gap = float(segment_gap_rad)
-        self.suction_output = None if suction_output is None else int(suction_output)
-        self.suction_on = bool(suction_on)
-        self.gripper_settle_s = float(gripper_settle_s)
-        self.seal_input = None if seal_input is None else int(seal_input)
+        self.host = opt.host
+        self.observation = opt.observation
+        self._instruction = opt.instruction
+        self.dry_run = opt.dry_run
+        self.confirm = opt.confirm
+        self.speed_scale = opt.speed_scale
+        self.control_hz = opt.control_hz
+        self.lookahead = opt.servo_lookahead_s
+        self.gain = opt.servo_gain
+        self.velocity_margin = opt.velocity_margin
+        self.position_margin = opt.position_margin_rad
+        self.start_tolerance = opt.start_tolerance_rad
+        self.segment_gap = opt.segment_gap_rad
+        self.suction_output = opt.suction_output
+        self.suction_on = opt.suction_on
+        self.gripper_settle_s = opt.gripper_settle_s
+        self.seal_input = opt.seal_input
         self.robot_cfg = dict(robot or {})
         self.task = dict(task or {})
         self._input = input_fn or input
         self._out = out
-        self._max_velocity = max_joint_velocity
+        self._max_velocity = opt.max_joint_velocity
         self._limits: JointLimits | None = None
         self._obs: Observation | None = None
         self._rtde: tuple[Any, Any, Any] | None = None  # control, receive, io

@@ -18,7 +18,9 @@ DECLARED_ONCE = {("planner", "placo"), ("planner", "ompl"), ("planner", "placo_o
                  ("sampler", "uniform"), ("sampler", "sobol"), ("sampler", "grid"), ("sampler", "cem"), ("sampler", "rekep"),
                  ("features", "sim_detector"), ("features", "clip"), ("features", "dinov2"), ("labeller", "clip"), ("labeller", "sim"),
                  ("labeller", "human_viewer"), ("representation", "pointcloud"), ("grounder", "rule"), ("grounder", "llm"),
-                 ("selector", "human"), ("selector", "oracle"), ("selector", "human_viewer")}
+                 ("selector", "human"), ("selector", "oracle"), ("selector", "human_viewer"),
+                 ("detector", "owlv2_sam"), ("detector", "grounding_dino_sam"), ("env", "recorded"), ("env", "ur_rtde"),
+                 ("scorer", "composite")}
 
 
 def _nothing(v):
@@ -36,7 +38,8 @@ def _implementation(info):
 @pytest.mark.parametrize("info", get_plugin_system().registry.all(), ids=lambda i: f"{i.kind}/{i.name}")
 def test_no_option_has_two_different_defaults(info):
     impl = _implementation(info)
-    params = inspect.signature(impl.__init__ if inspect.isclass(impl) else impl).parameters
+    params = {n: p for n, p in inspect.signature(impl.__init__ if inspect.isclass(impl) else impl).parameters.items()
+              if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}  # **options is the one declaration's way in
     fields = {f.name: f for f in dataclasses.fields(info.config_class) if f.name != "_target_"}
     for name, p in params.items():
         if name not in fields or p.default is inspect.Parameter.empty:
