@@ -98,83 +98,68 @@ def _merge_touching(groups: list[tuple[str, np.ndarray]], means: np.ndarray, lin
     return out
 
 
-def _dominant_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[list[int | None]]:
-    """Per frame, per group: the index of the detection covering most of the group's
-    Gaussians that the frame sees (its mean within 1 cm of the observed depth at its pixel), or
-    None when the frame sees fewer than 10 of them or no detection covers a fifth of those."""
-    out = []
-    for f in frames:
+def _detection_coverage(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames):
+    """How the frames' detections cover the groups (``fgs_core.coverage.DetectionCoverage``, a
+    Gaussian counting as seen by a frame when its mean lies within 1 cm of the observed depth at
+    its pixel; where masks overlap, the surest detection holds the pixel), and the label of
+    each detection, numbered across frames."""
+    from fgs_core.coverage import DetectionCoverage
+
+    G, V = len(groups), len(frames)
+    det_labels: list[str] = []
+    seen = np.zeros((G, V), dtype=np.int64)
+    rows: list[tuple[int, int, np.ndarray]] = []  # (group, view, detection of each seen Gaussian)
+    for v, f in enumerate(frames):
         dets = list(getattr(f, "detections", ()) or ())
+        offset = len(det_labels)
+        det_labels += [d.label for d in dets]
         if not dets:
-            out.append([None] * len(groups))
             continue
         depth = np.asarray(f.depth, dtype=float)
         H, W = depth.shape
         inst = np.full((H, W), -1, dtype=np.int64)
         for k in sorted(range(len(dets)), key=lambda k: dets[k].confidence):  # the surest on top
-            inst[np.asarray(dets[k].mask, dtype=bool)] = k
+            inst[np.asarray(dets[k].mask, dtype=bool)] = offset + k
         K = np.asarray(f.camera.K, dtype=float)
         T = np.linalg.inv(np.asarray(f.camera.T_world_cam, dtype=float))
-        row = []
-        for _, ind in groups:
+        for g, (_, ind) in enumerate(groups):
             pc = means[ind] @ T[:3, :3].T + T[:3, 3]
             z = pc[:, 2]
             ok = z > 1e-3
             u = np.round(K[0, 0] * pc[ok, 0] / z[ok] + K[0, 2]).astype(int)
-            v = np.round(K[1, 1] * pc[ok, 1] / z[ok] + K[1, 2]).astype(int)
+            vv = np.round(K[1, 1] * pc[ok, 1] / z[ok] + K[1, 2]).astype(int)
             zin = z[ok]
-            inb = (u >= 0) & (u < W) & (v >= 0) & (v < H)
-            u, v, zin = u[inb], v[inb], zin[inb]
-            d = depth[v, u]
-            seen = np.isfinite(d) & (d > 0) & (np.abs(d - zin) < 0.01)
-            ids = inst[v[seen], u[seen]]
-            if len(ids) < 10:
-                row.append(None)
-                continue
-            counts = np.bincount(ids[ids >= 0], minlength=len(dets)) if (ids >= 0).any() else np.zeros(len(dets), int)
-            k = int(np.argmax(counts))
-            row.append(k if counts[k] >= 0.2 * len(ids) else None)
-        out.append(row)
-    return out
+            inb = (u >= 0) & (u < W) & (vv >= 0) & (vv < H)
+            u, vv, zin = u[inb], vv[inb], zin[inb]
+            d = depth[vv, u]
+            ids = inst[vv, u][np.isfinite(d) & (d > 0) & (np.abs(d - zin) < 0.01)]
+            seen[g, v] = len(ids)
+            rows.append((g, v, ids[ids >= 0]))
+    hits = np.zeros((G, V, len(det_labels)), dtype=np.int64)
+    for g, v, ids in rows:
+        hits[g, v] += np.bincount(ids, minlength=len(det_labels))
+    return DetectionCoverage(seen=seen, hits=hits), det_labels
 
 
 def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[tuple[str, np.ndarray]]:
     """Merge groups that one 2D detection covers in some frame, and label the result by the
-    frames' votes (one per frame: the label of the detection that covers most of it; ties go to
-    the larger group's label). One view's wrong label can claim a patch of an object that only
-    that view sees well (part of an apple as a 'cup'); in that view the same detection covers
-    the rest of the apple. Groups of one label are merged the same way: views that disagree by
-    a calibration error of a centimetre or so leave an object in pieces further apart than the
-    linking distance (a tray's rim beside its bed), and each view's mask still covers them all.
-    An apple in a bowl has its own mask in every view, so distinct objects stay apart unless a
-    detector draws one mask over both. A view that covers the two groups with two different
-    detections keeps them apart, whatever another view draws: a cutter lying against a box is
-    covered by the box's mask in a view that missed the cutter and whose box mask spills over
-    its edge, and by its own mask in the others."""
-    while True:
-        dom = _dominant_detections(groups, means, frames)
-        pair = None
-        for i in range(len(groups)):
-            for j in range(i + 1, len(groups)):
-                shared = any(r[i] is not None and r[i] == r[j] for r in dom)
-                apart = any(r[i] is not None and r[j] is not None and r[i] != r[j] for r in dom)
-                if shared and not apart:
-                    pair = (i, j)
-                    break
-            if pair:
-                break
-        if pair is None:
-            return groups
-        i, j = sorted(pair, key=lambda g: len(groups[g][1]), reverse=True)
-        merged = np.concatenate([groups[i][1], groups[j][1]])
-        votes: dict[str, int] = {}
-        for f, r in zip(frames, _dominant_detections([("", merged)], means, frames)):
-            if r[0] is not None:
-                lab = f.detections[r[0]].label
-                votes[lab] = votes.get(lab, 0) + 1
-        best = max(votes.values(), default=0)
-        label = groups[i][0] if votes.get(groups[i][0], 0) == best else max(votes, key=votes.get)
-        groups = [g for k, g in enumerate(groups) if k not in pair] + [(label, merged)]
+    frames' votes (``fgs_core.coverage.merge_agreeing_groups``: a frame's dominant detection
+    covers a fifth of the group's Gaussians it sees, of at least 10). One view's wrong label
+    can claim a patch of an object that only that view sees well (part of an apple as a 'cup');
+    in that view the same detection covers the rest of the apple. Groups of one label are
+    merged the same way: views that disagree by a calibration error of a centimetre or so leave
+    an object in pieces further apart than the linking distance (a tray's rim beside its bed),
+    and each view's mask still covers them all. An apple in a bowl has its own mask in every
+    view, so distinct objects stay apart unless a detector draws one mask over both. A view
+    that covers the two groups with two different detections keeps them apart, whatever
+    another view draws: a cutter lying against a box is covered by the box's mask in a view
+    that missed the cutter and whose box mask spills over its edge, and by its own mask in the
+    others."""
+    from fgs_core.coverage import merge_agreeing_groups
+
+    coverage, det_labels = _detection_coverage(groups, means, frames)
+    merged = merge_agreeing_groups(coverage, [len(ind) for _, ind in groups], [lab for lab, _ in groups], det_labels, min_share=0.2, min_seen=10)
+    return [(lab, np.concatenate([groups[g][1] for g in members])) for lab, members in merged]
 
 
 def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float, label_threshold: float = 0.5,

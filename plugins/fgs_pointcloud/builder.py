@@ -52,21 +52,6 @@ def _safe_id(label: str) -> str:
     return "_".join(p for p in s.split("_") if p) or UNKNOWN
 
 
-def _component_minimum(n: int, edges: list[tuple[int, int]]) -> np.ndarray:
-    """For each of ``n`` nodes, the smallest node of its connected component under ``edges``
-    (scipy's connected components)."""
-    if not edges:
-        return np.arange(n)
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    a, b = np.asarray(edges, dtype=np.int64).T
-    _, lab = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
-    smallest = np.full(lab.max() + 1, n, dtype=np.int64)
-    np.minimum.at(smallest, lab, np.arange(n))
-    return smallest[lab]
-
-
 def _open_floor(obj_pts: np.ndarray, table_pts: np.ndarray, free: np.ndarray, cell: float) -> np.ndarray:
     """Indices of table-band points that are the floor of an open object: inside the
     object's xy hull (shrunk by a cell) with nothing of the object above them (a bowl's
@@ -719,27 +704,22 @@ class PointCloudRepresentation:
         return members[~drop]
 
     def _merge_by_detections(self, seg, nseg, votes, inv, point_inst, point_view) -> np.ndarray:
-        """Union segments of the same label when, in some view, most of each one's points fall
-        in the same detection mask."""
+        """Union segments of the same label when, in some view, one detection mask holds at
+        least ``merge_min_share`` of each one's points there (``fgs_core.coverage``)."""
+        from fgs_core.coverage import DetectionCoverage, union_within_detections
+
         pseg = seg[inv]
         valid = pseg >= 0
         if not (valid & (point_inst >= 0)).any():
             return seg
         nviews = int(point_view.max()) + 1 if len(point_view) else 1
-        per_view = np.bincount(pseg[valid] * nviews + point_view[valid], minlength=nseg * nviews).reshape(nseg, nviews)
-        ok = valid & (point_inst >= 0)
-        pairs, pc = _unique_rows([pseg[ok], point_inst[ok], point_view[ok]])
+        coverage = DetectionCoverage.from_points(pseg[valid], point_view[valid], point_inst[valid], nseg, nviews, int(point_inst.max()) + 1)
         seg_label = np.full(nseg, -1)
         for s in range(nseg):
             m = seg == s
             tv = votes[m].sum(axis=0) if m.any() and votes.shape[1] else np.zeros(1)
             seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
-        by_inst: dict[int, list[int]] = {}
-        for (s, i, v), n in zip(pairs, pc):
-            if n >= 5 and n >= self.merge_min_share * per_view[s, v]:
-                by_inst.setdefault(int(i), []).append(int(s))
-        edges = [(segs[0], a) for segs in by_inst.values() for a in segs[1:] if seg_label[a] >= 0 and seg_label[a] == seg_label[segs[0]]]
-        roots = _component_minimum(nseg, edges)
+        roots = union_within_detections(coverage, seg_label, self.merge_min_share, min_count=5)
         return np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
 
     def _split(self, members, coords, vlabel, sig, seg, nseg) -> int:
