@@ -38,6 +38,10 @@ __all__ = [
     "reference_surface",
     "TargetRegion",
     "inset_polygon",
+    "convex_clearance",
+    "footprint_clearance",
+    "directional_offsets",
+    "side_anchor",
     "support_region",
     "band_region",
 ]
@@ -83,6 +87,75 @@ def polygon_signed_distance(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
         dy = ryo - t * e[:, 1]
         out[o] = np.sqrt((dx * dx + dy * dy).min(axis=1))
     return out.reshape(shape)
+
+
+def convex_clearance(polys: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """The signed horizontal clearance (m) between each of K convex CCW polygons ``polys``
+    (K,M,2) and the convex CCW polygon ``poly`` (N,2): their distance when apart; when they
+    overlap, minus the depth of the overlap along the axis that separates them best (an
+    edge normal of either). The one measure of "how far apart" of the band relations: their
+    energies on candidates and their success tests on a final state both read it."""
+    A = np.asarray(polys, dtype=float)
+    B = np.asarray(poly, dtype=float)
+    if A.ndim == 2:
+        A = A[None]
+    a0, _, _, _, nb = _edges(B)  # B's edges and outward normals (N,2)
+    # separation along B's normals: min over A's vertices of (a - b_j) . n_j, best j
+    sep_b = np.einsum("kmd,nd->kmn", A, nb) - np.einsum("nd,nd->n", a0, nb)
+    sep = sep_b.min(axis=1).max(axis=1)
+    # along A's normals (per polygon): min over B's vertices of (b - a_i) . n_i, best i
+    eA = np.roll(A, -1, axis=1) - A
+    lA = np.linalg.norm(eA, axis=2)
+    lA = np.where(lA > 0, lA, 1.0)
+    nA = np.stack([eA[..., 1], -eA[..., 0]], axis=2) / lA[..., None]
+    sep_a = np.einsum("nd,kmd->knm", B, nA) - np.einsum("kmd,kmd->km", A, nA)[:, None, :]
+    sep = np.maximum(sep, sep_a.min(axis=1).max(axis=1))
+    out = sep.copy()
+    apart = sep > 0
+    if apart.any():
+        Aa = A[apart]
+        d_ab = polygon_signed_distance(B, Aa).min(axis=1)  # A's vertices to B
+        # B's vertices to A's edges (point-segment distances)
+        ea, la = eA[apart], lA[apart]
+        r = B[None, :, None, :] - Aa[:, None, :, :]  # (K',N,M,2)
+        t = np.clip(np.einsum("knmd,kmd->knm", r, ea) / la[:, None, :] ** 2, 0.0, 1.0)
+        d = r - t[..., None] * ea[:, None, :, :]
+        d_ba = np.sqrt((d**2).sum(axis=3)).min(axis=(1, 2))
+        out[apart] = np.minimum(d_ab, d_ba)
+    return out
+
+
+def footprint_clearance(polys: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(K,): the clearance (m) between each footprint of ``polys`` (K,M,2) and the footprint
+    ``poly`` (N,2), all convex CCW: their distance, 0 when they touch or overlap (an object
+    tucked under a bowl's flared rim is next to the bowl, not inside it)."""
+    return np.maximum(convex_clearance(polys, poly), 0.0)
+
+
+def directional_offsets(polys: np.ndarray, poly: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Where footprints ``polys`` (K,M,2) lie along the x,y unit ``direction`` from the footprint
+    ``poly`` (N,2): ``gap`` (K,) the clearance along it (the nearest point of each beyond the
+    farthest of ``poly``; negative when they overlap along it), ``lateral`` (K,) the sideways
+    offset of the middles of their extents across it, and ``half_width`` half of ``poly``'s
+    extent across it (m)."""
+    A = np.asarray(polys, dtype=float)
+    A = A[None] if A.ndim == 2 else A
+    B = np.asarray(poly, dtype=float)
+    u = np.asarray(direction, dtype=float)
+    perp = np.array([-u[1], u[0]])
+    gap = (A @ u).min(axis=1) - float((B @ u).max())
+    across_a, across_b = A @ perp, B @ perp
+    mid_a = 0.5 * (across_a.max(axis=1) + across_a.min(axis=1))
+    mid_b = 0.5 * float(across_b.max() + across_b.min())
+    return gap, np.abs(mid_a - mid_b), 0.5 * float(across_b.max() - across_b.min())
+
+
+def side_anchor(poly: np.ndarray, center: np.ndarray, direction: np.ndarray, fraction: float) -> np.ndarray:
+    """The x,y point ``fraction`` of the way from ``center`` to the edge of the footprint
+    ``poly`` along the unit ``direction``: where a band relation with a ``side`` measures from."""
+    c = np.asarray(center, dtype=float)[:2]
+    u = np.asarray(direction, dtype=float)
+    return c + u * float(support_function(poly, c, u[None])[0]) * float(fraction)
 
 
 def shrink_polygon(poly: np.ndarray, distance: float) -> np.ndarray | None:
@@ -363,6 +436,11 @@ class CandidateGeometry:
 
     def __len__(self) -> int:
         return len(self.T)
+
+    @property
+    def polygon(self) -> np.ndarray:
+        """(K,R,2): the moved footprint's ring, the object's x,y hull (at most 20 vertices, CCW)."""
+        return self.footprint[:, : (self.footprint.shape[1] - 1) // 2, :2]
 
 
 def candidate_geometry(obj: ObjectGeometry, T: np.ndarray) -> CandidateGeometry:

@@ -110,7 +110,9 @@ class FinalState:
     the task declares in the reference's frame (``kind`` ``box`` or ``cylinder``, ``center`` (2,), ``half_extents`` (2,) or ``radius``,
     ``z_floor``, ``z_rim``; None when it declares none); ``tolerances``: the task's success
     tolerances (``fully_inside``, ``footprint_tolerance``, ``rim_tolerance``,
-    ``on_height_tolerance``, ...); ``table_height`` (m); ``base_yaw`` (rad)."""
+    ``on_height_tolerance``, ...); ``table_height`` (m); ``base_yaw`` (rad); ``cameras``: name ->
+    4x4 world-from-camera pose of the cameras a relation's ``frame='camera:NAME'`` may name (the
+    true poses)."""
 
     object_pose: np.ndarray
     object_hull: np.ndarray
@@ -120,6 +122,14 @@ class FinalState:
     tolerances: Mapping[str, Any] = field(default_factory=dict)
     table_height: float = 0.0
     base_yaw: float = 0.0
+    cameras: Mapping[str, Any] = field(default_factory=dict)
+
+    def frame_axes(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """(forward, left) x,y unit vectors of a relation frame (``robot`` or ``camera:NAME``),
+        as ``frame_axes`` gives them to the energies."""
+        from types import SimpleNamespace
+
+        return frame_axes(frame, SimpleNamespace(cameras=dict(self.cameras)), None, self.base_yaw)
 
     def in_reference_frame(self) -> tuple[np.ndarray, np.ndarray]:
         """The moved object's origin (3,) and hull vertices (N,3) in the reference's frame,

@@ -17,10 +17,12 @@ import numpy as np
 
 from fgs_core.placement import (
     CandidateGeometry,
+    directional_offsets,
+    footprint_clearance,
     object_geometry,
     polygon_signed_distance,
     reference_surface,
-    support_function,
+    side_anchor,
 )
 from fgs_core.relations import direction_of as _direction_of
 from fgs_core.relations import frame_axes
@@ -46,23 +48,11 @@ def _xy(a: np.ndarray) -> np.ndarray:
     return a[..., :2]
 
 
-def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.linalg.norm(v, axis=-1)
-    safe = np.where(n > 1e-9, n, 1.0)
-    u = v / safe[..., None]
-    u = np.where((n > 1e-9)[..., None], u, np.array([1.0, 0.0]))
-    return u, n
-
-
 def gap(cand: CandidateGeometry, ref: SceneObject) -> np.ndarray:
-    """Horizontal clearance (m) between the moved object and the reference along the line of
-    their centroids: centroid distance minus each one's extent along that line."""
-    rg = object_geometry(ref)
-    d = _xy(cand.centroid) - rg.centroid[:2]
-    u, dist = _unit(d)
-    ext_ref = support_function(rg.polygon, rg.centroid[:2], u)
-    ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), -u)
-    return dist - ext_ref - ext_obj
+    """(K,) horizontal clearance (m) between the moved object's footprint and the reference's
+    (``fgs_core.placement.footprint_clearance``: 0 when they touch or overlap), the measure the
+    success tests judge too."""
+    return footprint_clearance(cand.polygon, object_geometry(ref).polygon)
 
 
 def _relu(x: np.ndarray) -> np.ndarray:
@@ -104,8 +94,7 @@ def _side_anchor(ref: SceneObject, p, ctx) -> np.ndarray:
     if p["side"] in (None, "", "center"):
         return rg.centroid[:2]
     fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
-    u = _direction_of(p["side"], fwd, left)
-    return rg.centroid[:2] + u * float(support_function(rg.polygon, rg.centroid[:2], u[None])[0]) * p["side_fraction"]
+    return side_anchor(rg.polygon, rg.centroid, _direction_of(p["side"], fwd, left), p["side_fraction"])
 
 
 def _energy_band(cand, ref, p, ctx):
@@ -129,16 +118,7 @@ def energy_direction(kind):
     def fn(cand, ref, p, ctx):
         fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
         a = _direction_of(kind, fwd, left)
-        perp = np.array([-a[1], a[0]])
-        rg = object_geometry(ref)
-        d = _xy(cand.centroid) - rg.centroid[:2]
-        along = d @ a
-        ext_ref = float(support_function(rg.polygon, rg.centroid[:2], a[None])[0])
-        ext_obj = support_function(_xy(cand.hull), _xy(cand.centroid), np.broadcast_to(-a, (len(cand), 2)))
-        gap = along - ext_ref - ext_obj
-        half_width = float(max(support_function(rg.polygon, rg.centroid[:2], perp[None])[0],
-                               support_function(rg.polygon, rg.centroid[:2], -perp[None])[0]))
-        lateral = np.abs(d @ perp)
+        gap, lateral, half_width = directional_offsets(cand.polygon, object_geometry(ref).polygon, a)
         return _relu(p["min_gap"] - gap) + _relu(gap - p["max_gap"]) + _relu(lateral - half_width - p["lateral_slack"])
 
     fn.__name__ = f"energy_{kind}"

@@ -8,7 +8,9 @@ the rim (plus ``rim_tolerance``); for ``on``, the lowest hull vertex within 1 cm
 ``on_height_tolerance`` above the region's floor. The kinds beside a reference judge the
 footprints (the x,y convex hulls of the true hulls): ``near``/``next_to`` a clearance band,
 ``away_from`` a least clearance, the directional kinds a clearance along the direction in the
-robot frame and a sideways offset, each resting on the table; ``upright`` the tilt of the
+relation's frame (the robot's, or a camera's at its true pose) and a sideways offset, each
+resting on the table, all through the measures the energies use
+(``fgs_core.placement.footprint_clearance``, ``directional_offsets``, ``side_anchor``); ``upright`` the tilt of the
 object's own vertical. ``footprint_tolerance`` widens every band. Stability (the object at rest)
 is the simulator's own part of the test. numpy and the core's geometry only.
 """
@@ -67,27 +69,13 @@ def _footprint(vertices: np.ndarray) -> np.ndarray:
     return convex_hull_2d(np.asarray(vertices, dtype=float)[:, :2])
 
 
-def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether two convex polygons overlap (no separating axis among their edge normals)."""
-    for poly in (a, b):
-        e = np.roll(poly, -1, axis=0) - poly
-        normals = np.stack([e[:, 1], -e[:, 0]], axis=1)
-        for n in normals:
-            pa, pb = a @ n, b @ n
-            if pa.max() < pb.min() or pb.max() < pa.min():
-                return False
-    return True
-
-
 def footprint_gap(state: FinalState) -> float:
     """The horizontal clearance (m) between the object's and the reference's footprints (the
-    x,y convex hulls of their hulls): 0 when they overlap."""
-    from fgs_core.placement import polygon_signed_distance
+    x,y convex hulls of their hulls), 0 when they overlap: ``fgs_core.placement.footprint_clearance``,
+    the measure the energies use on candidates."""
+    from fgs_core.placement import footprint_clearance
 
-    a, b = _footprint(state.object_vertices), _footprint(state.reference_vertices)
-    if _overlap(a, b):
-        return 0.0
-    return float(min(polygon_signed_distance(b, a).min(), polygon_signed_distance(a, b).min()))
+    return float(footprint_clearance(_footprint(state.object_vertices)[None], _footprint(state.reference_vertices))[0])
 
 
 def _on_the_table(state: FinalState) -> bool:
@@ -102,12 +90,22 @@ def _slack(state: FinalState) -> float:
 
 def holds_band(state: FinalState, params: dict) -> bool:
     """``near``/``next_to``: resting on the table with its footprint's clearance to the
-    reference's in [min_gap, max_gap] (less/plus ``footprint_tolerance``); with ``side``, its
-    centre within max_gap of that side's anchor instead."""
+    reference's in [min_gap, max_gap] (less/plus ``footprint_tolerance``); with ``side``, the
+    distance of its centre (the mean of its hull's vertices) from that side's anchor
+    (``fgs_core.placement.side_anchor``) in that band instead."""
     if not _on_the_table(state):
         return False
-    if params.get("side") not in (None, "", "center"):
-        raise ValueError("a task's near/next_to goal with a side is not judged yet; give the side as the relation left_of/right_of/...")
+    if params.get("side") is not None:
+        from fgs_core.placement import side_anchor
+        from fgs_core.relations import direction_of
+
+        ref = np.asarray(state.reference_vertices, dtype=float)
+        centre = ref[:, :2].mean(axis=0)
+        if params["side"] not in ("", "center"):
+            fwd, left = state.frame_axes(str(params.get("frame", "robot")))
+            centre = side_anchor(_footprint(ref), centre, direction_of(params["side"], fwd, left), params["side_fraction"])
+        dist = float(np.linalg.norm(np.asarray(state.object_vertices, dtype=float)[:, :2].mean(axis=0) - centre))
+        return bool(params["min_gap"] - _slack(state) <= dist <= params["max_gap"] + _slack(state))
     gap = footprint_gap(state)
     return bool(params["min_gap"] - _slack(state) <= gap <= params["max_gap"] + _slack(state))
 
@@ -121,25 +119,18 @@ def holds_direction(side: str):
     """The success test of a directional kind: resting on the table, beyond the reference along
     the direction (robot frame: the base's yaw) by a clearance in [min_gap, max_gap], and not
     more than its half width + ``lateral_slack`` to the side."""
+    from fgs_core.placement import directional_offsets
     from fgs_core.relations import direction_of
 
     def holds(state: FinalState, params: dict) -> bool:
-        frame = str(params.get("frame", "robot"))
-        if frame not in ("robot", "base", "world"):
-            raise ValueError(f"a task's directional goal is judged in the robot frame; frame={frame!r} is not judged yet")
         if not _on_the_table(state):
             return False
-        fwd = np.array([np.cos(state.base_yaw), np.sin(state.base_yaw)])
-        left = np.array([-fwd[1], fwd[0]])
-        u = direction_of(side, fwd, left)
-        perp = np.array([-u[1], u[0]])
+        fwd, left = state.frame_axes(str(params.get("frame", "robot")))
         a, b = _footprint(state.object_vertices), _footprint(state.reference_vertices)
-        gap = float((a @ u).min() - (b @ u).max())
-        centre = a.mean(axis=0) - b.mean(axis=0)
-        half_width = 0.5 * float((b @ perp).max() - (b @ perp).min())
+        gap, lateral, half_width = (float(np.asarray(x).ravel()[0]) for x in directional_offsets(a[None], b, direction_of(side, fwd, left)))
         slack = _slack(state)
         return bool(params["min_gap"] - slack <= gap <= params["max_gap"] + slack
-                    and abs(float(centre @ perp)) <= half_width + params["lateral_slack"] + slack)
+                    and lateral <= half_width + params["lateral_slack"] + slack)
 
     holds.__name__ = f"holds_{side}"
     return holds

@@ -147,6 +147,7 @@ class SuccessJudging:
             tolerances=dict(self.task.success),
             table_height=0.0,  # the table top is the world's z = 0
             base_yaw=0.0,
+            cameras={c.name: c.T_world_cam for c in self._cameras},
         )
         return bool(relation_kind(self.task.relation).holds(state, dict(self.task.relation_params)))
 

@@ -51,8 +51,33 @@ def test_directional_kinds_are_judged_in_the_robot_frame():
     assert not holds("left_of", state(0.62, 0.12))  # too far to the side of the left direction
     rotated = FinalState(pose(0.5, 0.12, 0.02), OBJ, pose(0.5, 0.0, 0.03), REF, None, {}, base_yaw=np.pi)
     assert holds("right_of", rotated)  # a base turned round: its right is +y
-    with pytest.raises(ValueError, match="robot frame"):
-        holds("left_of", left, frame="camera:cam0")
+
+
+def test_directional_kinds_are_judged_in_a_camera_frame_too():
+    from fgs_core.interfaces import ConfigError
+
+    # a camera on the robot's left (+y) looking back across the table (-y), OpenCV axes:
+    # z forward = -y, y down = -z, so x (its right) = -x of the world and its left is +x
+    T = np.eye(4)
+    T[:3, :3] = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]]).T
+    T[:3, 3] = [0.5, 1.0, 0.4]
+
+    def seen(x, y):
+        return FinalState(pose(x, y, 0.02), OBJ, pose(0.5, 0.0, 0.03), REF, None, {"footprint_tolerance": 0.0}, cameras={"side": T})
+
+    assert holds("left_of", seen(0.62, 0.0), frame="camera:side")  # the robot's "behind" is this camera's left
+    assert not holds("left_of", seen(0.62, 0.0)) and holds("behind", seen(0.62, 0.0))
+    assert holds("in_front_of", seen(0.5, 0.12), frame="camera:side")  # towards the camera
+    assert not holds("left_of", seen(0.5, 0.12), frame="camera:side")
+    with pytest.raises(ConfigError, match="cameras: side"):
+        holds("left_of", seen(0.62, 0.0), frame="camera:top")
+
+
+def test_a_band_with_a_side_is_judged_from_that_side_s_anchor():
+    # the reference's left edge at y = 0.05; with side_fraction 1 the anchor is (0.5, 0.05)
+    assert holds("near", state(0.5, 0.09), side="left", side_fraction=1.0, max_gap=0.05)
+    assert not holds("near", state(0.5, -0.09), side="left", side_fraction=1.0, max_gap=0.05)
+    assert holds("near", state(0.5, -0.09), side="right", side_fraction=1.0, max_gap=0.05)
 
 
 def test_away_from_and_upright():
