@@ -413,6 +413,14 @@ def resolve_params(relation: Relation, overrides: Mapping[str, Any] | None = Non
         raise ConfigError(f"relation {relation.kind!r}: side must be one of {', '.join(_SIDES)}, got {out['side']!r}")
     if "frame" in out and not isinstance(out["frame"], str):
         raise ConfigError(f"relation {relation.kind!r}: frame must be 'robot' or 'camera:NAME', got {out['frame']!r}")
+    for k in ("min_gap", "max_gap"):
+        if k in out and isinstance(out[k], float) and out[k] < 0:
+            raise ConfigError(f"relation {relation.kind!r}: {k} must be >= 0 m (a clearance), got {out[k]}")
+    if isinstance(out.get("min_gap"), float) and isinstance(out.get("max_gap"), float) and out["min_gap"] > out["max_gap"]:
+        raise ConfigError(
+            f"relation {relation.kind!r}: min_gap {out['min_gap']} m is above max_gap {out['max_gap']} m, so no placement can meet it; "
+            "lower min_gap or raise max_gap"
+        )
     return out
 
 

@@ -332,6 +332,36 @@ def _warn_shared_names(task: str, source: str, objects: Sequence["ObjectSpec"]) 
             owner.setdefault(n, o.name)
 
 
+def _check_goal_fits_workspace(ctx, relation: str, params: Mapping[str, Any], placement: Mapping[str, Any], lower, upper) -> None:
+    """Refuse a beside-the-reference goal whose nearest allowed spot, ``min_gap`` from the
+    reference's centre (the most lenient reading: a reference of no size), leaves the workspace
+    for every start of the reference: no trial could meet it. Directional kinds in the robot
+    frame are checked along their direction, the bands in every direction."""
+    gap = params.get("min_gap")
+    if not isinstance(gap, float) or gap <= 0:
+        return
+    from fgs_core.relations import direction_of, relation_kind
+
+    spec = relation_kind(relation)
+    if spec.support is not None or not spec.needs_reference:
+        return
+    fwd, left = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    if spec.direction is not None:
+        if str(params.get("frame", "robot")) not in ("robot", "base", "world"):
+            return  # a camera's frame: the cameras are placed later
+        dirs = [direction_of(spec.direction, fwd, left)]
+    else:
+        dirs = [np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0, 2 * np.pi, 32, endpoint=False)]
+    corners = [np.array([x, y]) for x in placement["x"] for y in placement["y"]]
+    lo, hi = np.asarray(lower[:2], dtype=float), np.asarray(upper[:2], dtype=float)
+    if not any(np.all((c + gap * u >= lo) & (c + gap * u <= hi)) for c in corners for u in dirs):
+        raise ctx.error(
+            "target.params.min_gap",
+            f"{relation} with min_gap {gap} m leaves the workspace x {lo[0]}..{hi[0]}, y {lo[1]}..{hi[1]} wherever the reference "
+            "starts; lower min_gap, move the reference's placement or widen the workspace",
+        )
+
+
 def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
     """Validate a task dict (see the module docstring); every problem is one ``ConfigError``
     line naming the task, its file and the field (a value of a kind no check foresaw is still
@@ -461,6 +491,7 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     except ConfigError as exc:
         raise ctx.error("target.params", str(exc)) from None
     by_name = {o.name: o for o in all_objects}
+    _check_goal_fits_workspace(ctx, tg["relation"], rel_params, by_name[tg["reference"]].placement, lower, upper)
     if by_name[tg["object"]].role != "manipulated":
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
     if by_name[tg["reference"]].role == "distractor":

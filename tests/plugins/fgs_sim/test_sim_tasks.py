@@ -219,3 +219,21 @@ def test_the_upright_and_exclusive_success_fields_are_checked(apple_task):
     assert parse_task(apple_task).success["max_tilt_deg"] is None and parse_task(apple_task).success["exclusive"] is False
     t["success"] = {"exclusive": "yes"}
     assert "success.exclusive" in _err(t) and "true or false" in _err(t)
+
+
+@pytest.mark.parametrize("name,params,needle", [
+    ("apple_next_to_bowl", {"min_gap": 0.05, "max_gap": 0.02}, "min_gap 0.05 m is above max_gap 0.02"),
+    ("apple_next_to_bowl", {"max_gap": -0.01}, "max_gap must be >= 0"),
+    ("apple_left_of_bowl", {"min_gap": 0.75, "max_gap": 0.9}, "leaves the workspace"),
+    ("cutter_away_from_box", {"min_gap": 2.0}, "leaves the workspace"),
+])
+def test_band_goals_that_cannot_be_met_are_refused_when_the_task_loads(name, params, needle):
+    import yaml
+
+    with open(os.path.join(CONF, "task", f"{name}.yaml")) as f:
+        t = yaml.safe_load(f)
+    t["target"]["params"] = {**(t["target"].get("params") or {}), **params}
+    with pytest.raises(ConfigError, match=needle):
+        parse_task(t)
+    t["target"]["params"] = {}
+    parse_task(t)  # the shipped goal loads
