@@ -1,10 +1,10 @@
 """The ``fgs`` command.
 
 ``fgs run``, ``fgs bench`` and ``fgs ground`` are Hydra apps over ``conf/config.yaml``: they take
-overrides (``planner=placo seed=3``) and ``-m`` for multiruns. ``fgs report`` and ``fgs plugins``
-read files and the registry, so they take plain options. Plugins add the other commands
-(``fgs capture``, ``fgs view``, ``fgs calibrate``...) through the ``fgs_add_commands`` hook; this
-module imports no plugin.
+overrides (``planner=placo seed=3``) and ``-m`` for multiruns. ``fgs report``, ``fgs merge``,
+``fgs export`` and ``fgs plugins`` read files and the registry, so they take plain options.
+Plugins add the other commands (``fgs capture``, ``fgs view``, ``fgs calibrate``...) through the
+``fgs_add_commands`` hook; this module imports no plugin.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
     "bench": "Run N seeded trials of a task; append results.jsonl, write summary.json and table.md; resumes.",
     "merge": "Pool benchmark runs split by seed (shards, or an extension run later) into one bench directory per task and variant.",
+    "export": "Write the executed trials of benchmark runs as a robot-learning dataset (lerobot: the LeRobot v3.0 format).",
     "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
     "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
     "plugins": "List every registered component by kind and every relation kind, with its plugin and distribution.",
@@ -253,6 +254,34 @@ def _cmd_merge(argv: list[str]) -> None:
             print(f"  note: {note}")
 
 
+def _cmd_export(argv: list[str]) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="fgs export",
+        description=COMMANDS["export"],
+        epilog="One episode per executed trial: the planned joint trajectory sampled at --fps (observation.state, action), "
+        "the evaluation camera's images before and after the motion, the instruction as the task, success per episode "
+        "and next.success on its last frame. Trials that did not execute are counted and left out. docs/datasets.md says more.",
+    )
+    ap.add_argument("format", choices=["lerobot"], help="the dataset format")
+    ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench, merged or run directories (searched for results.jsonl and episode.json)")
+    ap.add_argument("--out", required=True, help="a new or empty folder for the dataset (LeRobotDataset(repo_id, root=OUT) opens it)")
+    ap.add_argument("--fps", type=int, default=30, help="frames per second at which the trajectory is sampled (default 30)")
+    ap.add_argument("--no-images", action="store_true", help="leave the camera images out")
+    args = ap.parse_args(argv)
+    from fgs_core.lerobot_export import export_lerobot
+
+    done = export_lerobot(args.dirs, args.out, fps=args.fps, images=not args.no_images)
+    for note in done["notes"]:
+        print(f"note: {note}")
+    skipped = sum(done["skipped"].values())
+    why = f" ({', '.join(f'{k}: {v}' for k, v in sorted(done['skipped'].items()))})" if skipped else ""
+    print(f"wrote {done['episodes']} episode(s), {done['frames']} frames at {done['fps']} fps, {done['tasks']} task(s), "
+          f"{'with' if done['images'] else 'without'} camera images, to {done['out']}; "
+          f"left out {skipped} of {done['trials']} trial(s) that did not execute{why}")
+
+
 def _plugin_commands() -> dict[str, Command]:
     """The commands the loaded plugins add: first-party ones in the order of ``_PLUGIN_COMMANDS``,
     then the others in the order their plugins were loaded."""
@@ -309,6 +338,8 @@ def main(argv: list[str] | None = None) -> None:
             return _cmd_report(rest)
         if cmd == "merge":
             return _cmd_merge(rest)
+        if cmd == "export":
+            return _cmd_export(rest)
         if "-h" in rest or "--help" in rest:
             return _print_help(cmd)
         if cmd == "ground":
