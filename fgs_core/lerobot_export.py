@@ -9,9 +9,10 @@ LeRobot's dataset layout (codebase version ``v3.0``), as written here::
     data/chunk-000/file-000.parquet          one row per frame (a new file past data_files_size_in_mb)
 
 One LeRobot episode per executed trial (its plan was ``ok`` and the env ran it). Its frames
-sample the planner's joint trajectory (``trajectory.json``, the whole plan on one clock) at
-``fps``: frame ``k`` is at ``k / fps`` s, the joints interpolated linearly between the plan's
-samples, the last frame at the plan's end pose. Per frame:
+sample the planner's joint trajectory (``trajectory.json``, the whole plan on one clock; a
+guarded probe that the env skipped is cut out, ``as_executed``) at ``fps``: frame ``k`` is at
+``k / fps`` s, the joints interpolated linearly between the plan's samples, the last frame at
+the plan's end pose. Per frame:
 
 * ``observation.state``: the planned joint positions (rad) and the gripper command (0 open,
   1 closed) at the frame's time;
@@ -26,7 +27,7 @@ samples, the last frame at the plan's end pose. Per frame:
 
 The instruction is the episode's task. The episode table adds ``success`` and where the
 episode came from (``fgs_task``, ``seed``, ``variant``, ``config_digest``, ``failure_reason``,
-``forecast_error_cm``, ``source``: the trial folder).
+``forecast_error_cm``, ``guarded_probe``, ``source``: the trial folder, relative to the dataset's).
 
 pyarrow and pandas are imported inside the functions that write (``forecast-gs[dataset]``).
 """
@@ -408,7 +409,7 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
                     "success": success, "fgs_task": str(rec.get("task", "")), "seed": int(rec.get("seed", 0)),
                     "variant": str(rec.get("variant", "")), "config_digest": rec.get("config_digest"),
                     "failure_reason": rec.get("failure_reason"), "forecast_error_cm": rec.get("forecast_error_cm"),
-                    "guarded_probe": probe, "source": t.trial_dir,
+                    "guarded_probe": probe, "source": os.path.relpath(t.trial_dir, out_dir) if t.trial_dir else None,
                 })
                 total += n
         finally:

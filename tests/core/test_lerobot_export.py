@@ -247,7 +247,7 @@ def check_with_lerobot(out: str) -> None:
     eps = pq.read_table(os.path.join(out, "meta", "episodes", "chunk-000", "file-000.parquet")).to_pylist()
     assert ds.num_episodes == len(eps) and len(ds) == sum(e["length"] for e in eps)
     for e in eps:
-        traj = read_trajectory(os.path.join(e["source"], "trajectory.json"))
+        traj = read_trajectory(os.path.join(out, e["source"], "trajectory.json"))
         first, last = ds[e["dataset_from_index"]], ds[e["dataset_to_index"] - 1]
         assert first["task"] == e["tasks"][0]
         assert np.allclose(first["observation.state"].numpy()[:-1], traj["positions"][0], atol=1e-6)
