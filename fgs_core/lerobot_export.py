@@ -35,11 +35,12 @@ pyarrow and pandas are imported inside the functions that write (``forecast-gs[d
 from __future__ import annotations
 
 import glob
+import io
 import json
 import math
 import os
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -67,7 +68,6 @@ class Trial:
     record: dict
     trial_dir: str
     run_dir: str
-    notes: list[str] = field(default_factory=list)
 
     @property
     def label(self) -> str:
@@ -210,12 +210,11 @@ def episode_frames(traj: dict, fps: int) -> dict[str, np.ndarray]:
 
 
 def _png(path: str) -> tuple[bytes, tuple[int, int, int]]:
+    """The image at ``path`` as RGB PNG bytes, and its shape (H, W, 3)."""
     from PIL import Image
 
     with open(path, "rb") as f:
         data = f.read()
-    import io
-
     with Image.open(io.BytesIO(data)) as im:
         w, h = im.size
         if im.mode != "RGB":  # LeRobot decodes to RGB; keep the bytes an RGB PNG
@@ -225,13 +224,13 @@ def _png(path: str) -> tuple[bytes, tuple[int, int, int]]:
     return data, (h, w, 3)
 
 
-def _pixels(data: bytes) -> np.ndarray:
-    import io
-
+def _histogram(data: bytes) -> np.ndarray:
+    """(3, 256): how many pixels of the PNG ``data`` take each 8-bit value, per colour channel."""
     from PIL import Image
 
     with Image.open(io.BytesIO(data)) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
+        px = np.asarray(im.convert("RGB"), dtype=np.uint8).reshape(-1, 3)
+    return np.stack([np.bincount(px[:, c], minlength=256) for c in range(3)])
 
 
 def _stats(values: np.ndarray) -> dict[str, list]:
@@ -246,24 +245,22 @@ def _stats(values: np.ndarray) -> dict[str, list]:
 
 
 def _image_stats(images: list[tuple[bytes, int]]) -> dict[str, list]:
-    """Per-channel statistics (shape (3, 1, 1), values in [0, 1]) over every frame's image,
-    each distinct image weighted by the frames that carry it; quantiles from the pooled pixels."""
-    total = sum(n for _, n in images)
-    pix = [(_pixels(b).reshape(-1, 3), n) for b, n in images]
-    mean = sum(p.mean(0) * n for p, n in pix) / total
-    sq = sum((p ** 2).mean(0) * n for p, n in pix) / total
-    pooled = np.concatenate([p for p, _ in pix])
-    weights = np.concatenate([np.full(len(p), n / len(p)) for p, n in pix])
-    order = np.argsort(pooled, axis=0)
-    out = {"min": np.min([p.min(0) for p, _ in pix], axis=0), "max": np.max([p.max(0) for p, _ in pix], axis=0),
-           "mean": mean, "std": np.sqrt(np.maximum(sq - mean ** 2, 0.0)), "count": np.array([total])}
+    """Per-channel statistics (shape (3, 1, 1), values in [0, 1]) over every frame's pixels,
+    each distinct image (PNG bytes) weighted by the number of frames that carry it; exact, from
+    the 8-bit histograms."""
+    hist = sum(_histogram(b).astype(np.float64) * n for b, n in images)
+    levels = np.arange(256) / 255.0
+    total = hist.sum(axis=1)
+    mean = hist @ levels / total
+    std = np.sqrt(np.maximum(hist @ levels ** 2 / total - mean ** 2, 0.0))
+    cum = np.cumsum(hist, axis=1) / total[:, None]
+    present = hist > 0
+    out = {"min": levels[present.argmax(axis=1)], "max": levels[255 - present[:, ::-1].argmax(axis=1)], "mean": mean, "std": std}
     for q in QUANTILES:
-        vals = []
-        for c in range(3):
-            cw = np.cumsum(weights[order[:, c]])
-            vals.append(pooled[order[np.searchsorted(cw, q * cw[-1]), c], c])
-        out[f"q{int(round(q * 100)):02d}"] = np.array(vals)
-    return {k: (np.asarray(x).reshape(3, 1, 1).tolist() if k != "count" else np.asarray(x).tolist()) for k, x in out.items()}
+        out[f"q{int(round(q * 100)):02d}"] = levels[np.array([np.searchsorted(cum[c], q) for c in range(3)])]
+    stats = {k: np.asarray(v).reshape(3, 1, 1).tolist() for k, v in out.items()}
+    stats["count"] = [int(sum(n for _, n in images))]
+    return stats
 
 
 def _import_arrow():

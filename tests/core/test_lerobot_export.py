@@ -1,7 +1,6 @@
 """fgs export lerobot: executed trials as a LeRobot v3.0 dataset, checked against the format's
 documented layout with pyarrow and pandas, and opened with LeRobot's own loader where it is installed."""
 
-import io
 import json
 import os
 import subprocess
@@ -156,7 +155,19 @@ def test_export_writes_the_documented_lerobot_v3_layout(tmp_path):
     assert set(st) >= {"min", "max", "mean", "std", "count", "q01", "q50", "q99"}
     state_all = np.array(rows["observation.state"])
     assert np.allclose(st["mean"], state_all.mean(0), atol=1e-6) and st["count"] == [data.num_rows]
-    assert np.array(stats[CAMERA]["mean"]).shape == (3, 1, 1) and 0 <= np.min(stats[CAMERA]["min"]) <= np.max(stats[CAMERA]["max"]) <= 1
+    pixels = []  # every frame's pixels, in [0, 1], from the trials' own images
+    for e, seed in zip(eps, (0, 2)):
+        trial = bench / "trials" / f"seed_{seed:03d}"
+        before = _image((20 + seed, 40, 60)).reshape(-1, 3) / 255.0
+        after = _image((200, 100 + seed, 50)).reshape(-1, 3) / 255.0
+        assert (trial / "before.png").exists()
+        pixels += [before] * (e["length"] - 1) + [after]
+    pixels = np.concatenate(pixels)
+    cam = {k: np.array(v) for k, v in stats[CAMERA].items()}
+    assert cam["mean"].shape == (3, 1, 1) and cam["count"].tolist() == [data.num_rows]
+    assert np.allclose(cam["mean"].ravel(), pixels.mean(0)) and np.allclose(cam["std"].ravel(), pixels.std(0))
+    assert np.allclose(cam["min"].ravel(), pixels.min(0)) and np.allclose(cam["max"].ravel(), pixels.max(0))
+    assert np.allclose(cam["q50"].ravel(), np.quantile(pixels, 0.5, axis=0, method="inverted_cdf"))
 
 
 def test_a_probe_the_env_skipped_is_cut_and_one_it_played_is_kept(tmp_path):
