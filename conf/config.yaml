@@ -28,6 +28,9 @@ save_scene: true        # scene.ply
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
 observation: null       # env=recorded: the capture folder or transforms.json to load
+relations: {}           # kind -> parameters for every grounded relation of that kind: what "next to" means here,
+                        # e.g. +relations.next_to.max_gap=0.06; the energy, the samplers' region and the record share them
+                        # (a relation's own parameters, as an LLM may give, win); docs/relations.md
 detection:              # the detector stage (fgs_core/detection.py, docs/perception.md)
   labels: []            # extra names the detector may give, beside the instruction's nouns and the task's names
   replace_existing: false  # true: detect on every frame, replacing masks that came with it

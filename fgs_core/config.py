@@ -7,7 +7,7 @@ Component configs (one per plugin component) are registered by the plugins thems
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 
 @dataclass
@@ -101,6 +101,7 @@ class RootConfig:
     first_seed: int = 0
     observation: Optional[str] = None
     detection: DetectionSettings = field(default_factory=DetectionSettings)
+    relations: Dict[str, Any] = field(default_factory=dict)  # kind -> parameters: what the instruction's words mean here (fgs_core.relations.with_configured_params)
     level_cameras: Any = None
     refine_cameras: Any = None
     labeller: Any = None

@@ -34,6 +34,7 @@ from fgs_core.interfaces import (
     NounSource,
 )
 from fgs_core.registry import PluginSystem
+from fgs_core.relations import check_configured_params, with_configured_params
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
 STAGES = ("observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
@@ -91,6 +92,7 @@ def instantiate_component(cfg: Any, kind: str, **extra: Any) -> Any:
 
 def build_components(cfg: Any) -> Components:
     """Instantiate every component of the config (heavy imports happen here)."""
+    check_configured_params(_plain(cfg.get("relations")))  # before anything is built
     task = _plain(cfg.get("task"))
     robot = _plain(cfg.get("robot"))
     labeller = instantiate_component(cfg, "labeller")
@@ -299,6 +301,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
                 if warned and not scene.objects:  # the likely cause was said when the observation was read
                     result.error += "; the observation's loader warned: " + " | ".join(warned)
                 return
+            task = with_configured_params(task, _plain(cfg.get("relations")))
             st["result"] = task
         result.task_spec = task
         context["task"] = task

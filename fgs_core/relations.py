@@ -424,6 +424,36 @@ def resolve_params(relation: Relation, overrides: Mapping[str, Any] | None = Non
     return out
 
 
+def check_configured_params(configured: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """The root config's ``relations`` (kind -> parameters) as plain dicts, each kind registered
+    and its parameters valid (``resolve_params``); a ``ConfigError`` naming the key otherwise."""
+    out: dict[str, dict[str, Any]] = {}
+    for kind, params in dict(configured or {}).items():
+        if str(kind) not in relation_kinds():
+            raise ConfigError(f"relations.{kind}: no plugin registers the relation kind {kind!r}; registered: {', '.join(relation_kinds())}")
+        if params is not None and not isinstance(params, Mapping):
+            raise ConfigError(f"relations.{kind} must map parameter names to values, got {params!r}")
+        out[str(kind)] = {str(k): v for k, v in dict(params or {}).items()}
+        try:
+            resolve_params(Relation(str(kind), "_", "_", out[str(kind)]))
+        except ConfigError as exc:
+            raise ConfigError(f"relations.{kind}: {exc}") from None
+    return out
+
+
+def with_configured_params(task: TaskSpec, configured: Mapping[str, Any] | None) -> TaskSpec:
+    """``task`` with the configured parameters of each relation's kind written into the
+    relation (its own parameters win): the grounded record, the samplers' region and the
+    scorer's energy then read the same numbers."""
+    conf = check_configured_params(configured)
+    if not conf:
+        return task
+    import dataclasses
+
+    rels = tuple(dataclasses.replace(r, params={**conf.get(r.kind, {}), **dict(r.params or {})}) if r.kind in conf else r for r in task.relations)
+    return dataclasses.replace(task, relations=rels)
+
+
 def validate_relation(relation: Relation, scene: Scene | None = None) -> dict[str, Any]:
     """Check a relation against its definition (kind, reference, parameters); returns its
     resolved parameters. Raises ConfigError with the problem named."""

@@ -80,3 +80,42 @@ def test_primary_relation_prefers_a_kind_with_a_support():
     assert primary_relation(task) is on
     assert primary_relation(TaskSpec("t", "a", ("c",), (near,))) is near
     assert primary_relation(TaskSpec("t", "a", (), (Relation("upright", "a"),))) is None
+
+
+def test_configured_relation_params_reach_every_grounded_relation_of_their_kind():
+    from fgs_core.relations import with_configured_params
+    from fgs_core.types import TaskSpec
+
+    task = TaskSpec("put a next to b", "a", ("b",), (Relation("next_to", "a", "b", {}), Relation("near", "a", "b", {"max_gap": 0.1})))
+    out = with_configured_params(task, {"next_to": {"max_gap": 0.06}, "near": {"max_gap": 0.2, "min_gap": 0.01}})
+    assert out.relations[0].params == {"max_gap": 0.06}
+    assert out.relations[1].params == {"max_gap": 0.1, "min_gap": 0.01}  # the relation's own value wins
+    assert with_configured_params(task, None) is task
+
+
+@pytest.mark.parametrize("configured,needle", [
+    ({"nextto": {"max_gap": 0.1}}, "registered: inside, on"),
+    ({"next_to": {"min_gap": 0.1}}, "min_gap 0.1 m is above max_gap 0.04"),
+    ({"left_of": {"side": "up"}}, None),  # an unknown parameter: a warning, not an error
+    ({"near": 3}, "must map parameter names"),
+])
+def test_configured_relation_params_are_checked(configured, needle):
+    from fgs_core.relations import check_configured_params
+
+    if needle is None:
+        with pytest.warns(UserWarning, match="unknown parameter 'side'"):
+            check_configured_params(configured)
+        return
+    with pytest.raises(ConfigError, match=needle):
+        check_configured_params(configured)
+
+
+def test_a_misnamed_relation_in_the_config_stops_the_run_before_anything_is_built(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "+relations.nextto.max_gap=0.06", f"hydra.run.dir={tmp_path}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0
+    assert "relations.nextto" in out.stderr and "registered:" in out.stderr
+    assert not (tmp_path / "episode.json").exists()
