@@ -16,6 +16,7 @@ defaults:
   - robot: ur5e
   - task: apple_to_bowl
   - optional viewer: default  # the viewer plugin's settings (fgs_viewer): viewer.live=true during fgs run
+  - log: none              # log=rerun: also write the episode as a rerun recording, RUN_DIR/episode.rrd (fgs_viewer)
   - optional experiment: null
 
 seed: 0                 # trial index; trial k of a task is seeded by k

@@ -83,6 +83,13 @@ class DetectionSettings:
 
 
 @dataclass
+class NoLogSettings:
+    """``log=none`` (the default): the episode leaves only its own files (``episode.json``,
+    ``scene.ply``, the images and trajectories). Other options of the ``log`` group come from
+    plugins (``log=rerun``: ``fgs_viewer``), each a settings dataclass of its own."""
+
+
+@dataclass
 class RootConfig:
     """The schema of ``conf/config.yaml``: the pipeline's own settings, typed (so ``seed=abc``
     or ``num_candidates=many`` is refused when the config is composed, naming the key), and one
@@ -116,6 +123,7 @@ class RootConfig:
     robot: Any = None
     task: Any = None
     viewer: Any = None
+    log: Any = None
 
 
 def component_options(config_class: type, options: Any, where: str) -> Any:

@@ -264,14 +264,16 @@ def get_plugin_system(reload: bool = False) -> PluginSystem:
 
 
 def register_configs(system: PluginSystem) -> None:
-    """Put the root config's schema (``fgs_schema``), every registered component (group = kind)
-    and every plugin's settings group into Hydra's ConfigStore."""
+    """Put the root config's schema (``fgs_schema``) with the core's ``log=none``, every
+    registered component (group = kind) and every plugin's settings group into Hydra's
+    ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
-    from fgs_core.config import RootConfig
+    from fgs_core.config import NoLogSettings, RootConfig
 
     cs = ConfigStore.instance()
     cs.store(name="fgs_schema", node=RootConfig, provider="forecast-gs")
+    cs.store(group="log", name="none", node=NoLogSettings, provider="forecast-gs")  # the default; plugins add others
     for info in system.registry.all():
         cs.store(group=info.kind, name=info.name, node=info.config_class, provider=info.distribution)
     for group, name, config_class, distribution in system.registry.settings():

@@ -51,3 +51,20 @@ class ViewerSettings:
     host: str = "127.0.0.1"
     port: int = 8080
     keep_open_s: float = 0.0
+
+
+@dataclass
+class RerunLogSettings:
+    """``log=rerun``: write the episode as a rerun recording, ``RUN_DIR/<rrd>`` (``pip install
+    forecast-gs[rerun]``; open it with ``rerun RUN_DIR/episode.rrd``): the cameras (pinhole,
+    pose, RGB, depth, masks), the scene's points, every candidate with its score and terms, the
+    chosen one, the grasp and place poses, the planned joint trajectory and the tool path.
+    ``images``: log the camera images (false: poses and intrinsics only, a smaller file);
+    ``max_scene_points``: the scene's points are thinned to about this many;
+    ``candidate_points``: each candidate's moved object to about this many points (0: only its
+    centre)."""
+
+    rrd: str = "episode.rrd"
+    images: bool = True
+    max_scene_points: int = 200_000
+    candidate_points: int = 500

@@ -1,5 +1,6 @@
-"""Registers ``selector=human_viewer``, ``labeller=human_viewer``, the live viewer of ``fgs run +viewer.live=true``
-and the ``fgs view`` command (``fgs_viewer.command``).
+"""Registers ``selector=human_viewer``, ``labeller=human_viewer``, the live viewer of ``fgs run +viewer.live=true``,
+the rerun recording of ``fgs run log=rerun`` (``fgs_viewer.rerun_log``) and the ``fgs view`` command
+(``fgs_viewer.command``).
 
 The live viewer observes the pipeline through ``fgs_after_stage``: it opens after the scene
 is built, shows the candidates after selection and the planned motion after planning. It is
@@ -13,7 +14,7 @@ from typing import Any
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_viewer.config import ViewerLabellerConfig, ViewerSelectorConfig, ViewerSettings
+from fgs_viewer.config import RerunLogSettings, ViewerLabellerConfig, ViewerSelectorConfig, ViewerSettings
 
 
 @hookimpl
@@ -21,6 +22,17 @@ def fgs_register_components(registry):
     registry.add("selector", "human_viewer", ViewerSelectorConfig)
     registry.add("labeller", "human_viewer", ViewerLabellerConfig)
     registry.add_settings("viewer", "default", ViewerSettings)
+    registry.add_settings("log", "rerun", RerunLogSettings)
+
+
+@hookimpl(wrapper=True)
+def fgs_run_episode(config: Any, seed: int, run):
+    """``log=rerun``: refuse bad settings or a missing rerun SDK before the episode runs."""
+    from fgs_viewer import rerun_log
+
+    rerun_log.check(config)
+    result = yield
+    return result
 
 
 def _viewer_cfg(context: dict) -> dict | None:
@@ -37,6 +49,13 @@ def _viewer_cfg(context: dict) -> dict | None:
 
 @hookimpl
 def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) -> None:
+    from fgs_viewer import rerun_log
+
+    rerun_log.after_stage(stage, result, context)
+    _live_view(stage, result, context)
+
+
+def _live_view(stage: str, result: Any, context: dict) -> None:
     opts = _viewer_cfg(context)
     if opts is None or stage not in ("representation", "selection", "planning"):
         return
@@ -60,6 +79,10 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
 @hookimpl
 def fgs_episode_finished(result: Any, run_dir: str) -> None:
     import time
+
+    from fgs_viewer import rerun_log
+
+    rerun_log.finish(run_dir)
 
     from fgs_viewer.select import _viewers
 
