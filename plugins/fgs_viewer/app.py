@@ -1,12 +1,14 @@
 """The browser 3D viewer (viser): a run's scene, its forecast candidates, the grasp and the
-planned arm motion, and, when asked, a choice among the candidates.
+planned arm motion, and, when asked, a choice among the candidates; or a recorded
+observation's cameras and points, or a PLY file (``serve_path``, ``fgs view PATH``).
 
 Scene tree: ``/scene`` (background and the objects at their observed poses), ``/candidates``
 (the moved object's primitives at each candidate's forecast pose: one shown at a time,
 stepped with the *candidate rank* slider, or all with *show all*), ``/selected`` (the chosen
 forecast, in its own colours), ``/grasp`` and ``/place`` (tool-centre-point frames) and
 ``/motion`` (the tool-centre-point path and the arm's joint-frame skeleton at the *motion
-time* slider). The panel lists the instruction, the grounded task, the number of candidates
+time* slider), ``/cameras/<name>`` (a recorded observation's cameras: a frustum at each pose
+with its image). The panel lists the instruction, the grounded task, the number of candidates
 and the current candidate's score and terms. ``ask(...)`` adds one *Choose* button per offered
 candidate and blocks until one is clicked.
 
@@ -25,13 +27,18 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from fgs_viewer.data import Primitives, ViewData, ViewerError, from_run_dir
+from fgs_viewer.data import Primitives, ViewData, ViewerError, from_path, from_run_dir
 
-__all__ = ["ForecastViewer", "serve_run_dir", "name_run_dir", "rerun_command", "check_port", "import_viser"]
+__all__ = ["ForecastViewer", "serve_path", "summary", "name_run_dir", "rerun_command", "check_port", "import_viser"]
 
 EXTRA = "pip install forecast-gs[viewer]"
 _CANDIDATE_RGB = np.array([0.15, 0.55, 1.0])
 _SELECTED_RGB = np.array([0.1, 0.9, 0.2])
+_KIND_NAMES = {"run": "run directory", "capture": "capture folder", "nerfstudio": "nerfstudio dataset", "ply": "PLY file", "live": "live run"}
+
+
+def _kind_name(kind: str) -> str:
+    return _KIND_NAMES.get(kind, f"recorded observation ({kind})")
 
 
 def import_viser():
@@ -143,6 +150,8 @@ class ForecastViewer:
             for name, T in (("grasp", view.grasp_pose), ("place", view.place_pose)):
                 if T is not None:
                     self._nodes.append(scn.add_frame(f"/{name}", axes_length=0.06, axes_radius=0.003, wxyz=_wxyz(T), position=np.asarray(T)[:3, 3]))
+            for cam in view.cameras:
+                self._nodes.append(self._add_camera(cam))
             arm = None
             if view.arm_path is not None and len(view.arm_path) > 1:
                 tcp = view.arm_path[:, -1]
@@ -150,6 +159,12 @@ class ForecastViewer:
                 self._nodes.append(scn.add_line_segments("/motion/tcp_path", seg, colors=(255, 140, 0), thickness=0.004))
                 arm = self._arm_node(view.arm_path[0])
             # -- panel
+            if view.kind not in ("run", "live"):
+                name = _kind_name(view.kind)
+                head = f"**{name[0].upper() + name[1:]}:** `{os.path.basename(view.source) or view.source}`"
+                lines = [head] + ([f"**Instruction:** {view.instruction}"] if view.instruction else []) + list(view.notes)
+                self._gui.append(gui.add_markdown("\n\n".join(lines)))
+                return
             spec = view.task_spec or {}
             lines = [f"**Instruction:** {view.instruction or '(none)'}"]
             if spec:
@@ -195,6 +210,17 @@ class ForecastViewer:
                         self._arm_node(view.arm_path[k])
 
                 t_slider.on_update(move_arm)
+
+    def _add_camera(self, cam) -> Any:
+        """A frustum at the camera's pose (OpenCV frame, as viser's), its image on it."""
+        image = None
+        if cam.rgb is not None:
+            k = max(1, int(np.ceil(cam.width / 320)))  # a thumbnail is enough on a frustum
+            image = np.ascontiguousarray(cam.rgb[::k, ::k])
+        fov = 2.0 * float(np.arctan2(cam.height / 2.0, float(cam.K[1, 1])))
+        T = np.asarray(cam.T_world_cam)
+        return self.server.scene.add_camera_frustum(f"/cameras/{cam.name}", fov=fov, aspect=cam.width / cam.height, scale=0.06,
+                                                    thickness=0.002, image=image, wxyz=_wxyz(T), position=T[:3, 3])
 
     def _arm_node(self, frames: np.ndarray) -> Any:
         seg = np.stack([frames[:-1], frames[1:]], axis=1)
@@ -267,20 +293,26 @@ class ForecastViewer:
         self.server.stop()
 
 
-def serve_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None) -> ForecastViewer | None:
-    """``fgs view RUN_DIR``: load the run, serve it, and (``block``) wait for Ctrl-C."""
+def summary(view: ViewData) -> str:
+    """What ``fgs view --once`` prints: the path, its kind, then the view's notes."""
+    lines = [f"{view.source}: {_kind_name(view.kind)}" + (f"; instruction {view.instruction!r}" if view.instruction else "")]
+    return "\n".join(lines + [f"  {n}" for n in view.notes])
+
+
+def serve_path(path: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None) -> ForecastViewer | None:
+    """``fgs view PATH``: load what ``path`` is (``fgs_viewer.data.from_path``), print its
+    summary, and unless ``block`` is False serve it until Ctrl-C."""
     import sys
 
     out = out or sys.stdout
-    view = from_run_dir(run_dir)
-    n = sum(len(p) for p in view.objects.values()) + (len(view.background) if view.background is not None else 0)
-    summary = f"{run_dir}: {len(view.candidates)} candidates, selected {view.selected}, plan {view.plan_status}, {n} primitives"
+    view = from_path(path)
+    text = summary(view)
     if not block:
-        print(summary, file=out)
+        print(text, file=out)
         return None
     viewer = ForecastViewer(host=host, port=port)
     viewer.show(view)
-    print(f"{summary}\nviewer at {viewer.url} (Ctrl-C to stop)", file=out, flush=True)
+    print(f"{text}\nviewer at {viewer.url} (Ctrl-C to stop)", file=out, flush=True)
     try:
         while True:
             time.sleep(1.0)

@@ -1,4 +1,5 @@
-"""``fgs view``: serve a run directory in the browser 3D viewer, or name its objects (``--name``).
+"""``fgs view PATH``: serve a run directory, a recorded observation (a capture folder, a nerfstudio
+dataset) or a PLY file in the browser 3D viewer, or name a run's objects (``--name``).
 
 Imported by ``plugin.py`` when ``fgs`` starts: viser and the viewer load only when the command runs.
 """
@@ -9,16 +10,19 @@ import argparse
 
 from fgs_core.commands import Command, error
 
-HELP = "Serve a run directory in a browser 3D viewer: scene, candidates, scores, grasp, planned motion."
+HELP = ("Look at a run directory (scene, candidates, scores, grasp, planned motion), a capture folder, a nerfstudio "
+        "dataset or a PLY file in a browser 3D viewer.")
 
 
 def _add_arguments(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument("run_dir", metavar="RUN_DIR", help="a run directory of `fgs run` (episode.json, scene.ply)")
+    from fgs_viewer.data import KINDS
+
+    ap.add_argument("path", metavar="PATH", help="what to show: " + "; ".join(KINDS))
     ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
-    ap.add_argument("--once", action="store_true", help="load, report and exit without serving (a check)")
+    ap.add_argument("--once", action="store_true", help="load everything, print what would be shown and exit without serving (a check)")
     ap.add_argument("--name", action="store_true",
-                    help="name the run's unnamed objects (object_<k>) in the browser; writes RUN_DIR/names.json and "
+                    help="with PATH a run directory: name the run's unnamed objects (object_<k>) in the browser; writes PATH/names.json and "
                          "prints the `fgs run ... detection.names=...` command that reruns with them")
     ap.add_argument("--all", action="store_true", help="with --name: offer every object, named or not")
     ap.add_argument("--timeout", type=float, default=0.0, metavar="S", help="with --name: stop waiting after S seconds (0: no limit)")
@@ -30,18 +34,18 @@ def _run(args: argparse.Namespace) -> None:
     if args.timeout < 0:
         error(f"--timeout must be >= 0 seconds (0: no limit), got {args.timeout:g}")
     try:
-        from fgs_viewer.app import name_run_dir, serve_run_dir
+        from fgs_viewer.app import name_run_dir, serve_path
     except ImportError as exc:
         error(str(exc))
     if args.name:
         from fgs_viewer.select import close_live_viewers
 
         try:
-            name_run_dir(args.run_dir, host=args.host, port=args.port, timeout_s=args.timeout, all_objects=args.all)
+            name_run_dir(args.path, host=args.host, port=args.port, timeout_s=args.timeout, all_objects=args.all)
         finally:
             close_live_viewers()
         return
-    serve_run_dir(args.run_dir, host=args.host, port=args.port, block=not args.once)
+    serve_path(args.path, host=args.host, port=args.port, block=not args.once)
 
 
 VIEW = Command(name="view", help=HELP, run=_run, add_arguments=_add_arguments)

@@ -1,4 +1,5 @@
-"""What the viewer shows, gathered from a run directory or from a live pipeline.
+"""What the viewer shows, gathered from a path (``from_path``: a run directory, a recorded
+observation, a PLY file) or from a live pipeline (``from_live``).
 
 ``ViewData`` holds world-frame numpy data only (metres; colours in [0,1]); the viewer turns it
 into viser scene nodes. From a run directory it reads ``episode.json`` (task, candidates with
@@ -6,6 +7,11 @@ transforms, scores and terms, selection, plan) and ``scene.ply``: the point-clou
 (``x y z red green blue instance``, instance = object index of ``episode.json``'s
 ``scene.objects``) or the 3DGS layout (``f_dc_*``, ``opacity``, ``scale_*``, ``rot_*``); without
 an ``instance`` property the objects' points are cut out by their bounding boxes.
+
+A recorded observation (a capture folder, a nerfstudio dataset, or any format a plugin's
+``fgs_load_observation`` loader recognises) is read through that hook, never by this package's
+own parser: its cameras (pose, intrinsics, image) and the points of every valid depth pixel,
+grouped by the detections' labels when the frames carry masks.
 """
 
 from __future__ import annotations
@@ -19,9 +25,19 @@ import numpy as np
 
 from fgs_core.interfaces import FgsError
 
-__all__ = ["ViewerError", "Primitives", "ViewData", "read_ply", "from_run_dir", "from_live"]
+__all__ = ["ViewerError", "Primitives", "CameraView", "ViewData", "KINDS", "read_ply", "from_path", "from_run_dir",
+           "from_observation", "from_ply", "from_live"]
 
 SH_C0 = 0.28209479177387814
+#: what ``fgs view PATH`` accepts, for its help and its error
+KINDS = (
+    "a run directory of `fgs run` (episode.json)",
+    "a capture folder (capture.json, as `fgs capture` writes)",
+    "a nerfstudio dataset (transforms.json with depth_file_path per frame)",
+    "a PLY file (.ply: the 3DGS layout or a point cloud)",
+)
+#: at most this many points of a recorded observation are shown (every k-th valid pixel)
+MAX_OBSERVATION_POINTS = 300_000
 
 
 class ViewerError(FgsError):
@@ -57,10 +73,25 @@ class Primitives:
 
 
 @dataclass
+class CameraView:
+    """One camera of a recorded observation: ``K`` (3x3 pixels), ``T_world_cam`` (4x4, OpenCV
+    camera frame), its image ``rgb`` (H,W,3 uint8) when known."""
+
+    name: str
+    K: np.ndarray
+    width: int
+    height: int
+    T_world_cam: np.ndarray
+    rgb: np.ndarray | None = None
+
+
+@dataclass
 class ViewData:
     """Everything one view shows. ``candidates``: dicts with ``index``, ``rank``, ``T``
     (4x4), ``score``, ``terms``, ``feasible``, ``reason``. ``arm_path``: (T, J, 3) joint frame
-    positions of the planned motion (the last column the TCP), ``arm_times`` (T,) seconds."""
+    positions of the planned motion (the last column the TCP), ``arm_times`` (T,) seconds.
+    ``kind`` says what was opened (``run``, ``capture``, ``nerfstudio``, ``ply``, ``live``, or a
+    loader's format name); ``notes`` are lines about it for the panel and ``fgs view --once``."""
 
     instruction: str = ""
     task_spec: Mapping[str, Any] | None = None
@@ -76,6 +107,9 @@ class ViewData:
     arm_times: np.ndarray | None = None
     plan_status: str | None = None
     source: str = ""
+    cameras: list[CameraView] = field(default_factory=list)
+    kind: str = ""
+    notes: list[str] = field(default_factory=list)
 
     def ranked(self) -> list[dict]:
         return sorted(self.candidates, key=lambda c: c["rank"])
@@ -94,9 +128,9 @@ def read_ply(path: str) -> tuple[dict[str, np.ndarray], list[str]]:
     return ply.properties, ply.comments
 
 
-def _primitives_from_ply(props: Mapping[str, np.ndarray]) -> Primitives:
+def _primitives_from_ply(props: Mapping[str, np.ndarray], path: str = "scene.ply") -> Primitives:
     if not all(k in props for k in ("x", "y", "z")):
-        raise ViewerError("scene.ply has no x, y, z vertex properties")
+        raise ViewerError(f"{path} has no x, y, z vertex properties: not a point cloud or a 3DGS PLY")
     pts = np.stack([props["x"], props["y"], props["z"]], axis=1).astype(float)
     if all(k in props for k in ("red", "green", "blue")):
         col = np.stack([props["red"], props["green"], props["blue"]], axis=1).astype(float) / 255.0
@@ -181,9 +215,14 @@ def from_run_dir(run_dir: str) -> ViewData:
     ep_path = os.path.join(run_dir, "episode.json")
     if not os.path.isfile(ep_path):
         raise ViewerError(f"{run_dir!r} is not a run directory: it has no episode.json (run `fgs run hydra.run.dir={run_dir}` first)")
-    with open(ep_path) as fh:
-        ep = json.load(fh)
-    view = ViewData(instruction=str(ep.get("instruction", "")), task_spec=ep.get("task_spec"), source=os.path.abspath(run_dir))
+    try:
+        with open(ep_path) as fh:
+            ep = json.load(fh)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ViewerError(f"{ep_path}: cannot be read as JSON ({exc}); the run may not have finished writing it") from None
+    if not isinstance(ep, dict):
+        raise ViewerError(f"{ep_path}: holds {type(ep).__name__}, not an episode record (an object with task, candidates, plan...)")
+    view = ViewData(instruction=str(ep.get("instruction", "")), task_spec=ep.get("task_spec"), source=os.path.abspath(run_dir), kind="run")
     view.candidates = _candidates(ep.get("candidates") or [])
     view.selected = ep.get("selected")
     view.selector = str(ep.get("selector", ""))
@@ -193,7 +232,7 @@ def from_run_dir(run_dir: str) -> ViewData:
     ply = os.path.join(run_dir, (ep.get("files") or {}).get("scene", "scene.ply"))
     if os.path.isfile(ply):
         props, _ = read_ply(ply)
-        prim = _primitives_from_ply(props)
+        prim = _primitives_from_ply(props, ply)
         taken = np.zeros(len(prim), dtype=bool)
         table_z = float((ep.get("scene") or {}).get("table_height", 0.0) or 0.0)
         for k, o in enumerate(objects):
@@ -213,6 +252,116 @@ def from_run_dir(run_dir: str) -> ViewData:
     view.grasp_pose = None if plan.get("grasp_pose") is None else np.asarray(plan["grasp_pose"], dtype=float)
     view.place_pose = None if plan.get("place_pose") is None else np.asarray(plan["place_pose"], dtype=float)
     view.arm_path, view.arm_times = _arm_path(plan, _robot_from_run_dir(run_dir))
+    n = sum(len(p) for p in view.objects.values()) + (len(view.background) if view.background is not None else 0)
+    view.notes = [f"{len(view.candidates)} candidates, selected {view.selected}, plan {view.plan_status}, {n} primitives"]
+    rrd = (ep.get("files") or {}).get("rerun")
+    if rrd and os.path.isfile(os.path.join(run_dir, rrd)):
+        view.notes.append(f"rerun recording: {os.path.join(run_dir, rrd)} (open it with `rerun {os.path.join(run_dir, rrd)}`)")
+    return view
+
+
+def _kinds_error(path: str, why: str) -> ViewerError:
+    return ViewerError(f"{path!r} {why}; fgs view shows " + "; ".join(KINDS))
+
+
+def from_path(path: str, system: Any = None) -> ViewData:
+    """The view of ``path``, whatever of ``KINDS`` it is: a run directory (or its
+    ``episode.json``), a PLY file, else a recorded observation that a plugin's
+    ``fgs_load_observation`` loader recognises (a capture folder, a nerfstudio dataset, a
+    third party's format). ``ViewerError`` listing the kinds for anything else; a loader's
+    own ``ObservationError`` for a recording that is its format but malformed."""
+    path = os.path.expanduser(str(path))
+    if not os.path.exists(path):
+        raise _kinds_error(path, "does not exist")
+    if os.path.isfile(path) and path.lower().endswith(".ply"):
+        return from_ply(path)
+    if os.path.isdir(path) and os.path.isfile(os.path.join(path, "episode.json")):
+        return from_run_dir(path)
+    if os.path.isfile(path) and os.path.basename(path) == "episode.json":
+        return from_run_dir(os.path.dirname(os.path.abspath(path)))
+    if system is None:
+        from fgs_core.registry import get_plugin_system
+
+        system = get_plugin_system()
+    from fgs_core.types import Observation
+
+    obs = system.hook.fgs_load_observation(path=path, config={})
+    if obs is None:
+        if os.path.isdir(path) and os.path.isdir(os.path.join(path, ".hydra")):
+            raise ViewerError(f"{path!r} is a run directory without episode.json: the run has not finished (or failed before "
+                              "writing it); see its run.log")
+        loaders = sorted({system.pm.get_name(i.plugin) for i in system.hook.fgs_load_observation.get_hookimpls()})
+        hint = "" if loaders else " (no plugin that loads recorded observations is active: is fgs_recorded disabled?)"
+        raise _kinds_error(path, "is none of the kinds fgs view knows" + hint)
+    if not isinstance(obs, Observation):
+        raise ViewerError(f"the loader for {path!r} returned {type(obs).__name__}, not an Observation")
+    return from_observation(obs, source=path)
+
+
+def from_observation(obs: Any, source: str = "", max_points: int = MAX_OBSERVATION_POINTS) -> ViewData:
+    """The view of a recorded ``Observation``: every camera (pose, intrinsics, image) and the
+    world points of its valid depth pixels in their colours, at most ``max_points`` in all
+    (every k-th pixel). Pixels under a detection's mask form the object named by its label
+    (``label``, then ``label_2``... for a second instance in the same frame); the rest is the
+    background."""
+    from fgs_core.geometry import backproject
+
+    meta = dict(getattr(obs, "metadata", None) or {})
+    kind = {"fgs-capture": "capture"}.get(str(meta.get("format", "")), str(meta.get("format") or "observation"))
+    view = ViewData(instruction=str(meta.get("instruction") or ""), source=os.path.abspath(source) if source else "", kind=kind)
+    total = sum(int(np.count_nonzero(f.valid_depth())) for f in obs.frames)
+    step = max(1, int(np.ceil(total / max(int(max_points), 1))))
+    bg_pts, bg_col, obj_pts, obj_col = [], [], {}, {}
+    n_det = 0
+    for f in obs.frames:
+        cam = f.camera
+        view.cameras.append(CameraView(cam.name, np.asarray(cam.K, float), int(cam.width), int(cam.height),
+                                       np.asarray(cam.T_world_cam, float), np.asarray(f.rgb, np.uint8)))
+        pts, pix = backproject(f.depth, cam)
+        pts, pix = pts[::step], pix[::step]
+        col = np.asarray(f.rgb, float).reshape(-1, 3)[pix] / 255.0
+        taken = np.zeros(len(pix), dtype=bool)
+        seen: dict[str, int] = {}
+        for det in f.detections:
+            n_det += 1
+            inside = np.asarray(det.mask, bool).reshape(-1)[pix] & ~taken
+            taken |= inside
+            seen[det.label] = seen.get(det.label, 0) + 1
+            name = det.label if seen[det.label] == 1 else f"{det.label}_{seen[det.label]}"
+            obj_pts.setdefault(name, []).append(pts[inside])
+            obj_col.setdefault(name, []).append(col[inside])
+        bg_pts.append(pts[~taken])
+        bg_col.append(col[~taken])
+    view.background = Primitives(np.concatenate(bg_pts) if bg_pts else np.zeros((0, 3)), np.concatenate(bg_col) if bg_col else np.zeros((0, 3)))
+    view.objects = {k: Primitives(np.concatenate(obj_pts[k]), np.concatenate(obj_col[k])) for k in obj_pts}
+    cams = ", ".join(f"{c.name} {c.width}x{c.height}" for c in view.cameras)
+    shown = len(view.background) + sum(len(p) for p in view.objects.values())
+    view.notes = [f"{len(view.cameras)} cameras ({cams}), {shown} points" + (f" (1 in {step} valid pixels)" if step > 1 else ""),
+                  f"{n_det} detections" + (f": {', '.join(sorted(view.objects))}" if view.objects else "")]
+    if obs.robot is not None:
+        view.notes.append(f"robot joint state: {len(obs.robot.joint_names)} joints")
+    for w in meta.get("warnings") or ():
+        view.notes.append(f"warning: {w}")
+    return view
+
+
+def from_ply(path: str) -> ViewData:
+    """The view of a PLY file: the 3DGS layout as Gaussians, a point cloud as points; with an
+    ``instance`` property (the point cloud's ``scene.ply``) each instance >= 0 is an object."""
+    props, _ = read_ply(path)
+    prim = _primitives_from_ply(props, path)
+    gaussian = prim.covariances is not None
+    view = ViewData(source=os.path.abspath(path), kind="ply")
+    if "instance" in props:
+        inst = np.asarray(props["instance"]).astype(int)
+        for k in np.unique(inst[inst >= 0]):
+            view.objects[f"instance_{k}"] = prim.subset(inst == k)
+        view.background = prim.subset(inst < 0)
+    else:
+        view.background = prim
+    layout = "3DGS layout" if gaussian else "point cloud"
+    what = f"{len(prim)} Gaussians" if gaussian else f"{len(prim)} points"
+    view.notes = [f"{layout}, {what}" + (f", {len(view.objects)} instances" if view.objects else "")]
     return view
 
 
@@ -220,7 +369,7 @@ def from_live(scene: Any, forecast: Any = None, task: Any = None, plan: Any = No
               instruction: str = "") -> ViewData:
     """The view of a pipeline in progress: a ``Scene`` and, when known, the ``Forecast``, the
     ``TaskSpec`` and the ``Plan``."""
-    view = ViewData(instruction=instruction or (getattr(task, "instruction", "") or ""), source="live")
+    view = ViewData(instruction=instruction or (getattr(task, "instruction", "") or ""), source="live", kind="live")
     if task is not None:
         view.task_spec = task.to_json()
         view.moved = task.object_id

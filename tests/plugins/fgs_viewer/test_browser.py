@@ -150,3 +150,30 @@ def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path, free_port
     finally:
         comps.close()
         close_live_viewers()
+
+
+@pytest.mark.slow
+def test_fgs_view_serves_a_capture_folder_to_the_browser(browser, free_port):
+    """fgs view docs/examples/sample_capture: the page says what it shows and draws its cameras."""
+    import subprocess
+    import time
+
+    port = free_port()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "plugins"), REPO, os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-c", "from fgs_core.cli import main; main()", "view", SAMPLE, "--port", str(port)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line, deadline = "", time.monotonic() + 120
+        while "viewer at" not in line:
+            assert time.monotonic() < deadline and proc.poll() is None, line
+            line = proc.stdout.readline()
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        try:
+            page.goto(f"http://127.0.0.1:{port}")
+            page.get_by_text("Capture folder:", exact=False).wait_for(timeout=60_000)
+            page.get_by_text("3 cameras (cam0 320x240, cam1 320x240, cam2 320x240)", exact=False).wait_for(timeout=30_000)
+        finally:
+            page.close()
+    finally:
+        proc.terminate()
+        proc.wait(30)

@@ -209,7 +209,7 @@ def test_fgs_view_command(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "6 candidates" in p.stdout and "plan ok" in p.stdout
     p = _fgs("view", str(tmp_path / "nothing"), cwd=str(tmp_path))
-    assert p.returncode == 2 and "no episode.json" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "does not exist; fgs view shows a run directory" in p.stderr and "Traceback" not in p.stderr
     busy = socket.socket()
     busy.bind(("127.0.0.1", 0))
     busy.listen(1)
