@@ -283,25 +283,14 @@ class PointCloudScene(Scene):
     def export(self, path: str) -> None:
         """Write a binary little-endian PLY: float x, y, z (world metres), uchar red, green,
         blue, and int ``instance`` (object index, -1 background)."""
-        n = len(self.points)
-        dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1"), ("instance", "<i4")])
-        data = np.empty(n, dtype=dt)
-        data["x"], data["y"], data["z"] = self.points[:, 0], self.points[:, 1], self.points[:, 2]
+        from fgs_core.ply import write_vertices
+
+        pts = np.asarray(self.points, dtype=np.float32)
         c = np.clip(np.rint(self.colors * 255.0), 0, 255).astype(np.uint8)
-        data["red"], data["green"], data["blue"] = c[:, 0], c[:, 1], c[:, 2]
-        data["instance"] = self.point_object
         objects = " ".join(o.id for o in self.objects)
-        header = (
-            "ply\nformat binary_little_endian 1.0\n"
-            f"comment forecast-gs pointcloud scene; instance indexes objects: {objects}\n"
-            f"element vertex {n}\n"
-            "property float x\nproperty float y\nproperty float z\n"
-            "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-            "property int instance\nend_header\n"
-        )
-        with open(path, "wb") as fh:
-            fh.write(header.encode("ascii"))
-            fh.write(data.tobytes())
+        write_vertices(path, {"x": pts[:, 0], "y": pts[:, 1], "z": pts[:, 2], "red": c[:, 0], "green": c[:, 1], "blue": c[:, 2],
+                              "instance": np.asarray(self.point_object).astype(np.int32)},
+                       comments=[f"forecast-gs pointcloud scene; instance indexes objects: {objects}"])
 
     def to_json(self) -> dict:
         out = super().to_json()

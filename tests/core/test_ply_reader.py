@@ -1,12 +1,12 @@
 """fgs_core.ply: the one PLY vertex reader (binary either endian, ascii, comments kept, the
-errors name the file and the problem)."""
+errors name the file and the problem) and its writer (what was read writes back the same)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from fgs_core.ply import PlyError, read_vertices
+from fgs_core.ply import PlyError, ply_type, read_vertices, write_vertices
 
 
 def _binary(path, order="<", comment="made by a test"):
@@ -55,3 +55,46 @@ def test_malformed_files_are_one_clear_error_naming_the_file(tmp_path, content, 
     assert "bad.ply" in str(info.value)
     with pytest.raises(FileNotFoundError):
         read_vertices(tmp_path / "none.ply")
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_what_is_read_writes_back_byte_for_byte(tmp_path, order):
+    """Every scalar type, either byte order: read, written, the same bytes (faces aside)."""
+    rng = np.random.default_rng(0)
+    types = {"a": "i1", "b": "u1", "c": "i2", "d": "u2", "e": "i4", "f": "u4", "g": "f4", "h": "f8"}
+    rec = np.zeros(17, dtype=[(k, ("" if t[1] == "1" else order) + t) for k, t in types.items()])
+    for k, t in types.items():
+        rec[k] = rng.normal(0, 100, 17) if t[0] == "f" else rng.integers(np.iinfo(t).min, np.iinfo(t).max, 17, endpoint=True)
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    names = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int", "u4": "uint", "f4": "float", "f8": "double"}
+    header = f"ply\nformat {fmt} 1.0\ncomment one\nelement vertex 17\n" + "".join(
+        f"property {names[t]} {k}\n" for k, t in types.items()) + "end_header\n"
+    (tmp_path / "a.ply").write_bytes(header.encode() + rec.tobytes())
+    ply = read_vertices(tmp_path / "a.ply")
+    write_vertices(tmp_path / "b.ply", {k: ply.declared(k) for k in ply.properties}, comments=ply.comments, byte_order=order)
+    assert (tmp_path / "b.ply").read_bytes() == (tmp_path / "a.ply").read_bytes()
+
+
+def test_ascii_values_write_back_in_their_declared_type(tmp_path):
+    (tmp_path / "a.ply").write_text("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty uchar c\nend_header\n0.25 3\n-1 255\n")
+    ply = read_vertices(tmp_path / "a.ply")
+    write_vertices(tmp_path / "b.ply", {k: ply.declared(k) for k in ply.properties})
+    back = read_vertices(tmp_path / "b.ply")
+    assert back.types == {"x": "float", "c": "uchar"} and back.properties["c"].tolist() == [3, 255]
+
+
+@pytest.mark.parametrize(
+    "props,comments,message",
+    [
+        ({"x": np.zeros(3, np.int64)}, (), "no scalar type for int64"),
+        ({"x": np.zeros(3, np.float32), "y": np.zeros(2, np.float32)}, (), "'y' has shape \\(2,\\), expected \\(3,\\)"),
+        ({"x": np.zeros((3, 2), np.float32)}, (), "'x' has shape \\(3, 2\\)"),
+        ({"a b": np.zeros(3, np.float32)}, (), "without white space"),
+        ({"x": np.zeros(3, np.float32)}, ("two\nlines",), "one line of ascii"),
+    ],
+)
+def test_what_ply_cannot_hold_is_a_clear_error(tmp_path, props, comments, message):
+    with pytest.raises(PlyError, match=message):
+        write_vertices(tmp_path / "c.ply", props, comments=comments)
+    assert not (tmp_path / "c.ply").exists()
+    assert ply_type(np.float32) == "float" and ply_type(np.uint8) == "uchar"
