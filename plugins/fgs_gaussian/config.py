@@ -35,6 +35,10 @@ class GaussianConfig:
     ``background``: the RGB colour in [0,1] behind all Gaussians; null estimates it from the
     pixels without depth (sky, far plane). ``backend``: ``cpu`` (compiled kernel) or ``gsplat`` (CUDA only). ``num_threads`` 0 keeps
     torch's setting.
+    ``sh_degree``: the fit learns degree 0 (view-independent colour) only; PLY files of degree
+    1 to 3 are read, rendered and written back (``fgs_gaussian.ply``). ``ply_normals``: the
+    exported ``scene.ply`` has ``nx ny nz`` properties (zeros, as the 3DGS trainer writes them)
+    for tools that expect them; off, the file has none.
     """
 
     _target_: str = "fgs_gaussian.representation.GaussianRepresentation"
@@ -68,3 +72,4 @@ class GaussianConfig:
     num_threads: int = 0
     seed: int = 0
     text_encoder: Optional[str] = None
+    ply_normals: bool = False

@@ -2,7 +2,9 @@
 backend on CUDA machines.
 
 ``rasterize(params..., camera)`` returns ``(values (H,W,C), depth (H,W), alpha (H,W))``:
-``values`` are the per-Gaussian channels (colour, features) alpha-composited front to back,
+``values`` are the per-Gaussian channels (colour, features) alpha-composited front to back
+(view-dependent colour is evaluated per view before: ``GaussianModel.view_colors`` at
+``PinholeView.center``, ``fgs_gaussian.sh``),
 ``depth`` the composited camera-z (metres, not divided by alpha) and ``alpha`` the accumulated
 opacity. Gradients flow to means, unit quaternions (w, x, y, z), scales (standard deviations,
 metres), opacities in [0,1] and values.
@@ -39,6 +41,11 @@ class PinholeView:
             fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]),
             width=int(camera.width), height=int(camera.height),
         )
+
+    @property
+    def center(self) -> np.ndarray:
+        """(3,) the camera centre in the world frame (where view-dependent colour is seen from)."""
+        return np.linalg.inv(np.asarray(self.viewmat, dtype=float))[:3, 3]
 
     def viewmat_tensor(self) -> torch.Tensor:
         return torch.as_tensor(np.asarray(self.viewmat, dtype=np.float64))

@@ -25,7 +25,8 @@ class GaussianRepresentation:
         if self.cfg.backend not in BACKENDS:
             raise ConfigError(f"representation.backend={self.cfg.backend!r} is not valid; choose one of {', '.join(BACKENDS)}")
         if self.cfg.sh_degree != 0:
-            raise ConfigError("representation.sh_degree: only 0 (view-independent colour) is implemented")
+            raise ConfigError(f"representation.sh_degree={self.cfg.sh_degree}: the fit learns only 0 (view-independent colour); "
+                              "PLY files of degree 1 to 3 are read and rendered by fgs_gaussian.ply.load")
         if self.cfg.iterations < 0 or self.cfg.max_gaussians <= 0 or self.cfg.feature_dim <= 0:
             raise ConfigError("representation: iterations must be >= 0, max_gaussians and feature_dim > 0")
         if self.cfg.fit_pixels < 0:
@@ -43,4 +44,5 @@ class GaussianRepresentation:
             model, obs.workspace, obs.table_height, label_threshold=self.cfg.label_threshold,
             cluster_radius=self.cfg.cluster_radius, min_cluster_size=self.cfg.min_cluster_size, frames=obs.frames,
             backend=self.cfg.backend, text_encoder=self.cfg.text_encoder, background_color=background,
+            ply_normals=self.cfg.ply_normals,
         )

@@ -4,8 +4,10 @@ Objects are found the paper's way: each Gaussian's open-vocabulary label scores 
 feature against the vocabulary's text embeddings) pick a label, and the Gaussians of a label are
 split into spatial clusters; every cluster large enough is one ``SceneObject``. The rest (table,
 background) is the scene's ``background``. ``transform`` moves an object's Gaussians rigidly
-(means x' = R x + t, covariances R Sigma R^T by composing rotations), ``render`` draws RGB,
-depth and instance ids from any camera, ``export`` writes the standard 3DGS PLY.
+(means x' = R x + t, covariances R Sigma R^T by composing rotations, view-dependent colour and
+normals turned with them), ``render`` draws RGB (spherical harmonics of the model's degree
+evaluated at each view), depth and instance ids from any camera, ``export`` writes the
+standard 3DGS PLY.
 """
 
 from __future__ import annotations
@@ -292,12 +294,13 @@ class GaussianScene(Scene):
 
     def __init__(self, model: GaussianModel, objects: Sequence[SceneObject], background: SceneObject | None,
                  workspace: Bounds, table_height: float = 0.0, backend: str = "cpu", text_encoder: str | None = None,
-                 background_color: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+                 background_color: Sequence[float] = (0.0, 0.0, 0.0), ply_normals: bool = False) -> None:
         super().__init__(objects, background, workspace, table_height)
         self.model = model
         self.backend = backend
         self.text_encoder = text_encoder
         self.background_color = tuple(float(c) for c in background_color)
+        self.ply_normals = bool(ply_normals)
 
     @classmethod
     def from_model(cls, model: GaussianModel, workspace: Bounds, table_height: float = 0.0, label_threshold: float = 0.5,
@@ -364,6 +367,14 @@ class GaussianScene(Scene):
         q = np.asarray(model.quats[idx], dtype=float)
         rq = Rotation.from_matrix(R) * Rotation.from_quat(q[:, [1, 2, 3, 0]])  # scipy: (x, y, z, w)
         model.quats[idx] = rq.as_quat()[:, [3, 0, 1, 2]].astype(model.quats.dtype)
+        if model.sh_degree > 0:  # the view-dependent colour turns with the object
+            from fgs_gaussian.sh import rotate_rest
+
+            model.f_rest[idx] = rotate_rest(model.f_rest[idx], R)
+        if all(k in model.extra for k in ("nx", "ny", "nz")) and all(model.extra[k].dtype.kind == "f" for k in ("nx", "ny", "nz")):
+            nrm = np.stack([model.extra[k][idx] for k in ("nx", "ny", "nz")], axis=1).astype(float) @ R.T
+            for j, k in enumerate(("nx", "ny", "nz")):
+                model.extra[k][idx] = nrm[:, j]
         objects = []
         for o in self.objects:
             if o.id == object_id:
@@ -372,12 +383,14 @@ class GaussianScene(Scene):
                                 supports=tuple(_move_support(s, T) for s in o.supports), support_evidence=o.support_evidence)
             objects.append(o)
         return GaussianScene(model, objects, self.background, self.workspace, self.table_height, self.backend,
-                             self.text_encoder, self.background_color)
+                             self.text_encoder, self.background_color, self.ply_normals)
 
     # -- output
     def render(self, camera: CameraInfo) -> Rendering:
-        """RGB (uint8), depth (metres along the optical axis, 0 where the accumulated opacity is
-        under 0.5) and instance ids (index into ``object_ids``, -1 for background)."""
+        """RGB (uint8; each Gaussian's colour from its spherical harmonics at the direction from
+        the camera centre, ``GaussianModel.view_colors``), depth (metres along the optical axis,
+        0 where the accumulated opacity is under 0.5) and instance ids (index into
+        ``object_ids``, -1 for background)."""
         import torch
 
         from fgs_gaussian.rasterizer import PinholeView
@@ -385,7 +398,7 @@ class GaussianScene(Scene):
         m = self.model
         n, K = len(m), len(self.objects)
         vals = np.zeros((n, 3 + K), dtype=np.float32)
-        vals[:, :3] = m.colors
+        vals[:, :3] = m.view_colors(np.asarray(camera.T_world_cam, dtype=float)[:3, 3])
         for k, o in enumerate(self.objects):
             vals[np.asarray(o.indices), 3 + k] = 1.0
         args = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (m.means, m.quats, m.scales, m.opacities, vals)]
@@ -408,11 +421,13 @@ class GaussianScene(Scene):
         return Rendering(rgb=(rgb * 255.0 + 0.5).astype(np.uint8), depth=depth, instance=inst,
                          object_ids=tuple(o.id for o in self.objects))
 
-    def export(self, path: str) -> None:
-        """Write the Gaussians in the standard 3DGS PLY layout."""
+    def export(self, path: str, normals: bool | None = None) -> None:
+        """Write the Gaussians in the standard 3DGS PLY layout (``fgs_gaussian.ply.save``): the
+        model's SH degree, the extra properties of a file it was read from, and ``nx ny nz``
+        only when the file had them or ``normals`` (default: the scene's ``ply_normals``)."""
         from fgs_gaussian.ply import save
 
-        save(path, self.model)
+        save(path, self.model, normals=self.ply_normals if normals is None else bool(normals))
 
     def to_json(self) -> dict:
         out = super().to_json()
