@@ -210,11 +210,67 @@ def _check_output_dirs(argv: list[str]) -> None:
             error(f"{key}={value}: the folder {p} cannot be written; choose another folder")
 
 
+CLUSTER_EXTRA = "pip install 'forecast-gs[cluster]'"
+
+# The launchers of the cluster extra (docs/multirun.md) and the module each one needs.
+_CLUSTER_LAUNCHERS = {
+    "submitit_local": "hydra_plugins.hydra_submitit_launcher",
+    "submitit_slurm": "hydra_plugins.hydra_submitit_launcher",
+    "fgs_ray": "ray",
+}
+
+
+def _register_ray_launcher() -> None:
+    """Make ``hydra/launcher=fgs_ray`` known to Hydra however forecast-gs was installed (Hydra's
+    own scan of the ``hydra_plugins`` namespace misses it in an editable install)."""
+    try:
+        from hydra_plugins.fgs_ray_launcher.ray_launcher import RayLauncher
+    except ImportError:
+        return
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance().register(RayLauncher)
+
+
+def _importable(module: str) -> bool:
+    import importlib
+    import importlib.util
+
+    if "." in module:  # a Hydra plugin: what Hydra's scan of the namespace finds
+        try:
+            return importlib.util.find_spec(module) is not None
+        except ImportError:
+            return False
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
+
+
+def missing_launcher(argv: list[str]) -> str | None:
+    """The line to add to Hydra's error when ``argv`` selects a launcher of the cluster extra
+    that is not installed (or hydra-ray-launcher's, which cannot be installed beside ours)."""
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if not sep or key.lstrip("+~") != "hydra/launcher":
+            continue
+        value = value.strip()
+        if value in ("ray", "ray_aws"):
+            return (f"hydra/launcher={value} is hydra-ray-launcher's, which cannot be installed beside forecast-gs's pins "
+                    f"(it needs cloudpickle<3 or hydra-core>=1.4); forecast-gs's Ray launcher is hydra/launcher=fgs_ray: {CLUSTER_EXTRA}")
+        module = _CLUSTER_LAUNCHERS.get(value)
+        if module is not None and not _importable(module):
+            return f"hydra/launcher={value} needs the cluster extra of forecast-gs, which is not installed: {CLUSTER_EXTRA}"
+    return None
+
+
 def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
     """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...)."""
     import hydra
 
     plugin_system()
+    _register_ray_launcher()
     _check_output_dirs(argv)
     argv = task_file_overrides(argv)
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
@@ -224,6 +280,12 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) ->
         app()
     except ValueError as exc:  # Hydra's own usage errors (e.g. --cfg together with -m)
         error(str(exc))
+    except SystemExit as exc:  # Hydra has printed its error; say which extra a missing launcher comes with
+        if exc.code not in (0, None):
+            line = missing_launcher(argv)
+            if line:
+                print(f"fgs: {line}", file=sys.stderr)
+        raise
 
 
 def hydra_command(task_fn: Callable[[Any], None], name: str, argv: list[str], usage: str, description: str) -> None:
