@@ -14,8 +14,8 @@ Null values are left out, so Ray's defaults apply. Ray validates both sets of na
 job starts (``check()``: the launcher's dry path).
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations`: Hydra's plugin scan runs this module before it is in
+# sys.modules, where dataclasses cannot resolve string annotations.
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -2,7 +2,7 @@ import json
 import subprocess
 import sys
 
-HEAVY = ["torch", "open3d", "pybullet", "pinocchio", "placo", "ompl", "fcl", "trimesh", "sentence_transformers", "transformers"]
+HEAVY = ["torch", "open3d", "pybullet", "pinocchio", "placo", "ompl", "fcl", "trimesh", "sentence_transformers", "transformers", "ray", "submitit"]
 
 
 def _imported_after(code: str) -> list[str]:
