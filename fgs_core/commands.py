@@ -220,7 +220,7 @@ _CLUSTER_LAUNCHERS = {
 }
 
 
-def _register_ray_launcher() -> None:
+def register_ray_launcher() -> None:
     """Make ``hydra/launcher=fgs_ray`` known to Hydra however forecast-gs was installed (Hydra's
     own scan of the ``hydra_plugins`` namespace misses it in an editable install)."""
     try:
@@ -270,7 +270,7 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) ->
     import hydra
 
     plugin_system()
-    _register_ray_launcher()
+    register_ray_launcher()
     _check_output_dirs(argv)
     argv = task_file_overrides(argv)
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]

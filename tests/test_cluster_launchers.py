@@ -47,8 +47,11 @@ def _run(cmd: list[str], timeout: float = 900) -> subprocess.CompletedProcess:
 
 
 def _lines(job_dir: Path) -> list[str]:
+    """The complete lines of a job's results.jsonl (a kill mid-write leaves a torn last line,
+    which the rerun cuts off and writes again)."""
     path = job_dir / "results.jsonl"
-    return path.read_text().splitlines() if path.exists() else []
+    text = path.read_text() if path.exists() else ""
+    return text[: text.rfind("\n") + 1].splitlines()
 
 
 def _jobs(sweep_dir: Path) -> dict[str, Path]:

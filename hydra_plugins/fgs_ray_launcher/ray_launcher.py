@@ -31,6 +31,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 log = logging.getLogger(__name__)
 
+
 @dataclass
 class RayInitConf:
     address: Optional[str] = None  # null: a Ray of this machine's own; auto / ray://HEAD:10001: a running cluster
