@@ -33,3 +33,29 @@ def registered():
 @pytest.mark.parametrize("launcher_name, overrides", [("fgs_ray", [])])
 class TestFgsRayLauncher(LauncherTestSuite):
     pass
+
+
+@pytest.mark.usefixtures("hydra_restore_singletons")
+def test_a_job_that_exits_with_an_error_ends_the_sweep_in_one_line_and_is_not_retried(hydra_sweep_runner, tmpdir):
+    """fgs's one-line errors end a job with sys.exit; in a Ray worker that would kill the worker,
+    and Ray would run the job again three times. The launcher makes it the job's failure."""
+    import sys
+
+    from hydra_plugins.fgs_ray_launcher.ray_launcher import RayLauncherError
+
+    calls = tmpdir / "calls"
+
+    def task(cfg):
+        with open(calls, "a") as f:
+            f.write(f"{cfg.a}\n")
+        if cfg.a == 1:
+            sys.exit(2)
+        return cfg.a
+
+    sweep = hydra_sweep_runner(calling_file=None, calling_module="hydra.test_utils.a_module", task_function=task,
+                               config_path="configs", config_name="compose", overrides=["hydra/launcher=fgs_ray", "+a=0,1"],
+                               temp_dir=tmpdir)
+    with pytest.raises(RayLauncherError, match=r"job #1 \(\+a=1\) stopped with exit status 2; its error is printed above"):
+        with sweep:
+            pass
+    assert sorted(calls.read_text("utf-8").split()) == ["0", "1"]  # each job ran once
