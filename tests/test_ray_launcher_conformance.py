@@ -5,10 +5,8 @@ its integration tests. One local Ray serves the whole module: the launcher joins
 already running instead of starting its own."""
 
 import pytest
-
-ray = pytest.importorskip("ray", reason="the cluster extra: pip install 'forecast-gs[cluster]'")
-
-from hydra.test_utils.launcher_common_tests import IntegrationTestSuite, LauncherTestSuite  # noqa: E402
+import ray  # the cluster extra, in dev: CI runs these
+from hydra.test_utils.launcher_common_tests import LauncherTestSuite
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -38,7 +36,8 @@ class TestFgsRayLauncher(LauncherTestSuite):
 @pytest.mark.usefixtures("hydra_restore_singletons")
 def test_a_job_that_exits_with_an_error_ends_the_sweep_in_one_line_and_is_not_retried(hydra_sweep_runner, tmpdir):
     """fgs's one-line errors end a job with sys.exit; in a Ray worker that would kill the worker,
-    and Ray would run the job again three times. The launcher makes it the job's failure."""
+    and Ray would run the job again three times. The launcher makes it the job's failure: the
+    other job ends as usual, then the sweep raises the failure in one line."""
     import sys
 
     from hydra_plugins.fgs_ray_launcher.ray_launcher import RayLauncherError

@@ -74,8 +74,8 @@ class RayNotInstalled(RayLauncherError, ImportError):
     """fgs adds the line that names the extra to install."""
 
 
-class JobFailed(RuntimeError):
-    """A job of the sweep stopped with an error."""
+class JobFailed(RayLauncherError):
+    """A job of the sweep stopped with an error (printed by the job)."""
 
 
 def _import_ray():
@@ -119,14 +119,20 @@ def _execute_job(idx: int, overrides: Sequence[str], hydra_context: HydraContext
         sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
         sweep_config.hydra.job.num = idx
     HydraConfig.instance().set_config(sweep_config)
-    try:
-        return run_job(hydra_context=hydra_context, config=sweep_config, task_function=task_function,
-                       job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
-    except SystemExit as exc:  # fgs's one-line errors exit; in a worker that would be a crash Ray retries
-        if exc.code in (0, None):
-            raise
-        raise JobFailed(f"job #{idx} ({' '.join(filter_overrides(overrides))}) stopped with exit status {exc.code}; "
-                        "its error is printed above") from None
+
+    def task(cfg: DictConfig) -> Any:
+        # fgs's one-line errors exit; in a worker that would be a crash that Ray retries. As an
+        # exception it is the job's failure, which Hydra raises once every job has ended.
+        try:
+            return task_function(cfg)
+        except SystemExit as exc:
+            if exc.code in (0, None):
+                return None
+            raise JobFailed(f"job #{idx} ({' '.join(filter_overrides(overrides))}) stopped with exit status {exc.code}; "
+                            "its error is printed above") from None
+
+    return run_job(hydra_context=hydra_context, config=sweep_config, task_function=task,
+                   job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
 
 
 class RayLauncher(Launcher):
