@@ -145,17 +145,16 @@ def _hidden(tmp_path: Path, *, submitit: bool = True, ray: bool = True) -> dict:
     """An environment in which Hydra's plugin namespace lacks the submitit launcher and/or
     ``import ray`` fails, as on a machine where the cluster extra was not installed: a
     ``hydra_plugins`` package of its own, first on the path, holding only the other plugins."""
-    import hydra_plugins.fgs_ray_launcher
-    import hydra_plugins.hydra_joblib_launcher
+    import importlib
 
     root = tmp_path / "hidden"
     (root / "hydra_plugins").mkdir(parents=True)
     (root / "hydra_plugins" / "__init__.py").write_text("")
-    keep = [hydra_plugins.hydra_joblib_launcher, hydra_plugins.fgs_ray_launcher]
+    # modules, not attributes of the namespace package: Hydra's plugin scan may have put another
+    # `hydra_plugins` object in sys.modules by now
+    keep = [importlib.import_module("hydra_plugins.hydra_joblib_launcher"), importlib.import_module("hydra_plugins.fgs_ray_launcher")]
     if not submitit:
-        import hydra_plugins.hydra_submitit_launcher
-
-        keep.append(hydra_plugins.hydra_submitit_launcher)
+        keep.append(importlib.import_module("hydra_plugins.hydra_submitit_launcher"))
     for mod in keep:
         (root / "hydra_plugins" / mod.__name__.split(".")[-1]).symlink_to(Path(mod.__file__).parent)
     if ray:
