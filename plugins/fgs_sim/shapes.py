@@ -2,7 +2,9 @@
 
 Every shape is built in its object frame: origin at the centre of its bounding box, z up.
 Containers (``bowl``, ``open_box``) get collision shapes that are really concave: a floor and
-walls made of boxes, so an object dropped inside stays inside. Lengths in metres.
+walls made of boxes, so an object dropped inside stays inside. A ``mesh`` collides as its convex
+hull when it is convex and as a V-HACD decomposition (``fgs_sim.decompose``) when it is not; a
+``compound`` is the union of its primitive parts. Lengths in metres.
 """
 
 from __future__ import annotations
@@ -62,6 +64,8 @@ class ShapeGeometry:
     footprint_radius: float
     interior: dict | None = None
     extents: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    collision: str = "built-in"  # how a mesh collides: hull | vhacd (built-in for the other kinds)
+    tight_footprint: bool = False  # footprint(): the hull's own outline, never a circle round it
 
 
 _IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
@@ -182,6 +186,37 @@ def _rgba(c) -> tuple[float, float, float, float]:
     return tuple(c) if len(c) == 4 else (*c, 1.0)  # type: ignore[return-value]
 
 
+def _declared_interior(shape: Mapping[str, Any]) -> dict | None:
+    """A ``mesh``'s or ``compound``'s declared interior (its own frame, before re-centring)."""
+    it = shape.get("interior")
+    if not it:
+        return None
+    out = {k: v for k, v in dict(it).items() if v is not None}
+    out["center"] = list(out.get("center", [0.0, 0.0]))
+    return out
+
+
+def _primitive_part(part: Mapping[str, Any]) -> tuple["trimesh.Trimesh", CollisionPart]:
+    """One part of a ``compound``: its visual mesh and its collision primitive, at its pose."""
+    rot = Rotation.from_euler("xyz", part["rpy_deg"], degrees=True)
+    pos = np.asarray(part["pos"], float)
+    T = np.eye(4)
+    T[:3, :3] = rot.as_matrix()
+    T[:3, 3] = pos
+    q = rot.as_quat()
+    k = part["kind"]
+    if k == "box":
+        size = np.asarray(part["size"], float)
+        return trimesh.creation.box(extents=size, transform=T), CollisionPart("box", pos, q, half_extents=size / 2)
+    if k == "cylinder":
+        r, h = float(part["radius"]), float(part["height"])
+        return trimesh.creation.cylinder(radius=r, height=h, sections=32, transform=T), CollisionPart("cylinder", pos, q, radius=r, height=h)
+    r = float(part["radius"])
+    m = trimesh.creation.icosphere(subdivisions=2, radius=r)
+    m.apply_transform(T)
+    return m, CollisionPart("sphere", pos, q, radius=r)
+
+
 def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
     """Build the geometry of a validated shape dict (see ``fgs_sim.task.SHAPE_KINDS``)."""
     kind = shape["kind"]
@@ -189,6 +224,7 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
     visuals: list[VisualPart] = []
     parts: list[CollisionPart] = []
     interior = None
+    collision = "built-in"
     if kind == "sphere":
         r = shape["radius"]
         visuals.append(VisualPart(trimesh.creation.icosphere(subdivisions=3, radius=r), rgba))
@@ -238,11 +274,29 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
         vis, parts, interior = _open_box(shape["size"], shape["wall"], shape["floor"])
         visuals.append(VisualPart(vis, rgba))
     elif kind == "mesh":
-        m = trimesh.load(shape["file"], force="mesh")
+        from fgs_sim.decompose import decompose, hull_gap, load_mesh
+
+        m = load_mesh(shape["file"])
         s = shape["scale"]
-        m.apply_scale(s if not isinstance(s, (list, tuple)) else np.asarray(s, float))
+        scale = np.asarray(s, float) if isinstance(s, (list, tuple)) else np.full(3, float(s))
+        m.apply_scale(scale)
         visuals.append(VisualPart(m, rgba))
-        parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=np.asarray(m.convex_hull.vertices)))
+        mode = shape.get("collision", "auto")
+        if mode == "auto":  # concave: its hull stands off it by over 5 % of its size (at least 2 mm)
+            mode = "vhacd" if hull_gap(m) > max(2e-3, 0.05 * float(np.max(m.extents))) else "hull"
+        if mode == "hull":
+            parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=np.asarray(m.convex_hull.vertices)))
+        else:
+            for v in decompose(shape["file"], shape.get("vhacd")):
+                parts.append(CollisionPart("mesh", np.zeros(3), _IDENTITY_Q.copy(), vertices=v * scale))
+        collision = mode
+        interior = _declared_interior(shape)
+    elif kind == "compound":
+        for part in shape["parts"]:
+            vis, cp = _primitive_part(part)
+            visuals.append(VisualPart(vis, _rgba(part["color"]) if part.get("color") is not None else rgba))
+            parts.append(cp)
+        interior = _declared_interior(shape)
     else:  # pragma: no cover - the task validator rejects unknown kinds
         raise ValueError(f"unknown shape kind {kind!r}")
 
@@ -258,9 +312,9 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
             p.pos = p.pos - c
         if interior is not None:
             interior = dict(interior)
-            interior["z_floor"] -= c[2]
-            interior["z_rim"] -= c[2]
-            interior["center"] = (-c[:2]).tolist()
+            interior["z_floor"] = float(interior["z_floor"] - c[2])
+            interior["z_rim"] = float(interior["z_rim"] - c[2])
+            interior["center"] = (np.asarray(interior.get("center", [0.0, 0.0]), float) - c[:2]).tolist()
         allv = allv - c
     if interior is not None:
         interior.setdefault("center", [0.0, 0.0])
@@ -274,18 +328,40 @@ def build_shape(shape: Mapping[str, Any], rgba) -> ShapeGeometry:
         footprint_radius=float(np.hypot(allv[:, 0], allv[:, 1]).max()),
         interior=interior,
         extents=hi - lo,
+        collision=collision,
+        tight_footprint=kind in ("mesh", "compound"),
     )
 
 
 def footprint(geom: ShapeGeometry, max_vertices: int = 24) -> np.ndarray:
-    """The convex footprint of a shape in xy (M,2), counter-clockwise, object frame."""
+    """The convex footprint of a shape in xy (M,2), counter-clockwise, object frame.
+
+    A hull outline of more than ``max_vertices`` corners is replaced by a cheaper polygon
+    around it: for the built-in round kinds a regular polygon round its bounding circle, for a
+    ``mesh`` or a ``compound`` (``geom.tight_footprint``) the polygon of its supporting lines in
+    ``max_vertices`` directions, which keeps an elongated object elongated."""
     from scipy.spatial import ConvexHull
 
     xy = np.asarray(geom.hull)[:, :2]
     hull = ConvexHull(xy)
     poly = xy[hull.vertices]  # counter-clockwise for 2-D hulls
+    if len(poly) > max_vertices and geom.tight_footprint:
+        return _supporting_polygon(poly, max_vertices)
     if len(poly) > max_vertices:  # keep it cheap: a regular polygon circumscribing the hull
         r = float(np.hypot(*poly.T).max()) / math.cos(math.pi / max_vertices)
         a = np.linspace(0, 2 * math.pi, max_vertices, endpoint=False)
         poly = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
     return poly
+
+
+def _supporting_polygon(poly: np.ndarray, k: int) -> np.ndarray:
+    """The k-gon bounded by the supporting lines of ``poly`` with outward normals at k evenly
+    spaced angles: it contains ``poly`` and is counter-clockwise."""
+    a = np.linspace(0, 2 * math.pi, k, endpoint=False)
+    u = np.stack([np.cos(a), np.sin(a)], axis=1)
+    h = (poly @ u.T).max(axis=0)
+    u2, h2 = np.roll(u, -1, axis=0), np.roll(h, -1)
+    det = u[:, 0] * u2[:, 1] - u[:, 1] * u2[:, 0]
+    x = (h * u2[:, 1] - h2 * u[:, 1]) / det
+    y = (u[:, 0] * h2 - u2[:, 0] * h) / det
+    return np.stack([x, y], axis=1)

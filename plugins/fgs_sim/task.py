@@ -47,9 +47,15 @@ SHAPE_KINDS: dict[str, tuple[tuple[str, ...], dict[str, Any]]] = {
     "knife": (("length", "width", "height"), {"blade_length": 0.03, "blade_color": [0.75, 0.77, 0.8]}),
     "bowl": (("diameter", "height"), {"wall": 0.006, "floor_diameter": None, "segments": 20}),
     "open_box": (("size",), {"wall": 0.005, "floor": 0.005}),
-    "mesh": (("file",), {"scale": 1.0}),
+    "mesh": (("file",), {"scale": 1.0, "collision": "auto", "vhacd": None, "interior": None}),
+    "compound": (("parts",), {"interior": None}),
 }
-CONTAINER_KINDS = ("bowl", "open_box")
+CONTAINER_KINDS = ("bowl", "open_box")  # and any mesh or compound that declares an interior
+MESH_COLLISIONS = ("auto", "hull", "vhacd")
+# the parts of a compound: PyBullet's primitives, each at a pose in the compound's frame
+PART_KINDS: dict[str, tuple[str, ...]] = {"box": ("size",), "cylinder": ("radius", "height"), "sphere": ("radius",)}
+PART_FIELDS_OPTIONAL: dict[str, Any] = {"pos": [0.0, 0.0, 0.0], "rpy_deg": [0.0, 0.0, 0.0], "color": None}
+INTERIOR_FIELDS: dict[str, Any] = {"center": [0.0, 0.0], "radius": None, "half_extents": None}
 
 TOP_FIELDS_REQUIRED = ("name", "objects", "instructions", "target")
 TOP_FIELDS_OPTIONAL: dict[str, Any] = {
@@ -261,6 +267,66 @@ def _to_plain(d: Any) -> Any:
     return d
 
 
+def _parse_interior(ctx: _Ctx, it: Any, path: str) -> dict:
+    """A declared container interior: ``kind`` cylinder (``radius``) or box (``half_extents``),
+    ``center``, ``z_floor`` and ``z_rim``, in the shape's own coordinates."""
+    d = ctx.check_fields(it, path, ("kind", "z_floor", "z_rim"), INTERIOR_FIELDS)
+    if d["kind"] not in ("cylinder", "box"):
+        raise ctx.error(f"{path}.kind", f"unknown interior kind {d['kind']!r}; valid: cylinder, box")
+    out: dict[str, Any] = {"kind": d["kind"], "center": ctx.vector(d["center"], f"{path}.center", 2)}
+    out["z_floor"] = ctx.number(d["z_floor"], f"{path}.z_floor")
+    out["z_rim"] = ctx.number(d["z_rim"], f"{path}.z_rim")
+    if out["z_rim"] <= out["z_floor"]:
+        raise ctx.error(f"{path}.z_rim", f"must be above z_floor ({out['z_floor']}), got {out['z_rim']}")
+    if d["kind"] == "cylinder":
+        if d["radius"] is None:
+            raise ctx.error(f"{path}.radius", "missing (required for a cylinder interior)")
+        out["radius"] = ctx.number(d["radius"], f"{path}.radius", positive=True)
+    else:
+        if d["half_extents"] is None:
+            raise ctx.error(f"{path}.half_extents", "missing (required for a box interior)")
+        out["half_extents"] = ctx.vector(d["half_extents"], f"{path}.half_extents", 2, positive=True)
+    return out
+
+
+def _parse_parts(ctx: _Ctx, parts: Any, path: str) -> list[dict]:
+    """The primitive parts of a ``compound``."""
+    if isinstance(parts, (str, bytes, Mapping)) or not isinstance(parts, Sequence) or not parts:
+        raise ctx.error(path, f"must be a non-empty list of parts, e.g. [{{kind: box, size: [0.1, 0.05, 0.02], pos: [0, 0, 0]}}], got {parts!r}")
+    out = []
+    for i, part in enumerate(parts):
+        p = f"{path}[{i}]"
+        kind = part.get("kind") if isinstance(part, Mapping) else None
+        if not isinstance(kind, str) or kind not in PART_KINDS:
+            raise ctx.error(f"{p}.kind", f"unknown part kind {kind!r}; valid part kinds: {', '.join(PART_KINDS)}")
+        d = ctx.check_fields({k: v for k, v in part.items() if k != "kind"}, p, PART_KINDS[kind], PART_FIELDS_OPTIONAL)
+        q: dict[str, Any] = {"kind": kind}
+        for k in PART_KINDS[kind]:
+            q[k] = ctx.vector(d[k], f"{p}.{k}", 3, positive=True) if k == "size" else ctx.number(d[k], f"{p}.{k}", positive=True)
+        q["pos"] = ctx.vector(d["pos"], f"{p}.pos", 3)
+        q["rpy_deg"] = ctx.vector(d["rpy_deg"], f"{p}.rpy_deg", 3)
+        q["color"] = None if d["color"] is None else ctx.vector(d["color"], f"{p}.color", (3, 4))
+        out.append(q)
+    return out
+
+
+def _parse_vhacd(ctx: _Ctx, v: Any, path: str) -> dict:
+    from fgs_sim.decompose import VHACD_DEFAULTS, VHACD_RANGES
+
+    d = ctx.check_fields(v, path, (), VHACD_DEFAULTS)
+    out = {}
+    for k, x in d.items():
+        lo, hi, integer = VHACD_RANGES[k]
+        x = ctx.number(x, f"{path}.{k}", lo=lo, hi=hi)
+        out[k] = int(x) if integer else x
+    return out
+
+
+def is_container(shape: Mapping[str, Any]) -> bool:
+    """Whether a validated shape has an interior (a built-in container, or a declared one)."""
+    return shape["kind"] in CONTAINER_KINDS or bool(shape.get("interior"))
+
+
 def _parse_shape(ctx: _Ctx, shape: Any, path: str, task_dir: str | None) -> dict:
     if not isinstance(shape, Mapping):
         raise ctx.error(path, f"must be a mapping with a 'kind', got {shape!r}")
@@ -292,6 +358,16 @@ def _parse_shape(ctx: _Ctx, shape: Any, path: str, task_dir: str | None) -> dict
             out[k] = int(ctx.number(v, p, lo=6, hi=64))
         elif k == "scale":
             out[k] = ctx.number(v, p, positive=True) if not isinstance(v, Sequence) else ctx.vector(v, p, 3, positive=True)
+        elif k == "collision":
+            if v not in MESH_COLLISIONS:
+                raise ctx.error(p, f"unknown mesh collision {v!r}; valid: {', '.join(MESH_COLLISIONS)}")
+            out[k] = v
+        elif k == "vhacd":
+            out[k] = _parse_vhacd(ctx, v, p)
+        elif k == "interior":
+            out[k] = _parse_interior(ctx, v, p)
+        elif k == "parts":
+            out[k] = _parse_parts(ctx, v, p)
         elif k == "file":
             f = os.path.expanduser(str(v))
             if not os.path.isabs(f) and task_dir:
@@ -469,10 +545,11 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     region["margin"] = ctx.number(region["margin"], "target.region.margin", lo=0.0)
     ref_kind = by_name[tg["reference"]].shape["kind"]
     if region["kind"] is None:
-        if ref_kind not in CONTAINER_KINDS and tg["relation"] == "inside":
+        if not is_container(by_name[tg["reference"]].shape) and tg["relation"] == "inside":
             raise ctx.error(
                 "target.region.kind",
-                f"the reference {tg['reference']!r} is a {ref_kind!r}, not a container ({', '.join(CONTAINER_KINDS)}); "
+                f"the reference {tg['reference']!r} is a {ref_kind!r}, not a container ({', '.join(CONTAINER_KINDS)}, "
+                "or a mesh or compound with an interior); "
                 "give an explicit region (kind: cylinder|box, center, radius|half_extents, z_range)",
             )
     else:

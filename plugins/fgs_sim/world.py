@@ -206,6 +206,31 @@ class WorldBuilding:
         pos, q = self._p.getBasePositionAndOrientation(self._board)
         return _pose_matrix(pos, q)
 
+    def _convex_parts_shape(self, parts) -> int:
+        """One compound collision shape of several convex parts (a V-HACD decomposition): PyBullet
+        makes a convex hull of each ``o`` block of an OBJ file, so the parts go through one,
+        named by its content (PyBullet may cache a file by its name)."""
+        import hashlib
+
+        from scipy.spatial import ConvexHull
+
+        lines, base = [], 1
+        for i, c in enumerate(parts):
+            v = np.asarray(c.vertices, float) @ Rotation.from_quat(c.quat_xyzw).as_matrix().T + c.pos
+            lines.append(f"o part_{i}\n")
+            lines += [f"v {x:.7g} {y:.7g} {z:.7g}\n" for x, y, z in v]
+            lines += [f"f {a + base} {b + base} {d + base}\n" for a, b, d in ConvexHull(v).simplices]
+            base += len(v)
+        text = "".join(lines)
+        folder = os.path.join(self._tmpdir, "convex_parts")
+        os.makedirs(folder, exist_ok=True)
+        path = os.path.join(folder, hashlib.sha1(text.encode()).hexdigest()[:16] + ".obj")
+        if not os.path.isfile(path):
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(text)
+        with _quiet_fds():
+            return self._p.createCollisionShape(pb.GEOM_MESH, fileName=path)
+
     def _make_object(self, spec) -> _Obj:
         p = self._p
         geom = build_shape(spec.shape, spec.color)
@@ -214,6 +239,8 @@ class WorldBuilding:
         if len(geom.collisions) == 1 and geom.collisions[0].kind == "mesh":
             c = geom.collisions[0]
             mesh_shape = p.createCollisionShape(pb.GEOM_MESH, vertices=np.asarray(c.vertices).tolist(), collisionFramePosition=c.pos.tolist())
+        elif geom.collisions and all(c.kind == "mesh" for c in geom.collisions):
+            mesh_shape = self._convex_parts_shape(geom.collisions)
         else:
             for c in geom.collisions:
                 if c.kind == "mesh":
