@@ -22,7 +22,9 @@ class RuleGrounderConfig:
     ``TaskSpec.notes``). ``default_frame``: the frame of left/right/front/behind (``robot``).
     ``weights``: w_k per relation kind (default 1.0); ``region_weight``: w of a region
     sub-relation ("near the left edge"). ``aliases``: extra names per label (null: built-ins).
-    ``preload``: load the text model when the grounder is built, not on the first instruction.
+    ``preload``: load the text model when the grounder is built, not on its first use (off by
+    default: ``fgs run`` then reaches its first stage without importing torch, and the model is
+    loaded where a stage first embeds text: the features of the scene, or the instruction).
     ``resolve_by_fit``: objects that still tie by name are told apart by the placement: of two
     "box"es, the one that can take the moved object is meant (``fgs_grounders.fit``).
     """
@@ -38,7 +40,7 @@ class RuleGrounderConfig:
     weights: Dict[str, float] = field(default_factory=dict)
     region_weight: float = 0.5
     aliases: Optional[Dict[str, List[str]]] = None
-    preload: bool = True
+    preload: bool = False
     confidence_margin: Optional[float] = 0.15
     resolve_by_fit: bool = True
 
