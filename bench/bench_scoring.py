@@ -9,23 +9,26 @@ sub-scorer's batched time, and the pybullet scorer's time per candidate.
     python bench/bench_scoring.py [--n 1000] [--repeats 3] [--pybullet 100]
 
 Times are the best of ``--repeats`` runs (wall clock, this process, after one warm-up call
-that builds the collision and physics worlds).
+that builds the collision and physics worlds), with the CPU time of that run beside them: on a
+machine shared with other work the wall clock is an upper bound (the load average is printed).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 
-def _best(fn, repeats: int) -> float:
-    best = float("inf")
+def _best(fn, repeats: int) -> tuple[float, float]:
+    """(wall, cpu) seconds of the fastest of ``repeats`` calls."""
+    best = (float("inf"), float("inf"))
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, (time.perf_counter() - t, time.process_time() - c))
     return best
 
 
@@ -64,26 +67,28 @@ def main() -> None:
 
     composite = CompositeScorer(scorers=["constraints", "fcl", "workspace", "support"])
     composite.score(scene, task, cands[:2])  # warm-up: builds the fcl world
-    batched = _best(lambda: composite.score(scene, task, cands), args.repeats)
-    naive = _best(lambda: [composite.score(scene, task, [c]) for c in cands], 1)
+    batched, batched_cpu = _best(lambda: composite.score(scene, task, cands), args.repeats)
+    naive, _ = _best(lambda: [composite.score(scene, task, [c]) for c in cands], 1)
     feasible = sum(s.feasible for s in composite.score(scene, task, cands))
 
+    print(f"load average: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"scene: {len(objs)} objects x {args.points} points; {args.n} candidates ({feasible} feasible)")
     print(f"composite (constraints + fcl + workspace + support), batched: {batched:.3f} s "
-          f"({batched / args.n * 1e6:.0f} us a candidate)")
+          f"({batched / args.n * 1e6:.0f} us a candidate; cpu {batched_cpu:.3f} s)")
     print(f"naive loop, one candidate a call:                           {naive:.3f} s")
     print(f"ratio naive / batched: {naive / batched:.1f}x")
     for sub in (ConstraintsScorer(), FclScorer(), WorkspaceScorer(), SupportScorer()):
         sub.score(scene, task, cands[:2])
-        t = _best(lambda: sub.score(scene, task, cands), args.repeats)
-        print(f"  {sub.name:<12} {t * 1000:7.1f} ms")
+        t, c = _best(lambda: sub.score(scene, task, cands), args.repeats)
+        extra = f", {sub.last_stats['fcl_calls']} fcl calls" if getattr(sub, "last_stats", None) else ""
+        print(f"  {sub.name:<12} {t * 1000:7.1f} ms (cpu {c * 1000:.1f} ms{extra})")
     if args.pybullet > 0:
         from fgs_scorers.physics import PyBulletScorer
 
         pb = PyBulletScorer()
         sub = cands[: args.pybullet]
         pb.score(scene, task, sub[:1])
-        t = _best(lambda: pb.score(scene, task, sub), 1)
+        t, _ = _best(lambda: pb.score(scene, task, sub), 1)
         print(f"pybullet scorer: {t / len(sub) * 1000:.1f} ms a candidate ({len(sub)} candidates)")
         pb.close()
 

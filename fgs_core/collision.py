@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["fcl_module", "transform", "bvh", "convex_from_points", "box_objects", "mesh_object", "ObstacleGroup"]
+__all__ = ["fcl_module", "require_fcl", "transform", "bvh", "convex_from_points", "box_objects", "mesh_object", "ObstacleGroup"]
 
 
 def fcl_module() -> Any:
@@ -23,6 +23,15 @@ def fcl_module() -> Any:
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("collision checking needs python-fcl: pip install forecast-gs[collision]") from exc
     return fcl
+
+
+def require_fcl() -> None:
+    """Raise the ImportError of ``fcl_module`` when python-fcl is not installed, without
+    importing it (a component checks this when it is built and imports fcl when it runs)."""
+    import importlib.util
+
+    if importlib.util.find_spec("fcl") is None:
+        raise ImportError("collision checking needs python-fcl: pip install forecast-gs[collision]")
 
 
 def transform(T: np.ndarray) -> Any:

@@ -71,10 +71,27 @@ def polygon_signed_distance(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
     pts = np.asarray(points, dtype=float)
     shape = pts.shape[:-1]
     q = pts.reshape(-1, 2)
-    a, _, e, length, normal = _edges(np.asarray(poly, dtype=float))
+    edges = _edges(np.asarray(poly, dtype=float))
+    # Blocks of points small enough that the (points, edges) temporaries stay in the CPU's
+    # cache: every point's value is computed by the same operations as in one block.
+    step = max(1, _BLOCK // max(1, len(edges[0])))
+    if len(q) <= step:
+        return _signed_distance_block(q, *edges).reshape(shape)
+    out = np.empty(len(q))
+    for s in range(0, len(q), step):
+        out[s:s + step] = _signed_distance_block(q[s:s + step], *edges)
+    return out.reshape(shape)
+
+
+_BLOCK = 1 << 15  # point-edge pairs of one block of polygon_signed_distance
+
+
+def _signed_distance_block(q: np.ndarray, a: np.ndarray, b: np.ndarray, e: np.ndarray, length: np.ndarray, normal: np.ndarray) -> np.ndarray:
     rx = q[:, 0:1] - a[:, 0]  # (P,M)
     ry = q[:, 1:2] - a[:, 1]
-    out = (rx * normal[:, 0] + ry * normal[:, 1]).max(axis=1)  # exact inside a convex polygon
+    d = rx * normal[:, 0]
+    d += ry * normal[:, 1]
+    out = d.max(axis=1)  # exact inside a convex polygon
     o = out > 0
     if o.any():
         rxo, ryo = rx[o], ry[o]
@@ -82,7 +99,7 @@ def polygon_signed_distance(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
         dx = rxo - t * e[:, 0]
         dy = ryo - t * e[:, 1]
         out[o] = np.sqrt((dx * dx + dy * dy).min(axis=1))
-    return out.reshape(shape)
+    return out
 
 
 def shrink_polygon(poly: np.ndarray, distance: float) -> np.ndarray | None:

@@ -16,8 +16,15 @@ Geometry comes from the representation's points only:
   cells of at least two points (its walls, without the depth noise of its floor).
 
 Obstacles are built once per scene and the moved object once; each candidate only sets the
-moved object's transform. Candidates whose bounding box (grown by ``clearance``) overlaps no
-obstacle's box never reach fcl.
+moved object's transform (one fcl transform per candidate, one fcl result for every call).
+With ``broad_phase`` (the default), candidates whose bounding box (grown by ``clearance``)
+overlaps no obstacle's box never reach fcl; without, fcl is asked for every candidate and
+obstacle. A shape turned about z can reach up to (sqrt(2) - 1) * clearance beyond that grown
+box, so in principle the two can differ in ``Phi_clearance``; on the paper tasks' scenes they
+agree (``tests/plugins/fgs_scorers/test_broad_phase.py``). A finer broad phase (the moved
+shapes' exact boxes against each box of a container) was measured and left out: it skipped a
+fifth of the fcl calls, those fcl itself settles at its first bounding-volume test, and cost
+more in numpy than it saved (``bench/bench_scoring.py``).
 
 Terms (m): ``Phi_collision``, an estimate of the penetration depth (0 when the core is free;
 else ``tolerance`` plus the largest further shrink of the object that still collides, tried
@@ -38,7 +45,7 @@ import numpy as np
 
 from fgs_core.config import component_options
 from fgs_core.collision import bvh as _bvh
-from fgs_core.collision import fcl_module
+from fgs_core.collision import fcl_module, require_fcl
 from fgs_core.geometry import column_mesh, hull_mesh
 from fgs_core.placement import object_geometry, polygon_signed_distance
 from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
@@ -46,8 +53,6 @@ from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
 from fgs_scorers.config import FclScorerConfig
-
-fcl = fcl_module()  # scorer=fcl needs python-fcl: an ImportError naming the extra otherwise
 
 __all__ = ["FclScorer"]
 
@@ -82,6 +87,7 @@ class FclScorer(BatchScorer):
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_scorers.config.FclScorerConfig``, declared there once."""
         o = self.options = component_options(FclScorerConfig, options, "scorer=fcl")
+        require_fcl()  # scorer=fcl needs python-fcl (imported when it scores): an ImportError naming the extra
         if o.container_geometry not in ("voxels", "hull"):
             raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {o.container_geometry!r}")
         if o.voxel <= 0:
@@ -93,6 +99,8 @@ class FclScorer(BatchScorer):
         self.w_clearance = o.w_clearance
         self.floor_band = o.floor_band
         self.reject_above = None if o.reject_above is None else o.reject_above
+        self.broad_phase = bool(o.broad_phase)
+        self.last_stats: dict[str, int] = {}  # of the last call: candidates, fcl_calls
         self._world: _World | None = None
 
     # -- building (once per scene and moved object)
@@ -102,6 +110,7 @@ class FclScorer(BatchScorer):
         w = self._world
         if w is not None and w.key == key and w.scene is scene:
             return w
+        fcl = fcl_module()
         obstacles: list[_Obstacle] = []
         for o in scene.objects:
             if o.id == task.object_id or len(o.points) == 0:
@@ -150,6 +159,7 @@ class FclScorer(BatchScorer):
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         k = len(candidates)
         world = self._build(scene, task)
+        fcl = fcl_module()
         g = moved_geometry(scene, task, candidates)
         lo = g.hull.min(axis=1)  # (K,3) boxes of the moved full hull
         hi = g.hull.max(axis=1)
@@ -168,20 +178,33 @@ class FclScorer(BatchScorer):
             depth = np.maximum(depth, floor_pen)
         clear_pen = np.zeros(k)
         creq = fcl.CollisionRequest()
+        res = fcl.CollisionResult()  # one result for every call: only the number of contacts is read
+        calls = 0
+
+        def touches(a, b) -> bool:
+            nonlocal calls
+            calls += 1
+            n = fcl.collide(a, b, creq, res)
+            if res.contacts:
+                res.contacts.clear()
+            return n > 0
+
         m = self.clearance
+        core = world.shells[0]
+        tfs: dict[int, Any] = {}  # candidate -> its fcl transform, made once
         for ob in world.obstacles:
-            near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1)
-            for i in np.flatnonzero(near):
-                T = g.T[i]
-                tf = fcl.Transform(T[:3, :3], T[:3, 3])
-                core = world.shells[0]
+            near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1) if self.broad_phase else np.ones(k, bool)
+            for i in np.flatnonzero(near).tolist():
+                tf = tfs.get(i)
+                if tf is None:
+                    T = g.T[i]
+                    tf = tfs[i] = fcl.Transform(T[:3, :3], T[:3, 3])
                 core.setTransform(tf)
-                res = fcl.CollisionResult()
-                if fcl.collide(core, ob.obj, creq, res) > 0:
+                if touches(core, ob.obj):
                     d = world.shrink[0]
                     for shell, s in zip(world.shells[1:], world.shrink[1:]):
                         shell.setTransform(tf)
-                        if fcl.collide(shell, ob.obj, creq, fcl.CollisionResult()) > 0:
+                        if touches(shell, ob.obj):
                             d = s
                         else:
                             break
@@ -193,12 +216,13 @@ class FclScorer(BatchScorer):
                 if ob.clearance_obj is not None and m > 0 and clear_pen[i] < m:
                     big = world.grown[1]
                     big.setTransform(tf)
-                    if fcl.collide(big, ob.clearance_obj, creq, fcl.CollisionResult()) > 0:
+                    if touches(big, ob.clearance_obj):
                         small = world.grown[0]
                         small.setTransform(tf)
-                        hit = fcl.collide(small, ob.clearance_obj, creq, fcl.CollisionResult()) > 0
+                        hit = touches(small, ob.clearance_obj)
                         clear_pen[i] = max(clear_pen[i], m if hit else 0.5 * m)
         clear_pen = np.where(depth > 0, m, clear_pen)
+        self.last_stats = {"candidates": k, "fcl_calls": calls}
         total = depth + self.w_clearance * clear_pen
         table = TermTable(
             total=total,

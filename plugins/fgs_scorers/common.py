@@ -72,18 +72,14 @@ class TermTable:
 
     def scores(self) -> list[Score]:
         names = list(self.terms)
-        cols = [np.asarray(self.terms[n], dtype=float) for n in names]
-        out = []
-        for i in range(len(self.total)):
-            out.append(
-                Score(
-                    total=float(self.total[i]),
-                    terms={n: float(c[i]) for n, c in zip(names, cols)},
-                    feasible=bool(self.feasible[i]),
-                    reason=self.reasons[i],
-                )
-            )
-        return out
+        # whole columns to Python floats at once (the same values as float() of each element)
+        cols = [np.asarray(self.terms[n], dtype=float).reshape(-1).tolist() for n in names]
+        totals = np.asarray(self.total, dtype=float).reshape(-1).tolist()
+        feasible = np.asarray(self.feasible, dtype=bool).reshape(-1).tolist()
+        return [
+            Score(total=totals[i], terms=dict(zip(names, row)), feasible=feasible[i], reason=self.reasons[i])
+            for i, row in enumerate(zip(*cols) if cols else ((),) * len(totals))
+        ]
 
 
 def make_scores(total: np.ndarray, terms: Mapping[str, np.ndarray], reject_mask=None, reason_of=None) -> list[Score]:

@@ -65,6 +65,7 @@ class FclScorerConfig:
     w_clearance: float = 1.0
     reject_above: Optional[float] = 0.0  # m of penetration (any core collision)
     floor_band: float = 0.012  # m above the target container's floor left to the analytic floor check
+    broad_phase: bool = True  # skip fcl for candidates whose box (grown by clearance) meets no obstacle's box; false: fcl decides every pair
 
 
 @dataclass

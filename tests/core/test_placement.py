@@ -72,3 +72,32 @@ def test_one_hull_for_footprints_and_point_sets():
     assert box.shape == (4, 2) and polygon_area(box) == pytest.approx(2.2 * 2.2)
     with pytest.raises(ValueError):
         convex_hull_2d(np.zeros((0, 2)))
+
+
+def _signed_distance_one_block(poly, points):
+    """polygon_signed_distance written as one (points, edges) block: the reference it must match."""
+    q = np.asarray(points, dtype=float).reshape(-1, 2)
+    a = np.asarray(poly, dtype=float)
+    e = np.roll(a, -1, axis=0) - a
+    length = np.linalg.norm(e, axis=1)
+    length = np.where(length > 0, length, 1.0)
+    normal = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]
+    rx, ry = q[:, 0:1] - a[:, 0], q[:, 1:2] - a[:, 1]
+    out = (rx * normal[:, 0] + ry * normal[:, 1]).max(axis=1)
+    o = out > 0
+    t = np.clip((rx[o] * e[:, 0] + ry[o] * e[:, 1]) / length**2, 0.0, 1.0)
+    dx, dy = rx[o] - t * e[:, 0], ry[o] - t * e[:, 1]
+    out[o] = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    return out.reshape(np.shape(points)[:-1])
+
+
+@pytest.mark.parametrize("vertices", [3, 12, 200])
+def test_signed_distance_in_blocks_is_bit_identical_to_one_block(vertices):
+    rng = np.random.default_rng(vertices)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, vertices))
+    poly = convex_hull_2d(np.c_[np.cos(ang), 0.6 * np.sin(ang)] * 0.1)
+    pts = rng.normal(size=(700, 41, 2)) * 0.08  # more point-edge pairs than one block holds
+    d = polygon_signed_distance(poly, pts)
+    assert d.shape == (700, 41) and (d < 0).any() and (d > 0).any()
+    assert np.array_equal(d, _signed_distance_one_block(poly, pts))
+    assert np.array_equal(polygon_signed_distance(poly, pts[0, 0]), _signed_distance_one_block(poly, pts[0, 0]))
