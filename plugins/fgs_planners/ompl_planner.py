@@ -12,6 +12,7 @@ when OMPL found nothing within ``time_limit_s``).
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from typing import Any, Mapping
 
@@ -22,16 +23,21 @@ from fgs_core.interfaces import ConfigError
 from fgs_planners.config import OmplPlannerConfig, PlacoOmplPlannerConfig
 from fgs_planners.placo_planner import PlacoPlanner, PlanFailure
 
-try:
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-except ImportError as exc:  # pragma: no cover - only without the extra
-    raise ImportError("planner=ompl needs OMPL: pip install forecast-gs[planning]") from exc
-
 PLANNERS = ("RRTConnect", "RRT", "RRTstar", "InformedRRTstar", "PRM", "PRMstar", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar", "FMT", "BFMT", "AORRTC")
 
 _SEEDED = False
+
+
+def ompl_modules() -> tuple[Any, Any, Any]:
+    """OMPL's ``base``, ``geometric`` and ``util`` modules, imported on first use (the planner
+    is built without them); an ImportError naming the extra when OMPL is missing."""
+    try:
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+    except ImportError as exc:  # pragma: no cover - only without the extra
+        raise ImportError("planner=ompl needs OMPL: pip install forecast-gs[planning]") from exc
+    return ob, og, ou
 
 
 def _seed_ompl(seed: int) -> None:
@@ -39,7 +45,7 @@ def _seed_ompl(seed: int) -> None:
     global _SEEDED
     if not _SEEDED:
         try:
-            ou.RNG.setSeed(int(seed) + 1)
+            ompl_modules()[2].RNG.setSeed(int(seed) + 1)
         except Exception:  # already used: keep OMPL's own seed
             pass
         _SEEDED = True
@@ -57,9 +63,10 @@ class OmplPlanner(PlacoPlanner):
             raise ConfigError(f"planner={self.name} plans around obstacles: check_collisions cannot be false")
         super().__init__(robot, **options)
         o = self.options
-        if o.ompl_planner not in PLANNERS or not hasattr(og, o.ompl_planner):
-            valid = [p for p in PLANNERS if hasattr(og, p)]
-            raise ConfigError(f"planner.ompl_planner={o.ompl_planner!r} is not available; choose one of: {', '.join(valid)}")
+        if importlib.util.find_spec("ompl") is None:  # found without importing it
+            raise ImportError("planner=ompl needs OMPL: pip install forecast-gs[planning]")
+        if o.ompl_planner not in PLANNERS:
+            raise ConfigError(f"planner.ompl_planner={o.ompl_planner!r} is not available; choose one of: {', '.join(PLANNERS)}")
         if not o.time_limit_s > 0:
             raise ConfigError(f"planner.time_limit_s must be > 0 seconds, got {o.time_limit_s!r}")
         if o.simplify_time_s < 0:
@@ -72,6 +79,14 @@ class OmplPlanner(PlacoPlanner):
         self.always_plan = o.always_plan
         self.joint_window = o.joint_window
         self.ompl_resolution = o.ompl_resolution
+
+    def _load(self) -> None:
+        """The arm, and OMPL (quiet, seeded) with it: on first use, in the planning stage."""
+        super()._load()
+        _, og, ou = ompl_modules()
+        if not hasattr(og, self.ompl_planner):
+            valid = [p for p in PLANNERS if hasattr(og, p)]
+            raise ConfigError(f"planner.ompl_planner={self.ompl_planner!r} is not in this OMPL; choose one of: {', '.join(valid)}")
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
         _seed_ompl(self.seed)
 
@@ -90,6 +105,7 @@ class OmplPlanner(PlacoPlanner):
         return path, info
 
     def _ompl(self, checker, q_a: np.ndarray, q_b: np.ndarray, mode: str, name: str) -> tuple[np.ndarray, dict]:
+        ob, og, _ = ompl_modules()
         n = len(q_a)
         lo = np.maximum(self.model.lower, np.minimum(q_a, q_b) - self.joint_window)
         hi = np.minimum(self.model.upper, np.maximum(q_a, q_b) + self.joint_window)

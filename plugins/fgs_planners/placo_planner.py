@@ -30,7 +30,7 @@ from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotS
 
 from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
 from fgs_planners.config import PlacoPlannerConfig
-from fgs_planners.robot_model import IKResult, RobotModel
+from fgs_planners.robot_model import IKResult, RobotModel, check_robot
 from fgs_planners.timing import hold, time_parameterize
 
 # the order in which a failure is reported when several grasps fail differently
@@ -101,8 +101,12 @@ class PlacoPlanner:
             raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {o.velocity_scale}")
         if not 0.0 < o.probe_velocity_scale <= 1.0:
             raise ConfigError(f"planner={self.name}: probe_velocity_scale must be in (0, 1], got {o.probe_velocity_scale}")
-        self.model = RobotModel(robot, package_dirs=o.package_dirs)
-        self.robot_config = self.model.config
+        # The arm (placo/pinocchio, its meshes) loads on first use, in the planning stage: here
+        # only its config and URDF are checked (``check_robot``), so that a wrong robot still
+        # fails before the episode starts.
+        self._robot = robot
+        self.robot_config = check_robot(robot, o.package_dirs)
+        self._model: RobotModel | None = None
         self.ik_options = dict(
             restarts=o.ik_restarts,
             max_iterations=o.ik_max_iterations,
@@ -127,14 +131,14 @@ class PlacoPlanner:
         self.cartesian_step = o.cartesian_step
         self.max_joint_step = o.max_joint_step
         self.dt = o.dt
-        self.vmax = self.model.max_velocity * o.velocity_scale
-        self.amax = self.model.max_acceleration * o.velocity_scale
+        self.vmax = float(self.robot_config.max_joint_velocity) * o.velocity_scale
+        self.amax = float(self.robot_config.max_joint_acceleration) * o.velocity_scale
         self.check_collisions = o.check_collisions
         self.collision_options = dict(
             margin=o.collision_margin,
             voxel_size=o.voxel_size,
             tool_radius=o.tool_radius,
-            tool_length=o.tool_length if o.tool_length > 0 else float(np.linalg.norm(self.model.config.tcp_offset)),
+            tool_length=o.tool_length if o.tool_length > 0 else float(np.linalg.norm(self.robot_config.tcp_offset)),
             contact_tolerance=o.contact_tolerance,
             self_filter=o.self_filter,
         )
@@ -147,20 +151,33 @@ class PlacoPlanner:
         self.finger_depth = o.finger_depth
         self.finger_clearance = o.finger_clearance
         self.seed = o.seed
-        home_tcp = self.model.fk(self.model.home)
-        self._home_tcp = home_tcp[:3, 3].copy()
-        x = home_tcp[:3, 0]
-        self._home_yaw = float(np.arctan2(x[1], x[0]))
+        self._home_tcp = np.zeros(3)  # set when the arm loads
+        self._home_yaw = 0.0
         self.last_ik: list[IKResult] = []
         self._robot_geometry = None
         self._checker = None
         self._checker_key = None
         self._checker_scene = None
-        if self.check_collisions:  # build the arm's collision geometry now, not during planning
+
+    @property
+    def model(self) -> RobotModel:
+        """The arm (``RobotModel``), loaded on first use with its collision geometry."""
+        if self._model is None:
+            self._load()
+        return self._model
+
+    def _load(self) -> None:
+        model = RobotModel(self._robot, package_dirs=self.options.package_dirs)
+        home_tcp = model.fk(model.home)
+        self._home_tcp = home_tcp[:3, 3].copy()
+        x = home_tcp[:3, 0]
+        self._home_yaw = float(np.arctan2(x[1], x[0]))
+        if self.check_collisions:  # the arm's collision geometry with the arm, before the first plan
             from fgs_planners.collision import RobotGeometry
 
             o = self.collision_options
-            self._robot_geometry = RobotGeometry(self.model, tool_radius=o["tool_radius"], tool_length=o["tool_length"], gripper=self.gripper)
+            self._robot_geometry = RobotGeometry(model, tool_radius=o["tool_radius"], tool_length=o["tool_length"], gripper=self.gripper)
+        self._model = model
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -186,7 +203,8 @@ class PlacoPlanner:
 
     def _natural_yaw(self, p_world: np.ndarray) -> float:
         """Tool yaw for a top-down pose at ``p_world``: the home tool orientation turned with the base."""
-        p_base = np.linalg.solve(self.model.T_world_base, np.append(p_world, 1.0))[:3]
+        model = self.model  # loads the arm (and the home pose) on first use
+        p_base = np.linalg.solve(model.T_world_base, np.append(p_world, 1.0))[:3]
         home_tcp = np.linalg.solve(self.model.T_world_base, np.append(self._home_tcp, 1.0))[:3]
         # the turn of the first joint that brings the home TCP's bearing onto the target's
         turn = float(np.arctan2(p_base[1], p_base[0]) - np.arctan2(home_tcp[1], home_tcp[0]))
@@ -437,6 +455,7 @@ class PlacoPlanner:
 
     def plan(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> Plan:
         """Plan the pick of ``task.object_id`` and its place at ``candidate.T``; see the module docstring."""
+        _ = self.model  # the arm loads on the first plan, outside its time limit (max_planning_time_s)
         t0 = time.perf_counter()
         self.last_ik = []
         rng = np.random.default_rng(self.seed)

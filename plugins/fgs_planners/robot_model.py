@@ -23,12 +23,17 @@ from scipy.spatial.transform import Rotation
 from fgs_core.config import RobotConfig, resolve_urdf
 from fgs_core.interfaces import ConfigError
 
-try:  # placo brings pinocchio (pin) with it
-    import placo
-except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError("fgs_planners needs placo and pinocchio: pip install forecast-gs[planning]") from exc
-
 TCP_FRAME = "fgs_tcp"
+
+
+def placo_module() -> Any:
+    """The ``placo`` module (it brings pinocchio), imported on first use: the planners are built
+    without it and load the arm in the planning stage. An ImportError naming the extra when missing."""
+    try:
+        import placo
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError("fgs_planners needs placo and pinocchio: pip install forecast-gs[planning]") from exc
+    return placo
 
 
 def robot_config_from(robot: RobotConfig | Mapping[str, Any] | None) -> RobotConfig:
@@ -44,6 +49,35 @@ def robot_config_from(robot: RobotConfig | Mapping[str, Any] | None) -> RobotCon
     if unknown:
         raise ConfigError(f"robot config: unknown field(s) {unknown}; valid fields: {sorted(valid)}")
     return RobotConfig(**{k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in robot.items()})
+
+
+def _check_fields(cfg: RobotConfig) -> None:
+    if len(cfg.tcp_offset) != 3:
+        raise ConfigError(f"robot.tcp_offset must have 3 values (metres), got {cfg.tcp_offset!r}")
+    if len(cfg.base_xyz) != 3 or len(cfg.base_rpy) != 3:
+        raise ConfigError("robot.base_xyz and robot.base_rpy must have 3 values each")
+    if float(cfg.max_joint_velocity) <= 0 or float(cfg.max_joint_acceleration) <= 0:
+        raise ConfigError("robot.max_joint_velocity and robot.max_joint_acceleration must be > 0")
+
+
+def _missing_joints(cfg: RobotConfig, movable: Sequence[str], urdf_path: str) -> None:
+    missing = [j for j in cfg.arm_joints if j not in movable]
+    if missing:
+        raise ConfigError(f"robot.arm_joints: {missing} not in {os.path.basename(urdf_path)}; its movable joints: {list(movable)}")
+
+
+def check_robot(robot: RobotConfig | Mapping[str, Any] | None, package_dirs: Sequence[str] = ()) -> RobotConfig:
+    """The robot's config, checked without loading the arm (no placo, no meshes): its fields,
+    that its URDF can be read and has the tool frame and every arm joint as a movable joint.
+    ``RobotModel`` checks the rest (joint limits, the home configuration) when it loads the arm.
+    Raises ``ConfigError``."""
+    cfg = robot_config_from(robot)
+    _check_fields(cfg)
+    path = resolve_urdf(cfg.urdf)
+    text, _ = prepare_urdf(path, cfg.tool_frame, cfg.tcp_offset, [os.path.expanduser(d) for d in package_dirs])
+    movable = [j.get("name") for j in ET.fromstring(text).iter("joint") if j.get("type", "fixed") != "fixed"]
+    _missing_joints(cfg, movable, path)
+    return cfg
 
 
 def pose(rotation: np.ndarray | None = None, translation: Sequence[float] | None = None) -> np.ndarray:
@@ -149,18 +183,14 @@ class RobotModel:
     def __init__(self, robot: RobotConfig | Mapping[str, Any] | None = None, package_dirs: Sequence[str] = ()) -> None:
         self.config = robot_config_from(robot)
         cfg = self.config
-        if len(cfg.tcp_offset) != 3:
-            raise ConfigError(f"robot.tcp_offset must have 3 values (metres), got {cfg.tcp_offset!r}")
-        if len(cfg.base_xyz) != 3 or len(cfg.base_rpy) != 3:
-            raise ConfigError("robot.base_xyz and robot.base_rpy must have 3 values each")
+        _check_fields(cfg)
+        placo = placo_module()
         self.urdf_path = resolve_urdf(cfg.urdf)
         self.package_dirs = [os.path.expanduser(d) for d in package_dirs]
         self.urdf_text, self.link_names = prepare_urdf(self.urdf_path, cfg.tool_frame, cfg.tcp_offset, self.package_dirs)
         self.robot = placo.RobotWrapper(os.path.dirname(self.urdf_path), placo.Flags.ignore_collisions, self.urdf_text)
         urdf_joints = list(self.robot.joint_names())
-        missing = [j for j in cfg.arm_joints if j not in urdf_joints]
-        if missing:
-            raise ConfigError(f"robot.arm_joints: {missing} not in {os.path.basename(self.urdf_path)}; its movable joints: {urdf_joints}")
+        _missing_joints(cfg, urdf_joints, self.urdf_path)
         self.joint_names: tuple[str, ...] = tuple(cfg.arm_joints)
         self.passive_joints = [j for j in urdf_joints if j not in self.joint_names]
         self.home = np.asarray(cfg.home, dtype=float)
@@ -175,8 +205,6 @@ class RobotModel:
         self.T_tool_tcp = pose(None, cfg.tcp_offset)
         self.max_velocity = float(cfg.max_joint_velocity)
         self.max_acceleration = float(cfg.max_joint_acceleration)
-        if self.max_velocity <= 0 or self.max_acceleration <= 0:
-            raise ConfigError("robot.max_joint_velocity and robot.max_joint_acceleration must be > 0")
         self._passive_q = {j: 0.0 for j in self.passive_joints}
         self._solver = None
         self._task = None
@@ -231,7 +259,7 @@ class RobotModel:
     def _ensure_solver(self) -> None:
         if self._solver is not None:
             return
-        solver = placo.KinematicsSolver(self.robot)
+        solver = placo_module().KinematicsSolver(self.robot)
         solver.mask_fbase(True)
         solver.enable_joint_limits(True)
         for j in self.passive_joints:
