@@ -5,6 +5,8 @@
     python bench/bench_gaussian.py --synthetic           # no simulator: synthetic tabletop
     python bench/bench_gaussian.py --raster-only         # rasterizer timings only
     python bench/bench_gaussian.py --seeds 25 --depth yes --no-raster   # the 25-seed IoU
+    python bench/bench_gaussian.py --seeds 1 --tasks apple_to_bowl --depth yes --no-raster --startup 3
+                                                         # the default episode's fit, and fgs run's start-up
 
 Measures, per task and seed, with and without depth supervision: PSNR of the re-rendered input
 views, median |rendered - true| depth on the objects' pixels (true depth and masks from a
@@ -12,8 +14,12 @@ noise-free twin of the simulator with the same seed), the surface IoU within 1 c
 object (task objects and distractors; ``fgs_pointcloud.evaluation.surface_iou``, the measure
 ``bench/bench_pointcloud.py`` reports) and, for comparison, the IoU of their occupied 1 cm
 voxels (which penalises a sparser sampling of the same surface), fit time and the render time of one view; then the
-rasterizer's time per call against the number of Gaussians and pixels. Prints a markdown
-report and writes it (and the raw records as JSON) with ``--out``.
+rasterizer's time per call against the number of Gaussians and pixels; with ``--startup N``,
+the time ``fgs run task=apple_to_bowl seed=0`` takes from its start to its first stage, over N
+fresh processes (``bench/bench_startup.py``). Prints a markdown report, with the figures
+measured at commit d38a8fd beside them, and writes it (and the raw records as JSON) with
+``--out``. Times on a machine shared with other work are upper bounds; the load average is
+in the report.
 """
 
 from __future__ import annotations
@@ -29,6 +35,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# Measured at commit d38a8fd on a 2-core machine (fgs run task=apple_to_bowl seed=0): the
+# representation took 12.8 s of a 15.4 s episode, and the run started its first stage about
+# 10 s after it was launched (imports and building the components).
+REFERENCE = {"commit": "d38a8fd", "representation_s": 12.8, "episode_s": 15.4, "startup_s": 10.0}
 
 
 def _load_yaml(path):
@@ -201,6 +212,8 @@ def main(argv=None):
     ap.add_argument("--iterations", type=int, default=None, help="override GaussianConfig.iterations")
     ap.add_argument("--depth", default="both", choices=["both", "yes", "no"], help="with depth supervision, without, or both")
     ap.add_argument("--text-encoder", default="minilm", choices=["minilm", "hash"])
+    ap.add_argument("--startup", type=int, default=0, metavar="N",
+                    help="also time fgs run's start-up (to its first stage) over N fresh processes")
     ap.add_argument("--out", default=None, help="write report.md and records.json into this folder")
     args = ap.parse_args(argv)
 
@@ -242,10 +255,23 @@ def main(argv=None):
                       f"peak RSS {rec['peak_rss_gb']:.2f} GB, PSNR {rec['psnr_db']:.1f} dB, depth err {rec['depth_err_mm']:.1f} mm, "
                       f"IoU { {k: round(v, 3) for k, v in rec['iou'].items()} }, build {build_s:.1f} s (cpu {cpu_s:.1f} s), render {rec['render_s']:.3f} s", flush=True)
     raster = [] if args.no_raster else rasterizer_timings()
+    startup = []
+    if args.startup > 0:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_startup import run_once
+
+        for _ in range(args.startup):
+            startup.append(run_once(["task=apple_to_bowl", "seed=0"], first_stage_only=True))
+            print(f"  start-up: {startup[-1]['startup_s']:.2f} s (cpu {startup[-1]['startup_cpu_s']:.2f} s); heavy modules by then: "
+                  f"{', '.join(startup[-1]['heavy_loaded_before_first_stage']) or 'none'}", flush=True)
 
     lines = ["# Gaussian representation benchmark", "",
              f"Command: `python bench/bench_gaussian.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-             f"Machine: {os.cpu_count()} CPUs, torch {torch.__version__}, {torch.get_num_threads()} threads", ""]
+             f"Machine: {os.cpu_count()} CPUs, torch {torch.__version__}, {torch.get_num_threads()} threads, "
+             f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} at the end", "",
+             f"At commit {REFERENCE['commit']} (2 cores): the representation took {REFERENCE['representation_s']} s of a "
+             f"{REFERENCE['episode_s']} s episode (fgs run task=apple_to_bowl seed=0), the run reached its first stage "
+             f"about {REFERENCE['startup_s']:.0f} s after it was started.", ""]
     if records:
         lines += ["| task | depth | PSNR (dB) | depth err. objects (mm, median) | surface IoU (mean) | surface IoU (min) "
                   "| voxel IoU (mean) | fit (s) | build (s) | render (s) |",
@@ -263,6 +289,12 @@ def main(argv=None):
                 f"| {statistics.median(r['fit_s'] for r in rs):.1f} | {statistics.median(r['build_s'] for r in rs):.1f} "
                 f"| {statistics.median(r['render_s'] for r in rs):.3f} |")
         lines += ["", f"{len(records)} fits, medians over seeds; {records[0]['views']} views of {records[0]['width']}x{records[0]['height']}.", ""]
+    if startup:
+        lines += [f"Start-up of fgs run task=apple_to_bowl seed=0 (process start to the first stage), median of {len(startup)}: "
+                  f"{statistics.median(r['startup_s'] for r in startup):.2f} s wall, "
+                  f"{statistics.median(r['startup_cpu_s'] for r in startup):.2f} s cpu "
+                  f"(at {REFERENCE['commit']}: about {REFERENCE['startup_s']:.0f} s); heavy modules imported by then: "
+                  f"{', '.join(startup[0]['heavy_loaded_before_first_stage']) or 'none'}.", ""]
     if raster:
         lines += ["| Gaussians | image | forward (ms) | forward+backward (ms) | tile entries |", "|---|---|---|---|---|"]
         for r in raster:
@@ -273,7 +305,7 @@ def main(argv=None):
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "report.md").write_text(report)
-        (out / "records.json").write_text(json.dumps({"fits": records, "raster": raster}, indent=1))
+        (out / "records.json").write_text(json.dumps({"fits": records, "raster": raster, "startup": startup, "reference": REFERENCE}, indent=1))
     return 0
 
 
