@@ -9,7 +9,8 @@ sub-scorer's batched time, and the pybullet scorer's time per candidate.
     python bench/bench_scoring.py [--n 1000] [--repeats 3] [--pybullet 100]
 
 Times are the best of ``--repeats`` runs (wall clock, this process, after one warm-up call
-that builds the collision and physics worlds), with the CPU time of that run beside them: on a
+that builds the collision and physics worlds; each run computes the moved object's geometry
+afresh), with the CPU time of that run beside them: on a
 machine shared with other work the wall clock is an upper bound (the load average is printed).
 """
 
@@ -22,10 +23,20 @@ import time
 import numpy as np
 
 
+def _forget_shared_geometry() -> None:
+    """Drop the moved object's geometry that sub-scorers share (``fgs_scorers.common``), so that
+    each timed run computes it, as an episode's one scoring call does."""
+    from fgs_scorers import common
+
+    if hasattr(common, "_LAST"):
+        common._LAST[:] = [None] * len(common._LAST)
+
+
 def _best(fn, repeats: int) -> tuple[float, float]:
     """(wall, cpu) seconds of the fastest of ``repeats`` calls."""
     best = (float("inf"), float("inf"))
     for _ in range(repeats):
+        _forget_shared_geometry()
         t, c = time.perf_counter(), time.process_time()
         fn()
         best = min(best, (time.perf_counter() - t, time.process_time() - c))

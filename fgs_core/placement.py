@@ -11,7 +11,7 @@ Nothing here imports anything heavier than numpy and scipy.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -377,9 +377,22 @@ class CandidateGeometry:
     top: np.ndarray
     yaw: np.ndarray
     tilt: np.ndarray
+    _distances: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __len__(self) -> int:
         return len(self.T)
+
+    def footprint_distance(self, polygon: np.ndarray) -> np.ndarray:
+        """``polygon_signed_distance(polygon, footprint[..., :2])`` (K,F), read-only, computed
+        once per polygon: the relation energies and the support scorer ask for the same one."""
+        poly = np.ascontiguousarray(polygon, dtype=float)
+        key = (poly.shape, poly.tobytes())
+        d = self._distances.get(key)
+        if d is None:
+            d = polygon_signed_distance(poly, self.footprint[..., :2])
+            d.setflags(write=False)
+            self._distances[key] = d
+        return d
 
 
 def candidate_geometry(obj: ObjectGeometry, T: np.ndarray) -> CandidateGeometry:

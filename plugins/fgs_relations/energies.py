@@ -79,7 +79,7 @@ def _wrap(a: np.ndarray, period: float) -> np.ndarray:
 def energy_inside(cand, ref, p, ctx):
     surf = reference_surface(ref, "inside")
     sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
-    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
+    sd_f = cand.footprint_distance(surf.polygon)
     rim = surf.height + surf.wall_height
     e = _relu(sd_c + p["margin"])
     e = e + p["footprint_weight"] * _relu(sd_f).mean(axis=1)
@@ -91,7 +91,7 @@ def energy_inside(cand, ref, p, ctx):
 def energy_on(cand, ref, p, ctx):
     surf = reference_surface(ref, "on")
     sd_c = polygon_signed_distance(surf.polygon, _xy(cand.centroid))
-    sd_f = polygon_signed_distance(surf.polygon, _xy(cand.footprint))
+    sd_f = cand.footprint_distance(surf.polygon)
     frac = (sd_f <= 0.0).mean(axis=1)
     e = _relu(sd_c + p["margin"])
     e = e + _relu(p["overlap"] - frac) * cand.obj.radius

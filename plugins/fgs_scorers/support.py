@@ -51,7 +51,7 @@ class SupportScorer(BatchScorer):
         g = moved_geometry(scene, task, candidates)
         surf, _ = target_support(scene, task)
         com = np.maximum(polygon_signed_distance(surf.polygon, g.centroid[:, :2]) + self.margin, 0.0)
-        sd_foot = polygon_signed_distance(surf.polygon, g.footprint[..., :2])
+        sd_foot = g.footprint_distance(surf.polygon)
         overhang = (sd_foot > 0).mean(axis=1)
         room = np.maximum(self.preferred_room + sd_foot.max(axis=1), 0.0)
         tilt = g.tilt
