@@ -28,6 +28,21 @@ def registered():
     register_ray_launcher()
 
 
+@pytest.fixture(autouse=True)
+def hydra_compat_version_base():
+    """The suite's apps give no version_base, so they expect Hydra's compatibility defaults (a
+    job runs in its own output folder); an earlier test in the same process that composed with
+    version_base=None (as fgs does) leaves Hydra's process-wide version base at 1.3. Set it for
+    each test, and put back what was there."""
+    from hydra import version
+
+    base = version.VersionBase.instance()
+    saved = base.getbase()
+    base.setbase(version.__compat_version__)
+    yield
+    base.version_base = saved
+
+
 @pytest.mark.parametrize("launcher_name, overrides", [("fgs_ray", [])])
 class TestFgsRayLauncher(LauncherTestSuite):
     pass

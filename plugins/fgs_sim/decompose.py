@@ -78,7 +78,12 @@ def hull_gap(mesh, samples: int = 20000) -> float:
     pts, _ = trimesh.sample.sample_surface(mesh, samples, seed=0)
     hull = mesh.convex_hull
     probe = np.concatenate([hull.triangles_center, hull.vertices])
-    d, _ = cKDTree(np.concatenate([pts, mesh.vertices])).query(probe)
+    surface = np.concatenate([pts, mesh.vertices])
+    # no non-finite point reaches the tree (scipy's tree builder has crashed on NaN input)
+    surface, probe = surface[np.isfinite(surface).all(axis=1)], probe[np.isfinite(probe).all(axis=1)]
+    if len(surface) == 0 or len(probe) == 0:
+        return 0.0
+    d, _ = cKDTree(surface).query(probe)
     return float(d.max())
 
 
@@ -190,10 +195,17 @@ def decompose(path: str, params: Mapping[str, Any] | None = None) -> list[np.nda
     return parts
 
 
-def _run_vhacd(path: str, mesh, prm: Mapping[str, Any]) -> list[np.ndarray]:
-    import pybullet as pb
+VHACD_TIMEOUT_S = 1200.0  # one decomposition; the shipped plate took about 400 s on a loaded 2-core machine
 
-    from fgs_sim.world import _quiet_fds
+_VHACD_CHILD = "import json, sys, pybullet as pb; pb.vhacd(sys.argv[1], sys.argv[2], sys.argv[3], **json.loads(sys.argv[4]))"
+
+
+def _run_vhacd(path: str, mesh, prm: Mapping[str, Any]) -> list[np.ndarray]:
+    """PyBullet's V-HACD in a child process: a mesh that crashes it or runs it past
+    ``VHACD_TIMEOUT_S`` is an error naming the file, and nothing it does to its own memory can
+    reach the caller (an episode, a test worker)."""
+    import subprocess
+    import sys
 
     with tempfile.TemporaryDirectory(prefix="fgs_vhacd_") as tmp:
         src, out, log = (os.path.join(tmp, n) for n in ("in.obj", "out.obj", "log.txt"))
@@ -203,10 +215,14 @@ def _run_vhacd(path: str, mesh, prm: Mapping[str, Any]) -> list[np.ndarray]:
             f.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in np.asarray(mesh.faces))
         kw = {_PB_NAMES[k]: (int(v) if VHACD_RANGES[k][2] else float(v)) for k, v in prm.items()}
         try:
-            with _quiet_fds():  # V-HACD prints its progress on stdout
-                pb.vhacd(src, out, log, **kw)
-        except pb.error as exc:
-            raise ConfigError(f"mesh {path!r}: V-HACD failed ({exc}); check that it is a closed surface, or use collision: hull") from None
+            done = subprocess.run([sys.executable, "-c", _VHACD_CHILD, src, out, log, json.dumps(kw)],
+                                  capture_output=True, text=True, timeout=VHACD_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            raise ConfigError(f"mesh {path!r}: V-HACD did not finish in {VHACD_TIMEOUT_S:.0f} s; simplify the mesh, "
+                              "lower vhacd.resolution, or use collision: hull") from None
+        if done.returncode != 0:
+            why = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
+            raise ConfigError(f"mesh {path!r}: V-HACD failed ({why}); check that it is a closed surface, or use collision: hull")
         try:
             with open(out, encoding="utf-8") as f:
                 parts = _parse_parts(f)

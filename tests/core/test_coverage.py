@@ -41,3 +41,32 @@ def test_agreeing_groups_merge_unless_a_view_tells_them_apart():
     # a view that sees too little of a group has no say
     few = coverage([(0, 0, 0, 20), (1, 0, 0, 5)], 2, 1, 1)
     assert merge_agreeing_groups(few, [20, 5], ["a", "a"], ["a"], min_seen=10) == [("a", [0]), ("a", [1])]
+
+
+def _by_search(n, edges):
+    adj = {i: set() for i in range(n)}
+    for a, b in edges:
+        adj[a].add(b)
+        adj[b].add(a)
+    out = np.arange(n)
+    for s in range(n):
+        seen, todo = {s}, [s]
+        while todo:
+            for v in adj[todo.pop()] - seen:
+                seen.add(v)
+                todo.append(v)
+        out[s] = min(seen)
+    return out
+
+
+def test_union_gives_each_group_its_components_smallest_group():
+    """Each group is labelled with the smallest group of its connected component (what the
+    point cloud's hand-written union-find gave, before scipy's connected components)."""
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        n = int(rng.integers(1, 30))
+        edges = [tuple(int(v) for v in rng.integers(0, n, 2)) for _ in range(int(rng.integers(0, n)))]
+        # edge e: detection e, in a view of its own, holds all of both ends' points there
+        rows = [(g, e, e, 10) for e, (a, b) in enumerate(edges) for g in {a, b}]
+        cov = coverage(rows, n, max(len(edges), 1), max(len(edges), 1)) if rows else DetectionCoverage.from_points([], [], [], n, 1, 0)
+        assert np.array_equal(union_within_detections(cov, [0] * n, min_share=0.5), _by_search(n, edges)), (n, edges)
