@@ -136,6 +136,9 @@ class SimEnvConfig:
     # object name or role (manipulated, reference, distractor: the first object of that role)
     touching_pairs: list[list[str]] = field(default_factory=list)
     touching_gap_m: float = 0.002
+    # a layout whose goal has no room (no free spot beside the reference passes the goal's
+    # test: fgs_sim.goal_room) is drawn again; false keeps every first draw
+    require_goal_room: bool = True
     # physics
     physics_hz: int = 240
     solver_iterations: int = 50

@@ -203,6 +203,14 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
         self._slipped = False
         self._tracking_error = 0.0
 
+    def _goal_has_room(self, layout: dict) -> bool:
+        from fgs_sim.goal_room import goal_has_room
+
+        return goal_has_room(
+            self.task, layout, {n: o.footprint for n, o in self._objects.items()}, {n: o.geom.hull for n, o in self._objects.items()},
+            cameras={c.name: c.T_world_cam for c in self._cameras},
+        )
+
     # ------------------------------------------------------------------ Env protocol
 
     def reset(self, seed: int) -> Observation:
@@ -223,7 +231,7 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
             self._shadow = None
         rng = np.random.default_rng([seed, 0])
         footprints = {n: o.footprint for n, o in self._objects.items()}
-        layout = sample_layout(self.task, footprints, rng)
+        layout = sample_layout(self.task, footprints, rng, accept=self._goal_has_room if self.cfg.require_goal_room else None)
         self._touching: list[dict] = []
         if self.cfg.touching_pairs:
             layout, self._touching = place_in_contact(self.task, footprints, layout, self.cfg.touching_pairs, gap=self.cfg.touching_gap_m)

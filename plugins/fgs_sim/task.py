@@ -11,7 +11,7 @@ import difflib
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -705,14 +705,45 @@ def _place(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
     return poly @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
-def sample_layout(task: TaskDef, footprints: Mapping[str, np.ndarray], rng: np.random.Generator) -> dict[str, tuple[float, float, float]]:
+def sample_layout(
+    task: TaskDef,
+    footprints: Mapping[str, np.ndarray],
+    rng: np.random.Generator,
+    accept: Callable[[dict[str, tuple[float, float, float]]], bool] | None = None,
+    max_layouts: int = 50,
+) -> dict[str, tuple[float, float, float]]:
     """Seeded initial (x, y, yaw radians) of every active object.
 
     ``footprints[name]`` is the object's convex footprint (M,2), counter-clockwise, in its own
     frame; placed footprints keep ``keep_out`` metres of free space between them. Objects are
-    placed largest first. Raises ``ConfigError`` naming the object when it cannot be placed in
-    ``max_placement_tries`` tries.
+    placed largest first, each in up to ``max_placement_tries`` tries. A layout in which an
+    object finds no place, or which ``accept`` refuses (the goal has no room:
+    ``fgs_sim.goal_room``), is drawn again from the same generator, up to ``max_layouts``
+    layouts in all; then a ``ConfigError`` naming the object (or the goal). A seed whose first
+    layout is complete and accepted keeps it: the retries only change seeds that had none.
     """
+    unplaced: str | None = None
+    for _ in range(max(1, int(max_layouts))):
+        layout, unplaced_now = _draw_layout(task, footprints, rng)
+        if layout is None:
+            unplaced = unplaced_now
+            continue
+        if accept is None or accept(layout):
+            return layout
+    where = f"task {task.name!r}" + (f" ({task.source})" if task.source else "")
+    if unplaced is not None:
+        raise ConfigError(f"{where}: {unplaced} (in each of {max_layouts} layouts drawn); widen its x/y ranges, reduce keep_out or remove distractors")
+    raise ConfigError(
+        f"{where}: none of {max_layouts} layouts drawn leaves room to put {task.target_object!r} {task.relation.replace('_', ' ')} "
+        f"{task.reference!r} (other objects or the workspace's edge take the whole goal); widen the placements, "
+        "remove distractors or loosen the goal's gaps"
+    )
+
+
+def _draw_layout(
+    task: TaskDef, footprints: Mapping[str, np.ndarray], rng: np.random.Generator
+) -> tuple[dict[str, tuple[float, float, float]] | None, str | None]:
+    """One draw of every object in turn: (the layout, None), or (None, what could not be placed)."""
     placed: dict[str, tuple[float, float, float]] = {}
     polys: dict[str, np.ndarray] = {}
     radius = {n: float(np.hypot(*np.asarray(fp).T).max()) for n, fp in footprints.items()}
@@ -737,13 +768,9 @@ def sample_layout(task: TaskDef, footprints: Mapping[str, np.ndarray], rng: np.r
                 polys[o.name] = poly
                 break
         else:
-            where = f"task {task.name!r}" + (f" ({task.source})" if task.source else "")
-            raise ConfigError(
-                f"{where}: field 'objects.{o.name}.placement': cannot place {o.name!r} "
-                f"with keep_out {task.keep_out} m away from {', '.join(placed) or 'nothing'} after "
-                f"{task.max_placement_tries} tries; widen its x/y ranges, reduce keep_out or remove distractors"
-            )
-    return {o.name: placed[o.name] for o in task.objects}
+            return None, (f"field 'objects.{o.name}.placement': cannot place {o.name!r} with keep_out {task.keep_out} m "
+                          f"away from {', '.join(placed) or 'nothing'} after {task.max_placement_tries} tries")
+    return {o.name: placed[o.name] for o in task.objects}, None
 
 
 def resolve_object(task: TaskDef, token: str) -> str:
