@@ -449,7 +449,16 @@ def distill_features(rasterizer, params, views, features: Sequence[FeatureMap], 
 
 def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> GaussianModel:
     """Fit the field; ``cfg`` has the fields of ``GaussianConfig``. Returns the model with
-    ``info`` holding timings, losses, the number of Gaussians and the final PSNR per view."""
+    ``info`` holding timings, losses, the number of Gaussians and the final PSNR per view.
+    Denormals are flushed to zero during the fit only: the calling thread's floating-point
+    mode is the same after it (``fgs_gaussian._fpu``)."""
+    from fgs_gaussian._fpu import flushed_denormals
+
+    with flushed_denormals():
+        return _fit(obs, features, cfg)
+
+
+def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> GaussianModel:
     import torch
 
     from fgs_gaussian import _ext
@@ -460,7 +469,6 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
     t_start = time.perf_counter()
     if cfg.num_threads and cfg.num_threads > 0:
         torch.set_num_threads(int(cfg.num_threads))
-    prev_ftz = torch.set_flush_denormal(True)
     if cfg.backend == "cpu":
         _ext.load().retain_freed_memory()
     rng = np.random.default_rng(cfg.seed)
@@ -608,7 +616,6 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
 
             feats = distill_features(CPURasterizer(), (means, quats, sc, op), views, fmaps, basis)
     t_feat = time.perf_counter() - t0
-    torch.set_flush_denormal(prev_ftz)
     info = {
         "fit_s": t_fit,
         "features_s": t_feat,

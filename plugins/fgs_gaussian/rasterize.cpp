@@ -38,11 +38,37 @@ constexpr float ALPHA_MAX = 0.99f;
 constexpr float T_MIN = 1e-4f;
 constexpr float DILATE = 0.3f;
 
-inline void flush_denormals() {
+// Denormals flushed to zero (FTZ | DAZ) on a worker of the intra-op thread pool, for the
+// chunk it runs and after: the pool's threads run tensor work only.
+inline void flush_denormals_on_worker() {
 #ifdef FGS_HAVE_SSE
-  _mm_setcsr(_mm_getcsr() | 0x8040);  // FTZ | DAZ
+  _mm_setcsr(_mm_getcsr() | 0x8040);
 #endif
 }
+
+// Denormals flushed to zero on the calling thread while in scope, and its own mode restored
+// when the scope ends (also the caller runs chunks of a parallel loop): a mode left behind
+// changes every later floating-point result of the caller's thread (scipy's KD-tree build
+// recursed until the stack overflowed on a thread a render had left flushing denormals).
+class FlushDenormals {
+ public:
+  FlushDenormals() {
+#ifdef FGS_HAVE_SSE
+    saved_ = _mm_getcsr();
+    _mm_setcsr(saved_ | 0x8040);
+#endif
+  }
+  ~FlushDenormals() {
+#ifdef FGS_HAVE_SSE
+    _mm_setcsr(saved_);
+#endif
+  }
+  FlushDenormals(const FlushDenormals&) = delete;
+  FlushDenormals& operator=(const FlushDenormals&) = delete;
+
+ private:
+  unsigned int saved_ = 0;
+};
 
 inline void quat_to_rot(const float* q, float* R) {
   const float w = q[0], x = q[1], y = q[2], z = q[3];
@@ -94,7 +120,7 @@ class View {
     tx_ = (W_ + TW - 1) / TW;
     ty_ = (H_ + TH - 1) / TH;
     ntiles_ = tx_ * ty_;
-    flush_denormals();
+    FlushDenormals ftz;
 
     resize_buffers();
     project();
@@ -113,7 +139,7 @@ class View {
     auto ga = g_alpha.contiguous().to(torch::kFloat32);
     TORCH_CHECK(gv.numel() == (int64_t)H_ * W_ * C_, "grad of values has the wrong size");
     TORCH_CHECK(gd.numel() == (int64_t)H_ * W_ && ga.numel() == (int64_t)H_ * W_, "grad of depth/alpha has the wrong size");
-    flush_denormals();
+    FlushDenormals ftz;
     const int nthreads = std::max(1, at::get_num_threads());
     const int64_t stride = G_NFIXED + C_;
     if ((int)tgrad_.size() < nthreads) tgrad_.resize(nthreads);
@@ -173,7 +199,7 @@ class View {
     const float limx_lo = -(cx_ + 0.15f * W_) / fx_, limx_hi = (W_ - cx_ + 0.15f * W_) / fx_;
     const float limy_lo = -(cy_ + 0.15f * H_) / fy_, limy_hi = (H_ - cy_ + 0.15f * H_) / fy_;
     at::parallel_for(0, N_, 1024, [&](int64_t b, int64_t e) {
-      flush_denormals();
+      flush_denormals_on_worker();
       for (int64_t i = b; i < e; ++i) {
         vis_[i] = 0;
         const float* p = m + 3 * i;
@@ -294,7 +320,7 @@ class View {
     const float* vals = values_.data_ptr<float>();
     const int C = (int)C_;
     at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
-      flush_denormals();
+      flush_denormals_on_worker();
       std::vector<float> acc((size_t)C * TP);
       alignas(64) float px[TP], py[TP], T[TP], D[TP], w[TP], alive[TP];
       alignas(64) int32_t last[TP];
@@ -376,7 +402,7 @@ class View {
     const int C = (int)C_;
     const int64_t stride = G_NFIXED + C_;
     at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
-      flush_denormals();
+      flush_denormals_on_worker();
       const int tid = std::min(nthreads - 1, std::max(0, at::get_thread_num()));
       float* grad = tgrad_[tid].data();
       if (!tdirty_[tid]) {
@@ -499,7 +525,7 @@ class View {
     const float limx_lo = -(cx_ + 0.15f * W_) / fx_, limx_hi = (W_ - cx_ + 0.15f * W_) / fx_;
     const float limy_lo = -(cy_ + 0.15f * H_) / fy_, limy_hi = (H_ - cy_ + 0.15f * H_) / fy_;
     at::parallel_for(0, N_, 1024, [&](int64_t b0, int64_t e0) {
-      flush_denormals();
+      flush_denormals_on_worker();
       std::vector<float> acc(stride);
       for (int64_t i = b0; i < e0; ++i) {
         std::fill(acc.begin(), acc.end(), 0.f);
@@ -649,7 +675,7 @@ class View {
 
 void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int W, const float* w, int R) {
   at::parallel_for(0, (int64_t)planes * H, 16, [&](int64_t b, int64_t e) {
-    flush_denormals();
+    flush_denormals_on_worker();
     for (int64_t r = b; r < e; ++r) {
       const float* src = in + r * W;
       float* dst = tmp + r * W;
@@ -662,7 +688,7 @@ void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int
     }
   });
   at::parallel_for(0, (int64_t)planes * H, 16, [&](int64_t b, int64_t e) {
-    flush_denormals();
+    flush_denormals_on_worker();
     for (int64_t r = b; r < e; ++r) {
       const int pl = (int)(r / H), y = (int)(r % H);
       float* dst = out + r * W;
@@ -680,7 +706,7 @@ void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int
 
 std::vector<torch::Tensor> photometric_loss(torch::Tensor img, torch::Tensor ref, double ssim_weight) {
   TORCH_CHECK(img.dim() == 3 && img.sizes() == ref.sizes(), "img and ref must both be (H,W,C)");
-  flush_denormals();
+  FlushDenormals ftz;
   const int H = (int)img.size(0), W = (int)img.size(1), C = (int)img.size(2);
   auto X = img.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
   auto Y = ref.to(torch::kFloat32).permute({2, 0, 1}).contiguous();

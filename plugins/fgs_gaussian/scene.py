@@ -388,12 +388,10 @@ class GaussianScene(Scene):
             vals[np.asarray(o.indices), 3 + k] = 1.0
         args = [torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32)) for a in (m.means, m.quats, m.scales, m.opacities, vals)]
         args[1] = torch.nn.functional.normalize(args[1], dim=-1)
-        with _render_lock, torch.no_grad():
-            prev = torch.set_flush_denormal(True)
-            try:
-                v, d, a = (t.numpy().copy() for t in _rasterizer(self.backend).render(*args, PinholeView.from_camera(camera), slot="render"))
-            finally:
-                torch.set_flush_denormal(prev)
+        from fgs_gaussian._fpu import flushed_denormals
+
+        with _render_lock, torch.no_grad(), flushed_denormals():
+            v, d, a = (t.numpy().copy() for t in _rasterizer(self.backend).render(*args, PinholeView.from_camera(camera), slot="render"))
         bg = np.asarray(self.background_color, dtype=np.float32)
         rgb = np.clip(v[..., :3] + (1.0 - a)[..., None] * bg, 0.0, 1.0)
         depth = np.where(a > 0.5, d / np.maximum(a, 1e-6), 0.0).astype(np.float32)
