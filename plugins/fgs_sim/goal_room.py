@@ -21,12 +21,9 @@ from typing import Mapping
 
 import numpy as np
 
+from fgs_sim.task import _place
+
 __all__ = ["goal_has_room", "spots_to_try"]
-
-
-def _placed(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.asarray(poly, dtype=float) @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
 def _pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
@@ -93,7 +90,7 @@ def goal_has_room(
     others = []
     for n in layout:
         if n != obj:
-            poly = _placed(footprints[n], *layout[n])
+            poly = _place(footprints[n], *layout[n])
             others.append((poly, np.asarray(layout[n][:2], float), float(np.hypot(*np.asarray(footprints[n], float).T).max()), 0.0 if n == ref else clearance))
     tolerances = dict(task.success)
     for yaw in np.arange(yaws) * (math.pi / max(yaws, 1)):
@@ -103,7 +100,7 @@ def goal_has_room(
                 # only spots whose bounding circles come near the other object need the polygons
                 near = free & (np.hypot(*(chunk - centre).T) < r_obj + r_other + keep)
                 if near.any():
-                    polys = np.stack([_placed(fp, x, y, yaw) for x, y in chunk[near]])
+                    polys = np.stack([_place(fp, x, y, yaw) for x, y in chunk[near]])
                     free[near] = convex_clearance(polys, poly) >= keep
             for x, y in chunk[free]:
                 state = FinalState(
