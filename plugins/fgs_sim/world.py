@@ -9,7 +9,10 @@ import contextlib
 import dataclasses
 import math
 import os
+import re
 import shutil
+import socket
+import tempfile
 import weakref
 from typing import Any, Sequence
 
@@ -34,6 +37,57 @@ TABLE_HALF = (0.65, 0.6, 0.025)
 
 
 TABLE_CENTER = (0.35, 0.0, -0.025)
+
+
+_SCRATCH = re.compile(r"fgs_sim_(?P<host>[A-Za-z0-9-]+)_(?P<pid>\d+)_")
+_swept = False
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _host_tag() -> str:
+    return re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:40] or "host"
+
+
+def sweep_stale_scratch(root: str | None = None) -> list[str]:
+    """Remove the scratch folders (``fgs_sim_<host>_<pid>_*`` in the temp folder) of processes of
+    this host that are gone: a worker that was killed never ran its clean-up. Folders of live
+    processes and of other hosts (a shared temp folder) are kept. Returns the removed paths."""
+    root = root or tempfile.gettempdir()
+    host, removed = _host_tag(), []
+    try:
+        names = os.listdir(root)
+    except OSError:
+        return removed
+    for name in names:
+        m = _SCRATCH.match(name)
+        if m is None or m["host"] != host:
+            continue
+        pid = int(m["pid"])
+        if pid == os.getpid() or _pid_alive(pid):
+            continue
+        shutil.rmtree(os.path.join(root, name), ignore_errors=True)
+        removed.append(os.path.join(root, name))
+    return removed
+
+
+def scratch_dir() -> str:
+    """A new scratch folder for one world's generated files (the robot's URDF, textures,
+    decomposed shapes), named by host and process so that a later process can tell whether its
+    owner is gone; the first call of a process removes the folders left by dead ones."""
+    global _swept
+    if not _swept:
+        _swept = True
+        sweep_stale_scratch()
+    return tempfile.mkdtemp(prefix=f"fgs_sim_{_host_tag()}_{os.getpid()}_")
 
 
 @contextlib.contextmanager
@@ -127,9 +181,7 @@ class WorldBuilding:
         rc = self.robot
         urdf = resolve_urdf(rc.urdf)
         if self._urdf_path is None or not os.path.isfile(self._urdf_path):  # (a tmp cleaner may remove it)
-            import tempfile
-
-            self._tmpdir = tempfile.mkdtemp(prefix="fgs_sim_")
+            self._tmpdir = scratch_dir()
             weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
             self._urdf_path = augment_urdf(
                 urdf,
