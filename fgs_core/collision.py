@@ -15,13 +15,15 @@ import numpy as np
 
 __all__ = ["fcl_module", "require_fcl", "transform", "bvh", "convex_from_points", "box_objects", "mesh_object", "ObstacleGroup"]
 
+_FCL_MISSING = "collision checking needs python-fcl: pip install forecast-gs[collision]"
+
 
 def fcl_module() -> Any:
     """The ``fcl`` module (python-fcl); an ImportError naming the extra when it is missing."""
     try:
         import fcl
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("collision checking needs python-fcl: pip install forecast-gs[collision]") from exc
+        raise ImportError(_FCL_MISSING) from exc
     return fcl
 
 
@@ -31,7 +33,7 @@ def require_fcl() -> None:
     import importlib.util
 
     if importlib.util.find_spec("fcl") is None:
-        raise ImportError("collision checking needs python-fcl: pip install forecast-gs[collision]")
+        raise ImportError(_FCL_MISSING)
 
 
 def transform(T: np.ndarray) -> Any:

@@ -28,6 +28,9 @@ PLANNERS = ("RRTConnect", "RRT", "RRTstar", "InformedRRTstar", "PRM", "PRMstar",
 _SEEDED = False
 
 
+_OMPL_MISSING = "planner=ompl needs OMPL: pip install forecast-gs[planning]"
+
+
 def ompl_modules() -> tuple[Any, Any, Any]:
     """OMPL's ``base``, ``geometric`` and ``util`` modules, imported on first use (the planner
     is built without them); an ImportError naming the extra when OMPL is missing."""
@@ -36,7 +39,7 @@ def ompl_modules() -> tuple[Any, Any, Any]:
         from ompl import geometric as og
         from ompl import util as ou
     except ImportError as exc:  # pragma: no cover - only without the extra
-        raise ImportError("planner=ompl needs OMPL: pip install forecast-gs[planning]") from exc
+        raise ImportError(_OMPL_MISSING) from exc
     return ob, og, ou
 
 
@@ -64,7 +67,7 @@ class OmplPlanner(PlacoPlanner):
         super().__init__(robot, **options)
         o = self.options
         if importlib.util.find_spec("ompl") is None:  # found without importing it
-            raise ImportError("planner=ompl needs OMPL: pip install forecast-gs[planning]")
+            raise ImportError(_OMPL_MISSING)
         if o.ompl_planner not in PLANNERS:
             raise ConfigError(f"planner.ompl_planner={o.ompl_planner!r} is not available; choose one of: {', '.join(PLANNERS)}")
         if not o.time_limit_s > 0:

@@ -20,7 +20,7 @@ import numpy as np
 
 from fgs_core.interfaces import ConfigError
 
-__all__ = ["VHACD_DEFAULTS", "decompose", "cache_key", "cache_paths", "hull_gap", "load_mesh"]
+__all__ = ["VHACD_DEFAULTS", "decompose", "cache_key", "cache_paths", "hull_gap", "load_mesh", "parts_obj_lines"]
 
 # Our names -> PyBullet's ``vhacd`` keywords. Defaults chosen for household objects of a few
 # centimetres: about 10-20 s per mesh on one core, about 20-30 parts.
@@ -136,19 +136,26 @@ def _parse_parts(lines) -> list[np.ndarray]:
     return out
 
 
-def _write_cache(path: str, key: str, parts: list[np.ndarray]) -> bool:
-    """Write the parts (with their hull faces, so that the file is a viewable OBJ) atomically;
-    False when the folder cannot be written."""
+def parts_obj_lines(parts: list[np.ndarray]) -> list[str]:
+    """The convex parts (each (n,3) vertices) as the lines of an OBJ file: one ``o`` block a
+    part, with its convex hull's faces, so that the file is viewable and PyBullet (which makes
+    a hull of each block) reads the same parts back."""
     from scipy.spatial import ConvexHull
 
-    lines = [f"# {_FORMAT} key={key}\n", f"# {len(parts)} convex parts from V-HACD; made by forecast-gs, safe to delete\n"]
-    base = 1
+    lines, base = [], 1
     for i, v in enumerate(parts):
         lines.append(f"o part_{i}\n")
         lines += [f"v {x:.7g} {y:.7g} {z:.7g}\n" for x, y, z in v]
-        for a, b, c in ConvexHull(v).simplices:
-            lines.append(f"f {a + base} {b + base} {c + base}\n")
+        lines += [f"f {a + base} {b + base} {c + base}\n" for a, b, c in ConvexHull(v).simplices]
         base += len(v)
+    return lines
+
+
+def _write_cache(path: str, key: str, parts: list[np.ndarray]) -> bool:
+    """Write the parts (with their hull faces, so that the file is a viewable OBJ) atomically;
+    False when the folder cannot be written."""
+    lines = [f"# {_FORMAT} key={key}\n", f"# {len(parts)} convex parts from V-HACD; made by forecast-gs, safe to delete\n"]
+    lines += parts_obj_lines(parts)
     folder = os.path.dirname(path) or "."
     try:
         os.makedirs(folder, exist_ok=True)

@@ -264,16 +264,9 @@ class WorldBuilding:
         named by its content (PyBullet may cache a file by its name)."""
         import hashlib
 
-        from scipy.spatial import ConvexHull
+        from fgs_sim.decompose import parts_obj_lines
 
-        lines, base = [], 1
-        for i, c in enumerate(parts):
-            v = np.asarray(c.vertices, float) @ Rotation.from_quat(c.quat_xyzw).as_matrix().T + c.pos
-            lines.append(f"o part_{i}\n")
-            lines += [f"v {x:.7g} {y:.7g} {z:.7g}\n" for x, y, z in v]
-            lines += [f"f {a + base} {b + base} {d + base}\n" for a, b, d in ConvexHull(v).simplices]
-            base += len(v)
-        text = "".join(lines)
+        text = "".join(parts_obj_lines([np.asarray(c.vertices, float) @ Rotation.from_quat(c.quat_xyzw).as_matrix().T + c.pos for c in parts]))
         folder = os.path.join(self._tmpdir, "convex_parts")
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, hashlib.sha1(text.encode()).hexdigest()[:16] + ".obj")
