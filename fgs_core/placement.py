@@ -473,14 +473,24 @@ class CandidateGeometry:
         return d
 
 
+def _rotate_points(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(K,V,3): the points v (V,3) rotated by each of R (K,3,3), R_k @ v_i summed term by term
+    in the order j = 0, 1, 2. Three broadcast products instead of ``einsum("kij,vj->kvi")``,
+    which takes a generic loop here (8 ms for 1,000 x 48 points against 1 ms); for rotations
+    about z (every shipped sampler's) the two agree to the bit."""
+    Rt = np.ascontiguousarray(R.transpose(0, 2, 1))  # (K,j,i)
+    v = np.asarray(v, dtype=float)
+    return (v[None, :, 0, None] * Rt[:, None, 0, :] + v[None, :, 1, None] * Rt[:, None, 1, :]) + v[None, :, 2, None] * Rt[:, None, 2, :]
+
+
 def candidate_geometry(obj: ObjectGeometry, T: np.ndarray) -> CandidateGeometry:
     """Transform an object's geometry by K world-frame transforms T (K,4,4)."""
     T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
     R = T[:, :3, :3]
     t = T[:, :3, 3]
     centroid = R @ obj.centroid + t
-    hull = np.einsum("kij,vj->kvi", R, obj.hull) + t[:, None, :]
-    footprint = np.einsum("kij,vj->kvi", R, obj.footprint) + t[:, None, :]
+    hull = _rotate_points(R, obj.hull) + t[:, None, :]
+    footprint = _rotate_points(R, obj.footprint) + t[:, None, :]
     yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
     tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
     return CandidateGeometry(

@@ -101,3 +101,20 @@ def test_signed_distance_in_blocks_is_bit_identical_to_one_block(vertices):
     assert d.shape == (700, 41) and (d < 0).any() and (d > 0).any()
     assert np.array_equal(d, _signed_distance_one_block(poly, pts))
     assert np.array_equal(polygon_signed_distance(poly, pts[0, 0]), _signed_distance_one_block(poly, pts[0, 0]))
+
+
+def test_moved_hull_points_are_the_rotated_points_and_match_einsum_to_the_bit_about_z():
+    """candidate_geometry rotates the hull by broadcast products (``_rotate_points``): for
+    rotations about z, the samplers' only kind, its result is einsum's to the last bit; for any
+    rotation it is R @ p."""
+    from scipy.spatial.transform import Rotation
+
+    from fgs_core.placement import _rotate_points
+
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(48, 3)) * 0.05 + [0.5, 0.1, 0.04]
+    yaw = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi, (500, 1))).as_matrix()
+    assert np.array_equal(_rotate_points(yaw, v), np.einsum("kij,vj->kvi", yaw, v))
+    anyr = Rotation.random(200, random_state=4).as_matrix()
+    np.testing.assert_allclose(_rotate_points(anyr, v), np.einsum("kij,vj->kvi", anyr, v), rtol=0, atol=1e-15)
+    assert _rotate_points(yaw[:3], np.zeros((0, 3))).shape == (3, 0, 3)
