@@ -462,6 +462,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     import torch
 
     from fgs_gaussian import _ext
+    from fgs_gaussian.adam import Adam
     from fgs_gaussian.rasterizer import make_rasterizer
 
     need_depth = bool(cfg.depth_supervision)
@@ -509,13 +510,13 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     photometric = _PhotometricLoss.make()
 
     def make_opt():
-        return torch.optim.Adam(
+        return Adam(
             [
-                {"params": [means], "lr": cfg.lr_means},
-                {"params": [log_scales], "lr": cfg.lr_scales},
-                {"params": [quats], "lr": cfg.lr_quats},
-                {"params": [opac_logits], "lr": cfg.lr_opacity},
-                {"params": [f_dc], "lr": cfg.lr_colors},
+                ([means], cfg.lr_means),
+                ([log_scales], cfg.lr_scales),
+                ([quats], cfg.lr_quats),
+                ([opac_logits], cfg.lr_opacity),
+                ([f_dc], cfg.lr_colors),
             ],
             eps=1e-15,
         )
