@@ -252,6 +252,24 @@ def quats_from_normals(n: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+def _feature_rows(features: np.ndarray, as_float64: bool = False) -> np.ndarray:
+    """Flat indices of the pixels of an (H,W,F) feature map whose feature norm exceeds 1e-6
+    (computed in float64 when ``as_float64``, else in the map's dtype). Without a whole-map
+    temporary: the pixels with any non-zero value are found first (a sum of squares per pixel)
+    and the norm is taken over those only, which gives the same pixels as the norm of every
+    one. The dense float64 copy this replaces is 236 MB a 320x240 view of 384-dimensional
+    features (2.8 GB at 1280x720); the feature space and the object masks of the default rig's
+    four views took 7.7 s with them, 0.9 s without (bench/bench_gaussian.py's build)."""
+    f = np.asarray(features)
+    f = f.reshape(-1, f.shape[-1])
+    if f.dtype.kind == "f":
+        cand = np.flatnonzero(np.einsum("ij,ij->i", f, f) > 0)
+    else:
+        cand = np.flatnonzero(np.any(f != 0, axis=1))
+    sub = f[cand].astype(np.float64) if as_float64 else f[cand]
+    return cand[np.linalg.norm(sub, axis=1) > 1e-6]
+
+
 def _object_masks(obs: Observation, features):
     """Per frame, the pixels that belong to some object: a detection's mask or a non-zero
     feature."""
@@ -261,7 +279,7 @@ def _object_masks(obs: Observation, features):
         for d in f.detections:
             m |= np.asarray(d.mask, dtype=bool)
         if features is not None:
-            m |= np.linalg.norm(np.asarray(features[i].features), axis=-1) > 1e-6
+            m.reshape(-1)[_feature_rows(features[i].features)] = True
         out.append(m)
     return out
 
@@ -367,10 +385,10 @@ def _feature_space(features: Sequence[FeatureMap], dim: int, rng: np.random.Gene
     """An orthonormal basis (F,D) spanning the text embeddings and the pixel features."""
     rows = [np.asarray(fm.text_embeddings, dtype=np.float64) for fm in features]
     for fm in features:
-        f = np.asarray(fm.features, dtype=np.float64).reshape(-1, fm.features.shape[-1])
-        nz = np.nonzero(np.linalg.norm(f, axis=1) > 1e-6)[0]
+        f = np.asarray(fm.features).reshape(-1, fm.features.shape[-1])
+        nz = _feature_rows(fm.features, as_float64=True)
         if len(nz):
-            rows.append(f[rng.choice(nz, size=min(len(nz), 1500), replace=False)])
+            rows.append(f[rng.choice(nz, size=min(len(nz), 1500), replace=False)].astype(np.float64))
     A = np.concatenate(rows)
     A = A[np.all(np.isfinite(A), axis=1)]  # a pixel with a NaN feature must not poison the basis
     try:
