@@ -31,9 +31,12 @@ def validate(obs: Observation, features: Sequence[FeatureMap] | None, need_depth
 # --------------------------------------------------------------------------- helpers
 
 
-class _PhotometricLoss:
-    """(1 - w) * L1 + w * (1 - SSIM) of two (H,W,3) images; the compiled kernel computes the
-    value and the gradient in one pass (11-tap Gaussian SSIM window, zero padding)."""
+class _ViewLoss:
+    """The loss of one training view from the rasterizer's outputs (values, depth, alpha): the
+    photometric loss of values + (1 - alpha) * bg against the view's image, plus
+    ``depth_weight`` * the masked L1 of depth over the view's valid pixels (``depth_weight``
+    None: no depth term). One compiled call computes the value and the gradients of all three
+    outputs; the view's reference planes and float mask are computed on first use."""
 
     @staticmethod
     def make():
@@ -42,18 +45,27 @@ class _PhotometricLoss:
         from fgs_gaussian import _ext
 
         ext = _ext.load()
+        prepared: dict[int, tuple] = {}  # id(view) -> (view, reference planes, float mask)
 
         class Fn(torch.autograd.Function):
             @staticmethod
-            def forward(ctx, img, ref, weight):
-                loss, grad, _ = ext.photometric_loss(img.detach(), ref, float(weight))
-                ctx.save_for_backward(grad)
+            def forward(ctx, values, depth, alpha, view, bg, ssim_weight, depth_weight):
+                hit = prepared.get(id(view))
+                if hit is None or hit[0] is not view:
+                    hit = prepared[id(view)] = (view, ext.photometric_reference(view.rgb), view.mask.to(torch.float32))
+                use_depth = depth_weight is not None and view.nvalid > 0
+                loss, g_v, g_d, g_a = ext.view_loss(
+                    values.detach(), depth.detach(), alpha.detach(), bg, hit[1], float(ssim_weight),
+                    view.depth if use_depth else torch.zeros(0), hit[2] if use_depth else torch.zeros(0),
+                    float(depth_weight or 0.0), float(view.nvalid),
+                )
+                ctx.save_for_backward(g_v, g_d, g_a)
                 return loss
 
             @staticmethod
             def backward(ctx, g):
-                (grad,) = ctx.saved_tensors
-                return grad * g, None, None
+                g_v, g_d, g_a = ctx.saved_tensors
+                return g_v * g, g_d * g, g_a * g, None, None, None, None
 
         return Fn.apply
 
@@ -525,7 +537,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     f_dc = torch.tensor((np.clip(C, 0.02, 0.98) - 0.5) / SH_C0, dtype=torch.float32, requires_grad=True)
     bg_rgb = estimate_background(obs) if cfg.background is None else np.asarray(cfg.background, dtype=float)
     bg = torch.tensor(bg_rgb, dtype=torch.float32)
-    photometric = _PhotometricLoss.make()
+    view_loss = _ViewLoss.make()
 
     def make_opt():
         return Adam(
@@ -555,10 +567,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
         loss = 0.0
         for vi, v in enumerate(views):
             out_c, out_d, out_a = rast.render(means, qn, sc, op, col, v.cam, slot=vi, grad_stats=stats if densifying else None)
-            rgb = out_c + (1.0 - out_a)[..., None] * bg
-            lv = photometric(rgb, v.rgb, float(cfg.ssim_weight))
-            if need_depth and v.nvalid:
-                lv = lv + cfg.depth_weight * ((out_d - v.depth).abs() * v.mask).sum() / v.nvalid
+            lv = view_loss(out_c, out_d, out_a, v, bg, float(cfg.ssim_weight), float(cfg.depth_weight) if need_depth else None)
             loss = loss + lv / len(views)
         opt.zero_grad(set_to_none=True)
         loss.backward()

@@ -14,6 +14,7 @@
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -37,6 +38,11 @@ constexpr float ALPHA_MIN = 1.0f / 255.0f;
 constexpr float ALPHA_MAX = 0.99f;
 constexpr float T_MIN = 1e-4f;
 constexpr float DILATE = 0.3f;
+// Added to the ellipse's level k = 2 ln(o / ALPHA_MIN) when cutting it into tiles and rows:
+// a pixel outside the grown ellipse has alpha below ALPHA_MIN * exp(-LEVEL_MARGIN / 2), far
+// below the threshold whatever the rounding, so the tiles and rows left out hold no pixel the
+// compositing would keep.
+constexpr float LEVEL_MARGIN = 0.1f;
 
 // Denormals flushed to zero (FTZ | DAZ) on a worker of the intra-op thread pool, for the
 // chunk it runs and after: the pool's threads run tensor work only.
@@ -81,6 +87,22 @@ inline void quat_to_rot(const float* q, float* R) {
   R[6] = 2.f * (x * z - w * y);
   R[7] = 2.f * (y * z + w * x);
   R[8] = 1.f - 2.f * (x * x + y * y);
+}
+
+// What tile binning reads of one visible Gaussian, in one cache line: its centre (u, v) and
+// y half-extent ey (pixels), its bounding box of tiles rc (x0, x1, y0, y1; ends excluded),
+// and its ellipse grown to level K: at offset dx from u (|dx| <= xr) its rows are
+// dy = slope * dx +- sd * sqrt(K - dx^2 * iA); the top point is at dx = xt, the bottom at -xt.
+struct alignas(64) BinRecord {
+  float u, v, ey, K, xr, xt, slope, sd, iA;
+  int32_t rc[4];
+};
+
+// Whether row r of a tile has a pixel still compositing (alive flags, TP of them).
+inline bool row_alive(const float* alive, int r) {
+  float a = 0.f;
+  for (int c = 0; c < TW; ++c) a += alive[r * TW + c];
+  return a > 0.f;
 }
 
 // Per-Gaussian gradient slots accumulated by the compositing backward.
@@ -143,6 +165,7 @@ class View {
     const int nthreads = std::max(1, at::get_num_threads());
     const int64_t stride = G_NFIXED + C_;
     if ((int)tgrad_.size() < nthreads) tgrad_.resize(nthreads);
+    if ((int)tdirty_.size() < nthreads) tdirty_.resize(nthreads);
     for (int t = 0; t < nthreads; ++t) {
       tgrad_[t].resize((size_t)N_ * stride);
       tdirty_[t] = false;
@@ -175,8 +198,8 @@ class View {
   }
 
   void resize_buffers() {
-    proj_.resize((size_t)N_ * 8);  // u, v, conic a, b, c, z, opacity, unused
-    rect_.resize((size_t)N_ * 4);
+    proj_.resize((size_t)N_ * 8);  // u, v, conic a, b, c, z, opacity, y half-extent
+    bins_.resize(N_);
     radius_.resize(N_);
     vis_.resize(N_);
     ensure(out_vals_, {H_, W_, C_});
@@ -253,8 +276,14 @@ class View {
         P[0] = u; P[1] = v;
         P[2] = Cc * idet; P[3] = -B * idet; P[4] = A * idet;
         P[5] = zc; P[6] = o[i]; P[7] = ey;
-        int* rc = rect_.data() + 4 * i;
-        rc[0] = x0; rc[1] = x1; rc[2] = y0; rc[3] = y1;
+        // For cutting the ellipse into tile columns (sort_and_bin), with a level a little above
+        // k so that every pixel the compositing would keep stays inside (BinRecord).
+        const float K = k + LEVEL_MARGIN;
+        BinRecord& br = bins_[i];
+        br.u = u; br.v = v; br.ey = ey;
+        br.K = K; br.xr = std::sqrt(K * A); br.xt = B * std::sqrt(K / Cc);
+        br.slope = B / A; br.sd = std::sqrt(det / A); br.iA = 1.f / A;
+        br.rc[0] = x0; br.rc[1] = x1; br.rc[2] = y0; br.rc[3] = y1;
         radius_[i] = rad;
         vis_[i] = 1;
       }
@@ -295,22 +324,90 @@ class View {
       keys_.swap(tmp_keys_);
       order_.swap(tmp_order_);
     }
-    // tile binning in depth order
-    std::fill(tile_start_.begin(), tile_start_.end(), 0);
-    for (size_t j = 0; j < nvis_; ++j) {
-      const int* rc = rect_.data() + 4 * order_[j];
-      for (int ty = rc[2]; ty < rc[3]; ++ty)
-        for (int tx = rc[0]; tx < rc[1]; ++tx) tile_start_[ty * tx_ + tx + 1]++;
+    // Tile binning in depth order: each Gaussian goes to the tiles its ellipse reaches (not
+    // every tile of its bounding box), with the rows of the tile it reaches. In parallel over
+    // contiguous runs of the depth order, one per part: a part counts its entries per tile,
+    // then writes them after those of the parts before it, so every tile's list is in depth
+    // order, the same list a single pass would make.
+    const int nparts = (int)std::max<int64_t>(1, std::min<int64_t>(at::get_num_threads(), (int64_t)nvis_ / 256 + 1));
+    part_counts_.assign((size_t)nparts * ntiles_, 0);
+    auto part_range = [&](int64_t part, size_t* jb, size_t* je) {
+      *jb = nvis_ * (size_t)part / nparts;
+      *je = nvis_ * (size_t)(part + 1) / nparts;
+    };
+    if ((int)part_rows_.size() < nparts) part_rows_.resize(nparts);
+    at::parallel_for(0, nparts, 1, [&](int64_t pb, int64_t pe) {
+      for (int64_t part = pb; part < pe; ++part) {
+        int32_t* cnt = part_counts_.data() + part * ntiles_;
+        std::vector<int32_t>& rows = part_rows_[part];  // (r0, r1) of every column, in order
+        rows.clear();
+        size_t jb, je;
+        part_range(part, &jb, &je);
+        for (size_t j = jb; j < je; ++j) {
+          if (j + 16 < je) __builtin_prefetch(&bins_[order_[j + 16]]);  // depth order: scattered records
+          const BinRecord& br = bins_[order_[j]];
+          for (int tx = br.rc[0]; tx < br.rc[1]; ++tx) {
+            int r0, r1;
+            if (!column_rows(br, tx, &r0, &r1)) r0 = 1, r1 = 0;
+            rows.push_back(r0);
+            rows.push_back(r1);
+            for (int ty = r0 / TH; r0 <= r1 && ty <= r1 / TH; ++ty) cnt[ty * tx_ + tx]++;
+          }
+        }
+      }
+    });
+    tile_start_[0] = 0;
+    for (int t = 0; t < ntiles_; ++t) {
+      int32_t pos = tile_start_[t];
+      for (int part = 0; part < nparts; ++part) {  // counts -> where each part starts writing
+        int32_t& c = part_counts_[(size_t)part * ntiles_ + t];
+        const int32_t n = c;
+        c = pos;
+        pos += n;
+      }
+      tile_start_[t + 1] = pos;
     }
-    for (int t = 0; t < ntiles_; ++t) tile_start_[t + 1] += tile_start_[t];
     tile_list_.resize(tile_start_[ntiles_]);
-    fill_pos_.assign(tile_start_.begin(), tile_start_.end() - 1);
-    for (size_t j = 0; j < nvis_; ++j) {
-      const int32_t g = order_[j];
-      const int* rc = rect_.data() + 4 * g;
-      for (int ty = rc[2]; ty < rc[3]; ++ty)
-        for (int tx = rc[0]; tx < rc[1]; ++tx) tile_list_[fill_pos_[ty * tx_ + tx]++] = g;
-    }
+    tile_rows_.resize(tile_start_[ntiles_]);
+    at::parallel_for(0, nparts, 1, [&](int64_t pb, int64_t pe) {
+      for (int64_t part = pb; part < pe; ++part) {
+        int32_t* fill = part_counts_.data() + part * ntiles_;
+        const int32_t* rows = part_rows_[part].data();
+        size_t jb, je;
+        part_range(part, &jb, &je);
+        for (size_t j = jb; j < je; ++j) {
+          const int32_t g = order_[j];
+          const int* rc = bins_[g].rc;
+          for (int tx = rc[0]; tx < rc[1]; ++tx, rows += 2) {
+            const int r0 = rows[0], r1 = rows[1];
+            if (r0 > r1) continue;
+            for (int ty = r0 / TH; ty <= r1 / TH; ++ty) {
+              const int pos = fill[ty * tx_ + tx]++;
+              tile_list_[pos] = g;
+              const int lo = std::max(0, r0 - ty * TH), hi = std::min(TH - 1, r1 - ty * TH);
+              tile_rows_[pos] = (uint16_t)(lo | (hi << 8));
+            }
+          }
+        }
+      }
+    });
+  }
+
+  // The image rows [*r0, *r1] where Gaussian g may reach pixels of tile column tx (inside
+  // its bounding box of tiles rc and the rows of its y half-extent); false when it reaches
+  // none. Conservative: LEVEL_MARGIN keeps every pixel the compositing would keep.
+  bool column_rows(const BinRecord& br, int tx, int* r0, int* r1) const {
+    const float u = br.u, v = br.v, ey = br.ey, K = br.K, xr = br.xr, xt = br.xt, slope = br.slope, sd = br.sd, iA = br.iA;
+    const int* rc = br.rc;
+    const float dx0 = std::max((float)(tx * TW) - u, -xr);
+    const float dx1 = std::min((float)(std::min(W_, tx * TW + TW) - 1) - u, xr);
+    if (dx0 > dx1) return false;
+    const float xa = std::min(dx1, std::max(dx0, xt)), xb = std::min(dx1, std::max(dx0, -xt));
+    const float hi = slope * xa + sd * std::sqrt(std::max(0.f, K - xa * xa * iA));
+    const float lo = slope * xb - sd * std::sqrt(std::max(0.f, K - xb * xb * iA));
+    *r0 = std::max({(int)std::floor(v + lo) - 1, (int)std::floor(v - ey), rc[2] * TH});
+    *r1 = std::min({(int)std::ceil(v + hi) + 1, (int)std::ceil(v + ey), rc[3] * TH - 1, H_ - 1});
+    return *r0 <= *r1;
   }
 
   void composite() {
@@ -319,12 +416,18 @@ class View {
     float* oa = out_alpha_.data_ptr<float>();
     const float* vals = values_.data_ptr<float>();
     const int C = (int)C_;
-    at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
+    // Tiles are handed out a few at a time to whichever thread is free (their costs differ
+    // by orders of magnitude); each tile's pixels depend on that tile alone, so the image is
+    // the same whatever the order.
+    std::atomic<int64_t> next_tile{0};
+    constexpr int64_t CHUNK = 4;
+    at::parallel_for(0, std::max(1, at::get_num_threads()), 1, [&](int64_t, int64_t) {
       flush_denormals_on_worker();
       std::vector<float> acc((size_t)C * TP);
       alignas(64) float px[TP], py[TP], T[TP], D[TP], w[TP], alive[TP];
       alignas(64) int32_t last[TP];
-      for (int64_t tile = tb; tile < te; ++tile) {
+      for (int64_t tb; (tb = next_tile.fetch_add(CHUNK)) < ntiles_;)  // the next CHUNK tiles, while any are left
+      for (int64_t tile = tb, te = std::min<int64_t>(ntiles_, tb + CHUNK); tile < te; ++tile) {
         const int x0 = (int)(tile % tx_) * TW, y0 = (int)(tile / tx_) * TH;
         int nalive = 0;
         for (int p = 0; p < TP; ++p) {
@@ -341,13 +444,14 @@ class View {
         std::fill(acc.begin(), acc.end(), 0.f);
         const int32_t s0 = tile_start_[tile], s1 = tile_start_[tile + 1];
         int kmax = -1;
+        int row_a = 0, row_z = TH;
         for (int32_t k = s0; k < s1; ++k) {
           const int32_t g = tile_list_[k];
           const float* P = proj_.data() + 8 * g;
           const float u = P[0], v = P[1], a = P[2], b = P[3], c = P[4], z = P[5], o = P[6];
           const int32_t kl = k - s0;
-          const int pb = TW * std::max(0, (int)std::floor(v - P[7]) - y0);
-          const int pe = TW * std::min(TH, (int)std::ceil(v + P[7]) - y0 + 1);
+          // its rows in the tile, less those where every pixel has stopped (they would add 0)
+          const int pb = TW * std::max(tile_rows_[k] & 255, row_a), pe = TW * std::min((tile_rows_[k] >> 8) + 1, row_z);
           if (pe <= pb) continue;
           int any = 0;
 #pragma omp simd reduction(+ : any)
@@ -376,10 +480,10 @@ class View {
           }
 #pragma omp simd
           for (int p = pb; p < pe; ++p) D[p] += z * w[p];
-          if (((kl & 31) == 31)) {
-            float na = 0.f;
-            for (int p = 0; p < TP; ++p) na += alive[p];
-            if (na == 0.f) break;
+          if (((kl & 7) == 7)) {  // the rows [row_a, row_z) that still have a pixel alive
+            while (row_a < row_z && !row_alive(alive, row_a)) ++row_a;
+            while (row_z > row_a && !row_alive(alive, row_z - 1)) --row_z;
+            if (row_a >= row_z) break;
           }
         }
         tile_last_[tile] = kmax;
@@ -401,110 +505,138 @@ class View {
     const float* vals = values_.data_ptr<float>();
     const int C = (int)C_;
     const int64_t stride = G_NFIXED + C_;
-    at::parallel_for(0, ntiles_, 1, [&](int64_t tb, int64_t te) {
-      flush_denormals_on_worker();
-      const int tid = std::min(nthreads - 1, std::max(0, at::get_thread_num()));
-      float* grad = tgrad_[tid].data();
-      if (!tdirty_[tid]) {
-        std::memset(grad, 0, sizeof(float) * (size_t)N_ * stride);
-        tdirty_[tid] = true;
+    // One contiguous run of tiles per thread, the runs cut where they hold equal work (the
+    // entries each tile's forward composited, plus a fixed cost per tile): each part adds
+    // into its own gradient buffer, so for a given thread count the sums are the same every
+    // run.
+    std::vector<int64_t> cut(nthreads + 1, ntiles_);
+    {
+      constexpr int64_t TILE_COST = 8;
+      int64_t total = 0;
+      for (int64_t t = 0; t < ntiles_; ++t) total += tile_last_[t] + 1 + TILE_COST;
+      int64_t acc_w = 0, part = 1;
+      cut[0] = 0;
+      for (int64_t t = 0; t < ntiles_ && part < nthreads; ++t) {
+        acc_w += tile_last_[t] + 1 + TILE_COST;
+        while (part < nthreads && acc_w * nthreads >= total * part) cut[part++] = t + 1;
       }
-      std::vector<float> Bv((size_t)C * TP), GV((size_t)C * TP);
-      alignas(64) float px[TP], py[TP], T[TP], Tf[TP], Bd[TP], GD[TP], GA[TP], w[TP], Ti[TP], inv[TP], dal[TP], Gs[TP], msk[TP];
-      alignas(64) int32_t last[TP];
-      for (int64_t tile = tb; tile < te; ++tile) {
-        const int kmax = tile_last_[tile];
-        if (kmax < 0) continue;
-        const int x0 = (int)(tile % tx_) * TW, y0 = (int)(tile / tx_) * TH;
-        for (int p = 0; p < TP; ++p) {
-          const int x = x0 + (p % TW), y = y0 + (p / TW);
-          px[p] = (float)x;
-          py[p] = (float)y;
-          if (x < W_ && y < H_) {
-            const int64_t pix = (int64_t)y * W_ + x;
-            T[p] = Tf[p] = tfinal_[pix];
-            last[p] = last_[pix];
-            GD[p] = gd[pix];
-            GA[p] = ga[pix];
-            for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = gv[pix * C + ch];
-          } else {
-            T[p] = Tf[p] = 1.f;
-            last[p] = -1;
-            GD[p] = GA[p] = 0.f;
-            for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = 0.f;
-          }
-          Bd[p] = 0.f;
+    }
+    at::parallel_for(0, nthreads, 1, [&](int64_t pb, int64_t pe) {
+      for (int64_t part = pb; part < pe; ++part) {
+        flush_denormals_on_worker();
+        const int tid = (int)part;
+        const int64_t tb = cut[part], te = cut[part + 1];
+        float* grad = tgrad_[tid].data();
+        if (!tdirty_[tid]) {
+          std::memset(grad, 0, sizeof(float) * (size_t)N_ * stride);
+          tdirty_[tid] = true;
         }
-        std::fill(Bv.begin(), Bv.end(), 0.f);
-        const int32_t s0 = tile_start_[tile];
-        for (int kl = kmax; kl >= 0; --kl) {
-          const int32_t g = tile_list_[s0 + kl];
-          const float* P = proj_.data() + 8 * g;
-          const float u = P[0], v = P[1], a = P[2], b = P[3], c = P[4], z = P[5], o = P[6];
-          const int pb = TW * std::max(0, (int)std::floor(v - P[7]) - y0);
-          const int pe = TW * std::min(TH, (int)std::ceil(v + P[7]) - y0 + 1);
-          if (pe <= pb) continue;
-          int any = 0;
-          float sdz = 0.f;
-#pragma omp simd reduction(+ : any, sdz)
-          for (int p = pb; p < pe; ++p) {
-            const float dx = px[p] - u, dy = py[p] - v;
-            const float power = -0.5f * (a * dx * dx + c * dy * dy) - b * dx * dy;
-            const float G = std::exp(power);
-            float al = std::min(ALPHA_MAX, o * G);
-            const bool ok = (power <= 0.f) & (al >= ALPHA_MIN) & (kl <= last[p]);
-            Gs[p] = G;
-            msk[p] = (ok & (o * G <= ALPHA_MAX)) ? 1.f : 0.f;
-            al = ok ? al : 0.f;
-            const float iv = 1.f / (1.f - al);
-            const float ti = T[p] * iv;
-            const float ww = al * ti;
-            inv[p] = iv;
-            Ti[p] = ti;
-            w[p] = ww;
-            dal[p] = GD[p] * (z * ti - Bd[p] * iv) + GA[p] * Tf[p] * iv;
-            Bd[p] += z * ww;
-            sdz += GD[p] * ww;
-            T[p] = ti;
-            any += ok;
-          }
-          if (!any) continue;
-          float* gr = grad + (int64_t)g * stride;
-          gr[G_Z] += sdz;
-          for (int ch = 0; ch < C; ++ch) {
-            const float val = vals[(int64_t)g * C + ch];
-            float* B = Bv.data() + ch * TP;
-            const float* G = GV.data() + ch * TP;
-            float sdv = 0.f;
-#pragma omp simd reduction(+ : sdv)
-            for (int p = pb; p < pe; ++p) {
-              sdv += G[p] * w[p];
-              dal[p] += G[p] * (val * Ti[p] - B[p] * inv[p]);
-              B[p] += val * w[p];
+        std::vector<float> Bv((size_t)C * TP), GV((size_t)C * TP);
+        alignas(64) float px[TP], py[TP], T[TP], Tf[TP], Bd[TP], GD[TP], GA[TP], w[TP], Ti[TP], inv[TP], dal[TP], Gs[TP], msk[TP];
+        alignas(64) int32_t last[TP];
+        for (int64_t tile = tb; tile < te; ++tile) {
+          const int kmax = tile_last_[tile];
+          if (kmax < 0) continue;
+          const int x0 = (int)(tile % tx_) * TW, y0 = (int)(tile / tx_) * TH;
+          for (int p = 0; p < TP; ++p) {
+            const int x = x0 + (p % TW), y = y0 + (p / TW);
+            px[p] = (float)x;
+            py[p] = (float)y;
+            if (x < W_ && y < H_) {
+              const int64_t pix = (int64_t)y * W_ + x;
+              T[p] = Tf[p] = tfinal_[pix];
+              last[p] = last_[pix];
+              GD[p] = gd[pix];
+              GA[p] = ga[pix];
+              for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = gv[pix * C + ch];
+            } else {
+              T[p] = Tf[p] = 1.f;
+              last[p] = -1;
+              GD[p] = GA[p] = 0.f;
+              for (int ch = 0; ch < C; ++ch) GV[ch * TP + p] = 0.f;
             }
-            gr[G_NFIXED + ch] += sdv;
+            Bd[p] = 0.f;
           }
-          float su = 0.f, sv = 0.f, sa = 0.f, sb = 0.f, sc = 0.f, so = 0.f;
-#pragma omp simd reduction(+ : su, sv, sa, sb, sc, so)
-          for (int p = pb; p < pe; ++p) {
-            const float dx = px[p] - u, dy = py[p] - v;
-            const float G = Gs[p];
-            const float al = o * G;
-            const float dA = msk[p] * dal[p];
-            const float dp = dA * al;
-            so += dA * G;
-            su += dp * (a * dx + b * dy);
-            sv += dp * (b * dx + c * dy);
-            sa += dp * (-0.5f * dx * dx);
-            sb += dp * (-dx * dy);
-            sc += dp * (-0.5f * dy * dy);
+          std::fill(Bv.begin(), Bv.end(), 0.f);
+          int32_t row_last[TH];  // the last entry any pixel of each row composited
+          for (int r = 0; r < TH; ++r) {
+            int32_t m = -1;
+            for (int c = 0; c < TW; ++c) m = std::max(m, last[r * TW + c]);
+            row_last[r] = m;
           }
-          gr[G_U] += su;
-          gr[G_V] += sv;
-          gr[G_A] += sa;
-          gr[G_B] += sb;
-          gr[G_C] += sc;
-          gr[G_O] += so;
+          const int32_t s0 = tile_start_[tile];
+          for (int kl = kmax; kl >= 0; --kl) {
+            const int32_t g = tile_list_[s0 + kl];
+            const float* P = proj_.data() + 8 * g;
+            const float u = P[0], v = P[1], a = P[2], b = P[3], c = P[4], z = P[5], o = P[6];
+            // its rows in the tile, less those where every pixel stopped before this entry
+            int rb = tile_rows_[s0 + kl] & 255, re = (tile_rows_[s0 + kl] >> 8) + 1;
+            while (rb < re && row_last[rb] < kl) ++rb;
+            while (re > rb && row_last[re - 1] < kl) --re;
+            if (re <= rb) continue;
+            const int pb = TW * rb, pe = TW * re;
+            int any = 0;
+            float sdz = 0.f;
+  #pragma omp simd reduction(+ : any, sdz)
+            for (int p = pb; p < pe; ++p) {
+              const float dx = px[p] - u, dy = py[p] - v;
+              const float power = -0.5f * (a * dx * dx + c * dy * dy) - b * dx * dy;
+              const float G = std::exp(power);
+              float al = std::min(ALPHA_MAX, o * G);
+              const bool ok = (power <= 0.f) & (al >= ALPHA_MIN) & (kl <= last[p]);
+              Gs[p] = G;
+              msk[p] = (ok & (o * G <= ALPHA_MAX)) ? 1.f : 0.f;
+              al = ok ? al : 0.f;
+              const float iv = 1.f / (1.f - al);
+              const float ti = T[p] * iv;
+              const float ww = al * ti;
+              inv[p] = iv;
+              Ti[p] = ti;
+              w[p] = ww;
+              dal[p] = GD[p] * (z * ti - Bd[p] * iv) + GA[p] * Tf[p] * iv;
+              Bd[p] += z * ww;
+              sdz += GD[p] * ww;
+              T[p] = ti;
+              any += ok;
+            }
+            if (!any) continue;
+            float* gr = grad + (int64_t)g * stride;
+            gr[G_Z] += sdz;
+            for (int ch = 0; ch < C; ++ch) {
+              const float val = vals[(int64_t)g * C + ch];
+              float* B = Bv.data() + ch * TP;
+              const float* G = GV.data() + ch * TP;
+              float sdv = 0.f;
+  #pragma omp simd reduction(+ : sdv)
+              for (int p = pb; p < pe; ++p) {
+                sdv += G[p] * w[p];
+                dal[p] += G[p] * (val * Ti[p] - B[p] * inv[p]);
+                B[p] += val * w[p];
+              }
+              gr[G_NFIXED + ch] += sdv;
+            }
+            float su = 0.f, sv = 0.f, sa = 0.f, sb = 0.f, sc = 0.f, so = 0.f;
+  #pragma omp simd reduction(+ : su, sv, sa, sb, sc, so)
+            for (int p = pb; p < pe; ++p) {
+              const float dx = px[p] - u, dy = py[p] - v;
+              const float G = Gs[p];
+              const float al = o * G;
+              const float dA = msk[p] * dal[p];
+              const float dp = dA * al;
+              so += dA * G;
+              su += dp * (a * dx + b * dy);
+              sv += dp * (b * dx + c * dy);
+              sa += dp * (-0.5f * dx * dx);
+              sb += dp * (-dx * dy);
+              sc += dp * (-0.5f * dy * dy);
+            }
+            gr[G_U] += su;
+            gr[G_V] += sv;
+            gr[G_A] += sa;
+            gr[G_B] += sb;
+            gr[G_C] += sc;
+            gr[G_O] += so;
+          }
         }
       }
     });
@@ -652,11 +784,15 @@ class View {
   int W_ = 0, H_ = 0, tx_ = 0, ty_ = 0, ntiles_ = 0;
   // projection
   std::vector<float> proj_;
-  std::vector<int> rect_, radius_;
+  std::vector<int> radius_;
   std::vector<uint8_t> vis_;
   // sorting and binning
   std::vector<uint32_t> keys_, tmp_keys_;
-  std::vector<int32_t> order_, tmp_order_, tile_start_, fill_pos_, tile_list_, tile_last_;
+  std::vector<int32_t> order_, tmp_order_, tile_start_, tile_list_, tile_last_;
+  std::vector<std::vector<int32_t>> part_rows_;  // sort_and_bin: per part, the rows of each column it visits
+  std::vector<int32_t> part_counts_;  // sort_and_bin: per part and tile, entries, then write positions
+  std::vector<uint16_t> tile_rows_;  // per tile-list entry: first row | last row << 8, in the tile
+  std::vector<BinRecord> bins_;  // per Gaussian, for sort_and_bin
   size_t nvis_ = 0;
   // per pixel
   std::vector<float> tfinal_;
@@ -669,21 +805,33 @@ class View {
 };
 
 // ---------------------------------------------------------------------------------------
-// Photometric loss: (1 - lambda) * L1 + lambda * (1 - SSIM) between two (H,W,C) images, with
-// SSIM over an 11-tap Gaussian window (sigma 1.5, zero padding), and its gradient with
-// respect to the first image. Returns (loss scalar, grad (H,W,C)).
-
+// Separable blur of `planes` (H,W) planes with the 2R+1 taps w (zero padding): in -> out,
+// through tmp (all planes * H * W floats). Rows and planes are independent: in parallel.
 void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int W, const float* w, int R) {
+  // Horizontal pass. Every output is sum_k w[k] src[x + k], accumulated from 0 in the order
+  // k = -R..R (taps outside the row skipped): the columns whose window lies inside the row
+  // are done tap by tap across the whole row (a loop the compiler vectorises over x), the
+  // few near the ends one by one, with the same order of additions either way.
   at::parallel_for(0, (int64_t)planes * H, 16, [&](int64_t b, int64_t e) {
     flush_denormals_on_worker();
+    const int xa = std::min(R, W), xb = std::max(xa, W - R);  // [xa, xb): the full window fits
     for (int64_t r = b; r < e; ++r) {
       const float* src = in + r * W;
       float* dst = tmp + r * W;
       for (int x = 0; x < W; ++x) {
+        if (x == xa) x = xb;
+        if (x >= W) break;
         float acc = 0.f;
         const int k0 = std::max(-R, -x), k1 = std::min(R, W - 1 - x);
         for (int k = k0; k <= k1; ++k) acc += w[k + R] * src[x + k];
         dst[x] = acc;
+      }
+      for (int x = xa; x < xb; ++x) dst[x] = 0.f;
+      for (int k = -R; k <= R; ++k) {
+        const float wk = w[k + R];
+        const float* s = src + k;
+#pragma omp simd
+        for (int x = xa; x < xb; ++x) dst[x] += wk * s[x];
       }
     }
   });
@@ -704,58 +852,206 @@ void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int
   });
 }
 
-std::vector<torch::Tensor> photometric_loss(torch::Tensor img, torch::Tensor ref, double ssim_weight) {
-  TORCH_CHECK(img.dim() == 3 && img.sizes() == ref.sizes(), "img and ref must both be (H,W,C)");
+// Photometric loss: (1 - lambda) * L1 + lambda * (1 - SSIM) between two (H,W,C) images, with
+// SSIM over an 11-tap Gaussian window (sigma 1.5, zero padding), and its gradient with
+// respect to the first image. The reference image's part (its planes and their blurred means
+// and squares) does not change while an image is fitted to it: `photometric_reference`
+// computes it once, `photometric_loss_ref` takes it; `photometric_loss` does both.
+
+constexpr int SSIM_R = 5;
+constexpr int64_t LOSS_BLK = 8192;  // elementwise passes: blocks of this many values
+
+struct SsimWindow {
+  float w[2 * SSIM_R + 1];
+  SsimWindow() {
+    float ws = 0.f;
+    for (int k = -SSIM_R; k <= SSIM_R; ++k) ws += (w[k + SSIM_R] = std::exp(-0.5f * k * k / (1.5f * 1.5f)));
+    for (int k = 0; k <= 2 * SSIM_R; ++k) w[k] /= ws;
+  }
+};
+
+// (3, C, H, W): the reference's planes, their blurred values and blurred squares.
+torch::Tensor photometric_reference(torch::Tensor ref) {
+  TORCH_CHECK(ref.dim() == 3, "ref must be (H,W,C)");
   FlushDenormals ftz;
-  const int H = (int)img.size(0), W = (int)img.size(1), C = (int)img.size(2);
-  auto X = img.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
+  const int H = (int)ref.size(0), W = (int)ref.size(1), C = (int)ref.size(2);
+  const int64_t n = (int64_t)C * H * W;
+  auto out = torch::empty({3, C, H, W}, torch::kFloat32);
+  float* o = out.data_ptr<float>();
   auto Y = ref.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
+  const float* y = Y.data_ptr<float>();
+  std::vector<float> in(2 * n), tmp(2 * n);
+  at::parallel_for(0, (n + LOSS_BLK - 1) / LOSS_BLK, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t i = b0 * LOSS_BLK, e = std::min(n, b1 * LOSS_BLK); i < e; ++i) {
+      o[i] = y[i];
+      in[i] = y[i];
+      in[n + i] = y[i] * y[i];
+    }
+  });
+  const SsimWindow win;
+  blur_planes(in.data(), tmp.data(), o + n, 2 * C, H, W, win.w, SSIM_R);
+  return out;
+}
+
+std::vector<torch::Tensor> photometric_loss_ref(torch::Tensor img, torch::Tensor refstats, double ssim_weight) {
+  TORCH_CHECK(img.dim() == 3, "img must be (H,W,C)");
+  const int H = (int)img.size(0), W = (int)img.size(1), C = (int)img.size(2);
+  TORCH_CHECK(refstats.dim() == 4 && refstats.size(0) == 3 && refstats.size(1) == C && refstats.size(2) == H && refstats.size(3) == W,
+              "refstats must be photometric_reference() of an image the size of img");
+  FlushDenormals ftz;
+  auto X = img.to(torch::kFloat32).permute({2, 0, 1}).contiguous();
+  auto RS = refstats.to(torch::kFloat32).contiguous();
   const int64_t n = (int64_t)C * H * W;
   const float* x = X.data_ptr<float>();
-  const float* y = Y.data_ptr<float>();
-  const int R = 5;
-  float w[2 * R + 1];
-  float ws = 0.f;
-  for (int k = -R; k <= R; ++k) ws += (w[k + R] = std::exp(-0.5f * k * k / (1.5f * 1.5f)));
-  for (int k = 0; k <= 2 * R; ++k) w[k] /= ws;
-  std::vector<float> in(5 * n), tmp(5 * n), bl(5 * n);
-  for (int64_t i = 0; i < n; ++i) {
-    in[i] = x[i];
-    in[n + i] = y[i];
-    in[2 * n + i] = x[i] * x[i];
-    in[3 * n + i] = y[i] * y[i];
-    in[4 * n + i] = x[i] * y[i];
+  const float* y = RS.data_ptr<float>();
+  const float* mu_y = y + n;      // blurred reference
+  const float* e_yy = y + 2 * n;  // blurred squares of the reference
+  const SsimWindow win;
+  // scratch kept between calls (every element read is written first in each call)
+  static thread_local std::vector<float> in_buf, tmp_buf, bl_buf;
+  if ((int64_t)in_buf.size() < 3 * n) {
+    in_buf.resize(3 * n);
+    tmp_buf.resize(3 * n);
+    bl_buf.resize(3 * n);
   }
-  blur_planes(in.data(), tmp.data(), bl.data(), 5 * C, H, W, w, R);
+  float* in = in_buf.data();
+  float* tmp = tmp_buf.data();
+  float* bl = bl_buf.data();
+  // Elementwise passes in blocks, in parallel; the two sums are added per block and the
+  // blocks' sums in block order, so the loss does not depend on the threads.
+  const int64_t nblk = (n + LOSS_BLK - 1) / LOSS_BLK;
+  at::parallel_for(0, nblk, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t i = b0 * LOSS_BLK, e = std::min(n, b1 * LOSS_BLK); i < e; ++i) {
+      in[i] = x[i];
+      in[n + i] = x[i] * x[i];
+      in[2 * n + i] = x[i] * y[i];
+    }
+  });
+  blur_planes(in, tmp, bl, 3 * C, H, W, win.w, SSIM_R);  // E[x], E[x^2], E[xy]
   const float c1 = 1e-4f, c2 = 9e-4f;
   const float lam = (float)ssim_weight;
   const float invn = 1.f / (float)n;
   // per-pixel partials of the mean SSIM w.r.t. mu_x, E[x^2], E[xy]
+  std::vector<double> ssim_part(nblk), l1_part(nblk);
+  at::parallel_for(0, nblk, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t blk = b0; blk < b1; ++blk) {
+      double ssim_sum = 0.0, l1_sum = 0.0;
+      for (int64_t i = blk * LOSS_BLK, e = std::min(n, (blk + 1) * LOSS_BLK); i < e; ++i) {
+        const float m1 = bl[i], m2 = mu_y[i];
+        const float sxx = bl[n + i] - m1 * m1, syy = e_yy[i] - m2 * m2, sxy = bl[2 * n + i] - m1 * m2;
+        const float A1 = 2.f * m1 * m2 + c1, A2 = 2.f * sxy + c2, B1 = m1 * m1 + m2 * m2 + c1, B2 = sxx + syy + c2;
+        const float iB = 1.f / (B1 * B2);
+        const float S = A1 * A2 * iB;
+        ssim_sum += S;
+        const float dmu = (2.f * m2 * A2 - 2.f * m2 * A1) * iB - S * (2.f * m1 / B1 - 2.f * m1 / B2);
+        in[i] = dmu;
+        in[n + i] = -S / B2;
+        in[2 * n + i] = 2.f * A1 * iB;
+        l1_sum += std::fabs(x[i] - y[i]);
+      }
+      ssim_part[blk] = ssim_sum;
+      l1_part[blk] = l1_sum;
+    }
+  });
   double ssim_sum = 0.0, l1_sum = 0.0;
-  for (int64_t i = 0; i < n; ++i) {
-    const float m1 = bl[i], m2 = bl[n + i];
-    const float sxx = bl[2 * n + i] - m1 * m1, syy = bl[3 * n + i] - m2 * m2, sxy = bl[4 * n + i] - m1 * m2;
-    const float A1 = 2.f * m1 * m2 + c1, A2 = 2.f * sxy + c2, B1 = m1 * m1 + m2 * m2 + c1, B2 = sxx + syy + c2;
-    const float iB = 1.f / (B1 * B2);
-    const float S = A1 * A2 * iB;
-    ssim_sum += S;
-    const float dmu = (2.f * m2 * A2 - 2.f * m2 * A1) * iB - S * (2.f * m1 / B1 - 2.f * m1 / B2);
-    in[i] = dmu;
-    in[n + i] = -S / B2;
-    in[2 * n + i] = 2.f * A1 * iB;
-    l1_sum += std::fabs(x[i] - y[i]);
+  for (int64_t blk = 0; blk < nblk; ++blk) {
+    ssim_sum += ssim_part[blk];
+    l1_sum += l1_part[blk];
   }
-  blur_planes(in.data(), tmp.data(), bl.data(), 3 * C, H, W, w, R);
+  blur_planes(in, tmp, bl, 3 * C, H, W, win.w, SSIM_R);
   auto G = torch::empty({C, H, W}, torch::kFloat32);
   float* g = G.data_ptr<float>();
-  for (int64_t i = 0; i < n; ++i) {
-    const float dssim = bl[i] + 2.f * x[i] * bl[n + i] + y[i] * bl[2 * n + i];
-    const float d = x[i] - y[i];
-    const float dl1 = d > 0.f ? 1.f : (d < 0.f ? -1.f : 0.f);
-    g[i] = invn * ((1.f - lam) * dl1 - lam * dssim);
-  }
+  at::parallel_for(0, nblk, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t i = b0 * LOSS_BLK, e = std::min(n, b1 * LOSS_BLK); i < e; ++i) {
+      const float dssim = bl[i] + 2.f * x[i] * bl[n + i] + y[i] * bl[2 * n + i];
+      const float d = x[i] - y[i];
+      const float dl1 = d > 0.f ? 1.f : (d < 0.f ? -1.f : 0.f);
+      g[i] = invn * ((1.f - lam) * dl1 - lam * dssim);
+    }
+  });
   const double loss = (1.0 - lam) * l1_sum / n + lam * (1.0 - ssim_sum / n);
   return {torch::full({}, loss, torch::kFloat32), G.permute({1, 2, 0}).contiguous(), torch::full({}, ssim_sum / n, torch::kFloat64)};
+}
+
+std::vector<torch::Tensor> photometric_loss(torch::Tensor img, torch::Tensor ref, double ssim_weight) {
+  TORCH_CHECK(img.dim() == 3 && img.sizes() == ref.sizes(), "img and ref must both be (H,W,C)");
+  return photometric_loss_ref(img, photometric_reference(ref), ssim_weight);
+}
+
+// The loss of one training view and its gradients with respect to the rasterizer's outputs:
+// the image over the background, rgb = values + (1 - alpha) * bg, against the reference
+// (photometric_loss_ref), plus depth_weight * sum(|depth - ref_depth| * mask) / nvalid when a
+// reference depth is given (an empty tensor: none). Returns (loss, d values (H,W,C),
+// d depth (H,W), d alpha (H,W)).
+std::vector<torch::Tensor> view_loss(torch::Tensor values, torch::Tensor depth, torch::Tensor alpha, torch::Tensor bg,
+                                     torch::Tensor refstats, double ssim_weight, torch::Tensor ref_depth,
+                                     torch::Tensor mask, double depth_weight, double nvalid) {
+  TORCH_CHECK(values.dim() == 3, "values must be (H,W,C)");
+  const int64_t H = values.size(0), W = values.size(1), C = values.size(2), P = H * W;
+  TORCH_CHECK(alpha.numel() == P && depth.numel() == P, "depth and alpha must be (H,W)");
+  TORCH_CHECK(bg.numel() == C, "bg must have one value per channel");
+  FlushDenormals ftz;
+  auto V = values.to(torch::kFloat32).contiguous();
+  auto A = alpha.to(torch::kFloat32).contiguous();
+  auto B = bg.to(torch::kFloat32).contiguous();
+  const float* v = V.data_ptr<float>();
+  const float* a = A.data_ptr<float>();
+  const float* b = B.data_ptr<float>();
+  auto rgb = torch::empty({H, W, C}, torch::kFloat32);
+  float* r = rgb.data_ptr<float>();
+  const int64_t nblk = (P + LOSS_BLK - 1) / LOSS_BLK;
+  at::parallel_for(0, nblk, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t i = b0 * LOSS_BLK, e = std::min(P, b1 * LOSS_BLK); i < e; ++i) {
+      const float t = 1.f - a[i];
+      for (int64_t c = 0; c < C; ++c) r[i * C + c] = v[i * C + c] + t * b[c];
+    }
+  });
+  auto out = photometric_loss_ref(rgb, refstats, ssim_weight);
+  const float* g = out[1].data_ptr<float>();  // d loss / d rgb (H,W,C)
+  auto g_alpha = torch::empty({H, W}, torch::kFloat32);
+  auto g_depth = torch::zeros({H, W}, torch::kFloat32);
+  float* ga = g_alpha.data_ptr<float>();
+  float* gd = g_depth.data_ptr<float>();
+  const bool with_depth = ref_depth.numel() > 0 && nvalid > 0;
+  torch::Tensor D, RD, M;
+  const float *d = nullptr, *rd = nullptr, *m = nullptr;
+  if (with_depth) {
+    TORCH_CHECK(ref_depth.numel() == P && mask.numel() == P, "ref_depth and mask must be (H,W)");
+    D = depth.to(torch::kFloat32).contiguous();
+    RD = ref_depth.to(torch::kFloat32).contiguous();
+    M = mask.to(torch::kFloat32).contiguous();
+    d = D.data_ptr<float>();
+    rd = RD.data_ptr<float>();
+    m = M.data_ptr<float>();
+  }
+  const float kd = (float)(depth_weight / std::max(nvalid, 1.0));
+  std::vector<double> dpart(nblk, 0.0);
+  at::parallel_for(0, nblk, 1, [&](int64_t b0, int64_t b1) {
+    flush_denormals_on_worker();
+    for (int64_t blk = b0; blk < b1; ++blk) {
+      double dsum = 0.0;
+      for (int64_t i = blk * LOSS_BLK, e = std::min(P, (blk + 1) * LOSS_BLK); i < e; ++i) {
+        float s = 0.f;
+        for (int64_t c = 0; c < C; ++c) s += g[i * C + c] * b[c];
+        ga[i] = -s;
+        if (with_depth) {
+          const float diff = d[i] - rd[i];
+          dsum += std::fabs(diff) * m[i];
+          gd[i] = m[i] * kd * (diff > 0.f ? 1.f : (diff < 0.f ? -1.f : 0.f));
+        }
+      }
+      dpart[blk] = dsum;
+    }
+  });
+  double dsum = 0.0;
+  for (int64_t blk = 0; blk < nblk; ++blk) dsum += dpart[blk];
+  const double loss = out[0].item<double>() + (with_depth ? depth_weight * dsum / nvalid : 0.0);
+  return {torch::full({}, loss, torch::kFloat32), out[1], g_depth, g_alpha};
 }
 
 // Keep freed memory in the process: on these machines returning pages to the host and
@@ -782,5 +1078,8 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
       .def("radii", &View::radii);
   m.def("retain_freed_memory", &retain_freed_memory);
   m.def("photometric_loss", &photometric_loss);
+  m.def("photometric_reference", &photometric_reference);
+  m.def("photometric_loss_ref", &photometric_loss_ref);
+  m.def("view_loss", &view_loss);
   m.def("tile_size", []() { return std::vector<int>{TW, TH}; });
 }

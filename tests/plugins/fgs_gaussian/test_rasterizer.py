@@ -109,6 +109,36 @@ def test_kernel_matches_reference_forward_and_gradients(rasterizer, seed, size):
         assert err <= 2e-4 * scale + 1e-5, f"{name}: max error {err} vs gradient scale {scale}"
 
 
+def test_long_thin_tilted_gaussians_lose_no_pixel_to_the_tile_cut(rasterizer):
+    """Needles and flat discs across many tiles: the kernel bins each into the tiles and rows
+    its ellipse reaches, not its bounding box; the image and the gradients still match the
+    reference, which has no tiles."""
+    n = 40
+    g = torch.Generator().manual_seed(7)
+    means = torch.randn(n, 3, generator=g, dtype=torch.float64) * 0.12 + torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+    quats = torch.nn.functional.normalize(torch.randn(n, 4, generator=g, dtype=torch.float64), dim=-1)
+    scales = torch.rand(n, 3, generator=g, dtype=torch.float64) * 0.004 + 0.001
+    scales[torch.arange(n), torch.randint(0, 3, (n,), generator=g)] = 0.06 + 0.1 * torch.rand(n, generator=g, dtype=torch.float64)
+    opac = torch.rand(n, generator=g, dtype=torch.float64) * 0.8 + 0.19
+    vals = torch.rand(n, 3, generator=g, dtype=torch.float64)
+    params = [means, quats, scales, opac, vals]
+    cam = PinholeView(np.eye(4), 150.0, 150.0, 47.5, 39.5, 96, 80)
+    ref = [p.clone().requires_grad_(True) for p in params]
+    rv, rd, ra = _ref(ref, cam)
+    gv, gd, ga = (torch.randn(t.shape, generator=g, dtype=torch.float64) for t in (rv, rd, ra))
+    ((rv * gv).sum() + (rd * gd).sum() + (ra * ga).sum()).backward()
+    ker = [p.float().clone().requires_grad_(True) for p in params]
+    kv, kd, ka = rasterizer.render(*ker, cam, slot="needles")
+    assert float(ra.max()) > 0.5  # the scene covers the image
+    assert torch.allclose(kv.double(), rv, atol=2e-5) and torch.allclose(ka.double(), ra, atol=2e-5)
+    assert torch.allclose(kd.double(), rd, atol=2e-5)
+    ((kv * gv.float()).sum() + (kd * gd.float()).sum() + (ka * ga.float()).sum()).backward()
+    for name, pk, pr in zip(["means", "quats", "scales", "opacities", "values"], ker, ref):
+        scale = float(pr.grad.abs().max()) + 1e-6
+        err = float((pk.grad.double() - pr.grad).abs().max())
+        assert err <= 2e-4 * scale + 1e-5, f"{name}: max error {err} vs gradient scale {scale}"
+
+
 def test_kernel_buffers_are_reused_across_sizes(rasterizer):
     """The same view slot renders scenes of different sizes and channel counts correctly."""
     for n, ch, size in [(80, 3, (40, 30)), (10, 1, (17, 33)), (80, 3, (40, 30))]:
@@ -143,20 +173,63 @@ def test_gsplat_backend_matches_cpu(rasterizer):  # pragma: no cover - needs a G
     assert torch.allclose(kv, gv, atol=2e-2) and torch.allclose(ka, ga, atol=2e-2)
 
 
-def test_photometric_loss_kernel_matches_reference():
-    from fgs_gaussian.fit import _PhotometricLoss
+def _view(h, w, g):
+    from fgs_gaussian.fit import _View
+
+    depth = torch.rand(h, w, generator=g) + 0.5
+    mask = torch.rand(h, w, generator=g) > 0.3
+    return _View(cam=None, rgb=torch.rand(h, w, 3, generator=g), depth=torch.where(mask, depth, 0.0), mask=mask,
+                 nvalid=int(mask.sum()))
+
+
+@pytest.mark.parametrize("size", [(21, 30), (64, 80)])
+@pytest.mark.parametrize("with_depth", [True, False])
+def test_the_view_loss_kernel_matches_the_reference_and_its_gradients(size, with_depth):
+    """The fused kernel (image over the background, photometric loss, masked depth L1) against
+    the same loss in float64 torch, value and gradients of values, depth and alpha."""
+    from fgs_gaussian.fit import _ViewLoss
     from fgs_gaussian.reference import photometric_loss_reference
 
+    h, w = size
     g = torch.Generator().manual_seed(4)
-    a = torch.rand(21, 30, 3, generator=g, dtype=torch.float64, requires_grad=True)
-    b = torch.rand(21, 30, 3, generator=g, dtype=torch.float64)
-    ref = photometric_loss_reference(a, b, 0.3)
+    view = _view(h, w, g)
+    bg = torch.tensor([0.2, 0.5, 0.7])
+    vals = torch.rand(h, w, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    dep = (torch.rand(h, w, generator=g, dtype=torch.float64) + 0.5).requires_grad_(True)
+    alp = torch.rand(h, w, generator=g, dtype=torch.float64, requires_grad=True)
+    rgb = vals + (1 - alp)[..., None] * bg.double()
+    ref = photometric_loss_reference(rgb, view.rgb.double(), 0.3)
+    if with_depth:
+        ref = ref + 0.7 * ((dep - view.depth.double()).abs() * view.mask).sum() / view.nvalid
     ref.backward()
-    a32 = a.detach().float().requires_grad_(True)
-    out = _PhotometricLoss.make()(a32, b.float(), 0.3)
-    out.backward()
+    ins = [t.detach().float().requires_grad_(True) for t in (vals, dep, alp)]
+    out = _ViewLoss.make()(*ins, view, bg, 0.3, 0.7 if with_depth else None)
+    (out * 2.0).backward()  # the incoming gradient scales all three
     assert abs(float(out) - float(ref)) < 1e-5
-    assert torch.allclose(a32.grad.double(), a.grad, atol=1e-7)
+    for mine, theirs in zip(ins, (vals, dep, alp)):
+        expected = torch.zeros_like(theirs) if theirs.grad is None else 2.0 * theirs.grad  # no depth term: no depth gradient
+        assert torch.allclose(mine.grad.double(), expected, atol=1e-7)
+
+
+def test_the_view_loss_does_not_depend_on_the_thread_count():
+    from fgs_gaussian import _ext
+
+    ext = _ext.load()
+    g = torch.Generator().manual_seed(5)
+    view = _view(97, 131, g)
+    vals, dep, alp = torch.rand(97, 131, 3, generator=g), torch.rand(97, 131, generator=g) + 0.5, torch.rand(97, 131, generator=g)
+    stats = ext.photometric_reference(view.rgb)
+    args = (vals, dep, alp, torch.tensor([0.1, 0.2, 0.3]), stats, 0.2, view.depth, view.mask.float(), 1.0, float(view.nvalid))
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        one = ext.view_loss(*args)
+        torch.set_num_threads(2)
+        two = ext.view_loss(*args)
+    finally:
+        torch.set_num_threads(before)
+    for a, b in zip(one, two):
+        assert torch.equal(a, b)
 
 
 def test_the_build_folder_is_keyed_by_the_source_and_the_flags(tmp_path, monkeypatch):
