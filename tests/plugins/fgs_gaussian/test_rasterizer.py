@@ -91,14 +91,18 @@ def test_kernel_matches_reference_forward_and_gradients(rasterizer, seed, size):
     params[0][0] = torch.tensor([0.0, 0.0, -0.5], dtype=torch.float64)
     params[0][1] = torch.tensor([1.2, 0.1, 1.0], dtype=torch.float64)
     params[0][2] = torch.tensor([-0.4, 0.5, 0.9], dtype=torch.float64)
-    cam = _camera(*size)
+    _matches_the_reference(rasterizer, params, _camera(*size), torch.Generator().manual_seed(seed + 10))
+
+
+def _matches_the_reference(rasterizer, params, cam, g, slot=0):
+    """The kernel's image, depth and alpha, and its gradients of a random linear loss of them,
+    against the float64 reference; returns the reference's alpha."""
     ref = [p.clone().requires_grad_(True) for p in params]
     rv, rd, ra = _ref(ref, cam)
-    g = torch.Generator().manual_seed(seed + 10)
     gv, gd, ga = (torch.randn(t.shape, generator=g, dtype=torch.float64) for t in (rv, rd, ra))
     ((rv * gv).sum() + (rd * gd).sum() + (ra * ga).sum()).backward()
     ker = [p.float().clone().requires_grad_(True) for p in params]
-    kv, kd, ka = rasterizer.render(*ker, cam)
+    kv, kd, ka = rasterizer.render(*ker, cam, slot=slot)
     assert torch.allclose(kv.double(), rv, atol=2e-5)
     assert torch.allclose(kd.double(), rd, atol=2e-5)
     assert torch.allclose(ka.double(), ra, atol=2e-5)
@@ -107,6 +111,7 @@ def test_kernel_matches_reference_forward_and_gradients(rasterizer, seed, size):
         scale = float(pr.grad.abs().max()) + 1e-6
         err = float((pk.grad.double() - pr.grad).abs().max())
         assert err <= 2e-4 * scale + 1e-5, f"{name}: max error {err} vs gradient scale {scale}"
+    return ra.detach()
 
 
 def test_long_thin_tilted_gaussians_lose_no_pixel_to_the_tile_cut(rasterizer):
@@ -123,20 +128,8 @@ def test_long_thin_tilted_gaussians_lose_no_pixel_to_the_tile_cut(rasterizer):
     vals = torch.rand(n, 3, generator=g, dtype=torch.float64)
     params = [means, quats, scales, opac, vals]
     cam = PinholeView(np.eye(4), 150.0, 150.0, 47.5, 39.5, 96, 80)
-    ref = [p.clone().requires_grad_(True) for p in params]
-    rv, rd, ra = _ref(ref, cam)
-    gv, gd, ga = (torch.randn(t.shape, generator=g, dtype=torch.float64) for t in (rv, rd, ra))
-    ((rv * gv).sum() + (rd * gd).sum() + (ra * ga).sum()).backward()
-    ker = [p.float().clone().requires_grad_(True) for p in params]
-    kv, kd, ka = rasterizer.render(*ker, cam, slot="needles")
-    assert float(ra.max()) > 0.5  # the scene covers the image
-    assert torch.allclose(kv.double(), rv, atol=2e-5) and torch.allclose(ka.double(), ra, atol=2e-5)
-    assert torch.allclose(kd.double(), rd, atol=2e-5)
-    ((kv * gv.float()).sum() + (kd * gd.float()).sum() + (ka * ga.float()).sum()).backward()
-    for name, pk, pr in zip(["means", "quats", "scales", "opacities", "values"], ker, ref):
-        scale = float(pr.grad.abs().max()) + 1e-6
-        err = float((pk.grad.double() - pr.grad).abs().max())
-        assert err <= 2e-4 * scale + 1e-5, f"{name}: max error {err} vs gradient scale {scale}"
+    alpha = _matches_the_reference(rasterizer, params, cam, g, slot="needles")
+    assert float((alpha > 0.5).float().mean()) > 0.1  # the needles cover a good part of the image
 
 
 def test_kernel_buffers_are_reused_across_sizes(rasterizer):
