@@ -198,7 +198,7 @@ def test_the_view_loss_kernel_matches_the_reference_and_its_gradients(size, with
     ins = [t.detach().float().requires_grad_(True) for t in (vals, dep, alp)]
     out = _ViewLoss.make()(*ins, view, bg, 0.3, 0.7 if with_depth else None)
     (out * 2.0).backward()  # the incoming gradient scales all three
-    assert abs(float(out) - float(ref)) < 1e-5
+    assert abs(float(out.detach()) - float(ref.detach())) < 1e-5
     for mine, theirs in zip(ins, (vals, dep, alp)):
         expected = torch.zeros_like(theirs) if theirs.grad is None else 2.0 * theirs.grad  # no depth term: no depth gradient
         assert torch.allclose(mine.grad.double(), expected, atol=1e-7)
