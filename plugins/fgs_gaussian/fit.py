@@ -274,10 +274,7 @@ def _feature_rows(features: np.ndarray, as_float64: bool = False) -> np.ndarray:
     four views took 7.7 s with them, 0.9 s without (bench/bench_gaussian.py's build)."""
     f = np.asarray(features)
     f = f.reshape(-1, f.shape[-1])
-    if f.dtype.kind == "f":
-        cand = np.flatnonzero(np.einsum("ij,ij->i", f, f) > 0)
-    else:
-        cand = np.flatnonzero(np.any(f != 0, axis=1))
+    cand = np.flatnonzero(np.einsum("ij,ij->i", f, f) > 0)
     sub = f[cand].astype(np.float64) if as_float64 else f[cand]
     return cand[np.linalg.norm(sub, axis=1) > 1e-6]
 

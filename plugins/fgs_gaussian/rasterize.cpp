@@ -198,7 +198,7 @@ class View {
   }
 
   void resize_buffers() {
-    proj_.resize((size_t)N_ * 8);  // u, v, conic a, b, c, z, opacity, y half-extent
+    proj_.resize((size_t)N_ * 8);  // u, v, conic a, b, c, z, opacity, unused (the binning reads bins_)
     bins_.resize(N_);
     radius_.resize(N_);
     vis_.resize(N_);
@@ -275,7 +275,7 @@ class View {
         float* P = proj_.data() + 8 * i;
         P[0] = u; P[1] = v;
         P[2] = Cc * idet; P[3] = -B * idet; P[4] = A * idet;
-        P[5] = zc; P[6] = o[i]; P[7] = ey;
+        P[5] = zc; P[6] = o[i];
         // For cutting the ellipse into tile columns (sort_and_bin), with a level a little above
         // k so that every pixel the compositing would keep stays inside (BinRecord).
         const float K = k + LEVEL_MARGIN;
@@ -856,7 +856,7 @@ void blur_planes(const float* in, float* tmp, float* out, int planes, int H, int
 // SSIM over an 11-tap Gaussian window (sigma 1.5, zero padding), and its gradient with
 // respect to the first image. The reference image's part (its planes and their blurred means
 // and squares) does not change while an image is fitted to it: `photometric_reference`
-// computes it once, `photometric_loss_ref` takes it; `photometric_loss` does both.
+// computes it once, `photometric_loss_ref` takes it.
 
 constexpr int SSIM_R = 5;
 constexpr int64_t LOSS_BLK = 8192;  // elementwise passes: blocks of this many values
@@ -977,11 +977,6 @@ std::vector<torch::Tensor> photometric_loss_ref(torch::Tensor img, torch::Tensor
   return {torch::full({}, loss, torch::kFloat32), G.permute({1, 2, 0}).contiguous(), torch::full({}, ssim_sum / n, torch::kFloat64)};
 }
 
-std::vector<torch::Tensor> photometric_loss(torch::Tensor img, torch::Tensor ref, double ssim_weight) {
-  TORCH_CHECK(img.dim() == 3 && img.sizes() == ref.sizes(), "img and ref must both be (H,W,C)");
-  return photometric_loss_ref(img, photometric_reference(ref), ssim_weight);
-}
-
 // The loss of one training view and its gradients with respect to the rasterizer's outputs:
 // the image over the background, rgb = values + (1 - alpha) * bg, against the reference
 // (photometric_loss_ref), plus depth_weight * sum(|depth - ref_depth| * mask) / nvalid when a
@@ -1077,7 +1072,6 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
       .def("stats", &View::stats)
       .def("radii", &View::radii);
   m.def("retain_freed_memory", &retain_freed_memory);
-  m.def("photometric_loss", &photometric_loss);
   m.def("photometric_reference", &photometric_reference);
   m.def("photometric_loss_ref", &photometric_loss_ref);
   m.def("view_loss", &view_loss);

@@ -21,7 +21,7 @@ from typing import Mapping
 
 import numpy as np
 
-from fgs_sim.task import _place
+from fgs_sim.task import placed_footprint
 
 __all__ = ["goal_has_room", "spots_to_try"]
 
@@ -90,7 +90,7 @@ def goal_has_room(
     others = []
     for n in layout:
         if n != obj:
-            poly = _place(footprints[n], *layout[n])
+            poly = placed_footprint(footprints[n], *layout[n])
             others.append((poly, np.asarray(layout[n][:2], float), float(np.hypot(*np.asarray(footprints[n], float).T).max()), 0.0 if n == ref else clearance))
     tolerances = dict(task.success)
     for yaw in np.arange(yaws) * (math.pi / max(yaws, 1)):
@@ -100,7 +100,7 @@ def goal_has_room(
                 # only spots whose bounding circles come near the other object need the polygons
                 near = free & (np.hypot(*(chunk - centre).T) < r_obj + r_other + keep)
                 if near.any():
-                    polys = np.stack([_place(fp, x, y, yaw) for x, y in chunk[near]])
+                    polys = np.stack([placed_footprint(fp, x, y, yaw) for x, y in chunk[near]])
                     free[near] = convex_clearance(polys, poly) >= keep
             for x, y in chunk[free]:
                 state = FinalState(

@@ -28,6 +28,7 @@ __all__ = [
     "parse_task",
     "load_task_file",
     "task_file_for",
+    "placed_footprint",
 ]
 
 ROLES = ("manipulated", "reference", "distractor")
@@ -700,7 +701,9 @@ def polygon_distance(P: np.ndarray, Q: np.ndarray) -> float:
     )
 
 
-def _place(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+def placed_footprint(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """The x,y footprint polygon ``poly`` (object frame, (n,2)) turned by ``yaw`` (rad) and moved
+    to (x, y) (m, world frame)."""
     c, s = math.cos(yaw), math.sin(yaw)
     return poly @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
@@ -755,7 +758,7 @@ def _draw_layout(
             x = float(rng.uniform(*pl["x"]))
             y = float(rng.uniform(*pl["y"]))
             yaw = math.radians(float(rng.uniform(*pl["yaw_deg"])))
-            poly = _place(fp, x, y, yaw)
+            poly = placed_footprint(fp, x, y, yaw)
             ok = True
             for n, (px, py, _) in placed.items():
                 if math.hypot(x - px, y - py) >= radius[o.name] + radius[n] + task.keep_out:
@@ -813,7 +816,7 @@ def place_in_contact(
             raise ConfigError(f"env.touching_pairs: {list(pair)} names {a!r} twice")
         ax, ay, ayaw = out[a]
         bx, by, byaw = out[b]
-        pa = _place(np.asarray(footprints[a], float), ax, ay, ayaw)
+        pa = placed_footprint(np.asarray(footprints[a], float), ax, ay, ayaw)
         fb = np.asarray(footprints[b], float)
 
         def at(s: float) -> tuple[float, float]:
@@ -822,13 +825,13 @@ def place_in_contact(
         lo, hi = 0.0, 1.0  # distance(lo) > gap, distance(hi) == 0 (b's centre on a's)
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            if polygon_distance(_place(fb, *at(mid), byaw), pa) > gap:
+            if polygon_distance(placed_footprint(fb, *at(mid), byaw), pa) > gap:
                 lo = mid
             else:
                 hi = mid
         x, y = at(lo)
-        poly = _place(fb, x, y, byaw)
-        clear = all(polygon_distance(poly, _place(np.asarray(footprints[n], float), *out[n])) >= clearance for n in out if n not in (a, b))
+        poly = placed_footprint(fb, x, y, byaw)
+        clear = all(polygon_distance(poly, placed_footprint(np.asarray(footprints[n], float), *out[n])) >= clearance for n in out if n not in (a, b))
         if clear:
             out[b] = (x, y, byaw)
         records.append({"pair": [a, b], "touching": bool(clear), "gap_m": float(polygon_distance(poly, pa)) if clear else None})

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from fgs_sim.task import _draw_layout, _place, parse_task, polygon_distance, sample_layout
+from fgs_sim.task import _draw_layout, placed_footprint, parse_task, polygon_distance, sample_layout
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf")
 
@@ -74,7 +74,7 @@ def test_a_layout_where_an_object_finds_no_place_is_drawn_again():
     assert first is None and "cannot place 'cutter'" in why
     lay = sample_layout(task, fps, np.random.default_rng([20, 0]))
     assert sorted(lay) == sorted(o.name for o in task.objects)
-    polys = {n: _place(fps[n], *lay[n]) for n in lay}
+    polys = {n: placed_footprint(fps[n], *lay[n]) for n in lay}
     names = sorted(polys)
     for i, a in enumerate(names):
         for b in names[i + 1:]:

@@ -92,13 +92,13 @@ def test_hydra_style_override_switches_distractors(apple_task):
 
 def test_layout_keeps_objects_apart(apple_task):
     from fgs_sim.shapes import build_shape, footprint
-    from fgs_sim.task import _place, polygon_distance
+    from fgs_sim.task import placed_footprint, polygon_distance
 
     task = parse_task(apple_task)
     fps = {o.name: footprint(build_shape(o.shape, o.color)) for o in task.objects}
     for seed in range(30):
         lay = sample_layout(task, fps, np.random.default_rng([seed, 0]))
-        polys = {n: _place(fps[n], *lay[n]) for n in lay}
+        polys = {n: placed_footprint(fps[n], *lay[n]) for n in lay}
         ns = list(polys)
         for i in range(len(ns)):
             for j in range(i + 1, len(ns)):
