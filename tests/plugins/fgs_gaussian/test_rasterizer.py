@@ -240,3 +240,61 @@ def test_the_build_folder_is_keyed_by_the_source_and_the_flags(tmp_path, monkeyp
     assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], src) != a
     monkeypatch.setenv("FGS_GS_NATIVE", "0")
     assert "-march=native" not in _ext.compile_flags()
+
+
+def test_the_build_folder_is_keyed_by_what_the_build_file_records(tmp_path, monkeypatch):
+    """Another checkout (the source's path), another venv (its interpreter and torch) or another
+    compiler writes another build.ninja, which torch would rebuild over this one's."""
+    from fgs_gaussian import _ext
+
+    monkeypatch.setenv("TORCH_EXTENSIONS_DIR", str(tmp_path))
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    one, two = tmp_path / "one" / "k.cpp", tmp_path / "two" / "k.cpp"
+    one.write_text("int f() { return 1; }\n")
+    two.write_text("int f() { return 1; }\n")
+    base = _ext.build_inputs(one, torch_dir="/venv-a/torch", interpreter="/venv-a/bin/python")
+    a = _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], one, base)
+    assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], two, _ext.build_inputs(two, "/venv-a/torch", "/venv-a/bin/python")) != a
+    for key, value in (("torch", "/venv-b/torch"), ("interpreter", "/venv-b/bin/python"), ("cxx", "clang++"), ("python_include", "/other")):
+        assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], one, {**base, key: value}) != a, key
+    assert _ext.versioned_build_dir("2.5.1+cpu", ["-O3"], one, dict(base)) == a
+
+
+_PROBE = """#include <Python.h>
+static PyObject *answer(PyObject *, PyObject *) { return PyLong_FromLong(42); }
+static PyMethodDef methods[] = {{"answer", answer, METH_NOARGS, "42"}, {nullptr, nullptr, 0, nullptr}};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "fgs_probe_ext", nullptr, -1, methods};
+PyMODINIT_FUNC PyInit_fgs_probe_ext(void) { return PyModule_Create(&module); }
+"""
+
+
+def test_two_checkouts_in_turn_build_once_each(tmp_path):
+    """Two copies of one source (two clones), each loaded in a fresh process three times in
+    turn through the loader the rasterizer uses: one compile per copy, none after (read from
+    ninja's build log, which gains a line per target built)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "TORCH_EXTENSIONS_DIR": str(tmp_path / "cache")}
+    sources = []
+    for clone in ("clone_a", "clone_b"):
+        (tmp_path / clone).mkdir()
+        sources.append(tmp_path / clone / "probe.cpp")
+        sources[-1].write_text(_PROBE)
+    code = "import sys; from pathlib import Path; from fgs_gaussian import _ext; print(_ext.compile_extension('fgs_probe_ext', Path(sys.argv[1]), ['-O1']).answer())"
+
+    def builds() -> dict[str, int]:
+        return {p.parent.name: sum(1 for line in p.read_text().splitlines() if not line.startswith("#"))
+                for p in (tmp_path / "cache").glob("*/.ninja_log")}
+
+    seen = []
+    for _ in range(3):
+        for src in sources:
+            out = subprocess.run([sys.executable, "-c", code, str(src)], env=env, capture_output=True, text=True, timeout=300)
+            assert out.returncode == 0 and out.stdout.strip() == "42", out.stderr[-2000:]
+        seen.append(builds())
+    assert len(seen[0]) == 2  # one folder per clone
+    assert seen[0] == seen[1] == seen[2]  # nothing built again after the first round
+    assert all(n == 2 for n in seen[0].values())  # the object and the module, once each
