@@ -95,6 +95,10 @@ def _task_run(cfg: Any) -> None:
 
     system = _system()
     run_dir = _run_dir()
+    from fgs_core import progress
+
+    if progress.enabled() and not _is_multirun() and system.pm.get_plugin("fgs_core.progress") is None:
+        system.pm.register(progress.StageReporter(), name="fgs_core.progress")
     try:
         with locked(run_dir) as lock:  # a second fgs run into this directory is refused
             if lock.note:
@@ -307,9 +311,35 @@ def _not_loaded(cmd: str) -> str:
     return f"fgs {cmd} needs the {package} plugin of forecast-gs: {install} ({why})"
 
 
+def version() -> str:
+    """The installed forecast-gs version (the distribution's metadata)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("forecast-gs")
+    except PackageNotFoundError:  # pragma: no cover - run from a source tree without installing
+        return "unknown (not installed)"
+
+
 def main(argv: list[str] | None = None) -> None:
+    """``fgs COMMAND ...``; output cut short by its reader (``fgs plugins | head``) ends quietly."""
+    try:
+        _main(argv)
+    except BrokenPipeError:
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's own flush at exit would raise again
+        sys.exit(1)
+
+
+def _main(argv: list[str] | None = None) -> None:
     global _ground_instruction
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] in (["--version"], ["-V"]):
+        print(f"forecast-gs {version()}")
+        return
     try:
         plugin_commands = _plugin_commands()
     except FgsError as exc:  # a command name taken twice
@@ -319,7 +349,7 @@ def main(argv: list[str] | None = None) -> None:
         print("usage: fgs COMMAND [ARGS...]\n\nforecast-gs: forecast the task-completed scene, then act.\n\ncommands:")
         for name, text in listing.items():
             print(f"  {name:<8} {text}")
-        print("\n`fgs COMMAND --help` says more.")
+        print("\n`fgs COMMAND --help` says more; `fgs --version` prints the version.")
         return
     cmd, rest = argv[0], argv[1:]
     if cmd not in listing:

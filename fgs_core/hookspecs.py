@@ -34,6 +34,12 @@ def fgs_register_components(registry: "ComponentRegistry") -> None:
 
 
 @hookspec
+def fgs_before_stage(stage: str, context: "dict[str, Any]") -> None:
+    """A pipeline stage is about to run (``stage`` and ``context`` as in ``fgs_after_stage``):
+    for progress displays. Return values are ignored."""
+
+
+@hookspec
 def fgs_after_stage(stage: str, result: Any, context: "dict[str, Any]", elapsed_s: float) -> None:
     """Observe a pipeline stage that just finished.
 

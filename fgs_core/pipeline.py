@@ -136,6 +136,8 @@ class _StageTimer:
     @contextlib.contextmanager
     def stage(self, name: str) -> Iterator[dict]:
         box: dict[str, Any] = {}
+        if self.system is not None:
+            self.system.hook.fgs_before_stage(stage=name, context=self.context)
         t0 = time.perf_counter()
         try:
             yield box

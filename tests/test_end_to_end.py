@@ -23,6 +23,9 @@ def fgs(*args, timeout=900):
 def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):
     out = fgs("run", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 0, out.stderr[-4000:]
+    # not on a terminal: no progress lines, and no start-up noise on either stream
+    for noise in ("[fgs] observe", "Gaussian fit", "pybullet build time", "Loading weights", "Loading SentenceTransformer"):
+        assert noise not in out.stdout and noise not in out.stderr, noise
     ep = json.loads((tmp_path / "episode.json").read_text())
     for key in EPISODE_KEYS:
         assert key in ep, key

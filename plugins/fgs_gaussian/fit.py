@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from fgs_core.interfaces import ObservationError
+from fgs_core.progress import bar as progress_bar
 from fgs_core.types import FeatureMap, Observation
 from fgs_core.validation import validate_observation
 from fgs_gaussian.model import SH_C0, GaussianModel
@@ -554,7 +555,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     losses = []
     ndens = 0
     grad_pct: list = []
-    for it in range(int(cfg.iterations)):
+    for it in progress_bar(range(int(cfg.iterations)), "Gaussian fit"):
         qn = torch.nn.functional.normalize(quats, dim=-1)
         sc = torch.exp(log_scales)
         op = torch.sigmoid(opac_logits)

@@ -41,11 +41,9 @@ _MAX_COMPOUND = 16  # children a PyBullet compound shape keeps
 
 
 def _pybullet():
-    try:
-        import pybullet
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("scorer=pybullet needs pybullet: pip install forecast-gs[sim]") from exc
-    return pybullet
+    from fgs_core.extras import import_quietly
+
+    return import_quietly("pybullet", "scorer=pybullet needs pybullet: pip install forecast-gs[sim]")
 
 
 class PyBulletScorer(BatchScorer):

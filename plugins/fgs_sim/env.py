@@ -23,10 +23,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-try:
-    import pybullet as pb
-except ImportError as exc:  # pragma: no cover
-    raise ImportError("env=sim needs PyBullet: install it with `pip install forecast-gs[sim]`") from exc
+from fgs_core.extras import import_quietly
+
+pb = import_quietly("pybullet", "env=sim needs PyBullet: install it with `pip install forecast-gs[sim]`")  # first import: no build line
 
 from fgs_core.config import RobotConfig
 from fgs_core.interfaces import ConfigError
