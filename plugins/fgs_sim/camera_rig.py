@@ -85,16 +85,28 @@ class CameraRig:
         if held_board:  # the board held by the tool: where the arm holds it now
             T = self.calibration_board_pose()
             self._p.resetBasePositionAndOrientation(self._board, T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist())
+        clutter_on = self.cfg.clutter.enabled
+        materials = {o.body: o.spec.material for o in self._objects.values() if getattr(o.spec, "material", None)} if clutter_on else {}
         for cam, cam_reported in zip(self._cameras, reported):
             rgb, depth, seg = self._render(cam)
             if self.cfg.depth_noise:
                 depth = apply_depth_noise(depth, self._sensor_rng, self.cfg.depth_noise_model, fx=float(cam.K[0, 0]))
+            if clutter_on and materials:  # dark and clear surfaces: a structured-light camera's holes
+                from fgs_sim.clutter import material_depth
+
+                dark = np.isin(seg, [b for b, m in materials.items() if m == "dark"])
+                clear = np.isin(seg, [b for b, m in materials.items() if m == "transparent"])
+                depth = material_depth(depth, dark, clear, self._sensor_rng, self.cfg.clutter)
             masks = [(seg == o.body, o.label) for o in self._objects.values()]
             dets = noisy_detections(masks, vocab, self._sensor_rng, self.cfg.detection_noise_model, enabled=self.cfg.detection_noise)
             truth.append({name: seg == o.body for name, o in self._objects.items()})
             frames.append(RGBDFrame(rgb=rgb, depth=depth, camera=cam_reported, detections=dets if self.cfg.provide_masks else ()))
         robot = RobotState(joint_names=tuple(self.robot.arm_joints), positions=self.joint_positions(), gripper=1.0 if self._suction_on else 0.0)
-        ws = Bounds(lower=self.task.workspace_lower.copy(), upper=self.task.workspace_upper.copy())
+        if clutter_on:
+            lo, hi = self._clutter_workspace()
+            ws = Bounds(lower=lo, upper=hi)
+        else:
+            ws = Bounds(lower=self.task.workspace_lower.copy(), upper=self.task.workspace_upper.copy())
         synonyms = {o.label: list(o.synonyms) for o in self.task.all_objects}
         self._truth_masks = truth
         self._truth_key = (self._seed, self._sim_time)
@@ -113,5 +125,6 @@ class CameraRig:
                 **({"touching": list(self._touching)} if getattr(self, "_touching", None) else {}),
                 # what a real arm's controller reports, for fgs calibrate --hand-eye
                 **({"T_world_gripper": self.tcp_pose().tolist()} if held_board else {}),
+                **(self._clutter_metadata() if clutter_on else {}),
             },
         )

@@ -96,6 +96,73 @@ class CalibrationBoardConfig:
 
 
 @dataclass
+class ClutterConfig:
+    """A cluttered real table (``env=sim_clutter``; off unless ``enabled``): the task's objects plus
+    seeded clutter on a finite, textured table with its edges in view, a tiled floor below it,
+    furniture beside it, and cameras drawn per trial. Every draw is seeded by the trial.
+
+    Scene: ``num_objects`` = [min, max] objects in all (the task's included; clutter fills the
+    rest from ``fgs_sim.clutter.CATALOGUE``, leaving out kinds whose label shares a word with the
+    task's labels or synonyms); per scene ``stacked`` [min, max] pairs stacked (a can on a tin, a
+    box on a box), ``inside`` [min, max] small objects inside a clutter container (never in the
+    task's own), ``same_colour`` [min, max] pairs of one plain colour side by side; each other
+    clutter object is slid against its nearest neighbour with ``touching_prob`` (to within
+    ``touching_gap_m``); ``specials`` (``marker``, ``clear_bottle``, ``black_bag``) each join with
+    ``special_prob``. ``textures``: printed labels, two-tone and patterned surfaces (false: plain
+    colours). A layout whose goal loses its room (``fgs_sim.goal_room``) sheds the clutter nearest
+    the reference until it has room again.
+
+    Table: its top is z = 0 (``obs.table_height`` keeps meaning that), ``table_x`` and
+    ``table_y`` its extent (m, world), ``table_height_m`` above the floor; ``furniture``: a chair
+    and a cabinet beyond the table's corners and a second, lower table behind the robot.
+    ``workspace_pad_m``: the observation's workspace reaches this far beyond the table's far and
+    side edges (a generous user's box, so things beyond the table are inside it) and
+    ``workspace_pad_below_m`` below its top. Clutter keeps ``edge_margin_m`` inside the edges
+    and out of the robot's base (x < ``min_x``).
+
+    Cameras (replacing the fixed ring): per trial and camera, azimuth = ``camera_azimuths_deg``
+    plus a uniform jitter of +-``camera_azimuth_jitter_deg``, looking down at an elevation drawn
+    from ``camera_elevation_deg``, from a slant range drawn from ``camera_range_m``, at the
+    table point ``camera_target`` moved by up to ``camera_target_jitter_m``, rolled about the
+    optical axis by up to +-``camera_roll_deg``.
+
+    Depth on dark objects (the black bag: a low infrared return) drops out with
+    ``dark_dropout_prob`` per pixel in blobs, the rest noisier by ``dark_noise_m``; on clear
+    ones (the bottle) it drops with ``transparent_dropout_prob`` and the rest reads the surface
+    behind it, up to ``transparent_behind_m`` farther.
+    """
+
+    enabled: bool = False
+    num_objects: list[int] = field(default_factory=lambda: [6, 14])
+    stacked: list[int] = field(default_factory=lambda: [1, 2])
+    inside: list[int] = field(default_factory=lambda: [0, 1])
+    same_colour: list[int] = field(default_factory=lambda: [1, 1])
+    touching_prob: float = 0.6
+    touching_gap_m: float = 0.002
+    specials: list[str] = field(default_factory=lambda: ["marker", "clear_bottle", "black_bag"])
+    special_prob: float = 0.7
+    textures: bool = True
+    table_x: list[float] = field(default_factory=lambda: [-0.12, 0.82])
+    table_y: list[float] = field(default_factory=lambda: [-0.42, 0.42])
+    table_height_m: float = 0.75
+    furniture: bool = True
+    workspace_pad_m: float = 0.25
+    workspace_pad_below_m: float = 0.05
+    edge_margin_m: float = 0.03
+    min_x: float = 0.15
+    camera_azimuth_jitter_deg: float = 15.0
+    camera_elevation_deg: list[float] = field(default_factory=lambda: [25.0, 50.0])
+    camera_range_m: list[float] = field(default_factory=lambda: [1.15, 1.5])
+    camera_target: list[float] = field(default_factory=lambda: [0.45, 0.0, 0.0])
+    camera_target_jitter_m: float = 0.05
+    camera_roll_deg: float = 10.0
+    dark_dropout_prob: float = 0.6
+    dark_noise_m: float = 0.01
+    transparent_dropout_prob: float = 0.75
+    transparent_behind_m: float = 0.08
+
+
+@dataclass
 class SimEnvConfig:
     """The PyBullet table-top world with a suction-tool arm, cameras and a task from ``conf/task``.
 
@@ -164,6 +231,8 @@ class SimEnvConfig:
     max_penetration_m: float = 0.01  # check_candidate: deeper initial interpenetration fails
     # a ChArUco board in view of the cameras (off unless enabled), for fgs calibrate
     calibration_board: CalibrationBoardConfig = field(default_factory=CalibrationBoardConfig)
+    # a cluttered real table (env=sim_clutter; off unless clutter.enabled)
+    clutter: ClutterConfig = field(default_factory=ClutterConfig)
     gui: bool = False
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import shutil
 from typing import Any, Mapping
 
@@ -34,7 +35,7 @@ from fgs_core.trajectory import retrace_index
 from fgs_core.types import Observation, Plan
 
 from fgs_sim.camera_rig import CameraRig
-from fgs_sim.config import CalibrationBoardConfig, DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
+from fgs_sim.config import CalibrationBoardConfig, ClutterConfig, DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
 from fgs_sim.judge import SuccessJudging
 from fgs_sim.plan_check import ExecutionRefused, PlanChecking
 from fgs_sim.sensing import camera_info, look_at, ring_camera_poses
@@ -56,6 +57,7 @@ def _build_config(kwargs: Mapping[str, Any]) -> SimEnvConfig:
         ("depth_noise_model", DepthNoiseConfig),
         ("detection_noise_model", DetectionNoiseConfig),
         ("calibration_board", CalibrationBoardConfig),
+        ("clutter", ClutterConfig),
     ):
         v = kw.get(key)
         if isinstance(v, Mapping):
@@ -211,6 +213,108 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
             cameras={c.name: c.T_world_cam for c in self._cameras},
         )
 
+    # ------------------------------------------------------------------ env=sim_clutter
+
+    def _draw_cameras(self, seed: int) -> None:
+        """The trial's cameras (``clutter.camera_*``), replacing the fixed ring."""
+        from fgs_sim.clutter import draw_cameras
+
+        poses, self._camera_records = draw_cameras(self.cfg.clutter, self.cfg.camera_azimuths_deg[: self.cfg.num_cameras], np.random.default_rng([seed, 4]))
+        self._cameras = [camera_info(f"cam{i}", T, self.cfg.image_width, self.cfg.image_height, self.cfg.camera_fov_deg) for i, T in enumerate(poses)]
+
+    def _draw_clutter(self, seed: int, layout: dict, footprints: dict):
+        """The trial's clutter (``fgs_sim.clutter.draw_clutter``), its bodies added to the world."""
+        from fgs_sim.clutter import draw_clutter
+        from fgs_sim.goal_room import goal_has_room
+        from fgs_sim.shapes import build_shape, footprint
+
+        def build_geom(spec):
+            g = build_shape(spec.shape, spec.color)
+            return g, footprint(g)
+
+        hulls = {n: o.geom.hull for n, o in self._objects.items()}
+
+        def room(cl, geo) -> bool:
+            lay = dict(layout)
+            lay.update({n: (x, y, yaw) for n, (x, y, _, yaw) in cl.poses.items()})
+            fps = dict(footprints)
+            fps.update({n: geo[n][1] for n in cl.poses})
+            hs = dict(hulls)
+            hs.update({n: geo[n][0].hull for n in cl.poses})
+            return goal_has_room(self.task, lay, fps, hs, cameras={c.name: c.T_world_cam for c in self._cameras})
+
+        folder = os.path.join(self._scratch(), "textures")
+        cl = draw_clutter(self.task, layout, footprints, {n: o.geom for n, o in self._objects.items()}, self.cfg.clutter,
+                          np.random.default_rng([seed, 5]), folder, build_geom, room=room if self.cfg.require_goal_room else None)
+        self._clutter_specs = list(cl.specs)
+        self._add_clutter(cl.specs)
+        return cl
+
+    def _verify_pairs(self, designed: list[dict]) -> list[dict]:
+        """The pairs as they came to rest: each designed pair with its measured gap (m) and
+        whether it ``holds`` (stacked: in contact, the top's lowest point above the bottom's top
+        less 1 cm; inside: the content's centre within the container's box and below its rim;
+        touching, same_colour: within 5 mm), then every other pair of objects within 3 mm as
+        ``touching`` (``designed`` false)."""
+        p = self._p
+
+        def gap(a: str, b: str) -> float | None:
+            pts = p.getClosestPoints(self._objects[a].body, self._objects[b].body, 0.02)
+            return float(min(c[8] for c in pts)) if pts else None
+
+        def aabb(n: str):
+            lo, hi = p.getAABB(self._objects[n].body)
+            return np.asarray(lo), np.asarray(hi)
+
+        out, listed = [], set()
+        for rec in designed:
+            a, b = rec["pair"]
+            g = gap(a, b)
+            (alo, ahi), (blo, bhi) = aabb(a), aabb(b)
+            if rec["kind"] == "stacked":
+                holds = g is not None and g <= 0.003 and blo[2] >= ahi[2] - 0.01
+            elif rec["kind"] == "inside":
+                c = (blo + bhi) / 2
+                holds = bool(np.all(c[:2] >= alo[:2]) and np.all(c[:2] <= ahi[:2]) and blo[2] < ahi[2])
+            else:
+                holds = g is not None and g <= 0.005
+            out.append({"pair": [a, b], "kind": rec["kind"], "gap_m": None if g is None else round(g, 5), "holds": bool(holds), "designed": True})
+            listed.add(frozenset((a, b)))
+        names = list(self._objects)
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                if frozenset((a, b)) in listed:
+                    continue
+                g = gap(a, b)
+                if g is not None and g <= 0.003:
+                    out.append({"pair": [a, b], "kind": "touching", "gap_m": round(g, 5), "holds": True, "designed": False})
+        return out
+
+    def _clutter_workspace(self):
+        """The observation's workspace on the cluttered table: the task's box, reaching
+        ``clutter.workspace_pad_m`` beyond the table's far and side edges and
+        ``workspace_pad_below_m`` below its top."""
+        cc = self.cfg.clutter
+        lo, hi = self.task.workspace_lower.copy(), self.task.workspace_upper.copy()
+        pad = float(cc.workspace_pad_m)
+        hi[0] = max(hi[0], cc.table_x[1] + pad)
+        lo[1] = min(lo[1], cc.table_y[0] - pad)
+        hi[1] = max(hi[1], cc.table_y[1] + pad)
+        lo[2] = min(lo[2], -float(cc.workspace_pad_below_m))
+        return lo, hi
+
+    def _clutter_metadata(self) -> dict:
+        cc = self.cfg.clutter
+        specs = getattr(self, "_clutter_specs", [])
+        return {
+            "pairs": [dict(r) for r in (self._pairs or [])],
+            "clutter": [s.name for s in specs],
+            "labels": {n: o.label for n, o in self._objects.items()},
+            "materials": {s.name: s.material for s in specs if s.material},
+            "table": {"height": 0.0, "x": list(cc.table_x), "y": list(cc.table_y)},
+            "cameras_drawn": [dict(r, name=c.name) for r, c in zip(getattr(self, "_camera_records", []), self._cameras)],
+        }
+
     # ------------------------------------------------------------------ Env protocol
 
     def reset(self, seed: int) -> Observation:
@@ -229,20 +333,28 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
         if self._shadow is not None:  # rebuilt lazily for the new trial's objects
             self._shadow.close()
             self._shadow = None
+        clutter_on = self.cfg.clutter.enabled
+        if clutter_on:  # the trial's cameras first: the goal's room may be judged in a camera's frame
+            self._draw_cameras(seed)
         rng = np.random.default_rng([seed, 0])
         footprints = {n: o.footprint for n, o in self._objects.items()}
         layout = sample_layout(self.task, footprints, rng, accept=self._goal_has_room if self.cfg.require_goal_room else None)
         self._touching: list[dict] = []
         if self.cfg.touching_pairs:
             layout, self._touching = place_in_contact(self.task, footprints, layout, self.cfg.touching_pairs, gap=self.cfg.touching_gap_m)
+        clutter = self._draw_clutter(seed, layout, footprints) if clutter_on else None
         for name, (x, y, yaw) in layout.items():
             o = self._objects[name]
             z = -o.geom.z_min + 0.001
             p.resetBasePositionAndOrientation(o.body, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]))
             p.resetBaseVelocity(o.body, [0, 0, 0], [0, 0, 0])
+        if clutter is not None:
+            for name, (x, y, z, yaw) in clutter.poses.items():
+                p.resetBasePositionAndOrientation(self._objects[name].body, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]))
         self._set_arm(self._home)
         for _ in range(int(round(self.cfg.reset_settle_s / self.dt))):
             p.stepSimulation()
+        self._pairs = self._verify_pairs(clutter.pairs) if clutter is not None else None
         self._sim_time = 0.0
         self._initial = {n: self._pose_record(n) for n in self._objects}
         self._sensor_rng = np.random.default_rng([seed, 1])

@@ -44,6 +44,10 @@ class VisualPart:
 
     mesh: "trimesh.Trimesh"
     rgba: tuple[float, float, float, float]
+    # a textured surface (env=sim_clutter): the mesh drawn instead, with texture coordinates
+    # (an ``fgs_sim.clutter.UVMesh``), and the PNG it shows; None: ``mesh`` in ``rgba``
+    uv: Any = None
+    texture: str | None = None
 
 
 @dataclass

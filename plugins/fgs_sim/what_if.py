@@ -36,6 +36,14 @@ class WhatIfs:
 
     def _sync_from(self, other: "WhatIfs") -> None:
         p, q = self._p, other._p
+        if other.cfg.clutter.enabled and list(self._objects) != list(other._objects):  # the trial's clutter
+            p.resetSimulation()
+            self._configure_physics()
+            self._build_world()
+            self._clutter_specs = list(other._clutter_specs)
+            self._add_clutter(other._clutter_specs)
+        if other.cfg.clutter.enabled:
+            self._cameras = list(other._cameras)
         for n, o in self._objects.items():
             ob = other._objects[n].body
             pos, orn = q.getBasePositionAndOrientation(ob)

@@ -152,6 +152,26 @@ class WorldBuilding:
 
     def _build_world(self) -> None:
         p = self._p
+        self._textures: dict[str, int] = {}
+        if self.cfg.clutter.enabled:
+            self._build_room()
+        else:
+            self._build_table_and_floor()
+        self._load_robot()
+        self._probe = p.createCollisionShape(pb.GEOM_SPHERE, radius=0.0005)  # for the suction seal test
+        self._objects: dict[str, _Obj] = {}
+        for spec in self.task.objects:
+            self._objects[spec.name] = self._make_object(spec)
+        self._body_to_name = {o.body: n for n, o in self._objects.items()}
+        self._body_to_name[self.table] = "table"
+        self._body_to_name[self.floor] = "floor"
+        for i, b in enumerate(getattr(self, "_furniture", ())):
+            self._body_to_name[b] = "furniture"
+        self._board: int | None = self._make_board() if self.cfg.calibration_board.enabled else None
+
+    def _build_table_and_floor(self) -> None:
+        p = self._p
+        self._furniture: list[int] = []
         # table (top at z = 0) and a floor below it
         self.table = p.createMultiBody(
             0,
@@ -166,23 +186,108 @@ class WorldBuilding:
             p.createVisualShape(pb.GEOM_BOX, halfExtents=[3, 3, 0.01], rgbaColor=[0.35, 0.35, 0.38, 1]),
             basePosition=[0, 0, -0.76],
         )
-        self._load_robot()
-        self._probe = p.createCollisionShape(pb.GEOM_SPHERE, radius=0.0005)  # for the suction seal test
-        self._objects: dict[str, _Obj] = {}
-        for spec in self.task.objects:
-            self._objects[spec.name] = self._make_object(spec)
-        self._body_to_name = {o.body: n for n, o in self._objects.items()}
-        self._body_to_name[self.table] = "table"
-        self._body_to_name[self.floor] = "floor"
-        self._board: int | None = self._make_board() if self.cfg.calibration_board.enabled else None
+
+    # ------------------------------------------------------------------ env=sim_clutter's room
+
+    def _texture_id(self, path: str) -> int:
+        if path not in self._textures:
+            self._textures[path] = self._p.loadTexture(path)
+        return self._textures[path]
+
+    def _static_box(self, center, size, rgba, texture: str | None = None, collide: bool = True) -> int:
+        """A fixed box (furniture, table legs), plain or showing ``texture`` on every face."""
+        from fgs_sim.clutter import uv_box
+
+        p = self._p
+        half = [s / 2.0 for s in size]
+        col = p.createCollisionShape(pb.GEOM_BOX, halfExtents=half) if collide else -1
+        if texture is None:
+            vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=list(rgba))
+        else:
+            m = uv_box(size)
+            vis = p.createVisualShape(pb.GEOM_MESH, vertices=m.vertices.tolist(), indices=m.faces.reshape(-1).tolist(),
+                                      uvs=m.uvs.tolist(), normals=m.normals.tolist(), rgbaColor=[1, 1, 1, 1])
+        body = p.createMultiBody(0, col, vis, basePosition=list(center))
+        if texture is not None:
+            p.changeVisualShape(body, -1, textureUniqueId=self._texture_id(texture))
+        return body
+
+    def _build_room(self) -> None:
+        """The finite wooden table (top z = 0, ``clutter.table_x``/``table_y``) on four legs, a
+        tiled floor ``clutter.table_height_m`` below, and furniture beside it: a chair and a
+        cabinet beyond the table's far corners, a second, lower table behind the robot."""
+        from fgs_sim.clutter import tile_texture, uv_tiles, wood_texture, write_texture
+
+        p = self._p
+        cc = self.cfg.clutter
+        folder = os.path.join(self._scratch(), "textures")
+        rng = np.random.default_rng(7)  # the room is the same in every trial
+        wood = write_texture(wood_texture(rng), folder)
+        tiles = write_texture(tile_texture(rng), folder)
+        (x0, x1), (y0, y1) = cc.table_x, cc.table_y
+        th, floor_z = 0.03, -float(cc.table_height_m)
+        self.table = self._static_box([(x0 + x1) / 2, (y0 + y1) / 2, -th / 2], [x1 - x0, y1 - y0, th], None, texture=wood)
+        p.changeDynamics(self.table, -1, lateralFriction=0.8)
+        self._furniture = []
+        leg = [0.62 * 0.55, 0.5 * 0.55, 0.38 * 0.55, 1]
+        for lx in (x0 + 0.05, x1 - 0.05):
+            for ly in (y0 + 0.05, y1 - 0.05):
+                self._furniture.append(self._static_box([lx, ly, (floor_z - th) / 2], [0.05, 0.05, -floor_z - th], leg))
+        m = uv_tiles([-3.0, 3.5], [-3.0, 3.0], 0.0, 0.6)
+        vis = p.createVisualShape(pb.GEOM_MESH, vertices=m.vertices.tolist(), indices=m.faces.reshape(-1).tolist(),
+                                  uvs=m.uvs.tolist(), normals=m.normals.tolist(), rgbaColor=[1, 1, 1, 1])
+        col = p.createCollisionShape(pb.GEOM_BOX, halfExtents=[3.25, 3.0, 0.01], collisionFramePosition=[0.25, 0.0, -0.01])
+        self.floor = p.createMultiBody(0, col, vis, basePosition=[0, 0, floor_z])
+        p.changeVisualShape(self.floor, -1, textureUniqueId=self._texture_id(tiles))
+        # the room's walls, a few metres off (no empty sky behind the furniture)
+        wall = [0.78, 0.76, 0.7, 1]
+        for c, size in (([-2.6, 0, floor_z + 1.3], [0.05, 6.0, 2.6]), ([3.2, 0, floor_z + 1.3], [0.05, 6.0, 2.6]),
+                        ([0.3, -2.9, floor_z + 1.3], [5.8, 0.05, 2.6]), ([0.3, 2.9, floor_z + 1.3], [5.8, 0.05, 2.6])):
+            self._furniture.append(self._static_box(c, size, wall, collide=False))
+        if not cc.furniture:
+            return
+        f = self._furniture
+        # a chair beyond the far right corner, facing the table: seat below the top, back above it
+        cx, cy = x1 - 0.05, y0 - 0.22
+        seat = floor_z + 0.45
+        dark_wood = [0.33, 0.22, 0.14, 1]
+        f.append(self._static_box([cx, cy, seat], [0.42, 0.4, 0.03], dark_wood))
+        for lx in (cx - 0.18, cx + 0.18):
+            for ly in (cy - 0.17, cy + 0.17):
+                f.append(self._static_box([lx, ly, (floor_z + seat) / 2], [0.03, 0.03, seat - floor_z], dark_wood))
+        f.append(self._static_box([cx, cy - 0.19, seat + 0.23], [0.42, 0.03, 0.46], dark_wood))
+        # a cabinet beyond the far left corner, higher than any object on the table
+        f.append(self._static_box([x1 - 0.1, y1 + 0.3, (floor_z + 0.3) / 2], [0.5, 0.4, 0.3 - floor_z], [0.86, 0.86, 0.82, 1]))
+        f.append(self._static_box([x1 - 0.1 + 0.2, y1 + 0.3, 0.12], [0.02, 0.3, 0.02], [0.3, 0.3, 0.32, 1]))  # its handle
+        # a second, lower table behind the robot, with a box on it
+        sx = x0 - 0.45
+        f.append(self._static_box([sx, 0.1, -0.06 - 0.015], [0.6, 0.7, 0.03], [0.55, 0.57, 0.6, 1]))
+        for lx in (sx - 0.26, sx + 0.26):
+            for ly in (0.1 - 0.3, 0.1 + 0.3):
+                f.append(self._static_box([lx, ly, (floor_z - 0.09) / 2], [0.04, 0.04, -0.09 - floor_z], [0.2, 0.2, 0.2, 1]))
+        f.append(self._static_box([sx, 0.2, -0.06 + 0.1], [0.3, 0.25, 0.2], [0.62, 0.48, 0.33, 1]))
+
+    def _add_clutter(self, specs) -> None:
+        """Bodies for the trial's clutter objects (``fgs_sim.clutter.ClutterSpec``), after the
+        task's objects."""
+        for spec in specs:
+            o = self._make_object(spec)
+            self._objects[spec.name] = o
+            self._body_to_name[o.body] = spec.name
+
+    def _scratch(self, fresh: bool = False) -> str:
+        """This world's scratch folder (made when there is none, or anew with ``fresh``)."""
+        if fresh or self._tmpdir is None or not os.path.isdir(self._tmpdir):
+            self._tmpdir = scratch_dir()
+            weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
+        return self._tmpdir
 
     def _load_robot(self) -> None:
         p = self._p
         rc = self.robot
         urdf = resolve_urdf(rc.urdf)
         if self._urdf_path is None or not os.path.isfile(self._urdf_path):  # (a tmp cleaner may remove it)
-            self._tmpdir = scratch_dir()
-            weakref.finalize(self, shutil.rmtree, self._tmpdir, True)
+            self._scratch(fresh=self._urdf_path is not None)
             self._urdf_path = augment_urdf(
                 urdf,
                 rc.tool_frame,
@@ -279,6 +384,10 @@ class WorldBuilding:
     def _make_object(self, spec) -> _Obj:
         p = self._p
         geom = build_shape(spec.shape, spec.color)
+        if getattr(spec, "texture", None):  # a clutter object's printed or patterned surface
+            from fgs_sim.clutter import textured_visuals
+
+            geom.visuals = textured_visuals(spec, geom)
         types, kw = [], {"halfExtents": [], "radii": [], "lengths": [], "collisionFramePositions": [], "collisionFrameOrientations": []}
         mesh_shape = None
         if len(geom.collisions) == 1 and geom.collisions[0].kind == "mesh":
@@ -299,6 +408,11 @@ class WorldBuilding:
         col = mesh_shape if mesh_shape is not None else p.createCollisionShapeArray(types, **kw)
         vis_ids = []
         for vp in geom.visuals:
+            if vp.uv is not None:
+                m = vp.uv
+                vis_ids.append(p.createVisualShape(pb.GEOM_MESH, vertices=m.vertices.tolist(), indices=m.faces.reshape(-1).tolist(),
+                                                   uvs=m.uvs.tolist(), normals=m.normals.tolist(), rgbaColor=list(vp.rgba)))
+                continue
             vis_ids.append(
                 p.createVisualShape(
                     pb.GEOM_MESH,
@@ -324,6 +438,9 @@ class WorldBuilding:
             linkJointTypes=[pb.JOINT_FIXED] * len(extra),
             linkJointAxis=[[0, 0, 1]] * len(extra),
         )
+        for k, vp in enumerate(geom.visuals):
+            if vp.texture:
+                p.changeVisualShape(body, k - 1, textureUniqueId=self._texture_id(vp.texture))
         p.changeDynamics(
             body,
             -1,
