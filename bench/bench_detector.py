@@ -4,6 +4,7 @@
     python bench/bench_detector.py --env sim_hard           # the harder rig's noise and calibration
     python bench/bench_detector.py --touching               # two pairs of objects placed in contact
     python bench/bench_detector.py --hd --seeds 5           # one 1280x720 camera: segmentation time
+    python bench/bench_detector.py --env sim_clutter        # the cluttered real table: counts objects
 
 Each trial observes the simulated scene with the instance masks withheld and runs
 ``GeometricDetector.segment``. Every instance is matched to the simulated object that covers
@@ -14,7 +15,10 @@ fragment of table) are counted as extras. Per object the surface IoU within 1 cm
 instance's fused points against the object's true visible surface is reported (the measure
 of ``bench/bench_pointcloud.py``; the truth is back-projected through the cameras as the
 observation reports them, so a miscalibrated rig's IoU measures the segmentation alone), and with ``--touching`` whether each pair that was placed
-in contact came out as two instances. Results are appended per trial to ``--out``/trials.jsonl
+in contact came out as two instances. On ``env=sim_clutter`` the counts are per object (every
+object with at least ``MIN_OBJECT_POINTS`` pixels in view, clutter included: found exactly once
+of all), spurious instances per scene, and the pairs of ``obs.metadata["pairs"]`` that held after
+settling (stacked, touching, inside, same_colour) split into two instances. Results are appended per trial to ``--out``/trials.jsonl
 as they are produced; the summary goes to ``--out``/summary.json.
 """
 
@@ -32,6 +36,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = "cutter_to_box,apple_to_bowl,sponge_to_tray"
 TOUCHING = [["manipulated", "reference"], ["distractor", "manipulated"]]
+PAIR_KINDS = ("stacked", "touching", "inside", "same_colour")
+MIN_OBJECT_POINTS = 30  # env=sim_clutter: an object counts when this many of its pixels are in view (all views)
 
 
 def _yaml(path: Path) -> dict:
@@ -111,6 +117,18 @@ def evaluate_trial(env, detector, obs) -> dict:
         if rec.get("touching"):
             a, b = rec["pair"]
             touching.append({"pair": [a, b], "split": len(found.get(a, [])) == 1 and len(found.get(b, [])) == 1})
+    extra: dict = {}
+    if "pairs" in (obs.metadata or {}):  # env=sim_clutter: count objects, and the designed pairs by kind
+        visible = {n for n, pts in truth.items() if len(pts) >= MIN_OBJECT_POINTS}
+        extra["objects"] = len(visible)
+        extra["objects_once"] = sum(1 for n in visible if len(found.get(n, [])) == 1)
+        extra["objects_missed"] = sorted(n for n in visible if not found.get(n))
+        extra["objects_split"] = sorted(n for n in visible if len(found.get(n, [])) > 1)
+        extra["pairs"] = [
+            {"pair": r["pair"], "kind": r["kind"], "split": all(len(found.get(n, [])) == 1 for n in r["pair"])}
+            for r in obs.metadata["pairs"]
+            if r.get("holds") and all(n in visible for n in r["pair"])
+        ]
     return {
         "exact": all(len(v) == 1 for v in found.values()),
         "found": {k: len(v) for k, v in found.items()},
@@ -120,13 +138,30 @@ def evaluate_trial(env, detector, obs) -> dict:
         "seconds": round(seconds, 4),
         "timings_s": {k: round(v, 4) for k, v in seg.timings_s.items()},
         "image": [obs.frames[0].camera.width, obs.frames[0].camera.height, len(obs.frames)],
+        **extra,
     }
 
 
 def summarize(records: list[dict]) -> dict:
-    """Totals over trial records: exact-once rate, IoU per object kind, touching splits, time."""
+    """Totals over trial records: exact-once rate, IoU per object kind, touching splits, time;
+    with env=sim_clutter's ground truth also per object (found exactly once of all visible
+    objects), spurious instances per scene and the designed pairs split, per kind."""
     ious = [v for r in records for v in r["iou"].values()]
     pairs = [t for r in records for t in r["touching"]]
+    objects: dict = {}
+    if records and all("objects" in r for r in records):
+        n_obj = sum(r["objects"] for r in records)
+        once = sum(r["objects_once"] for r in records)
+        objects = {
+            "objects": n_obj,
+            "objects_once": once,
+            "objects_once_rate": round(once / max(n_obj, 1), 4),
+            "spurious_per_scene": round(sum(r["extras"] for r in records) / len(records), 3),
+            "pairs_split": {
+                k: [sum(p["split"] for r in records for p in r["pairs"] if p["kind"] == k), sum(1 for r in records for p in r["pairs"] if p["kind"] == k)]
+                for k in PAIR_KINDS
+            },
+        }
     return {
         "trials": len(records),
         "exact": sum(r["exact"] for r in records),
@@ -138,14 +173,22 @@ def summarize(records: list[dict]) -> dict:
         "touching_split": sum(t["split"] for t in pairs),
         "seconds_median": round(statistics.median(r["seconds"] for r in records), 4) if records else None,
         "seconds_max": round(max(r["seconds"] for r in records), 4) if records else None,
+        **objects,
     }
+
+
+def objects_line(s: dict) -> str:
+    """The per-object figures of a summary (env=sim_clutter), one line."""
+    pk = "; ".join(f"{k} {v[0]}/{v[1]}" for k, v in s["pairs_split"].items())
+    return (f"objects exactly once {s['objects_once']}/{s['objects']} ({s['objects_once_rate']:.1%}); "
+            f"spurious {s['spurious_per_scene']} per scene; pairs split: {pk}")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tasks", default=TASKS)
     ap.add_argument("--seeds", type=int, default=25)
-    ap.add_argument("--env", default="sim", help="an env preset of conf/env (sim, sim_hard, sim_miscalibrated)")
+    ap.add_argument("--env", default="sim", help="an env preset of conf/env (sim, sim_hard, sim_miscalibrated, sim_clutter)")
     ap.add_argument("--touching", action="store_true", help="place two pairs of objects in contact")
     ap.add_argument("--hd", action="store_true", help="one 1280x720 camera instead of the preset's views")
     ap.add_argument("--out", default=None, help="folder for trials.jsonl and summary.json")
@@ -172,7 +215,12 @@ def main(argv: list[str] | None = None) -> int:
                 if out:
                     with open(out / "trials.jsonl", "a") as f:
                         f.write(json.dumps(rec) + "\n")
-                if not rec["exact"] or any(not t["split"] for t in rec["touching"]):
+                if "objects" in rec:
+                    if rec["objects_once"] < rec["objects"] or rec["extras"] or any(not p["split"] for p in rec["pairs"]):
+                        unsplit = [f"{p['kind']} {'+'.join(p['pair'])}" for p in rec["pairs"] if not p["split"]]
+                        print(f"  {task} seed {seed}: {rec['objects_once']}/{rec['objects']} once; missed {rec['objects_missed']}, "
+                              f"split {rec['objects_split']}, extras {rec['extras']}, pairs not split {unsplit}")
+                elif not rec["exact"] or any(not t["split"] for t in rec["touching"]):
                     print(f"  {task} seed {seed}: found {rec['found']}, extras {rec['extras']}, touching {rec['touching']}")
         finally:
             env.close()
@@ -180,11 +228,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{task}: exactly once {s['exact']}/{s['trials']}; IoU mean {s['iou_mean']} min {s['iou_min']}; "
               f"touching split {s['touching_split']}/{s['touching_pairs']}; extras {s['extras']}; "
               f"segmentation {s['seconds_median']} s median, {s['seconds_max']} s max")
+        if "objects" in s:
+            print(f"{task}: {objects_line(s)}")
     summary = {"env": args.env, "touching": args.touching, "hd": args.hd, "tasks": {t: summarize(r) for t, r in records.items()},
                "all": summarize([r for rs in records.values() for r in rs])}
     a = summary["all"]
     print(f"all: exactly once {a['exact']}/{a['trials']} ({a['exact_rate']:.1%}); IoU mean {a['iou_mean']}; "
           f"touching split {a['touching_split']}/{a['touching_pairs']}; segmentation {a['seconds_median']} s median")
+    if "objects" in a:
+        print(f"all: {objects_line(a)}")
     if out:
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return 0

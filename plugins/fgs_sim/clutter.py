@@ -380,6 +380,24 @@ class _Placed:
         self.poly, self.centre, self.radius = poly, np.asarray(centre, float), radius
 
 
+def slab_footprint(hull: np.ndarray, z0: float, z1: float) -> np.ndarray:
+    """The xy outline (CCW) of the part of a convex hull (N,3) between heights z0 and z1: where
+    two objects standing side by side can meet (a flared bowl's foot, not its rim)."""
+    from scipy.spatial import ConvexHull
+
+    hull = np.asarray(hull, float)
+    pts = [hull[(hull[:, 2] >= z0) & (hull[:, 2] <= z1)]]
+    tri = ConvexHull(hull).simplices
+    edges = {tuple(sorted((int(a), int(b)))) for t in tri for a, b in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0]))}
+    for i, j in edges:
+        a, b = hull[i], hull[j]
+        for zc in (z0, z1):
+            if (a[2] - zc) * (b[2] - zc) < 0:
+                pts.append((a + (zc - a[2]) / (b[2] - a[2]) * (b - a))[None])
+    xy = np.concatenate(pts)[:, :2]
+    return xy[ConvexHull(xy).vertices]
+
+
 def _dist(poly, centre, radius, other: _Placed, limit: float) -> float:
     if math.hypot(*(np.asarray(centre) - other.centre)) >= radius + other.radius + limit:
         return limit + 1.0
@@ -432,6 +450,13 @@ def draw_clutter(
             return False
         return all(_dist(poly, c, r, p, keep) >= keep for n, p in placed.items() if n not in skip)
 
+    def hull_of(n: str) -> np.ndarray:
+        return np.asarray((geo[n][0] if n in geo else geoms[n]).hull, float)
+
+    def slab(n: str, height: float) -> np.ndarray:
+        h = hull_of(n)
+        return slab_footprint(h, h[:, 2].min() - 1e-6, h[:, 2].min() + height)
+
     def put_on_table(spec: ClutterSpec, touch_prob: float, anchor: str | None = None, tries: int = 60) -> str | None:
         """Place on the table; with ``touch_prob`` (or towards ``anchor``) slid against a neighbour."""
         g, fp = geo[spec.name]
@@ -445,19 +470,27 @@ def draw_clutter(
             touch = anchor
             if touch is None and placed and rng.random() < touch_prob:
                 touch = min(placed, key=lambda n: math.hypot(x - placed[n].centre[0], y - placed[n].centre[1]))
+            if touch is not None and touch not in out.poses and touch not in layout:
+                touch = None
             if touch is not None:
+                # slide along the line of centres until the two meet where both stand: the
+                # outlines of their hulls up to the lower one's height, within ``gap``
                 ax, ay = placed[touch].centre
+                ayaw = (out.poses[touch][3] if touch in out.poses else layout[touch][2])
+                band = min(float(np.ptp(hull_of(touch)[:, 2])), float(np.ptp(hull_of(spec.name)[:, 2])))
+                a_poly = placed_footprint(slab(touch, band), ax, ay, ayaw)
+                m_fp = slab(spec.name, band)
                 lo, hi = 0.0, 1.0
                 for _ in range(30):
                     mid = 0.5 * (lo + hi)
-                    q = placed_footprint(fp, x + mid * (ax - x), y + mid * (ay - y), yaw)
-                    if polygon_distance(q, placed[touch].poly) > gap:
+                    q = placed_footprint(m_fp, x + mid * (ax - x), y + mid * (ay - y), yaw)
+                    if polygon_distance(q, a_poly) > gap:
                         lo = mid
                     else:
                         hi = mid
                 xs, ys = x + lo * (ax - x), y + lo * (ay - y)
                 poly = placed_footprint(fp, xs, ys, yaw)
-                if not free(poly, (xs, ys), r, skip=(touch,)) or polygon_distance(poly, placed[touch].poly) < 0.0003:
+                if not free(poly, (xs, ys), r, skip=(touch,)) or polygon_distance(placed_footprint(m_fp, xs, ys, yaw), a_poly) < 0.0003:
                     if anchor is not None:
                         continue
                     touch = None

@@ -114,7 +114,8 @@ class ClutterConfig:
 
     Table: its top is z = 0 (``obs.table_height`` keeps meaning that), ``table_x`` and
     ``table_y`` its extent (m, world), ``table_height_m`` above the floor; ``furniture``: a chair
-    and a cabinet beyond the table's corners and a second, lower table behind the robot.
+    pushed in at the right edge (its back above the table), a cabinet beyond the left edge, a
+    low cart with a carton beyond the far edge, a second, lower table behind the robot.
     ``workspace_pad_m``: the observation's workspace reaches this far beyond the table's far and
     side edges (a generous user's box, so things beyond the table are inside it) and
     ``workspace_pad_below_m`` below its top. Clutter keeps ``edge_margin_m`` inside the edges
@@ -137,7 +138,7 @@ class ClutterConfig:
     stacked: list[int] = field(default_factory=lambda: [1, 2])
     inside: list[int] = field(default_factory=lambda: [0, 1])
     same_colour: list[int] = field(default_factory=lambda: [1, 1])
-    touching_prob: float = 0.6
+    touching_prob: float = 0.75
     touching_gap_m: float = 0.002
     specials: list[str] = field(default_factory=lambda: ["marker", "clear_bottle", "black_bag"])
     special_prob: float = 0.7

@@ -247,18 +247,25 @@ class WorldBuilding:
         if not cc.furniture:
             return
         f = self._furniture
-        # a chair beyond the far right corner, facing the table: seat below the top, back above it
-        cx, cy = x1 - 0.05, y0 - 0.22
+        # a chair pushed in at the right edge: its seat under the top, its back above the table
+        cx, cy = x1 - 0.2, y0 + 0.12
         seat = floor_z + 0.45
         dark_wood = [0.33, 0.22, 0.14, 1]
         f.append(self._static_box([cx, cy, seat], [0.42, 0.4, 0.03], dark_wood))
         for lx in (cx - 0.18, cx + 0.18):
             for ly in (cy - 0.17, cy + 0.17):
                 f.append(self._static_box([lx, ly, (floor_z + seat) / 2], [0.03, 0.03, seat - floor_z], dark_wood))
-        f.append(self._static_box([cx, cy - 0.19, seat + 0.23], [0.42, 0.03, 0.46], dark_wood))
-        # a cabinet beyond the far left corner, higher than any object on the table
-        f.append(self._static_box([x1 - 0.1, y1 + 0.3, (floor_z + 0.3) / 2], [0.5, 0.4, 0.3 - floor_z], [0.86, 0.86, 0.82, 1]))
-        f.append(self._static_box([x1 - 0.1 + 0.2, y1 + 0.3, 0.12], [0.02, 0.3, 0.02], [0.3, 0.3, 0.32, 1]))  # its handle
+        f.append(self._static_box([cx, y0 - 0.06, seat + 0.24], [0.42, 0.03, 0.48], dark_wood))
+        # a cabinet beyond the left edge, higher than any object on the table
+        f.append(self._static_box([x1 - 0.2, y1 + 0.27, (floor_z + 0.3) / 2], [0.5, 0.4, 0.3 - floor_z], [0.86, 0.86, 0.82, 1]))
+        f.append(self._static_box([x1 - 0.2, y1 + 0.065, 0.15], [0.3, 0.02, 0.02], [0.3, 0.3, 0.32, 1]))  # its handle
+        # a low cart beyond the far edge with a carton on it (its top just above the table's)
+        kx, ky = x1 + 0.25, 0.32
+        f.append(self._static_box([kx, ky, -0.2 - 0.015], [0.3, 0.4, 0.03], [0.2, 0.32, 0.5, 1]))
+        for lx in (kx - 0.13, kx + 0.13):
+            for ly in (ky - 0.18, ky + 0.18):
+                f.append(self._static_box([lx, ly, (floor_z - 0.23) / 2], [0.025, 0.025, -0.23 - floor_z], [0.15, 0.15, 0.15, 1]))
+        f.append(self._static_box([kx, ky, -0.2 + 0.125], [0.22, 0.3, 0.25], [0.7, 0.55, 0.38, 1]))
         # a second, lower table behind the robot, with a box on it
         sx = x0 - 0.45
         f.append(self._static_box([sx, 0.1, -0.06 - 0.015], [0.6, 0.7, 0.03], [0.55, 0.57, 0.6, 1]))
