@@ -334,13 +334,14 @@ class ClutterSpec:
 @dataclass
 class ClutterLayout:
     """A drawn clutter: the specs, each one's pose (x, y, z of its bounding-box centre, yaw),
-    the designed pairs (``{"pair": [a, b], "kind": ...}``) and what was dropped to keep the
-    goal's room."""
+    the designed pairs (``{"pair": [a, b], "kind": ...}``), what was dropped to keep the goal's
+    room and each object's geometry."""
 
     specs: list[ClutterSpec] = field(default_factory=list)
     poses: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
     pairs: list[dict] = field(default_factory=list)
     dropped: list[str] = field(default_factory=list)
+    geoms: dict[str, tuple[Any, np.ndarray]] = field(default_factory=dict)  # name -> (ShapeGeometry, footprint)
 
 
 def _texture_for(rng, kind: str, d: dict, color, accent, folder: str | None, textures: bool) -> str | None:
@@ -548,9 +549,10 @@ def draw_clutter(
     n_in = int(rng.integers(int(cfg.inside[0]), int(cfg.inside[-1]) + 1))
     n_sc = int(rng.integers(int(cfg.same_colour[0]), int(cfg.same_colour[-1]) + 1))
     specials = [s for s in cfg.specials if s in kinds and rng.random() < float(cfg.special_prob)]
-    first = ["stacked"] * min(n_st, 1) + ["same_colour"] * min(n_sc, 1)
-    rng.shuffle(first)
-    rest = ["stacked"] * (n_st - min(n_st, 1)) + ["same_colour"] * (n_sc - min(n_sc, 1)) + ["inside"] * n_in + [f"special:{s}" for s in specials]
+    first = ["stacked"] * min(n_st, 1) + ["same_colour"] * min(n_sc, 1) + ["inside"] * min(n_in, 1)
+    first = [first[i] for i in rng.permutation(len(first))]
+    rest = ["stacked"] * (n_st - min(n_st, 1)) + ["same_colour"] * (n_sc - min(n_sc, 1)) + ["inside"] * (n_in - min(n_in, 1))
+    rest += [f"special:{s}" for s in specials]
     rest = [rest[i] for i in rng.permutation(len(rest))]
     groups = first + rest
     budget = n_clutter
@@ -617,7 +619,7 @@ def draw_clutter(
             out.specs = [s for s in out.specs if s.name in keep]
             out.poses = {n: p for n, p in out.poses.items() if n in keep}
             out.pairs = [p for p in out.pairs if all(n in keep or n in layout for n in p["pair"])]
-    out.geoms = {s.name: geo[s.name] for s in out.specs}  # type: ignore[attr-defined]
+    out.geoms = {s.name: geo[s.name] for s in out.specs}
     return out
 
 

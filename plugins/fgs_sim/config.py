@@ -114,8 +114,8 @@ class ClutterConfig:
 
     Table: its top is z = 0 (``obs.table_height`` keeps meaning that), ``table_x`` and
     ``table_y`` its extent (m, world), ``table_height_m`` above the floor; ``furniture``: a chair
-    pushed in at the right edge (its back above the table), a cabinet beyond the left edge, a
-    low cart with a carton beyond the far edge, a second, lower table behind the robot.
+    beside the right edge (its back above the table), a cabinet beside the left edge, a low
+    cart with a carton beyond the far edge, a second, lower table behind the robot.
     ``workspace_pad_m``: the observation's workspace reaches this far beyond the table's far and
     side edges (a generous user's box, so things beyond the table are inside it) and
     ``workspace_pad_below_m`` below its top. Clutter keeps ``edge_margin_m`` inside the edges

@@ -247,7 +247,7 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
         cl = draw_clutter(self.task, layout, footprints, {n: o.geom for n, o in self._objects.items()}, self.cfg.clutter,
                           np.random.default_rng([seed, 5]), folder, build_geom, room=room if self.cfg.require_goal_room else None)
         self._clutter_specs = list(cl.specs)
-        self._add_clutter(cl.specs)
+        self._add_clutter(cl.specs, cl.geoms)
         return cl
 
     def _verify_pairs(self, designed: list[dict]) -> list[dict]:

@@ -247,18 +247,18 @@ class WorldBuilding:
         if not cc.furniture:
             return
         f = self._furniture
-        # a chair pushed in at the right edge: its seat under the top, its back above the table
-        cx, cy = x1 - 0.2, y0 + 0.12
+        # a chair beside the right edge, its back to the table: the back stands above the top
+        cx, cy = x1 - 0.05, y0 - 0.33
         seat = floor_z + 0.45
         dark_wood = [0.33, 0.22, 0.14, 1]
-        f.append(self._static_box([cx, cy, seat], [0.42, 0.4, 0.03], dark_wood))
-        for lx in (cx - 0.18, cx + 0.18):
-            for ly in (cy - 0.17, cy + 0.17):
+        f.append(self._static_box([cx, cy, seat], [0.4, 0.42, 0.03], dark_wood))
+        for lx in (cx - 0.17, cx + 0.17):
+            for ly in (cy - 0.18, cy + 0.18):
                 f.append(self._static_box([lx, ly, (floor_z + seat) / 2], [0.03, 0.03, seat - floor_z], dark_wood))
-        f.append(self._static_box([cx, y0 - 0.06, seat + 0.24], [0.42, 0.03, 0.48], dark_wood))
-        # a cabinet beyond the left edge, higher than any object on the table
-        f.append(self._static_box([x1 - 0.2, y1 + 0.27, (floor_z + 0.3) / 2], [0.5, 0.4, 0.3 - floor_z], [0.86, 0.86, 0.82, 1]))
-        f.append(self._static_box([x1 - 0.2, y1 + 0.065, 0.15], [0.3, 0.02, 0.02], [0.3, 0.3, 0.32, 1]))  # its handle
+        f.append(self._static_box([cx, cy + 0.2, seat + 0.24], [0.4, 0.03, 0.48], dark_wood))
+        # a cabinet beside the left edge, higher than any object on the table
+        f.append(self._static_box([x1 + 0.05, y1 + 0.33, (floor_z + 0.3) / 2], [0.4, 0.4, 0.3 - floor_z], [0.86, 0.86, 0.82, 1]))
+        f.append(self._static_box([x1 + 0.05, y1 + 0.125, 0.15], [0.25, 0.02, 0.02], [0.3, 0.3, 0.32, 1]))  # its handle
         # a low cart beyond the far edge with a carton on it (its top just above the table's)
         kx, ky = x1 + 0.25, 0.32
         f.append(self._static_box([kx, ky, -0.2 - 0.015], [0.3, 0.4, 0.03], [0.2, 0.32, 0.5, 1]))
@@ -274,11 +274,11 @@ class WorldBuilding:
                 f.append(self._static_box([lx, ly, (floor_z - 0.09) / 2], [0.04, 0.04, -0.09 - floor_z], [0.2, 0.2, 0.2, 1]))
         f.append(self._static_box([sx, 0.2, -0.06 + 0.1], [0.3, 0.25, 0.2], [0.62, 0.48, 0.33, 1]))
 
-    def _add_clutter(self, specs) -> None:
+    def _add_clutter(self, specs, geoms: dict | None = None) -> None:
         """Bodies for the trial's clutter objects (``fgs_sim.clutter.ClutterSpec``), after the
-        task's objects."""
+        task's objects; ``geoms``: name -> (ShapeGeometry, footprint) built already."""
         for spec in specs:
-            o = self._make_object(spec)
+            o = self._make_object(spec, (geoms or {}).get(spec.name))
             self._objects[spec.name] = o
             self._body_to_name[o.body] = spec.name
 
@@ -388,9 +388,9 @@ class WorldBuilding:
         with _quiet_fds():
             return self._p.createCollisionShape(pb.GEOM_MESH, fileName=path)
 
-    def _make_object(self, spec) -> _Obj:
+    def _make_object(self, spec, prebuilt: tuple | None = None) -> _Obj:
         p = self._p
-        geom = build_shape(spec.shape, spec.color)
+        geom = prebuilt[0] if prebuilt is not None else build_shape(spec.shape, spec.color)
         if getattr(spec, "texture", None):  # a clutter object's printed or patterned surface
             from fgs_sim.clutter import textured_visuals
 
@@ -460,4 +460,4 @@ class WorldBuilding:
         # them. The task object never sleeps, so slow creeping still fails the stability test.
         sleep = pb.ACTIVATION_STATE_ENABLE_SLEEPING if spec.name != self.task.target_object else pb.ACTIVATION_STATE_DISABLE_SLEEPING
         p.changeDynamics(body, -1, activationState=sleep)
-        return _Obj(spec.name, body, spec.label, geom, footprint(geom), spec)
+        return _Obj(spec.name, body, spec.label, geom, prebuilt[1] if prebuilt is not None else footprint(geom), spec)

@@ -17,7 +17,7 @@ def _preset(**over) -> dict:
     node = load_yaml("env", "sim_clutter.yaml")
     node.pop("defaults")
     node.update(image_width=320, image_height=240)  # quicker renders; the scene is the same
-    node["clutter"] = dict(node.get("clutter") or {}, special_prob=1.0, **over)
+    node["clutter"] = {**(node.get("clutter") or {}), "special_prob": 1.0, **over}
     return node
 
 
