@@ -54,10 +54,20 @@ def scenes(clutter_env):
     return out
 
 
-def test_clutter_is_off_by_default():
+def test_clutter_is_off_by_default(apple_env):
     from fgs_sim.config import SimEnvConfig
+    from fgs_sim.sensing import ring_camera_poses
 
-    assert SimEnvConfig().clutter.enabled is False
+    cfg = SimEnvConfig()
+    assert cfg.clutter.enabled is False
+    obs = apple_env.reset(0)
+    assert not {"pairs", "clutter", "table", "cameras_drawn"} & set(obs.metadata)
+    assert list(apple_env._objects) == [o.name for o in apple_env.task.objects]
+    np.testing.assert_array_equal(obs.workspace.lower, apple_env.task.workspace_lower)
+    np.testing.assert_array_equal(obs.workspace.upper, apple_env.task.workspace_upper)
+    ring = ring_camera_poses(cfg.camera_target, cfg.camera_distance_m, cfg.camera_height_m, cfg.camera_azimuths_deg)
+    for cam, T in zip(apple_env.cameras, ring):
+        np.testing.assert_array_equal(cam.T_world_cam, T)
 
 
 def test_scene_holds_6_to_14_objects_and_truth_masks_cover_clutter(scenes, clutter_env):
