@@ -127,3 +127,76 @@ class GroundingDinoSamConfig(Owlv2SamConfig):
     _target_: str = "fgs_detectors.prompted.GroundingDinoSamDetector"
     box_threshold: float = 0.3
     prompt: str = "{}"
+
+
+@dataclass
+class SamAutoConfig:
+    """``detector=sam_auto``: SAM's automatic masks in every frame, lifted to 3D and merged
+    across views into class-agnostic instances, named by the labeller like ``geometric``'s.
+
+    **Masks.** SAM (``model_path``) is prompted with a ``points_per_side`` x ``points_per_side``
+    grid of single points over the image (``points_per_batch`` prompts per decoder call), three
+    masks per point (whole, part, sub-part). A mask is kept when SAM's predicted IoU exceeds
+    ``pred_iou_thresh`` and its stability score (the IoU of the mask thresholded at
+    ``mask_threshold`` -/+ ``stability_offset`` logits, on SAM's low-resolution output)
+    exceeds ``stability_score_thresh``;
+    masks whose boxes overlap a better one by an IoU above ``box_nms_iou`` are suppressed.
+
+    **Filters** (each frame; lengths in metres). Every pixel with depth is back-projected to the
+    world (flying pixels at relative depth jumps above ``edge_jump`` left out) and measured
+    against the table plane, fitted near ``obs.table_height`` as ``detector=geometric`` does
+    (``table_margin``, widened to 4 sigma of the table's noise up to ``max_table_margin``). A
+    mask's object pixels are those above the plane by the margin and inside the workspace (the
+    instance's points); its pixels outside the workspace are cut from it (those on the table,
+    a bowl's floor, and those without depth stay). Dropped:
+    masks under ``min_mask_px`` pixels (at 320x240, scaled with the image), masks covering more
+    than ``max_mask_share`` of the image (the table, the floor, a wall), masks of which less
+    than ``min_object_share`` of the pixels with depth are object pixels (mostly table or
+    background) and masks with fewer than ``min_object_points`` object pixels.
+
+    **Objects, not parts** (each frame). A mask B lies in a larger mask A when at least
+    ``nest_share`` of B's pixels are in A. B is a separate object (an apple in a bowl, a can on
+    a tin) when the depth steps by more than ``separate_jump`` across at least
+    ``separate_share`` of the border between B and the rest of A, or when B touches the rest
+    of A nowhere; it is then cut out of A. Otherwise B is a part of A (a label on a box, a
+    duplicate of A) and dropped. A mask left too small by the cuts is dropped (a mask of two
+    objects). Pixels that two remaining masks share go to neither.
+
+    **Across views.** Masks of different frames join into one instance when at least
+    ``overlap_share`` of the smaller one's object points lie within ``overlap_radius`` of the
+    other's, or when their object points' centroids are within ``association_distance``;
+    best pairs first, never two masks of one frame in one instance.
+
+    Names come from the labeller (``labeller=...``): the best label scoring at least
+    ``min_label_score``; the rest are ``object_<k>`` with confidence ``unnamed_confidence``.
+    ``model_path``: a local directory with a SamModel and its processor saved by transformers
+    (``pip install 'forecast-gs[vision]'``); ``local_files_only=false`` allows a hub id.
+    """
+
+    _target_: str = "fgs_detectors.sam_auto.SamAutoDetector"
+    model_path: Optional[str] = None
+    device: str = "cpu"
+    local_files_only: bool = True
+    points_per_side: int = 32
+    points_per_batch: int = 64
+    pred_iou_thresh: float = 0.88
+    stability_score_thresh: float = 0.95
+    stability_offset: float = 1.0
+    mask_threshold: float = 0.0
+    box_nms_iou: float = 0.7
+    edge_jump: float = 0.04
+    table_margin: float = 0.006
+    max_table_margin: float = 0.015
+    min_mask_px: int = 20
+    max_mask_share: float = 0.3
+    min_object_share: float = 0.5
+    min_object_points: int = 20
+    nest_share: float = 0.8
+    separate_jump: float = 0.015
+    separate_share: float = 0.5
+    overlap_radius: float = 0.01
+    overlap_share: float = 0.3
+    association_distance: float = 0.03
+    min_label_score: float = 0.3
+    unnamed_confidence: float = 0.5
+    seed: int = 0

@@ -26,7 +26,7 @@ from fgs_core.validation import validate_observation
 
 from fgs_detectors.config import GeometricDetectorConfig
 
-__all__ = ["GeometricDetector", "Segmentation", "color_features", "merge_named_fragments"]
+__all__ = ["GeometricDetector", "Segmentation", "color_features", "label_instances", "merge_named_fragments"]
 
 _REFERENCE_PIXELS = 320 * 240  # the sizes in pixels of the options are for this image size
 
@@ -143,6 +143,45 @@ def merge_named_fragments(
     return out, labs
 
 
+def label_instances(
+    obs: Observation,
+    instances: Sequence[ObjectInstance],
+    vocabulary: Sequence[str],
+    labeller: Any,
+    min_label_score: float,
+    unnamed_confidence: float,
+) -> Observation:
+    """``obs`` with every frame's detections from class-agnostic ``instances`` (one per instance
+    whose mask in that frame is not None, ``instance_id`` its id), named by ``labeller`` (any
+    ``fgs_core.interfaces.Labeller``, or None): an instance's best label scoring at least
+    ``min_label_score``, else ``object_<id>`` with confidence ``unnamed_confidence``. Instances
+    given one name that lie within each other's footprint are merged first
+    (``merge_named_fragments``). The class-agnostic detectors (``geometric``, ``sam_auto``)
+    share it."""
+    names: list[dict[str, float]] = [{} for _ in instances]
+    if labeller is not None and instances:
+        names = list(labeller.label(obs, list(instances), list(vocabulary)))
+        if len(names) != len(instances):
+            raise DetectionError(f"the labeller named {len(names)} of {len(instances)} instances; it must return one mapping each")
+    labels: list[tuple[str, float]] = []
+    for inst, scores in zip(instances, names):
+        best = max(scores.items(), key=lambda kv: kv[1]) if scores else None
+        if best is not None and float(best[1]) >= min_label_score:
+            labels.append((str(best[0]), float(min(1.0, best[1]))))
+        else:  # numbered by the instance, as the viewer shows it, whatever else is named
+            labels.append((f"{UNNAMED_PREFIX}{inst.id}", unnamed_confidence))
+    merged, labels = merge_named_fragments(instances, labels)
+    frames = []
+    for fi, frame in enumerate(obs.frames):
+        dets = tuple(
+            Detection(mask=inst.masks[fi], label=lab, confidence=conf, instance_id=inst.id)
+            for inst, (lab, conf) in zip(merged, labels)
+            if inst.masks[fi] is not None
+        )
+        frames.append(dataclasses.replace(frame, detections=dets))
+    return dataclasses.replace(obs, frames=tuple(frames))
+
+
 @dataclass
 class Segmentation:
     """The class-agnostic result of ``GeometricDetector.segment``: the instances (masks per
@@ -181,28 +220,7 @@ class GeometricDetector:
         """Every frame's detections: one per instance visible in it (see the module doc)."""
         seg = self.segment(obs)
         self.last_segmentation = seg
-        names: list[dict[str, float]] = [{} for _ in seg.instances]
-        if self.labeller is not None and seg.instances:
-            names = list(self.labeller.label(obs, seg.instances, list(vocabulary)))
-            if len(names) != len(seg.instances):
-                raise DetectionError(f"the labeller named {len(names)} of {len(seg.instances)} instances; it must return one mapping each")
-        labels: list[tuple[str, float]] = []
-        for inst, scores in zip(seg.instances, names):
-            best = max(scores.items(), key=lambda kv: kv[1]) if scores else None
-            if best is not None and float(best[1]) >= self.cfg.min_label_score:
-                labels.append((str(best[0]), float(min(1.0, best[1]))))
-            else:  # numbered by the instance, as the viewer shows it, whatever else is named
-                labels.append((f"{UNNAMED_PREFIX}{inst.id}", self.cfg.unnamed_confidence))
-        instances, labels = merge_named_fragments(seg.instances, labels)
-        frames = []
-        for fi, frame in enumerate(obs.frames):
-            dets = tuple(
-                Detection(mask=inst.masks[fi], label=lab, confidence=conf, instance_id=inst.id)
-                for inst, (lab, conf) in zip(instances, labels)
-                if inst.masks[fi] is not None
-            )
-            frames.append(dataclasses.replace(frame, detections=dets))
-        return dataclasses.replace(obs, frames=tuple(frames))
+        return label_instances(obs, seg.instances, vocabulary, self.labeller, self.cfg.min_label_score, self.cfg.unnamed_confidence)
 
     # ------------------------------------------------------------------ segmentation
     def segment(self, obs: Observation) -> Segmentation:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_detectors.config import ClipLabellerConfig, GeometricDetectorConfig, GroundingDinoSamConfig, Owlv2SamConfig
+from fgs_detectors.config import ClipLabellerConfig, GeometricDetectorConfig, GroundingDinoSamConfig, Owlv2SamConfig, SamAutoConfig
 
 
 @hookimpl
@@ -13,3 +13,4 @@ def fgs_register_components(registry) -> None:
     registry.add("labeller", "clip", ClipLabellerConfig)
     registry.add("detector", "owlv2_sam", Owlv2SamConfig)
     registry.add("detector", "grounding_dino_sam", GroundingDinoSamConfig)
+    registry.add("detector", "sam_auto", SamAutoConfig)

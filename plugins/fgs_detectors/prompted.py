@@ -28,12 +28,12 @@ from fgs_core.validation import validate_observation
 
 from .config import GroundingDinoSamConfig, Owlv2SamConfig
 
-__all__ = ["Owlv2SamDetector", "GroundingDinoSamDetector", "associate", "box_nms"]
+__all__ = ["Owlv2SamDetector", "GroundingDinoSamDetector", "associate", "box_nms", "group_across_views", "load_model_pair"]
 
 
 
 # --------------------------------------------------------------------------- helpers
-def _load_pair(model_cls_name: str, path: str, device: str, local_files_only: bool, component: str):
+def load_model_pair(model_cls_name: str, path: str, device: str, local_files_only: bool, component: str):
     """(model, processor) from ``path``, once per process."""
     require_vision(component)
 
@@ -102,9 +102,18 @@ def associate(obs: Observation, detections: Sequence[Sequence[Detection]], dista
             dist = float(np.linalg.norm(cents[a] - cents[b]))
             if dist <= distance:
                 pairs.append((dist, a, b))
-    pairs.sort()
+    return group_across_views([fi for fi, _ in items], pairs, [len(d) for d in detections])
+
+
+def group_across_views(frame_of: Sequence[int], pairs: Sequence[tuple], counts: Sequence[int]) -> list[list[int]]:
+    """Instance ids for items seen in frames ``frame_of[i]`` (items ordered by frame, then by
+    their index in it; ``counts[f]`` items in frame f), joining the ``pairs`` (sort key, a, b)
+    in key order (best first) unless that would put two items of one frame in one group. Ids
+    are numbered by first appearance; returns ``ids[frame][k]``. ``associate`` and
+    ``detector=sam_auto`` share it."""
+    n = len(frame_of)
     parent = list(range(n))
-    frames_of = [{items[i][0]} for i in range(n)]
+    frames_of = [{frame_of[i]} for i in range(n)]
 
     def find(i: int) -> int:
         while parent[i] != i:
@@ -112,7 +121,8 @@ def associate(obs: Observation, detections: Sequence[Sequence[Detection]], dista
             i = parent[i]
         return i
 
-    for _, a, b in pairs:
+    for pair in sorted(pairs, key=lambda p: p[0]):
+        a, b = pair[1], pair[2]
         ra, rb = find(a), find(b)
         if ra == rb or frames_of[ra] & frames_of[rb]:
             continue
@@ -121,8 +131,8 @@ def associate(obs: Observation, detections: Sequence[Sequence[Detection]], dista
         parent[rb] = ra
         frames_of[ra] |= frames_of[rb]
     ids: dict[int, int] = {}
-    out: list[list[int]] = [[] for _ in detections]
-    for i, (fi, _k) in enumerate(items):
+    out: list[list[int]] = [[] for _ in counts]
+    for i, fi in enumerate(frame_of):
         r = find(i)
         if r not in ids:
             ids[r] = len(ids)
@@ -164,10 +174,10 @@ class _BoxSamDetector:
 
     # ------------------------------------------------------------------ models
     def _box_model(self):
-        return _load_pair(self.detector_class, self.detector_path, self.device, self.local_files_only, self.component)
+        return load_model_pair(self.detector_class, self.detector_path, self.device, self.local_files_only, self.component)
 
     def _sam(self):
-        return _load_pair("SamModel", self.sam_path, self.device, self.local_files_only, self.component)
+        return load_model_pair("SamModel", self.sam_path, self.device, self.local_files_only, self.component)
 
     def _propose(self, rgb: np.ndarray, vocab: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError

@@ -19,7 +19,7 @@ DECLARED_ONCE = {("planner", "placo"), ("planner", "ompl"), ("planner", "placo_o
                  ("features", "sim_detector"), ("features", "clip"), ("features", "dinov2"), ("labeller", "clip"), ("labeller", "sim"),
                  ("labeller", "human_viewer"), ("representation", "pointcloud"), ("grounder", "rule"), ("grounder", "llm"),
                  ("selector", "human"), ("selector", "oracle"), ("selector", "human_viewer"),
-                 ("detector", "owlv2_sam"), ("detector", "grounding_dino_sam"), ("env", "recorded"), ("env", "ur_rtde"),
+                 ("detector", "owlv2_sam"), ("detector", "grounding_dino_sam"), ("detector", "sam_auto"), ("env", "recorded"), ("env", "ur_rtde"),
                  ("scorer", "composite")}
 
 

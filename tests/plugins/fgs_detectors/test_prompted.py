@@ -120,21 +120,12 @@ def test_registered():
 
 @pytest.fixture(scope="module")
 def sam_dir(tmp_path_factory):
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
     pytest.importorskip("transformers")
-    from transformers import SamConfig, SamImageProcessor, SamModel, SamProcessor
+    from fgs_core.testing.tiny_models import save_tiny_sam
 
     d = tmp_path_factory.mktemp("sam")
-    torch.manual_seed(0)
-    cfg = SamConfig(
-        vision_config=dict(hidden_size=32, output_channels=16, num_hidden_layers=1, num_attention_heads=2, image_size=64,
-                           patch_size=16, window_size=2, global_attn_indexes=[0], num_pos_feats=8, mlp_dim=64),
-        prompt_encoder_config=dict(hidden_size=16, image_size=64, patch_size=16, mask_input_channels=4),
-        mask_decoder_config=dict(hidden_size=16, mlp_dim=32, num_hidden_layers=1, num_attention_heads=2, iou_head_hidden_dim=16),
-    )
-    SamModel(cfg).eval().save_pretrained(d)
-    SamProcessor(image_processor=SamImageProcessor(size={"longest_edge": 64}, pad_size={"height": 64, "width": 64},
-                                                   mask_size={"longest_edge": 16}, mask_pad_size={"height": 16, "width": 16})).save_pretrained(d)
+    save_tiny_sam(d)
     return str(d)
 
 
