@@ -146,26 +146,33 @@ class SamAutoConfig:
     world (flying pixels at relative depth jumps above ``edge_jump`` left out) and measured
     against the table plane, fitted near ``obs.table_height`` as ``detector=geometric`` does
     (``table_margin``, widened to 4 sigma of the table's noise up to ``max_table_margin``). A
-    mask's object pixels are those above the plane by the margin and inside the workspace (the
-    instance's points); its pixels outside the workspace are cut from it (those on the table,
-    a bowl's floor, and those without depth stay). Dropped:
+    mask's object pixels are those above the plane by the margin and inside the workspace; its
+    pixels outside the workspace are cut from it (those on the table, a bowl's floor, and
+    those without depth stay, and its pixels with depth are the instance's points). Dropped:
     masks under ``min_mask_px`` pixels (at 320x240, scaled with the image), masks covering more
     than ``max_mask_share`` of the image (the table, the floor, a wall), masks of which less
     than ``min_object_share`` of the pixels with depth are object pixels (mostly table or
-    background) and masks with fewer than ``min_object_points`` object pixels.
+    background: a patch of table has almost none above the margin, a flat tray about a fifth) and masks with fewer than ``min_object_points`` object pixels.
 
     **Objects, not parts** (each frame). A mask B lies in a larger mask A when at least
     ``nest_share`` of B's pixels are in A. B is a separate object (an apple in a bowl, a can on
     a tin) when the depth steps by more than ``separate_jump`` across at least
-    ``separate_share`` of the border between B and the rest of A, or when B touches the rest
-    of A nowhere; it is then cut out of A. Otherwise B is a part of A (a label on a box, a
+    ``separate_share`` of the border between B and the rest of A, when B touches the rest of
+    A nowhere, or when the rest of A is background (under ``min_object_share`` object pixels:
+    a patch of table around an object); it is then cut out of A. Otherwise B is a part of A (a label on a box, a
     duplicate of A) and dropped. A mask left too small by the cuts is dropped (a mask of two
-    objects). Pixels that two remaining masks share go to neither.
+    objects), and so is one that no longer passes the filters above (a patch of table an
+    object was cut from). Pixels that two remaining masks share go to neither.
 
     **Across views.** Masks of different frames join into one instance when at least
-    ``overlap_share`` of the smaller one's object points lie within ``overlap_radius`` of the
-    other's, or when their object points' centroids are within ``association_distance``;
-    best pairs first, never two masks of one frame in one instance.
+    ``overlap_share`` of the smaller one's points lie over the other's footprint (within
+    ``overlap_radius`` in x, y of one of its points) and within its heights (widened by
+    ``overlap_radius``; two views of one object see different sides of it over one footprint,
+    a can stacked on a tin stands above the tin's heights), or when their points' centroids are within ``association_distance``; best pairs
+    first (the most mutual overlap: one object's two views join before an object and the tray
+    it lies in), never two masks of one frame in one instance. Instances with at least
+    ``fixture_points`` points within ``boundary_margin`` of the workspace's sides or top are
+    dropped (the arm, its mount, a wall: they continue outside it), as ``geometric`` drops them.
 
     Names come from the labeller (``labeller=...``): the best label scoring at least
     ``min_label_score``; the rest are ``object_<k>`` with confidence ``unnamed_confidence``.
@@ -189,14 +196,16 @@ class SamAutoConfig:
     max_table_margin: float = 0.015
     min_mask_px: int = 20
     max_mask_share: float = 0.3
-    min_object_share: float = 0.5
+    min_object_share: float = 0.1
     min_object_points: int = 20
     nest_share: float = 0.8
     separate_jump: float = 0.015
     separate_share: float = 0.5
-    overlap_radius: float = 0.01
+    overlap_radius: float = 0.02
     overlap_share: float = 0.3
     association_distance: float = 0.03
+    boundary_margin: float = 0.01
+    fixture_points: int = 5
     min_label_score: float = 0.3
     unnamed_confidence: float = 0.5
     seed: int = 0

@@ -13,12 +13,14 @@ and option).
    frame's depth and camera and measured against the table plane (fitted as
    ``detector=geometric`` fits it). Pixels outside the workspace are cut from the mask; masks
    that are tiny, cover much of the image, or are mostly table or background are dropped. An
-   instance's points are its masks' object pixels (above the table).
+   instance's points are its masks' pixels with depth in the workspace (its floor, a tray's
+   bed, included).
 3. **Objects, not parts**, in each frame (``objects_not_parts``): of two nested masks the inner
    one is a separate object when the depth steps along its border with the rest of the outer
    one (it stands in or on it) and is cut out of it; otherwise it is a part, and dropped.
 4. **Across views** (``merge_views``): masks of different frames whose object points overlap
    in 3D, or whose centroids are close, are one instance (never two masks of one frame).
+   Instances that run into the workspace's sides or top (the arm, a wall) are dropped.
 
 The instances are named as ``detector=geometric``'s are (``label_instances``: the labeller's
 best label, else ``object_<k>``, k in order of x, then y). torch and transformers are imported
@@ -57,37 +59,64 @@ def point_grid(n: int, height: int, width: int) -> np.ndarray:
     return np.stack([xs.ravel(), ys.ravel()], axis=1)
 
 
-def separate_from(inner: np.ndarray, rest: np.ndarray, depth: np.ndarray, jump: float, share: float) -> bool:
+def separate_from(inner: np.ndarray, rest: np.ndarray, depth: np.ndarray, jump: float, share: float, focal: float | None = None,
+                  reach: int = 3) -> bool:
     """Whether the mask ``inner`` is an object of its own rather than a part of ``inner | rest``:
-    it touches ``rest`` (4-neighbours) nowhere, or the depth steps by more than ``jump`` metres
-    across at least ``share`` of the neighbour pairs along their border that have depth on both
-    sides. A border without any depth is read as a part."""
-    d = np.asarray(depth, dtype=np.float64)
-    ok = np.isfinite(d) & (d > 0)
-    pairs = steps = touching = 0
-    for a_sl, b_sl in (((slice(None), slice(1, None)), (slice(None), slice(None, -1))),
-                       ((slice(1, None), slice(None)), (slice(None, -1), slice(None)))):
-        for p, q in ((a_sl, b_sl), (b_sl, a_sl)):
-            border = inner[p] & rest[q]
-            touching += int(np.count_nonzero(border))
-            both = border & ok[p] & ok[q]
-            pairs += int(np.count_nonzero(both))
-            steps += int(np.count_nonzero(both & (np.abs(d[p] - d[q]) > jump)))
-    if touching == 0:
+    it touches ``rest`` (8-neighbours) nowhere, or the depth steps by more than ``jump`` metres
+    between the pixels of ``rest`` within ``reach`` pixels of ``inner`` and the nearest pixels
+    of ``inner`` with depth (within twice that: depth is often missing right at an edge), for
+    at least ``share`` of those pixels. With ``focal`` (pixels) a surface may also slope by up
+    to 45 degrees between the two pixels (the step is measured beyond their lateral distance),
+    so a steep face seen at a grazing angle stays one surface. A border without any depth is
+    read as a part."""
+    from scipy import ndimage
+
+    inner = np.asarray(inner, dtype=bool)
+    rest = np.asarray(rest, dtype=bool) & ~inner
+    if not inner.any():
+        return False
+    grown = ndimage.binary_dilation(inner, structure=np.ones((3, 3), bool))
+    if not (grown & rest).any():
         return True
-    return pairs > 0 and steps >= share * pairs
+    # work in the box around the border only
+    rows = np.flatnonzero((grown & rest).any(axis=1))
+    cols = np.flatnonzero((grown & rest).any(axis=0))
+    m = 3 * reach
+    y0, y1 = max(rows[0] - m, 0), rows[-1] + m + 1
+    x0, x1 = max(cols[0] - m, 0), cols[-1] + m + 1
+    inner, rest = inner[y0:y1, x0:x1], rest[y0:y1, x0:x1]
+    d = np.asarray(depth, dtype=np.float64)[y0:y1, x0:x1]
+    ok = np.isfinite(d) & (d > 0)
+    near_inner = ndimage.distance_transform_edt(~inner) <= reach
+    ring = rest & ok & near_inner
+    valid_inner = inner & ok
+    if not ring.any() or not valid_inner.any():
+        return False
+    dist, (iy, ix) = ndimage.distance_transform_edt(~valid_inner, return_indices=True)
+    pairs = ring & (dist <= 2 * reach)
+    n = int(np.count_nonzero(pairs))
+    if n == 0:
+        return False
+    dr, di = d[pairs], d[iy[pairs], ix[pairs]]
+    allow = jump + (dist[pairs] * np.minimum(dr, di) / focal if focal else 0.0)
+    steps = int(np.count_nonzero(np.abs(dr - di) > allow))
+    return steps >= share * n
 
 
 def objects_not_parts(
-    masks: Sequence[np.ndarray], depth: np.ndarray, nest_share: float, jump: float, share: float, min_px: int
+    masks: Sequence[np.ndarray], depth: np.ndarray, nest_share: float, jump: float, share: float, min_px: int,
+    state: np.ndarray | None = None, min_object_share: float = 0.0, focal: float | None = None,
 ) -> list[tuple[int, np.ndarray]]:
     """The objects among one frame's candidate ``masks`` (H,W bool): ``[(index, mask), ...]``.
 
     The rule, larger masks first: a mask B lies in a larger mask A when at least
     ``nest_share`` of B's pixels are in A. If B is ``separate_from`` the rest of A (a depth
     step along most of their border, or no border: an apple in a bowl, a can on a tin, a mask
-    of two objects), B is kept and cut out of A; otherwise B is a part of A (a label, a
-    handle's highlight, a near-duplicate of A) and dropped. A mask left with fewer than
+    of two objects), or the rest of A is background (with ``state``, the per-pixel 1 object,
+    0 table, -2 outside the workspace, -1 unknown: under ``min_object_share`` of its pixels
+    with depth are object pixels; a patch of table around an object), B is kept and cut out of
+    A; otherwise B is a part of A (a label, a handle's highlight, a near-duplicate of A) and
+    dropped. A mask left with fewer than
     ``min_px`` pixels by the cuts is dropped (it held the objects cut out of it and little
     else). Pixels two kept masks share go to neither, so the masks of one frame are disjoint.
     """
@@ -107,7 +136,12 @@ def objects_not_parts(
             inter = int(np.count_nonzero(masks[a] & masks[b]))
             if inter < nest_share * area[b]:
                 continue
-            if separate_from(masks[b], masks[a] & ~masks[b], depth, jump, share):
+            rest = masks[a] & ~masks[b]
+            background = False
+            if state is not None:
+                known = int(np.count_nonzero(rest & ((state >= 0) | (state == -2))))
+                background = known > 0 and int(np.count_nonzero(rest & (state == 1))) < min_object_share * known
+            if background or separate_from(masks[b], rest, depth, jump, share, focal):
                 out[a] &= ~masks[b]
             else:
                 dropped.add(b)
@@ -124,28 +158,40 @@ def objects_not_parts(
 
 def merge_views(points: Sequence[np.ndarray], frame_of: Sequence[int], n_frames: int, radius: float, share: float,
                 distance: float) -> list[list[int]]:
-    """Instance ids of masks seen in several frames from their object points (world frame,
-    metres; items ordered by frame): two masks of different frames join when at least
-    ``share`` of the smaller one's points lie within ``radius`` of the other's, or when their
-    centroids are within ``distance``; best pairs first (most overlap, then nearest), never two
-    masks of one frame in one instance. Returns ``ids[frame][k]`` numbered by first appearance."""
+    """Instance ids of masks seen in several frames from their points (world frame, metres,
+    z up; items ordered by frame): two masks of different frames join when at least ``share``
+    of the smaller one's points lie over the other's footprint (within ``radius`` in x, y of
+    one of its points) and within its heights (its lowest to highest point, widened by
+    ``radius``: two views of one object see different sides of it, but over one footprint;
+    a can stacked on a tin stands over the tin's footprint, above its heights), or when their
+    centroids are within ``distance``; best pairs first (the most mutual overlap: the lesser
+    of the two shares, so a sponge's two views join before the sponge and the tray it lies
+    in), never two masks of one frame in one instance. Returns ``ids[frame][k]`` numbered by first appearance."""
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(0)
-    sub = [p if len(p) <= 2000 else p[rng.choice(len(p), 2000, replace=False)] for p in points]
-    trees = [cKDTree(p) if len(p) else None for p in sub]
+    sub = [np.asarray(p, float).reshape(-1, 3) for p in points]
+    sub = [p if len(p) <= 2000 else p[rng.choice(len(p), 2000, replace=False)] for p in sub]
+    trees = [cKDTree(p[:, :2]) if len(p) else None for p in sub]
+    zr = [(p[:, 2].min(), p[:, 2].max()) if len(p) else None for p in sub]
     cents = [p.mean(axis=0) if len(p) else None for p in sub]
+
+    def over(a: int, b: int) -> float:  # share of a's points over b's footprint, within b's heights
+        near = np.isfinite(trees[b].query(sub[a][:, :2], distance_upper_bound=radius)[0])
+        z = sub[a][:, 2]
+        return float(np.mean(near & (z >= zr[b][0] - radius) & (z <= zr[b][1] + radius)))
+
     pairs = []
     for a in range(len(sub)):
         for b in range(a + 1, len(sub)):
             if frame_of[a] == frame_of[b] or trees[a] is None or trees[b] is None:
                 continue
-            small, big = (a, b) if len(sub[a]) <= len(sub[b]) else (b, a)
-            d, _ = trees[big].query(sub[small], distance_upper_bound=radius)
-            overlap = float(np.mean(np.isfinite(d)))
+            ab, ba = over(a, b), over(b, a)
+            small = ab if len(sub[a]) <= len(sub[b]) else ba
             dist = float(np.linalg.norm(cents[a] - cents[b]))
-            if overlap >= share or dist <= distance:
-                pairs.append(((-overlap, dist), a, b))
+            if small >= share or dist <= distance:
+                # mutual overlap first: one object's two views before an object and what it lies in
+                pairs.append(((-min(ab, ba), -small, dist), a, b))
     counts = np.bincount(np.asarray(frame_of, dtype=np.int64), minlength=n_frames).tolist() if len(frame_of) else [0] * n_frames
     return group_across_views(list(frame_of), pairs, counts)
 
@@ -254,7 +300,9 @@ class SamAutoDetector:
             VIEW.append(np.full(len(pts), fi, np.int32))
             PIX.append(px)
         P_all, V_all = np.concatenate(P), np.concatenate(VIEW)
-        inside = np.all((P_all >= lo) & (P_all <= hi), axis=1)
+        # inside the workspace's footprint and under its top; not cut at its floor: with a
+        # camera's tilt a little off, the table's far side dips under a floor at the table's height
+        inside = np.all((P_all[:, :2] >= lo[:2]) & (P_all[:, :2] <= hi[:2]), axis=1) & (P_all[:, 2] <= hi[2])
         if inside.sum() < 100:
             raise DetectionError(
                 f"the views hold {int(inside.sum())} depth points inside the workspace {lo.round(3).tolist()}..{hi.round(3).tolist()}; "
@@ -291,15 +339,17 @@ class SamAutoDetector:
                 if obj < cfg.min_object_points or obj < cfg.min_object_share * with_depth:
                     continue
                 cands.append(m & (state != -2))
-            kept = objects_not_parts(cands, depth, cfg.nest_share, cfg.separate_jump, cfg.separate_share, min_px)
-            obj_pix = np.flatnonzero(state.reshape(-1) == 1)
+            kept = objects_not_parts(cands, depth, cfg.nest_share, cfg.separate_jump, cfg.separate_share, min_px, state,
+                                     cfg.min_object_share, float(np.asarray(frame.camera.K)[0, 0]))
             pix_to_point = np.full(H * W, -1, np.int64)
             pix_to_point[PIX[fi]] = np.arange(n)
             rgb = np.asarray(frame.rgb).reshape(-1, 3)
             for _, m in kept:
-                px = np.intersect1d(np.flatnonzero(m.reshape(-1)), obj_pix, assume_unique=True)
-                if len(px) < cfg.min_object_points:
+                obj = int(np.count_nonzero(m & (state == 1)))
+                # what the cuts left must pass the filters again (a table patch an object was cut from)
+                if obj < cfg.min_object_points or obj < cfg.min_object_share * int(np.count_nonzero(m & (state >= 0))):
                     continue
+                px = np.flatnonzero((m & (state >= 0)).reshape(-1))  # its floor too (a tray's bed, a bowl's)
                 items_pts.append(P[fi][pix_to_point[px]])
                 items_col.append(rgb[px].astype(np.float64) / 255.0)
                 items_mask.append(m)
@@ -320,6 +370,12 @@ class SamAutoDetector:
             pts = np.concatenate([items_pts[it] for it in members])
             cols = np.concatenate([items_col[it] for it in members])
             built.append((masks, pts, cols))
+        bm = cfg.boundary_margin
+        built = [
+            b for b in built
+            if int(np.count_nonzero(np.any(b[1][:, :2] < lo[:2] + bm, axis=1) | np.any(b[1][:, :2] > hi[:2] - bm, axis=1)
+                                    | (b[1][:, 2] > hi[2] - bm))) < cfg.fixture_points
+        ]
         # deterministic order: by x, then y of the instance's centroid (as detector=geometric)
         built.sort(key=lambda b: (round(float(b[1][:, 0].mean()), 4), round(float(b[1][:, 1].mean()), 4)))
         instances = [ObjectInstance(id=k, masks=tuple(m), points=p, colors=c) for k, (m, p, c) in enumerate(built)]

@@ -9,7 +9,7 @@ import pytest
 
 from fgs_core.interfaces import ConfigError, Detector
 from fgs_core.testing import DetectorSuite
-from fgs_core.testing.frames import make_observation
+from fgs_core.testing.frames import default_shapes, make_observation
 from fgs_core.types import UNNAMED_PREFIX
 
 VOCAB = ["apple", "bowl", "sponge"]
@@ -144,7 +144,8 @@ def test_segment_masks_true_and_bad_masks(sam_dir, scene):
             assert m is not None, (k, fi)
             iou = (m & true).sum() / (m | true).sum()
             assert iou > 0.9, (k, fi, iou)
-        assert np.all(inst.points[:, 2] > 0.004), "table points lifted into the object"
+        shape = default_shapes()[k]
+        assert np.mean(shape.contains(inst.points, tol=0.005)) > 0.98, "points of the table or another object lifted into it"
     assert abs(float(seg.table_point[2])) < 0.005 and seg.table_normal[2] > 0.99
 
     out = _named(det, obs, seg)
@@ -160,8 +161,6 @@ def _named(det, obs, seg):
 
 def test_segment_masks_named_by_a_labeller(sam_dir, scene):
     """A labeller names sam_auto's instances as it names geometric's (same ObjectInstances)."""
-    from fgs_core.testing.frames import default_shapes
-
     obs, truth = scene
     shapes = default_shapes()
 
@@ -184,9 +183,10 @@ def test_segment_masks_named_by_a_labeller(sam_dir, scene):
 # --------------------------------------------------------------------------- the real model
 def test_detect_with_tiny_sam(sam_dir, scene):
     obs, _ = scene
-    # a random model's masks are arbitrary (here large): let the filters pass them to reach the 3D steps
+    # a random model's masks are arbitrary (here one mask of most of the image, table and all): let the
+    # filters pass it (no share, no fixture test) to reach the 3D steps
     det = _detector(sam_dir, points_per_side=4, points_per_batch=8, pred_iou_thresh=-1e9, stability_score_thresh=-1.0,
-                    max_mask_share=1.0, min_object_share=0.0)
+                    max_mask_share=1.0, min_object_share=0.0, fixture_points=10**9)
     assert isinstance(det, Detector)
     masks, scores = det.frame_masks(obs.frames[0].rgb)
     assert masks.dtype == bool and masks.shape[1:] == obs.frames[0].depth.shape and len(masks) == len(scores) >= 1
@@ -219,7 +219,7 @@ def test_detect_named_by_clip(sam_dir, scene, tmp_path):
     obs, _ = scene
     save_tiny_clip(tmp_path / "clip")
     det = _detector(sam_dir, labeller=ClipLabeller(model_path=str(tmp_path / "clip")), points_per_side=4, points_per_batch=16,
-                    pred_iou_thresh=-1e9, stability_score_thresh=-1.0, max_mask_share=1.0, min_object_share=0.0, min_label_score=0.0)
+                    pred_iou_thresh=-1e9, stability_score_thresh=-1.0, max_mask_share=1.0, min_object_share=0.0, fixture_points=10**9, min_label_score=0.0)
     out = det.detect(obs, VOCAB)
     labels = {d.label for f in out.frames for d in f.detections}
     assert labels and labels <= set(VOCAB)
@@ -229,7 +229,7 @@ class TestSamAutoConformance(DetectorSuite):
     @pytest.fixture
     def component(self, sam_dir):
         return _detector(sam_dir, points_per_side=4, points_per_batch=16, pred_iou_thresh=-1e9, stability_score_thresh=-1.0,
-                         max_mask_share=1.0, min_object_share=0.0)
+                         max_mask_share=1.0, min_object_share=0.0, fixture_points=10**9)
 
 
 # --------------------------------------------------------------------------- options and errors
