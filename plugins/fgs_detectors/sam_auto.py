@@ -75,16 +75,16 @@ def separate_from(inner: np.ndarray, rest: np.ndarray, depth: np.ndarray, jump: 
     rest = np.asarray(rest, dtype=bool) & ~inner
     if not inner.any():
         return False
-    grown = ndimage.binary_dilation(inner, structure=np.ones((3, 3), bool))
-    if not (grown & rest).any():
-        return True
-    # work in the box around the border only
-    rows = np.flatnonzero((grown & rest).any(axis=1))
-    cols = np.flatnonzero((grown & rest).any(axis=0))
+    # work in the box around the inner mask only
+    rows = np.flatnonzero(inner.any(axis=1))
+    cols = np.flatnonzero(inner.any(axis=0))
     m = 3 * reach
     y0, y1 = max(rows[0] - m, 0), rows[-1] + m + 1
     x0, x1 = max(cols[0] - m, 0), cols[-1] + m + 1
     inner, rest = inner[y0:y1, x0:x1], rest[y0:y1, x0:x1]
+    grown = ndimage.binary_dilation(inner, structure=np.ones((3, 3), bool))
+    if not (grown & rest).any():
+        return True
     d = np.asarray(depth, dtype=np.float64)[y0:y1, x0:x1]
     ok = np.isfinite(d) & (d > 0)
     near_inner = ndimage.distance_transform_edt(~inner) <= reach
@@ -123,6 +123,7 @@ def objects_not_parts(
     n = len(masks)
     masks = [np.asarray(m, dtype=bool) for m in masks]
     area = np.array([int(np.count_nonzero(m)) for m in masks])
+    box = np.array([_box(m) if area[i] else (0, 0, 0, 0) for i, m in enumerate(masks)], dtype=np.int64).reshape(-1, 4)
     order = sorted(range(n), key=lambda i: (-area[i], i))
     out = {i: masks[i].copy() for i in range(n)}
     dropped: set[int] = set()
@@ -130,10 +131,16 @@ def objects_not_parts(
         if area[b] == 0:
             dropped.add(b)
             continue
+        x0, y0, x1, y1 = box[b]
         for a in order[:pos]:
             if area[a] <= area[b]:
                 continue
-            inter = int(np.count_nonzero(masks[a] & masks[b]))
+            # the boxes' overlap bounds the masks' (cheap rejection of most pairs)
+            w = min(x1, box[a, 2]) - max(x0, box[a, 0])
+            h = min(y1, box[a, 3]) - max(y0, box[a, 1])
+            if w <= 0 or h <= 0 or w * h < nest_share * area[b]:
+                continue
+            inter = int(np.count_nonzero(masks[a][y0:y1, x0:x1] & masks[b][y0:y1, x0:x1]))
             if inter < nest_share * area[b]:
                 continue
             rest = masks[a] & ~masks[b]
@@ -221,6 +228,7 @@ class SamAutoDetector:
         # the table plane as detector=geometric finds it (one finder for both)
         self._plane = GeometricDetector(table_margin=cfg.table_margin, max_table_margin=cfg.max_table_margin, seed=cfg.seed)
         self.last_segmentation: Segmentation | None = None
+        self.last_counts = {"filtered": 0, "objects": 0}
 
     # ------------------------------------------------------------------ SAM
     def _sam(self):
@@ -282,6 +290,18 @@ class SamAutoDetector:
         seg.timings_s["sam_s"] = t_sam
         seg.timings_s["total_s"] = time.perf_counter() - t0
         self.last_segmentation = seg
+        if not seg.instances:
+            n = sum(len(m) for m in per_frame)
+            c = self.last_counts
+            why = (
+                f"SAM gave no mask above pred_iou_thresh={self.cfg.pred_iou_thresh} and stability_score_thresh="
+                f"{self.cfg.stability_score_thresh}; lower those, or check detector.model_path"
+                if n == 0
+                else f"of SAM's {n} masks {c['filtered']} passed the size, image-share and above-the-table filters and "
+                f"{c['objects']} the objects-not-parts rule, and no instance stayed inside the workspace; check the table "
+                "height, the depth units and the workspace, or lower detector.min_object_share"
+            )
+            raise DetectionError(f"{self.component} found no object in {len(obs.frames)} frame(s): {why}")
         return label_instances(obs, seg.instances, vocabulary, self.labeller, self.cfg.min_label_score, self.cfg.unnamed_confidence)
 
     # ------------------------------------------------------------------ 3D
@@ -290,6 +310,7 @@ class SamAutoDetector:
         ``detect``): lifted, filtered, objects kept over parts, merged across views."""
         cfg = self.cfg
         t0 = time.perf_counter()
+        self.last_counts = {"filtered": 0, "objects": 0}  # masks past the filters, past the parts rule
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
         P, VIEW, PIX = [], [], []
         for fi, frame in enumerate(obs.frames):
@@ -339,6 +360,7 @@ class SamAutoDetector:
                 if obj < cfg.min_object_points or obj < cfg.min_object_share * with_depth:
                     continue
                 cands.append(m & (state != -2))
+            self.last_counts["filtered"] += len(cands)
             kept = objects_not_parts(cands, depth, cfg.nest_share, cfg.separate_jump, cfg.separate_share, min_px, state,
                                      cfg.min_object_share, float(np.asarray(frame.camera.K)[0, 0]))
             pix_to_point = np.full(H * W, -1, np.int64)
@@ -350,6 +372,7 @@ class SamAutoDetector:
                 if obj < cfg.min_object_points or obj < cfg.min_object_share * int(np.count_nonzero(m & (state >= 0))):
                     continue
                 px = np.flatnonzero((m & (state >= 0)).reshape(-1))  # its floor too (a tray's bed, a bowl's)
+                self.last_counts["objects"] += 1
                 items_pts.append(P[fi][pix_to_point[px]])
                 items_col.append(rgb[px].astype(np.float64) / 255.0)
                 items_mask.append(m)
@@ -388,7 +411,8 @@ class SamAutoDetector:
         )
 
 
-def _box(mask: np.ndarray) -> tuple[float, float, float, float]:
+def _box(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) pixel box of a non-empty mask (x1, y1 exclusive)."""
     rows = np.flatnonzero(mask.any(axis=1))
     cols = np.flatnonzero(mask.any(axis=0))
-    return float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1)
+    return int(cols[0]), int(rows[0]), int(cols[-1] + 1), int(rows[-1] + 1)

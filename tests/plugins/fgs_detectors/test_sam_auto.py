@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, Detector
+from fgs_core.interfaces import ConfigError, DetectionError, Detector
 from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import default_shapes, make_observation
 from fgs_core.types import UNNAMED_PREFIX
@@ -206,9 +206,12 @@ def test_detect_with_tiny_sam(sam_dir, scene):
     seg = det.last_segmentation
     assert {i.id for i in seg.instances} == {d.instance_id for f in out.frames for d in f.detections}
     assert "sam_s" in seg.timings_s
-    # the default thresholds keep none of a random model's masks: nothing found, no error
-    out = _detector(sam_dir, points_per_side=4, points_per_batch=8).detect(obs, VOCAB)
-    assert all(f.detections == () for f in out.frames)
+    # the default thresholds keep none of a random model's masks: one line saying which to lower
+    with pytest.raises(DetectionError, match=r"found no object in 4 frame\(s\): SAM gave no mask above pred_iou_thresh=0.88"):
+        _detector(sam_dir, points_per_side=4, points_per_batch=8).detect(obs, VOCAB)
+    # masks, but none above the table (all of it filtered as too large)
+    with pytest.raises(DetectionError, match=r"of SAM's \d+ masks 0 passed the size"):
+        _detector(sam_dir, points_per_side=4, points_per_batch=8, pred_iou_thresh=-1e9, stability_score_thresh=-1.0).detect(obs, VOCAB)
 
 
 def test_detect_named_by_clip(sam_dir, scene, tmp_path):
