@@ -104,6 +104,7 @@ class RootConfig:
     variant: str = "default"
     save_images: bool = True
     save_scene: bool = True
+    save_detections: bool = True
     trials: int = 25
     first_seed: int = 0
     observation: Optional[str] = None

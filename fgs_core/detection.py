@@ -5,6 +5,17 @@ which frames need a detector (those without detections, or all of them with
 ``detection.replace_existing=true``), builds the vocabulary the detector may name instances
 from, runs the detector, and returns the observation with the new detections plus a record
 for ``episode.json``. Numpy only; the detector and labeller are whatever the config built.
+
+A detector may also say what it took as the table and what it dropped, for ``detections.png``
+(``fgs_core.detection_image``): the observation it returns carries, in
+``metadata[GEOMETRY_KEY]`` (``"detection_geometry"``), a mapping with any of
+
+* ``"table"``: ``{"point": [x, y, z], "normal": [nx, ny, nz], "polygon": [[x, y], ...] or
+  None}``: the chosen table plane (world frame, metres, unit normal) and the outline of its
+  extent (world xy, at the plane's height);
+* ``"dropped_points"``: (N,3) world points it dropped as outside the table.
+
+``run_detection`` keeps that entry in the observation it returns; nothing else reads it.
 """
 
 from __future__ import annotations
@@ -16,7 +27,9 @@ from typing import Any, Sequence
 from fgs_core.interfaces import ConfigError, ObservationError
 from fgs_core.types import Observation, UNNAMED_PREFIX
 
-__all__ = ["detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record"]
+__all__ = ["GEOMETRY_KEY", "detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record", "unnamed_labels"]
+
+GEOMETRY_KEY = "detection_geometry"
 
 
 def frames_needing_detection(obs: Observation, replace_existing: bool = False) -> list[int]:
@@ -47,18 +60,31 @@ def detection_vocabulary(obs: Observation, instruction: str, nouns: Sequence[str
     return out
 
 
+def _instance_labels(obs: Observation, frames: Sequence[int]) -> dict[int, str]:
+    ids: dict[int, str] = {}
+    for i in frames:
+        for d in tuple(obs.frames[i].detections or ()):
+            if d.instance_id >= 0:
+                ids[int(d.instance_id)] = d.label
+    return ids
+
+
+def unnamed_labels(obs: Observation, frames: Sequence[int] | None = None) -> list[str]:
+    """The labels of the cross-view instances (``instance_id`` >= 0) of ``frames`` (all when
+    None) that nothing named (``object_<k>``), sorted."""
+    ids = _instance_labels(obs, range(len(obs.frames)) if frames is None else frames)
+    return sorted({lab for lab in ids.values() if lab.startswith(UNNAMED_PREFIX)})
+
+
 def detection_record(obs: Observation, frames: Sequence[int], detector_name: str, vocabulary: Sequence[str]) -> dict:
     """What ``episode.json`` says about the stage: the frames it ran on, the instances found
     per frame with their labels, and how many instances stayed unnamed."""
     per_frame = []
-    ids: dict[int, str] = {}
     for i in frames:
         dets = tuple(obs.frames[i].detections or ())
         per_frame.append({"frame": i, "camera": obs.frames[i].camera.name, "labels": [d.label for d in dets]})
-        for d in dets:
-            if d.instance_id >= 0:
-                ids[int(d.instance_id)] = d.label
-    unnamed = sorted({lab for lab in ids.values() if lab.startswith(UNNAMED_PREFIX)})
+    ids = _instance_labels(obs, frames)
+    unnamed = unnamed_labels(obs, frames)
     return {
         "detector": detector_name,
         "frames": per_frame,
@@ -110,4 +136,7 @@ def run_detection(
     for i in todo:
         frames[i] = dataclasses.replace(obs.frames[i], detections=tuple(detected.frames[i].detections or ()))
     out = dataclasses.replace(obs, frames=tuple(frames))
+    geometry = dict(detected.metadata or {}).get(GEOMETRY_KEY)
+    if geometry is not None:
+        out = dataclasses.replace(out, metadata={**dict(obs.metadata or {}), GEOMETRY_KEY: geometry})
     return out, detection_record(out, todo, detector_name, vocabulary)

@@ -42,7 +42,8 @@ def fgs_after_stage(stage: str, result: Any, context: "dict[str, Any]", elapsed_
     the stage produced (the Observation, the Observation with detections, Scene, TaskSpec,
     candidates, scores, Forecast, Plan, Outcome);
     ``context`` the episode's shared state: ``config``, ``seed``, ``run_dir``, ``env``, then as
-    the stages produce them ``observation``, ``scene``, ``task``, ``forecast`` (the selected
+    the stages produce them ``detection`` (the detection stage's record of ``episode.json``,
+    None when no frame needed a detector), ``observation``, ``scene``, ``task``, ``forecast`` (the selected
     candidate replaced by the one planned for, after ``planning``); read it, do not modify it,
     except ``context["files"]`` (name -> path relative to ``run_dir``, the episode's
     ``EpisodeResult.files``), where a recorder adds what it writes into ``run_dir``.

@@ -277,6 +277,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         with timer.stage("detection") as st:
             try:
                 obs, result.detection = _detect(cfg, c, obs, result.instruction)
+                context["detection"] = result.detection
             except (DetectionError, ConfigError) as exc:  # no detector for maskless frames, weights missing
                 result.failure_reason = "detection"
                 result.error = str(exc)

@@ -19,6 +19,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fgs_core.detection import GEOMETRY_KEY
 from fgs_core.geometry import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.interfaces import ConfigError, DetectionError
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
@@ -26,7 +27,7 @@ from fgs_core.validation import validate_observation
 
 from fgs_detectors.config import GeometricDetectorConfig
 
-__all__ = ["GeometricDetector", "Segmentation", "color_features", "merge_named_fragments"]
+__all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "merge_named_fragments"]
 
 _REFERENCE_PIXELS = 320 * 240  # the sizes in pixels of the options are for this image size
 
@@ -154,6 +155,23 @@ class Segmentation:
     timings_s: dict[str, float]
 
 
+def detection_geometry(seg: Segmentation) -> dict:
+    """What ``detections.png`` draws besides the masks (``fgs_core.detection.GEOMETRY_KEY``):
+    the table plane (point, unit normal; its outline ``table_polygon``, (K,2) world xy, when
+    the segmentation has one) and ``dropped_points`` ((N,3) world points dropped as outside
+    the table), in plain lists and arrays."""
+    polygon = getattr(seg, "table_polygon", None)
+    dropped = getattr(seg, "dropped_points", None)
+    return {
+        "table": {
+            "point": [float(v) for v in np.asarray(seg.table_point, float).reshape(3)],
+            "normal": [float(v) for v in np.asarray(seg.table_normal, float).reshape(3)],
+            "polygon": None if polygon is None else np.asarray(polygon, float).reshape(-1, 2).tolist(),
+        },
+        "dropped_points": None if dropped is None else np.asarray(dropped, np.float32).reshape(-1, 3),
+    }
+
+
 class GeometricDetector:
     """Implements ``fgs_core.interfaces.Detector``. ``options`` are the fields of
     ``GeometricDetectorConfig`` (declared there only; ``self.cfg`` holds them);
@@ -202,7 +220,8 @@ class GeometricDetector:
                 if inst.masks[fi] is not None
             )
             frames.append(dataclasses.replace(frame, detections=dets))
-        return dataclasses.replace(obs, frames=tuple(frames))
+        meta = {**dict(obs.metadata or {}), GEOMETRY_KEY: detection_geometry(seg)}
+        return dataclasses.replace(obs, frames=tuple(frames), metadata=meta)
 
     # ------------------------------------------------------------------ segmentation
     def segment(self, obs: Observation) -> Segmentation:

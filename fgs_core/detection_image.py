@@ -1,0 +1,178 @@
+"""``detections.png``: what the detection stage found, drawn over every view.
+
+One tile per frame: the image dimmed, each instance's mask in its own colour (one colour per
+``instance_id`` across the views, so an object has the same colour in every tile), its label
+(the name, or ``object_<k>``) written at the mask, the chosen table plane's outline projected
+into the view (yellow), and the points the detector dropped as outside the table (grey dots
+with a dark centre). The table and the dropped points come from the observation's
+``metadata["detection_geometry"]`` (``fgs_core.detection``) when the detector put them there;
+without them the masks and labels are drawn alone. Numpy and PIL.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fgs_core.types import CameraInfo, Observation
+
+__all__ = ["PALETTE", "instance_colours", "render_detections", "table_outline_world"]
+
+#: distinct colours, cycled (tab10 without its grey, then a few more)
+PALETTE = np.array([
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (188, 189, 34), (23, 190, 207), (0, 0, 128),
+    (128, 0, 0), (0, 128, 128),
+], dtype=np.uint8)
+TABLE_RGB = (255, 230, 0)
+DROPPED_RGB = (170, 170, 170)
+_ALPHA = 0.6
+
+
+def instance_colours(obs: Observation) -> dict[tuple[int, int], tuple[int, int, int]]:
+    """Colour of every detection, keyed by (frame, detection index): one per ``instance_id``
+    (>= 0), in the order the ids first appear; detections with id -1 one each."""
+    key_of: dict[Any, int] = {}
+    out: dict[tuple[int, int], tuple[int, int, int]] = {}
+    for fi, frame in enumerate(obs.frames):
+        for di, d in enumerate(frame.detections or ()):
+            key = ("id", int(d.instance_id)) if d.instance_id >= 0 else ("det", fi, di)
+            k = key_of.setdefault(key, len(key_of))
+            out[(fi, di)] = tuple(int(v) for v in PALETTE[k % len(PALETTE)])
+    return out
+
+
+def table_outline_world(table: Mapping[str, Any]) -> np.ndarray | None:
+    """The table polygon of a ``detection_geometry["table"]`` entry as (K,3) world points: its
+    xy vertices lifted onto the plane (``point``, ``normal``); None without a polygon."""
+    poly = table.get("polygon") if table else None
+    if poly is None or len(poly) < 3:
+        return None
+    xy = np.asarray(poly, float).reshape(-1, 2)
+    p = np.asarray(table.get("point", (0.0, 0.0, 0.0)), float).reshape(3)
+    n = np.asarray(table.get("normal", (0.0, 0.0, 1.0)), float).reshape(3)
+    if abs(n[2]) < 1e-6:
+        return None
+    z = p[2] - (n[0] * (xy[:, 0] - p[0]) + n[1] * (xy[:, 1] - p[1])) / n[2]
+    return np.column_stack([xy, z])
+
+
+def _project(camera: CameraInfo, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    uv, z = camera.project(pts)
+    return uv, z > 1e-3
+
+
+def _polyline(camera: CameraInfo, outline: np.ndarray, samples: int = 24) -> list[np.ndarray]:
+    """The closed outline, densified and cut where it goes behind the camera: runs of (u, v)."""
+    closed = np.vstack([outline, outline[:1]])
+    t = np.linspace(0.0, 1.0, samples, endpoint=False)
+    dense = np.concatenate([a + t[:, None] * (b - a) for a, b in zip(closed[:-1], closed[1:])] + [closed[-1:]])
+    uv, ok = _project(camera, dense)
+    runs, cur = [], []
+    for q, good in zip(uv, ok):
+        if good and np.all(np.isfinite(q)):
+            cur.append(q)
+        elif cur:
+            runs.append(np.array(cur))
+            cur = []
+    if cur:
+        runs.append(np.array(cur))
+    return [r for r in runs if len(r) > 1]
+
+
+def _label_anchor(mask: np.ndarray) -> tuple[int, int]:
+    """A pixel of the mask near its centre (the mask pixel nearest its centroid)."""
+    v, u = np.nonzero(mask)
+    cu, cv = u.mean(), v.mean()
+    k = int(np.argmin((u - cu) ** 2 + (v - cv) ** 2))
+    return int(u[k]), int(v[k])
+
+
+def _tile(obs: Observation, fi: int, colours: Mapping[tuple[int, int], tuple[int, int, int]], outline: np.ndarray | None,
+          dropped: np.ndarray | None) -> Any:
+    from PIL import Image, ImageDraw
+
+    frame = obs.frames[fi]
+    rgb = np.asarray(frame.rgb, dtype=np.float32)
+    img = 0.55 * rgb + 0.45 * 255.0 * 0.5  # dimmed, so the colours stand out
+    dets = tuple(frame.detections or ())
+    for di, d in enumerate(dets):
+        m = np.asarray(d.mask, bool)
+        if m.shape == img.shape[:2] and m.any():
+            img[m] = (1 - _ALPHA) * img[m] + _ALPHA * np.asarray(colours[(fi, di)], np.float32)
+    canvas = Image.fromarray(np.clip(img, 0, 255).astype(np.uint8))
+    draw = ImageDraw.Draw(canvas)
+    H, W = img.shape[:2]
+    if dropped is not None and len(dropped):
+        uv, ok = _project(frame.camera, dropped)
+        uv = uv[ok & np.all(np.isfinite(uv), axis=1)]
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+        uv = uv[inside]
+        if len(uv) > 4000:  # a sparse pattern is enough to show where they are
+            uv = uv[np.random.default_rng(0).choice(len(uv), 4000, replace=False)]
+        for u, v in uv:
+            draw.ellipse([u - 1.5, v - 1.5, u + 1.5, v + 1.5], fill=DROPPED_RGB, outline=(60, 60, 60))
+    if outline is not None:
+        for run in _polyline(frame.camera, outline):
+            draw.line([tuple(map(float, q)) for q in run], fill=TABLE_RGB, width=2)
+    placed: list[tuple[int, int, int]] = []
+    for di, d in enumerate(dets):  # labels last: on top of everything
+        m = np.asarray(d.mask, bool)
+        if m.shape != (H, W) or not m.any():
+            continue
+        u, v = _label_anchor(m)
+        text = str(d.label)
+        tw = 6 * len(text) + 4
+        top = int(np.nonzero(m.any(axis=1))[0][0])  # just above the mask, so the mask stays visible
+        y0 = top - 16 if top >= 16 else min(int(np.nonzero(m.any(axis=1))[0][-1]) + 4, H - 13)
+        x0 = min(max(u - tw // 2, 0), max(W - tw, 0))
+        for _ in range(8):  # off the labels already placed
+            if not any(x0 < a + w_ and a < x0 + tw and y0 < b + 13 and b < y0 + 13 for a, b, w_ in placed):
+                break
+            y0 = y0 - 14 if y0 >= 14 else y0 + 14
+        placed.append((x0, y0, tw))
+        draw.line([(u, v), (min(max(u, x0), x0 + tw), y0 + 12 if y0 < v else y0)], fill=colours[(fi, di)], width=1)
+        draw.rectangle([x0, y0, x0 + tw, y0 + 12], fill=(255, 255, 255), outline=colours[(fi, di)])
+        draw.text((x0 + 2, y0), text, fill=(0, 0, 0))
+    return canvas
+
+
+def render_detections(obs: Observation, path: str, geometry: Mapping[str, Any] | None = None, columns: int = 3,
+                      max_tile_width: int = 640, frames: Sequence[int] | None = None) -> str:
+    """Write the detections of ``obs`` (the frames ``frames``, all by default) as one image at
+    ``path``; returns ``path``. ``geometry``: the detector's ``detection_geometry`` entry
+    (default: the observation's own)."""
+    from PIL import Image, ImageDraw
+
+    if geometry is None:
+        from fgs_core.detection import GEOMETRY_KEY
+
+        geometry = dict(obs.metadata or {}).get(GEOMETRY_KEY) or {}
+    outline = table_outline_world(dict(geometry.get("table") or {}))
+    dropped = geometry.get("dropped_points")
+    dropped = None if dropped is None else np.asarray(dropped, float).reshape(-1, 3)
+    colours = instance_colours(obs)
+    frames = list(range(len(obs.frames))) if frames is None else list(frames)
+    tiles = []
+    for fi in frames:
+        t = _tile(obs, fi, colours, outline, dropped)
+        if t.width > max_tile_width:
+            t = t.resize((max_tile_width, int(round(t.height * max_tile_width / t.width))))
+        tiles.append((fi, t))
+    if not tiles:
+        raise ValueError("no frame to draw")
+    head = 16
+    columns = max(1, min(columns, len(tiles)))
+    rows = (len(tiles) + columns - 1) // columns
+    tw, th = max(t.width for _, t in tiles), max(t.height for _, t in tiles)
+    sheet = Image.new("RGB", (columns * tw, rows * (th + head)), (255, 255, 255))
+    draw = ImageDraw.Draw(sheet)
+    for k, (fi, t) in enumerate(tiles):
+        x, y = (k % columns) * tw, (k // columns) * (th + head)
+        n = len(tuple(obs.frames[fi].detections or ()))
+        extra = ("; yellow: table" if outline is not None else "") + ("; grey dots: dropped" if dropped is not None and len(dropped) else "")
+        draw.text((x + 3, y + 2), f"{obs.frames[fi].camera.name}: {n} instances{extra}", fill=(0, 0, 0))
+        sheet.paste(t, (x, y + head))
+    sheet.save(path)
+    return path
