@@ -27,7 +27,7 @@ from typing import Any, Sequence
 from fgs_core.interfaces import ConfigError, ObservationError
 from fgs_core.types import Observation, UNNAMED_PREFIX
 
-__all__ = ["GEOMETRY_KEY", "detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record", "unnamed_labels"]
+__all__ = ["GEOMETRY_KEY", "detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record", "unnamed_labels", "distinct_unnamed", "is_unnamed"]
 
 GEOMETRY_KEY = "detection_geometry"
 
@@ -57,6 +57,38 @@ def detection_vocabulary(obs: Observation, instruction: str, nouns: Sequence[str
         c = _clean(w)
         if c and c not in out:
             out.append(c)
+    return out
+
+
+_UNNAMED_RE = re.compile(rf"^{re.escape(UNNAMED_PREFIX)}(\d+)$")
+
+
+def is_unnamed(label: str, bare: str = "object") -> bool:
+    """Whether ``label`` says nothing named the object: ``object_<k>``, or the bare ``bare``."""
+    return label == bare or bool(_UNNAMED_RE.match(label))
+
+
+def distinct_unnamed(labels: Sequence[str], sizes: Sequence[float], bare: str = "object") -> list[str]:
+    """``labels`` with every unnamed one made unique, the named ones unchanged.
+
+    An ``object_<k>`` held by several entries stays with the largest (``sizes``: points,
+    voxels; the first of equal ones) and the others take new numbers; a bare ``bare`` label
+    (a representation's "no detection saw it") takes a new number too. New numbers follow the
+    highest ``<k>`` among ``labels``, given in list order, so the labels are stable for a
+    given detection (an instance the representation keeps whole keeps its detector's
+    ``object_<instance id>``)."""
+    labels = [str(v) for v in labels]
+    nums = [int(m.group(1)) for m in map(_UNNAMED_RE.match, labels) if m]
+    nxt = max(nums) + 1 if nums else 0
+    keeper: dict[str, int] = {}
+    for i, lab in enumerate(labels):
+        if _UNNAMED_RE.match(lab) and (lab not in keeper or float(sizes[i]) > float(sizes[keeper[lab]])):
+            keeper[lab] = i
+    out = list(labels)
+    for i, lab in enumerate(labels):
+        if lab == bare or (_UNNAMED_RE.match(lab) and keeper[lab] != i):
+            out[i] = f"{UNNAMED_PREFIX}{nxt}"
+            nxt += 1
     return out
 
 

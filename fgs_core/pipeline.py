@@ -398,16 +398,31 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         available=available,
     )
     if opts.get("names"):  # names a person gave in `fgs view RUN_DIR --name` (fgs_core/names_file.py)
-        from fgs_core.names_file import apply_names, read_names
+        from fgs_core.detection import detection_record, unnamed_labels
+        from fgs_core.names_file import apply_edits, apply_names, read_names_file
 
         path = str(opts["names"])
-        obs, applied = apply_names(obs, read_names(path), float(opts.get("name_match_m", 0.04)))
+        match_m = float(opts.get("name_match_m", 0.04))
+        doc = read_names_file(path)
+        obs, edits = apply_edits(obs, doc.added, doc.merged, match_m)  # added, split and merged instances first
+        obs, applied = apply_names(obs, doc.names, match_m)
         record = dict(record or {"detector": None})
-        record["names"] = {"file": os.path.abspath(path), **applied}
+        frames = [f["frame"] for f in record.get("frames") or []] or list(range(len(obs.frames)))
+        record.update({k: v for k, v in detection_record(obs, frames, "", ()).items() if k in ("frames", "instances")})
+        record["unnamed"] = unnamed_labels(obs, frames)  # what the names file named is no longer unnamed
+        record["names"] = {"file": os.path.abspath(path), **applied, **({k: v for k, v in edits.items() if v})}
         for u in applied["unmatched"]:
             near = "no instance" if u["nearest_m"] is None else f"the nearest instance is {100 * u['nearest_m']:.1f} cm away"
             print(f"[detection] the name {u['name']!r} of {path} matched no instance within "
                   f"{100 * applied['match_m']:.1f} cm ({near}); raise detection.name_match_m if the scene moved", file=sys.stderr)
+        for a in edits["added"]:
+            if a["instance_id"] is None:
+                print(f"[detection] the added instance {a['id']} ({a['name'] or 'unnamed'}) of {path} met no view's depth pixels; "
+                      "the scene moved, or the cameras did", file=sys.stderr)
+        for m in edits["merged"]:
+            if m.get("unmatched"):
+                print(f"[detection] the merge of {', '.join(m['ids'])} in {path} found no instance within {100 * match_m:.1f} cm of "
+                      f"each part (nearest: {m['nearest_m']} m); raise detection.name_match_m if the scene moved", file=sys.stderr)
     return obs, record
 
 

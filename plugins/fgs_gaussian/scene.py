@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fgs_core.detection import distinct_unnamed, is_unnamed
 from fgs_core.geometry import convex_hull_2d
 from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
@@ -234,7 +235,11 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
     objects: list[SceneObject] = []
     used = np.zeros(n, dtype=bool)
     count: dict[str, int] = {}
-    for label, ind in groups:
+    # unnamed objects get distinct labels (two pieces of one detection; no semantics at all)
+    renamed = distinct_unnamed([g[0] for g in groups], [len(g[1]) for g in groups])
+    was = {k: g[0] for k, g in enumerate(groups) if g[0] != renamed[k]}
+    groups = [(new, ind) for new, (_, ind) in zip(renamed, groups)]
+    for gi, (label, ind) in enumerate(groups):
         k = count.get(label, 0)
         count[label] = k + 1
         ind = np.sort(ind)
@@ -244,10 +249,12 @@ def extract_objects(model: GaussianModel, workspace: Bounds, table_height: float
             mean_scores = np.clip(scores[ind].mean(axis=0), 0.0, 1.0)
             order = np.argsort(-mean_scores)
             ls = {vocab[j]: float(mean_scores[j]) for j in order}
+            if gi in was and was[gi] in ls:  # a renamed unnamed piece scores under its own label
+                ls[label] = ls.pop(was[gi])
         est = estimate_supports(means[ind], table_height)  # the core's one rule, as for the point cloud
         objects.append(
             SceneObject(
-                id=f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
+                id=label if is_unnamed(label) else f"{label.replace(' ', '_')}_{k}", label=label, points=means[ind].copy(), colors=colors[ind].copy(),
                 indices=ind, label_scores=ls, supports=est.supports, support_evidence=est.evidence,
             )
         )

@@ -18,7 +18,8 @@ Steps of ``build(obs, features)``:
    in a bowl) along the voxels' labels, merge same-label components that the same 2D
    detection covers (one object seen in pieces), remove unlabelled parts reaching the
    workspace border (the robot arm), drop tiny ones;
-7. make ``SceneObject``s (id ``<label>_<k>``, label scores with one vote per view, so a
+7. make ``SceneObject``s (id ``<label>_<k>``; an unnamed object's label is made unique,
+   ``object_<k>``, and is its id (``fgs_core.detection.distinct_unnamed``); label scores with one vote per view, so a
    missed mask or a wrong label in one view is outvoted; support surfaces; the floor and base
    points that fell in the table band given back) and the ``PointCloudScene``.
 """
@@ -33,6 +34,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
+from fgs_core.detection import distinct_unnamed, is_unnamed
 from fgs_core.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
 
@@ -244,7 +246,7 @@ class PointCloudRepresentation:
     ``merge_min_share``: two same-label clusters merge when, in some view, at least this
     share of each one's points falls in the same 2D detection; ``feature_temperature``:
     softmax temperature turning feature similarities into votes; ``min_feature_score``: pixels whose best similarity is lower do not vote;
-    ``keep_unlabelled``: keep clusters no detection saw, labelled ``"object"`` (unlabelled
+    ``keep_unlabelled``: keep clusters no detection saw, labelled ``"object_<k>"`` (unlabelled
     parts reaching the workspace's sides or top, such as the robot arm, always go);
     ``min_view_points``: a view takes part in a cluster's vote when it sees at least this many
     of its points; splitting a cluster by label needs the label in two views;
@@ -481,6 +483,10 @@ class PointCloudRepresentation:
                 records.append((label, float(c[0]), float(c[1]), members, scores))
             records = _give_unclaimed_labels(records, vocabulary)
             records.sort(key=lambda r: (r[0], r[1], r[2]))
+            # unnamed objects get distinct labels (two pieces of one detection, clusters no detection saw)
+            labels = distinct_unnamed([r[0] for r in records], [len(r[3]) for r in records], bare=UNKNOWN)
+            records = [(new, x, y, m, sc if new == old else {new: max(sc.values(), default=1.0)})
+                       for new, (old, x, y, m, sc) in zip(labels, records)]
             counts: dict[str, int] = {}
             offset = 0
             for label, _, _, members, scores in records:
@@ -502,7 +508,7 @@ class PointCloudRepresentation:
                 offset += len(pts)
                 objects.append(
                     SceneObject(
-                        id=f"{_safe_id(label)}_{k}",
+                        id=label if is_unnamed(label) else f"{_safe_id(label)}_{k}",  # unnamed labels are unique
                         label=label,
                         points=pts,
                         colors=cols.astype(np.float32),

@@ -24,7 +24,7 @@ class PointCloudConfig:
     merge_min_share: float = 0.5       # share of a cluster's points in a view that one 2D detection must cover to merge it with others of that detection
     feature_temperature: float = 0.05  # softmax temperature from feature similarity to votes
     min_feature_score: float = 0.0     # pixels whose best similarity is lower do not vote
-    keep_unlabelled: bool = True       # keep clusters no detection saw (label "object")
+    keep_unlabelled: bool = True       # keep clusters no detection saw (labelled object_<k>, each its own)
     min_view_points: int = 15          # points a view must see of a cluster to vote on its label
     estimate_supports: bool = True     # container floors and flat tops
     container_min_wall: float = 0.012  # least rim height above the floor for a container

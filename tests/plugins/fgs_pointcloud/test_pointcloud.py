@@ -177,7 +177,9 @@ def test_no_detections_still_gives_spatial_objects(rep):
     obs, _ = make_observation()
     bare = dataclasses.replace(obs, frames=tuple(dataclasses.replace(f, detections=()) for f in obs.frames))
     scene = rep.build(bare)
-    assert len(scene.objects) == 3 and all(o.label == "object" for o in scene.objects)
+    # unnamed, each its own label (object_<k>), which is its id
+    assert len(scene.objects) == 3 and sorted(o.label for o in scene.objects) == ["object_0", "object_1", "object_2"]
+    assert all(o.id == o.label for o in scene.objects)
 
 
 def test_support_surfaces(clean_scene):
