@@ -73,6 +73,13 @@ def describe_scene(scene: Scene, ids: Sequence[str] | None = None) -> str:
     return text
 
 
+def missing_instance_hint(noun: str) -> str:
+    """What to do when no instance answers ``noun``: the detector may have missed it."""
+    return (f"no instance was found for {noun!r}: if it is in the views, the detector missed it; add it with "
+            f"`fgs view RUN_DIR --name` (shift-drag a box over its points, *Add as a new object*, name it {noun!r}) "
+            "and rerun with the command it prints")
+
+
 # ----------------------------------------------------------------------------- colour
 
 
@@ -317,7 +324,7 @@ class ObjectMatcher:
             if float((E[1:] @ E[0]).max()) >= self.close_threshold:
                 return
         raise GroundingError(
-            f"there is no {head!r} in the scene ({np_.text!r}); the scene has: {describe_scene(scene)}",
+            f"there is no {head!r} in the scene ({np_.text!r}); {missing_instance_hint(head)}; the scene has: {describe_scene(scene)}",
             candidates=[o.id for o in scene.objects],
         )
 
@@ -356,7 +363,7 @@ class ObjectMatcher:
             raise GroundingError(
                 f"no object in the scene matches {np_.text!r} (best: "
                 + ", ".join(f"{scene.object(i).label} ({i}) {s:.2f}" for i, s in top)
-                + f", below {self.min_score}); the scene has: {describe_scene(scene)}",
+                + f", below {self.min_score}); {missing_instance_hint(np_.core or np_.text)}; the scene has: {describe_scene(scene)}",
                 candidates=[i for i, _ in top],
             )
         has_attr = bool(np_.colors or np_.sizes or np_.positions or np_.post_positions)

@@ -47,6 +47,11 @@ def test_missing_object_message_lists_scene(rule_grounder, scene):
         rule_grounder.ground("put the banana in the bowl", scene)
     msg = str(e.value)
     assert "banana" in msg and "apple (apple_0)" in msg and "bowl (bowl_0)" in msg
+    # it says no instance was found for the noun, and how a person adds the one the detector missed
+    assert "no instance was found for 'banana'" in msg and "fgs view RUN_DIR --name" in msg and "Add as a new object" in msg
+    with pytest.raises(GroundingError) as e:
+        rule_grounder.ground("put the apple on the box", scene)
+    assert "no instance was found for 'box'" in str(e.value)
 
 
 def test_on_reinterpreted_for_container(rule_grounder, scene):
