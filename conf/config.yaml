@@ -26,7 +26,7 @@ max_plan_attempts: 5    # walk down the ranking until a candidate plans, at most
 variant: default        # a label for this pipeline configuration in summaries and reports
 save_images: true       # forecast.png and the evaluation camera's before/after images
 save_scene: true        # scene.ply
-save_detections: true   # detections.png, when the detection stage ran (fgs_core/detection_image.py)
+save_detections: true   # detections.png (with save_images), when the detection stage ran (fgs_core/detection_image.py)
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
 observation: null       # env=recorded: the capture folder or transforms.json to load

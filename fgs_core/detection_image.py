@@ -17,7 +17,7 @@ import numpy as np
 
 from fgs_core.types import CameraInfo, Observation
 
-__all__ = ["PALETTE", "instance_colours", "render_detections", "table_outline_world"]
+__all__ = ["PALETTE", "instance_colours", "observed_points", "render_detections", "table_outline_world", "write_observed_points"]
 
 #: distinct colours, cycled (tab10 without its grey, then a few more)
 PALETTE = np.array([
@@ -175,4 +175,49 @@ def render_detections(obs: Observation, path: str, geometry: Mapping[str, Any] |
         draw.text((x + 3, y + 2), f"{obs.frames[fi].camera.name}: {n} instances{extra}", fill=(0, 0, 0))
         sheet.paste(t, (x, y + head))
     sheet.save(path)
+    return path
+
+
+def observed_points(obs: Observation, voxel: float = 0.004) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The observation's valid-depth points inside its workspace, one per ``voxel`` (metres;
+    the first point met): world points (N,3), colours (N,3) uint8 and the ``instance_id`` of
+    the detection that holds each one's pixel (-1: none, or a detection without an id)."""
+    from fgs_core.geometry import backproject, voxel_ids
+
+    P, C, I = [], [], []
+    for frame in obs.frames:
+        pts, pix = backproject(frame.depth, frame.camera)
+        inst = np.full(np.asarray(frame.depth).size, -1, np.int32)
+        for d in frame.detections or ():
+            inst[np.asarray(d.mask, bool).reshape(-1)] = int(d.instance_id)
+        P.append(pts)
+        C.append(np.asarray(frame.rgb).reshape(-1, 3)[pix])
+        I.append(inst[pix])
+    P = np.concatenate(P) if P else np.zeros((0, 3))
+    C = np.concatenate(C) if C else np.zeros((0, 3), np.uint8)
+    I = np.concatenate(I) if I else np.zeros(0, np.int32)
+    lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+    inside = np.all((P >= lo) & (P <= hi), axis=1)
+    P, C, I = P[inside], C[inside], I[inside]
+    if len(P) and voxel > 0:
+        inv, _, _ = voxel_ids(P, voxel, lo)
+        _, first = np.unique(inv, return_index=True)
+        P, C, I = P[first], C[first], I[first]
+    return P, np.asarray(C, np.uint8), I
+
+
+def write_observed_points(obs: Observation, path: str, voxel: float = 0.004) -> str:
+    """``observed.ply``: ``observed_points`` as a binary PLY (``x y z`` float32, ``red green
+    blue`` uchar, ``instance`` int32: the detection's ``instance_id``, -1 none); what
+    ``fgs view RUN_DIR --name`` offers a person to add the objects the detector missed."""
+    from fgs_core.ply import write_vertices
+
+    P, C, I = observed_points(obs, voxel)
+    tmp = path + ".tmp.ply"
+    write_vertices(tmp, {"x": P[:, 0].astype(np.float32), "y": P[:, 1].astype(np.float32), "z": P[:, 2].astype(np.float32),
+                         "red": C[:, 0], "green": C[:, 1], "blue": C[:, 2], "instance": I.astype(np.int32)},
+                   comments=[f"fgs observed points: valid depth inside the workspace, one per {voxel:g} m voxel"])
+    import os
+
+    os.replace(tmp, path)
     return path

@@ -13,7 +13,9 @@ Written here, into ``context["run_dir"]``:
   ``ShowsOutcome``);
 * after ``detection``, when the stage ran (frames came without masks): ``detections.png``, each
   view with the instances' masks, labels, the table outline and the dropped points
-  (``save_detections``; ``fgs_core.detection_image``);
+  (``save_images`` and ``save_detections``; ``fgs_core.detection_image``), and
+  ``observed.ply``, the observation's points with the instance of each, one per 4 mm voxel
+  (``save_scene``: what ``fgs view RUN_DIR --name`` offers to add a missed object from);
 * after ``representation``: ``scene.ply`` (``save_scene``; a scene that cannot export skips it);
 * after ``selection`` with no candidate selected, and after ``planning``: ``forecast.png``, the
   ranked candidates drawn from the env's evaluation camera, else the first view
@@ -69,11 +71,17 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
     if stage in ("observe", "execution") and _option(context, "save_images") and isinstance(env, ShowsOutcome):
         name = "before.png" if stage == "observe" else "after.png"
         files[name[:-4]] = save_png(env.eval_image(), run_dir, name)
-    elif stage == "detection" and context.get("detection") is not None and result is not None and _option(context, "save_detections"):
-        from fgs_core.detection_image import render_detections
+    elif stage == "detection" and context.get("detection") is not None and result is not None:
+        if _option(context, "save_images") and _option(context, "save_detections"):
+            from fgs_core.detection_image import render_detections
 
-        render_detections(result, os.path.join(run_dir, "detections.png"))
-        files["detections"] = "detections.png"
+            render_detections(result, os.path.join(run_dir, "detections.png"))
+            files["detections"] = "detections.png"
+        if _option(context, "save_scene"):  # the points `fgs view RUN_DIR --name` offers to add a missed object from
+            from fgs_core.detection_image import write_observed_points
+
+            write_observed_points(result, os.path.join(run_dir, "observed.ply"))
+            files["observed"] = "observed.ply"
     elif stage == "representation" and _option(context, "save_scene"):
         path = os.path.join(run_dir, "scene.ply")
         tmp = os.path.join(run_dir, "scene.tmp.ply")

@@ -202,6 +202,100 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
     assert all(a["distance_m"] < 0.02 for a in applied["applied"])
 
 
+def _sim_truth():
+    """Where the simulator put each object in seed 0 of apple_to_bowl, and its label."""
+    import importlib.resources
+
+    import yaml
+
+    from fgs_sim.env import SimEnv
+
+    root = importlib.resources.files("fgs_conf")
+    env = SimEnv(task=yaml.safe_load(root.joinpath("task", "apple_to_bowl.yaml").read_text()),
+                 robot=yaml.safe_load(root.joinpath("robot", "ur5e.yaml").read_text()))
+    env.reset(0)
+    truth = {env._objects[n].label: env.object_pose(n)[:3, 3] for n in env.object_names}
+    env.close()
+    return truth
+
+
+def test_a_person_adds_the_object_the_detector_missed_and_the_rerun_has_it_in_every_view(tmp_path):
+    import threading
+    import time
+
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    # a detector that misses the small objects (the apple among them), nothing keeps what it missed
+    run = tmp_path / "missed"
+    opts = ["env=sim_nomask", "~labeller", "representation=pointcloud", "detector.min_object_voxels=700",
+            "representation.keep_unlabelled=false"]
+    out = fgs("run", f"hydra.run.dir={run}", *opts, "save_images=false")
+    assert out.returncode != 0 and "no instance was found for 'apple'" in out.stderr and "fgs view RUN_DIR --name" in out.stderr
+    assert (run / "observed.ply").is_file()
+    truth = _sim_truth()
+
+    from fgs_viewer.app import name_run_dir
+    from fgs_viewer.naming import ViewerLabeller
+    from fgs_viewer.select import close_live_viewers
+
+    objects = json.loads((run / "episode.json").read_text())["scene"]["objects"]
+    lab = ViewerLabeller(port=0, timeout_s=120, show_scene=False)
+    printed, result = [], {}
+
+    class Out:
+        def write(self, text):
+            printed.append(text)
+
+        def flush(self):
+            pass
+
+    R = np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]])  # a camera looking straight down (OpenCV frame in the world)
+    x, y, z, w = Rotation.from_matrix(R).as_quat()
+    th = threading.Thread(target=lambda: result.setdefault("path", name_run_dir(str(run), labeller=lab, out=Out())), daemon=True)
+    th.start()
+    try:
+        deadline = time.monotonic() + 60
+        while getattr(lab, "_add_boxed", None) is None:
+            assert time.monotonic() < deadline, "the naming page did not come up"
+            time.sleep(0.05)
+        s = lab._session
+        how = {}
+        for name in ("apple", "bowl"):
+            near = [k for k, o in enumerate(objects) if np.linalg.norm(np.asarray(o["centroid"])[:2] - truth[name][:2]) < 0.03]
+            if near:  # found: name it
+                lab._select(near[0])
+                how[name] = "named"
+            else:  # missed: a box over its middle, seen from above, grown to its surface
+                lab._on_box(truth[name] + [0, 0, 0.5], (w, x, y, z), 0.6, 1.0, (0.48, 0.48), (0.52, 0.52))
+                assert lab._add_boxed() is not None
+                how[name] = "added"
+            lab._decide(name)
+        assert how["apple"] == "added"
+        added = [k for k in range(len(s.ids)) if s.ids[k].startswith("added_")]
+        apple = s.points[added[0]]
+        assert np.linalg.norm(apple.mean(axis=0)[:2] - truth["apple"][:2]) < 0.02 and apple[:, 2].max() > 0.05
+        s.done.set()  # what Done naming does
+        th.join(30)
+    finally:
+        close_live_viewers()
+    names = json.loads((run / "names.json").read_text())
+    assert [a["name"] for a in names["added"]][:1] == ["apple"] and len(names["added"][0]["points"]) > 50
+    text = "".join(printed)
+    assert "added_0 (added" in text
+    command = shlex.split(text.split("rerun with these names:")[1].strip().splitlines()[0])
+    rerun = fgs(*command[1:], "save_images=false", "save_scene=false")
+    ep2 = json.loads((tmp_path / "missed-named" / "episode.json").read_text())
+    assert ep2["failure_reason"] not in ("detection", "grounding"), ep2.get("error")
+    rec = ep2["detection"]["names"]["added"][0]
+    assert rec["name"] == "apple" and rec["instance_id"] is not None and min(rec["pixels"]) > 100  # a mask in every view
+    assert "apple" in ep2["detection"]["frames"][0]["labels"] and "apple" not in ep2["detection"]["unnamed"]
+    assert [o["label"] for o in ep2["scene"]["objects"]].count("apple") == 1
+    assert ep2["task_spec"]["object"] == next(o["id"] for o in ep2["scene"]["objects"] if o["label"] == "apple")
+    if "planning" not in (ep2.get("error") or "") and "placo" not in (ep2.get("error") or ""):
+        assert rerun.returncode == 0 and ep2["success"], ep2["failure_reason"]
+
+
 def test_one_hd_camera_without_masks_runs_the_whole_episode(tmp_path):
     # a real rig's case: one 1280x720 RGB-D camera with the depth noise of env=sim, no masks
     out = fgs("run", f"hydra.run.dir={tmp_path}", "env=sim_nomask", "env.image_width=1280", "env.image_height=720", "env.num_cameras=1",

@@ -343,15 +343,82 @@ def rerun_command(run_dir: str, names_path: str) -> str:
     return " ".join(shlex.quote(a) for a in args)
 
 
+def _observed(run_dir: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """The points and colours (in [0,1]) of the run's ``observed.ply`` (written after the
+    detection stage), or None without one."""
+    path = os.path.join(run_dir, "observed.ply")
+    if not os.path.isfile(path):
+        return None
+    from fgs_core.ply import read_vertices
+
+    v = read_vertices(path).properties
+    P = np.column_stack([v["x"], v["y"], v["z"]]).astype(float)
+    C = np.column_stack([v["red"], v["green"], v["blue"]]).astype(float) / 255.0
+    return P, C
+
+
+def _carve_points(points: np.ndarray, limit: int = 3000) -> tuple[np.ndarray, float]:
+    """At most ``limit`` of an added instance's points for the names file, and the radius the
+    rerun carves the views with around them: twice their median spacing, 6 mm to 2 cm."""
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(points, float).reshape(-1, 3)
+    if len(P) > limit:
+        P = P[np.random.default_rng(0).choice(len(P), limit, replace=False)]
+    if len(P) < 2:
+        return P, 0.008
+    d = cKDTree(P).query(P, k=2)[0][:, 1]
+    return P, float(np.clip(2.0 * np.median(d), 0.006, 0.02))
+
+
+def session_entries(session: Any, todo: Sequence[dict], detected: Sequence[str] | None = None) -> tuple[list, list, list]:
+    """The names file's ``names``, ``added`` and ``merged`` entries of a naming session
+    (``fgs_viewer.naming._Session``) over the run's objects ``todo`` (episode.json's, in the
+    session's order): see ``fgs_core.names_file``. ``detected``: the labels the detection
+    stage gave (None: every object came from it); an object of the scene with another label
+    (a cluster the representation kept that no detection saw) has no instance for a name to
+    go to on the rerun, so once named, split, or merged it is written as an added one, cut
+    out of the views by its points."""
+    from fgs_core.names_file import AddedEntry, MergedEntry, NameEntry
+
+    detected_set = None if detected is None else set(detected)
+
+    def carve(k: int):
+        if session.carve[k] is not None:
+            return session.carve[k]
+        if k < len(todo) and detected_set is not None and str(todo[k].get("label", todo[k]["id"])) not in detected_set:
+            used = session.names[k] or session.gone[k] or session.touched[k] or session.parts[k]
+            return session.points[k] if used else None
+        return None
+
+    names, added, merged = [], [], []
+    carves = [carve(k) for k in range(len(session.ids))]
+    for k, pts in enumerate(carves):
+        if pts is not None:
+            name = session.names[k] if not session.gone[k] and not session.parts[k] else None
+            pts, radius = _carve_points(pts)
+            added.append(AddedEntry(session.ids[k], name, pts, radius, session.source[k]))
+    for k in session.live():
+        if session.parts[k]:
+            merged.append(MergedEntry(tuple(i for i, _ in session.parts[k]), tuple(c for _, c in session.parts[k]), session.names[k]))
+        elif carves[k] is None and session.names[k]:
+            o = todo[k]
+            c = o.get("centroid") if not session.touched[k] and o.get("centroid") is not None else session.points[k].mean(axis=0)
+            names.append(NameEntry(session.ids[k], session.names[k], tuple(float(v) for v in c)))
+    return names, added, merged
+
+
 def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeout_s: float = 0.0, all_objects: bool = False,
                  out=None, labeller: Any = None) -> str | None:
     """``fgs view RUN_DIR --name``: a person names the run's unnamed objects (``object_<k>``;
-    every object with ``all_objects``) in the browser; the names go to ``RUN_DIR/names.json``
-    (``fgs_core.names_file``) and the command that reruns with them is printed. Returns the
-    file's path, or None when nothing was named (no file is written then)."""
+    every object with ``all_objects``) in the browser, and may add the objects the detector
+    missed (from ``observed.ply``'s points that no object holds), split one or merge two
+    (``fgs_viewer.naming``); all of it goes to ``RUN_DIR/names.json`` (``fgs_core.names_file``)
+    and the command that reruns with it is printed. Returns the file's path, or None when
+    nothing was named or changed (no file is written then)."""
     import sys
 
-    from fgs_core.names_file import NameEntry, write_names
+    from fgs_core.names_file import write_names
     from fgs_core.types import UNNAMED_PREFIX, ObjectInstance
 
     from fgs_viewer.naming import ViewerLabeller, dimmed
@@ -360,30 +427,49 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     view = from_run_dir(run_dir)
     with open(os.path.join(run_dir, "episode.json")) as fh:
         ep = json.load(fh)
-    objects = [o for o in (ep.get("scene") or {}).get("objects") or [] if o.get("id") in view.objects]
+    scene = ep.get("scene") or {}
+    objects = [o for o in scene.get("objects") or [] if o.get("id") in view.objects]
     todo = [o for o in objects if all_objects or str(o.get("label", o["id"])).startswith(UNNAMED_PREFIX)]
-    if not todo:
+    observed = _observed(run_dir)
+    if not todo and observed is None:
         print(f"{run_dir}: every object already has a name ({', '.join(o['id'] for o in objects) or 'none'}); "
               "pass --all to rename them", file=out)
         return None
     instances = [ObjectInstance(k, (), view.objects[o["id"]].points, view.objects[o["id"]].colors) for k, o in enumerate(todo)]
     background = view.background
     rest = [view.objects[o["id"]] for o in objects if o not in todo]
-    pts = [p.points for p in ([background] if background is not None else []) + rest]
-    cols = [p.colors for p in ([background] if background is not None else []) + rest]
+    if observed is not None:
+        # free points: those no object of the scene holds (its points within 6 mm); the page draws them itself
+        from scipy.spatial import cKDTree
+
+        held = [view.objects[o["id"]].points for o in objects]
+        P, C = observed
+        free = np.ones(len(P), bool)
+        if held and len(np.concatenate(held)):
+            free = ~np.isfinite(cKDTree(np.concatenate(held)).query(P, distance_upper_bound=0.006)[0])
+        selectable = (P[free], C[free])
+        pts, cols = [p.points for p in rest], [p.colors for p in rest]
+    else:
+        selectable = (background.points, background.colors) if background is not None else None
+        pts = [p.points for p in ([background] if background is not None else []) + rest]
+        cols = [p.colors for p in ([background] if background is not None else []) + rest]
     bg = dimmed(np.concatenate(pts), np.concatenate(cols)) if pts else None
     vocabulary = list((ep.get("detection") or {}).get("vocabulary") or [])
     lab = labeller or ViewerLabeller(host=host, port=port, timeout_s=timeout_s)
-    print(f"{run_dir}: {len(todo)} objects to name; instruction {view.instruction!r}", file=out, flush=True)
-    given = lab.name(instances, vocabulary, ids=[o["id"] for o in todo], background=bg)
-    entries = [
-        NameEntry(o["id"], next(iter(g)), tuple(float(v) for v in (o.get("centroid") or view.objects[o["id"]].points.mean(axis=0))))
-        for o, g in zip(todo, given) if g
-    ]
-    if not entries:
-        print("nothing was named; no names file written", file=out)
+    what = f"{len(todo)} objects to name" if todo else "every object has a name (pass --all to rename them); add the ones missed"
+    print(f"{run_dir}: {what}; instruction {view.instruction!r}", file=out, flush=True)
+    lab.name(instances, vocabulary, ids=[o["id"] for o in todo], background=bg, editable=True, selectable=selectable,
+             table_height=float(scene.get("table_height") or 0.0))
+    record = ep.get("detection") or {}
+    detected = sorted({lab for f in record.get("frames") or [] for lab in f.get("labels") or []}) if record.get("detector") else None
+    names, added, merged = session_entries(lab.last_session, todo, detected)
+    if not (names or added or merged):
+        print("nothing was named or changed; no names file written", file=out)
         return None
-    path = write_names(os.path.join(run_dir, "names.json"), entries, source=os.path.abspath(run_dir))
-    listing = ", ".join(f"{e.id} = {e.name}" for e in entries)
-    print(f"wrote {path}: {listing}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
+    path = write_names(os.path.join(run_dir, "names.json"), names, source=os.path.abspath(run_dir), added=added, merged=merged)
+    listing = [f"{e.id} = {e.name}" for e in names]
+    listing += [f"{a.id} ({'split off ' + a.source if a.source else 'added'}, {len(a.points)} points)" + (f" = {a.name}" if a.name else "")
+                for a in added]
+    listing += [f"{' + '.join(m.ids)} merged" + (f" = {m.name}" if m.name else "") for m in merged]
+    print(f"wrote {path}: {', '.join(listing)}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
     return path

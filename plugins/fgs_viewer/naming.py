@@ -13,6 +13,19 @@ when nothing names it), with the rest of the observation in grey behind them. Th
 * the *other name* text box with *Use this name*: any other name (cleaned by ``clean_name``);
 * *Skip (leave unnamed)* and *Done naming*: the latter returns; instances not named stay unnamed.
 
+With ``editable`` (``fgs view RUN_DIR --name``) a *Fix the objects* folder lets the person fix
+what the detector got wrong. Shift-drag a box in the 3D view, then
+
+* *Add as a new object*: the free points (``selectable``: what no instance holds) in the box
+  and above the table, grown to the connected surface they belong to (``grow_selection``),
+  become a new instance ``added_<j>``, chosen next so it can be named;
+* *Split off the chosen object*: the chosen instance's points in the box become ``split_<j>``;
+* *merge with* and *Merge into the chosen object*: another instance joins the chosen one.
+
+What was done is in ``last_session`` (``_Session``: per instance its points, ``carve`` points for
+an added or split one, the parts of a merged one), which ``fgs_viewer.app.name_run_dir`` writes
+into the names file (``fgs_core.names_file``).
+
 ``label`` returns ``{name: 1.0}`` per named instance and ``{}`` for the others, in order. With
 ``timeout_s`` > 0 it returns what was named when the time is up. The viewer is the process's
 live one (``fgs_viewer.select.live_viewer``), so a later ``selector=human_viewer`` on the
@@ -35,7 +48,7 @@ from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
 
 from fgs_viewer.config import ViewerLabellerConfig
 
-__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "pick_instance"]
+__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "grow_selection", "pick_instance", "points_in_screen_box"]
 
 # distinct colours (tab10 without grey), cycled
 _PALETTE = np.array([
@@ -99,6 +112,50 @@ def pick_instance(instances: Sequence[ObjectInstance], origin: Sequence[float], 
     return best
 
 
+def points_in_screen_box(points: np.ndarray, position: Sequence[float], wxyz: Sequence[float], fov: float, aspect: float,
+                         screen_min: Sequence[float], screen_max: Sequence[float]) -> np.ndarray:
+    """(N,) bool: the points in front of a viewer camera (``position``, orientation ``wxyz``
+    of the OpenCV camera frame in the world, vertical ``fov`` in radians, ``aspect`` width over
+    height) that appear inside the screen box ``screen_min``..``screen_max`` (fractions of the
+    canvas, (0, 0) its top left), as viser reports a box selection."""
+    from scipy.spatial.transform import Rotation
+
+    P = np.asarray(points, float).reshape(-1, 3)
+    w, x, y, z = (float(v) for v in wxyz)
+    R = Rotation.from_quat([x, y, z, w]).as_matrix()  # camera -> world
+    pc = (P - np.asarray(position, float)) @ R
+    front = pc[:, 2] > 1e-6
+    f = 0.5 / np.tan(float(fov) / 2.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = 0.5 + f * pc[:, 0] / pc[:, 2] / float(aspect)
+        v = 0.5 + f * pc[:, 1] / pc[:, 2]
+    (u0, v0), (u1, v1) = np.minimum(screen_min, screen_max), np.maximum(screen_min, screen_max)
+    return front & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+
+
+def grow_selection(points: np.ndarray, seeds: np.ndarray, table_height: float, min_height: float = 0.006,
+                   link_m: float = 0.009) -> np.ndarray:
+    """(N,) bool: the points more than ``min_height`` above ``table_height`` (world z, metres)
+    that are connected (chains of neighbours within ``link_m``) to a ``seeds`` point above the
+    table: a box drawn over part of a missed object grown to the object's whole surface
+    standing on the table, never to the table itself."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(points, float).reshape(-1, 3)
+    seeds = np.asarray(seeds, bool)
+    out = np.zeros(len(P), bool)
+    idx = np.flatnonzero(P[:, 2] > float(table_height) + float(min_height))
+    if not len(idx) or not seeds[idx].any():
+        return out
+    pairs = cKDTree(P[idx]).query_pairs(float(link_m), output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs), np.int8), (pairs[:, 0], pairs[:, 1])), shape=(len(idx), len(idx)))
+    comp = connected_components(g, directed=False)[1]
+    out[idx[np.isin(comp, np.unique(comp[seeds[idx]]))]] = True
+    return out
+
+
 def _subsample(points: np.ndarray, colors: np.ndarray, limit: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     if len(points) <= limit:
         return points, colors
@@ -141,24 +198,76 @@ def dimmed(points: np.ndarray, colors: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 class _Session:
-    """The naming state of one ``label`` call; GUI callbacks run in viser's threads."""
+    """The naming state of one ``label`` call; GUI callbacks run in viser's threads.
 
-    def __init__(self, n: int) -> None:
+    One entry per instance, the given ones first: ``ids``, ``names``, ``decided``, the
+    ``points`` and ``colors`` shown; ``carve`` (the points an added or split instance is cut
+    out of the views by, else None), ``source`` (the id a split one came from), ``parts``
+    (a merged one's constituents as (id, centroid) pairs, itself first), ``gone`` (merged into
+    another) and ``touched`` (its points changed by a split or merge)."""
+
+    def __init__(self, n: int, ids: Sequence[str] = (), points: Sequence[np.ndarray] = (), colors: Sequence[np.ndarray] = ()) -> None:
+        self.given = n
+        self.ids: list[str] = list(ids) or [f"{UNNAMED_PREFIX}{k}" for k in range(n)]
         self.names: list[str | None] = [None] * n
         self.decided = [False] * n
+        self.points: list[np.ndarray] = [np.asarray(p, float).reshape(-1, 3) for p in points] or [np.zeros((0, 3))] * n
+        self.colors: list[np.ndarray] = [np.asarray(c, float).reshape(-1, 3) for c in colors] or [np.zeros((0, 3))] * n
+        self.carve: list[np.ndarray | None] = [None] * n
+        self.source: list[str | None] = [None] * n
+        self.parts: list[list[tuple[str, tuple[float, float, float]]]] = [[] for _ in range(n)]
+        self.gone = [False] * n
+        self.touched = [False] * n
         self.current = 0
         self.done = threading.Event()
+        self.counter = {"added": 0, "split": 0}
+
+    def live(self) -> list[int]:
+        return [k for k in range(len(self.ids)) if not self.gone[k]]
+
+    def add(self, kind: str, points: np.ndarray, colors: np.ndarray, source: str | None = None) -> int:
+        """A new instance (``kind`` added or split) of ``points``; returns its index."""
+        new_id = f"{kind}_{self.counter[kind]}"
+        self.counter[kind] += 1
+        self.ids.append(new_id)
+        self.names.append(None)
+        self.decided.append(False)
+        self.points.append(np.asarray(points, float).reshape(-1, 3))
+        self.colors.append(np.asarray(colors, float).reshape(-1, 3))
+        self.carve.append(self.points[-1])
+        self.source.append(source)
+        self.parts.append([])
+        self.gone.append(False)
+        self.touched.append(False)
+        return len(self.ids) - 1
+
+    def constituents(self, k: int) -> list[tuple[str, tuple[float, float, float]]]:
+        """What the rerun finds of instance ``k`` before merging: its parts, or itself at the
+        centroid of its points."""
+        if self.parts[k]:
+            return list(self.parts[k])
+        return [(self.ids[k], tuple(float(v) for v in self.points[k].mean(axis=0)))]
+
+    def merge(self, k: int, other: int) -> None:
+        """Instance ``other`` joins ``k``."""
+        self.parts[k] = self.constituents(k) + self.constituents(other)
+        self.points[k] = np.concatenate([self.points[k], self.points[other]])
+        self.colors[k] = np.concatenate([self.colors[k], self.colors[other]])
+        self.gone[other], self.touched[k] = True, True
+        if self.names[k] is None and self.names[other]:
+            self.names[k], self.decided[k] = self.names[other], True
 
     def next_open(self) -> int:
         n = len(self.names)
         for step in range(1, n + 1):
             k = (self.current + step) % n
-            if not self.decided[k]:
+            if not self.decided[k] and not self.gone[k]:
                 return k
         return self.current
 
     def result(self) -> list[dict[str, float]]:
-        return [{name: 1.0} if name else {} for name in self.names]
+        """One mapping per given instance (those merged into another get none)."""
+        return [{name: 1.0} if name and not self.gone[k] else {} for k, name in enumerate(self.names[: self.given])]
 
 
 class ViewerLabeller:
@@ -182,6 +291,7 @@ class ViewerLabeller:
         self.timed_out = False
         self.viewer: Any = None
         self._session: _Session | None = None
+        self.last_session: _Session | None = None
 
     # ------------------------------------------------------------------ labeller contract
     def label(self, obs: Observation, instances: Sequence[ObjectInstance], vocabulary: Sequence[str]) -> list[dict[str, float]]:
@@ -193,13 +303,18 @@ class ViewerLabeller:
         return self.name(instances, vocabulary, background=background)
 
     def name(self, instances: Sequence[ObjectInstance], vocabulary: Sequence[str], ids: Sequence[str] | None = None,
-             background: tuple[np.ndarray, np.ndarray] | None = None) -> list[dict[str, float]]:
+             background: tuple[np.ndarray, np.ndarray] | None = None, editable: bool = False,
+             selectable: tuple[np.ndarray, np.ndarray] | None = None, table_height: float = 0.0) -> list[dict[str, float]]:
         """``label`` without an observation: name ``instances`` (only their points and colours
         are used), shown as ``ids`` (default ``object_<k>``), with ``background`` (points,
-        colours in [0,1]) drawn grey behind them. What ``fgs view RUN_DIR --name`` runs."""
+        colours in [0,1]) drawn grey behind them. What ``fgs view RUN_DIR --name`` runs.
+        ``editable`` adds the *Fix the objects* tools (see the module doc): ``selectable``
+        (points, colours) are the free points a box may add as an instance, ``table_height``
+        the table's z (world, metres) they must stand above. The session stays in
+        ``last_session``."""
         instances = list(instances)
         self.timed_out = False
-        if not instances:
+        if not instances and not editable:
             return []
         ids = [f"{UNNAMED_PREFIX}{k}" for k in range(len(instances))] if ids is None else [str(i) for i in ids]
         if len(ids) != len(instances) or len(set(ids)) != len(ids):
@@ -208,13 +323,17 @@ class ViewerLabeller:
 
         viewer = live_viewer(self.host, self.port)
         self.viewer = viewer
-        session = _Session(len(instances))
-        self._session = session
+        session = _Session(len(instances), ids, [i.points for i in instances], [i.colors for i in instances])
+        self._session = self.last_session = session
         handles: list[Any] = []
-        click_cb = None
+        callbacks: list[tuple[str, Any]] = []
+        free = None
+        if editable:
+            P, C = selectable if selectable is not None else (np.zeros((0, 3)), np.zeros((0, 3)))
+            free = {"points": np.asarray(P, float).reshape(-1, 3), "colors": np.asarray(C, float).reshape(-1, 3), "table": float(table_height)}
         try:
             with viewer._lock:
-                click_cb = self._build(viewer, instances, ids, clean_vocabulary(vocabulary, self.max_words), background, session, handles)
+                callbacks = self._build(viewer, session, clean_vocabulary(vocabulary, self.max_words), background, handles, free)
             print(f"[viewer] name {len(instances)} objects at {viewer.url}; click Done naming when finished",
                   file=sys.stderr, flush=True)
             deadline = None if not self.timeout_s else time.monotonic() + self.timeout_s
@@ -226,49 +345,87 @@ class ViewerLabeller:
         finally:
             with viewer._lock:
                 session.done.set()
-                if click_cb is not None:
+                for kind, cb in callbacks:
                     try:
-                        viewer.server.scene.remove_click_callback(click_cb)
+                        if kind == "click":
+                            viewer.server.scene.remove_click_callback(cb)
+                        else:
+                            viewer.server.scene.remove_rect_select_callback(cb)
                     except Exception:
                         pass
                 viewer._remove(handles)
         return session.result()
 
     # ------------------------------------------------------------------ the page
-    def _build(self, viewer: Any, instances: list[ObjectInstance], ids: list[str], words: list[str],
-               background: tuple[np.ndarray, np.ndarray] | None, session: _Session, handles: list[Any]) -> Any:
+    def _build(self, viewer: Any, session: _Session, words: list[str], background: tuple[np.ndarray, np.ndarray] | None,
+               handles: list[Any], free: dict | None) -> list[tuple[str, Any]]:
         scn, gui = viewer.server.scene, viewer.server.gui
+        ids = session.ids  # grows as instances are added
         if background is not None:
             P, C = background
             if len(P):
                 handles.append(scn.add_point_cloud("/naming/scene", points=P.astype(np.float32), colors=(C * 255).astype(np.uint8),
                                                    point_size=self.point_size, point_shape="circle"))
-        flat, true, labels = [], [], []
-        for k, inst in enumerate(instances):
-            p, c = _subsample(np.asarray(inst.points, float).reshape(-1, 3), np.asarray(inst.colors, float).reshape(-1, 3), _MAX_INSTANCE_POINTS, k)
-            if not len(p):
+        flat: list[Any] = []
+        true: list[Any] = []
+        labels: list[Any] = []
+        free_node: list[Any] = [None]
+
+        def drop(h: Any) -> None:
+            if h is not None:
+                try:
+                    h.remove()
+                except Exception:
+                    pass
+                handles[:] = [x for x in handles if x is not h]  # by identity: handles compare their arrays
+
+        def draw(k: int) -> None:
+            """(Re)draw instance k's clouds and label from the session."""
+            while len(flat) <= k:
                 flat.append(None)
                 true.append(None)
                 labels.append(None)
-                continue
+            for h in (flat[k], true[k], labels[k]):
+                drop(h)
+            flat[k] = true[k] = labels[k] = None
+            if session.gone[k]:
+                return
+            p, c = _subsample(session.points[k], session.colors[k], _MAX_INSTANCE_POINTS, k)
+            if not len(p):
+                return
+            show_true = bool(true_colours.value) if true_colours is not None else False
             pal = np.broadcast_to(_PALETTE[k % len(_PALETTE)], p.shape)
-            flat.append(scn.add_point_cloud(f"/naming/objects/{ids[k]}/flat", points=p.astype(np.float32), colors=np.ascontiguousarray(pal),
-                                            point_size=self.point_size, point_shape="circle"))
-            true.append(scn.add_point_cloud(f"/naming/objects/{ids[k]}/true", points=p.astype(np.float32),
-                                            colors=(np.clip(c, 0, 1) * 255).astype(np.uint8), point_size=self.point_size,
-                                            point_shape="circle", visible=False))
+            flat[k] = scn.add_point_cloud(f"/naming/objects/{ids[k]}/flat", points=p.astype(np.float32), colors=np.ascontiguousarray(pal),
+                                          point_size=self.point_size, point_shape="circle", visible=not show_true)
+            true[k] = scn.add_point_cloud(f"/naming/objects/{ids[k]}/true", points=p.astype(np.float32),
+                                          colors=(np.clip(c, 0, 1) * 255).astype(np.uint8), point_size=self.point_size,
+                                          point_shape="circle", visible=show_true)
             top = np.array([p[:, 0].mean(), p[:, 1].mean(), p[:, 2].max() + 0.02])
-            labels.append(scn.add_label(f"/naming/labels/{ids[k]}", ids[k], position=top, anchor="bottom-center"))
-            handles += [flat[-1], true[-1], labels[-1]]
+            labels[k] = scn.add_label(f"/naming/labels/{ids[k]}", ids[k], position=top, anchor="bottom-center")
+            handles.extend([flat[k], true[k], labels[k]])
+
+        def draw_free() -> None:
+            drop(free_node[0])
+            free_node[0] = None
+            if free is not None and len(free["points"]):
+                P, C = dimmed(free["points"], free["colors"])
+                free_node[0] = scn.add_point_cloud("/naming/free", points=P.astype(np.float32), colors=(C * 255).astype(np.uint8),
+                                                   point_size=self.point_size, point_shape="circle")
+                handles.append(free_node[0])
+
+        true_colours = None
+        for k in range(len(ids)):
+            draw(k)
+        draw_free()
 
         folder = gui.add_folder("Name the objects")
         handles.append(folder)
         with folder:
             intro = gui.add_markdown(
-                f"**{len(instances)} objects found.** Choose one (the dropdown, or click its points), then click its name, "
+                f"**{len(ids)} objects found.** Choose one (the dropdown, or click its points), then click its name, "
                 "type another, or skip it. Click *Done naming* when finished; objects not named stay unnamed."
             )
-            choose = gui.add_dropdown("object", ids, initial_value=ids[0])
+            choose = gui.add_dropdown("object", ids if ids else ["(none)"], initial_value=ids[0] if ids else "(none)")
             table = gui.add_markdown("")
             handles += [intro, choose, table]
             word_buttons = []
@@ -284,26 +441,52 @@ class ViewerLabeller:
             message = gui.add_markdown("")
             true_colours = gui.add_checkbox("true colours", initial_value=False)
             handles += [text, use, skip, done, message, true_colours]
+        edit: dict[str, Any] = {}
+        if free is not None:
+            fix = gui.add_folder("Fix the objects")
+            handles.append(fix)
+            with fix:
+                edit["help"] = gui.add_markdown(
+                    "**Shift-drag a box** in the 3D view over some points, then *Add as a new object* (the free points in the box, "
+                    "above the table, grown to the surface they belong to: an object the detector missed), or *Split off the chosen "
+                    "object* (its points in the box become an object of their own). *Merge into the chosen object* joins the one "
+                    "chosen under *merge with* to it."
+                )
+                edit["box"] = gui.add_markdown("No box drawn yet.")
+                edit["add"] = gui.add_button("Add as a new object")
+                edit["split"] = gui.add_button("Split off the chosen object")
+                others = [i for i in ids[1:]] or ["(none)"]
+                edit["other"] = gui.add_dropdown("merge with", others, initial_value=others[0])
+                edit["merge"] = gui.add_button("Merge into the chosen object")
+                handles += [edit[k] for k in ("help", "box", "add", "split", "other", "merge")]
         self._text, self._choose, self._table, self._message = text, choose, table, message
+        box: dict[str, Any] = {}
 
         def refresh() -> None:
             rows = []
-            for k, i in enumerate(ids):
-                name = session.names[k]
+            for k in session.live():
+                i, name = ids[k], session.names[k]
                 state = f"**{name}**" if name else ("skipped" if session.decided[k] else "not named yet")
                 mark = "▶ " if k == session.current else ""
                 rows.append(f"- {mark}`{i}`: {state}")
-                lab = labels[k]
+                lab = labels[k] if k < len(labels) else None
                 if lab is not None:
                     lab.text = f"{'▶ ' if k == session.current else ''}{i}" + (f": {name}" if name else "")
-                for cloud in (flat[k], true[k]):
+                for cloud in ((flat[k], true[k]) if k < len(flat) else ()):
                     if cloud is not None:
                         cloud.point_size = self.point_size * (2.0 if k == session.current else 1.0)
             table.content = "\n".join(rows)
+            live = [ids[k] for k in session.live()]
+            if live and list(choose.options) != live:
+                choose.options = live
+            if "other" in edit:
+                rest = [i for i in live if i != ids[session.current]] or ["(none)"]
+                if list(edit["other"].options) != rest:
+                    edit["other"].options = rest
 
         def select(k: int) -> None:
             with viewer._lock:
-                if session.done.is_set() or not 0 <= k < len(ids):
+                if session.done.is_set() or not 0 <= k < len(ids) or session.gone[k]:
                     return
                 session.current = k
                 if choose.value != ids[k]:
@@ -312,13 +495,82 @@ class ViewerLabeller:
 
         def decide(name: str | None) -> None:
             with viewer._lock:
-                if session.done.is_set():
+                if session.done.is_set() or not ids:
                     return
                 k = session.current
                 session.names[k], session.decided[k] = name, True
                 message.content = f"`{ids[k]}` is now **{name}**." if name else f"`{ids[k]}` stays unnamed."
                 select(session.next_open())
                 refresh()
+
+        # -- fixing the objects (editable pages)
+        def boxed(points: np.ndarray) -> np.ndarray:
+            if not box or not len(points):
+                return np.zeros(len(points), bool)
+            return points_in_screen_box(points, box["position"], box["wxyz"], box["fov"], box["aspect"], box["min"], box["max"])
+
+        def on_box(position, wxyz, fov, aspect, screen_min, screen_max) -> None:
+            with viewer._lock:
+                box.update(position=np.asarray(position, float), wxyz=np.asarray(wxyz, float), fov=float(fov), aspect=float(aspect),
+                           min=tuple(screen_min), max=tuple(screen_max))
+                n_free = int(boxed(free["points"]).sum()) if free is not None else 0
+                k = session.current
+                n_cur = int(boxed(session.points[k]).sum()) if ids and not session.gone[k] else 0
+                if "box" in edit:
+                    edit["box"].content = f"Box: {n_free} free points, {n_cur} of `{ids[k]}`." if ids else f"Box: {n_free} free points."
+
+        def add_boxed() -> int | None:
+            with viewer._lock:
+                if free is None or session.done.is_set():
+                    return None
+                seeds = boxed(free["points"])
+                grown = grow_selection(free["points"], seeds, free["table"])
+                if grown.sum() < 10:
+                    message.content = ("Nothing added: draw a box (shift-drag) over free points standing on the table."
+                                       if not seeds.any() else "Nothing added: the boxed points do not stand above the table.")
+                    return None
+                k = session.add("added", free["points"][grown], free["colors"][grown])
+                free["points"], free["colors"] = free["points"][~grown], free["colors"][~grown]
+                draw(k)
+                draw_free()
+                message.content = f"`{ids[k]}` added ({int(grown.sum())} points); name it."
+                select(k)
+                return k
+
+        def split_boxed() -> int | None:
+            with viewer._lock:
+                if session.done.is_set() or not ids:
+                    return None
+                cur = session.current
+                inside = boxed(session.points[cur])
+                if inside.sum() < 10 or inside.all():
+                    message.content = (f"Nothing split: the box holds {int(inside.sum())} of `{ids[cur]}`'s {len(inside)} points; "
+                                       "box the part to split off (shift-drag).")
+                    return None
+                k = session.add("split", session.points[cur][inside], session.colors[cur][inside], source=ids[cur])
+                session.points[cur], session.colors[cur] = session.points[cur][~inside], session.colors[cur][~inside]
+                session.touched[cur] = True
+                if session.carve[cur] is not None and not session.parts[cur]:  # an added one, split again
+                    session.carve[cur] = session.points[cur]
+                draw(cur)
+                draw(k)
+                message.content = f"`{ids[k]}` split off `{ids[cur]}` ({int(inside.sum())} points); name it."
+                select(k)
+                return k
+
+        def merge_into(other_id: str) -> bool:
+            with viewer._lock:
+                if session.done.is_set() or other_id not in ids:
+                    return False
+                cur, other = session.current, ids.index(other_id)
+                if other == cur or session.gone[other]:
+                    return False
+                session.merge(cur, other)
+                draw(other)
+                draw(cur)
+                message.content = f"`{other_id}` merged into `{ids[cur]}`."
+                refresh()
+                return True
 
         def on_choose(_event) -> None:
             v = choose.value
@@ -357,17 +609,33 @@ class ViewerLabeller:
         skip.on_click(lambda e: decide(None))
         done.on_click(on_done)
         true_colours.on_update(on_true)
+        if edit:
+            edit["add"].on_click(lambda e: add_boxed())
+            edit["split"].on_click(lambda e: split_boxed())
+            edit["merge"].on_click(lambda e: merge_into(str(edit["other"].value)))
 
         def on_scene_click(event) -> None:
-            k = pick_instance(instances, event.ray_origin, event.ray_direction, self.pick_distance)
+            live = [k for k in session.live()]
+            k = pick_instance([ObjectInstance(k, (), session.points[k], session.colors[k]) for k in live],
+                              event.ray_origin, event.ray_direction, self.pick_distance)
             if k is not None:
-                select(k)
+                select(live[k])
 
-        click_cb = None
+        def on_rect(event) -> None:
+            cam = event.client.camera
+            on_box(cam.position, cam.wxyz, cam.fov, cam.aspect, event.screen_min, event.screen_max)
+
+        callbacks: list[tuple[str, Any]] = []
         try:
-            click_cb = scn.on_click()(on_scene_click)
+            callbacks.append(("click", scn.on_click()(on_scene_click)))
         except Exception:  # an older viser without scene-level clicks: the dropdown still works
-            click_cb = None
+            pass
+        if edit:
+            try:
+                callbacks.append(("rect", scn.on_rect_select(modifier="shift")(on_rect)))
+            except Exception:  # an older viser without box selection: the tools say nothing was boxed
+                pass
         self._select, self._decide, self._labels = select, decide, labels  # for tests
+        self._on_box, self._add_boxed, self._split_boxed, self._merge_into = on_box, add_boxed, split_boxed, merge_into
         refresh()
-        return click_cb
+        return callbacks
