@@ -32,12 +32,16 @@ _ALPHA = 0.6
 
 def instance_colours(obs: Observation) -> dict[tuple[int, int], tuple[int, int, int]]:
     """Colour of every detection, keyed by (frame, detection index): one per ``instance_id``
-    (>= 0), in the order the ids first appear; detections with id -1 one each."""
+    (>= 0), in the order the ids first appear; detections with id -1 (not associated across
+    views) one per label (the n-th of a label in a frame with the n-th in the others)."""
     key_of: dict[Any, int] = {}
     out: dict[tuple[int, int], tuple[int, int, int]] = {}
     for fi, frame in enumerate(obs.frames):
+        seen: dict[str, int] = {}
         for di, d in enumerate(frame.detections or ()):
-            key = ("id", int(d.instance_id)) if d.instance_id >= 0 else ("det", fi, di)
+            if d.instance_id < 0:
+                seen[d.label] = seen.get(d.label, -1) + 1
+            key = ("id", int(d.instance_id)) if d.instance_id >= 0 else ("label", d.label, seen[d.label])
             k = key_of.setdefault(key, len(key_of))
             out[(fi, di)] = tuple(int(v) for v in PALETTE[k % len(PALETTE)])
     return out
@@ -117,22 +121,39 @@ def _tile(obs: Observation, fi: int, colours: Mapping[tuple[int, int], tuple[int
         for run in _polyline(frame.camera, outline):
             draw.line([tuple(map(float, q)) for q in run], fill=TABLE_RGB, width=2)
     placed: list[tuple[int, int, int]] = []
+    masks = [np.asarray(d.mask, bool) for d in dets]
+    covered = np.zeros((H, W), bool)
+    for m in masks:
+        if m.shape == (H, W):
+            covered |= m
+    cum = np.pad(covered.astype(np.int32).cumsum(0).cumsum(1), ((1, 0), (1, 0)))  # summed-area table of the masks
     for di, d in enumerate(dets):  # labels last: on top of everything
-        m = np.asarray(d.mask, bool)
+        m = masks[di]
         if m.shape != (H, W) or not m.any():
             continue
         u, v = _label_anchor(m)
         text = str(d.label)
         tw = 6 * len(text) + 4
-        top = int(np.nonzero(m.any(axis=1))[0][0])  # just above the mask, so the mask stays visible
-        y0 = top - 16 if top >= 16 else min(int(np.nonzero(m.any(axis=1))[0][-1]) + 4, H - 13)
-        x0 = min(max(u - tw // 2, 0), max(W - tw, 0))
-        for _ in range(8):  # off the labels already placed
-            if not any(x0 < a + w_ and a < x0 + tw and y0 < b + 13 and b < y0 + 13 for a, b, w_ in placed):
-                break
-            y0 = y0 - 14 if y0 >= 14 else y0 + 14
+        rows, cols = np.nonzero(m.any(axis=1))[0], np.nonzero(m.any(axis=0))[0]
+        # beside the mask, where it covers no mask and no other label: above, below, right, left, then further out
+        spots = []
+        for step in range(4):
+            off = 14 * step
+            spots += [(u - tw // 2, rows[0] - 16 - off), (u - tw // 2, rows[-1] + 4 + off), (cols[-1] + 4 + off, v - 6), (cols[0] - tw - 4 - off, v - 6)]
+
+        def cost(x0: int, y0: int) -> float:
+            x0, y0 = min(max(x0, 0), max(W - tw - 1, 0)), min(max(y0, 0), max(H - 13, 0))
+            x1, y1 = min(x0 + tw + 1, W), min(y0 + 13, H)
+            on_masks = cum[y1, x1] - cum[y0, x1] - cum[y1, x0] + cum[y0, x0]
+            on_labels = any(x0 < a + w_ and a < x0 + tw and y0 < b + 13 and b < y0 + 13 for a, b, w_ in placed)
+            return float(on_masks) + 1e6 * on_labels
+
+        x0, y0 = min(spots, key=lambda q: cost(int(q[0]), int(q[1])))  # the first of the cheapest
+        x0, y0 = min(max(int(x0), 0), max(W - tw - 1, 0)), min(max(int(y0), 0), max(H - 13, 0))
         placed.append((x0, y0, tw))
-        draw.line([(u, v), (min(max(u, x0), x0 + tw), y0 + 12 if y0 < v else y0)], fill=colours[(fi, di)], width=1)
+        ex = min(max(u, x0), x0 + tw)
+        ey = y0 + 12 if y0 + 6 < v else y0
+        draw.line([(u, v), (ex, ey)], fill=colours[(fi, di)], width=1)
         draw.rectangle([x0, y0, x0 + tw, y0 + 12], fill=(255, 255, 255), outline=colours[(fi, di)])
         draw.text((x0 + 2, y0), text, fill=(0, 0, 0))
     return canvas
