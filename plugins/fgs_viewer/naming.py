@@ -637,5 +637,6 @@ class ViewerLabeller:
                 pass
         self._select, self._decide, self._labels = select, decide, labels  # for tests
         self._on_box, self._add_boxed, self._split_boxed, self._merge_into = on_box, add_boxed, split_boxed, merge_into
+        self._box_text = edit.get("box")
         refresh()
         return callbacks

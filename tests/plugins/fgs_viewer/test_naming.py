@@ -251,3 +251,60 @@ def test_the_geometric_detector_takes_the_names(scene, closing, free_port):
     assert "bowl" in labels and len(labels) == n
     # the others keep the number the page showed them with
     assert sorted(lab for lab in labels if lab != "bowl") == [f"object_{k}" for k in range(n) if k != 1]
+
+
+@pytest.mark.slow
+def test_a_person_adds_a_missed_object_with_a_box_in_the_browser(browser, scene, closing, free_port):
+    """The apple was never an instance: a shift-drag box over its points, *Add as a new object*,
+    then its name: a new instance of the apple's whole surface above the table, named."""
+    from fgs_core.geometry import backproject
+    from fgs_viewer.naming import ViewerLabeller
+
+    obs, inst = scene
+    missed = inst[0]  # the apple
+    table = [backproject(f.depth, f.camera)[0] for f in obs.frames]
+    table = np.concatenate(table)
+    table = table[table[:, 2] < 0.003][::7]  # the table's points, thinned
+    free = np.concatenate([missed.points, table])
+    colours = np.concatenate([missed.colors, np.full((len(table), 3), 0.5)])
+    lab = ViewerLabeller(port=free_port(), timeout_s=120, show_scene=False)
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault("names", lab.name(inst[1:], VOCAB, background=None, editable=True,
+                                                                         selectable=(free, colours), table_height=0.0)), daemon=True)
+    th.start()
+    _until(lambda: getattr(lab, "_add_boxed", None) is not None and lab._session is not None, "the naming page")
+    s = lab._session
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    try:
+        page.goto(lab.viewer.url)
+        page.get_by_text("2 objects found.").wait_for(timeout=60_000)
+        page.get_by_role("button", name="Add as a new object").wait_for(timeout=30_000)
+        # a small box over the apple's top, drawn with shift held
+        top = missed.points[missed.points[:, 2] > missed.points[:, 2].max() - 0.01].mean(axis=0)
+        u, v = _screen_fraction(lab.viewer, top)
+        canvas = page.locator("canvas").first.bounding_box()
+        x, y = canvas["x"] + u * canvas["width"], canvas["y"] + v * canvas["height"]
+        page.keyboard.down("Shift")
+        page.mouse.move(x - 8, y - 8)
+        page.mouse.down()
+        page.mouse.move(x, y, steps=4)
+        page.mouse.move(x + 8, y + 8, steps=4)
+        page.mouse.up()
+        page.keyboard.up("Shift")
+        _until(lambda: lab._box_text.content.startswith("Box:") and not lab._box_text.content.startswith("Box: 0 "),
+               "the page counting the free points in the box")
+        page.get_by_text(lab._box_text.content.split(",")[0], exact=False).wait_for(timeout=20_000)  # and saying so
+        page.get_by_role("button", name="Add as a new object").click()
+        _until(lambda: len(s.ids) == 3 and s.current == 2, "the added instance, chosen")
+        page.get_by_role("button", name="apple", exact=True).click()
+        _until(lambda: s.names[2] == "apple", "the added instance named")
+        page.get_by_role("button", name="Done naming").click()
+        th.join(20)
+    finally:
+        page.close()
+    added = s.points[2]
+    assert s.ids[2] == "added_0" and s.carve[2] is not None
+    # grown from the box to the apple's whole surface above the table, and nothing of the table
+    assert len(added) > 0.8 * np.sum(missed.points[:, 2] > 0.006) and added[:, 2].min() > 0.006
+    assert np.linalg.norm(added.mean(axis=0)[:2] - missed.points.mean(axis=0)[:2]) < 0.01
+    assert out["names"] == [{}, {}]  # the given instances stay unnamed
