@@ -359,7 +359,7 @@ def _observed(run_dir: str) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _carve_points(points: np.ndarray, limit: int = 3000) -> tuple[np.ndarray, float]:
     """At most ``limit`` of an added instance's points for the names file, and the radius the
-    rerun carves the views with around them: twice their median spacing, 6 mm to 2 cm."""
+    rerun carves the views with around them: 1.5 times their median spacing, 4 mm to 2 cm."""
     from scipy.spatial import cKDTree
 
     P = np.asarray(points, float).reshape(-1, 3)
@@ -368,7 +368,7 @@ def _carve_points(points: np.ndarray, limit: int = 3000) -> tuple[np.ndarray, fl
     if len(P) < 2:
         return P, 0.008
     d = cKDTree(P).query(P, k=2)[0][:, 1]
-    return P, float(np.clip(2.0 * np.median(d), 0.006, 0.02))
+    return P, float(np.clip(1.5 * np.median(d), 0.004, 0.02))
 
 
 def session_entries(session: Any, todo: Sequence[dict], detected: Sequence[str] | None = None) -> tuple[list, list, list]:

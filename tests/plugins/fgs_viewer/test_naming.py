@@ -308,3 +308,72 @@ def test_a_person_adds_a_missed_object_with_a_box_in_the_browser(browser, scene,
     assert len(added) > 0.8 * np.sum(missed.points[:, 2] > 0.006) and added[:, 2].min() > 0.006
     assert np.linalg.norm(added.mean(axis=0)[:2] - missed.points.mean(axis=0)[:2]) < 0.01
     assert out["names"] == [{}, {}]  # the given instances stay unnamed
+
+
+def test_a_split_and_a_merge_on_the_page_go_into_the_names_file_and_the_rerun_applies_them(closing, free_port, tmp_path):
+    """No browser: the page's own handlers. The detector gave the apple and the sponge as one
+    instance and the bowl in two; the person splits the sponge off with a box and merges the
+    bowl's pieces; the names file's entries, applied to that detector's observation, give the
+    three objects their own masks."""
+    import dataclasses
+
+    from scipy.spatial.transform import Rotation
+
+    from fgs_core.names_file import apply_edits, apply_names, read_names_file, write_names
+    from fgs_core.types import Detection, ObjectInstance
+    from fgs_viewer.app import session_entries
+    from fgs_viewer.naming import ViewerLabeller
+
+    obs0, truth = make_observation(with_detections=False)
+    inst = true_instances(obs0, truth)
+    apple, bowl, sponge = inst
+    half = bowl.points[:, 0] < np.median(bowl.points[:, 0])
+    page_inst = [ObjectInstance(0, (), np.concatenate([apple.points, sponge.points]), np.concatenate([apple.colors, sponge.colors])),
+                 ObjectInstance(1, (), bowl.points[half], bowl.colors[half]), ObjectInstance(2, (), bowl.points[~half], bowl.colors[~half])]
+    ids = ["object_0", "object_1", "object_2"]
+    lab = ViewerLabeller(port=free_port(), timeout_s=60, show_scene=False)
+    th = threading.Thread(target=lambda: lab.name(page_inst, VOCAB, ids=ids, editable=True, selectable=(np.zeros((0, 3)), np.zeros((0, 3)))),
+                          daemon=True)
+    th.start()
+    _until(lambda: getattr(lab, "_split_boxed", None) is not None and lab._session is not None, "the naming page")
+    s = lab._session
+    x, y, z, w = Rotation.from_matrix(np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]])).as_quat()
+    centre = sponge.points.mean(axis=0)
+    lab._select(0)
+    lab._on_box(centre + [0, 0, 0.5], (w, x, y, z), 0.6, 1.0, (0.2, 0.2), (0.8, 0.8))  # +-9 cm around the sponge, from above
+    k = lab._split_boxed()
+    assert k == 3 and s.ids[3] == "split_0" and s.source[3] == "object_0"
+    lab._decide("sponge")
+    lab._select(0)
+    lab._decide("apple")
+    lab._select(1)
+    assert lab._merge_into("object_2") and s.gone[2]
+    lab._decide("bowl")
+    s.done.set()
+    th.join(20)
+    names, added, merged = session_entries(s, [{"id": i, "label": i} for i in ids])
+    assert [(e.id, e.name) for e in names] == [("object_0", "apple")]
+    assert [(a.id, a.name, a.source) for a in added] == [("split_0", "sponge", "object_0")]
+    assert [(m.ids, m.name) for m in merged] == [(("object_1", "object_2"), "bowl")]
+    path = write_names(str(tmp_path / "names.json"), names, added=added, merged=merged)
+    doc = read_names_file(path)
+    # the observation as that detector left it
+    frames = []
+    for f, t in zip(obs0.frames, truth):
+        bowl_px = t == 1
+        cols = np.nonzero(bowl_px.any(axis=0))[0]
+        left = np.zeros_like(bowl_px)
+        left[:, : (cols.min() + cols.max()) // 2 if len(cols) else 0] = True
+        dets = [Detection((t == 0) | (t == 2), "object_0", 0.5, 0), Detection(bowl_px & left, "object_1", 0.5, 1),
+                Detection(bowl_px & ~left, "object_2", 0.5, 2)]
+        frames.append(dataclasses.replace(f, detections=tuple(d for d in dets if d.mask.any())))
+    obs = dataclasses.replace(obs0, frames=tuple(frames))
+    out, rec = apply_edits(obs, doc.added, doc.merged)
+    out, named = apply_names(out, doc.names)
+    assert named["unmatched"] == [] and rec["added"][0]["took_from"] == ["object_0"]
+    for f, t in zip(out.frames, truth):
+        by = {d.label: np.asarray(d.mask, bool) for d in f.detections}
+        assert sorted(by) == ["apple", "bowl", "sponge"]
+        for name, k in (("apple", 0), ("bowl", 1), ("sponge", 2)):
+            iou = (by[name] & (t == k)).sum() / max((by[name] | (t == k)).sum(), 1)
+            assert iou > 0.8, (f.camera.name, name, iou)
