@@ -115,6 +115,9 @@ class Detector(Protocol):
     detector that associates instances across views in 3D gives each the same
     ``Detection.instance_id`` in every frame. Raises ``DetectionError`` with a one-line reason
     (weights missing, nothing found for the vocabulary: say what was found instead).
+    Optionally, the returned observation's ``metadata["detection_geometry"]`` says which table
+    plane it chose and what it dropped as outside the table, for ``detections.png`` (the
+    fields: ``fgs_core.detection``).
     """
 
     def detect(self, obs: "Observation", vocabulary: Sequence[str]) -> "Observation": ...

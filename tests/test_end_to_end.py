@@ -200,6 +200,9 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
     applied = ep2["detection"]["names"]
     assert sorted(a["name"] for a in applied["applied"]) == ["apple", "bowl"] and applied["unmatched"] == []
     assert all(a["distance_m"] < 0.02 for a in applied["applied"])
+    # what the names file named is no longer listed as unnamed; the rest still is
+    was = {a["was"] for a in applied["applied"]}
+    assert was and not was & set(ep2["detection"]["unnamed"]) and len(ep2["detection"]["unnamed"]) == ep2["detection"]["instances"] - 2
 
 
 def _sim_truth():
