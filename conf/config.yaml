@@ -22,6 +22,7 @@ defaults:
 seed: 0                 # trial index; trial k of a task is seeded by k
 instruction: null       # null: the task's template chosen by the seed
 num_candidates: 64      # K, the number of forecast candidates
+max_candidates: null    # when none of the K is feasible, draw as many again (doubling) up to this many in all; null: K only
 max_plan_attempts: 5    # walk down the ranking until a candidate plans, at most this many
 variant: default        # a label for this pipeline configuration in summaries and reports
 save_images: true       # forecast.png and the evaluation camera's before/after images

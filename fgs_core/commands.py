@@ -343,6 +343,10 @@ def validated(cfg: Any) -> Any:
             meaning = {"num_candidates": "candidates to forecast", "max_plan_attempts": "candidates to try planning for",
                        "trials": "trials", "first_seed": "the first trial index", "seed": "the trial index"}[key]
             raise FgsError(f"{key}={v}: {meaning} must be at least {low}")
+    most, k = cfg.get("max_candidates"), cfg.get("num_candidates")
+    if isinstance(most, int) and isinstance(k, int) and most < k:
+        raise FgsError(f"max_candidates={most} is below num_candidates={k}: the candidates drawn when none is feasible go up to "
+                       "max_candidates in all; raise it, or set max_candidates=null to draw num_candidates only")
     instruction = cfg.get("instruction")
     if instruction is not None and not str(instruction).strip():
         raise FgsError('instruction="" is empty: give the words ("put the apple in the bowl"), or leave instruction out '

@@ -100,6 +100,7 @@ class RootConfig:
     seed: int = 0
     instruction: Optional[str] = None
     num_candidates: int = 64
+    max_candidates: Optional[int] = None
     max_plan_attempts: int = 5
     variant: str = "default"
     save_images: bool = True

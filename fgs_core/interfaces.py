@@ -224,6 +224,16 @@ class NounSource(Protocol):
 
 
 @runtime_checkable
+class DescribesRoom(Protocol):
+    """Capability of a sampler that can say how much room its target region leaves:
+    ``describe_room(scene, task)`` returns ``fgs_core.occupancy.room_report``'s dict (the
+    region's area, the free, outside-the-workspace and taken parts, by which objects). The
+    pipeline asks only when no candidate is feasible, for the failure's message."""
+
+    def describe_room(self, scene: "Scene", task: "TaskSpec") -> dict: ...
+
+
+@runtime_checkable
 class EnvBound(Protocol):
     """Capability of a component that reads the env it runs with (``labeller=sim`` reads the
     simulator's true masks): ``bind_env(env)`` is called once when the components are built,

@@ -313,6 +313,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
         with timer.stage("scoring") as st:
             scores = c.scorer.score(scene, task, candidates) if candidates else []
+            candidates, scores, result.sampling = _more_until_feasible(cfg, c, scene, task, candidates, scores, rng, timer)
             forecast = Forecast.rank(candidates, scores)
             st["result"] = scores
 
@@ -325,6 +326,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
         if index is None:
             result.failure_reason = "no_feasible_candidate"
+            result.error, result.sampling = _why_no_candidate(c, scene, task, forecast, result.sampling)
             return
 
         with timer.stage("planning") as st:
@@ -358,6 +360,49 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
         result.traceback = traceback.format_exc()
+
+
+def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list, scores: list, rng, timer: _StageTimer):
+    """``max_candidates``: while none of the candidates is feasible, draw as many again from the
+    sampler (the same rng, so the same seed gives the same rounds) and score them, until some
+    are or ``max_candidates`` are drawn in all. Returns the candidates, their scores and the
+    record of the rounds (None when ``max_candidates`` is unset: one round, as before)."""
+    most = cfg.get("max_candidates")
+    if most is None:
+        return candidates, scores, None
+    candidates, scores = list(candidates), list(scores)
+    rounds = [{"drawn": len(candidates), "feasible": sum(1 for s in scores if s.feasible)}]
+    while candidates and not any(s.feasible for s in scores) and len(candidates) < int(most):
+        t0 = time.perf_counter()
+        more = c.sampler.sample(scene, task, min(len(candidates), int(most) - len(candidates)), rng)
+        timer.timings["sampling"] = timer.timings.get("sampling", 0.0) + time.perf_counter() - t0
+        if not more:
+            break
+        new = c.scorer.score(scene, task, more)
+        candidates += more
+        scores += new
+        rounds.append({"drawn": len(more), "feasible": sum(1 for s in new if s.feasible)})
+    return candidates, scores, {"max_candidates": int(most), "rounds": rounds}
+
+
+def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: dict | None) -> tuple[str, dict]:
+    """The error and ``sampling`` record of a ``no_feasible_candidate`` episode: the infeasible
+    candidates' reasons counted (``fgs_core.occupancy.reason_counts``) and, from a sampler that
+    can measure it (``DescribesRoom``), the room in its target region."""
+    from fgs_core.interfaces import DescribesRoom
+    from fgs_core.occupancy import describe_failure, reason_counts
+    from fgs_core.relations import primary_relation
+
+    record = dict(sampling or {})
+    counts = record["reasons"] = reason_counts(forecast.scores)
+    room = None
+    if isinstance(c.sampler, DescribesRoom):
+        try:
+            room = record["room"] = c.sampler.describe_room(scene, task)
+        except Exception as exc:  # the diagnosis must not hide the failure it explains
+            record["room_error"] = f"{type(exc).__name__}: {exc}"
+    rel = primary_relation(task)
+    return describe_failure(counts, room, None if rel is None else rel.kind), record
 
 
 def observed_task(obs, configured: str) -> str:

@@ -708,6 +708,7 @@ class EpisodeResult:
     scene: dict | None = None
     camera_corrections: list[dict] | None = None  # level_cameras (fgs_core.extrinsics), then refine_cameras (method "robot", then "align"; fgs_core.alignment): one record per camera each
     detection: dict | None = None  # the detector stage: which frames it ran on, what it found (fgs_core.detection)
+    sampling: dict | None = None  # the sampling stage: the rounds drawn (max_candidates) and, with no feasible candidate, why (fgs_core.occupancy)
     error: str | None = None
     traceback: str | None = None
 
@@ -742,6 +743,7 @@ class EpisodeResult:
             "scene": self.scene,
             "camera_corrections": to_jsonable(self.camera_corrections),
             "detection": to_jsonable(self.detection),
+            "sampling": to_jsonable(self.sampling),
             "error": self.error,
             "traceback": self.traceback,
         }

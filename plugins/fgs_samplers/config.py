@@ -59,3 +59,18 @@ class CemSamplerConfig(_RegionOptions):
     # The scorer used to rank each round: a config with _target_ (instantiated by Hydra), or
     # null for a composite of constraints + workspace + support + fcl.
     scorer: Optional[Any] = None
+
+
+@dataclass
+class FreeSpaceSamplerConfig(_RegionOptions):
+    """Candidates on the free cells of an occupancy map (``fgs_core.occupancy``) inside the
+    target region: cells of `cell_m` times `yaw_steps` yaws, kept where the footprint stays in
+    the workspace, `clearance_m` from every other object's footprint, and the placement
+    relation's energy is at most `max_energy`; n of them drawn at random (all, best first, when
+    fewer)."""
+
+    _target_: str = "fgs_samplers.free_space.FreeSpaceSampler"
+    cell_m: float = 0.01  # m, side of a map cell (the lattice is shifted by a random fraction of it)
+    yaw_steps: int = 8  # yaws tried per cell, evenly over yaw_range_deg
+    clearance_m: float = 0.01  # m, gap kept between the moved footprint and every other object's (then 0 m where that leaves fewer than n)
+    max_energy: float = 0.0  # m, the placement relation's energy a free cell must meet

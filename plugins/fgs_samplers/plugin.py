@@ -2,7 +2,7 @@
 
 from fgs_core.hookspecs import hookimpl
 
-from fgs_samplers.config import CemSamplerConfig, GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
+from fgs_samplers.config import CemSamplerConfig, FreeSpaceSamplerConfig, GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
 
 
 @hookimpl
@@ -11,3 +11,4 @@ def fgs_register_components(registry):
     registry.add("sampler", "sobol", SobolSamplerConfig)
     registry.add("sampler", "grid", GridSamplerConfig)
     registry.add("sampler", "cem", CemSamplerConfig)
+    registry.add("sampler", "free_space", FreeSpaceSamplerConfig)

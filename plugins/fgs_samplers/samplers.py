@@ -84,6 +84,18 @@ class RegionSampler:
         """The target region of ``task`` and the moved object's geometry."""
         return target_region(scene, task, **self.region_kw)
 
+    def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
+        """The room in the task's target region (``fgs_core.occupancy.room_report``), measured
+        as ``sampler=free_space`` with this sampler's region options and its own defaults
+        would: what a ``no_feasible_candidate`` episode's error and record report."""
+        import dataclasses
+
+        from fgs_samplers.config import _RegionOptions
+        from fgs_samplers.free_space import FreeSpaceSampler
+
+        shared = {f.name: getattr(self.options, f.name) for f in dataclasses.fields(_RegionOptions)}
+        return FreeSpaceSampler(**shared).describe_room(scene, task)
+
     def yaw_of(self, u: np.ndarray) -> np.ndarray:
         return self.yaw_lo + np.asarray(u, dtype=float) * (self.yaw_hi - self.yaw_lo)
 

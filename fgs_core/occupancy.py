@@ -1,0 +1,259 @@
+"""Free room on the table: an occupancy map of the places a moved object can rest, and why a
+forecast found none.
+
+``occupancy_map`` lays a square grid of cells (``cell`` m) over an x,y box and, for each of a
+few yaws of the moved object, marks every cell centre where the object, its centroid put
+there and turned by that yaw, would
+
+* leave the limits (its x,y footprint outside the workspace's x,y box), or
+* come closer than ``clearance`` (m) to another object's footprint.
+
+Footprints are the x,y convex hulls of the objects' points (``fgs_core.placement``). For two
+convex footprints the distance between the moved one placed at p and an obstacle B is the
+distance from p to the Minkowski sum B + (-P), P the moved footprint about its centroid, so
+each (obstacle, yaw) is one convex polygon and a cell test is one signed distance: the cell
+is occupied when it lies inside that polygon grown by ``clearance``. The map keeps which
+obstacle covers each cell (the first, in scene order), so a failure can say by whom the room
+is taken.
+
+``room_report`` measures a target region on such a map (its area, how much of it lies
+outside the limits or is taken and by which objects) and ``reason_counts`` sorts the
+infeasible candidates' ``Score.reason`` strings into outside the workspace / outside the
+relation's band / into which neighbour; the pipeline puts both into a ``no_feasible_candidate``
+episode's ``error`` and ``sampling`` record.
+
+Units: metres, radians; frame: the world (z up). numpy (and scipy's hull) only.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from fgs_core.placement import (
+    ObjectGeometry,
+    candidate_geometry,
+    convex_hull_2d,
+    object_geometry,
+    polygon_signed_distance,
+    yaw_rotations,
+    yaw_transforms,
+)
+from fgs_core.types import Scene
+
+__all__ = ["minkowski_sum", "OccupancyMap", "occupancy_map", "relation_energies", "room_report", "reason_counts", "describe_failure"]
+
+
+def minkowski_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The Minkowski sum of two convex x,y polygons (M,2) and (N,2): a convex CCW polygon, the
+    hull of every pairwise sum."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    return convex_hull_2d((a[:, None, :] + b[None, :, :]).reshape(-1, 2), pad=1e-6)
+
+
+@dataclass(frozen=True)
+class OccupancyMap:
+    """Cells of the table and whether the moved object fits there, per yaw.
+
+    ``centers`` (N,2) the cell centres (x,y, m), ``cell`` their side (m), ``yaws`` (Y,) the yaws
+    (rad, about z through the object's centroid, relative to its current pose);
+    ``inside`` (Y,N): the footprint stays inside the limits; ``owner`` (Y,N): -1 where no
+    obstacle comes within ``clearance``, else the index in ``obstacle_ids`` of the first one
+    that does. ``free`` = inside and no owner."""
+
+    centers: np.ndarray
+    cell: float
+    yaws: np.ndarray
+    inside: np.ndarray
+    owner: np.ndarray
+    obstacle_ids: tuple[str, ...]
+    clearance: float
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.inside & (self.owner < 0)
+
+    @property
+    def cell_area(self) -> float:
+        return self.cell * self.cell
+
+
+def _moved_polygon(obj: ObjectGeometry) -> np.ndarray:
+    return np.asarray(obj.polygon, dtype=float) - np.asarray(obj.centroid, dtype=float)[:2]
+
+
+def occupancy_map(
+    scene: Scene,
+    moved: ObjectGeometry,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    yaws: Sequence[float],
+    cell: float = 0.01,
+    clearance: float = 0.01,
+    exclude: Sequence[str] = (),
+    first: Sequence[str] = (),
+    offset: Sequence[float] = (0.5, 0.5),
+) -> OccupancyMap:
+    """The occupancy map of ``moved`` (its ``ObjectGeometry``) over the x,y box [lo, hi].
+
+    ``yaws`` (rad): the turns tried; ``cell`` (m): the grid step; ``clearance`` (m): the gap
+    kept to every other object's footprint; ``exclude``: ids that are no obstacle (the moved
+    object itself always is none; a support kind's reference, which the object goes into or
+    onto); ``first``: ids that own the cells they cover before the others (a band's reference,
+    so the report can tell its own area from its neighbours'); ``offset``: where in its cell the lattice starts (fractions, 0.5: centred). The
+    limits are the scene's workspace x,y box."""
+    if cell <= 0:
+        raise ValueError(f"occupancy cell must be > 0 m, got {cell}")
+    lo = np.asarray(lo, dtype=float)[:2]
+    hi = np.asarray(hi, dtype=float)[:2]
+    off = np.asarray(offset, dtype=float)
+    nx = max(int(math.floor((hi[0] - lo[0]) / cell)), 1)
+    ny = max(int(math.floor((hi[1] - lo[1]) / cell)), 1)
+    xs = lo[0] + (np.arange(nx) + off[0]) * cell
+    ys = lo[1] + (np.arange(ny) + off[1]) * cell
+    centers = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+    yaws = np.asarray(list(yaws), dtype=float).reshape(-1)
+    P = _moved_polygon(moved)
+    wlo = np.asarray(scene.workspace.lower, dtype=float)[:2]
+    whi = np.asarray(scene.workspace.upper, dtype=float)[:2]
+    skip = set(exclude) | {moved.id}
+    obstacles = [o for o in scene.objects if o.id not in skip and len(o.points) > 0]
+    obstacles.sort(key=lambda o: o.id not in set(first))  # stable: scene order otherwise
+    polys = [object_geometry(o, scene.table_height).polygon for o in obstacles]
+    Y, N = len(yaws), len(centers)
+    inside = np.zeros((Y, N), dtype=bool)
+    owner = np.full((Y, N), -1, dtype=int)
+    R = yaw_rotations(yaws)[:, :2, :2]
+    for y in range(Y):
+        RP = P @ R[y].T  # the footprint turned by this yaw, about its centroid
+        inside[y] = np.all((centers + RP.min(axis=0) >= wlo) & (centers + RP.max(axis=0) <= whi), axis=1)
+        for j, B in enumerate(polys):
+            grown = minkowski_sum(B, -RP)
+            blo, bhi = grown.min(axis=0) - clearance, grown.max(axis=0) + clearance
+            near = np.flatnonzero((owner[y] < 0) & np.all((centers >= blo) & (centers <= bhi), axis=1))
+            if len(near) == 0:
+                continue
+            hit = polygon_signed_distance(grown, centers[near]) < clearance
+            owner[y, near[hit]] = j
+    return OccupancyMap(centers, float(cell), yaws, inside, owner, tuple(o.id for o in obstacles), float(clearance))
+
+
+def relation_energies(scene: Scene, task, moved: ObjectGeometry, xy: np.ndarray, yaw: np.ndarray, rest_z: float,
+                      base_yaw: float = 0.0) -> np.ndarray:
+    """(K,) the energy (m) of ``task``'s placement relation (``fgs_core.relations.primary_relation``,
+    its registered kind's ``energy``) for the object's centroid at (xy, rest_z) turned by
+    ``yaw``; zeros when the task has none."""
+    from fgs_core.relations import EnergyContext, primary_relation, relation_kind, resolve_params
+
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    rel = primary_relation(task)
+    if rel is None or len(xy) == 0:
+        return np.zeros(len(xy))
+    spec = relation_kind(rel.kind)
+    ref = scene.object(rel.reference) if rel.reference else None
+    T = yaw_transforms(moved.centroid, np.c_[xy, np.full(len(xy), rest_z)], np.asarray(yaw, dtype=float).reshape(-1))
+    e = np.asarray(spec.energy(candidate_geometry(moved, T), ref, resolve_params(rel), EnergyContext(scene=scene, base_yaw=base_yaw)), dtype=float)
+    return np.nan_to_num(e, nan=1e3, posinf=1e3)
+
+
+def room_report(occ: OccupancyMap, in_region: np.ndarray) -> dict:
+    """What ``occ`` says about the cells of a target region, ``in_region`` (Y,N) (a cell of
+    the region at a yaw: the relation holds there, ignoring the other objects).
+
+    A cell counts once, in the first of: ``free`` (some yaw fits), ``outside_workspace`` (no
+    yaw keeps the footprint inside the limits), ``occupied`` (every yaw that stays inside
+    meets an obstacle; ``occupied_by`` names them with their share, the obstacle that blocks
+    the most yaws of the cell). Areas in m^2."""
+    in_region = np.asarray(in_region, dtype=bool)
+    region_cells = in_region.any(axis=0)
+    free_cells = (in_region & occ.free).any(axis=0)
+    inside_cells = (in_region & occ.inside).any(axis=0)
+    outside = region_cells & ~inside_cells
+    occupied = region_cells & inside_cells & ~free_cells
+    by: dict[str, float] = {}
+    idx = np.flatnonzero(occupied)
+    if len(idx):
+        own = np.where(in_region[:, idx] & occ.inside[:, idx], occ.owner[:, idx], -1)
+        for k, c in enumerate(idx):
+            vals = own[:, k][own[:, k] >= 0]
+            if len(vals):
+                j = int(np.bincount(vals).argmax())
+                by[occ.obstacle_ids[j]] = by.get(occ.obstacle_ids[j], 0.0) + occ.cell_area
+    a = occ.cell_area
+    return {
+        "cell_m": occ.cell,
+        "yaws": len(occ.yaws),
+        "clearance_m": occ.clearance,
+        "region_m2": float(region_cells.sum() * a),
+        "free_m2": float(free_cells.sum() * a),
+        "outside_workspace_m2": float(outside.sum() * a),
+        "occupied_m2": float(occupied.sum() * a),
+        "occupied_by": {k: float(v) for k, v in sorted(by.items(), key=lambda kv: -kv[1])},
+    }
+
+
+_COLLISION = re.compile(r"collision with (.+?) \(")
+_RELATION = re.compile(r"relation violated: (E_[a-z0-9_]+)=")
+
+
+def reason_counts(scores: Sequence) -> dict:
+    """How many infeasible ``Score``s gave each kind of reason: ``outside_workspace``,
+    ``relation`` (the relation's band/region: term -> count), ``collision`` (neighbour id ->
+    count), ``support``, ``other`` (reason text -> count). A candidate with several reasons
+    counts under each; ``infeasible`` is the number of infeasible candidates."""
+    out: dict = {"candidates": len(scores), "infeasible": 0, "outside_workspace": 0, "relation": {}, "collision": {}, "support": 0, "other": {}}
+    for s in scores:
+        if s.feasible:
+            continue
+        out["infeasible"] += 1
+        for part in [p.strip() for p in str(s.reason or "").split(";") if p.strip()] or ["(no reason given)"]:
+            m_col, m_rel = _COLLISION.search(part), _RELATION.search(part)
+            if part.startswith("outside the workspace"):
+                out["outside_workspace"] += 1
+            elif m_col:
+                out["collision"][m_col.group(1)] = out["collision"].get(m_col.group(1), 0) + 1
+            elif m_rel:
+                out["relation"][m_rel.group(1)] = out["relation"].get(m_rel.group(1), 0) + 1
+            elif part.startswith("unstable support"):
+                out["support"] += 1
+            else:
+                key = part.split(":")[0][:60]
+                out["other"][key] = out["other"].get(key, 0) + 1
+    return out
+
+
+def describe_failure(counts: dict, room: dict | None = None, relation: str | None = None) -> str:
+    """One line for a ``no_feasible_candidate`` episode: why the candidates failed
+    (``reason_counts``) and, when the sampler measured it, the room (``room_report``)."""
+    parts = []
+    if counts["outside_workspace"]:
+        parts.append(f"{counts['outside_workspace']} outside the workspace")
+    for term, n in sorted(counts["relation"].items(), key=lambda kv: -kv[1]):
+        parts.append(f"{n} outside the relation's band ({term} too high)")
+    for who, n in sorted(counts["collision"].items(), key=lambda kv: -kv[1]):
+        parts.append(f"{n} into {who}")
+    if counts["support"]:
+        parts.append(f"{counts['support']} unstable on their support")
+    for what, n in sorted(counts["other"].items(), key=lambda kv: -kv[1]):
+        parts.append(f"{n} {what}")
+    msg = f"no feasible candidate among {counts['candidates']}"
+    if parts:
+        msg += ": " + ", ".join(parts)
+    if room is not None:
+        where = f"the region of {relation!r}" if relation else "the target region"
+        cm2 = lambda m2: f"{m2 * 1e4:.0f} cm2"  # noqa: E731
+        msg += (f"; {where} covers {cm2(room['region_m2'])} of the table (cells of {room['cell_m'] * 100:g} cm, "
+                f"{room['yaws']} yaws, {room['clearance_m'] * 100:g} cm clearance): {cm2(room['free_m2'])} free, "
+                f"{cm2(room['outside_workspace_m2'])} outside the workspace, {cm2(room['occupied_m2'])} taken")
+        if room["occupied_by"]:
+            msg += " by " + ", ".join(f"{k} ({cm2(v)})" for k, v in room["occupied_by"].items())
+        if room["free_m2"] <= 0:
+            msg += "; no room: move or remove a neighbour, or loosen the relation's gaps (relations.<kind>.max_gap)"
+        else:
+            msg += "; room exists: try sampler=free_space or max_candidates=<more>"
+    return msg
