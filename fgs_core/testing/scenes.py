@@ -118,3 +118,38 @@ def look_at_camera(name: str, eye, target, width: int = 160, height: int = 120, 
     c = 0.5 if pixel_centers else 0.0
     K = np.array([[f, 0, width / 2 - c], [0, f, height / 2 - c], [0, 0, 1.0]])
     return CameraInfo(name=name, K=K, width=width, height=height, T_world_cam=T)
+
+
+def make_packed_scene(pocket_deg: float | None = 75.0, seed: int = 0) -> Scene:
+    """A crowded table: the bowl of ``make_tabletop_scene`` at (0.5, 0), 6 cm cubes (``cube_0``
+    ...) every 30 degrees on a ring of radius 0.125 m about it (1.5 cm from its rim), but for
+    those within 20 degrees of ``pocket_deg`` (degrees from +x; two at 75; None: the ring is
+    closed), and
+    the apple (r = 4 cm) far off at (0.3, 0.3). The pocket is the only place next to the bowl
+    that the apple fits."""
+    import math
+
+    rng = np.random.default_rng(seed)
+    apple = sphere_points([0.3, 0.3, 0.04], 0.04, rng=rng)
+    bowl = bowl_points([0.5, 0.0], rng=rng)
+    objects = [
+        _obj("apple_0", "apple", apple, [0.8, 0.1, 0.1], 0),
+        _obj("bowl_0", "bowl", bowl, [0.9, 0.9, 0.85], len(apple),
+             supports=[SupportSurface(polygon=circle_polygon([0.5, 0.0], 0.07), height=0.008, wall_height=0.052, kind="container")]),
+    ]
+    offset, k = len(apple) + len(bowl), 0
+    for a in range(0, 360, 30):
+        if pocket_deg is not None and abs((a - pocket_deg + 180) % 360 - 180) < 20:
+            continue
+        th = math.radians(a)
+        pts = box_points([0.5 + 0.125 * math.cos(th), 0.125 * math.sin(th), 0.03], [0.06, 0.06, 0.06], rng=rng)
+        objects.append(_obj(f"cube_{k}", "cube", pts, [0.1, 0.2, 0.9], offset))
+        offset += len(pts)
+        k += 1
+    return Scene(objects=objects, background=None, workspace=WORKSPACE, table_height=0.0)
+
+
+def next_to_task(obj: str = "apple_0", ref: str = "bowl_0", **params) -> TaskSpec:
+    """The grounded task 'put the apple next to the bowl'."""
+    return TaskSpec(instruction="put the apple next to the bowl", object_id=obj, reference_ids=(ref,),
+                    relations=(Relation(kind="next_to", subject=obj, reference=ref, params=dict(params)),))

@@ -57,9 +57,9 @@ objects:
     mass: 0.12
     label: lemon can
     placement:
-      x: [0.5634, 0.5634]
-      y: [0.1192, 0.1192]
-      yaw_deg: [62, 62]
+      x: [0.5571, 0.5571]
+      y: [0.1224, 0.1224]
+      yaw_deg: [65, 65]
   jar:
     role: distractor
     shape: {kind: cylinder, radius: 0.022, height: 0.07}
@@ -67,9 +67,9 @@ objects:
     mass: 0.12
     label: jar
     placement:
-      x: [0.4366, 0.4366]
-      y: [0.1192, 0.1192]
-      yaw_deg: [118, 118]
+      x: [0.4429, 0.4429]
+      y: [0.1224, 0.1224]
+      yaw_deg: [115, 115]
   orange_block:
     role: distractor
     shape: {kind: cylinder, radius: 0.022, height: 0.07}
