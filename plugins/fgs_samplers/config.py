@@ -72,5 +72,5 @@ class FreeSpaceSamplerConfig(_RegionOptions):
     _target_: str = "fgs_samplers.free_space.FreeSpaceSampler"
     cell_m: float = 0.01  # m, side of a map cell (the lattice is shifted by a random fraction of it)
     yaw_steps: int = 8  # yaws tried per cell, evenly over yaw_range_deg
-    clearance_m: float = 0.01  # m, gap kept between the moved footprint and every other object's (then 0 m where that leaves fewer than n)
+    clearance_m: float = 0.01  # m, gap kept between the moved footprint and every other object's (then half of it, then 0 m, where that leaves fewer than n)
     max_energy: float = 0.0  # m, the placement relation's energy a free cell must meet

@@ -17,9 +17,10 @@ pocket of free room may get none of 64. This sampler first finds the room:
    so an elongated object may come closer than the band's inner radius where its relation
    allows it.
 
-``n`` of the good pairs are drawn at random without replacement; when fewer are good, all of
-them come first and the rest are the nearest misses (free but with the lowest energy, then the
-occupied ones), so the scorer can say what is wrong with them. The lattice is shifted by a
+``n`` of the good pairs are drawn at random without replacement. When fewer are good, the
+clearance is halved, then dropped (footprints may touch), and the room found is repeated up
+to n; when none is good at all, the candidates are the nearest misses (free but with the
+lowest energy, then occupied ones), so the scorer can say what is wrong with them. The lattice is shifted by a
 random fraction of a cell and the yaws by a random fraction of their step (from the rng).
 """
 
@@ -114,8 +115,8 @@ class FreeSpaceSampler(RegionSampler):
         good: list[int] = []
         level_of: dict[int, float] = {}
         chunk = max(2 * n, 128)
-        # clearance_m first; where that leaves fewer than n, the footprints may touch (0 m)
-        levels = [self.room_clearance] + ([0.0] if self.room_clearance > 0 else [])
+        # clearance_m first; where that leaves fewer than n, half of it, then touching (0 m)
+        levels = [self.room_clearance, 0.5 * self.room_clearance, 0.0] if self.room_clearance > 0 else [0.0]
         for level in levels:
             if level != self.room_clearance:
                 occ_l = occupancy_map(scene, obj, *_box(occ, off[:2]), occ.yaws, cell=self.cell, clearance=level,

@@ -143,3 +143,14 @@ def test_the_failure_names_the_reasons_and_the_room(scorer):
     assert "no room" in error
     assert record["reasons"]["infeasible"] == 32 and sum(record["reasons"]["collision"].values()) >= 16
     assert record["room"]["free_m2"] == 0 and record["room"]["occupied_by"]
+
+
+def test_max_candidates_below_num_candidates_is_refused():
+    from omegaconf import OmegaConf
+
+    from fgs_core.commands import validated
+    from fgs_core.interfaces import FgsError
+
+    with pytest.raises(FgsError, match="max_candidates=32 is below num_candidates=64"):
+        validated(OmegaConf.create({"num_candidates": 64, "max_candidates": 32}))
+    validated(OmegaConf.create({"num_candidates": 64, "max_candidates": None}))

@@ -1,7 +1,7 @@
 # Apple-next-to-Bowl on a packed table: the bowl in the middle, eleven small cans and blocks
-# in a ring about it, 3 cm from its rim, with one gap on its left (+y) wide enough for the
-# apple. The only places "next to the bowl" that the apple fits are in that gap: a test of
-# planning in clutter (docs/forecasting.md, "Free room in clutter"). Units: metres, degrees.
+# in a ring about it, 3 cm from its rim, with one gap on its left (+y) that the apple fits
+# with about 1 cm to spare: the only place next to the bowl it fits. A test of planning in
+# clutter (docs/forecasting.md, "Free room in clutter"). Units: metres, degrees.
 name: apple_next_to_bowl_packed
 description: Put the apple next to the bowl; the bowl is ringed by cans and blocks with one gap.
 objects:
@@ -57,9 +57,9 @@ objects:
     mass: 0.12
     label: lemon can
     placement:
-      x: [0.5571, 0.5571]
-      y: [0.1224, 0.1224]
-      yaw_deg: [65, 65]
+      x: [0.5634, 0.5634]
+      y: [0.1192, 0.1192]
+      yaw_deg: [62, 62]
   jar:
     role: distractor
     shape: {kind: cylinder, radius: 0.022, height: 0.07}
@@ -67,9 +67,9 @@ objects:
     mass: 0.12
     label: jar
     placement:
-      x: [0.4429, 0.4429]
-      y: [0.1224, 0.1224]
-      yaw_deg: [115, 115]
+      x: [0.4366, 0.4366]
+      y: [0.1192, 0.1192]
+      yaw_deg: [118, 118]
   orange_block:
     role: distractor
     shape: {kind: cylinder, radius: 0.022, height: 0.07}
