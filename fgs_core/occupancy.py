@@ -13,8 +13,8 @@ convex footprints the distance between the moved one placed at p and an obstacle
 distance from p to the Minkowski sum B + (-P), P the moved footprint about its centroid, so
 each (obstacle, yaw) is one convex polygon and a cell test is one signed distance: the cell
 is occupied when it lies inside that polygon grown by ``clearance``. The map keeps which
-obstacle covers each cell (the first, in scene order), so a failure can say by whom the room
-is taken.
+obstacle covers each cell, so a failure can say by whom the room
+is taken (the nearest obstacle of each cell).
 
 ``room_report`` measures a target region on such a map (its area, how much of it lies
 outside the limits or is taken and by which objects) and ``reason_counts`` sorts the
@@ -63,8 +63,8 @@ class OccupancyMap:
     ``centers`` (N,2) the cell centres (x,y, m), ``cell`` their side (m), ``yaws`` (Y,) the yaws
     (rad, about z through the object's centroid, relative to its current pose);
     ``inside`` (Y,N): the footprint stays inside the limits; ``owner`` (Y,N): -1 where no
-    obstacle comes within ``clearance``, else the index in ``obstacle_ids`` of the first one
-    that does. ``free`` = inside and no owner."""
+    obstacle comes within ``clearance``, else the index in ``obstacle_ids`` of the nearest one
+    (of a ``first`` one when it is among them). ``free`` = inside and no owner."""
 
     centers: np.ndarray
     cell: float
@@ -104,8 +104,9 @@ def occupancy_map(
     ``yaws`` (rad): the turns tried; ``cell`` (m): the grid step; ``clearance`` (m): the gap
     kept to every other object's footprint; ``exclude``: ids that are no obstacle (the moved
     object itself always is none; a support kind's reference, which the object goes into or
-    onto); ``first``: ids that own the cells they cover before the others (a band's reference,
-    so the report can tell its own area from its neighbours'); ``offset``: where in its cell the lattice starts (fractions, 0.5: centred). The
+    onto); ``first``: ids that own the cells they cover before nearer others (a band's
+    reference, so the report can tell its own area from its neighbours'); a cell covered by
+    several others goes to the nearest; ``offset``: where in its cell the lattice starts (fractions, 0.5: centred). The
     limits are the scene's workspace x,y box."""
     if cell <= 0:
         raise ValueError(f"occupancy cell must be > 0 m, got {cell}")
@@ -129,17 +130,24 @@ def occupancy_map(
     inside = np.zeros((Y, N), dtype=bool)
     owner = np.full((Y, N), -1, dtype=int)
     R = yaw_rotations(yaws)[:, :2, :2]
+    firsts = set(first)
     for y in range(Y):
         RP = P @ R[y].T  # the footprint turned by this yaw, about its centroid
         inside[y] = np.all((centers + RP.min(axis=0) >= wlo) & (centers + RP.max(axis=0) <= whi), axis=1)
+        best = np.full(N, np.inf)  # the gap to the owner so far: a cell goes to the nearest obstacle
+        locked = np.zeros(N, dtype=bool)  # owned by one of `first`
         for j, B in enumerate(polys):
             grown = minkowski_sum(B, -RP)
             blo, bhi = grown.min(axis=0) - clearance, grown.max(axis=0) + clearance
-            near = np.flatnonzero((owner[y] < 0) & np.all((centers >= blo) & (centers <= bhi), axis=1))
+            near = np.flatnonzero(~locked & np.all((centers >= blo) & (centers <= bhi), axis=1))
             if len(near) == 0:
                 continue
-            hit = polygon_signed_distance(grown, centers[near]) < clearance
-            owner[y, near[hit]] = j
+            d = polygon_signed_distance(grown, centers[near])
+            take = near[(d < clearance) & (d < best[near])]
+            owner[y, take] = j
+            best[take] = d[(d < clearance) & (d < best[near])]
+            if obstacles[j].id in firsts:
+                locked[take] = True
     return OccupancyMap(centers, float(cell), yaws, inside, owner, tuple(o.id for o in obstacles), float(clearance))
 
 
