@@ -1,6 +1,5 @@
 """sampler=free_space: candidates on the free cells of the target region, with real scorers."""
 
-import math
 
 import numpy as np
 import pytest
