@@ -28,6 +28,26 @@ class GeometricDetectorConfig:
     and inside seen apart from one camera). So objects that touch come apart by colour and
     crease, but objects of one colour closer than ``fragment_gap`` come out as one.
 
+    ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
+    cues beside colour, for touching, stacked and same-coloured objects:
+
+    - **Concave creases.** Every voxel has a surface normal (the least-variance direction of
+      its neighbours within two voxels, turned towards the cameras). A voxel lies in a concave
+      crease (a valley, where two surfaces meet each turning towards the other) when its
+      neighbours' mean rises more than ``crease_depth`` above it along that normal; on a plane
+      or a smooth bowl's inside it is about zero, on a convex edge negative. Crease voxels join
+      no one at first (like mixed voxels), so the crease parts the graph: a can standing on a
+      tin (the tin's top meets the can's side at a right angle) or two objects of one colour
+      side by side come apart.
+    - **Junctions.** Pieces of close colour merge (and same-coloured fragments join) only
+      when less than ``crease_share`` of the voxel pairs along their junction touch a
+      crease voxel, and when the images do not show them apart (where they neighbour in a
+      view, the depth mostly jumps by more than ``depth_step``: one in front of the other;
+      not applied when one stands within the other's footprint), unless the smaller piece is a floor (its top within
+      ``floor_height`` of the table: a box's bottom inside its walls).
+    - **Nothing lost.** Object voxels that no coloured piece reached (a low-contrast or
+      noisy-coloured object whose voxels are all mixed) form pieces of their own by geometry.
+
     Instances smaller than ``min_object_voxels``, and those with at least ``fixture_voxels`` voxels within ``boundary_margin`` of the workspace's sides or top
     (a robot mount, a wall, the arm: they continue outside it) are dropped. Each instance is
     projected into every view as a mask; pixels without depth next to it are filled
@@ -51,6 +71,11 @@ class GeometricDetectorConfig:
     fragment_gap: float = 0.025
     fragment_color_threshold: float = 0.15
     table_color_distance: float = 0.15
+    crease_split: bool = False
+    crease_depth: float = 0.001
+    crease_share: float = 0.3
+    depth_step: float = 0.012
+    floor_height: float = 0.015
     min_object_voxels: int = 25
     boundary_margin: float = 0.01
     fixture_voxels: int = 5

@@ -41,15 +41,17 @@ def color_features(rgb01: np.ndarray) -> np.ndarray:
     return np.concatenate([chroma, 0.3 * lum], axis=1)
 
 
-def _neighbour_pairs(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs (i, j), i != j, of voxels that are 26-neighbours; each pair once."""
-    c = np.asarray(coords, dtype=np.int64) + 1
-    dims = c.max(axis=0) + 2 if len(c) else np.ones(3, np.int64)
+def _neighbour_pairs(coords: np.ndarray, radius: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j), i != j, of voxels whose coordinates differ by at most ``radius`` on
+    each axis (1: the 26-neighbours); each pair once."""
+    c = np.asarray(coords, dtype=np.int64) + radius
+    dims = c.max(axis=0) + radius + 1 if len(c) else np.ones(3, np.int64)
     key = (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
     order = np.argsort(key)
     skey = key[order]
     ii, jj = [], []
-    for off in [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]:
+    r = range(-radius, radius + 1)
+    for off in [(dx, dy, dz) for dx in r for dy in r for dz in r]:
         if off <= (0, 0, 0):  # half of the 26 offsets: every pair once
             continue
         k2 = ((c[:, 0] + off[0]) * dims[1] + (c[:, 1] + off[1])) * dims[2] + (c[:, 2] + off[2])
@@ -88,6 +90,54 @@ def _voxel_normals(M: int, i: np.ndarray, j: np.ndarray, centres: np.ndarray, vi
     flip = np.einsum("ij,ij->i", normals, view_dir) < 0
     normals[flip] *= -1
     return normals
+
+
+def _valley_depth(M: int, coords: np.ndarray, centres: np.ndarray, view_dir: np.ndarray, radius: int = 2) -> np.ndarray:
+    """(M,) how far each voxel's neighbourhood (its neighbours within ``radius`` voxels) rises
+    above it along its normal (metres): about zero on a plane, a smooth bowl or a sphere's side,
+    positive in a concave crease (a valley: two surfaces meeting, each turning towards the
+    other), negative on a convex edge."""
+    i, j = _neighbour_pairs(coords, radius)
+    normals = _voxel_normals(M, i, j, centres, view_dir)
+    a = np.concatenate([i, j])
+    b = np.concatenate([j, i])
+    n = np.maximum(np.bincount(a, minlength=M), 1).astype(np.float64)
+    mu = np.stack([np.bincount(a, weights=centres[b, k], minlength=M) for k in range(3)], 1) / n[:, None]
+    return np.einsum("ij,ij->i", mu - centres, normals)
+
+
+def _convexity(normals: np.ndarray, centres: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Per neighbour pair (i, j): the difference of the normals along the unit direction
+    between the centres; below zero the surfaces turn towards each other (a concave crease),
+    above zero away (a convex edge), about zero on a plane."""
+    d = centres[i] - centres[j]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    return np.einsum("ij,ij->i", normals[i] - normals[j], d)
+
+
+def _image_voxel_pairs(obs: Observation, inv: np.ndarray, view: np.ndarray, pix: np.ndarray, M: int, step_m: float):
+    """The voxel pairs that neighbour in some image: (a, b, pixel pairs, of which across a depth
+    step of more than ``step_m``), a < b, summed over the views' 4-neighbour pixel pairs."""
+    keys, steps = [], []
+    for fi, frame in enumerate(obs.frames):
+        depth = np.asarray(frame.depth, dtype=np.float32)
+        H, W = depth.shape
+        sel = view == fi
+        img = np.full(H * W, -1, np.int64)
+        img[pix[sel]] = inv[sel]
+        img = img.reshape(H, W)
+        for p, q, dp, dq in ((img[:, :-1], img[:, 1:], depth[:, :-1], depth[:, 1:]), (img[:-1], img[1:], depth[:-1], depth[1:])):
+            m = (p >= 0) & (q >= 0) & (p != q)
+            a, b = p[m], q[m]
+            keys.append(np.minimum(a, b) * M + np.maximum(a, b))
+            steps.append(np.abs(dp[m] - dq[m]) > step_m)
+    if not keys:
+        z = np.zeros(0, np.int64)
+        return z, z, z.astype(float), z.astype(float)
+    uk, k = np.unique(np.concatenate(keys), return_inverse=True)
+    n_all = np.bincount(k).astype(np.float64)
+    n_step = np.bincount(k, weights=np.concatenate(steps).astype(np.float64))
+    return uk // M, uk % M, n_all, n_step
 
 
 def _share_inside(xy: np.ndarray, other_xy: np.ndarray, grow: float) -> float:
@@ -165,7 +215,7 @@ class GeometricDetector:
         if unknown:
             raise ConfigError(f"detector=geometric has no option {', '.join(unknown)}; options: {', '.join(sorted(fields))}")
         cfg = GeometricDetectorConfig(**{k: v for k, v in options.items() if k != "_target_"})
-        for name in ("voxel_size", "color_threshold", "mixed_threshold", "fragment_gap"):
+        for name in ("voxel_size", "color_threshold", "mixed_threshold", "fragment_gap", "crease_depth", "crease_share", "depth_step"):
             if not float(getattr(cfg, name)) > 0:
                 raise ConfigError(f"detector.{name} must be > 0, got {getattr(cfg, name)}")
         if cfg.table_margin < 0 or cfg.max_table_margin < cfg.table_margin:
@@ -265,7 +315,13 @@ class GeometricDetector:
             to_eye = np.asarray(eyes)[VIEW[fg]] - P[fg]
             to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
             view_dir = np.stack([np.bincount(inv, weights=to_eye[:, d], minlength=M) for d in range(3)], 1)
-            vlabel = self._split(coords, mean, spread, cnt, centres, view_dir)
+            cues = None
+            if self.cfg.crease_split:
+                cues = {
+                    "height": np.bincount(inv, weights=height[fg], minlength=M) / cnt,
+                    "image_pairs": _image_voxel_pairs(obs, inv, VIEW[fg], PIX[fg], M, self.cfg.depth_step),
+                }
+            vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
             vlabel = self._drop(vlabel, centres, lo, hi)
             point_inst[fg] = vlabel[inv]
             self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
@@ -342,38 +398,65 @@ class GeometricDetector:
         margin = float(np.clip(4.0 * max(sigmas), self.cfg.table_margin, self.cfg.max_table_margin))
         return centre, normal, height, margin
 
-    def _split(self, coords, mean, spread, cnt, centres, view_dir) -> np.ndarray:
-        """Instance label per voxel (-1: none) by colour edges in the 26-neighbour voxel graph,
+    def _split(self, coords, mean, spread, cnt, centres, view_dir, cues=None) -> np.ndarray:
+        """Instance label per voxel (-1: none) by colour edges in the 26-neighbour voxel graph
+        (with ``cues``, the ``crease_split`` cues: also at concave creases and depth steps),
         then pieces of different colours rejoined where they meet without a concave crease."""
         M = len(coords)
         i, j = _neighbour_pairs(coords)
+        normals = _voxel_normals(len(coords), i, j, centres, view_dir)
         diff = np.linalg.norm(mean[i] - mean[j], axis=1)
         mixed = spread > self.cfg.mixed_threshold
         keep = (diff < self.cfg.color_threshold) & ~mixed[i] & ~mixed[j]
+        crease = np.zeros(len(i), bool)
+        valley = np.zeros(M, bool)
+        if cues is not None:
+            # voxels in a concave crease join no one at first: a band that parts the surfaces
+            valley = _valley_depth(M, coords, centres, view_dir) > self.cfg.crease_depth
+            # grown by one voxel, so no diagonal step leaks across the band
+            grown = valley.copy()
+            grown[i[valley[j]]] = True
+            grown[j[valley[i]]] = True
+            valley = grown
+            cues["valley"] = valley
+            crease = valley[i] | valley[j]
+            # and no link across a sharp bend (where a crease meets a convex edge, say); the
+            # faces of one object rejoin below, their junction is no crease
+            keep &= ~crease & (np.einsum("ij,ij->i", normals[i], normals[j]) > 0.5)
         comp = _components(M, i[keep], j[keep])
         sizes = np.bincount(comp, minlength=comp.max() + 1 if M else 0)
         label = np.where(sizes[comp] >= max(3, self.cfg.min_object_voxels // 3), comp, -1)
         # mixed voxels and small pieces join the neighbouring instance of the nearest colour
+        # (across a crease only when nothing else is near)
+        a_all = np.concatenate([i, j])
+        b_all = np.concatenate([j, i])
+        penalty = np.concatenate([crease, crease]) * 10.0
         for _ in range(64):
             todo = label < 0
             if not todo.any():
                 break
-            a = np.concatenate([i, j])
-            b = np.concatenate([j, i])
-            cand = todo[a] & (label[b] >= 0)
+            cand = todo[a_all] & (label[b_all] >= 0)
             if not cand.any():
                 break
-            a, b = a[cand], b[cand]
+            a, b = a_all[cand], b_all[cand]
             lab = label[b]
-            cost = np.linalg.norm(mean[a] - mean[b], axis=1)
+            cost = np.linalg.norm(mean[a] - mean[b], axis=1) + penalty[cand]
             order = np.lexsort((cost, a))
             first = np.ones(len(order), bool)
             first[1:] = a[order][1:] != a[order][:-1]
             label[a[order][first]] = lab[order][first]
-        normals = _voxel_normals(len(coords), i, j, centres, view_dir)
-        return self._merge_pieces(label, i, j, mean, cnt, centres, normals)
+        if cues is not None and (label < 0).any():
+            # what no coloured piece reached (an object whose voxels all mix colours: a
+            # low-contrast or noisy one) is a piece of its own, by geometry alone
+            rest = label < 0
+            link = rest[i] & rest[j] & ~crease
+            rc = _components(M, i[link], j[link])
+            rs = np.bincount(rc[rest], minlength=M)
+            big = rest & (rs[rc] >= self.cfg.min_object_voxels)
+            label[big] = M + rc[big]
+        return self._merge_pieces(label, i, j, mean, cnt, centres, normals, cues)
 
-    def _merge_pieces(self, label, i, j, mean, cnt, centres, normals) -> np.ndarray:
+    def _merge_pieces(self, label, i, j, mean, cnt, centres, normals, cues=None) -> np.ndarray:
         """Merge neighbouring pieces that are one object: their point-weighted mean colours
         are within ``merge_threshold`` (a shading gradient), or they meet without a concave
         crease (a printed box, a two-tone sponge); touching objects meet in a crease, where
@@ -403,21 +486,64 @@ class GeometricDetector:
         n_concave = np.bincount(inv_k, weights=concave.astype(np.float64))
         pa, pb = uk // K, uk % K
         close = np.linalg.norm(seg_mean[pa] - seg_mean[pb], axis=1) < self.cfg.merge_threshold
+        apart = np.zeros(len(pa), bool)
+        sizes = np.bincount(lab, minlength=K)
+        step_apart = np.zeros((0, 2), np.int64)
+        if cues is not None:
+            # a junction along a concave crease parts two objects, whatever their colours,
+            # unless the smaller piece is a floor (a box's bottom inside its walls)
+            valley = cues["valley"]
+            n_valley = np.bincount(inv_k, weights=(valley[ii] | valley[jj]).astype(np.float64), minlength=len(uk))
+            apart = n_valley >= self.cfg.crease_share * n_pairs
+            top = np.full(K, -np.inf)
+            np.maximum.at(top, lab, cues["height"][ok])
+            smaller = np.where(sizes[pa] <= sizes[pb], pa, pb)
+            apart &= top[smaller] > self.cfg.floor_height
+            # so do pieces that the images show apart: where they neighbour in a view, the
+            # depth mostly jumps (one in front of the other), unless one stands within the
+            # other's footprint (a bowl's inside behind its front rim)
+            step_apart = self._step_apart(cues["image_pairs"], dense, K, sizes, centres, top)
+            if len(step_apart):
+                sk = set((step_apart[:, 0] * K + step_apart[:, 1]).tolist())
+                apart |= np.isin(uk, np.fromiter(sk, np.int64, len(sk)))
+            close &= ~apart
         # pieces of two colours are one object when one stands within the other's footprint
         # (a sponge's top layer on its body, a label on a box's side) and they do not meet in
         # a crease (an apple in a bowl)
-        sizes = np.bincount(lab, minlength=K)
         stacked = np.zeros(len(pa), bool)
-        for q in np.flatnonzero(~close & (n_concave < self.cfg.concave_share * n_pairs)):
+        for q in np.flatnonzero(~close & ~apart & (n_concave < self.cfg.concave_share * n_pairs)):
             small, big = (pa[q], pb[q]) if sizes[pa[q]] <= sizes[pb[q]] else (pb[q], pa[q])
             xy_small = centres[dense == small, :2]
             stacked[q] = _share_inside(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
         join = close | stacked
         merged = _components(K, pa[join], pb[join])
-        merged = self._join_fragments(merged, dense, centres, mean, cnt)
+        merged = self._join_fragments(merged, dense, centres, mean, cnt, np.concatenate([np.stack([pa[apart], pb[apart]], 1), step_apart]))
         return np.where(dense >= 0, merged[np.maximum(dense, 0)], -1)
 
-    def _join_fragments(self, merged: np.ndarray, dense: np.ndarray, centres: np.ndarray, mean: np.ndarray, cnt: np.ndarray) -> np.ndarray:
+    def _step_apart(self, image_pairs, dense: np.ndarray, K: int, sizes: np.ndarray, centres: np.ndarray, top: np.ndarray) -> np.ndarray:
+        """(n,2) piece pairs (lower label first) that neighbour in the images at least 10 times,
+        at least half of them across a depth step, unless the smaller lies within the bigger's
+        footprint and below its top (a bowl's inside behind its front rim; not a can in it)."""
+        va, vb, n_all, n_step = image_pairs
+        if not len(va):
+            return np.zeros((0, 2), np.int64)
+        a, b = dense[va], dense[vb]
+        sel = (a >= 0) & (b >= 0) & (a != b)
+        lo_, hi_ = np.minimum(a[sel], b[sel]), np.maximum(a[sel], b[sel])
+        uk, inv = np.unique(lo_ * K + hi_, return_inverse=True)
+        tot = np.bincount(inv, weights=n_all[sel])
+        stp = np.bincount(inv, weights=n_step[sel])
+        out = []
+        for q in np.flatnonzero((tot >= 10) & (stp >= 0.5 * tot)):
+            x, y = int(uk[q] // K), int(uk[q] % K)
+            small, big = (x, y) if sizes[x] <= sizes[y] else (y, x)
+            if top[small] > top[big] + self.cfg.voxel_size or _share_inside(centres[dense == small, :2], centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) < 0.6:
+                out.append((x, y))
+        return np.asarray(out, np.int64).reshape(-1, 2)
+
+    def _join_fragments(
+        self, merged: np.ndarray, dense: np.ndarray, centres: np.ndarray, mean: np.ndarray, cnt: np.ndarray, apart: np.ndarray | None = None
+    ) -> np.ndarray:
         """Join pieces of about one colour (``fragment_color_threshold``) whose footprints come
         within ``fragment_gap`` of each other on the table, at heights within twice that: the walls of a tray whose bed one view missed, a bowl's outside and
         inside that a single view sees apart (its rim hides the inside next to it)."""
@@ -442,6 +568,12 @@ class GeometricDetector:
         diff = a != b
         a, b = a[diff], b[diff]
         same = np.linalg.norm(seg_mean[a] - seg_mean[b], axis=1) < self.cfg.fragment_color_threshold
+        if apart is not None and len(apart):
+            # pieces found to meet along a crease or a depth step are never joined again
+            pa, pb = merged[apart[:, 0]], merged[apart[:, 1]]
+            bad = set(zip(np.minimum(pa, pb).tolist(), np.maximum(pa, pb).tolist()))
+            lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
+            same &= np.array([(x, y) not in bad for x, y in zip(lo_.tolist(), hi_.tolist())], bool)
         joined = _components(K, a[same], b[same])
         return joined[merged]
 
