@@ -4,6 +4,7 @@
     python bench/bench_detector.py --env sim_hard           # the harder rig's noise and calibration
     python bench/bench_detector.py --touching               # two pairs of objects placed in contact
     python bench/bench_detector.py --hd --seeds 5           # one 1280x720 camera: segmentation time
+    python bench/bench_detector.py --set crease_split=true  # a detector option (repeatable)
 
 Each trial observes the simulated scene with the instance masks withheld and runs
 ``GeometricDetector.segment``. Every instance is matched to the simulated object that covers
@@ -149,13 +150,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--touching", action="store_true", help="place two pairs of objects in contact")
     ap.add_argument("--hd", action="store_true", help="one 1280x720 camera instead of the preset's views")
     ap.add_argument("--out", default=None, help="folder for trials.jsonl and summary.json")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a detector option (a field of GeometricDetectorConfig), e.g. --set crease_split=true; repeatable")
     args = ap.parse_args(argv)
 
     from fgs_detectors.geometric import GeometricDetector
     from fgs_sim.env import SimEnv
 
     robot = _yaml(ROOT / "conf" / "robot" / "ur5e.yaml")
-    detector = GeometricDetector()
+    import yaml
+
+    options = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--set takes KEY=VALUE, got {item!r}")
+        options[key.strip()] = yaml.safe_load(value)
+    detector = GeometricDetector(**options)
     out = Path(args.out) if args.out else None
     if out:
         out.mkdir(parents=True, exist_ok=True)
@@ -180,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{task}: exactly once {s['exact']}/{s['trials']}; IoU mean {s['iou_mean']} min {s['iou_min']}; "
               f"touching split {s['touching_split']}/{s['touching_pairs']}; extras {s['extras']}; "
               f"segmentation {s['seconds_median']} s median, {s['seconds_max']} s max")
-    summary = {"env": args.env, "touching": args.touching, "hd": args.hd, "tasks": {t: summarize(r) for t, r in records.items()},
+    summary = {"env": args.env, "touching": args.touching, "hd": args.hd, "options": options, "tasks": {t: summarize(r) for t, r in records.items()},
                "all": summarize([r for rs in records.values() for r in rs])}
     a = summary["all"]
     print(f"all: exactly once {a['exact']}/{a['trials']} ({a['exact_rate']:.1%}); IoU mean {a['iou_mean']}; "

@@ -34,8 +34,10 @@ class GeometricDetectorConfig:
     - **Concave creases.** Every voxel has a surface normal (the least-variance direction of
       its neighbours within two voxels, turned towards the cameras). A voxel lies in a concave
       crease (a valley, where two surfaces meet each turning towards the other) when its
-      neighbours' mean rises more than ``crease_depth`` above it along that normal; on a plane
-      or a smooth bowl's inside it is about zero, on a convex edge negative. Crease voxels join
+      neighbours' mean rises more than ``crease_depth`` above it along that normal (averaged
+      over the voxel and its 26-neighbours, so depth noise is not read as a crease); on a plane
+      or a smooth bowl's inside it is about zero, on a convex edge negative. The crease is grown by ``crease_grow``
+      voxels (so no diagonal step or corner leaks across it); its voxels join
       no one at first (like mixed voxels), so the crease parts the graph: a can standing on a
       tin (the tin's top meets the can's side at a right angle) or two objects of one colour
       side by side come apart.
@@ -44,7 +46,8 @@ class GeometricDetectorConfig:
       crease voxel, and when the images do not show them apart (where they neighbour in a
       view, the depth mostly jumps by more than ``depth_step``: one in front of the other;
       not applied when one stands within the other's footprint), unless the smaller piece is a floor (its top within
-      ``floor_height`` of the table: a box's bottom inside its walls).
+      ``floor_height`` of the table: a box's bottom inside its walls) or smaller than
+      ``crease_min_voxels`` (a sliver of a tray's wall, a cup's rim).
     - **Nothing lost.** Object voxels that no coloured piece reached (a low-contrast or
       noisy-coloured object whose voxels are all mixed) form pieces of their own by geometry.
 
@@ -72,8 +75,10 @@ class GeometricDetectorConfig:
     fragment_color_threshold: float = 0.15
     table_color_distance: float = 0.15
     crease_split: bool = False
-    crease_depth: float = 0.001
-    crease_share: float = 0.3
+    crease_depth: float = 0.0012
+    crease_grow: int = 2
+    crease_share: float = 0.5
+    crease_min_voxels: int = 100
     depth_step: float = 0.012
     floor_height: float = 0.015
     min_object_voxels: int = 25

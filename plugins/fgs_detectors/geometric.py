@@ -103,7 +103,12 @@ def _valley_depth(M: int, coords: np.ndarray, centres: np.ndarray, view_dir: np.
     b = np.concatenate([j, i])
     n = np.maximum(np.bincount(a, minlength=M), 1).astype(np.float64)
     mu = np.stack([np.bincount(a, weights=centres[b, k], minlength=M) for k in range(3)], 1) / n[:, None]
-    return np.einsum("ij,ij->i", mu - centres, normals)
+    rise = np.einsum("ij,ij->i", mu - centres, normals)
+    # averaged over the voxel and its 26-neighbours: a voxel's own depth noise is not a crease
+    near = (np.abs(coords[i] - coords[j]).max(axis=1) <= 1) if len(i) else np.zeros(0, bool)
+    a1 = np.concatenate([i[near], j[near], np.arange(M)])
+    b1 = np.concatenate([j[near], i[near], np.arange(M)])
+    return np.bincount(a1, weights=rise[b1], minlength=M) / np.bincount(a1, minlength=M)
 
 
 def _convexity(normals: np.ndarray, centres: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -218,6 +223,8 @@ class GeometricDetector:
         for name in ("voxel_size", "color_threshold", "mixed_threshold", "fragment_gap", "crease_depth", "crease_share", "depth_step"):
             if not float(getattr(cfg, name)) > 0:
                 raise ConfigError(f"detector.{name} must be > 0, got {getattr(cfg, name)}")
+        if int(cfg.crease_grow) < 0:
+            raise ConfigError(f"detector.crease_grow must be >= 0 (voxels), got {cfg.crease_grow}")
         if cfg.table_margin < 0 or cfg.max_table_margin < cfg.table_margin:
             raise ConfigError(f"detector.table_margin ({cfg.table_margin}) must be >= 0 and <= max_table_margin ({cfg.max_table_margin})")
         if not 0.0 <= float(cfg.unnamed_confidence) <= 1.0:
@@ -413,11 +420,13 @@ class GeometricDetector:
         if cues is not None:
             # voxels in a concave crease join no one at first: a band that parts the surfaces
             valley = _valley_depth(M, coords, centres, view_dir) > self.cfg.crease_depth
-            # grown by one voxel, so no diagonal step leaks across the band
-            grown = valley.copy()
-            grown[i[valley[j]]] = True
-            grown[j[valley[i]]] = True
-            valley = grown
+            # grown by ``crease_grow`` voxels, so no diagonal step leaks across the band, nor a
+            # corner where the crease meets a convex edge
+            for _ in range(self.cfg.crease_grow):
+                grown = valley.copy()
+                grown[i[valley[j]]] = True
+                grown[j[valley[i]]] = True
+                valley = grown
             cues["valley"] = valley
             crease = valley[i] | valley[j]
             # and no link across a sharp bend (where a crease meets a convex edge, say); the
@@ -498,7 +507,14 @@ class GeometricDetector:
             top = np.full(K, -np.inf)
             np.maximum.at(top, lab, cues["height"][ok])
             smaller = np.where(sizes[pa] <= sizes[pb], pa, pb)
-            apart &= top[smaller] > self.cfg.floor_height
+            # nor when the smaller is too small to be an object (a sliver of a tray's wall)
+            apart &= (top[smaller] > self.cfg.floor_height) & (sizes[smaller] >= self.cfg.crease_min_voxels)
+            # nor when the smaller lies within the bigger's footprint and below its top: the
+            # inside of a bowl, a cup or a tray (a can in a bowl stands above its rim)
+            for q in np.flatnonzero(apart):
+                small = int(smaller[q])
+                big = int(pb[q] if small == pa[q] else pa[q])
+                apart[q] = not self._inside_below(small, big, dense, centres, top)
             # so do pieces that the images show apart: where they neighbour in a view, the
             # depth mostly jumps (one in front of the other), unless one stands within the
             # other's footprint (a bowl's inside behind its front rim)
@@ -537,9 +553,18 @@ class GeometricDetector:
         for q in np.flatnonzero((tot >= 10) & (stp >= 0.5 * tot)):
             x, y = int(uk[q] // K), int(uk[q] % K)
             small, big = (x, y) if sizes[x] <= sizes[y] else (y, x)
-            if top[small] > top[big] + self.cfg.voxel_size or _share_inside(centres[dense == small, :2], centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) < 0.6:
+            if sizes[small] < self.cfg.crease_min_voxels:
+                continue
+            if not self._inside_below(small, big, dense, centres, top):
                 out.append((x, y))
         return np.asarray(out, np.int64).reshape(-1, 2)
+
+    def _inside_below(self, small: int, big: int, dense: np.ndarray, centres: np.ndarray, top: np.ndarray) -> bool:
+        """Piece ``small`` lies within piece ``big``'s footprint (60 % of its voxels within 2.5
+        voxels of the hull) and its top is not above ``big``'s: a part of a container."""
+        if top[small] > top[big] + self.cfg.voxel_size:
+            return False
+        return _share_inside(centres[dense == small, :2], centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
 
     def _join_fragments(
         self, merged: np.ndarray, dense: np.ndarray, centres: np.ndarray, mean: np.ndarray, cnt: np.ndarray, apart: np.ndarray | None = None
