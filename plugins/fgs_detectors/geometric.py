@@ -501,9 +501,9 @@ class GeometricDetector:
         if cues is not None:
             # a junction along a concave crease parts two objects, whatever their colours,
             # unless the smaller piece is a floor (a box's bottom inside its walls)
-            valley = cues["valley"]
-            n_valley = np.bincount(inv_k, weights=(valley[ii] | valley[jj]).astype(np.float64), minlength=len(uk))
-            apart = n_valley >= self.cfg.crease_share * n_pairs
+            # (pieces of different colours keep the rule below: one within the other's
+            # footprint and no crease)
+            apart = close & (n_concave >= self.cfg.crease_share * n_pairs)
             top = np.full(K, -np.inf)
             np.maximum.at(top, lab, cues["height"][ok])
             smaller = np.where(sizes[pa] <= sizes[pb], pa, pb)
@@ -521,7 +521,7 @@ class GeometricDetector:
             step_apart = self._step_apart(cues["image_pairs"], dense, K, sizes, centres, top)
             if len(step_apart):
                 sk = set((step_apart[:, 0] * K + step_apart[:, 1]).tolist())
-                apart |= np.isin(uk, np.fromiter(sk, np.int64, len(sk)))
+                apart |= close & np.isin(uk, np.fromiter(sk, np.int64, len(sk)))
             close &= ~apart
         # pieces of two colours are one object when one stands within the other's footprint
         # (a sponge's top layer on its body, a label on a box's side) and they do not meet in
@@ -533,7 +533,7 @@ class GeometricDetector:
             stacked[q] = _share_inside(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
         join = close | stacked
         merged = _components(K, pa[join], pb[join])
-        merged = self._join_fragments(merged, dense, centres, mean, cnt, np.concatenate([np.stack([pa[apart], pb[apart]], 1), step_apart]))
+        merged = self._join_fragments(merged, dense, centres, mean, cnt, np.concatenate([np.stack([pa[apart], pb[apart]], 1), step_apart]) if cues is not None else None)
         return np.where(dense >= 0, merged[np.maximum(dense, 0)], -1)
 
     def _step_apart(self, image_pairs, dense: np.ndarray, K: int, sizes: np.ndarray, centres: np.ndarray, top: np.ndarray) -> np.ndarray:
