@@ -78,7 +78,7 @@ class GeometricDetectorConfig:
     crease_depth: float = 0.0012
     crease_grow: int = 2
     crease_share: float = 0.5
-    crease_min_voxels: int = 100
+    crease_min_voxels: int = 150
     depth_step: float = 0.012
     floor_height: float = 0.015
     min_object_voxels: int = 25

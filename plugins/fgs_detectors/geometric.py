@@ -501,12 +501,16 @@ class GeometricDetector:
         if cues is not None:
             # a junction along a concave crease parts two objects, whatever their colours,
             # unless the smaller piece is a floor (a box's bottom inside its walls)
-            # (pieces of different colours keep the rule below: one within the other's
-            # footprint and no crease)
-            apart = close & (n_concave >= self.cfg.crease_share * n_pairs)
+            valley = cues["valley"]
+            n_valley = np.bincount(inv_k, weights=(valley[ii] | valley[jj]).astype(np.float64), minlength=len(uk))
             top = np.full(K, -np.inf)
             np.maximum.at(top, lab, cues["height"][ok])
+            bottom = np.full(K, np.inf)
+            np.minimum.at(bottom, lab, cues["height"][ok])
             smaller = np.where(sizes[pa] <= sizes[pb], pa, pb)
+            # pieces of different colours only when the smaller stands on the other, not on
+            # the table (a can on a tin; a knife's blade beside its handle stays with it)
+            apart = (close | (bottom[smaller] > self.cfg.floor_height)) & (n_valley >= self.cfg.crease_share * n_pairs)
             # nor when the smaller is too small to be an object (a sliver of a tray's wall)
             apart &= (top[smaller] > self.cfg.floor_height) & (sizes[smaller] >= self.cfg.crease_min_voxels)
             # nor when the smaller lies within the bigger's footprint and below its top: the
