@@ -47,7 +47,10 @@ class GeometricDetectorConfig:
       view, the depth mostly jumps by more than ``depth_step``: one in front of the other;
       not applied when one stands within the other's footprint), unless the smaller piece is a floor (its top within
       ``floor_height`` of the table: a box's bottom inside its walls) or smaller than
-      ``crease_min_voxels`` (a sliver of a tray's wall, a cup's rim).
+      ``crease_min_voxels`` (a sliver of a tray's wall, a cup's rim), or
+      when the two also meet along a convex edge (at least ``convex_share`` of the junction's
+      pairs: a box's walls at its outer corner). Links between voxels whose normals' dot
+      product is below ``bend_cos`` (a sharp bend) are cut too, before the pieces rejoin.
     - **Nothing lost.** Object voxels that no coloured piece reached (a low-contrast or
       noisy-coloured object whose voxels are all mixed) form pieces of their own by geometry.
 
@@ -77,6 +80,8 @@ class GeometricDetectorConfig:
     crease_split: bool = False
     crease_depth: float = 0.0012
     crease_grow: int = 2
+    bend_cos: float = 0.5
+    convex_share: float = 0.1
     crease_share: float = 0.5
     crease_min_voxels: int = 150
     depth_step: float = 0.012

@@ -223,6 +223,8 @@ class GeometricDetector:
         for name in ("voxel_size", "color_threshold", "mixed_threshold", "fragment_gap", "crease_depth", "crease_share", "depth_step"):
             if not float(getattr(cfg, name)) > 0:
                 raise ConfigError(f"detector.{name} must be > 0, got {getattr(cfg, name)}")
+        if not -1.0 <= float(cfg.bend_cos) <= 1.0 or not 0.0 <= float(cfg.convex_share) <= 1.0:
+            raise ConfigError(f"detector.bend_cos must be in [-1, 1] and detector.convex_share in [0, 1], got {cfg.bend_cos}, {cfg.convex_share}")
         if int(cfg.crease_grow) < 0:
             raise ConfigError(f"detector.crease_grow must be >= 0 (voxels), got {cfg.crease_grow}")
         if cfg.table_margin < 0 or cfg.max_table_margin < cfg.table_margin:
@@ -431,7 +433,7 @@ class GeometricDetector:
             crease = valley[i] | valley[j]
             # and no link across a sharp bend (where a crease meets a convex edge, say); the
             # faces of one object rejoin below, their junction is no crease
-            keep &= ~crease & (np.einsum("ij,ij->i", normals[i], normals[j]) > 0.5)
+            keep &= ~crease & (np.einsum("ij,ij->i", normals[i], normals[j]) > self.cfg.bend_cos)
         comp = _components(M, i[keep], j[keep])
         sizes = np.bincount(comp, minlength=comp.max() + 1 if M else 0)
         label = np.where(sizes[comp] >= max(3, self.cfg.min_object_voxels // 3), comp, -1)
@@ -511,6 +513,11 @@ class GeometricDetector:
             # pieces of different colours only when the smaller stands on the other, not on
             # the table (a can on a tin; a knife's blade beside its handle stays with it)
             apart = (close | (bottom[smaller] > self.cfg.floor_height)) & (n_valley >= self.cfg.crease_share * n_pairs)
+            # and not where they also meet along a convex edge (a box's walls at its outer
+            # corner): objects that touch meet in the crease alone
+            convex = np.einsum("ij,ij->i", normals[ii] - normals[jj], d) > self.cfg.concave_min
+            n_convex = np.bincount(inv_k, weights=convex.astype(np.float64), minlength=len(uk))
+            apart &= n_convex < self.cfg.convex_share * n_pairs
             # nor when the smaller is too small to be an object (a sliver of a tray's wall)
             apart &= (top[smaller] > self.cfg.floor_height) & (sizes[smaller] >= self.cfg.crease_min_voxels)
             # nor when the smaller lies within the bigger's footprint and below its top: the

@@ -137,6 +137,6 @@ def test_the_valley_depth_is_positive_in_a_crease_and_not_on_a_plane():
 
 
 def test_bad_split_options_are_refused():
-    for bad in ({"crease_depth": 0}, {"crease_share": -1}, {"depth_step": 0}, {"crease_grow": -1}):
+    for bad in ({"crease_depth": 0}, {"crease_share": -1}, {"depth_step": 0}, {"crease_grow": -1}, {"bend_cos": 2.0}, {"convex_share": -0.1}):
         with pytest.raises(ConfigError, match=next(iter(bad))):
             GeometricDetector(**bad)
