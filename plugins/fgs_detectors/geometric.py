@@ -594,22 +594,36 @@ class GeometricDetector:
         w = cnt[ok]
         seg_mean = np.stack([np.bincount(lab[ok], weights=mean[ok, d] * w, minlength=K) for d in range(mean.shape[1])], 1)
         seg_mean /= np.maximum(np.bincount(lab[ok], weights=w, minlength=K), 1e-9)[:, None]
-        idx = np.flatnonzero(ok)
-        pairs = cKDTree(centres[idx, :2]).query_pairs(self.cfg.fragment_gap, output_type="ndarray")
-        # near on the table and at about the same height (not the arm above an object)
-        pairs = pairs[np.abs(centres[idx[pairs[:, 0]], 2] - centres[idx[pairs[:, 1]], 2]) <= 2.0 * self.cfg.fragment_gap] if len(pairs) else pairs
-        if not len(pairs):
-            return merged
-        a, b = lab[idx[pairs[:, 0]]], lab[idx[pairs[:, 1]]]
-        diff = a != b
-        a, b = a[diff], b[diff]
-        same = np.linalg.norm(seg_mean[a] - seg_mean[b], axis=1) < self.cfg.fragment_color_threshold
+        # the pairs of pieces of about one colour (and not found apart) that need a look; then,
+        # per pair, whether any of their voxels come within the gap on the table at about the
+        # same height (not the arm above an object)
+        close = np.linalg.norm(seg_mean[:, None, :] - seg_mean[None, :, :], axis=2) < self.cfg.fragment_color_threshold
+        close[np.tril_indices(K)] = False
         if apart is not None and len(apart):
             # pieces found to meet along a crease or a depth step are never joined again
             pa, pb = merged[apart[:, 0]], merged[apart[:, 1]]
-            bad = set(zip(np.minimum(pa, pb).tolist(), np.maximum(pa, pb).tolist()))
-            lo_, hi_ = np.minimum(a, b), np.maximum(a, b)
-            same &= np.array([(x, y) not in bad for x, y in zip(lo_.tolist(), hi_.tolist())], bool)
+            close[np.minimum(pa, pb), np.maximum(pa, pb)] = False
+        cand = np.argwhere(close)
+        if not len(cand):
+            return merged
+        gap = self.cfg.fragment_gap
+        members = {int(k): np.flatnonzero(lab == k) for k in np.unique(cand)}
+        box = {k: (centres[v].min(axis=0), centres[v].max(axis=0)) for k, v in members.items()}
+        trees: dict[int, Any] = {}
+        a, b = [], []
+        for x, y in cand.tolist():
+            (lx, hx), (ly, hy) = box[x], box[y]
+            if np.any(lx[:2] - gap > hy[:2]) or np.any(ly[:2] - gap > hx[:2]) or lx[2] - 2 * gap > hy[2] or ly[2] - 2 * gap > hx[2]:
+                continue
+            for k in (x, y):
+                if k not in trees:
+                    trees[k] = cKDTree(centres[members[k], :2])
+            near = trees[x].sparse_distance_matrix(trees[y], gap, output_type="ndarray")
+            if len(near) and np.any(np.abs(centres[members[x][near["i"]], 2] - centres[members[y][near["j"]], 2]) <= 2.0 * gap):
+                a.append(x)
+                b.append(y)
+        a, b = np.asarray(a, np.int64), np.asarray(b, np.int64)
+        same = np.ones(len(a), bool)
         joined = _components(K, a[same], b[same])
         return joined[merged]
 
