@@ -111,15 +111,6 @@ def _valley_depth(M: int, coords: np.ndarray, centres: np.ndarray, view_dir: np.
     return np.bincount(a1, weights=rise[b1], minlength=M) / np.bincount(a1, minlength=M)
 
 
-def _convexity(normals: np.ndarray, centres: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Per neighbour pair (i, j): the difference of the normals along the unit direction
-    between the centres; below zero the surfaces turn towards each other (a concave crease),
-    above zero away (a convex edge), about zero on a plane."""
-    d = centres[i] - centres[j]
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    return np.einsum("ij,ij->i", normals[i] - normals[j], d)
-
-
 def _image_voxel_pairs(obs: Observation, inv: np.ndarray, view: np.ndarray, pix: np.ndarray, M: int, step_m: float):
     """The voxel pairs that neighbour in some image: (a, b, pixel pairs, of which across a depth
     step of more than ``step_m``), a < b, summed over the views' 4-neighbour pixel pairs."""

@@ -132,8 +132,7 @@ def test_the_valley_depth_is_positive_in_a_crease_and_not_on_a_plane():
     plane = (coords[:, 2] == 0) & (coords[:, 1] >= 5) & (coords[:, 1] <= 8) & (coords[:, 0] >= 3) & (coords[:, 0] <= 8)
     assert depth[crease].min() > 0.0012
     assert np.abs(depth[plane]).max() < 1e-6
-    i, j = _neighbour_pairs(coords, radius=2)
-    assert len(i) > len(_neighbour_pairs(coords)[0])
+    assert len(_neighbour_pairs(coords, radius=2)[0]) > len(_neighbour_pairs(coords)[0])
 
 
 def test_bad_split_options_are_refused():
