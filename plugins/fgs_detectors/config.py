@@ -29,30 +29,32 @@ class GeometricDetectorConfig:
     crease, but objects of one colour closer than ``fragment_gap`` come out as one.
 
     ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
-    cues beside colour, for touching, stacked and same-coloured objects:
+    cues beside colour, for touching, stacked and same-coloured objects (docs/perception.md):
 
     - **Concave creases.** Every voxel has a surface normal (the least-variance direction of
       its neighbours within two voxels, turned towards the cameras). A voxel lies in a concave
-      crease (a valley, where two surfaces meet each turning towards the other) when its
-      neighbours' mean rises more than ``crease_depth`` above it along that normal (averaged
-      over the voxel and its 26-neighbours, so depth noise is not read as a crease); on a plane
-      or a smooth bowl's inside it is about zero, on a convex edge negative. The crease is grown by ``crease_grow``
-      voxels (so no diagonal step or corner leaks across it); its voxels join
-      no one at first (like mixed voxels), so the crease parts the graph: a can standing on a
-      tin (the tin's top meets the can's side at a right angle) or two objects of one colour
-      side by side come apart.
-    - **Junctions.** Pieces of close colour merge (and same-coloured fragments join) only
-      when less than ``crease_share`` of the voxel pairs along their junction touch a
-      crease voxel, and when the images do not show them apart (where they neighbour in a
-      view, the depth mostly jumps by more than ``depth_step``: one in front of the other;
-      not applied when one stands within the other's footprint), unless the smaller piece is a floor (its top within
-      ``floor_height`` of the table: a box's bottom inside its walls) or smaller than
-      ``crease_min_voxels`` (a sliver of a tray's wall, a cup's rim), or
-      when the two also meet along a convex edge (at least ``convex_share`` of the junction's
-      pairs: a box's walls at its outer corner). Links between voxels whose normals' dot
-      product is below ``bend_cos`` (a sharp bend) are cut too, before the pieces rejoin.
+      crease (two surfaces meeting, each turning towards the other) when its neighbours' mean
+      rises more than ``crease_depth`` metres above it along that normal (averaged over the
+      voxel and its 26-neighbours, so depth noise is not read as a crease); on a plane or a
+      smooth bowl's inside it is about zero, on a convex edge negative. The crease band is
+      grown by ``crease_grow`` voxels (no diagonal step or corner leaks across it). Its voxels,
+      and links between voxels whose normals' dot product is below ``bend_cos`` (a sharp
+      bend), join no one at first; they go to the nearest piece afterwards.
+    - **Crease junctions.** Pieces of close colour merge (and same-coloured fragments join)
+      only when less than ``crease_share`` of the voxel pairs along their junction touch the
+      crease band; pieces of different colours part there too when the smaller one's lowest
+      point is above ``floor_height`` (it stands on the other: a can on a tin). Never parted:
+      a smaller piece that is a floor (its top within ``floor_height`` metres of the table),
+      smaller than ``crease_min_voxels`` (a sliver of a tray's wall), lying within the other's
+      footprint and below its top (a bowl's or a cup's inside), or meeting the other along a
+      convex edge too (at least ``convex_share`` of the junction's pairs: a box's walls).
+    - **Depth steps.** Pieces of close colour that neighbour in the images (4-neighbour pixel
+      pairs, at least 10) mostly across a depth jump of more than ``depth_step`` metres are one
+      in front of the other and stay apart (not when one lies within the other's footprint and
+      below its top: a bowl's inside behind its front rim).
     - **Nothing lost.** Object voxels that no coloured piece reached (a low-contrast or
-      noisy-coloured object whose voxels are all mixed) form pieces of their own by geometry.
+      noisy-coloured object whose voxels all mix colours) form pieces of their own by geometry
+      (at least ``min_object_voxels``).
 
     Instances smaller than ``min_object_voxels``, and those with at least ``fixture_voxels`` voxels within ``boundary_margin`` of the workspace's sides or top
     (a robot mount, a wall, the arm: they continue outside it) are dropped. Each instance is
