@@ -28,6 +28,34 @@ class GeometricDetectorConfig:
     and inside seen apart from one camera). So objects that touch come apart by colour and
     crease, but objects of one colour closer than ``fragment_gap`` come out as one.
 
+    ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
+    cues beside colour, for touching, stacked and same-coloured objects (docs/perception.md):
+
+    - **Concave creases.** Every voxel has a surface normal (the least-variance direction of
+      its neighbours within two voxels, turned towards the cameras). A voxel lies in a concave
+      crease (two surfaces meeting, each turning towards the other) when its neighbours' mean
+      rises more than ``crease_depth`` metres above it along that normal (averaged over the
+      voxel and its 26-neighbours, so depth noise is not read as a crease); on a plane or a
+      smooth bowl's inside it is about zero, on a convex edge negative. The crease band is
+      grown by ``crease_grow`` voxels (no diagonal step or corner leaks across it). Its voxels,
+      and links between voxels whose normals' dot product is below ``bend_cos`` (a sharp
+      bend), join no one at first; they go to the nearest piece afterwards.
+    - **Crease junctions.** Pieces of close colour merge (and same-coloured fragments join)
+      only when less than ``crease_share`` of the voxel pairs along their junction touch the
+      crease band; pieces of different colours part there too when the smaller one's lowest
+      point is above ``floor_height`` (it stands on the other: a can on a tin). Never parted:
+      a smaller piece that is a floor (its top within ``floor_height`` metres of the table),
+      smaller than ``crease_min_voxels`` (a sliver of a tray's wall), lying within the other's
+      footprint and below its top (a bowl's or a cup's inside), or meeting the other along a
+      convex edge too (at least ``convex_share`` of the junction's pairs: a box's walls).
+    - **Depth steps.** Pieces of close colour that neighbour in the images (4-neighbour pixel
+      pairs, at least 10) mostly across a depth jump of more than ``depth_step`` metres are one
+      in front of the other and stay apart (not when one lies within the other's footprint and
+      below its top: a bowl's inside behind its front rim).
+    - **Nothing lost.** Object voxels that no coloured piece reached (a low-contrast or
+      noisy-coloured object whose voxels all mix colours) form pieces of their own by geometry
+      (at least ``min_object_voxels``).
+
     Instances smaller than ``min_object_voxels``, and those with at least ``fixture_voxels`` voxels within ``boundary_margin`` of the workspace's sides or top
     (a robot mount, a wall, the arm: they continue outside it) are dropped. Each instance is
     projected into every view as a mask; pixels without depth next to it are filled
@@ -51,6 +79,15 @@ class GeometricDetectorConfig:
     fragment_gap: float = 0.025
     fragment_color_threshold: float = 0.15
     table_color_distance: float = 0.15
+    crease_split: bool = False
+    crease_depth: float = 0.0012
+    crease_grow: int = 2
+    bend_cos: float = 0.5
+    convex_share: float = 0.1
+    crease_share: float = 0.5
+    crease_min_voxels: int = 150
+    depth_step: float = 0.012
+    floor_height: float = 0.015
     min_object_voxels: int = 25
     boundary_margin: float = 0.01
     fixture_voxels: int = 5
