@@ -91,8 +91,10 @@ def _normal(shape: Shape, p: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
 
 
-def render_frame(shapes, cam: CameraInfo, rng=None, depth_noise: float = 0.0, dropout: float = 0.0):
-    """Ray-cast one view: returns (rgb uint8, depth float32 with NaN missing, instance int (-1 table, -2 nothing))."""
+def render_frame(shapes, cam: CameraInfo, rng=None, depth_noise: float = 0.0, dropout: float = 0.0,
+                 table_xy: tuple = ((-0.1, 1.1), (-0.7, 0.7))):
+    """Ray-cast one view: returns (rgb uint8, depth float32 with NaN missing, instance int (-1 table, -2 nothing)).
+    The table is the rectangle ``table_xy`` ((x0, x1), (y0, y1), metres) of the plane z = 0."""
     H, W = cam.height, cam.width
     v, u = np.mgrid[0:H, 0:W]
     rays = np.stack([u.ravel(), v.ravel(), np.ones(H * W)], 1) @ np.linalg.inv(cam.K).T
@@ -106,7 +108,8 @@ def render_frame(shapes, cam: CameraInfo, rng=None, depth_noise: float = 0.0, dr
     with np.errstate(divide="ignore", invalid="ignore"):
         tt = -o[2] / dunit[:, 2]
     pt = o + tt[:, None] * dunit
-    table = (tt > 0) & (np.abs(pt[:, 0] - 0.5) < 0.6) & (np.abs(pt[:, 1]) < 0.7)
+    (x0, x1), (y0, y1) = table_xy
+    table = (tt > 0) & (pt[:, 0] > x0) & (pt[:, 0] < x1) & (pt[:, 1] > y0) & (pt[:, 1] < y1)
     best[table] = tt[table]
     inst[table] = -1
     for i, s in enumerate(shapes):

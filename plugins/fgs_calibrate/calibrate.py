@@ -317,8 +317,10 @@ def calibrate_hand_eye(target: Observation, poses: Sequence[tuple[str, Observati
 
 def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequence[float], heading_deg: float,
                           inlier_m: float = 0.005, seed: int = 0, what: str = "capture") -> list[CameraResult]:
-    """One camera without a board: its height above the table and its tilt from the largest
-    plane in its depth (the table), its x, y (``base_xy``, the optical centre in the world)
+    """One camera without a board: its height above the table and its tilt from the table's
+    plane in its depth (``fgs_core.support_plane``: among the planes its depth holds, the one
+    that objects stand on, parallel to the floor below it; refused when two are equally likely),
+    its x, y (``base_xy``, the optical centre in the world)
     and heading (``heading_deg``: the direction of the optical axis seen from above, from the
     world's +x counter-clockwise; of the image's up direction when the camera looks within
     10 degrees of straight down) as given by the user."""
@@ -330,24 +332,29 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
     pts, _ = backproject(frame.depth, cam0)
     if len(pts) < 1000:
         raise CalibrationError([f"camera {name!r}: only {len(pts)} pixels with depth; the table fallback needs the table in view with depth"])
-    rng = np.random.default_rng(seed)
-    if len(pts) > 40000:
-        pts = pts[rng.choice(len(pts), 40000, replace=False)]
-    centre, normal, inliers = fit_plane(pts, inlier_m, 300, rng)
-    if inliers < 0.2 * len(pts):
-        raise CalibrationError([f"camera {name!r}: the largest plane in its depth holds only {inliers} of {len(pts)} points "
-                                f"({100 * inliers / len(pts):.0f}%); the table must fill much of the view for the table fallback"])
-    # refit on the points near the plane found
-    d = (pts - centre) @ normal
-    near = np.abs(d) < inlier_m
-    centre = pts[near].mean(axis=0)
-    normal = np.linalg.svd(pts[near] - centre, full_matrices=False)[2][2]
+    from fgs_core.support_plane import SupportPlaneError, SupportPlaneOptions, choose_support_plane
+
+    opts = SupportPlaneOptions(inlier_m=inlier_m, seed=seed, sample_points=40000)
+    try:
+        sp = choose_support_plane(pts, opts, camera=name, depth_hint='the capture\'s "depth_scale" (capture.json)')
+    except SupportPlaneError as exc:
+        raise CalibrationError([str(exc)]) from None
+    frame_lines = [f"camera {name!r}: " + line for line in sp.lines()]
+    if sp.ambiguous:
+        a, b = [c for c in sp.candidates if not c.rejected][:2]
+        raise CalibrationError([f"camera {name!r}: two planes are equally likely to be the table: {a.describe('camera')} and "
+                                f"{b.describe('camera')}; put the objects on the table (or move the camera so that one table fills the view) "
+                                "and run again"])
+    # refit on the chosen patch's points near its plane
+    chosen = sp.chosen
+    near_pts = pts[chosen.index]
+    centre = near_pts.mean(axis=0)
+    normal = np.linalg.svd(near_pts - centre, full_matrices=False)[2][2]
     if normal @ centre < 0:  # point it from the camera to the table: down
         normal = -normal
-    d = (pts[near] - centre) @ normal
+    d = (near_pts - centre) @ normal
+    near = np.ones(len(near_pts), bool)
     height = float(normal @ centre)  # the camera (at the origin) to the plane, along its normal
-    if height < 0.05:
-        raise CalibrationError([f"camera {name!r}: the plane found is {100 * height:.1f} cm from the camera; that is not the table"])
     up = -normal  # the table's up direction, in the camera frame
     R0 = Rotation.align_vectors([[0.0, 0.0, 1.0]], [up])[0].as_matrix()
     f = R0 @ np.array([0.0, 0.0, 1.0])
@@ -363,7 +370,8 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
         camera=name, method="table_plane", T_world_cam=T, previous=np.asarray(frame.camera.T_world_cam, float),
         details={"height_above_table_m": round(height, 5), "tilt_below_horizontal_deg": round(down, 4), "roll_deg": round(roll, 4),
                  "plane_points": int(near.sum()), "plane_rms_mm": round(float(np.sqrt(np.mean(d**2))) * 1000.0, 3),
-                 "base_xy_given": [float(base_xy[0]), float(base_xy[1])], "heading_deg_given": float(heading_deg)},
+                 "base_xy_given": [float(base_xy[0]), float(base_xy[1])], "heading_deg_given": float(heading_deg),
+                 "plane_candidates": frame_lines},
         notes=["x, y and yaw are the given --base-xy and --heading-deg: only as good as those numbers; "
                "the height and tilt come from the table plane"],
     )]
@@ -421,6 +429,7 @@ def _lines(results: Sequence[CameraResult]) -> list[str]:
             head = (f"{r.camera}: from the table plane ({d['plane_points']} points, {d['plane_rms_mm']:.2f} mm RMS): "
                     f"{d['height_above_table_m']:.4f} m above the table, {d['tilt_below_horizontal_deg']:.2f} deg below "
                     f"horizontal, roll {d['roll_deg']:.2f} deg; reprojection error: none (no board)")
+            head += "".join(f"\n  {line.split(': ', 1)[1]}" for line in d.get("plane_candidates", ()))
         else:
             how = "board at the given pose" if r.method == "board_pose" else f"hand-eye, {r.poses} poses"
             drop = f", {r.dropped} dropped as outliers" if r.dropped else ""

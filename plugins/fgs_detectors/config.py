@@ -11,7 +11,13 @@ class GeometricDetectorConfig:
     """``detector=geometric``: class-agnostic instances from the fused RGB-D views, weight-free.
 
     Lengths in metres. The views are fused in the world frame and cropped to the workspace; the
-    table plane is fitted (RANSAC, near ``obs.table_height``) and points more than
+    support surface is found in each view (``fgs_core.support_plane``: several RANSAC planes, the
+    horizontal one that holds clusters of points standing on it chosen, ``obs.table_height`` only
+    a weak prior; ``support`` overrides fields of ``SupportPlaneOptions``, e.g. its
+    ``max_tilt_deg``); within ``table_prior_snap`` of ``obs.table_height`` the plane is taken at
+    that height. Points whose footprint lies more than ``table_edge_margin`` outside the table's
+    extent (the convex hull of the chosen plane's inliers) are dropped: beyond the table's edge,
+    not objects. The table plane is then refitted per view near it and points more than
     ``table_margin`` above it (widened to 4 sigma of the table's noise, up to
     ``max_table_margin``) are objects. They are voxelised (``voxel_size``) and split into
     instances along colour edges: neighbouring voxels join when their colours (shading-invariant
@@ -59,6 +65,9 @@ class GeometricDetectorConfig:
     min_label_score: float = 0.3
     unnamed_confidence: float = 0.5
     seed: int = 0
+    table_edge_margin: float = 0.02
+    table_prior_snap: float = 0.005
+    support: Optional[dict] = None
 
 
 @dataclass

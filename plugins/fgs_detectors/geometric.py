@@ -21,6 +21,7 @@ import numpy as np
 
 from fgs_core.geometry import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.support_plane import SupportPlane, SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 
@@ -146,12 +147,25 @@ def merge_named_fragments(
 @dataclass
 class Segmentation:
     """The class-agnostic result of ``GeometricDetector.segment``: the instances (masks per
-    frame, fused points) and the table plane (a point on it and its unit normal, world frame)."""
+    frame, fused points) and the table plane (a point on it and its unit normal, world frame).
+
+    The support surface found (``fgs_core.support_plane``): ``table_height`` (its z, metres),
+    ``table_polygon`` (K,2 world x, y, counter-clockwise: the convex hull of the chosen plane's
+    inliers in every view), ``support_planes`` (per frame index, the chooser's record: chosen
+    plane and every candidate, with why; frames without one are missing), ``dropped_points``
+    (N,3 world) and ``dropped_frames`` (N, the frame index of each) the workspace points above
+    the table's band whose footprint lies beyond the table's edge (more than
+    ``table_edge_margin`` outside ``table_polygon``), which are not objects."""
 
     instances: list[ObjectInstance]
     table_point: np.ndarray
     table_normal: np.ndarray
     timings_s: dict[str, float]
+    table_height: float = 0.0
+    table_polygon: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    support_planes: dict[int, SupportPlane] = dataclasses.field(default_factory=dict)
+    dropped_points: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+    dropped_frames: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int32))
 
 
 class GeometricDetector:
@@ -172,6 +186,14 @@ class GeometricDetector:
             raise ConfigError(f"detector.table_margin ({cfg.table_margin}) must be >= 0 and <= max_table_margin ({cfg.max_table_margin})")
         if not 0.0 <= float(cfg.unnamed_confidence) <= 1.0:
             raise ConfigError(f"detector.unnamed_confidence must be in [0, 1], got {cfg.unnamed_confidence}")
+        support = dict(cfg.support or {})
+        known = {f.name for f in dataclasses.fields(SupportPlaneOptions)}
+        bad = sorted(set(support) - known)
+        if bad:
+            raise ConfigError(f"detector.support has no option {', '.join(bad)}; options (fgs_core.support_plane.SupportPlaneOptions): {', '.join(sorted(known))}")
+        if cfg.table_edge_margin < 0 or cfg.table_prior_snap < 0:
+            raise ConfigError(f"detector.table_edge_margin ({cfg.table_edge_margin}) and detector.table_prior_snap ({cfg.table_prior_snap}) must be >= 0")
+        self.support_options = SupportPlaneOptions(**{"seed": cfg.seed, **support})
         self.cfg = cfg
         self.labeller = labeller
         self.last_segmentation: Segmentation | None = None
@@ -216,6 +238,7 @@ class GeometricDetector:
             depth = np.asarray(frame.depth)
             keep = ~depth_edge_mask(depth, self.cfg.edge_jump) if self.cfg.edge_jump > 0 else None
             pts, px = backproject(depth, frame.camera, keep)
+            check_scene_below_camera(pts, np.asarray(frame.camera.T_world_cam, float)[:3, 3], frame.camera.name)
             inside = np.all((pts >= lo) & (pts <= hi), axis=1)
             pts, px = pts[inside], px[inside]
             rgb = np.asarray(frame.rgb).reshape(-1, 3)[px].astype(np.float32) / 255.0
@@ -240,9 +263,12 @@ class GeometricDetector:
         F = color_features(C)
         t_fuse = time.perf_counter()
 
-        centre, normal, height, margin = self._table(P, float(obs.table_height), VIEW)
-        fg = height > margin
-        band = (height <= margin) & (height > -3.0 * margin)
+        names = [f.camera.name for f in obs.frames]
+        centre, normal, height, margin, table_h, poly, choices = self._table(P, float(obs.table_height), VIEW, eyes, names)
+        outside = outside_polygon(P[:, :2], poly, self.cfg.table_edge_margin) if len(poly) >= 3 else np.zeros(len(P), bool)
+        dropped = np.flatnonzero(outside & (height > margin))
+        fg = (height > margin) & ~outside
+        band = (height <= margin) & (height > -3.0 * margin) & ~outside
         # a tray's bed or a bowl's floor lies within the table band: its points join the
         # objects' when their colour is not the table's
         tf = np.median(F[band], axis=0) if band.any() else np.zeros(F.shape[1])
@@ -295,6 +321,11 @@ class GeometricDetector:
             instances=instances,
             table_point=centre,
             table_normal=normal,
+            table_height=table_h,
+            table_polygon=poly,
+            support_planes=choices,
+            dropped_points=P[dropped],
+            dropped_frames=VIEW[dropped],
             timings_s={
                 "fuse_s": t_fuse - t0,
                 "table_s": t_table - t_fuse,
@@ -305,20 +336,54 @@ class GeometricDetector:
         )
 
     # ------------------------------------------------------------------ steps
-    def _table(self, P: np.ndarray, table_height: float, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """The table plane near ``table_height``: (point, unit normal of the plane fitted to all
-        views, every point's height above the plane of its own view, the object margin).
+    def _table(self, P: np.ndarray, table_height: float, view: np.ndarray, eyes: Sequence[np.ndarray], names: Sequence[str]):
+        """The support surface: (point, unit normal of the plane fitted to all views, every
+        point's height above the plane of its own view, the object margin, the table's z, its
+        extent polygon (K,2 world x, y), the chooser's record per frame).
 
-        Each view's height is measured from the plane fitted to that view alone, so a camera
-        whose reported pose is tilted or raised by its calibration error still cuts its own
-        table cleanly (the views then disagree only along the table)."""
+        Each view's support plane is chosen among its planes (``fgs_core.support_plane``: the
+        horizontal one holding the objects; ``obs.table_height`` only a weak prior); the views
+        agree on one (a view whose choice lies more than 5 cm from the others' median takes its
+        candidate nearest that, or none). Each view's height is measured from the plane fitted to
+        that view alone, so a camera whose reported pose is tilted or raised by its calibration
+        error still cuts its own table cleanly (the views then disagree only along the table).
+        Within ``table_prior_snap`` of the prior (a level plane), the prior's height is the
+        table's (it is the known table top)."""
         rng = np.random.default_rng(self.cfg.seed)
-        near = np.abs(P[:, 2] - table_height) < 0.03
+        up = np.array([0.0, 0.0, 1.0])
+        choices: dict[int, SupportPlane] = {}
+        index: dict[int, np.ndarray] = {}
+        errors: list[SupportPlaneError] = []
+        for v in np.unique(view):
+            idx = np.flatnonzero(view == v)
+            if len(idx) < 200:
+                continue
+            try:
+                sp = choose_support_plane(P[idx], self.support_options, up=up, eye=eyes[v], prior_height=table_height, camera=names[v])
+            except SupportPlaneError as exc:
+                if exc.kind != "none":
+                    raise
+                errors.append(exc)
+                continue
+            choices[int(v)], index[int(v)] = sp, idx
+        if not choices:
+            raise errors[0] if errors else DetectionError(f"found no table plane: {len(P)} depth points inside the workspace")
+        med = float(np.median([sp.height for sp in choices.values()]))
+        for v, sp in list(choices.items()):
+            if abs(sp.height - med) > 0.05:
+                near_med = [c for c in sp.candidates if not c.rejected and abs(c.height - med) <= 0.05]
+                if near_med:
+                    sp.chosen = near_med[0]
+                else:
+                    del choices[v], index[v]
+        med = float(np.median([sp.height for sp in choices.values()]))
+        snap = abs(med - table_height) <= self.cfg.table_prior_snap
+        level = float(table_height) if snap else med
+        near = np.abs(P[:, 2] - level) < 0.03
         if near.sum() < 200:
             raise DetectionError(
-                f"found no table plane: {int(near.sum())} depth points within 3 cm of the table height {table_height:.3f} m; "
-                "set the observation's table_height (the z of the table top in the world frame) or check the extrinsics"
-            )
+                f"found no table plane: {int(near.sum())} depth points within 3 cm of the table found at z {level:.3f} m; "
+                "check the extrinsics and the workspace bounds")
 
         def plane(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
             sample = P[rng.choice(idx, min(len(idx), 6000), replace=False)]
@@ -332,7 +397,14 @@ class GeometricDetector:
         height = (P - centre) @ normal
         sigmas = [sigma]
         for v in np.unique(view):
-            idx = np.flatnonzero(near & (view == v))
+            sp = choices.get(int(v))
+            own = near
+            if sp is not None:
+                c = sp.chosen
+                is_level = c.tilt_deg <= 1.0 and abs(c.height - level) <= max(self.cfg.table_prior_snap, 0.005)
+                if not is_level:  # a tilted view: the band along its own plane
+                    own = np.abs((P - c.point) @ c.normal) < 0.03
+            idx = np.flatnonzero(own & (view == v))
             if len(idx) < 200:
                 continue  # too little table in this view: the fused plane stands
             c, n, sg = plane(idx)
@@ -340,7 +412,12 @@ class GeometricDetector:
             height[sel] = (P[sel] - c) @ n
             sigmas.append(sg)
         margin = float(np.clip(4.0 * max(sigmas), self.cfg.table_margin, self.cfg.max_table_margin))
-        return centre, normal, height, margin
+        inl = [index[v][sp.chosen.index] for v, sp in choices.items()]
+        from fgs_core.geometry import convex_hull_2d
+
+        xy = P[np.concatenate(inl), :2]
+        poly = convex_hull_2d(xy[:: max(1, len(xy) // 40000)], degenerate="box", pad=1e-3)
+        return centre, normal, height, margin, level, poly, choices
 
     def _split(self, coords, mean, spread, cnt, centres, view_dir) -> np.ndarray:
         """Instance label per voxel (-1: none) by colour edges in the 26-neighbour voxel graph,
