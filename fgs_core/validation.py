@@ -17,6 +17,7 @@ def printable(text: object) -> str:
 
 
 MAX_MEDIAN_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
+MIN_MEDIAN_DEPTH_M = 0.02  # and below this (depth scaled a thousand times too small)
 
 
 def frame_name(i: int, frame: RGBDFrame) -> str:
@@ -60,7 +61,11 @@ def _check_depth(n: str, depth: np.ndarray) -> None:
         raise ObservationError(f"{n}: every depth pixel is missing (no valid pixel: all 0 or NaN)")
     med = float(np.median(depth[valid]))
     if med > MAX_MEDIAN_DEPTH_M:
-        raise ObservationError(f"{n}: median depth {med:.1f} looks like millimetres; depth must be in metres (divide by 1000)")
+        raise ObservationError(f"{n}: median depth {med:.1f} looks like millimetres; depth must be in metres: set depth_scale "
+                               "(metres per depth unit: 0.001 for millimetres) in the capture, or divide by 1000")
+    if med < MIN_MEDIAN_DEPTH_M:
+        raise ObservationError(f"{n}: median depth {1000 * med:.3g} mm is too near for a camera over a table; the depth's unit looks "
+                               "wrong: set depth_scale (metres per depth unit: 0.001 for millimetres) in the capture")
 
 
 def _check_features(frames: Sequence[RGBDFrame], features: Sequence[FeatureMap]) -> None:
@@ -89,7 +94,7 @@ def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None
     Checks: at least one frame; unique camera names; rgb (H,W,3); depth (H,W) matching rgb and the camera's size; a
     finite 3x3 K with positive focal lengths; a rigid ``T_world_cam`` (orthonormal, right-handed
     rotation, last row 0 0 0 1); detection masks of the image's size; with ``need_depth``, some
-    valid depth, none infinite or negative (0 or NaN is missing), and depth in metres (median below 20 m); and, when features are given, one per
+    valid depth, none infinite or negative (0 or NaN is missing), and depth in metres (median 2 cm to 20 m); and, when features are given, one per
     frame, of the frame's size, with a non-empty vocabulary embedded in the features' space.
     """
     frames = tuple(obs.frames)
