@@ -72,7 +72,7 @@ class SupportPlaneOptions:
     parallel_deg: float = 5.0
     prior_weight: float = 0.5
     prior_sigma_m: float = 0.05
-    ambiguity_ratio: float = 0.8
+    ambiguity_ratio: float = 0.7
     min_camera_distance_m: float = 0.1
     max_camera_distance_m: float = 10.0
     seed: int = 0

@@ -343,7 +343,7 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
     if sp.ambiguous:
         a, b = [c for c in sp.candidates if not c.rejected][:2]
         raise CalibrationError([f"camera {name!r}: two planes are equally likely to be the table: {a.describe('camera')} and "
-                                f"{b.describe('camera')}; put the objects on the table (or move the camera so that one table fills the view) "
+                                f"{b.describe('camera')}; move the camera (or clear the other surface) so that one table holds the objects in view "
                                 "and run again"])
     # refit on the chosen patch's points near its plane
     chosen = sp.chosen

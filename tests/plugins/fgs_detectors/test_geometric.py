@@ -121,11 +121,13 @@ def test_a_fixture_at_the_workspace_edge_is_not_an_object():
     assert found[3] == [] and all(len(found[i]) == 1 for i in range(3)), found
 
 
-def test_no_table_is_a_clear_error():
-    obs, _ = make_observation(with_detections=False)
-    raised = dataclasses.replace(obs, table_height=0.3)
-    with pytest.raises(DetectionError, match="table"):
-        GeometricDetector().segment(raised)
+def test_a_wrong_table_height_is_only_a_prior_and_no_points_is_a_clear_error():
+    obs, truth = make_observation(with_detections=False)
+    raised = dataclasses.replace(obs, table_height=0.3)  # 30 cm off: the table is found where it is
+    seg = GeometricDetector().segment(raised)
+    assert abs(seg.table_height) < 0.003
+    found = _match(seg, truth, 3)
+    assert all(len(v) == 1 for v in found.values()), found
     far = dataclasses.replace(obs.workspace, lower=obs.workspace.lower + 5.0, upper=obs.workspace.upper + 5.0)
     with pytest.raises(DetectionError, match="depth points inside the workspace"):
         GeometricDetector().segment(dataclasses.replace(obs, workspace=far))
