@@ -6,7 +6,8 @@ points above it (on the camera's side) no taller than ``object_max_m`` and no wi
 ``object_max_extent_m`` whose footprint lies inside the patch's extent (its inlier cells with
 their holes, the objects' shadows, filled). The floor under a table holds the table's legs and
 the furniture (too tall, too wide, or outside its visible extent), the table holds the objects.
-A patch is rejected when it is not horizontal (world frame: its normal more than
+A patch's score is the area those clusters cover, in units of 10 cm x 10 cm (touching objects
+come out as one cluster, so their area, not their count, is the evidence). A patch is rejected when it is not horizontal (world frame: its normal more than
 ``max_tilt_deg`` from +z; camera frame, no gravity: not parallel, within ``parallel_deg``, to the
 family of parallel planes that holds the most objects), when it faces away from the camera, or
 when it lies above the camera. The height prior (a table height the caller believes) only
@@ -45,12 +46,12 @@ class SupportPlaneOptions:
     Objects: a cluster stands on a patch when its points lie ``object_min_m`` to
     ``object_max_m`` above it, it is at most ``object_max_extent_m`` across, holds at least
     ``min_cluster_points`` points and at least ``inside_share`` of its cells lie inside the patch's
-    filled extent.
+    filled extent. Its score is the clusters' area over ``OBJECT_UNIT_M2`` (0.01 m^2).
 
     Choice: ``max_tilt_deg`` is the most a horizontal plane's normal may lean from +z (world
     frame; it also covers a camera whose reported pose is off by that much); without gravity
     (camera frame) planes within ``parallel_deg`` of each other are one family. A height prior
-    adds at most ``prior_weight`` (less than one object) to a score, falling off with
+    adds at most ``prior_weight`` (half of 10 cm x 10 cm of objects) to a score, falling off with
     ``prior_sigma_m``. The best two are ``ambiguous`` when the second scores at least
     ``ambiguity_ratio`` of the best. The camera must be ``min_camera_distance_m`` to
     ``max_camera_distance_m`` from the chosen plane: outside that the depth's unit is wrong.
@@ -65,7 +66,7 @@ class SupportPlaneOptions:
     cell_m: float = 0.02
     object_min_m: float = 0.015
     object_max_m: float = 0.4
-    object_max_extent_m: float = 0.6
+    object_max_extent_m: float = 1.0
     min_cluster_points: int = 20
     inside_share: float = 0.7
     max_tilt_deg: float = 15.0
@@ -76,6 +77,9 @@ class SupportPlaneOptions:
     min_camera_distance_m: float = 0.1
     max_camera_distance_m: float = 10.0
     seed: int = 0
+
+
+OBJECT_UNIT_M2 = 0.01  # a score of 1: clusters standing on a plane covering 10 cm x 10 cm
 
 
 class SupportPlaneError(ObservationError):
@@ -103,6 +107,7 @@ class PlaneCandidate:
     extent_m: tuple[float, float]
     tilt_deg: float
     objects: int = 0
+    object_area_m2: float = 0.0
     score: float = 0.0
     rejected: str = ""
     index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64), repr=False)  # inlier indices into the given points
@@ -111,7 +116,8 @@ class PlaneCandidate:
         where = f"z {self.height:.3f} m" if frame == "world" else f"{self.height:.3f} m from the camera"
         why = f", rejected: {self.rejected}" if self.rejected else ""
         return (f"plane at {where} ({self.extent_m[0]:.2f} x {self.extent_m[1]:.2f} m, {self.area_m2:.2f} m^2, {self.inliers} points, "
-                f"tilt {self.tilt_deg:.1f} deg, {self.objects} objects on it, score {self.score:.2f}{why})")
+                f"tilt {self.tilt_deg:.1f} deg, {self.objects} clusters of objects on it covering {self.object_area_m2:.3f} m^2, "
+                f"score {self.score:.2f}{why})")
 
 
 @dataclass
@@ -255,6 +261,7 @@ def _patches(points, centre, normal, inl, thr, opts):
             ext = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * cell
             if tops[q] <= opts.object_max_m and ext <= opts.object_max_extent_m and npts[q] >= opts.min_cluster_points:
                 objs.append((q + 1, sl))
+    # (touching objects make one cluster: their footprint's area, not their count, is the evidence)
     inl_lab = lab[ij_in[:, 0], ij_in[:, 1]]
     sizes = np.bincount(inl_lab, minlength=k + 1)
     min_pts = max(opts.min_plane_points, int(opts.min_plane_share * len(points)))
@@ -270,13 +277,14 @@ def _patches(points, centre, normal, inl, thr, opts):
         filled = ndimage.binary_fill_holes(ndimage.binary_closing(region, iterations=3) | region)
         full = np.zeros(shape, bool)
         full[sl] = filled
-        n_obj = 0
+        n_obj, obj_cells = 0, 0
         for q, osl in objs:
             cells = clab[osl] == q
             if cells.any() and full[osl][cells].mean() >= opts.inside_share:
                 n_obj += 1
+                obj_cells += int(cells.sum())
         span = uv_in[mine].max(axis=0) - uv_in[mine].min(axis=0)
-        yield inl[mine], float(region.sum() * cell * cell), (float(span[0]), float(span[1])), n_obj
+        yield inl[mine], float(region.sum() * cell * cell), (float(span[0]), float(span[1])), n_obj, obj_cells * cell * cell
 
 
 # --------------------------------------------------------------------------- the choice
@@ -352,14 +360,14 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
         else:
             n = n if n @ (origin - c) >= 0 else -n  # towards the camera
             tilt = 0.0
-        for idx, area, ext, n_obj in _patches(P, c, n, inl, thr, opts):
+        for idx, area, ext, n_obj, obj_area in _patches(P, c, n, inl, thr, opts):
             if len(idx) < max(opts.min_plane_points, int(opts.min_plane_share * len(P))):
                 continue
             pc, pn = _refit(P[idx])
             pn = pn if pn @ n >= 0 else -pn
             height = float(pc[2]) if world else float(abs(pn @ pc))
             cands.append(PlaneCandidate(point=pc, normal=pn, height=height, inliers=len(idx), area_m2=area, extent_m=ext,
-                                        tilt_deg=tilt, objects=n_obj, index=idx))
+                                        tilt_deg=tilt, objects=n_obj, object_area_m2=obj_area, index=idx))
     if not cands:
         raise SupportPlaneError(f"{who}found no plane in {len(P)} depth points: the table must be in view with valid depth")
     # rejections
@@ -374,14 +382,14 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
         def family(a: PlaneCandidate) -> list[PlaneCandidate]:
             return [b for b in cands if np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))) <= opts.parallel_deg]
 
-        best_family = max((family(a) for a in cands), key=lambda f: (sum(b.objects for b in f), len(f), sum(b.inliers for b in f)))
+        best_family = max((family(a) for a in cands), key=lambda f: (round(sum(b.object_area_m2 for b in f), 3), len(f), sum(b.inliers for b in f)))
         ref = max(best_family, key=lambda b: b.inliers).normal
         for cd in cands:
             cd.tilt_deg = float(np.degrees(np.arccos(np.clip(abs(cd.normal @ ref), -1, 1))))
             if not any(cd is b for b in best_family):
                 cd.rejected = f"not parallel to the planes that hold the objects ({cd.tilt_deg:.0f} deg off)"
     for cd in cands:
-        cd.score = float(cd.objects)
+        cd.score = cd.object_area_m2 / OBJECT_UNIT_M2
         if prior_height is not None:
             cd.score += opts.prior_weight * float(np.exp(-0.5 * ((cd.height - prior_height) / opts.prior_sigma_m) ** 2))
     ok = sorted([c for c in cands if not c.rejected], key=lambda c: (-c.score, -c.inliers))
