@@ -248,18 +248,18 @@ def _patches(points, centre, normal, inl, thr, opts):
     cnt = np.zeros(shape, np.int64)
     np.maximum.at(top, (ij[:, 0], ij[:, 1]), hu)
     np.add.at(cnt, (ij[:, 0], ij[:, 1]), 1)
-    clab, ck = _label(cnt > 0)
-    # the clusters of standing points: their height, width, size
+    # object cells: points standing up to object_max_m and nothing above that (not under a
+    # table top, not the foot of a cabinet, a chair, the arm)
+    clab, ck = _label((cnt > 0) & (top <= opts.object_max_m))
     objs = []
     if ck:
         idx = np.arange(1, ck + 1)
-        tops = ndimage.maximum(top, clab, idx)
         npts = ndimage.sum(cnt, clab, idx)
         slices = ndimage.find_objects(clab)
         for q in range(ck):
             sl = slices[q]
             ext = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * cell
-            if tops[q] <= opts.object_max_m and ext <= opts.object_max_extent_m and npts[q] >= opts.min_cluster_points:
+            if ext <= opts.object_max_extent_m and npts[q] >= opts.min_cluster_points:
                 objs.append((q + 1, sl))
     # (touching objects make one cluster: their footprint's area, not their count, is the evidence)
     inl_lab = lab[ij_in[:, 0], ij_in[:, 1]]
@@ -324,6 +324,26 @@ def check_scene_below_camera(points_world: np.ndarray, eye: np.ndarray, camera: 
             "table above the camera; T_world_cam must map camera to world (not world to camera) with the world's z up", "above")
 
 
+def _parallel_family(cands: list[PlaneCandidate], opts: SupportPlaneOptions, what: str) -> np.ndarray | None:
+    """Reject the candidates not parallel (within ``parallel_deg``) to the family of parallel
+    planes that holds the most objects (then has the most members, then points): in one view
+    the table and the floor share a pose error, a chair's back or a tilted board does not.
+    Returns the family's normal (its largest member's)."""
+    if not cands:
+        return None
+
+    def angle(a: PlaneCandidate, b: PlaneCandidate) -> float:
+        return float(np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))))
+
+    families = [[b for b in cands if angle(a, b) <= opts.parallel_deg] for a in cands]
+    best = max(families, key=lambda f: (round(sum(b.object_area_m2 for b in f), 3), len(f), sum(b.inliers for b in f)))
+    ref = max(best, key=lambda b: b.inliers)
+    for cd in cands:
+        if not any(cd is b for b in best):
+            cd.rejected = f"not parallel to {what} ({angle(cd, ref):.0f} deg off)"
+    return ref.normal
+
+
 def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = None, *, up: np.ndarray | None = None,
                          eye: np.ndarray | None = None, prior_height: float | None = None, camera: str = "",
                          depth_hint: str = "depth_scale") -> SupportPlane:
@@ -365,6 +385,8 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
                 continue
             pc, pn = _refit(P[idx])
             pn = pn if pn @ n >= 0 else -pn
+            if world:
+                tilt = float(np.degrees(np.arccos(np.clip(pn @ np.asarray(up, float), -1, 1))))
             height = float(pc[2]) if world else float(abs(pn @ pc))
             cands.append(PlaneCandidate(point=pc, normal=pn, height=height, inliers=len(idx), area_m2=area, extent_m=ext,
                                         tilt_deg=tilt, objects=n_obj, object_area_m2=obj_area, index=idx))
@@ -377,17 +399,12 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
                 cd.rejected = f"tilted {cd.tilt_deg:.0f} deg from horizontal (max_tilt_deg {opts.max_tilt_deg:g})"
             elif eye is not None and (origin - cd.point) @ cd.normal <= 0:
                 cd.rejected = "above the camera"
+        _parallel_family([c for c in cands if not c.rejected], opts, "the horizontal planes that hold the objects")
     else:
         # no gravity: the family of parallel planes that holds the most objects (then the most points) is horizontal
-        def family(a: PlaneCandidate) -> list[PlaneCandidate]:
-            return [b for b in cands if np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))) <= opts.parallel_deg]
-
-        best_family = max((family(a) for a in cands), key=lambda f: (round(sum(b.object_area_m2 for b in f), 3), len(f), sum(b.inliers for b in f)))
-        ref = max(best_family, key=lambda b: b.inliers).normal
+        ref = _parallel_family(cands, opts, "the planes that hold the objects")
         for cd in cands:
             cd.tilt_deg = float(np.degrees(np.arccos(np.clip(abs(cd.normal @ ref), -1, 1))))
-            if not any(cd is b for b in best_family):
-                cd.rejected = f"not parallel to the planes that hold the objects ({cd.tilt_deg:.0f} deg off)"
     for cd in cands:
         cd.score = cd.object_area_m2 / OBJECT_UNIT_M2
         if prior_height is not None:

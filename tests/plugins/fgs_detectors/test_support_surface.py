@@ -53,7 +53,7 @@ def test_a_camera_rolled_ten_degrees_does_not_make_its_tabletop_an_object(roll):
     assert sp.chosen.tilt_deg > 5.0
     owners = [_owner(inst, truth) for inst in seg.instances]
     assert -1 not in owners and owners, owners  # no piece of the table is an object
-    assert {0, 1, 2} <= set(owners), owners
+    assert set(owners) == {0, 1, 2}, owners  # the objects, and nothing of the cabinet beyond the edge
     assert all(len(inst.points) < 20000 for inst in seg.instances)
 
 
