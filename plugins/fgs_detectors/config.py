@@ -66,7 +66,7 @@ class GeometricDetectorConfig:
     unnamed_confidence: float = 0.5
     seed: int = 0
     table_edge_margin: float = 0.02
-    table_prior_snap: float = 0.005
+    table_prior_snap: float = 0.015
     support: Optional[dict] = None
 
 

@@ -347,8 +347,9 @@ class GeometricDetector:
         candidate nearest that, or none). Each view's height is measured from the plane fitted to
         that view alone, so a camera whose reported pose is tilted or raised by its calibration
         error still cuts its own table cleanly (the views then disagree only along the table).
-        Within ``table_prior_snap`` of the prior (a level plane), the prior's height is the
-        table's (it is the known table top)."""
+        Within ``table_prior_snap`` of the prior, the prior's height is the table's (it is the
+        known table top); a view whose chosen table lies mostly (90 %) within 3 cm of that level
+        is cut as before, in that band, a view tilted out of it along its own plane."""
         rng = np.random.default_rng(self.cfg.seed)
         up = np.array([0.0, 0.0, 1.0])
         choices: dict[int, SupportPlane] = {}
@@ -401,8 +402,8 @@ class GeometricDetector:
             own = near
             if sp is not None:
                 c = sp.chosen
-                is_level = c.tilt_deg <= 1.0 and abs(c.height - level) <= max(self.cfg.table_prior_snap, 0.005)
-                if not is_level:  # a tilted view: the band along its own plane
+                held = float(np.mean(np.abs(P[index[int(v)][c.index], 2] - level) < 0.03))
+                if held < 0.9:  # a tilted view whose table leaves the level band: the band along its own plane
                     own = np.abs((P - c.point) @ c.normal) < 0.03
             idx = np.flatnonzero(own & (view == v))
             if len(idx) < 200:
