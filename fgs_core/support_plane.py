@@ -53,7 +53,8 @@ class SupportPlaneOptions:
     (camera frame) planes within ``parallel_deg`` of each other are one family. A height prior
     adds at most ``prior_weight`` (half of 10 cm x 10 cm of objects) to a score, falling off with
     ``prior_sigma_m``. The best two are ``ambiguous`` when the second scores at least
-    ``ambiguity_ratio`` of the best. The camera must be ``min_camera_distance_m`` to
+    ``ambiguity_ratio`` of the best. A patch of less than ``min_table_area_m2`` (a box's top,
+    a sliver of table at a view's edge) is not the table. The camera must be ``min_camera_distance_m`` to
     ``max_camera_distance_m`` from the chosen plane: outside that the depth's unit is wrong.
     """
 
@@ -74,6 +75,7 @@ class SupportPlaneOptions:
     prior_weight: float = 0.5
     prior_sigma_m: float = 0.05
     ambiguity_ratio: float = 0.7
+    min_table_area_m2: float = 0.05
     min_camera_distance_m: float = 0.1
     max_camera_distance_m: float = 10.0
     seed: int = 0
@@ -405,6 +407,9 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
         ref = _parallel_family(cands, opts, "the planes that hold the objects")
         for cd in cands:
             cd.tilt_deg = float(np.degrees(np.arccos(np.clip(abs(cd.normal @ ref), -1, 1))))
+    for cd in cands:
+        if not cd.rejected and cd.area_m2 < opts.min_table_area_m2:
+            cd.rejected = f"{cd.area_m2:.3f} m^2, smaller than a table (min_table_area_m2 {opts.min_table_area_m2:g})"
     for cd in cands:
         cd.score = cd.object_area_m2 / OBJECT_UNIT_M2
         if prior_height is not None:

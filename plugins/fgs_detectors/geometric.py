@@ -343,8 +343,9 @@ class GeometricDetector:
 
         Each view's support plane is chosen among its planes (``fgs_core.support_plane``: the
         horizontal one holding the objects; ``obs.table_height`` only a weak prior); the views
-        agree on one (a view whose choice lies more than 5 cm from the others' median takes its
-        candidate nearest that, or none). Each view's height is measured from the plane fitted to
+        agree on one (a view whose choice lies more than 3 cm from the others' median takes its
+        candidate nearest that, or none; a view with no table patch of its own is cut in the
+        fused band). Each view's height is measured from the plane fitted to
         that view alone, so a camera whose reported pose is tilted or raised by its calibration
         error still cuts its own table cleanly (the views then disagree only along the table).
         Within ``table_prior_snap`` of the prior, the prior's height is the table's (it is the
@@ -371,8 +372,8 @@ class GeometricDetector:
             raise errors[0] if errors else DetectionError(f"found no table plane: {len(P)} depth points inside the workspace")
         med = float(np.median([sp.height for sp in choices.values()]))
         for v, sp in list(choices.items()):
-            if abs(sp.height - med) > 0.05:
-                near_med = [c for c in sp.candidates if not c.rejected and abs(c.height - med) <= 0.05]
+            if abs(sp.height - med) > 0.03:
+                near_med = [c for c in sp.candidates if not c.rejected and abs(c.height - med) <= 0.03]
                 if near_med:
                     sp.chosen = near_med[0]
                 else:
