@@ -31,7 +31,7 @@ import numpy as np
 from fgs_core.interfaces import ObservationError
 
 __all__ = ["SupportPlaneOptions", "SupportPlaneError", "PlaneCandidate", "SupportPlane", "extract_planes", "choose_support_plane",
-           "outside_polygon", "check_scene_below_camera"]
+           "outside_polygon", "check_scene_below_camera", "fit_plane_trimmed"]
 
 
 @dataclass
@@ -326,6 +326,54 @@ def check_scene_below_camera(points_world: np.ndarray, eye: np.ndarray, camera: 
             "table above the camera; T_world_cam must map camera to world (not world to camera) with the world's z up", "above")
 
 
+def fit_plane_trimmed(Q: np.ndarray, inlier_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least squares, then again on the points within ``inlier_m`` of it (twice): (point,
+    normal, the points kept)."""
+    keep = np.ones(len(Q), bool)
+    c, n = _refit(Q)
+    for _ in range(3):
+        keep = np.abs((Q - c) @ n) < inlier_m
+        if keep.sum() < 3:
+            break
+        c, n = _refit(Q[keep])
+    return c, n, keep
+
+
+def _merge_coplanar(P, cands, opts, world, up, origin) -> list[PlaneCandidate]:
+    """One candidate for the pieces of one surface that RANSAC took apart (a table whose first
+    plane came out a little tilted and left a strip): parallel within ``parallel_deg`` / 2 and
+    each centroid within two inlier distances of the other's plane. Inliers joined and refitted,
+    areas and objects summed."""
+    out = list(cands)
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                a, b = out[i], out[j]
+                ang = float(np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))))
+                if ang > opts.parallel_deg / 2:
+                    continue
+                if abs((b.point - a.point) @ a.normal) > 2 * opts.inlier_m or abs((a.point - b.point) @ b.normal) > 2 * opts.inlier_m:
+                    continue
+                idx = np.concatenate([a.index, b.index])
+                c, n, keep = fit_plane_trimmed(P[idx], opts.inlier_m)
+                n = n if n @ a.normal >= 0 else -n
+                idx = idx[keep]
+                tilt = float(np.degrees(np.arccos(np.clip(n @ np.asarray(up, float), -1, 1)))) if world else 0.0
+                out[i] = PlaneCandidate(point=c, normal=n, height=float(c[2]) if world else float(abs(n @ (c - origin))),
+                                        inliers=len(idx), area_m2=a.area_m2 + b.area_m2,
+                                        extent_m=(max(a.extent_m[0], b.extent_m[0]), max(a.extent_m[1], b.extent_m[1])),
+                                        tilt_deg=tilt, objects=a.objects + b.objects, object_area_m2=a.object_area_m2 + b.object_area_m2,
+                                        index=idx)
+                del out[j]
+                merged = True
+                break
+            if merged:
+                break
+    return out
+
+
 def _parallel_family(cands: list[PlaneCandidate], opts: SupportPlaneOptions, what: str) -> np.ndarray | None:
     """Reject the candidates not parallel (within ``parallel_deg``) to the family of parallel
     planes that holds the most objects (then has the most members, then points): in one view
@@ -385,7 +433,8 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
         for idx, area, ext, n_obj, obj_area in _patches(P, c, n, inl, thr, opts):
             if len(idx) < max(opts.min_plane_points, int(opts.min_plane_share * len(P))):
                 continue
-            pc, pn = _refit(P[idx])
+            pc, pn, keep_p = fit_plane_trimmed(P[idx], opts.inlier_m)
+            idx = idx[keep_p]
             pn = pn if pn @ n >= 0 else -pn
             if world:
                 tilt = float(np.degrees(np.arccos(np.clip(pn @ np.asarray(up, float), -1, 1))))
@@ -394,6 +443,7 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
                                         tilt_deg=tilt, objects=n_obj, object_area_m2=obj_area, index=idx))
     if not cands:
         raise SupportPlaneError(f"{who}found no plane in {len(P)} depth points: the table must be in view with valid depth")
+    cands = _merge_coplanar(P, cands, opts, world, up, origin)
     # rejections
     if world:
         for cd in cands:

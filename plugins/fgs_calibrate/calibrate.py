@@ -347,9 +347,11 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
                                 "and run again"])
     # refit on the chosen patch's points near its plane
     chosen = sp.chosen
+    from fgs_core.support_plane import fit_plane_trimmed
+
     near_pts = pts[chosen.index]
-    centre = near_pts.mean(axis=0)
-    normal = np.linalg.svd(near_pts - centre, full_matrices=False)[2][2]
+    centre, normal, keep = fit_plane_trimmed(near_pts, inlier_m)
+    near_pts = near_pts[keep]
     if normal @ centre < 0:  # point it from the camera to the table: down
         normal = -normal
     d = (near_pts - centre) @ normal
