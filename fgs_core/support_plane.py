@@ -374,6 +374,34 @@ def _merge_coplanar(P, cands, opts, world, up, origin) -> list[PlaneCandidate]:
     return out
 
 
+def _reject_object_tops(P: np.ndarray, cands: list[PlaneCandidate], opts: SupportPlaneOptions) -> None:
+    """A plane up to ``object_max_m`` above a parallel candidate, its points mostly (60 %)
+    within that one's hull, is the tops of objects standing on it (boxes, books, tins of one
+    height), not a table."""
+    from scipy.spatial import Delaunay, QhullError
+
+    live = [c for c in cands if not c.rejected]
+    for a in live:
+        for b in live:
+            if a is b or b.rejected:
+                continue
+            if np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))) > opts.parallel_deg:
+                continue
+            d = float((a.point - b.point) @ b.normal)
+            if not opts.object_min_m < d <= opts.object_max_m:
+                continue
+            B = _basis(b.normal)
+            ub = (P[b.index] - b.point) @ B.T
+            ua = (P[a.index] - b.point) @ B.T
+            try:
+                tri = Delaunay(ub[:: max(1, len(ub) // 3000)])
+            except (QhullError, ValueError):
+                continue
+            if float(np.mean(tri.find_simplex(ua[:: max(1, len(ua) // 3000)]) >= 0)) >= 0.6:
+                a.rejected = f"{100 * d:.0f} cm above the plane of {b.inliers} points and within it: the tops of objects standing on it"
+                break
+
+
 def _parallel_family(cands: list[PlaneCandidate], opts: SupportPlaneOptions, what: str) -> np.ndarray | None:
     """Reject the candidates not parallel (within ``parallel_deg``) to the family of parallel
     planes that holds the most objects (then has the most members, then points): in one view
@@ -457,6 +485,7 @@ def choose_support_plane(points: np.ndarray, opts: SupportPlaneOptions | None = 
         ref = _parallel_family(cands, opts, "the planes that hold the objects")
         for cd in cands:
             cd.tilt_deg = float(np.degrees(np.arccos(np.clip(abs(cd.normal @ ref), -1, 1))))
+    _reject_object_tops(P, cands, opts)
     for cd in cands:
         if not cd.rejected and cd.area_m2 < opts.min_table_area_m2:
             cd.rejected = f"{cd.area_m2:.3f} m^2, smaller than a table (min_table_area_m2 {opts.min_table_area_m2:g})"
