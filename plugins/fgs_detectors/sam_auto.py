@@ -329,7 +329,10 @@ class SamAutoDetector:
                 f"the views hold {int(inside.sum())} depth points inside the workspace {lo.round(3).tolist()}..{hi.round(3).tolist()}; "
                 "check the depth units (metres), the cameras' T_world_cam and the workspace bounds"
             )
-        centre, normal, height_in, margin = self._plane._table(P_all[inside], float(obs.table_height), V_all[inside])
+        eyes = [np.asarray(f.camera.T_world_cam, float)[:3, 3] for f in obs.frames]
+        cams = [f.camera.name for f in obs.frames]
+        # the support surface chosen as detector=geometric chooses it (fgs_core.support_plane)
+        centre, normal, height_in, margin, *_ = self._plane._table(P_all[inside], float(obs.table_height), V_all[inside], eyes, cams)
         height = np.full(len(P_all), -np.inf)
         height[inside] = height_in
         t_table = time.perf_counter()
