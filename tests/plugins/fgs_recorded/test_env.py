@@ -139,12 +139,15 @@ def test_hydra_composes_env_recorded(capture_dir):
     GlobalHydra.instance().clear()
 
 
-def test_an_empty_scene_from_a_wrong_depth_scale_says_what_the_loader_warned(capture_dir, tmp_path):
+def test_a_wrong_depth_scale_is_refused_naming_depth_scale(capture_dir, tmp_path):
+    """Depth 10,000 times too small (the table 0.08 mm away) is refused before any scene is
+    built, in one line naming ``depth_scale`` (it used to end in an empty scene whose error
+    quoted the loader's warning)."""
     import subprocess
 
     out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "env=recorded", f"observation={capture_dir}",
                           "env.depth_scale=1e-7", "representation=pointcloud", f"hydra.run.dir={tmp_path}"],
                          capture_output=True, text=True, timeout=300)
-    assert out.returncode == 2
+    assert out.returncode == 2 and "Traceback" not in out.stderr
     last = out.stderr.strip().splitlines()[-1]
-    assert "no objects" in last and "the observation's loader warned" in last and "depth_scale too small" in last
+    assert "unit looks wrong" in last and "set depth_scale" in last

@@ -24,7 +24,7 @@ def _registered():
 
 def test_all_kinds_are_registered():
     reg = _registered()
-    assert reg.names("sampler") == ["cem", "grid", "sobol", "uniform"]
+    assert reg.names("sampler") == ["cem", "free_space", "grid", "sobol", "uniform"]
     assert reg.names("scorer") == ["composite", "constraints", "fcl", "pybullet", "support", "workspace"]
     assert reg.names("selector") == ["auto", "human", "oracle"]
 
