@@ -5,7 +5,6 @@ mixin of its methods that uses the state ``SimEnv.__init__`` sets.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
@@ -27,6 +26,7 @@ except ImportError as exc:  # pragma: no cover
 from scipy.spatial.transform import Rotation
 
 from fgs_core.config import resolve_urdf
+from fgs_core.extras import quiet_output
 from fgs_core.interfaces import ConfigError
 
 from fgs_sim.robot import SUCTION_LINK, augment_urdf
@@ -90,24 +90,6 @@ def scratch_dir() -> str:
     return tempfile.mkdtemp(prefix=f"fgs_sim_{_host_tag()}_{os.getpid()}_")
 
 
-@contextlib.contextmanager
-def _quiet_fds():
-    """Silence PyBullet's C-level prints (URDF importer warnings) on stdout/stderr."""
-    try:
-        saved = [os.dup(1), os.dup(2)]
-    except OSError:  # pragma: no cover - no real file descriptors
-        yield
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        os.dup2(devnull, 2)
-        yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, devnull):
-            os.close(fd)
 
 
 def _quat_wxyz(q_xyzw: Sequence[float]) -> list[float]:
@@ -137,7 +119,7 @@ class WorldBuilding:
 
     def _connect(self) -> None:
         mode = pb.GUI if self.cfg.gui else pb.DIRECT
-        with _quiet_fds():
+        with quiet_output():
             self._p = bullet_client.BulletClient(connection_mode=mode)
         self._configure_physics()
 
@@ -305,7 +287,7 @@ class WorldBuilding:
             )
         orn = p.getQuaternionFromEuler(list(rc.base_rpy))
         try:
-            with _quiet_fds():
+            with quiet_output():
                 self.robot_id = p.loadURDF(self._urdf_path, basePosition=list(rc.base_xyz), baseOrientation=orn, useFixedBase=True)
         except pb.error as exc:
             raise ConfigError(f"robot.urdf={rc.urdf!r} ({urdf}): PyBullet could not load it ({exc})") from None
@@ -385,7 +367,7 @@ class WorldBuilding:
         if not os.path.isfile(path):
             with open(path, "w", encoding="utf-8") as f:
                 f.write(text)
-        with _quiet_fds():
+        with quiet_output():
             return self._p.createCollisionShape(pb.GEOM_MESH, fileName=path)
 
     def _make_object(self, spec, prebuilt: tuple | None = None) -> _Obj:
