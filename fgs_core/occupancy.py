@@ -235,9 +235,11 @@ def reason_counts(scores: Sequence) -> dict:
     return out
 
 
-def describe_failure(counts: dict, room: dict | None = None, relation: str | None = None) -> str:
+def describe_failure(counts: dict, room: dict | None = None, relation: str | None = None, sampler: str | None = None,
+                     max_candidates: int | None = None) -> str:
     """One line for a ``no_feasible_candidate`` episode: why the candidates failed
-    (``reason_counts``) and, when the sampler measured it, the room (``room_report``)."""
+    (``reason_counts``) and, when the sampler measured it, the room (``room_report``), with
+    what to try that this run did not use (``sampler``: its name; ``max_candidates``: its cap)."""
     parts = []
     if counts["outside_workspace"]:
         parts.append(f"{counts['outside_workspace']} outside the workspace")
@@ -263,5 +265,8 @@ def describe_failure(counts: dict, room: dict | None = None, relation: str | Non
         if room["free_m2"] <= 0:
             msg += "; no room: move or remove a neighbour, or loosen the relation's gaps (relations.<kind>.max_gap)"
         else:
-            msg += "; room exists: try sampler=free_space or max_candidates=<more>"
+            tries = [t for t, used in (("sampler=free_space", sampler == "free_space"), ("max_candidates=<more>", max_candidates is not None)) if not used]
+            msg += ("; room exists: try " + " or ".join(tries)) if tries else (
+                "; room exists, but the candidates drawn there all failed as counted above (a reference whose "
+                "reconstruction fills its own inside shows in detections.png and scene.ply)")
     return msg

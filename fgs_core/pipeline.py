@@ -329,7 +329,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
         if index is None:
             result.failure_reason = "no_feasible_candidate"
-            result.error, result.sampling = _why_no_candidate(c, scene, task, forecast, result.sampling)
+            result.error, result.sampling = _why_no_candidate(c, scene, task, forecast, result.sampling, _component_name(cfg, "sampler"))
             return
 
         with timer.stage("planning") as st:
@@ -388,7 +388,7 @@ def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list,
     return candidates, scores, {"max_candidates": int(most), "rounds": rounds}
 
 
-def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: dict | None) -> tuple[str, dict]:
+def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: dict | None, sampler: str = "") -> tuple[str, dict]:
     """The error and ``sampling`` record of a ``no_feasible_candidate`` episode: the infeasible
     candidates' reasons counted (``fgs_core.occupancy.reason_counts``) and, from a sampler that
     can measure it (``DescribesRoom``), the room in its target region."""
@@ -405,7 +405,8 @@ def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: 
         except Exception as exc:  # the diagnosis must not hide the failure it explains
             record["room_error"] = f"{type(exc).__name__}: {exc}"
     rel = primary_relation(task)
-    return describe_failure(counts, room, None if rel is None else rel.kind), record
+    most = record.get("max_candidates")
+    return describe_failure(counts, room, None if rel is None else rel.kind, sampler, most), record
 
 
 def observed_task(obs, configured: str) -> str:

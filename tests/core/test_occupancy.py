@@ -154,3 +154,14 @@ def test_max_candidates_below_num_candidates_is_refused():
     with pytest.raises(FgsError, match="max_candidates=32 is below num_candidates=64"):
         validated(OmegaConf.create({"num_candidates": 64, "max_candidates": 32}))
     validated(OmegaConf.create({"num_candidates": 64, "max_candidates": None}))
+
+
+def test_the_failure_suggests_only_what_the_run_did_not_use():
+    counts = reason_counts([Score(1.0, {}, False, "collision with bowl_0 (~1.0 cm deep)")])
+    room = {"region_m2": 0.001, "cell_m": 0.01, "yaws": 8, "clearance_m": 0.01, "free_m2": 0.001,
+            "outside_workspace_m2": 0.0, "occupied_m2": 0.0, "occupied_by": {}}
+    plain = describe_failure(counts, room, "inside", sampler="uniform")
+    assert "try sampler=free_space or max_candidates=<more>" in plain
+    assert "try max_candidates=<more>" in describe_failure(counts, room, "inside", sampler="free_space")
+    both = describe_failure(counts, room, "inside", sampler="free_space", max_candidates=256)
+    assert "try" not in both and "all failed as counted above" in both and "1 into bowl_0" in both
