@@ -1,0 +1,10 @@
+- env=sim_clutter
+- representation=pointcloud
+- sampler=free_space
+- max_candidates=256
+- selector=auto
+- variant=pointcloud_free_space
+- task=apple_to_bowl
+- trials=25
+- save_scene=False
+- save_images=False

@@ -1,0 +1,10 @@
+- env=sim_clutter
+- representation=pointcloud
+- sampler=free_space
+- max_candidates=256
+- selector=oracle
+- variant=pointcloud_free_space_oracle
+- task=apple_to_bowl
+- trials=25
+- save_scene=False
+- save_images=False
