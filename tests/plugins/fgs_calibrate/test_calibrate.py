@@ -70,20 +70,6 @@ def _fgs_subprocess(*args: str, cwd: str) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=300)
 
 
-def _calibrate(capsys, *args: str) -> tuple[int, str, str]:
-    """`fgs calibrate ARGS` in this process: (exit code, stdout, stderr)."""
-    from fgs_core.cli import main
-
-    capsys.readouterr()
-    code = 0
-    try:
-        main(["calibrate", *args])
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def _manifest(folder) -> dict:
     with open(os.path.join(folder, "capture.json")) as fh:
         return json.load(fh)
@@ -200,7 +186,7 @@ def hand_eye_captures(tmp_path_factory):
 # --------------------------------------------------------------------------- mode A: the board at a known pose
 
 
-def test_the_board_at_a_known_pose_recovers_every_camera(board_capture, tmp_path, capsys):
+def test_the_board_at_a_known_pose_recovers_every_camera(board_capture, tmp_path, calibrate_cli):
     cap = _copy(board_capture, tmp_path / "cap")
     spoiled = _perturb(cap)
     truth = _true_cameras()
@@ -209,7 +195,7 @@ def test_the_board_at_a_known_pose_recovers_every_camera(board_capture, tmp_path
         assert _error(spoiled[name], truth[name])[0] > 10.0  # the loop starts from a bad calibration
     before = _read(cap)
 
-    code, out, err = _calibrate(capsys, cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE)
+    code, out, err = calibrate_cli(cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE)
     assert code == 0, err
     got = _poses(cap)
     for name, T_true in truth.items():
@@ -232,10 +218,10 @@ def test_the_board_at_a_known_pose_recovers_every_camera(board_capture, tmp_path
     assert np.allclose(obs.frames[0].camera.T_world_cam, got["cam0"], atol=1e-6)
 
 
-def test_a_dry_run_prints_and_writes_nothing(board_capture, tmp_path, capsys):
+def test_a_dry_run_prints_and_writes_nothing(board_capture, tmp_path, calibrate_cli):
     cap = _copy(board_capture, tmp_path / "cap")
     before = _read(cap)
-    code, out, err = _calibrate(capsys, cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--dry-run")
+    code, out, err = calibrate_cli(cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--dry-run")
     assert code == 0, err
     assert _read(cap) == before and not os.path.exists(os.path.join(cap, "capture.json.bak"))
     assert out.strip().splitlines()[-1] == "dry run: nothing written"
@@ -249,11 +235,11 @@ def test_a_dry_run_prints_and_writes_nothing(board_capture, tmp_path, capsys):
 # --------------------------------------------------------------------------- bad input
 
 
-def test_a_board_not_found_names_each_camera_and_writes_nothing(board_capture, tmp_path, capsys):
+def test_a_board_not_found_names_each_camera_and_writes_nothing(board_capture, tmp_path, calibrate_cli):
     cap = _copy(board_capture, tmp_path / "cap")
     before = _read(cap)
     # the printed board is DICT_4X4_50; told it is DICT_5X5_100, no camera decodes a marker
-    code, out, err = _calibrate(capsys, cap, "--board", "11,8,0.05,0.035,DICT_5X5_100", "--board-pose", TABLE_BOARD_POSE)
+    code, out, err = calibrate_cli(cap, "--board", "11,8,0.05,0.035,DICT_5X5_100", "--board-pose", TABLE_BOARD_POSE)
     assert code == 2
     lines = err.strip().splitlines()
     for name in ("cam0", "cam1", "cam2"):
@@ -261,7 +247,7 @@ def test_a_board_not_found_names_each_camera_and_writes_nothing(board_capture, t
     _assert_untouched(cap, before, err)
 
 
-def test_too_few_corners_in_one_camera_writes_no_camera_at_all(board_capture, tmp_path, capsys):
+def test_too_few_corners_in_one_camera_writes_no_camera_at_all(board_capture, tmp_path, calibrate_cli):
     from fgs_calibrate.board import Board
     from fgs_calibrate.config import BoardSpec
     from fgs_recorded.capture import read_capture
@@ -273,7 +259,7 @@ def test_too_few_corners_in_one_camera_writes_no_camera_at_all(board_capture, tm
     short = sorted(n for n, c in found.items() if c < need)
     assert short, f"every camera found {need} corners; the test needs one camera with fewer"
     before = _read(cap)
-    code, out, err = _calibrate(capsys, cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--min-corners", str(need))
+    code, out, err = calibrate_cli(cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--min-corners", str(need))
     assert code == 2
     for name in short:
         assert f"camera '{name}': too few board corners: {found[name]} found, at least {need} needed" in err, err
@@ -282,19 +268,19 @@ def test_too_few_corners_in_one_camera_writes_no_camera_at_all(board_capture, tm
     _assert_untouched(cap, before, err)
 
 
-def test_a_reprojection_error_above_the_limit_names_the_camera_and_writes_nothing(board_capture, tmp_path, capsys):
+def test_a_reprojection_error_above_the_limit_names_the_camera_and_writes_nothing(board_capture, tmp_path, calibrate_cli):
     cap = _copy(board_capture, tmp_path / "cap")
     before = _read(cap)
-    code, out, err = _calibrate(capsys, cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--max-error-px", "0.02")
+    code, out, err = calibrate_cli(cap, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--max-error-px", "0.02")
     assert code == 2
     for name in ("cam0", "cam1", "cam2"):
         assert f"camera '{name}': reprojection error" in err and "above --max-error-px 0.02" in err, err
     _assert_untouched(cap, before, err)
 
 
-def test_without_opencv_the_error_names_the_extra(monkeypatch, board_capture, capsys):
+def test_without_opencv_the_error_names_the_extra(monkeypatch, board_capture, calibrate_cli):
     monkeypatch.setitem(sys.modules, "cv2", None)  # import cv2 now raises ImportError
-    code, out, err = _calibrate(capsys, board_capture, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--dry-run")
+    code, out, err = calibrate_cli(board_capture, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--dry-run")
     assert code == 2
     assert err.strip().startswith("fgs: error: fgs calibrate needs OpenCV: pip install 'forecast-gs[calibrate]'"), err
     from fgs_core.interfaces import ConfigError
@@ -340,13 +326,13 @@ def test_the_core_and_a_boardless_sim_never_import_opencv():
 # --------------------------------------------------------------------------- the one-camera fallback
 
 
-def test_the_table_fallback_takes_height_and_tilt_from_the_plane_and_keeps_the_given_xy_and_heading(board_capture, tmp_path, capsys):
+def test_the_table_fallback_takes_height_and_tilt_from_the_plane_and_keeps_the_given_xy_and_heading(board_capture, tmp_path, calibrate_cli):
     cap = _copy(board_capture, tmp_path / "cap")
     spoiled = _perturb(cap)
     truth = _true_cameras()["cam0"]
     # numbers a person measured with a tape: a few centimetres and a degree and a half off
     x, y, heading = 1.33, 0.02, 178.5
-    code, out, err = _calibrate(capsys, cap, "--table-fallback", "--camera", "cam0", "--base-xy", f"{x},{y}", "--heading-deg", str(heading))
+    code, out, err = calibrate_cli(cap, "--table-fallback", "--camera", "cam0", "--base-xy", f"{x},{y}", "--heading-deg", str(heading))
     assert code == 0, err
     assert "only as good as those numbers" in out
     got = _poses(cap)
@@ -366,19 +352,19 @@ def test_the_table_fallback_takes_height_and_tilt_from_the_plane_and_keeps_the_g
     assert _manifest(cap)["cameras"][0]["calibration"]["method"] == "table_plane"
 
 
-def test_the_table_fallback_needs_one_named_camera(board_capture, capsys):
-    code, out, err = _calibrate(capsys, board_capture, "--table-fallback", "--base-xy", "1.35,0", "--heading-deg", "180", "--dry-run")
+def test_the_table_fallback_needs_one_named_camera(board_capture, calibrate_cli):
+    code, out, err = calibrate_cli(board_capture, "--table-fallback", "--base-xy", "1.35,0", "--heading-deg", "180", "--dry-run")
     assert code == 2 and "name it with --camera" in err and "cam0" in err
 
 
 # --------------------------------------------------------------------------- mode B: hand-eye
 
 
-def test_hand_eye_on_simulated_arm_poses_recovers_every_camera(hand_eye_captures, tmp_path, capsys):
+def test_hand_eye_on_simulated_arm_poses_recovers_every_camera(hand_eye_captures, tmp_path, calibrate_cli):
     dirs, T_tcp_board = hand_eye_captures
     target = _copy(dirs[0], tmp_path / "scene")
     _perturb(target)
-    code, out, err = _calibrate(capsys, target, "--board", "7,5,0.05,0.035,DICT_4X4_50", "--hand-eye", *dirs)
+    code, out, err = calibrate_cli(target, "--board", "7,5,0.05,0.035,DICT_4X4_50", "--hand-eye", *dirs)
     assert code == 0, err
     truth = _true_cameras()
     got = _poses(target)
@@ -393,16 +379,16 @@ def test_hand_eye_on_simulated_arm_poses_recovers_every_camera(hand_eye_captures
     assert all(f"{n}: hand-eye, " in out for n in truth)
 
 
-def test_hand_eye_bad_input_names_the_capture_or_camera(hand_eye_captures, board_capture, tmp_path, capsys):
+def test_hand_eye_bad_input_names_the_capture_or_camera(hand_eye_captures, board_capture, tmp_path, calibrate_cli):
     dirs, _ = hand_eye_captures
     target = _copy(dirs[0], tmp_path / "scene")
     before = _read(target)
     # a capture without the gripper's pose
-    code, out, err = _calibrate(capsys, target, "--board", "7,5,0.05,0.035", "--hand-eye", *dirs[:4], board_capture)
+    code, out, err = calibrate_cli(target, "--board", "7,5,0.05,0.035", "--hand-eye", *dirs[:4], board_capture)
     assert code == 2 and f"hand-eye capture {board_capture}: no gripper pose" in err, err
     _assert_untouched(target, before, err)
     # more poses asked for than any camera saw the board in
-    code, out, err = _calibrate(capsys, target, "--board", "7,5,0.05,0.035", "--hand-eye", *dirs, "--min-poses", str(len(dirs) + 1))
+    code, out, err = calibrate_cli(target, "--board", "7,5,0.05,0.035", "--hand-eye", *dirs, "--min-poses", str(len(dirs) + 1))
     assert code == 2
     for name in ("cam0", "cam1", "cam2"):
         assert f"camera '{name}': the board was found in" in err and f"at least {len(dirs) + 1} needed" in err, err
