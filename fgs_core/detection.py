@@ -104,7 +104,10 @@ def _instance_labels(obs: Observation, frames: Sequence[int]) -> dict[int, str]:
 def unnamed_labels(obs: Observation, frames: Sequence[int] | None = None) -> list[str]:
     """The labels of the cross-view instances (``instance_id`` >= 0) of ``frames`` (all when
     None) that nothing named (``object_<k>``), sorted."""
-    ids = _instance_labels(obs, range(len(obs.frames)) if frames is None else frames)
+    return _unnamed(_instance_labels(obs, range(len(obs.frames)) if frames is None else frames))
+
+
+def _unnamed(ids: dict[int, str]) -> list[str]:
     return sorted({lab for lab in ids.values() if lab.startswith(UNNAMED_PREFIX)})
 
 
@@ -116,7 +119,7 @@ def detection_record(obs: Observation, frames: Sequence[int], detector_name: str
         dets = tuple(obs.frames[i].detections or ())
         per_frame.append({"frame": i, "camera": obs.frames[i].camera.name, "labels": [d.label for d in dets]})
     ids = _instance_labels(obs, frames)
-    unnamed = unnamed_labels(obs, frames)
+    unnamed = _unnamed(ids)
     return {
         "detector": detector_name,
         "frames": per_frame,
