@@ -88,7 +88,7 @@ def true_surfaces_as_reported(env, obs) -> dict[str, np.ndarray]:
     """Each object's visible surface, noise-free, back-projected through the cameras as the
     observation reports them: with a miscalibrated rig the truth sits where the views put it,
     so the IoU measures the segmentation, not the calibration error."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     out: dict[str, list] = {}
     for cam, frame in zip(env._cameras, obs.frames):

@@ -34,7 +34,7 @@ def sam_like_masks(obs, truth) -> list[list[np.ndarray]]:
     """Per frame: the true object masks and the extra masks an automatic generator makes."""
     from scipy import ndimage
 
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     out = []
     for frame, objs in zip(obs.frames, truth):

@@ -58,7 +58,7 @@ def _fgs_command() -> list[str]:
     if script.exists():
         return [sys.executable, str(script)]
     found = shutil.which("fgs")
-    return [sys.executable, found] if found else [sys.executable, "-m", "fgs_core.cli"]
+    return [sys.executable, found] if found else [sys.executable, "-m", "fgs_core.app.cli"]
 
 
 def _slowest_imports(stderr: str, top: int) -> list[tuple[str, float]]:

@@ -1,4 +1,4 @@
-"""The support-plane chooser (``fgs_core.support_plane``) on env=sim_clutter: a finite table
+"""The support-plane chooser (``fgs_core.geometry.support_plane``) on env=sim_clutter: a finite table
 above a wider tiled floor, furniture beside it, oblique cameras rolled up to 10 degrees.
 
     python bench/bench_table_plane.py                       # 25 scenes (seeds 0-24), apple_to_bowl
@@ -53,8 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     from bench_detector import env_options
 
     from fgs_calibrate.calibrate import calibrate_table_plane
-    from fgs_core.geometry import backproject
-    from fgs_core.support_plane import SupportPlaneError, choose_support_plane
+    from fgs_core.geometry.points import backproject
+    from fgs_core.geometry.support_plane import SupportPlaneError, choose_support_plane
     from fgs_detectors.geometric import GeometricDetector
     from fgs_sim.env import SimEnv
 

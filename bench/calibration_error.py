@@ -11,8 +11,8 @@ poses and prints, in millimetres, where a point at the workspace centre (on the 
 when seen through each reported camera (its distance from the true point), and how far apart
 two cameras put it (what the fusion of their views has to absorb), and the vertical part of
 the first. With ``--level`` the poses are first re-levelled on the table as
-``level_cameras.enabled=true`` does (``fgs_core.extrinsics``); with ``--robot`` each camera is
-then aligned with the arm it sees (``fgs_core.alignment.align_to_robot``, as
+``level_cameras.enabled=true`` does (``fgs_core.geometry.extrinsics``); with ``--robot`` each camera is
+then aligned with the arm it sees (``fgs_core.geometry.alignment.align_to_robot``, as
 ``refine_cameras.robot=true``) and with ``--refine`` the views with one another. Nothing else is
 fitted. Besides the centre point it prints each camera's error at the objects (absolute) and
 between two cameras there.
@@ -41,14 +41,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", default="apple_to_bowl")
     ap.add_argument("--seeds", type=int, default=25)
     ap.add_argument("--level", action="store_true", help="re-level the reported poses on the table first")
-    ap.add_argument("--robot", action="store_true", help="then align each camera with the arm it sees (fgs_core.alignment.align_to_robot)")
-    ap.add_argument("--refine", action="store_true", help="then align the views in x, y and yaw (fgs_core.alignment)")
+    ap.add_argument("--robot", action="store_true", help="then align each camera with the arm it sees (fgs_core.geometry.alignment.align_to_robot)")
+    ap.add_argument("--refine", action="store_true", help="then align the views in x, y and yaw (fgs_core.geometry.alignment)")
     args = ap.parse_args(argv)
 
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import _plain, instantiate_component
+    from fgs_core.app.pipeline import _plain, instantiate_component
     from fgs_core.registry import get_plugin_system, register_configs
 
     register_configs(get_plugin_system())
@@ -63,13 +63,13 @@ def main(argv: list[str] | None = None) -> int:
         for seed in range(args.seeds):
             obs = env.reset(seed)
             if args.level:
-                from fgs_core.extrinsics import level_cameras_on_table
+                from fgs_core.geometry.extrinsics import level_cameras_on_table
 
                 t0 = time.perf_counter()
                 obs, _ = level_cameras_on_table(obs)
                 level_ms.append(1000 * (time.perf_counter() - t0))
             if args.robot:
-                from fgs_core.alignment import align_to_robot
+                from fgs_core.geometry.alignment import align_to_robot
 
                 t0 = time.perf_counter()
                 pts, nrm = planner.robot_surface(obs.robot, 0.005, getattr(env, "robot_geometry", "visual"))
@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
                 robot_ms.append(1000 * (time.perf_counter() - t0))
                 refused += [r["reason"] for r in recs if not r["applied"]]
             if args.refine:
-                from fgs_core.alignment import align_cameras
+                from fgs_core.geometry.alignment import align_cameras
 
                 t0 = time.perf_counter()
                 # as the pipeline does: the cameras the arm placed are references

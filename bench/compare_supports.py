@@ -2,7 +2,7 @@
 
 The support surfaces of every object used to come from two estimators, one per
 representation (``fgs_pointcloud/supports.py`` and ``support_surfaces`` in
-``fgs_gaussian/scene.py``); they now come from one, ``fgs_core.supports``. This script takes
+``fgs_gaussian/scene.py``); they now come from one, ``fgs_core.geometry.supports``. This script takes
 the old code from a git revision (by default the last one that has the old function), builds
 each trial's scene once (``env=sim``, the default config), runs both estimators on the same
 object points, and reports per task and object label how often the kind differs, how far the
@@ -88,14 +88,14 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
                 yield seed, str(d["instruction"]), Scene(objs, None, ws, float(d["table_height"]))
                 continue
             if c is None:
-                from fgs_core.pipeline import build_components
+                from fgs_core.app.pipeline import build_components
 
                 cfg = _compose(representation, task, cfg_overrides)
                 c = build_components(cfg)
             obs = c.env.reset(seed)
             instruction = c.env.instruction(seed)
             if not all(f.detections for f in obs.frames):  # masks withheld (env=sim_nomask): the detection stage
-                from fgs_core.pipeline import _detect
+                from fgs_core.app.pipeline import _detect
 
                 obs, _ = _detect(cfg, c, obs, instruction)
             scene = c.representation.build(obs, [c.features.extract(f) for f in obs.frames] if c.features is not None else None)
@@ -129,7 +129,7 @@ def _with_supports(scene, supports: dict, evidence: dict):
 
 def _ground(grounder, instruction: str, scene):
     """The rule grounder's TaskSpec of ``instruction`` over ``scene``, or the error's message."""
-    from fgs_core.interfaces import GroundingError
+    from fgs_core.errors import GroundingError
 
     try:
         return grounder.ground(instruction, scene)
@@ -146,7 +146,7 @@ class _Forecaster:
     forecast a trial's scene gives with one set of supports."""
 
     def __init__(self, cfg, check: bool) -> None:
-        from fgs_core.pipeline import _plain, instantiate_component
+        from fgs_core.app.pipeline import _plain, instantiate_component
 
         self.k = int(cfg.num_candidates)
         self.sampler = instantiate_component(cfg, "sampler")
@@ -177,7 +177,7 @@ class _Forecaster:
 
 def _iou(a: np.ndarray, b: np.ndarray, step: float = 0.002) -> float:
     """Intersection over union of two convex polygons (rasterised on a ``step`` grid)."""
-    from fgs_core.geometry import points_in_polygon
+    from fgs_core.geometry.polygons import points_in_polygon
 
     both = np.concatenate([a, b])
     lo, hi = both.min(axis=0), both.max(axis=0)
@@ -208,7 +208,7 @@ def main() -> None:
         changed = _git("log", "--format=%H", "-S", f"def {name}(", "--", path).split()
         rev = f"{changed[0]}^" if changed else "HEAD"
     old = old_estimator(args.representation, rev)
-    from fgs_core.supports import estimate_supports
+    from fgs_core.geometry.supports import estimate_supports
     from fgs_grounders.rule import RuleGrounder
 
     grounder = RuleGrounder()
@@ -253,7 +253,7 @@ def main() -> None:
         if forecaster is not None:
             forecaster.close()
 
-    print(f"\nold: {args.representation} at {rev}; new: fgs_core.supports; tolerance {1000 * args.tolerance_m:.0f} mm")
+    print(f"\nold: {args.representation} at {rev}; new: fgs_core.geometry.supports; tolerance {1000 * args.tolerance_m:.0f} mm")
     stats: dict = collections.defaultdict(lambda: {"n": 0, "kind_differs": 0, "height_differs": 0, "max_dh": 0.0, "unknown": 0})
     for r in rows:
         if "object" not in r:

@@ -49,7 +49,7 @@ def main() -> None:
 
     from hydra import compose, initialize_config_module
 
-    from fgs_core.pipeline import build_components
+    from fgs_core.app.pipeline import build_components
     from fgs_core.registry import get_plugin_system, register_configs
     from fgs_core.types import Forecast
 

@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from fgs_core.bench import read_results
+from fgs_core.app.bench import read_results
 
 
 def split(records: list[dict]) -> dict | None:

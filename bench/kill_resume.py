@@ -27,7 +27,7 @@ FAST = ["representation=pointcloud", "save_images=false", "save_scene=false"]
 
 
 def bench(out: str, trials: int, overrides: list[str]) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"hydra.run.dir={out}", *overrides]
+    cmd = [sys.executable, "-m", "fgs_core.app.cli", "bench", f"trials={trials}", f"hydra.run.dir={out}", *overrides]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 

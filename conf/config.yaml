@@ -27,23 +27,23 @@ max_plan_attempts: 5    # walk down the ranking until a candidate plans, at most
 variant: default        # a label for this pipeline configuration in summaries and reports
 save_images: true       # forecast.png and the evaluation camera's before/after images
 save_scene: true        # scene.ply
-save_detections: true   # detections.png (with save_images), when the detection stage ran (fgs_core/detection_image.py)
+save_detections: true   # detections.png (with save_images), when the detection stage ran (fgs_core/app/detection_image.py)
 trials: 25              # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
 first_seed: 0
 observation: null       # env=recorded: the capture folder or transforms.json to load
 relations: {}           # kind -> parameters for every grounded relation of that kind: what "next to" means here,
                         # e.g. +relations.next_to.max_gap=0.06; the energy, the samplers' region and the record share them
                         # (a relation's own parameters, as an LLM may give, win); docs/relations.md
-detection:              # the detector stage (fgs_core/detection.py, docs/perception.md)
+detection:              # the detector stage (fgs_core/app/detection.py, docs/perception.md)
   labels: []            # extra names the detector may give, beside the instruction's nouns and the task's names
   replace_existing: false  # true: detect on every frame, replacing masks that came with it
   names: null           # a names file of `fgs view RUN_DIR --name` (RUN_DIR/names.json): a person's names for the instances
   name_match_m: 0.04    # an entry names the instance whose centroid is nearest, within this many metres
 level_cameras:          # re-level each camera's reported pose on the table plane before the scene is
-  enabled: false        # built (its tilt and height; fgs_core/extrinsics.py, docs/real-robot.md)
+  enabled: false        # built (its tilt and height; fgs_core/geometry/extrinsics.py, docs/real-robot.md)
   max_tilt_deg: 3.0     # a larger correction is refused: the camera keeps its pose, the record says why
   max_shift_m: 0.03
-refine_cameras:         # then move each camera in x, y and yaw (fgs_core/alignment.py, docs/real-robot.md):
+refine_cameras:         # then move each camera in x, y and yaw (fgs_core/geometry/alignment.py, docs/real-robot.md):
   enabled: false
   robot: true           # first against the arm it sees (the URDF at the captured joint state)
   views: true           # then the cameras the arm did not place, so that the views of the objects agree

@@ -5,7 +5,8 @@ ompl); plugins import them when a component is instantiated.
 """
 
 from fgs_core.hookspecs import hookimpl
-from fgs_core.interfaces import ConfigError, FgsError, GroundingError, KINDS, NotBuiltError, ObservationError
+from fgs_core.errors import ConfigError, FgsError, GroundingError, NotBuiltError, ObservationError
+from fgs_core.interfaces import KINDS
 
 __version__ = "0.1.0"
 

@@ -48,7 +48,7 @@ def resolve_urdf(spec: str) -> str:
     """Turn a ``RobotConfig.urdf`` value into a file path (imports airo_models/pybullet_data lazily)."""
     import os
 
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     if spec.startswith("airo:"):
         try:
@@ -74,7 +74,7 @@ def resolve_urdf(spec: str) -> str:
 
 @dataclass
 class DetectionSettings:
-    """``detection``: the detector stage (``fgs_core/detection.py``, docs/perception.md)."""
+    """``detection``: the detector stage (``fgs_core/app/detection.py``, docs/perception.md)."""
 
     labels: list[str] = field(default_factory=list)
     replace_existing: bool = False
@@ -140,7 +140,7 @@ def component_options(config_class: type, options: Any, where: str) -> Any:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     given = {k: v for k, v in dict(options or {}).items() if k != "_target_"}
     fields = {f.name: f for f in dataclasses.fields(config_class) if f.name != "_target_"}

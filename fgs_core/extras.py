@@ -8,7 +8,7 @@ import os
 from types import ModuleType
 from typing import Iterator
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["CALIBRATE_EXTRA", "import_cv2_aruco", "import_quietly", "quiet_output"]
 

@@ -8,6 +8,8 @@ arguments than its specification, so specifications can grow without breaking pl
 
 from __future__ import annotations
 
+import argparse
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Callable
 
 import pluggy
@@ -53,7 +55,7 @@ def fgs_after_stage(stage: str, result: Any, context: "dict[str, Any]", elapsed_
     candidate replaced by the one planned for, after ``planning``); read it, do not modify it,
     except ``context["files"]`` (name -> path relative to ``run_dir``, the episode's
     ``EpisodeResult.files``), where a recorder adds what it writes into ``run_dir``.
-    ``elapsed_s`` the stage's wall time. The built-in recorder (``fgs_core.recorder``) writes
+    ``elapsed_s`` the stage's wall time. The built-in recorder (``fgs_core.app.recorder``) writes
     the episode's images, scene and trajectory on this hook, first. Return values are
     ignored; an exception here fails the episode.
     """
@@ -64,7 +66,7 @@ def fgs_load_observation(path: str, config: Any) -> "Observation | None":
     """Load a recorded observation from ``path`` if this plugin recognises its format.
 
     Return None when the path is not yours; the first non-None result wins. Raise
-    ``fgs_core.interfaces.ObservationError`` for a file that is yours but malformed.
+    ``fgs_core.errors.ObservationError`` for a file that is yours but malformed.
     """
 
 
@@ -100,21 +102,44 @@ def fgs_text_encoders() -> "dict[str, Callable[[], TextEncoder]]":
     """
 
 
-if TYPE_CHECKING:  # pragma: no cover
-    from fgs_core.commands import Command
+@dataclass(frozen=True)
+class Command:
+    """One ``fgs NAME`` command.
+
+    ``help``: one line, listed by ``fgs --help`` and used as the description of ``fgs NAME --help``.
+    ``run``: returns the exit status (None or 0: success). With ``add_arguments``, fgs builds an
+    ``argparse.ArgumentParser(prog="fgs NAME", description=help)``, lets ``add_arguments`` add
+    to it (it may also set ``parser.epilog`` and ``parser.formatter_class``) and calls
+    ``run(namespace)``; without, ``run(argv)`` gets the arguments after NAME as a list and
+    parses them itself (``hydra_command`` for Hydra overrides).
+    """
+
+    name: str
+    help: str
+    run: Callable[[Any], "int | None"]
+    add_arguments: "Callable[[argparse.ArgumentParser], None] | None" = None
+
+    def __call__(self, argv: list[str]) -> int:
+        if self.add_arguments is None:
+            code = self.run(list(argv))
+        else:
+            parser = argparse.ArgumentParser(prog=f"fgs {self.name}", description=self.help)
+            self.add_arguments(parser)
+            code = self.run(parser.parse_args(argv))
+        return int(code or 0)
 
 
 @hookspec
 def fgs_add_commands() -> "list[Command]":
-    """Contribute ``fgs`` commands: return a list of ``fgs_core.commands.Command`` (name, one-line
+    """Contribute ``fgs`` commands: return a list of ``fgs_core.hookspecs.Command`` (name, one-line
     help, ``run``, and optionally ``add_arguments`` to fill the command's argparse parser).
 
     ``fgs --help`` lists them after the built-in commands; ``fgs NAME ARGS...`` runs one.
     ``run`` returns the exit status: None or 0 for success, another int to exit with it.
     Report a user's error as the built-in commands do, in one line ``fgs: error: MESSAGE``
-    (exit status 2): raise an ``fgs_core.interfaces.FgsError`` (``ConfigError``,
-    ``ObservationError``...), or call ``fgs_core.commands.error(message)`` (inside a Hydra app,
-    ``fgs_core.commands.hydra_command``, call it: Hydra would print the exception's traceback).
+    (exit status 2): raise an ``fgs_core.errors.FgsError`` (``ConfigError``,
+    ``ObservationError``...), or call ``fgs_core.app.commands.error(message)`` (inside a Hydra app,
+    ``fgs_core.app.commands.hydra_command``, call it: Hydra would print the exception's traceback).
     Anything else is a bug and shows its traceback.
     This hook runs on every ``fgs`` invocation: build the Command objects only, and import
     what the command needs (and any optional library, with an error naming the extra to

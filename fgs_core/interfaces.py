@@ -41,42 +41,6 @@ KINDS: tuple[str, ...] = (
 )
 
 
-class FgsError(Exception):
-    """Base class of the errors forecast-gs reports to the user (shown without a traceback)."""
-
-
-class GroundingError(FgsError):
-    """An instruction could not be grounded in the scene.
-
-    ``candidates`` lists the scene objects that were considered (for ambiguous references),
-    ``unparsed`` the parts of the instruction that were not understood, ``reply`` the raw
-    model reply for LLM grounders.
-    """
-
-    def __init__(self, message: str, *, candidates: Sequence[str] = (), unparsed: str = "", reply: str | None = None):
-        super().__init__(message)
-        self.candidates = list(candidates)
-        self.unparsed = unparsed
-        self.reply = reply
-
-
-class DetectionError(FgsError):
-    """A detector could not produce instances from an observation: model weights missing, a
-    vocabulary it found nothing for (the message names what it found instead)."""
-
-
-class ConfigError(FgsError):
-    """A configuration or input file is invalid; the message names the file and the field."""
-
-
-class ObservationError(FgsError):
-    """An observation is malformed (mismatched sizes, wrong depth unit, non-rigid extrinsics)."""
-
-
-class NotBuiltError(FgsError):
-    """A requested part of forecast-gs is not implemented yet."""
-
-
 @runtime_checkable
 class Env(Protocol):
     """A world the pipeline observes and acts in (simulation or a real rig).
@@ -117,7 +81,7 @@ class Detector(Protocol):
     (weights missing, nothing found for the vocabulary: say what was found instead).
     Optionally, the returned observation's ``metadata["detection_geometry"]`` says which table
     plane it chose and what it dropped as outside the table, for ``detections.png`` (the
-    fields: ``fgs_core.detection``).
+    fields: ``fgs_core.app.detection``).
     """
 
     def detect(self, obs: "Observation", vocabulary: Sequence[str]) -> "Observation": ...
@@ -229,7 +193,7 @@ class NounSource(Protocol):
 @runtime_checkable
 class DescribesRoom(Protocol):
     """Capability of a sampler that can say how much room its target region leaves:
-    ``describe_room(scene, task)`` returns ``fgs_core.occupancy.room_report``'s dict (the
+    ``describe_room(scene, task)`` returns ``fgs_core.geometry.occupancy.room_report``'s dict (the
     region's area, the free, outside-the-workspace and taken parts, by which objects). The
     pipeline asks only when no candidate is feasible, for the failure's message."""
 

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["VISION_EXTRA", "require_vision", "resolve_model_dir", "load_cached", "read_norm"]
 

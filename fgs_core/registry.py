@@ -19,7 +19,8 @@ from typing import Any
 import pluggy
 
 from fgs_core import hookspecs
-from fgs_core.interfaces import KINDS, ConfigError
+from fgs_core.interfaces import KINDS
+from fgs_core.errors import ConfigError
 
 ENTRY_POINT_GROUP = "fgs.plugins"
 ENV_DISABLE_AUTOLOAD = "FGS_DISABLE_PLUGIN_AUTOLOAD"
@@ -200,12 +201,13 @@ def _unknown_hooks(pm: pluggy.PluginManager, module: Any) -> list[str]:
 
 def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool | None = None) -> PluginSystem:
     """Create a plugin manager, load plugins and collect their components (no global state)."""
-    from fgs_core import builtin, recorder
+    from fgs_core import builtin
+    from fgs_core.app import recorder
 
     pm = pluggy.PluginManager(hookspecs.PROJECT_NAME)
     pm.add_hookspecs(hookspecs)
     pm.register(builtin, name="fgs_core.builtin")
-    pm.register(recorder, name="fgs_core.recorder")  # the episode's files; pm.set_blocked("fgs_core.recorder") turns it off
+    pm.register(recorder, name="fgs_core.app.recorder")  # the episode's files; pm.set_blocked("fgs_core.app.recorder") turns it off
     loaded: list[dict] = []
     if autoload is None:
         autoload = os.environ.get(ENV_DISABLE_AUTOLOAD, "").strip().lower() not in ("1", "true", "yes")
@@ -298,7 +300,7 @@ def load_recorded_observation(path: str, options: Any = None, system: PluginSyst
     ``ObservationError`` when the path is missing, when nobody recognises it (naming the
     plugins that load observations, and ``formats`` when given) or when a loader returns
     something other than an ``Observation``."""
-    from fgs_core.interfaces import ObservationError
+    from fgs_core.errors import ObservationError
     from fgs_core.types import Observation
 
     if not path:

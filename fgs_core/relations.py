@@ -33,11 +33,11 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 
 if TYPE_CHECKING:  # pragma: no cover
-    from fgs_core.placement import CandidateGeometry, ObjectGeometry, TargetRegion
+    from fgs_core.geometry.placement import CandidateGeometry, ObjectGeometry, TargetRegion
     from fgs_core.registry import PluginSystem
 
 __all__ = [
@@ -172,11 +172,11 @@ class RelationKind:
     """One relation kind, as a plugin registers it.
 
     ``energy(cand, ref, params, ctx)`` returns the (K,) violations (m, 0 when the relation
-    holds) of K candidate placements (``fgs_core.placement.CandidateGeometry``) against the
+    holds) of K candidate placements (``fgs_core.geometry.placement.CandidateGeometry``) against the
     reference (a ``SceneObject``, None for a kind without one), with ``params`` resolved
     (defaults filled in) and an ``EnergyContext``. ``support``: ``"inside"`` or ``"on"`` when
     the object comes to rest in or on the reference (its container floor or its top, from
-    ``fgs_core.placement.reference_surface``): such a kind decides where the object goes
+    ``fgs_core.geometry.placement.reference_surface``): such a kind decides where the object goes
     (``primary_relation``) and what it rests on; None for a kind whose object rests on the
     table. ``direction``: ``left``, ``right``, ``front`` or ``back`` for a directional kind
     (its ``params["frame"]`` picks the frame). ``region(scene, relation, obj, params,

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError, TextEncoder
+from fgs_core.errors import ConfigError
+from fgs_core.interfaces import TextEncoder
 
 if TYPE_CHECKING:  # pragma: no cover
     from fgs_core.registry import PluginSystem

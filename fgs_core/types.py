@@ -261,7 +261,7 @@ class SceneObject:
     ``points`` (N,3) metres and ``colors`` (N,3) in [0,1] are samples of its visible surface;
     ``indices`` are the indices of its primitives (points or Gaussians) in the representation;
     ``label_scores`` maps vocabulary labels to [0,1] confidences, best first.
-    ``supports`` are the surfaces it offers (``fgs_core.supports``) and ``support_evidence``
+    ``supports`` are the surfaces it offers (``fgs_core.geometry.supports``) and ``support_evidence``
     says where they came from: ``"geometry"`` when the representation measured them from
     the object's shape (then no ``supports`` means the shape offers none: a round fruit),
     ``"unknown"`` when nothing was measured (too little of the shape seen, or a scene made
@@ -545,7 +545,7 @@ class PlanSegment:
     along the same path to its first waypoint (so the next segment starts there either way).
     An executor that can sense the grasp (the suction seals, the jaws touch) skips the segment
     when the grasp is already made when it starts, and otherwise follows it until the grasp is
-    made, then retraces from there (``fgs_core.trajectory.retrace_index``). An executor that
+    made, then retraces from there (``fgs_core.app.trajectory.retrace_index``). An executor that
     cannot sense the grasp must skip the segment, never play it blind.
     """
 
@@ -620,7 +620,7 @@ class Forecast:
     def checked_index(self, index: Any, source: str = "selector callback") -> int | None:
         """``index`` as a candidate index, or None; anything else (a bool, a float, out of
         range) raises ``ConfigError`` naming ``source``: what a person's answer must be."""
-        from fgs_core.interfaces import ConfigError
+        from fgs_core.errors import ConfigError
 
         if index is None:
             return None
@@ -706,9 +706,9 @@ class EpisodeResult:
     plugins: list[dict] = field(default_factory=list)
     files: dict[str, str] = field(default_factory=dict)
     scene: dict | None = None
-    camera_corrections: list[dict] | None = None  # level_cameras (fgs_core.extrinsics), then refine_cameras (method "robot", then "align"; fgs_core.alignment): one record per camera each
-    detection: dict | None = None  # the detector stage: which frames it ran on, what it found (fgs_core.detection)
-    sampling: dict | None = None  # the sampling stage: the rounds drawn (max_candidates) and, with no feasible candidate, why (fgs_core.occupancy)
+    camera_corrections: list[dict] | None = None  # level_cameras (fgs_core.geometry.extrinsics), then refine_cameras (method "robot", then "align"; fgs_core.geometry.alignment): one record per camera each
+    detection: dict | None = None  # the detector stage: which frames it ran on, what it found (fgs_core.app.detection)
+    sampling: dict | None = None  # the sampling stage: the rounds drawn (max_candidates) and, with no feasible candidate, why (fgs_core.geometry.occupancy)
     error: str | None = None
     traceback: str | None = None
 

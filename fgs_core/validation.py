@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.types import FeatureMap, Observation, RGBDFrame
 
 def printable(text: object) -> str:

@@ -13,7 +13,7 @@ pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 
 def _bench_cmd(out_dir, trials, first_seed=0):
-    return [sys.executable, "-m", "fgs_core.cli", "bench", f"trials={trials}", f"first_seed={first_seed}", f"hydra.run.dir={out_dir}",
+    return [sys.executable, "-m", "fgs_core.app.cli", "bench", f"trials={trials}", f"first_seed={first_seed}", f"hydra.run.dir={out_dir}",
             "save_images=false", "save_scene=false", "num_candidates=32", "representation=pointcloud"]
 
 
@@ -38,7 +38,7 @@ def test_interrupted_bench_resumes_without_repeating_or_losing_trials_and_pools_
     # a later run of more seeds in its own directory pools with this one (fgs merge)
     out = subprocess.run(_bench_cmd(tmp_path / "more", 1, first_seed=3), capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "merge", str(tmp_path), "--out", str(tmp_path / "pooled")],
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "merge", str(tmp_path), "--out", str(tmp_path / "pooled")],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     (pooled,) = [p for p in (tmp_path / "pooled").iterdir() if p.is_dir()]

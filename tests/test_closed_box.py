@@ -31,7 +31,7 @@ import sys
 import yaml
 from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf, open_dict
-from fgs_core.pipeline import build_components, run_episode
+from fgs_core.app.pipeline import build_components, run_episode
 from fgs_core.registry import get_plugin_system, register_configs
 
 register_configs(get_plugin_system())

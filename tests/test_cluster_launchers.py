@@ -33,7 +33,7 @@ MEASURED = ("forecast_error_cm", "target_error_cm", "final_position")
 
 
 def _fgs(*args: str) -> list[str]:
-    return [sys.executable, "-m", "fgs_core.cli", *args]
+    return [sys.executable, "-m", "fgs_core.app.cli", *args]
 
 
 def _bench(launcher: list[str], sweep_dir: Path, trials: int, first_seed: int = 0) -> list[str]:
@@ -89,7 +89,7 @@ def _same_summary(a: dict, b: dict, where: str) -> None:
 @pytest.mark.sim
 @pytest.mark.slow
 def test_submitit_local_killed_and_resumed_and_local_ray_give_the_joblib_grid(tmp_path):
-    from fgs_core.bench import summarize
+    from fgs_core.app.bench import summarize
 
     # the reference: seeds 0..3 of both tasks through the joblib launcher
     _run(_bench(JOBLIB, tmp_path / "joblib", trials=4))
@@ -232,7 +232,7 @@ def test_the_docs_slurm_config_composes_and_submitit_renders_its_sbatch_script(t
     cfg["name"] = "bench"  # ${hydra.job.name}, resolved when the job runs
     common = set(OmegaConf.structured(BaseQueueConf).keys())
     executor.update_parameters(**{k if k in common else f"slurm_{k}": v for k, v in cfg.items()})
-    script = executor._executor._make_submission_file_text("python -m fgs_core.cli bench", "uid")
+    script = executor._executor._make_submission_file_text("python -m fgs_core.app.cli bench", "uid")
     for line in ("#SBATCH --partition=cpu", "#SBATCH --cpus-per-task=2", "#SBATCH --mem=8GB", "#SBATCH --time=60",
                  "#SBATCH --job-name=bench"):
         assert line in script, script

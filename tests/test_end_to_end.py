@@ -17,7 +17,7 @@ STAGES = ["observe", "detection", "representation", "grounding", "sampling", "sc
 
 
 def fgs(*args, timeout=900):
-    return subprocess.run([sys.executable, "-m", "fgs_core.cli", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "fgs_core.app.cli", *args], capture_output=True, text=True, timeout=timeout)
 
 
 def test_fgs_run_with_no_overrides_writes_the_episode(tmp_path):

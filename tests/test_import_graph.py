@@ -33,7 +33,7 @@ def _violations(package_dir: pathlib.Path, allowed: set[str]) -> list[str]:
 
 
 def test_there_are_plugins_to_check():
-    assert {"fgs_sim", "fgs_scorers", "fgs_samplers", "fgs_gaussian"} <= set(PLUGINS)
+    assert {"fgs_sim", "fgs_scorers", "fgs_samplers", "fgs_gaussian", "fgs_lerobot"} <= set(PLUGINS)
 
 
 def test_the_core_imports_no_plugin():

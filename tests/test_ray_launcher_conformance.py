@@ -23,7 +23,7 @@ def local_ray():
 def registered():
     """As fgs does before every Hydra app: Hydra's own scan of its plugin namespace misses the
     launcher in an editable install (and the suite's fixtures rescan between tests)."""
-    from fgs_core.commands import register_ray_launcher
+    from fgs_core.app.commands import register_ray_launcher
 
     register_ray_launcher()
 

@@ -201,7 +201,7 @@ def true_instances(obs: Observation, truth: list[np.ndarray] | None = None, shap
     """``ObjectInstance``s of the shapes from their true instance images (``make_observation``'s
     second result; recomputed by ray casting when not given): the ideal class-agnostic
     segmentation, for testing labellers without a detector."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
     from fgs_core.types import ObjectInstance
 
     shapes = default_shapes() if shapes is None else shapes

@@ -7,7 +7,7 @@ import pytest
 
 from fgs_core import interfaces
 from fgs_core.config import RobotConfig
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.testing import scenes
 from fgs_core.types import (
     Candidate,

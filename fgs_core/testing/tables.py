@@ -1,6 +1,6 @@
 """Synthetic RGB-D frames of a finite table over a wider floor, with furniture behind and beside
 it and objects on it, seen by oblique cameras that may be rolled: the scenes the support-plane
-chooser (``fgs_core.support_plane``) must get right. Built on ``fgs_core.testing.frames``."""
+chooser (``fgs_core.geometry.support_plane``) must get right. Built on ``fgs_core.testing.frames``."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fgs_core.extras import import_cv2_aruco
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 from fgs_calibrate.config import BoardSpec
 

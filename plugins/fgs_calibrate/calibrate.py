@@ -37,8 +37,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fgs_core.geometry import backproject, fit_plane
-from fgs_core.interfaces import ConfigError, ObservationError
+from fgs_core.geometry.points import backproject, fit_plane
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.types import Observation, RGBDFrame
 
 from fgs_calibrate.board import Board, BoardView, project, rigid
@@ -318,7 +318,7 @@ def calibrate_hand_eye(target: Observation, poses: Sequence[tuple[str, Observati
 def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequence[float], heading_deg: float,
                           inlier_m: float = 0.005, seed: int = 0, what: str = "capture") -> list[CameraResult]:
     """One camera without a board: its height above the table and its tilt from the table's
-    plane in its depth (``fgs_core.support_plane``: among the planes its depth holds, the one
+    plane in its depth (``fgs_core.geometry.support_plane``: among the planes its depth holds, the one
     that objects stand on, parallel to the floor below it; refused when two are equally likely),
     its x, y (``base_xy``, the optical centre in the world)
     and heading (``heading_deg``: the direction of the optical axis seen from above, from the
@@ -332,7 +332,7 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
     pts, _ = backproject(frame.depth, cam0)
     if len(pts) < 1000:
         raise CalibrationError([f"camera {name!r}: only {len(pts)} pixels with depth; the table fallback needs the table in view with depth"])
-    from fgs_core.support_plane import SupportPlaneError, SupportPlaneOptions, choose_support_plane
+    from fgs_core.geometry.support_plane import SupportPlaneError, SupportPlaneOptions, choose_support_plane
 
     opts = SupportPlaneOptions(inlier_m=inlier_m, seed=seed, sample_points=40000)
     try:
@@ -347,7 +347,7 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
                                 "and run again"])
     # refit on the chosen patch's points near its plane
     chosen = sp.chosen
-    from fgs_core.support_plane import fit_plane_trimmed
+    from fgs_core.geometry.support_plane import fit_plane_trimmed
 
     near_pts = pts[chosen.index]
     centre, normal, keep = fit_plane_trimmed(near_pts, inlier_m)

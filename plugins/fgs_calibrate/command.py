@@ -12,7 +12,8 @@ import os
 import re
 import sys
 
-from fgs_core.commands import Command, error
+from fgs_core.hookspecs import Command
+from fgs_core.app.commands import error
 
 HELP = ("Camera extrinsics (T_world_cam) of a capture from a ChArUco board (at a known pose, or held by the arm) "
         "or the table plane; writes capture.json.")
@@ -36,7 +37,7 @@ See docs/real-robot.md, "Calibrating the cameras"."""
 
 
 def _run(argv: list[str]) -> None:
-    from fgs_core.interfaces import ObservationError
+    from fgs_core.errors import ObservationError
 
     ap = argparse.ArgumentParser(prog="fgs calibrate", description=HELP, epilog=EPILOG,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

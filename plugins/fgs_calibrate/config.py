@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["BoardSpec", "CalibrateRequest", "parse_numbers", "board_pose_matrix", "MODES", "EXTRA"]
 

@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.models import load_cached, read_norm, require_vision, resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
 

@@ -11,7 +11,7 @@ class GeometricDetectorConfig:
     """``detector=geometric``: class-agnostic instances from the fused RGB-D views, weight-free.
 
     Lengths in metres. The views are fused in the world frame and cropped to the workspace; the
-    support surface is found in each view (``fgs_core.support_plane``: several RANSAC planes, the
+    support surface is found in each view (``fgs_core.geometry.support_plane``: several RANSAC planes, the
     horizontal one that holds clusters of points standing on it chosen, ``obs.table_height`` only
     a weak prior; ``support`` overrides fields of ``SupportPlaneOptions``, e.g. its
     ``max_tilt_deg``); within ``table_prior_snap`` of ``obs.table_height`` the plane is taken at

@@ -19,10 +19,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from fgs_core.detection import GEOMETRY_KEY
-from fgs_core.geometry import backproject, depth_edge_mask, fit_plane, voxel_ids
-from fgs_core.interfaces import ConfigError, DetectionError
-from fgs_core.support_plane import SupportPlane, SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
+from fgs_core.app.detection import GEOMETRY_KEY
+from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
+from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.geometry.support_plane import SupportPlane, SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 
@@ -235,7 +235,7 @@ class Segmentation:
     """The class-agnostic result of ``GeometricDetector.segment``: the instances (masks per
     frame, fused points) and the table plane (a point on it and its unit normal, world frame).
 
-    The support surface found (``fgs_core.support_plane``): ``table_height`` (its z, metres),
+    The support surface found (``fgs_core.geometry.support_plane``): ``table_height`` (its z, metres),
     ``table_polygon`` (K,2 world x, y, counter-clockwise: the convex hull of the chosen plane's
     inliers in every view), ``support_planes`` (per frame index, the chooser's record: chosen
     plane and every candidate, with why; frames without one are missing), ``dropped_points``
@@ -255,7 +255,7 @@ class Segmentation:
 
 
 def detection_geometry(seg: Segmentation) -> dict:
-    """What ``detections.png`` draws besides the masks (``fgs_core.detection.GEOMETRY_KEY``):
+    """What ``detections.png`` draws besides the masks (``fgs_core.app.detection.GEOMETRY_KEY``):
     the table plane (point, unit normal; its outline ``table_polygon``, (K,2) world xy, when
     the segmentation has one) and ``dropped_points`` ((N,3) world points dropped as outside
     the table), in plain lists and arrays."""
@@ -297,7 +297,7 @@ class GeometricDetector:
         known = {f.name for f in dataclasses.fields(SupportPlaneOptions)}
         bad = sorted(set(support) - known)
         if bad:
-            raise ConfigError(f"detector.support has no option {', '.join(bad)}; options (fgs_core.support_plane.SupportPlaneOptions): {', '.join(sorted(known))}")
+            raise ConfigError(f"detector.support has no option {', '.join(bad)}; options (fgs_core.geometry.support_plane.SupportPlaneOptions): {', '.join(sorted(known))}")
         if cfg.table_edge_margin < 0 or cfg.table_prior_snap < 0:
             raise ConfigError(f"detector.table_edge_margin ({cfg.table_edge_margin}) and detector.table_prior_snap ({cfg.table_prior_snap}) must be >= 0")
         self.support_options = SupportPlaneOptions(**{"seed": cfg.seed, **support})
@@ -435,7 +435,7 @@ class GeometricDetector:
         point's height above the plane of its own view, the object margin, the table's z, its
         extent polygon (K,2 world x, y), the chooser's record per frame).
 
-        Each view's support plane is chosen among its planes (``fgs_core.support_plane``: the
+        Each view's support plane is chosen among its planes (``fgs_core.geometry.support_plane``: the
         horizontal one holding the objects; ``obs.table_height`` only a weak prior); the views
         agree on one (a view whose choice lies more than 3 cm from the others' median takes its
         candidate nearest that, or none; a view with no table patch of its own is cut in the
@@ -509,7 +509,7 @@ class GeometricDetector:
             sigmas.append(sg)
         margin = float(np.clip(4.0 * max(sigmas), self.cfg.table_margin, self.cfg.max_table_margin))
         inl = [index[v][sp.chosen.index] for v, sp in choices.items()]
-        from fgs_core.geometry import convex_hull_2d
+        from fgs_core.geometry.polygons import convex_hull_2d
 
         xy = P[np.concatenate(inl), :2]
         poly = convex_hull_2d(xy[:: max(1, len(xy) // 40000)], degenerate="box", pad=1e-3)

@@ -36,8 +36,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.geometry import backproject, depth_edge_mask
-from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.geometry.points import backproject, depth_edge_mask
+from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.models import resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
 from fgs_core.validation import validate_observation
@@ -331,7 +331,7 @@ class SamAutoDetector:
             )
         eyes = [np.asarray(f.camera.T_world_cam, float)[:3, 3] for f in obs.frames]
         cams = [f.camera.name for f in obs.frames]
-        # the support surface chosen as detector=geometric chooses it (fgs_core.support_plane)
+        # the support surface chosen as detector=geometric chooses it (fgs_core.geometry.support_plane)
         centre, normal, height_in, margin, *_ = self._plane._table(P_all[inside], float(obs.table_height), V_all[inside], eyes, cams)
         height = np.full(len(P_all), -np.inf)
         height[inside] = height_in

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.types import FeatureMap, RGBDFrame
 
 from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.types import Detection, FeatureMap, RGBDFrame
 
 from fgs_features.text import embed_texts, text_dim

@@ -15,8 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
-from fgs_core.progress import bar as progress_bar
+from fgs_core.errors import ObservationError
+from fgs_core.app.progress import bar as progress_bar
 from fgs_core.types import FeatureMap, Observation
 from fgs_core.validation import validate_observation
 from fgs_gaussian.model import SH_C0, GaussianModel

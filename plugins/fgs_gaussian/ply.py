@@ -1,4 +1,4 @@
-"""The standard 3D Gaussian splatting PLY layout, written and read (through ``fgs_core.ply``).
+"""The standard 3D Gaussian splatting PLY layout, written and read (through ``fgs_core.geometry.ply``).
 
 One ``vertex`` element, binary little-endian, float32 properties in this order:
 ``x y z [nx ny nz] f_dc_0 f_dc_1 f_dc_2 f_rest_0 .. f_rest_{R-1} opacity scale_0 scale_1
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fgs_core.ply import PlyError, read_vertices, write_vertices
+from fgs_core.geometry.ply import PlyError, read_vertices, write_vertices
 from fgs_gaussian.model import GaussianModel
 from fgs_gaussian.sh import REST_COUNTS
 

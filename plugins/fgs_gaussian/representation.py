@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Sequence
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import FeatureMap, Observation
 from fgs_gaussian.config import GaussianConfig
 

@@ -17,9 +17,9 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.detection import distinct_unnamed, is_unnamed
-from fgs_core.geometry import convex_hull_2d
-from fgs_core.supports import estimate_supports
+from fgs_core.app.detection import distinct_unnamed, is_unnamed
+from fgs_core.geometry.polygons import convex_hull_2d
+from fgs_core.geometry.supports import estimate_supports
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 from fgs_gaussian.model import GaussianModel
 
@@ -102,11 +102,11 @@ def _merge_touching(groups: list[tuple[str, np.ndarray]], means: np.ndarray, lin
 
 
 def _detection_coverage(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames):
-    """How the frames' detections cover the groups (``fgs_core.coverage.DetectionCoverage``, a
+    """How the frames' detections cover the groups (``fgs_core.geometry.coverage.DetectionCoverage``, a
     Gaussian counting as seen by a frame when its mean lies within 1 cm of the observed depth at
     its pixel; where masks overlap, the surest detection holds the pixel), and the label of
     each detection, numbered across frames."""
-    from fgs_core.coverage import DetectionCoverage
+    from fgs_core.geometry.coverage import DetectionCoverage
 
     G, V = len(groups), len(frames)
     det_labels: list[str] = []
@@ -146,7 +146,7 @@ def _detection_coverage(groups: list[tuple[str, np.ndarray]], means: np.ndarray,
 
 def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray, frames) -> list[tuple[str, np.ndarray]]:
     """Merge groups that one 2D detection covers in some frame, and label the result by the
-    frames' votes (``fgs_core.coverage.merge_agreeing_groups``: a frame's dominant detection
+    frames' votes (``fgs_core.geometry.coverage.merge_agreeing_groups``: a frame's dominant detection
     covers a fifth of the group's Gaussians it sees, of at least 10). One view's wrong label
     can claim a patch of an object that only that view sees well (part of an apple as a 'cup');
     in that view the same detection covers the rest of the apple. Groups of one label are
@@ -158,7 +158,7 @@ def _merge_by_detections(groups: list[tuple[str, np.ndarray]], means: np.ndarray
     another view draws: a cutter lying against a box is covered by the box's mask in a view
     that missed the cutter and whose box mask spills over its edge, and by its own mask in the
     others."""
-    from fgs_core.coverage import merge_agreeing_groups
+    from fgs_core.geometry.coverage import merge_agreeing_groups
 
     coverage, det_labels = _detection_coverage(groups, means, frames)
     merged = merge_agreeing_groups(coverage, [len(ind) for _, ind in groups], [lab for lab, _ in groups], det_labels, min_share=0.2, min_seen=10)

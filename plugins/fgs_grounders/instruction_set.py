@@ -31,7 +31,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError, GroundingError
+from fgs_core.errors import ConfigError, GroundingError
 from fgs_core.types import Bounds, Scene, SceneObject, SupportSurface
 
 __all__ = ["Case", "CaseResult", "load_instruction_set", "scene_from_spec", "evaluate"]

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, GroundingError
+from fgs_core.errors import ConfigError, GroundingError
 from fgs_core.relations import relation_kinds, relation_plugins
 from fgs_core.types import Relation, Scene, TaskSpec
 

@@ -41,7 +41,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.types import UNNAMED_PREFIX, Scene, SceneObject
 
 from fgs_grounders import lexicon as L

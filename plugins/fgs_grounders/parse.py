@@ -20,7 +20,7 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 
 from fgs_grounders import lexicon as L
 

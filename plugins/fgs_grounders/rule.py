@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, GroundingError
+from fgs_core.errors import ConfigError, GroundingError
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 
 from fgs_grounders import lexicon as L

@@ -32,7 +32,7 @@ def _compose(task: str, overrides: list[str]):
 
 def _scenes(task: str, seeds: list[int], overrides: list[str]):
     """Yield (seed, scene, task spec, forecast, robot state) from the configured pipeline."""
-    from fgs_core.pipeline import build_components
+    from fgs_core.app.pipeline import build_components
     from fgs_core.types import Forecast
 
     cfg = _compose(task, overrides)

@@ -37,10 +37,10 @@ try:
 except ImportError as exc:  # pragma: no cover
     raise ImportError("fgs_planners needs pinocchio: pip install forecast-gs[planning]") from exc
 
-from fgs_core import geometry
-from fgs_core.collision import ObstacleGroup as _Group
-from fgs_core.collision import box_objects, convex_from_points
-from fgs_core.collision import transform as _tf
+from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
+from fgs_core.geometry.collision import ObstacleGroup as _Group
+from fgs_core.geometry.collision import box_objects, convex_from_points
+from fgs_core.geometry.collision import transform as _tf
 from fgs_core.types import Scene, TaskSpec
 
 from fgs_planners.robot_model import RobotModel
@@ -50,8 +50,8 @@ MODES = ("free", "approach_object", "lift_object", "carry", "lower_object", "rel
 
 def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """(centre, full size) of boxes covering the points of each occupied voxel, each box tight
-    to its points and padded by ``margin`` on every side (``fgs_core.geometry.voxel_boxes``)."""
-    centres, halves = geometry.voxel_boxes(points, voxel, margin)
+    to its points and padded by ``margin`` on every side (``fgs_core.geometry.points.voxel_boxes``)."""
+    centres, halves = _voxel_boxes(points, voxel, margin)
     return [(c, np.maximum(2 * h, 1e-4)) for c, h in zip(centres, halves)]
 
 

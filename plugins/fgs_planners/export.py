@@ -1,6 +1,6 @@
 """Export a plan as a timed joint trajectory for a real arm's driver (JSON and CSV).
 
-The file layout is the project's (``fgs_core.trajectory``: joint names, times in seconds from
+The file layout is the project's (``fgs_core.app.trajectory``: joint names, times in seconds from
 the plan's start, positions in rad, velocities in rad/s, and per sample the segment and the
 gripper command). This module adds explicit file paths and resampling to a fixed control
 period, which streaming drivers (position servoing at 125-500 Hz) expect.
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.trajectory import flatten_plan, read_trajectory, write_trajectory as _write_stem
+from fgs_core.app.trajectory import flatten_plan, read_trajectory, write_trajectory as _write_stem
 from fgs_core.types import JointTrajectory, Plan
 
 

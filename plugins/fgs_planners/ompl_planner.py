@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 from fgs_planners.config import OmplPlannerConfig, PlacoOmplPlannerConfig
 from fgs_planners.placo_planner import PlacoPlanner, PlanFailure

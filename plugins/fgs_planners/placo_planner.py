@@ -25,7 +25,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
 from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps

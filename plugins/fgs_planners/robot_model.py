@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgs_core.config import RobotConfig, resolve_urdf
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 TCP_FRAME = "fgs_tcp"
 

@@ -1,7 +1,7 @@
 """The arm's visible surface as points, from the visual geometry of its URDF.
 
 What a camera sees of the robot at a known joint state is an absolute reference for that
-camera's pose: ``fgs_core.alignment.align_to_robot`` moves each camera so that its depth
+camera's pose: ``fgs_core.geometry.alignment.align_to_robot`` moves each camera so that its depth
 points on the arm lie on these surfaces. Each link's visual (or collision) meshes, boxes,
 cylinders and spheres are sampled once, evenly, in the link's frame; ``RobotModel.surface`` places them at a
 configuration. Metres; link frame, then world frame.
@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from fgs_core.geometry import urdf_origin
+from fgs_core.geometry.points import urdf_origin
 
 __all__ = ["link_surfaces"]
 

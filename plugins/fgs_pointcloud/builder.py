@@ -19,7 +19,7 @@ Steps of ``build(obs, features)``:
    detection covers (one object seen in pieces), remove unlabelled parts reaching the
    workspace border (the robot arm), drop tiny ones;
 7. make ``SceneObject``s (id ``<label>_<k>``; an unnamed object's label is made unique,
-   ``object_<k>``, and is its id (``fgs_core.detection.distinct_unnamed``); label scores with one vote per view, so a
+   ``object_<k>``, and is its id (``fgs_core.app.detection.distinct_unnamed``); label scores with one vote per view, so a
    missed mask or a wrong label in one view is outvoted; support surfaces; the floor and base
    points that fell in the table band given back) and the ``PointCloudScene``.
 """
@@ -34,8 +34,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.detection import distinct_unnamed, is_unnamed
-from fgs_core.supports import estimate_supports
+from fgs_core.app.detection import distinct_unnamed, is_unnamed
+from fgs_core.geometry.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
 
 from fgs_pointcloud.geometry import backproject, depth_edge_mask, validate_observation, voxel_ids
@@ -711,8 +711,8 @@ class PointCloudRepresentation:
 
     def _merge_by_detections(self, seg, nseg, votes, inv, point_inst, point_view) -> np.ndarray:
         """Union segments of the same label when, in some view, one detection mask holds at
-        least ``merge_min_share`` of each one's points there (``fgs_core.coverage``)."""
-        from fgs_core.coverage import DetectionCoverage, union_within_detections
+        least ``merge_min_share`` of each one's points there (``fgs_core.geometry.coverage``)."""
+        from fgs_core.geometry.coverage import DetectionCoverage, union_within_detections
 
         pseg = seg[inv]
         valid = pseg >= 0

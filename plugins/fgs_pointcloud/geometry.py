@@ -6,14 +6,8 @@ camera frame), 0 or NaN missing; ``T_world_cam`` maps camera points to the world
 
 from __future__ import annotations
 
-from fgs_core.geometry import (  # re-exported: shared with the core, the detectors and the support estimator
-    backproject,
-    convex_hull_2d,
-    depth_edge_mask,
-    points_in_polygon,
-    pull_towards_centroid,
-    voxel_ids,
-)
+from fgs_core.geometry.points import backproject, depth_edge_mask, voxel_ids
+from fgs_core.geometry.polygons import convex_hull_2d, points_in_polygon, pull_towards_centroid
 from fgs_core.validation import validate_observation  # re-exported: the pointcloud's input checks are the shared ones
 
 __all__ = [

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 
 __all__ = ["PointCloudScene", "transform_support", "splat", "read_ply", "apply_rigid", "project"]
@@ -283,7 +283,7 @@ class PointCloudScene(Scene):
     def export(self, path: str) -> None:
         """Write a binary little-endian PLY: float x, y, z (world metres), uchar red, green,
         blue, and int ``instance`` (object index, -1 background)."""
-        from fgs_core.ply import write_vertices
+        from fgs_core.geometry.ply import write_vertices
 
         pts = np.asarray(self.points, dtype=np.float32)
         c = np.clip(np.rint(self.colors * 255.0), 0, 255).astype(np.uint8)
@@ -301,9 +301,9 @@ class PointCloudScene(Scene):
 
 def read_ply(path: str) -> dict[str, np.ndarray]:
     """The vertex properties of a PLY written by ``PointCloudScene.export`` (or any PLY whose
-    first element is ``vertex``): property name -> array (``fgs_core.ply``; ``ValueError``
+    first element is ``vertex``): property name -> array (``fgs_core.geometry.ply``; ``ValueError``
     when it cannot be read)."""
-    from fgs_core.ply import read_vertices
+    from fgs_core.geometry.ply import read_vertices
 
     return read_vertices(path).properties
 

@@ -45,7 +45,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.types import Bounds, CameraInfo, Detection, Observation, RGBDFrame, RobotState, to_jsonable
 
 __all__ = [

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from fgs_core.commands import Command, choices, error, hydra_command, plugin_system, run_dir, save_plugins, validated
-from fgs_core.interfaces import FgsError
+from fgs_core.hookspecs import Command
+from fgs_core.app.commands import choices, error, hydra_command, plugin_system, run_dir, save_plugins, validated
+from fgs_core.errors import FgsError
 
 HELP = "Write an env's observation (env=sim reset(seed)) as a capture folder that env=recorded reads back."
 USAGE = ("fgs capture [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per unit of the "
@@ -21,7 +22,7 @@ def _task_capture(cfg: Any) -> None:
     folder (``capture.json``, rgb/, depth/, masks/), with the robot state and the instruction."""
     from omegaconf import OmegaConf
 
-    from fgs_core.pipeline import instantiate_component
+    from fgs_core.app.pipeline import instantiate_component
 
     try:
         from fgs_recorded.capture import write_capture

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, FgsError
+from fgs_core.errors import ConfigError, FgsError
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
 
 from fgs_recorded.config import RecordedEnvConfig

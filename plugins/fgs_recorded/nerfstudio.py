@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.types import CameraInfo, Observation, RGBDFrame, RobotState, to_jsonable
 
 from fgs_recorded.capture import (

@@ -1,7 +1,7 @@
 """The first-party relations' energies E_k (pure functions, vectorised over candidates).
 
 Each energy takes the moved object's geometry under K candidate transforms
-(``fgs_core.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
+(``fgs_core.geometry.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
 relation's parameters (defaults merged in) and an ``fgs_core.relations.EnergyContext``, and
 returns a (K,) array of violations: 0 when the relation holds, growing with how badly it is
 broken. Energies are in metres (angles are turned into metres by an arm length), so weights
@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from fgs_core.placement import (
+from fgs_core.geometry.placement import (
     CandidateGeometry,
     directional_offsets,
     footprint_clearance,
@@ -50,7 +50,7 @@ def _xy(a: np.ndarray) -> np.ndarray:
 
 def gap(cand: CandidateGeometry, ref: SceneObject) -> np.ndarray:
     """(K,) horizontal clearance (m) between the moved object's footprint and the reference's
-    (``fgs_core.placement.footprint_clearance``: 0 when they touch or overlap), the measure the
+    (``fgs_core.geometry.placement.footprint_clearance``: 0 when they touch or overlap), the measure the
     success tests judge too."""
     return footprint_clearance(cand.polygon, object_geometry(ref).polygon)
 

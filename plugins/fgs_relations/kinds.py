@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from fgs_core.placement import band_region
+from fgs_core.geometry.placement import band_region
 from fgs_core.relations import Param, RelationKind
 
 from fgs_relations import energies as E

@@ -10,7 +10,7 @@ footprints (the x,y convex hulls of the true hulls): ``near``/``next_to`` a clea
 ``away_from`` a least clearance, the directional kinds a clearance along the direction in the
 relation's frame (the robot's, or a camera's at its true pose) and a sideways offset, each
 resting on the table, all through the measures the energies use
-(``fgs_core.placement.footprint_clearance``, ``directional_offsets``, ``side_anchor``); ``upright`` the tilt of the
+(``fgs_core.geometry.placement.footprint_clearance``, ``directional_offsets``, ``side_anchor``); ``upright`` the tilt of the
 object's own vertical. ``footprint_tolerance`` widens every band. Stability (the object at rest)
 is the simulator's own part of the test. numpy and the core's geometry only.
 """
@@ -64,16 +64,16 @@ def holds_on(state: FinalState, params: dict) -> bool:
 
 
 def _footprint(vertices: np.ndarray) -> np.ndarray:
-    from fgs_core.geometry import convex_hull_2d
+    from fgs_core.geometry.polygons import convex_hull_2d
 
     return convex_hull_2d(np.asarray(vertices, dtype=float)[:, :2])
 
 
 def footprint_gap(state: FinalState) -> float:
     """The horizontal clearance (m) between the object's and the reference's footprints (the
-    x,y convex hulls of their hulls), 0 when they overlap: ``fgs_core.placement.footprint_clearance``,
+    x,y convex hulls of their hulls), 0 when they overlap: ``fgs_core.geometry.placement.footprint_clearance``,
     the measure the energies use on candidates."""
-    from fgs_core.placement import footprint_clearance
+    from fgs_core.geometry.placement import footprint_clearance
 
     return float(footprint_clearance(_footprint(state.object_vertices)[None], _footprint(state.reference_vertices))[0])
 
@@ -92,11 +92,11 @@ def holds_band(state: FinalState, params: dict) -> bool:
     """``near``/``next_to``: resting on the table with its footprint's clearance to the
     reference's in [min_gap, max_gap] (less/plus ``footprint_tolerance``); with ``side``, the
     distance of its centre (the mean of its hull's vertices) from that side's anchor
-    (``fgs_core.placement.side_anchor``) in that band instead."""
+    (``fgs_core.geometry.placement.side_anchor``) in that band instead."""
     if not _on_the_table(state):
         return False
     if params.get("side") is not None:
-        from fgs_core.placement import side_anchor
+        from fgs_core.geometry.placement import side_anchor
         from fgs_core.relations import direction_of
 
         ref = np.asarray(state.reference_vertices, dtype=float)
@@ -119,7 +119,7 @@ def holds_direction(side: str):
     """The success test of a directional kind: resting on the table, beyond the reference along
     the direction (robot frame: the base's yaw) by a clearance in [min_gap, max_gap], and not
     more than its half width + ``lateral_slack`` to the side."""
-    from fgs_core.placement import directional_offsets
+    from fgs_core.geometry.placement import directional_offsets
     from fgs_core.relations import direction_of
 
     def holds(state: FinalState, params: dict) -> bool:

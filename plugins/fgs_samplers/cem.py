@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.config import CemSamplerConfig

@@ -63,7 +63,7 @@ class CemSamplerConfig(_RegionOptions):
 
 @dataclass
 class FreeSpaceSamplerConfig(_RegionOptions):
-    """Candidates on the free cells of an occupancy map (``fgs_core.occupancy``) inside the
+    """Candidates on the free cells of an occupancy map (``fgs_core.geometry.occupancy``) inside the
     target region: cells of `cell_m` times `yaw_steps` yaws, kept where the footprint stays in
     the workspace, `clearance_m` from every other object's footprint, and the placement
     relation's energy is at most `max_energy`; n of them drawn at random (all, best first, when

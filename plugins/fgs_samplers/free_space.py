@@ -6,7 +6,7 @@ target region; on a crowded table most land in a neighbour or off the workspace,
 pocket of free room may get none of 64. This sampler first finds the room:
 
 1. the target region (``fgs_samplers.region``) and its x,y box, cut to the workspace;
-2. ``fgs_core.occupancy.occupancy_map`` over that box: cells of ``cell_m``, ``yaw_steps``
+2. ``fgs_core.geometry.occupancy.occupancy_map`` over that box: cells of ``cell_m``, ``yaw_steps``
    yaws over ``yaw_range_deg``; a (cell, yaw) is free when the moved footprint stays in the
    workspace and ``clearance_m`` from every other object's footprint (the reference of an
    ``inside``/``on`` relation is no obstacle: the object goes into or onto it);
@@ -31,13 +31,31 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.occupancy import occupancy_map, relation_energies, room_report
+from fgs_core.geometry.occupancy import occupancy_map, room_report
+from fgs_core.geometry.placement import candidate_geometry, yaw_transforms
+from fgs_core.relations import EnergyContext, primary_relation, relation_kind, resolve_params
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.config import FreeSpaceSamplerConfig
 from fgs_samplers.samplers import RegionSampler, make_candidates
 
-__all__ = ["FreeSpaceSampler", "region_room"]
+__all__ = ["FreeSpaceSampler", "region_room", "relation_energies"]
+
+
+def relation_energies(scene: Scene, task, moved: ObjectGeometry, xy: np.ndarray, yaw: np.ndarray, rest_z: float,
+                      base_yaw: float = 0.0) -> np.ndarray:
+    """(K,) the energy (m) of ``task``'s placement relation (``fgs_core.relations.primary_relation``,
+    its registered kind's ``energy``) for the object's centroid at (xy, rest_z) turned by
+    ``yaw``; zeros when the task has none."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    rel = primary_relation(task)
+    if rel is None or len(xy) == 0:
+        return np.zeros(len(xy))
+    spec = relation_kind(rel.kind)
+    ref = scene.object(rel.reference) if rel.reference else None
+    T = yaw_transforms(moved.centroid, np.c_[xy, np.full(len(xy), rest_z)], np.asarray(yaw, dtype=float).reshape(-1))
+    e = np.asarray(spec.energy(candidate_geometry(moved, T), ref, resolve_params(rel), EnergyContext(scene=scene, base_yaw=base_yaw)), dtype=float)
+    return np.nan_to_num(e, nan=1e3, posinf=1e3)
 
 
 def region_room(scene: Scene, task: TaskSpec, region, obj, yaws: np.ndarray, cell: float, clearance: float, offset=(0.5, 0.5)):
@@ -62,7 +80,7 @@ def region_room(scene: Scene, task: TaskSpec, region, obj, yaws: np.ndarray, cel
 
 
 class FreeSpaceSampler(RegionSampler):
-    """Candidates on the free cells of the target region (``fgs_core.occupancy``)."""
+    """Candidates on the free cells of the target region (``fgs_core.geometry.occupancy``)."""
 
     name = "free_space"
     config_class = FreeSpaceSamplerConfig
@@ -96,7 +114,7 @@ class FreeSpaceSampler(RegionSampler):
         return region, obj, occ, in_region, reach
 
     def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
-        """``fgs_core.occupancy.room_report`` of the task's target region (the pipeline's
+        """``fgs_core.geometry.occupancy.room_report`` of the task's target region (the pipeline's
         ``no_feasible_candidate`` diagnosis)."""
         _, _, occ, in_region, _ = self.room(scene, task)
         return room_report(occ, in_region)

@@ -1,10 +1,10 @@
 """The target region a sampler draws placements from.
 
 The region comes from the primary relation's registered kind (``fgs_core.relations``): its
-``region`` function, or the default for its kind (``fgs_core.placement.support_region`` for
+``region`` function, or the default for its kind (``fgs_core.geometry.placement.support_region`` for
 a kind with a support, such as ``inside`` a container or ``on`` a surface: the reference's
 support polygon shrunk by the object's radius times ``inset_inside``/``inset_on``;
-``fgs_core.placement.band_region`` otherwise: a band about the reference from its gap
+``fgs_core.geometry.placement.band_region`` otherwise: a band about the reference from its gap
 parameters, a sector about a directional kind's direction). With no reference at all it is
 the workspace's x,y rectangle shrunk by the object's radius, on the table.
 ``TargetRegion.map_unit`` sends (n,2) samples of the unit square onto the region's area
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.placement import ObjectGeometry, TargetRegion, inset_polygon, object_geometry
+from fgs_core.geometry.placement import ObjectGeometry, TargetRegion, inset_polygon, object_geometry
 from fgs_core.relations import RegionOptions, primary_relation, relation_kind, resolve_params
 from fgs_core.types import Scene, TaskSpec
 
@@ -40,7 +40,7 @@ def target_region(
     released just above it; ``band_width`` (m) a band's radial width when the relation has no
     ``max_gap``.
     """
-    from fgs_core.placement import band_region, support_region
+    from fgs_core.geometry.placement import band_region, support_region
 
     options = RegionOptions(inset_inside, inset_on, clearance, sector_half_angle_deg, band_width, base_yaw)
     obj = object_geometry(scene.object(task.object_id), scene.table_height)

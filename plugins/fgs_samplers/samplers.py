@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.placement import ObjectGeometry, polygon_area, yaw_transforms
+from fgs_core.geometry.placement import ObjectGeometry, polygon_area, yaw_transforms
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.config import GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
@@ -85,7 +85,7 @@ class RegionSampler:
         return target_region(scene, task, **self.region_kw)
 
     def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
-        """The room in the task's target region (``fgs_core.occupancy.room_report``), measured
+        """The room in the task's target region (``fgs_core.geometry.occupancy.room_report``), measured
         as ``sampler=free_space`` with this sampler's region options and its own defaults
         would: what a ``no_feasible_candidate`` episode's error and record report."""
         import dataclasses

@@ -9,7 +9,7 @@ Geometry comes from the representation's points only:
   few millimetres are not collisions;
 * every other object: the convex hull of its points, except objects that offer a container
   support (bowls, boxes), which are boxes hugging their points, one per vertical run of
-  occupied ``voxel`` cells (``fgs_core.geometry.column_mesh``), so their inside stays free;
+  occupied ``voxel`` cells (``fgs_core.geometry.meshes.column_mesh``), so their inside stays free;
 * the table: the half-space below ``scene.table_height``, and the floor of the container the
   object is placed in (its support surface), both checked analytically; that container's
   collision geometry is its points more than ``floor_band`` (1.2 cm) above the floor, in
@@ -44,10 +44,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.collision import bvh as _bvh
-from fgs_core.collision import fcl_module, require_fcl
-from fgs_core.geometry import column_mesh, hull_mesh
-from fgs_core.placement import object_geometry, polygon_signed_distance
+from fgs_core.geometry.collision import bvh as _bvh
+from fgs_core.geometry.collision import fcl_module, require_fcl
+from fgs_core.geometry.meshes import column_mesh, hull_mesh
+from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
 
 from fgs_scorers.base import BatchScorer

@@ -8,8 +8,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
-from fgs_core.placement import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
+from fgs_core.errors import ConfigError
+from fgs_core.geometry.placement import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
 from fgs_core.relations import primary_relation, relation_kind  # primary_relation re-exported
 from fgs_core.types import Candidate, Scene, Score, SupportSurface, TaskSpec
 

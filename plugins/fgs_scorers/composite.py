@@ -8,7 +8,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, Scene, Score, TaskSpec
 
 from fgs_scorers.base import BatchScorer

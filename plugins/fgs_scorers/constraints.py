@@ -8,7 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.relations import relation_kind
 from fgs_core.types import Candidate, Scene, TaskSpec
 

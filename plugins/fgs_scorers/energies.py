@@ -1,7 +1,7 @@
 """The energy E_k of one relation, from its registered kind (``fgs_core.relations``).
 
 A kind's energy takes the moved object's geometry under K candidate transforms
-(``fgs_core.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
+(``fgs_core.geometry.placement.CandidateGeometry``), the reference object (``SceneObject`` or None), the
 relation's parameters (defaults merged in) and an ``EnergyContext``, and returns a (K,) array
 of violations: 0 when the relation holds, growing with how badly it is broken, in metres.
 The first-party kinds' energies are ``fgs_relations.energies``; a plugin's kinds bring their
@@ -14,8 +14,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
-from fgs_core.placement import CandidateGeometry
+from fgs_core.errors import ConfigError
+from fgs_core.geometry.placement import CandidateGeometry
 from fgs_core.relations import (  # re-exported for the scorer's users
     EnergyContext,
     check_kinds,

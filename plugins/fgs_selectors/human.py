@@ -15,7 +15,7 @@ import sys
 from typing import IO, Any, Callable
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
 
 from fgs_selectors.config import HumanSelectorConfig

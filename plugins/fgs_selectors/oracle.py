@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
 
 from fgs_selectors.config import OracleSelectorConfig

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgs_core.extras import CALIBRATE_EXTRA, import_cv2_aruco
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["import_cv2", "check_board", "board_size", "write_texture", "table_pose", "tool_transform", "board_mesh"]
 

@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["VHACD_DEFAULTS", "decompose", "cache_key", "cache_paths", "hull_gap", "load_mesh", "parts_obj_lines"]
 

@@ -29,8 +29,8 @@ from fgs_core.extras import import_quietly
 pb = import_quietly("pybullet", "env=sim needs PyBullet: install it with `pip install forecast-gs[sim]`")  # first import: no build line
 
 from fgs_core.config import RobotConfig
-from fgs_core.interfaces import ConfigError
-from fgs_core.trajectory import retrace_index
+from fgs_core.errors import ConfigError
+from fgs_core.app.trajectory import retrace_index
 from fgs_core.types import Observation, Plan
 
 from fgs_sim.camera_rig import CameraRig

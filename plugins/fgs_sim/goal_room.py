@@ -65,7 +65,7 @@ def goal_has_room(
     band's reach of the reference, each at ``yaws`` yaws, nearest the reference first; the
     answer comes at the first spot that is free and passes the test.
     """
-    from fgs_core.placement import convex_clearance
+    from fgs_core.geometry.placement import convex_clearance
     from fgs_core.relations import FinalState, relation_kind
 
     kind = relation_kind(task.relation)

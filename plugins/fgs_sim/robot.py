@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["SUCTION_LINK", "augment_urdf"]
 

@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from fgs_core.config import resolve_urdf
 from fgs_core.extras import quiet_output
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 from fgs_sim.robot import SUCTION_LINK, augment_urdf
 from fgs_sim.shapes import ShapeGeometry, build_shape, footprint

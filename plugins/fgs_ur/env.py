@@ -31,8 +31,8 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, FgsError
-from fgs_core.trajectory import retrace_index
+from fgs_core.errors import ConfigError, FgsError
+from fgs_core.app.trajectory import retrace_index
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
 
 from fgs_ur.config import URRTDEEnvConfig

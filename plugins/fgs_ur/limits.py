@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Plan
 
 __all__ = ["JointLimits", "Violation", "TrajectoryReport", "check_plan", "format_report", "resample"]

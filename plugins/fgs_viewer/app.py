@@ -349,7 +349,7 @@ def _observed(run_dir: str) -> tuple[np.ndarray, np.ndarray] | None:
     path = os.path.join(run_dir, "observed.ply")
     if not os.path.isfile(path):
         return None
-    from fgs_core.ply import read_vertices
+    from fgs_core.geometry.ply import read_vertices
 
     v = read_vertices(path).properties
     P = np.column_stack([v["x"], v["y"], v["z"]]).astype(float)
@@ -374,12 +374,12 @@ def _carve_points(points: np.ndarray, limit: int = 3000) -> tuple[np.ndarray, fl
 def session_entries(session: Any, todo: Sequence[dict], detected: Sequence[str] | None = None) -> tuple[list, list, list]:
     """The names file's ``names``, ``added`` and ``merged`` entries of a naming session
     (``fgs_viewer.naming._Session``) over the run's objects ``todo`` (episode.json's, in the
-    session's order): see ``fgs_core.names_file``. ``detected``: the labels the detection
+    session's order): see ``fgs_core.app.names_file``. ``detected``: the labels the detection
     stage gave (None: every object came from it); an object of the scene with another label
     (a cluster the representation kept that no detection saw) has no instance for a name to
     go to on the rerun, so once named, split, or merged it is written as an added one, cut
     out of the views by its points."""
-    from fgs_core.names_file import AddedEntry, MergedEntry, NameEntry
+    from fgs_core.app.names_file import AddedEntry, MergedEntry, NameEntry
 
     detected_set = None if detected is None else set(detected)
 
@@ -413,12 +413,12 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     """``fgs view RUN_DIR --name``: a person names the run's unnamed objects (``object_<k>``;
     every object with ``all_objects``) in the browser, and may add the objects the detector
     missed (from ``observed.ply``'s points that no object holds), split one or merge two
-    (``fgs_viewer.naming``); all of it goes to ``RUN_DIR/names.json`` (``fgs_core.names_file``)
+    (``fgs_viewer.naming``); all of it goes to ``RUN_DIR/names.json`` (``fgs_core.app.names_file``)
     and the command that reruns with it is printed. Returns the file's path, or None when
     nothing was named or changed (no file is written then)."""
     import sys
 
-    from fgs_core.names_file import write_names
+    from fgs_core.app.names_file import write_names
     from fgs_core.types import UNNAMED_PREFIX, ObjectInstance
 
     from fgs_viewer.naming import ViewerLabeller, dimmed

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-from fgs_core.commands import Command, error
+from fgs_core.hookspecs import Command
+from fgs_core.app.commands import error
 
 HELP = ("Look at a run directory (scene, candidates, scores, grasp, planned motion), a capture folder, a nerfstudio "
         "dataset or a PLY file in a browser 3D viewer.")

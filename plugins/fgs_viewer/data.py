@@ -23,7 +23,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 
 __all__ = ["ViewerError", "Primitives", "CameraView", "ViewData", "KINDS", "read_ply", "from_path", "from_run_dir",
            "from_observation", "from_ply", "from_live"]
@@ -118,8 +118,8 @@ class ViewData:
 # --------------------------------------------------------------------------- PLY
 
 def read_ply(path: str) -> tuple[dict[str, np.ndarray], list[str]]:
-    """The vertex properties of a PLY (name -> array) and its comments (``fgs_core.ply``)."""
-    from fgs_core.ply import PlyError, read_vertices
+    """The vertex properties of a PLY (name -> array) and its comments (``fgs_core.geometry.ply``)."""
+    from fgs_core.geometry.ply import PlyError, read_vertices
 
     try:
         ply = read_vertices(path)
@@ -304,7 +304,7 @@ def from_observation(obs: Any, source: str = "", max_points: int = MAX_OBSERVATI
     (every k-th pixel). Pixels under a detection's mask form the object named by its label
     (``label``, then ``label_2``... for a second instance in the same frame); the rest is the
     background."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     meta = dict(getattr(obs, "metadata", None) or {})
     kind = {"fgs-capture": "capture"}.get(str(meta.get("format", "")), str(meta.get("format") or "observation"))

@@ -16,7 +16,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fgs_core.geometry import urdf_origin
+from fgs_core.geometry.points import urdf_origin
 
 __all__ = ["Chain", "load_chain"]
 

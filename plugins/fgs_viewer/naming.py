@@ -24,7 +24,7 @@ what the detector got wrong. Shift-drag a box in the 3D view, then
 
 What was done is in ``last_session`` (``_Session``: per instance its points, ``carve`` points for
 an added or split one, the parts of a merged one), which ``fgs_viewer.app.name_run_dir`` writes
-into the names file (``fgs_core.names_file``).
+into the names file (``fgs_core.app.names_file``).
 
 ``label`` returns ``{name: 1.0}`` per named instance and ``{}`` for the others, in order. With
 ``timeout_s`` > 0 it returns what was named when the time is up. The viewer is the process's
@@ -43,7 +43,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
 
 from fgs_viewer.config import ViewerLabellerConfig
@@ -166,7 +166,7 @@ def _subsample(points: np.ndarray, colors: np.ndarray, limit: int, seed: int = 0
 def _scene_points(obs: Observation, instances: Sequence[ObjectInstance]) -> tuple[np.ndarray, np.ndarray]:
     """The observation's points outside every instance's masks (the table, the rest), in their
     own colours dimmed towards grey."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     P, C = [], []
     for fi, frame in enumerate(obs.frames):

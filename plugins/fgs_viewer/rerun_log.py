@@ -1,12 +1,12 @@
 """``log=rerun``: the episode as a rerun recording (``RUN_DIR/episode.rrd``), written on the
-stage hooks like the built-in recorder (``fgs_core.recorder``).
+stage hooks like the built-in recorder (``fgs_core.app.recorder``).
 
 ``fgs_viewer.plugin`` calls ``after_stage`` from ``fgs_after_stage`` and ``finish`` from
 ``fgs_episode_finished``; nothing here runs, and rerun is not imported, unless the config
 selects ``log=rerun`` (``fgs_viewer.config.RerunLogSettings``).
 
 Entities (world frame z up, metres; the ``stage`` timeline numbers the pipeline's stages,
-``fgs_core.pipeline.STAGES``; ``rank`` orders the candidates best first; ``plan_time`` is
+``fgs_core.app.pipeline.STAGES``; ``rank`` orders the candidates best first; ``plan_time`` is
 seconds from the start of the planned motion):
 
 * ``world/cameras/<name>``: the camera's pose (``Transform3D``, camera to world) and its
@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["EXTRA", "settings", "check", "after_stage", "finish", "RerunRecorder"]
 
@@ -136,7 +136,7 @@ class RerunRecorder:
 
     def __init__(self, run_dir: str, opts: Any, context: dict) -> None:
         rr = import_rerun()
-        from fgs_core.pipeline import STAGES
+        from fgs_core.app.pipeline import STAGES
 
         self.rr = rr
         self.opts = opts
@@ -319,7 +319,7 @@ class RerunRecorder:
                 self.rec.log(f"world/plan/{name}", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]), rr.TransformAxes3D(0.06))
         if not plan.segments:
             return
-        from fgs_core.trajectory import flatten_plan
+        from fgs_core.app.trajectory import flatten_plan
 
         flat = flatten_plan(plan)
         times, q = np.asarray(flat["times"], float), np.asarray(flat["positions"], float)

@@ -20,7 +20,7 @@ import threading
 from typing import Any, Mapping
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
 
 from fgs_viewer.data import from_live

@@ -1,4 +1,4 @@
-"""fgs_core.alignment: each camera's x, y and yaw refined by aligning the views of the
+"""fgs_core.geometry.alignment: each camera's x, y and yaw refined by aligning the views of the
 objects with one another, the rig's average kept, corrections past the limits refused."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from fgs_core.alignment import align_cameras
+from fgs_core.geometry.alignment import align_cameras
 from fgs_core.testing.frames import make_observation
 
 PIVOT = np.array([0.525, 0.0, 0.0])  # the synthetic workspace's centre on the table
@@ -111,8 +111,8 @@ def _absolute_mm(obs, truth) -> list[float]:
 def model():
     """A known surface to align with (here the objects, as the arm's URDF is for a real rig):
     the noise-free points of every true view above the table, outward normals."""
-    from fgs_core.alignment import _normals
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.alignment import _normals
+    from fgs_core.geometry.points import backproject
 
     exact, _ = make_observation(depth_noise=0.0, seed=3)
     pts, towards = [], []
@@ -128,7 +128,7 @@ def model():
 
 
 def test_each_camera_aligned_with_a_known_surface_lands_where_it_is(truth, model):
-    from fgs_core.alignment import align_to_robot
+    from fgs_core.geometry.alignment import align_to_robot
 
     bad = _miscalibrated(truth)
     fixed, records = align_to_robot(bad, *model)
@@ -139,7 +139,7 @@ def test_each_camera_aligned_with_a_known_surface_lands_where_it_is(truth, model
 
 
 def test_a_surface_that_is_not_where_the_camera_sees_it_is_refused(truth, model):
-    from fgs_core.alignment import align_to_robot
+    from fgs_core.geometry.alignment import align_to_robot
 
     pts, n = model
     elsewhere = pts + np.array([0.0, 0.0, 0.05])  # 5 cm up: the camera sees the table through it
@@ -167,8 +167,8 @@ def test_cameras_placed_already_stay_and_the_others_are_aligned_to_them(truth):
 def test_refine_cameras_says_why_the_arm_could_not_place_a_camera_and_aligns_the_views(truth):
     import types
 
-    from fgs_core.interfaces import ConfigError
-    from fgs_core.pipeline import _refine_cameras
+    from fgs_core.errors import ConfigError
+    from fgs_core.app.pipeline import _refine_cameras
 
     bad = _miscalibrated(truth)
     no_model = types.SimpleNamespace(planner=object(), env=object())

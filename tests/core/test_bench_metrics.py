@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from fgs_core.bench import append_result, read_results, runs_of_successes, summarize
+from fgs_core.app.bench import append_result, read_results, runs_of_successes, summarize
 
 
 def test_runs_of_successes():

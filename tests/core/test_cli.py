@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-FGS = [sys.executable, "-m", "fgs_core.cli"]
+FGS = [sys.executable, "-m", "fgs_core.app.cli"]
 
 
 def fgs(*args, env=None, cwd=None):
@@ -60,7 +60,7 @@ def test_report_of_an_empty_directory_is_a_clear_error(tmp_path):
 
 
 def test_options_and_overrides_may_come_in_any_order():
-    from fgs_core.cli import _options_then_overrides
+    from fgs_core.app.cli import _options_then_overrides
 
     assert _options_then_overrides(["a=1", "-m", "b=2", "--cfg", "job", "c=3"]) == ["-m", "--cfg", "job", "a=1", "b=2", "c=3"]
     assert _options_then_overrides(["--info", "x=1"]) == ["--info", "x=1"]
@@ -86,7 +86,7 @@ def test_merge_of_an_empty_directory_is_a_clear_error(tmp_path):
 
 
 def test_the_episode_line_says_what_a_run_did():
-    from fgs_core.cli import episode_summary
+    from fgs_core.app.cli import episode_summary
     from fgs_core.types import EpisodeResult, Outcome, Plan
 
     def result(**kw):
@@ -110,7 +110,7 @@ def test_the_episode_line_says_what_a_run_did():
 
 
 def test_the_episode_is_named_after_what_the_observation_shows():
-    from fgs_core.pipeline import observed_task
+    from fgs_core.app.pipeline import observed_task
     from fgs_core.types import Observation
 
     def obs(meta):

@@ -9,7 +9,7 @@ import pytest
 
 HELLO = '''
 from fgs_core import ConfigError, hookimpl
-from fgs_core.commands import Command
+from fgs_core.hookspecs import Command
 
 
 def _add_arguments(parser):
@@ -38,7 +38,7 @@ def _plugin(tmp_path, module: str, name: str) -> str:
 def fgs(*args, tmp_path, plugins):
     env = {**os.environ, "FGS_PLUGINS": ",".join(plugins),
            "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "fgs_core.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    return subprocess.run([sys.executable, "-m", "fgs_core.app.cli", *args], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
 
 
 def test_a_plugin_command_is_listed_and_run(tmp_path):
@@ -68,9 +68,9 @@ def test_a_command_name_taken_twice_is_a_one_line_error(tmp_path):
 
 
 def test_collect_commands_in_process(tmp_path, monkeypatch):
-    from fgs_core.cli import COMMANDS
-    from fgs_core.commands import collect_commands
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.app.cli import COMMANDS
+    from fgs_core.app.commands import collect_commands
+    from fgs_core.errors import ConfigError
     from fgs_core.registry import build_plugin_system
 
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -87,6 +87,6 @@ def test_collect_commands_in_process(tmp_path, monkeypatch):
 
 def test_a_first_party_command_without_its_plugin_names_what_to_install(tmp_path):
     env = {**os.environ, "FGS_DISABLE_PLUGIN_AUTOLOAD": "1", "FGS_PLUGINS": ""}
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "view", "run"], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "view", "run"], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.startswith("fgs: error: fgs view needs the fgs_viewer plugin of forecast-gs: pip install 'forecast-gs[viewer]'")

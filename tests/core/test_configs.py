@@ -87,7 +87,7 @@ def test_the_viewers_settings_come_from_its_plugin():
 def test_a_settings_group_the_root_config_does_not_select_is_refused():
     from dataclasses import dataclass
 
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_core.registry import ComponentRegistry
 
     @dataclass

@@ -1,8 +1,8 @@
-"""fgs_core.coverage: how detections cover groups of points, and the two merge rules on it."""
+"""fgs_core.geometry.coverage: how detections cover groups of points, and the two merge rules on it."""
 
 import numpy as np
 
-from fgs_core.coverage import DetectionCoverage, merge_agreeing_groups, union_within_detections
+from fgs_core.geometry.coverage import DetectionCoverage, merge_agreeing_groups, union_within_detections
 
 
 def coverage(rows, n_groups, n_views, n_detections):

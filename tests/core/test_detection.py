@@ -1,4 +1,4 @@
-"""The detection stage (fgs_core.detection): which frames a detector fills, its vocabulary,
+"""The detection stage (fgs_core.app.detection): which frames a detector fills, its vocabulary,
 the record it leaves, and the errors when a run has maskless frames and no detector."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.detection import detection_vocabulary, frames_needing_detection, run_detection
-from fgs_core.interfaces import ConfigError, ObservationError
+from fgs_core.app.detection import detection_vocabulary, frames_needing_detection, run_detection
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.testing.frames import make_observation
 from fgs_core.types import Detection
 

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 from fgs_core.types import EpisodeResult
 
 
@@ -17,7 +17,7 @@ def _disk_full(*args, **kwargs):
 
 
 def test_a_full_disk_while_writing_the_record_is_one_error_and_leaves_no_tmp(tmp_path, monkeypatch):
-    from fgs_core import pipeline
+    from fgs_core.app import pipeline
 
     monkeypatch.setattr(pipeline.os, "fsync", _disk_full)
     with pytest.raises(FgsError, match="cannot write .*episode.json: No space left on device; free space"):
@@ -26,7 +26,7 @@ def test_a_full_disk_while_writing_the_record_is_one_error_and_leaves_no_tmp(tmp
 
 
 def test_a_full_disk_while_writing_the_scene_leaves_no_truncated_scene_ply(tmp_path):
-    from fgs_core import recorder
+    from fgs_core.app import recorder
 
     class HalfWritten:
         def export(self, path):
@@ -45,6 +45,6 @@ def test_a_run_directory_that_is_a_file_is_one_line(tmp_path, sub):
     target = tmp_path / "a_file"
     target.write_text("x")
     run_dir = target / sub if sub else target
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"hydra.run.dir={run_dir}"], capture_output=True, text=True, timeout=120)
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", f"hydra.run.dir={run_dir}"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.strip().splitlines()[-1] == f"fgs: error: hydra.run.dir={run_dir}: {target} is a file, not a folder; choose another folder"

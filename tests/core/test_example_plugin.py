@@ -25,7 +25,7 @@ def example_on_path(tmp_path):
 
 
 def test_example_plugin_is_listed_with_its_distribution(example_on_path):
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "plugins", "--json"], capture_output=True, text=True, env=example_on_path)
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "plugins", "--json"], capture_output=True, text=True, env=example_on_path)
     assert out.returncode == 0, out.stderr
     comps = {(c["kind"], c["name"]): c for c in json.loads(out.stdout)["components"]}
     assert comps[("scorer", "example_centered")]["distribution"] == "fgs-example-plugin"
@@ -50,7 +50,7 @@ def test_example_scorer_passes_the_scorer_suite():
 def test_example_plugin_selected_by_override_runs_in_an_episode(example_on_path, tmp_path):
     out_dir = tmp_path / "run"
     out = subprocess.run(
-        [sys.executable, "-m", "fgs_core.cli", "run", "scorer=example_centered", f"hydra.run.dir={out_dir}", "save_scene=false", "representation=pointcloud"],
+        [sys.executable, "-m", "fgs_core.app.cli", "run", "scorer=example_centered", f"hydra.run.dir={out_dir}", "save_scene=false", "representation=pointcloud"],
         capture_output=True, text=True, env=example_on_path, timeout=600,
     )
     assert out.returncode == 0, out.stderr[-3000:]

@@ -34,7 +34,7 @@ def _python(env, code):
 
 
 def test_the_installed_kind_is_listed_with_its_distribution(installed):
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "plugins", "--json"], capture_output=True, text=True, env=installed)
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "plugins", "--json"], capture_output=True, text=True, env=installed)
     assert out.returncode == 0, out.stderr
     rel = {r["kind"]: r for r in json.loads(out.stdout)["relations"]}
     assert rel["centered_on"]["distribution"] == "fgs-relation-centered" and rel["centered_on"]["judged"]
@@ -73,7 +73,7 @@ spec = RuleGrounder().ground("put the apple centred in the bowl", scene)
 region, obj = target_region(scene, spec)
 xy = region.map_unit(np.random.default_rng(0).random((64, 2)))
 middle = region.center
-from fgs_core.placement import yaw_transforms
+from fgs_core.geometry.placement import yaw_transforms
 def at(p):
     return Candidate("apple_0", yaw_transforms(obj.centroid, np.array([[p[0], p[1], region.rest_z]]), np.zeros(1))[0])
 s_in, s_out = ConstraintsScorer().score(scene, spec, [at(middle), at(middle + [0.05, 0.0])])
@@ -118,7 +118,7 @@ def test_its_success_test_tells_centred_from_off_centre():
 def test_a_task_that_names_the_kind_runs_an_episode_judged_by_it(installed, tmp_path):
     out_dir = tmp_path / "run"
     out = subprocess.run(
-        [sys.executable, "-m", "fgs_core.cli", "run", "hydra.searchpath=[pkg://fgs_relation_centered.conf]",
+        [sys.executable, "-m", "fgs_core.app.cli", "run", "hydra.searchpath=[pkg://fgs_relation_centered.conf]",
          "task=apple_centered_in_bowl", "representation=pointcloud", "save_scene=false", f"hydra.run.dir={out_dir}"],
         capture_output=True, text=True, env=installed, timeout=600,
     )

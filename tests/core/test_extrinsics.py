@@ -1,4 +1,4 @@
-"""fgs_core.extrinsics: re-levelling reported camera poses on the table plane."""
+"""fgs_core.geometry.extrinsics: re-levelling reported camera poses on the table plane."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fgs_core.extrinsics import level_cameras_on_table
+from fgs_core.geometry.extrinsics import level_cameras_on_table
 from fgs_core.types import Bounds, CameraInfo, Detection, Observation, RGBDFrame, make_transform
 
 W, H = 160, 120

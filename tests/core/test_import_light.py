@@ -20,7 +20,7 @@ def _imported_after(code: str) -> list[str]:
 
 
 def test_import_fgs_core_is_light():
-    assert _imported_after("import fgs_core, fgs_core.types, fgs_core.interfaces, fgs_core.pipeline, fgs_core.cli") == []
+    assert _imported_after("import fgs_core, fgs_core.types, fgs_core.interfaces, fgs_core.app.pipeline, fgs_core.app.cli") == []
 
 
 def test_discovering_plugins_and_composing_is_light():
@@ -35,7 +35,7 @@ def test_discovering_plugins_and_composing_is_light():
 
 
 _COMPOSE_DEFAULT = (
-    "from fgs_core.commands import plugin_system\n"
+    "from fgs_core.app.commands import plugin_system\n"
     "plugin_system()\n"
     "from hydra import compose, initialize_config_module\n"
     "with initialize_config_module(config_module='fgs_conf', version_base='1.3'):\n"
@@ -49,7 +49,7 @@ def test_building_the_default_components_but_the_env_is_light():
     ompl, fcl), not when it is built."""
     code = _COMPOSE_DEFAULT + (
         "from omegaconf import OmegaConf\n"
-        "from fgs_core.pipeline import instantiate_component\n"
+        "from fgs_core.app.pipeline import instantiate_component\n"
         "robot = OmegaConf.to_container(cfg.robot, resolve=True)\n"
         "built = [instantiate_component(cfg, k, **({'robot': robot} if k == 'planner' else {}))\n"
         "         for k in ('labeller', 'detector', 'features', 'representation', 'grounder', 'sampler', 'scorer', 'selector', 'planner')]\n"
@@ -61,7 +61,7 @@ def test_building_the_default_components_but_the_env_is_light():
 def test_building_the_default_components_imports_only_the_env_s_modules():
     """What `fgs run` has imported when its first stage starts: the simulator's world only."""
     code = _COMPOSE_DEFAULT + (
-        "from fgs_core.pipeline import build_components\n"
+        "from fgs_core.app.pipeline import build_components\n"
         "components = build_components(cfg)\n"
         "components.close()\n"
     )

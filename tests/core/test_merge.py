@@ -1,4 +1,4 @@
-"""Pooling seed shards of a benchmark (fgs_core.merge) and reporting the pooled runs."""
+"""Pooling seed shards of a benchmark (fgs_core.app.merge) and reporting the pooled runs."""
 
 import json
 import os
@@ -6,9 +6,9 @@ import os
 import pytest
 import yaml
 
-from fgs_core.bench import append_result, read_results
-from fgs_core.merge import merge_runs
-from fgs_core.report import write_report
+from fgs_core.app.bench import append_result, read_results
+from fgs_core.app.merge import merge_runs
+from fgs_core.app.report import write_report
 
 
 def _shard(root, name, task, variant, seeds, fails=(), digest="d1", overrides=("experiment=auto",)):

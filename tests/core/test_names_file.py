@@ -1,4 +1,4 @@
-"""fgs_core.names_file: the names a person gave in ``fgs view RUN_DIR --name``, read back and
+"""fgs_core.app.names_file: the names a person gave in ``fgs view RUN_DIR --name``, read back and
 applied to a new observation of the same scene by nearest centroid."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
-from fgs_core.names_file import FORMAT, NameEntry, apply_names, instance_centroids, read_names, write_names
+from fgs_core.errors import ConfigError
+from fgs_core.app.names_file import FORMAT, NameEntry, apply_names, instance_centroids, read_names, write_names
 from fgs_core.testing.frames import make_observation
 
 
@@ -101,7 +101,7 @@ def _iou(a, b) -> float:
 def _true_points(obs, truth, k: int, above: float = 0.006, every: int = 3):
     """Shape k's surface points from every view, above the table band (as the naming page
     selects them), thinned."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     pts = np.concatenate([backproject(f.depth, f.camera, t == k)[0] for f, t in zip(obs.frames, truth)])
     return pts[pts[:, 2] > above][::every]
@@ -112,7 +112,7 @@ def _by_id(obs, iid):
 
 
 def test_added_split_and_merged_instances_round_trip_and_become_instances_in_every_view(tmp_path):
-    from fgs_core.names_file import AddedEntry, MergedEntry, apply_edits, read_names_file
+    from fgs_core.app.names_file import AddedEntry, MergedEntry, apply_edits, read_names_file
     from fgs_core.types import Detection
 
     obs0, truth = make_observation()

@@ -1,4 +1,4 @@
-"""fgs_core.occupancy: the occupancy map of the table, the room report, the failure's reasons,
+"""fgs_core.geometry.occupancy: the occupancy map of the table, the room report, the failure's reasons,
 and the pipeline's adaptive candidates (max_candidates), with real samplers and scorers."""
 
 import math
@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from fgs_core.occupancy import describe_failure, minkowski_sum, occupancy_map, reason_counts, room_report
-from fgs_core.placement import object_geometry, polygon_area
+from fgs_core.app.failures import describe_failure, reason_counts
+from fgs_core.geometry.occupancy import minkowski_sum, occupancy_map, room_report
+from fgs_core.geometry.placement import object_geometry, polygon_area
 from fgs_core.testing import scenes
 from fgs_core.types import Score
 
@@ -85,7 +86,7 @@ def scorer():
 
 
 def _components(sampler, scorer):
-    from fgs_core.pipeline import Components
+    from fgs_core.app.pipeline import Components
 
     return Components(env=None, detector=None, labeller=None, features=None, representation=None, grounder=None,
                       sampler=sampler, scorer=scorer, selector=None, planner=None)
@@ -98,7 +99,7 @@ def _first_round(c, scene, task, k, seed):
 
 
 def test_more_candidates_are_drawn_only_while_none_is_feasible(scorer):
-    from fgs_core.pipeline import _StageTimer, _more_until_feasible
+    from fgs_core.app.pipeline import _StageTimer, _more_until_feasible
     from fgs_samplers.samplers import UniformSampler
 
     c = _components(UniformSampler(), scorer)
@@ -129,7 +130,7 @@ def test_more_candidates_are_drawn_only_while_none_is_feasible(scorer):
 
 
 def test_the_failure_names_the_reasons_and_the_room(scorer):
-    from fgs_core.pipeline import _why_no_candidate
+    from fgs_core.app.pipeline import _why_no_candidate
     from fgs_core.types import Forecast
     from fgs_samplers.samplers import UniformSampler
 
@@ -148,8 +149,8 @@ def test_the_failure_names_the_reasons_and_the_room(scorer):
 def test_max_candidates_below_num_candidates_is_refused():
     from omegaconf import OmegaConf
 
-    from fgs_core.commands import validated
-    from fgs_core.interfaces import FgsError
+    from fgs_core.app.commands import validated
+    from fgs_core.errors import FgsError
 
     with pytest.raises(FgsError, match="max_candidates=32 is below num_candidates=64"):
         validated(OmegaConf.create({"num_candidates": 64, "max_candidates": 32}))

@@ -9,7 +9,7 @@ import inspect
 import pytest
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.registry import get_plugin_system
 
 # the components whose __init__ takes **options only, read through fgs_core.config.component_options

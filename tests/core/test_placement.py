@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fgs_core.placement import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
+from fgs_core.geometry.placement import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
 
 
 def _ngon(n, r=0.1, phase=0.3, center=(0.6, 0.05)):
@@ -57,7 +57,7 @@ def test_the_centroid_of_a_rectangle_is_its_middle():
 
 
 def test_one_hull_for_footprints_and_point_sets():
-    from fgs_core import geometry
+    from fgs_core.geometry import polygons as geometry
 
     rng = np.random.default_rng(0)
     pts = rng.normal(size=(200, 2))
@@ -109,7 +109,7 @@ def test_moved_hull_points_are_the_rotated_points_and_match_einsum_to_the_bit_ab
     rotation it is R @ p."""
     from scipy.spatial.transform import Rotation
 
-    from fgs_core.placement import _rotate_points
+    from fgs_core.geometry.placement import _rotate_points
 
     rng = np.random.default_rng(3)
     v = rng.normal(size=(48, 3)) * 0.05 + [0.5, 0.1, 0.04]

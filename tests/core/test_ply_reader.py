@@ -1,4 +1,4 @@
-"""fgs_core.ply: the one PLY vertex reader (binary either endian, ascii, comments kept, the
+"""fgs_core.geometry.ply: the one PLY vertex reader (binary either endian, ascii, comments kept, the
 errors name the file and the problem) and its writer (what was read writes back the same)."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.ply import PlyError, ply_type, read_vertices, write_vertices
+from fgs_core.geometry.ply import PlyError, ply_type, read_vertices, write_vertices
 
 
 def _binary(path, order="<", comment="made by a test"):

@@ -8,7 +8,7 @@ import threading
 
 import pytest
 
-from fgs_core import progress
+from fgs_core.app import progress
 
 
 def test_progress_is_off_when_stderr_is_not_a_terminal(monkeypatch):
@@ -39,7 +39,7 @@ def _run_on_a_terminal(args, timeout=600):
 
     master, slave = os.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a terminal's size: bars need a width
-    proc = subprocess.Popen([sys.executable, "-m", "fgs_core.cli", *args], stdout=subprocess.PIPE, stderr=slave, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "fgs_core.app.cli", *args], stdout=subprocess.PIPE, stderr=slave, text=True)
     os.close(slave)
     chunks: list[bytes] = []
 

@@ -1,4 +1,4 @@
-"""The episode's files are written by a stage-hook plugin (fgs_core.recorder), so a recorder of
+"""The episode's files are written by a stage-hook plugin (fgs_core.app.recorder), so a recorder of
 one's own slots in beside it, and blocking it writes nothing but episode.json."""
 
 import json
@@ -12,7 +12,7 @@ def _episode(run_dir, system):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.app.pipeline import build_components, run_episode
     from fgs_core.registry import register_configs
 
     register_configs(system)
@@ -49,7 +49,7 @@ def test_blocking_the_built_in_recorder_leaves_only_the_record(tmp_path):
     from fgs_core.registry import build_plugin_system
 
     system = build_plugin_system()
-    system.pm.set_blocked("fgs_core.recorder")
+    system.pm.set_blocked("fgs_core.app.recorder")
     result = _episode(tmp_path, system)
     assert result.plan is not None and result.plan.ok, result.error
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.json"]

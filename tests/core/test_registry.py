@@ -4,7 +4,7 @@ import textwrap
 
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.registry import ENV_DISABLE_AUTOLOAD, ENV_PLUGINS, ComponentRegistry, build_plugin_system, register_configs
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.registry import build_plugin_system
 from fgs_core.relations import (
     Param,
@@ -114,7 +114,7 @@ def test_a_misnamed_relation_in_the_config_stops_the_run_before_anything_is_buil
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "+relations.nextto.max_gap=0.06", f"hydra.run.dir={tmp_path}"],
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", "+relations.nextto.max_gap=0.06", f"hydra.run.dir={tmp_path}"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode != 0
     assert "relations.nextto" in out.stderr and "registered:" in out.stderr

@@ -2,7 +2,7 @@ import csv
 import json
 import os
 
-from fgs_core.report import write_report
+from fgs_core.app.report import write_report
 
 
 def _summary(d, task, variant, succ, overrides=None):
@@ -74,7 +74,7 @@ def test_report_compares_every_column_with_a_baseline(tmp_path):
 def test_the_papers_table_is_data_and_another_can_be_given(tmp_path):
     import pytest
 
-    from fgs_core.report import load_paper_table
+    from fgs_core.app.report import load_paper_table
 
     shipped = load_paper_table()
     assert shipped.tasks == ("cutter_to_box", "apple_to_bowl", "sponge_to_tray") and shipped.trials == 25
@@ -100,7 +100,7 @@ def test_every_rate_has_its_95_percent_wilson_interval(tmp_path):
 
     import pytest
 
-    from fgs_core.report import rate_interval
+    from fgs_core.app.report import rate_interval
 
     def wilson(k, n, z=1.959963984540054):
         p = k / n

@@ -11,8 +11,8 @@ import sys
 import pytest
 from omegaconf import OmegaConf
 
-from fgs_core.bench import RESULTS, config_digest, read_results, repair_results, run_bench
-from fgs_core.runlock import LOCK_NAME, RunDirLocked, locked
+from fgs_core.app.bench import RESULTS, config_digest, read_results, repair_results, run_bench
+from fgs_core.app.runlock import LOCK_NAME, RunDirLocked, locked
 
 
 def test_a_second_writer_is_refused_naming_the_first(tmp_path):
@@ -79,7 +79,7 @@ def test_a_resume_counts_each_seed_once_and_leaves_only_valid_lines(tmp_path):
 
 
 def test_a_negative_first_seed_is_refused(tmp_path):
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     cfg = OmegaConf.create({"task": {"name": "t"}, "variant": "v", "trials": 2, "first_seed": -2})
     with pytest.raises(ConfigError, match="first_seed=-2"):
@@ -88,7 +88,7 @@ def test_a_negative_first_seed_is_refused(tmp_path):
 
 def test_a_second_fgs_run_into_a_directory_being_written_is_one_line_and_touches_nothing(tmp_path):
     with locked(str(tmp_path)):
-        out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"hydra.run.dir={tmp_path}"],
+        out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", f"hydra.run.dir={tmp_path}"],
                              capture_output=True, text=True, timeout=300)
     assert out.returncode == 2
     assert f"run directory {tmp_path} is being written by pid {os.getpid()}" in out.stderr

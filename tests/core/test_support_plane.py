@@ -1,4 +1,4 @@
-"""fgs_core.support_plane: the table chosen among the planes of a view (over a wider floor,
+"""fgs_core.geometry.support_plane: the table chosen among the planes of a view (over a wider floor,
 furniture behind, a camera rolled 10 degrees), with or without gravity, and its one-line
 refusals: no plane that could be the table, depth in the wrong unit, the table above the camera,
 two tables equally likely."""
@@ -10,8 +10,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.geometry import backproject
-from fgs_core.support_plane import SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
+from fgs_core.geometry.points import backproject
+from fgs_core.geometry.support_plane import SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
 from fgs_core.testing.tables import FLOOR_Z, TABLE_XY, oblique_cameras, rolled, room_observation, room_shapes
 
 UP = np.array([0.0, 0.0, 1.0])

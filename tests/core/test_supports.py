@@ -1,4 +1,4 @@
-"""fgs_core.supports: what an object's points say it offers (container, flat top, none, unknown).
+"""fgs_core.geometry.supports: what an object's points say it offers (container, flat top, none, unknown).
 
 Points come from exactly ray-cast depth views with noise (``fgs_core.testing.frames``, so a
 view sees what it would: the top and the side faces towards it, not the underside), or, for the
@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.geometry import backproject, points_in_polygon
-from fgs_core.supports import estimate_supports
+from fgs_core.geometry.points import backproject
+from fgs_core.geometry.polygons import points_in_polygon
+from fgs_core.geometry.supports import estimate_supports
 from fgs_core.testing.frames import Shape, default_cameras, render_frame
 from fgs_core.testing.scenes import look_at_camera
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from fgs_core import text as core_text
-from fgs_core.interfaces import ConfigError, TextEncoder
+from fgs_core.errors import ConfigError
+from fgs_core.interfaces import TextEncoder
 from fgs_core.registry import build_plugin_system
 
 TEXTS = ["red apple", "Red_Apple", "the bowl", "cardboard-box", "", "  sponge  "]

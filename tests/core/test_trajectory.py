@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from fgs_core.trajectory import flatten_plan, read_trajectory, retrace_index, write_trajectory
+from fgs_core.app.trajectory import flatten_plan, read_trajectory, retrace_index, write_trajectory
 from fgs_core.types import JointTrajectory, Plan, PlanSegment
 
 NAMES = ("j1", "j2")

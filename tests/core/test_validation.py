@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.testing.frames import make_observation
 from fgs_core.validation import validate_observation
 

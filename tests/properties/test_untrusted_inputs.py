@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from corruption import corrupted
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 
 EXAMPLES = int(os.environ.get("FGS_PROPERTY_EXAMPLES", "1500"))
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])

@@ -6,7 +6,7 @@ import pytest
 @pytest.fixture
 def calibrate_cli(capsys):
     """``calibrate_cli(*ARGS)``: `fgs calibrate ARGS` in this process, as (exit code, stdout, stderr)."""
-    from fgs_core.cli import main
+    from fgs_core.app.cli import main
 
     def run(*args: str) -> tuple[int, str, str]:
         capsys.readouterr()

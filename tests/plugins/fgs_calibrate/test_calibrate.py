@@ -66,7 +66,7 @@ def _env() -> dict:
 
 
 def _fgs_subprocess(*args: str, cwd: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-c", "from fgs_core.cli import main; main()", *args]
+    cmd = [sys.executable, "-c", "from fgs_core.app.cli import main; main()", *args]
     return subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=300)
 
 
@@ -283,7 +283,7 @@ def test_without_opencv_the_error_names_the_extra(monkeypatch, board_capture, ca
     code, out, err = calibrate_cli(board_capture, "--board", TABLE_BOARD, "--board-pose", TABLE_BOARD_POSE, "--dry-run")
     assert code == 2
     assert err.strip().startswith("fgs: error: fgs calibrate needs OpenCV: pip install 'forecast-gs[calibrate]'"), err
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_sim.board import import_cv2
 
     with pytest.raises(ConfigError, match=r"env.calibration_board needs OpenCV: pip install 'forecast-gs\[calibrate\]'"):
@@ -291,7 +291,7 @@ def test_without_opencv_the_error_names_the_extra(monkeypatch, board_capture, ca
 
 
 def test_the_sim_board_option_is_checked_before_the_world_is_built():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_sim.env import SimEnv
 
     with open(os.path.join(CONF, "task", "apple_to_bowl.yaml")) as fh:
@@ -307,7 +307,7 @@ def test_the_sim_board_option_is_checked_before_the_world_is_built():
 def test_the_core_and_a_boardless_sim_never_import_opencv():
     code = (
         "import sys, yaml\n"
-        "import fgs_core.cli, fgs_calibrate.plugin, fgs_calibrate.config, fgs_calibrate.calibrate\n"
+        "import fgs_core.app.cli, fgs_calibrate.plugin, fgs_calibrate.config, fgs_calibrate.calibrate\n"
         "from fgs_core.registry import get_plugin_system, register_configs\n"
         "from hydra import compose, initialize_config_module\n"
         "register_configs(get_plugin_system())\n"

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, DetectionError, Labeller
+from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.interfaces import Labeller
 from fgs_core.testing import LabellerSuite
 from fgs_core.testing.frames import make_observation
 from fgs_core.types import UNNAMED_PREFIX

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, DetectionError
+from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import Shape, default_shapes, make_observation, true_instances
 from fgs_core.testing.scenes import look_at_camera

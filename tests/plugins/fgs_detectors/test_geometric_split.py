@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing.frames import TABLE_COLOR, Shape, make_observation
 from fgs_detectors.geometric import GeometricDetector, _valley_depth, _neighbour_pairs
 

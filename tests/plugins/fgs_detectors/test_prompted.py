@@ -9,7 +9,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, DetectionError, Detector
+from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.interfaces import Detector
 from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import default_shapes, make_observation
 from fgs_core.testing.tiny_models import char_clip_vocab

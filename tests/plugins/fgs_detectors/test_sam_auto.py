@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, DetectionError, Detector
+from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.interfaces import Detector
 from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import default_shapes, make_observation
 from fgs_core.types import UNNAMED_PREFIX

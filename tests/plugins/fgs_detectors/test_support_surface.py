@@ -10,8 +10,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ObservationError
-from fgs_core.support_plane import SupportPlaneError
+from fgs_core.errors import ObservationError
+from fgs_core.geometry.support_plane import SupportPlaneError
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.testing.tables import TABLE_XY, oblique_cameras, rolled, room_observation
 from fgs_detectors.geometric import GeometricDetector
@@ -90,7 +90,7 @@ def test_depth_in_the_wrong_unit_names_depth_scale(scale):
 
 
 def test_support_options_are_checked():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="detector.support has no option tilt"):
         GeometricDetector(support={"tilt": 3})

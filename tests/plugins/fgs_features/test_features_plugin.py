@@ -30,7 +30,7 @@ def test_the_constructors_take_their_options_from_the_config_only():
 
     import pytest
 
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_features import config
 
     for cls in (config.SimDetectorConfig, config.ClipConfig, config.Dinov2Config):

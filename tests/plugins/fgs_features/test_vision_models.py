@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, ObservationError
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.testing import FeaturesSuite
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import Detection, RGBDFrame

@@ -38,7 +38,7 @@ def scene_and_truth():
 
 
 def test_the_closed_box_offers_its_top_from_its_gaussians(scene_and_truth):
-    from fgs_core.geometry import points_in_polygon
+    from fgs_core.geometry.polygons import points_in_polygon
 
     scene, truth = scene_and_truth
     box = scene.object("box_0")

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError, ObservationError
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.types import FeatureMap
 
 from fgs_gaussian.synthetic import depth_error_on_objects, psnr

@@ -4,7 +4,7 @@ layout at SH degrees 0 and 3 with an extra property, round trips), malformed fil
 import numpy as np
 import pytest
 
-from fgs_core.ply import read_vertices
+from fgs_core.geometry.ply import read_vertices
 from fgs_core.types import Bounds, SceneObject
 from fgs_gaussian import ply
 from fgs_gaussian.model import GaussianModel

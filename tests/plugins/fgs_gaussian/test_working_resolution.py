@@ -130,7 +130,7 @@ def test_one_hd_view_fits_at_its_working_resolution_as_well_as_at_full_size(smal
 
 
 def test_fit_pixels_is_checked():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_gaussian.representation import GaussianRepresentation
 
     with pytest.raises(ConfigError, match="fit_pixels must be >= 0"):

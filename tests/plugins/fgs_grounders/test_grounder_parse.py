@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_grounders.parse import parse, tokenize
 
 

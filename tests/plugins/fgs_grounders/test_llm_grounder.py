@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.testing import GrounderSuite
 from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder, extract_json
@@ -164,7 +164,7 @@ def test_config_holds_no_key_and_instantiates(key_env):
 
 
 def test_bad_config_is_a_clear_error():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="base_url"):
         LLMGrounder(base_url="localhost:11434")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.testing import GrounderSuite
 from fgs_core.testing.scenes import make_tabletop_scene
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing.suites import PlannerSuite
 from fgs_core.types import Candidate, Scene, SceneObject
 
@@ -83,7 +83,7 @@ def test_probe_goes_down_the_approach_and_back(placo_planner, tabletop, into_bow
     # slow: at most probe_velocity_scale of the joint speed limits
     assert np.abs(seg.trajectory.velocities).max() <= np.max(placo_planner.vmax) * placo_planner.probe_velocity_scale + 1e-9
     # the out and back halves are mirror images, so a turn at any sample retraces the path
-    from fgs_core.trajectory import retrace_index
+    from fgs_core.app.trajectory import retrace_index
 
     k = len(q) // 4
     assert np.allclose(q[retrace_index(q, k)], q[k], atol=1e-9)

@@ -1,5 +1,5 @@
 """The arm's surface from its URDF (``PlacoPlanner.robot_surface``) and the cameras refined
-against it (``fgs_core.alignment.align_to_robot``) on the real simulator: the surface lies on
+against it (``fgs_core.geometry.alignment.align_to_robot``) on the real simulator: the surface lies on
 the arm the simulator renders, and on ``env=sim_hard`` (each camera's calibration off by
 5 mm and 0.5 degrees an axis) levelling and then the arm bring each camera's error at the
 objects down, measured against the simulator's true camera poses."""
@@ -39,7 +39,7 @@ def _env(**options):
 def test_the_surface_lies_on_the_arm_the_simulator_draws(planner):
     from scipy.spatial import cKDTree
 
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     env = _env()
     try:
@@ -74,8 +74,8 @@ def _error_at_objects_mm(obs, env) -> list[float]:
 
 
 def test_levelled_then_refined_against_the_arm_each_camera_is_within_millimetres(planner):
-    from fgs_core.alignment import align_to_robot
-    from fgs_core.extrinsics import level_cameras_on_table
+    from fgs_core.geometry.alignment import align_to_robot
+    from fgs_core.geometry.extrinsics import level_cameras_on_table
 
     env = _env(calibration_noise_m=0.005, calibration_noise_deg=0.5)
     levelled, refined = [], []
@@ -105,7 +105,7 @@ def test_a_joint_state_the_arm_was_not_in_is_refused_not_forced(planner):
     pan axis, cannot tell; docs/real-robot.md says so.)"""
     import dataclasses
 
-    from fgs_core.alignment import align_to_robot
+    from fgs_core.geometry.alignment import align_to_robot
 
     env = _env()
     try:

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_core.testing import RepresentationSuite
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import CameraInfo, Observation, make_transform

@@ -22,7 +22,7 @@ def test_registered_and_instantiable():
 
 
 def test_the_constructor_takes_its_options_from_the_config_only():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_pointcloud.builder import PointCloudRepresentation
     from fgs_pointcloud.config import PointCloudConfig
 

@@ -15,7 +15,7 @@ from PIL import Image
 sys.path.insert(0, os.path.dirname(__file__))
 from synth import make_observation  # noqa: E402
 
-from fgs_core.interfaces import ObservationError  # noqa: E402
+from fgs_core.errors import ObservationError  # noqa: E402
 from fgs_recorded.capture import ObservationWarning, read_capture, write_capture  # noqa: E402
 from fgs_recorded.nerfstudio import read_nerfstudio, write_nerfstudio  # noqa: E402
 

@@ -13,7 +13,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from synth import make_observation  # noqa: E402
 
 from fgs_core.hookspecs import hookimpl  # noqa: E402
-from fgs_core.interfaces import ConfigError, ObservationError  # noqa: E402
+from fgs_core.errors import ConfigError, ObservationError  # noqa: E402
 from fgs_core.registry import build_plugin_system  # noqa: E402
 from fgs_core.testing import EnvSuite  # noqa: E402
 from fgs_core.types import Bounds, Observation, Outcome, Plan  # noqa: E402
@@ -121,7 +121,7 @@ def test_hydra_composes_env_recorded(capture_dir):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import instantiate_component
+    from fgs_core.app.pipeline import instantiate_component
     from fgs_core.registry import register_configs
 
     register_configs(build_plugin_system(extra_modules=["fgs_recorded.plugin"]))
@@ -145,7 +145,7 @@ def test_a_wrong_depth_scale_is_refused_naming_depth_scale(capture_dir, tmp_path
     quoted the loader's warning)."""
     import subprocess
 
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "env=recorded", f"observation={capture_dir}",
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", "env=recorded", f"observation={capture_dir}",
                           "env.depth_scale=1e-7", "representation=pointcloud", f"hydra.run.dir={tmp_path}"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and "Traceback" not in out.stderr

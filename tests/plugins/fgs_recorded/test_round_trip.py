@@ -29,7 +29,7 @@ def _env():
 
 
 def _fgs(*args, cwd):
-    cmd = [sys.executable, "-c", "from fgs_core.cli import main; main()", *args]
+    cmd = [sys.executable, "-c", "from fgs_core.app.cli import main; main()", *args]
     return subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=400)
 
 
@@ -37,7 +37,7 @@ def _episode(overrides, run_dir, system):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.app.pipeline import build_components, run_episode
 
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="fgs_conf", version_base="1.3"):

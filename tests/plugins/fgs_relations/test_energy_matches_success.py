@@ -1,11 +1,11 @@
 """One definition per relation: where a band or directional relation's energy is zero on a
 candidate, its success test holds on the same final state, and nowhere else (the footprint
-clearance of ``fgs_core.placement`` is the one measure both read)."""
+clearance of ``fgs_core.geometry.placement`` is the one measure both read)."""
 
 import numpy as np
 import pytest
 
-from fgs_core.placement import candidate_geometry, object_geometry
+from fgs_core.geometry.placement import candidate_geometry, object_geometry
 from fgs_core.relations import EnergyContext, FinalState, relation_kinds, resolve_params
 from fgs_core.testing import scenes
 from fgs_core.types import Relation, Scene, SceneObject

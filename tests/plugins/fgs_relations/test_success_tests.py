@@ -54,7 +54,7 @@ def test_directional_kinds_are_judged_in_the_robot_frame():
 
 
 def test_directional_kinds_are_judged_in_a_camera_frame_too():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
 
     # a camera on the robot's left (+y) looking back across the table (-y), OpenCV axes:
     # z forward = -y, y down = -z, so x (its right) = -x of the world and its left is +x
@@ -102,7 +102,7 @@ def test_a_task_whose_goal_is_next_to_runs_and_is_judged_by_next_to(tmp_path):
 
     data = Path(__file__).resolve().parents[2] / "data"
     out = subprocess.run(
-        [sys.executable, "-m", "fgs_core.cli", "run", f"hydra.searchpath=[file://{data}]", "task=apple_next_to_bowl",
+        [sys.executable, "-m", "fgs_core.app.cli", "run", f"hydra.searchpath=[file://{data}]", "task=apple_next_to_bowl",
          "representation=pointcloud", "save_scene=false", f"hydra.run.dir={tmp_path}"],
         capture_output=True, text=True, timeout=600,
     )

@@ -64,7 +64,7 @@ def test_the_pipeline_binds_its_configured_scorer_into_cem():
     """``sampler=cem`` ranks its rounds with the scorer the config chose, not one of its own."""
     from hydra import compose, initialize_config_module
 
-    from fgs_core.pipeline import build_components
+    from fgs_core.app.pipeline import build_components
     from fgs_core.registry import get_plugin_system, register_configs
 
     register_configs(get_plugin_system())

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from fgs_core.placement import object_geometry, polygon_signed_distance
+from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 from fgs_core.testing import scenes
 from fgs_core.testing.suites import SamplerSuite
 from fgs_samplers.free_space import FreeSpaceSampler
@@ -80,7 +80,7 @@ def test_candidates_keep_the_clearance_from_neighbours():
     s = FreeSpaceSampler(clearance_m=0.01)
     cands = s.sample(scene, task, 16, np.random.default_rng(2))
     apple = object_geometry(scene.object("apple_0"), 0.0)
-    from fgs_core.placement import candidate_geometry, footprint_clearance
+    from fgs_core.geometry.placement import candidate_geometry, footprint_clearance
 
     g = candidate_geometry(apple, np.stack([c.T for c in cands]))
     for o in scene.objects[2:]:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing import scenes
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 from fgs_scorers.common import moved_geometry

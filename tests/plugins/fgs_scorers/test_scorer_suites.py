@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing import scenes
 from fgs_core.testing.suites import ScorerSuite
 from fgs_scorers.collision import FclScorer

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing.suites import SelectorSuite
 from fgs_core.types import Candidate, Forecast, Score
 from fgs_selectors.human import HumanSelector

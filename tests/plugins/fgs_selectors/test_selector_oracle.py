@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, Forecast, Score
 from fgs_selectors.oracle import OracleSelector
 

@@ -24,11 +24,11 @@ def _dimmed(rgb):
 def test_a_masks_withheld_episode_writes_detections_png_with_a_colour_per_instance(tmp_path, task_dicts, robot_dict):
     from PIL import Image
 
-    from fgs_core.detection_image import PALETTE
+    from fgs_core.app.detection_image import PALETTE
     from fgs_sim.env import SimEnv
 
     run = tmp_path / "run"
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"hydra.run.dir={run}", "env=sim_nomask", "representation=pointcloud",
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", f"hydra.run.dir={run}", "env=sim_nomask", "representation=pointcloud",
                           "save_scene=false", "num_candidates=8"], capture_output=True, text=True, timeout=600)
     ep = json.loads((run / "episode.json").read_text())
     assert ep["files"].get("detections") == "detections.png", (ep["files"], out.stderr[-2000:])
@@ -73,7 +73,7 @@ def test_a_masks_withheld_episode_writes_detections_png_with_a_colour_per_instan
 def test_the_table_outline_and_the_dropped_points_are_drawn_where_they_project(tmp_path):
     from PIL import Image
 
-    from fgs_core.detection_image import DROPPED_RGB, TABLE_RGB, render_detections
+    from fgs_core.app.detection_image import DROPPED_RGB, TABLE_RGB, render_detections
     from fgs_core.testing.frames import make_observation
 
     obs, _ = make_observation()

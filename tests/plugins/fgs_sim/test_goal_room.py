@@ -82,7 +82,7 @@ def test_a_layout_where_an_object_finds_no_place_is_drawn_again():
 
 
 def test_a_goal_no_layout_can_make_room_for_is_refused_naming_the_goal():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_sim.goal_room import goal_has_room
 
     t = _behind_the_cup((0.58, 0.0))  # the wall always in the band: the cup and the apple stay in front of it

@@ -206,7 +206,7 @@ def test_goal_keeps_its_room_among_clutter(task_dicts, robot_dict):
 
 
 def test_bad_clutter_field_is_refused(task_dicts, robot_dict):
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_sim.env import SimEnv
 
     with pytest.raises(ConfigError, match="env.clutter: unknown field"):

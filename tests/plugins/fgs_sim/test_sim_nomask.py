@@ -8,7 +8,7 @@ import copy
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing import LabellerSuite
 from fgs_detectors.geometric import GeometricDetector
 

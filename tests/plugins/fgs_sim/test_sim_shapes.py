@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_sim.task import load_task_file, parse_task
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf")
@@ -182,7 +182,7 @@ def test_a_compound_has_the_footprint_and_the_physics_of_all_its_parts(robot_dic
     fp = footprint(g)
     lo, hi = fp.min(axis=0), fp.max(axis=0)
     assert np.allclose(hi - lo, [0.11, 0.07], atol=2e-3)  # stays elongated, not a circle round it
-    from fgs_core.placement import polygon_signed_distance
+    from fgs_core.geometry.placement import polygon_signed_distance
 
     body = np.array([[x, y] for x in (-0.055, 0.055) for y in (-0.025, 0.025)])  # the body's corners (x, y centred)
     assert np.all(polygon_signed_distance(fp, body) <= 1e-6)  # every body corner within the footprint

@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_sim.task import load_task_file, parse_task, sample_layout
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf")
@@ -201,13 +201,13 @@ def test_a_task_file_anywhere_with_a_relative_mesh_runs_from_another_folder(appl
     (folder / "any_file_name.yaml").write_text(yaml.safe_dump(t))
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"task={folder / 'any_file_name.yaml'}",
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", f"task={folder / 'any_file_name.yaml'}",
                           "representation=pointcloud", "save_scene=false", "save_images=false", f"hydra.run.dir={tmp_path / 'run'}"],
                          capture_output=True, text=True, timeout=600, cwd=elsewhere)
     assert out.returncode == 0, out.stderr[-3000:]
     ep = json.loads((tmp_path / "run" / "episode.json").read_text())
     assert ep["task"] == "apple_with_a_mesh_block" and "lemon" in ep["outcome_details"]["final_poses"]
-    missing = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", f"task={folder / 'nope.yaml'}"], capture_output=True, text=True, timeout=120)
+    missing = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", f"task={folder / 'nope.yaml'}"], capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and "no such task file" in missing.stderr.strip().splitlines()[-1]
 
 

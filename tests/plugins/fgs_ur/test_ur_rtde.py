@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fgs_core.config import RobotConfig
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing import EnvSuite
 from fgs_core.types import JointTrajectory, Plan, PlanSegment
 from fgs_ur.env import ConnectionFailed, MotionDeclined, TrajectoryRejected, URRTDEEnv, import_rtde
@@ -203,7 +203,7 @@ def test_hydra_composes_env_ur_rtde():
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import instantiate_component
+    from fgs_core.app.pipeline import instantiate_component
     from fgs_core.registry import build_plugin_system, register_configs
 
     register_configs(build_plugin_system(extra_modules=["fgs_ur.plugin", "fgs_recorded.plugin"]))

@@ -52,7 +52,7 @@ def real_run(tmp_path_factory):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.app.pipeline import build_components, run_episode
     from fgs_core.registry import get_plugin_system, register_configs
     from fgs_recorded.capture import write_capture
     from fgs_recorded.nerfstudio import write_nerfstudio

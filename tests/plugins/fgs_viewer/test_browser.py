@@ -109,7 +109,7 @@ def test_a_run_continues_with_the_clicked_candidate(browser, tmp_path, free_port
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.app.pipeline import build_components, run_episode
     from fgs_core.registry import build_plugin_system, register_configs
     from fgs_viewer.select import close_live_viewers
 
@@ -160,7 +160,7 @@ def test_fgs_view_serves_a_capture_folder_to_the_browser(browser, free_port):
 
     port = free_port()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "plugins"), REPO, os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-c", "from fgs_core.cli import main; main()", "view", SAMPLE, "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-c", "from fgs_core.app.cli import main; main()", "view", SAMPLE, "--port", str(port)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line, deadline = "", time.monotonic() + 120

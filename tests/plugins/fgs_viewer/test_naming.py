@@ -61,7 +61,7 @@ def test_a_click_ray_picks_the_nearest_instance_it_passes(scene):
 
 
 def test_the_config_is_registered_and_checked():
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_core.registry import ComponentRegistry
     from fgs_viewer.config import ViewerLabellerConfig, ViewerSettings
     from fgs_viewer.naming import ViewerLabeller
@@ -209,7 +209,7 @@ def test_labeller_human_viewer_composes_with_detector_geometric():
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import instantiate_component
+    from fgs_core.app.pipeline import instantiate_component
     from fgs_core.registry import build_plugin_system, register_configs
     from fgs_viewer.naming import ViewerLabeller
 
@@ -257,7 +257,7 @@ def test_the_geometric_detector_takes_the_names(scene, closing, free_port):
 def test_a_person_adds_a_missed_object_with_a_box_in_the_browser(browser, scene, closing, free_port):
     """The apple was never an instance: a shift-drag box over its points, *Add as a new object*,
     then its name: a new instance of the apple's whole surface above the table, named."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
     from fgs_viewer.naming import ViewerLabeller
 
     obs, inst = scene
@@ -319,7 +319,7 @@ def test_a_split_and_a_merge_on_the_page_go_into_the_names_file_and_the_rerun_ap
 
     from scipy.spatial.transform import Rotation
 
-    from fgs_core.names_file import apply_edits, apply_names, read_names_file, write_names
+    from fgs_core.app.names_file import apply_edits, apply_names, read_names_file, write_names
     from fgs_core.types import Detection, ObjectInstance
     from fgs_viewer.app import session_entries
     from fgs_viewer.naming import ViewerLabeller

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_viewer import _plan, make_forecast  # noqa: E402

@@ -15,7 +15,7 @@ import urllib.request
 import numpy as np
 import pytest
 
-from fgs_core.geometry import backproject
+from fgs_core.geometry.points import backproject
 from fgs_viewer.data import KINDS, ViewerError, from_path
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -24,7 +24,7 @@ SAMPLE = os.path.join(REPO, "docs", "examples", "sample_capture")
 
 def fgs(*args, cwd=None):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "plugins"), REPO, os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-c", "from fgs_core.cli import main; main()", *args], cwd=cwd, env=env,
+    return subprocess.run([sys.executable, "-c", "from fgs_core.app.cli import main; main()", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=300)
 
 

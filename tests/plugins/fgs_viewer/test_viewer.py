@@ -200,7 +200,7 @@ def test_selector_times_out_to_the_default():
 
 def _fgs(*args, cwd):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "plugins"), REPO, os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-c", "from fgs_core.cli import main; main()", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-c", "from fgs_core.app.cli import main; main()", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
 
 
 def test_fgs_view_command(tmp_path):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.placement import TargetRegion, polygon_centroid, reference_surface
+from fgs_core.geometry.placement import TargetRegion, polygon_centroid, reference_surface
 from fgs_core.relations import FinalState, Param, RelationKind
 
 PARAMS = {

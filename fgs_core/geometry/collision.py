@@ -1,6 +1,6 @@
 """The collision worlds of the scorers and the planner, built one way (python-fcl).
 
-The meshes (``fgs_core.geometry.hull_mesh``, ``box_mesh``, ``column_mesh``) are numpy and
+The meshes (``fgs_core.geometry.meshes.hull_mesh``, ``box_mesh``, ``column_mesh``) are numpy and
 scipy; this module turns them and point sets into fcl objects: BVH meshes, convex hulls, axis
 -aligned boxes, and ``ObstacleGroup``, static obstacles in one broad-phase manager. python-fcl
 is imported on first use, never when this module is imported, and its absence is an

@@ -1,5 +1,6 @@
-"""Camera, point and 2-D polygon geometry shared by the core and the plugins (numpy; scipy
-for the convex hull, imported when used).
+"""Camera and point geometry shared by the core and the plugins (numpy; scipy where a
+function says so, imported when used): back-projection of depth, depth edges, voxels, plane
+fits, URDF origins.
 
 Frames follow ``fgs_core.types``: depth in metres along the camera's optical axis (OpenCV
 camera frame), 0 or NaN missing; ``T_world_cam`` maps camera points to the world.
@@ -11,22 +12,7 @@ import numpy as np
 
 from fgs_core.types import CameraInfo
 
-__all__ = [
-    "hull_mesh",
-    "box_mesh",
-    "column_boxes",
-    "column_mesh",
-    "backproject",
-    "depth_edge_mask",
-    "voxel_ids",
-    "voxel_boxes",
-    "fit_plane",
-    "polygon_area",
-    "convex_hull_2d",
-    "pull_towards_centroid",
-    "points_in_polygon",
-    "urdf_origin",
-]
+__all__ = ["backproject", "depth_edge_mask", "voxel_ids", "voxel_boxes", "column_boxes", "fit_plane", "urdf_origin"]
 
 
 def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -136,85 +122,6 @@ def fit_plane(points: np.ndarray, inlier_m: float, iterations: int, rng: np.rand
     return centre, normal * np.sign(normal[2] or 1.0), int(best.sum())
 
 
-# --------------------------------------------------------------------------- 2-D polygons (x, y in metres)
-
-
-def polygon_area(poly: np.ndarray) -> float:
-    """Signed area (m^2) of a polygon (M,2), positive for a counter-clockwise one."""
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def convex_hull_2d(
-    xy: np.ndarray,
-    degenerate: str = "points",
-    pad: float = 1e-4,
-    min_area: float = 1e-10,
-    decimals: int | None = None,
-    from_lowest: bool = False,
-) -> np.ndarray:
-    """Convex hull of (N,2) points, counter-clockwise (M,2), collinear points dropped (qhull).
-
-    Degenerate input (fewer than three distinct points, all collinear) gives, with
-    ``degenerate="points"``, the distinct points; with ``degenerate="box"``, the axis-aligned
-    bounding box grown by ``pad`` (m), which is also what a hull of less than ``min_area``
-    (m^2) gives (a footprint must have an inside). ``box`` of no points is a ValueError.
-    ``decimals`` rounds the points first (nearly equal points become one); ``from_lowest``
-    starts the polygon at its vertex of lowest x (then y), so that code that takes every
-    k-th vertex gets the same ones whatever order the points came in."""
-    if degenerate not in ("points", "box"):
-        raise ValueError(f"degenerate must be 'points' or 'box', got {degenerate!r}")
-    p = np.asarray(xy, dtype=float).reshape(-1, 2)
-    if decimals is not None:
-        p = np.unique(np.round(p, decimals), axis=0)
-    hull = None
-    if len(p) >= 3:
-        from scipy.spatial import ConvexHull, QhullError
-
-        try:
-            hull = p[ConvexHull(p).vertices]  # qhull gives 2-D hull vertices counter-clockwise
-        except (QhullError, ValueError):
-            hull = None
-    if hull is not None and from_lowest:
-        hull = np.roll(hull, -int(np.lexsort((hull[:, 1], hull[:, 0]))[0]), axis=0)
-    if degenerate == "points":
-        return hull if hull is not None else np.unique(p, axis=0)
-    if hull is not None and polygon_area(hull) > min_area:
-        return hull
-    if len(p) == 0:
-        raise ValueError("convex_hull_2d: no points")
-    lo, hi = p.min(axis=0) - pad, p.max(axis=0) + pad
-    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-
-
-def pull_towards_centroid(poly: np.ndarray, margin: float) -> np.ndarray:
-    """Move the vertices of a convex polygon towards their mean by ``margin`` metres each
-    (at most to half their distance). Not an inset by a distance (edges do not move by
-    ``margin``): that is ``fgs_core.placement.shrink_polygon``."""
-    poly = np.asarray(poly, dtype=float)
-    if len(poly) == 0 or margin <= 0:
-        return poly
-    c = poly.mean(axis=0)
-    d = poly - c
-    r = np.linalg.norm(d, axis=1, keepdims=True)
-    scale = np.maximum(r - margin, 0.5 * r) / np.maximum(r, 1e-12)
-    return c + d * scale
-
-
-def points_in_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Boolean mask of (N,2) points inside a convex counter-clockwise polygon (M,2)."""
-    xy = np.atleast_2d(np.asarray(xy, dtype=float))
-    poly = np.asarray(poly, dtype=float)
-    if len(poly) < 3:
-        return np.zeros(len(xy), dtype=bool)
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    e = b - a
-    rel = xy[:, None, :] - a[None, :, :]
-    cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
-    return np.all(cross >= -1e-12, axis=1)
-
-
 def urdf_origin(xyz: str | None, rpy: str | None) -> np.ndarray:
     """The 4x4 transform of a URDF ``<origin xyz=".." rpy="..">`` (strings as in the file,
     either may be None for zero): translation in metres, then fixed-axis roll, pitch, yaw in
@@ -227,64 +134,9 @@ def urdf_origin(xyz: str | None, rpy: str | None) -> np.ndarray:
     return T
 
 
-# --------------------------------------------------------------------------- meshes of collision geometry
-
-
-def hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (V,3), triangles (F,3)) of the convex hull of ``points``."""
-    from scipy.spatial import ConvexHull
-
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    try:
-        h = ConvexHull(pts)
-        used = np.unique(h.simplices)
-        remap = -np.ones(len(pts), dtype=int)
-        remap[used] = np.arange(len(used))
-        return pts[used], remap[h.simplices]
-    except Exception:  # flat point sets: their bounding box, 1 mm thick at least
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        hi = np.maximum(hi, lo + 1e-3)
-        return box_mesh(((lo + hi) / 2)[None], (hi - lo)[None])
-
-
-_CUBE_V = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
-_CUBE_F = np.array(
-    [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-     [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
-)
-
-
-def box_mesh(centers: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (8B,3), triangles (12B,3)) of B axis-aligned boxes of full ``sizes`` (B,3) at ``centers``."""
-    n = len(centers)
-    v = centers[:, None, :] + _CUBE_V[None] * np.asarray(sizes).reshape(-1, 1, 3)
-    f = _CUBE_F[None] + 8 * np.arange(n)[:, None, None]
-    return v.reshape(-1, 3), f.reshape(-1, 3)
-
-
 def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple[np.ndarray, np.ndarray]:
     """Boxes over the occupied ``voxel`` cells of ``points``, each vertical run of cells
     merged into one box that is the bounding box of the run's points grown by ``pad``
     (so the boxes hug the surface instead of filling whole cells): (centres (B,3), half
     extents (B,3)), sorted by cell (``voxel_boxes`` with ``columns=True``)."""
     return voxel_boxes(points, voxel, pad, columns=True)
-
-
-def column_mesh(
-    points: np.ndarray, voxel: float, min_z: float | None = None, min_points: int = 1
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Boxes hugging ``points`` (``column_boxes``) as a mesh: (vertices, triangles, box
-    centres (B,3)). ``min_z``: only the points above it (a container's walls without its
-    floor); ``min_points``: only cells holding at least this many points (drops stray
-    noisy points)."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    if min_z is not None:
-        pts = pts[pts[:, 2] > min_z]
-    if min_points > 1 and len(pts):
-        _, inv, counts = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0, return_inverse=True, return_counts=True)
-        pts = pts[counts[inv.reshape(-1)] >= min_points]
-    if len(pts) == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3))
-    centers, halves = column_boxes(pts, voxel)
-    v, f = box_mesh(centers, 2 * halves)
-    return v, f, centers

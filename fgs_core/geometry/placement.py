@@ -16,8 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.geometry import convex_hull_2d as _hull
-from fgs_core.geometry import polygon_area
+from fgs_core.geometry.polygons import convex_hull_2d as _hull
+from fgs_core.geometry.polygons import polygon_area
 from fgs_core.types import Relation, Scene, SceneObject, SupportSurface
 
 __all__ = [
@@ -53,7 +53,7 @@ __all__ = [
 def convex_hull_2d(points: np.ndarray, pad: float = 1e-4) -> np.ndarray:
     """Convex hull of (N,2) points as a CCW polygon (M,2). Degenerate input (fewer than three
     distinct points, or collinear points) gives the axis-aligned bounding box grown by ``pad``
-    (``fgs_core.geometry.convex_hull_2d`` with ``degenerate="box"``). The points are rounded
+    (``fgs_core.geometry.polygons.convex_hull_2d`` with ``degenerate="box"``). The points are rounded
     to the nanometre and the polygon starts at its lowest-x vertex: ``object_geometry`` keeps
     every k-th vertex of a large hull as the footprint's ring."""
     return _hull(points, degenerate="box", pad=pad, decimals=9, from_lowest=True)

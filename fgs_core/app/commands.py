@@ -15,42 +15,16 @@ import argparse
 import json
 import os
 import sys
-from dataclasses import dataclass
 from typing import Any, Callable, Iterable, NoReturn
 
-from fgs_core.interfaces import KINDS, ConfigError, FgsError
+from fgs_core.errors import ConfigError, FgsError
+from fgs_core.hookspecs import Command
+from fgs_core.interfaces import KINDS
 
 __all__ = [
-    "Command", "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
+    "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
     "run_dir", "choices", "save_plugins", "validated",
 ]
-
-
-@dataclass(frozen=True)
-class Command:
-    """One ``fgs NAME`` command.
-
-    ``help``: one line, listed by ``fgs --help`` and used as the description of ``fgs NAME --help``.
-    ``run``: returns the exit status (None or 0: success). With ``add_arguments``, fgs builds an
-    ``argparse.ArgumentParser(prog="fgs NAME", description=help)``, lets ``add_arguments`` add
-    to it (it may also set ``parser.epilog`` and ``parser.formatter_class``) and calls
-    ``run(namespace)``; without, ``run(argv)`` gets the arguments after NAME as a list and
-    parses them itself (``hydra_command`` for Hydra overrides).
-    """
-
-    name: str
-    help: str
-    run: Callable[[Any], "int | None"]
-    add_arguments: "Callable[[argparse.ArgumentParser], None] | None" = None
-
-    def __call__(self, argv: list[str]) -> int:
-        if self.add_arguments is None:
-            code = self.run(list(argv))
-        else:
-            parser = argparse.ArgumentParser(prog=f"fgs {self.name}", description=self.help)
-            self.add_arguments(parser)
-            code = self.run(parser.parse_args(argv))
-        return int(code or 0)
 
 
 def collect_commands(system: Any, builtin: Iterable[str]) -> "dict[str, tuple[Command, str]]":
@@ -62,10 +36,10 @@ def collect_commands(system: Any, builtin: Iterable[str]) -> "dict[str, tuple[Co
     out: dict[str, tuple[Command, str]] = {}
     for plugin, result in system.offered("fgs_add_commands"):  # in registration order
         if isinstance(result, Command) or not isinstance(result, (list, tuple)):
-            raise ConfigError(f"plugin {plugin!r}: fgs_add_commands must return a list of fgs_core.commands.Command, got {type(result).__name__}")
+            raise ConfigError(f"plugin {plugin!r}: fgs_add_commands must return a list of fgs_core.hookspecs.Command, got {type(result).__name__}")
         for command in result:
             if not isinstance(command, Command):
-                raise ConfigError(f"plugin {plugin!r}: fgs_add_commands returned {command!r}, not a fgs_core.commands.Command")
+                raise ConfigError(f"plugin {plugin!r}: fgs_add_commands returned {command!r}, not a fgs_core.hookspecs.Command")
             name = command.name
             if not isinstance(name, str) or not name or name.startswith("-") or any(c.isspace() for c in name):
                 raise ConfigError(f"plugin {plugin!r} adds a command named {name!r}; a name is one word, not starting with '-'")

@@ -1,5 +1,5 @@
-"""Free room on the table: an occupancy map of the places a moved object can rest, and why a
-forecast found none.
+"""Free room on the table: an occupancy map of the places a moved object can rest, and the
+room it leaves in a target region.
 
 ``occupancy_map`` lays a square grid of cells (``cell`` m) over an x,y box and, for each of a
 few yaws of the moved object, marks every cell centre where the object, its centroid put
@@ -8,7 +8,7 @@ there and turned by that yaw, would
 * leave the limits (its x,y footprint outside the workspace's x,y box), or
 * come closer than ``clearance`` (m) to another object's footprint.
 
-Footprints are the x,y convex hulls of the objects' points (``fgs_core.placement``). For two
+Footprints are the x,y convex hulls of the objects' points (``fgs_core.geometry.placement``). For two
 convex footprints the distance between the moved one placed at p and an obstacle B is the
 distance from p to the Minkowski sum B + (-P), P the moved footprint about its centroid, so
 each (obstacle, yaw) is one convex polygon and a cell test is one signed distance: the cell
@@ -17,9 +17,8 @@ obstacle covers each cell, so a failure can say by whom the room
 is taken (the nearest obstacle of each cell).
 
 ``room_report`` measures a target region on such a map (its area, how much of it lies
-outside the limits or is taken and by which objects) and ``reason_counts`` sorts the
-infeasible candidates' ``Score.reason`` strings into outside the workspace / outside the
-relation's band / into which neighbour; the pipeline puts both into a ``no_feasible_candidate``
+outside the limits or is taken and by which objects); the pipeline puts it, with the
+candidates' reasons counted (``fgs_core.app.failures``), into a ``no_feasible_candidate``
 episode's ``error`` and ``sampling`` record.
 
 Units: metres, radians; frame: the world (z up). numpy (and scipy's hull) only.
@@ -28,24 +27,21 @@ Units: metres, radians; frame: the world (z up). numpy (and scipy's hull) only.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from fgs_core.placement import (
+from fgs_core.geometry.placement import (
     ObjectGeometry,
-    candidate_geometry,
     convex_hull_2d,
     object_geometry,
     polygon_signed_distance,
     yaw_rotations,
-    yaw_transforms,
 )
 from fgs_core.types import Scene
 
-__all__ = ["minkowski_sum", "OccupancyMap", "occupancy_map", "relation_energies", "room_report", "reason_counts", "describe_failure"]
+__all__ = ["minkowski_sum", "OccupancyMap", "occupancy_map", "room_report"]
 
 
 def minkowski_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -151,24 +147,6 @@ def occupancy_map(
     return OccupancyMap(centers, float(cell), yaws, inside, owner, tuple(o.id for o in obstacles), float(clearance))
 
 
-def relation_energies(scene: Scene, task, moved: ObjectGeometry, xy: np.ndarray, yaw: np.ndarray, rest_z: float,
-                      base_yaw: float = 0.0) -> np.ndarray:
-    """(K,) the energy (m) of ``task``'s placement relation (``fgs_core.relations.primary_relation``,
-    its registered kind's ``energy``) for the object's centroid at (xy, rest_z) turned by
-    ``yaw``; zeros when the task has none."""
-    from fgs_core.relations import EnergyContext, primary_relation, relation_kind, resolve_params
-
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    rel = primary_relation(task)
-    if rel is None or len(xy) == 0:
-        return np.zeros(len(xy))
-    spec = relation_kind(rel.kind)
-    ref = scene.object(rel.reference) if rel.reference else None
-    T = yaw_transforms(moved.centroid, np.c_[xy, np.full(len(xy), rest_z)], np.asarray(yaw, dtype=float).reshape(-1))
-    e = np.asarray(spec.energy(candidate_geometry(moved, T), ref, resolve_params(rel), EnergyContext(scene=scene, base_yaw=base_yaw)), dtype=float)
-    return np.nan_to_num(e, nan=1e3, posinf=1e3)
-
-
 def room_report(occ: OccupancyMap, in_region: np.ndarray) -> dict:
     """What ``occ`` says about the cells of a target region, ``in_region`` (Y,N) (a cell of
     the region at a yaw: the relation holds there, ignoring the other objects).
@@ -203,70 +181,3 @@ def room_report(occ: OccupancyMap, in_region: np.ndarray) -> dict:
         "occupied_m2": float(occupied.sum() * a),
         "occupied_by": {k: float(v) for k, v in sorted(by.items(), key=lambda kv: -kv[1])},
     }
-
-
-_COLLISION = re.compile(r"collision with (.+?) \(")
-_RELATION = re.compile(r"relation violated: (E_[a-z0-9_]+)=")
-
-
-def reason_counts(scores: Sequence) -> dict:
-    """How many infeasible ``Score``s gave each kind of reason: ``outside_workspace``,
-    ``relation`` (the relation's band/region: term -> count), ``collision`` (neighbour id ->
-    count), ``support``, ``other`` (reason text -> count). A candidate with several reasons
-    counts under each; ``infeasible`` is the number of infeasible candidates."""
-    out: dict = {"candidates": len(scores), "infeasible": 0, "outside_workspace": 0, "relation": {}, "collision": {}, "support": 0, "other": {}}
-    for s in scores:
-        if s.feasible:
-            continue
-        out["infeasible"] += 1
-        for part in [p.strip() for p in str(s.reason or "").split(";") if p.strip()] or ["(no reason given)"]:
-            m_col, m_rel = _COLLISION.search(part), _RELATION.search(part)
-            if part.startswith("outside the workspace"):
-                out["outside_workspace"] += 1
-            elif m_col:
-                out["collision"][m_col.group(1)] = out["collision"].get(m_col.group(1), 0) + 1
-            elif m_rel:
-                out["relation"][m_rel.group(1)] = out["relation"].get(m_rel.group(1), 0) + 1
-            elif part.startswith("unstable support"):
-                out["support"] += 1
-            else:
-                key = part.split(":")[0][:60]
-                out["other"][key] = out["other"].get(key, 0) + 1
-    return out
-
-
-def describe_failure(counts: dict, room: dict | None = None, relation: str | None = None, sampler: str | None = None,
-                     max_candidates: int | None = None) -> str:
-    """One line for a ``no_feasible_candidate`` episode: why the candidates failed
-    (``reason_counts``) and, when the sampler measured it, the room (``room_report``), with
-    what to try that this run did not use (``sampler``: its name; ``max_candidates``: its cap)."""
-    parts = []
-    if counts["outside_workspace"]:
-        parts.append(f"{counts['outside_workspace']} outside the workspace")
-    for term, n in sorted(counts["relation"].items(), key=lambda kv: -kv[1]):
-        parts.append(f"{n} outside the relation's band ({term} too high)")
-    for who, n in sorted(counts["collision"].items(), key=lambda kv: -kv[1]):
-        parts.append(f"{n} into {who}")
-    if counts["support"]:
-        parts.append(f"{counts['support']} unstable on their support")
-    for what, n in sorted(counts["other"].items(), key=lambda kv: -kv[1]):
-        parts.append(f"{n} {what}")
-    msg = f"no feasible candidate among {counts['candidates']}"
-    if parts:
-        msg += ": " + ", ".join(parts)
-    if room is not None:
-        where = f"the region of {relation!r}" if relation else "the target region"
-        cm2 = lambda m2: f"{m2 * 1e4:.0f} cm2"  # noqa: E731
-        msg += (f"; {where} covers {cm2(room['region_m2'])} of the table (cells of {room['cell_m'] * 100:g} cm, "
-                f"{room['yaws']} yaws, {room['clearance_m'] * 100:g} cm clearance): {cm2(room['free_m2'])} free, "
-                f"{cm2(room['outside_workspace_m2'])} outside the workspace, {cm2(room['occupied_m2'])} taken")
-        if room["occupied_by"]:
-            msg += " by " + ", ".join(f"{k} ({cm2(v)})" for k, v in room["occupied_by"].items())
-        if room["free_m2"] <= 0:
-            msg += "; no room: move or remove a neighbour, or loosen the relation's gaps (relations.<kind>.max_gap)"
-        else:
-            tries = [t for t, used in (("sampler=free_space", sampler == "free_space"), ("max_candidates=<more>", max_candidates is not None)) if not used]
-            msg += ("; room exists: try " + " or ".join(tries)) if tries else (
-                "; room exists, but the candidates drawn there all failed as counted above (a reference whose "
-                "reconstruction fills its own inside shows in detections.png and scene.ply)")
-    return msg

@@ -50,7 +50,7 @@ from typing import Literal
 
 import numpy as np
 
-from fgs_core.geometry import convex_hull_2d, points_in_polygon, pull_towards_centroid
+from fgs_core.geometry.polygons import convex_hull_2d, points_in_polygon, pull_towards_centroid
 from fgs_core.types import SupportSurface
 
 __all__ = ["SupportEstimate", "estimate_supports", "height_map"]

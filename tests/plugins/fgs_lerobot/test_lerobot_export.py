@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 
-from fgs_core.bench import append_result
-from fgs_core.interfaces import ConfigError
-from fgs_core.lerobot_export import CAMERA, as_executed, episode_frames, export_lerobot
-from fgs_core.recorder import save_png
-from fgs_core.trajectory import read_trajectory, write_trajectory
+from fgs_core.app.bench import append_result
+from fgs_core.errors import ConfigError
+from fgs_lerobot.export import CAMERA, as_executed, episode_frames, export_lerobot
+from fgs_core.app.recorder import save_png
+from fgs_core.app.trajectory import read_trajectory, write_trajectory
 from fgs_core.types import EpisodeResult, JointTrajectory, Outcome, Plan, PlanSegment
 
 pa = pytest.importorskip("pyarrow")
@@ -205,7 +205,7 @@ def test_no_executed_trial_is_a_one_line_error(tmp_path):
     with pytest.raises(ConfigError, match=r"none of the 2 trial\(s\) under .* executed a plan \(planning: 2\)"):
         export_lerobot([str(tmp_path / "b")], str(tmp_path / "ds"))
     assert not (tmp_path / "ds").exists() and not (tmp_path / "ds.partial").exists()
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "export", "lerobot", str(tmp_path / "b"), "--out", str(tmp_path / "ds")],
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "export", "lerobot", str(tmp_path / "b"), "--out", str(tmp_path / "ds")],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and out.stderr.startswith("fgs: error: none of the 2 trial(s)")
 
@@ -286,13 +286,13 @@ def test_lerobot_loader_opens_the_export(tmp_path):
 @pytest.mark.slow
 def test_export_of_a_real_benchmark(tmp_path):
     bench = tmp_path / "bench"
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "bench", "trials=2", f"hydra.run.dir={bench}", "save_scene=false",
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "bench", "trials=2", f"hydra.run.dir={bench}", "save_scene=false",
                           "num_candidates=32", "representation=pointcloud"], capture_output=True, text=True, timeout=1200)
     assert out.returncode == 0, out.stderr[-3000:]
     records = [json.loads(line) for line in (bench / "results.jsonl").read_text().splitlines() if line.strip()]
     ran = [r for r in records if r["plan"]["status"] == "ok" and "execution" in r["timings_s"]]
     assert ran, [r["failure_reason"] for r in records]
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "export", "lerobot", str(bench), "--out", str(tmp_path / "ds")],
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "export", "lerobot", str(bench), "--out", str(tmp_path / "ds")],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert f"wrote {len(ran)} episode(s)" in out.stdout and "with camera images" in out.stdout

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 
 __all__ = ["SupportPlaneOptions", "SupportPlaneError", "PlaneCandidate", "SupportPlane", "extract_planes", "choose_support_plane",
            "outside_polygon", "check_scene_below_camera", "fit_plane_trimmed"]
@@ -293,7 +293,7 @@ def _patches(points, centre, normal, inl, thr, opts):
 
 
 def _hull(xy: np.ndarray) -> np.ndarray:
-    from fgs_core.geometry import convex_hull_2d
+    from fgs_core.geometry.polygons import convex_hull_2d
 
     if len(xy) > 20000:
         xy = xy[:: len(xy) // 20000 + 1]

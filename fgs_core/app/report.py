@@ -1,7 +1,7 @@
 """``fgs report``: the paper's Table I layout from the summaries of a multirun.
 
 Tasks are column groups, variants columns, and the metric rows of the paper follow. The
-layout and the paper's own numbers (real UR5, 25 trials) are data, ``fgs_core/data/
+layout and the paper's own numbers (real UR5, 25 trials) are data, ``fgs_core/app/data/
 paper_table1.yaml`` (``fgs report --paper FILE`` takes another paper's), printed beside ours
 (simulation), labelled.
 Summaries that share a variant (a sweep over ``env=...`` or ``sampler=...`` without an
@@ -22,7 +22,7 @@ PAPER_TABLE = os.path.join(os.path.dirname(__file__), "data", "paper_table1.yaml
 
 @dataclass(frozen=True)
 class PaperTable:
-    """A paper's table as data (``fgs_core/data/paper_table1.yaml`` is the default): the task
+    """A paper's table as data (``fgs_core/app/data/paper_table1.yaml`` is the default): the task
     order and titles, the metric rows (title, summary key or ``rate``, decimals), the paper's
     figures per task and variant, its number of trials and the label of its columns."""
 
@@ -37,7 +37,7 @@ class PaperTable:
 
 def load_paper_table(path: str | None = None) -> PaperTable:
     """The table layout and the paper's figures from ``path`` (YAML, the layout of
-    ``fgs_core/data/paper_table1.yaml``); a ``ValueError`` naming the file and the field for a
+    ``fgs_core/app/data/paper_table1.yaml``); a ``ValueError`` naming the file and the field for a
     malformed one."""
     import yaml
 

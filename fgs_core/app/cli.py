@@ -1,9 +1,9 @@
 """The ``fgs`` command.
 
 ``fgs run``, ``fgs bench`` and ``fgs ground`` are Hydra apps over ``conf/config.yaml``: they take
-overrides (``planner=placo seed=3``) and ``-m`` for multiruns. ``fgs report``, ``fgs merge``,
-``fgs export`` and ``fgs plugins`` read files and the registry, so they take plain options.
-Plugins add the other commands (``fgs capture``, ``fgs view``, ``fgs calibrate``...) through the
+overrides (``planner=placo seed=3``) and ``-m`` for multiruns. ``fgs report``, ``fgs merge``
+and ``fgs plugins`` read files and the registry, so they take plain options.
+Plugins add the other commands (``fgs capture``, ``fgs view``, ``fgs calibrate``, ``fgs export``...) through the
 ``fgs_add_commands`` hook; this module imports no plugin.
 """
 
@@ -19,8 +19,7 @@ from typing import Any
 # export OPENBLAS_NUM_THREADS yourself to choose otherwise.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from fgs_core.commands import (  # noqa: E402
-    Command,
+from fgs_core.app.commands import (  # noqa: E402
     collect_commands,
     error as _err,
     hydra_app as _hydra_app,
@@ -31,13 +30,14 @@ from fgs_core.commands import (  # noqa: E402
     save_plugins as _save_plugins,
     validated as _validated,
 )
-from fgs_core.interfaces import KINDS, FgsError  # noqa: E402
+from fgs_core.errors import FgsError  # noqa: E402
+from fgs_core.hookspecs import Command  # noqa: E402
+from fgs_core.interfaces import KINDS  # noqa: E402
 
 COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
     "bench": "Run N seeded trials of a task; append results.jsonl, write summary.json and table.md; resumes.",
     "merge": "Pool benchmark runs split by seed (shards, or an extension run later) into one bench directory per task and variant.",
-    "export": "Write the executed trials of benchmark runs as a robot-learning dataset (lerobot: the LeRobot v3.0 format).",
     "report": "Gather the summary.json files of benchmark runs into the paper's Table I layout (markdown, CSV, plot).",
     "ground": "Ground an instruction in the scene of a task and print the TaskSpec as JSON.",
     "plugins": "List every registered component by kind and every relation kind, with its plugin and distribution.",
@@ -49,6 +49,7 @@ _PLUGIN_COMMANDS = {
     "capture": ("fgs_recorded", "pip install forecast-gs"),
     "view": ("fgs_viewer", "pip install 'forecast-gs[viewer]'"),
     "calibrate": ("fgs_calibrate", "pip install 'forecast-gs[calibrate]'"),
+    "export": ("fgs_lerobot", "pip install forecast-gs"),
 }
 
 _ground_instruction: str | None = None
@@ -90,15 +91,15 @@ def episode_summary(result: Any) -> str:
 
 
 def _task_run(cfg: Any) -> None:
-    from fgs_core.pipeline import build_components, run_episode
-    from fgs_core.runlock import locked
+    from fgs_core.app.pipeline import build_components, run_episode
+    from fgs_core.app.runlock import locked
 
     system = _system()
     run_dir = _run_dir()
-    from fgs_core import progress
+    from fgs_core.app import progress
 
-    if progress.enabled() and not _is_multirun() and system.pm.get_plugin("fgs_core.progress") is None:
-        system.pm.register(progress.StageReporter(), name="fgs_core.progress")
+    if progress.enabled() and not _is_multirun() and system.pm.get_plugin("fgs_core.app.progress") is None:
+        system.pm.register(progress.StageReporter(), name="fgs_core.app.progress")
     try:
         with locked(run_dir) as lock:  # a second fgs run into this directory is refused
             if lock.note:
@@ -119,7 +120,7 @@ def _task_run(cfg: Any) -> None:
 
 
 def _task_bench(cfg: Any) -> None:
-    from fgs_core.bench import run_bench
+    from fgs_core.app.bench import run_bench
 
     system = _system()
     run_dir = _run_dir()
@@ -136,8 +137,8 @@ def _task_bench(cfg: Any) -> None:
 
 
 def _task_ground(cfg: Any) -> None:
-    from fgs_core.interfaces import GroundingError
-    from fgs_core.pipeline import instantiate_component
+    from fgs_core.errors import GroundingError
+    from fgs_core.app.pipeline import instantiate_component
 
     cfg = _validated(cfg)
     task = cfg.get("task")
@@ -212,14 +213,14 @@ def _cmd_plugins(argv: list[str]) -> None:
 def _cmd_report(argv: list[str]) -> None:
     import argparse
 
-    from fgs_core.report import write_report
+    from fgs_core.app.report import write_report
 
     ap = argparse.ArgumentParser(prog="fgs report", description=COMMANDS["report"])
     ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench or multirun directories (searched for summary.json)")
     ap.add_argument("--out", default=None, help="output directory (default: the first DIR)")
     ap.add_argument("--no-paper", action="store_true", help="leave out the paper's numbers")
     ap.add_argument("--paper", default=None, metavar="FILE",
-                    help="another paper's table (YAML in the layout of fgs_core/data/paper_table1.yaml, the default)")
+                    help="another paper's table (YAML in the layout of fgs_core/app/data/paper_table1.yaml, the default)")
     ap.add_argument("--against", default=None, metavar="COLUMN",
                     help="also compare every column's successes with this column's (e.g. rekep): difference and Fisher's exact p, per task and pooled")
     args = ap.parse_args(argv)
@@ -236,7 +237,7 @@ def _cmd_report(argv: list[str]) -> None:
 def _cmd_merge(argv: list[str]) -> None:
     import argparse
 
-    from fgs_core.merge import merge_runs
+    from fgs_core.app.merge import merge_runs
 
     ap = argparse.ArgumentParser(
         prog="fgs merge",
@@ -256,34 +257,6 @@ def _cmd_merge(argv: list[str]) -> None:
         print(f"{s['dir']}: {s['task']}/{s['variant']} {s['successes']}/{s['trials']} (seeds {seeds[0]}..{seeds[-1]}, from {len(s['merged_from'])} run(s))")
         for note in s.get("notes", []):
             print(f"  note: {note}")
-
-
-def _cmd_export(argv: list[str]) -> None:
-    import argparse
-
-    ap = argparse.ArgumentParser(
-        prog="fgs export",
-        description=COMMANDS["export"],
-        epilog="One episode per executed trial: the planned joint trajectory sampled at --fps (observation.state, action), "
-        "the evaluation camera's images before and after the motion, the instruction as the task, success per episode "
-        "and next.success on its last frame. Trials that did not execute are counted and left out. docs/datasets.md says more.",
-    )
-    ap.add_argument("format", choices=["lerobot"], help="the dataset format")
-    ap.add_argument("dirs", nargs="+", metavar="DIR", help="bench, merged or run directories (searched for results.jsonl and episode.json)")
-    ap.add_argument("--out", required=True, help="a new or empty folder for the dataset (LeRobotDataset(repo_id, root=OUT) opens it)")
-    ap.add_argument("--fps", type=int, default=30, help="frames per second at which the trajectory is sampled (default 30)")
-    ap.add_argument("--no-images", action="store_true", help="leave the camera images out")
-    args = ap.parse_args(argv)
-    from fgs_core.lerobot_export import export_lerobot
-
-    done = export_lerobot(args.dirs, args.out, fps=args.fps, images=not args.no_images)
-    for note in done["notes"]:
-        print(f"note: {note}")
-    skipped = sum(done["skipped"].values())
-    why = f" ({', '.join(f'{k}: {v}' for k, v in sorted(done['skipped'].items()))})" if skipped else ""
-    print(f"wrote {done['episodes']} episode(s), {done['frames']} frames at {done['fps']} fps, {done['tasks']} task(s), "
-          f"{'with' if done['images'] else 'without'} camera images, to {done['out']}; "
-          f"left out {skipped} of {done['trials']} trial(s) that did not execute{why}")
 
 
 def _plugin_commands() -> dict[str, Command]:
@@ -368,8 +341,6 @@ def _main(argv: list[str] | None = None) -> None:
             return _cmd_report(rest)
         if cmd == "merge":
             return _cmd_merge(rest)
-        if cmd == "export":
-            return _cmd_export(rest)
         if "-h" in rest or "--help" in rest:
             return _print_help(cmd)
         if cmd == "ground":

@@ -1,7 +1,7 @@
 """Refining each camera's x, y and heading by aligning the views with one another
 (``refine_cameras.enabled=true``).
 
-Re-levelling on the table (``fgs_core.extrinsics``) corrects a camera's tilt and height; a
+Re-levelling on the table (``fgs_core.geometry.extrinsics``) corrects a camera's tilt and height; a
 plane says nothing about its horizontal position or its heading (yaw). Those errors show in
 what the cameras see together: the sides of the objects. Seen through their reported poses,
 two cameras put the same apple a centimetre apart. This module moves each camera, in x, y
@@ -32,7 +32,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from fgs_core.geometry import backproject
+from fgs_core.geometry.points import backproject
 from fgs_core.types import Observation
 
 __all__ = ["align_cameras", "align_to_robot"]

@@ -17,7 +17,7 @@ import json
 import os
 import shutil
 
-from fgs_core.bench import RESULTS, read_results, summarize, write_summary
+from fgs_core.app.bench import RESULTS, read_results, summarize, write_summary
 
 
 def _results_files(dirs: list[str], out_dir: str) -> list[str]:

@@ -7,7 +7,7 @@ from, runs the detector, and returns the observation with the new detections plu
 for ``episode.json``. Numpy only; the detector and labeller are whatever the config built.
 
 A detector may also say what it took as the table and what it dropped, for ``detections.png``
-(``fgs_core.detection_image``): the observation it returns carries, in
+(``fgs_core.app.detection_image``): the observation it returns carries, in
 ``metadata[GEOMETRY_KEY]`` (``"detection_geometry"``), a mapping with any of
 
 * ``"table"``: ``{"point": [x, y, z], "normal": [nx, ny, nz], "polygon": [[x, y], ...] or
@@ -24,7 +24,7 @@ import dataclasses
 import re
 from typing import Any, Sequence
 
-from fgs_core.interfaces import ConfigError, ObservationError
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.types import Observation, UNNAMED_PREFIX
 
 __all__ = ["GEOMETRY_KEY", "detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record", "unnamed_labels", "distinct_unnamed", "is_unnamed"]

@@ -45,8 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.bench import RESULTS, read_results
-from fgs_core.interfaces import ConfigError
+from fgs_core.app.bench import RESULTS, read_results
+from fgs_core.errors import ConfigError
 
 __all__ = ["CODEBASE_VERSION", "DATASET_EXTRA", "Trial", "find_trials", "executed", "as_executed", "episode_frames", "export_lerobot"]
 
@@ -134,7 +134,7 @@ def _robot_type(trial: Trial) -> str | None:
 
 
 def _read_trajectory(trial: Trial) -> dict:
-    from fgs_core.trajectory import read_trajectory
+    from fgs_core.app.trajectory import read_trajectory
 
     name = (trial.record.get("files") or {}).get("trajectory_json", "trajectory.json")
     path = os.path.join(trial.trial_dir, name)

@@ -13,7 +13,7 @@ Written here, into ``context["run_dir"]``:
   ``ShowsOutcome``);
 * after ``detection``, when the stage ran (frames came without masks): ``detections.png``, each
   view with the instances' masks, labels, the table outline and the dropped points
-  (``save_images`` and ``save_detections``; ``fgs_core.detection_image``), and
+  (``save_images`` and ``save_detections``; ``fgs_core.app.detection_image``), and
   ``observed.ply``, the observation's points with the instance of each, one per 4 mm voxel
   (``save_scene``: what ``fgs view RUN_DIR --name`` offers to add a missed object from);
 * after ``representation``: ``scene.ply`` (``save_scene``; a scene that cannot export skips it);
@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from fgs_core.hookspecs import hookimpl
-from fgs_core.interfaces import EvalCamera, FgsError, ShowsOutcome
+from fgs_core.interfaces import EvalCamera, ShowsOutcome
+from fgs_core.errors import FgsError
 
 __all__ = ["fgs_after_stage", "save_png"]
 
@@ -54,7 +55,7 @@ def _option(context: dict, key: str) -> bool:
 def _forecast_image(context: dict, forecast) -> None:
     if not _option(context, "save_images"):
         return
-    from fgs_core.forecast_image import render_forecast_grid
+    from fgs_core.app.forecast_image import render_forecast_grid
 
     env, obs = context.get("env"), context.get("observation")
     camera = (env.eval_camera if isinstance(env, EvalCamera) else None) or obs.frames[0].camera
@@ -73,12 +74,12 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
         files[name[:-4]] = save_png(env.eval_image(), run_dir, name)
     elif stage == "detection" and context.get("detection") is not None and result is not None:
         if _option(context, "save_images") and _option(context, "save_detections"):
-            from fgs_core.detection_image import render_detections
+            from fgs_core.app.detection_image import render_detections
 
             render_detections(result, os.path.join(run_dir, "detections.png"))
             files["detections"] = "detections.png"
         if _option(context, "save_scene"):  # the points `fgs view RUN_DIR --name` offers to add a missed object from
-            from fgs_core.detection_image import write_observed_points
+            from fgs_core.app.detection_image import write_observed_points
 
             write_observed_points(result, os.path.join(run_dir, "observed.ply"))
             files["observed"] = "observed.ply"
@@ -101,7 +102,7 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
     elif stage == "planning":
         _forecast_image(context, context["forecast"])
         if result is not None and result.ok:
-            from fgs_core.trajectory import write_trajectory
+            from fgs_core.app.trajectory import write_trajectory
 
             paths = write_trajectory(result, os.path.join(run_dir, "trajectory"))
             files.update({k: os.path.basename(v) for k, v in paths.items()})

@@ -20,19 +20,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fgs_core.interfaces import (
-    ChecksEnv,
-    Closeable,
-    ConfigError,
-    DetectionError,
-    EnvBound,
-    FgsError,
-    GroundingError,
-    MayNotExecute,
-    NeedsDetections,
-    NeedsScorer,
-    NounSource,
-)
+from fgs_core.interfaces import ChecksEnv, Closeable, EnvBound, MayNotExecute, NeedsDetections, NeedsScorer, NounSource
+from fgs_core.errors import ConfigError, DetectionError, FgsError, GroundingError
 from fgs_core.registry import PluginSystem
 from fgs_core.relations import check_configured_params, with_configured_params
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
@@ -147,7 +136,7 @@ class _StageTimer:
         if self.system is not None:
             self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
         else:  # no plugin system: the built-in recorder still writes the episode's files
-            from fgs_core import recorder
+            from fgs_core.app import recorder
 
             recorder.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
 
@@ -220,7 +209,7 @@ def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Obser
     """``refine_cameras``: each camera against the arm it sees (``robot``, where the planner
     knows the arm and the observation has its joint state), then the cameras the arm did not
     place against the others (``views``). One record per camera and method."""
-    from fgs_core.alignment import align_cameras, align_to_robot
+    from fgs_core.geometry.alignment import align_cameras, align_to_robot
     from fgs_core.interfaces import RobotAppearance, RobotSurface
 
     limits = {k: float(refine[k]) for k in ("max_shift_m", "max_yaw_deg") if refine.get(k) is not None}
@@ -262,7 +251,7 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             if isinstance(level, bool):  # level_cameras=true on the command line
                 level = {"enabled": level}
             if level is not None and level.get("enabled", False):
-                from fgs_core.extrinsics import level_cameras_on_table
+                from fgs_core.geometry.extrinsics import level_cameras_on_table
 
                 limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
                 obs, result.camera_corrections = level_cameras_on_table(obs, **limits)
@@ -390,10 +379,10 @@ def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list,
 
 def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: dict | None, sampler: str = "") -> tuple[str, dict]:
     """The error and ``sampling`` record of a ``no_feasible_candidate`` episode: the infeasible
-    candidates' reasons counted (``fgs_core.occupancy.reason_counts``) and, from a sampler that
+    candidates' reasons counted (``fgs_core.app.failures.reason_counts``) and, from a sampler that
     can measure it (``DescribesRoom``), the room in its target region."""
     from fgs_core.interfaces import DescribesRoom
-    from fgs_core.occupancy import describe_failure, reason_counts
+    from fgs_core.app.failures import describe_failure, reason_counts
     from fgs_core.relations import primary_relation
 
     record = dict(sampling or {})
@@ -424,8 +413,8 @@ def observed_task(obs, configured: str) -> str:
 
 
 def _detect(cfg: Any, c: Components, obs, instruction: str):
-    """The detection stage (``fgs_core.detection``): masks for the frames without them."""
-    from fgs_core.detection import run_detection
+    """The detection stage (``fgs_core.app.detection``): masks for the frames without them."""
+    from fgs_core.app.detection import run_detection
 
     opts = cfg.get("detection") or {}
     nouns = c.grounder.nouns(instruction) if isinstance(c.grounder, NounSource) else []
@@ -445,9 +434,9 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         detector_name=_component_name(cfg, "detector"),
         available=available,
     )
-    if opts.get("names"):  # names a person gave in `fgs view RUN_DIR --name` (fgs_core/names_file.py)
-        from fgs_core.detection import detection_record, unnamed_labels
-        from fgs_core.names_file import apply_edits, apply_names, read_names_file
+    if opts.get("names"):  # names a person gave in `fgs view RUN_DIR --name` (fgs_core/app/names_file.py)
+        from fgs_core.app.detection import detection_record, unnamed_labels
+        from fgs_core.app.names_file import apply_edits, apply_names, read_names_file
 
         path = str(opts["names"])
         match_m = float(opts.get("name_match_m", 0.04))

@@ -5,7 +5,7 @@ One tile per frame: the image dimmed, each instance's mask in its own colour (on
 (the name, or ``object_<k>``) written at the mask, the chosen table plane's outline projected
 into the view (yellow), and the points the detector dropped as outside the table (grey dots
 with a dark centre). The table and the dropped points come from the observation's
-``metadata["detection_geometry"]`` (``fgs_core.detection``) when the detector put them there;
+``metadata["detection_geometry"]`` (``fgs_core.app.detection``) when the detector put them there;
 without them the masks and labels are drawn alone. Numpy and PIL.
 """
 
@@ -167,7 +167,7 @@ def render_detections(obs: Observation, path: str, geometry: Mapping[str, Any] |
     from PIL import Image, ImageDraw
 
     if geometry is None:
-        from fgs_core.detection import GEOMETRY_KEY
+        from fgs_core.app.detection import GEOMETRY_KEY
 
         geometry = dict(obs.metadata or {}).get(GEOMETRY_KEY) or {}
     outline = table_outline_world(dict(geometry.get("table") or {}))
@@ -203,7 +203,7 @@ def observed_points(obs: Observation, voxel: float = 0.004) -> tuple[np.ndarray,
     """The observation's valid-depth points inside its workspace, one per ``voxel`` (metres;
     the first point met): world points (N,3), colours (N,3) uint8 and the ``instance_id`` of
     the detection that holds each one's pixel (-1: none, or a detection without an id)."""
-    from fgs_core.geometry import backproject, voxel_ids
+    from fgs_core.geometry.points import backproject, voxel_ids
 
     P, C, I = [], [], []
     for frame in obs.frames:
@@ -231,7 +231,7 @@ def write_observed_points(obs: Observation, path: str, voxel: float = 0.004) -> 
     """``observed.ply``: ``observed_points`` as a binary PLY (``x y z`` float32, ``red green
     blue`` uchar, ``instance`` int32: the detection's ``instance_id``, -1 none); what
     ``fgs view RUN_DIR --name`` offers a person to add the objects the detector missed."""
-    from fgs_core.ply import write_vertices
+    from fgs_core.geometry.ply import write_vertices
 
     P, C, I = observed_points(obs, voxel)
     tmp = path + ".tmp.ply"

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from typing import Iterator
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 
 __all__ = ["LOCK_NAME", "RunDirLocked", "RunLock", "locked"]
 

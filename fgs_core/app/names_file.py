@@ -40,7 +40,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.types import Observation
 
 __all__ = ["FORMAT", "NameEntry", "AddedEntry", "MergedEntry", "NamesFile", "read_names", "read_names_file", "write_names",
@@ -194,7 +194,7 @@ def instance_centroids(obs: Observation) -> tuple[list[list[tuple[int, int]]], n
     """The observation's instances (see ``_groups``) and the centroid of each one's masked,
     valid-depth pixels back-projected to the world frame ((K,3), NaN for an instance with no
     valid pixel)."""
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
 
     groups, _ = _groups(obs)
     cents = np.full((len(groups), 3), np.nan)
@@ -250,7 +250,7 @@ def _carve(obs: Observation, entry: AddedEntry, instance_id: int, min_px: int) -
     the pixels it got per frame and the labels of the detections it took pixels from."""
     from scipy.spatial import cKDTree
 
-    from fgs_core.geometry import backproject
+    from fgs_core.geometry.points import backproject
     from fgs_core.types import UNNAMED_PREFIX, Detection
 
     pts = np.asarray(entry.points, float).reshape(-1, 3)

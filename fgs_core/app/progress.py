@@ -1,7 +1,7 @@
 """What ``fgs run`` shows on a terminal while an episode runs: each stage as it starts and its
 time when it ends, on stderr. Registered by ``fgs run`` only when stderr is a terminal (and
 ``FGS_PROGRESS`` is not ``0``), so logs, pipes and multiruns stay as they were.
-Long stages draw their own bars (the Gaussian fit's iterations, ``fgs_core.progress.bar``)."""
+Long stages draw their own bars (the Gaussian fit's iterations, ``fgs_core.app.progress.bar``)."""
 
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.geometry import backproject, fit_plane
+from fgs_core.geometry.points import backproject, fit_plane
 from fgs_core.types import Observation, RGBDFrame
 
 

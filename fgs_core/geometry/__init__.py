@@ -1,0 +1,1 @@
+"""The geometry library: numpy and scipy only, importing nothing of the core but its contract (``fgs_core.types``, ``fgs_core.errors``...). A relation's direction or band is passed in, never looked up here."""

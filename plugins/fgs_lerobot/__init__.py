@@ -1,0 +1,1 @@
+"""fgs_lerobot: ``fgs export lerobot``, the executed trials of benchmark runs as a LeRobot dataset."""
