@@ -88,17 +88,17 @@ def _objects(cfg_overrides: list[str], representation: str, task: str, seeds: li
                 yield seed, str(d["instruction"]), Scene(objs, None, ws, float(d["table_height"]))
                 continue
             if c is None:
-                from fgs_core.app.pipeline import build_components
+                from fgs_core.app.pipeline import build_components, components_until
 
                 cfg = _compose(representation, task, cfg_overrides)
-                c = build_components(cfg)
-            obs = c.env.reset(seed)
-            instruction = c.env.instruction(seed)
-            if not all(f.detections for f in obs.frames):  # masks withheld (env=sim_nomask): the detection stage
-                from fgs_core.app.pipeline import _detect
+                c = build_components(cfg, components_until(cfg, "representation"))
+            from fgs_core.app.pipeline import Episode
 
-                obs, _ = _detect(cfg, c, obs, instruction)
-            scene = c.representation.build(obs, [c.features.extract(f) for f in obs.frames] if c.features is not None else None)
+            episode = Episode(cfg, c, seed=seed)  # observe, detection (masks withheld: env=sim_nomask), representation
+            result = episode.run(until="representation")
+            if result.failure_reason is not None:
+                raise SystemExit(f"{task} seed {seed}: {result.failure_reason}: {result.error}")
+            instruction, scene = result.instruction, episode.scene
             if path:
                 os.makedirs(cache, exist_ok=True)
                 np.savez_compressed(

@@ -49,7 +49,7 @@ def main() -> None:
 
     from hydra import compose, initialize_config_module
 
-    from fgs_core.app.pipeline import build_components
+    from fgs_core.app.pipeline import Episode, build_components
     from fgs_core.registry import get_plugin_system, register_configs
     from fgs_core.types import Forecast
 
@@ -63,13 +63,11 @@ def main() -> None:
     records = []
     try:
         for seed in _seeds(args.seeds):
-            obs = c.env.reset(seed)
-            feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
-            scene = c.representation.build(obs, feats)
-            task = c.grounder.ground(cfg.get("instruction") or c.env.instruction(seed), scene)
-            cands = c.sampler.sample(scene, task, int(cfg.num_candidates), np.random.default_rng(seed))
-            scores = c.scorer.score(scene, task, cands)
-            fc = Forecast.rank(cands, scores)
+            episode = Episode(cfg, c, seed=seed)  # the episode's stages up to the ranking
+            result = episode.run(until="scoring")
+            if result.failure_reason is not None:
+                raise SystemExit(f"seed {seed}: {result.failure_reason}: {result.error}")
+            scene, task, cands, scores, fc = episode.scene, episode.task, episode.candidates, episode.scores, episode.forecast
             gt = [c.env.check_candidate(x) for x in cands]
             ok = np.array([bool(g["success"]) for g in gt])
             feas = np.array([s.feasible for s in scores])

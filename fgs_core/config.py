@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
+from fgs_core.errors import ConfigError
+
 
 @dataclass
 class RobotConfig:
@@ -47,8 +49,6 @@ class RobotConfig:
 def resolve_urdf(spec: str) -> str:
     """Turn a ``RobotConfig.urdf`` value into a file path (imports airo_models/pybullet_data lazily)."""
     import os
-
-    from fgs_core.errors import ConfigError
 
     if spec.startswith("airo:"):
         try:
@@ -139,8 +139,6 @@ def component_options(config_class: type, options: Any, where: str) -> Any:
 
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
-
-    from fgs_core.errors import ConfigError
 
     given = {k: v for k, v in dict(options or {}).items() if k != "_target_"}
     fields = {f.name: f for f in dataclasses.fields(config_class) if f.name != "_target_"}

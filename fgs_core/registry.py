@@ -18,9 +18,11 @@ from typing import Any
 
 import pluggy
 
-from fgs_core import hookspecs
+from fgs_core import builtin, hookspecs
+from fgs_core.config import NoLogSettings, RootConfig
+from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.interfaces import KINDS
-from fgs_core.errors import ConfigError
+from fgs_core.types import Observation
 
 ENTRY_POINT_GROUP = "fgs.plugins"
 ENV_DISABLE_AUTOLOAD = "FGS_DISABLE_PLUGIN_AUTOLOAD"
@@ -68,8 +70,6 @@ class ComponentRegistry:
         """Register a plugin's own settings (a dataclass, no ``_target_``) as the config group
         ``group`` (option ``name``), for the root config's defaults list to select; the root
         config declares the groups it selects (``fgs_core.config.RootConfig``)."""
-        from fgs_core.config import RootConfig
-
         if group in KINDS or group not in {f.name for f in dataclasses.fields(RootConfig)}:
             raise ConfigError(
                 f"plugin {self._current_plugin[0]!r}: settings group {group!r} is not one of the root config's "
@@ -201,13 +201,9 @@ def _unknown_hooks(pm: pluggy.PluginManager, module: Any) -> list[str]:
 
 def build_plugin_system(extra_modules: list[str] | None = None, autoload: bool | None = None) -> PluginSystem:
     """Create a plugin manager, load plugins and collect their components (no global state)."""
-    from fgs_core import builtin
-    from fgs_core.app import recorder
-
     pm = pluggy.PluginManager(hookspecs.PROJECT_NAME)
     pm.add_hookspecs(hookspecs)
     pm.register(builtin, name="fgs_core.builtin")
-    pm.register(recorder, name="fgs_core.app.recorder")  # the episode's files; pm.set_blocked("fgs_core.app.recorder") turns it off
     loaded: list[dict] = []
     if autoload is None:
         autoload = os.environ.get(ENV_DISABLE_AUTOLOAD, "").strip().lower() not in ("1", "true", "yes")
@@ -271,8 +267,6 @@ def register_configs(system: PluginSystem) -> None:
     ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
-    from fgs_core.config import NoLogSettings, RootConfig
-
     cs = ConfigStore.instance()
     cs.store(name="fgs_schema", node=RootConfig, provider="forecast-gs")
     cs.store(group="log", name="none", node=NoLogSettings, provider="forecast-gs")  # the default; plugins add others
@@ -300,8 +294,6 @@ def load_recorded_observation(path: str, options: Any = None, system: PluginSyst
     ``ObservationError`` when the path is missing, when nobody recognises it (naming the
     plugins that load observations, and ``formats`` when given) or when a loader returns
     something other than an ``Observation``."""
-    from fgs_core.errors import ObservationError
-    from fgs_core.types import Observation
 
     if not path:
         raise ObservationError("no observation path given: set observation=PATH (a capture folder or transforms.json)")

@@ -29,16 +29,13 @@ import re
 import threading
 import warnings
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from fgs_core.errors import ConfigError
+from fgs_core.registry import PluginSystem, get_plugin_system
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
-
-if TYPE_CHECKING:  # pragma: no cover
-    from fgs_core.geometry.placement import CandidateGeometry, ObjectGeometry, TargetRegion
-    from fgs_core.registry import PluginSystem
 
 __all__ = [
     "Param",
@@ -157,8 +154,10 @@ class FinalState:
         return self._world(self.reference_pose, self.reference_hull)
 
 
-EnergyFn = Callable[["CandidateGeometry", "SceneObject | None", dict, EnergyContext], np.ndarray]
-RegionFn = Callable[[Scene, Relation, "ObjectGeometry", dict, RegionOptions], "TargetRegion"]
+# The geometry library's types (fgs_core.geometry.placement), which the contract does not import:
+# the candidates' CandidateGeometry, the moved object's ObjectGeometry, a TargetRegion.
+EnergyFn = Callable[[Any, "SceneObject | None", dict, EnergyContext], np.ndarray]
+RegionFn = Callable[[Scene, Relation, Any, dict, RegionOptions], Any]
 HoldsFn = Callable[[FinalState, dict], bool]
 
 SUPPORTS = ("inside", "on")
@@ -252,8 +251,6 @@ def _collect(system: "PluginSystem") -> dict[str, tuple[str, RelationKind]]:
 
 def _slot(system: "PluginSystem | None") -> dict[str, tuple[str, RelationKind]]:
     if system is None:
-        from fgs_core.registry import get_plugin_system
-
         system = get_plugin_system()
     with _lock:
         slot = _slots.get(id(system))

@@ -13,15 +13,13 @@ first use.
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
 from fgs_core.errors import ConfigError
 from fgs_core.interfaces import TextEncoder
-
-if TYPE_CHECKING:  # pragma: no cover
-    from fgs_core.registry import PluginSystem
+from fgs_core.registry import PluginSystem, get_plugin_system
 
 __all__ = ["embed_texts", "similarity", "text_dim", "text_encoder", "text_encoder_names", "text_encoder_factories"]
 
@@ -34,8 +32,6 @@ _slots: dict[int, tuple[Any, dict[str, tuple[str, Callable[..., TextEncoder]]], 
 def _system(system: "PluginSystem | None") -> "PluginSystem":
     if system is not None:
         return system
-    from fgs_core.registry import get_plugin_system
-
     return get_plugin_system()
 
 

@@ -20,12 +20,11 @@ import math
 import re
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Literal, Mapping, Sequence
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from fgs_core.interfaces import Camera as _Camera  # noqa: F401
+from fgs_core.errors import ConfigError
 
 __all__ = [
     "Bounds",
@@ -620,8 +619,6 @@ class Forecast:
     def checked_index(self, index: Any, source: str = "selector callback") -> int | None:
         """``index`` as a candidate index, or None; anything else (a bool, a float, out of
         range) raises ``ConfigError`` naming ``source``: what a person's answer must be."""
-        from fgs_core.errors import ConfigError
-
         if index is None:
             return None
         if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= int(index) < len(self.candidates):

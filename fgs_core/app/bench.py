@@ -20,6 +20,8 @@ import statistics
 import time
 from typing import Any, Iterable
 
+from fgs_core.app.pipeline import build_components, run_episode
+from fgs_core.app.runlock import locked
 from fgs_core.errors import ConfigError
 
 RESULTS = "results.jsonl"
@@ -189,7 +191,6 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
         raise ConfigError(f"trials={trials}: a benchmark needs at least one trial")
     if first < 0:
         raise ConfigError(f"first_seed={first}: seeds are trial indices, 0 or more")
-    from fgs_core.app.runlock import locked
 
     with locked(bench_dir, "bench directory") as lock:
         if lock.note:
@@ -200,8 +201,6 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
 
 
 def _run_bench_locked(cfg, container, digest, task, variant, trials, first, bench_dir, system, plugins, progress) -> dict:
-    from fgs_core.app.pipeline import build_components, run_episode
-
     results_path = os.path.join(bench_dir, RESULTS)
     torn = repair_results(results_path)
     if torn:

@@ -137,32 +137,26 @@ def _task_bench(cfg: Any) -> None:
 
 
 def _task_ground(cfg: Any) -> None:
-    from fgs_core.errors import GroundingError
-    from fgs_core.app.pipeline import instantiate_component
+    """The episode's stages up to grounding (``Episode.run(until="grounding")``: detection on
+    frames without masks, camera levelling and refinement when enabled, as ``fgs run``), then the
+    TaskSpec as JSON. Writes no files."""
+    from fgs_core.app.pipeline import Episode
 
-    cfg = _validated(cfg)
-    task = cfg.get("task")
-    from omegaconf import OmegaConf
-
+    episode = Episode(_validated(cfg), instruction=_ground_instruction or "")
     try:
-        env = instantiate_component(cfg, "env", task=OmegaConf.to_container(task, resolve=True), robot=OmegaConf.to_container(cfg.robot, resolve=True))
-        features = instantiate_component(cfg, "features")
-        representation = instantiate_component(cfg, "representation")
-        grounder = instantiate_component(cfg, "grounder")
+        result = episode.run(until="grounding")
     except FgsError as exc:
         _err(str(exc))
-    try:
-        obs = env.reset(int(cfg.seed))
-        feats = [features.extract(f) for f in obs.frames] if features is not None else None
-        scene = representation.build(obs, feats)
-        spec = grounder.ground(_ground_instruction or "", scene)
-    except GroundingError as exc:
-        extra = f"; candidates: {', '.join(exc.candidates)}" if exc.candidates else ""
-        _err(f"grounding failed: {exc}{extra}")
-    finally:
-        getattr(env, "close", lambda: None)()
-    out = spec.to_json()
-    out["scene_objects"] = [{"id": o.id, "label": o.label, "centroid": [round(float(x), 4) for x in o.centroid]} for o in scene.objects]
+    if result.failure_reason == "grounding":
+        exc = episode.grounding_error
+        extra = f"; candidates: {', '.join(exc.candidates)}" if exc is not None and exc.candidates else ""
+        _err(f"grounding failed: {result.error}{extra}")
+    if result.failure_reason is not None:
+        if result.traceback:
+            print(result.traceback, file=sys.stderr, end="")
+        _err(f"{result.failure_reason}: {result.error}")
+    out = episode.task.to_json()
+    out["scene_objects"] = [{"id": o.id, "label": o.label, "centroid": [round(float(x), 4) for x in o.centroid]} for o in episode.scene.objects]
     print(json.dumps(out, indent=2))
 
 

@@ -17,9 +17,11 @@ import os
 import sys
 from typing import Any, Callable, Iterable, NoReturn
 
+from fgs_core.config import RobotConfig
 from fgs_core.errors import ConfigError, FgsError
 from fgs_core.hookspecs import Command
 from fgs_core.interfaces import KINDS
+from fgs_core.registry import active_plugins, get_plugin_system, register_configs
 
 __all__ = [
     "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
@@ -61,8 +63,6 @@ def error(msg: str, code: int = 2) -> NoReturn:
 
 def plugin_system():
     """The process-wide plugin system, with every component in Hydra's ConfigStore."""
-    from fgs_core.registry import get_plugin_system, register_configs
-
     system = get_plugin_system()
     register_configs(system)
     return system
@@ -78,8 +78,6 @@ _HYDRA_HELP = """Overrides (Hydra):
 
 
 def _groups_help() -> str:
-    from fgs_core.registry import get_plugin_system
-
     reg = get_plugin_system().registry
     lines = ["Component groups (GROUP=OPTION):"]
     for kind in KINDS:
@@ -289,8 +287,6 @@ def save_plugins(run_dir: str, system) -> list[dict]:
     """Write the active plugins with distributions and versions beside Hydra's saved config."""
     from hydra.core.hydra_config import HydraConfig
 
-    from fgs_core.registry import active_plugins
-
     rows = active_plugins(system, choices())
     sub = HydraConfig.get().output_subdir
     target = os.path.join(run_dir, sub) if sub else run_dir
@@ -307,8 +303,6 @@ def validated(cfg: Any) -> Any:
     but empty)."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
-
-    from fgs_core.config import RobotConfig
 
     at_least = {"num_candidates": 1, "max_plan_attempts": 1, "trials": 1, "first_seed": 0, "seed": 0}
     for key, low in at_least.items():

@@ -15,6 +15,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from fgs_core.app.detection import GEOMETRY_KEY
+from fgs_core.geometry.ply import write_vertices
+from fgs_core.geometry.points import backproject, voxel_ids
 from fgs_core.types import CameraInfo, Observation
 
 __all__ = ["PALETTE", "instance_colours", "observed_points", "render_detections", "table_outline_world", "write_observed_points"]
@@ -167,8 +170,6 @@ def render_detections(obs: Observation, path: str, geometry: Mapping[str, Any] |
     from PIL import Image, ImageDraw
 
     if geometry is None:
-        from fgs_core.app.detection import GEOMETRY_KEY
-
         geometry = dict(obs.metadata or {}).get(GEOMETRY_KEY) or {}
     outline = table_outline_world(dict(geometry.get("table") or {}))
     dropped = geometry.get("dropped_points")
@@ -203,8 +204,6 @@ def observed_points(obs: Observation, voxel: float = 0.004) -> tuple[np.ndarray,
     """The observation's valid-depth points inside its workspace, one per ``voxel`` (metres;
     the first point met): world points (N,3), colours (N,3) uint8 and the ``instance_id`` of
     the detection that holds each one's pixel (-1: none, or a detection without an id)."""
-    from fgs_core.geometry.points import backproject, voxel_ids
-
     P, C, I = [], [], []
     for frame in obs.frames:
         pts, pix = backproject(frame.depth, frame.camera)
@@ -231,8 +230,6 @@ def write_observed_points(obs: Observation, path: str, voxel: float = 0.004) -> 
     """``observed.ply``: ``observed_points`` as a binary PLY (``x y z`` float32, ``red green
     blue`` uchar, ``instance`` int32: the detection's ``instance_id``, -1 none); what
     ``fgs view RUN_DIR --name`` offers a person to add the objects the detector missed."""
-    from fgs_core.geometry.ply import write_vertices
-
     P, C, I = observed_points(obs, voxel)
     tmp = path + ".tmp.ply"
     write_vertices(tmp, {"x": P[:, 0].astype(np.float32), "y": P[:, 1].astype(np.float32), "z": P[:, 2].astype(np.float32),

@@ -41,7 +41,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.errors import ConfigError
-from fgs_core.types import Observation
+from fgs_core.geometry.points import backproject
+from fgs_core.types import Detection, Observation, UNNAMED_PREFIX
 
 __all__ = ["FORMAT", "NameEntry", "AddedEntry", "MergedEntry", "NamesFile", "read_names", "read_names_file", "write_names",
            "instance_centroids", "apply_names", "apply_edits"]
@@ -194,8 +195,6 @@ def instance_centroids(obs: Observation) -> tuple[list[list[tuple[int, int]]], n
     """The observation's instances (see ``_groups``) and the centroid of each one's masked,
     valid-depth pixels back-projected to the world frame ((K,3), NaN for an instance with no
     valid pixel)."""
-    from fgs_core.geometry.points import backproject
-
     groups, _ = _groups(obs)
     cents = np.full((len(groups), 3), np.nan)
     for k, members in enumerate(groups):
@@ -250,9 +249,6 @@ def _carve(obs: Observation, entry: AddedEntry, instance_id: int, min_px: int) -
     the pixels it got per frame and the labels of the detections it took pixels from."""
     from scipy.spatial import cKDTree
 
-    from fgs_core.geometry.points import backproject
-    from fgs_core.types import UNNAMED_PREFIX, Detection
-
     pts = np.asarray(entry.points, float).reshape(-1, 3)
     tree = cKDTree(pts)
     floor = float(pts[:, 2].min()) - 0.5 * float(entry.radius_m)
@@ -298,8 +294,6 @@ def apply_edits(obs: Observation, added: Sequence[AddedEntry] = (), merged: Sequ
     met no view, the instance then not made) and ``merged`` (``{ids, name, instance_id}``, or
     ``unmatched`` with the nearest distance of each centroid). ``min_px``: fewer pixels in a
     view give it no mask there."""
-    from fgs_core.types import Detection
-
     if not float(match_m) > 0:
         raise ConfigError(f"detection.name_match_m must be > 0 metres, got {match_m}")
     ids = [int(d.instance_id) for f in obs.frames for d in (f.detections or ()) if d.instance_id >= 0]

@@ -1,10 +1,12 @@
-"""The one place that runs the stages in order.
+"""The episode runner, ``Episode``: the one place that runs the stages in order.
 
 observe -> detection (frames without masks only) -> representation (features + build) ->
 grounding -> sampling -> scoring -> selection -> planning (walking down the ranking) ->
 execution (execute + evaluate). Each stage is timed
 and followed by the ``fgs_after_stage`` hook. Expected failures end the episode with a
 ``failure_reason``; an exception inside a plugin is recorded with its traceback.
+``fgs run`` and ``fgs bench`` run whole episodes; ``fgs ground``, the planners' benchmark and
+the bench scripts run the same stages up to the one they need (``run(until=...)``).
 """
 
 from __future__ import annotations
@@ -20,10 +22,27 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fgs_core.interfaces import ChecksEnv, Closeable, EnvBound, MayNotExecute, NeedsDetections, NeedsScorer, NounSource
+from fgs_core.app import recorder
+from fgs_core.app.detection import detection_record, run_detection, unnamed_labels
+from fgs_core.app.failures import describe_failure, reason_counts
+from fgs_core.app.names_file import apply_edits, apply_names, read_names_file
 from fgs_core.errors import ConfigError, DetectionError, FgsError, GroundingError
-from fgs_core.registry import PluginSystem
-from fgs_core.relations import check_configured_params, with_configured_params
+from fgs_core.geometry.alignment import align_cameras, align_to_robot
+from fgs_core.geometry.extrinsics import level_cameras_on_table
+from fgs_core.interfaces import (
+    ChecksEnv,
+    Closeable,
+    DescribesRoom,
+    EnvBound,
+    MayNotExecute,
+    NeedsDetections,
+    NeedsScorer,
+    NounSource,
+    RobotAppearance,
+    RobotSurface,
+)
+from fgs_core.registry import PluginSystem, get_plugin_system
+from fgs_core.relations import check_configured_params, primary_relation, with_configured_params
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
 STAGES = ("observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
@@ -79,24 +98,54 @@ def instantiate_component(cfg: Any, kind: str, **extra: Any) -> Any:
         raise ConfigError(f"could not build the {kind} component ({target}): {cause or exc}") from exc
 
 
-def build_components(cfg: Any) -> Components:
-    """Instantiate every component of the config (heavy imports happen here)."""
+# The components each stage uses (the grounder also names the nouns the detection stage may
+# detect; the planner also places the arm's surface for ``refine_cameras.robot``).
+STAGE_COMPONENTS = {
+    "observe": ("env",),
+    "detection": ("labeller", "detector", "grounder", "features"),
+    "representation": ("features", "representation"),
+    "grounding": ("grounder",),
+    "sampling": ("sampler",),
+    "scoring": ("scorer",),
+    "selection": ("selector",),
+    "planning": ("planner",),
+    "execution": (),
+}
+
+
+def components_until(cfg: Any, until: str) -> set[str]:
+    """The component kinds the stages up to ``until`` use under ``cfg``."""
+    kinds = {k for stage in STAGES[: STAGES.index(until) + 1] for k in STAGE_COMPONENTS[stage]}
+    refine = cfg.get("refine_cameras")
+    if refine is True or (hasattr(refine, "get") and refine.get("enabled", False) and refine.get("robot", True)):
+        kinds.add("planner")
+    return kinds
+
+
+def build_components(cfg: Any, kinds: "set[str] | None" = None) -> Components:
+    """Instantiate the components of the config (heavy imports happen when they first run):
+    every kind, or only ``kinds`` (the others are None)."""
     check_configured_params(_plain(cfg.get("relations")))  # before anything is built
     task = _plain(cfg.get("task"))
     robot = _plain(cfg.get("robot"))
-    labeller = instantiate_component(cfg, "labeller")
+    wanted = set(Components.__dataclass_fields__) if kinds is None else set(kinds)
+
+    def build(kind: str, **extra: Any) -> Any:
+        return instantiate_component(cfg, kind, **extra) if kind in wanted else None
+
+    labeller = build("labeller")
     components = Components(
-        env=instantiate_component(cfg, "env", task=task, robot=robot),
+        env=build("env", task=task, robot=robot),
         labeller=labeller,
         # every detector is built with the configured labeller (or None) to name what it finds
-        detector=instantiate_component(cfg, "detector", labeller=labeller) if cfg.get("detector") is not None else None,
-        features=instantiate_component(cfg, "features"),
-        representation=instantiate_component(cfg, "representation"),
-        grounder=instantiate_component(cfg, "grounder"),
-        sampler=instantiate_component(cfg, "sampler"),
-        scorer=instantiate_component(cfg, "scorer"),
-        selector=instantiate_component(cfg, "selector"),
-        planner=instantiate_component(cfg, "planner", robot=robot),
+        detector=build("detector", labeller=labeller) if cfg.get("detector") is not None else None,
+        features=build("features"),
+        representation=build("representation"),
+        grounder=build("grounder"),
+        sampler=build("sampler"),
+        scorer=build("scorer"),
+        selector=build("selector"),
+        planner=build("planner", robot=robot),
     )
     # A component that only works with some envs (the oracle needs the simulator) says so now,
     # before the first episode, through an optional `check_env(env)` that raises ConfigError.
@@ -117,6 +166,9 @@ def build_components(cfg: Any) -> Components:
 
 
 class _StageTimer:
+    """Times each stage and calls the stage hooks around it; with no plugin system, the
+    built-in recorder (``fgs_core.app.recorder``) directly, when there is a run directory."""
+
     def __init__(self, system: PluginSystem | None, context: dict) -> None:
         self.system = system
         self.context = context
@@ -135,9 +187,7 @@ class _StageTimer:
             self.timings[name] = self.timings.get(name, 0.0) + dt
         if self.system is not None:
             self.system.hook.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
-        else:  # no plugin system: the built-in recorder still writes the episode's files
-            from fgs_core.app import recorder
-
+        elif self.context.get("run_dir"):  # no plugin system: the built-in recorder still writes the episode's files
             recorder.fgs_after_stage(stage=name, result=box.get("result"), context=self.context, elapsed_s=dt)
 
 
@@ -152,6 +202,218 @@ def _component_name(cfg: Any, kind: str) -> str:
         return str(node.get("_target_", "")).rsplit(".", 1)[-1] if node is not None else ""
 
 
+class Episode:
+    """One trial of one configuration: the stages in order, written here and nowhere else.
+
+    ``Episode(cfg).run()`` builds the components of ``cfg`` (and closes them afterwards), runs
+    every stage for ``seed`` (default ``cfg.seed``) and returns the ``EpisodeResult``; with a
+    ``run_dir`` it writes ``episode.json`` and the stage files there. Given ``components``, it
+    uses them and leaves them open (a benchmark builds them once for many seeds).
+    ``run(until=STAGE)`` stops after that stage: ``fgs ground`` runs to ``"grounding"``, the
+    planners' benchmark to ``"scoring"``; only the components those stages use are built, and
+    a partial run writes no ``episode.json`` and calls no episode hooks (``fgs_run_episode``,
+    ``fgs_episode_finished``). ``instruction`` replaces the configured one.
+
+    What the stages made stays on the episode: ``observation``, ``scene``, ``task``,
+    ``candidates``, ``scores``, ``forecast``, ``plan``, ``outcome``; ``grounding_error`` is the
+    ``GroundingError`` of a failed grounding. Never raises for a failure inside a plugin: the
+    record carries ``failure_reason`` and the traceback."""
+
+    def __init__(self, cfg: Any, components: Components | None = None, *, seed: int | None = None, run_dir: str | None = None,
+                 system: PluginSystem | None = None, plugins: list[dict] | None = None, instruction: str | None = None) -> None:
+        self.cfg = cfg
+        self.components = components
+        self.seed = int(cfg.get("seed", 0) if seed is None else seed)
+        self.run_dir = run_dir
+        self.system = system
+        self.plugins = list(plugins or [])
+        self.instruction = instruction
+        self.observation: Observation | None = None
+        self.scene: Any = None
+        self.task: Any = None
+        self.candidates: list = []
+        self.scores: list = []
+        self.forecast: Forecast | None = None
+        self.plan: Plan | None = None
+        self.outcome: Any = None
+        self.grounding_error: GroundingError | None = None
+        self.executed: int | None = None  # the candidate that was planned (and executed)
+        self.rng: np.random.Generator | None = None  # the sampling rounds' generator, default_rng(seed)
+        self.context: dict[str, Any] = {}  # what the stage hooks see
+        self.result = EpisodeResult(task="", seed=self.seed, instruction="")
+
+    def run(self, until: str = STAGES[-1]) -> EpisodeResult:
+        if until not in STAGES:
+            raise ValueError(f"until={until!r}: not a stage; stages: {', '.join(STAGES)}")
+        cfg, whole = self.cfg, until == STAGES[-1]
+        owned = self.components is None
+        if owned:
+            self.components = build_components(cfg, None if whole else components_until(cfg, until))
+        try:
+            if self.run_dir:
+                os.makedirs(self.run_dir, exist_ok=True)
+            task_name = str(cfg.get("task", {}).get("name", "")) if cfg.get("task") is not None else ""
+            self.result = result = EpisodeResult(task=task_name, seed=self.seed, instruction="", variant=str(cfg.get("variant", "")),
+                                                 plugins=self.plugins)
+            if self.system is not None:
+                recorder.install(self.system)
+
+            def _run() -> EpisodeResult:
+                self._stages(until)
+                return result
+
+            t0 = time.perf_counter()
+            if self.system is not None and whole:
+                self.system.hook.fgs_run_episode(config=cfg, seed=self.seed, run=_run)
+            else:
+                _run()
+            result.timings_s["total"] = time.perf_counter() - t0
+            if whole and self.run_dir:
+                write_episode(result, self.run_dir)
+                if self.system is not None:
+                    self.system.hook.fgs_episode_finished(result=result, run_dir=self.run_dir)
+            return result
+        finally:
+            if owned:
+                self.components.close()
+
+    def _stages(self, until: str) -> None:
+        """The stages in ``STAGES`` order up to ``until``, each its method below; a stage that
+        ends the episode (a failure, or a recording that cannot execute) returns False."""
+        cfg, c, result = self.cfg, self.components, self.result
+        self.context = {"config": cfg, "seed": self.seed, "run_dir": self.run_dir, "env": c.env, "files": result.files}
+        self.timer = _StageTimer(self.system, self.context)
+        result.timings_s = self.timer.timings
+        try:
+            for stage in STAGES[: STAGES.index(until) + 1]:
+                if not getattr(self, f"_{stage}")():
+                    return
+        except FgsError as exc:  # bad input or config met inside a stage: its message says what to do
+            result.failure_reason = "error"
+            result.error = str(exc)
+        except Exception as exc:  # a plugin raised: record it, never lose the trial
+            result.failure_reason = "error"
+            result.error = f"{type(exc).__name__}: {exc}"
+            result.traceback = traceback.format_exc()
+
+    def _observe(self) -> bool:
+        c, result = self.components, self.result
+        with self.timer.stage("observe") as st:
+            obs = c.env.reset(int(self.seed))
+            result.task = observed_task(obs, result.task)
+            obs, result.camera_corrections = _correct_cameras(self.cfg, c, obs)
+            st["result"] = obs
+        self.observation = obs
+        instruction = self.instruction if self.instruction is not None else self.cfg.get("instruction") or c.env.instruction(int(self.seed))
+        result.instruction = str(instruction)
+        return True
+
+    def _detection(self) -> bool:
+        result = self.result
+        with self.timer.stage("detection") as st:
+            try:
+                obs, result.detection = _detect(self.cfg, self.components, self.observation, result.instruction)
+                self.context["detection"] = result.detection
+            except (DetectionError, ConfigError) as exc:  # no detector for maskless frames, weights missing
+                result.failure_reason = "detection"
+                result.error = str(exc)
+                return False
+            st["result"] = obs
+        self.context["observation"] = self.observation = obs
+        return True
+
+    def _representation(self) -> bool:
+        c, obs = self.components, self.observation
+        with self.timer.stage("representation") as st:
+            feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
+            scene = c.representation.build(obs, feats)
+            st["result"] = scene
+            self.context["scene"] = self.scene = scene
+        self.result.scene = scene.to_json()
+        return True
+
+    def _grounding(self) -> bool:
+        result, scene = self.result, self.scene
+        with self.timer.stage("grounding") as st:
+            try:
+                task = self.components.grounder.ground(result.instruction, scene)
+            except GroundingError as exc:
+                self.grounding_error = exc
+                result.failure_reason = "grounding"
+                result.error = str(exc)
+                warned = [str(w) for w in (dict(self.observation.metadata or {}).get("warnings") or ())]
+                if warned and not scene.objects:  # the likely cause was said when the observation was read
+                    result.error += "; the observation's loader warned: " + " | ".join(warned)
+                return False
+            task = with_configured_params(task, _plain(self.cfg.get("relations")))
+            st["result"] = task
+        result.task_spec = self.context["task"] = self.task = task
+        return True
+
+    def _sampling(self) -> bool:
+        with self.timer.stage("sampling") as st:
+            self.rng = np.random.default_rng(int(self.seed))
+            self.candidates = self.components.sampler.sample(self.scene, self.task, int(self.cfg.get("num_candidates", 64)), self.rng)
+            st["result"] = self.candidates
+        return True
+
+    def _scoring(self) -> bool:
+        c, scene, task = self.components, self.scene, self.task
+        with self.timer.stage("scoring") as st:
+            scores = c.scorer.score(scene, task, self.candidates) if self.candidates else []
+            self.candidates, self.scores, self.result.sampling = _more_until_feasible(self.cfg, c, scene, task, self.candidates, scores,
+                                                                                      self.rng, self.timer)
+            self.forecast = Forecast.rank(self.candidates, self.scores)
+            st["result"] = self.scores
+        return True
+
+    def _selection(self) -> bool:
+        c, result = self.components, self.result
+        with self.timer.stage("selection") as st:
+            index = c.selector.select(self.forecast, self.context) if self.forecast.candidates else None
+            forecast = self.forecast.with_selection(index, _component_name(self.cfg, "selector"))
+            st["result"] = forecast
+            self.context["forecast"] = forecast
+        result.forecast = self.forecast = forecast
+        if index is None:
+            result.failure_reason = "no_feasible_candidate"
+            result.error, result.sampling = _why_no_candidate(c, self.scene, self.task, forecast, result.sampling,
+                                                              _component_name(self.cfg, "sampler"))
+            return False
+        return True
+
+    def _planning(self) -> bool:
+        c, result, forecast = self.components, self.result, self.forecast
+        with self.timer.stage("planning") as st:
+            plan, self.executed = _plan_down_the_ranking(self.cfg, c, self.scene, self.task, forecast, self.observation, result)
+            if self.executed is not None and self.executed != forecast.selected:  # planned for a lower-ranked one
+                forecast = dataclasses.replace(forecast, selected=self.executed)
+                self.context["forecast"] = forecast
+            st["result"] = plan
+        result.plan = self.plan = plan
+        result.forecast = self.forecast = forecast
+        if plan is None or not plan.ok:
+            result.failure_reason = "planning"
+            return False
+        if isinstance(c.env, MayNotExecute) and not c.env.can_execute:
+            # A recording (env=recorded) plans but cannot move anything: no execution stage.
+            result.outcome = self.outcome = c.env.evaluate(forecast.candidates[self.executed])
+            result.failure_reason = result.outcome.failure_reason
+            return False
+        return True
+
+    def _execution(self) -> bool:
+        c, result = self.components, self.result
+        with self.timer.stage("execution") as st:
+            c.env.execute(self.plan)
+            outcome = c.env.evaluate(self.forecast.candidates[self.executed])
+            st["result"] = outcome
+        result.outcome = self.outcome = outcome
+        unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
+        result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
+        return True
+
+
 def run_episode(
     cfg: Any,
     components: Components,
@@ -160,29 +422,9 @@ def run_episode(
     system: PluginSystem | None = None,
     plugins: list[dict] | None = None,
 ) -> EpisodeResult:
-    """Run one episode of trial ``seed`` and write its files into ``run_dir``.
-
-    Returns the EpisodeResult (also written as ``run_dir/episode.json``). Never raises for a
-    failure inside a plugin: the record carries ``failure_reason`` and the traceback.
-    """
-    os.makedirs(run_dir, exist_ok=True)
-    task_name = str(cfg.get("task", {}).get("name", "")) if cfg.get("task") is not None else ""
-    result = EpisodeResult(task=task_name, seed=int(seed), instruction="", variant=str(cfg.get("variant", "")), plugins=list(plugins or []))
-
-    def _run() -> EpisodeResult:
-        _run_stages(cfg, components, seed, run_dir, system, result)
-        return result
-
-    t0 = time.perf_counter()
-    if system is not None:
-        system.hook.fgs_run_episode(config=cfg, seed=int(seed), run=_run)
-    else:
-        _run()
-    result.timings_s["total"] = time.perf_counter() - t0
-    write_episode(result, run_dir)
-    if system is not None:
-        system.hook.fgs_episode_finished(result=result, run_dir=run_dir)
-    return result
+    """Run one whole episode of trial ``seed`` and write its files into ``run_dir``
+    (``Episode(cfg, components, ...).run()``); returns its EpisodeResult."""
+    return Episode(cfg, components, seed=seed, run_dir=run_dir, system=system, plugins=plugins).run()
 
 
 def write_episode(result: EpisodeResult, run_dir: str) -> str:
@@ -209,9 +451,6 @@ def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Obser
     """``refine_cameras``: each camera against the arm it sees (``robot``, where the planner
     knows the arm and the observation has its joint state), then the cameras the arm did not
     place against the others (``views``). One record per camera and method."""
-    from fgs_core.geometry.alignment import align_cameras, align_to_robot
-    from fgs_core.interfaces import RobotAppearance, RobotSurface
-
     limits = {k: float(refine[k]) for k in ("max_shift_m", "max_yaw_deg") if refine.get(k) is not None}
     records: list[dict] = []
     placed: list[str] = []
@@ -239,119 +478,23 @@ def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Obser
     return obs, records
 
 
-def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: PluginSystem | None, result: EpisodeResult) -> None:
-    context: dict[str, Any] = {"config": cfg, "seed": seed, "run_dir": run_dir, "env": c.env, "files": result.files}
-    timer = _StageTimer(system, context)
-    result.timings_s = timer.timings
-    try:
-        with timer.stage("observe") as st:
-            obs = c.env.reset(int(seed))
-            result.task = observed_task(obs, result.task)
-            level = cfg.get("level_cameras")
-            if isinstance(level, bool):  # level_cameras=true on the command line
-                level = {"enabled": level}
-            if level is not None and level.get("enabled", False):
-                from fgs_core.geometry.extrinsics import level_cameras_on_table
-
-                limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
-                obs, result.camera_corrections = level_cameras_on_table(obs, **limits)
-            refine = cfg.get("refine_cameras")
-            if isinstance(refine, bool):  # refine_cameras=true on the command line
-                refine = {"enabled": refine}
-            if refine is not None and refine.get("enabled", False):
-                obs, aligned = _refine_cameras(refine, c, obs)
-                result.camera_corrections = list(result.camera_corrections or []) + aligned
-            st["result"] = obs
-        instruction = cfg.get("instruction") or c.env.instruction(int(seed))
-        result.instruction = str(instruction)
-
-        with timer.stage("detection") as st:
-            try:
-                obs, result.detection = _detect(cfg, c, obs, result.instruction)
-                context["detection"] = result.detection
-            except (DetectionError, ConfigError) as exc:  # no detector for maskless frames, weights missing
-                result.failure_reason = "detection"
-                result.error = str(exc)
-                return
-            st["result"] = obs
-        context["observation"] = obs
-
-        with timer.stage("representation") as st:
-            feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
-            scene = c.representation.build(obs, feats)
-            st["result"] = scene
-            context["scene"] = scene
-        result.scene = scene.to_json()
-
-        with timer.stage("grounding") as st:
-            try:
-                task = c.grounder.ground(result.instruction, scene)
-            except GroundingError as exc:
-                result.failure_reason = "grounding"
-                result.error = str(exc)
-                warned = [str(w) for w in (dict(obs.metadata or {}).get("warnings") or ())]
-                if warned and not scene.objects:  # the likely cause was said when the observation was read
-                    result.error += "; the observation's loader warned: " + " | ".join(warned)
-                return
-            task = with_configured_params(task, _plain(cfg.get("relations")))
-            st["result"] = task
-        result.task_spec = task
-        context["task"] = task
-
-        with timer.stage("sampling") as st:
-            rng = np.random.default_rng(int(seed))
-            candidates = c.sampler.sample(scene, task, int(cfg.get("num_candidates", 64)), rng)
-            st["result"] = candidates
-
-        with timer.stage("scoring") as st:
-            scores = c.scorer.score(scene, task, candidates) if candidates else []
-            candidates, scores, result.sampling = _more_until_feasible(cfg, c, scene, task, candidates, scores, rng, timer)
-            forecast = Forecast.rank(candidates, scores)
-            st["result"] = scores
-
-        with timer.stage("selection") as st:
-            index = c.selector.select(forecast, context) if forecast.candidates else None
-            forecast = forecast.with_selection(index, _component_name(cfg, "selector"))
-            st["result"] = forecast
-            context["forecast"] = forecast
-        result.forecast = forecast
-
-        if index is None:
-            result.failure_reason = "no_feasible_candidate"
-            result.error, result.sampling = _why_no_candidate(c, scene, task, forecast, result.sampling, _component_name(cfg, "sampler"))
-            return
-
-        with timer.stage("planning") as st:
-            plan, executed = _plan_down_the_ranking(cfg, c, scene, task, forecast, obs, result)
-            if executed is not None and executed != forecast.selected:  # planned for a lower-ranked one
-                forecast = dataclasses.replace(forecast, selected=executed)
-                context["forecast"] = forecast
-            st["result"] = plan
-        result.plan = plan
-        result.forecast = forecast
-        if plan is None or not plan.ok:
-            result.failure_reason = "planning"
-            return
-        if isinstance(c.env, MayNotExecute) and not c.env.can_execute:
-            # A recording (env=recorded) plans but cannot move anything: no execution stage.
-            result.outcome = c.env.evaluate(forecast.candidates[executed])
-            result.failure_reason = result.outcome.failure_reason
-            return
-
-        with timer.stage("execution") as st:
-            c.env.execute(plan)
-            outcome = c.env.evaluate(forecast.candidates[executed])
-            st["result"] = outcome
-        result.outcome = outcome
-        unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
-        result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
-    except FgsError as exc:  # bad input or config met inside a stage: its message says what to do
-        result.failure_reason = "error"
-        result.error = str(exc)
-    except Exception as exc:  # a plugin raised: record it, never lose the trial
-        result.failure_reason = "error"
-        result.error = f"{type(exc).__name__}: {exc}"
-        result.traceback = traceback.format_exc()
+def _correct_cameras(cfg: Any, c: Components, obs: Observation) -> tuple[Observation, list[dict] | None]:
+    """``level_cameras`` then ``refine_cameras`` (each off unless enabled): the observation with
+    the corrected camera poses and the corrections' records (None when neither ran)."""
+    corrections = None
+    level = cfg.get("level_cameras")
+    if isinstance(level, bool):  # level_cameras=true on the command line
+        level = {"enabled": level}
+    if level is not None and level.get("enabled", False):
+        limits = {k: float(level[k]) for k in ("max_tilt_deg", "max_shift_m") if level.get(k) is not None}
+        obs, corrections = level_cameras_on_table(obs, **limits)
+    refine = cfg.get("refine_cameras")
+    if isinstance(refine, bool):  # refine_cameras=true on the command line
+        refine = {"enabled": refine}
+    if refine is not None and refine.get("enabled", False):
+        obs, aligned = _refine_cameras(refine, c, obs)
+        corrections = list(corrections or []) + aligned
+    return obs, corrections
 
 
 def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list, scores: list, rng, timer: _StageTimer):
@@ -381,10 +524,6 @@ def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: 
     """The error and ``sampling`` record of a ``no_feasible_candidate`` episode: the infeasible
     candidates' reasons counted (``fgs_core.app.failures.reason_counts``) and, from a sampler that
     can measure it (``DescribesRoom``), the room in its target region."""
-    from fgs_core.interfaces import DescribesRoom
-    from fgs_core.app.failures import describe_failure, reason_counts
-    from fgs_core.relations import primary_relation
-
     record = dict(sampling or {})
     counts = record["reasons"] = reason_counts(forecast.scores)
     room = None
@@ -414,14 +553,10 @@ def observed_task(obs, configured: str) -> str:
 
 def _detect(cfg: Any, c: Components, obs, instruction: str):
     """The detection stage (``fgs_core.app.detection``): masks for the frames without them."""
-    from fgs_core.app.detection import run_detection
-
     opts = cfg.get("detection") or {}
     nouns = c.grounder.nouns(instruction) if isinstance(c.grounder, NounSource) else []
     available: list[str] = []
     if c.detector is None:
-        from fgs_core.registry import get_plugin_system
-
         available = get_plugin_system().registry.names("detector")
     obs, record = run_detection(
         obs,
@@ -435,9 +570,6 @@ def _detect(cfg: Any, c: Components, obs, instruction: str):
         available=available,
     )
     if opts.get("names"):  # names a person gave in `fgs view RUN_DIR --name` (fgs_core/app/names_file.py)
-        from fgs_core.app.detection import detection_record, unnamed_labels
-        from fgs_core.app.names_file import apply_edits, apply_names, read_names_file
-
         path = str(opts["names"])
         match_m = float(opts.get("name_match_m", 0.04))
         doc = read_names_file(path)
@@ -482,4 +614,5 @@ def _plan_down_the_ranking(cfg, c: Components, scene, task, forecast: Forecast, 
     return last, None
 
 
-__all__ = ["Components", "STAGES", "build_components", "instantiate_component", "run_episode", "write_episode"]
+__all__ = ["Components", "Episode", "STAGES", "build_components", "components_until", "instantiate_component", "run_episode",
+           "write_episode"]

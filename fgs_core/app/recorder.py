@@ -1,6 +1,8 @@
 """The episode's files, written by stage hooks (registered like any plugin).
 
-The pipeline runs the stages; this module is the built-in recorder that writes what an episode
+The episode runner (``fgs_core.app.pipeline.Episode``) runs the stages and registers this
+module on the plugin system it runs with (``install``, under the name ``NAME``;
+``system.pm.set_blocked(NAME)`` beforehand turns it off). It is the built-in recorder that writes what an episode
 leaves in its run directory, on ``fgs_after_stage`` as pytest's terminal reporter reports on
 its hooks. A recorder of your own (a dataset writer, a rerun recording) implements the same
 hook in a plugin; it finds the run directory in ``context["run_dir"]`` and adds what it writes
@@ -28,15 +30,30 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from typing import Any
 
 import numpy as np
 
+from fgs_core.app.detection_image import render_detections, write_observed_points
+from fgs_core.app.forecast_image import render_forecast_grid
+from fgs_core.app.trajectory import write_trajectory
+from fgs_core.errors import FgsError
 from fgs_core.hookspecs import hookimpl
 from fgs_core.interfaces import EvalCamera, ShowsOutcome
-from fgs_core.errors import FgsError
 
-__all__ = ["fgs_after_stage", "save_png"]
+__all__ = ["NAME", "install", "fgs_after_stage", "save_png"]
+
+NAME = "fgs_core.app.recorder"
+
+
+def install(system: Any) -> None:
+    """Register this recorder on ``system``'s plugin manager, once. Its hook runs first
+    (``tryfirst``) whenever it was registered; a name blocked with ``system.pm.set_blocked(NAME)``
+    stays unregistered."""
+    pm = system.pm
+    if pm.get_plugin(NAME) is None and not pm.is_blocked(NAME):
+        pm.register(sys.modules[__name__], name=NAME)
 
 
 def save_png(image: np.ndarray, run_dir: str, name: str) -> str:
@@ -55,8 +72,6 @@ def _option(context: dict, key: str) -> bool:
 def _forecast_image(context: dict, forecast) -> None:
     if not _option(context, "save_images"):
         return
-    from fgs_core.app.forecast_image import render_forecast_grid
-
     env, obs = context.get("env"), context.get("observation")
     camera = (env.eval_camera if isinstance(env, EvalCamera) else None) or obs.frames[0].camera
     with contextlib.suppress(NotImplementedError):
@@ -74,13 +89,9 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
         files[name[:-4]] = save_png(env.eval_image(), run_dir, name)
     elif stage == "detection" and context.get("detection") is not None and result is not None:
         if _option(context, "save_images") and _option(context, "save_detections"):
-            from fgs_core.app.detection_image import render_detections
-
             render_detections(result, os.path.join(run_dir, "detections.png"))
             files["detections"] = "detections.png"
         if _option(context, "save_scene"):  # the points `fgs view RUN_DIR --name` offers to add a missed object from
-            from fgs_core.app.detection_image import write_observed_points
-
             write_observed_points(result, os.path.join(run_dir, "observed.ply"))
             files["observed"] = "observed.ply"
     elif stage == "representation" and _option(context, "save_scene"):
@@ -102,7 +113,5 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
     elif stage == "planning":
         _forecast_image(context, context["forecast"])
         if result is not None and result.ok:
-            from fgs_core.app.trajectory import write_trajectory
-
             paths = write_trajectory(result, os.path.join(run_dir, "trajectory"))
             files.update({k: os.path.basename(v) for k, v in paths.items()})

@@ -34,7 +34,7 @@ import numpy as np
 
 from fgs_core.geometry.placement import (
     ObjectGeometry,
-    convex_hull_2d,
+    footprint_hull,
     object_geometry,
     polygon_signed_distance,
     yaw_rotations,
@@ -49,7 +49,7 @@ def minkowski_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     hull of every pairwise sum."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    return convex_hull_2d((a[:, None, :] + b[None, :, :]).reshape(-1, 2), pad=1e-6)
+    return footprint_hull((a[:, None, :] + b[None, :, :]).reshape(-1, 2), pad=1e-6)
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,7 @@ from fgs_core.geometry.polygons import polygon_area
 from fgs_core.types import Relation, Scene, SceneObject, SupportSurface
 
 __all__ = [
-    "convex_hull_2d",
-    "polygon_area",
+    "footprint_hull",
     "polygon_signed_distance",
     "shrink_polygon",
     "sample_polygon",
@@ -50,8 +49,8 @@ __all__ = [
 # --------------------------------------------------------------------------- polygons
 
 
-def convex_hull_2d(points: np.ndarray, pad: float = 1e-4) -> np.ndarray:
-    """Convex hull of (N,2) points as a CCW polygon (M,2). Degenerate input (fewer than three
+def footprint_hull(points: np.ndarray, pad: float = 1e-4) -> np.ndarray:
+    """The x,y footprint of (N,2) points: their convex hull as a CCW polygon (M,2). Degenerate input (fewer than three
     distinct points, or collinear points) gives the axis-aligned bounding box grown by ``pad``
     (``fgs_core.geometry.polygons.convex_hull_2d`` with ``degenerate="box"``). The points are rounded
     to the nanometre and the polygon starts at its lowest-x vertex: ``object_geometry`` keeps
@@ -370,7 +369,7 @@ def object_geometry(obj: SceneObject, table_height: float | None = None, max_ver
             low = pts[pts[:, 2] <= zmin + 0.005]
             pts = np.concatenate([pts, np.c_[low[:, :2], np.full(len(low), float(table_height))]])
     hull = _hull_points_3d(pts, max_vertices)
-    poly = convex_hull_2d(pts[:, :2])
+    poly = footprint_hull(pts[:, :2])
     xy = pts[:, :2] - c[:2]
     radius = float(np.sqrt((xy**2).sum(axis=1)).max())
     cov = np.cov(xy.T) if len(xy) > 2 else np.eye(2)
@@ -530,9 +529,9 @@ def reference_surface(obj: SceneObject, kind: str) -> SupportSurface:
     z_top = float(pts[:, 2].max())
     if wanted == "flat":
         top = pts[pts[:, 2] >= z_top - 0.01]
-        poly = convex_hull_2d(top[:, :2] if len(top) >= 3 else pts[:, :2])
+        poly = footprint_hull(top[:, :2] if len(top) >= 3 else pts[:, :2])
         return SupportSurface(polygon=poly, height=z_top, wall_height=0.0, kind="flat")
-    poly = convex_hull_2d(pts[:, :2])
+    poly = footprint_hull(pts[:, :2])
     g = poly.mean(axis=0)
     inradius = float(-polygon_signed_distance(poly, g[None])[0])
     inner = shrink_polygon(poly, 0.1 * max(inradius, 0.0)) if inradius > 0 else None
@@ -655,14 +654,12 @@ def inset_polygon(poly: np.ndarray, distance: float) -> np.ndarray:
     return g + 0.005 * np.stack([np.cos(th), np.sin(th)], axis=1)
 
 
-def support_region(scene: Scene, relation: Relation, obj: ObjectGeometry, params: dict, options) -> TargetRegion:
-    """The default region of a kind with a ``support``: the reference's support polygon
-    (``reference_surface`` for the kind's support) shrunk by the object's radius times the
-    options' ``inset_inside`` or ``inset_on``; the object rests on that surface.
-    ``options`` is a ``fgs_core.relations.RegionOptions``."""
-    from fgs_core.relations import relation_kind
-
-    support = relation_kind(relation.kind).support or "on"
+def support_region(scene: Scene, relation: Relation, obj: ObjectGeometry, params: dict, options, support: str | None) -> TargetRegion:
+    """The default region of a kind with a ``support`` (``"inside"`` or ``"on"``; None is
+    ``"on"``): the reference's support polygon (``reference_surface`` for that support) shrunk
+    by the object's radius times the options' ``inset_inside`` or ``inset_on``; the object
+    rests on that surface. ``options`` is a ``fgs_core.relations.RegionOptions``."""
+    support = support or "on"
     ref = scene.object(relation.reference)
     surf = reference_surface(ref, support)
     frac = options.inset_inside if support == "inside" else options.inset_on
@@ -677,21 +674,20 @@ def band_region(
     obj: ObjectGeometry,
     params: dict,
     options,
+    direction: np.ndarray | None,
     min_gap: float | None = None,
     max_gap: float | None = None,
 ) -> TargetRegion:
     """The default region of a kind without a ``support``: an annulus about the reference
     from r_ref + r_obj + min_gap to r_ref + r_obj + max_gap (``min_gap``/``max_gap`` given, else
     the relation's parameters of those names, a missing ``max_gap`` being min_gap + the
-    options' ``band_width``), a sector of +-``sector_half_angle_deg`` about the kind's
-    direction for a directional kind; the object rests on the table."""
-    from fgs_core.relations import relation_direction
-
+    options' ``band_width``), a sector of +-``sector_half_angle_deg`` about ``direction`` (the
+    x,y unit vector of a directional kind, ``fgs_core.relations.relation_direction``; None for
+    all round); the object rests on the table."""
     ref = object_geometry(scene.object(relation.reference))
     lo = float(params.get("min_gap", 0.0)) if min_gap is None else float(min_gap)
     hi = float(params.get("max_gap", lo + options.band_width)) if max_gap is None else float(max_gap)
     base = ref.radius + obj.radius
-    direction = relation_direction(relation, scene, options.base_yaw)
     heading = None if direction is None else float(math.atan2(direction[1], direction[0]))
     return TargetRegion(
         "band",

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fgs_core.errors import ObservationError
+from fgs_core.geometry.polygons import convex_hull_2d
 
 __all__ = ["SupportPlaneOptions", "SupportPlaneError", "PlaneCandidate", "SupportPlane", "extract_planes", "choose_support_plane",
            "outside_polygon", "check_scene_below_camera", "fit_plane_trimmed"]
@@ -293,8 +294,6 @@ def _patches(points, centre, normal, inl, thr, opts):
 
 
 def _hull(xy: np.ndarray) -> np.ndarray:
-    from fgs_core.geometry.polygons import convex_hull_2d
-
     if len(xy) > 20000:
         xy = xy[:: len(xy) // 20000 + 1]
     return convex_hull_2d(xy, degenerate="box", pad=1e-3)

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgs_core.geometry.points import backproject
 from fgs_core.testing.scenes import look_at_camera
-from fgs_core.types import Bounds, CameraInfo, Detection, Observation, RGBDFrame
+from fgs_core.types import Bounds, CameraInfo, Detection, ObjectInstance, Observation, RGBDFrame
 
 TABLE_COLOR = (0.55, 0.45, 0.35)
 
@@ -201,9 +202,6 @@ def true_instances(obs: Observation, truth: list[np.ndarray] | None = None, shap
     """``ObjectInstance``s of the shapes from their true instance images (``make_observation``'s
     second result; recomputed by ray casting when not given): the ideal class-agnostic
     segmentation, for testing labellers without a detector."""
-    from fgs_core.geometry.points import backproject
-    from fgs_core.types import ObjectInstance
-
     shapes = default_shapes() if shapes is None else shapes
     if truth is None:
         truth = [render_frame(shapes, f.camera)[2] for f in obs.frames]

@@ -9,6 +9,7 @@ from fgs_core import interfaces
 from fgs_core.config import RobotConfig
 from fgs_core.errors import GroundingError
 from fgs_core.testing import scenes
+from fgs_core.testing.frames import make_observation, true_instances
 from fgs_core.types import (
     Candidate,
     FeatureMap,
@@ -21,6 +22,7 @@ from fgs_core.types import (
     Scene,
     Score,
     TaskSpec,
+    UNNAMED_PREFIX,
 )
 
 
@@ -282,8 +284,6 @@ class DetectorSuite:
 
     @pytest.fixture
     def observation(self) -> Observation:
-        from fgs_core.testing.frames import make_observation
-
         return make_observation(with_detections=False)[0]
 
     @pytest.fixture
@@ -294,8 +294,6 @@ class DetectorSuite:
         assert isinstance(component, interfaces.Detector)
 
     def test_fills_every_frame_with_valid_detections(self, component, observation, vocabulary):
-        from fgs_core.types import UNNAMED_PREFIX
-
         out = component.detect(observation, vocabulary)
         assert isinstance(out, Observation) and len(out.frames) == len(observation.frames)
         assert any(f.detections for f in out.frames), "found nothing in a scene of three objects"
@@ -328,14 +326,10 @@ class LabellerSuite:
 
     @pytest.fixture
     def observation(self) -> Observation:
-        from fgs_core.testing.frames import make_observation
-
         return make_observation(with_detections=False)[0]
 
     @pytest.fixture
     def instances(self, observation):
-        from fgs_core.testing.frames import true_instances
-
         return true_instances(observation)
 
     @pytest.fixture

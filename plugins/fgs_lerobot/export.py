@@ -287,6 +287,38 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
     if os.path.exists(out_dir) and (not os.path.isdir(out_dir) or os.listdir(out_dir)):
         raise ConfigError(f"--out {out_dir}: {'is a file' if not os.path.isdir(out_dir) else 'holds files already'}; "
                           "give a new or empty folder")
+    trials, chosen, skipped = _executed_trials(dirs)
+    trajs = [_read_trajectory(t) for t in chosen]
+    names = list(trajs[0]["joint_names"])
+    for t, tr in zip(chosen, trajs):
+        if list(tr["joint_names"]) != names:
+            raise ConfigError(f"{t.label} moves joints {tr['joint_names']}, the first trial {names}: export one robot's trials at a time")
+    notes: list[str] = []
+    pngs, images = _camera_images(chosen, notes) if images else ([], False)
+    state_names = [*names, "gripper"]
+    features = _features(state_names, pngs[0][0][1] if images else None)
+    schema = _data_schema(pa, len(state_names), images)
+
+    tmp = out_dir.rstrip(os.sep) + ".partial"
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(os.path.join(tmp, "meta"))
+    try:
+        data = _write_data(pa, pq, tmp, out_dir, chosen, trajs, fps, schema, pngs if images else None)
+        _write_meta(pa, pq, pd, tmp, chosen, data, features, fps)
+        if os.path.isdir(out_dir):
+            os.rmdir(out_dir)  # empty, checked above
+        os.makedirs(os.path.dirname(out_dir) or ".", exist_ok=True)
+        os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"episodes": len(data.episodes), "frames": data.total, "fps": fps, "trials": len(trials), "skipped": skipped,
+            "images": images, "tasks": len(data.tasks), "notes": notes, "out": out_dir}
+
+
+def _executed_trials(dirs: list[str]) -> tuple[list[Trial], list[Trial], dict[str, int]]:
+    """The trials under ``dirs``, those that executed a plan, and why the others did not
+    (reason -> count); ``ConfigError`` when there is none of either."""
     trials = find_trials(dirs)
     if not trials:
         raise ConfigError(f"no {RESULTS} or episode.json under {', '.join(dirs)}; give the directories that fgs bench, fgs merge or fgs run wrote")
@@ -300,35 +332,37 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
         why = ", ".join(f"{k}: {v}" for k, v in sorted(skipped.items()))
         raise ConfigError(f"none of the {len(trials)} trial(s) under {', '.join(dirs)} executed a plan ({why}); "
                           "a LeRobot episode needs an executed joint trajectory: export a benchmark whose trials planned and ran")
+    return trials, chosen, skipped
 
-    trajs = [_read_trajectory(t) for t in chosen]
-    names = list(trajs[0]["joint_names"])
-    for t, tr in zip(chosen, trajs):
-        if list(tr["joint_names"]) != names:
-            raise ConfigError(f"{t.label} moves joints {tr['joint_names']}, the first trial {names}: export one robot's trials at a time")
-    notes: list[str] = []
+
+def _camera_images(chosen: list[Trial], notes: list[str]) -> tuple[list, bool]:
+    """Each trial's (before, after) PNG as (bytes, shape) pairs, and whether they go in: not
+    when a trial has none or their sizes differ (then a note in ``notes`` says so)."""
     pngs: list[tuple[tuple[bytes, tuple], tuple[bytes, tuple]] | None] = []
-    if images:
-        for t in chosen:
-            files = t.record.get("files") or {}
-            paths = [os.path.join(t.trial_dir, files.get(k, f"{k}.png")) for k in ("before", "after")]
-            pngs.append(tuple(_png(p) for p in paths) if all(os.path.isfile(p) for p in paths) else None)
-        missing = sum(p is None for p in pngs)
-        if missing:
-            notes.append(f"no camera images: {missing} of {len(chosen)} trial(s) have no before.png/after.png (run them with save_images=true)")
-            images = False
-        else:
-            shapes = {s for pair in pngs for _, s in pair}
-            if len(shapes) > 1:
-                notes.append(f"no camera images: the trials' images differ in size ({sorted(shapes)})")
-                images = False
-    state_names = [*names, "gripper"]
+    for t in chosen:
+        files = t.record.get("files") or {}
+        paths = [os.path.join(t.trial_dir, files.get(k, f"{k}.png")) for k in ("before", "after")]
+        pngs.append(tuple(_png(p) for p in paths) if all(os.path.isfile(p) for p in paths) else None)
+    missing = sum(p is None for p in pngs)
+    if missing:
+        notes.append(f"no camera images: {missing} of {len(chosen)} trial(s) have no before.png/after.png (run them with save_images=true)")
+        return pngs, False
+    shapes = {s for pair in pngs for _, s in pair}
+    if len(shapes) > 1:
+        notes.append(f"no camera images: the trials' images differ in size ({sorted(shapes)})")
+        return pngs, False
+    return pngs, True
+
+
+def _features(state_names: list[str], image_shape: tuple | None) -> dict[str, dict]:
+    """``info.json``'s features: state and action per joint and the gripper, the camera when
+    ``image_shape`` is given, then LeRobot's per-frame bookkeeping."""
     features: dict[str, dict] = {
         "observation.state": {"dtype": "float32", "shape": [len(state_names)], "names": state_names},
         "action": {"dtype": "float32", "shape": [len(state_names)], "names": state_names},
     }
-    if images:
-        features[CAMERA] = {"dtype": "image", "shape": list(pngs[0][0][1]), "names": ["height", "width", "channel"]}
+    if image_shape is not None:
+        features[CAMERA] = {"dtype": "image", "shape": list(image_shape), "names": ["height", "width", "channel"]}
     features.update({
         "next.done": {"dtype": "bool", "shape": [1], "names": None},
         "next.success": {"dtype": "bool", "shape": [1], "names": None},
@@ -339,119 +373,136 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
         "index": {"dtype": "int64", "shape": [1], "names": None},
         "task_index": {"dtype": "int64", "shape": [1], "names": None},
     })
-    width = len(state_names)
-    image_type = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
-    schema = pa.schema([
+    return features
+
+
+def _image_type(pa):
+    return pa.struct([("bytes", pa.binary()), ("path", pa.string())])
+
+
+def _data_schema(pa, width: int, images: bool):
+    """The parquet schema of the data files."""
+    return pa.schema([
         ("observation.state", pa.list_(pa.float32(), width)),
         ("action", pa.list_(pa.float32(), width)),
-        *([(CAMERA, image_type)] if images else []),
+        *([(CAMERA, _image_type(pa))] if images else []),
         ("next.done", pa.bool_()), ("next.success", pa.bool_()), ("next.reward", pa.float32()),
         ("timestamp", pa.float32()), ("frame_index", pa.int64()), ("episode_index", pa.int64()),
         ("index", pa.int64()), ("task_index", pa.int64()),
     ])
 
-    tmp = out_dir.rstrip(os.sep) + ".partial"
-    shutil.rmtree(tmp, ignore_errors=True)
-    os.makedirs(os.path.join(tmp, "meta"))
+
+@dataclass
+class _Written:
+    """What ``_write_data`` wrote: the instructions' task indices, one row of
+    ``meta/episodes`` per episode, every numeric column's values per episode (for the
+    statistics), the images with how many frames show each, and the number of frames."""
+
+    tasks: dict[str, int]
+    episodes: list[dict]
+    columns: dict[str, list]
+    image_use: list[tuple[bytes, int]]
+    total: int
+
+
+_NUMERIC = ("observation.state", "action", "next.done", "next.success", "next.reward", "timestamp", "frame_index", "episode_index",
+            "index", "task_index")
+
+
+def _write_data(pa, pq, tmp: str, out_dir: str, chosen: list[Trial], trajs: list[dict], fps: int, schema, pngs: list | None) -> _Written:
+    """The episodes' frames into ``tmp``'s data files, a new file past
+    ``DATA_FILES_SIZE_IN_MB`` and a new chunk folder every ``CHUNKS_SIZE`` files."""
+    width = schema.field("observation.state").type.list_size
+    out = _Written(tasks={}, episodes=[], columns={k: [] for k in _NUMERIC}, image_use=[], total=0)
+    chunk, file, written, writer = 0, 0, 0, None
     try:
-        tasks: dict[str, int] = {}
-        episodes: list[dict] = []
-        columns: dict[str, list] = {k: [] for k in ("observation.state", "action", "next.done", "next.success", "next.reward",
-                                                    "timestamp", "frame_index", "episode_index", "index", "task_index")}
-        image_use: list[tuple[bytes, int]] = []
-        chunk, file, written, writer, total = 0, 0, 0, None, 0
-        try:
-            for ep, (t, tr) in enumerate(zip(chosen, trajs)):
-                tr, probe = as_executed(tr, t.record)
-                fr = episode_frames(tr, fps)
-                n = len(fr["timestamp"])
-                instruction = str(t.record.get("instruction") or "")
-                task_index = tasks.setdefault(instruction, len(tasks))
-                success = bool(t.record.get("success"))
-                last = np.arange(n) == n - 1
-                cols = {
-                    "observation.state": fr["state"].astype(np.float32), "action": fr["action"].astype(np.float32),
-                    "next.done": last, "next.success": last & success, "next.reward": (last & success).astype(np.float32),
-                    "timestamp": fr["timestamp"].astype(np.float32), "frame_index": np.arange(n, dtype=np.int64),
-                    "episode_index": np.full(n, ep, dtype=np.int64), "index": np.arange(total, total + n, dtype=np.int64),
-                    "task_index": np.full(n, task_index, dtype=np.int64),
-                }
-                for k, v in cols.items():
-                    columns[k].append(v)
-                arrays = [pa.FixedSizeListArray.from_arrays(pa.array(cols[k].ravel(), pa.float32()), width) for k in ("observation.state", "action")]
-                if images:
-                    (before, _), (after, _) = pngs[ep]
-                    arrays.append(pa.array([{"bytes": after if k == n - 1 else before, "path": None} for k in range(n)], image_type))
-                    image_use += [(before, n - 1), (after, 1)] if n > 1 else [(after, 1)]
-                arrays += [pa.array(cols[k]) for k in ("next.done", "next.success", "next.reward", "timestamp", "frame_index", "episode_index", "index", "task_index")]
-                table = pa.Table.from_arrays(arrays, schema=schema)
-                if writer is not None and written + table.nbytes > DATA_FILES_SIZE_IN_MB * 1024 * 1024:
-                    writer.close()
-                    writer, written = None, 0
-                    file += 1
-                    if file == CHUNKS_SIZE:
-                        chunk, file = chunk + 1, 0
-                if writer is None:
-                    path = os.path.join(tmp, DATA_PATH.format(chunk_index=chunk, file_index=file))
-                    os.makedirs(os.path.dirname(path), exist_ok=True)
-                    writer = pq.ParquetWriter(path, schema, compression="snappy")
-                writer.write_table(table)
-                written += table.nbytes
-                rec = t.record
-                episodes.append({
-                    "episode_index": ep, "tasks": [instruction], "length": n,
-                    "data/chunk_index": chunk, "data/file_index": file,
-                    "dataset_from_index": total, "dataset_to_index": total + n,
-                    "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
-                    "success": success, "fgs_task": str(rec.get("task", "")), "seed": int(rec.get("seed", 0)),
-                    "variant": str(rec.get("variant", "")), "config_digest": rec.get("config_digest"),
-                    "failure_reason": rec.get("failure_reason"), "forecast_error_cm": rec.get("forecast_error_cm"),
-                    "guarded_probe": probe, "source": os.path.relpath(t.trial_dir, out_dir) if t.trial_dir else None,
-                })
-                total += n
-        finally:
-            if writer is not None:
+        for ep, (t, tr) in enumerate(zip(chosen, trajs)):
+            tr, probe = as_executed(tr, t.record)
+            fr = episode_frames(tr, fps)
+            n = len(fr["timestamp"])
+            instruction = str(t.record.get("instruction") or "")
+            task_index = out.tasks.setdefault(instruction, len(out.tasks))
+            success = bool(t.record.get("success"))
+            last = np.arange(n) == n - 1
+            total = out.total
+            cols = {
+                "observation.state": fr["state"].astype(np.float32), "action": fr["action"].astype(np.float32),
+                "next.done": last, "next.success": last & success, "next.reward": (last & success).astype(np.float32),
+                "timestamp": fr["timestamp"].astype(np.float32), "frame_index": np.arange(n, dtype=np.int64),
+                "episode_index": np.full(n, ep, dtype=np.int64), "index": np.arange(total, total + n, dtype=np.int64),
+                "task_index": np.full(n, task_index, dtype=np.int64),
+            }
+            for k, v in cols.items():
+                out.columns[k].append(v)
+            arrays = [pa.FixedSizeListArray.from_arrays(pa.array(cols[k].ravel(), pa.float32()), width) for k in ("observation.state", "action")]
+            if pngs is not None:
+                (before, _), (after, _) = pngs[ep]
+                arrays.append(pa.array([{"bytes": after if k == n - 1 else before, "path": None} for k in range(n)], _image_type(pa)))
+                out.image_use += [(before, n - 1), (after, 1)] if n > 1 else [(after, 1)]
+            arrays += [pa.array(cols[k]) for k in ("next.done", "next.success", "next.reward", "timestamp", "frame_index", "episode_index", "index", "task_index")]
+            table = pa.Table.from_arrays(arrays, schema=schema)
+            if writer is not None and written + table.nbytes > DATA_FILES_SIZE_IN_MB * 1024 * 1024:
                 writer.close()
+                writer, written = None, 0
+                file += 1
+                if file == CHUNKS_SIZE:
+                    chunk, file = chunk + 1, 0
+            if writer is None:
+                path = os.path.join(tmp, DATA_PATH.format(chunk_index=chunk, file_index=file))
+                os.makedirs(os.path.dirname(path), exist_ok=True)
+                writer = pq.ParquetWriter(path, schema, compression="snappy")
+            writer.write_table(table)
+            written += table.nbytes
+            rec = t.record
+            out.episodes.append({
+                "episode_index": ep, "tasks": [instruction], "length": n,
+                "data/chunk_index": chunk, "data/file_index": file,
+                "dataset_from_index": total, "dataset_to_index": total + n,
+                "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+                "success": success, "fgs_task": str(rec.get("task", "")), "seed": int(rec.get("seed", 0)),
+                "variant": str(rec.get("variant", "")), "config_digest": rec.get("config_digest"),
+                "failure_reason": rec.get("failure_reason"), "forecast_error_cm": rec.get("forecast_error_cm"),
+                "guarded_probe": probe, "source": os.path.relpath(t.trial_dir, out_dir) if t.trial_dir else None,
+            })
+            out.total = total + n
+    finally:
+        if writer is not None:
+            writer.close()
+    return out
 
-        ep_schema = pa.schema([
-            ("episode_index", pa.int64()), ("tasks", pa.list_(pa.string())), ("length", pa.int64()),
-            ("data/chunk_index", pa.int64()), ("data/file_index", pa.int64()),
-            ("dataset_from_index", pa.int64()), ("dataset_to_index", pa.int64()),
-            ("meta/episodes/chunk_index", pa.int64()), ("meta/episodes/file_index", pa.int64()),
-            ("success", pa.bool_()), ("fgs_task", pa.string()), ("seed", pa.int64()), ("variant", pa.string()),
-            ("config_digest", pa.string()), ("failure_reason", pa.string()), ("forecast_error_cm", pa.float64()),
-            ("guarded_probe", pa.string()), ("source", pa.string()),
-        ])
-        ep_path = os.path.join(tmp, EPISODES_PATH.format(chunk_index=0, file_index=0))
-        os.makedirs(os.path.dirname(ep_path))
-        pq.write_table(pa.Table.from_pylist(episodes, schema=ep_schema), ep_path, compression="snappy")
-        pd.DataFrame({"task_index": list(tasks.values())}, index=pd.Index(list(tasks), name="task")).to_parquet(os.path.join(tmp, "meta", "tasks.parquet"))
 
-        stacked = {k: np.concatenate(v) for k, v in columns.items()}
-        stats = {k: _stats(v) for k, v in stacked.items()}
-        if images:
-            stats[CAMERA] = _image_stats(image_use)
-        robots = {_robot_type(t) for t in chosen}
-        info = {
-            "codebase_version": CODEBASE_VERSION,
-            "robot_type": robots.pop() if len(robots) == 1 else None,
-            "total_episodes": len(episodes), "total_frames": total, "total_tasks": len(tasks),
-            "chunks_size": CHUNKS_SIZE, "data_files_size_in_mb": DATA_FILES_SIZE_IN_MB, "video_files_size_in_mb": 200,
-            "fps": fps, "splits": {"train": f"0:{len(episodes)}"},
-            "data_path": DATA_PATH, "video_path": None,
-            "features": features,
-        }
-        with open(os.path.join(tmp, "meta", "info.json"), "w") as f:
-            json.dump(info, f, indent=2)
-        with open(os.path.join(tmp, "meta", "stats.json"), "w") as f:
-            json.dump(stats, f, indent=1)
-        if os.path.isdir(out_dir):
-            os.rmdir(out_dir)  # empty, checked above
-        os.makedirs(os.path.dirname(out_dir) or ".", exist_ok=True)
-        os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return {"episodes": len(episodes), "frames": total, "fps": fps, "trials": len(trials), "skipped": skipped,
-            "images": images, "tasks": len(tasks), "notes": notes, "out": out_dir}
+def _write_meta(pa, pq, pd, tmp: str, chosen: list[Trial], data: _Written, features: dict, fps: int) -> None:
+    """``meta/``: the episodes, the tasks, ``info.json`` and ``stats.json``."""
+    ep_schema = pa.schema([
+        ("episode_index", pa.int64()), ("tasks", pa.list_(pa.string())), ("length", pa.int64()),
+        ("data/chunk_index", pa.int64()), ("data/file_index", pa.int64()),
+        ("dataset_from_index", pa.int64()), ("dataset_to_index", pa.int64()),
+        ("meta/episodes/chunk_index", pa.int64()), ("meta/episodes/file_index", pa.int64()),
+        ("success", pa.bool_()), ("fgs_task", pa.string()), ("seed", pa.int64()), ("variant", pa.string()),
+        ("config_digest", pa.string()), ("failure_reason", pa.string()), ("forecast_error_cm", pa.float64()),
+        ("guarded_probe", pa.string()), ("source", pa.string()),
+    ])
+    ep_path = os.path.join(tmp, EPISODES_PATH.format(chunk_index=0, file_index=0))
+    os.makedirs(os.path.dirname(ep_path))
+    pq.write_table(pa.Table.from_pylist(data.episodes, schema=ep_schema), ep_path, compression="snappy")
+    tasks = data.tasks
+    pd.DataFrame({"task_index": list(tasks.values())}, index=pd.Index(list(tasks), name="task")).to_parquet(os.path.join(tmp, "meta", "tasks.parquet"))
 
+    stacked = {k: np.concatenate(v) for k, v in data.columns.items()}
+    stats = {k: _stats(v) for k, v in stacked.items()}
+    if CAMERA in features:
+        stats[CAMERA] = _image_stats(data.image_use)
+    robots = {_robot_type(t) for t in chosen}
+    info = {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": robots.pop() if len(robots) == 1 else None,
+        "total_episodes": len(data.episodes), "total_frames": data.total, "total_tasks": len(tasks),
+        "chunks_size": CHUNKS_SIZE, "data_files_size_in_mb": DATA_FILES_SIZE_IN_MB, "video_files_size_in_mb": 200,
+        "fps": fps, "splits": {"train": f"0:{len(data.episodes)}"},
+        "data_path": DATA_PATH, "video_path": None,
+        "features": features,
+    }
+    with open(os.path.join(tmp, "meta", "info.json"), "w") as f:
+        json.dump(info, f, indent=2)
+    with open(os.path.join(tmp, "meta", "stats.json"), "w") as f:
+        json.dump(stats, f, indent=1)

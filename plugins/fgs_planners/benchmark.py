@@ -31,20 +31,20 @@ def _compose(task: str, overrides: list[str]):
 
 
 def _scenes(task: str, seeds: list[int], overrides: list[str]):
-    """Yield (seed, scene, task spec, forecast, robot state) from the configured pipeline."""
-    from fgs_core.app.pipeline import build_components
-    from fgs_core.types import Forecast
+    """Yield (seed, scene, task spec, forecast, robot state) from the configured pipeline: the
+    episode's stages up to the ranking (``Episode.run(until="scoring")``)."""
+    from fgs_core.app.pipeline import Episode, build_components, components_until
+    from fgs_core.errors import FgsError
 
     cfg = _compose(task, overrides)
-    c = build_components(cfg)
+    c = build_components(cfg, components_until(cfg, "scoring"))
     try:
         for seed in seeds:
-            obs = c.env.reset(seed)
-            feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
-            scene = c.representation.build(obs, feats)
-            spec = c.grounder.ground(c.env.instruction(seed), scene)
-            cands = c.sampler.sample(scene, spec, int(cfg.num_candidates), np.random.default_rng(seed))
-            yield seed, scene, spec, Forecast.rank(cands, c.scorer.score(scene, spec, cands)), obs.robot
+            episode = Episode(cfg, c, seed=seed)
+            result = episode.run(until="scoring")
+            if result.failure_reason is not None:
+                raise FgsError(f"{task} seed {seed}: {result.failure_reason}: {result.error}")
+            yield seed, episode.scene, episode.task, episode.forecast, episode.observation.robot
     finally:
         c.close()
 

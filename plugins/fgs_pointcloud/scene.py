@@ -17,7 +17,7 @@ import numpy as np
 from fgs_core.errors import ConfigError
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 
-__all__ = ["PointCloudScene", "transform_support", "splat", "read_ply", "apply_rigid", "project"]
+__all__ = ["PointCloudScene", "transform_support", "splat", "apply_rigid", "project"]
 
 log = logging.getLogger(__name__)
 
@@ -297,13 +297,3 @@ class PointCloudScene(Scene):
         out["num_points"] = int(len(self.points))
         out["voxel_size"] = self.voxel_size
         return out
-
-
-def read_ply(path: str) -> dict[str, np.ndarray]:
-    """The vertex properties of a PLY written by ``PointCloudScene.export`` (or any PLY whose
-    first element is ``vertex``): property name -> array (``fgs_core.geometry.ply``; ``ValueError``
-    when it cannot be read)."""
-    from fgs_core.geometry.ply import read_vertices
-
-    return read_vertices(path).properties
-

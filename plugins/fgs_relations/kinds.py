@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 from fgs_core.geometry.placement import band_region
-from fgs_core.relations import Param, RelationKind
+from fgs_core.relations import Param, RelationKind, relation_direction
 
 from fgs_relations import energies as E
 from fgs_relations.success import holds_away, holds_band, holds_direction, holds_inside, holds_on, holds_upright
@@ -20,12 +20,13 @@ _FRAME = Param("robot", "-", "direction frame: 'robot' (x forward, y left) or 'c
 
 def _away_region(scene, relation, obj, params, options):
     """A band from ``min_gap`` out to ``min_gap`` + the samplers' ``band_width``: keep-out has no upper bound."""
-    return band_region(scene, relation, obj, params, options, max_gap=float(params["min_gap"]) + options.band_width)
+    return band_region(scene, relation, obj, params, options, relation_direction(relation, scene, options.base_yaw),
+                       max_gap=float(params["min_gap"]) + options.band_width)
 
 
 def _aligned_region(scene, relation, obj, params, options):
     """Alignment says nothing about distance: a band up to 8 cm from the reference."""
-    return band_region(scene, relation, obj, params, options, min_gap=0.0, max_gap=0.08)
+    return band_region(scene, relation, obj, params, options, relation_direction(relation, scene, options.base_yaw), min_gap=0.0, max_gap=0.08)
 
 
 def _band_params(max_gap: float) -> dict[str, Param]:

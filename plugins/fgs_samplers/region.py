@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from fgs_core.geometry.placement import ObjectGeometry, TargetRegion, inset_polygon, object_geometry
-from fgs_core.relations import RegionOptions, primary_relation, relation_kind, resolve_params
+from fgs_core.relations import RegionOptions, primary_relation, relation_direction, relation_kind, resolve_params
 from fgs_core.types import Scene, TaskSpec
 
 __all__ = ["TargetRegion", "target_region"]
@@ -51,9 +51,9 @@ def target_region(
         if spec.region is not None:
             region = spec.region(scene, rel, obj, params, options)
         elif spec.support is not None:
-            region = support_region(scene, rel, obj, params, options)
+            region = support_region(scene, rel, obj, params, options, spec.support)
         else:
-            region = band_region(scene, rel, obj, params, options)
+            region = band_region(scene, rel, obj, params, options, relation_direction(rel, scene, options.base_yaw))
         if not isinstance(region, TargetRegion):
             raise TypeError(f"relation kind {rel.kind!r}: its region function returned {type(region).__name__}, not a TargetRegion")
         return region, obj

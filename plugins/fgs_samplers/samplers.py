@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.geometry.placement import ObjectGeometry, polygon_area, yaw_transforms
+from fgs_core.geometry.placement import ObjectGeometry, yaw_transforms
+from fgs_core.geometry.polygons import polygon_area
 from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_samplers.config import GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig

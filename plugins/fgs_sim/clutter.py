@@ -26,7 +26,8 @@ import numpy as np
 from scipy import ndimage
 
 from fgs_sim.sensing import look_at
-from fgs_sim.task import placed_footprint, polygon_distance
+from fgs_core.geometry.placement import footprint_clearance
+from fgs_sim.task import placed_footprint
 
 __all__ = [
     "CATALOGUE",
@@ -402,7 +403,7 @@ def slab_footprint(hull: np.ndarray, z0: float, z1: float) -> np.ndarray:
 def _dist(poly, centre, radius, other: _Placed, limit: float) -> float:
     if math.hypot(*(np.asarray(centre) - other.centre)) >= radius + other.radius + limit:
         return limit + 1.0
-    return polygon_distance(poly, other.poly)
+    return float(footprint_clearance(poly, other.poly)[0])
 
 
 def draw_clutter(
@@ -485,13 +486,13 @@ def draw_clutter(
                 for _ in range(30):
                     mid = 0.5 * (lo + hi)
                     q = placed_footprint(m_fp, x + mid * (ax - x), y + mid * (ay - y), yaw)
-                    if polygon_distance(q, a_poly) > gap:
+                    if float(footprint_clearance(q, a_poly)[0]) > gap:
                         lo = mid
                     else:
                         hi = mid
                 xs, ys = x + lo * (ax - x), y + lo * (ay - y)
                 poly = placed_footprint(fp, xs, ys, yaw)
-                if not free(poly, (xs, ys), r, skip=(touch,)) or polygon_distance(placed_footprint(m_fp, xs, ys, yaw), a_poly) < 0.0003:
+                if not free(poly, (xs, ys), r, skip=(touch,)) or float(footprint_clearance(placed_footprint(m_fp, xs, ys, yaw), a_poly)[0]) < 0.0003:
                     if anchor is not None:
                         continue
                     touch = None

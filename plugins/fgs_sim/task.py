@@ -16,6 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from fgs_core.errors import ConfigError
+from fgs_core.geometry.placement import footprint_clearance
 from fgs_core.relations import relation_kinds, resolve_params
 from fgs_core.types import Relation
 
@@ -457,7 +458,10 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
 
 
 def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
-    """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field."""
+    """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field.
+    The steps, in order: the top-level fields and the workspace, the objects, the active
+    distractors, the target (object, relation and its parameters, region), the success
+    tolerances, the instruction templates, the vocabulary."""
     task = _to_plain(task)
     name = str(task.get("name", "<unnamed>")) if isinstance(task, Mapping) else "<unnamed>"
     if source is None:
@@ -479,54 +483,82 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     objs_raw = t["objects"]
     if not isinstance(objs_raw, Mapping) or not objs_raw:
         raise ctx.error("objects", "must be a non-empty mapping of object name -> object fields")
-    all_objects: list[ObjectSpec] = []
-    for oname, o in objs_raw.items():
-        p = f"objects.{oname}"
-        od = ctx.check_fields(o, p, OBJECT_FIELDS_REQUIRED, OBJECT_FIELDS_OPTIONAL)
-        if od["role"] not in ROLES:
-            raise ctx.error(f"{p}.role", f"unknown role {od['role']!r}; valid roles: {', '.join(ROLES)}")
-        shape = _parse_shape(ctx, od["shape"], f"{p}.shape", task_dir)
-        color = ctx.vector(od["color"], f"{p}.color", (3, 4))
-        if any(c < 0 or c > 1 for c in color):
-            raise ctx.error(f"{p}.color", f"components must be in [0, 1], got {color}")
-        rgba = tuple(color) if len(color) == 4 else (*color, 1.0)
-        if od["placement"] is None:
-            raise ctx.error(f"{p}.placement", "missing (required): where the object starts, e.g. {x: [0.35, 0.65], y: [-0.25, 0.25]}")
-        pl = ctx.check_fields(od["placement"], f"{p}.placement", ("x", "y"), {"yaw_deg": PLACEMENT_FIELDS["yaw_deg"]})
-        placement = {
-            "x": ctx.interval(pl["x"], f"{p}.placement.x"),
-            "y": ctx.interval(pl["y"], f"{p}.placement.y"),
-            "yaw_deg": ctx.interval(pl["yaw_deg"], f"{p}.placement.yaw_deg"),
-        }
-        for ax, i in (("x", 0), ("y", 1)):
-            lo, hi = placement[ax]
-            if lo < lower[i] or hi > upper[i]:
-                raise ctx.error(f"{p}.placement.{ax}", f"range {placement[ax]} leaves the workspace [{lower[i]}, {upper[i]}]")
-        syn = od["synonyms"] or []
-        if isinstance(syn, str) or not isinstance(syn, Sequence):
-            raise ctx.error(f"{p}.synonyms", f"must be a list of strings, got {syn!r}")
-        label = str(od["label"] if od["label"] else oname)
-        all_objects.append(
-            ObjectSpec(
-                name=str(oname),
-                role=od["role"],
-                shape=shape,
-                label=label,
-                synonyms=tuple(str(s) for s in syn),
-                color=rgba,  # type: ignore[arg-type]
-                mass=ctx.number(od["mass"], f"{p}.mass", positive=True),
-                friction=ctx.number(od["friction"], f"{p}.friction", lo=0.0),
-                rolling_friction=ctx.number(od["rolling_friction"], f"{p}.rolling_friction", lo=0.0),
-                spinning_friction=ctx.number(od["spinning_friction"], f"{p}.spinning_friction", lo=0.0),
-                restitution=ctx.number(od["restitution"], f"{p}.restitution", lo=0.0, hi=1.0),
-                placement=placement,
-            )
-        )
-    names = [o.name for o in all_objects]
-    distractor_names = [o.name for o in all_objects if o.role == "distractor"]
+    all_objects = [_parse_object(ctx, oname, o, lower, upper, task_dir) for oname, o in objs_raw.items()]
+    active = _active_objects(ctx, t["distractors"], all_objects)
+    _warn_shared_names(name, source, active)
+    tg, rel_params, region = _parse_target(ctx, t["target"], all_objects, lower, upper)
+    success = _parse_success(ctx, t["success"])
+    instructions = _parse_instructions(ctx, t["instructions"])
+    vocabulary = _vocabulary(ctx, t["vocabulary"], all_objects)
+    return TaskDef(
+        name=t["name"],
+        source=source,
+        description=str(t["description"] or ""),
+        objects=active,
+        all_objects=tuple(all_objects),
+        instructions=instructions,
+        target_object=tg["object"],
+        relation=tg["relation"],
+        reference=tg["reference"],
+        relation_params=rel_params,
+        region=region,
+        success=success,
+        keep_out=keep_out,
+        max_placement_tries=tries,
+        workspace_lower=lower,
+        workspace_upper=upper,
+        vocabulary=vocabulary,
+    )
 
-    # distractors: true (all of role distractor), false/none (none) or a list of names
-    dsel = t["distractors"]
+
+def _parse_object(ctx: "_Ctx", oname: Any, o: Any, lower: np.ndarray, upper: np.ndarray, task_dir: str | None) -> ObjectSpec:
+    """One entry of ``objects``: its role, shape, colour, start placement (inside the
+    workspace), names and physical properties."""
+    p = f"objects.{oname}"
+    od = ctx.check_fields(o, p, OBJECT_FIELDS_REQUIRED, OBJECT_FIELDS_OPTIONAL)
+    if od["role"] not in ROLES:
+        raise ctx.error(f"{p}.role", f"unknown role {od['role']!r}; valid roles: {', '.join(ROLES)}")
+    shape = _parse_shape(ctx, od["shape"], f"{p}.shape", task_dir)
+    color = ctx.vector(od["color"], f"{p}.color", (3, 4))
+    if any(c < 0 or c > 1 for c in color):
+        raise ctx.error(f"{p}.color", f"components must be in [0, 1], got {color}")
+    rgba = tuple(color) if len(color) == 4 else (*color, 1.0)
+    if od["placement"] is None:
+        raise ctx.error(f"{p}.placement", "missing (required): where the object starts, e.g. {x: [0.35, 0.65], y: [-0.25, 0.25]}")
+    pl = ctx.check_fields(od["placement"], f"{p}.placement", ("x", "y"), {"yaw_deg": PLACEMENT_FIELDS["yaw_deg"]})
+    placement = {
+        "x": ctx.interval(pl["x"], f"{p}.placement.x"),
+        "y": ctx.interval(pl["y"], f"{p}.placement.y"),
+        "yaw_deg": ctx.interval(pl["yaw_deg"], f"{p}.placement.yaw_deg"),
+    }
+    for ax, i in (("x", 0), ("y", 1)):
+        lo, hi = placement[ax]
+        if lo < lower[i] or hi > upper[i]:
+            raise ctx.error(f"{p}.placement.{ax}", f"range {placement[ax]} leaves the workspace [{lower[i]}, {upper[i]}]")
+    syn = od["synonyms"] or []
+    if isinstance(syn, str) or not isinstance(syn, Sequence):
+        raise ctx.error(f"{p}.synonyms", f"must be a list of strings, got {syn!r}")
+    label = str(od["label"] if od["label"] else oname)
+    return ObjectSpec(
+        name=str(oname),
+        role=od["role"],
+        shape=shape,
+        label=label,
+        synonyms=tuple(str(s) for s in syn),
+        color=rgba,  # type: ignore[arg-type]
+        mass=ctx.number(od["mass"], f"{p}.mass", positive=True),
+        friction=ctx.number(od["friction"], f"{p}.friction", lo=0.0),
+        rolling_friction=ctx.number(od["rolling_friction"], f"{p}.rolling_friction", lo=0.0),
+        spinning_friction=ctx.number(od["spinning_friction"], f"{p}.spinning_friction", lo=0.0),
+        restitution=ctx.number(od["restitution"], f"{p}.restitution", lo=0.0, hi=1.0),
+        placement=placement,
+    )
+
+
+def _active_objects(ctx: "_Ctx", dsel: Any, all_objects: list[ObjectSpec]) -> tuple[ObjectSpec, ...]:
+    """The objects in the scene: every non-distractor, and the distractors ``distractors``
+    selects (true: all of role distractor, false/none: none, or a list of names)."""
+    distractor_names = [o.name for o in all_objects if o.role == "distractor"]
     if dsel is None or dsel is False:
         active_d: list[str] = []
     elif dsel is True:
@@ -542,10 +574,14 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
             active_d.append(str(dn))
     else:
         raise ctx.error("distractors", f"must be true, false or a list of distractor names, got {dsel!r}")
-    active = tuple(o for o in all_objects if o.role != "distractor" or o.name in active_d)
-    _warn_shared_names(name, source, active)
+    return tuple(o for o in all_objects if o.role != "distractor" or o.name in active_d)
 
-    tg = ctx.check_fields(t["target"], "target", TARGET_FIELDS_REQUIRED, TARGET_FIELDS_OPTIONAL)
+
+def _parse_target(ctx: "_Ctx", target: Any, all_objects: list[ObjectSpec], lower: np.ndarray, upper: np.ndarray) -> tuple[dict, dict, dict]:
+    """``target``: the fields (object, reference, relation), the relation's resolved
+    parameters (the goal must fit the workspace) and the region (``_parse_region``)."""
+    names = [o.name for o in all_objects]
+    tg = ctx.check_fields(target, "target", TARGET_FIELDS_REQUIRED, TARGET_FIELDS_OPTIONAL)
     for k in ("object", "reference"):
         if tg[k] not in names:
             raise ctx.error(f"target.{k}", f"{tg[k]!r} is not one of the task's objects: {', '.join(names)}")
@@ -573,34 +609,44 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
     if by_name[tg["reference"]].role == "distractor":
         raise ctx.error("target.reference", f"{tg['reference']!r} is a distractor; give it role 'reference'")
-    region = ctx.check_fields(tg["region"] or {}, "target.region", (), REGION_FIELDS)
+    return tg, rel_params, _parse_region(ctx, tg["region"], tg["relation"], tg["reference"], by_name[tg["reference"]].shape)
+
+
+def _parse_region(ctx: "_Ctx", region: Any, relation: str, reference: str, ref_shape: dict) -> dict:
+    """``target.region``: none (the reference's own interior or top; ``inside`` needs a
+    container) or an explicit cylinder or box in the reference's frame."""
+    region = ctx.check_fields(region or {}, "target.region", (), REGION_FIELDS)
     region["margin"] = ctx.number(region["margin"], "target.region.margin", lo=0.0)
-    ref_kind = by_name[tg["reference"]].shape["kind"]
+    ref_kind = ref_shape["kind"]
     if region["kind"] is None:
-        if not is_container(by_name[tg["reference"]].shape) and tg["relation"] == "inside":
+        if not is_container(ref_shape) and relation == "inside":
             raise ctx.error(
                 "target.region.kind",
-                f"the reference {tg['reference']!r} is a {ref_kind!r}, not a container ({', '.join(CONTAINER_KINDS)}, "
+                f"the reference {reference!r} is a {ref_kind!r}, not a container ({', '.join(CONTAINER_KINDS)}, "
                 "or a mesh or compound with an interior); "
                 "give an explicit region (kind: cylinder|box, center, radius|half_extents, z_range)",
             )
+        return region
+    if region["kind"] not in ("cylinder", "box"):
+        raise ctx.error("target.region.kind", f"unknown region kind {region['kind']!r}; valid: cylinder, box")
+    region["center"] = ctx.vector(region["center"], "target.region.center", 2)
+    if region["kind"] == "cylinder":
+        if region["radius"] is None:
+            raise ctx.error("target.region.radius", "missing (required for a cylinder region)")
+        region["radius"] = ctx.number(region["radius"], "target.region.radius", positive=True)
     else:
-        if region["kind"] not in ("cylinder", "box"):
-            raise ctx.error("target.region.kind", f"unknown region kind {region['kind']!r}; valid: cylinder, box")
-        region["center"] = ctx.vector(region["center"], "target.region.center", 2)
-        if region["kind"] == "cylinder":
-            if region["radius"] is None:
-                raise ctx.error("target.region.radius", "missing (required for a cylinder region)")
-            region["radius"] = ctx.number(region["radius"], "target.region.radius", positive=True)
-        else:
-            if region["half_extents"] is None:
-                raise ctx.error("target.region.half_extents", "missing (required for a box region)")
-            region["half_extents"] = ctx.vector(region["half_extents"], "target.region.half_extents", 2, positive=True)
-        if region["z_range"] is None:
-            raise ctx.error("target.region.z_range", "missing (required for an explicit region): [z_min, z_max] in the reference's frame")
-        region["z_range"] = ctx.interval(region["z_range"], "target.region.z_range")
+        if region["half_extents"] is None:
+            raise ctx.error("target.region.half_extents", "missing (required for a box region)")
+        region["half_extents"] = ctx.vector(region["half_extents"], "target.region.half_extents", 2, positive=True)
+    if region["z_range"] is None:
+        raise ctx.error("target.region.z_range", "missing (required for an explicit region): [z_min, z_max] in the reference's frame")
+    region["z_range"] = ctx.interval(region["z_range"], "target.region.z_range")
+    return region
 
-    succ = ctx.check_fields(t["success"] or {}, "success", (), SUCCESS_FIELDS)
+
+def _parse_success(ctx: "_Ctx", success: Any) -> dict:
+    """``success``: the tolerances of the success test (flags true/false, numbers >= 0)."""
+    succ = ctx.check_fields(success or {}, "success", (), SUCCESS_FIELDS)
     for k, v in succ.items():
         if k in ("fully_inside", "exclusive"):
             if not isinstance(v, bool):
@@ -609,8 +655,11 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
             pass
         else:
             succ[k] = ctx.number(v, f"success.{k}", lo=0.0)
+    return succ
 
-    instr = t["instructions"]
+
+def _parse_instructions(ctx: "_Ctx", instr: Any) -> tuple[str, ...]:
+    """``instructions``: one template or a list, each with only ``{object}`` and ``{target}``."""
     if isinstance(instr, str):
         instr = [instr]
     if not isinstance(instr, Sequence) or not instr:
@@ -622,8 +671,12 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
             s.format(object="x", target="y")
         except (KeyError, IndexError, ValueError) as exc:
             raise ctx.error(f"instructions[{i}]", f"bad template {s!r} ({exc!r}); use only the placeholders {{object}} and {{target}}") from None
+    return tuple(instr)
 
-    vocab_extra = t["vocabulary"] or []
+
+def _vocabulary(ctx: "_Ctx", vocab_extra: Any, all_objects: list[ObjectSpec]) -> tuple[str, ...]:
+    """The objects' labels, then ``vocabulary``'s extra labels, each once, in that order."""
+    vocab_extra = vocab_extra or []
     if isinstance(vocab_extra, str) or not isinstance(vocab_extra, Sequence):
         raise ctx.error("vocabulary", f"must be a list of labels, got {vocab_extra!r}")
     vocab: list[str] = []
@@ -633,26 +686,7 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     for v in vocab_extra:
         if str(v) not in vocab:
             vocab.append(str(v))
-
-    return TaskDef(
-        name=t["name"],
-        source=source,
-        description=str(t["description"] or ""),
-        objects=active,
-        all_objects=tuple(all_objects),
-        instructions=tuple(instr),
-        target_object=tg["object"],
-        relation=tg["relation"],
-        reference=tg["reference"],
-        relation_params=rel_params,
-        region=region,
-        success=succ,
-        keep_out=keep_out,
-        max_placement_tries=tries,
-        workspace_lower=lower,
-        workspace_upper=upper,
-        vocabulary=tuple(vocab),
-    )
+    return tuple(vocab)
 
 
 def load_task_file(path: str) -> TaskDef:
@@ -669,36 +703,6 @@ def load_task_file(path: str) -> TaskDef:
     if not isinstance(data, Mapping):
         raise ConfigError(f"task file {path!r}: must hold a mapping of task fields, got {type(data).__name__}")
     return parse_task(data, source=path, task_dir=os.path.dirname(os.path.abspath(path)))
-
-
-def _seg_point_dist(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> float:
-    """Smallest distance from points P (N,2) to segments A->B (M,2 each)."""
-    AB = B - A
-    t = np.einsum("mk,nmk->nm", AB, P[:, None, :] - A[None]) / np.maximum(np.einsum("mk,mk->m", AB, AB), 1e-18)
-    t = np.clip(t, 0.0, 1.0)
-    closest = A[None] + t[..., None] * AB[None]
-    return float(np.sqrt(((P[:, None, :] - closest) ** 2).sum(-1)).min())
-
-
-def _overlap(P: np.ndarray, Q: np.ndarray) -> bool:
-    """Separating-axis test of two convex polygons (M,2)."""
-    for poly in (P, Q):
-        e = np.roll(poly, -1, axis=0) - poly
-        normals = np.stack([-e[:, 1], e[:, 0]], axis=1)
-        a, b = P @ normals.T, Q @ normals.T
-        if np.any((a.max(0) < b.min(0)) | (b.max(0) < a.min(0))):
-            return False
-    return True
-
-
-def polygon_distance(P: np.ndarray, Q: np.ndarray) -> float:
-    """Distance between two convex polygons (0 when they overlap)."""
-    if _overlap(P, Q):
-        return 0.0
-    return min(
-        _seg_point_dist(P, Q, np.roll(Q, -1, axis=0)),
-        _seg_point_dist(Q, P, np.roll(P, -1, axis=0)),
-    )
 
 
 def placed_footprint(poly: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
@@ -763,7 +767,7 @@ def _draw_layout(
             for n, (px, py, _) in placed.items():
                 if math.hypot(x - px, y - py) >= radius[o.name] + radius[n] + task.keep_out:
                     continue  # bounding circles already far enough apart
-                if polygon_distance(poly, polys[n]) < task.keep_out:
+                if float(footprint_clearance(poly, polys[n])[0]) < task.keep_out:
                     ok = False
                     break
             if ok:
@@ -825,14 +829,14 @@ def place_in_contact(
         lo, hi = 0.0, 1.0  # distance(lo) > gap, distance(hi) == 0 (b's centre on a's)
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            if polygon_distance(placed_footprint(fb, *at(mid), byaw), pa) > gap:
+            if float(footprint_clearance(placed_footprint(fb, *at(mid), byaw), pa)[0]) > gap:
                 lo = mid
             else:
                 hi = mid
         x, y = at(lo)
         poly = placed_footprint(fb, x, y, byaw)
-        clear = all(polygon_distance(poly, placed_footprint(np.asarray(footprints[n], float), *out[n])) >= clearance for n in out if n not in (a, b))
+        clear = all(float(footprint_clearance(poly, placed_footprint(np.asarray(footprints[n], float), *out[n]))[0]) >= clearance for n in out if n not in (a, b))
         if clear:
             out[b] = (x, y, byaw)
-        records.append({"pair": [a, b], "touching": bool(clear), "gap_m": float(polygon_distance(poly, pa)) if clear else None})
+        records.append({"pair": [a, b], "touching": bool(clear), "gap_m": float(footprint_clearance(poly, pa)[0]) if clear else None})
     return out, records

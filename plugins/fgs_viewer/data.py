@@ -25,7 +25,7 @@ import numpy as np
 
 from fgs_core.errors import FgsError
 
-__all__ = ["ViewerError", "Primitives", "CameraView", "ViewData", "KINDS", "read_ply", "from_path", "from_run_dir",
+__all__ = ["ViewerError", "Primitives", "CameraView", "ViewData", "KINDS", "read_ply_or_viewer_error", "from_path", "from_run_dir",
            "from_observation", "from_ply", "from_live"]
 
 SH_C0 = 0.28209479177387814
@@ -117,8 +117,9 @@ class ViewData:
 
 # --------------------------------------------------------------------------- PLY
 
-def read_ply(path: str) -> tuple[dict[str, np.ndarray], list[str]]:
-    """The vertex properties of a PLY (name -> array) and its comments (``fgs_core.geometry.ply``)."""
+def read_ply_or_viewer_error(path: str) -> tuple[dict[str, np.ndarray], list[str]]:
+    """The vertex properties of a PLY (name -> array) and its comments (``fgs_core.geometry.ply.read_vertices``),
+    a file it cannot read being a ``ViewerError``."""
     from fgs_core.geometry.ply import PlyError, read_vertices
 
     try:
@@ -231,7 +232,7 @@ def from_run_dir(run_dir: str) -> ViewData:
     objects = (ep.get("scene") or {}).get("objects") or []
     ply = os.path.join(run_dir, (ep.get("files") or {}).get("scene", "scene.ply"))
     if os.path.isfile(ply):
-        props, _ = read_ply(ply)
+        props, _ = read_ply_or_viewer_error(ply)
         prim = _primitives_from_ply(props, ply)
         taken = np.zeros(len(prim), dtype=bool)
         table_z = float((ep.get("scene") or {}).get("table_height", 0.0) or 0.0)
@@ -348,7 +349,7 @@ def from_observation(obs: Any, source: str = "", max_points: int = MAX_OBSERVATI
 def from_ply(path: str) -> ViewData:
     """The view of a PLY file: the 3DGS layout as Gaussians, a point cloud as points; with an
     ``instance`` property (the point cloud's ``scene.ply``) each instance >= 0 is an object."""
-    props, _ = read_ply(path)
+    props, _ = read_ply_or_viewer_error(path)
     prim = _primitives_from_ply(props, path)
     gaussian = prim.covariances is not None
     view = ViewData(source=os.path.abspath(path), kind="ply")

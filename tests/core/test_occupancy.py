@@ -8,7 +8,8 @@ import pytest
 
 from fgs_core.app.failures import describe_failure, reason_counts
 from fgs_core.geometry.occupancy import minkowski_sum, occupancy_map, room_report
-from fgs_core.geometry.placement import object_geometry, polygon_area
+from fgs_core.geometry.placement import object_geometry
+from fgs_core.geometry.polygons import polygon_area
 from fgs_core.testing import scenes
 from fgs_core.types import Score
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from fgs_core.geometry.placement import convex_hull_2d, polygon_area, polygon_centroid, polygon_signed_distance, sample_polygon
+from fgs_core.geometry.placement import footprint_hull, polygon_centroid, polygon_signed_distance, sample_polygon
+from fgs_core.geometry.polygons import polygon_area
 
 
 def _ngon(n, r=0.1, phase=0.3, center=(0.6, 0.05)):
@@ -21,7 +22,7 @@ def test_the_map_is_area_uniform_and_stays_inside(poly):
     for d in (np.array([1.0, 0.0]), np.array([0.6, 0.8])):
         clipped = poly[(poly - g) @ d <= 0]
         pts = np.concatenate([clipped, _cut(poly, g, d)])
-        share = abs(polygon_area(convex_hull_2d(pts))) / abs(polygon_area(poly))
+        share = abs(polygon_area(footprint_hull(pts))) / abs(polygon_area(poly))
         assert abs(np.mean((p - g) @ d <= 0) - share) < 0.01
 
 
@@ -61,17 +62,17 @@ def test_one_hull_for_footprints_and_point_sets():
 
     rng = np.random.default_rng(0)
     pts = rng.normal(size=(200, 2))
-    a, b = geometry.convex_hull_2d(pts), convex_hull_2d(pts)
+    a, b = geometry.convex_hull_2d(pts), footprint_hull(pts)
     # the same qhull hull, counter-clockwise; the footprint's rounded to the nanometre and
     # started at its lowest-x vertex
     assert len(a) == len(b) and np.allclose(np.sort(a, axis=0), np.sort(b, axis=0), atol=1e-9)
     assert polygon_area(a) > 0 and polygon_area(b) > 0 and np.argmin(b[:, 0]) == 0
     line = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
     assert np.array_equal(geometry.convex_hull_2d(line), line)  # points: the distinct points
-    box = convex_hull_2d(line, pad=0.1)  # a footprint must have an inside: the padded box
+    box = footprint_hull(line, pad=0.1)  # a footprint must have an inside: the padded box
     assert box.shape == (4, 2) and polygon_area(box) == pytest.approx(2.2 * 2.2)
     with pytest.raises(ValueError):
-        convex_hull_2d(np.zeros((0, 2)))
+        footprint_hull(np.zeros((0, 2)))
 
 
 def _signed_distance_one_block(poly, points):
@@ -95,7 +96,7 @@ def _signed_distance_one_block(poly, points):
 def test_signed_distance_in_blocks_is_bit_identical_to_one_block(vertices):
     rng = np.random.default_rng(vertices)
     ang = np.sort(rng.uniform(0, 2 * np.pi, vertices))
-    poly = convex_hull_2d(np.c_[np.cos(ang), 0.6 * np.sin(ang)] * 0.1)
+    poly = footprint_hull(np.c_[np.cos(ang), 0.6 * np.sin(ang)] * 0.1)
     pts = rng.normal(size=(700, 41, 2)) * 0.08  # more point-edge pairs than one block holds
     d = polygon_signed_distance(poly, pts)
     assert d.shape == (700, 41) and (d < 0).any() and (d > 0).any()

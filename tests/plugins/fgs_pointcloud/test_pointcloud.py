@@ -15,7 +15,8 @@ from fgs_core.types import CameraInfo, Observation, make_transform
 from fgs_features.sim_detector import SimDetectorFeatures
 from fgs_pointcloud.builder import PointCloudRepresentation
 from fgs_pointcloud.geometry import backproject, points_in_polygon
-from fgs_pointcloud.scene import PointCloudScene, read_ply
+from fgs_core.geometry.ply import read_vertices
+from fgs_pointcloud.scene import PointCloudScene
 
 from fgs_core.testing.frames import Shape, default_shapes, make_observation
 
@@ -280,7 +281,7 @@ def test_render_of_a_transformed_scene_shows_the_object_at_the_new_place(clean_s
 def test_export_writes_binary_ply(clean_scene, tmp_path):
     path = tmp_path / "scene.ply"
     clean_scene.export(str(path))
-    data = read_ply(str(path))
+    data = read_vertices(str(path)).properties
     assert len(data["x"]) == len(clean_scene.points)
     assert np.allclose(np.c_[data["x"], data["y"], data["z"]], clean_scene.points, atol=1e-6)
     assert np.array_equal(data["instance"], clean_scene.point_object)

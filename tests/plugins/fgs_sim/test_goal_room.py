@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from fgs_sim.task import _draw_layout, placed_footprint, parse_task, polygon_distance, sample_layout
+from fgs_core.geometry.placement import footprint_clearance
+from fgs_sim.task import _draw_layout, placed_footprint, parse_task, sample_layout
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf")
 
@@ -78,7 +79,7 @@ def test_a_layout_where_an_object_finds_no_place_is_drawn_again():
     names = sorted(polys)
     for i, a in enumerate(names):
         for b in names[i + 1:]:
-            assert polygon_distance(polys[a], polys[b]) >= task.keep_out - 1e-9
+            assert float(footprint_clearance(polys[a], polys[b])[0]) >= task.keep_out - 1e-9
 
 
 def test_a_goal_no_layout_can_make_room_for_is_refused_naming_the_goal():

@@ -106,7 +106,8 @@ class TestSimLabellerConformance(LabellerSuite):
 
 
 def test_place_in_contact_slides_the_second_object_up_to_the_gap(task_dicts):
-    from fgs_sim.task import placed_footprint, parse_task, place_in_contact, polygon_distance
+    from fgs_core.geometry.placement import footprint_clearance
+    from fgs_sim.task import placed_footprint, parse_task, place_in_contact
 
     task = parse_task(copy.deepcopy(task_dicts["apple_to_bowl"]))
     square = np.array([[-0.02, -0.02], [0.02, -0.02], [0.02, 0.02], [-0.02, 0.02]])
@@ -116,7 +117,7 @@ def test_place_in_contact_slides_the_second_object_up_to_the_gap(task_dicts):
     out, recs = place_in_contact(task, fps, layout, [["manipulated", "reference"]], gap=0.002)
     a, b = recs[0]["pair"]
     assert recs[0]["touching"]
-    d = polygon_distance(placed_footprint(square, *out[a]), placed_footprint(square, *out[b]))
+    d = float(footprint_clearance(placed_footprint(square, *out[a]), placed_footprint(square, *out[b]))[0])
     assert 0.0015 < d <= 0.002 + 1e-9
     with pytest.raises(ConfigError, match="no active object named or with the role 'teapot'"):
         place_in_contact(task, fps, layout, [["teapot", "bowl"]])

@@ -92,7 +92,8 @@ def test_hydra_style_override_switches_distractors(apple_task):
 
 def test_layout_keeps_objects_apart(apple_task):
     from fgs_sim.shapes import build_shape, footprint
-    from fgs_sim.task import placed_footprint, polygon_distance
+    from fgs_core.geometry.placement import footprint_clearance
+    from fgs_sim.task import placed_footprint
 
     task = parse_task(apple_task)
     fps = {o.name: footprint(build_shape(o.shape, o.color)) for o in task.objects}
@@ -102,7 +103,7 @@ def test_layout_keeps_objects_apart(apple_task):
         ns = list(polys)
         for i in range(len(ns)):
             for j in range(i + 1, len(ns)):
-                assert polygon_distance(polys[ns[i]], polys[ns[j]]) >= task.keep_out - 1e-9
+                assert float(footprint_clearance(polys[ns[i]], polys[ns[j]])[0]) >= task.keep_out - 1e-9
 
 
 def test_a_new_task_is_a_yaml_file(tmp_path):

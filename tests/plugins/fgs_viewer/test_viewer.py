@@ -14,7 +14,7 @@ import pytest
 
 from fgs_core.testing.scenes import apple_in_bowl_task, make_tabletop_scene
 from fgs_core.types import Candidate, Forecast, JointTrajectory, Plan, PlanSegment, Score, make_transform
-from fgs_viewer.data import ViewerError, from_live, from_run_dir, read_ply
+from fgs_viewer.data import ViewerError, from_live, from_run_dir, read_ply_or_viewer_error
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
@@ -91,7 +91,7 @@ def test_run_dir_view(tmp_path):
 
 def test_run_dir_without_instances_cuts_objects_by_their_bounds(tmp_path):
     write_run_dir(str(tmp_path / "run"))
-    props, _ = read_ply(str(tmp_path / "run" / "scene.ply"))
+    props, _ = read_ply_or_viewer_error(str(tmp_path / "run" / "scene.ply"))
     # rewrite the PLY without the instance property
     n = len(props["x"])
     dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")])
@@ -125,7 +125,7 @@ def test_gaussian_ply_layout(tmp_path):
     path.write_bytes(header.encode() + data.tobytes())
     from fgs_viewer.data import _primitives_from_ply
 
-    p = _primitives_from_ply(read_ply(str(path))[0])
+    p = _primitives_from_ply(read_ply_or_viewer_error(str(path))[0])
     assert np.allclose(p.colors[0], [0.5 + 0.2820948, 0.5, 0.5 - 0.2820948], atol=1e-5)
     assert np.allclose(p.covariances[0], np.diag([1e-4, 4e-4, 9e-4]), atol=1e-9)
     assert np.allclose(p.opacities, 0.5)
