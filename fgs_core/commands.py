@@ -328,21 +328,20 @@ def save_plugins(run_dir: str, system) -> list[dict]:
 
 def validated(cfg: Any) -> Any:
     """Check what the schema cannot before anything heavy is built: the robot block against
-    its schema, and the pipeline's counts (``num_candidates``, ``max_plan_attempts``,
-    ``trials`` at least 1; ``first_seed`` and ``seed`` at least 0; an ``instruction`` given
-    but empty)."""
+    its schema, every numeric option against the domain it declares (``num_candidates`` at
+    least 1, ``planner.collision_margin`` at least 0, ...: ``fgs_core.config.check_config``),
+    ``max_candidates`` against ``num_candidates`` and an ``instruction`` given but empty."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from fgs_core.config import RobotConfig
+    from fgs_core.config import RobotConfig, check_config
 
-    at_least = {"num_candidates": 1, "max_plan_attempts": 1, "trials": 1, "first_seed": 0, "seed": 0}
-    for key, low in at_least.items():
-        v = cfg.get(key)
-        if isinstance(v, int) and not isinstance(v, bool) and v < low:
-            meaning = {"num_candidates": "candidates to forecast", "max_plan_attempts": "candidates to try planning for",
-                       "trials": "trials", "first_seed": "the first trial index", "seed": "the trial index"}[key]
-            raise FgsError(f"{key}={v}: {meaning} must be at least {low}")
+    if cfg.get("robot") is not None:
+        try:
+            OmegaConf.merge(OmegaConf.structured(RobotConfig), cfg.robot)
+        except OmegaConfBaseException as exc:
+            raise FgsError(f"robot config: {exc.msg if hasattr(exc, 'msg') else exc}") from None
+    check_config(cfg)  # every numeric option within the domain it declares (fgs_core.options)
     most, k = cfg.get("max_candidates"), cfg.get("num_candidates")
     if isinstance(most, int) and isinstance(k, int) and most < k:
         raise FgsError(f"max_candidates={most} is below num_candidates={k}: the candidates drawn when none is feasible go up to "
@@ -351,10 +350,4 @@ def validated(cfg: Any) -> Any:
     if instruction is not None and not str(instruction).strip():
         raise FgsError('instruction="" is empty: give the words ("put the apple in the bowl"), or leave instruction out '
                        "to use the task's (or the capture's) own")
-
-    if cfg.get("robot") is not None:
-        try:
-            OmegaConf.merge(OmegaConf.structured(RobotConfig), cfg.robot)
-        except OmegaConfBaseException as exc:
-            raise FgsError(f"robot config: {exc.msg if hasattr(exc, 'msg') else exc}") from None
     return cfg

@@ -6,8 +6,11 @@ Component configs (one per plugin component) are registered by the plugins thems
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import asdict, dataclass, field
 from typing import Any, Dict, Optional
+
+from fgs_core.options import at_least, check_instance, check_values, finite, non_negative, positive
 
 
 @dataclass
@@ -24,10 +27,10 @@ class RobotConfig:
 
     name: str = "ur5e"
     urdf: str = "airo:ur5e"
-    base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    base_rpy: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
+    base_rpy: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
     tool_frame: str = "tool0"
-    tcp_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.10])
+    tcp_offset: list[float] = finite(factory=lambda: [0.0, 0.0, 0.10])
     arm_joints: list[str] = field(
         default_factory=lambda: [
             "shoulder_pan_joint",
@@ -38,10 +41,10 @@ class RobotConfig:
             "wrist_3_joint",
         ]
     )
-    home: list[float] = field(default_factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+    home: list[float] = finite(factory=lambda: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
     gripper: str = "suction"  # "suction" (contact-activated) or "parallel"
-    max_joint_velocity: float = 1.0  # rad/s used for time parameterisation (<= the URDF's limits)
-    max_joint_acceleration: float = 2.0  # rad/s^2
+    max_joint_velocity: float = positive(1.0)  # rad/s used for time parameterisation (<= the URDF's limits)
+    max_joint_acceleration: float = positive(2.0)  # rad/s^2
 
 
 def resolve_urdf(spec: str) -> str:
@@ -76,10 +79,35 @@ def resolve_urdf(spec: str) -> str:
 class DetectionSettings:
     """``detection``: the detector stage (``fgs_core/detection.py``, docs/perception.md)."""
 
-    labels: list[str] = field(default_factory=list)
-    replace_existing: bool = False
-    names: Optional[str] = None
-    name_match_m: float = 0.04
+    labels: list[str] = field(default_factory=list)  # extra names the detector may give, beside the instruction's nouns and the task's names
+    replace_existing: bool = False  # true: detect on every frame, replacing masks that came with it
+    names: Optional[str] = None  # a names file of `fgs view RUN_DIR --name` (RUN_DIR/names.json): a person's names for the instances
+    name_match_m: float = non_negative(0.04)  # m: an entry names the instance whose centroid is nearest, within this many metres
+
+
+@dataclass
+class LevelCamerasSettings:
+    """``level_cameras``: re-level each camera's reported pose on the table plane before the
+    scene is built (its tilt and height; ``fgs_core/extrinsics.py``, docs/real-robot.md).
+    ``level_cameras=true`` on the command line is ``enabled`` with these limits."""
+
+    enabled: bool = False
+    max_tilt_deg: float = non_negative(3.0)  # deg: a larger correction is refused: the camera keeps its pose, the record says why
+    max_shift_m: float = non_negative(0.03)  # m
+
+
+@dataclass
+class RefineCamerasSettings:
+    """``refine_cameras``: then move each camera in x, y and yaw (``fgs_core/alignment.py``,
+    docs/real-robot.md). ``refine_cameras=true`` on the command line is ``enabled``."""
+
+    enabled: bool = False
+    robot: bool = True  # first against the arm it sees (the URDF at the captured joint state)
+    views: bool = True  # then the cameras the arm did not place, so that the views of the objects agree
+    robot_geometry: Optional[str] = None  # the URDF's geometry the cameras see: visual, collision; null: the env's (visual)
+    robot_spacing_m: float = positive(0.005)  # m: the arm's surface sampled about this finely
+    max_shift_m: float = non_negative(0.03)  # m: a larger correction is refused: the camera keeps its pose, the record says why
+    max_yaw_deg: float = non_negative(3.0)  # deg
 
 
 @dataclass
@@ -91,28 +119,34 @@ class NoLogSettings:
 
 @dataclass
 class RootConfig:
-    """The schema of ``conf/config.yaml``: the pipeline's own settings, typed (so ``seed=abc``
-    or ``num_candidates=many`` is refused when the config is composed, naming the key), and one
-    untyped slot per component group and plugin settings group (their own dataclasses type
-    them). ``level_cameras`` and ``refine_cameras`` take a mapping or a bare ``true``/``false``.
-    The values are in ``conf/config.yaml``, which documents each one."""
+    """The root config (``conf/config.yaml`` selects the groups; the values are declared here,
+    once): the pipeline's own settings, typed (so ``seed=abc`` or ``num_candidates=many`` is
+    refused when the config is composed, naming the key) with their domains
+    (``fgs_core.options``), and one untyped slot per component group and plugin settings group
+    (their own dataclasses type them). ``level_cameras`` and ``refine_cameras`` take a mapping
+    or a bare ``true``/``false``; their fields are ``LevelCamerasSettings`` and
+    ``RefineCamerasSettings``."""
 
-    seed: int = 0
-    instruction: Optional[str] = None
-    num_candidates: int = 64
-    max_candidates: Optional[int] = None
-    max_plan_attempts: int = 5
-    variant: str = "default"
-    save_images: bool = True
-    save_scene: bool = True
-    save_detections: bool = True
-    trials: int = 25
-    first_seed: int = 0
-    observation: Optional[str] = None
-    detection: DetectionSettings = field(default_factory=DetectionSettings)
-    relations: Dict[str, Any] = field(default_factory=dict)  # kind -> parameters: what the instruction's words mean here (fgs_core.relations.with_configured_params)
-    level_cameras: Any = None
-    refine_cameras: Any = None
+    seed: int = at_least(0, 0, what="the trial index")  # trial k of a task is seeded by k
+    instruction: Optional[str] = None  # null: the task's template chosen by the seed
+    num_candidates: int = at_least(64, 1, what="candidates to forecast")  # K, the number of forecast candidates
+    # when none of the K is feasible, draw as many again (doubling) up to this many in all; null: K only
+    max_candidates: Optional[int] = at_least(None, 1, what="candidates in all")
+    max_plan_attempts: int = at_least(5, 1, what="candidates to try planning for")  # walk down the ranking until a candidate plans, at most this many
+    variant: str = "default"  # a label for this pipeline configuration in summaries and reports
+    save_images: bool = True  # forecast.png and the evaluation camera's before/after images
+    save_scene: bool = True  # scene.ply
+    save_detections: bool = True  # detections.png (with save_images), when the detection stage ran (fgs_core/detection_image.py)
+    trials: int = at_least(25, 1, what="trials")  # fgs bench: number of trials (seeds first_seed .. first_seed+trials-1)
+    first_seed: int = at_least(0, 0, what="the first trial index")
+    observation: Optional[str] = None  # env=recorded: the capture folder or transforms.json to load
+    detection: DetectionSettings = field(default_factory=DetectionSettings)  # the detector stage
+    # kind -> parameters for every grounded relation of that kind: what "next to" means here, e.g.
+    # +relations.next_to.max_gap=0.06; the energy, the samplers' region and the record share them (a
+    # relation's own parameters, as an LLM may give, win; fgs_core.relations.with_configured_params, docs/relations.md)
+    relations: Dict[str, Any] = field(default_factory=dict)
+    level_cameras: Any = field(default_factory=lambda: asdict(LevelCamerasSettings()))
+    refine_cameras: Any = field(default_factory=lambda: asdict(RefineCamerasSettings()))
     labeller: Any = None
     env: Any = None
     detector: Any = None
@@ -129,13 +163,40 @@ class RootConfig:
     log: Any = None
 
 
+def check_config(cfg: Any) -> None:
+    """Check every numeric value of a composed config against the domain its option declares
+    (``fgs_core.options``): the root's own settings, ``level_cameras``/``refine_cameras``, the
+    robot, and each group whose node is typed by a dataclass (every component and settings
+    group). The first value outside its domain is a ``ConfigError`` naming the option with its
+    group (``planner.collision_margin=-0.01: must be at least 0``); run before anything is built."""
+    from omegaconf import OmegaConf
+
+    def plain(node: Any) -> Any:
+        return OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+
+    own = {f.name for f in dataclasses.fields(RootConfig) if f.name not in _GROUPS}
+    check_values(RootConfig, {k: plain(cfg.get(k)) for k in own if k in cfg})
+    for key, schema in (("level_cameras", LevelCamerasSettings), ("refine_cameras", RefineCamerasSettings), ("robot", RobotConfig)):
+        check_values(schema, plain(cfg.get(key)), f"{key}.")
+    for key in _GROUPS:
+        node = cfg.get(key)
+        if not OmegaConf.is_config(node):
+            continue
+        schema = OmegaConf.get_type(node)
+        if dataclasses.is_dataclass(schema):
+            check_values(schema, plain(node), f"{key}.")
+
+
+_GROUPS = ("labeller", "env", "detector", "features", "representation", "grounder", "sampler", "scorer", "selector",
+           "planner", "robot", "task", "viewer", "log")
+
+
 def component_options(config_class: type, options: Any, where: str) -> Any:
     """A component's options as an instance of its config dataclass, the one place they are
     declared: ``options`` (keyword arguments, a mapping or an OmegaConf node; ``_target_``
     ignored) over the dataclass's defaults, each value checked and converted to its field's
     type by OmegaConf. An unknown option or a value of the wrong type is a ``ConfigError``
     that starts with ``where`` (``"planner=placo"``) and names the valid options."""
-    import dataclasses
 
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
@@ -154,7 +215,11 @@ def component_options(config_class: type, options: Any, where: str) -> Any:
         out = OmegaConf.to_object(node)
         for k, v in raw.items():
             setattr(out, k, OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v)
-        return out
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or getattr(exc, "key", None)
         raise ConfigError(f"{where}: option {key!r}: {str(exc).splitlines()[0]}") from None
+    try:
+        check_instance(out)
+    except ConfigError as exc:  # a value outside its option's domain (fgs_core.options)
+        raise ConfigError(f"{where}: {exc}") from None
+    return out
