@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from fgs_core.options import finite, non_negative, positive
+
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
@@ -127,12 +129,12 @@ class CalibrateRequest:
     board_pose: Optional[tuple[float, float, float, float]] = None
     hand_eye: tuple[str, ...] = ()
     base_xy: Optional[tuple[float, float]] = None
-    heading_deg: Optional[float] = None
+    heading_deg: Optional[float] = finite(None)
     cameras: tuple[str, ...] = ()
-    max_error_px: float = 1.0
-    min_corners: int = 8
-    min_poses: int = 5
-    plane_inlier_m: float = 0.005
+    max_error_px: float = non_negative(1.0)
+    min_corners: int = positive(8)
+    min_poses: int = positive(5)
+    plane_inlier_m: float = non_negative(0.005)
     dry_run: bool = False
 
     def __post_init__(self) -> None:

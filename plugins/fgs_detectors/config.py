@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
+from fgs_core.options import finite, in_range, non_negative, positive
+
 
 @dataclass
 class GeometricDetectorConfig:
@@ -73,37 +75,37 @@ class GeometricDetectorConfig:
     """
 
     _target_: str = "fgs_detectors.geometric.GeometricDetector"
-    voxel_size: float = 0.004
-    table_margin: float = 0.006
-    max_table_margin: float = 0.015
-    edge_jump: float = 0.04
-    color_threshold: float = 0.15
-    mixed_threshold: float = 0.12
-    merge_threshold: float = 0.12
-    concave_min: float = 0.15
-    concave_share: float = 0.5
-    fragment_gap: float = 0.025
-    fragment_color_threshold: float = 0.15
-    table_color_distance: float = 0.15
+    voxel_size: float = positive(0.004)
+    table_margin: float = non_negative(0.006)
+    max_table_margin: float = non_negative(0.015)
+    edge_jump: float = non_negative(0.04)
+    color_threshold: float = non_negative(0.15)
+    mixed_threshold: float = non_negative(0.12)
+    merge_threshold: float = non_negative(0.12)
+    concave_min: float = non_negative(0.15)
+    concave_share: float = in_range(0.5, 0.0, 1.0)
+    fragment_gap: float = non_negative(0.025)
+    fragment_color_threshold: float = non_negative(0.15)
+    table_color_distance: float = non_negative(0.15)
     crease_split: bool = False
-    crease_depth: float = 0.0012
-    crease_grow: int = 2
-    bend_cos: float = 0.5
-    convex_share: float = 0.1
-    crease_share: float = 0.5
-    crease_min_voxels: int = 150
-    depth_step: float = 0.012
-    floor_height: float = 0.015
-    min_object_voxels: int = 25
-    boundary_margin: float = 0.01
-    fixture_voxels: int = 5
-    fill_px: int = 2
-    min_mask_px: int = 20
-    min_label_score: float = 0.3
-    unnamed_confidence: float = 0.5
-    seed: int = 0
-    table_edge_margin: float = 0.02
-    table_prior_snap: float = 0.015
+    crease_depth: float = non_negative(0.0012)
+    crease_grow: int = non_negative(2)
+    bend_cos: float = in_range(0.5, -1.0, 1.0)
+    convex_share: float = in_range(0.1, 0.0, 1.0)
+    crease_share: float = in_range(0.5, 0.0, 1.0)
+    crease_min_voxels: int = positive(150)
+    depth_step: float = positive(0.012)
+    floor_height: float = finite(0.015)
+    min_object_voxels: int = positive(25)
+    boundary_margin: float = non_negative(0.01)
+    fixture_voxels: int = positive(5)
+    fill_px: int = non_negative(2)
+    min_mask_px: int = non_negative(20)
+    min_label_score: float = in_range(0.3, 0.0, 1.0)
+    unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
+    seed: int = non_negative(0)
+    table_edge_margin: float = non_negative(0.02)
+    table_prior_snap: float = non_negative(0.015)
     support: Optional[dict] = None
 
 
@@ -125,12 +127,12 @@ class ClipLabellerConfig:
     _target_: str = "fgs_detectors.clip_labeller.ClipLabeller"
     model_path: Optional[str] = None
     prompt: str = "a photo of a {}."
-    min_pixels: int = 50
-    crop_margin: float = 0.1
+    min_pixels: int = non_negative(50)
+    crop_margin: float = non_negative(0.1)
     device: str = "cpu"
     local_files_only: bool = True
-    max_views: int = 4
-    min_score: float = 0.01
+    max_views: int = positive(4)
+    min_score: float = in_range(0.01, 0.0, 1.0)
 
 
 @dataclass
@@ -151,15 +153,15 @@ class Owlv2SamConfig:
     _target_: str = "fgs_detectors.prompted.Owlv2SamDetector"
     detector_path: Optional[str] = None
     sam_path: Optional[str] = None
-    box_threshold: float = 0.2
-    mask_threshold: float = 0.0
+    box_threshold: float = in_range(0.2, 0.0, 1.0)
+    mask_threshold: float = finite(0.0)
     device: str = "cpu"
     local_files_only: bool = True
     prompt: str = "a photo of a {}"
-    association_distance: float = 0.06
-    nms_iou: float = 0.5
-    max_detections: int = 20
-    min_mask_px: int = 10
+    association_distance: float = non_negative(0.06)
+    nms_iou: float = in_range(0.5, 0.0, 1.0)
+    max_detections: int = positive(20)
+    min_mask_px: int = non_negative(10)
 
 
 @dataclass
@@ -171,7 +173,7 @@ class GroundingDinoSamConfig(Owlv2SamConfig):
     same fields; only the defaults below differ)."""
 
     _target_: str = "fgs_detectors.prompted.GroundingDinoSamDetector"
-    box_threshold: float = 0.3
+    box_threshold: float = in_range(0.3, 0.0, 1.0)
     prompt: str = "{}"
 
 
@@ -230,28 +232,28 @@ class SamAutoConfig:
     model_path: Optional[str] = None
     device: str = "cpu"
     local_files_only: bool = True
-    points_per_side: int = 32
-    points_per_batch: int = 64
-    pred_iou_thresh: float = 0.88
-    stability_score_thresh: float = 0.95
-    stability_offset: float = 1.0
-    mask_threshold: float = 0.0
-    box_nms_iou: float = 0.7
-    edge_jump: float = 0.04
-    table_margin: float = 0.006
-    max_table_margin: float = 0.015
-    min_mask_px: int = 20
-    max_mask_share: float = 0.3
-    min_object_share: float = 0.1
-    min_object_points: int = 20
-    nest_share: float = 0.8
-    separate_jump: float = 0.015
-    separate_share: float = 0.5
-    overlap_radius: float = 0.02
-    overlap_share: float = 0.3
-    association_distance: float = 0.03
-    boundary_margin: float = 0.01
-    fixture_points: int = 5
-    min_label_score: float = 0.3
-    unnamed_confidence: float = 0.5
-    seed: int = 0
+    points_per_side: int = positive(32)
+    points_per_batch: int = positive(64)
+    pred_iou_thresh: float = in_range(0.88, 0.0, 1.0)
+    stability_score_thresh: float = in_range(0.95, 0.0, 1.0)
+    stability_offset: float = non_negative(1.0)
+    mask_threshold: float = finite(0.0)
+    box_nms_iou: float = in_range(0.7, 0.0, 1.0)
+    edge_jump: float = non_negative(0.04)
+    table_margin: float = non_negative(0.006)
+    max_table_margin: float = non_negative(0.015)
+    min_mask_px: int = non_negative(20)
+    max_mask_share: float = in_range(0.3, 0.0, 1.0)
+    min_object_share: float = in_range(0.1, 0.0, 1.0)
+    min_object_points: int = non_negative(20)
+    nest_share: float = in_range(0.8, 0.0, 1.0)
+    separate_jump: float = non_negative(0.015)
+    separate_share: float = in_range(0.5, 0.0, 1.0)
+    overlap_radius: float = non_negative(0.02)
+    overlap_share: float = in_range(0.3, 0.0, 1.0)
+    association_distance: float = non_negative(0.03)
+    boundary_margin: float = non_negative(0.01)
+    fixture_points: int = non_negative(5)
+    min_label_score: float = in_range(0.3, 0.0, 1.0)
+    unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
+    seed: int = non_negative(0)

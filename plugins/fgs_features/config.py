@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import List, Optional
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
 class SimDetectorConfig:
@@ -17,12 +19,12 @@ class SimDetectorConfig:
 
     _target_: str = "fgs_features.sim_detector.SimDetectorFeatures"
     text_encoder: str = "minilm"
-    min_confidence: float = 0.0
+    min_confidence: float = in_range(0.0, 0.0, 1.0)
     extra_labels: List[str] = field(default_factory=list)
-    drop_prob: float = 0.0
-    label_swap_prob: float = 0.0
-    mask_jitter_px: int = 0
-    seed: int = 0
+    drop_prob: float = in_range(0.0, 0.0, 1.0)
+    label_swap_prob: float = in_range(0.0, 0.0, 1.0)
+    mask_jitter_px: int = non_negative(0)
+    seed: int = non_negative(0)
 
 
 @dataclass
@@ -38,7 +40,7 @@ class ClipConfig:
     labels: List[str] = field(default_factory=list)
     use_detection_labels: bool = True
     prompt: str = "a photo of a {}."
-    input_size: Optional[int] = None  # short side in pixels; default: the model's image size
+    input_size: Optional[int] = positive(None)  # short side in pixels; default: the model's image size
     device: str = "cpu"
     local_files_only: bool = True
 
@@ -53,7 +55,7 @@ class Dinov2Config:
 
     _target_: str = "fgs_features.dinov2.Dinov2Features"
     model_path: Optional[str] = None
-    input_size: int = 224
-    min_confidence: float = 0.0
+    input_size: int = positive(224)
+    min_confidence: float = in_range(0.0, 0.0, 1.0)
     device: str = "cpu"
     local_files_only: bool = True

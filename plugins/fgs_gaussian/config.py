@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import List, Optional
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
 class GaussianConfig:
@@ -42,34 +44,34 @@ class GaussianConfig:
     """
 
     _target_: str = "fgs_gaussian.representation.GaussianRepresentation"
-    iterations: int = 80
+    iterations: int = positive(80)
     depth_supervision: bool = True
     backend: str = "cpu"
-    sh_degree: int = 0
-    feature_dim: int = 16
-    max_gaussians: int = 30000
-    fit_pixels: int = 320000
-    init_stride: int = 2
-    init_voxel: float = 0.003
-    random_init_points: int = 20000
-    lr_means: float = 0.0001
-    lr_scales: float = 0.005
-    lr_quats: float = 0.001
-    lr_opacity: float = 0.05
-    lr_colors: float = 0.01
-    ssim_weight: float = 0.2
-    depth_weight: float = 1.0
+    sh_degree: int = in_range(0, 0, 3)
+    feature_dim: int = positive(16)
+    max_gaussians: int = positive(30000)
+    fit_pixels: int = positive(320000)
+    init_stride: int = positive(2)
+    init_voxel: float = positive(0.003)
+    random_init_points: int = non_negative(20000)
+    lr_means: float = non_negative(0.0001)
+    lr_scales: float = non_negative(0.005)
+    lr_quats: float = non_negative(0.001)
+    lr_opacity: float = non_negative(0.05)
+    lr_colors: float = non_negative(0.01)
+    ssim_weight: float = non_negative(0.2)
+    depth_weight: float = non_negative(1.0)
     densify: bool = True
-    densify_from: int = 20
-    densify_until: int = 60
-    densify_every: int = 20
-    densify_grad_threshold: float = 0.02
-    prune_opacity: float = 0.02
-    label_threshold: float = 0.5
-    cluster_radius: float = 0.012
-    min_cluster_size: int = 30
-    background: Optional[List[float]] = None
-    num_threads: int = 0
-    seed: int = 0
+    densify_from: int = non_negative(20)
+    densify_until: int = non_negative(60)
+    densify_every: int = positive(20)
+    densify_grad_threshold: float = non_negative(0.02)
+    prune_opacity: float = in_range(0.02, 0.0, 1.0)
+    label_threshold: float = in_range(0.5, 0.0, 1.0)
+    cluster_radius: float = non_negative(0.012)
+    min_cluster_size: int = non_negative(30)
+    background: Optional[List[float]] = in_range(None, 0.0, 1.0)
+    num_threads: int = non_negative(0)
+    seed: int = non_negative(0)
     text_encoder: Optional[str] = None
     ply_normals: bool = False

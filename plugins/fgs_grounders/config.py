@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
 class RuleGrounderConfig:
@@ -32,16 +34,16 @@ class RuleGrounderConfig:
     _target_: str = "fgs_grounders.rule.RuleGrounder"
     text_encoder: str = "minilm"
     pick_best: bool = False
-    min_score: float = 0.5
-    ambiguity_margin: float = 0.05
+    min_score: float = in_range(0.5, 0.0, 1.0)
+    ambiguity_margin: float = non_negative(0.05)
     strict: bool = False
-    max_chars: int = 300
+    max_chars: int = positive(300)
     default_frame: str = "robot"
-    weights: Dict[str, float] = field(default_factory=dict)
-    region_weight: float = 0.5
+    weights: Dict[str, float] = non_negative(factory=dict)
+    region_weight: float = non_negative(0.5)
     aliases: Optional[Dict[str, List[str]]] = None
     preload: bool = False
-    confidence_margin: Optional[float] = 0.15
+    confidence_margin: Optional[float] = non_negative(0.15)
     resolve_by_fit: bool = True
 
 
@@ -64,13 +66,13 @@ class LLMGrounderConfig:
     base_url: str = "http://127.0.0.1:11434/v1"
     model: str = "llama3.1"
     api_key_env: Optional[str] = "OPENAI_API_KEY"
-    timeout_s: float = 60.0
-    temperature: float = 0.0
-    max_tokens: int = 800
+    timeout_s: float = positive(60.0)
+    temperature: float = non_negative(0.0)
+    max_tokens: int = positive(800)
     structured_output: bool = True
-    retries: int = 1
+    retries: int = non_negative(1)
     cache_dir: Optional[str] = None
-    max_chars: int = 300
+    max_chars: int = positive(300)
     default_frame: str = "robot"
     extra_headers: Dict[str, str] = field(default_factory=dict)
     extra_body: Dict[str, Any] = field(default_factory=dict)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
+from fgs_core.options import positive
+
 
 @dataclass
 class RecordedEnvConfig:
@@ -20,5 +22,5 @@ class RecordedEnvConfig:
     _target_: str = "fgs_recorded.env.RecordedEnv"
     observation: Optional[str] = "${oc.select:observation,null}"
     instruction: Optional[str] = None
-    depth_scale: Optional[float] = None
+    depth_scale: Optional[float] = positive(None)
     check_depth: bool = True

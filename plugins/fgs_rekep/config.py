@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fgs_core.options import finite, non_negative, positive
+
 
 @dataclass
 class ReKepSubgoalConfig:
@@ -20,17 +22,17 @@ class ReKepSubgoalConfig:
     """
 
     _target_: str = "fgs_rekep.subgoal.ReKepSubgoalSampler"
-    object_keypoints: int = 4
-    reference_keypoints: int = 6
-    feature_weight: float = 0.05
-    global_iterations: int = 60
+    object_keypoints: int = positive(4)
+    reference_keypoints: int = positive(6)
+    feature_weight: float = non_negative(0.05)
+    global_iterations: int = positive(60)
     local_method: str = "L-BFGS-B"
-    collision_weight: float = 5.0
-    reach_weight: float = 1.0
-    reach_radius: float = 0.80
-    base_xy: tuple[float, float] = (0.0, 0.0)
-    clearance: float = 0.01
-    search_radius: float = 0.35
+    collision_weight: float = non_negative(5.0)
+    reach_weight: float = non_negative(1.0)
+    reach_radius: float = positive(0.80)
+    base_xy: tuple[float, float] = finite((0.0, 0.0))
+    clearance: float = non_negative(0.01)
+    search_radius: float = positive(0.35)
 
 
 @dataclass

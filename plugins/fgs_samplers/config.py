@@ -7,19 +7,21 @@ interior, a support surface, a band around the reference) and a yaw about the ve
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Optional
+
+from fgs_core.options import finite, in_range, non_negative, positive
 
 
 @dataclass
 class _RegionOptions:
-    yaw_range_deg: list[float] = field(default_factory=lambda: [-180.0, 180.0])  # yaw about z, deg
-    clearance: float = 0.005  # m above the support at release
-    inset_inside: float = 1.0  # shrink a container's interior by this fraction of the object's radius
-    inset_on: float = 0.5  # shrink a flat surface by this fraction of the object's radius
-    sector_half_angle_deg: float = 35.0  # half width of the sector for left_of/right_of/in_front_of/behind
-    band_width: float = 0.15  # m, radial width of a band around the reference without max_gap
-    base_yaw: float = 0.0  # rad, the robot base's yaw in the world (frame="robot")
+    yaw_range_deg: list[float] = finite(factory=lambda: [-180.0, 180.0])  # yaw about z, deg
+    clearance: float = non_negative(0.005)  # m above the support at release
+    inset_inside: float = non_negative(1.0)  # shrink a container's interior by this fraction of the object's radius
+    inset_on: float = non_negative(0.5)  # shrink a flat surface by this fraction of the object's radius
+    sector_half_angle_deg: float = in_range(35.0, 0.0, 180.0, lo_open=True)  # half width of the sector for left_of/right_of/in_front_of/behind
+    band_width: float = positive(0.15)  # m, radial width of a band around the reference without max_gap
+    base_yaw: float = finite(0.0)  # rad, the robot base's yaw in the world (frame="robot")
 
 
 @dataclass
@@ -41,7 +43,7 @@ class GridSamplerConfig(_RegionOptions):
     """A lattice over the region times yaw_steps yaws, thinned evenly to num_candidates."""
 
     _target_: str = "fgs_samplers.samplers.GridSampler"
-    yaw_steps: int = 8
+    yaw_steps: int = positive(8)
     random_offset: bool = True  # shift the lattice by a random fraction of a cell (from the rng)
 
 
@@ -51,11 +53,11 @@ class CemSamplerConfig(_RegionOptions):
     fitted to the `elite_fraction` best so far (scored by `scorer`)."""
 
     _target_: str = "fgs_samplers.cem.CemSampler"
-    rounds: int = 4
-    elite_fraction: float = 0.2
+    rounds: int = positive(4)
+    elite_fraction: float = in_range(0.2, 0.0, 1.0, lo_open=True)
     init: str = "sobol"  # first round: uniform or sobol
-    min_std_m: float = 0.004  # floor of the position standard deviation, m
-    min_std_yaw_deg: float = 5.0  # floor of the yaw standard deviation, deg
+    min_std_m: float = non_negative(0.004)  # floor of the position standard deviation, m
+    min_std_yaw_deg: float = non_negative(5.0)  # floor of the yaw standard deviation, deg
     # The scorer used to rank each round: a config with _target_ (instantiated by Hydra), or
     # null for a composite of constraints + workspace + support + fcl.
     scorer: Optional[Any] = None
@@ -70,7 +72,7 @@ class FreeSpaceSamplerConfig(_RegionOptions):
     fewer)."""
 
     _target_: str = "fgs_samplers.free_space.FreeSpaceSampler"
-    cell_m: float = 0.01  # m, side of a map cell (the lattice is shifted by a random fraction of it)
-    yaw_steps: int = 8  # yaws tried per cell, evenly over yaw_range_deg
-    clearance_m: float = 0.01  # m, gap kept between the moved footprint and every other object's (then half of it, then 0 m, where that leaves fewer than n)
-    max_energy: float = 0.0  # m, the placement relation's energy a free cell must meet
+    cell_m: float = positive(0.01)  # m, side of a map cell (the lattice is shifted by a random fraction of it)
+    yaw_steps: int = positive(8)  # yaws tried per cell, evenly over yaw_range_deg
+    clearance_m: float = non_negative(0.01)  # m, gap kept between the moved footprint and every other object's (then half of it, then 0 m, where that leaves fewer than n)
+    max_energy: float = non_negative(0.0)  # m, the placement relation's energy a free cell must meet

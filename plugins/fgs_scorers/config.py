@@ -11,17 +11,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from fgs_core.options import finite, non_negative, positive
+
 
 @dataclass
 class ConstraintsScorerConfig:
     """E = sum_k w_k E_k over the task's relations."""
 
     _target_: str = "fgs_scorers.constraints.ConstraintsScorer"
-    weights: dict[str, float] = field(default_factory=dict)  # relation kind -> multiplier of its weight
+    weights: dict[str, float] = non_negative(factory=dict)  # relation kind -> multiplier of its weight
     params: dict[str, Any] = field(default_factory=dict)  # relation kind -> default parameters
-    reject_above: Optional[float] = 0.05  # m, on the placement relation's energy
-    reject_secondary_above: Optional[float] = None  # m, on every other relation's (null: rank only)
-    base_yaw: float = 0.0  # rad, the robot base's yaw in the world
+    reject_above: Optional[float] = non_negative(0.05)  # m, on the placement relation's energy
+    reject_secondary_above: Optional[float] = non_negative(None)  # m, on every other relation's (null: rank only)
+    base_yaw: float = finite(0.0)  # rad, the robot base's yaw in the world
 
 
 @dataclass
@@ -29,11 +31,11 @@ class WorkspaceScorerConfig:
     """Phi_workspace: distance outside the workspace box and the reach annulus of the base."""
 
     _target_: str = "fgs_scorers.workspace.WorkspaceScorer"
-    base_xyz: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    min_reach: float = 0.20  # m, horizontal
-    max_reach: float = 0.80  # m, horizontal
-    margin: float = 0.0  # m, shrink the workspace box
-    reject_above: Optional[float] = 0.01  # m
+    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
+    min_reach: float = non_negative(0.20)  # m, horizontal
+    max_reach: float = positive(0.80)  # m, horizontal
+    margin: float = non_negative(0.0)  # m, shrink the workspace box
+    reject_above: Optional[float] = non_negative(0.01)  # m
 
 
 @dataclass
@@ -42,15 +44,15 @@ class SupportScorerConfig:
     small preference for room between the footprint and the support's edge."""
 
     _target_: str = "fgs_scorers.support.SupportScorer"
-    margin: float = 0.005
-    height_tol: float = 0.015
-    w_com: float = 1.0
-    w_overhang: float = 1.0
-    w_tilt: float = 1.0
-    w_gap: float = 1.0
-    preferred_room: float = 0.05  # m between the footprint and the support's edge wanted
-    w_room: float = 0.2  # weight of the shortfall; 0 turns the preference off
-    reject_above: Optional[float] = None
+    margin: float = non_negative(0.005)
+    height_tol: float = non_negative(0.015)
+    w_com: float = non_negative(1.0)
+    w_overhang: float = non_negative(1.0)
+    w_tilt: float = non_negative(1.0)
+    w_gap: float = non_negative(1.0)
+    preferred_room: float = non_negative(0.05)  # m between the footprint and the support's edge wanted
+    w_room: float = non_negative(0.2)  # weight of the shortfall; 0 turns the preference off
+    reject_above: Optional[float] = non_negative(None)
 
 
 @dataclass
@@ -58,13 +60,13 @@ class FclScorerConfig:
     """Phi_collision and Phi_clearance with python-fcl (pip install forecast-gs[collision])."""
 
     _target_: str = "fgs_scorers.collision.FclScorer"
-    clearance: float = 0.01  # m, wanted free space around the object
-    tolerance: float = 0.004  # m, contact allowed (the object's collision core is shrunk by it)
-    voxel: float = 0.005  # m, voxel size of containers' collision geometry
+    clearance: float = non_negative(0.01)  # m, wanted free space around the object
+    tolerance: float = non_negative(0.004)  # m, contact allowed (the object's collision core is shrunk by it)
+    voxel: float = positive(0.005)  # m, voxel size of containers' collision geometry
     container_geometry: str = "voxels"  # voxels | hull
-    w_clearance: float = 1.0
-    reject_above: Optional[float] = 0.0  # m of penetration (any core collision)
-    floor_band: float = 0.012  # m above the target container's floor left to the analytic floor check
+    w_clearance: float = non_negative(1.0)
+    reject_above: Optional[float] = non_negative(0.0)  # m of penetration (any core collision)
+    floor_band: float = non_negative(0.012)  # m above the target container's floor left to the analytic floor check
     broad_phase: bool = True  # skip fcl for candidates whose box (grown by clearance) meets no obstacle's box; false: fcl decides every pair
 
 
@@ -74,14 +76,14 @@ class PyBulletScorerConfig:
     (pip install forecast-gs[sim])."""
 
     _target_: str = "fgs_scorers.physics.PyBulletScorer"
-    settle_s: float = 0.3
-    timestep: float = 0.0041666666666666666  # s (1/240)
-    mass: float = 0.1  # kg of the moved object
-    friction: float = 0.8
-    voxel: float = 0.01  # m, voxel size of containers' collision geometry
-    reject_above: Optional[float] = 0.05  # m of displacement
-    rolling_friction: float = 0.005  # m, also spinning friction: resists rolling up to a 5 mm offset
-    solver_iterations: int = 20
+    settle_s: float = non_negative(0.3)
+    timestep: float = positive(0.0041666666666666666)  # s (1/240)
+    mass: float = positive(0.1)  # kg of the moved object
+    friction: float = non_negative(0.8)
+    voxel: float = positive(0.01)  # m, voxel size of containers' collision geometry
+    reject_above: Optional[float] = non_negative(0.05)  # m of displacement
+    rolling_friction: float = non_negative(0.005)  # m, also spinning friction: resists rolling up to a 5 mm offset
+    solver_iterations: int = positive(20)
 
 
 @dataclass
@@ -90,7 +92,7 @@ class CompositeScorerConfig:
 
     _target_: str = "fgs_scorers.composite.CompositeScorer"
     scorers: list[Any] = field(default_factory=lambda: ["constraints", "workspace", "fcl", "support"])
-    weights: dict[str, float] = field(default_factory=dict)  # sub-scorer name -> w_j (default 1)
-    lam: float = 1.0
-    reject: dict[str, float] = field(default_factory=dict)  # term -> threshold
+    weights: dict[str, float] = non_negative(factory=dict)  # sub-scorer name -> w_j (default 1)
+    lam: float = non_negative(1.0)
+    reject: dict[str, float] = non_negative(factory=dict)  # term -> threshold
     options: dict[str, Any] = field(default_factory=dict)  # sub-scorer name -> options

@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
+from fgs_core.options import finite, in_range, non_negative, positive
+
 
 @dataclass
 class DepthNoiseConfig:
@@ -21,19 +23,19 @@ class DepthNoiseConfig:
     ``[min_range_m, max_range_m]`` are missing. Missing depth is 0.
     """
 
-    sigma_base_m: float = 0.0012
-    sigma_quad_m: float = 0.0019
-    sigma_ref_depth_m: float = 0.4
-    lateral_sigma_px: float = 0.4
-    baseline_m: float = 0.05  # projector to camera, along the image's +u axis (shadows)
-    max_shadow_px: int = 12
-    edge_threshold_m: float = 0.025
-    edge_dropout_prob: float = 0.6
-    hole_rate: float = 1.5e-4
-    hole_radius_px: list[int] = field(default_factory=lambda: [1, 3])
-    pixel_dropout_prob: float = 0.002
-    min_range_m: float = 0.15
-    max_range_m: float = 3.0
+    sigma_base_m: float = non_negative(0.0012)
+    sigma_quad_m: float = non_negative(0.0019)
+    sigma_ref_depth_m: float = positive(0.4)
+    lateral_sigma_px: float = non_negative(0.4)
+    baseline_m: float = non_negative(0.05)  # projector to camera, along the image's +u axis (shadows)
+    max_shadow_px: int = non_negative(12)
+    edge_threshold_m: float = non_negative(0.025)
+    edge_dropout_prob: float = in_range(0.6, 0.0, 1.0)
+    hole_rate: float = non_negative(1.5e-4)
+    hole_radius_px: list[int] = non_negative(factory=lambda: [1, 3])
+    pixel_dropout_prob: float = in_range(0.002, 0.0, 1.0)
+    min_range_m: float = non_negative(0.15)
+    max_range_m: float = positive(3.0)
 
 
 @dataclass
@@ -46,11 +48,11 @@ class DetectionNoiseConfig:
     than ``min_visible_px`` visible pixels are never detected (noise or not).
     """
 
-    miss_prob: float = 0.03
-    max_mask_morph_px: int = 1
-    wrong_label_prob: float = 0.02
-    confidence_range: list[float] = field(default_factory=lambda: [0.7, 0.99])
-    min_visible_px: int = 20
+    miss_prob: float = in_range(0.03, 0.0, 1.0)
+    max_mask_morph_px: int = non_negative(1)
+    wrong_label_prob: float = in_range(0.02, 0.0, 1.0)
+    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99])
+    min_visible_px: int = non_negative(20)
 
 
 @dataclass
@@ -85,14 +87,14 @@ class CalibrationBoardConfig:
     """
 
     enabled: bool = False
-    squares_x: int = 11
-    squares_y: int = 8
-    square_length_m: float = 0.05
-    marker_length_m: float = 0.035
+    squares_x: int = positive(11)
+    squares_y: int = positive(8)
+    square_length_m: float = positive(0.05)
+    marker_length_m: float = positive(0.035)
     dictionary: str = "DICT_4X4_50"
-    pose: list[float] = field(default_factory=lambda: [0.165, -0.053, 0.001, 45.0])
-    tool_pose: Optional[list[float]] = None
-    texture_px_per_m: float = 4000.0
+    pose: list[float] = finite(factory=lambda: [0.165, -0.053, 0.001, 45.0])
+    tool_pose: Optional[list[float]] = finite(None)
+    texture_px_per_m: float = positive(4000.0)
 
 
 @dataclass
@@ -134,33 +136,33 @@ class ClutterConfig:
     """
 
     enabled: bool = False
-    num_objects: list[int] = field(default_factory=lambda: [6, 14])
-    stacked: list[int] = field(default_factory=lambda: [1, 2])
-    inside: list[int] = field(default_factory=lambda: [0, 1])
-    same_colour: list[int] = field(default_factory=lambda: [1, 1])
-    touching_prob: float = 0.75
-    touching_gap_m: float = 0.002
+    num_objects: list[int] = positive(factory=lambda: [6, 14])
+    stacked: list[int] = non_negative(factory=lambda: [1, 2])
+    inside: list[int] = non_negative(factory=lambda: [0, 1])
+    same_colour: list[int] = non_negative(factory=lambda: [1, 1])
+    touching_prob: float = in_range(0.75, 0.0, 1.0)
+    touching_gap_m: float = non_negative(0.002)
     specials: list[str] = field(default_factory=lambda: ["marker", "clear_bottle", "black_bag"])
-    special_prob: float = 0.7
+    special_prob: float = in_range(0.7, 0.0, 1.0)
     textures: bool = True
-    table_x: list[float] = field(default_factory=lambda: [-0.12, 0.82])
-    table_y: list[float] = field(default_factory=lambda: [-0.42, 0.42])
-    table_height_m: float = 0.75
+    table_x: list[float] = finite(factory=lambda: [-0.12, 0.82])
+    table_y: list[float] = finite(factory=lambda: [-0.42, 0.42])
+    table_height_m: float = non_negative(0.75)
     furniture: bool = True
-    workspace_pad_m: float = 0.25
-    workspace_pad_below_m: float = 0.05
-    edge_margin_m: float = 0.03
-    min_x: float = 0.15
-    camera_azimuth_jitter_deg: float = 15.0
-    camera_elevation_deg: list[float] = field(default_factory=lambda: [25.0, 50.0])
-    camera_range_m: list[float] = field(default_factory=lambda: [1.15, 1.5])
-    camera_target: list[float] = field(default_factory=lambda: [0.45, 0.0, 0.0])
-    camera_target_jitter_m: float = 0.05
-    camera_roll_deg: float = 10.0
-    dark_dropout_prob: float = 0.6
-    dark_noise_m: float = 0.01
-    transparent_dropout_prob: float = 0.75
-    transparent_behind_m: float = 0.08
+    workspace_pad_m: float = non_negative(0.25)
+    workspace_pad_below_m: float = non_negative(0.05)
+    edge_margin_m: float = non_negative(0.03)
+    min_x: float = finite(0.15)
+    camera_azimuth_jitter_deg: float = non_negative(15.0)
+    camera_elevation_deg: list[float] = in_range(None, 0.0, 90.0, factory=lambda: [25.0, 50.0])
+    camera_range_m: list[float] = positive(factory=lambda: [1.15, 1.5])
+    camera_target: list[float] = finite(factory=lambda: [0.45, 0.0, 0.0])
+    camera_target_jitter_m: float = non_negative(0.05)
+    camera_roll_deg: float = non_negative(10.0)
+    dark_dropout_prob: float = in_range(0.6, 0.0, 1.0)
+    dark_noise_m: float = non_negative(0.01)
+    transparent_dropout_prob: float = in_range(0.75, 0.0, 1.0)
+    transparent_behind_m: float = non_negative(0.08)
 
 
 @dataclass
@@ -174,24 +176,24 @@ class SimEnvConfig:
     """
 
     _target_: str = "fgs_sim.env.SimEnv"
-    image_width: int = 320
-    image_height: int = 240
-    num_cameras: int = 3
-    camera_fov_deg: float = 50.0  # vertical field of view
-    camera_azimuths_deg: list[float] = field(default_factory=lambda: [0.0, 115.0, -115.0, 180.0])
-    camera_distance_m: float = 0.85
-    camera_height_m: float = 0.7
-    camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.02])
-    near_m: float = 0.05
-    far_m: float = 4.0
+    image_width: int = positive(320)
+    image_height: int = positive(240)
+    num_cameras: int = positive(3)
+    camera_fov_deg: float = in_range(50.0, 0.0, 180.0, lo_open=True, hi_open=True)  # vertical field of view
+    camera_azimuths_deg: list[float] = finite(factory=lambda: [0.0, 115.0, -115.0, 180.0])
+    camera_distance_m: float = non_negative(0.85)
+    camera_height_m: float = non_negative(0.7)
+    camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.02])
+    near_m: float = positive(0.05)
+    far_m: float = positive(4.0)
     # calibration error of the reported extrinsics (the images are rendered from the true poses):
     # per trial and camera, a seeded offset of this standard deviation (0 = perfectly calibrated)
-    calibration_noise_m: float = 0.0
-    calibration_noise_deg: float = 0.0
-    eval_camera_eye: list[float] = field(default_factory=lambda: [1.15, -0.55, 0.75])
-    eval_camera_target: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.0])
-    eval_image_width: int = 640
-    eval_image_height: int = 480
+    calibration_noise_m: float = non_negative(0.0)
+    calibration_noise_deg: float = non_negative(0.0)
+    eval_camera_eye: list[float] = finite(factory=lambda: [1.15, -0.55, 0.75])
+    eval_camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.0])
+    eval_image_width: int = positive(640)
+    eval_image_height: int = positive(480)
     robot_visual: str = "collision"  # draw the arm with its collision meshes (fast) or "full" meshes
     depth_noise: bool = True
     depth_noise_model: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
@@ -203,33 +205,33 @@ class SimEnvConfig:
     # pairs of objects placed in contact (gap <= touching_gap_m) after the seeded layout, by
     # object name or role (manipulated, reference, distractor: the first object of that role)
     touching_pairs: list[list[str]] = field(default_factory=list)
-    touching_gap_m: float = 0.002
+    touching_gap_m: float = non_negative(0.002)
     # a layout whose goal has no room (no free spot beside the reference passes the goal's
     # test: fgs_sim.goal_room) is drawn again; false keeps every first draw
     require_goal_room: bool = True
     # physics
-    physics_hz: int = 240
-    solver_iterations: int = 50
-    reset_settle_s: float = 0.5  # objects come to rest before the first observation
-    release_settle_s: float = 1.0  # free settling after execution, before the stability window
-    settle_time_s: float = 1.0  # the stability window of the success test
-    post_segment_hold_s: float = 0.1  # the arm converges on each segment's last waypoint
+    physics_hz: int = positive(240)
+    solver_iterations: int = positive(50)
+    reset_settle_s: float = non_negative(0.5)  # objects come to rest before the first observation
+    release_settle_s: float = non_negative(1.0)  # free settling after execution, before the stability window
+    settle_time_s: float = non_negative(1.0)  # the stability window of the success test
+    post_segment_hold_s: float = non_negative(0.1)  # the arm converges on each segment's last waypoint
     # arm control (position control through the joint motors)
-    position_gain: float = 0.3
-    velocity_gain: float = 1.0
-    max_velocity_ratio: float = 1.2  # refuse trajectories faster than this times the URDF limits
-    start_tolerance_rad: float = 0.1  # a segment must start within this of the measured joints
+    position_gain: float = non_negative(0.3)
+    velocity_gain: float = non_negative(1.0)
+    max_velocity_ratio: float = positive(1.2)  # refuse trajectories faster than this times the URDF limits
+    start_tolerance_rad: float = non_negative(0.1)  # a segment must start within this of the measured joints
     # suction tool on robot.tool_frame; the cup's tip is robot.tcp_offset
-    suction_cup_radius_m: float = 0.018
-    suction_contact_distance_m: float = 0.004  # the cup seals within this gap (bellows compliance)
-    suction_seal_gap_m: float = 0.01  # the surface under the cup's centre must be this close (bellows)
-    suction_max_angle_deg: float = 45.0  # ... and this square to the cup's axis
-    suction_max_force_n: float = 40.0
-    slip_distance_m: float = 0.015  # an attached object this far from its attach pose has slipped
+    suction_cup_radius_m: float = positive(0.018)
+    suction_contact_distance_m: float = non_negative(0.004)  # the cup seals within this gap (bellows compliance)
+    suction_seal_gap_m: float = non_negative(0.01)  # the surface under the cup's centre must be this close (bellows)
+    suction_max_angle_deg: float = in_range(45.0, 0.0, 90.0)  # ... and this square to the cup's axis
+    suction_max_force_n: float = non_negative(40.0)
+    slip_distance_m: float = non_negative(0.015)  # an attached object this far from its attach pose has slipped
     # collisions of the arm (and the cup) with the table or objects other than the grasped one
-    collision_force_threshold_n: float = 5.0
+    collision_force_threshold_n: float = non_negative(5.0)
     stop_on_collision: bool = True
-    max_penetration_m: float = 0.01  # check_candidate: deeper initial interpenetration fails
+    max_penetration_m: float = non_negative(0.01)  # check_candidate: deeper initial interpenetration fails
     # a ChArUco board in view of the cameras (off unless enabled), for fgs calibrate
     calibration_board: CalibrationBoardConfig = field(default_factory=CalibrationBoardConfig)
     # a cluttered real table (env=sim_clutter; off unless clutter.enabled)
@@ -250,7 +252,7 @@ class SimLabellerConfig:
     """
 
     _target_: str = "fgs_sim.labeller.SimLabeller"
-    min_share: float = 0.5
-    wrong_label_prob: float = 0.02
-    confidence_range: list[float] = field(default_factory=lambda: [0.7, 0.99])
-    seed: int = 0
+    min_share: float = in_range(0.5, 0.0, 1.0)
+    wrong_label_prob: float = in_range(0.02, 0.0, 1.0)
+    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99])
+    seed: int = non_negative(0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import List, Optional
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
 class URRTDEEnvConfig:
@@ -30,16 +32,16 @@ class URRTDEEnvConfig:
     instruction: Optional[str] = None
     dry_run: bool = True
     confirm: bool = True
-    speed_scale: float = 0.25
-    control_hz: float = 125.0  # servoJ rate: 125 Hz (CB3) or 500 Hz (e-Series)
-    servo_lookahead_s: float = 0.1  # servoJ lookahead_time, in [0.03, 0.2]
-    servo_gain: float = 300.0  # servoJ gain, in [100, 2000]
-    max_joint_velocity: Optional[List[float]] = None  # rad/s per arm joint; null: the URDF's
-    velocity_margin: float = 0.9  # use at most this fraction of the velocity limits
-    position_margin_rad: float = 0.02  # stay this far inside the position limits
-    start_tolerance_rad: float = 0.05  # the plan must start this close to the measured joints
-    segment_gap_rad: float = 0.01  # consecutive segments must join within this
-    suction_output: Optional[int] = 0
+    speed_scale: float = in_range(0.25, 0.0, 1.0, lo_open=True)
+    control_hz: float = positive(125.0)  # servoJ rate: 125 Hz (CB3) or 500 Hz (e-Series)
+    servo_lookahead_s: float = in_range(0.1, 0.03, 0.2)  # servoJ lookahead_time, in [0.03, 0.2]
+    servo_gain: float = in_range(300.0, 100.0, 2000.0)  # servoJ gain, in [100, 2000]
+    max_joint_velocity: Optional[List[float]] = positive(None)  # rad/s per arm joint; null: the URDF's
+    velocity_margin: float = in_range(0.9, 0.0, 1.0, lo_open=True)  # use at most this fraction of the velocity limits
+    position_margin_rad: float = non_negative(0.02)  # stay this far inside the position limits
+    start_tolerance_rad: float = non_negative(0.05)  # the plan must start this close to the measured joints
+    segment_gap_rad: float = non_negative(0.01)  # consecutive segments must join within this
+    suction_output: Optional[int] = non_negative(0)
     suction_on: bool = True
-    gripper_settle_s: float = 0.3  # wait after switching the suction
-    seal_input: Optional[int] = None  # standard digital input of the vacuum switch (null: none)
+    gripper_settle_s: float = non_negative(0.3)  # wait after switching the suction
+    seal_input: Optional[int] = non_negative(None)  # standard digital input of the vacuum switch (null: none)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
 class ViewerSelectorConfig:
@@ -14,9 +16,9 @@ class ViewerSelectorConfig:
 
     _target_: str = "fgs_viewer.select.ViewerSelector"
     host: str = "127.0.0.1"
-    port: int = 8080
-    top: int = 10
-    timeout_s: float = 0.0
+    port: int = in_range(8080, 0, 65535)
+    top: int = positive(10)
+    timeout_s: float = non_negative(0.0)
     default: str = "best"
     show_infeasible: bool = False
 
@@ -33,12 +35,12 @@ class ViewerLabellerConfig:
 
     _target_: str = "fgs_viewer.naming.ViewerLabeller"
     host: str = "127.0.0.1"
-    port: int = 8080
-    timeout_s: float = 0.0
-    max_words: int = 24
-    point_size: float = 0.004
+    port: int = in_range(8080, 0, 65535)
+    timeout_s: float = non_negative(0.0)
+    max_words: int = positive(24)
+    point_size: float = positive(0.004)
     show_scene: bool = True
-    pick_distance: float = 0.02
+    pick_distance: float = non_negative(0.02)
 
 
 @dataclass
@@ -49,8 +51,8 @@ class ViewerSettings:
 
     live: bool = False
     host: str = "127.0.0.1"
-    port: int = 8080
-    keep_open_s: float = 0.0
+    port: int = in_range(8080, 0, 65535)
+    keep_open_s: float = non_negative(0.0)
 
 
 @dataclass
@@ -66,5 +68,5 @@ class RerunLogSettings:
 
     rrd: str = "episode.rrd"
     images: bool = True
-    max_scene_points: int = 200_000
-    candidate_points: int = 500
+    max_scene_points: int = positive(200_000)
+    candidate_points: int = non_negative(500)
