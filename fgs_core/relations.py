@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
+from fgs_core.options import finite, in_range, non_negative, positive
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -82,9 +83,11 @@ class EnergyContext:
     cache: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@dataclass
 class RegionOptions:
-    """The samplers' settings a target region is built with.
+    """The samplers' settings a target region is built with, declared here once: every region
+    sampler's config (``fgs_samplers.config``) extends this class, and its options object is
+    what a region function gets.
 
     ``inset_inside``/``inset_on``: a support polygon is shrunk by this fraction of the moved
     object's horizontal radius; ``clearance`` (m): the object is released this far above its
@@ -92,12 +95,12 @@ class RegionOptions:
     ``band_width`` (m): a band's radial width when the relation has no ``max_gap``;
     ``base_yaw`` (rad): the robot base's yaw in the world."""
 
-    inset_inside: float = 1.0
-    inset_on: float = 0.5
-    clearance: float = 0.005
-    sector_half_angle_deg: float = 35.0
-    band_width: float = 0.15
-    base_yaw: float = 0.0
+    inset_inside: float = non_negative(1.0)  # shrink a container's interior by this fraction of the object's radius
+    inset_on: float = non_negative(0.5)  # shrink a flat surface by this fraction of the object's radius
+    clearance: float = non_negative(0.005)  # m above the support at release
+    sector_half_angle_deg: float = in_range(35.0, 0.0, 180.0, lo_open=True)  # half width of a directional relation's sector
+    band_width: float = positive(0.15)  # m, radial width of a band around the reference without max_gap
+    base_yaw: float = finite(0.0)  # rad, the robot base's yaw in the world (frame="robot")
 
 
 @dataclass(frozen=True)

@@ -56,18 +56,9 @@ class CemSampler(RegionSampler):
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
-        o = self.options
-        if o.rounds < 1:
-            raise ValueError(f"sampler.rounds must be >= 1, got {o.rounds}")
-        if not 0 < o.elite_fraction <= 1:
-            raise ValueError(f"sampler.elite_fraction must be in (0, 1], got {o.elite_fraction}")
+        o = self.options  # rounds >= 1 and elite_fraction in (0, 1] are their options' domains (fgs_samplers.config)
         if o.init not in ("sobol", "uniform"):
             raise ValueError(f"sampler.init must be sobol or uniform, got {o.init!r}")
-        self.rounds = o.rounds
-        self.elite_fraction = o.elite_fraction
-        self.init = o.init
-        self.min_std_m = o.min_std_m
-        self.min_std_yaw = math.radians(o.min_std_yaw_deg)
         self._scorer_spec = o.scorer
         self._scorer = None
         self.last_history: list[dict] = []
@@ -91,7 +82,7 @@ class CemSampler(RegionSampler):
         if n <= 0:
             return []
         region, obj = self.region(scene, task)
-        if self.init == "sobol":
+        if self.options.init == "sobol":
             from fgs_samplers.samplers import SobolSampler
 
             u = SobolSampler.unit_samples(self, n, rng)
@@ -102,8 +93,8 @@ class CemSampler(RegionSampler):
         full_turn = abs((self.yaw_hi - self.yaw_lo) - 2 * math.pi) < 1e-9
         all_xy, all_yaw, all_key, all_round = [], [], [], []
         self.last_history = []
-        n_elite = max(2, int(math.ceil(self.elite_fraction * n)))
-        for r in range(self.rounds):
+        n_elite = max(2, int(math.ceil(self.options.elite_fraction * n)))
+        for r in range(self.options.rounds):
             cands = make_candidates(task, obj, region, xy, yaw, self.name)
             keys = self._rank_keys(self.scorer.score(scene, task, cands))
             all_xy.append(xy)
@@ -113,13 +104,13 @@ class CemSampler(RegionSampler):
             P_xy, P_yaw, P_key = np.concatenate(all_xy), np.concatenate(all_yaw), np.concatenate(all_key)
             elite = np.argsort(P_key, kind="stable")[:n_elite]
             self.last_history.append({"round": r, "best": float(P_key[elite[0]]), "elite_mean": float(P_key[elite].mean())})
-            if r == self.rounds - 1:
+            if r == self.options.rounds - 1:
                 break
             mu = P_xy[elite].mean(axis=0)
-            std = np.maximum(P_xy[elite].std(axis=0), self.min_std_m)
+            std = np.maximum(P_xy[elite].std(axis=0), self.options.min_std_m)
             yaw_mu = math.atan2(np.sin(P_yaw[elite]).mean(), np.cos(P_yaw[elite]).mean())
             dev = (P_yaw[elite] - yaw_mu + math.pi) % (2 * math.pi) - math.pi
-            yaw_std = max(float(dev.std()), self.min_std_yaw)
+            yaw_std = max(float(dev.std()), math.radians(self.options.min_std_yaw_deg))
             xy = region.project(mu + std * rng.standard_normal((n, 2)))
             yaw = yaw_mu + yaw_std * rng.standard_normal(n)
             if full_turn:

@@ -11,17 +11,16 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from fgs_core.options import finite, in_range, non_negative, positive
+from fgs_core.relations import RegionOptions
 
 
 @dataclass
-class _RegionOptions:
-    yaw_range_deg: list[float] = finite(factory=lambda: [-180.0, 180.0])  # yaw about z, deg
-    clearance: float = non_negative(0.005)  # m above the support at release
-    inset_inside: float = non_negative(1.0)  # shrink a container's interior by this fraction of the object's radius
-    inset_on: float = non_negative(0.5)  # shrink a flat surface by this fraction of the object's radius
-    sector_half_angle_deg: float = in_range(35.0, 0.0, 180.0, lo_open=True)  # half width of the sector for left_of/right_of/in_front_of/behind
-    band_width: float = positive(0.15)  # m, radial width of a band around the reference without max_gap
-    base_yaw: float = finite(0.0)  # rad, the robot base's yaw in the world (frame="robot")
+class _RegionOptions(RegionOptions):
+    """The region options every region sampler shares: ``fgs_core.relations.RegionOptions``
+    (the insets, ``clearance``, the sector, the band, ``base_yaw``), declared there once, and the
+    yaw range drawn from."""
+
+    yaw_range_deg: list[float] = finite(factory=lambda: [-180.0, 180.0])  # [min, max] yaw about z, deg, relative to the current orientation
 
 
 @dataclass

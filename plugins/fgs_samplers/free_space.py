@@ -69,30 +69,20 @@ class FreeSpaceSampler(RegionSampler):
 
     def __init__(self, **options: Any) -> None:
         super().__init__(**options)
-        o = self.options
-        if o.cell_m <= 0:
-            raise ValueError(f"sampler.cell_m must be > 0 m, got {o.cell_m}")
-        if o.yaw_steps < 1:
-            raise ValueError(f"sampler.yaw_steps must be >= 1, got {o.yaw_steps}")
-        if o.clearance_m < 0:
-            raise ValueError(f"sampler.clearance_m must be >= 0 m, got {o.clearance_m}")
-        self.cell = float(o.cell_m)
-        self.yaw_steps = int(o.yaw_steps)
-        self.room_clearance = float(o.clearance_m)
-        self.max_energy = float(o.max_energy)
+        # cell_m > 0, yaw_steps >= 1, clearance_m >= 0: the options' domains (fgs_samplers.config)
         self.last_room: dict | None = None
 
     def _yaws(self, off: float) -> np.ndarray:
         span = self.yaw_hi - self.yaw_lo
         full_turn = abs(span - 2 * math.pi) < 1e-9
-        if full_turn or self.yaw_steps == 1:
-            return self.yaw_lo + (np.arange(self.yaw_steps) + off) * span / self.yaw_steps
-        return self.yaw_lo + np.linspace(0, 1, self.yaw_steps) * span
+        if full_turn or self.options.yaw_steps == 1:
+            return self.yaw_lo + (np.arange(self.options.yaw_steps) + off) * span / self.options.yaw_steps
+        return self.yaw_lo + np.linspace(0, 1, self.options.yaw_steps) * span
 
     def room(self, scene: Scene, task: TaskSpec, offset=(0.5, 0.5), yaw_offset: float = 0.5):
         """The target region, the moved object's geometry and ``region_room``'s map and masks."""
         region, obj = self.region(scene, task)
-        occ, in_region, reach = region_room(scene, task, region, obj, self._yaws(yaw_offset), self.cell, self.room_clearance, offset)
+        occ, in_region, reach = region_room(scene, task, region, obj, self._yaws(yaw_offset), self.options.cell_m, self.options.clearance_m, offset)
         return region, obj, occ, in_region, reach
 
     def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
@@ -116,10 +106,10 @@ class FreeSpaceSampler(RegionSampler):
         level_of: dict[int, float] = {}
         chunk = max(2 * n, 128)
         # clearance_m first; where that leaves fewer than n, half of it, then touching (0 m)
-        levels = [self.room_clearance, 0.5 * self.room_clearance, 0.0] if self.room_clearance > 0 else [0.0]
+        levels = [self.options.clearance_m, 0.5 * self.options.clearance_m, 0.0] if self.options.clearance_m > 0 else [0.0]
         for level in levels:
-            if level != self.room_clearance:
-                occ_l = occupancy_map(scene, obj, *_box(occ, off[:2]), occ.yaws, cell=self.cell, clearance=level,
+            if level != self.options.clearance_m:
+                occ_l = occupancy_map(scene, obj, *_box(occ, off[:2]), occ.yaws, cell=self.options.cell_m, clearance=level,
                                       exclude=_excluded(region), first=_first(region), offset=off[:2])
             else:
                 occ_l = occ
@@ -137,7 +127,7 @@ class FreeSpaceSampler(RegionSampler):
                 todo = part[~np.isfinite(energy[part])]
                 if len(todo):
                     energy[todo] = relation_energies(scene, task, obj, XY[todo], YAW[todo], region.rest_z, self.options.base_yaw)
-                new = part[energy[part] <= self.max_energy + 1e-12].tolist()
+                new = part[energy[part] <= self.options.max_energy + 1e-12].tolist()
                 good += new
                 level_of.update({i: level for i in new})
             if len(good) >= n:

@@ -22,27 +22,18 @@ from fgs_core.types import Scene, TaskSpec
 __all__ = ["TargetRegion", "target_region"]
 
 
-def target_region(
-    scene: Scene,
-    task: TaskSpec,
-    inset_inside: float = 1.0,
-    inset_on: float = 0.5,
-    clearance: float = 0.005,
-    sector_half_angle_deg: float = 35.0,
-    band_width: float = 0.15,
-    base_yaw: float = 0.0,
-) -> tuple[TargetRegion, ObjectGeometry]:
+def target_region(scene: Scene, task: TaskSpec, options: RegionOptions | None = None) -> tuple[TargetRegion, ObjectGeometry]:
     """The region of ``task`` in ``scene`` and the moved object's geometry.
 
-    The keyword options are ``fgs_core.relations.RegionOptions``'s: ``inset_inside``/
-    ``inset_on``: a support polygon is shrunk by this fraction of the object's horizontal
-    radius; ``clearance`` (m): the object is placed this far above its support so it is
-    released just above it; ``band_width`` (m) a band's radial width when the relation has no
-    ``max_gap``.
+    ``options``: the sampler's region options (``fgs_core.relations.RegionOptions``, which a
+    region sampler's config extends; None: its defaults): ``inset_inside``/``inset_on``: a
+    support polygon is shrunk by this fraction of the object's horizontal radius;
+    ``clearance`` (m): the object is placed this far above its support so it is released just
+    above it; ``band_width`` (m) a band's radial width when the relation has no ``max_gap``.
     """
     from fgs_core.placement import band_region, support_region
 
-    options = RegionOptions(inset_inside, inset_on, clearance, sector_half_angle_deg, band_width, base_yaw)
+    options = RegionOptions() if options is None else options
     obj = object_geometry(scene.object(task.object_id), scene.table_height)
     rel = primary_relation(task)
     if rel is not None:
@@ -57,7 +48,7 @@ def target_region(
         if not isinstance(region, TargetRegion):
             raise TypeError(f"relation kind {rel.kind!r}: its region function returned {type(region).__name__}, not a TargetRegion")
         return region, obj
-    rest = scene.table_height + obj.below + clearance
+    rest = scene.table_height + obj.below + options.clearance
     lo, hi = np.asarray(scene.workspace.lower, dtype=float), np.asarray(scene.workspace.upper, dtype=float)
     box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     return TargetRegion("polygon", scene.table_height, rest, polygon=inset_polygon(box, obj.radius), relation=None), obj

@@ -70,19 +70,10 @@ class RegionSampler:
         if hi < lo:
             raise ValueError(f"sampler.yaw_range_deg must be [min, max] with min <= max, got {list(o.yaw_range_deg)}")
         self.yaw_lo, self.yaw_hi = math.radians(lo), math.radians(hi)
-        self.clearance = o.clearance
-        self.region_kw = dict(
-            inset_inside=o.inset_inside,
-            inset_on=o.inset_on,
-            clearance=o.clearance,
-            sector_half_angle_deg=o.sector_half_angle_deg,
-            band_width=o.band_width,
-            base_yaw=o.base_yaw,
-        )
 
     def region(self, scene: Scene, task: TaskSpec) -> tuple[TargetRegion, ObjectGeometry]:
         """The target region of ``task`` and the moved object's geometry."""
-        return target_region(scene, task, **self.region_kw)
+        return target_region(scene, task, self.options)  # the options extend RegionOptions
 
     def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
         """The room in the task's target region (``fgs_core.occupancy.room_report``), measured
@@ -147,25 +138,17 @@ class GridSampler(RegionSampler):
     name = "grid"
     config_class = GridSamplerConfig
 
-    def __init__(self, **options: Any) -> None:
-        super().__init__(**options)
-        o = self.options
-        if o.yaw_steps < 1:
-            raise ValueError(f"sampler.yaw_steps must be >= 1, got {o.yaw_steps}")
-        self.yaw_steps = o.yaw_steps
-        self.random_offset = o.random_offset
-
     @property
     def deterministic(self) -> bool:
-        return not self.random_offset
+        return not self.options.random_offset
 
     def sample(self, scene: Scene, task: TaskSpec, n: int, rng: np.random.Generator) -> list[Candidate]:
         if n <= 0:
             return []
         region, obj = self.region(scene, task)
-        n_yaw = min(self.yaw_steps, n)
+        n_yaw = min(self.options.yaw_steps, n)
         n_xy = int(math.ceil(n / n_yaw))
-        off = rng.random(3) if self.random_offset else np.full(3, 0.5)
+        off = rng.random(3) if self.options.random_offset else np.full(3, 0.5)
         xy = self._lattice(region, n_xy, off[:2])
         span = self.yaw_hi - self.yaw_lo
         full_turn = abs(span - 2 * math.pi) < 1e-9

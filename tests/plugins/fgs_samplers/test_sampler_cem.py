@@ -54,8 +54,12 @@ def test_cem_takes_a_scorer_by_name_or_config():
 
 
 def test_cem_bad_options():
-    with pytest.raises(ValueError, match="rounds"):
-        CemSampler(rounds=0)
+    from fgs_core.interfaces import ConfigError
+
+    with pytest.raises(ConfigError, match=r"sampler=cem: rounds=0: must be greater than 0"):
+        CemSampler(rounds=0)  # the option's domain (fgs_samplers.config)
+    with pytest.raises(ConfigError, match=r"elite_fraction=0.0: must be in \(0, 1\]"):
+        CemSampler(elite_fraction=0.0)
     with pytest.raises(ValueError, match="init"):
         CemSampler(init="grid")
 

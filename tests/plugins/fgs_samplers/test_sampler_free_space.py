@@ -90,7 +90,9 @@ def test_candidates_keep_the_clearance_from_neighbours():
 
 
 def test_bad_options_are_refused():
-    with pytest.raises(ValueError, match="cell_m"):
+    from fgs_core.interfaces import ConfigError
+
+    with pytest.raises(ConfigError, match="cell_m=0.0: must be greater than 0"):
         FreeSpaceSampler(cell_m=0.0)
-    with pytest.raises(ValueError, match="yaw_steps"):
+    with pytest.raises(ConfigError, match="yaw_steps=0: must be greater than 0"):
         FreeSpaceSampler(yaw_steps=0)
