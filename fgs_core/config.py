@@ -82,7 +82,7 @@ class DetectionSettings:
     labels: list[str] = field(default_factory=list)  # extra names the detector may give, beside the instruction's nouns and the task's names
     replace_existing: bool = False  # true: detect on every frame, replacing masks that came with it
     names: Optional[str] = None  # a names file of `fgs view RUN_DIR --name` (RUN_DIR/names.json): a person's names for the instances
-    name_match_m: float = non_negative(0.04)  # m: an entry names the instance whose centroid is nearest, within this many metres
+    name_match_m: float = positive(0.04)  # m: an entry names the instance whose centroid is nearest, within this many metres
 
 
 @dataclass

@@ -50,7 +50,7 @@ class GaussianConfig:
     sh_degree: int = in_range(0, 0, 3)
     feature_dim: int = positive(16)
     max_gaussians: int = positive(30000)
-    fit_pixels: int = positive(320000)
+    fit_pixels: int = non_negative(320000)
     init_stride: int = positive(2)
     init_voxel: float = positive(0.003)
     random_init_points: int = non_negative(20000)

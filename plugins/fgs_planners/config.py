@@ -24,13 +24,13 @@ class PlacoPlannerConfig:
     ik_position_tolerance: float = non_negative(1.0e-4)  # m
     ik_orientation_tolerance: float = non_negative(1.0e-3)  # rad
     unreachable_distance: float = non_negative(0.02)  # m: an IK miss larger than this is "unreachable", else "no_ik"
-    pregrasp_height: float = non_negative(0.10)  # m back along the approach axis
+    pregrasp_height: float = positive(0.10)  # m back along the approach axis
     press_depth: float = non_negative(0.005)  # m the cup is pushed into the surface so it makes contact
     # guarded probe (suction): if the cup has not sealed at the grasp, go on down this far along
     # the approach (at most to the object's mid-height) until it seals, then back; 0 = no probe
     probe_depth: float = non_negative(0.015)
     probe_velocity_scale: float = in_range(0.1, 0.0, 1.0, lo_open=True)  # of the joint limits, for the probe's slow descent
-    lift_height: float = non_negative(0.15)  # m straight up after grasping, and above the place pose
+    lift_height: float = positive(0.15)  # m straight up after grasping, and above the place pose
     place_gap: float = non_negative(0.008)  # m above the forecast pose where the object is released
     retreat_height: float = non_negative(0.10)  # m back along the tool axis after release
     grasp_hold_s: float = non_negative(0.3)

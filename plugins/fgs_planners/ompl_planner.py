@@ -70,33 +70,22 @@ class OmplPlanner(PlacoPlanner):
             raise ImportError(_OMPL_MISSING)
         if o.ompl_planner not in PLANNERS:
             raise ConfigError(f"planner.ompl_planner={o.ompl_planner!r} is not available; choose one of: {', '.join(PLANNERS)}")
-        if not o.time_limit_s > 0:
-            raise ConfigError(f"planner.time_limit_s must be > 0 seconds, got {o.time_limit_s!r}")
-        if o.simplify_time_s < 0:
-            raise ConfigError(f"planner.simplify_time_s must be >= 0, got {o.simplify_time_s!r}")
-        if not o.ompl_resolution > 0:
-            raise ConfigError(f"planner.ompl_resolution must be > 0 rad, got {o.ompl_resolution!r}")
-        self.ompl_planner = o.ompl_planner
-        self.time_limit_s = o.time_limit_s
-        self.simplify_time_s = o.simplify_time_s
-        self.always_plan = o.always_plan
-        self.joint_window = o.joint_window
-        self.ompl_resolution = o.ompl_resolution
+        # time_limit_s > 0, simplify_time_s >= 0, ompl_resolution > 0: the options' domains (fgs_planners.config)
 
     def _load(self) -> None:
         """The arm, and OMPL (quiet, seeded) with it: on first use, in the planning stage."""
         super()._load()
         _, og, ou = ompl_modules()
-        if not hasattr(og, self.ompl_planner):
+        if not hasattr(og, self.options.ompl_planner):
             valid = [p for p in PLANNERS if hasattr(og, p)]
-            raise ConfigError(f"planner.ompl_planner={self.ompl_planner!r} is not in this OMPL; choose one of: {', '.join(valid)}")
+            raise ConfigError(f"planner.ompl_planner={self.options.ompl_planner!r} is not in this OMPL; choose one of: {', '.join(valid)}")
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
-        _seed_ompl(self.seed)
+        _seed_ompl(self.options.seed)
 
     def _connect(self, checker, q_a: np.ndarray, q_b: np.ndarray, mode: str, name: str) -> tuple[np.ndarray, dict]:
         line = np.array([q_a, q_b])
-        res = self.collision_resolution
-        if not self.always_plan and checker.first_invalid(line, mode, res) is None:
+        res = self.options.collision_resolution
+        if not self.options.always_plan and checker.first_invalid(line, mode, res) is None:
             return line, {"method": "joint_line"}
         bad = checker.first_invalid(line[:1], mode, res)
         if bad is not None:
@@ -110,8 +99,8 @@ class OmplPlanner(PlacoPlanner):
     def _ompl(self, checker, q_a: np.ndarray, q_b: np.ndarray, mode: str, name: str) -> tuple[np.ndarray, dict]:
         ob, og, _ = ompl_modules()
         n = len(q_a)
-        lo = np.maximum(self.model.lower, np.minimum(q_a, q_b) - self.joint_window)
-        hi = np.minimum(self.model.upper, np.maximum(q_a, q_b) + self.joint_window)
+        lo = np.maximum(self.model.lower, np.minimum(q_a, q_b) - self.options.joint_window)
+        hi = np.minimum(self.model.upper, np.maximum(q_a, q_b) + self.options.joint_window)
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
         for i in range(n):
@@ -130,8 +119,8 @@ class OmplPlanner(PlacoPlanner):
         si = ss.getSpaceInformation()
         # OMPL's resolution is a fraction of the space's extent: plan with a step of
         # ``ompl_resolution`` rad, then recheck the result at ``collision_resolution``
-        si.setStateValidityCheckingResolution(min(0.05, self.ompl_resolution / si.getMaximumExtent()))
-        planner = getattr(og, self.ompl_planner)(si)
+        si.setStateValidityCheckingResolution(min(0.05, self.options.ompl_resolution / si.getMaximumExtent()))
+        planner = getattr(og, self.options.ompl_planner)(si)
         ss.setPlanner(planner)
         start, goal = space.allocState(), space.allocState()
         for i in range(n):
@@ -141,29 +130,29 @@ class OmplPlanner(PlacoPlanner):
         t0 = time.perf_counter()
         checks0 = checker.checks
         try:
-            solved = ss.solve(self.time_limit_s)
+            solved = ss.solve(self.options.time_limit_s)
             exact = bool(solved) and ss.haveExactSolutionPath()
             t_plan = time.perf_counter() - t0
             if not exact:
-                raise PlanFailure("timeout", f"{self.ompl_planner} found no path for {name} within {self.time_limit_s} s",
+                raise PlanFailure("timeout", f"{self.options.ompl_planner} found no path for {name} within {self.options.time_limit_s} s",
                                   segment=name, ompl_time_s=t_plan)
             path = ss.getSolutionPath()
             raw = self._states(path, n)
-            if self.simplify_time_s > 0:
+            if self.options.simplify_time_s > 0:
                 og.PathSimplifier(si).reduceVertices(path)
-            simple = self._shortcut(checker, self._states(path, n), mode, time.perf_counter() + self.simplify_time_s)
+            simple = self._shortcut(checker, self._states(path, n), mode, time.perf_counter() + self.options.simplify_time_s)
         finally:
             ss.clear()
             del planner, ss, si, space, bounds, start, goal
-        info = {"method": self.ompl_planner, "ompl_time_s": t_plan, "total_time_s": time.perf_counter() - t0,
+        info = {"method": self.options.ompl_planner, "ompl_time_s": t_plan, "total_time_s": time.perf_counter() - t0,
                 "raw_states": len(raw), "states": len(simple), "validity_checks": checker.checks - checks0}
         # dense revalidation with the exact checker: never trust the planner's own sampling
         for path, label in ((simple, "simplified"), (raw, "raw")):
-            bad = checker.first_invalid(path, mode, self.collision_resolution)
+            bad = checker.first_invalid(path, mode, self.options.collision_resolution)
             if bad is None:
                 info["path"] = label
                 return path, info
-        raise PlanFailure("collision", f"the {name} path from {self.ompl_planner} fails the dense collision recheck", segment=name, **bad)
+        raise PlanFailure("collision", f"the {name} path from {self.options.ompl_planner} fails the dense collision recheck", segment=name, **bad)
 
     def _shortcut(self, checker, path: np.ndarray, mode: str, deadline: float) -> np.ndarray:
         """Greedy shortcutting: from each kept vertex jump to the farthest vertex reachable by a
@@ -173,7 +162,7 @@ class OmplPlanner(PlacoPlanner):
         while i < len(path) - 1:
             j = len(path) - 1
             while j > i + 1 and time.perf_counter() < deadline:
-                if checker.first_invalid(np.array([path[i], path[j]]), mode, self.ompl_resolution) is None:
+                if checker.first_invalid(np.array([path[i], path[j]]), mode, self.options.ompl_resolution) is None:
                     break
                 j -= 1
             if time.perf_counter() >= deadline:

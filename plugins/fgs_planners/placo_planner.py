@@ -77,30 +77,7 @@ class PlacoPlanner:
         """``robot``: a ``RobotConfig`` or a dict of its fields; ``options``: the fields of
         ``config_class`` (``fgs_planners.config.PlacoPlannerConfig``), declared there once."""
         o = self.options = component_options(self.config_class, options, f"planner={self.name}")
-        positive = {
-            "pregrasp_height": o.pregrasp_height,
-            "lift_height": o.lift_height,
-            "cartesian_step": o.cartesian_step,
-            "max_joint_step": o.max_joint_step,
-            "dt": o.dt,
-            "velocity_scale": o.velocity_scale,
-            "ik_max_iterations": o.ik_max_iterations,
-            "collision_resolution": o.collision_resolution,
-            "voxel_size": o.voxel_size,
-            "max_planning_time_s": o.max_planning_time_s,
-        }
-        bad = [k for k, v in positive.items() if not (v > 0)]
-        if bad:
-            raise ConfigError(f"planner={self.name}: option(s) {bad} must be > 0")
-        nonneg = {"press_depth": o.press_depth, "probe_depth": o.probe_depth, "place_gap": o.place_gap, "retreat_height": o.retreat_height,
-                  "grasp_hold_s": o.grasp_hold_s, "release_hold_s": o.release_hold_s, "ik_restarts": o.ik_restarts}
-        bad = [k for k, v in nonneg.items() if v < 0]
-        if bad:
-            raise ConfigError(f"planner={self.name}: option(s) {bad} must be >= 0")
-        if o.velocity_scale > 1.0:
-            raise ConfigError(f"planner={self.name}: velocity_scale must be in (0, 1], got {o.velocity_scale}")
-        if not 0.0 < o.probe_velocity_scale <= 1.0:
-            raise ConfigError(f"planner={self.name}: probe_velocity_scale must be in (0, 1], got {o.probe_velocity_scale}")
+        # sizes, steps and times > 0, depths and holds >= 0, the velocity scales in (0, 1]: the options' domains (fgs_planners.config)
         # The arm (placo/pinocchio, its meshes) loads on first use, in the planning stage: here
         # only its config and URDF are checked (``check_robot``), so that a wrong robot still
         # fails before the episode starts.
@@ -113,27 +90,8 @@ class PlacoPlanner:
             position_tolerance=o.ik_position_tolerance,
             orientation_tolerance=o.ik_orientation_tolerance,
         )
-        self.unreachable_distance = o.unreachable_distance
-        self.pregrasp_height = o.pregrasp_height
-        self.press_depth = o.press_depth
-        self.probe_depth = o.probe_depth
-        self.probe_velocity_scale = o.probe_velocity_scale
-        self.lift_height = o.lift_height
-        self.place_gap = o.place_gap
-        self.retreat_height = o.retreat_height
-        self.grasp_hold_s = o.grasp_hold_s
-        self.release_hold_s = o.release_hold_s
-        self.tilts_deg = tuple(o.tilts_deg)
-        self.tilt_directions = o.tilt_directions
-        self.max_grasps = o.max_grasps
-        self.contact_radius = o.contact_radius
-        self.z_percentile = o.z_percentile
-        self.cartesian_step = o.cartesian_step
-        self.max_joint_step = o.max_joint_step
-        self.dt = o.dt
         self.vmax = float(self.robot_config.max_joint_velocity) * o.velocity_scale
         self.amax = float(self.robot_config.max_joint_acceleration) * o.velocity_scale
-        self.check_collisions = o.check_collisions
         self.collision_options = dict(
             margin=o.collision_margin,
             voxel_size=o.voxel_size,
@@ -142,15 +100,9 @@ class PlacoPlanner:
             contact_tolerance=o.contact_tolerance,
             self_filter=o.self_filter,
         )
-        self.collision_resolution = o.collision_resolution
-        self.max_planning_time_s = o.max_planning_time_s
         self.gripper = str(self.robot_config.gripper)
         if self.gripper not in ("suction", "parallel"):
             raise ConfigError(f"robot.gripper={self.gripper!r}: the planners support 'suction' and 'parallel'")
-        self.max_opening = o.max_opening
-        self.finger_depth = o.finger_depth
-        self.finger_clearance = o.finger_clearance
-        self.seed = o.seed
         self._home_tcp = np.zeros(3)  # set when the arm loads
         self._home_yaw = 0.0
         self.last_ik: list[IKResult] = []
@@ -172,7 +124,7 @@ class PlacoPlanner:
         self._home_tcp = home_tcp[:3, 3].copy()
         x = home_tcp[:3, 0]
         self._home_yaw = float(np.arctan2(x[1], x[0]))
-        if self.check_collisions:  # the arm's collision geometry with the arm, before the first plan
+        if self.options.check_collisions:  # the arm's collision geometry with the arm, before the first plan
             from fgs_planners.collision import RobotGeometry
 
             o = self.collision_options
@@ -217,7 +169,7 @@ class PlacoPlanner:
         res = self.model.ik(target, seed, rng=rng, **opts)
         self.last_ik.append(res)
         if not res.ok:
-            status = "unreachable" if res.position_error > self.unreachable_distance else "no_ik"
+            status = "unreachable" if res.position_error > self.options.unreachable_distance else "no_ik"
             raise PlanFailure(
                 status,
                 f"no IK solution for the {name} pose",
@@ -233,7 +185,7 @@ class PlacoPlanner:
         every ``cartesian_step`` with T_b's orientation (the callers' T_a has the same one), IK
         seeded by the previous point; a jump above ``max_joint_step`` is a failure."""
         dist = float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3]))
-        n = max(2, int(np.ceil(dist / self.cartesian_step)) + 1)
+        n = max(2, int(np.ceil(dist / self.options.cartesian_step)) + 1)
         path = [q_a]
         q = q_a
         for k in range(1, n):
@@ -242,7 +194,7 @@ class PlacoPlanner:
             T[:3, 3] = (1 - s) * T_a[:3, 3] + s * T_b[:3, 3]
             q_new = self._ik(T, q, f"{name} (step {k}/{n - 1})", rng, restarts=0)
             jump = float(np.max(np.abs(q_new - q)))
-            if jump > self.max_joint_step:
+            if jump > self.options.max_joint_step:
                 raise PlanFailure("no_ik", f"the {name} line jumps {jump:.2f} rad between IK steps", waypoint=name)
             path.append(q_new)
             q = q_new
@@ -254,21 +206,21 @@ class PlacoPlanner:
         approach = Tg[:3, 2]
         up = np.array([0.0, 0.0, 1.0])
         pre_grasp = Tg.copy()
-        pre_grasp[:3, 3] = Tg[:3, 3] - approach * self.pregrasp_height
+        pre_grasp[:3, 3] = Tg[:3, 3] - approach * self.options.pregrasp_height
         grasp_pose = Tg.copy()
         if self.gripper == "suction":  # press the cup onto the surface; jaws close where they are
-            grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.press_depth
+            grasp_pose[:3, 3] = Tg[:3, 3] + approach * self.options.press_depth
         lift = grasp_pose.copy()
-        lift[:3, 3] = grasp_pose[:3, 3] + up * self.lift_height
+        lift[:3, 3] = grasp_pose[:3, 3] + up * self.options.lift_height
         # the object is carried as it was held at the (pressed) grasp pose, so the place is that
         # pose moved by T, raised by the release gap
         place_held = T @ grasp_pose
         place = place_held.copy()
-        place[:3, 3] = place_held[:3, 3] + up * self.place_gap
+        place[:3, 3] = place_held[:3, 3] + up * self.options.place_gap
         pre_place = place.copy()
-        pre_place[:3, 3] = place[:3, 3] + up * self.lift_height
+        pre_place[:3, 3] = place[:3, 3] + up * self.options.lift_height
         retreat = place.copy()
-        retreat[:3, 3] = place[:3, 3] - place[:3, 2] * self.retreat_height
+        retreat[:3, 3] = place[:3, 3] - place[:3, 2] * self.options.retreat_height
         names = ("pre_grasp", "grasp", "lift", "pre_place", "place", "retreat")
         return _Waypoints(names, dict(zip(names, (pre_grasp, grasp_pose, lift, pre_place, place, retreat))))
 
@@ -278,12 +230,12 @@ class PlacoPlanner:
         lower half of the object (``floor_z``: the object's bottom, m) so a probe that finds
         nothing cannot press the object into its support; a probe whose line has no IK or
         collides is left out (``None``) rather than failing the plan."""
-        if self.gripper != "suction" or self.probe_depth <= 0:
+        if self.gripper != "suction" or self.options.probe_depth <= 0:
             return None, {}
         approach = grasp_pose[:3, 2]
         down = max(float(-approach[2]), 1e-6)  # vertical share of the approach direction
-        room = 0.5 * (float(grasp_pose[2, 3]) + self.press_depth * down - floor_z) - self.press_depth * down
-        depth = min(self.probe_depth, room / down)
+        room = 0.5 * (float(grasp_pose[2, 3]) + self.options.press_depth * down - floor_z) - self.options.press_depth * down
+        depth = min(self.options.probe_depth, room / down)
         if depth < 0.002:
             return None, {"probe": "left out: the object is too thin to probe", "probe_depth_m": 0.0}
         end = grasp_pose.copy()
@@ -293,8 +245,8 @@ class PlacoPlanner:
             self._validate(checker, path, "approach_object", "probe")
         except PlanFailure as f:
             return None, {"probe": f"left out: {f}", "probe_depth_m": 0.0}
-        s = self.probe_velocity_scale
-        out = time_parameterize(path, self.joint_names, self.vmax * s, self.amax * s, self.dt)
+        s = self.options.probe_velocity_scale
+        out = time_parameterize(path, self.joint_names, self.vmax * s, self.amax * s, self.options.dt)
         t, q, v = np.asarray(out.times), np.asarray(out.positions), np.asarray(out.velocities)
         back = t[-1] + (t[-1] - t[::-1])[1:]
         traj = JointTrajectory(out.joint_names, np.concatenate([t, back]), np.concatenate([q, q[::-1][1:]]), np.concatenate([v, -v[::-1][1:]]))
@@ -302,7 +254,7 @@ class PlacoPlanner:
 
     # ------------------------------------------------------------------ collision hooks
     def _make_checker(self, scene: Scene, task: TaskSpec, q0: np.ndarray):
-        if not self.check_collisions:
+        if not self.options.check_collisions:
             return None
         from fgs_planners.collision import RobotGeometry, SceneCollisionChecker
 
@@ -324,7 +276,7 @@ class PlacoPlanner:
         """A collision-free joint path from q_a to q_b (the straight joint line here)."""
         path = np.array([q_a, q_b])
         if checker is not None:
-            bad = checker.first_invalid(path, mode, self.collision_resolution)
+            bad = checker.first_invalid(path, mode, self.options.collision_resolution)
             if bad is not None:
                 raise PlanFailure("collision", f"the straight joint path of {name} collides", segment=name, **bad)
         return path, {"method": "joint_line"}
@@ -332,7 +284,7 @@ class PlacoPlanner:
     def _validate(self, checker, path: np.ndarray, mode: str, name: str) -> None:
         if checker is None:
             return
-        bad = checker.first_invalid(path, mode, self.collision_resolution)
+        bad = checker.first_invalid(path, mode, self.options.collision_resolution)
         if bad is not None:
             raise PlanFailure("collision", f"the {name} segment collides", segment=name, **bad)
 
@@ -354,7 +306,7 @@ class PlacoPlanner:
             checker.set_grasp(P["grasp"])
             checker.set_place(P["place"])
             for name, q, mode in (("pre_grasp", q_pre, "free"), ("pre_place", q_pre_place, "carry")):
-                bad = checker.first_invalid(np.array([q]), mode, self.collision_resolution)
+                bad = checker.first_invalid(np.array([q]), mode, self.options.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("goal_in_collision", f"the {name} configuration collides", waypoint=name, **bad)
         # Cartesian lines near the object, dense IK seeded along the line
@@ -370,21 +322,21 @@ class PlacoPlanner:
         self._validate(checker, lower, "lower_object", "lower")
         self._validate(checker, retreat, "release_object", "retreat")
         # its own random stream, so adding the probe leaves the rest of the plan as it was
-        probe, probe_info = self._probe(P["grasp"], q_grasp, floor_z, checker, np.random.default_rng(self.seed + 1))
+        probe, probe_info = self._probe(P["grasp"], q_grasp, floor_z, checker, np.random.default_rng(self.options.seed + 1))
         # free moves
         approach, info_a = self._connect(checker, q0, q_pre, "free", "approach")
         transport, info_t = self._connect(checker, q_lift, q_pre_place, "carry", "transport")
         names = self.joint_names
-        tp = lambda path, stop=False: time_parameterize(path, names, self.vmax, self.amax, self.dt, stop_at_vertices=stop)  # noqa: E731
+        tp = lambda path, stop=False: time_parameterize(path, names, self.vmax, self.amax, self.options.dt, stop_at_vertices=stop)  # noqa: E731
         segments = [
             PlanSegment("approach", tp(approach, stop=len(approach) > 2), "open"),
             PlanSegment("descend", tp(descend), "open"),
-            PlanSegment("grasp", hold(q_grasp, names, self.grasp_hold_s, self.dt), "closed"),
+            PlanSegment("grasp", hold(q_grasp, names, self.options.grasp_hold_s, self.options.dt), "closed"),
             *([PlanSegment("probe", probe, "closed", until_contact=True)] if probe is not None else []),
             PlanSegment("lift", tp(lift), "closed"),
             PlanSegment("transport", tp(transport, stop=len(transport) > 2), "closed"),
             PlanSegment("lower", tp(lower), "closed"),
-            PlanSegment("release", hold(q_place, names, self.release_hold_s, self.dt), "open"),
+            PlanSegment("release", hold(q_place, names, self.options.release_hold_s, self.options.dt), "open"),
             PlanSegment("retreat", tp(retreat), "open"),
         ]
         info = {
@@ -401,18 +353,18 @@ class PlacoPlanner:
         """Ranked grasps of the object's points for the configured gripper."""
         yaw = self._natural_yaw(np.median(pts, axis=0))
         if self.gripper == "parallel":
-            grasps = parallel_grasps(pts, obstacles, yaw=yaw, max_opening=self.max_opening, finger_depth=self.finger_depth,
-                                     finger_clearance=self.finger_clearance, floor=scene.table_height, tilts_deg=self.tilts_deg)
+            grasps = parallel_grasps(pts, obstacles, yaw=yaw, max_opening=self.options.max_opening, finger_depth=self.options.finger_depth,
+                                     finger_clearance=self.options.finger_clearance, floor=scene.table_height, tilts_deg=self.options.tilts_deg)
         else:
-            grasps = suction_grasps(pts, obstacles, yaw=yaw, tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
-                                    contact_radius=self.contact_radius, z_percentile=self.z_percentile)
-        return grasps[: self.max_grasps]
+            grasps = suction_grasps(pts, obstacles, yaw=yaw, tilts_deg=self.options.tilts_deg, tilt_directions=self.options.tilt_directions,
+                                    contact_radius=self.options.contact_radius, z_percentile=self.options.z_percentile)
+        return grasps[: self.options.max_grasps]
 
     def waypoints_feasible(self, scene: Scene, task: TaskSpec, candidate: Candidate, robot_state: RobotState | None = None) -> dict:
         """Whether some grasp has IK solutions for all six waypoints whose configurations are
         collision-free (the object attached from the lift on, checked strictly at the place).
         A diagnostic for benchmarks: the planner should find a plan for such candidates."""
-        rng = np.random.default_rng(self.seed)
+        rng = np.random.default_rng(self.options.seed)
         try:
             q0 = self._start_q(robot_state)
             pts = np.asarray(scene.object(task.object_id).points, dtype=float).reshape(-1, 3)
@@ -422,7 +374,7 @@ class PlacoPlanner:
             return {"feasible": False, "reason": "invalid input"}
         others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != task.object_id and len(o.points)]
         grasps = self._grasps(pts, np.vstack(others) if others else None, scene)
-        checker = self._make_checker(scene, task, q0) if self.check_collisions else None
+        checker = self._make_checker(scene, task, q0) if self.options.check_collisions else None
         modes = {"pre_grasp": "free", "grasp": "approach_object", "lift": "carry", "pre_place": "carry", "place": "carry", "retreat": "release_object"}
         reasons = []
         for g in grasps:
@@ -458,7 +410,7 @@ class PlacoPlanner:
         _ = self.model  # the arm loads on the first plan, outside its time limit (max_planning_time_s)
         t0 = time.perf_counter()
         self.last_ik = []
-        rng = np.random.default_rng(self.seed)
+        rng = np.random.default_rng(self.options.seed)
         diagnostics: dict[str, Any] = {"planner": self.name, "robot": self.robot_config.name}
         attempts: list[dict] = []
 
@@ -493,12 +445,12 @@ class PlacoPlanner:
             grasps = self._grasps(pts, obstacles, scene)
             floor_z = float(np.percentile(pts[:, 2], 5))  # the object's bottom, for the probe's depth
             if not grasps:
-                why = f"wider than the gripper's opening of {self.max_opening} m" if self.gripper == "parallel" else "no top surface found"
+                why = f"wider than the gripper's opening of {self.options.max_opening} m" if self.gripper == "parallel" else "no top surface found"
                 raise PlanFailure("no_grasp", f"no {self.gripper} grasp on object {obj_id!r} ({why})")
             checker = self._make_checker(scene, task, q0)
             if checker is not None:
                 diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
-                bad = checker.first_invalid(np.array([q0]), "free", self.collision_resolution)
+                bad = checker.first_invalid(np.array([q0]), "free", self.options.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)
         except PlanFailure as f:
@@ -506,9 +458,9 @@ class PlacoPlanner:
             return finish(f.status)
 
         for i, g in enumerate(grasps):
-            if time.perf_counter() - t0 > self.max_planning_time_s:
+            if time.perf_counter() - t0 > self.options.max_planning_time_s:
                 attempts.append({"grasp": i, "kind": g.kind, "status": "timeout",
-                                 "message": f"planning time limit of {self.max_planning_time_s} s reached before this grasp"})
+                                 "message": f"planning time limit of {self.options.max_planning_time_s} s reached before this grasp"})
                 break
             ta = time.perf_counter()
             try:

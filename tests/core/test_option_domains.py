@@ -236,7 +236,7 @@ def test_every_preset_passes_its_own_domains(overrides):
     (["env.physics_hz=0"], "env.physics_hz=0: must be greater than 0"),
     (["planner.velocity_scale=1.5"], "planner.velocity_scale=1.5: must be in (0, 1]"),
     (["robot.max_joint_velocity=0"], "robot.max_joint_velocity=0: must be greater than 0"),
-    (["detection.name_match_m=-0.1"], "detection.name_match_m=-0.1: must be at least 0"),
+    (["detection.name_match_m=-0.1"], "detection.name_match_m=-0.1: must be greater than 0"),
     (["refine_cameras.robot_spacing_m=0"], "refine_cameras.robot_spacing_m=0: must be greater than 0"),
 ])
 def test_the_issues_values_are_refused_naming_the_option_and_its_range(overrides, message):

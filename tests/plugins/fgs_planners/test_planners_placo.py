@@ -46,7 +46,7 @@ def test_plan_segments_waypoints_and_limits(placo_planner, tabletop, ur5e, into_
     assert top - 0.012 < g[2, 3] < top
     expected_place = cand.T @ plan.grasp_pose  # the held (pressed) grasp carried by T
     assert np.allclose(plan.place_pose[:3, :3], expected_place[:3, :3], atol=1e-9)
-    assert plan.place_pose[2, 3] - expected_place[2, 3] == pytest.approx(placo_planner.place_gap)
+    assert plan.place_pose[2, 3] - expected_place[2, 3] == pytest.approx(placo_planner.options.place_gap)
     # FK of the waypoint solutions reaches the waypoint poses
     for name, q in plan.diagnostics["waypoint_q"].items():
         T = placo_planner.model.fk(q)
@@ -77,11 +77,11 @@ def test_probe_goes_down_the_approach_and_back(placo_planner, tabletop, into_bow
     g = plan.grasp_pose[:3, 3]
     depth = np.linalg.norm(tips - g, axis=1)
     assert depth.max() == pytest.approx(plan.diagnostics["probe_depth_m"], abs=1e-3)
-    assert plan.diagnostics["probe_depth_m"] == pytest.approx(placo_planner.probe_depth)
+    assert plan.diagnostics["probe_depth_m"] == pytest.approx(placo_planner.options.probe_depth)
     deepest = tips[int(np.argmax(depth))]
-    assert deepest[2] < g[2] - 0.9 * placo_planner.probe_depth  # straight down, as the descent
+    assert deepest[2] < g[2] - 0.9 * placo_planner.options.probe_depth  # straight down, as the descent
     # slow: at most probe_velocity_scale of the joint speed limits
-    assert np.abs(seg.trajectory.velocities).max() <= np.max(placo_planner.vmax) * placo_planner.probe_velocity_scale + 1e-9
+    assert np.abs(seg.trajectory.velocities).max() <= np.max(placo_planner.vmax) * placo_planner.options.probe_velocity_scale + 1e-9
     # the out and back halves are mirror images, so a turn at any sample retraces the path
     from fgs_core.trajectory import retrace_index
 
@@ -108,9 +108,9 @@ def test_probe_stops_at_a_thin_objects_mid_height(placo_planner, tabletop, into_
     plan = placo_planner.plan(thin, task, into_bowl, home)
     assert plan.ok, plan.diagnostics.get("message")
     top = float(np.percentile(flat[:, 2], 99))
-    limit = 0.5 * (top - bottom) - placo_planner.press_depth
+    limit = 0.5 * (top - bottom) - placo_planner.options.press_depth
     assert plan.diagnostics.get("probe_depth_m", 0.0) <= max(limit, 0.0) + 2e-3
-    assert plan.diagnostics.get("probe_depth_m", 0.0) < placo_planner.probe_depth
+    assert plan.diagnostics.get("probe_depth_m", 0.0) < placo_planner.options.probe_depth
 
 
 def test_grasp_height_robust_to_outliers(placo_planner, tabletop, ur5e, into_bowl, home):
