@@ -90,16 +90,6 @@ class FclScorer(BatchScorer):
         require_fcl()  # scorer=fcl needs python-fcl (imported when it scores): an ImportError naming the extra
         if o.container_geometry not in ("voxels", "hull"):
             raise ValueError(f"scorer fcl: container_geometry must be voxels or hull, got {o.container_geometry!r}")
-        if o.voxel <= 0:
-            raise ValueError(f"scorer fcl: voxel must be > 0 m, got {o.voxel}")
-        self.clearance = o.clearance
-        self.tolerance = o.tolerance
-        self.voxel = o.voxel
-        self.container_geometry = o.container_geometry
-        self.w_clearance = o.w_clearance
-        self.floor_band = o.floor_band
-        self.reject_above = None if o.reject_above is None else o.reject_above
-        self.broad_phase = bool(o.broad_phase)
         self.last_stats: dict[str, int] = {}  # of the last call: candidates, fcl_calls
         self._world: _World | None = None
 
@@ -118,13 +108,13 @@ class FclScorer(BatchScorer):
             pts = np.asarray(o.points, dtype=float)
             is_container = any(s.kind == "container" for s in o.supports)
             clear_obj = None
-            if is_container and self.container_geometry == "voxels":
+            if is_container and self.options.container_geometry == "voxels":
                 if o.id == owner:  # its walls; the floor it rests on is checked analytically
-                    v, f, _ = column_mesh(pts, self.voxel, min_z=surf.height + self.floor_band, min_points=2)
+                    v, f, _ = column_mesh(pts, self.options.voxel, min_z=surf.height + self.options.floor_band, min_points=2)
                     if len(v) == 0:
                         continue
                 else:
-                    v, f, _ = column_mesh(pts, self.voxel)
+                    v, f, _ = column_mesh(pts, self.options.voxel)
                 geom = _bvh(v, f)
                 clear_obj = fcl.CollisionObject(geom, fcl.Transform())
                 lo, hi = v.min(axis=0), v.max(axis=0)
@@ -142,15 +132,15 @@ class FclScorer(BatchScorer):
         size = float(half.max())
         shells, shrink = [], []
         for extra in (0.0, 0.25, 0.5, 0.75):
-            d = self.tolerance + extra * size
+            d = self.options.tolerance + extra * size
             scale = np.maximum(half - d, 0.1 * half) / half
             shells.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
             shrink.append(d)
         grown = []
-        for g in (0.5 * self.clearance, self.clearance):
+        for g in (0.5 * self.options.clearance, self.options.clearance):
             scale = (half + g) / half
             grown.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
-        container_owner = owner is not None and surf.kind == "container" and self.container_geometry == "voxels"
+        container_owner = owner is not None and surf.kind == "container" and self.options.container_geometry == "voxels"
         w = _World(key, scene, obstacles, c, shells, grown, shrink, surf if container_owner else None, owner)
         self._world = w
         return w
@@ -166,13 +156,13 @@ class FclScorer(BatchScorer):
         depth = np.zeros(k)
         hit_id: list[str] = [""] * k
         # the table: analytic, the core's bottom below the table top
-        table_pen = np.maximum(scene.table_height - (g.bottom + self.tolerance), 0.0)
+        table_pen = np.maximum(scene.table_height - (g.bottom + self.options.tolerance), 0.0)
         depth = np.maximum(depth, table_pen)
         for i in np.flatnonzero(table_pen > 0):
             hit_id[i] = "table"
         if world.floor is not None:  # the floor of the container it rests on, analytic too
             over = polygon_signed_distance(world.floor.polygon, g.centroid[:, :2]) <= 0
-            floor_pen = np.where(over, np.maximum(world.floor.height - (g.bottom + self.tolerance), 0.0), 0.0)
+            floor_pen = np.where(over, np.maximum(world.floor.height - (g.bottom + self.options.tolerance), 0.0), 0.0)
             for i in np.flatnonzero(floor_pen > depth):
                 hit_id[i] = f"{world.floor_owner} (floor)"
             depth = np.maximum(depth, floor_pen)
@@ -189,11 +179,11 @@ class FclScorer(BatchScorer):
                 res.contacts.clear()
             return n > 0
 
-        m = self.clearance
+        m = self.options.clearance
         core = world.shells[0]
         tfs: dict[int, Any] = {}  # candidate -> its fcl transform, made once
         for ob in world.obstacles:
-            near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1) if self.broad_phase else np.ones(k, bool)
+            near = np.all(lo <= ob.hi + m, axis=1) & np.all(hi >= ob.lo - m, axis=1) if self.options.broad_phase else np.ones(k, bool)
             for i in np.flatnonzero(near).tolist():
                 tf = tfs.get(i)
                 if tf is None:
@@ -223,13 +213,13 @@ class FclScorer(BatchScorer):
                         clear_pen[i] = max(clear_pen[i], m if hit else 0.5 * m)
         clear_pen = np.where(depth > 0, m, clear_pen)
         self.last_stats = {"candidates": k, "fcl_calls": calls}
-        total = depth + self.w_clearance * clear_pen
+        total = depth + self.options.w_clearance * clear_pen
         table = TermTable(
             total=total,
             terms={"Phi_fcl": total, "Phi_collision": depth, "Phi_clearance": clear_pen},
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
-        if self.reject_above is not None:
-            table.reject(depth > self.reject_above, lambda i: f"collision with {hit_id[i]} (~{depth[i] * 100:.1f} cm deep)")
+        if self.options.reject_above is not None:
+            table.reject(depth > self.options.reject_above, lambda i: f"collision with {hit_id[i]} (~{depth[i] * 100:.1f} cm deep)")
         return table

@@ -76,7 +76,7 @@ class PyBulletScorerConfig:
     (pip install forecast-gs[sim])."""
 
     _target_: str = "fgs_scorers.physics.PyBulletScorer"
-    settle_s: float = non_negative(0.3)
+    settle_s: float = positive(0.3)  # s of settling simulated per candidate
     timestep: float = positive(0.0041666666666666666)  # s (1/240)
     mass: float = positive(0.1)  # kg of the moved object
     friction: float = non_negative(0.8)

@@ -46,9 +46,6 @@ class ConstraintsScorer(BatchScorer):
             bad = [k for k in p if k not in known]
             if bad:
                 raise ConfigError(f"scorer.params.{kind}: unknown parameter(s) {bad}; valid: {', '.join(known)}")
-        self.reject_above = None if o.reject_above is None else o.reject_above
-        self.reject_secondary_above = None if o.reject_secondary_above is None else o.reject_secondary_above
-        self.base_yaw = o.base_yaw
 
     def term_names(self, task: TaskSpec) -> list[str]:
         seen: dict[str, int] = {}
@@ -67,7 +64,7 @@ class ConstraintsScorer(BatchScorer):
         k = len(candidates)
         self.validate(scene, task)
         geom = moved_geometry(scene, task, candidates)
-        ctx = EnergyContext(scene=scene, base_yaw=self.base_yaw)
+        ctx = EnergyContext(scene=scene, base_yaw=self.options.base_yaw)
         terms: dict[str, np.ndarray] = {}
         total = np.zeros(k)
         for name, r in zip(self.term_names(task), task.relations):
@@ -78,7 +75,7 @@ class ConstraintsScorer(BatchScorer):
         table = TermTable(total=total, terms=terms, feasible=np.ones(k, dtype=bool), reasons=[""] * k)
         primary = primary_relation(task)
         for name, r in zip(self.term_names(task), task.relations):
-            thr = self.reject_above if r is primary else self.reject_secondary_above
+            thr = self.options.reject_above if r is primary else self.options.reject_secondary_above
             if thr is None:
                 continue
             e = terms[name]

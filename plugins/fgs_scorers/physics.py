@@ -53,14 +53,8 @@ class PyBulletScorer(BatchScorer):
 
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_scorers.config.PyBulletScorerConfig``, declared there once."""
-        o = self.options = component_options(PyBulletScorerConfig, options, "scorer=pybullet")
-        if o.settle_s <= 0 or o.timestep <= 0:
-            raise ValueError(f"scorer pybullet: settle_s and timestep must be > 0, got {o.settle_s}, {o.timestep}")
-        self.settle_s, self.timestep = o.settle_s, o.timestep
-        self.mass, self.friction, self.voxel = o.mass, o.friction, o.voxel
-        self.rolling_friction = o.rolling_friction
-        self.solver_iterations = o.solver_iterations
-        self.reject_above = None if o.reject_above is None else o.reject_above
+        self.options = component_options(PyBulletScorerConfig, options, "scorer=pybullet")
+        # settle_s > 0 and timestep > 0: the options' domains (fgs_scorers.config)
         self._cid: int | None = None
         self._key = None
         self._body: int | None = None
@@ -87,19 +81,19 @@ class PyBulletScorer(BatchScorer):
         cid = p.connect(p.DIRECT)
         self._cid, self._key, self._scene_ref = cid, key, scene
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
-        p.setTimeStep(self.timestep, physicsClientId=cid)
+        p.setTimeStep(self.options.timestep, physicsClientId=cid)
         p.setPhysicsEngineParameter(
-            numSolverIterations=self.solver_iterations, deterministicOverlappingPairs=1, physicsClientId=cid
+            numSolverIterations=self.options.solver_iterations, deterministicOverlappingPairs=1, physicsClientId=cid
         )
         table = p.createCollisionShape(p.GEOM_BOX, halfExtents=[2.0, 2.0, 0.05], physicsClientId=cid)
         tb = p.createMultiBody(0, table, basePosition=[0, 0, scene.table_height - 0.05], physicsClientId=cid)
-        p.changeDynamics(tb, -1, lateralFriction=self.friction, physicsClientId=cid)
+        p.changeDynamics(tb, -1, lateralFriction=self.options.friction, physicsClientId=cid)
         for o in scene.objects:
             if o.id == task.object_id or len(o.points) < 4:
                 continue
             pts = np.asarray(o.points, dtype=float)
             if any(s.kind == "container" for s in o.supports):
-                centers, halves = column_boxes(pts, self.voxel)  # sorted by cell: chunks stay local
+                centers, halves = column_boxes(pts, self.options.voxel)  # sorted by cell: chunks stay local
                 shapes = []
                 for j in range(0, len(centers), _MAX_COMPOUND):  # PyBullet caps a compound at 16
                     sl = slice(j, j + _MAX_COMPOUND)
@@ -114,7 +108,7 @@ class PyBulletScorer(BatchScorer):
                 shapes = [p.createCollisionShape(p.GEOM_MESH, vertices=v.tolist(), physicsClientId=cid)]
             for shape in shapes:
                 b = p.createMultiBody(0, shape, physicsClientId=cid)
-                p.changeDynamics(b, -1, lateralFriction=self.friction, physicsClientId=cid)
+                p.changeDynamics(b, -1, lateralFriction=self.options.friction, physicsClientId=cid)
         g = object_geometry(scene.object(task.object_id), scene.table_height)
         v, _ = hull_mesh(object_geometry(scene.object(task.object_id), scene.table_height, max_vertices=32).hull)
         shape = p.createCollisionShape(p.GEOM_MESH, vertices=(v - g.centroid).tolist(), physicsClientId=cid)
@@ -128,10 +122,10 @@ class PyBulletScorer(BatchScorer):
         cid = self._cid
         if self._body is not None:
             p.removeBody(self._body, physicsClientId=cid)
-        body = p.createMultiBody(self.mass, self._shape, basePosition=list(pos), baseOrientation=list(quat), physicsClientId=cid)
+        body = p.createMultiBody(self.options.mass, self._shape, basePosition=list(pos), baseOrientation=list(quat), physicsClientId=cid)
         p.changeDynamics(
-            body, -1, lateralFriction=self.friction, rollingFriction=self.rolling_friction,
-            spinningFriction=self.rolling_friction, physicsClientId=cid,
+            body, -1, lateralFriction=self.options.friction, rollingFriction=self.options.rolling_friction,
+            spinningFriction=self.options.rolling_friction, physicsClientId=cid,
         )
         self._body = body
         return body
@@ -143,13 +137,13 @@ class PyBulletScorer(BatchScorer):
         self._build(scene, task)
         cid = self._cid
         g = moved_geometry(scene, task, candidates)
-        steps = max(1, int(round(self.settle_s / self.timestep)))
+        steps = max(1, int(round(self.options.settle_s / self.options.timestep)))
         k = len(candidates)
         shift = np.zeros(k)
         turn = np.zeros(k)
         dz = np.zeros(k)
         # PyBullet's base frame of a mesh body is where its vertices were given: the centroid.
-        abort = None if self.reject_above is None else 2.0 * self.reject_above + 0.01
+        abort = None if self.options.reject_above is None else 2.0 * self.options.reject_above + 0.01
         quats = Rotation.from_matrix(g.T[:, :3, :3]).as_quat()  # x, y, z, w (PyBullet's order)
         for i in range(k):
             pos0 = g.centroid[i]
@@ -158,7 +152,7 @@ class PyBulletScorer(BatchScorer):
                 p.stepSimulation(physicsClientId=cid)
                 if j % 8 == 7:
                     lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
-                    if (j + 1) * self.timestep >= 0.05 and max(map(abs, lin)) < 2e-3 and max(map(abs, ang)) < 2e-2:
+                    if (j + 1) * self.options.timestep >= 0.05 and max(map(abs, lin)) < 2e-3 and max(map(abs, ang)) < 2e-2:
                         break  # at rest
                     if abort is not None:
                         pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=cid)
@@ -177,9 +171,9 @@ class PyBulletScorer(BatchScorer):
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
-        if self.reject_above is not None:
+        if self.options.reject_above is not None:
             table.reject(
-                total > self.reject_above,
+                total > self.options.reject_above,
                 lambda i: f"unstable in physics: moved {shift[i] * 100:.1f} cm, turned {np.degrees(turn[i]):.0f} deg while settling",
             )
         return table

@@ -42,20 +42,17 @@ class SupportScorer(BatchScorer):
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_scorers.config.SupportScorerConfig``, declared there once."""
         o = self.options = component_options(SupportScorerConfig, options, "scorer=support")
-        self.margin, self.height_tol = o.margin, o.height_tol
         self.w = dict(com=o.w_com, overhang=o.w_overhang, tilt=o.w_tilt, gap=o.w_gap, room=o.w_room)
-        self.preferred_room = o.preferred_room
-        self.reject_above = None if o.reject_above is None else o.reject_above
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)
         surf, _ = target_support(scene, task)
-        com = np.maximum(polygon_signed_distance(surf.polygon, g.centroid[:, :2]) + self.margin, 0.0)
+        com = np.maximum(polygon_signed_distance(surf.polygon, g.centroid[:, :2]) + self.options.margin, 0.0)
         sd_foot = g.footprint_distance(surf.polygon)
         overhang = (sd_foot > 0).mean(axis=1)
-        room = np.maximum(self.preferred_room + sd_foot.max(axis=1), 0.0)
+        room = np.maximum(self.options.preferred_room + sd_foot.max(axis=1), 0.0)
         tilt = g.tilt
-        gap = np.maximum(np.abs(g.bottom - surf.height) - self.height_tol, 0.0)
+        gap = np.maximum(np.abs(g.bottom - surf.height) - self.options.height_tol, 0.0)
         half_h = 0.5 * (g.obj.above + g.obj.below)
         total = (
             self.w["com"] * com
@@ -78,9 +75,9 @@ class SupportScorer(BatchScorer):
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
-        if self.reject_above is not None:
+        if self.options.reject_above is not None:
             table.reject(
-                total > self.reject_above,
+                total > self.options.reject_above,
                 lambda i: f"unstable support: Phi_support={total[i]:.3f} (com {com[i]*100:.1f} cm out, "
                 f"overhang {overhang[i]:.0%}, tilt {np.degrees(tilt[i]):.0f} deg, gap {gap[i]*100:.1f} cm)",
             )

@@ -32,22 +32,19 @@ class WorkspaceScorer(BatchScorer):
         """``options``: the fields of ``fgs_scorers.config.WorkspaceScorerConfig``, declared there once."""
         o = self.options = component_options(WorkspaceScorerConfig, options, "scorer=workspace")
         self.base = np.asarray(o.base_xyz, dtype=float).reshape(3)
-        self.min_reach, self.max_reach = o.min_reach, o.max_reach
-        if not 0 <= self.min_reach < self.max_reach:
+        if not 0 <= self.options.min_reach < self.options.max_reach:
             raise ValueError(f"scorer workspace: need 0 <= min_reach < max_reach, got {o.min_reach}, {o.max_reach}")
-        self.margin = o.margin
-        self.reject_above = None if o.reject_above is None else o.reject_above
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)
-        lo = np.asarray(scene.workspace.lower, dtype=float) + self.margin
-        hi = np.asarray(scene.workspace.upper, dtype=float) - self.margin
+        lo = np.asarray(scene.workspace.lower, dtype=float) + self.options.margin
+        hi = np.asarray(scene.workspace.upper, dtype=float) - self.options.margin
         xy = g.footprint[..., :2]
         out_xy = np.maximum(lo[:2] - xy, 0.0) + np.maximum(xy - hi[:2], 0.0)  # (K,F,2)
         outside = np.linalg.norm(out_xy, axis=2).max(axis=1)
         outside = outside + np.maximum(g.top - hi[2], 0.0) + np.maximum(lo[2] - g.bottom, 0.0)
         r = np.linalg.norm(g.centroid[:, :2] - self.base[:2], axis=1)
-        reach = np.maximum(r - self.max_reach, 0.0) + np.maximum(self.min_reach - r, 0.0)
+        reach = np.maximum(r - self.options.max_reach, 0.0) + np.maximum(self.options.min_reach - r, 0.0)
         total = outside + reach
         k = len(candidates)
         table = TermTable(
@@ -56,10 +53,10 @@ class WorkspaceScorer(BatchScorer):
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
-        if self.reject_above is not None:
+        if self.options.reject_above is not None:
             table.reject(
-                total > self.reject_above,
+                total > self.options.reject_above,
                 lambda i: f"outside the workspace by {total[i] * 100:.1f} cm"
-                + (f" (reach {r[i]:.2f} m not in [{self.min_reach:g}, {self.max_reach:g}])" if reach[i] > 0 else ""),
+                + (f" (reach {r[i]:.2f} m not in [{self.options.min_reach:g}, {self.options.max_reach:g}])" if reach[i] > 0 else ""),
             )
         return table

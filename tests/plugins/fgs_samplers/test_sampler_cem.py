@@ -50,7 +50,7 @@ def test_cem_takes_a_scorer_by_name_or_config():
     by_cfg = CemSampler(rounds=2, scorer={"_target_": "fgs_scorers.workspace.WorkspaceScorer", "max_reach": 0.7})
     assert len(by_name.sample(scene, task, 8, np.random.default_rng(0))) == 8
     assert len(by_cfg.sample(scene, task, 8, np.random.default_rng(0))) == 8
-    assert by_cfg.scorer.max_reach == 0.7
+    assert by_cfg.scorer.options.max_reach == 0.7
 
 
 def test_cem_bad_options():

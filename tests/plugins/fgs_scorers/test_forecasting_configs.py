@@ -43,7 +43,7 @@ def test_cem_scorer_config_is_instantiated_recursively():
 
     cfg = OmegaConf.merge(OmegaConf.structured(CemSamplerConfig), {"scorer": {"_target_": "fgs_scorers.workspace.WorkspaceScorer", "max_reach": 0.7}})
     cem = instantiate(cfg, _convert_="all")
-    assert cem.scorer.max_reach == 0.7
+    assert cem.scorer.options.max_reach == 0.7
 
 
 def test_composite_overrides_by_config():
@@ -54,7 +54,7 @@ def test_composite_overrides_by_config():
         {"scorers": ["constraints", "fcl"], "weights": {"constraints": 1.0, "fcl": 3.0}, "options": {"fcl": {"clearance": 0.02}}},
     )
     comp = instantiate(cfg, _convert_="all")
-    assert [n for n, _ in comp.parts] == ["constraints", "fcl"] and comp.parts[1][1].clearance == 0.02
+    assert [n for n, _ in comp.parts] == ["constraints", "fcl"] and comp.parts[1][1].options.clearance == 0.02
 
 
 def test_config_modules_import_nothing_heavy():
