@@ -175,21 +175,26 @@ class Match:
 
 @dataclass
 class ObjectMatcher:
-    """Resolves ``NounPhrase``s against a scene (see the module docstring)."""
+    """Resolves ``NounPhrase``s against a scene (see the module docstring).
 
-    encoder: str = "minilm"
+    ``encoder``, ``min_score``, ``margin``, ``pick_best`` and ``confidence_margin`` are the
+    grounder's options (``fgs_grounders.config``: ``text_encoder``, ``min_score``,
+    ``ambiguity_margin``, ``pick_best``, ``confidence_margin``), declared there once and given
+    by keyword; the other fields are the matcher's own constants."""
+
+    encoder: str = field(kw_only=True)
+    min_score: float = field(kw_only=True)
+    margin: float = field(kw_only=True)
+    pick_best: bool = field(kw_only=True)
+    confidence_margin: float | None = field(kw_only=True)
     aliases: Mapping[str, Sequence[str]] = field(default_factory=lambda: dict(L.DEFAULT_ALIASES))
-    min_score: float = 0.5
-    margin: float = 0.05
     attribute_window: float = 0.25
     accept_level: float = 0.5
     exact_level: float = 0.8
     self_gap: float = 0.2
     close_threshold: float = 0.6
     color_min: float = 0.2
-    pick_best: bool = False
     open_set: bool = True
-    confidence_margin: float | None = 0.15
 
     # -- text
     def _embed(self, texts: Sequence[str]) -> np.ndarray:

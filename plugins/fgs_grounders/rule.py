@@ -44,33 +44,28 @@ class RuleGrounder:
             min_score=opt.min_score,
             margin=opt.ambiguity_margin,
             pick_best=opt.pick_best,
-            confidence_margin=None if opt.confidence_margin is None else opt.confidence_margin,
+            confidence_margin=opt.confidence_margin,
         )
-        self.strict = opt.strict
-        self.resolve_by_fit = opt.resolve_by_fit
-        self.max_chars = opt.max_chars
-        self.default_frame = opt.default_frame
         self.weights = {str(k): float(v) for k, v in dict(opt.weights or {}).items()}
-        self.region_weight = opt.region_weight
         if opt.preload:
             self.matcher.warm_up()
 
     def _frame(self, parsed_frame: dict | None) -> dict:
         if parsed_frame:
             return dict(parsed_frame)
-        return {"frame": self.default_frame}
+        return {"frame": self.options.default_frame}
 
     def nouns(self, instruction: str) -> list[str]:
         """The object names ``instruction`` uses, for a detector's vocabulary (``fgs_core.interfaces.NounSource``)."""
-        return instruction_nouns(instruction, max_chars=self.max_chars)
+        return instruction_nouns(instruction, max_chars=self.options.max_chars)
 
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""
-        parsed = parse(instruction, max_chars=self.max_chars)
+        parsed = parse(instruction, max_chars=self.options.max_chars)
         notes: list[str] = list(parsed.notes)
         if parsed.unparsed:
             msg = "not understood: " + ", ".join(repr(u) for u in parsed.unparsed)
-            if self.strict:
+            if self.options.strict:
                 raise GroundingError(f"{msg} in {instruction!r} (strict=true)", unparsed=" ".join(parsed.unparsed))
             notes.append(msg)
         if not scene.objects:
@@ -105,7 +100,7 @@ class RuleGrounder:
                 dropped += d
         if dropped:
             msg = "not understood: " + ", ".join(repr(u) for u in dropped)
-            if self.strict:
+            if self.options.strict:
                 raise GroundingError(f"{msg} in {instruction!r} (strict=true)", unparsed=" ".join(dropped))
             notes.append(msg)
 
@@ -114,7 +109,7 @@ class RuleGrounder:
         moved_np = parsed.moved
 
         def hold_test(c: Clause, moved_obj: SceneObject | None) -> HoldTest | None:
-            if not self.resolve_by_fit or moved_obj is None or c.kind not in PLACEMENT_RELATIONS:
+            if not self.options.resolve_by_fit or moved_obj is None or c.kind not in PLACEMENT_RELATIONS:
                 return None
             return HoldTest(moved_obj, c.kind)
 
@@ -134,7 +129,7 @@ class RuleGrounder:
         def moved_by_fit(amb: AmbiguousMatch) -> Match | None:
             """The one candidate for the moved object that every placement reference can take."""
             placements = [(k, c) for k, c in enumerate(clauses) if c.np is not None and not c.np.part_of_previous and c.kind in PLACEMENT_RELATIONS]
-            if not (self.resolve_by_fit and amb.name_match and placements):
+            if not (self.options.resolve_by_fit and amb.name_match and placements):
                 return None
             viable: list[tuple[str, list[str]]] = []
             for cand in amb.candidates:
@@ -207,7 +202,7 @@ class RuleGrounder:
             for region in dict.fromkeys(regions):
                 for side in REGION_SIDES[region]:
                     relations.append(
-                        Relation(kind="near", subject=moved.object_id, reference=ref.id, params={"side": side, **frame}, weight=self.region_weight)
+                        Relation(kind="near", subject=moved.object_id, reference=ref.id, params={"side": side, **frame}, weight=self.options.region_weight)
                     )
             if ref.id not in references:
                 references.append(ref.id)

@@ -27,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from fgs_viewer.config import ViewerAddress
 from fgs_viewer.data import Primitives, ViewData, ViewerError, from_path, from_run_dir
 
 __all__ = ["ForecastViewer", "serve_path", "summary", "name_run_dir", "rerun_command", "check_port", "import_viser"]
@@ -83,7 +84,7 @@ class ForecastViewer:
     """A viser server showing one ``ViewData`` at a time (``show``), thread-safe for the
     pipeline thread and viser's callback threads."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, point_size: float = 0.004, verbose: bool = False) -> None:
+    def __init__(self, host: str = ViewerAddress.host, port: int = ViewerAddress.port, point_size: float = 0.004, verbose: bool = False) -> None:
         viser = import_viser()
         check_port(host, port)
         self.host = host
@@ -299,7 +300,7 @@ def summary(view: ViewData) -> str:
     return "\n".join(lines + [f"  {n}" for n in view.notes])
 
 
-def serve_path(path: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None) -> ForecastViewer | None:
+def serve_path(path: str, host: str = ViewerAddress.host, port: int = ViewerAddress.port, block: bool = True, out=None) -> ForecastViewer | None:
     """``fgs view PATH``: load what ``path`` is (``fgs_viewer.data.from_path``), print its
     summary, and unless ``block`` is False serve it until Ctrl-C."""
     import sys
@@ -408,7 +409,7 @@ def session_entries(session: Any, todo: Sequence[dict], detected: Sequence[str] 
     return names, added, merged
 
 
-def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeout_s: float = 0.0, all_objects: bool = False,
+def name_run_dir(run_dir: str, host: str = ViewerAddress.host, port: int = ViewerAddress.port, timeout_s: float = 0.0, all_objects: bool = False,
                  out=None, labeller: Any = None) -> str | None:
     """``fgs view RUN_DIR --name``: a person names the run's unnamed objects (``object_<k>``;
     every object with ``all_objects``) in the browser, and may add the objects the detector

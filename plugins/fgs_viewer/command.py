@@ -10,6 +10,8 @@ import argparse
 
 from fgs_core.commands import Command, error
 
+from fgs_viewer.config import ViewerAddress
+
 HELP = ("Look at a run directory (scene, candidates, scores, grasp, planned motion), a capture folder, a nerfstudio "
         "dataset or a PLY file in a browser 3D viewer.")
 
@@ -18,8 +20,8 @@ def _add_arguments(ap: argparse.ArgumentParser) -> None:
     from fgs_viewer.data import KINDS
 
     ap.add_argument("path", metavar="PATH", help="what to show: " + "; ".join(KINDS))
-    ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
-    ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
+    ap.add_argument("--host", default=ViewerAddress.host, help=f"address to listen on (default {ViewerAddress.host}: this machine only)")
+    ap.add_argument("--port", type=int, default=ViewerAddress.port, help=f"port to listen on (default {ViewerAddress.port})")
     ap.add_argument("--once", action="store_true", help="load everything, print what would be shown and exit without serving (a check)")
     ap.add_argument("--name", action="store_true",
                     help="with PATH a run directory: name the run's unnamed objects (object_<k>) in the browser; writes PATH/names.json and "

@@ -8,15 +8,23 @@ from fgs_core.options import in_range, non_negative, positive
 
 
 @dataclass
-class ViewerSelectorConfig:
+class ViewerAddress:
+    """Where the browser viewer listens, declared once for the selector, the labeller, the live
+    viewer of ``fgs run`` and ``fgs view``: ``host`` 127.0.0.1 serves this machine only,
+    0.0.0.0 the network; ``port`` 0 takes a free one."""
+
+    host: str = "127.0.0.1"
+    port: int = in_range(8080, 0, 65535)
+
+
+@dataclass
+class ViewerSelectorConfig(ViewerAddress):
     """``selector=human_viewer``: a person clicks one of the ``top`` best candidates in the
     browser viewer at ``host:port`` (``pip install forecast-gs[viewer]``). ``timeout_s``: 0
     waits forever; after it, ``default`` (``best`` or ``none``) is taken. ``host`` 127.0.0.1
     serves this machine only; 0.0.0.0 serves the network."""
 
     _target_: str = "fgs_viewer.select.ViewerSelector"
-    host: str = "127.0.0.1"
-    port: int = in_range(8080, 0, 65535)
     top: int = positive(10)
     timeout_s: float = non_negative(0.0)
     default: str = "best"
@@ -24,7 +32,7 @@ class ViewerSelectorConfig:
 
 
 @dataclass
-class ViewerLabellerConfig:
+class ViewerLabellerConfig(ViewerAddress):
     """``labeller=human_viewer``: a person names the instances of a class-agnostic detector
     (``detector=geometric``) in the browser viewer at ``host:port``: a button per vocabulary
     word (the first ``max_words``, the instruction's nouns first), a text box for any other
@@ -34,8 +42,6 @@ class ViewerLabellerConfig:
     choose it. The same viewer serves a later ``selector=human_viewer`` on the same port."""
 
     _target_: str = "fgs_viewer.naming.ViewerLabeller"
-    host: str = "127.0.0.1"
-    port: int = in_range(8080, 0, 65535)
     timeout_s: float = non_negative(0.0)
     max_words: int = positive(24)
     point_size: float = positive(0.004)
@@ -44,14 +50,12 @@ class ViewerLabellerConfig:
 
 
 @dataclass
-class ViewerSettings:
+class ViewerSettings(ViewerAddress):
     """``viewer``: the browser viewer during ``fgs run``. ``live``: show the scene, the ranked
     candidates and the plan as the stages produce them, at ``host:port``; ``keep_open_s``: how
     long the viewer stays up after the episode (``fgs view RUN_DIR`` shows a finished run)."""
 
     live: bool = False
-    host: str = "127.0.0.1"
-    port: int = in_range(8080, 0, 65535)
     keep_open_s: float = non_negative(0.0)
 
 

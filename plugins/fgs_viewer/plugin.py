@@ -43,8 +43,9 @@ def _viewer_cfg(context: dict) -> dict | None:
         return None
     if node is None or not bool(node.get("live", False)):
         return None
-    return {"host": str(node.get("host", "127.0.0.1")), "port": int(node.get("port", 8080)),
-            "keep_open_s": float(node.get("keep_open_s", 0.0))}
+    d = ViewerSettings()
+    return {"host": str(node.get("host", d.host)), "port": int(node.get("port", d.port)),
+            "keep_open_s": float(node.get("keep_open_s", d.keep_open_s))}
 
 
 @hookimpl

@@ -24,7 +24,7 @@ from fgs_core.interfaces import ConfigError
 from fgs_core.types import Forecast
 
 from fgs_viewer.data import from_live
-from fgs_viewer.config import ViewerSelectorConfig
+from fgs_viewer.config import ViewerAddress, ViewerSelectorConfig
 
 __all__ = ["ViewerSelector", "choose_in_viewer", "live_viewer", "close_live_viewers"]
 
@@ -32,7 +32,7 @@ _viewers: dict[tuple[str, int], Any] = {}
 _vlock = threading.Lock()
 
 
-def live_viewer(host: str = "127.0.0.1", port: int = 8080):
+def live_viewer(host: str = ViewerAddress.host, port: int = ViewerAddress.port):
     """The process's viewer on ``host:port``, started on first use."""
     from fgs_viewer.app import ForecastViewer
 
@@ -70,7 +70,8 @@ def _view_options(context: Mapping[str, Any]) -> dict:
         node = cfg.get("viewer") if cfg is not None else None
     except Exception:
         node = None
-    opts = {"host": "127.0.0.1", "port": 8080, "top": 10, "timeout_s": 0.0, "show_infeasible": False}
+    defaults = ViewerSelectorConfig()
+    opts = {k: getattr(defaults, k) for k in ("host", "port", "top", "timeout_s", "show_infeasible")}
     if node is not None:
         opts.update({k: node[k] for k in node if k in opts})
     return opts
