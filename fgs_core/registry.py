@@ -264,15 +264,17 @@ def get_plugin_system(reload: bool = False) -> PluginSystem:
 
 
 def register_configs(system: PluginSystem) -> None:
-    """Put the root config's schema (``fgs_schema``) with the core's ``log=none``, every
+    """Put the root config's schema (``fgs_schema``) and the robot's (``robot/schema``, which
+    every ``conf/robot/*.yaml`` extends) with the core's ``log=none``, every
     registered component (group = kind) and every plugin's settings group into Hydra's
     ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
-    from fgs_core.config import NoLogSettings, RootConfig
+    from fgs_core.config import NoLogSettings, RobotConfig, RootConfig
 
     cs = ConfigStore.instance()
     cs.store(name="fgs_schema", node=RootConfig, provider="forecast-gs")
+    cs.store(group="robot", name="schema", node=RobotConfig, provider="forecast-gs")  # each conf/robot/*.yaml extends it
     cs.store(group="log", name="none", node=NoLogSettings, provider="forecast-gs")  # the default; plugins add others
     for info in system.registry.all():
         cs.store(group=info.kind, name=info.name, node=info.config_class, provider=info.distribution)
