@@ -65,13 +65,6 @@ class ClipLabeller:
         if opt.crop_margin < 0:
             raise ConfigError(f"labeller.crop_margin must be >= 0, got {opt.crop_margin}")
         self.model_dir = resolve_model_dir(opt.model_path, "labeller=clip", "labeller.model_path", opt.local_files_only)
-        self.prompt = opt.prompt
-        self.min_pixels = opt.min_pixels
-        self.crop_margin = opt.crop_margin
-        self.device = opt.device
-        self.local_files_only = opt.local_files_only
-        self.max_views = opt.max_views
-        self.min_score = opt.min_score
         self._model = None
         self._tokenizer = None
         self._text_cache: dict[str, np.ndarray] = {}
@@ -85,15 +78,15 @@ class ClipLabeller:
                 from transformers import AutoTokenizer, CLIPModel
 
                 try:
-                    model = CLIPModel.from_pretrained(self.model_dir, local_files_only=self.local_files_only).to(self.device).eval()
-                    tok = AutoTokenizer.from_pretrained(self.model_dir, local_files_only=self.local_files_only)
+                    model = CLIPModel.from_pretrained(self.model_dir, local_files_only=self.options.local_files_only).to(self.options.device).eval()
+                    tok = AutoTokenizer.from_pretrained(self.model_dir, local_files_only=self.options.local_files_only)
                 except (OSError, ValueError) as e:
                     raise DetectionError(
                         f"labeller=clip could not load a CLIP model and tokenizer from {self.model_dir!r}: {e}"
                     ) from e
                 return model, tok
 
-            self._model, self._tokenizer = load_cached(("clip_labeller", self.model_dir, self.device), load)
+            self._model, self._tokenizer = load_cached(("clip_labeller", self.model_dir, self.options.device), load)
             self.mean, self.std = read_norm(self.model_dir, CLIP_MEAN, CLIP_STD)
         return self._model
 
@@ -104,9 +97,9 @@ class ClipLabeller:
         model = self._ensure_model()
         missing = [lab for lab in dict.fromkeys(labels) if lab not in self._text_cache]
         if missing:
-            tok = self._tokenizer([self.prompt.format(lab) for lab in missing], padding=True, return_tensors="pt")
+            tok = self._tokenizer([self.options.prompt.format(lab) for lab in missing], padding=True, return_tensors="pt")
             with torch.inference_mode():
-                out = model.text_model(input_ids=tok["input_ids"].to(self.device), attention_mask=tok["attention_mask"].to(self.device))
+                out = model.text_model(input_ids=tok["input_ids"].to(self.options.device), attention_mask=tok["attention_mask"].to(self.options.device))
                 emb = torch.nn.functional.normalize(model.text_projection(out.pooler_output), dim=-1)
             for lab, e in zip(missing, emb.cpu().numpy().astype(np.float32)):
                 self._text_cache[lab] = e
@@ -126,7 +119,7 @@ class ClipLabeller:
         x = torch.cat(xs)
         x = (x - torch.from_numpy(self.mean)[None, :, None, None]) / torch.from_numpy(self.std)[None, :, None, None]
         with torch.inference_mode():
-            out = model.vision_model(pixel_values=x.to(self.device))
+            out = model.vision_model(pixel_values=x.to(self.options.device))
             emb = torch.nn.functional.normalize(model.visual_projection(out.pooler_output), dim=-1)
         return emb.cpu().numpy().astype(np.float32)
 
@@ -137,10 +130,10 @@ class ClipLabeller:
             if m is None or fi >= len(obs.frames):
                 continue
             n = int(np.count_nonzero(m))
-            if n >= self.min_pixels:
+            if n >= self.options.min_pixels:
                 sizes.append((n, fi))
         sizes.sort(key=lambda t: (-t[0], t[1]))
-        return [fi for _, fi in sizes[: self.max_views]]
+        return [fi for _, fi in sizes[: self.options.max_views]]
 
     def label(self, obs: Observation, instances: Sequence[ObjectInstance], vocabulary: Sequence[str]) -> list[dict[str, float]]:
         """One {label: probability} per instance, best first; {} for an instance seen in no view
@@ -163,12 +156,12 @@ class ClipLabeller:
             if not views:
                 out.append({})
                 continue
-            crops = [crop_instance(obs.frames[fi].rgb, inst.masks[fi], self.crop_margin) for fi in views]
+            crops = [crop_instance(obs.frames[fi].rgb, inst.masks[fi], self.options.crop_margin) for fi in views]
             emb = self.embed_crops(crops).mean(axis=0)
             emb = emb / max(float(np.linalg.norm(emb)), 1e-12)
             logits = torch.from_numpy(scale * (text @ emb).astype(np.float64))
             probs = torch.softmax(logits, dim=0).numpy()
             order = np.argsort(-probs, kind="stable")
-            scores = {vocab[i]: float(np.clip(probs[i], 0.0, 1.0)) for i in order if probs[i] >= self.min_score or i == order[0]}
+            scores = {vocab[i]: float(np.clip(probs[i], 0.0, 1.0)) for i in order if probs[i] >= self.options.min_score or i == order[0]}
             out.append(scores)
         return out

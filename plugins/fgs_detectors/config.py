@@ -153,7 +153,7 @@ class Owlv2SamConfig:
     _target_: str = "fgs_detectors.prompted.Owlv2SamDetector"
     detector_path: Optional[str] = None
     sam_path: Optional[str] = None
-    box_threshold: float = in_range(0.2, 0.0, 1.0)
+    box_threshold: float = in_range(0.2, None, 1.0)  # a score; below 0 keeps every box
     mask_threshold: float = finite(0.0)
     device: str = "cpu"
     local_files_only: bool = True
@@ -173,7 +173,7 @@ class GroundingDinoSamConfig(Owlv2SamConfig):
     same fields; only the defaults below differ)."""
 
     _target_: str = "fgs_detectors.prompted.GroundingDinoSamDetector"
-    box_threshold: float = in_range(0.3, 0.0, 1.0)
+    box_threshold: float = in_range(0.3, None, 1.0)  # a score; below 0 keeps every box
     prompt: str = "{}"
 
 

@@ -160,24 +160,15 @@ class _BoxSamDetector:
         if opt.max_detections < 1:
             raise ConfigError(f"detector.max_detections must be >= 1, got {opt.max_detections}")
         self.labeller = labeller  # accepted for the pipeline's sake; the box proposer names the instances
-        self.local_files_only = opt.local_files_only
-        self.detector_path = resolve_model_dir(opt.detector_path, self.component, "detector.detector_path", self.local_files_only)
-        self.sam_path = resolve_model_dir(opt.sam_path, self.component, "detector.sam_path", self.local_files_only)
-        self.box_threshold = opt.box_threshold
-        self.mask_threshold = opt.mask_threshold
-        self.device = opt.device
-        self.prompt = opt.prompt
-        self.association_distance = opt.association_distance
-        self.nms_iou = opt.nms_iou
-        self.max_detections = opt.max_detections
-        self.min_mask_px = opt.min_mask_px
+        self.detector_path = resolve_model_dir(opt.detector_path, self.component, "detector.detector_path", self.options.local_files_only)
+        self.sam_path = resolve_model_dir(opt.sam_path, self.component, "detector.sam_path", self.options.local_files_only)
 
     # ------------------------------------------------------------------ models
     def _box_model(self):
-        return load_model_pair(self.detector_class, self.detector_path, self.device, self.local_files_only, self.component)
+        return load_model_pair(self.detector_class, self.detector_path, self.options.device, self.options.local_files_only, self.component)
 
     def _sam(self):
-        return load_model_pair("SamModel", self.sam_path, self.device, self.local_files_only, self.component)
+        return load_model_pair("SamModel", self.sam_path, self.options.device, self.options.local_files_only, self.component)
 
     def _propose(self, rgb: np.ndarray, vocab: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
@@ -193,13 +184,13 @@ class _BoxSamDetector:
         inp = proc(images=[rgb], input_boxes=[[[float(v) for v in b] for b in boxes]], return_tensors="pt")
         with torch.inference_mode():
             out = model(
-                pixel_values=inp["pixel_values"].to(self.device),
-                input_boxes=inp["input_boxes"].to(self.device),
+                pixel_values=inp["pixel_values"].to(self.options.device),
+                input_boxes=inp["input_boxes"].to(self.options.device),
                 multimask_output=False,
             )
         ip = getattr(proc, "image_processor", proc)
         masks = ip.post_process_masks(
-            out.pred_masks.cpu(), inp["original_sizes"], inp["reshaped_input_sizes"], mask_threshold=self.mask_threshold
+            out.pred_masks.cpu(), inp["original_sizes"], inp["reshaped_input_sizes"], mask_threshold=self.options.mask_threshold
         )[0]  # (N, 1, H, W)
         return np.asarray(masks[:, 0].numpy(), dtype=bool)
 
@@ -224,23 +215,23 @@ class _BoxSamDetector:
             keep: list[int] = []
             for li in np.unique(labs):
                 idx = np.flatnonzero(labs == li)
-                keep.extend(idx[box_nms(boxes[idx], scores[idx], self.nms_iou)].tolist())
-            keep = sorted(keep, key=lambda i: (-scores[i], i))[: self.max_detections]
+                keep.extend(idx[box_nms(boxes[idx], scores[idx], self.options.nms_iou)].tolist())
+            keep = sorted(keep, key=lambda i: (-scores[i], i))[: self.options.max_detections]
             boxes, scores, labs = boxes[keep], scores[keep], labs[keep]
             masks = self.sam_masks(rgb, boxes)
             dets = [
                 Detection(mask=m, label=vocab[int(li)], confidence=float(s))
                 for m, s, li in zip(masks, scores, labs)
-                if int(np.count_nonzero(m)) >= self.min_mask_px
+                if int(np.count_nonzero(m)) >= self.options.min_mask_px
             ]
             per_frame.append(dets)
         if not any(per_frame):
             raise DetectionError(
                 f"{self.component} found no {', '.join(repr(v) for v in vocab)} in {len(obs.frames)} frame(s) "
-                f"(searched those words with box_threshold={self.box_threshold}); lower detector.box_threshold "
+                f"(searched those words with box_threshold={self.options.box_threshold}); lower detector.box_threshold "
                 "or check the vocabulary"
             )
-        ids = associate(obs, per_frame, self.association_distance)
+        ids = associate(obs, per_frame, self.options.association_distance)
         frames = []
         for frame, dets, fids in zip(obs.frames, per_frame, ids):
             frames.append(dataclasses.replace(frame, detections=tuple(dataclasses.replace(d, instance_id=i) for d, i in zip(dets, fids))))
@@ -259,13 +250,13 @@ class Owlv2SamDetector(_BoxSamDetector):
 
         model, proc = self._box_model()
         H, W = rgb.shape[:2]
-        texts = [self.prompt.format(v) for v in vocab]
+        texts = [self.options.prompt.format(v) for v in vocab]
         inp = proc(text=[texts], images=[rgb], return_tensors="pt", truncation=True)
-        inp = {k: v.to(self.device) for k, v in inp.items()}
+        inp = {k: v.to(self.options.device) for k, v in inp.items()}
         with torch.inference_mode():
             out = model(**inp)
         # OWLv2 pads the image to a square: the processor scales boxes by the longer side
-        res = proc.image_processor.post_process_object_detection(outputs=out, threshold=self.box_threshold, target_sizes=[(H, W)])[0]
+        res = proc.image_processor.post_process_object_detection(outputs=out, threshold=self.options.box_threshold, target_sizes=[(H, W)])[0]
         return res["boxes"].cpu().numpy(), res["scores"].cpu().numpy(), res["labels"].cpu().numpy()
 
 
@@ -282,7 +273,7 @@ class GroundingDinoSamDetector(_BoxSamDetector):
     def _text(self, vocab: list[str]) -> tuple[str, list[tuple[int, int]]]:
         parts, spans, pos = [], [], 0
         for v in vocab:
-            word = self.prompt.format(v).lower()
+            word = self.options.prompt.format(v).lower()
             spans.append((pos, pos + len(word)))
             parts.append(word + ".")
             pos += len(word) + 2  # the word, ".", " "
@@ -301,7 +292,7 @@ class GroundingDinoSamDetector(_BoxSamDetector):
             toks = [i for i, (s, e) in enumerate(offsets) if e > s and s < b and e > a]
             token_sets.append(toks)
         inp = proc(images=[rgb], text=text, return_tensors="pt")
-        inp = {k: v.to(self.device) for k, v in inp.items()}
+        inp = {k: v.to(self.options.device) for k, v in inp.items()}
         with torch.inference_mode():
             out = model(**inp)
         prob = torch.sigmoid(out.logits[0].float()).cpu().numpy()  # (Q, max_text_len)
@@ -315,5 +306,5 @@ class GroundingDinoSamDetector(_BoxSamDetector):
         scores = word[np.arange(len(word)), labs]
         cx, cy, bw, bh = out.pred_boxes[0].float().cpu().numpy().T
         boxes = np.stack([(cx - bw / 2) * W, (cy - bh / 2) * H, (cx + bw / 2) * W, (cy + bh / 2) * H], axis=1)
-        keep = scores > self.box_threshold
+        keep = scores > self.options.box_threshold
         return boxes[keep], scores[keep], labs[keep]

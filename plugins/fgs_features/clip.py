@@ -52,9 +52,6 @@ class ClipFeatures:
         if "{}" not in opt.prompt:
             raise ValueError(f"features.prompt must contain '{{}}' for the label, got {opt.prompt!r}")
         self.labels = tuple(opt.labels)
-        self.use_detection_labels = opt.use_detection_labels
-        self.prompt = opt.prompt
-        self.device = opt.device
         self.model, self.tokenizer = load_cached(
             ("clip", self.model_dir, opt.device), lambda: _load(self.model_dir, opt.device, opt.local_files_only)
         )
@@ -74,9 +71,9 @@ class ClipFeatures:
 
         missing = [lab for lab in dict.fromkeys(labels) if lab not in self._text_cache]
         if missing:
-            tok = self.tokenizer([self.prompt.format(lab) for lab in missing], padding=True, return_tensors="pt")
+            tok = self.tokenizer([self.options.prompt.format(lab) for lab in missing], padding=True, return_tensors="pt")
             with torch.inference_mode():
-                out = self.model.text_model(input_ids=tok["input_ids"].to(self.device), attention_mask=tok["attention_mask"].to(self.device))
+                out = self.model.text_model(input_ids=tok["input_ids"].to(self.options.device), attention_mask=tok["attention_mask"].to(self.options.device))
                 emb = self.model.text_projection(out.pooler_output)
                 emb = torch.nn.functional.normalize(emb, dim=-1).cpu().numpy().astype(np.float32)
             for lab, e in zip(missing, emb):
@@ -92,7 +89,7 @@ class ClipFeatures:
         x, grid = preprocess(np.asarray(rgb), self.input_size, self.patch, self.mean, self.std)
         with torch.inference_mode():
             vm = self.model.vision_model
-            out = vm(pixel_values=x.to(self.device), interpolate_pos_encoding=True)
+            out = vm(pixel_values=x.to(self.options.device), interpolate_pos_encoding=True)
             tokens = out.last_hidden_state[0, 1:]  # drop the class token
             tokens = self.model.visual_projection(vm.post_layernorm(tokens)).cpu()
         if tokens.shape[0] != grid[0] * grid[1]:
@@ -102,7 +99,7 @@ class ClipFeatures:
     def extract(self, frame: RGBDFrame) -> FeatureMap:
         """Dense CLIP features of ``frame`` and the text embeddings of its vocabulary."""
         vocab = list(self.labels)
-        if self.use_detection_labels:
+        if self.options.use_detection_labels:
             for d in frame.detections or ():
                 if d.label not in vocab:
                     vocab.append(d.label)

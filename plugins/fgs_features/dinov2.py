@@ -48,15 +48,12 @@ class Dinov2Features:
         opt = self.options = component_options(Dinov2Config, options, "features=dinov2")
         _ = {}
         self.model_dir = resolve_model_dir(opt.model_path, "features=dinov2", "features.model_path", opt.local_files_only)
-        self.device = opt.device
         self.model = load_cached(("dinov2", self.model_dir, opt.device), lambda: _load(self.model_dir, opt.device, opt.local_files_only))
         cfg = self.model.config
         if getattr(cfg, "model_type", "") not in ("dinov2", "dinov2_with_registers"):
             raise ValueError(f"features.model_path={self.model_dir!r} holds a {cfg.model_type!r} model, not DINOv2")
         self.patch = int(cfg.patch_size)
         self.num_registers = int(getattr(cfg, "num_register_tokens", 0) or 0)
-        self.input_size = opt.input_size
-        self.min_confidence = opt.min_confidence
         self.mean, self.std = read_norm(self.model_dir, IMAGENET_MEAN, IMAGENET_STD)
 
     @property
@@ -67,9 +64,9 @@ class Dinov2Features:
         """(H, W, D) unit DINOv2 features of an (H, W, 3) uint8 image."""
         import torch
 
-        x, grid = preprocess(np.asarray(rgb), self.input_size, self.patch, self.mean, self.std)
+        x, grid = preprocess(np.asarray(rgb), self.options.input_size, self.patch, self.mean, self.std)
         with torch.inference_mode():
-            out = self.model(pixel_values=x.to(self.device))
+            out = self.model(pixel_values=x.to(self.options.device))
             tokens = out.last_hidden_state[0, 1 + self.num_registers :].cpu()
         if tokens.shape[0] != grid[0] * grid[1]:
             raise RuntimeError(f"DINOv2 returned {tokens.shape[0]} patch tokens for a {grid} grid")
@@ -81,7 +78,7 @@ class Dinov2Features:
         rgb = np.asarray(frame.rgb)
         if rgb.ndim != 3 or rgb.shape[2] != 3:
             raise ObservationError(f"frame of camera {name!r}: rgb must be (H,W,3), got {rgb.shape}")
-        dets: Sequence = [d for d in (frame.detections or ()) if float(d.confidence) >= self.min_confidence]
+        dets: Sequence = [d for d in (frame.detections or ()) if float(d.confidence) >= self.options.min_confidence]
         masks: dict[str, np.ndarray] = {}
         for i, d in enumerate(dets):
             m = np.asarray(d.mask, dtype=bool)

@@ -109,35 +109,30 @@ class SimDetectorFeatures:
                 raise ValueError(f"features.{name} must be in [0, 1], got {p}")
         if opt.mask_jitter_px < 0:
             raise ValueError(f"features.mask_jitter_px must be >= 0, got {opt.mask_jitter_px}")
-        self.text_encoder = opt.text_encoder
-        self.min_confidence = opt.min_confidence
         self.extra_labels = tuple(opt.extra_labels)
-        self.drop_prob = opt.drop_prob
-        self.label_swap_prob = opt.label_swap_prob
-        self.mask_jitter_px = opt.mask_jitter_px
         self._rng = np.random.default_rng(opt.seed)
 
     @property
     def dim(self) -> int:
-        return text_dim(self.text_encoder)
+        return text_dim(self.options.text_encoder)
 
     def _noisy(self, detections: Sequence[Detection]) -> list[Detection]:
-        if self.drop_prob == 0 and self.label_swap_prob == 0 and self.mask_jitter_px == 0:
+        if self.options.drop_prob == 0 and self.options.label_swap_prob == 0 and self.options.mask_jitter_px == 0:
             return list(detections)
         from scipy import ndimage
 
         labels = sorted({d.label for d in detections})
         out: list[Detection] = []
         for det in detections:
-            if self._rng.random() < self.drop_prob:
+            if self._rng.random() < self.options.drop_prob:
                 continue
             label = det.label
-            if self._rng.random() < self.label_swap_prob:
+            if self._rng.random() < self.options.label_swap_prob:
                 others = [lab for lab in labels if lab != det.label] or ["object"]
                 label = others[int(self._rng.integers(len(others)))]
             mask = np.asarray(det.mask, dtype=bool)
-            if self.mask_jitter_px:
-                k = int(self._rng.integers(-self.mask_jitter_px, self.mask_jitter_px + 1))
+            if self.options.mask_jitter_px:
+                k = int(self._rng.integers(-self.options.mask_jitter_px, self.options.mask_jitter_px + 1))
                 if k > 0:
                     mask = ndimage.binary_dilation(mask, iterations=k)
                 elif k < 0:
@@ -148,4 +143,4 @@ class SimDetectorFeatures:
     def extract(self, frame: RGBDFrame) -> FeatureMap:
         """Per-pixel label embeddings of ``frame`` (the frame is not modified)."""
         dets = self._noisy(tuple(frame.detections or ()))
-        return detections_to_features(frame, dets, self.text_encoder, self.extra_labels, self.min_confidence)
+        return detections_to_features(frame, dets, self.options.text_encoder, self.extra_labels, self.options.min_confidence)

@@ -256,27 +256,9 @@ class PointCloudRepresentation:
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_pointcloud.config.PointCloudConfig``, declared there once."""
         opt = self.options = component_options(PointCloudConfig, options, "representation=pointcloud")
-        _ = {}
-        if opt.voxel_size <= 0:
-            raise ValueError(f"representation.voxel_size must be > 0 metres, got {opt.voxel_size}")
-        if opt.table_margin < 0 or opt.max_table_margin < opt.table_margin:
-            raise ValueError("representation.table_margin must be >= 0 and <= max_table_margin")
-        self.voxel_size = opt.voxel_size
-        self.table_margin = opt.table_margin
-        self.max_table_margin = opt.max_table_margin
-        self.refine_table = opt.refine_table
-        self.edge_jump = opt.edge_jump
-        self.min_neighbors = opt.min_neighbors
-        self.min_object_voxels = opt.min_object_voxels
-        self.split_min_fraction = opt.split_min_fraction
-        self.merge_min_share = opt.merge_min_share
-        self.feature_temperature = opt.feature_temperature
-        self.min_feature_score = opt.min_feature_score
-        self.keep_unlabelled = opt.keep_unlabelled
-        self.min_view_points = opt.min_view_points
-        self.estimate_supports = opt.estimate_supports
-        self.container_min_wall = opt.container_min_wall
-        self.text_encoder = opt.text_encoder
+        # voxel_size > 0 and table_margin >= 0 are the options' domains (fgs_pointcloud.config)
+        if opt.max_table_margin < opt.table_margin:
+            raise ValueError(f"representation.table_margin={opt.table_margin} must be at most max_table_margin={opt.max_table_margin}")
         self.last_timings: dict[str, float] = {}
 
     # ------------------------------------------------------------------ per frame
@@ -295,13 +277,13 @@ class PointCloudRepresentation:
             S = Fp @ E.T  # (n, Vf)
             best = S.max(axis=1) if S.shape[1] else np.zeros(len(pix), np.float32)
             norm = np.sqrt(np.einsum("ij,ij->i", Fp, Fp))
-            ok = (norm > 1e-6) & (best >= self.min_feature_score * np.maximum(norm, 1e-12))
+            ok = (norm > 1e-6) & (best >= self.options.min_feature_score * np.maximum(norm, 1e-12))
             # label image for the mask-edge weights; pixels without a point count as unlabelled
             lab_img = np.full(H * W, -1, dtype=np.int64)
             if S.shape[1]:
                 lab_img[pix[ok]] = S[ok].argmax(axis=1)
             wb = _edge_weights(lab_img.reshape(H, W)).reshape(-1)[pix]
-            z = (S - best[:, None]) / max(self.feature_temperature, 1e-6)
+            z = (S - best[:, None]) / max(self.options.feature_temperature, 1e-6)
             P = np.exp(z)
             P /= P.sum(axis=1, keepdims=True)
             w = ok.astype(np.float32) * wb
@@ -371,8 +353,8 @@ class PointCloudRepresentation:
         for fi, (frame, fm) in enumerate(zip(obs.frames, feats)):
             depth = np.asarray(frame.depth)
             keep = None
-            if self.edge_jump > 0:
-                keep = ~depth_edge_mask(depth, self.edge_jump)
+            if self.options.edge_jump > 0:
+                keep = ~depth_edge_mask(depth, self.options.edge_jump)
             pts, pix = backproject(depth, frame.camera, keep)
             inside = np.all((pts >= lo) & (pts <= hi), axis=1)
             pts, pix = pts[inside], pix[inside]
@@ -405,8 +387,8 @@ class PointCloudRepresentation:
         """The table's height (refined from the points near the given one when
         ``refine_table``) and the margin above it below which points are the table (m)."""
         near = np.abs(P[:, 2] - th) < 0.02
-        margin = self.table_margin
-        if self.refine_table and near.sum() > 100:
+        margin = self.options.table_margin
+        if self.options.refine_table and near.sum() > 100:
             z = P[near, 2]
             # the table dominates the band: its height is the mode, its noise the MAD
             hist, edges = np.histogram(z, bins=80, range=(th - 0.02, th + 0.02))
@@ -416,13 +398,13 @@ class PointCloudRepresentation:
             if len(zz) > 50:
                 th = float(np.median(zz))
                 sigma = 1.4826 * float(np.median(np.abs(zz - th)))
-                margin = float(np.clip(4.0 * sigma, self.table_margin, self.max_table_margin))
+                margin = float(np.clip(4.0 * sigma, self.options.table_margin, self.options.max_table_margin))
         return th, margin
 
     def _background_voxels(self, fused: "_Fused", bg: np.ndarray) -> "_Table":
         """The table's points averaged per voxel like the objects', with their label votes."""
         P, C, VOT, nV = fused.P, fused.C, fused.VOT, len(fused.vocab)
-        vs = self.voxel_size
+        vs = self.options.voxel_size
         bpts = np.zeros((0, 3))
         bcol = np.zeros((0, 3))
         if len(bg):
@@ -446,7 +428,7 @@ class PointCloudRepresentation:
         P, C, VOT, INST, VIEW, INTERIOR = fused.P, fused.C, fused.VOT, fused.INST, fused.VIEW, fused.INTERIOR
         vocab, vocabulary, nV = fused.vocab, fused.vocabulary, len(fused.vocab)
         bpts, bcol, bg_free, bg_label, table_rgb = table.points, table.colors, table.free, table.label, table.rgb
-        vs = self.voxel_size
+        vs = self.options.voxel_size
         Pf = P[fg]
         objects: list[SceneObject] = []
         obj_pts: list[np.ndarray] = []
@@ -464,7 +446,7 @@ class PointCloudRepresentation:
             t_seg = time.perf_counter()
             # -- objects
             records = []
-            view_scores = _view_label_scores(seg[inv], VIEW[fg], VOT[fg], self.min_view_points)
+            view_scores = _view_label_scores(seg[inv], VIEW[fg], VOT[fg], self.options.min_view_points)
             for s in (s for s in np.unique(seg) if s >= 0):
                 members = np.flatnonzero(seg == s)
                 tv = view_scores.get(int(s))
@@ -476,7 +458,7 @@ class PointCloudRepresentation:
                     label = vocabulary[int(order[0])]
                     scores = {vocabulary[int(i)]: float(tv[i] / total) for i in order if tv[i] / total > 0.01}
                 else:
-                    if not self.keep_unlabelled:
+                    if not self.options.keep_unlabelled:
                         continue
                     label, scores = UNKNOWN, {}
                 c = vx[members].mean(axis=0)
@@ -501,8 +483,8 @@ class PointCloudRepresentation:
                     pts = np.concatenate([pts, bpts[floor]])
                     cols = np.concatenate([cols, bcol[floor]])
                 supports, evidence = (), "unknown"
-                if self.estimate_supports:
-                    est = estimate_supports(pts, th, container_min_wall=self.container_min_wall)
+                if self.options.estimate_supports:
+                    est = estimate_supports(pts, th, container_min_wall=self.options.container_min_wall)
                     supports, evidence = est.supports, est.evidence
                 idx = np.arange(offset, offset + len(pts), dtype=np.int64)
                 offset += len(pts)
@@ -561,8 +543,8 @@ class PointCloudRepresentation:
             points,
             colors,
             point_object,
-            voxel_size=self.voxel_size,
-            text_encoder=self.text_encoder,
+            voxel_size=self.options.voxel_size,
+            text_encoder=self.options.text_encoder,
             table_color=table_color,
             metadata={
                 **dict(obs.metadata or {}),
@@ -596,7 +578,7 @@ class PointCloudRepresentation:
         # isolated voxels (noise) go: fewer than min_neighbors of their 26 neighbours occupied
         near = cheb == 1
         nb = np.bincount(a[near], minlength=M) + np.bincount(b[near], minlength=M)
-        keep = nb >= self.min_neighbors
+        keep = nb >= self.options.min_neighbors
         # connected components of the rest, bridging one-voxel gaps (Chebyshev distance <= 2)
         both = keep[a] & keep[b]
         g = coo_matrix((np.ones(int(both.sum())), (a[both], b[both])), shape=(M, M))
@@ -608,7 +590,7 @@ class PointCloudRepresentation:
         ncomp = int(comp.max()) + 1 if len(comp) else 0
 
         # voxels at the workspace's sides or top: what touches them continues outside (the arm)
-        tol = 1.5 * self.voxel_size
+        tol = 1.5 * self.options.voxel_size
         lo, hi = np.asarray(workspace.lower, float), np.asarray(workspace.upper, float)
         at_border = (
             np.any(centers[:, :2] < lo[:2] + tol, axis=1) | np.any(centers[:, :2] > hi[:2] - tol, axis=1) | (centers[:, 2] > hi[2] - tol)
@@ -633,8 +615,8 @@ class PointCloudRepresentation:
                 need_views = min(2, max(nviews, 1))  # a label one view alone claims is a mislabel, not an object
                 for lab in np.argsort(-tv):
                     if (
-                        tv[lab] / total >= self.split_min_fraction
-                        and (vlabel[members] == lab).sum() >= self.min_object_voxels
+                        tv[lab] / total >= self.options.split_min_fraction
+                        and (vlabel[members] == lab).sum() >= self.options.min_object_voxels
                         and present.get(int(lab), 0) >= need_views
                     ):
                         sig.append(int(lab))
@@ -650,7 +632,7 @@ class PointCloudRepresentation:
 
         # drop tiny segments
         ids, sizes = np.unique(seg[seg >= 0], return_counts=True)
-        small = set(ids[sizes < self.min_object_voxels].tolist())
+        small = set(ids[sizes < self.options.min_object_voxels].tolist())
         if small:
             seg = np.where(np.isin(seg, list(small)), -1, seg)
         return seg
@@ -666,13 +648,13 @@ class PointCloudRepresentation:
         out: dict[int, tuple[int, dict[int, int]]] = {}
         cv, n_cv = _unique_rows([pcomp[ok], pview[ok]])
         for (c, v), n in zip(cv, n_cv):
-            if n >= self.min_view_points:
+            if n >= self.options.min_view_points:
                 views, present = out.get(int(c), (0, {}))
                 out[int(c)] = (views + 1, present)
         sel = ok & (plab >= 0) & pinterior
         trip, n_t = _unique_rows([pcomp[sel], pview[sel], plab[sel]])
         for (c, v, lab), n in zip(trip, n_t):
-            if n >= self.min_view_points:
+            if n >= self.options.min_view_points:
                 views, present = out.get(int(c), (0, {}))
                 present[int(lab)] = present.get(int(lab), 0) + 1
                 out[int(c)] = (views, present)
@@ -690,7 +672,7 @@ class PointCloudRepresentation:
             return members
         if unl.all():
             return members[:0] if at_border[members].any() else members
-        far_r = 0.03 / self.voxel_size
+        far_r = 0.03 / self.options.voxel_size
         xyz = coords[members].astype(np.float64)
         d, _ = cKDTree(xyz[~unl]).query(xyz[unl], distance_upper_bound=far_r)
         far = np.flatnonzero(unl)[~np.isfinite(d) | (d > far_r)]
@@ -725,7 +707,7 @@ class PointCloudRepresentation:
             m = seg == s
             tv = votes[m].sum(axis=0) if m.any() and votes.shape[1] else np.zeros(1)
             seg_label[s] = int(tv.argmax()) if tv.sum() > 0 else -1
-        roots = union_within_detections(coverage, seg_label, self.merge_min_share, min_count=5)
+        roots = union_within_detections(coverage, seg_label, self.options.merge_min_share, min_count=5)
         return np.where(seg >= 0, roots[np.maximum(seg, 0)], -1)
 
     def _split(self, members, coords, vlabel, sig, seg, nseg) -> int:
@@ -754,7 +736,7 @@ class PointCloudRepresentation:
             for j in range(n):
                 pieces.append(sel[cc == j])
                 piece_label.append(L)
-        big = [i for i, p in enumerate(pieces) if len(p) >= self.min_object_voxels]
+        big = [i for i, p in enumerate(pieces) if len(p) >= self.options.min_object_voxels]
         if not big:
             seg[members] = nseg
             return nseg + 1

@@ -111,7 +111,7 @@ def _pose(obj_centroid: np.ndarray, v: np.ndarray) -> np.ndarray:
 class _Problem:
     """The subgoal problem of one (scene, task): keypoints, compiled costs, collision tree."""
 
-    def __init__(self, scene: Scene, task: TaskSpec, cfg: "ReKepSubgoalSampler") -> None:
+    def __init__(self, scene: Scene, task: TaskSpec, cfg: ReKepSubgoalConfig) -> None:
         from scipy.spatial import cKDTree
 
         self.obj = scene.object(task.object_id)
@@ -154,27 +154,17 @@ class ReKepSubgoalSampler:
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_rekep.config.ReKepSubgoalConfig``, declared there once."""
         opt = self.options = component_options(ReKepSubgoalConfig, options, "sampler=rekep")
-        self.object_keypoints = opt.object_keypoints
-        self.reference_keypoints = opt.reference_keypoints
-        self.feature_weight = opt.feature_weight
-        self.global_iterations = opt.global_iterations
         self.local_method = str(opt.local_method)
-        self.collision_weight = opt.collision_weight
-        self.reach_weight = opt.reach_weight
-        self.reach_radius = opt.reach_radius
-        self.base_xy = tuple(float(x) for x in opt.base_xy)
-        self.clearance = opt.clearance
-        self.search_radius = opt.search_radius
 
     def sample(self, scene: Scene, task: TaskSpec, n: int, rng: np.random.Generator) -> list[Candidate]:
         from scipy.optimize import dual_annealing, minimize
 
-        problem = _Problem(scene, task, self)
+        problem = _Problem(scene, task, self.options)
         bounds = problem.bounds()
         out = []
         for k in range(n):
             seed = int(rng.integers(0, 2**31 - 1))
-            g = dual_annealing(problem.cost, bounds=bounds, maxiter=self.global_iterations, seed=seed, no_local_search=True)
+            g = dual_annealing(problem.cost, bounds=bounds, maxiter=self.options.global_iterations, seed=seed, no_local_search=True)
             loc = minimize(problem.cost, g.x, method=self.local_method, bounds=bounds)
             best = loc.x if loc.fun <= g.fun else g.x
             cost = problem.cost(best)
@@ -192,7 +182,7 @@ class ReKepCostScorer:
     def score(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> list[Score]:
         if not candidates:
             return []
-        problem = _Problem(scene, task, self.solver)
+        problem = _Problem(scene, task, self.solver.options)
         out = []
         for cand in candidates:
             T = np.asarray(cand.T)

@@ -86,7 +86,6 @@ class HumanSelector:
         if opt.timeout_s < 0 or opt.top < 1:
             raise ConfigError(f"selector: need timeout_s >= 0 and top >= 1, got {opt.timeout_s}, {opt.top}")
         self.timeout_s, self.default, self.top = opt.timeout_s, opt.default, opt.top
-        self.show_infeasible = opt.show_infeasible
         self.callback = _resolve_callback(opt.callback)
         self._stdin, self._stdout = stdin, stdout
         self.last_answer: str | None = None
@@ -104,7 +103,7 @@ class HumanSelector:
 
     # -- terminal
     def _rows(self, forecast: Forecast) -> list[int]:
-        rows = list(forecast.ranking if self.show_infeasible else forecast.feasible_ranking)
+        rows = list(forecast.ranking if self.options.show_infeasible else forecast.feasible_ranking)
         return rows[: self.top]
 
     def _ask(self, forecast: Forecast, context: dict[str, Any]) -> int | None:

@@ -39,9 +39,6 @@ class OracleSelector:
             raise ConfigError(f"selector.fallback must be 'best' or 'none', got {opt.fallback!r}")
         if opt.max_checks < 0:
             raise ConfigError(f"selector.max_checks must be >= 0, got {opt.max_checks}")
-        self.max_checks = opt.max_checks
-        self.include_infeasible = opt.include_infeasible
-        self.fallback = opt.fallback
         self.last_checks: list[tuple[int, dict]] = []
 
     @staticmethod
@@ -65,10 +62,10 @@ class OracleSelector:
     def select(self, forecast: Forecast, context: dict[str, Any] | None = None) -> int | None:
         check = self._checker(context or {})
         order = list(forecast.feasible_ranking)
-        if self.include_infeasible:
+        if self.options.include_infeasible:
             order += [i for i in forecast.ranking if not forecast.scores[i].feasible]
-        if self.max_checks:
-            order = order[: self.max_checks]
+        if self.options.max_checks:
+            order = order[: self.options.max_checks]
         self.last_checks = []
         for idx in order:
             result = dict(check(forecast.candidates[idx]))
@@ -77,6 +74,6 @@ class OracleSelector:
             self.last_checks.append((int(idx), result))
             if bool(result["success"]):
                 return int(idx)
-        if self.fallback == "best" and forecast.feasible_ranking:
+        if self.options.fallback == "best" and forecast.feasible_ranking:
             return int(forecast.feasible_ranking[0])
         return None

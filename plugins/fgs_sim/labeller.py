@@ -34,10 +34,7 @@ class SimLabeller:
         lo, hi = float(opt.confidence_range[0]), float(opt.confidence_range[-1])
         if not 0.0 <= lo <= hi <= 1.0:
             raise ConfigError(f"labeller.confidence_range must be [lo, hi] within [0, 1], got {list(opt.confidence_range)}")
-        self.min_share = opt.min_share
-        self.wrong_label_prob = opt.wrong_label_prob
         self.confidence_range = (lo, hi)
-        self.seed = opt.seed
         self._env: Any = None
 
     def bind_env(self, env: Any) -> None:
@@ -57,7 +54,7 @@ class SimLabeller:
         label_of = {name: lab for frame in truth for name, (lab, _) in frame.items()}
         labels = sorted(set(label_of.values()))
         trial = int((obs.metadata or {}).get("seed") or 0)
-        rng = np.random.default_rng([self.seed, trial, 11])
+        rng = np.random.default_rng([self.options.seed, trial, 11])
         out: list[dict[str, float]] = []
         for inst in instances:
             counts: dict[str, int] = {}
@@ -79,12 +76,12 @@ class SimLabeller:
                 continue
             name = max(counts, key=counts.get)
             share = counts[name] / total
-            if share < self.min_share:
+            if share < self.options.min_share:
                 out.append({})
                 continue
             label = label_of[name]
             others = [lab for lab in labels if lab != label]
-            if others and wrong < self.wrong_label_prob:
+            if others and wrong < self.options.wrong_label_prob:
                 label = others[int(pick * len(others))]
             out.append({label: float(share * conf)})
         return out

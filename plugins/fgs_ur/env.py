@@ -99,23 +99,12 @@ class URRTDEEnv:
             raise ConfigError(f"env.servo_gain must be in [100, 2000], got {opt.servo_gain}")
         if not opt.dry_run and not opt.host:
             raise ConfigError("env=ur_rtde with dry_run=false needs the controller's address: env.host=ROBOT_IP")
-        self.host = opt.host
-        self.observation = opt.observation
         self._instruction = opt.instruction
-        self.dry_run = opt.dry_run
-        self.confirm = opt.confirm
-        self.speed_scale = opt.speed_scale
-        self.control_hz = opt.control_hz
         self.lookahead = opt.servo_lookahead_s
         self.gain = opt.servo_gain
-        self.velocity_margin = opt.velocity_margin
         self.position_margin = opt.position_margin_rad
         self.start_tolerance = opt.start_tolerance_rad
         self.segment_gap = opt.segment_gap_rad
-        self.suction_output = opt.suction_output
-        self.suction_on = opt.suction_on
-        self.gripper_settle_s = opt.gripper_settle_s
-        self.seal_input = opt.seal_input
         self.robot_cfg = dict(robot or {})
         self.task = dict(task or {})
         self._input = input_fn or input
@@ -158,12 +147,12 @@ class URRTDEEnv:
             return
         rtde_control, rtde_receive, rtde_io = import_rtde()
         try:
-            receive = rtde_receive.RTDEReceiveInterface(self.host)
-            control = rtde_control.RTDEControlInterface(self.host)
-            io = rtde_io.RTDEIOInterface(self.host) if self.suction_output is not None else None
+            receive = rtde_receive.RTDEReceiveInterface(self.options.host)
+            control = rtde_control.RTDEControlInterface(self.options.host)
+            io = rtde_io.RTDEIOInterface(self.options.host) if self.options.suction_output is not None else None
         except RuntimeError as exc:
             raise ConnectionFailed(
-                f"could not connect to the UR controller at {self.host} through RTDE ({exc}); check the address, the "
+                f"could not connect to the UR controller at {self.options.host} through RTDE ({exc}); check the address, the "
                 "network cable, that the robot is powered on and in remote control, and that no other RTDE client is connected"
             ) from None
         self._rtde = (control, receive, io)
@@ -177,13 +166,13 @@ class URRTDEEnv:
     def reset(self, seed: int) -> Observation:
         """The recorded scene observation; with a live arm, its joint state is the measured one."""
         if self._obs is None:
-            if not self.observation:
+            if not self.options.observation:
                 raise ConfigError("env=ur_rtde observes through a recording: add observation=PATH (a capture folder or transforms.json)")
             from fgs_core.registry import load_recorded_observation
 
-            self._obs = load_recorded_observation(self.observation)
+            self._obs = load_recorded_observation(self.options.observation)
         obs = self._obs
-        if not self.dry_run:
+        if not self.options.dry_run:
             q = self.measured_joints()
             obs = dataclasses.replace(obs, robot=RobotState(joint_names=self.joint_names, positions=q))
         elif obs.robot is None:
@@ -203,9 +192,9 @@ class URRTDEEnv:
         return check_plan(
             plan,
             self.limits,
-            speed_scale=self.speed_scale,
+            speed_scale=self.options.speed_scale,
             start=start,
-            velocity_margin=self.velocity_margin,
+            velocity_margin=self.options.velocity_margin,
             position_margin=self.position_margin,
             start_tolerance=self.start_tolerance,
             segment_gap=self.segment_gap,
@@ -219,18 +208,18 @@ class URRTDEEnv:
         start = None if obs.robot is None else np.asarray(obs.robot.positions, dtype=float)
         report = self.check(plan, start=start)
         self.last_report = report
-        where = "dry run, nothing moves" if self.dry_run else f"UR controller at {self.host}"
+        where = "dry run, nothing moves" if self.options.dry_run else f"UR controller at {self.options.host}"
         self._print(f"[ur_rtde] {where}\n" + format_report(report))
         if not report.ok:
             raise TrajectoryRejected(f"the plan breaks {len(report.violations)} limit(s): " + "; ".join(v.message for v in report.violations[:3]), report)
-        if self.dry_run:
+        if self.options.dry_run:
             self._print("[ur_rtde] dry run: the trajectory is within the limits; set env.dry_run=false to move the arm")
             return obs
-        if self.confirm:
+        if self.options.confirm:
             try:
                 answer = self._input(
-                    f"[ur_rtde] move the arm at {self.host} through {len(plan.segments)} segments ({report.duration_s:.1f} s "
-                    f"at speed scale {self.speed_scale:g})? Keep a hand on the emergency stop. Type 'yes': "
+                    f"[ur_rtde] move the arm at {self.options.host} through {len(plan.segments)} segments ({report.duration_s:.1f} s "
+                    f"at speed scale {self.options.speed_scale:g})? Keep a hand on the emergency stop. Type 'yes': "
                 )
             except EOFError:
                 answer = ""
@@ -249,24 +238,24 @@ class URRTDEEnv:
 
     def _run(self, plan: Plan, q_now: np.ndarray) -> None:
         control, _, io = self._rtde
-        dt = 1.0 / self.control_hz
+        dt = 1.0 / self.options.control_hz
         try:
             q_start = np.asarray(plan.segments[0].trajectory.positions[0], dtype=float)
             if np.abs(q_start - q_now).max() > 1e-3:
                 # close the (checked, small) gap to the plan's start slowly rather than with a servo jump
                 control.moveJ(q_start.tolist(), 0.1, 0.3)
             for seg in plan.segments:
-                if io is not None and self.suction_output is not None:
+                if io is not None and self.options.suction_output is not None:
                     on = seg.gripper == "closed"
-                    io.setStandardDigitalOut(self.suction_output, self.suction_on if on else not self.suction_on)
-                    time.sleep(self.gripper_settle_s)
+                    io.setStandardDigitalOut(self.options.suction_output, self.options.suction_on if on else not self.options.suction_on)
+                    time.sleep(self.options.gripper_settle_s)
                 guarded = bool(seg.until_contact)
-                if guarded and self.seal_input is None:
+                if guarded and self.options.seal_input is None:
                     self._print(f"[ur_rtde] skipping the guarded segment {seg.name!r}: no vacuum switch (set env.seal_input)")
                     continue
                 if guarded and self._sealed():
                     continue
-                t = np.asarray(seg.trajectory.times, dtype=float) / self.speed_scale
+                t = np.asarray(seg.trajectory.times, dtype=float) / self.options.speed_scale
                 ts, qs = resample(t, np.asarray(seg.trajectory.positions, dtype=float), dt)
                 k = 0
                 while k < len(qs):
@@ -286,9 +275,9 @@ class URRTDEEnv:
 
     def _sealed(self) -> bool:
         """The vacuum switch on ``seal_input`` (False without one)."""
-        if self.seal_input is None or self._rtde is None:
+        if self.options.seal_input is None or self._rtde is None:
             return False
-        return bool(self._rtde[1].getDigitalInState(self.seal_input))
+        return bool(self._rtde[1].getDigitalInState(self.options.seal_input))
 
     def evaluate(self, candidate: Candidate | None = None) -> Outcome:
         """No ground truth on a real rig: success False, failure_reason None, not measured."""
@@ -297,7 +286,7 @@ class URRTDEEnv:
             failure_reason=None,
             details={
                 "executed": bool(self.executed),
-                "dry_run": self.dry_run,
+                "dry_run": self.options.dry_run,
                 "measured": False,
                 "note": "a real arm has no ground-truth success test here; judge the placement by eye",
                 "limits_ok": None if self.last_report is None else self.last_report.ok,

@@ -235,7 +235,7 @@ def test_every_preset_passes_its_own_domains(overrides):
     (["env=sim_clutter", "env.clutter.num_objects=[0,14]"], "env.clutter.num_objects[0]=0: must be greater than 0"),
     (["env.physics_hz=0"], "env.physics_hz=0: must be greater than 0"),
     (["planner.velocity_scale=1.5"], "planner.velocity_scale=1.5: must be in (0, 1]"),
-    (["robot.max_joint_velocity=0"], "robot.max_joint_velocity=0: must be greater than 0"),
+    (["robot.max_joint_velocity=0"], "robot.max_joint_velocity=0.0: must be greater than 0"),
     (["detection.name_match_m=-0.1"], "detection.name_match_m=-0.1: must be greater than 0"),
     (["refine_cameras.robot_spacing_m=0"], "refine_cameras.robot_spacing_m=0: must be greater than 0"),
 ])

@@ -19,7 +19,7 @@ def test_registered_and_instantiable():
     info = system.registry.get("features", "sim_detector")
     cfg = OmegaConf.structured(info.config_class(text_encoder="hash"))
     comp = hydra_utils.instantiate(cfg, _convert_="all")
-    assert type(comp).__name__ == "SimDetectorFeatures" and comp.text_encoder == "hash"
+    assert type(comp).__name__ == "SimDetectorFeatures" and comp.options.text_encoder == "hash"
     for f in dataclasses.fields(info.config_class):
         assert f.name != "_target_" or isinstance(f.default, str)
 

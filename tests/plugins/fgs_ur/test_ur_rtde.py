@@ -212,7 +212,7 @@ def test_hydra_composes_env_ur_rtde():
         cfg = compose("config", overrides=["env=ur_rtde", f"+observation={SAMPLE}", "env.speed_scale=0.1"])
         env = instantiate_component(cfg, "env", task={}, robot=ROBOT)
     GlobalHydra.instance().clear()
-    assert isinstance(env, URRTDEEnv) and env.dry_run and env.speed_scale == 0.1 and env.observation == SAMPLE
+    assert isinstance(env, URRTDEEnv) and env.options.dry_run and env.options.speed_scale == 0.1 and env.options.observation == SAMPLE
 
 
 class _RecordingController:
