@@ -4,25 +4,35 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fgs_core.options import in_range, non_negative, positive
+
 
 @dataclass
-class ViewerSelectorConfig:
+class ViewerAddress:
+    """Where the browser viewer listens, declared once for the selector, the labeller, the live
+    viewer of ``fgs run`` and ``fgs view``: ``host`` 127.0.0.1 serves this machine only,
+    0.0.0.0 the network; ``port`` 0 takes a free one."""
+
+    host: str = "127.0.0.1"
+    port: int = in_range(8080, 0, 65535)
+
+
+@dataclass
+class ViewerSelectorConfig(ViewerAddress):
     """``selector=human_viewer``: a person clicks one of the ``top`` best candidates in the
     browser viewer at ``host:port`` (``pip install forecast-gs[viewer]``). ``timeout_s``: 0
     waits forever; after it, ``default`` (``best`` or ``none``) is taken. ``host`` 127.0.0.1
     serves this machine only; 0.0.0.0 serves the network."""
 
     _target_: str = "fgs_viewer.select.ViewerSelector"
-    host: str = "127.0.0.1"
-    port: int = 8080
-    top: int = 10
-    timeout_s: float = 0.0
+    top: int = positive(10)
+    timeout_s: float = non_negative(0.0)
     default: str = "best"
     show_infeasible: bool = False
 
 
 @dataclass
-class ViewerLabellerConfig:
+class ViewerLabellerConfig(ViewerAddress):
     """``labeller=human_viewer``: a person names the instances of a class-agnostic detector
     (``detector=geometric``) in the browser viewer at ``host:port``: a button per vocabulary
     word (the first ``max_words``, the instruction's nouns first), a text box for any other
@@ -32,25 +42,21 @@ class ViewerLabellerConfig:
     choose it. The same viewer serves a later ``selector=human_viewer`` on the same port."""
 
     _target_: str = "fgs_viewer.naming.ViewerLabeller"
-    host: str = "127.0.0.1"
-    port: int = 8080
-    timeout_s: float = 0.0
-    max_words: int = 24
-    point_size: float = 0.004
+    timeout_s: float = non_negative(0.0)
+    max_words: int = positive(24)
+    point_size: float = positive(0.004)
     show_scene: bool = True
-    pick_distance: float = 0.02
+    pick_distance: float = non_negative(0.02)
 
 
 @dataclass
-class ViewerSettings:
+class ViewerSettings(ViewerAddress):
     """``viewer``: the browser viewer during ``fgs run``. ``live``: show the scene, the ranked
     candidates and the plan as the stages produce them, at ``host:port``; ``keep_open_s``: how
     long the viewer stays up after the episode (``fgs view RUN_DIR`` shows a finished run)."""
 
     live: bool = False
-    host: str = "127.0.0.1"
-    port: int = 8080
-    keep_open_s: float = 0.0
+    keep_open_s: float = non_negative(0.0)
 
 
 @dataclass
@@ -66,5 +72,5 @@ class RerunLogSettings:
 
     rrd: str = "episode.rrd"
     images: bool = True
-    max_scene_points: int = 200_000
-    candidate_points: int = 500
+    max_scene_points: int = positive(200_000)
+    candidate_points: int = non_negative(500)

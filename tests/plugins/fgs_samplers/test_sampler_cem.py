@@ -50,12 +50,16 @@ def test_cem_takes_a_scorer_by_name_or_config():
     by_cfg = CemSampler(rounds=2, scorer={"_target_": "fgs_scorers.workspace.WorkspaceScorer", "max_reach": 0.7})
     assert len(by_name.sample(scene, task, 8, np.random.default_rng(0))) == 8
     assert len(by_cfg.sample(scene, task, 8, np.random.default_rng(0))) == 8
-    assert by_cfg.scorer.max_reach == 0.7
+    assert by_cfg.scorer.options.max_reach == 0.7
 
 
 def test_cem_bad_options():
-    with pytest.raises(ValueError, match="rounds"):
-        CemSampler(rounds=0)
+    from fgs_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"sampler=cem: rounds=0: must be greater than 0"):
+        CemSampler(rounds=0)  # the option's domain (fgs_samplers.config)
+    with pytest.raises(ConfigError, match=r"elite_fraction=0.0: must be in \(0, 1\]"):
+        CemSampler(elite_fraction=0.0)
     with pytest.raises(ValueError, match="init"):
         CemSampler(init="grid")
 
