@@ -35,20 +35,12 @@ def config_digest(cfg_container: dict) -> str:
 
 
 def read_results(path: str) -> list[dict]:
-    """The complete records of a results.jsonl; a torn last line (killed mid-write) is ignored."""
-    rows: list[dict] = []
-    if not os.path.exists(path):
-        return rows
-    with open(path) as f:
-        for line in f:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return rows
+    """The valid trial records of a results.jsonl (``fgs_core.records.read_records``): a torn
+    last line (killed mid-write) is left out, and a line that is no trial record (a list, a
+    string seed, no seed...) is skipped with a warning naming the file and the line."""
+    from fgs_core.records import read_records
+
+    return read_records(path)
 
 
 _TAIL = 16 << 20
@@ -82,13 +74,13 @@ def repair_results(path: str) -> int:
 
 def append_result(path: str, record: dict) -> None:
     """Append one record as a line and make it durable before returning (a torn last line
-    left by a kill is cut off first: ``repair_results``)."""
-    line = json.dumps(record) + "\n"
+    left by a kill is cut off first: ``repair_results``). A write that fails part way (a full
+    disk) is cut off again: the file keeps only complete lines (``fgs_core.atomic.append_line``)."""
+    from fgs_core.atomic import append_line
+
+    line = json.dumps(record)
     repair_results(path)
-    with open(path, "a") as f:
-        f.write(line)
-        f.flush()
-        os.fsync(f.fileno())
+    append_line(path, line)
 
 
 def runs_of_successes(successes: Iterable[bool]) -> list[int]:
@@ -156,10 +148,9 @@ def _fmt(v: Any, nd: int = 2) -> str:
 
 
 def write_summary(bench_dir: str, summary: dict) -> None:
-    tmp = os.path.join(bench_dir, SUMMARY + ".tmp")
-    with open(tmp, "w") as f:
-        json.dump(summary, f, indent=1)
-    os.replace(tmp, os.path.join(bench_dir, SUMMARY))
+    from fgs_core.atomic import write_json, write_text
+
+    write_json(os.path.join(bench_dir, SUMMARY), summary, indent=1)
     rows = [
         ("Successful place rate", f"{summary['successes']}/{summary['trials']}"),
         ("Max consecutive", _fmt(summary["max_consecutive"])),
@@ -171,8 +162,7 @@ def write_summary(bench_dir: str, summary: dict) -> None:
     lines = [f"| {summary['task']} / {summary['variant']} | |", "|---|---|", *[f"| {a} | {b} |" for a, b in rows]]
     if summary["failure_reasons"]:
         lines += ["", "Failures: " + ", ".join(f"{k}: {v}" for k, v in sorted(summary["failure_reasons"].items()))]
-    with open(os.path.join(bench_dir, TABLE), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_text(os.path.join(bench_dir, TABLE), "\n".join(lines) + "\n")
 
 
 def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progress: bool = True) -> dict:
@@ -189,9 +179,9 @@ def run_bench(cfg: Any, bench_dir: str, system: Any, plugins: list[dict], progre
         raise ConfigError(f"trials={trials}: a benchmark needs at least one trial")
     if first < 0:
         raise ConfigError(f"first_seed={first}: seeds are trial indices, 0 or more")
-    from fgs_core.runlock import locked
+    from fgs_core.runlock import holding
 
-    with locked(bench_dir, "bench directory") as lock:
+    with holding(bench_dir, "bench directory") as lock:
         if lock.note:
             import logging
 

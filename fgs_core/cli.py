@@ -91,7 +91,7 @@ def episode_summary(result: Any) -> str:
 
 def _task_run(cfg: Any) -> None:
     from fgs_core.pipeline import build_components, run_episode
-    from fgs_core.runlock import locked
+    from fgs_core.runlock import holding
 
     system = _system()
     run_dir = _run_dir()
@@ -100,7 +100,7 @@ def _task_run(cfg: Any) -> None:
     if progress.enabled() and not _is_multirun() and system.pm.get_plugin("fgs_core.progress") is None:
         system.pm.register(progress.StageReporter(), name="fgs_core.progress")
     try:
-        with locked(run_dir) as lock:  # a second fgs run into this directory is refused
+        with holding(run_dir) as lock:  # a second fgs run into this directory is refused
             if lock.note:
                 print(f"fgs: note: {lock.note}", file=sys.stderr)
             plugins = _save_plugins(run_dir, system)
@@ -380,9 +380,15 @@ def _main(argv: list[str] | None = None) -> None:
             rest = [a for a in rest if a != positional[0]]
             rest += ["hydra.output_subdir=null", "hydra/job_logging=disabled", "hydra/hydra_logging=disabled", "hydra.run.dir=."]
             return _hydra_app(_task_ground, "ground", rest)
-        return _hydra_app(_task_run if cmd == "run" else _task_bench, cmd, rest)
+        if cmd == "run":
+            return _hydra_app(_task_run, cmd, rest, lock="run directory")
+        return _hydra_app(_task_bench, cmd, rest, lock="bench directory")
     except FgsError as exc:
         _err(str(exc))
+    except OSError as exc:  # a file or folder the system refused (its name and the system's words), never a traceback
+        if isinstance(exc, BrokenPipeError):
+            raise
+        _err(f"{exc.filename or cmd}: {exc.strerror or exc}")
 
 
 if __name__ == "__main__":  # pragma: no cover

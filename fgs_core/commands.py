@@ -12,7 +12,6 @@ This module imports nothing heavy and no plugin.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from dataclasses import dataclass
@@ -265,17 +264,106 @@ def missing_launcher(argv: list[str]) -> str | None:
     return None
 
 
-def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) -> None:
-    """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...)."""
+_OUR_SUBDIR = "hydra.output_subdir=null"
+_saved_subdir: "str | None" = ".hydra"  # where the running job's config files go (set by the job, in its own process)
+
+
+def _take_output_subdir(argv: list[str]) -> tuple[list[str], "str | None", "str | None"]:
+    """``argv`` without a ``hydra.output_subdir=`` override, the folder it names (``.hydra``
+    when none; None for ``null``) and the override itself."""
+    rest, subdir, given = [], ".hydra", None
+    for a in argv:
+        key, sep, value = a.partition("=")
+        if sep and key.lstrip("+~") == "hydra.output_subdir":
+            given = a
+            subdir = None if value.strip() in ("null", "~", "") else value.strip()
+        else:
+            rest.append(a)
+    return rest, subdir, given
+
+
+def save_hydra_config(out_dir: str, subdir: "str | None", task_cfg: Any, given: "str | None" = None) -> None:
+    """Hydra's three files (``config.yaml``, ``hydra.yaml``, ``overrides.yaml``) in
+    ``out_dir/subdir``, with Hydra's content, each written whole (``fgs_core.atomic``). fgs
+    writes them itself, once the job holds its directory's lock (Hydra would write them before
+    the job starts, over the files of a run that another process is writing)."""
+    if subdir is None:
+        return
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    from fgs_core.atomic import ensure_folder, write_text
+
+    hydra_cfg = OmegaConf.create(OmegaConf.to_container(HydraConfig.instance().cfg, resolve=False, enum_to_str=True))
+    hydra_cfg.hydra.output_subdir = subdir  # as Hydra would have written it
+    hydra_cfg.hydra.overrides.hydra = [given if o == _OUR_SUBDIR else o for o in hydra_cfg.hydra.overrides.hydra
+                                       if o != _OUR_SUBDIR or given]
+    target = ensure_folder(os.path.join(out_dir, subdir), "folder of the run's config")
+    write_text(os.path.join(target, "config.yaml"), OmegaConf.to_yaml(task_cfg))
+    write_text(os.path.join(target, "hydra.yaml"), OmegaConf.to_yaml(hydra_cfg))
+    write_text(os.path.join(target, "overrides.yaml"), OmegaConf.to_yaml(hydra_cfg.hydra.overrides.task))
+
+
+def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | None", lock: "str | None",
+         check: "Callable[[Any, str], None] | None") -> Callable[[Any], None]:
+    """``task_fn`` as the Hydra job: it takes the run directory's lock (``lock`` names what the
+    directory is; None: no lock, no files), runs ``check(cfg, run_dir)``, writes Hydra's files
+    (``save_hydra_config``), then runs. A refused lock, a full disk or a folder that cannot be
+    written is one line, and a refused job has touched none of the locked run's files."""
+    import functools
+
+    @functools.wraps(task_fn)
+    def job(cfg: Any) -> None:
+        global _saved_subdir
+        import logging
+
+        from fgs_core.atomic import output_error
+
+        _saved_subdir = subdir
+        logging.raiseExceptions = False  # a log line that a full disk refuses is dropped, not printed as a traceback
+        if lock is None:
+            return task_fn(cfg)
+        from fgs_core.runlock import locked
+
+        out_dir = run_dir()
+        try:
+            with locked(out_dir, lock, shared=True) as held:
+                if held.note:
+                    print(f"fgs: note: {held.note}", file=sys.stderr)
+                if check is not None:
+                    check(cfg, out_dir)
+                save_hydra_config(out_dir, subdir, cfg, given)
+                return task_fn(cfg)
+        except FgsError as exc:
+            error(str(exc))
+        except OSError as exc:  # the lock file or a file of the run that the disk or the folder refused
+            error(str(output_error(exc.filename or out_dir, exc)))
+
+    return job
+
+
+def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str], lock: "str | None" = None,
+              check: "Callable[[Any, str], None] | None" = None) -> None:
+    """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...).
+
+    ``lock``: what the run directory is called in messages ("run directory"); the job then
+    holds the directory's lock (``fgs_core.runlock``) before anything is written into it, and
+    writes Hydra's own files itself (``save_hydra_config``), after ``check(cfg, run_dir)``,
+    which may refuse the directory (raise an ``FgsError``). None: no lock, Hydra's usual files."""
     import hydra
 
     plugin_system()
     register_ray_launcher()
     _check_output_dirs(argv)
     argv = task_file_overrides(argv)
+    subdir, given = None, None
+    if lock is not None:
+        argv, subdir, given = _take_output_subdir(argv)
+        argv = argv + [_OUR_SUBDIR]
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
-    app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(task_fn)
+    job = _job(task_fn, subdir, given, lock, check)
+    app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(job)
     try:
         app()
     except ValueError as exc:  # Hydra's own usage errors (e.g. --cfg together with -m)
@@ -288,13 +376,15 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str]) ->
         raise
 
 
-def hydra_command(task_fn: Callable[[Any], None], name: str, argv: list[str], usage: str, description: str) -> None:
+def hydra_command(task_fn: Callable[[Any], None], name: str, argv: list[str], usage: str, description: str,
+                  lock: "str | None" = "run directory", check: "Callable[[Any, str], None] | None" = None) -> None:
     """A command over Hydra overrides, as ``fgs run``: ``-h``/``--help`` prints ``hydra_help``,
-    otherwise ``task_fn(cfg)`` runs on the composed config in its run directory (``run_dir()``)."""
+    otherwise ``task_fn(cfg)`` runs on the composed config in its run directory (``run_dir()``),
+    holding the directory's lock (``lock``, see ``hydra_app``; None for a command that writes no files)."""
     if "-h" in argv or "--help" in argv:
         print(hydra_help(usage, description))
         return
-    hydra_app(task_fn, name, argv)
+    hydra_app(task_fn, name, argv, lock=lock, check=check)
 
 
 def run_dir() -> str:
@@ -317,12 +407,12 @@ def save_plugins(run_dir: str, system) -> list[dict]:
 
     from fgs_core.registry import active_plugins
 
+    from fgs_core.atomic import ensure_folder, write_json
+
     rows = active_plugins(system, choices())
-    sub = HydraConfig.get().output_subdir
-    target = os.path.join(run_dir, sub) if sub else run_dir
-    os.makedirs(target, exist_ok=True)
-    with open(os.path.join(target, "plugins.json"), "w") as f:
-        json.dump(rows, f, indent=1)
+    sub = _saved_subdir if HydraConfig.get().output_subdir is None else HydraConfig.get().output_subdir
+    target = ensure_folder(os.path.join(run_dir, sub), "folder of the run's config") if sub else run_dir
+    write_json(os.path.join(target, "plugins.json"), rows, indent=1)
     return rows
 
 

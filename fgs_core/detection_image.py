@@ -231,14 +231,11 @@ def write_observed_points(obs: Observation, path: str, voxel: float = 0.004) -> 
     """``observed.ply``: ``observed_points`` as a binary PLY (``x y z`` float32, ``red green
     blue`` uchar, ``instance`` int32: the detection's ``instance_id``, -1 none); what
     ``fgs view RUN_DIR --name`` offers a person to add the objects the detector missed."""
+    from fgs_core.atomic import replace_with
     from fgs_core.ply import write_vertices
 
     P, C, I = observed_points(obs, voxel)
-    tmp = path + ".tmp.ply"
-    write_vertices(tmp, {"x": P[:, 0].astype(np.float32), "y": P[:, 1].astype(np.float32), "z": P[:, 2].astype(np.float32),
-                         "red": C[:, 0], "green": C[:, 1], "blue": C[:, 2], "instance": I.astype(np.int32)},
-                   comments=[f"fgs observed points: valid depth inside the workspace, one per {voxel:g} m voxel"])
-    import os
-
-    os.replace(tmp, path)
+    cols = {"x": P[:, 0].astype(np.float32), "y": P[:, 1].astype(np.float32), "z": P[:, 2].astype(np.float32),
+            "red": C[:, 0], "green": C[:, 1], "blue": C[:, 2], "instance": I.astype(np.int32)}
+    replace_with(path, lambda tmp: write_vertices(tmp, cols, comments=[f"fgs observed points: valid depth inside the workspace, one per {voxel:g} m voxel"]))
     return path

@@ -45,8 +45,10 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.atomic import output_error, write_json
 from fgs_core.bench import RESULTS, read_results
-from fgs_core.interfaces import ConfigError
+from fgs_core.interfaces import ConfigError, FgsError
+from fgs_core.records import _printable, record_problem
 
 __all__ = ["CODEBASE_VERSION", "DATASET_EXTRA", "Trial", "find_trials", "executed", "as_executed", "episode_frames", "export_lerobot"]
 
@@ -96,10 +98,13 @@ def find_trials(dirs: list[str]) -> list[Trial]:
             if trial_dir in found:
                 continue
             try:
-                with open(path) as f:
-                    rec = json.load(f)
+                with open(path, "rb") as f:
+                    rec = json.loads(f.read().decode("utf-8"))
             except (OSError, ValueError) as exc:
-                raise ConfigError(f"{path}: not a readable episode record ({exc}); remove it or rerun that trial") from None
+                raise ConfigError(f"{_printable(path)}: not a readable episode record ({_printable(exc)}); remove it or rerun that trial") from None
+            problem = record_problem(rec)
+            if problem is not None:
+                raise ConfigError(f"{_printable(path)}: not an episode record ({problem}); remove it or rerun that trial")
             found[trial_dir] = Trial(rec, trial_dir, trial_dir)
     return sorted(found.values(), key=lambda t: (str(t.record.get("task", "")), str(t.record.get("variant", "")), int(t.record.get("seed", 0)), t.trial_dir))
 
@@ -113,10 +118,21 @@ def _config_dir(trial_dir: str, run_dir: str) -> str:
 
 
 def executed(record: dict) -> bool:
-    """Whether the trial's plan ran on the env: the plan's status is ``ok``, the record has an
-    ``execution`` stage and the episode did not end in an error."""
+    """Whether the trial's plan ran on the env: the plan's status is ``ok``, the episode did not
+    end in an error, and the env did not report that it ran nothing (``outcome_details.executed``
+    false: a recorded capture has no arm to run the plan on). Every record has an
+    ``execution`` timing, run or not, so the timings say nothing about it."""
     plan = record.get("plan") or {}
-    return plan.get("status") == "ok" and "execution" in (record.get("timings_s") or {}) and record.get("failure_reason") != "error"
+    details = record.get("outcome_details") or {}
+    return plan.get("status") == "ok" and record.get("failure_reason") != "error" and details.get("executed", True) is True
+
+
+def _not_executed_reason(record: dict) -> str:
+    """Why ``executed(record)`` is false, as the export's summary counts it."""
+    plan = record.get("plan") or {}
+    if plan.get("status") == "ok" and record.get("failure_reason") != "error":
+        return "not_executed"  # planned, but the env ran nothing (a recorded capture)
+    return record.get("failure_reason") or f"plan {plan.get('status', 'not_planned')}"
 
 
 def _robot_type(trial: Trial) -> str | None:
@@ -294,7 +310,7 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
     skipped: dict[str, int] = {}
     for t in trials:
         if not executed(t.record):
-            why = t.record.get("failure_reason") or f"plan {(t.record.get('plan') or {}).get('status', 'not_planned')}"
+            why = _not_executed_reason(t.record)
             skipped[why] = skipped.get(why, 0) + 1
     if not chosen:
         why = ", ".join(f"{k}: {v}" for k, v in sorted(skipped.items()))
@@ -352,7 +368,10 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
 
     tmp = out_dir.rstrip(os.sep) + ".partial"
     shutil.rmtree(tmp, ignore_errors=True)
-    os.makedirs(os.path.join(tmp, "meta"))
+    try:
+        os.makedirs(os.path.join(tmp, "meta"))
+    except OSError as exc:
+        raise output_error(tmp, exc) from None
     try:
         tasks: dict[str, int] = {}
         episodes: list[dict] = []
@@ -441,16 +460,16 @@ def export_lerobot(dirs: list[str], out_dir: str, fps: int = 30, images: bool = 
             "data_path": DATA_PATH, "video_path": None,
             "features": features,
         }
-        with open(os.path.join(tmp, "meta", "info.json"), "w") as f:
-            json.dump(info, f, indent=2)
-        with open(os.path.join(tmp, "meta", "stats.json"), "w") as f:
-            json.dump(stats, f, indent=1)
+        write_json(os.path.join(tmp, "meta", "info.json"), info, indent=2)
+        write_json(os.path.join(tmp, "meta", "stats.json"), stats, indent=1)
         if os.path.isdir(out_dir):
             os.rmdir(out_dir)  # empty, checked above
         os.makedirs(os.path.dirname(out_dir) or ".", exist_ok=True)
         os.replace(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)  # the dataset is written whole (renamed into place at the end) or not at all
+        if isinstance(exc, OSError) and not isinstance(exc, FgsError):
+            raise output_error(getattr(exc, "filename", None) or out_dir, exc) from None
         raise
     return {"episodes": len(episodes), "frames": total, "fps": fps, "trials": len(trials), "skipped": skipped,
             "images": images, "tasks": len(tasks), "notes": notes, "out": out_dir}

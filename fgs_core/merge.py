@@ -15,8 +15,8 @@ from __future__ import annotations
 import glob
 import json
 import os
-import shutil
 
+from fgs_core.atomic import ensure_folder, write_bytes, write_text
 from fgs_core.bench import RESULTS, read_results, summarize, write_summary
 
 
@@ -76,8 +76,7 @@ def merge_runs(dirs: list[str], out_dir: str) -> list[dict]:
     summaries = []
     for (task, variant, digest), g in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], str(kv[0][2]))):
         name = f"{task}_{variant}" + (f"_{digest}" if per_name[(task, variant)] > 1 else "")
-        dest = os.path.join(out_dir, name)
-        os.makedirs(dest, exist_ok=True)
+        dest = ensure_folder(os.path.join(out_dir, name), "merge output folder")
         records = []
         for seed in sorted(g["records"]):
             rec, src = g["records"][seed]
@@ -85,10 +84,7 @@ def merge_runs(dirs: list[str], out_dir: str) -> list[dict]:
             if rec.get("trial_dir"):  # keep the path to the trial's files valid from the new place
                 rec["trial_dir"] = os.path.relpath(os.path.join(src, rec["trial_dir"]), dest)
             records.append(rec)
-        tmp = os.path.join(dest, RESULTS + ".tmp")
-        with open(tmp, "w") as f:
-            f.writelines(json.dumps(r) + "\n" for r in records)
-        os.replace(tmp, os.path.join(dest, RESULTS))
+        write_text(os.path.join(dest, RESULTS), "".join(json.dumps(r) + "\n" for r in records))
         first = g["sources"][0]
         for target, candidates in (
             ("overrides.yaml", (os.path.join(first, ".hydra", "overrides.yaml"), os.path.join(first, "overrides.yaml"))),
@@ -96,7 +92,8 @@ def merge_runs(dirs: list[str], out_dir: str) -> list[dict]:
         ):
             found = _first_existing(*candidates)
             if found:
-                shutil.copyfile(found, os.path.join(dest, target))
+                with open(found, "rb") as f:
+                    write_bytes(os.path.join(dest, target), f.read())
         summary = summarize(records, task, variant)
         summary["config_digest"] = digest
         summary["merged_from"] = [os.path.relpath(s, dest) for s in g["sources"]]

@@ -107,12 +107,9 @@ def write_names(path: str, entries: Sequence[NameEntry], source: str = "", added
                          "points": [[_r(v) for v in p] for p in np.asarray(a.points, float).reshape(-1, 3)]} for a in added]
     if merged:
         doc["merged"] = [{"ids": list(m.ids), "centroids": [[_r(v) for v in c] for c in m.centroids], "name": m.name} for m in merged]
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
-        json.dump(doc, fh, indent=1)
-        fh.write("\n")
-    os.replace(tmp, path)
-    return path
+    from fgs_core.atomic import write_text
+
+    return write_text(path, json.dumps(doc, indent=1) + "\n")
 
 
 def read_names(path: str) -> list[NameEntry]:

@@ -20,6 +20,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from fgs_core.atomic import OutputError
 from fgs_core.interfaces import (
     ChecksEnv,
     Closeable,
@@ -197,23 +198,11 @@ def run_episode(
 
 
 def write_episode(result: EpisodeResult, run_dir: str) -> str:
-    """Write ``episode.json`` atomically; returns its path."""
-    import json
+    """Write ``episode.json`` whole (``fgs_core.atomic``); returns its path. A full disk or a
+    folder that cannot be written is an ``OutputError`` (one line; no part of a record is left)."""
+    from fgs_core.atomic import write_json
 
-    path = os.path.join(run_dir, "episode.json")
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w") as f:
-            json.dump(result.to_json(), f, indent=1)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:  # a full disk, a read-only folder: no half-written record is left behind
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk or write elsewhere "
-                       "(hydra.run.dir=... / hydra.sweep.dir=...)") from None
-    return path
+    return write_json(os.path.join(run_dir, "episode.json"), result.to_json(), advice="hydra.run.dir=... / hydra.sweep.dir=...", indent=1)
 
 
 def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Observation, list[dict]]:
@@ -356,6 +345,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.outcome = outcome
         unmeasured = outcome.details.get("measured") is False  # e.g. a real arm: no ground truth to judge by
         result.failure_reason = None if outcome.success or unmeasured else (outcome.failure_reason or "outside_target")
+    except OutputError:  # a full disk is no result of the trial: the run stops, a resume runs it again
+        raise
     except FgsError as exc:  # bad input or config met inside a stage: its message says what to do
         result.failure_reason = "error"
         result.error = str(exc)

@@ -32,17 +32,22 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.atomic import replace_with
 from fgs_core.hookspecs import hookimpl
-from fgs_core.interfaces import EvalCamera, FgsError, ShowsOutcome
+from fgs_core.interfaces import EvalCamera, ShowsOutcome
 
 __all__ = ["fgs_after_stage", "save_png"]
 
+_ADVICE_IMAGES = "or save_images=false"
+
 
 def save_png(image: np.ndarray, run_dir: str, name: str) -> str:
-    """Write an RGB (H,W,3) uint8 image as ``run_dir/name``; returns ``name``."""
+    """Write an RGB (H,W,3) uint8 image as ``run_dir/name`` (whole: ``fgs_core.atomic``);
+    returns ``name``."""
     from PIL import Image
 
-    Image.fromarray(np.asarray(image, dtype=np.uint8)).save(os.path.join(run_dir, name))
+    im = Image.fromarray(np.asarray(image, dtype=np.uint8))
+    replace_with(os.path.join(run_dir, name), im.save, advice=_ADVICE_IMAGES)
     return name
 
 
@@ -59,7 +64,8 @@ def _forecast_image(context: dict, forecast) -> None:
     env, obs = context.get("env"), context.get("observation")
     camera = (env.eval_camera if isinstance(env, EvalCamera) else None) or obs.frames[0].camera
     with contextlib.suppress(NotImplementedError):
-        render_forecast_grid(context["scene"], forecast, os.path.join(context["run_dir"], "forecast.png"), camera=camera)
+        replace_with(os.path.join(context["run_dir"], "forecast.png"),
+                     lambda tmp: render_forecast_grid(context["scene"], forecast, tmp, camera=camera), advice=_ADVICE_IMAGES)
         context["files"]["forecast"] = "forecast.png"
 
 
@@ -75,27 +81,19 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
         if _option(context, "save_images") and _option(context, "save_detections"):
             from fgs_core.detection_image import render_detections
 
-            render_detections(result, os.path.join(run_dir, "detections.png"))
+            replace_with(os.path.join(run_dir, "detections.png"), lambda tmp: render_detections(result, tmp), advice=_ADVICE_IMAGES)
             files["detections"] = "detections.png"
         if _option(context, "save_scene"):  # the points `fgs view RUN_DIR --name` offers to add a missed object from
             from fgs_core.detection_image import write_observed_points
 
-            write_observed_points(result, os.path.join(run_dir, "observed.ply"))
+            write_observed_points(result, os.path.join(run_dir, "observed.ply"))  # whole, as every file here
             files["observed"] = "observed.ply"
     elif stage == "representation" and _option(context, "save_scene"):
-        path = os.path.join(run_dir, "scene.ply")
-        tmp = os.path.join(run_dir, "scene.tmp.ply")
         try:
-            result.export(tmp)
-            os.replace(tmp, path)  # never a truncated scene.ply
+            replace_with(os.path.join(run_dir, "scene.ply"), result.export, advice="or save_scene=false")  # never a truncated scene.ply
             files["scene"] = "scene.ply"
         except NotImplementedError:
             pass
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                os.remove(tmp)
-            raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk, write elsewhere "
-                           "(hydra.run.dir=...) or save_scene=false") from None
     elif stage == "selection" and result is not None and result.selected is None:
         _forecast_image(context, result)
     elif stage == "planning":

@@ -13,9 +13,12 @@ from __future__ import annotations
 
 import csv
 import glob
-import json
+import io
 import os
 from dataclasses import dataclass
+
+from fgs_core.atomic import ensure_folder, replace_with, write_text
+from fgs_core.records import _printable, read_summary
 
 PAPER_TABLE = os.path.join(os.path.dirname(__file__), "data", "paper_table1.yaml")
 
@@ -69,8 +72,20 @@ def _overrides(summary_path: str) -> list[str]:
     d = os.path.dirname(summary_path)
     for p in (os.path.join(d, ".hydra", "overrides.yaml"), os.path.join(d, "overrides.yaml")):
         if os.path.isfile(p):
-            with open(p) as f:
-                return [str(o) for o in (yaml.safe_load(f) or [])]
+            try:
+                with open(p, "rb") as f:
+                    found = yaml.safe_load(f.read(1 << 20))
+            except (OSError, ValueError, yaml.YAMLError) as exc:
+                found = exc
+            if found is None:
+                return []
+            if not isinstance(found, list) or not all(isinstance(o, (str, int, float, bool)) for o in found):
+                import logging
+
+                logging.getLogger(__name__).warning("%s: not a list of overrides (%s); its column is labelled by its variant only",
+                                                    _printable(p), _printable(type(found).__name__))
+                return []
+            return [str(o) for o in found]
     return []
 
 
@@ -112,8 +127,7 @@ def find_summaries(dirs: list[str]) -> list[dict]:
                 raise FileNotFoundError(f"{d}: no such directory")
             paths = sorted(glob.glob(os.path.join(d, "**", "summary.json"), recursive=True))
         for p in paths:
-            with open(p) as f:
-                s = json.load(f)
+            s = read_summary(p)  # checked field by field: a ConfigError naming the file and the field
             s["_path"] = p
             s["_overrides"] = _overrides(p)
             out.append(s)
@@ -142,7 +156,7 @@ def _cell(summary: dict | None, key: str, nd: int | None, trials: int | None = N
         lo, hi = rate_interval(summary["successes"], n)
         return f"{100 * lo:.0f}–{100 * hi:.0f} %"
     v = summary.get(key)
-    if v is None:
+    if not isinstance(v, (int, float)) or isinstance(v, bool):  # a field another paper's table names that this summary lacks
         return "—"
     return f"{v:.{nd}f}" if nd else f"{int(round(v))}"
 
@@ -186,6 +200,8 @@ def build_comparison(summaries: list[dict], against: str, paper: PaperTable | No
                 continue
             mine, base = by[(t, label)], by[(t, against)]
             counts = (int(mine["successes"]), int(mine["trials"]), int(base["successes"]), int(base["trials"]))
+            if not counts[1] or not counts[3]:  # a summary of no trials has no rate to compare
+                continue
             pooled = [p + c for p, c in zip(pooled, counts)]
             rows.append(_comparison_row(label, paper.titles.get(t, t), *counts))
         if pooled[1] and len([t for t in tasks if (t, label) in by]) > 1:
@@ -219,7 +235,7 @@ def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against
     if not summaries:
         raise FileNotFoundError(f"no summary.json under {', '.join(dirs)}: run `fgs bench` (or `fgs bench -m ...`) first")
     comparison = build_comparison(summaries, against, paper) if against else None
-    os.makedirs(out_dir, exist_ok=True)
+    ensure_folder(out_dir, "report folder")
     header, rows = build_table(summaries, with_paper, paper)
     md = _markdown(header, rows)
     note = "\nOurs: measured in simulation by `fgs bench`." + (f" Paper: {paper.title or paper.source}." if with_paper else "")
@@ -228,16 +244,17 @@ def write_report(dirs: list[str], out_dir: str, with_paper: bool = True, against
     if comparison:
         md += ["", f"Against `{against}` (ours, simulation; Fisher's exact test of the success counts):", "", *_markdown(*comparison)]
         paths["comparison"] = os.path.join(out_dir, "comparison.csv")
-        with open(paths["comparison"], "w", newline="") as f:
-            csv.writer(f).writerows([comparison[0], *comparison[1]])
-    with open(paths["markdown"], "w") as f:
-        f.write("\n".join(md) + "\n")
-    with open(paths["csv"], "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(rows)
-    _plot(summaries, paths["plot"], with_paper, paper)
+        write_text(paths["comparison"], _csv([comparison[0], *comparison[1]]), newline="")
+    write_text(paths["markdown"], "\n".join(md) + "\n")
+    write_text(paths["csv"], _csv([header, *rows]), newline="")
+    replace_with(paths["plot"], lambda tmp: _plot(summaries, tmp, with_paper, paper))
     return paths
+
+
+def _csv(rows: list[list[str]]) -> str:
+    buf = io.StringIO(newline="")
+    csv.writer(buf).writerows(rows)
+    return buf.getvalue()
 
 
 def _plot(summaries: list[dict], path: str, with_paper: bool, paper: PaperTable) -> None:

@@ -21,7 +21,7 @@ from typing import Iterator
 
 from fgs_core.interfaces import ConfigError
 
-__all__ = ["LOCK_NAME", "RunDirLocked", "RunLock", "locked"]
+__all__ = ["LOCK_NAME", "RunDirLocked", "RunLock", "locked", "holding"]
 
 LOCK_NAME = ".fgs.lock"
 
@@ -61,11 +61,17 @@ def _create(path: str) -> bool:
     return True
 
 
+_held: dict[str, int] = {}  # the directories this process holds the lock of -> its pid (a forked child holds none)
+
+
 @contextlib.contextmanager
-def locked(directory: str, what: str = "run directory") -> Iterator[RunLock]:
-    """Hold ``directory``'s lock for the block (the directory is created if needed)."""
+def locked(directory: str, what: str = "run directory", shared: bool = False) -> Iterator[RunLock]:
+    """Hold ``directory``'s lock for the block (the directory is created if needed); a lock
+    held already, by this process too, is refused. ``shared``: ``holding`` blocks inside this
+    one go on under this lock (the Hydra job that holds its directory for the command)."""
     os.makedirs(directory, exist_ok=True)
     path = os.path.join(directory, LOCK_NAME)
+    key = os.path.realpath(path)
     lock = RunLock(path)
     if not _create(path):
         try:
@@ -87,8 +93,24 @@ def locked(directory: str, what: str = "run directory") -> Iterator[RunLock]:
                 f"wait for it to finish or write elsewhere (hydra.run.dir=... / hydra.sweep.dir=...); "
                 f"if that process is gone, remove {path}"
             )
+    if shared:
+        _held[key] = os.getpid()
     try:
         yield lock
     finally:
+        _held.pop(key, None)
         with contextlib.suppress(FileNotFoundError):
             os.remove(path)
+
+
+@contextlib.contextmanager
+def holding(directory: str, what: str = "run directory") -> Iterator[RunLock]:
+    """``locked(directory)``, unless an enclosing ``locked(directory, shared=True)`` block of
+    this process holds it (``fgs run`` takes its directory's lock before Hydra's files are
+    written; the episode's writer then asks for it again): then the block goes on under it."""
+    path = os.path.join(directory, LOCK_NAME)
+    if _held.get(os.path.realpath(path)) == os.getpid() and os.path.exists(path):
+        yield RunLock(path)
+        return
+    with locked(directory, what) as lock:
+        yield lock

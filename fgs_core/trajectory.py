@@ -75,24 +75,22 @@ def retrace_index(positions: np.ndarray, k: int) -> int:
 
 
 def write_trajectory(plan: Plan, stem: str) -> dict[str, str]:
-    """Write ``stem.json`` and ``stem.csv``; returns {"trajectory_json": path, "trajectory_csv": path}."""
+    """Write ``stem.json`` and ``stem.csv``, each whole (``fgs_core.atomic``); returns {"trajectory_json": path, "trajectory_csv": path}."""
+    from fgs_core.atomic import replacing, write_json
+
     flat = flatten_plan(plan)
     names = flat["joint_names"]
-    with open(stem + ".json", "w") as f:
-        json.dump(
-            {
-                "joint_names": names,
-                "units": {"time": "s", "position": "rad", "velocity": "rad/s"},
-                "times": flat["times"].tolist(),
-                "positions": flat["positions"].tolist(),
-                "velocities": flat["velocities"].tolist(),
-                "segments": flat["segments"],
-                "gripper": flat["gripper"],
-                "until_contact_segments": [seg.name for seg in plan.segments if seg.until_contact],
-            },
-            f,
-        )
-    with open(stem + ".csv", "w", newline="") as f:
+    write_json(stem + ".json", {
+        "joint_names": names,
+        "units": {"time": "s", "position": "rad", "velocity": "rad/s"},
+        "times": flat["times"].tolist(),
+        "positions": flat["positions"].tolist(),
+        "velocities": flat["velocities"].tolist(),
+        "segments": flat["segments"],
+        "gripper": flat["gripper"],
+        "until_contact_segments": [seg.name for seg in plan.segments if seg.until_contact],
+    })
+    with replacing(stem + ".csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["time", "segment", "gripper", *names, *[f"v_{n}" for n in names]])
         for k in range(len(flat["times"])):

@@ -23,14 +23,15 @@ import json
 import logging
 import os
 import socket
-import tempfile
 import urllib.error
 import urllib.request
 from pathlib import Path
 from typing import Any
 
+from fgs_core.atomic import write_json
 from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, GroundingError
+from fgs_core.records import read_cache_entry
 from fgs_core.relations import relation_kinds, relation_plugins
 from fgs_core.types import Relation, Scene, TaskSpec
 
@@ -380,9 +381,10 @@ class LLMGrounder:
             fmt = self._formats[0]
             body = self._body(messages, fmt)
             path = self._cache_path(body)
-            if path is not None and path.is_file():
+            cached = read_cache_entry(str(path), {"reply": str}) if path is not None and path.is_file() else None
+            if cached is not None:  # a corrupt entry is a miss (with a warning) and is written again
                 self.cache_hits += 1
-                return json.loads(path.read_text())["reply"]
+                return cached["reply"]
             try:
                 resp = self._post(body)
             except _HTTPStatus as e:
@@ -398,10 +400,7 @@ class LLMGrounder:
                 raise LLMConnectionError(f"{self.url} sent no message content: {self._redact(json.dumps(resp)[:300])}")
             if path is not None:
                 self.cache_dir.mkdir(parents=True, exist_ok=True)
-                fd, tmp = tempfile.mkstemp(dir=self.cache_dir, suffix=".tmp")
-                with os.fdopen(fd, "w") as f:
-                    json.dump({"request": body, "reply": reply}, f, indent=1)
-                os.replace(tmp, path)
+                write_json(str(path), {"request": body, "reply": reply}, indent=1)
             return reply
 
     # -- grounding

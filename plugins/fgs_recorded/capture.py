@@ -36,6 +36,7 @@ pixel (OpenCV). Depth is measured along the optical axis (a z-buffer, not a ray 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -296,11 +297,18 @@ def write_capture(
     """
     from PIL import Image
 
+    from fgs_core.atomic import replace_with, write_json
+
+    def save(image: Any, rel: str) -> None:  # every file whole: a full disk leaves no torn image
+        replace_with(os.path.join(folder, rel), lambda tmp: image.save(tmp, format="PNG", optimize=True))
+
     if not (depth_scale > 0):
         raise ValueError(f"depth_scale must be positive, got {depth_scale}")
     if depth_format not in ("png", "npy"):
         raise ValueError(f"depth_format must be 'png' (16-bit, scaled) or 'npy' (float32 metres), got {depth_format!r}")
     os.makedirs(folder, exist_ok=True)
+    with contextlib.suppress(FileNotFoundError):  # the manifest comes last: until then the folder is no capture (never old and new mixed)
+        os.remove(os.path.join(folder, MANIFEST))
     cams = []
     names: set[str] = set()
     for i, f in enumerate(obs.frames):
@@ -311,14 +319,15 @@ def write_capture(
         rgb_rel, depth_rel = f"rgb/{name}.png", f"depth/{name}.{depth_format}"
         os.makedirs(os.path.join(folder, "rgb"), exist_ok=True)
         os.makedirs(os.path.join(folder, "depth"), exist_ok=True)
-        Image.fromarray(np.asarray(f.rgb, dtype=np.uint8)).save(os.path.join(folder, rgb_rel), optimize=True)
+        save(Image.fromarray(np.asarray(f.rgb, dtype=np.uint8)), rgb_rel)
         d = np.asarray(f.depth, dtype=np.float64)
         if depth_format == "npy":
-            np.save(os.path.join(folder, depth_rel), np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32))
+            values = np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
+            replace_with(os.path.join(folder, depth_rel), lambda tmp: np.save(tmp, values))
         else:
             q = np.where(np.isfinite(d) & (d > 0), np.rint(d / depth_scale), 0.0)
             q[q > 65535] = 0.0
-            Image.fromarray(q.astype(np.uint16)).save(os.path.join(folder, depth_rel), optimize=True)
+            save(Image.fromarray(q.astype(np.uint16)), depth_rel)
         entry: dict[str, Any] = {
             "name": name,
             "rgb": rgb_rel,
@@ -334,7 +343,7 @@ def write_capture(
             dets = []
             for k, det in enumerate(f.detections):
                 rel = f"masks/{name}/{k}.png"
-                Image.fromarray(np.asarray(det.mask, dtype=bool)).save(os.path.join(folder, rel), optimize=True)
+                save(Image.fromarray(np.asarray(det.mask, dtype=bool)), rel)
                 dets.append({"label": str(det.label), "confidence": float(det.confidence), "mask": rel})
             entry["detections"] = dets
         cams.append(entry)
@@ -360,10 +369,7 @@ def write_capture(
             continue
     manifest["metadata"] = meta
     manifest.update(dict(extra or {}))
-    path = os.path.join(folder, MANIFEST)
-    with open(path, "w") as fh:
-        json.dump(manifest, fh, indent=1)
-    return path
+    return write_json(os.path.join(folder, MANIFEST), manifest, indent=1)
 
 
 # --------------------------------------------------------------------------- read

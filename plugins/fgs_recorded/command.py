@@ -12,8 +12,11 @@ from fgs_core.commands import Command, choices, error, hydra_command, plugin_sys
 from fgs_core.interfaces import FgsError
 
 HELP = "Write an env's observation (env=sim reset(seed)) as a capture folder that env=recorded reads back."
-USAGE = ("fgs capture [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per unit of the "
-         "16-bit depth PNGs, the default; +depth_format=npy for lossless float32 depth)")
+USAGE = ("fgs capture [--overwrite] [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per unit of the "
+         "16-bit depth PNGs, the default; +depth_format=npy for lossless float32 depth; --overwrite: replace the capture "
+         "that OUT holds already)")
+
+OVERWRITE = "--overwrite"
 
 
 def _task_capture(cfg: Any) -> None:
@@ -60,8 +63,37 @@ def _task_capture(cfg: Any) -> None:
     print(f"wrote {path}: {len(obs.frames)} cameras, depth_scale {scale} m; instruction {instruction!r}")
 
 
+def _refuse_existing(overwrite: bool):
+    """The check before anything is written into the folder: a folder that holds a capture
+    (``capture.json``) is refused unless ``--overwrite`` was given; with it, the old capture's
+    manifest and images are removed first, so the folder never mixes two captures."""
+
+    def check(cfg: Any, folder: str) -> None:
+        import os
+        import shutil
+
+        from fgs_recorded.capture import MANIFEST
+
+        manifest = os.path.join(folder, MANIFEST)
+        if not os.path.lexists(manifest):
+            return
+        if not overwrite:
+            raise FgsError(f"{folder} holds a capture already ({MANIFEST}); add {OVERWRITE} to replace it, "
+                           "or write elsewhere (hydra.run.dir=...)")
+        os.remove(manifest)
+        for sub in ("rgb", "depth", "masks"):
+            path = os.path.join(folder, sub)
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+
+    return check
+
+
 def _run(argv: list[str]) -> None:
-    hydra_command(_task_capture, "capture", argv, usage=USAGE, description=HELP)
+    overwrite = OVERWRITE in argv
+    argv = [a for a in argv if a != OVERWRITE]
+    hydra_command(_task_capture, "capture", argv, usage=USAGE, description=HELP, lock="capture folder",
+                  check=_refuse_existing(overwrite))
 
 
 CAPTURE = Command(name="capture", help=HELP, run=_run)
