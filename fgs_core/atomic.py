@@ -23,13 +23,14 @@ import contextlib
 import errno
 import json
 import os
+import re
 import tempfile
 from typing import IO, Any, Callable, Iterator
 
 from fgs_core.interfaces import FgsError
 
 __all__ = ["OutputError", "output_error", "replacing", "replace_with", "write_bytes", "write_text", "write_json",
-           "append_line", "ensure_folder", "TMP_MARK"]
+           "append_line", "ensure_folder", "remove_stale_temporaries", "TMP_MARK"]
 
 TMP_MARK = ".tmp"  # every temporary name holds it: ``.NAME.XXXXXXXX.tmp`` (``.tmp.EXT`` where the writer needs the suffix)
 
@@ -203,3 +204,20 @@ def ensure_folder(folder: str, what: str = "output folder") -> str:
     if not os.path.isdir(folder):
         raise OutputError(f"the {what} {folder} is not a folder; choose another folder", folder)
     return folder
+
+
+_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp(\.[A-Za-z0-9]+)?$")  # the names _tmp_name makes
+
+
+def remove_stale_temporaries(folder: str) -> list[str]:
+    """Remove the temporary files a killed writer left under ``folder`` (a kill -9 between
+    the write and the rename; a failed write removes its own). Only for a folder no writer is
+    using: one whose lock this process holds. Returns the paths removed."""
+    removed = []
+    for d, _, files in os.walk(folder):
+        for f in files:
+            if _TEMPORARY.match(f):
+                with contextlib.suppress(OSError):
+                    os.remove(os.path.join(d, f))
+                    removed.append(os.path.join(d, f))
+    return removed

@@ -317,7 +317,7 @@ def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | Non
         global _saved_subdir
         import logging
 
-        from fgs_core.atomic import output_error
+        from fgs_core.atomic import output_error, remove_stale_temporaries
 
         _saved_subdir = subdir
         logging.raiseExceptions = False  # a log line that a full disk refuses is dropped, not printed as a traceback
@@ -332,6 +332,7 @@ def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | Non
                     print(f"fgs: note: {held.note}", file=sys.stderr)
                 if check is not None:
                     check(cfg, out_dir)
+                remove_stale_temporaries(out_dir)  # a killed run's; the lock says no writer is using them
                 save_hydra_config(out_dir, subdir, cfg, given)
                 return task_fn(cfg)
         except FgsError as exc:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import os
 import sys
 import time
@@ -20,7 +21,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fgs_core.atomic import OutputError
+from fgs_core.atomic import OutputError, output_error
 from fgs_core.interfaces import (
     ChecksEnv,
     Closeable,
@@ -351,6 +352,8 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.failure_reason = "error"
         result.error = str(exc)
     except Exception as exc:  # a plugin raised: record it, never lose the trial
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):  # a plugin's write hit a full disk
+            raise output_error(exc.filename or run_dir, exc) from None
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
         result.traceback = traceback.format_exc()

@@ -355,3 +355,41 @@ def test_a_record_fgs_bench_wrote_is_valid():
     rec = EpisodeResult(task="t", seed=2, instruction="x").to_json()
     rec.update(config_digest="d", trial_dir="trials/seed_002")
     assert record_problem(rec) is None
+
+
+def test_fgs_capture_into_an_existing_capture_needs_overwrite(tmp_path):
+    pytest.importorskip("fgs_recorded")
+    folder = tmp_path / "cap"
+    (folder / "rgb").mkdir(parents=True)
+    (folder / "capture.json").write_text('{"format": "fgs-capture", "version": 1, "cameras": []}')
+    (folder / "rgb" / "cam0.png").write_bytes(b"old image")
+    before = _snapshot(folder)
+    proc = _cli("capture", "seed=1", f"hydra.run.dir={folder}")
+    _one_error_line(proc, f"{folder} holds a capture already (capture.json); add --overwrite")
+    assert _snapshot(folder) == before
+
+
+def test_overwrite_removes_the_old_capture_before_the_new_is_written(tmp_path):
+    pytest.importorskip("fgs_recorded")
+    from fgs_recorded.command import _refuse_existing
+
+    (tmp_path / "rgb").mkdir()
+    (tmp_path / "rgb" / "cam9.png").write_bytes(b"old")
+    (tmp_path / "capture.json").write_text("{}")
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(FgsError, match="--overwrite"):
+        _refuse_existing(False)(None, str(tmp_path))
+    _refuse_existing(True)(None, str(tmp_path))
+    assert sorted(os.listdir(tmp_path)) == ["notes.txt"]  # never old and new images under one manifest
+
+
+def test_the_temporaries_of_a_killed_writer_are_removed_under_the_lock(tmp_path):
+    from fgs_core.atomic import _tmp_name, remove_stale_temporaries
+
+    (tmp_path / "trials" / "seed_000").mkdir(parents=True)
+    left = [_tmp_name(str(tmp_path / "summary.json"), False), _tmp_name(str(tmp_path / "trials" / "seed_000" / "after.png"), True)]
+    for fd, _ in left:
+        os.close(fd)
+    (tmp_path / "mine.tmp").write_text("a person's file")
+    assert sorted(remove_stale_temporaries(str(tmp_path))) == sorted(p for _, p in left)
+    assert [p.name for p in tmp_path.rglob("*") if p.is_file()] == ["mine.tmp"]
