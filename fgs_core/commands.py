@@ -265,6 +265,8 @@ def missing_launcher(argv: list[str]) -> str | None:
 
 
 _OUR_SUBDIR = "hydra.output_subdir=null"
+# Hydra's log file is opened at its first line, not before the job starts: a refused job makes none
+_OUR_LOG = "++hydra.job_logging.handlers.file.delay=true"
 _saved_subdir: "str | None" = ".hydra"  # where the running job's config files go (set by the job, in its own process)
 
 
@@ -360,7 +362,7 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str], lo
     subdir, given = None, None
     if lock is not None:
         argv, subdir, given = _take_output_subdir(argv)
-        argv = argv + [_OUR_SUBDIR]
+        argv = argv + [_OUR_SUBDIR] + ([] if any(a.lstrip("+~").startswith("hydra/job_logging") for a in argv) else [_OUR_LOG])
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
     job = _job(task_fn, subdir, given, lock, check)
