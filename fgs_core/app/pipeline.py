@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
 import os
 import sys
 import time
@@ -23,6 +24,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from fgs_core.app import recorder
+from fgs_core.app.atomic import OutputError, output_error
 from fgs_core.app.detection import detection_record, run_detection, unnamed_labels
 from fgs_core.app.failures import describe_failure, reason_counts
 from fgs_core.app.names_file import apply_edits, apply_names, read_names_file
@@ -288,10 +290,14 @@ class Episode:
             for stage in STAGES[: STAGES.index(until) + 1]:
                 if not getattr(self, f"_{stage}")():
                     return
+        except OutputError:  # a full disk is no result of the trial: the run stops, a resume runs it again
+            raise
         except FgsError as exc:  # bad input or config met inside a stage: its message says what to do
             result.failure_reason = "error"
             result.error = str(exc)
         except Exception as exc:  # a plugin raised: record it, never lose the trial
+            if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):  # a plugin's write hit a full disk
+                raise output_error(exc.filename or self.run_dir, exc) from None
             result.failure_reason = "error"
             result.error = f"{type(exc).__name__}: {exc}"
             result.traceback = traceback.format_exc()
@@ -428,23 +434,11 @@ def run_episode(
 
 
 def write_episode(result: EpisodeResult, run_dir: str) -> str:
-    """Write ``episode.json`` atomically; returns its path."""
-    import json
+    """Write ``episode.json`` whole (``fgs_core.app.atomic``); returns its path. A full disk or a
+    folder that cannot be written is an ``OutputError`` (one line; no part of a record is left)."""
+    from fgs_core.app.atomic import write_json
 
-    path = os.path.join(run_dir, "episode.json")
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w") as f:
-            json.dump(result.to_json(), f, indent=1)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:  # a full disk, a read-only folder: no half-written record is left behind
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk or write elsewhere "
-                       "(hydra.run.dir=... / hydra.sweep.dir=...)") from None
-    return path
+    return write_json(os.path.join(run_dir, "episode.json"), result.to_json(), advice="hydra.run.dir=... / hydra.sweep.dir=...", indent=1)
 
 
 def _refine_cameras(refine: Any, c: Components, obs: Observation) -> tuple[Observation, list[dict]]:
