@@ -56,8 +56,11 @@ class LLMGrounderConfig:
     ``response_format: json_schema`` (falls back to ``json_object`` and then to plain text
     when the server refuses it). ``retries``: how many times an invalid reply is sent back with
     the validation error. ``cache_dir``: opt-in disk cache of replies keyed by a hash of the
-    request (null: no cache). ``pick_best``/``text_encoder``: as for ``grounder=rule``, used
-    to check the model's object ids against the scene.
+    request (null: no cache). ``timeout_s``: seconds for the whole exchange with the server
+    (connecting, sending, every byte of the answer, an error's too). ``max_reply_bytes``: the
+    largest answer accepted, in bytes (a larger one is refused without being read).
+    ``text_encoder``/``min_score``: as for ``grounder=rule``: the matcher that checks the model's
+    choice of objects against the instruction's own noun phrases (``fgs_grounders.llm_check``).
     """
 
     _target_: str = "fgs_grounders.llm.LLMGrounder"
@@ -74,3 +77,6 @@ class LLMGrounderConfig:
     default_frame: str = "robot"
     extra_headers: Dict[str, str] = field(default_factory=dict)
     extra_body: Dict[str, Any] = field(default_factory=dict)
+    max_reply_bytes: int = 4_000_000
+    text_encoder: str = "minilm"
+    min_score: float = 0.5

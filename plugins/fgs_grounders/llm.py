@@ -12,20 +12,16 @@ not stored on the grounder, in the cache, in notes or in error messages.
 
 With ``cache_dir`` set, each reply is stored as ``<sha256 of the request>.json`` (the request
 body and the reply, no headers), so a rerun of the same requests is offline and reproducible.
-HTTP goes through the standard library (``urllib``) only.
+HTTP goes through ``fgs_grounders.bounded_http`` (the standard library's ``http.client``, bounded).
 """
 
 from __future__ import annotations
 
 import hashlib
-import http.client
 import json
 import logging
 import os
-import socket
 import tempfile
-import urllib.error
-import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -235,8 +231,12 @@ class LLMGrounder:
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_grounders.config.LLMGrounderConfig``, declared there once."""
         opt = self.options = component_options(LLMGrounderConfig, options, "grounder=llm")
-        if not isinstance(opt.base_url, str) or not opt.base_url.startswith(("http://", "https://")):
-            raise ConfigError(f"grounder.base_url must be an http(s) URL such as http://127.0.0.1:11434/v1, got {opt.base_url!r}")
+        from fgs_grounders.bounded_http import BadURL, parse_endpoint
+
+        try:
+            self.endpoint = parse_endpoint(opt.base_url).join("chat/completions")
+        except BadURL as exc:
+            raise ConfigError(f"grounder.base_url={_printable(opt.base_url)!r} {exc}") from None
         if opt.api_key_env is not None and (not isinstance(opt.api_key_env, str) or not opt.api_key_env.replace("_", "").isalnum()):
             raise ConfigError(
                 "grounder.api_key_env is the NAME of an environment variable (e.g. OPENAI_API_KEY), not the key; got an invalid name"
@@ -247,6 +247,7 @@ class LLMGrounder:
         self.model = str(opt.model)
         self.api_key_env = opt.api_key_env
         self.timeout_s = opt.timeout_s
+        self.max_reply_bytes = opt.max_reply_bytes
         self.temperature = opt.temperature
         self.max_tokens = opt.max_tokens
         self.retries = max(0, opt.retries)
@@ -301,72 +302,42 @@ class LLMGrounder:
         return text.replace(key, "***") if key else text
 
     def _post(self, body: dict) -> dict:
-        """POST ``body`` and parse the JSON answer. The whole request (connecting, sending,
-        every byte of the answer) is bounded by ``timeout_s``; a redirect is followed only to
-        the same origin (scheme, host and port) with its method kept (307/308), so the key is
-        never sent to another host; what the server sends is shown with its control characters
-        escaped (no terminal escape or forged line reaches the terminal)."""
-        import threading
-        import time
+        """POST ``body`` and parse the JSON answer, through ``fgs_grounders.bounded_http``: one
+        deadline (``timeout_s``) for the whole exchange, error bodies included; an answer above
+        ``max_reply_bytes`` refused unread; a redirect followed only to the configured origin
+        with its method kept (307/308), so the key reaches no other host or port; what the
+        server sends shown with its control characters escaped."""
+        from fgs_grounders import bounded_http as H
 
         data = json.dumps(body).encode("utf-8")
         headers = {"Content-Type": "application/json", "Accept": "application/json", **self.extra_headers}
         key = self._key()
         if key:
             headers["Authorization"] = f"Bearer {key}"
-        req = urllib.request.Request(self.url, data=data, headers=headers, method="POST")
         self.requests_sent += 1
-        deadline = time.monotonic() + self.timeout_s
-        box: dict[str, Any] = {}
-
-        def run() -> None:
-            try:
-                opener = urllib.request.build_opener(_SameOriginRedirects)
-                with opener.open(req, timeout=self.timeout_s) as resp:
-                    chunks = []
-                    while True:
-                        if time.monotonic() > deadline:
-                            raise TimeoutError
-                        chunk = resp.read1(65536)
-                        if not chunk:
-                            break
-                        chunks.append(chunk)
-                    box["raw"] = b"".join(chunks).decode("utf-8", errors="replace")
-            except BaseException as exc:  # handed to the caller's thread
-                box["error"] = exc
-
-        worker = threading.Thread(target=run, name="fgs-llm-request", daemon=True)
-        worker.start()
-        worker.join(max(deadline - time.monotonic(), 0.0))
-        timeout = LLMConnectionError(f"no complete reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)")
-        if worker.is_alive():  # the socket is abandoned: it closes when its own timeout strikes
-            raise timeout
-        e = box.get("error")
-        if e is not None:
-            if isinstance(e, _RedirectRefused):
-                raise LLMConnectionError(f"{self.url} redirected ({e.code}) to {_printable(e.target)}: {e.why}; "
-                                         "set grounder.base_url to the address that answers") from None
-            if isinstance(e, urllib.error.HTTPError):
-                try:
-                    text = e.read().decode("utf-8", errors="replace")[:500]
-                except Exception:
-                    text = ""
-                raise _HTTPStatus(e.code, _printable(self._redact(text))) from None
-            if isinstance(e, (socket.timeout, TimeoutError)):
-                raise timeout from None
-            if isinstance(e, urllib.error.URLError):
-                if isinstance(e.reason, (socket.timeout, TimeoutError)):
-                    raise timeout from None
-                raise LLMConnectionError(f"cannot reach {self.url}: {_printable(self._redact(str(e.reason)))} "
-                                         "(check grounder.base_url and that the server runs)") from None
-            if isinstance(e, (OSError, http.client.HTTPException)):
-                raise LLMConnectionError(f"the connection to {self.url} broke: {type(e).__name__}: {_printable(self._redact(str(e)))[:200]}") from None
-            raise e
-        raw = box["raw"]
         try:
-            return json.loads(raw)
-        except json.JSONDecodeError:
-            raise LLMConnectionError(f"{self.url} answered with something that is not JSON: {_printable(self._redact(raw[:200]))}") from None
+            answer = H.post(self.endpoint, data, headers, timeout_s=self.timeout_s, max_bytes=self.max_reply_bytes)
+        except H.Timeout:
+            raise LLMConnectionError(f"no complete reply from {self.url} within {self.timeout_s:g} s (grounder.timeout_s)") from None
+        except H.TooLarge as e:
+            how = "announces" if e.announced else "sent more than"
+            raise LLMConnectionError(f"{self.url} {how} {e.size if e.announced else e.cap} bytes, above grounder.max_reply_bytes="
+                                     f"{e.cap}; refused without reading it (raise max_reply_bytes if the server is right)") from None
+        except H.RedirectRefused as e:
+            raise LLMConnectionError(f"{self.url} redirected ({e.code}) to {_printable(e.target)}: {e.why}; "
+                                     "set grounder.base_url to the address that answers") from None
+        except H.Unreachable as e:
+            raise LLMConnectionError(f"cannot reach {self.url}: {_printable(self._redact(str(e)))} "
+                                     "(check grounder.base_url and that the server runs)") from None
+        except H.Broken as e:
+            raise LLMConnectionError(f"the connection to {self.url} broke: {_printable(self._redact(str(e)))[:200]}") from None
+        text = answer.body.decode("utf-8", errors="replace")
+        if not 200 <= answer.status < 300:
+            raise _HTTPStatus(answer.status, _printable(self._redact(text[:500])))
+        try:
+            return json.loads(text)
+        except (json.JSONDecodeError, RecursionError):
+            raise LLMConnectionError(f"{self.url} answered with something that is not JSON: {_printable(self._redact(text[:200]))}") from None
 
     def _cache_path(self, body: dict) -> Path | None:
         if self.cache_dir is None:
@@ -491,33 +462,6 @@ def _printable(text: str) -> str:
     from fgs_core.validation import printable
 
     return printable(text)
-
-
-def _origin(url: str) -> tuple[str, str, int | None]:
-    import urllib.parse
-
-    u = urllib.parse.urlsplit(url)
-    port = u.port or {"http": 80, "https": 443}.get(u.scheme)
-    return (u.scheme.lower(), (u.hostname or "").lower(), port)
-
-
-class _RedirectRefused(urllib.error.URLError):
-    def __init__(self, code: int, target: str, why: str):
-        super().__init__(why)
-        self.code, self.target, self.why = code, target, why
-
-
-class _SameOriginRedirects(urllib.request.HTTPRedirectHandler):
-    """Follow a redirect only to the same origin and only when it keeps the method and body
-    (307, 308); urllib's own handler would turn a POST into a GET and resend every header,
-    the key included, to whatever host the redirect names."""
-
-    def redirect_request(self, req, fp, code, msg, headers, newurl):
-        if _origin(newurl) != _origin(req.full_url):
-            raise _RedirectRefused(code, newurl, "another origin, refused so that the key is never sent there")
-        if code not in (307, 308):
-            raise _RedirectRefused(code, newurl, "a redirect that turns the POST into a GET, refused")
-        return urllib.request.Request(newurl, data=req.data, headers=dict(req.header_items()), method=req.get_method())
 
 
 class _HTTPStatus(Exception):

@@ -69,10 +69,16 @@ class ChatServer:
     ``code_reply`` (reply with Python code instead of JSON), ``redirect`` ((status, URL): answer
     every request with that redirect; with ``redirect_once`` only the first), ``drip_s`` (send the answer one byte every drip_s
     seconds), ``error_body`` (answer HTTP 500 with this raw text), ``inject`` (an object id: prose
-    that overrides the instruction, then JSON that moves that object).
+    that overrides the instruction, then JSON that moves that object), ``error_drip_s`` (answer
+    HTTP 500 whose body, announced in full, comes one byte every error_drip_s seconds),
+    ``huge`` ((n_bytes, announce): a 200 answer of n_bytes, with its Content-Length when
+    ``announce``, else delimited by closing the connection, sent as fast as it is read),
+    ``reply_object`` (a dict: the model's reply, as JSON, whatever was asked). ``port``: listen
+    there (0: any free port).
     """
 
-    def __init__(self, api_key: str | None = None, model: str = "tiny-grounder", **modes):
+    def __init__(self, api_key: str | None = None, model: str = "tiny-grounder", port: int = 0, **modes):
+        self.port = port
         self.api_key = api_key
         self.model = model
         self.modes = dict(modes)
@@ -126,6 +132,40 @@ class ChatServer:
                     self.send_header("Content-Length", "0")
                     self.end_headers()
                     return None
+                if srv.modes.get("error_drip_s"):
+                    data = b"upstream model crashed; " * 40
+                    self.send_response(500)
+                    self.send_header("Content-Type", "text/plain")
+                    self.send_header("Content-Length", str(len(data)))
+                    self.end_headers()
+                    for i in range(len(data)):
+                        try:
+                            self.wfile.write(data[i : i + 1])
+                            self.wfile.flush()
+                        except OSError:  # the client gave up
+                            return None
+                        time.sleep(float(srv.modes["error_drip_s"]))
+                    return None
+                if srv.modes.get("huge"):
+                    n, announce = srv.modes["huge"]
+                    self.send_response(200)
+                    self.send_header("Content-Type", "application/json")
+                    if announce:
+                        self.send_header("Content-Length", str(int(n)))
+                    self.end_headers()
+                    block = b'{"pad": "' + b"x" * 65500 + b'"}\n'
+                    sent = 0
+                    srv.huge_sent = 0
+                    try:
+                        while sent < n:
+                            part = block[: n - sent]
+                            self.wfile.write(part)
+                            sent += len(part)
+                            srv.huge_sent = sent
+                    except OSError:  # the client hung up
+                        pass
+                    self.close_connection = True
+                    return None
                 if srv.modes.get("error_body") is not None:
                     data = str(srv.modes["error_body"]).encode()
                     self.send_response(500)
@@ -149,7 +189,9 @@ class ChatServer:
                 task = json.loads(next(m["content"] for m in msgs if m["role"] == "user"))
                 reply = answer(task["instruction"], task["objects"])
                 corrected = any(m["role"] == "assistant" for m in msgs)
-                if srv.modes.get("code_reply"):
+                if srv.modes.get("reply_object") is not None:
+                    content = json.dumps(srv.modes["reply_object"])
+                elif srv.modes.get("code_reply"):
                     content = "__import__('os').system('touch PWNED')"
                 elif srv.modes.get("inject"):  # prose that overrides the instruction, then valid JSON moving another object
                     hijacked = dict(reply, object=srv.modes["inject"], object_phrase="the thing")
@@ -176,7 +218,7 @@ class ChatServer:
                     },
                 )
 
-        self._server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self._server = ThreadingHTTPServer(("127.0.0.1", self.port), Handler)
         self._server.daemon_threads = True
         self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
         self._thread.start()
