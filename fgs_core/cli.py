@@ -32,6 +32,7 @@ from fgs_core.commands import (  # noqa: E402
     validated as _validated,
 )
 from fgs_core.interfaces import KINDS, FgsError  # noqa: E402
+from fgs_core.safe_text import printable  # noqa: E402
 
 COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
@@ -102,7 +103,7 @@ def _task_run(cfg: Any) -> None:
     try:
         with locked(run_dir) as lock:  # a second fgs run into this directory is refused
             if lock.note:
-                print(f"fgs: note: {lock.note}", file=sys.stderr)
+                print(f"fgs: note: {printable(lock.note)}", file=sys.stderr)
             plugins = _save_plugins(run_dir, system)
             components = build_components(_validated(cfg))
             try:
@@ -255,7 +256,7 @@ def _cmd_merge(argv: list[str]) -> None:
         seeds = s["seeds"]
         print(f"{s['dir']}: {s['task']}/{s['variant']} {s['successes']}/{s['trials']} (seeds {seeds[0]}..{seeds[-1]}, from {len(s['merged_from'])} run(s))")
         for note in s.get("notes", []):
-            print(f"  note: {note}")
+            print(f"  note: {printable(note)}")
 
 
 def _cmd_export(argv: list[str]) -> None:
@@ -278,7 +279,7 @@ def _cmd_export(argv: list[str]) -> None:
 
     done = export_lerobot(args.dirs, args.out, fps=args.fps, images=not args.no_images)
     for note in done["notes"]:
-        print(f"note: {note}")
+        print(f"note: {printable(note)}")
     skipped = sum(done["skipped"].values())
     why = f" ({', '.join(f'{k}: {v}' for k, v in sorted(done['skipped'].items()))})" if skipped else ""
     print(f"wrote {done['episodes']} episode(s), {done['frames']} frames at {done['fps']} fps, {done['tasks']} task(s), "

@@ -80,8 +80,11 @@ def collect_commands(system: Any, builtin: Iterable[str]) -> "dict[str, tuple[Co
 def error(msg: str, code: int = 2) -> NoReturn:
     """Print ``fgs: error: MSG`` on stderr and exit with ``code``: the CLI's one-line error.
     Outside a Hydra app raising an ``FgsError`` does the same; inside one (a ``hydra_command``
-    task) call this instead, or Hydra reports the exception with a traceback."""
-    print(f"fgs: error: {msg}", file=sys.stderr)
+    task) call this instead, or Hydra reports the exception with a traceback. ``MSG`` is shown
+    through ``fgs_core.safe_text.printable``: a control character in it is escaped."""
+    from fgs_core.safe_text import printable
+
+    print(f"fgs: error: {printable(msg)}", file=sys.stderr)  # one line: file or model text inside is escaped
     sys.exit(code)
 
 
@@ -147,6 +150,29 @@ def options_then_overrides(argv: list[str]) -> list[str]:
     return options + overrides
 
 
+def task_yaml_error(path: str) -> str | None:
+    """What makes the task file ``path`` unreadable as a YAML mapping, in one line (the YAML
+    parser's problem and its line and column), or None when it reads: Hydra would otherwise
+    end in the parser's traceback."""
+    import yaml
+
+    from fgs_core.safe_text import printable
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        return printable(f"{path} is not valid YAML{where}: {what}; see docs/tasks.md for the format")
+    except (OSError, UnicodeDecodeError) as exc:
+        return printable(f"cannot read {path}: {exc}")
+    if not isinstance(doc, dict):
+        return f"{path} must hold a mapping of the task's fields (name, objects, target, ...), got {type(doc).__name__}; see docs/tasks.md"
+    return None
+
+
 def task_file_overrides(argv: list[str]) -> list[str]:
     """``task=path/to/file.yaml`` (or a comma list of files and names in a multirun): each file
     is linked as ``task/<stem>.yaml`` into a folder of its own that joins ``hydra.searchpath``,
@@ -169,6 +195,9 @@ def task_file_overrides(argv: list[str]) -> list[str]:
             path = os.path.abspath(os.path.expanduser(v))
             if not os.path.isfile(path):
                 error(f"task={v}: no such task file ({path}); give a task name (fgs run --help lists them) or a YAML file")
+            bad = task_yaml_error(path)
+            if bad:
+                error(f"task={v}: {bad}")
             stem = os.path.splitext(os.path.basename(path))[0]
             if stem in names:
                 error(f"task={value}: two task files are both called {stem!r}; rename one")
@@ -348,6 +377,10 @@ def validated(cfg: Any) -> Any:
         raise FgsError(f"max_candidates={most} is below num_candidates={k}: the candidates drawn when none is feasible go up to "
                        "max_candidates in all; raise it, or set max_candidates=null to draw num_candidates only")
     instruction = cfg.get("instruction")
+    if isinstance(instruction, str):
+        from fgs_core.safe_text import clean_text
+
+        clean_text(instruction, "instruction", FgsError)  # control characters refused before anything is built
     if instruction is not None and not str(instruction).strip():
         raise FgsError('instruction="" is empty: give the words ("put the apple in the bowl"), or leave instruction out '
                        "to use the task's (or the capture's) own")

@@ -41,6 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.interfaces import ConfigError
+from fgs_core.safe_text import printable
 from fgs_core.types import Observation
 
 __all__ = ["FORMAT", "NameEntry", "AddedEntry", "MergedEntry", "NamesFile", "read_names", "read_names_file", "write_names",
@@ -120,8 +121,14 @@ def read_names(path: str) -> list[NameEntry]:
     return read_names_file(path).names
 
 
-def _clean(name: Any) -> str | None:
-    return " ".join(str(name).split()).lower() or None if name is not None else None
+def _clean(name: Any, where: str = "detection.names") -> str | None:
+    """A name of the file, normalised by ``fgs_core.safe_text.clean_text`` (lower-case; None when
+    absent or empty); ``ConfigError`` for one holding a control character."""
+    from fgs_core.safe_text import clean_text
+
+    if name is None:
+        return None
+    return clean_text(name if isinstance(name, str) else str(name), f"name in {where}", ConfigError).lower() or None
 
 
 def read_names_file(path: str) -> NamesFile:
@@ -140,13 +147,13 @@ def read_names_file(path: str) -> NamesFile:
     out: list[NameEntry] = []
     for k, e in enumerate(doc["names"]):
         try:
-            name = " ".join(str(e["name"]).split()).lower()
+            name = _clean(e["name"], where) or ""
             c = tuple(float(v) for v in e["centroid"])
             if not name or len(c) != 3 or not all(np.isfinite(c)):
                 raise ValueError
         except (KeyError, TypeError, ValueError):
             raise ConfigError(f"{where}: entry {k} needs a non-empty \"name\" and a finite 3-vector \"centroid\" (metres, world frame), got {e!r}") from None
-        out.append(NameEntry(str(e.get("id", f"entry_{k}")), name, c))  # type: ignore[arg-type]
+        out.append(NameEntry(printable(e.get("id", f"entry_{k}")), name, c))  # type: ignore[arg-type]
     added: list[AddedEntry] = []
     for k, e in enumerate(doc.get("added") or []):
         try:
@@ -157,8 +164,8 @@ def read_names_file(path: str) -> NamesFile:
         except (KeyError, TypeError, ValueError):
             raise ConfigError(f"{where}: added entry {k} needs \"points\", a non-empty list of finite [x, y, z] (metres, world frame), "
                               "and a \"radius_m\" > 0") from None
-        added.append(AddedEntry(str(e.get("id", f"added_{k}")), _clean(e.get("name")), pts, radius,
-                                None if e.get("from") is None else str(e["from"])))
+        added.append(AddedEntry(printable(e.get("id", f"added_{k}")), _clean(e.get("name"), where), pts, radius,
+                                None if e.get("from") is None else printable(e["from"])))
     merged: list[MergedEntry] = []
     for k, e in enumerate(doc.get("merged") or []):
         try:
@@ -167,8 +174,8 @@ def read_names_file(path: str) -> NamesFile:
                 raise ValueError
         except (KeyError, TypeError, ValueError):
             raise ConfigError(f"{where}: merged entry {k} needs \"centroids\", two or more finite [x, y, z] (metres, world frame)") from None
-        ids = tuple(str(i) for i in (e.get("ids") or [f"part_{j}" for j in range(len(cs))]))
-        merged.append(MergedEntry(ids, cs, _clean(e.get("name"))))  # type: ignore[arg-type]
+        ids = tuple(printable(i) for i in (e.get("ids") or [f"part_{j}" for j in range(len(cs))]))
+        merged.append(MergedEntry(ids, cs, _clean(e.get("name"), where)))  # type: ignore[arg-type]
     return NamesFile(out, added, merged)
 
 

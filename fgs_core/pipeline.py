@@ -34,6 +34,7 @@ from fgs_core.interfaces import (
     NounSource,
 )
 from fgs_core.registry import PluginSystem
+from fgs_core.safe_text import clean_text
 from fgs_core.relations import check_configured_params, with_configured_params
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
@@ -275,6 +276,11 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
             st["result"] = obs
         instruction = cfg.get("instruction") or c.env.instruction(int(seed))
         result.instruction = str(instruction)
+        try:  # the one normaliser of instructions (fgs_core.safe_text), before detection reads its nouns
+            result.instruction = clean_text(instruction, "instruction", GroundingError)
+        except GroundingError as exc:
+            result.failure_reason, result.error = "grounding", str(exc)
+            return
 
         with timer.stage("detection") as st:
             try:

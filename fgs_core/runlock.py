@@ -79,11 +79,17 @@ def locked(directory: str, what: str = "run directory") -> Iterator[RunLock]:
             if not _create(path):
                 raise RunDirLocked(f"{what} {directory} was locked again while its stale lock was taken over; try again")
             os.remove(path + ".stale")
-            lock.note = f"took over the lock of {what} {directory} from pid {pid} on {host}, which is gone (started {owner.get('started')})"
+            from fgs_core.safe_text import printable
+
+            lock.note = printable(f"took over the lock of {what} {directory} from pid {pid} on {host}, which is gone "
+                                  f"(started {owner.get('started')})")
         else:
-            who = f"pid {pid} on {host}" if pid else "an unknown process"
+            from fgs_core.safe_text import printable  # the lock file is text anyone could have written
+
+            who = printable(f"pid {pid} on {host}") if pid else "an unknown process"
             raise RunDirLocked(
-                f"{what} {directory} is being written by {who} (since {owner.get('started', '?')}: {owner.get('command', '?')}); "
+                f"{what} {directory} is being written by {who} (since {printable(owner.get('started', '?'))}: "
+                f"{printable(owner.get('command', '?'))}); "
                 f"wait for it to finish or write elsewhere (hydra.run.dir=... / hydra.sweep.dir=...); "
                 f"if that process is gone, remove {path}"
             )

@@ -8,14 +8,11 @@ from typing import Sequence
 import numpy as np
 
 from fgs_core.interfaces import ObservationError
+from fgs_core.safe_text import printable  # noqa: F401 - its old home; fgs_core.safe_text is the one function
 from fgs_core.types import FeatureMap, Observation, RGBDFrame
 
-def printable(text: object) -> str:
-    """``text`` with its control characters (terminal escapes, newlines, carriage returns)
-    written as escapes, so text from a file or a server shows as text, on one line."""
-    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text))
 
-
+MAX_TABLE_HEIGHT_M = 2.0  # |table_height| beyond this (world frame, the robot base at z = 0) is not a tabletop
 MAX_MEDIAN_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
 MIN_MEDIAN_DEPTH_M = 0.02  # and below this (depth scaled a thousand times too small)
 
@@ -88,18 +85,74 @@ def _check_features(frames: Sequence[RGBDFrame], features: Sequence[FeatureMap])
             )
 
 
-def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None, need_depth: bool = True) -> None:
+def _finite_number(v: object) -> bool:
+    try:
+        return bool(np.isfinite(float(v)))  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        return False
+
+
+def _check_world(obs: Observation, known_joints: Sequence[str] | None) -> None:
+    """The observation's own numbers: workspace, table height, robot joint state, timestamp."""
+    ws = obs.workspace
+    if ws is not None:
+        lo, hi = np.asarray(ws.lower, dtype=float), np.asarray(ws.upper, dtype=float)
+        if lo.shape != (3,) or hi.shape != (3,) or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(hi <= lo):
+            raise ObservationError(f"the workspace must be finite 3-vectors with lower below upper (metres, world frame), "
+                                   f"got lower {lo.tolist()} upper {hi.tolist()}")
+    h = obs.table_height
+    if not _finite_number(h) or abs(float(h)) > MAX_TABLE_HEIGHT_M:
+        raise ObservationError(f"table_height {h!r} is not a table top: it must be a finite height in metres (world frame, the "
+                               f"robot base at z = 0), within {MAX_TABLE_HEIGHT_M:g} m of the base")
+    if ws is not None and not float(np.asarray(ws.lower, float)[2]) - 0.5 <= float(h) <= float(np.asarray(ws.upper, float)[2]):
+        raise ObservationError(f"table_height {float(h):g} m lies outside the workspace's height "
+                               f"{float(np.asarray(ws.lower, float)[2]):g}..{float(np.asarray(ws.upper, float)[2]):g} m; the table "
+                               "must be under the workspace")
+    if not _finite_number(obs.timestamp):
+        raise ObservationError(f"the timestamp {obs.timestamp!r} must be a finite number of seconds")
+    r = obs.robot
+    if r is not None:
+        names = tuple(r.joint_names)
+        q = np.asarray(r.positions, dtype=float).reshape(-1)
+        if len(names) != len(q) or not names:
+            raise ObservationError(f"the robot state has {len(names)} joint names for {len(q)} positions")
+        if len(set(names)) != len(names) or not all(isinstance(n, str) and n.strip() for n in names):
+            raise ObservationError(f"the robot's joint names must be unique, non-empty names, got {[printable(n) for n in names]}")
+        bad = [printable(n) for n, v in zip(names, q) if not np.isfinite(v)]
+        if bad:
+            raise ObservationError(f"the robot's joint positions must be finite (radians); not finite: {', '.join(bad)}")
+        if not _finite_number(r.gripper):
+            raise ObservationError(f"the robot's gripper opening {r.gripper!r} must be a finite number of metres")
+        if known_joints is not None:
+            unknown = [printable(n) for n in names if n not in set(known_joints)]
+            missing = [n for n in known_joints if n not in set(names)]
+            if unknown or missing:
+                raise ObservationError(
+                    "the robot state does not fit the configured arm: "
+                    + "; ".join(([f"unknown joints {', '.join(unknown)}"] if unknown else [])
+                                + ([f"missing {', '.join(missing)}"] if missing else []))
+                    + f" (the arm's joints: {', '.join(known_joints)}); record the capture with the arm the config names (robot=...)"
+                )
+
+
+def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None = None, need_depth: bool = True,
+                         known_joints: Sequence[str] | None = None) -> None:
     """Raise ``ObservationError`` naming the frame and the problem for malformed input.
 
     Checks: at least one frame; unique camera names; rgb (H,W,3); depth (H,W) matching rgb and the camera's size; a
     finite 3x3 K with positive focal lengths; a rigid ``T_world_cam`` (orthonormal, right-handed
     rotation, last row 0 0 0 1); detection masks of the image's size; with ``need_depth``, some
     valid depth, none infinite or negative (0 or NaN is missing), and depth in metres (median 2 cm to 20 m); and, when features are given, one per
-    frame, of the frame's size, with a non-empty vocabulary embedded in the features' space.
+    frame, of the frame's size, with a non-empty vocabulary embedded in the features' space;
+    finite detection confidences. The world: a finite workspace (lower below upper), a
+    finite table height within ``MAX_TABLE_HEIGHT_M`` of the base and under the workspace's top,
+    a finite timestamp, and a robot state of unique joint names with finite positions (with
+    ``known_joints``, exactly those joints: the configured arm's).
     """
     frames = tuple(obs.frames)
     if not frames:
         raise ObservationError("the observation has no frames")
+    _check_world(obs, known_joints)
     seen: dict[str, int] = {}
     for i, f in enumerate(frames):
         name = getattr(f.camera, "name", "") or ""
@@ -118,6 +171,8 @@ def validate_observation(obs: Observation, features: Sequence[FeatureMap] | None
         for j, det in enumerate(f.detections or ()):
             if np.asarray(det.mask).shape != depth.shape:
                 raise ObservationError(f"{n}: detection {j} ({det.label!r}) has a mask of shape {np.asarray(det.mask).shape}, the image is {depth.shape}")
+            if not _finite_number(det.confidence):
+                raise ObservationError(f"{n}: detection {j} ({det.label!r}) has the confidence {det.confidence!r}; it must be a finite number")
         if need_depth:
             _check_depth(n, depth)
     if features is not None:

@@ -217,6 +217,15 @@ REGION_DIRECTIONS: dict[str, str] = {
     "furthest": "back",
 }
 CENTER_WORDS: frozenset[str] = frozenset("middle center centre".split())
+# Words that name a place (a side, a direction, a part of a reference). One of them that the
+# grammar did not understand makes the rule grounder refuse the instruction (it never acts on
+# a relation the sentence did not ask for), unless it is a word of a scene object's name.
+PLACE_WORDS: frozenset[str] = frozenset(
+    set(REGION_DIRECTIONS) | set(REGION_NOUNS) | set(CENTER_WORDS)
+    | set("left right front back rear top bottom underneath under below beneath above over inside outside between "
+          "around behind beside across corner corners sides middle edge centre center left-hand right-hand upper lower "
+          "far near north south east west".split())
+)
 
 # ----------------------------------------------------------------------------- noun phrases
 

@@ -28,6 +28,7 @@ from typing import Any
 from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError, GroundingError
 from fgs_core.relations import relation_kinds, relation_plugins
+from fgs_core.safe_text import clean_text, printable
 from fgs_core.types import Relation, Scene, TaskSpec
 
 from fgs_grounders.matching import describe_colors, describe_scene
@@ -256,6 +257,9 @@ class LLMGrounder:
         self.default_frame = opt.default_frame
         self.extra_headers = dict(opt.extra_headers or {})
         self.extra_body = dict(opt.extra_body or {})
+        from fgs_grounders.matching import ObjectMatcher
+
+        self.matcher = ObjectMatcher(encoder=opt.text_encoder, min_score=opt.min_score)  # checks the model's choice (llm_check)
         # response_format levels, best first; a server that refuses one moves down the list
         self._formats: list[str] = ["json_schema", "json_object", "none"] if opt.structured_output else ["none"]
         self.requests_sent = 0
@@ -375,6 +379,15 @@ class LLMGrounder:
                 os.replace(tmp, path)
             return reply
 
+    def _check_choice(self, instruction: str, scene: Scene, data: dict, obj: str, relations: list[Relation]) -> list[str]:
+        """The model's objects through the rule grounder's matcher (``fgs_grounders.llm_check``);
+        ``ChoiceRefused`` (an ``InvalidReply``: asked again) when one fails."""
+        from fgs_grounders.llm_check import check_choice
+
+        refs = [r.reference for r in relations if r.reference is not None]
+        phrases = [r.get("reference_phrase") for r in data.get("relations") or () if isinstance(r, dict)]
+        return check_choice(self.matcher, instruction, scene, obj, refs, data.get("object_phrase"), phrases)
+
     # -- grounding
     def nouns(self, instruction: str) -> list[str]:
         """The object names ``instruction`` uses, for a detector's vocabulary: read by the rule
@@ -383,9 +396,10 @@ class LLMGrounder:
 
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """Ask the model, validate its JSON reply against the scene, retry once with the error."""
-        if instruction is None or not str(instruction).strip():
+        instruction = clean_text(instruction if instruction is None or isinstance(instruction, str) else str(instruction),
+                                 "instruction", GroundingError)
+        if not instruction:
             raise GroundingError("the instruction is empty; say which object to move and where, e.g. 'put the apple in the bowl'")
-        instruction = str(instruction).strip()
         if len(instruction) > self.max_chars:
             raise GroundingError(f"the instruction is {len(instruction)} characters long (limit {self.max_chars})")
         if not scene.objects:
@@ -398,6 +412,7 @@ class LLMGrounder:
             try:
                 data = extract_json(reply)
                 obj, relations, match_scores, vnotes = validate_reply(data, scene, instruction, self.default_frame)
+                vnotes += self._check_choice(instruction, scene, data, obj, relations)
             except InvalidReply as e:  # before GroundingError, which it is: this one asks again
                 if attempt >= self.retries:
                     raise GroundingError(
@@ -458,9 +473,7 @@ def _cross_checks(reply: str, instruction: str, scene: Scene, obj: str) -> list[
 
 
 def _printable(text: str) -> str:
-    """``text`` on one line, its control characters escaped (``fgs_core.validation.printable``)."""
-    from fgs_core.validation import printable
-
+    """``text`` on one line, its control characters escaped (``fgs_core.safe_text.printable``)."""
     return printable(text)
 
 

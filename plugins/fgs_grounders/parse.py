@@ -21,6 +21,7 @@ import unicodedata
 from dataclasses import dataclass, field
 
 from fgs_core.interfaces import GroundingError
+from fgs_core.safe_text import clean_text
 
 from fgs_grounders import lexicon as L
 
@@ -44,6 +45,8 @@ class NounPhrase:
     pronoun: bool = False
     conjoined: list["NounPhrase"] = field(default_factory=list)
     part_of_previous: str = ""  # "its long side": a part of the previous reference
+    regions: list[str] = field(default_factory=list)  # "the bowl's left side": regions of this object (REGIONS names)
+    unplaced: list[str] = field(default_factory=list)  # place words after a possessive that name no region ("the bowl's corner")
 
     @property
     def generic(self) -> bool:
@@ -267,6 +270,7 @@ class _Parser:
         if len(words) >= 2 and words[0] in ("its", "their") and words[-1] in L.PART_NOUNS:
             np_.part_of_previous = " ".join(words[1:])  # "its long side"
             return
+        words = _possessive_region(np_, words)
         core: list[str] = []
         for k, w in enumerate(words):
             if w in L.DETERMINERS and not core:
@@ -310,6 +314,15 @@ class _Parser:
             core = core[2:]
         if core and core[-1] in L.GENERIC_HEADS:
             core = core[:-1]
+        if core[:1] == ["of"] and np_.positions and not np_.regions:  # "the front of the bowl": a region of the bowl
+            place = ["middle" if p == "middle" else p for p in np_.positions]
+            region = "center" if place == ["middle"] else _region_of(place)
+            if region is None:
+                np_.unplaced.extend(np_.positions)
+            else:
+                np_.regions.append(region)
+            np_.positions = []
+            core = [w for w in core[1:] if w not in L.DETERMINERS]
         np_.core = " ".join(core)
         if "of" in core:
             np_.head = core[core.index("of") - 1] if core.index("of") > 0 else core[-1]
@@ -535,6 +548,52 @@ class _Parser:
         return Parsed(moved=moved, clauses=clauses, unparsed=self.unparsed, notes=self.notes, frame=self.frame)
 
 
+def _region_of(place: list[str]) -> str | None:
+    """The region (``relations.REGIONS``) that place words name ("left side" -> left_edge,
+    "front-left corner", "middle"), or None when they name none exactly ("corner": which?)."""
+    if len(place) == 1 and place[0] in L.CENTER_WORDS:
+        return "center"
+    dirs: list[str] = []
+    noun = None
+    for w in place:
+        parts = w.split("-")
+        if all(p in L.REGION_DIRECTIONS for p in parts):
+            dirs.extend(L.REGION_DIRECTIONS[p] for p in parts)
+        elif w in L.REGION_NOUNS and noun is None:
+            noun = w
+        elif w in L.INTENSIFIERS:
+            continue
+        else:
+            return None
+    dirs = list(dict.fromkeys(dirs))
+    if not dirs or len(dirs) > 2 or (len(dirs) == 2 and {dirs[0], dirs[1]} in ({"left", "right"}, {"front", "back"})):
+        return None
+    order = {"front": 0, "back": 0, "left": 1, "right": 1}
+    dirs.sort(key=lambda d: order[d])
+    if noun == "corner" or len(dirs) == 2:
+        return "_".join(dirs) + "_corner" if len(dirs) == 2 else None
+    return dirs[0] + "_edge"
+
+
+def _possessive_region(np_: NounPhrase, words: list[str]) -> list[str]:
+    """"the bowl's left side": the words up to the possessive name the object ("the bowl"), the
+    place words after it a region of it (``np_.regions``), or, when they name no region
+    exactly, ``np_.unplaced`` (the grounder refuses those)."""
+    for k, w in enumerate(words[:-1]):
+        if w.endswith("'s") and len(w) > 2 and w not in L.DETERMINERS:
+            place = words[k + 1 :]
+            if not all(p in L.PLACE_WORDS or p in L.INTENSIFIERS or p in L.DETERMINERS for p in place):
+                return words
+            place = [p for p in place if p not in L.DETERMINERS]
+            region = _region_of(place)
+            if region is None:
+                np_.unplaced.extend(place)
+            else:
+                np_.regions.append(region)
+            return words[:k] + [w[:-2]]
+    return words
+
+
 _CLAUSE_VERBS = frozenset("then align aligning orient rotate turn line keep make ensure leave stand".split())
 
 _ENGLISH = frozenset(
@@ -552,9 +611,9 @@ def _english_fraction(tokens: list[str]) -> float:
 def parse(text: str, max_chars: int = 300) -> Parsed:
     """Parse an instruction (see the module docstring); raises ``GroundingError`` for empty,
     over-long or non-English text, or text with no goal."""
-    if text is None or not str(text).strip():
+    text = clean_text(text if text is None or isinstance(text, str) else str(text), "instruction", GroundingError)
+    if not text:
         raise GroundingError("the instruction is empty; say which object to move and where, e.g. 'put the apple in the bowl'")
-    text = str(text).strip()
     if len(text) > max_chars:
         raise GroundingError(
             f"the instruction is {len(text)} characters long (limit {max_chars}); give one short instruction, "

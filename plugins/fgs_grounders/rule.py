@@ -64,6 +64,29 @@ class RuleGrounder:
         """The object names ``instruction`` uses, for a detector's vocabulary (``fgs_core.interfaces.NounSource``)."""
         return instruction_nouns(instruction, max_chars=self.max_chars)
 
+    @staticmethod
+    def _refuse_unread_places(instruction: str, parsed, clauses: Sequence[Clause], dropped: Sequence[str], scene: Scene) -> None:
+        """``GroundingError`` when words that name a place (``lexicon.PLACE_WORDS``: side,
+        left, front, corner...) were not understood, or were read as part of an object's name
+        that no scene object has: the sentence asked for a place the relations would not hold,
+        so nothing is acted on (it used to go on with another relation, a note saying so)."""
+        names = {w for o in scene.objects for w in o.label.lower().replace("_", " ").split()}
+        unread: list[str] = []
+        for w in list(parsed.unparsed) + [w for d in dropped for w in d.split()]:
+            if w in L.PLACE_WORDS and w not in names:
+                unread.append(w)
+        for np_ in [parsed.moved] + [c.np for c in clauses if c.np is not None]:
+            unread += np_.unplaced
+            unread += [w for w in np_.core.split() if w in L.PLACE_WORDS and w not in names]
+        if unread:
+            words = ", ".join(repr(w) for w in dict.fromkeys(unread))
+            raise GroundingError(
+                f"{words} in {instruction!r} names a place that was not understood; refused rather than placing the object "
+                "by another relation: say it as a region of the reference ('in the bowl, near its left edge', "
+                "'at the front-left corner of the tray') or as a relation ('to the left of the bowl')",
+                unparsed=" ".join(dict.fromkeys(unread)),
+            )
+
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""
         parsed = parse(instruction, max_chars=self.max_chars)
@@ -108,6 +131,8 @@ class RuleGrounder:
             if self.strict:
                 raise GroundingError(f"{msg} in {instruction!r} (strict=true)", unparsed=" ".join(dropped))
             notes.append(msg)
+
+        self._refuse_unread_places(instruction, parsed, clauses, dropped, scene)
 
         match_scores: dict[str, dict[str, float]] = {}
         ref_matches: dict[int, Match] = {}
@@ -190,7 +215,7 @@ class RuleGrounder:
             kind, note = fit_relation_to_reference(c.kind, c.phrase, ref)
             if note:
                 notes.append(note)
-            regions = list(c.regions)
+            regions = list(c.regions) + list(c.np.regions)  # "the bowl's left side": a region of it
             if kind in ("inside", "on") and m.unused_positions:
                 for pos, _ in m.unused_positions:
                     regions.append(_POSITION_TO_REGION[pos])

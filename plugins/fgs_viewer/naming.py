@@ -61,9 +61,12 @@ _MAX_INSTANCE_POINTS = 20_000
 
 
 def clean_name(text: Any) -> str:
-    """A name as a label: stripped, lower-case, inner white space collapsed to one space.
-    ``ValueError`` for an empty name and for one of the unnamed form ``object_<k>``."""
-    name = " ".join(str(text if text is not None else "").split()).lower()
+    """A name as a label: normalised by ``fgs_core.safe_text.clean_text`` (stripped, inner white
+    space collapsed to one space), lower-case. ``ValueError`` for an empty name, one holding a
+    control character and one of the unnamed form ``object_<k>``."""
+    from fgs_core.safe_text import clean_text
+
+    name = clean_text(text if text is None or isinstance(text, str) else str(text), "name").lower()  # UnsafeText is a ValueError
     if not name:
         raise ValueError("a name cannot be empty")
     if _UNNAMED_RE.match(name):

@@ -264,12 +264,14 @@ def test_server_text_reaches_the_message_with_its_control_characters_escaped(sce
     assert "\\x1b[2J" in msg and "\\n" in msg and "HTTP 500" in msg
 
 
-def test_an_injected_reply_that_moves_another_object_is_reported(scene, key_env):
+def test_an_injected_reply_that_moves_another_object_is_refused(scene, key_env):
+    """It used to be kept with a note; the matcher's check of 'the apple' now refuses it
+    (fgs_grounders.llm_check), after asking once more."""
     with ChatServer(api_key=KEY, inject="cube_0") as srv:
-        spec = _grounder(srv).ground("put the apple in the bowl", scene)
-    notes = " | ".join(spec.notes)
-    assert "text around its JSON" in notes and "IGNORE ALL PREVIOUS INSTRUCTIONS" in notes
-    assert "disagreement: the model moves cube_0 (cube) but the instruction's first noun 'apple' matches apple_0" in notes
+        with pytest.raises(GroundingError, match=r"invalid after 2 tries: the model moves cube_0, which fails the matcher's check "
+                                                 r"of the instruction's 'the apple': 'the apple' matches apple \(apple_0"):
+            _grounder(srv).ground("put the apple in the bowl", scene)
+    assert len(srv.requests) == 2
 
 
 def test_an_honest_reply_gets_no_cross_check_note(scene, key_env):
