@@ -103,7 +103,13 @@ def parse_endpoint(url: object) -> Endpoint:
         raise BadURL(f"must be an http(s) URL such as http://127.0.0.1:11434/v1, got {url!r}")
     if any(not ch.isprintable() or ch.isspace() for ch in url):
         raise BadURL("holds white space or control characters")
-    u = urllib.parse.urlsplit(url)
+    if not url.isascii():
+        raise BadURL("holds characters outside ASCII; percent-encode them (and write a host name in its xn-- form)")
+    try:
+        u = urllib.parse.urlsplit(url)
+        u.hostname, u.username, u.password  # noqa: B018 - each may raise on a malformed netloc
+    except ValueError as exc:
+        raise BadURL(f"cannot be parsed ({exc})") from None
     scheme = u.scheme.lower()
     if scheme not in ("http", "https"):
         raise BadURL(f"must be an http(s) URL such as http://127.0.0.1:11434/v1, got scheme {u.scheme or '(none)'!r}")
@@ -191,7 +197,7 @@ def _exchange(ep: Endpoint, body: bytes, headers: Mapping[str, str], deadline: f
                 target = resp.getheader("Location") or ""
                 try:
                     new = parse_endpoint(urllib.parse.urljoin(ep.url, target))
-                except BadURL as exc:
+                except (BadURL, ValueError) as exc:
                     raise RedirectRefused(status, target, f"a redirect to an unusable URL ({exc}), refused") from None
                 if new.origin != ep.origin:
                     raise RedirectRefused(status, target, "another origin, refused so that the key is never sent there")
@@ -206,7 +212,7 @@ def _exchange(ep: Endpoint, body: bytes, headers: Mapping[str, str], deadline: f
             raise Timeout from None
         except HTTPBoundsError:
             raise
-        except (OSError, http.client.HTTPException) as exc:
+        except (OSError, http.client.HTTPException, ValueError) as exc:  # ValueError: a header or URL http.client cannot encode
             raise Broken(f"{type(exc).__name__}: {exc}") from None
         finally:
             conn.close()

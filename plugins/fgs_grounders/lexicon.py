@@ -227,6 +227,11 @@ PLACE_WORDS: frozenset[str] = frozenset(
           "far near north south east west".split())
 )
 
+
+def is_place_word(word: str) -> bool:
+    """A word of ``PLACE_WORDS``, or a hyphenated compound of them ("back-left")."""
+    return word in PLACE_WORDS or ("-" in word and all(p in PLACE_WORDS for p in word.split("-")))
+
 # ----------------------------------------------------------------------------- noun phrases
 
 DETERMINERS: frozenset[str] = frozenset("the a an this that my your our its some any one's".split())

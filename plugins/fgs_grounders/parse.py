@@ -582,7 +582,7 @@ def _possessive_region(np_: NounPhrase, words: list[str]) -> list[str]:
     for k, w in enumerate(words[:-1]):
         if w.endswith("'s") and len(w) > 2 and w not in L.DETERMINERS:
             place = words[k + 1 :]
-            if not all(p in L.PLACE_WORDS or p in L.INTENSIFIERS or p in L.DETERMINERS for p in place):
+            if not all(L.is_place_word(p) or p in L.INTENSIFIERS or p in L.DETERMINERS for p in place):
                 return words
             place = [p for p in place if p not in L.DETERMINERS]
             region = _region_of(place)

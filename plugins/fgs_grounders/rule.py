@@ -73,11 +73,11 @@ class RuleGrounder:
         names = {w for o in scene.objects for w in o.label.lower().replace("_", " ").split()}
         unread: list[str] = []
         for w in list(parsed.unparsed) + [w for d in dropped for w in d.split()]:
-            if w in L.PLACE_WORDS and w not in names:
+            if L.is_place_word(w) and w not in names:
                 unread.append(w)
         for np_ in [parsed.moved] + [c.np for c in clauses if c.np is not None]:
             unread += np_.unplaced
-            unread += [w for w in np_.core.split() if w in L.PLACE_WORDS and w not in names]
+            unread += [w for w in np_.core.split() if L.is_place_word(w) and w not in names]
         if unread:
             words = ", ".join(repr(w) for w in dict.fromkeys(unread))
             raise GroundingError(

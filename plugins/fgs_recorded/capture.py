@@ -70,6 +70,9 @@ MANIFEST = "capture.json"
 DEFAULT_WORKSPACE = Bounds(lower=np.array([0.1, -0.5, -0.05]), upper=np.array([0.95, 0.5, 0.6]))
 # A tabletop camera sees its scene from about 0.1 m to 4 m; outside this the unit is suspect.
 PLAUSIBLE_DEPTH_M = (0.1, 4.0)
+# The most pixels an image of a capture may have (its header is read first: a PNG that claims
+# more is refused before it is decoded). 50 MP is above any RGB-D camera's 8K colour stream.
+MAX_IMAGE_PIXELS = 50_000_000
 
 
 class ObservationWarning(UserWarning):
@@ -79,14 +82,39 @@ class ObservationWarning(UserWarning):
 # --------------------------------------------------------------------------- images
 
 
-def read_rgb(path: str, what: str = "rgb") -> np.ndarray:
-    """An (H,W,3) uint8 image from a PNG/JPEG file; ``ObservationError`` naming the file."""
+def _open_image(path: str, what: str, kind: str, shape: tuple[int, int] | None = None):
+    """The image at ``path`` opened lazily (nothing decoded yet), its header checked: at most
+    ``MAX_IMAGE_PIXELS``, and ``shape`` (H, W) when given (a mask must be its image's size);
+    ``ObservationError`` naming the file otherwise. Every image of a capture is opened here."""
+    import warnings as _w
+
     from PIL import Image
 
     if not os.path.isfile(path):
-        raise ObservationError(f"{what}: the colour image {path!r} does not exist")
+        raise ObservationError(f"{what}: the {kind} {path!r} does not exist")
     try:
-        with Image.open(path) as im:
+        with _w.catch_warnings():
+            _w.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(path)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise ObservationError(f"{what}: the {kind} {path!r} claims too many pixels ({exc}); refused before decoding") from None
+    except Exception as exc:  # not an image (PIL's UnidentifiedImageError is an OSError), truncated, ...
+        raise ObservationError(f"{what}: cannot read the {kind} {path!r} as an image: {type(exc).__name__}") from None
+    W, H = im.size
+    if W * H > MAX_IMAGE_PIXELS:
+        im.close()
+        raise ObservationError(f"{what}: the {kind} {path!r} claims {W}x{H} pixels, above {MAX_IMAGE_PIXELS}; refused before decoding")
+    if shape is not None and (H, W) != tuple(shape):
+        im.close()
+        raise ObservationError(f"{what}: the {kind} {path!r} is {W}x{H} (WxH), the image is {shape[1]}x{shape[0]}")
+    return im
+
+
+def read_rgb(path: str, what: str = "rgb") -> np.ndarray:
+    """An (H,W,3) uint8 image from a PNG/JPEG file; ``ObservationError`` naming the file."""
+    im = _open_image(path, what, "colour image")
+    try:
+        with im:
             if im.mode in ("I;16", "I;16B", "I", "F"):
                 raise ObservationError(f"{what}: {path!r} is a {im.mode} (16/32-bit) image; a colour image must be 8-bit RGB")
             return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
@@ -124,8 +152,9 @@ def read_depth(path: str, scale: float, what: str = "depth") -> np.ndarray:
         return np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise ObservationError(f"{what}: depth_scale must be a positive number of metres per unit, got {scale!r}")
+    im = _open_image(path, what, "depth image")
     try:
-        with Image.open(path) as im:
+        with im:
             mode = im.mode
             raw = np.asarray(im)
     except Exception as exc:
@@ -154,14 +183,11 @@ def inside_folder(root: str, rel: object, what: str) -> str:
 
 
 def _read_mask(path: str, shape: tuple[int, int], what: str) -> np.ndarray:
-    from PIL import Image
-
-    if not os.path.isfile(path):
-        raise ObservationError(f"{what}: the mask {path!r} does not exist")
+    im = _open_image(path, what, "mask", shape)  # its header's size is checked before it is decoded
     try:
-        with Image.open(path) as im:
+        with im:
             m = np.asarray(im.convert("L")) > 0
-    except (OSError, ValueError) as exc:  # not an image (PIL's UnidentifiedImageError is an OSError)
+    except Exception as exc:  # a truncated or corrupt image
         raise ObservationError(f"{what}: cannot read the mask {path!r} as an image: {type(exc).__name__}") from None
     if m.shape != shape:
         raise ObservationError(f"{what}: the mask {path!r} is {m.shape[1]}x{m.shape[0]} (WxH), the image is {shape[1]}x{shape[0]}")
@@ -388,6 +414,17 @@ def _bounds(d: Any, what: str) -> Bounds:
     return Bounds(lower=lo, upper=hi)
 
 
+def _validated(obs: Observation, source: str) -> None:
+    """``fgs_core.validation.validate_observation`` on what a reader built (depth is checked
+    later, by the representation): its error names the file."""
+    from fgs_core.validation import validate_observation
+
+    try:
+        validate_observation(obs, need_depth=False)
+    except ObservationError as exc:
+        raise ObservationError(f"{source}: {exc}") from None
+
+
 def one_line_errors(reader: Callable[..., Observation]) -> Callable[..., Observation]:
     """Wrap a reader ``reader(path, options)`` so that a value of a kind no check foresaw (a
     mapping where a number belongs) is still one ``ObservationError`` line naming the file."""
@@ -421,10 +458,11 @@ def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observa
     if manifest_path is None:
         raise ObservationError(f"{path!r} is not a capture folder: it has no {MANIFEST}")
     root = os.path.dirname(os.path.abspath(manifest_path))
+    inside_folder(root, MANIFEST, manifest_path)  # a capture.json that is a link out of its folder is refused too
     try:
         with open(manifest_path) as fh:
             m = json.load(fh)
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise ObservationError(f"{manifest_path}: not valid JSON ({exc})") from None
     if not isinstance(m, dict):
         raise ObservationError(f"{manifest_path}: must hold a JSON object")
@@ -496,9 +534,7 @@ def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observa
         }
     )
     frames_t = tuple(frames)
-    if opts.get("check_depth", True):
-        meta["warnings"] = check_depth_plausible(frames_t, workspace, manifest_path)
-    return Observation(
+    obs = Observation(
         frames=frames_t,
         robot=robot,
         workspace=workspace,
@@ -506,3 +542,7 @@ def read_capture(path: str, options: Mapping[str, Any] | None = None) -> Observa
         table_height=float(m.get("table_height", 0.0) or 0.0),
         metadata=meta,
     )
+    _validated(obs, manifest_path)
+    if opts.get("check_depth", True):
+        meta["warnings"] = check_depth_plausible(frames_t, workspace, manifest_path)
+    return obs

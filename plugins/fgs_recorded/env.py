@@ -57,6 +57,14 @@ class RecordedEnv:
             from fgs_recorded.loaders import load_observation
 
             obs = load_observation(self.path, self.options)
+            if obs.robot is not None and self.robot_cfg.get("arm_joints"):  # the capture's joint state must be the configured arm's
+                from fgs_core.interfaces import ObservationError
+                from fgs_core.validation import validate_observation
+
+                try:
+                    validate_observation(obs, need_depth=False, known_joints=[str(j) for j in self.robot_cfg["arm_joints"]])
+                except ObservationError as exc:
+                    raise ObservationError(f"{self.path}: {exc}") from None
             if obs.robot is None and self.robot_cfg.get("home") is not None:
                 names = tuple(self.robot_cfg.get("arm_joints") or ())
                 home = np.asarray(self.robot_cfg["home"], dtype=float)

@@ -31,6 +31,7 @@ from fgs_recorded.capture import (
     one_line_errors,
     ObservationWarning,
     _bounds,
+    _validated,
     check_depth_plausible,
     check_rigid,
     read_depth,
@@ -65,6 +66,7 @@ def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Obse
     if manifest is None:
         raise ObservationError(f"{path!r} is not a nerfstudio dataset: no {MANIFEST} with a \"frames\" list")
     root = os.path.dirname(os.path.abspath(manifest))
+    inside_folder(root, os.path.basename(manifest), manifest)  # a manifest that is a link out of its folder is refused
     with open(manifest) as fh:
         data = json.load(fh)
     ext = data.get("fgs") or {}
@@ -136,9 +138,11 @@ def read_nerfstudio(path: str, options: Mapping[str, Any] | None = None) -> Obse
         "depth_scale": scale,
     }
     frames_t = tuple(frames)
+    obs = Observation(frames=frames_t, robot=robot, workspace=workspace, table_height=float(ext.get("table_height", 0.0) or 0.0), metadata=meta)
+    _validated(obs, manifest)
     if opts.get("check_depth", True):
         meta["warnings"] = check_depth_plausible(frames_t, workspace, manifest)
-    return Observation(frames=frames_t, robot=robot, workspace=workspace, table_height=float(ext.get("table_height", 0.0) or 0.0), metadata=meta)
+    return obs
 
 
 def write_nerfstudio(obs: Observation, folder: str, *, depth_scale: float = 0.001, instruction: str | None = None) -> str:

@@ -571,6 +571,10 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     _check_goal_fits_workspace(ctx, tg["relation"], rel_params, by_name[tg["reference"]].placement, lower, upper)
     if by_name[tg["object"]].role != "manipulated":
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
+    others = [o.name for o in all_objects if o.role == "manipulated" and o.name != tg["object"]]
+    if others:  # the episode moves target.object only; another "manipulated" object would never be judged
+        raise ctx.error("objects", f"{', '.join(repr(n) for n in [tg['object'], *others])} all have role 'manipulated'; a task "
+                                   "moves one object (target.object): give the others role 'reference' or 'distractor'")
     if by_name[tg["reference"]].role == "distractor":
         raise ctx.error("target.reference", f"{tg['reference']!r} is a distractor; give it role 'reference'")
     region = ctx.check_fields(tg["region"] or {}, "target.region", (), REGION_FIELDS)

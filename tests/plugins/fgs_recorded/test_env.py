@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
-from synth import make_observation  # noqa: E402
+from synth import JOINTS, make_observation  # noqa: E402
 
 from fgs_core.hookspecs import hookimpl  # noqa: E402
 from fgs_core.interfaces import ConfigError, ObservationError  # noqa: E402
@@ -21,7 +21,7 @@ from fgs_recorded.capture import write_capture  # noqa: E402
 from fgs_recorded.env import ExecutionRefused, RecordedEnv  # noqa: E402
 from fgs_recorded.loaders import load_observation  # noqa: E402
 
-ROBOT = {"arm_joints": ["a", "b", "c", "d", "e", "f"], "home": [0.0, -1.0, 1.0, -1.0, -1.0, 0.0]}
+ROBOT = {"arm_joints": list(JOINTS), "home": [0.0, -1.0, 1.0, -1.0, -1.0, 0.0]}
 
 
 @pytest.fixture(scope="module")
