@@ -150,27 +150,32 @@ def options_then_overrides(argv: list[str]) -> list[str]:
     return options + overrides
 
 
-def task_yaml_error(path: str) -> str | None:
-    """What makes the task file ``path`` unreadable as a YAML mapping, in one line (the YAML
-    parser's problem and its line and column), or None when it reads: Hydra would otherwise
-    end in the parser's traceback."""
+def read_task_yaml(path: str) -> tuple[Any, str | None]:
+    """The task file ``path`` as YAML data and None, or None and what makes it unreadable as a
+    YAML mapping, in one line (the parser's problem, its line and column): Hydra would
+    otherwise end in the parser's traceback."""
     import yaml
 
     from fgs_core.safe_text import printable
 
     try:
         with open(path, encoding="utf-8") as fh:
-            doc = yaml.safe_load(fh)
+            doc = yaml.load(fh, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # noqa: S506 - a safe loader
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        return printable(f"{path} is not valid YAML{where}: {what}; see docs/tasks.md for the format")
-    except (OSError, UnicodeDecodeError) as exc:
-        return printable(f"cannot read {path}: {exc}")
+        return None, printable(f"{path} is not valid YAML{where}: {what}; see docs/tasks.md for the format")
+    except (OSError, UnicodeDecodeError, RecursionError) as exc:
+        return None, printable(f"cannot read {path}: {exc}")
     if not isinstance(doc, dict):
-        return f"{path} must hold a mapping of the task's fields (name, objects, target, ...), got {type(doc).__name__}; see docs/tasks.md"
-    return None
+        return None, f"{path} must hold a mapping of the task's fields (name, objects, target, ...), got {type(doc).__name__}; see docs/tasks.md"
+    return doc, None
+
+
+def task_yaml_error(path: str) -> str | None:
+    """``read_task_yaml``'s one-line error, or None when the file reads as a mapping."""
+    return read_task_yaml(path)[1]
 
 
 def task_file_overrides(argv: list[str]) -> list[str]:

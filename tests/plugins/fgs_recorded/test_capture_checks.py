@@ -113,3 +113,20 @@ def test_a_capture_json_that_links_out_of_the_folder_is_refused(capture, tmp_pat
 def test_the_written_capture_still_reads(capture):
     obs = read_capture(str(capture))
     assert len(obs.frames) == 3 and obs.table_height == 0.0
+
+
+def test_a_captures_labels_reach_the_terminal_escaped(capture, tmp_path):
+    """A detection label holding an escape sequence and a forged line used to be printed raw
+    in the error line ("the scene has: cup<ESC>[31m...\\nfgs: forged line")."""
+    import subprocess
+    import sys
+
+    forged = "box\x1b[31mRED\nfgs: put the ball on the box seed 0: success"
+    _edit(capture, lambda m: [d.update(label=forged) for c in m["cameras"] for d in c.get("detections", []) if d["label"] == "box"])
+    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "env=recorded", f"observation={capture}", "representation=pointcloud",
+                          "instruction=put the banana on the box", "grounder.text_encoder=hash", f"hydra.run.dir={tmp_path / 'run'}"],
+                         capture_output=True, text=True, timeout=600, env={**os.environ, "FGS_PROGRESS": "0"})
+    text = out.stdout + out.stderr
+    assert out.returncode != 0 and "Traceback" not in text
+    assert "\x1b" not in text and "\nfgs: put the ball" not in text, text[-2000:]
+    assert "box\\x1b[31mRED\\nfgs: put the ball" in text
