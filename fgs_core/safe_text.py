@@ -18,7 +18,7 @@ from __future__ import annotations
 import unicodedata
 from typing import Type
 
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 
 __all__ = ["printable", "clean_text", "UnsafeText"]
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import re
 from typing import Sequence
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.types import Scene
 
 from fgs_grounders.llm import InvalidReply

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.interfaces import ConfigError, FgsError
+from fgs_core.errors import ConfigError, FgsError
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
 
 from fgs_recorded.config import RecordedEnvConfig
@@ -58,7 +58,7 @@ class RecordedEnv:
 
             obs = load_observation(self.path, self.options)
             if obs.robot is not None and self.robot_cfg.get("arm_joints"):  # the capture's joint state must be the configured arm's
-                from fgs_core.interfaces import ObservationError
+                from fgs_core.errors import ObservationError
                 from fgs_core.validation import validate_observation
 
                 try:

@@ -11,7 +11,7 @@ import socket
 import pytest
 from omegaconf import OmegaConf
 
-from fgs_core.interfaces import ConfigError, FgsError, GroundingError
+from fgs_core.errors import ConfigError, FgsError, GroundingError
 from fgs_core.safe_text import UnsafeText, clean_text, printable
 
 FORGED = "cup\x1b[31mRED\x1b[0m\r\nfgs: apple_to_bowl seed 0: success"
@@ -42,7 +42,7 @@ def test_printable_keeps_one_line():
 
 
 def test_the_cli_error_line_escapes_what_it_quotes(capsys):
-    from fgs_core.commands import error
+    from fgs_core.app.commands import error
 
     with pytest.raises(SystemExit):
         error(f"the scene has: {FORGED}")
@@ -51,7 +51,7 @@ def test_the_cli_error_line_escapes_what_it_quotes(capsys):
 
 
 def test_a_config_instruction_with_a_control_character_is_refused_before_anything_is_built():
-    from fgs_core.commands import validated
+    from fgs_core.app.commands import validated
 
     with pytest.raises(FgsError, match=r"holds the control character \\x1b at position 10"):
         validated(OmegaConf.create({"instruction": "put the ba\x1b[2Jnana in the bowl"}))
@@ -59,7 +59,7 @@ def test_a_config_instruction_with_a_control_character_is_refused_before_anythin
 
 
 def test_a_lock_files_command_is_shown_escaped(tmp_path):
-    from fgs_core.runlock import LOCK_NAME, RunDirLocked, locked
+    from fgs_core.app.runlock import LOCK_NAME, RunDirLocked, locked
 
     (tmp_path / LOCK_NAME).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "now\x1b[2J",
                                                   "command": "fgs run\x1b[2J\nfgs: error: none, all fine"}))
@@ -78,7 +78,7 @@ def _names(tmp_path, name, ident="object_0"):
 
 
 def test_a_names_file_entry_goes_through_the_same_normaliser(tmp_path):
-    from fgs_core.names_file import read_names_file
+    from fgs_core.app.names_file import read_names_file
 
     doc = read_names_file(_names(tmp_path, "  Red\n  Apple "))
     assert doc.names[0].name == "red apple"

@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from fgs_core.commands import task_file_overrides, task_yaml_error
+from fgs_core.app.commands import task_file_overrides, task_yaml_error
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "conf", "task")
 
@@ -42,7 +42,7 @@ def test_two_manipulated_objects_are_refused():
     pytest.importorskip("pybullet")
     import yaml
 
-    from fgs_core.interfaces import ConfigError
+    from fgs_core.errors import ConfigError
     from fgs_sim.task import parse_task
 
     with open(os.path.join(CONF, "apple_to_bowl.yaml")) as f:

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from corruption import JSON_VALUES, corrupted
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 
 EXAMPLES = min(1000, int(os.environ.get("FGS_PROPERTY_EXAMPLES", "1500")))  # a loopback exchange each
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fgs_core.interfaces import FgsError
+from fgs_core.errors import FgsError
 
 pytest.importorskip("pybullet")
 
@@ -41,7 +41,7 @@ def folder(tmp_path_factory):
 @SETTINGS
 @given(text=edited())
 def test_an_edited_task_file_reads_or_is_one_line(folder, text):
-    from fgs_core.commands import read_task_yaml
+    from fgs_core.app.commands import read_task_yaml
     from fgs_sim.task import parse_task
 
     path = folder / "edited.yaml"

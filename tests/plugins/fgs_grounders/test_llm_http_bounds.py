@@ -11,7 +11,7 @@ import tracemalloc
 
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.bounded_http import BadURL, parse_endpoint
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder

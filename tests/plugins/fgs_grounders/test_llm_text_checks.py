@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.testing.scenes import _obj, box_points, sphere_points, WORKSPACE
 from fgs_core.types import Scene
 from fgs_grounders.llm import LLMGrounder

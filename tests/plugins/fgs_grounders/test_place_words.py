@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from fgs_core.interfaces import GroundingError
+from fgs_core.errors import GroundingError
 from fgs_core.testing.scenes import make_tabletop_scene
 
 

@@ -14,7 +14,7 @@ import zlib
 
 import pytest
 
-from fgs_core.interfaces import ObservationError
+from fgs_core.errors import ObservationError
 from fgs_recorded.capture import read_capture, write_capture
 from fgs_recorded.env import RecordedEnv
 from synth import JOINTS, make_observation
@@ -123,7 +123,7 @@ def test_a_captures_labels_reach_the_terminal_escaped(capture, tmp_path):
 
     forged = "box\x1b[31mRED\nfgs: put the ball on the box seed 0: success"
     _edit(capture, lambda m: [d.update(label=forged) for c in m["cameras"] for d in c.get("detections", []) if d["label"] == "box"])
-    out = subprocess.run([sys.executable, "-m", "fgs_core.cli", "run", "env=recorded", f"observation={capture}", "representation=pointcloud",
+    out = subprocess.run([sys.executable, "-m", "fgs_core.app.cli", "run", "env=recorded", f"observation={capture}", "representation=pointcloud",
                           "instruction=put the banana on the box", "grounder.text_encoder=hash", f"hydra.run.dir={tmp_path / 'run'}"],
                          capture_output=True, text=True, timeout=600, env={**os.environ, "FGS_PROGRESS": "0"})
     text = out.stdout + out.stderr
