@@ -114,7 +114,9 @@ def _run(argv: list[str]) -> None:
         lines = calibrate(request, load)
     except CalibrationError as exc:
         for line in exc.lines:
-            print(f"fgs: error: {line}", file=sys.stderr)
+            from fgs_core.safe_text import printable
+
+            print(f"fgs: error: {printable(line)}", file=sys.stderr)
         error("nothing was written" + ("" if args.dry_run else f" to {args.capture}"))
     for line in lines:
         print(line)

@@ -432,7 +432,9 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     todo = [o for o in objects if all_objects or str(o.get("label", o["id"])).startswith(UNNAMED_PREFIX)]
     observed = _observed(run_dir)
     if not todo and observed is None:
-        print(f"{run_dir}: every object already has a name ({', '.join(o['id'] for o in objects) or 'none'}); "
+        from fgs_core.safe_text import printable  # ids come from the run directory's episode.json
+
+        print(f"{run_dir}: every object already has a name ({printable(', '.join(str(o['id']) for o in objects)) or 'none'}); "
               "pass --all to rename them", file=out)
         return None
     instances = [ObjectInstance(k, (), view.objects[o["id"]].points, view.objects[o["id"]].colors) for k, o in enumerate(todo)]
@@ -471,5 +473,7 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     listing += [f"{a.id} ({'split off ' + a.source if a.source else 'added'}, {len(a.points)} points)" + (f" = {a.name}" if a.name else "")
                 for a in added]
     listing += [f"{' + '.join(m.ids)} merged" + (f" = {m.name}" if m.name else "") for m in merged]
-    print(f"wrote {path}: {', '.join(listing)}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
+    from fgs_core.safe_text import printable
+
+    print(f"wrote {path}: {printable(', '.join(listing))}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
     return path
