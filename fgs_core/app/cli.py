@@ -33,6 +33,7 @@ from fgs_core.app.commands import (  # noqa: E402
 from fgs_core.errors import FgsError  # noqa: E402
 from fgs_core.hookspecs import Command  # noqa: E402
 from fgs_core.interfaces import KINDS  # noqa: E402
+from fgs_core.safe_text import printable  # noqa: E402
 
 COMMANDS = {
     "run": "Run one episode (observe, forecast, select, plan, execute) and write episode.json, forecast.png, scene.ply.",
@@ -103,7 +104,7 @@ def _task_run(cfg: Any) -> None:
     try:
         with holding(run_dir) as lock:  # a second fgs run into this directory is refused
             if lock.note:
-                print(f"fgs: note: {lock.note}", file=sys.stderr)
+                print(f"fgs: note: {printable(lock.note)}", file=sys.stderr)
             plugins = _save_plugins(run_dir, system)
             components = build_components(_validated(cfg))
             try:
@@ -250,7 +251,7 @@ def _cmd_merge(argv: list[str]) -> None:
         seeds = s["seeds"]
         print(f"{s['dir']}: {s['task']}/{s['variant']} {s['successes']}/{s['trials']} (seeds {seeds[0]}..{seeds[-1]}, from {len(s['merged_from'])} run(s))")
         for note in s.get("notes", []):
-            print(f"  note: {note}")
+            print(f"  note: {printable(note)}")
 
 
 def _plugin_commands() -> dict[str, Command]:

@@ -44,6 +44,7 @@ from fgs_core.interfaces import (
     RobotSurface,
 )
 from fgs_core.registry import PluginSystem, get_plugin_system
+from fgs_core.safe_text import clean_text
 from fgs_core.relations import check_configured_params, primary_relation, with_configured_params
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
@@ -312,6 +313,11 @@ class Episode:
         self.observation = obs
         instruction = self.instruction if self.instruction is not None else self.cfg.get("instruction") or c.env.instruction(int(self.seed))
         result.instruction = str(instruction)
+        try:  # the one normaliser of instructions (fgs_core.safe_text), before detection reads its nouns
+            result.instruction = clean_text(instruction, "instruction", GroundingError)
+        except GroundingError as exc:
+            result.failure_reason, result.error = "grounding", str(exc)
+            return False
         return True
 
     def _detection(self) -> bool:

@@ -25,6 +25,7 @@ import os
 from typing import Any, Callable
 
 from fgs_core.errors import ConfigError
+from fgs_core.safe_text import printable
 
 __all__ = ["record_problem", "summary_problem", "read_records", "scan_records", "read_summary", "read_cache_entry", "Skipped"]
 
@@ -33,13 +34,9 @@ log = logging.getLogger(__name__)
 MAX_LINE = 16 << 20  # a line longer than this is no record fgs wrote (episode records are far smaller)
 
 
-def _printable(text: object) -> str:
-    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text))
-
-
 def _show(v: Any) -> str:
     s = json.dumps(v, default=str) if not isinstance(v, float) or math.isfinite(v) else str(v)
-    return _printable(s if len(s) <= 40 else s[:37] + "...")
+    return printable(s if len(s) <= 40 else s[:37] + "...")
 
 
 def _is_int(v: Any) -> bool:
@@ -184,9 +181,9 @@ def read_records(path: str, warn: bool = True) -> list[dict]:
     if warn:
         for number, why in skipped:
             if why == "torn":
-                log.warning("%s:%d: a torn last line (a write cut short) is left out", _printable(path), number)
+                log.warning("%s:%d: a torn last line (a write cut short) is left out", printable(path), number)
             else:
-                log.warning("%s:%d: skipped, not a trial record: %s", _printable(path), number, why)
+                log.warning("%s:%d: skipped, not a trial record: %s", printable(path), number, why)
     return records
 
 
@@ -196,16 +193,16 @@ def read_summary(path: str) -> dict:
         with open(path, "rb") as f:
             data = f.read(MAX_LINE + 1)
     except OSError as exc:
-        raise ConfigError(f"{_printable(path)}: cannot be read ({exc.strerror or exc})") from None
+        raise ConfigError(f"{printable(path)}: cannot be read ({exc.strerror or exc})") from None
     if len(data) > MAX_LINE:
-        raise ConfigError(f"{_printable(path)}: over {MAX_LINE >> 20} MB, not a summary fgs bench wrote")
+        raise ConfigError(f"{printable(path)}: over {MAX_LINE >> 20} MB, not a summary fgs bench wrote")
     try:
         summary = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:
-        raise ConfigError(f"{_printable(path)}: not JSON ({_printable(exc)}); rerun `fgs bench` in its folder to write it again") from None
+        raise ConfigError(f"{printable(path)}: not JSON ({printable(exc)}); rerun `fgs bench` in its folder to write it again") from None
     problem = summary_problem(summary)
     if problem is not None:
-        raise ConfigError(f"{_printable(path)}: {problem}; rerun `fgs bench` in its folder to write it again, or leave it out")
+        raise ConfigError(f"{printable(path)}: {problem}; rerun `fgs bench` in its folder to write it again, or leave it out")
     return summary
 
 
@@ -220,5 +217,5 @@ def read_cache_entry(path: str, fields: dict[str, type]) -> dict | None:
         entry = None
     if isinstance(entry, dict) and all(isinstance(entry.get(k), t) for k, t in fields.items()):
         return entry
-    log.warning("%s: a cache file that is not an entry (%s); asking again", _printable(path), ", ".join(fields))
+    log.warning("%s: a cache file that is not an entry (%s); asking again", printable(path), ", ".join(fields))
     return None

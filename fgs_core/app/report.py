@@ -18,7 +18,8 @@ import os
 from dataclasses import dataclass
 
 from fgs_core.app.atomic import ensure_folder, replace_with, write_text
-from fgs_core.app.records import _printable, read_summary
+from fgs_core.app.records import read_summary
+from fgs_core.safe_text import printable
 
 PAPER_TABLE = os.path.join(os.path.dirname(__file__), "data", "paper_table1.yaml")
 
@@ -83,7 +84,7 @@ def _overrides(summary_path: str) -> list[str]:
                 import logging
 
                 logging.getLogger(__name__).warning("%s: not a list of overrides (%s); its column is labelled by its variant only",
-                                                    _printable(p), _printable(type(found).__name__))
+                                                    printable(p), printable(type(found).__name__))
                 return []
             return [str(o) for o in found]
     return []

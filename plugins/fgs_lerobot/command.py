@@ -27,11 +27,12 @@ def _add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> None:
+    from fgs_core.safe_text import printable
     from fgs_lerobot.export import export_lerobot
 
     done = export_lerobot(args.dirs, args.out, fps=args.fps, images=not args.no_images)
     for note in done["notes"]:
-        print(f"note: {note}")
+        print(f"note: {printable(note)}")
     skipped = sum(done["skipped"].values())
     why = f" ({', '.join(f'{k}: {v}' for k, v in sorted(done['skipped'].items()))})" if skipped else ""
     print(f"wrote {done['episodes']} episode(s), {done['frames']} frames at {done['fps']} fps, {done['tasks']} task(s), "

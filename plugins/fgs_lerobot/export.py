@@ -48,7 +48,8 @@ import numpy as np
 from fgs_core.app.bench import RESULTS, read_results
 from fgs_core.app.atomic import output_error, write_json
 from fgs_core.errors import ConfigError, FgsError
-from fgs_core.app.records import _printable, record_problem
+from fgs_core.app.records import record_problem
+from fgs_core.safe_text import printable
 
 __all__ = ["CODEBASE_VERSION", "DATASET_EXTRA", "Trial", "find_trials", "executed", "as_executed", "episode_frames", "export_lerobot"]
 
@@ -101,10 +102,10 @@ def find_trials(dirs: list[str]) -> list[Trial]:
                 with open(path, "rb") as f:
                     rec = json.loads(f.read().decode("utf-8"))
             except (OSError, ValueError) as exc:
-                raise ConfigError(f"{_printable(path)}: not a readable episode record ({_printable(exc)}); remove it or rerun that trial") from None
+                raise ConfigError(f"{printable(path)}: not a readable episode record ({printable(exc)}); remove it or rerun that trial") from None
             problem = record_problem(rec)
             if problem is not None:
-                raise ConfigError(f"{_printable(path)}: not an episode record ({problem}); remove it or rerun that trial")
+                raise ConfigError(f"{printable(path)}: not an episode record ({problem}); remove it or rerun that trial")
             found[trial_dir] = Trial(rec, trial_dir, trial_dir)
     return sorted(found.values(), key=lambda t: (str(t.record.get("task", "")), str(t.record.get("variant", "")), int(t.record.get("seed", 0)), t.trial_dir))
 

@@ -607,6 +607,10 @@ def _parse_target(ctx: "_Ctx", target: Any, all_objects: list[ObjectSpec], lower
     _check_goal_fits_workspace(ctx, tg["relation"], rel_params, by_name[tg["reference"]].placement, lower, upper)
     if by_name[tg["object"]].role != "manipulated":
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
+    others = [o.name for o in all_objects if o.role == "manipulated" and o.name != tg["object"]]
+    if others:  # the episode moves target.object only; another "manipulated" object would never be judged
+        raise ctx.error("objects", f"{', '.join(repr(n) for n in [tg['object'], *others])} all have role 'manipulated'; a task "
+                                   "moves one object (target.object): give the others role 'reference' or 'distractor'")
     if by_name[tg["reference"]].role == "distractor":
         raise ctx.error("target.reference", f"{tg['reference']!r} is a distractor; give it role 'reference'")
     return tg, rel_params, _parse_region(ctx, tg["region"], tg["relation"], tg["reference"], by_name[tg["reference"]].shape)
