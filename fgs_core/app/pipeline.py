@@ -195,14 +195,20 @@ class _StageTimer:
 
 
 def _component_name(cfg: Any, kind: str) -> str:
-    """The option chosen for ``kind`` in this Hydra run; outside one, its class name."""
+    """The option chosen for ``kind`` in this Hydra run; outside one (a composed config run as
+    ``Episode(cfg)``), the registered name whose class the node targets, else the class name."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
         return str(HydraConfig.get().runtime.choices.get(kind, ""))
     except Exception:
         node = cfg.get(kind)
-        return str(node.get("_target_", "")).rsplit(".", 1)[-1] if node is not None else ""
+        if node is None:
+            return ""
+        target = str(node.get("_target_", ""))
+        registry = get_plugin_system().registry
+        named = [n for n in registry.names(kind) if registry.get(kind, n).target == target]
+        return named[0] if len(named) == 1 else target.rsplit(".", 1)[-1]
 
 
 class Episode:

@@ -9,17 +9,32 @@ from fgs_core.options import in_range, non_negative, positive
 
 
 @dataclass
-class RuleGrounderConfig:
-    """``grounder=rule``: a grammar-based parser (no language model) with open-vocabulary
-    object matching by text embeddings.
+class MatcherOptions:
+    """The options of the object matcher (``fgs_grounders.matching.ObjectMatcher``) that
+    every grounder shares: ``grounder=rule`` resolves its noun phrases with it, ``grounder=llm``
+    checks the model's choice of objects with it (``fgs_grounders.llm_check``).
 
     ``text_encoder``: ``minilm`` (the packaged all-MiniLM-L6-v2) or ``hash`` (spelling only).
+    ``min_score``: the least match score (cosine similarity) an object needs;
+    ``ambiguity_margin``: two objects closer than this are ambiguous.
     ``pick_best``: on an ambiguous reference, take the best match instead of failing.
     ``confidence_margin``: objects that match a phrase equally well by name are told apart by
     the detector's confidence in that name when the best exceeds the others by this much
     (label scores in [0, 1]; null: never, they are ambiguous).
-    ``min_score``: the least match score (cosine similarity) an object needs;
-    ``ambiguity_margin``: two objects closer than this are ambiguous.
+    """
+
+    text_encoder: str = "minilm"
+    min_score: float = in_range(0.5, 0.0, 1.0)
+    ambiguity_margin: float = non_negative(0.05)
+    pick_best: bool = False
+    confidence_margin: Optional[float] = non_negative(0.15)
+
+
+@dataclass
+class RuleGrounderConfig(MatcherOptions):
+    """``grounder=rule``: a grammar-based parser (no language model) with open-vocabulary
+    object matching by text embeddings (the matcher's options: ``MatcherOptions``).
+
     ``strict``: fail on any word the grammar did not understand (else it is reported in
     ``TaskSpec.notes``). ``default_frame``: the frame of left/right/front/behind (``robot``).
     ``weights``: w_k per relation kind (default 1.0); ``region_weight``: w of a region
@@ -32,10 +47,6 @@ class RuleGrounderConfig:
     """
 
     _target_: str = "fgs_grounders.rule.RuleGrounder"
-    text_encoder: str = "minilm"
-    pick_best: bool = False
-    min_score: float = in_range(0.5, 0.0, 1.0)
-    ambiguity_margin: float = non_negative(0.05)
     strict: bool = False
     max_chars: int = positive(300)
     default_frame: str = "robot"
@@ -43,12 +54,11 @@ class RuleGrounderConfig:
     region_weight: float = non_negative(0.5)
     aliases: Optional[Dict[str, List[str]]] = None
     preload: bool = False
-    confidence_margin: Optional[float] = non_negative(0.15)
     resolve_by_fit: bool = True
 
 
 @dataclass
-class LLMGrounderConfig:
+class LLMGrounderConfig(MatcherOptions):
     """``grounder=llm``: any OpenAI-compatible chat-completions endpoint.
 
     ``base_url`` is the API root (``http://localhost:11434/v1`` for Ollama, ``.../v1`` for vLLM
@@ -60,9 +70,9 @@ class LLMGrounderConfig:
     the validation error. ``cache_dir``: opt-in disk cache of replies keyed by a hash of the
     request (null: no cache). ``timeout_s``: seconds for the whole exchange with the server
     (connecting, sending, every byte of the answer, an error's too). ``max_reply_bytes``: the
-    largest answer accepted, in bytes (a larger one is refused without being read).
-    ``text_encoder``/``min_score``: as for ``grounder=rule``: the matcher that checks the model's
-    choice of objects against the instruction's own noun phrases (``fgs_grounders.llm_check``).
+    largest answer accepted, in bytes (a larger one is refused without being read). The
+    matcher's options (``MatcherOptions``) configure the check of the model's choice of objects
+    against the instruction's own noun phrases (``fgs_grounders.llm_check``).
     """
 
     _target_: str = "fgs_grounders.llm.LLMGrounder"
@@ -79,6 +89,4 @@ class LLMGrounderConfig:
     default_frame: str = "robot"
     extra_headers: Dict[str, str] = field(default_factory=dict)
     extra_body: Dict[str, Any] = field(default_factory=dict)
-    max_reply_bytes: int = 4_000_000
-    text_encoder: str = "minilm"
-    min_score: float = 0.5
+    max_reply_bytes: int = positive(4_000_000)

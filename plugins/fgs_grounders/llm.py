@@ -264,7 +264,8 @@ class LLMGrounder:
         self.extra_body = dict(opt.extra_body or {})
         from fgs_grounders.matching import ObjectMatcher
 
-        self.matcher = ObjectMatcher(encoder=opt.text_encoder, min_score=opt.min_score)  # checks the model's choice (llm_check)
+        self.matcher = ObjectMatcher(encoder=opt.text_encoder, min_score=opt.min_score, margin=opt.ambiguity_margin, pick_best=opt.pick_best,
+                                     confidence_margin=opt.confidence_margin)  # checks the model's choice (llm_check)
         # response_format levels, best first; a server that refuses one moves down the list
         self._formats: list[str] = ["json_schema", "json_object", "none"] if opt.structured_output else ["none"]
         self.requests_sent = 0
