@@ -20,6 +20,10 @@ Written here, into ``context["run_dir"]``:
 * after ``selection`` with no candidate selected, and after ``planning``: ``forecast.png``, the
   ranked candidates drawn from the env's evaluation camera, else the first view
   (``save_images``);
+* after ``planning``: ``forecast.ply``, the chosen forecast (the task-completed scene: the
+  scene with the moved object at the candidate that was planned, else the selected one) in the
+  scene's own format, a standard 3DGS PLY for Gaussians, a point cloud for the point cloud
+  (``save_scene``; ``EpisodeResult.files["forecast_scene"]``);
 * after ``planning`` with a plan that succeeded: the trajectory (``trajectory.csv``/``.json``);
 * after ``execution``: ``after.png`` (as ``before.png``).
 """
@@ -49,6 +53,37 @@ def save_png(image: np.ndarray, run_dir: str, name: str) -> str:
 def _option(context: dict, key: str) -> bool:
     cfg = context.get("config")
     return bool(cfg.get(key, True)) if cfg is not None else True
+
+
+def _export(scene, run_dir: str, name: str) -> bool:
+    """Write ``scene`` as ``run_dir/name`` through a temporary file (never a truncated PLY);
+    False when the scene cannot export."""
+    path = os.path.join(run_dir, name)
+    tmp = os.path.join(run_dir, name[:-4] + ".tmp.ply")
+    try:
+        scene.export(tmp)
+        os.replace(tmp, path)
+        return True
+    except NotImplementedError:
+        return False
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk, write elsewhere "
+                       "(hydra.run.dir=...) or save_scene=false") from None
+
+
+def _forecast_scene(context: dict, forecast) -> None:
+    """``forecast.ply``: the scene with the moved object at the chosen candidate."""
+    if not _option(context, "save_scene") or forecast is None or forecast.selected is None:
+        return
+    cand = forecast.candidates[forecast.selected]
+    try:
+        moved = context["scene"].transform(cand.object_id, cand.T)
+    except NotImplementedError:
+        return
+    if _export(moved, context["run_dir"], "forecast.ply"):
+        context["files"]["forecast_scene"] = "forecast.ply"
 
 
 def _forecast_image(context: dict, forecast) -> None:
@@ -83,23 +118,13 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
             write_observed_points(result, os.path.join(run_dir, "observed.ply"))
             files["observed"] = "observed.ply"
     elif stage == "representation" and _option(context, "save_scene"):
-        path = os.path.join(run_dir, "scene.ply")
-        tmp = os.path.join(run_dir, "scene.tmp.ply")
-        try:
-            result.export(tmp)
-            os.replace(tmp, path)  # never a truncated scene.ply
+        if _export(result, run_dir, "scene.ply"):
             files["scene"] = "scene.ply"
-        except NotImplementedError:
-            pass
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                os.remove(tmp)
-            raise FgsError(f"cannot write {path}: {exc.strerror or exc}; free space on that disk, write elsewhere "
-                           "(hydra.run.dir=...) or save_scene=false") from None
     elif stage == "selection" and result is not None and result.selected is None:
         _forecast_image(context, result)
     elif stage == "planning":
         _forecast_image(context, context["forecast"])
+        _forecast_scene(context, context["forecast"])
         if result is not None and result.ok:
             from fgs_core.trajectory import write_trajectory
 
