@@ -186,7 +186,11 @@ class RelationKind:
     ``max_gap`` parameters, a sector for a directional kind (``placement.band_region``).
     ``holds(state, params)`` is the success test on a simulator's true ``FinalState``; None: a
     simulator cannot judge the kind (a task cannot use it as its goal). ``phrases``: the
-    prepositional phrases ("in the middle of") a rule-based grounder maps to the kind."""
+    prepositional phrases ("in the middle of") a rule-based grounder maps to the kind.
+    ``preference(cand, ref, params, ctx)``: optional, as ``energy``: a smooth (K,) cost (m)
+    among the placements the energy accepts, for the part of the relation a person means
+    (close to the reference and clear of it, for a band); it only ranks (the constraints
+    scorer adds it to E as ``P_<kind>``), never rejects. None: no preference."""
 
     kind: str
     summary: str
@@ -198,6 +202,7 @@ class RelationKind:
     region: RegionFn | None = None
     holds: HoldsFn | None = None
     phrases: tuple[str, ...] = ()
+    preference: EnergyFn | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.kind, str) or not _KIND_NAME.match(self.kind):
@@ -213,7 +218,7 @@ class RelationKind:
         for name, p in self.params.items():
             if not isinstance(p, Param):
                 raise ConfigError(f"relation kind {self.kind!r}: parameter {name!r} must be a fgs_core.relations.Param")
-        for fn_name in ("region", "holds"):
+        for fn_name in ("region", "holds", "preference"):
             fn = getattr(self, fn_name)
             if fn is not None and not callable(fn):
                 raise ConfigError(f"relation kind {self.kind!r}: {fn_name} must be a function or None")

@@ -472,11 +472,20 @@ class TaskSpec:
 class Candidate:
     """A forecast final state: the object ``object_id`` moved by T (4x4, world frame), applied
     to its current primitives: x' = R x + t, covariances R S R^T. ``provenance`` says how it
-    was made (sampler, round, raw parameters)."""
+    was made (sampler, round, raw parameters). T is where the object comes to rest (the region
+    samplers put it on its support); ``provenance["release_m"]`` (m, optional) is how far above
+    that pose it should be let go (``release_transform``)."""
 
     object_id: str
     T: np.ndarray
     provenance: Mapping[str, Any] = field(default_factory=dict)
+
+    def release_transform(self) -> np.ndarray:
+        """T raised by ``provenance["release_m"]`` (0 when absent): the pose to let the object
+        go at, just above its forecast resting pose."""
+        T = np.array(self.T, dtype=float)
+        T[2, 3] += float(dict(self.provenance or {}).get("release_m", 0.0) or 0.0)
+        return T
 
     def to_json(self) -> dict:
         return {"object": self.object_id, "transform": to_jsonable(self.T), "provenance": to_jsonable(dict(self.provenance))}

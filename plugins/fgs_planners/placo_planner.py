@@ -426,7 +426,7 @@ class PlacoPlanner:
         modes = {"pre_grasp": "free", "grasp": "approach_object", "lift": "carry", "pre_place": "carry", "place": "carry", "retreat": "release_object"}
         reasons = []
         for g in grasps:
-            wp = self._waypoints(g, np.asarray(candidate.T, dtype=float))
+            wp = self._waypoints(g, candidate.release_transform())
             q = q0
             try:
                 qs = {}
@@ -487,7 +487,7 @@ class PlacoPlanner:
             msg = _check_rigid(candidate.T)
             if msg:
                 raise PlanFailure("invalid_input", msg)
-            T = np.asarray(candidate.T, dtype=float)
+            T = candidate.release_transform()
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
             obstacles = np.vstack(others) if others else None
             grasps = self._grasps(pts, obstacles, scene)

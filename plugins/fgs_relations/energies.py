@@ -38,6 +38,8 @@ __all__ = [
     "energy_upright",
     "energy_direction",
     "gap",
+    "preference_band",
+    "preference_direction",
 ]
 
 
@@ -142,3 +144,33 @@ def energy_away_from(cand, ref, p, ctx):
     return _relu(p["min_gap"] - gap(cand, ref))
 
 
+
+
+# --------------------------------------------------------------------------- preferences
+# Among the placements a band accepts, a person saying "next to the bowl" or "to the left of
+# the bowl" means close to it and clear of it, not anywhere up to the band's far edge. These
+# smooth costs (m) rank the accepted placements; they never reject (docs/relations.md).
+
+
+def preference_band(cand, ref, p, ctx):
+    """``near``/``next_to``: ``prefer_weight`` * |gap - ``prefer_gap``|; 0 with ``side`` set
+    (an anchor distance says where already)."""
+    if p["side"] is not None or not p["prefer_weight"]:
+        return np.zeros(len(cand))
+    return p["prefer_weight"] * np.abs(gap(cand, ref) - p["prefer_gap"])
+
+
+def preference_direction(kind):
+    """A directional kind's preference: ``prefer_weight`` * (|gap along the direction -
+    ``prefer_gap``| + ``prefer_lateral`` * the sideways offset): close, clear, and straight
+    along the direction from the reference."""
+    def fn(cand, ref, p, ctx):
+        if not p["prefer_weight"]:
+            return np.zeros(len(cand))
+        fwd, left = frame_axes(p["frame"], ctx.scene, p, ctx.base_yaw)
+        a = _direction_of(kind, fwd, left)
+        g, lateral, _ = directional_offsets(cand.polygon, object_geometry(ref).polygon, a)
+        return p["prefer_weight"] * (np.abs(g - p["prefer_gap"]) + p["prefer_lateral"] * lateral)
+
+    fn.__name__ = f"preference_{kind}"
+    return fn

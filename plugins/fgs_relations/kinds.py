@@ -28,13 +28,18 @@ def _aligned_region(scene, relation, obj, params, options):
     return band_region(scene, relation, obj, params, options, min_gap=0.0, max_gap=0.08)
 
 
-def _band_params(max_gap: float) -> dict[str, Param]:
+_PREFER_WEIGHT = Param(0.5, "-", "weight of the preference for the preferred gap (ranks accepted placements only; 0: none)")
+
+
+def _band_params(max_gap: float, prefer_gap: float) -> dict[str, Param]:
     return {
         "min_gap": Param(0.0, "m", "smallest clearance to the reference (or distance to the side anchor)"),
         "max_gap": Param(max_gap, "m", "largest clearance to the reference (or distance to the side anchor)"),
         "side": Param(None, "-", "optional anchor on the reference: left, right, front, back or center"),
         "side_fraction": Param(0.8, "fraction", "how far from the reference's centre towards its edge the anchor lies"),
         "frame": _FRAME,
+        "prefer_gap": Param(prefer_gap, "m", "the clearance a person means: close to the reference, clear of it"),
+        "prefer_weight": _PREFER_WEIGHT,
     }
 
 
@@ -59,9 +64,9 @@ def first_party_kinds() -> list[RelationKind]:
             support="on", holds=holds_on,
         ),
         RelationKind("near", "a clearance band to the reference, or closeness to a side of it", E.energy_near,
-                     params=_band_params(0.08), holds=holds_band),
-        RelationKind("next_to", "a tight clearance band to the reference", E.energy_next_to, params=_band_params(0.04),
-                     holds=holds_band),
+                     params=_band_params(0.08, 0.02), holds=holds_band, preference=E.preference_band),
+        RelationKind("next_to", "a tight clearance band to the reference", E.energy_next_to, params=_band_params(0.04, 0.015),
+                     holds=holds_band, preference=E.preference_band),
         RelationKind(
             "away_from", "keep-out: at least min_gap of clearance from the reference", E.energy_away_from,
             params={"min_gap": Param(0.10, "m", "smallest clearance to the reference")}, region=_away_region,
@@ -91,9 +96,13 @@ def first_party_kinds() -> list[RelationKind]:
                     "max_gap": Param(0.20, "m", "largest clearance along the direction"),
                     "lateral_slack": Param(0.03, "m", "allowed sideways offset beyond the reference's half width"),
                     "frame": _FRAME,
+                    "prefer_gap": Param(0.02, "m", "the clearance along the direction a person means: close, clear of the reference"),
+                    "prefer_lateral": Param(0.5, "-", "weight of the sideways offset in the preference (straight along the direction)"),
+                    "prefer_weight": _PREFER_WEIGHT,
                 },
                 direction=side,
                 holds=holds_direction(side),
+                preference=E.preference_direction(kind),
             )
         )
     order = ["inside", "on", "near", "next_to", *DIRECTIONAL, "aligned_with", "upright", "away_from"]

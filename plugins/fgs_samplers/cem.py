@@ -104,7 +104,7 @@ class CemSampler(RegionSampler):
         self.last_history = []
         n_elite = max(2, int(math.ceil(self.elite_fraction * n)))
         for r in range(self.rounds):
-            cands = make_candidates(task, obj, region, xy, yaw, self.name)
+            cands = make_candidates(task, obj, region, xy, yaw, self.name, release=self.clearance)
             keys = self._rank_keys(self.scorer.score(scene, task, cands))
             all_xy.append(xy)
             all_yaw.append(yaw)
@@ -130,5 +130,5 @@ class CemSampler(RegionSampler):
         best = np.argsort(P_key, kind="stable")[:n]
         return make_candidates(
             task, obj, region, P_xy[best], P_yaw[best], self.name,
-            extra={"round": P_round[best].tolist(), "cem_score": P_key[best].tolist()},
+            extra={"round": P_round[best].tolist(), "cem_score": P_key[best].tolist()}, release=self.clearance,
         )

@@ -154,7 +154,8 @@ class FreeSpaceSampler(RegionSampler):
             pick = pick[np.arange(n) % len(pick)]
         return make_candidates(task, obj, region, XY[pick], YAW[pick], self.name,
                                extra={"free": [int(i) in level_of for i in pick],
-                                      "clearance_m": [level_of.get(int(i)) for i in pick], "free_found": int(len(good))})
+                                      "clearance_m": [level_of.get(int(i)) for i in pick], "free_found": int(len(good))},
+                               release=self.clearance)
 
 
 def _excluded(region) -> list[str]:

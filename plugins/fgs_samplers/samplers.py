@@ -33,14 +33,20 @@ def make_candidates(
     yaw: np.ndarray,
     sampler: str,
     extra: dict | None = None,
+    release: float = 0.0,
 ) -> list[Candidate]:
-    """Candidates placing the object's centroid at (xy, region.rest_z) with the given yaws."""
+    """Candidates placing the object's centroid at (xy, region.rest_z) with the given yaws: the
+    forecast is the object resting on the region's surface. ``release`` (m) goes into each
+    provenance as ``release_m``: how far above that pose the planner should let go (the
+    samplers' ``clearance``)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     pos = np.c_[xy, np.full(len(xy), region.rest_z)]
     T = yaw_transforms(obj.centroid, pos, yaw)
     out = []
     for i in range(len(xy)):
         prov = {"sampler": sampler, "xy": xy[i].tolist(), "z": region.rest_z, "yaw": float(yaw[i]), "region": region.relation}
+        if release:
+            prov["release_m"] = float(release)
         if extra:
             prov.update({k: (v[i] if isinstance(v, (list, np.ndarray)) else v) for k, v in extra.items()})
         out.append(Candidate(object_id=task.object_id, T=T[i], provenance=prov))
@@ -51,7 +57,9 @@ class RegionSampler:
     """Shared options of the region samplers.
 
     ``yaw_range_deg``: [min, max) yaw about the vertical (deg, relative to the current
-    orientation); ``clearance`` (m): height above the support at release;
+    orientation); ``clearance`` (m): height above the support at release (the candidate itself
+    rests on the support, the forecast of where the object settles; the clearance is in its
+    provenance as ``release_m`` for the planner);
     ``inset_inside``/``inset_on``: the region polygon is shrunk by this fraction of the object's
     radius; ``sector_half_angle_deg``: half width of the sector for directional relations;
     ``band_width`` (m): radial width of a band without a ``max_gap``; ``base_yaw`` (rad): the
@@ -74,7 +82,7 @@ class RegionSampler:
         self.region_kw = dict(
             inset_inside=o.inset_inside,
             inset_on=o.inset_on,
-            clearance=o.clearance,
+            clearance=0.0,  # the forecast rests on the surface; the release height is the planner's
             sector_half_angle_deg=o.sector_half_angle_deg,
             band_width=o.band_width,
             base_yaw=o.base_yaw,
@@ -108,7 +116,7 @@ class RegionSampler:
             return []
         region, obj = self.region(scene, task)
         u = self.unit_samples(int(n), rng)
-        return make_candidates(task, obj, region, region.map_unit(u[:, :2]), self.yaw_of(u[:, 2]), self.name)
+        return make_candidates(task, obj, region, region.map_unit(u[:, :2]), self.yaw_of(u[:, 2]), self.name, release=self.clearance)
 
 
 class UniformSampler(RegionSampler):
@@ -176,7 +184,7 @@ class GridSampler(RegionSampler):
         XY = np.repeat(xy, n_yaw, axis=0)
         Y = np.tile(yaws, len(xy))
         keep = _even_subset(len(XY), n)
-        return make_candidates(task, obj, region, XY[keep], Y[keep], self.name)
+        return make_candidates(task, obj, region, XY[keep], Y[keep], self.name, release=self.clearance)
 
     @staticmethod
     def _lattice(region: TargetRegion, count: int, off: np.ndarray) -> np.ndarray:

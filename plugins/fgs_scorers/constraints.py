@@ -14,15 +14,17 @@ from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, primary_relation
-from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, validate_relation
+from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, relation_preference, validate_relation
 from fgs_scorers.config import ConstraintsScorerConfig
 
 __all__ = ["ConstraintsScorer"]
 
 
 class ConstraintsScorer(BatchScorer):
-    """E = sum_k w_k * kind_weight[kind] * E_k, one term ``E_<kind>`` per relation (unweighted,
-    metres; a second relation of the same kind is ``E_<kind>_2``) and ``E`` the weighted sum.
+    """E = sum_k w_k * kind_weight[kind] * (E_k + P_k), one term ``E_<kind>`` per relation
+    (unweighted, metres; a second relation of the same kind is ``E_<kind>_2``), ``P_<kind>``
+    for a kind with a ``preference`` (``prefer``: the part of an accepted band a person means;
+    it ranks, the rejection looks at ``E_<kind>`` only) and ``E`` the weighted sum.
 
     ``weights``: kind -> multiplier of the relation's own weight (default 1).
     ``params``: kind -> default parameters for that kind (below a relation's own params).
@@ -73,6 +75,10 @@ class ConstraintsScorer(BatchScorer):
         for name, r in zip(self.term_names(task), task.relations):
             e = relation_energy(r, geom, ctx, self.params.get(r.kind))
             terms[name] = e
+            pref = relation_preference(r, geom, ctx, self.params.get(r.kind))
+            if pref is not None:
+                terms["P" + name[1:]] = pref
+                e = e + pref
             total = total + float(r.weight) * self.weights.get(r.kind, 1.0) * e
         terms["E"] = total
         table = TermTable(total=total, terms=terms, feasible=np.ones(k, dtype=bool), reasons=[""] * k)

@@ -34,6 +34,7 @@ __all__ = [
     "frame_axes",
     "relation_direction",
     "relation_energy",
+    "relation_preference",
     "check_kinds",
 ]
 
@@ -56,4 +57,25 @@ def relation_energy(
     e = np.asarray(spec.energy(cand, ref, params, ctx), dtype=float)
     if e.shape != (len(cand),):
         raise ValueError(f"relation kind {relation.kind!r}: its energy returned shape {e.shape}, expected ({len(cand)},)")
+    return np.nan_to_num(e, nan=1e3, posinf=1e3)
+
+
+def relation_preference(
+    relation: Relation,
+    cand: CandidateGeometry,
+    ctx: EnergyContext,
+    overrides: Mapping[str, Any] | None = None,
+) -> np.ndarray | None:
+    """P_k (K,) of one relation, its kind's ``preference`` (unweighted, m); None for a kind
+    without one. NaN and infinity become 1000 m, as for the energy."""
+    spec = relation_kind(relation.kind)
+    if spec.preference is None:
+        return None
+    params = resolve_params(relation, overrides)
+    ref = ctx.scene.object(relation.reference) if relation.reference else None
+    if len(cand) == 0:
+        return np.zeros(0)
+    e = np.asarray(spec.preference(cand, ref, params, ctx), dtype=float)
+    if e.shape != (len(cand),):
+        raise ValueError(f"relation kind {relation.kind!r}: its preference returned shape {e.shape}, expected ({len(cand)},)")
     return np.nan_to_num(e, nan=1e3, posinf=1e3)

@@ -18,7 +18,8 @@ class WhatIfs:
 
     def check_candidate(self, candidate: Candidate) -> dict:
         """Ground-truth what-if (diagnostic only, e.g. for an oracle selector): place the task
-        object at ``candidate.T`` applied to its current pose, let it settle and apply the
+        object at ``candidate.T`` applied to its current pose (raised by its release height,
+        ``Candidate.release_transform``), let it settle and apply the
         success test. It runs in a separate copy of the world synchronised to this one, so this
         world's state is left exactly as it was. Returns ``success``, ``failure_reason``,
         ``final_position``, ``target_error_cm``, ``penetration_m``, ``in_region``, ``stable``."""
@@ -32,7 +33,7 @@ class WhatIfs:
             self._shadow._is_shadow = True
         sh = self._shadow
         sh._sync_from(self)
-        return sh._what_if(np.asarray(candidate.T, float))
+        return sh._what_if(candidate.release_transform())  # let go where the planner would
 
     def _sync_from(self, other: "WhatIfs") -> None:
         p, q = self._p, other._p
