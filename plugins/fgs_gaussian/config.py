@@ -73,3 +73,11 @@ class GaussianConfig:
     seed: int = 0
     text_encoder: Optional[str] = None
     ply_normals: bool = False
+    # What a forecast shows where the moved object was (fgs_gaussian.vacate; only the scenes
+    # `transform` returns, never the observed scene or any object's geometry): the background
+    # Gaussians within this many metres of the object's x,y hull that have its colour (its rim:
+    # mask edges, its contact line) move with it (0: none) ...
+    forecast_rim_m: float = 0.015
+    # ... and its old footprint is covered with flat Gaussians continuing the surface around it
+    # (the surface no view saw under it; false: the background colour shows through)
+    forecast_fill: bool = True

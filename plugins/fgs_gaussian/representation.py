@@ -44,5 +44,5 @@ class GaussianRepresentation:
             model, obs.workspace, obs.table_height, label_threshold=self.cfg.label_threshold,
             cluster_radius=self.cfg.cluster_radius, min_cluster_size=self.cfg.min_cluster_size, frames=obs.frames,
             backend=self.cfg.backend, text_encoder=self.cfg.text_encoder, background_color=background,
-            ply_normals=self.cfg.ply_normals,
+            ply_normals=self.cfg.ply_normals, forecast_rim_m=self.cfg.forecast_rim_m, forecast_fill=self.cfg.forecast_fill,
         )

@@ -286,9 +286,13 @@ class GaussianScene(Scene):
 
     def __init__(self, model: GaussianModel, objects: Sequence[SceneObject], background: SceneObject | None,
                  workspace: Bounds, table_height: float = 0.0, backend: str = "cpu", text_encoder: str | None = None,
-                 background_color: Sequence[float] = (0.0, 0.0, 0.0), ply_normals: bool = False) -> None:
+                 background_color: Sequence[float] = (0.0, 0.0, 0.0), ply_normals: bool = False,
+                 forecast_rim_m: float = 0.0, forecast_fill: bool = False) -> None:
         super().__init__(objects, background, workspace, table_height)
         self.model = model
+        self.forecast_rim_m = float(forecast_rim_m)
+        self.forecast_fill = bool(forecast_fill)
+        self._vacate: dict[str, tuple] = {}  # object id -> (rim indices, fill rows): fgs_gaussian.vacate
         self.backend = backend
         self.text_encoder = text_encoder
         self.background_color = tuple(float(c) for c in background_color)
@@ -345,16 +349,40 @@ class GaussianScene(Scene):
         return out
 
     # -- editing
+    def vacated(self, object_id: str) -> tuple[np.ndarray, dict | None]:
+        """What moving ``object_id`` takes along and leaves filled (``fgs_gaussian.vacate``):
+        its rim's Gaussian indices (``forecast_rim_m``; empty at 0) and the rows that cover its
+        footprint (None without ``forecast_fill`` or a surface around it). Computed once."""
+        hit = self._vacate.get(object_id)
+        if hit is None:
+            from fgs_gaussian.vacate import fill_rows, rim_indices
+
+            obj = self.object(object_id)
+            idx = np.asarray(obj.indices, dtype=np.int64)
+            taken = np.zeros(len(self.model), dtype=bool)
+            for o in self.objects:
+                taken[np.asarray(o.indices, dtype=np.int64)] = True
+            rim = rim_indices(self.model, idx, np.flatnonzero(~taken), self.table_height, self.forecast_rim_m)
+            fill = fill_rows(self.model, np.union1d(idx, rim), self.table_height, np.flatnonzero(~taken)) if self.forecast_fill else None
+            hit = self._vacate[object_id] = (rim, fill)
+        return hit
+
     def transform(self, object_id: str, T) -> "GaussianScene":
         """A new scene with object ``object_id``'s Gaussians moved by the world-frame rigid
-        transform T; this scene is not modified."""
+        transform T, its rim with it and its old footprint covered by the surface around it
+        (``vacated``; they are the new scene's last Gaussians); this scene is not modified."""
         from scipy.spatial.transform import Rotation
 
         T = _rigid(T)
         obj = self.object(object_id)
         R, t = T[:3, :3], T[:3, 3]
+        rim, fill = self.vacated(object_id)
         model = self.model.copy()
-        idx = np.asarray(obj.indices)
+        if fill is not None:
+            from fgs_gaussian.vacate import append_rows
+
+            model = append_rows(model, fill)
+        idx = np.union1d(np.asarray(obj.indices, dtype=np.int64), rim)
         model.means[idx] = (np.asarray(model.means[idx], dtype=float) @ R.T + t).astype(model.means.dtype)
         q = np.asarray(model.quats[idx], dtype=float)
         rq = Rotation.from_matrix(R) * Rotation.from_quat(q[:, [1, 2, 3, 0]])  # scipy: (x, y, z, w)
@@ -370,12 +398,15 @@ class GaussianScene(Scene):
         objects = []
         for o in self.objects:
             if o.id == object_id:
-                o = SceneObject(id=o.id, label=o.label, points=np.asarray(o.points) @ R.T + t, colors=np.array(o.colors, copy=True),
-                                indices=np.array(o.indices, copy=True), label_scores=dict(o.label_scores),
+                pts, cols, ind = np.asarray(o.points), np.array(o.colors, copy=True), np.array(o.indices, copy=True)
+                if len(rim):  # the rim is the object's now
+                    ind, pts, cols = idx, np.asarray(self.model.means, dtype=float)[idx], model.colors[idx]
+                o = SceneObject(id=o.id, label=o.label, points=pts @ R.T + t, colors=cols,
+                                indices=ind, label_scores=dict(o.label_scores),
                                 supports=tuple(_move_support(s, T) for s in o.supports), support_evidence=o.support_evidence)
             objects.append(o)
         return GaussianScene(model, objects, self.background, self.workspace, self.table_height, self.backend,
-                             self.text_encoder, self.background_color, self.ply_normals)
+                             self.text_encoder, self.background_color, self.ply_normals, self.forecast_rim_m, self.forecast_fill)
 
     # -- output
     def render(self, camera: CameraInfo) -> Rendering:

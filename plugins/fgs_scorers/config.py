@@ -50,6 +50,7 @@ class SupportScorerConfig:
     w_gap: float = 1.0
     preferred_room: float = 0.05  # m between the footprint and the support's edge wanted
     w_room: float = 0.2  # weight of the shortfall; 0 turns the preference off
+    min_coverage: Optional[float] = 0.75  # fraction of the footprint's area that must lie over the support (null: never rejected)
     reject_above: Optional[float] = None
 
 

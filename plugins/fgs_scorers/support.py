@@ -14,7 +14,31 @@ from fgs_scorers.common import TermTable, moved_geometry, target_support
 from fgs_core.placement import polygon_signed_distance
 from fgs_scorers.config import SupportScorerConfig
 
-__all__ = ["SupportScorer"]
+__all__ = ["SupportScorer", "footprint_area_samples", "support_coverage"]
+
+
+def footprint_area_samples(polygon: np.ndarray, n: int = 100) -> np.ndarray:
+    """About ``n`` x,y points spread evenly over the area of the convex ``polygon`` (a square
+    lattice cut to it; the polygon's vertices when it is too thin for any)."""
+    from fgs_core.geometry import points_in_polygon
+
+    poly = np.asarray(polygon, dtype=float)
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    area = 0.5 * abs(float(np.dot(poly[:, 0], np.roll(poly[:, 1], -1)) - np.dot(poly[:, 1], np.roll(poly[:, 0], -1))))
+    step = max(float(np.sqrt(area / max(n, 1))), 1e-4)
+    xs = np.arange(lo[0] + step / 2, hi[0], step)
+    ys = np.arange(lo[1] + step / 2, hi[1], step)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    inside = grid[points_in_polygon(grid, poly)] if len(grid) else grid
+    return inside if len(inside) >= 3 else poly
+
+
+def support_coverage(g, polygon: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """(K,) the fraction of the moved footprint's area over ``polygon``: ``samples`` (M,2), area
+    samples of the object's footprint at its current pose, moved by each candidate's x,y part."""
+    T = np.asarray(g.T, dtype=float)
+    moved = np.einsum("kij,mj->kmi", T[:, :2, :2], samples) + T[:, None, :2, 3]
+    return (polygon_signed_distance(np.asarray(polygon, dtype=float), moved) <= 0.0).mean(axis=1)
 
 
 class SupportScorer(BatchScorer):
@@ -34,6 +58,11 @@ class SupportScorer(BatchScorer):
       terms above all score 0, so the choice among them is stable under small changes of the
       scene (a re-observed container) and leaves room for the error of a real placement.
 
+    ``support_coverage`` (0..1): the fraction of the footprint's area over the support polygon
+    (area samples of the object's x,y hull, not its outline). A candidate covering less than
+    ``min_coverage`` is infeasible: half an object hanging over a box's edge is a forecast a
+    person rejects, though its centroid may still be over the box (null: never rejected).
+
     Candidates with Phi_support > ``reject_above`` are infeasible (None: never).
     """
 
@@ -46,6 +75,7 @@ class SupportScorer(BatchScorer):
         self.w = dict(com=o.w_com, overhang=o.w_overhang, tilt=o.w_tilt, gap=o.w_gap, room=o.w_room)
         self.preferred_room = o.preferred_room
         self.reject_above = None if o.reject_above is None else o.reject_above
+        self.min_coverage = None if o.min_coverage is None else float(o.min_coverage)
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)
@@ -57,6 +87,7 @@ class SupportScorer(BatchScorer):
         tilt = g.tilt
         gap = np.maximum(np.abs(g.bottom - surf.height) - self.height_tol, 0.0)
         half_h = 0.5 * (g.obj.above + g.obj.below)
+        coverage = support_coverage(g, surf.polygon, footprint_area_samples(g.obj.polygon))
         total = (
             self.w["com"] * com
             + self.w["overhang"] * overhang * g.obj.radius
@@ -74,10 +105,16 @@ class SupportScorer(BatchScorer):
                 "support_tilt_rad": tilt,
                 "support_gap_m": gap,
                 "support_room_m": room,
+                "support_coverage": coverage,
             },
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
+        if self.min_coverage is not None:
+            table.reject(
+                coverage < self.min_coverage,
+                lambda i: f"overhangs its support: {coverage[i]:.0%} of its footprint over it, below min_coverage {self.min_coverage:.0%}",
+            )
         if self.reject_above is not None:
             table.reject(
                 total > self.reject_above,

@@ -52,7 +52,9 @@ def test_inside_candidates_lie_in_the_container_and_rest_on_its_floor(cls):
     sd = polygon_signed_distance(surf.polygon, p[:, :2])
     assert np.all(sd <= -0.5 * apple.radius)  # the footprint clears the walls
     bottoms = p[:, 2] - apple.below
-    assert np.allclose(bottoms, surf.height + 0.005)  # released 5 mm above the floor
+    assert np.allclose(bottoms, surf.height)  # the forecast rests on the floor ...
+    assert all(c.provenance["release_m"] == 0.005 for c in cands)  # ... and is let go 5 mm above it
+    assert np.allclose([c.release_transform()[2, 3] - c.T[2, 3] for c in cands], 0.005)
     yaws = np.array([math.atan2(x.T[1, 0], x.T[0, 0]) for x in cands])
     assert yaws.std() > 0.5  # yaw varies
 
@@ -97,7 +99,7 @@ def test_left_of_band_is_on_the_left_of_the_reference(cls):
     assert np.all(d[:, 1] > 0.08)  # +y is the robot's left
     assert np.all(np.abs(np.degrees(np.arctan2(d[:, 1], d[:, 0])) - 90) <= 35 + 1e-6)
     apple = object_geometry(scene.object("apple_0"), 0.0)
-    assert np.allclose(p[:, 2] - apple.below, 0.005)  # on the table
+    assert np.allclose(p[:, 2] - apple.below, 0.0)  # on the table
 
 
 def test_near_band_surrounds_the_reference():
@@ -125,7 +127,7 @@ def test_on_a_flat_surface_without_support_info_uses_its_top():
     p = _centroids(scene, SobolSampler().sample(scene, task, 64, np.random.default_rng(3)))
     assert np.all((p[:, 0] > 0.40) & (p[:, 0] < 0.70) & (p[:, 1] > -0.2) & (p[:, 1] < 0.0))
     ag = object_geometry(objs[0], 0.0)
-    assert np.allclose(p[:, 2] - ag.below, 0.02 + 0.005, atol=1e-3)  # on the tray's top (z = 2 cm)
+    assert np.allclose(p[:, 2] - ag.below, 0.02, atol=1e-3)  # on the tray's top (z = 2 cm)
 
 
 def test_inside_a_container_without_support_info_uses_its_points():
@@ -136,7 +138,7 @@ def test_inside_a_container_without_support_info_uses_its_points():
     p = _centroids(scene2, UniformSampler().sample(scene2, scenes.apple_in_bowl_task(), 64, np.random.default_rng(0)))
     assert np.all(np.linalg.norm(p[:, :2] - bowl.centroid[:2], axis=1) < 0.08 - 0.02)
     apple = object_geometry(scene.object("apple_0"), 0.0)
-    floor = p[:, 2] - apple.below - 0.005
+    floor = p[:, 2] - apple.below
     assert np.all(np.abs(floor - 0.008) < 0.01)  # the floor found from the points (z = 8 mm)
 
 

@@ -157,7 +157,8 @@ def test_combination_inside_near_the_left_edge(scene):
     right = place(scene, "apple_0", BOWL - [0.0, 0.025], z_bottom=0.013)
     s = ConstraintsScorer(reject_above=None).score(scene, task, [left, centre, right])
     assert s[0].total < s[1].total < s[2].total
-    assert set(s[0].terms) == {"E_inside", "E_near", "E"}
+    assert set(s[0].terms) == {"E_inside", "E_near", "P_near", "E"}
+    assert s[0].terms["P_near"] == 0.0  # with a side, the anchor distance says where already
     assert s[0].terms["E_inside"] == 0.0
 
 
