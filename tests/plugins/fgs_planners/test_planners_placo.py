@@ -53,6 +53,21 @@ def test_plan_segments_waypoints_and_limits(placo_planner, tabletop, ur5e, into_
         assert np.linalg.norm(T[:3, 3] - plan.diagnostics["waypoints"][name][:3, 3]) < 1e-3, name
 
 
+def test_the_release_height_a_sampler_asks_for_is_added_above_the_forecast(placo_planner, tabletop, into_bowl, home):
+    """A candidate is the forecast resting pose; ``provenance["release_m"]`` lifts where the
+    object is let go (``Candidate.release_transform``), so resting candidates place as before."""
+    import dataclasses
+
+    scene, task = tabletop
+    plain = placo_planner.plan(scene, task, into_bowl, home)
+    lowered = into_bowl.T.copy()
+    lowered[2, 3] -= 0.005
+    rest = dataclasses.replace(into_bowl, T=lowered, provenance={**dict(into_bowl.provenance), "release_m": 0.005})
+    plan = placo_planner.plan(scene, task, rest, home)
+    assert plain.status == plan.status == "ok"
+    assert np.allclose(plan.place_pose, plain.place_pose, atol=1e-12)
+
+
 def test_descend_is_a_straight_line(placo_planner, tabletop, ur5e, into_bowl, home):
     scene, task = tabletop
     plan = placo_planner.plan(scene, task, into_bowl, home)
