@@ -6,9 +6,9 @@ For every trial of a ``results.jsonl`` below the given folders whose task relati
 beside its reference (``near``, ``next_to``, ``left_of``, ``right_of``, ``in_front_of``,
 ``behind``, ``away_from``), the simulator's true hulls (``conf/task/<task>.yaml``, built by
 ``fgs_sim``) are put at the recorded final poses and measured as the success tests measure
-them: the footprints' clearance (``fgs_core.placement.footprint_clearance``) and, for the
+them: the footprints' clearance (``fgs_core.geometry.placement.footprint_clearance``) and, for the
 directional kinds, the clearance along the direction and the sideways offset
-(``fgs_core.placement.directional_offsets``). Prints one table row per task (cm: mean, min,
+(``fgs_core.geometry.placement.directional_offsets``). Prints one table row per task (cm: mean, min,
 max, and every trial's value) and the forecast error of those trials.
 """
 
@@ -22,7 +22,7 @@ import sys
 import numpy as np
 import yaml
 
-from fgs_core.bench import read_results
+from fgs_core.app.bench import read_results
 
 CONF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "conf")
 DIRECTIONS = {"left_of": "left", "right_of": "right", "in_front_of": "front", "behind": "back"}
@@ -60,8 +60,8 @@ def _pose(rec: dict) -> np.ndarray:
 def measure(record: dict) -> dict | None:
     """The true clearance (m) of one trial's final state, with the directional offsets; None
     for a trial that is not a table placement or was never placed."""
-    from fgs_core.geometry import convex_hull_2d
-    from fgs_core.placement import directional_offsets, footprint_clearance
+    from fgs_core.geometry.polygons import convex_hull_2d
+    from fgs_core.geometry.placement import directional_offsets, footprint_clearance
     from fgs_core.relations import direction_of
 
     d = record.get("outcome_details") or {}

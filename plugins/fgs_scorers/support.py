@@ -11,7 +11,7 @@ from fgs_core.types import Candidate, Scene, TaskSpec
 
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_core.placement import polygon_signed_distance
+from fgs_core.geometry.placement import polygon_signed_distance
 from fgs_scorers.config import SupportScorerConfig
 
 __all__ = ["SupportScorer", "footprint_area_samples", "support_coverage"]
@@ -20,7 +20,7 @@ __all__ = ["SupportScorer", "footprint_area_samples", "support_coverage"]
 def footprint_area_samples(polygon: np.ndarray, n: int = 100) -> np.ndarray:
     """About ``n`` x,y points spread evenly over the area of the convex ``polygon`` (a square
     lattice cut to it; the polygon's vertices when it is too thin for any)."""
-    from fgs_core.geometry import points_in_polygon
+    from fgs_core.geometry.polygons import points_in_polygon
 
     poly = np.asarray(polygon, dtype=float)
     lo, hi = poly.min(axis=0), poly.max(axis=0)

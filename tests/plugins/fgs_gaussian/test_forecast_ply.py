@@ -8,7 +8,7 @@ from fgs_core.types import Candidate, Forecast, Score
 
 
 def test_the_recorder_writes_the_selected_forecast_as_a_3dgs_ply(small_built, tmp_path):
-    from fgs_core import recorder
+    from fgs_core.app import recorder
     from fgs_gaussian import ply
 
     obj = small_built.objects[0]
@@ -24,10 +24,12 @@ def test_the_recorder_writes_the_selected_forecast_as_a_3dgs_ply(small_built, tm
     assert context["files"] == {"forecast_scene": "forecast.ply"}
     back = ply.load(str(tmp_path / "forecast.ply"))
     want = small_built.transform(obj.id, T).model
-    assert len(back.model) == len(small_built.model)
+    assert len(back.model) == len(want) > len(small_built.model)  # with the Gaussians that fill the old place
     assert np.allclose(back.model.means, want.means, atol=1e-6) and np.allclose(back.model.quats, want.quats, atol=1e-6)
     idx = np.asarray(obj.indices)
     assert np.abs(back.model.means[idx] - small_built.model.means[idx]).max() > 0.03
+    n = len(small_built.model)
+    assert np.allclose(back.model.opacity_logits[:n], small_built.model.opacity_logits, atol=1e-6)
     o3d = pytest.importorskip("open3d")
     pc = o3d.io.read_point_cloud(str(tmp_path / "forecast.ply"))
     assert np.allclose(np.asarray(pc.points), want.means, atol=1e-6)

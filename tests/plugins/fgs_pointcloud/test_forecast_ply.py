@@ -14,7 +14,7 @@ def _episode(run_dir, overrides):
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from fgs_core.pipeline import build_components, run_episode
+    from fgs_core.app.pipeline import build_components, run_episode
     from fgs_core.registry import build_plugin_system, register_configs
 
     system = build_plugin_system()
@@ -38,7 +38,7 @@ def run(tmp_path_factory):
 
 
 def test_the_forecast_ply_is_the_scene_with_the_object_at_the_executed_candidate(run):
-    from fgs_core.ply import read_vertices
+    from fgs_core.geometry.ply import read_vertices
 
     run_dir, result = run
     assert result.plan is not None and result.plan.ok, result.error
@@ -64,7 +64,7 @@ def test_the_forecast_ply_is_the_scene_with_the_object_at_the_executed_candidate
 
 def test_open3d_opens_the_forecast_ply(run):
     o3d = pytest.importorskip("open3d")
-    from fgs_core.ply import read_vertices
+    from fgs_core.geometry.ply import read_vertices
 
     run_dir, _ = run
     pc = o3d.io.read_point_cloud(str(run_dir / "forecast.ply"))

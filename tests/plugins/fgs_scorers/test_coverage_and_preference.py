@@ -5,7 +5,7 @@ clear of the reference ranks first (``P_<kind>``), without rejecting anything.""
 import numpy as np
 import pytest
 
-from fgs_core.placement import object_geometry, yaw_transforms
+from fgs_core.geometry.placement import object_geometry, yaw_transforms
 from fgs_core.testing import scenes
 from fgs_core.types import Candidate, Relation, Scene, SceneObject, SupportSurface, TaskSpec
 
@@ -52,7 +52,7 @@ def _band_scene():
 @pytest.mark.parametrize("kind", ["next_to", "near"])
 def test_a_band_prefers_close_and_clear(kind):
     from fgs_scorers.constraints import ConstraintsScorer
-    from fgs_core.placement import footprint_clearance
+    from fgs_core.geometry.placement import footprint_clearance
 
     scene = _band_scene()
     apple, bowl = object_geometry(scene.object("apple_0"), 0.0), object_geometry(scene.object("bowl_0"))
@@ -66,7 +66,7 @@ def test_a_band_prefers_close_and_clear(kind):
     assert all(x.feasible and x.terms[f"E_{kind}"] == 0.0 for x in s)  # all inside the band
     p = [x.terms[f"P_{kind}"] for x in s]
     prefer = 0.015 if kind == "next_to" else 0.02
-    from fgs_core.placement import candidate_geometry
+    from fgs_core.geometry.placement import candidate_geometry
     gaps = footprint_clearance(candidate_geometry(apple, np.stack([c.T for c in cands])).polygon, bowl.polygon)
     assert np.allclose(p, 0.5 * np.abs(gaps - prefer), atol=1e-9)
     assert np.argmin([x.total for x in s]) == int(np.argmin(np.abs(gaps - prefer)))
