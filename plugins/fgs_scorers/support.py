@@ -58,8 +58,8 @@ class SupportScorer(BatchScorer):
       terms above all score 0, so the choice among them is stable under small changes of the
       scene (a re-observed container) and leaves room for the error of a real placement.
 
-    ``support_coverage`` (0..1): the fraction of the footprint's area over the support polygon
-    (area samples of the object's x,y hull, not its outline). A candidate covering less than
+    ``support_uncovered`` (0..1): the fraction of the footprint's area not over the support
+    polygon (area samples of the object's x,y hull, not its outline). A candidate covering less than
     ``min_coverage`` is infeasible: half an object hanging over a box's edge is a forecast a
     person rejects, though its centroid may still be over the box (null: never rejected).
 
@@ -105,7 +105,7 @@ class SupportScorer(BatchScorer):
                 "support_tilt_rad": tilt,
                 "support_gap_m": gap,
                 "support_room_m": room,
-                "support_coverage": coverage,
+                "support_uncovered": 1.0 - coverage,
             },
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,

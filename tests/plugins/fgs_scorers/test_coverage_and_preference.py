@@ -1,5 +1,5 @@
 """What a person would reject ranks low: a footprint hanging half over its support's edge is
-rejected by its area coverage (``support_coverage``, ``min_coverage``); within a band, close and
+rejected by its area coverage (the term ``support_uncovered``, the option ``min_coverage``); within a band, close and
 clear of the reference ranks first (``P_<kind>``), without rejecting anything."""
 
 import numpy as np
@@ -35,8 +35,8 @@ def test_half_over_the_edge_is_rejected_for_its_coverage_and_the_centred_one_is_
     centred = _at(box_scene, "bar_0", (0.55, -0.10), 0.06)
     half_off = _at(box_scene, "bar_0", (0.62, -0.10), 0.06)  # 7 cm of 16 cm beyond the box's edge: centroid still over it
     s = SupportScorer().score(box_scene, task, [centred, half_off])
-    assert s[0].terms["support_coverage"] == pytest.approx(1.0)
-    assert 0.45 < s[1].terms["support_coverage"] < 0.6
+    assert s[0].terms["support_uncovered"] == pytest.approx(0.0)
+    assert 0.4 < s[1].terms["support_uncovered"] < 0.55
     assert s[0].feasible and not s[1].feasible and "overhangs its support" in s[1].reason
     # without the coverage test the old scorer accepted it, and so did the relation's own energy
     assert SupportScorer(min_coverage=None).score(box_scene, task, [half_off])[0].feasible
