@@ -31,6 +31,8 @@ class GaussianRepresentation:
             raise ConfigError("representation: iterations must be >= 0, max_gaussians and feature_dim > 0")
         if self.cfg.fit_pixels < 0:
             raise ConfigError(f"representation.fit_pixels must be >= 0 (0: fit at full resolution), got {self.cfg.fit_pixels}")
+        if self.cfg.forecast_rim_m < 0:
+            raise ConfigError(f"representation.forecast_rim_m must be >= 0 m (0: the rim stays), got {self.cfg.forecast_rim_m}")
         self.last_model = None
 
     def build(self, obs: Observation, features: Sequence[FeatureMap] | None = None):

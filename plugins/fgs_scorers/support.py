@@ -76,6 +76,10 @@ class SupportScorer(BatchScorer):
         self.preferred_room = o.preferred_room
         self.reject_above = None if o.reject_above is None else o.reject_above
         self.min_coverage = None if o.min_coverage is None else float(o.min_coverage)
+        if self.min_coverage is not None and not 0.0 <= self.min_coverage <= 1.0:
+            from fgs_core.errors import ConfigError
+
+            raise ConfigError(f"scorer.options.support.min_coverage must be a fraction in [0, 1] (or null: never reject), got {o.min_coverage}")
 
     def score_table(self, scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]) -> TermTable:
         g = moved_geometry(scene, task, candidates)

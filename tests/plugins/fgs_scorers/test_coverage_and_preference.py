@@ -87,3 +87,11 @@ def test_left_of_prefers_near_and_straight_beside():
     s = ConstraintsScorer().score(scene, task, [near, far, aside])
     assert all(x.terms["E_left_of"] == 0.0 for x in s)  # the band accepts all three
     assert s[0].total < s[2].total < s[1].total
+
+
+def test_a_min_coverage_that_is_no_fraction_is_refused_in_one_line():
+    from fgs_core.errors import ConfigError
+    from fgs_scorers.support import SupportScorer
+
+    with pytest.raises(ConfigError, match=r"min_coverage must be a fraction in \[0, 1\].*got 75"):
+        SupportScorer(min_coverage=75)
