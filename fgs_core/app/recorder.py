@@ -22,6 +22,10 @@ Written here, into ``context["run_dir"]``:
 * after ``selection`` with no candidate selected, and after ``planning``: ``forecast.png``, the
   ranked candidates drawn from the env's evaluation camera, else the first view
   (``save_images``);
+* after ``planning``: ``forecast.ply``, the chosen forecast (the task-completed scene: the
+  scene with the moved object at the candidate that was planned, else the selected one) in the
+  scene's own format, a standard 3DGS PLY for Gaussians, a point cloud for the point cloud
+  (``save_scene``; ``EpisodeResult.files["forecast_scene"]``);
 * after ``planning`` with a plan that succeeded: the trajectory (``trajectory.csv``/``.json``);
 * after ``execution``: ``after.png`` (as ``before.png``).
 """
@@ -74,6 +78,29 @@ def _option(context: dict, key: str) -> bool:
     return bool(cfg.get(key, True)) if cfg is not None else True
 
 
+def _export(scene, run_dir: str, name: str) -> bool:
+    """Write ``scene`` as ``run_dir/name`` whole (``fgs_core.app.atomic.replace_with``: never a
+    truncated PLY); False when the scene cannot export."""
+    try:
+        replace_with(os.path.join(run_dir, name), scene.export, advice="or save_scene=false")
+        return True
+    except NotImplementedError:
+        return False
+
+
+def _forecast_scene(context: dict, forecast) -> None:
+    """``forecast.ply``: the scene with the moved object at the chosen candidate."""
+    if not _option(context, "save_scene") or forecast is None or forecast.selected is None:
+        return
+    cand = forecast.candidates[forecast.selected]
+    try:
+        moved = context["scene"].transform(cand.object_id, cand.T)
+    except NotImplementedError:
+        return
+    if _export(moved, context["run_dir"], "forecast.ply"):
+        context["files"]["forecast_scene"] = "forecast.ply"
+
+
 def _forecast_image(context: dict, forecast) -> None:
     if not _option(context, "save_images"):
         return
@@ -101,15 +128,13 @@ def fgs_after_stage(stage: str, result: Any, context: dict, elapsed_s: float) ->
             write_observed_points(result, os.path.join(run_dir, "observed.ply"))  # whole, as every file here
             files["observed"] = "observed.ply"
     elif stage == "representation" and _option(context, "save_scene"):
-        try:
-            replace_with(os.path.join(run_dir, "scene.ply"), result.export, advice="or save_scene=false")  # never a truncated scene.ply
+        if _export(result, run_dir, "scene.ply"):
             files["scene"] = "scene.ply"
-        except NotImplementedError:
-            pass
     elif stage == "selection" and result is not None and result.selected is None:
         _forecast_image(context, result)
     elif stage == "planning":
         _forecast_image(context, context["forecast"])
+        _forecast_scene(context, context["forecast"])
         if result is not None and result.ok:
             paths = write_trajectory(result, os.path.join(run_dir, "trajectory"))
             files.update({k: os.path.basename(v) for k, v in paths.items()})

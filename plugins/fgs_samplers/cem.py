@@ -95,7 +95,7 @@ class CemSampler(RegionSampler):
         self.last_history = []
         n_elite = max(2, int(math.ceil(self.options.elite_fraction * n)))
         for r in range(self.options.rounds):
-            cands = make_candidates(task, obj, region, xy, yaw, self.name)
+            cands = make_candidates(task, obj, region, xy, yaw, self.name, release=self.options.clearance)
             keys = self._rank_keys(self.scorer.score(scene, task, cands))
             all_xy.append(xy)
             all_yaw.append(yaw)
@@ -121,5 +121,5 @@ class CemSampler(RegionSampler):
         best = np.argsort(P_key, kind="stable")[:n]
         return make_candidates(
             task, obj, region, P_xy[best], P_yaw[best], self.name,
-            extra={"round": P_round[best].tolist(), "cem_score": P_key[best].tolist()},
+            extra={"round": P_round[best].tolist(), "cem_score": P_key[best].tolist()}, release=self.options.clearance,
         )

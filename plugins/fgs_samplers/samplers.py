@@ -10,6 +10,7 @@ the ``rng`` given to ``sample``; the work is vectorised.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -34,14 +35,20 @@ def make_candidates(
     yaw: np.ndarray,
     sampler: str,
     extra: dict | None = None,
+    release: float = 0.0,
 ) -> list[Candidate]:
-    """Candidates placing the object's centroid at (xy, region.rest_z) with the given yaws."""
+    """Candidates placing the object's centroid at (xy, region.rest_z) with the given yaws: the
+    forecast is the object resting on the region's surface. ``release`` (m) goes into each
+    provenance as ``release_m``: how far above that pose the planner should let go (the
+    samplers' ``clearance``)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     pos = np.c_[xy, np.full(len(xy), region.rest_z)]
     T = yaw_transforms(obj.centroid, pos, yaw)
     out = []
     for i in range(len(xy)):
         prov = {"sampler": sampler, "xy": xy[i].tolist(), "z": region.rest_z, "yaw": float(yaw[i]), "region": region.relation}
+        if release:
+            prov["release_m"] = float(release)
         if extra:
             prov.update({k: (v[i] if isinstance(v, (list, np.ndarray)) else v) for k, v in extra.items()})
         out.append(Candidate(object_id=task.object_id, T=T[i], provenance=prov))
@@ -52,7 +59,9 @@ class RegionSampler:
     """Shared options of the region samplers.
 
     ``yaw_range_deg``: [min, max) yaw about the vertical (deg, relative to the current
-    orientation); ``clearance`` (m): height above the support at release;
+    orientation); ``clearance`` (m): height above the support at release (the candidate itself
+    rests on the support, the forecast of where the object settles; the clearance is in its
+    provenance as ``release_m`` for the planner);
     ``inset_inside``/``inset_on``: the region polygon is shrunk by this fraction of the object's
     radius; ``sector_half_angle_deg``: half width of the sector for directional relations;
     ``band_width`` (m): radial width of a band without a ``max_gap``; ``base_yaw`` (rad): the
@@ -74,14 +83,14 @@ class RegionSampler:
 
     def region(self, scene: Scene, task: TaskSpec) -> tuple[TargetRegion, ObjectGeometry]:
         """The target region of ``task`` and the moved object's geometry."""
-        return target_region(scene, task, self.options)  # the options extend RegionOptions
+        # the options extend RegionOptions; the forecast rests on the surface (clearance 0): the
+        # release height above it is the planner's, from each candidate's ``release_m``
+        return target_region(scene, task, dataclasses.replace(self.options, clearance=0.0))
 
     def describe_room(self, scene: Scene, task: TaskSpec) -> dict:
         """The room in the task's target region (``fgs_core.geometry.occupancy.room_report``), measured
         as ``sampler=free_space`` with this sampler's region options and its own defaults
         would: what a ``no_feasible_candidate`` episode's error and record report."""
-        import dataclasses
-
         from fgs_samplers.config import _RegionOptions
         from fgs_samplers.free_space import FreeSpaceSampler
 
@@ -100,7 +109,7 @@ class RegionSampler:
             return []
         region, obj = self.region(scene, task)
         u = self.unit_samples(int(n), rng)
-        return make_candidates(task, obj, region, region.map_unit(u[:, :2]), self.yaw_of(u[:, 2]), self.name)
+        return make_candidates(task, obj, region, region.map_unit(u[:, :2]), self.yaw_of(u[:, 2]), self.name, release=self.options.clearance)
 
 
 class UniformSampler(RegionSampler):
@@ -160,7 +169,7 @@ class GridSampler(RegionSampler):
         XY = np.repeat(xy, n_yaw, axis=0)
         Y = np.tile(yaws, len(xy))
         keep = _even_subset(len(XY), n)
-        return make_candidates(task, obj, region, XY[keep], Y[keep], self.name)
+        return make_candidates(task, obj, region, XY[keep], Y[keep], self.name, release=self.options.clearance)
 
     @staticmethod
     def _lattice(region: TargetRegion, count: int, off: np.ndarray) -> np.ndarray:

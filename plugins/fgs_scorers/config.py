@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from fgs_core.options import finite, non_negative, positive
+from fgs_core.options import finite, in_range, non_negative, positive
 
 
 @dataclass
@@ -52,6 +52,7 @@ class SupportScorerConfig:
     w_gap: float = non_negative(1.0)
     preferred_room: float = non_negative(0.05)  # m between the footprint and the support's edge wanted
     w_room: float = non_negative(0.2)  # weight of the shortfall; 0 turns the preference off
+    min_coverage: Optional[float] = in_range(0.75, 0.0, 1.0)  # fraction of the footprint's area that must lie over the support (null: never rejected)
     reject_above: Optional[float] = non_negative(None)
 
 

@@ -14,7 +14,31 @@ from fgs_scorers.common import TermTable, moved_geometry, target_support
 from fgs_core.geometry.placement import polygon_signed_distance
 from fgs_scorers.config import SupportScorerConfig
 
-__all__ = ["SupportScorer"]
+__all__ = ["SupportScorer", "footprint_area_samples", "support_coverage"]
+
+
+def footprint_area_samples(polygon: np.ndarray, n: int = 100) -> np.ndarray:
+    """About ``n`` x,y points spread evenly over the area of the convex ``polygon`` (a square
+    lattice cut to it; the polygon's vertices when it is too thin for any)."""
+    from fgs_core.geometry.polygons import points_in_polygon
+
+    poly = np.asarray(polygon, dtype=float)
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    area = 0.5 * abs(float(np.dot(poly[:, 0], np.roll(poly[:, 1], -1)) - np.dot(poly[:, 1], np.roll(poly[:, 0], -1))))
+    step = max(float(np.sqrt(area / max(n, 1))), 1e-4)
+    xs = np.arange(lo[0] + step / 2, hi[0], step)
+    ys = np.arange(lo[1] + step / 2, hi[1], step)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    inside = grid[points_in_polygon(grid, poly)] if len(grid) else grid
+    return inside if len(inside) >= 3 else poly
+
+
+def support_coverage(g, polygon: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """(K,) the fraction of the moved footprint's area over ``polygon``: ``samples`` (M,2), area
+    samples of the object's footprint at its current pose, moved by each candidate's x,y part."""
+    T = np.asarray(g.T, dtype=float)
+    moved = np.einsum("kij,mj->kmi", T[:, :2, :2], samples) + T[:, None, :2, 3]
+    return (polygon_signed_distance(np.asarray(polygon, dtype=float), moved) <= 0.0).mean(axis=1)
 
 
 class SupportScorer(BatchScorer):
@@ -33,6 +57,11 @@ class SupportScorer(BatchScorer):
       preference for placements with room to spare: it orders the many candidates the hinge
       terms above all score 0, so the choice among them is stable under small changes of the
       scene (a re-observed container) and leaves room for the error of a real placement.
+
+    ``support_uncovered`` (0..1): the fraction of the footprint's area not over the support
+    polygon (area samples of the object's x,y hull, not its outline). A candidate covering less than
+    ``min_coverage`` is infeasible: half an object hanging over a box's edge is a forecast a
+    person rejects, though its centroid may still be over the box (null: never rejected).
 
     Candidates with Phi_support > ``reject_above`` are infeasible (None: never).
     """
@@ -54,6 +83,7 @@ class SupportScorer(BatchScorer):
         tilt = g.tilt
         gap = np.maximum(np.abs(g.bottom - surf.height) - self.options.height_tol, 0.0)
         half_h = 0.5 * (g.obj.above + g.obj.below)
+        coverage = support_coverage(g, surf.polygon, footprint_area_samples(g.obj.polygon))
         total = (
             self.w["com"] * com
             + self.w["overhang"] * overhang * g.obj.radius
@@ -71,10 +101,16 @@ class SupportScorer(BatchScorer):
                 "support_tilt_rad": tilt,
                 "support_gap_m": gap,
                 "support_room_m": room,
+                "support_uncovered": 1.0 - coverage,
             },
             feasible=np.ones(k, dtype=bool),
             reasons=[""] * k,
         )
+        if self.options.min_coverage is not None:
+            table.reject(
+                coverage < self.options.min_coverage,
+                lambda i: f"overhangs its support: {coverage[i]:.0%} of its footprint over it, below min_coverage {self.options.min_coverage:.0%}",
+            )
         if self.options.reject_above is not None:
             table.reject(
                 total > self.options.reject_above,
