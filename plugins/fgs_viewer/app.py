@@ -100,10 +100,94 @@ class ForecastViewer:
         self._choice_buttons: list[Any] = []
         self._arm: Any = None
         self.keep_open_s = 0.0
-        self.server.scene.set_up_direction("+z")
-        # look at the table in front of the robot from behind and above the cameras
-        self.server.initial_camera.position = (1.35, -0.75, 0.85)
-        self.server.initial_camera.look_at = (0.45, 0.0, 0.05)
+        # Gaussians drawn in their SH colour: (handle, primitives), recoloured from the last camera
+        self._sh_nodes: list[tuple[Any, Primitives]] = []
+        self._sh_eye: np.ndarray | None = None
+        self._sh_pending: tuple[np.ndarray, float] | None = None
+        self._sh_wake = threading.Event()
+        self._closed = threading.Event()
+        self._sh_thread: threading.Thread | None = None
+        self._up = ""
+        self._table_view()
+        self.server.on_client_connect(self._watch_camera)
+
+    def _table_view(self) -> None:
+        """The robot's world frame (+z up), looking at the table in front of the robot from
+        behind and above the cameras."""
+        if self._up != "+z":
+            self.server.scene.set_up_direction("+z")
+            self._up = "+z"
+        ic = self.server.initial_camera
+        ic.position = (1.35, -0.75, 0.85)
+        ic.look_at = (0.45, 0.0, 0.05)
+
+    def _frame(self, view: ViewData) -> None:
+        """The scene's up axis, and the initial camera on its bounds (``view.framed``) or on
+        the table. Cameras of pages already open are not moved."""
+        from fgs_viewer.framing import frame, robust_bounds
+
+        if not view.framed:
+            self._table_view()
+            return
+        parts = [p.points for p in [view.background, *view.objects.values()] if p is not None and len(p)]
+        parts += [np.asarray(c.T_world_cam)[:3, 3][None] for c in view.cameras]
+        pts = np.concatenate(parts) if parts else np.zeros((1, 3))
+        lo, hi = robust_bounds(pts)
+        ic = self.server.initial_camera
+        cam = frame(lo, hi, view.up, fov=float(ic.fov))
+        if self._up != view.up:
+            self.server.scene.set_up_direction(view.up)
+            self._up = view.up
+        ic.up = cam["up"]
+        ic.near, ic.far = cam["near"], cam["far"]
+        ic.position, ic.look_at = cam["position"], cam["look_at"]
+
+    # ------------------------------------------------------------------ SH colour
+    def _watch_camera(self, client: Any) -> None:
+        client.camera.on_update(lambda cam: self._camera_moved(np.asarray(cam.position, float)))
+
+    def _camera_moved(self, eye: np.ndarray) -> None:
+        if not self._sh_nodes or not np.all(np.isfinite(eye)):
+            return
+        self._sh_pending = (eye, time.monotonic())
+        if self._sh_thread is None:
+            self._sh_thread = threading.Thread(target=self._sh_loop, name="fgs-viewer-sh", daemon=True)
+            self._sh_thread.start()
+        self._sh_wake.set()
+
+    def _sh_loop(self) -> None:
+        """Recolour the SH Gaussians for the camera once it has rested 0.15 s and moved by more
+        than 1 % of its distance to what it looks at."""
+        while not self._closed.is_set():
+            if not self._sh_wake.wait(0.5):
+                continue
+            while self._sh_pending is not None and time.monotonic() - self._sh_pending[1] < 0.15 and not self._closed.is_set():
+                time.sleep(0.05)
+            self._sh_wake.clear()
+            if self._sh_pending is None:
+                continue
+            eye = self._sh_pending[0]
+            self.recolor(eye)
+
+    def recolor(self, eye: np.ndarray, force: bool = False) -> bool:
+        """Draw the SH Gaussians in their colour seen from ``eye`` (world); False when the
+        colours drawn are those of a camera within 1 % of the scene's distance of ``eye``."""
+        with self._lock:
+            if not self._sh_nodes:
+                return False
+            eye = np.asarray(eye, float)
+            look = np.asarray(self.server.initial_camera.look_at, float)
+            last = self._sh_eye
+            if not force and last is not None and np.linalg.norm(eye - last) < 0.01 * max(np.linalg.norm(eye - look), 1e-6):
+                return False
+            for handle, prim in self._sh_nodes:
+                colors = prim.view_colors(eye)
+                if hasattr(handle, "rgbs"):
+                    handle.rgbs = colors.astype(np.float32)
+                else:
+                    handle.colors = (colors * 255).astype(np.uint8)
+            self._sh_eye = eye
+            return True
 
     @property
     def url(self) -> str:
@@ -112,25 +196,40 @@ class ForecastViewer:
 
     # ------------------------------------------------------------------ drawing
     def _add_prims(self, name: str, p: Primitives, colors: np.ndarray | None = None, visible: bool = True) -> Any:
+        """Gaussians or points; with SH coefficients (and no ``colors`` given) in the colour seen
+        from the initial camera, recoloured as cameras move (``recolor``)."""
         scn = self.server.scene
-        col = p.colors if colors is None else np.broadcast_to(colors, p.points.shape)
+        sh = colors is None and p.sh is not None
+        if sh:
+            eye = self._sh_eye if self._sh_eye is not None else np.asarray(self.server.initial_camera.position, float)
+            col = p.view_colors(eye)
+        else:
+            col = p.colors if colors is None else np.broadcast_to(colors, p.points.shape)
         if p.covariances is not None and p.opacities is not None:
-            return scn.add_gaussian_splats(name, centers=p.points.astype(np.float32), covariances=p.covariances.astype(np.float32),
-                                           rgbs=np.asarray(col, np.float32), opacities=p.opacities.reshape(-1, 1).astype(np.float32), visible=visible)
-        return scn.add_point_cloud(name, points=p.points.astype(np.float32), colors=(np.asarray(col) * 255).astype(np.uint8),
-                                   point_size=self.point_size, point_shape="circle", visible=visible)
+            node = scn.add_gaussian_splats(name, centers=p.points.astype(np.float32), covariances=p.covariances.astype(np.float32),
+                                           rgbs=np.asarray(col, np.float32), opacities=p.opacities.reshape(-1, 1).astype(np.float32),
+                                           visible=visible)
+        else:
+            # float32: the default float16 moves points of a scene a few metres from the origin by millimetres
+            node = scn.add_point_cloud(name, points=p.points.astype(np.float32), colors=(np.asarray(col) * 255).astype(np.uint8),
+                                       point_size=self.point_size, point_shape="circle", precision="float32", visible=visible)
+        if sh:
+            self._sh_nodes.append((node, p))
+        return node
 
     def _clear(self) -> None:
         arm = [self._arm] if self._arm is not None else []
         self._arm = None
         self._remove(self._nodes + self._gui + self._choice_buttons + arm)
         self._nodes, self._gui, self._choice_buttons, self._cand_nodes = [], [], [], {}
+        self._sh_nodes = []
 
     def show(self, view: ViewData) -> None:
         """Replace what the viewer shows by ``view``."""
         with self._lock:
             self._clear()
             self._view = view
+            self._frame(view)
             scn, gui = self.server.scene, self.server.gui
             if view.background is not None and len(view.background):
                 self._nodes.append(self._add_prims("/scene/background", view.background))
@@ -163,6 +262,8 @@ class ForecastViewer:
                 name = _kind_name(view.kind)
                 head = f"**{name[0].upper() + name[1:]}:** `{os.path.basename(view.source) or view.source}`"
                 lines = [head] + ([f"**Instruction:** {view.instruction}"] if view.instruction else []) + list(view.notes)
+                if view.up != "+z":
+                    lines.append(f"up axis {view.up}")
                 self._gui.append(gui.add_markdown("\n\n".join(lines)))
                 return
             spec = view.task_spec or {}
@@ -290,22 +391,25 @@ class ForecastViewer:
         return len(self.server.get_clients())
 
     def close(self) -> None:
+        self._closed.set()
         self.server.stop()
 
 
 def summary(view: ViewData) -> str:
     """What ``fgs view --once`` prints: the path, its kind, then the view's notes."""
-    lines = [f"{view.source}: {_kind_name(view.kind)}" + (f"; instruction {view.instruction!r}" if view.instruction else "")]
+    lines = [f"{view.source}: {_kind_name(view.kind)}" + (f"; instruction {view.instruction!r}" if view.instruction else "")
+             + (f"; up axis {view.up}" if view.up != "+z" else "")]
     return "\n".join(lines + [f"  {n}" for n in view.notes])
 
 
-def serve_path(path: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None) -> ForecastViewer | None:
-    """``fgs view PATH``: load what ``path`` is (``fgs_viewer.data.from_path``), print its
-    summary, and unless ``block`` is False serve it until Ctrl-C."""
+def serve_path(path: str, host: str = "127.0.0.1", port: int = 8080, block: bool = True, out=None,
+               up: str | None = None) -> ForecastViewer | None:
+    """``fgs view PATH``: load what ``path`` is (``fgs_viewer.data.from_path``; ``up``: the
+    scene's up axis), print its summary, and unless ``block`` is False serve it until Ctrl-C."""
     import sys
 
     out = out or sys.stdout
-    view = from_path(path)
+    view = from_path(path, up=up)
     text = summary(view)
     if not block:
         print(text, file=out)

@@ -20,6 +20,9 @@ def _add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("path", metavar="PATH", help="what to show: " + "; ".join(KINDS))
     ap.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
+    ap.add_argument("--up", default=None, metavar="AXIS",
+                    help="the scene's up axis, one of +x -x +y -y +z -z (default +z, the robot's world frame; nerfstudio and INRIA 3DGS "
+                         "scenes are often -y: write --up=-y); the camera starts framing the scene's bounds")
     ap.add_argument("--once", action="store_true", help="load everything, print what would be shown and exit without serving (a check)")
     ap.add_argument("--name", action="store_true",
                     help="with PATH a run directory: name the run's unnamed objects (object_<k>) in the browser; writes PATH/names.json and "
@@ -31,6 +34,16 @@ def _add_arguments(ap: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> None:
     if (args.all or args.timeout) and not args.name:
         error("--all and --timeout go with --name")
+    if args.up is not None:
+        from fgs_viewer.framing import parse_up
+        from fgs_viewer.data import ViewerError
+
+        try:
+            parse_up(args.up)
+        except ViewerError as exc:
+            error(f"--up: {exc}")
+        if args.name:
+            error("--up goes with showing a PATH, not with --name (a run's objects are in the robot's frame, +z up)")
     if args.timeout < 0:
         error(f"--timeout must be >= 0 seconds (0: no limit), got {args.timeout:g}")
     try:
@@ -45,7 +58,7 @@ def _run(args: argparse.Namespace) -> None:
         finally:
             close_live_viewers()
         return
-    serve_path(args.path, host=args.host, port=args.port, block=not args.once)
+    serve_path(args.path, host=args.host, port=args.port, block=not args.once, up=args.up)
 
 
 VIEW = Command(name="view", help=HELP, run=_run, add_arguments=_add_arguments)

@@ -47,12 +47,19 @@ class ViewerError(FgsError):
 @dataclass
 class Primitives:
     """Points (N,3) with colours (N,3) in [0,1], and optionally Gaussians: covariances
-    (N,3,3) and opacities (N,) in [0,1]."""
+    (N,3,3) and opacities (N,) in [0,1]; ``sh`` (N,K,3): a 3DGS file's spherical-harmonics
+    coefficients of degree >= 1 (``fgs_viewer.sh``), with which the viewer draws the colour
+    seen from its camera (``colors`` is the degree-0 colour)."""
 
     points: np.ndarray
     colors: np.ndarray
     covariances: np.ndarray | None = None
     opacities: np.ndarray | None = None
+    sh: np.ndarray | None = None
+
+    @property
+    def sh_degree(self) -> int:
+        return 0 if self.sh is None else int(round(np.sqrt(self.sh.shape[1]))) - 1
 
     def subset(self, mask: np.ndarray) -> "Primitives":
         return Primitives(
@@ -60,13 +67,35 @@ class Primitives:
             self.colors[mask],
             None if self.covariances is None else self.covariances[mask],
             None if self.opacities is None else self.opacities[mask],
+            None if self.sh is None else self.sh[mask],
         )
 
     def moved(self, T: np.ndarray) -> "Primitives":
-        """x' = R x + t and covariances R S R^T (world frame)."""
+        """x' = R x + t and covariances R S R^T (world frame); drawn in the degree-0 colours
+        (the view-dependent part is not rotated)."""
         R, t = np.asarray(T)[:3, :3], np.asarray(T)[:3, 3]
         cov = None if self.covariances is None else np.einsum("ij,njk,lk->nil", R, self.covariances, R)
         return Primitives(self.points @ R.T + t, self.colors, cov, self.opacities)
+
+    def view_colors(self, eye: np.ndarray) -> np.ndarray:
+        """(N,3) colours in [0,1] seen from the camera centre ``eye`` (world): the SH colour
+        where the primitives have SH coefficients, else ``colors``."""
+        if self.sh is None:
+            return self.colors
+        from fgs_viewer.sh import view_colors
+
+        return view_colors(self.points, self.sh, eye)
+
+    def finite(self) -> np.ndarray:
+        """(N,) bool: the primitives whose position, colour and Gaussian values are all finite."""
+        ok = np.all(np.isfinite(self.points), axis=1) & np.all(np.isfinite(self.colors), axis=1)
+        if self.covariances is not None:
+            ok &= np.all(np.isfinite(self.covariances.reshape(len(ok), -1)), axis=1)
+        if self.opacities is not None:
+            ok &= np.isfinite(self.opacities.reshape(len(ok)))
+        if self.sh is not None:
+            ok &= np.all(np.isfinite(self.sh.reshape(len(ok), -1)), axis=1)
+        return ok
 
     def __len__(self) -> int:
         return len(self.points)
@@ -110,6 +139,10 @@ class ViewData:
     cameras: list[CameraView] = field(default_factory=list)
     kind: str = ""
     notes: list[str] = field(default_factory=list)
+    #: the scene's up axis (``fgs_viewer.framing.UP_AXES``) and whether the camera starts
+    #: framing its bounds (else on the robot's table, for the robot's world frame)
+    up: str = "+z"
+    framed: bool = False
 
     def ranked(self) -> list[dict]:
         return sorted(self.candidates, key=lambda c: c["rank"])
@@ -138,6 +171,19 @@ def _primitives_from_ply(props: Mapping[str, np.ndarray], path: str = "scene.ply
         col = np.clip(0.5 + SH_C0 * np.stack([props[f"f_dc_{i}"] for i in range(3)], axis=1).astype(float), 0.0, 1.0)
     else:
         col = np.full((len(pts), 3), 0.6)
+    sh = None
+    rest = sorted((k for k in props if k.startswith("f_rest_")), key=lambda k: (len(k), k))
+    if rest:
+        from fgs_viewer.sh import REST_COUNTS, coefficients, degree_of_rest
+
+        if degree_of_rest(len(rest)) is None:
+            valid = ", ".join(f"{k} for degree {d}" for d, k in REST_COUNTS.items())
+            raise ViewerError(f"{path}: {len(rest)} f_rest properties match no SH degree (3 x ((d+1)^2 - 1): {valid}); "
+                              "the file must hold all the coefficients of one degree")
+        if rest != [f"f_rest_{i}" for i in range(len(rest))]:
+            raise ViewerError(f"{path}: the {len(rest)} f_rest properties must be f_rest_0 .. f_rest_{len(rest) - 1}, found {rest}")
+        if all(f"f_dc_{i}" in props for i in range(3)):
+            sh = coefficients(np.stack([props[f"f_dc_{i}"] for i in range(3)], axis=1), np.stack([props[k] for k in rest], axis=1))
     cov = opa = None
     if all(f"scale_{i}" in props for i in range(3)) and all(f"rot_{i}" in props for i in range(4)) and "opacity" in props:
         from scipy.spatial.transform import Rotation
@@ -148,7 +194,7 @@ def _primitives_from_ply(props: Mapping[str, np.ndarray], path: str = "scene.ply
         R = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
         cov = np.einsum("nij,nj,nkj->nik", R, s * s, R)
         opa = 1.0 / (1.0 + np.exp(-props["opacity"].astype(float)))
-    return Primitives(pts, col, cov, opa)
+    return Primitives(pts, col, cov, opa, sh)
 
 
 # --------------------------------------------------------------------------- builders
@@ -264,12 +310,25 @@ def _kinds_error(path: str, why: str) -> ViewerError:
     return ViewerError(f"{path!r} {why}; fgs view shows " + "; ".join(KINDS))
 
 
-def from_path(path: str, system: Any = None) -> ViewData:
+def from_path(path: str, system: Any = None, up: str | None = None) -> ViewData:
     """The view of ``path``, whatever of ``KINDS`` it is: a run directory (or its
     ``episode.json``), a PLY file, else a recorded observation that a plugin's
     ``fgs_load_observation`` loader recognises (a capture folder, a nerfstudio dataset, a
     third party's format). ``ViewerError`` listing the kinds for anything else; a loader's
-    own ``ObservationError`` for a recording that is its format but malformed."""
+    own ``ObservationError`` for a recording that is its format but malformed. ``up``: the
+    scene's up axis (``fgs_viewer.framing.UP_AXES``; checked first); given, the camera
+    starts framing the scene's bounds, whatever the kind (a PLY file is always framed)."""
+    if up is not None:
+        from fgs_viewer.framing import parse_up
+
+        up = parse_up(up)
+    view = _from_path(path, system)
+    if up is not None:
+        view.up, view.framed = up, True
+    return view
+
+
+def _from_path(path: str, system: Any = None) -> ViewData:
     path = os.path.expanduser(str(path))
     if not os.path.exists(path):
         raise _kinds_error(path, "does not exist")
@@ -346,14 +405,20 @@ def from_observation(obs: Any, source: str = "", max_points: int = MAX_OBSERVATI
 
 
 def from_ply(path: str) -> ViewData:
-    """The view of a PLY file: the 3DGS layout as Gaussians, a point cloud as points; with an
-    ``instance`` property (the point cloud's ``scene.ply``) each instance >= 0 is an object."""
+    """The view of a PLY file: the 3DGS layout as Gaussians (in their SH colour where the file
+    has coefficients of degree >= 1), a point cloud as points; with an ``instance`` property
+    (the point cloud's ``scene.ply``) each instance >= 0 is an object. Primitives with a
+    non-finite value are left out, and the notes say how many."""
     props, _ = read_ply(path)
     prim = _primitives_from_ply(props, path)
+    ok = prim.finite()
+    dropped = int(len(ok) - ok.sum())
+    if dropped:
+        prim = prim.subset(ok)
     gaussian = prim.covariances is not None
-    view = ViewData(source=os.path.abspath(path), kind="ply")
+    view = ViewData(source=os.path.abspath(path), kind="ply", framed=True)
     if "instance" in props:
-        inst = np.asarray(props["instance"]).astype(int)
+        inst = np.asarray(props["instance"]).astype(int)[ok]
         for k in np.unique(inst[inst >= 0]):
             view.objects[f"instance_{k}"] = prim.subset(inst == k)
         view.background = prim.subset(inst < 0)
@@ -361,7 +426,16 @@ def from_ply(path: str) -> ViewData:
         view.background = prim
     layout = "3DGS layout" if gaussian else "point cloud"
     what = f"{len(prim)} Gaussians" if gaussian else f"{len(prim)} points"
-    view.notes = [f"{layout}, {what}" + (f", {len(view.objects)} instances" if view.objects else "")]
+    colour = f", SH degree {prim.sh_degree} (colour follows the view)" if prim.sh_degree else ""
+    view.notes = [f"{layout}, {what}{colour}" + (f", {len(view.objects)} instances" if view.objects else "")]
+    if dropped:
+        view.notes.append(f"{dropped} primitives with non-finite values left out")
+    if len(prim):
+        from fgs_viewer.framing import robust_bounds
+
+        lo, hi = robust_bounds(prim.points)
+        size = lambda v: " x ".join(f"{x:.3g}" for x in v)  # noqa: E731
+        view.notes.append(f"extent {size(hi - lo)} (x y z, 1st-99th percentile; all: {size(prim.points.max(0) - prim.points.min(0))})")
     return view
 
 
