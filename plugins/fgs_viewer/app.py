@@ -567,13 +567,28 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     record = ep.get("detection") or {}
     detected = sorted({lab for f in record.get("frames") or [] for lab in f.get("labels") or []}) if record.get("detector") else None
     names, added, merged = session_entries(lab.last_session, todo, detected)
+    announce = getattr(lab, "announce", None) or (lambda *a, **k: None)
     if not (names or added or merged):
         print("nothing was named or changed; no names file written", file=out)
+        announce("**Nothing was named or changed**; no names file was written. Run `fgs view RUN_DIR --name` again to name "
+                 "the objects.", "Nothing saved")
+        _let_the_page_read(lab)
         return None
     path = write_names(os.path.join(run_dir, "names.json"), names, source=os.path.abspath(run_dir), added=added, merged=merged)
     listing = [f"{e.id} = {e.name}" for e in names]
     listing += [f"{a.id} ({'split off ' + a.source if a.source else 'added'}, {len(a.points)} points)" + (f" = {a.name}" if a.name else "")
                 for a in added]
     listing += [f"{' + '.join(m.ids)} merged" + (f" = {m.name}" if m.name else "") for m in merged]
-    print(f"wrote {path}: {', '.join(listing)}\nrerun with these names:\n  {rerun_command(run_dir, path)}", file=out, flush=True)
+    command = rerun_command(run_dir, path)
+    print(f"wrote {path}: {', '.join(listing)}\nrerun with these names:\n  {command}", file=out, flush=True)
+    announce(f"**Saved** `{path}`:\n\n" + "\n".join(f"- {x}" for x in listing)
+             + f"\n\n**Rerun with these names** (also printed in the terminal):\n\n```\n{command}\n```\n\n"
+             "This page is done; the viewer has stopped.", "Names saved")
+    _let_the_page_read(lab)
     return path
+
+
+def _let_the_page_read(labeller: Any, seconds: float = 1.0) -> None:
+    """Give the open pages a moment to receive the last message before the viewer stops."""
+    if getattr(labeller, "viewer", None) is not None and labeller.viewer.client_count():
+        time.sleep(seconds)

@@ -48,7 +48,8 @@ from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
 
 from fgs_viewer.config import ViewerLabellerConfig
 
-__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "grow_selection", "pick_instance", "points_in_screen_box"]
+__all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "draw_size", "grow_selection", "hit_radius", "pick_instance", "points_in_screen_box",
+           "ray_counts"]
 
 # distinct colours (tab10 without grey), cycled
 _PALETTE = np.array([
@@ -57,6 +58,19 @@ _PALETTE = np.array([
 ], dtype=np.uint8)
 _UNNAMED_RE = re.compile(rf"^{re.escape(UNNAMED_PREFIX)}\d+$")
 _MAX_SCENE_POINTS = 60_000
+# viser 1.1.1's text box renders its label as <label for=ID> but gives the input another id,
+# so assistive tools find no label for it (its dropdowns and numbers are fine). This snippet,
+# run once by the page, names every such input by its row's label (aria-label), now and as
+# the panel changes. Remove it once viser passes the id to its text inputs.
+_LABEL_INPUTS = (
+    '<img alt="" src="data:," style="display:none" onerror="'
+    "if(!window.__fgsLabels){window.__fgsLabels=1;var f=function(){document.querySelectorAll('label[for]').forEach(function(l){"
+    "if(document.getElementById(l.htmlFor))return;var r=l.closest('.mantine-Flex-root');"
+    "var i=r&&r.querySelector('input:not([type=hidden]),textarea');"
+    "if(i&&i.getAttribute('aria-label')!==l.textContent.trim())i.setAttribute('aria-label',l.textContent.trim());});};"
+    "f();new MutationObserver(f).observe(document.body,{childList:true,subtree:true});}"
+    '">'
+)
 _MAX_INSTANCE_POINTS = 20_000
 
 
@@ -85,31 +99,72 @@ def clean_vocabulary(vocabulary: Sequence[str], limit: int | None = None) -> lis
     return out if limit is None else out[: max(0, int(limit))]
 
 
-def pick_instance(instances: Sequence[ObjectInstance], origin: Sequence[float], direction: Sequence[float],
-                  max_distance: float = 0.02) -> int | None:
-    """The index of the instance a click ray hits: the one owning the point nearest the camera
-    among those within ``max_distance`` metres of the ray (in front of its origin); None if
-    no point is that close."""
+def ray_counts(instances: Sequence[ObjectInstance], origin: Sequence[float], direction: Sequence[float],
+               max_distance: float = 0.02, hit_radius: Sequence[float] | float | None = None) -> list[tuple[int, float, bool]]:
+    """Per instance: how many of its points lie within ``max_distance`` metres of a click ray
+    (in front of its origin), the distance along the ray to the nearest of them (inf when
+    none), and whether the ray passes through one of its points as drawn (within its
+    ``hit_radius`` metres: half its drawn point size; None: no point counts as hit). All
+    (0, inf, False) for a degenerate ray."""
     o = np.asarray(origin, float)
     d = np.asarray(direction, float)
     n = float(np.linalg.norm(d))
     if n == 0 or not np.all(np.isfinite(d)) or not np.all(np.isfinite(o)):
-        return None
+        return [(0, np.inf, False)] * len(instances)
     d = d / n
-    best, best_t = None, np.inf
-    for k, inst in enumerate(instances):
+    radii = [None] * len(instances) if hit_radius is None else np.broadcast_to(np.asarray(hit_radius, float), (len(instances),))
+    out = []
+    for inst, r in zip(instances, radii):
         p = np.asarray(inst.points, float).reshape(-1, 3)
         if not len(p):
+            out.append((0, np.inf, False))
             continue
         v = p - o
         t = v @ d
         perp = np.linalg.norm(v - t[:, None] * d, axis=1)
         ok = (t > 0) & (perp <= max_distance)
-        if ok.any():
-            tk = float(t[ok].min())
-            if tk < best_t:
-                best, best_t = k, tk
-    return best
+        hit = bool(r is not None and np.any(ok & (perp <= float(r))))
+        out.append((int(ok.sum()), float(t[ok].min()) if ok.any() else np.inf, hit))
+    return out
+
+
+def pick_instance(instances: Sequence[ObjectInstance], origin: Sequence[float], direction: Sequence[float],
+                  max_distance: float = 0.02, hit_radius: Sequence[float] | float | None = None) -> int | None:
+    """The index of the instance a click ray picks: the one with the most points within
+    ``max_distance`` metres of the ray (in front of its origin), the nearer of equal ones;
+    with ``hit_radius`` (see ``ray_counts``), among the instances the ray passes through
+    first, so that a click on a sparse object is not taken by a dense one beside it whose
+    edge is within ``max_distance``. None if no point is that close."""
+    counts = ray_counts(instances, origin, direction, max_distance, hit_radius)
+    best = max(range(len(counts)), key=lambda k: (counts[k][2], counts[k][0], -counts[k][1]), default=None)
+    return None if best is None or counts[best][0] == 0 else best
+
+
+def _spacing(points: np.ndarray, limit: int = 2000) -> float:
+    """The median distance from a point of ``points`` to its nearest neighbour (from at most
+    ``limit`` of them); inf for fewer than two."""
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(points, float).reshape(-1, 3)
+    if len(P) < 2:
+        return float("inf")
+    sample = P if len(P) <= limit else P[np.random.default_rng(0).choice(len(P), limit, replace=False)]
+    return float(np.median(cKDTree(P).query(sample, k=2)[0][:, 1]))
+
+
+def draw_size(points: np.ndarray, base: float) -> float:
+    """The point size (metres) that draws an instance's ``points`` as a surface: 1.5 times
+    their median spacing, at least ``base``, at most 5 times it, so that a sparse instance (a
+    few hundred points over an object) is seen."""
+    return float(np.clip(1.5 * _spacing(points), base, 5.0 * base))
+
+
+def hit_radius(points: np.ndarray, base: float, max_distance: float) -> float:
+    """How near a click ray must pass one of an instance's points to be on the instance as
+    drawn: its drawn point size, or 2.5 times its median spacing where that is more (the ray
+    then passes near several points of a surface however its points fall), at most
+    ``max_distance``."""
+    return float(min(max(draw_size(points, base), 2.5 * _spacing(points)), max_distance))
 
 
 def points_in_screen_box(points: np.ndarray, position: Sequence[float], wxyz: Sequence[float], fov: float, aspect: float,
@@ -292,6 +347,7 @@ class ViewerLabeller:
         self.viewer: Any = None
         self._session: _Session | None = None
         self.last_session: _Session | None = None
+        self._note: Any = None
 
     # ------------------------------------------------------------------ labeller contract
     def label(self, obs: Observation, instances: Sequence[ObjectInstance], vocabulary: Sequence[str]) -> list[dict[str, float]]:
@@ -323,6 +379,9 @@ class ViewerLabeller:
 
         viewer = live_viewer(self.host, self.port)
         self.viewer = viewer
+        if self._note is not None:
+            viewer._remove([self._note])
+            self._note = None
         session = _Session(len(instances), ids, [i.points for i in instances], [i.colors for i in instances])
         self._session = self.last_session = session
         handles: list[Any] = []
@@ -354,7 +413,29 @@ class ViewerLabeller:
                     except Exception:
                         pass
                 viewer._remove(handles)
+            named = [f"`{session.ids[k]}` = **{n}**" for k, n in enumerate(session.names) if n and not session.gone[k]]
+            left = sum(1 for k in session.live() if not session.names[k])
+            self.announce(f"**Naming done.** {len(named)} named" + (f": {', '.join(named)}" if named else "")
+                          + (f"; {left} left unnamed" if left else "") + (" (timed out)" if self.timed_out else "") + ".")
         return session.result()
+
+    def announce(self, markdown: str, panel_label: str | None = None) -> None:
+        """Show ``markdown`` in the page in place of the naming tools (what was named, saved,
+        and what to run next), and ``panel_label`` in the panel's header; the page keeps both
+        after the viewer stops (viser dims a page whose server has gone, instead of clearing
+        it)."""
+        viewer = self.viewer
+        if viewer is None:
+            return
+        with viewer._lock:
+            viewer._remove([self._note] if self._note is not None else [])
+            self._note = viewer.server.gui.add_markdown(markdown)
+            if panel_label is not None:
+                viewer.server.gui.set_panel_label(panel_label)
+        try:
+            viewer.server.flush()
+        except Exception:
+            pass
 
     # ------------------------------------------------------------------ the page
     def _build(self, viewer: Any, session: _Session, words: list[str], background: tuple[np.ndarray, np.ndarray] | None,
@@ -365,10 +446,20 @@ class ViewerLabeller:
             P, C = background
             if len(P):
                 handles.append(scn.add_point_cloud("/naming/scene", points=P.astype(np.float32), colors=(C * 255).astype(np.uint8),
-                                                   point_size=self.point_size, point_shape="circle"))
+                                                   point_size=self.point_size, point_shape="circle", precision="float32"))
         flat: list[Any] = []
         true: list[Any] = []
         labels: list[Any] = []
+        sizes: list[float] = []
+        hits: list[float | None] = []
+
+        def radius(k: int) -> float:
+            if k >= len(hits) or hits[k] is None:
+                r = hit_radius(session.points[k], self.point_size, self.pick_distance)
+                if k < len(hits):
+                    hits[k] = r
+                return r
+            return hits[k]
         free_node: list[Any] = [None]
 
         def drop(h: Any) -> None:
@@ -385,6 +476,8 @@ class ViewerLabeller:
                 flat.append(None)
                 true.append(None)
                 labels.append(None)
+                sizes.append(self.point_size)
+                hits.append(None)
             for h in (flat[k], true[k], labels[k]):
                 drop(h)
             flat[k] = true[k] = labels[k] = None
@@ -395,11 +488,14 @@ class ViewerLabeller:
                 return
             show_true = bool(true_colours.value) if true_colours is not None else False
             pal = np.broadcast_to(_PALETTE[k % len(_PALETTE)], p.shape)
+            sizes[k] = draw_size(p, self.point_size)  # a sparse instance's points drawn big enough to be seen
+            hits[k] = None
+            size = sizes[k] * (2.0 if k == session.current else 1.0)
             flat[k] = scn.add_point_cloud(f"/naming/objects/{ids[k]}/flat", points=p.astype(np.float32), colors=np.ascontiguousarray(pal),
-                                          point_size=self.point_size, point_shape="circle", visible=not show_true)
+                                          point_size=size, point_shape="circle", precision="float32", visible=not show_true)
             true[k] = scn.add_point_cloud(f"/naming/objects/{ids[k]}/true", points=p.astype(np.float32),
-                                          colors=(np.clip(c, 0, 1) * 255).astype(np.uint8), point_size=self.point_size,
-                                          point_shape="circle", visible=show_true)
+                                          colors=(np.clip(c, 0, 1) * 255).astype(np.uint8), point_size=size,
+                                          point_shape="circle", precision="float32", visible=show_true)
             top = np.array([p[:, 0].mean(), p[:, 1].mean(), p[:, 2].max() + 0.02])
             labels[k] = scn.add_label(f"/naming/labels/{ids[k]}", ids[k], position=top, anchor="bottom-center")
             handles.extend([flat[k], true[k], labels[k]])
@@ -410,7 +506,7 @@ class ViewerLabeller:
             if free is not None and len(free["points"]):
                 P, C = dimmed(free["points"], free["colors"])
                 free_node[0] = scn.add_point_cloud("/naming/free", points=P.astype(np.float32), colors=(C * 255).astype(np.uint8),
-                                                   point_size=self.point_size, point_shape="circle")
+                                                   point_size=self.point_size, point_shape="circle", precision="float32")
                 handles.append(free_node[0])
 
         true_colours = None
@@ -425,7 +521,8 @@ class ViewerLabeller:
                 f"**{len(ids)} objects found.** Choose one (the dropdown, or click its points), then click its name, "
                 "type another, or skip it. Click *Done naming* when finished; objects not named stay unnamed."
             )
-            choose = gui.add_dropdown("object", ids if ids else ["(none)"], initial_value=ids[0] if ids else "(none)")
+            choose = gui.add_dropdown("object", ids if ids else ["(none)"], initial_value=ids[0] if ids else "(none)",
+                                      hint="the object being named; a name already given shows beside its id")
             table = gui.add_markdown("")
             handles += [intro, choose, table]
             word_buttons = []
@@ -434,7 +531,8 @@ class ViewerLabeller:
                 for w in words:
                     word_buttons.append((w, gui.add_button(w)))
                 handles += [b for _, b in word_buttons]
-            text = gui.add_text("other name", "")
+            text = gui.add_text("other name", "", hint="type a name that is not among the buttons, then Use this name")
+            handles.append(gui.add_html(_LABEL_INPUTS))
             use = gui.add_button("Use this name")
             skip = gui.add_button("Skip (leave unnamed)")
             done = gui.add_button("Done naming", color="green")
@@ -462,6 +560,16 @@ class ViewerLabeller:
         self._text, self._choose, self._table, self._message = text, choose, table, message
         box: dict[str, Any] = {}
 
+        def option(k: int) -> str:
+            """The dropdown's entry of instance k: its id, and its name once given."""
+            return f"{ids[k]} ({session.names[k]})" if session.names[k] else ids[k]
+
+        def index_of(entry: str) -> int | None:
+            for k in session.live():
+                if entry in (option(k), ids[k]):
+                    return k
+            return None
+
         def refresh() -> None:
             rows = []
             for k in session.live():
@@ -474,11 +582,14 @@ class ViewerLabeller:
                     lab.text = f"{'▶ ' if k == session.current else ''}{i}" + (f": {name}" if name else "")
                 for cloud in ((flat[k], true[k]) if k < len(flat) else ()):
                     if cloud is not None:
-                        cloud.point_size = self.point_size * (2.0 if k == session.current else 1.0)
+                        cloud.point_size = sizes[k] * (2.0 if k == session.current else 1.0)
             table.content = "\n".join(rows)
             live = [ids[k] for k in session.live()]
-            if live and list(choose.options) != live:
-                choose.options = live
+            entries = [option(k) for k in session.live()]
+            if entries and list(choose.options) != entries:
+                choose.options = entries
+            if ids and not session.gone[session.current] and choose.value != option(session.current):
+                choose.value = option(session.current)
             if "other" in edit:
                 rest = [i for i in live if i != ids[session.current]] or ["(none)"]
                 if list(edit["other"].options) != rest:
@@ -489,8 +600,8 @@ class ViewerLabeller:
                 if session.done.is_set() or not 0 <= k < len(ids) or session.gone[k]:
                     return
                 session.current = k
-                if choose.value != ids[k]:
-                    choose.value = ids[k]  # calls on_update synchronously; it lands here again, harmlessly
+                if choose.value != option(k):
+                    choose.value = option(k)  # calls on_update synchronously; it lands here again, harmlessly
                 refresh()
 
         def decide(name: str | None) -> None:
@@ -573,9 +684,9 @@ class ViewerLabeller:
                 return True
 
         def on_choose(_event) -> None:
-            v = choose.value
-            if v in ids:
-                select(ids.index(v))
+            k = index_of(str(choose.value))
+            if k is not None:
+                select(k)
 
         def on_word(_event, word: str) -> None:
             decide(word)
@@ -614,12 +725,30 @@ class ViewerLabeller:
             edit["split"].on_click(lambda e: split_boxed())
             edit["merge"].on_click(lambda e: merge_into(str(edit["other"].value)))
 
-        def on_scene_click(event) -> None:
+        def clicked(origin, direction) -> int | None:
+            """Choose what a click ray hits (``pick_instance``) and say so, with the other
+            objects along the ray."""
             live = [k for k in session.live()]
-            k = pick_instance([ObjectInstance(k, (), session.points[k], session.colors[k]) for k in live],
-                              event.ray_origin, event.ray_direction, self.pick_distance)
-            if k is not None:
-                select(live[k])
+            inst = [ObjectInstance(k, (), session.points[k], session.colors[k]) for k in live]
+            radii = [radius(k) for k in live]
+            counts = ray_counts(inst, origin, direction, self.pick_distance, radii)
+            j = pick_instance(inst, origin, direction, self.pick_distance, radii)
+            with viewer._lock:
+                if session.done.is_set():
+                    return None
+                if j is None:
+                    message.content = (f"The click passed no object's points (within {100 * self.pick_distance:.0f} cm of the ray); "
+                                       "click on an object's points or use the dropdown.")
+                    return None
+                k = live[j]
+                others = sorted(((c, live[i]) for i, (c, _, _) in enumerate(counts) if c and i != j), reverse=True)
+                also = "; also along the ray: " + ", ".join(f"`{option(o)}` ({c})" for c, o in others[:3]) if others else ""
+                message.content = f"Picked `{option(k)}`: {counts[j][0]} of its points along the ray{also}."
+                select(k)
+                return k
+
+        def on_scene_click(event) -> None:
+            clicked(event.ray_origin, event.ray_direction)
 
         def on_rect(event) -> None:
             cam = event.client.camera
@@ -635,7 +764,7 @@ class ViewerLabeller:
                 callbacks.append(("rect", scn.on_rect_select(modifier="shift")(on_rect)))
             except Exception:  # an older viser without box selection: the tools say nothing was boxed
                 pass
-        self._select, self._decide, self._labels = select, decide, labels  # for tests
+        self._select, self._decide, self._labels, self._clicked, self._sizes = select, decide, labels, clicked, sizes  # for tests
         self._on_box, self._add_boxed, self._split_boxed, self._merge_into = on_box, add_boxed, split_boxed, merge_into
         self._box_text = edit.get("box")
         refresh()

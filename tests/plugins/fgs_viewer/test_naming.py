@@ -60,6 +60,48 @@ def test_a_click_ray_picks_the_nearest_instance_it_passes(scene):
     assert pick_instance(inst, c, (0.0, 0.0, 0.0)) is None
 
 
+def test_a_click_through_an_object_beats_a_nearer_one_it_grazes():
+    """The banana and the lotion bottle: the ray passes through the sparse banana's top and,
+    nearer the camera, within the pick distance of the dense bottle's side. The nearest point
+    within the distance picked the bottle; the page's pick (the instance the ray passes
+    through, as drawn) takes the banana, and the count alone takes the banana where its
+    points are as dense as the bottle's."""
+    from fgs_core.types import ObjectInstance
+    from fgs_viewer.naming import hit_radius, pick_instance, ray_counts
+
+    rng = np.random.default_rng(0)
+
+    def banana(n):  # its top face
+        return np.c_[rng.uniform(-0.08, 0.08, n), rng.uniform(-0.02, 0.02, n), np.full(n, 0.035)]
+
+    def bottle(n):  # a cylinder's side, radius 2 cm, 18 cm tall
+        a, z = rng.uniform(0, 2 * np.pi, n), rng.uniform(0, 0.18, n)
+        return np.c_[0.07 + 0.02 * np.cos(a), 0.045 + 0.02 * np.sin(a), z]
+
+    origin = np.array([0.04, 0.3, 0.45])
+    d = np.array([0.04, 0.0, 0.035]) - origin  # onto the banana
+    for n_banana, hit_only in ((280, True), (4000, False)):
+        inst = [ObjectInstance(0, (), bottle(4000), np.zeros((4000, 3))), ObjectInstance(1, (), banana(n_banana), np.zeros((n_banana, 3)))]
+        counts = ray_counts(inst, origin, d, 0.02)
+        assert counts[0][0] > 0 and counts[0][1] < counts[1][1]  # the bottle has points near the ray, nearer the camera
+        radii = [hit_radius(i.points, 0.004, 0.02) for i in inst]
+        assert pick_instance(inst, origin, d, 0.02, radii) == 1
+        if not hit_only:
+            assert pick_instance(inst, origin, d, 0.02) == 1
+        assert pick_instance(inst, origin, -d, 0.02, radii) is None
+
+
+def test_a_sparse_instance_is_drawn_with_bigger_points():
+    from fgs_viewer.naming import draw_size
+
+    rng = np.random.default_rng(1)
+    dense = rng.uniform(-0.05, 0.05, (20000, 3)) * [1, 1, 0.05]
+    sparse = dense[:280]
+    assert draw_size(dense, 0.004) == pytest.approx(0.004)
+    assert 0.0045 < draw_size(sparse, 0.004) <= 0.02
+    assert draw_size(sparse[:1], 0.004) == pytest.approx(0.02)
+
+
 def test_the_config_is_registered_and_checked():
     from fgs_core.interfaces import ConfigError
     from fgs_core.registry import ComponentRegistry
@@ -174,6 +216,7 @@ def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene,
         canvas = page.locator("canvas").first.bounding_box()
         page.mouse.click(canvas["x"] + u * canvas["width"], canvas["y"] + v * canvas["height"])
         _until(lambda: s.current == 2, "object_2 chosen by a click on its points")
+        page.get_by_text("Picked object_2:", exact=False).wait_for(timeout=20_000)  # and the page says so
         # its label in the 3D view marks it (redrawn just after the choice, in the server's thread)
         _until(lambda: lab._labels[2].text == "▶ object_2", "object_2's label marked as chosen")
         choose = _control(page, "object")  # back to object_0 with the dropdown
@@ -185,19 +228,25 @@ def test_a_person_names_two_objects_and_skips_one_in_the_browser(browser, scene,
         _until(lambda: s.current == 0, "object_0 chosen in the dropdown")
         words.click()
         _until(lambda: s.names[0] == "apple" and s.current == 1, "apple for object_0, then object_1 offered")
+        # the dropdown lists the name given
+        _until(lambda: "object_0 (apple)" in list(lab._choose.options), "the name in the dropdown")
         page.get_by_role("button", name="Skip (leave unnamed)").click()
         _until(lambda: s.decided[1] and s.current == 2, "object_1 skipped, then object_2 offered")
-        box = _control(page, "other name")
+        box = page.get_by_label("other name")  # the text box is labelled for assistive tools
+        assert box.count() == 1 and box.evaluate("e => e.tagName") == "INPUT"
         box.fill("  Blue   DISH ")
         _until(lambda: lab._text.value == "  Blue   DISH ", "the typed name on the server")
         page.get_by_role("button", name="Use this name").click()
         _until(lambda: s.names[2] == "blue dish", "the typed name for object_2")
+        _until(lambda: _control(page, "object").input_value() == "object_2 (blue dish)", "the page's dropdown showing the name")
         _until(lambda: _control(page, "other name").input_value() == "", "the text box cleared")
         page.locator("li", has_text="blue dish").wait_for(timeout=10_000)  # the panel's list
         _until(lambda: lab._labels[2].text.endswith("object_2: blue dish") and lab._labels[0].text == "object_0: apple",
                "the 3D labels show the names")
         page.get_by_role("button", name="Done naming").click()
         th.join(20)
+        page.get_by_text("Naming done.", exact=False).wait_for(timeout=20_000)
+        assert page.get_by_text("2 named", exact=False).count() == 1
     finally:
         page.close()
     assert out.get("names") == [{"apple": 1.0}, {}, {"blue dish": 1.0}]
