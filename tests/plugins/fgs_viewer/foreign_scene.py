@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.ply import write_vertices
+from fgs_core.geometry.ply import write_vertices
 
 SH_C0 = 0.28209479177387814
 C1 = 0.4886025119029199  # sqrt(3 / (4 pi))

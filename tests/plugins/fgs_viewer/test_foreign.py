@@ -30,7 +30,7 @@ VISER_SPLAT_NAN = "computeBoundingSphere(): Computed radius is NaN"
 
 def fgs(*args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "plugins"), REPO, os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run([sys.executable, "-c", "from fgs_core.cli import main; main()", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-c", "from fgs_core.app.cli import main; main()", *args], capture_output=True, text=True,
                           env=env, timeout=120)
 
 
@@ -99,7 +99,7 @@ def test_the_up_axis_takes_the_six_directions_and_refuses_the_rest(foreign, tmp_
 
 
 def test_an_sh_count_of_no_degree_is_refused_naming_the_count(tmp_path):
-    from fgs_core.ply import write_vertices
+    from fgs_core.geometry.ply import write_vertices
 
     n = 10
     props = {k: np.zeros(n, np.float32) for k in ("x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2")}
@@ -116,7 +116,7 @@ def test_an_sh_count_of_no_degree_is_refused_naming_the_count(tmp_path):
 
 
 def test_gaussians_with_non_finite_values_are_left_out_and_said(tmp_path):
-    from fgs_core.ply import read_vertices, write_vertices
+    from fgs_core.geometry.ply import read_vertices, write_vertices
 
     path = str(tmp_path / "scene.ply")
     write_foreign_scene(path, floaters=0)
