@@ -60,3 +60,6 @@ hydra:
   sweep:
     dir: multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
+  callbacks:
+    sweep_progress:  # jobs done / total on a terminal while a submitit sweep runs (fgs_core/app/sweep_progress.py)
+      _target_: fgs_core.app.sweep_progress.SweepProgress

@@ -582,10 +582,19 @@ def name_run_dir(run_dir: str, host: str = "127.0.0.1", port: int = 8080, timeou
     command = rerun_command(run_dir, path)
     print(f"wrote {path}: {', '.join(listing)}\nrerun with these names:\n  {command}", file=out, flush=True)
     announce(f"**Saved** `{path}`:\n\n" + "\n".join(f"- {x}" for x in listing)
-             + f"\n\n**Rerun with these names** (also printed in the terminal):\n\n```\n{command}\n```\n\n"
+             + f"\n\n**Rerun with these names** (also printed in the terminal):\n\n```\n{_broken(command)}\n```\n\n"
              "This page is done; the viewer has stopped.", "Names saved")
     _let_the_page_read(lab)
     return path
+
+
+def _broken(command: str) -> str:
+    """A shell command with one argument per line (``\\`` continued), to fit a narrow panel."""
+    import shlex
+
+    args = shlex.split(command)
+    head = " ".join(shlex.quote(a) for a in args[:2])
+    return " \\\n  ".join([head] + [shlex.quote(a) for a in args[2:]])
 
 
 def _let_the_page_read(labeller: Any, seconds: float = 1.0) -> None:

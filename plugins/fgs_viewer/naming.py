@@ -428,8 +428,10 @@ class ViewerLabeller:
         if viewer is None:
             return
         with viewer._lock:
-            viewer._remove([self._note] if self._note is not None else [])
-            self._note = viewer.server.gui.add_markdown(markdown)
+            if self._note is None:
+                self._note = viewer.server.gui.add_markdown(markdown)
+            else:  # the same one, told more (removing and adding it again races the page's update of it)
+                self._note.content = markdown
             if panel_label is not None:
                 viewer.server.gui.set_panel_label(panel_label)
         try:
