@@ -80,3 +80,25 @@ def test_a_submitit_sweep_shows_its_jobs_on_a_terminal_and_nothing_in_a_pipe(tmp
     assert "0/2" in text  # drawn while the jobs ran, before the first ended
     piped = _sweep(tmp_path / "pipe", tty=False)
     assert "sweep jobs done" not in piped
+
+
+def test_the_callback_goes_into_a_submitit_job_pickled_even_while_it_watches(tmp_path, monkeypatch):
+    """submitit pickles the launcher with Hydra's context, callbacks included, into each job."""
+    import pickle
+
+    from fgs_core.app import progress
+    from fgs_core.app.sweep_progress import SweepProgress
+
+    monkeypatch.setattr(progress, "enabled", lambda: True)
+    cfg = OmegaConf.create({"hydra": {"sweeper": {"_target_": "BasicSweeper"}, "overrides": {"task": ["seed=0,1"]},
+                                      "launcher": {"_target_": "submitit_launcher.LocalLauncher",
+                                                   "submitit_folder": str(tmp_path / ".submitit" / "%j")}}})
+    cb = SweepProgress(interval_s=0.05)
+    cb.on_multirun_start(cfg)
+    try:
+        assert cb._thread is not None and cb._thread.is_alive()
+        copy = pickle.loads(pickle.dumps(cb))
+        assert copy.interval_s == 0.05 and copy._thread is None
+    finally:
+        cb.on_multirun_end(cfg)
+    assert cb._thread is None

@@ -85,6 +85,13 @@ class SweepProgress(Callback):
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
+    def __getstate__(self) -> dict:
+        # the launcher pickles the Hydra context, callbacks included, into every job: not the thread
+        return {"interval_s": self.interval_s}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state)
+
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
         from fgs_core.app.progress import enabled
 

@@ -23,7 +23,15 @@ def _add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080)")
     ap.add_argument("--up", default=None, metavar="AXIS",
                     help="the scene's up axis, one of +x -x +y -y +z -z (default +z, the robot's world frame; nerfstudio and INRIA 3DGS "
-                         "scenes are often -y: write --up=-y); the camera starts framing the scene's bounds")
+                         "scenes are often -y: --up -y); the camera starts framing the scene's bounds")
+    # `--up -y` as well as `--up=-y`: argparse reads a value that starts with "-" as an option
+    # unless it looks like a negative number; -x, -y and -z count as such here (view takes no
+    # such option). Without this private attribute (another Python), write --up=-y.
+    matcher = getattr(ap, "_negative_number_matcher", None)
+    if matcher is not None and hasattr(matcher, "pattern"):
+        import re
+
+        ap._negative_number_matcher = re.compile(f"(?:{matcher.pattern})|^-[xyzXYZ]$")
     ap.add_argument("--once", action="store_true", help="load everything, print what would be shown and exit without serving (a check)")
     ap.add_argument("--name", action="store_true",
                     help="with PATH a run directory: name the run's unnamed objects (object_<k>) in the browser; writes PATH/names.json and "

@@ -2,7 +2,7 @@
 
 The project's own files are in the robot's world frame, +z up. Files of other tools often are
 not: nerfstudio and INRIA 3DGS scenes (COLMAP's frame) are usually y-down. ``fgs view PATH
---up=-y`` names the up axis, one of the six axis directions.
+--up -y`` names the up axis, one of the six axis directions.
 
 ``frame`` looks at the scene's bounds from above and in front, at a distance where they fill
 the view. The bounds are the 1st..99th percentiles of the points on each axis, so a few far
@@ -30,7 +30,7 @@ def parse_up(text: str | None) -> str:
         t = "+" + t
     if t not in UP_AXES:
         raise ViewerError(f"up axis {text!r} is not one of {', '.join(UP_AXES)} (the scene's up direction; "
-                          "nerfstudio and INRIA 3DGS scenes are often -y: --up=-y)")
+                          "nerfstudio and INRIA 3DGS scenes are often -y: --up -y)")
     return t
 
 

@@ -94,8 +94,11 @@ def test_the_up_axis_takes_the_six_directions_and_refuses_the_rest(foreign, tmp_
     p = fgs("view", path, "--up=sideways", "--once")
     assert p.returncode != 0 and "Traceback" not in p.stderr
     assert p.stderr.strip().count("\n") == 0 and "--up" in p.stderr and "+x, -x, +y, -y, +z, -z" in p.stderr
-    p = fgs("view", path, "--up=-y", "--once")
-    assert p.returncode == 0 and "up axis -y" in p.stdout and "SH degree 3" in p.stdout, p.stderr
+    for args in (["--up=-y"], ["--up", "-y"]):
+        p = fgs("view", path, *args, "--once")
+        assert p.returncode == 0 and "up axis -y" in p.stdout and "SH degree 3" in p.stdout, p.stderr
+    p = fgs("view", path, "--up", "-w", "--once")  # argparse's own refusal: a value it reads as an option
+    assert p.returncode != 0 and "Traceback" not in p.stderr
 
 
 def test_an_sh_count_of_no_degree_is_refused_naming_the_count(tmp_path):
