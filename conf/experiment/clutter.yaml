@@ -1,8 +1,15 @@
 # @package _global_
-# Planning in clutter (docs/forecasting.md, "Free room in clutter"): the candidates go to the
-# free cells of an occupancy map of the table inside the target region (sampler=free_space),
-# and while none of them is feasible more are drawn, doubling, up to max_candidates.
+# Planning in clutter (docs/forecasting.md, "Free room in clutter"; docs/planning.md, "Grasps in
+# clutter"): the candidates go to the free cells of an occupancy map of the table inside the
+# target region (sampler=free_space), and while none of them is feasible more are drawn,
+# doubling, up to max_candidates. The pick: suction contacts spread over the object's top and
+# ranked by the room around the tool and wrist, and the carried hull without the points under
+# a touching neighbour.
 defaults:
   - override /sampler: free_space
 max_candidates: 256
 variant: clutter
+planner:
+  grasp_spread: true
+  max_grasps: 24
+  carried_trim_m: 0.01

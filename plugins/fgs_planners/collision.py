@@ -55,6 +55,30 @@ def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[n
     return [(c, np.maximum(2 * h, 1e-4)) for c, h in zip(centres, halves)]
 
 
+def carried_points(points: np.ndarray, others: np.ndarray | None, radius: float, rise: float = 0.005) -> np.ndarray:
+    """Mask of the object's points that make up its carried hull: those with no point of
+    another object within ``radius`` (xy) that stands more than ``rise`` above them. A point
+    under another object's points is its base mis-assigned to the object or the object's edge
+    against a touching neighbour; kept, it widens the convex hull under the neighbour and a
+    straight lift then collides. If every point would go, all are kept."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if others is None or len(others) == 0 or len(p) == 0:
+        return np.ones(len(p), dtype=bool)
+    from scipy.spatial import cKDTree
+
+    o = np.asarray(others, dtype=float).reshape(-1, 3)
+    # only neighbours' points within reach of the object's footprint matter
+    lo, hi = p[:, :2].min(axis=0) - radius, p[:, :2].max(axis=0) + radius
+    o = o[np.all((o[:, :2] >= lo) & (o[:, :2] <= hi), axis=1)]
+    if len(o) == 0:
+        return np.ones(len(p), dtype=bool)
+    keep = np.ones(len(p), dtype=bool)
+    for i, nb in enumerate(cKDTree(o[:, :2]).query_ball_point(p[:, :2], radius)):
+        if nb and o[nb, 2].max() > p[i, 2] + rise:
+            keep[i] = False
+    return keep if keep.sum() >= 4 else np.ones(len(p), dtype=bool)
+
+
 def _geometry_to_fcl(geom: Any, mesh_path: str, scale: np.ndarray) -> tuple[Any, np.ndarray, float]:
     """An fcl shape for a pinocchio collision geometry, with a bounding sphere (local centre, radius)."""
     name = type(geom).__name__
@@ -272,6 +296,7 @@ class SceneCollisionChecker:
         start_q: np.ndarray | None = None,
         self_filter: float = 0.02,
         self_collision: bool = True,
+        carried_trim: float = 0.0,
     ) -> None:
         self.robot = robot
         self.self_check = bool(self_collision)
@@ -307,6 +332,12 @@ class SceneCollisionChecker:
             self._object_points = np.asarray(scene.object(self.object_id).points, dtype=float).reshape(-1, 3)
         except KeyError:
             self._object_points = np.zeros((0, 3))
+        self.carried_trimmed = 0
+        if carried_trim > 0 and len(self._object_points):
+            others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != self.object_id and len(o.points)]
+            keep = carried_points(self._object_points, np.vstack(others) if others else None, float(carried_trim))
+            self.carried_trimmed = int(len(keep) - keep.sum())
+            self._object_points = self._object_points[keep]
         self.attached_obj: fcl.CollisionObject | None = None
         self.grasp_pose: np.ndarray | None = None
         self.place_pose: np.ndarray | None = None

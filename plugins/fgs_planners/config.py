@@ -36,6 +36,21 @@ class PlacoPlannerConfig:
     tilts_deg: list[float] = field(default_factory=lambda: [15.0, 30.0])  # tilted grasp alternatives
     tilt_directions: int = 4
     max_grasps: int = 9  # grasps tried, best ranked first
+    # grasps in clutter (off in the published presets; experiment=clutter turns them on):
+    # spread the suction contacts over the object's top on a grid of its footprint's principal
+    # axes (fractions of the half-extent, 5th-95th percentile) and rank them by the xy room
+    # around the tool and wrist from the other objects' points that rise above the contact
+    # (fgs_planners.grasps.spread_suction_grasps); false: the one contact at the top's centre
+    grasp_spread: bool = False
+    grasp_along: list[float] = field(default_factory=lambda: [0.0, -0.5, 0.5])  # fractions of the long half-extent
+    grasp_across: list[float] = field(default_factory=lambda: [0.0, -0.5, 0.5])  # fractions of the narrow half-extent
+    grasp_wrist_radius: float = 0.06  # m of room wanted around the approach line above the tool's back end
+    grasp_offset_cost: float = 2.0  # ranking cost per metre of the contact off the top's centre
+    # m: points of the object to move that lie (in xy, within this radius) under points of
+    # another object are left out of the carried object's hull (the base of a touching
+    # neighbour the reconstruction gave to the object, or its edge against the neighbour), so
+    # a straight lift past a touching neighbour is not a collision; 0: the hull of all points
+    carried_trim_m: float = 0.0
     contact_radius: float = 0.015  # m around the object's xy centre used for the contact height
     z_percentile: float = 90.0  # of z over those points: the contact height (robust to noise)
     cartesian_step: float = 0.01  # m between IK points on straight lines

@@ -237,3 +237,129 @@ def parallel_grasps(
                                  {"opening": opening, "width": width}))
     out.sort(key=lambda g: g.cost)
     return out
+
+
+def _local_patch(p: np.ndarray, xy: np.ndarray, radius: float, min_points: int, percentile: float):
+    """Height and upward normal of the object's top surface around ``xy`` (the points within
+    ``radius`` in xy, as in ``top_contact``); None when fewer than ``min_points`` lie there."""
+    d = np.linalg.norm(p[:, :2] - xy, axis=1)
+    near = d <= radius
+    if near.sum() < min_points:
+        return None
+    z = robust_top(p[near, 2], percentile=percentile)
+    contact = np.array([xy[0], xy[1], z])
+    local = p[np.linalg.norm(p - contact, axis=1) <= max(2 * radius, 0.02)]
+    normal = np.array([0.0, 0.0, 1.0])
+    if len(local) >= 6:
+        _, s, vt = np.linalg.svd(local - local.mean(axis=0), full_matrices=False)
+        n = vt[-1] if vt[-1][2] >= 0 else -vt[-1]
+        if s[-1] < 0.5 * s[-2]:
+            normal = n / np.linalg.norm(n)
+    return contact, normal
+
+
+def rising_clearance(point: np.ndarray, obstacles: np.ndarray | None, above: float, tree=None, heights=None) -> float:
+    """Distance in xy from ``point`` to the nearest obstacle point higher than ``above`` (m):
+    what a tool coming down onto ``point`` from above can meet (lower neighbours cannot)."""
+    if obstacles is None or len(obstacles) == 0:
+        return float("inf")
+    o = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    high = o[o[:, 2] > above]
+    if len(high) == 0:
+        return float("inf")
+    return float(np.min(np.linalg.norm(high[:, :2] - np.asarray(point, dtype=float)[:2], axis=1)))
+
+
+def spread_suction_grasps(
+    points: np.ndarray,
+    obstacles: np.ndarray | None = None,
+    *,
+    yaw: float = 0.0,
+    along: Sequence[float] = (0.0, -0.5, 0.5),
+    across: Sequence[float] = (0.0, -0.5, 0.5),
+    min_offset: float = 0.008,
+    tilts_deg: Sequence[float] = (15.0, 30.0),
+    tilt_directions: int = 4,
+    contact_radius: float = 0.015,
+    z_percentile: float = 90.0,
+    min_points: int = 8,
+    tool_radius: float = 0.02,
+    tool_length: float = 0.10,
+    wrist_radius: float = 0.06,
+    clearance_target: float = 0.01,
+    offset_cost: float = 2.0,
+) -> list[Grasp]:
+    """Suction grasps spread over the object's top, ranked by the room around their approach.
+
+    Contact points on a grid of the footprint's principal axes: ``along`` and ``across`` are
+    fractions of the half-extent (5th to 95th percentile) along the long and the narrow axis
+    (an offset under ``min_offset`` m is left out as the centre again). Each point takes the
+    height and normal of the top surface within ``contact_radius`` (``min_points`` at least,
+    else it is off the object). Every point has the top-down grasp and the tilted ones of
+    ``suction_grasps``. A grasp's clearance is the xy room (m) from its approach line to the
+    other objects' points that rise above it: around the tool (a cylinder of ``tool_radius``,
+    ``tool_length`` long) the points above the contact, around the wrist beyond it
+    (``wrist_radius``) the points above the tool's back end; the tighter of the two margins is
+    ``Grasp.clearance``. Ranked by tilt, deviation from the surface normal, a penalty when the
+    clearance is under ``clearance_target``, and ``offset_cost`` per metre off the centre.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) == 0:
+        return []
+    centre_contact, _ = top_contact(p, radius=contact_radius, percentile=z_percentile)
+    xy = p[:, :2]
+    mean = xy.mean(axis=0)
+    _, _, vt = np.linalg.svd(xy - mean, full_matrices=False) if len(p) >= 2 else (None, None, np.eye(2))
+    axes = (vt[0], vt[1])
+    half = []
+    for a in axes:
+        proj = (xy - centre_contact[:2]) @ a
+        half.append(0.5 * float(np.percentile(proj, 95) - np.percentile(proj, 5)))
+    spots: list[tuple[np.ndarray, str]] = []
+    seen: list[np.ndarray] = []
+    for fa in along:
+        for fc in across:
+            off = axes[0] * fa * half[0] + axes[1] * fc * half[1]
+            if (fa or fc) and np.linalg.norm(off) < min_offset:
+                continue
+            q = centre_contact[:2] + off
+            if any(np.linalg.norm(q - s) < min_offset for s in seen):
+                continue
+            seen.append(q)
+            spots.append((q, "c" if not (fa or fc) else f"a{fa:+.2f}c{fc:+.2f}"))
+    obst = None if obstacles is None or len(obstacles) == 0 else np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    R0 = tool_down_rotation(yaw)
+    rotations: list[tuple[np.ndarray, float, str]] = [(R0, 0.0, "top")]
+    for tilt in tilts_deg:
+        t = np.deg2rad(float(tilt))
+        for k in range(int(tilt_directions)):
+            az = yaw + 2 * np.pi * k / max(1, int(tilt_directions))
+            axis = np.array([-np.sin(az), np.cos(az), 0.0])
+            rotations.append((Rotation.from_rotvec(axis * t).as_matrix() @ R0, t, f"tilt{int(round(tilt))}_{k}"))
+    out: list[Grasp] = []
+    for q, name in spots:
+        if name == "c":
+            contact, normal = top_contact(p, radius=contact_radius, percentile=z_percentile)
+        else:
+            patch = _local_patch(p, q, contact_radius, min_points, z_percentile)
+            if patch is None:
+                continue
+            contact, normal = patch
+        off_centre = float(np.linalg.norm(contact[:2] - centre_contact[:2]))
+        for R, tilt, kind in rotations:
+            approach = R[:, 2]
+            back = contact - approach * tool_length
+            # the tool's room: obstacle points above the contact, from the contact and the tool's back end
+            tool_room = min(rising_clearance(contact, obst, contact[2] + 0.003), rising_clearance(back, obst, contact[2] + 0.003)) - tool_radius
+            # the wrist's room: points above the tool's back end, around the line above it
+            wrist_room = rising_clearance(back, obst, back[2] - 0.02) - wrist_radius
+            clear = min(tool_room, wrist_room)
+            normal_dev = float(np.arccos(np.clip(-approach @ normal, -1.0, 1.0)))
+            cost = tilt + 0.5 * normal_dev + max(0.0, clearance_target - clear) * 10.0 + offset_cost * off_centre
+            T = np.eye(4)
+            T[:3, :3] = R
+            T[:3, 3] = contact
+            out.append(Grasp(T, contact.copy(), normal.copy(), tilt, clear, float(cost), f"{kind}@{name}",
+                             {"normal_deviation": normal_dev, "tool_room_m": tool_room, "wrist_room_m": wrist_room, "off_centre_m": off_centre}))
+    out.sort(key=lambda g: g.cost)
+    return out

@@ -28,7 +28,7 @@ from fgs_core.config import component_options
 from fgs_core.interfaces import ConfigError
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
-from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
+from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
 from fgs_planners.config import PlacoPlannerConfig
 from fgs_planners.robot_model import IKResult, RobotModel, check_robot
 from fgs_planners.timing import hold, time_parameterize
@@ -126,6 +126,10 @@ class PlacoPlanner:
         self.tilts_deg = tuple(o.tilts_deg)
         self.tilt_directions = o.tilt_directions
         self.max_grasps = o.max_grasps
+        if o.carried_trim_m < 0 or o.grasp_wrist_radius < 0:
+            raise ConfigError(f"planner={self.name}: carried_trim_m and grasp_wrist_radius must be >= 0 (m)")
+        if o.grasp_spread and (not o.grasp_along or not o.grasp_across):
+            raise ConfigError(f"planner={self.name}: grasp_spread needs grasp_along and grasp_across (lists of fractions, e.g. [0, -0.5, 0.5])")
         self.contact_radius = o.contact_radius
         self.z_percentile = o.z_percentile
         self.cartesian_step = o.cartesian_step
@@ -316,6 +320,7 @@ class PlacoPlanner:
         checker = SceneCollisionChecker(
             self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"],
             contact_tolerance=o["contact_tolerance"], start_q=q0, self_filter=o["self_filter"],
+            carried_trim=self.options.carried_trim_m,
         )
         self._checker, self._checker_key, self._checker_scene = checker, key, scene
         return checker
@@ -403,6 +408,14 @@ class PlacoPlanner:
         if self.gripper == "parallel":
             grasps = parallel_grasps(pts, obstacles, yaw=yaw, max_opening=self.max_opening, finger_depth=self.finger_depth,
                                      finger_clearance=self.finger_clearance, floor=scene.table_height, tilts_deg=self.tilts_deg)
+        elif self.options.grasp_spread:
+            o = self.options
+            grasps = spread_suction_grasps(pts, obstacles, yaw=yaw, along=o.grasp_along, across=o.grasp_across,
+                                           tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
+                                           contact_radius=self.contact_radius, z_percentile=self.z_percentile,
+                                           tool_radius=self.collision_options["tool_radius"] + self.collision_options["margin"],
+                                           tool_length=self.collision_options["tool_length"],
+                                           wrist_radius=o.grasp_wrist_radius, offset_cost=o.grasp_offset_cost)
         else:
             grasps = suction_grasps(pts, obstacles, yaw=yaw, tilts_deg=self.tilts_deg, tilt_directions=self.tilt_directions,
                                     contact_radius=self.contact_radius, z_percentile=self.z_percentile)
@@ -498,6 +511,8 @@ class PlacoPlanner:
             checker = self._make_checker(scene, task, q0)
             if checker is not None:
                 diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
+                if checker.carried_trimmed:
+                    diagnostics["carried_points_trimmed"] = checker.carried_trimmed
                 bad = checker.first_invalid(np.array([q0]), "free", self.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)
