@@ -55,9 +55,10 @@ def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[n
     return [(c, np.maximum(2 * h, 1e-4)) for c, h in zip(centres, halves)]
 
 
-def carried_points(points: np.ndarray, others: np.ndarray | None, radius: float, rise: float = 0.005) -> np.ndarray:
+def carried_points(points: np.ndarray, others: np.ndarray | None, radius: float, rise: float = 0.02) -> np.ndarray:
     """Mask of the object's points that make up its carried hull: those with no point of
-    another object within ``radius`` (xy) that stands more than ``rise`` above them. A point
+    another object within ``radius`` (xy) that stands more than ``rise`` above them (the lift's
+    ``contact_tolerance``: lower neighbours are allowed contacts there anyway). A point
     under another object's points is its base mis-assigned to the object or the object's edge
     against a touching neighbour; kept, it widens the convex hull under the neighbour and a
     straight lift then collides. If every point would go, all are kept."""
@@ -333,9 +334,16 @@ class SceneCollisionChecker:
         except KeyError:
             self._object_points = np.zeros((0, 3))
         self.carried_trimmed = 0
+        # with a trim the carried object meets the scene as voxel boxes of its kept points (a
+        # convex hull would fill the notch the trim leaves against a neighbour again)
+        self.carried_boxes = carried_trim > 0
+        self.voxel_size = float(voxel_size)
+        self._carried_local: list[np.ndarray] = []
+        self._carried_objs: list = []
+        self._carried_manager = None
         if carried_trim > 0 and len(self._object_points):
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != self.object_id and len(o.points)]
-            keep = carried_points(self._object_points, np.vstack(others) if others else None, float(carried_trim))
+            keep = carried_points(self._object_points, np.vstack(others) if others else None, float(carried_trim), self.contact_tolerance)
             self.carried_trimmed = int(len(keep) - keep.sum())
             self._object_points = self._object_points[keep]
         self.attached_obj: fcl.CollisionObject | None = None
@@ -374,6 +382,20 @@ class SceneCollisionChecker:
             T_tcp_world = np.linalg.inv(self.grasp_pose)
             local = self._object_points @ T_tcp_world[:3, :3].T + T_tcp_world[:3, 3]
             self.attached_obj = fcl.CollisionObject(convex_from_points(local), fcl.Transform())
+            if self.carried_boxes:
+                centres, sizes = [], []
+                for c, size in voxel_boxes(self._object_points, self.voxel_size, 0.0):
+                    centres.append(c)
+                    sizes.append(size)
+                self._carried_objs = box_objects(np.array(centres).reshape(-1, 3), np.array(sizes).reshape(-1, 3))
+                self._carried_local = []
+                for c in centres:
+                    T = np.eye(4)
+                    T[:3, 3] = c
+                    self._carried_local.append(T_tcp_world @ T)
+                self._carried_manager = fcl.DynamicAABBTreeCollisionManager()
+                self._carried_manager.registerObjects(self._carried_objs)
+                self._carried_manager.setup()
 
     def set_place(self, T_world_tcp_place: np.ndarray) -> None:
         self.place_pose = np.asarray(T_world_tcp_place, dtype=float)
@@ -407,7 +429,16 @@ class SceneCollisionChecker:
                 near = T_tcp[2, 3] - self.grasp_pose[2, 3] < self.contact_tolerance
             if mode == "lower_object" and self.place_pose is not None:
                 near = T_tcp[2, 3] - self.place_pose[2, 3] < self.contact_tolerance
-            if not near:
+            if not near and self._carried_manager is not None:
+                for o, T_local in zip(self._carried_objs, self._carried_local):
+                    o.setTransform(_tf(T_tcp @ T_local))
+                self._carried_manager.update()
+                for group, name in ((self.table_group, "table"), (self.others, "scene objects")):
+                    if _collide_managers(self._carried_manager, group):
+                        out.append((self.object_id, name))
+                        if first_only:
+                            return out
+            elif not near:
                 for group, name in ((self.table_group, "table"), (self.others, "scene objects")):
                     if group.hits(self.attached_obj):
                         out.append((self.object_id, name))
