@@ -12,4 +12,5 @@ variant: clutter
 planner:
   grasp_spread: true
   max_grasps: 24
-  carried_trim_m: 0.01
+  carried_trim_m: 0.015
+  max_planning_time_s: 20.0  # for one candidate, all its grasps (24 here, against 9)
