@@ -55,10 +55,11 @@ def voxel_boxes(points: np.ndarray, voxel: float, margin: float) -> list[tuple[n
     return [(c, np.maximum(2 * h, 1e-4)) for c, h in zip(centres, halves)]
 
 
-def carried_points(points: np.ndarray, others: np.ndarray | None, radius: float, rise: float = 0.02) -> np.ndarray:
+def carried_points(points: np.ndarray, others: np.ndarray | None, radius: float, rise: float = 0.003) -> np.ndarray:
     """Mask of the object's points that make up its carried hull: those with no point of
-    another object within ``radius`` (xy) that stands more than ``rise`` above them (the lift's
-    ``contact_tolerance``: lower neighbours are allowed contacts there anyway). A point
+    another object within ``radius`` (xy) that stands more than ``rise`` above them (m; the
+    depth noise's scale: a box of the object beside a neighbour's padded box stays in it until
+    it has risen past the neighbour's top, however little higher that is). A point
     under another object's points is its base mis-assigned to the object or the object's edge
     against a touching neighbour; kept, it widens the convex hull under the neighbour and a
     straight lift then collides. If every point would go, all are kept."""
@@ -343,7 +344,7 @@ class SceneCollisionChecker:
         self._carried_manager = None
         if carried_trim > 0 and len(self._object_points):
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != self.object_id and len(o.points)]
-            keep = carried_points(self._object_points, np.vstack(others) if others else None, float(carried_trim), self.contact_tolerance)
+            keep = carried_points(self._object_points, np.vstack(others) if others else None, float(carried_trim))
             self.carried_trimmed = int(len(keep) - keep.sum())
             self._object_points = self._object_points[keep]
         self.attached_obj: fcl.CollisionObject | None = None

@@ -76,8 +76,10 @@ def test_carried_points_drop_what_lies_under_a_neighbour():
     assert np.all(dropped[:, 1] > 0.15 + 0.0125 + 0.003 - 0.01 - 1e-9)
     assert np.all(np.abs(dropped[:, 0] - 0.5) < 0.02 + 0.01 + 1e-9)
     assert carried_points(CUTTER, None, 0.01).all()
-    # a neighbour no more than 2 cm above the cutter's points (the lift's contact tolerance): all kept
-    assert carried_points(CUTTER, NEIGHBOUR[NEIGHBOUR[:, 2] < 0.019], 0.01, 0.02).all()
+    # a neighbour lower than the cutter's top takes only the cutter's side points below its own
+    low = carried_points(CUTTER, NEIGHBOUR[NEIGHBOUR[:, 2] < 0.011], 0.01)
+    assert low.sum() > keep.sum() and np.all(CUTTER[~low][:, 2] < 0.011 - 0.003 + 1e-9)
+    assert carried_points(CUTTER, NEIGHBOUR[NEIGHBOUR[:, 2] < 0.011], 0.01, rise=0.02).all()
 
 
 @pytest.fixture(scope="module")
