@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.interfaces import ConfigError
+from fgs_core.errors import ConfigError
 from fgs_core.testing import scenes
 from fgs_core.types import Candidate, Scene, SceneObject, TaskSpec
 
