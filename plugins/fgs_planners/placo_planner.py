@@ -28,7 +28,7 @@ from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 
-from fgs_planners.grasps import Grasp, parallel_grasps, suction_grasps
+from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
 from fgs_planners.config import PlacoPlannerConfig
 from fgs_planners.robot_model import IKResult, RobotModel, check_robot
 from fgs_planners.timing import hold, time_parameterize
@@ -90,6 +90,8 @@ class PlacoPlanner:
             position_tolerance=o.ik_position_tolerance,
             orientation_tolerance=o.ik_orientation_tolerance,
         )
+        if o.grasp_spread and (not o.grasp_along or not o.grasp_across):
+            raise ConfigError(f"planner={self.name}: grasp_spread needs grasp_along and grasp_across (lists of fractions, e.g. [0, -0.5, 0.5])")
         self.vmax = float(self.robot_config.max_joint_velocity) * o.velocity_scale
         self.amax = float(self.robot_config.max_joint_acceleration) * o.velocity_scale
         self.collision_options = dict(
@@ -268,6 +270,7 @@ class PlacoPlanner:
         checker = SceneCollisionChecker(
             self._robot_geometry, scene, task, margin=o["margin"], voxel_size=o["voxel_size"],
             contact_tolerance=o["contact_tolerance"], start_q=q0, self_filter=o["self_filter"],
+            carried_trim=self.options.carried_trim_m,
         )
         self._checker, self._checker_key, self._checker_scene = checker, key, scene
         return checker
@@ -355,6 +358,14 @@ class PlacoPlanner:
         if self.gripper == "parallel":
             grasps = parallel_grasps(pts, obstacles, yaw=yaw, max_opening=self.options.max_opening, finger_depth=self.options.finger_depth,
                                      finger_clearance=self.options.finger_clearance, floor=scene.table_height, tilts_deg=self.options.tilts_deg)
+        elif self.options.grasp_spread:
+            o = self.options
+            grasps = spread_suction_grasps(pts, obstacles, yaw=yaw, along=o.grasp_along, across=o.grasp_across,
+                                           tilts_deg=o.tilts_deg, tilt_directions=o.tilt_directions,
+                                           contact_radius=o.contact_radius, z_percentile=o.z_percentile,
+                                           tool_radius=self.collision_options["tool_radius"] + self.collision_options["margin"],
+                                           tool_length=self.collision_options["tool_length"],
+                                           wrist_radius=o.grasp_wrist_radius, offset_cost=o.grasp_offset_cost)
         else:
             grasps = suction_grasps(pts, obstacles, yaw=yaw, tilts_deg=self.options.tilts_deg, tilt_directions=self.options.tilt_directions,
                                     contact_radius=self.options.contact_radius, z_percentile=self.options.z_percentile)
@@ -450,6 +461,8 @@ class PlacoPlanner:
             checker = self._make_checker(scene, task, q0)
             if checker is not None:
                 diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
+                if checker.carried_trimmed:
+                    diagnostics["carried_points_trimmed"] = checker.carried_trimmed
                 bad = checker.first_invalid(np.array([q0]), "free", self.options.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)
