@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
@@ -147,7 +148,7 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
 
     root = importlib.resources.files("fgs_conf")
     env = SimEnv(task=yaml.safe_load(root.joinpath("task", "apple_to_bowl.yaml").read_text()),
-                 robot=yaml.safe_load(root.joinpath("robot", "ur5e.yaml").read_text()))
+                 robot=preset("robot", "ur5e"))
     env.reset(0)
     truth = {n: env.object_pose(n)[:3, 3] for n in env.object_names}
     labels = {n: o.label for n, o in env._objects.items()}
@@ -218,7 +219,7 @@ def _sim_truth():
 
     root = importlib.resources.files("fgs_conf")
     env = SimEnv(task=yaml.safe_load(root.joinpath("task", "apple_to_bowl.yaml").read_text()),
-                 robot=yaml.safe_load(root.joinpath("robot", "ur5e.yaml").read_text()))
+                 robot=preset("robot", "ur5e"))
     env.reset(0)
     truth = {env._objects[n].label: env.object_pose(n)[:3, 3] for n in env.object_names}
     env.close()

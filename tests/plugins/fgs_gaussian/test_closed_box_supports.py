@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 import pytest
+from fgs_core.testing.presets import preset
 
 pytestmark = pytest.mark.sim
 
@@ -27,7 +28,7 @@ def scene_and_truth():
 
     with open(TASK_FILE, encoding="utf-8") as f:
         task = yaml.safe_load(f)
-    robot = yaml.safe_load(importlib.resources.files("fgs_conf").joinpath("robot", "ur5e.yaml").read_text())
+    robot = preset("robot", "ur5e")
     env = SimEnv(task=task, robot=robot)
     try:
         obs = env.reset(0)

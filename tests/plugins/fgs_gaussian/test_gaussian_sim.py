@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.resources
 
 import pytest
+from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
@@ -26,7 +27,7 @@ def test_gaussian_objects_cover_the_true_objects(task):
     from fgs_pointcloud.evaluation import object_ious
     from fgs_sim.env import SimEnv
 
-    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=preset("robot", "ur5e"))
     try:
         obs = env.reset(0)
         scene = GaussianRepresentation(text_encoder="hash", num_threads=1).build(obs)

@@ -61,16 +61,6 @@ def ompl_planner(ur5e):
 
 @pytest.fixture(scope="session")
 def panda() -> RobotConfig:
-    import os
+    from fgs_core.testing.presets import preset
 
-    import yaml
-
-    import fgs_core
-
-    path = os.path.join(os.path.dirname(os.path.dirname(fgs_core.__file__)), "conf", "robot", "panda.yaml")
-    if not os.path.isfile(path):  # installed layout: the configs ship as the package fgs_conf
-        import fgs_conf
-
-        path = os.path.join(os.path.dirname(fgs_conf.__file__), "robot", "panda.yaml")
-    with open(path) as f:
-        return RobotConfig(**yaml.safe_load(f))
+    return RobotConfig(**preset("robot", "panda"))

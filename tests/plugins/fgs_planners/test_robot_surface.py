@@ -11,6 +11,7 @@ import statistics
 
 import numpy as np
 import pytest
+from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim]
 
@@ -27,13 +28,13 @@ def _conf(*parts) -> dict:
 def planner():
     from fgs_planners.placo_planner import PlacoPlanner
 
-    return PlacoPlanner(robot=_conf("robot", "ur5e.yaml"))
+    return PlacoPlanner(robot=preset("robot", "ur5e"))
 
 
 def _env(**options):
     from fgs_sim.env import SimEnv
 
-    return SimEnv(task=_conf("task", "apple_to_bowl.yaml"), robot=_conf("robot", "ur5e.yaml"), **options)
+    return SimEnv(task=_conf("task", "apple_to_bowl.yaml"), robot=preset("robot", "ur5e"), **options)
 
 
 def test_the_surface_lies_on_the_arm_the_simulator_draws(planner):

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from fgs_pointcloud.evaluation import surface_iou, true_surfaces
+from fgs_core.testing.presets import preset
 
 pytestmark = pytest.mark.sim
 
@@ -33,7 +34,7 @@ def _true_surfaces(env) -> dict[str, np.ndarray]:
 def sim_case(request):
     from fgs_sim.env import SimEnv
 
-    env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=preset("robot", "ur5e"))
     obs = env.reset(0)
     truth = _true_surfaces(env)
     labels = {name: o.label for name, o in env._objects.items()}
@@ -82,7 +83,7 @@ def test_sim_object_resting_in_its_container_is_separated(task, obj, ref, lift):
     from fgs_pointcloud.builder import PointCloudRepresentation
     from fgs_sim.env import SimEnv
 
-    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=preset("robot", "ur5e"))
     try:
         env.reset(1)
         p = env._p
