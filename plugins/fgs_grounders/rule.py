@@ -60,12 +60,23 @@ class RuleGrounder:
             return dict(parsed_frame)
         return {"frame": self.default_frame}
 
+    def ground_plan(self, instruction: str, scene: Scene):
+        """The ``TaskPlan`` of an instruction with one goal or several (``fgs_grounders.plan``);
+        one goal gives exactly ``ground(instruction, scene)``."""
+        from fgs_grounders.plan import ground_plan
+
+        return ground_plan(self, instruction, scene)
+
     def nouns(self, instruction: str) -> list[str]:
         """The object names ``instruction`` uses, for a detector's vocabulary (``fgs_core.interfaces.NounSource``)."""
         return instruction_nouns(instruction, max_chars=self.max_chars)
 
-    def ground(self, instruction: str, scene: Scene) -> TaskSpec:
-        """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc)."""
+    def ground(self, instruction: str, scene: Scene, *, moved_id: str | None = None, reference_id: str | None = None) -> TaskSpec:
+        """The ``TaskSpec`` of ``instruction`` over ``scene``'s object ids (see the module doc).
+
+        ``moved_id`` and ``reference_id`` (used by ``ground_plan`` for one goal of several) fix
+        the moved object and the first clause's reference instead of matching their phrases:
+        a member a plural covers, the object an earlier goal moved ("then the green one on top")."""
         parsed = parse(instruction, max_chars=self.max_chars)
         notes: list[str] = list(parsed.notes)
         if parsed.unparsed:
@@ -128,6 +139,9 @@ class RuleGrounder:
                         raise GroundingError(f"{c.phrase} {c.np.text!r}: whose {c.np.part_of_previous}? Name the object")
                     ref_matches[k] = last
                     continue
+                if reference_id is not None and last is None:
+                    ref_matches[k] = last = Match(object_id=reference_id, scores={})
+                    continue
                 m = self.matcher.resolve(c.np, scene, exclude=exclude, role="reference", fit=hold_test(c, moved_obj))
                 ref_matches[k] = last = m
 
@@ -155,7 +169,10 @@ class RuleGrounder:
             )
             return Match(object_id=cand, scores={k: round(v, 4) for k, v in amb.scores.items()}, notes=[note])
 
-        if moved_np.generic:  # "the one on the left": references first, then the rest
+        if moved_id is not None:
+            moved = Match(object_id=moved_id, scores={})
+            resolve_refs((moved_id,), scene.object(moved_id))
+        elif moved_np.generic:  # "the one on the left": references first, then the rest
             resolve_refs(())
             ref_ids = [m.object_id for m in ref_matches.values()]
             moved = self.matcher.resolve(moved_np, scene, exclude=ref_ids, role="object")
