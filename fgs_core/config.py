@@ -83,6 +83,19 @@ class DetectionSettings:
 
 
 @dataclass
+class SequenceSettings:
+    """``sequence``: instructions with several goals, forecast and executed step by step
+    (``fgs_core/sequence.py``, docs/sequences.md). Single-goal episodes never read it."""
+
+    replan_threshold_m: float = 0.02  # an object more than this (m) from its forecast after a step: the rest is ordered again
+    max_retries: int = 1  # times a goal whose object ended away from its forecast is tried again
+    lookahead: int = 1  # >1: a step's best N feasible candidates, each judged with the next step's best score (the sequence's)
+    buffer_gap_m: float = 0.06  # least clearance (m) of a buffer spot from every reference and moved object of the plan
+    compare_rebuild: bool = False  # after each step also rebuild the scene from the new observation (time and centroid gap recorded)
+    max_steps: int = 12  # most steps one sequence runs (buffer moves and retries included)
+
+
+@dataclass
 class NoLogSettings:
     """``log=none`` (the default): the episode leaves only its own files (``episode.json``,
     ``scene.ply``, the images and trajectories). Other options of the ``log`` group come from
@@ -110,6 +123,7 @@ class RootConfig:
     first_seed: int = 0
     observation: Optional[str] = None
     detection: DetectionSettings = field(default_factory=DetectionSettings)
+    sequence: SequenceSettings = field(default_factory=SequenceSettings)
     relations: Dict[str, Any] = field(default_factory=dict)  # kind -> parameters: what the instruction's words mean here (fgs_core.relations.with_configured_params)
     level_cameras: Any = None
     refine_cameras: Any = None

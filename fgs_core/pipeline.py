@@ -296,7 +296,10 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
 
         with timer.stage("grounding") as st:
             try:
-                task = c.grounder.ground(result.instruction, scene)
+                plan = _ground_plan(c.grounder, result.instruction, scene)
+                task = plan.goals[0] if plan is not None and plan.single else None
+                if plan is None:
+                    task = c.grounder.ground(result.instruction, scene)
             except GroundingError as exc:
                 result.failure_reason = "grounding"
                 result.error = str(exc)
@@ -304,8 +307,18 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
                 if warned and not scene.objects:  # the likely cause was said when the observation was read
                     result.error += "; the observation's loader warned: " + " | ".join(warned)
                 return
-            task = with_configured_params(task, _plain(cfg.get("relations")))
-            st["result"] = task
+            if task is None:  # several goals: forecast and executed as a sequence (fgs_core/sequence.py)
+                plan = dataclasses.replace(plan, goals=tuple(with_configured_params(g, _plain(cfg.get("relations"))) for g in plan.goals))
+                st["result"] = plan
+            else:
+                task = with_configured_params(task, _plain(cfg.get("relations")))
+                st["result"] = task
+        if task is None:
+            from fgs_core.sequence import run_sequence
+
+            context["plan"] = plan
+            run_sequence(cfg, c, plan, scene, obs, result, timer, context, int(seed))
+            return
         result.task_spec = task
         context["task"] = task
 
@@ -363,6 +376,14 @@ def _run_stages(cfg: Any, c: Components, seed: int, run_dir: str, system: Plugin
         result.failure_reason = "error"
         result.error = f"{type(exc).__name__}: {exc}"
         result.traceback = traceback.format_exc()
+
+
+def _ground_plan(grounder, instruction: str, scene):
+    """The grounder's ``TaskPlan`` when it reads several goals (``fgs_core.taskplan.PlansGoals``),
+    else None (then ``ground`` runs, as always); a plan of one goal is that goal's ``TaskSpec``."""
+    from fgs_core.taskplan import PlansGoals
+
+    return grounder.ground_plan(instruction, scene) if isinstance(grounder, PlansGoals) else None
 
 
 def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list, scores: list, rng, timer: _StageTimer):

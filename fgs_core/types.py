@@ -711,6 +711,7 @@ class EpisodeResult:
     sampling: dict | None = None  # the sampling stage: the rounds drawn (max_candidates) and, with no feasible candidate, why (fgs_core.occupancy)
     error: str | None = None
     traceback: str | None = None
+    sequence: dict | None = None  # several goals (fgs_core.sequence): the plan, the order, each step; absent from the record otherwise
 
     @property
     def success(self) -> bool:
@@ -746,4 +747,5 @@ class EpisodeResult:
             "sampling": to_jsonable(self.sampling),
             "error": self.error,
             "traceback": self.traceback,
+            **({"sequence": to_jsonable(self.sequence)} if self.sequence is not None else {}),
         }

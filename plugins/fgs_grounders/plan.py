@@ -245,11 +245,11 @@ def _segment_goals(grounder: Any, seg: _Segment, scene: Scene, previous: TaskSpe
 
 def ground_plan(grounder: Any, instruction: str, scene: Scene) -> TaskPlan:
     """The ``TaskPlan`` of ``instruction`` (module doc); with one goal, exactly ``grounder.ground``'s."""
-    try:
+    try:  # reading the plan's shape only parses; anything it trips on leaves the one-goal path
         segments = split_goals(instruction)
-    except GroundingError:
-        segments = []
-    simple = len(segments) == 1 and not segments[0].dependent and not _is_plural(segments[0], scene)
+        simple = len(segments) == 1 and not segments[0].dependent and not _is_plural(segments[0], scene)
+    except Exception:
+        segments, simple = [], True
     if not segments or simple:
         task = grounder.ground(instruction, scene)
         return TaskPlan(instruction, (task,), ("",))

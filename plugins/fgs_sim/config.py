@@ -207,6 +207,11 @@ class SimEnvConfig:
     # a layout whose goal has no room (no free spot beside the reference passes the goal's
     # test: fgs_sim.goal_room) is drawn again; false keeps every first draw
     require_goal_room: bool = True
+    # several goals (fgs_sim.goals): after a step's release, with this probability the object
+    # just released is nudged step_nudge_m (m) sideways in a seeded direction, as an apple that
+    # rolls; 0 (the default) never nudges. env=sim_nudge sets 0.3
+    step_nudge_probability: float = 0.0
+    step_nudge_m: float = 0.04
     # physics
     physics_hz: int = 240
     solver_iterations: int = 50

@@ -36,6 +36,7 @@ from fgs_core.types import Observation, Plan
 from fgs_sim.camera_rig import CameraRig
 from fgs_sim.config import CalibrationBoardConfig, ClutterConfig, DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
 from fgs_sim.judge import SuccessJudging
+from fgs_sim.goals import GoalJudging
 from fgs_sim.plan_check import ExecutionRefused, PlanChecking
 from fgs_sim.sensing import camera_info, look_at, ring_camera_poses
 from fgs_sim.suction import SuctionGripper
@@ -96,7 +97,7 @@ def _robot_config(robot: Any) -> RobotConfig:
     return rc
 
 
-class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudging, WhatIfs):
+class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudging, WhatIfs, GoalJudging):
     """The simulated benchmark world (see the module docstring); implements ``fgs_core.interfaces.Env``.
 
     ``task`` is a task dict (``conf/task/*.yaml``), ``robot`` a robot dict (``conf/robot``);
@@ -342,9 +343,13 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
         if self.cfg.touching_pairs:
             layout, self._touching = place_in_contact(self.task, footprints, layout, self.cfg.touching_pairs, gap=self.cfg.touching_gap_m)
         clutter = self._draw_clutter(seed, layout, footprints) if clutter_on else None
+        if self.task.start_on:  # objects that start on another (fgs_sim.goals): on its top
+            layout = self._start_on_layout(layout)
         for name, (x, y, yaw) in layout.items():
             o = self._objects[name]
             z = -o.geom.z_min + 0.001
+            if name in self.task.start_on:
+                z += self._start_height(name)
             p.resetBasePositionAndOrientation(o.body, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]))
             p.resetBaseVelocity(o.body, [0, 0, 0], [0, 0, 0])
         if clutter is not None:

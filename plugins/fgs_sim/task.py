@@ -67,6 +67,8 @@ TOP_FIELDS_OPTIONAL: dict[str, Any] = {
     "success": {},
     "workspace": {"lower": [0.2, -0.4, 0.0], "upper": [0.8, 0.4, 0.4]},
     "vocabulary": [],
+    "goals": None,  # several goals: a list of targets (fgs_sim.goals), the first is `target`
+    "start_on": {},  # object -> the object it starts on top of (fgs_sim.goals), e.g. a cup on a coaster
 }
 OBJECT_FIELDS_REQUIRED = ("role", "shape")
 OBJECT_FIELDS_OPTIONAL: dict[str, Any] = {
@@ -190,6 +192,8 @@ class TaskDef:
     workspace_upper: np.ndarray
     vocabulary: tuple[str, ...] = field(default=())
     relation_params: Mapping[str, Any] = field(default_factory=dict)
+    start_on: Mapping[str, str] = field(default_factory=dict)  # object -> the object it starts on top of (fgs_sim.goals)
+    goals: tuple[Mapping[str, Any], ...] = ()  # several goals: each {object, relation, reference, relation_params, region} (fgs_sim.goals)
 
     def object(self, name: str) -> ObjectSpec:
         for o in self.objects:
@@ -465,6 +469,10 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     if task_dir is None and source:
         task_dir = os.path.dirname(source)
     ctx = _Ctx(name, source)
+    if isinstance(task, Mapping) and task.get("goals") is not None:
+        from fgs_sim.goals import parse_goals
+
+        return parse_goals(task, source, task_dir, ctx, _parse_task)
     t = ctx.check_fields(task, "", TOP_FIELDS_REQUIRED, TOP_FIELDS_OPTIONAL)
     if not isinstance(t["name"], str) or not t["name"].strip():
         raise ctx.error("name", f"must be a non-empty string, got {t['name']!r}")

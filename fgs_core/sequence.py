@@ -1,0 +1,428 @@
+"""A plan of several goals (``fgs_core.taskplan.TaskPlan``) forecast and executed as a sequence.
+
+The pipeline runs observe, detection, representation and grounding once; when the grounder
+gives a plan of more than one goal, ``run_sequence`` continues with the same stages per step
+(sampling, scoring, selection, planning, execution, then ``update``), each step in the scene
+the steps before it leave:
+
+1. **Order** (``order_goals``). A goal whose reference is an object another goal moves waits
+   for it (a stack is built bottom up, a bowl reaches the tray before the apple goes in it).
+   An object that stands on another goal's target surface (a support polygon of its
+   reference) moves first. Where two goals block each other (a swap) one object first goes to
+   a free buffer spot: a step of its own whose goal is ``away_from`` every reference of the
+   plan, so the same samplers and scorers find the spot. Ties keep the sentence's order.
+2. **Forecast.** Step k samples and scores its goal in the scene as forecast after steps
+   1..k-1: the moved objects' primitives stay where the earlier steps put them, so the
+   scorers' collision checks and energies see them there. With ``sequence.lookahead`` > 1 the
+   selection picks the whole sequence: of a step's best feasible candidates, the one whose
+   forecast leaves the following steps the lowest best score.
+3. **Execute and re-observe.** After each step the world is observed again (an env with
+   ``ReobservesSteps`` lets the object settle first), the moved object's observed points are
+   matched to its forecast points (translation-only ICP on the points back-projected from the
+   frames' masks of its label) and the scene is updated instead of rebuilt: the object's
+   primitives are moved by the executed transform (forecast T, then the measured residual).
+   An object more than ``sequence.replan_threshold_m`` from its forecast (an apple that rolled)
+   makes the remaining steps be ordered again in the updated scene, the goal itself tried again
+   (``sequence.max_retries``). A step whose planning fails stops the sequence with the world as
+   it is; the record says which goals were met.
+
+Everything is recorded in ``episode.json``'s ``sequence`` (the plan, the order, each step's
+candidates, plan, measured and true forecast error, update time, replans).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+from fgs_core.config import SequenceSettings
+from fgs_core.taskplan import TaskPlan, dependencies, placement_target
+from fgs_core.types import Candidate, Forecast, Observation, Outcome, Relation, Scene, TaskSpec, to_jsonable
+
+__all__ = ["ReobservesSteps", "JudgesGoals", "sequence_options", "order_goals", "run_sequence", "measure_moved", "Step"]
+
+
+@runtime_checkable
+class ReobservesSteps(Protocol):
+    """An env that, after a step's plan ran, lets the world settle and observes it again
+    (``observe_after_step``), can say where each object truly is (``true_positions``:
+    label -> world position, for the true forecast error; ``{}`` where it has no ground truth)
+    and whether the step stopped the arm (``step_failure``)."""
+
+    def observe_after_step(self) -> Observation: ...
+
+    def true_positions(self) -> dict[str, list[float]]: ...
+
+    def step_failure(self) -> str | None:
+        """A failure reason (``fgs_core.types.FAILURE_REASONS``) when the step just run left the
+        world unable to go on (the arm stopped on a collision), else None."""
+        ...
+
+
+@runtime_checkable
+class JudgesGoals(Protocol):
+    """An env that judges every goal of a multi-goal task at the end (``evaluate_goals``): an
+    ``Outcome`` whose ``success`` is every goal holding, ``details["goals"]`` one record each."""
+
+    def evaluate_goals(self) -> Outcome: ...
+
+
+def sequence_options(node: Any) -> SequenceSettings:
+    """The ``sequence`` settings of a config (``fgs_core.config.SequenceSettings``, declared there)."""
+    from fgs_core.config import component_options
+
+    if isinstance(node, SequenceSettings):
+        return node
+    return component_options(SequenceSettings, node, "sequence")
+
+
+@dataclasses.dataclass
+class Step:
+    """One step of the order: goal ``goal`` of the plan (None for a buffer move) with its task."""
+
+    goal: int | None
+    task: TaskSpec
+    why: str = ""
+
+
+# ------------------------------------------------------------------------------- ordering
+
+
+def _surface_polygon(obj, kind: str) -> np.ndarray | None:
+    want = "container" if kind == "inside" else "flat"
+    sups = list(getattr(obj, "supports", ()) or ())
+    for s in sups:
+        if s.kind == want:
+            return np.asarray(s.polygon, float)
+    return np.asarray(sups[0].polygon, float) if sups else None
+
+
+def _inside_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
+    from fgs_core.geometry import points_in_polygon
+
+    return bool(points_in_polygon(np.asarray(p[:2], float).reshape(1, 2), poly)[0])
+
+
+def _blocks(scene: Scene, obj_id: str, goal: TaskSpec) -> bool:
+    """``obj_id`` stands on the surface ``goal`` places its object on (it must move first)."""
+    kind, ref = placement_target(goal)
+    if ref is None or obj_id in (ref, goal.object_id) or kind not in ("inside", "on"):
+        return False
+    poly = _surface_polygon(scene.object(ref), kind)
+    if poly is None:
+        return False
+    o = scene.object(obj_id)
+    c = np.asarray(o.points, float)
+    return _inside_polygon(c.mean(axis=0), poly) and float(c[:, 2].min()) >= float(scene.object(ref).points[:, 2].min()) - 0.01
+
+
+def buffer_task(obj_id: str, avoid: Sequence[str], gap: float, why: str) -> TaskSpec:
+    """A buffer move: ``obj_id`` to a free spot ``gap`` clear of every object in ``avoid``."""
+    refs = tuple(dict.fromkeys(a for a in avoid if a != obj_id))
+    rels = tuple(Relation(kind="away_from", subject=obj_id, reference=r, params={"min_gap": gap}) for r in refs)
+    return TaskSpec(instruction=f"(buffer) move {obj_id} out of the way", object_id=obj_id, reference_ids=refs, relations=rels,
+                    notes=(why,))
+
+
+def order_goals(plan_goals: Sequence[TaskSpec], pending: Sequence[int], scene: Scene, gap: float = 0.06) -> list[Step]:
+    """The order of the ``pending`` goals (indices of ``plan_goals``) in ``scene`` (module doc)."""
+    goals = list(plan_goals)
+    pending = list(pending)
+    edges: dict[tuple[int, int], str] = {}
+    for i, j in dependencies(goals):
+        if i in pending and j in pending:
+            edges[(i, j)] = f"{goals[j].object_id} goes on/in {goals[i].object_id}: {goals[i].object_id} first"
+    steps: list[Step] = []
+    ids = {o.id for o in scene.objects}
+    refs_all = [r for g in goals for r in g.reference_ids]
+    moved_pending = {goals[i].object_id: i for i in pending}
+    # blockers without a goal of their own: a buffer move first
+    for j in pending:
+        for o in scene.objects:
+            if o.id in moved_pending or o.id not in ids:
+                continue
+            if _blocks(scene, o.id, goals[j]):
+                why = f"{o.id} stands where {goals[j].object_id} must go ({placement_target(goals[j])[1]}): moved to a free spot first"
+                steps.append(Step(None, buffer_task(o.id, refs_all + [goals[k].object_id for k in pending], gap, why), why))
+    for j in pending:
+        for i in pending:
+            if i != j and _blocks(scene, goals[i].object_id, goals[j]) and (i, j) not in edges:
+                edges[(i, j)] = f"{goals[i].object_id} stands where {goals[j].object_id} must go: it moves first"
+    buffered: set[int] = set()
+    order: list[int] = []
+    left = list(pending)
+    while left:
+        ready = [j for j in left if not any((i, j) in edges for i in left if i != j)]
+        if ready:
+            j = ready[0]  # the sentence's order among the ready ones
+            order.append(j)
+            left.remove(j)
+            continue
+        # a cycle of blockers (a swap): the first goal's object goes to a buffer spot
+        j = left[0]
+        blocked = [i for i in left if (j, i) in edges]
+        why = f"{goals[j].object_id} and {', '.join(goals[i].object_id for i in blocked)} block each other's goals: " \
+              f"{goals[j].object_id} to a free spot first"
+        steps.append(Step(None, buffer_task(goals[j].object_id, refs_all + [goals[k].object_id for k in pending], gap, why), why))
+        buffered.add(j)
+        for i in blocked:
+            edges.pop((j, i), None)
+    why_of = {j: "; ".join(w for (a, b), w in edges.items() if b == j) for j in order}
+    return steps + [Step(j, goals[j], why_of.get(j, "")) for j in order]
+
+
+# ------------------------------------------------------------------------------- measuring
+
+
+def _observed_points(obs: Observation, label: str, near: np.ndarray, radius: float) -> np.ndarray:
+    """World points of the frames' detections labelled ``label`` within ``radius`` of ``near``."""
+    from fgs_core.geometry import backproject
+
+    out = []
+    for f in obs.frames:
+        for d in f.detections:
+            if d.label != label:
+                continue
+            pts, _ = backproject(f.depth, f.camera, d.mask)
+            if len(pts) and float(np.linalg.norm(pts.mean(axis=0)[:2] - near[:2])) < radius:
+                out.append(pts)
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def measure_moved(scene: Scene, obj_id: str, obs: Observation, search_m: float = 0.25, iterations: int = 8) -> dict:
+    """Where ``obj_id`` is in ``obs`` against where ``scene`` has it: the translation that
+    brings the scene's points onto the observed ones (nearest points, median, ``iterations``
+    times). ``residual`` (3,) metres, ``points`` observed, ``ok`` False when it was not seen."""
+    from scipy.spatial import cKDTree
+
+    o = scene.object(obj_id)
+    model = np.asarray(o.points, float)
+    c = model.mean(axis=0)
+    seen = _observed_points(obs, o.label, c, search_m + float(np.ptp(model[:, :2], axis=0).max()))
+    if len(seen) < 20:
+        return {"ok": False, "residual": [0.0, 0.0, 0.0], "points": int(len(seen))}
+    if len(seen) > 4000:
+        seen = seen[np.random.default_rng(0).choice(len(seen), 4000, replace=False)]
+    tree = cKDTree(model)
+    shift = np.zeros(3)
+    # start from the centroids' offset in x,y (the visible surface is biased up, not sideways)
+    shift[:2] = seen.mean(axis=0)[:2] - c[:2]
+    for _ in range(iterations):
+        d, k = tree.query(seen - shift)
+        keep = d < max(0.02, float(np.percentile(d, 80)))
+        if keep.sum() < 10:
+            break
+        step = np.median(seen[keep] - shift - model[k[keep]], axis=0)
+        shift += step
+        if float(np.linalg.norm(step)) < 1e-4:
+            break
+    return {"ok": True, "residual": shift.tolist(), "points": int(len(seen))}
+
+
+def _T_translate(v: Sequence[float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = np.asarray(v, float)
+    return T
+
+
+# ------------------------------------------------------------------------------- the stages
+
+
+def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step], seed: int, k: int, lookahead: int, context: dict) -> tuple[int | None, list[dict]]:
+    """The selected candidate of this step: the selector's, or with ``lookahead`` > 1 the one
+    of the best ``lookahead`` feasible candidates whose forecast leaves the next step the lowest
+    best total (the sequence's score: this step's total plus the next step's best)."""
+    index = c.selector.select(forecast, context) if forecast.candidates else None
+    if lookahead <= 1 or index is None or not rest:
+        return index, []
+    nxt = rest[0].task
+    options = list(dict.fromkeys([index] + list(forecast.feasible_ranking[:lookahead])))
+    records = []
+    best = None
+    for i in options:
+        cand = forecast.candidates[i]
+        after = scene.transform(cand.object_id, cand.T)
+        rng = np.random.default_rng([int(seed), k, 1000 + i])
+        more = c.sampler.sample(after, nxt, int(cfg.get("num_candidates", 64)), rng)
+        scores = c.scorer.score(after, nxt, more) if more else []
+        feas = [s.total for s in scores if s.feasible]
+        nxt_best = min(feas) if feas else math.inf
+        total = float(forecast.scores[i].total) + nxt_best
+        records.append({"candidate": i, "score": float(forecast.scores[i].total), "next_best": nxt_best, "sequence_score": total})
+        if best is None or total < best[0]:
+            best = (total, i)
+    return (best[1] if best is not None and math.isfinite(best[0]) else index), records
+
+
+class _Attempts:
+    def __init__(self) -> None:
+        self.plan_attempts: list[dict] = []
+
+
+def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result, timer, context: dict, seed: int) -> None:
+    """Forecast and execute ``plan`` step by step (module doc); fills ``result`` (its
+    ``sequence`` record, ``outcome``, ``failure_reason``) and never raises for an expected failure."""
+    from fgs_core.interfaces import MayNotExecute
+    from fgs_core.pipeline import _component_name, _more_until_feasible, _plan_down_the_ranking, _why_no_candidate
+
+    opt = sequence_options(cfg.get("sequence"))
+    goals = list(plan.goals)
+    record: dict[str, Any] = {"plan": to_jsonable(plan.to_json()), "order": [], "steps": [], "replanned": 0, "goals_met": None,
+                              "options": dataclasses.asdict(opt)}
+    result.sequence = record
+    result.task_spec = goals[0]
+    pending = list(range(len(goals)))
+    tries = {j: 0 for j in pending}
+    with timer.stage("ordering"):
+        steps = order_goals(goals, pending, scene, opt.buffer_gap_m)
+    record["order"].append([{"goal": s.goal, "object": s.task.object_id, "why": s.why} for s in steps])
+    k = 0
+    failure: str | None = None
+    executes = not (isinstance(c.env, MayNotExecute) and not c.env.can_execute)
+    while steps and k < opt.max_steps:
+        step = steps.pop(0)
+        task = step.task
+        rec: dict[str, Any] = {"step": k, "goal": step.goal, "task_spec": task.to_json(), "why": step.why}
+        record["steps"].append(rec)
+        context["task"], context["scene"], context["step"] = task, scene, k
+        with timer.stage("sampling") as st:
+            rng = np.random.default_rng([int(seed), k])
+            candidates = c.sampler.sample(scene, task, int(cfg.get("num_candidates", 64)), rng)
+            st["result"] = candidates
+        with timer.stage("scoring") as st:
+            scores = c.scorer.score(scene, task, candidates) if candidates else []
+            candidates, scores, rec["sampling"] = _more_until_feasible(cfg, c, scene, task, candidates, scores, rng, timer)
+            forecast = Forecast.rank(candidates, scores)
+            st["result"] = scores
+        with timer.stage("selection") as st:
+            index, rec["lookahead"] = _select_sequence(c, cfg, scene, forecast, steps, seed, k, opt.lookahead, context)
+            forecast = forecast.with_selection(index, _component_name(cfg, "selector"))
+            st["result"] = forecast
+            context["forecast"] = forecast
+        if index is None:
+            failure = "no_feasible_candidate"
+            rec["error"], rec["sampling"] = _why_no_candidate(c, scene, task, forecast, rec["sampling"], _component_name(cfg, "sampler"))
+            rec["forecast"] = _forecast_record(forecast)
+            break
+        with timer.stage("planning") as st:
+            attempts = _Attempts()
+            planned, executed = _plan_down_the_ranking(cfg, c, scene, task, forecast, obs, attempts)
+            if executed is not None:
+                forecast = dataclasses.replace(forecast, selected=executed)
+                context["forecast"] = forecast
+            st["result"] = planned
+        rec["forecast"] = _forecast_record(forecast)
+        rec["plan_attempts"] = to_jsonable(attempts.plan_attempts)
+        rec["plan"] = planned.to_json() if planned is not None else {"status": "not_planned"}
+        result.forecast, result.plan = forecast, planned
+        result.plan_attempts += attempts.plan_attempts
+        if planned is None or not planned.ok:
+            failure = "planning"
+            break
+        cand: Candidate = forecast.candidates[executed]
+        truth_before = c.env.true_positions() if isinstance(c.env, ReobservesSteps) else {}
+        forecast_scene = scene.transform(cand.object_id, cand.T)
+        if not executes:
+            scene = forecast_scene
+            k += 1
+            continue
+        with timer.stage("execution") as st:
+            after = c.env.execute(planned)
+            if isinstance(c.env, ReobservesSteps):
+                after = c.env.observe_after_step()
+            st["result"] = after
+        obs = after
+        with timer.stage("update") as st:
+            t0 = time.perf_counter()
+            scene, upd = _update_scene(forecast_scene, cand.object_id, after, opt)
+            upd["seconds"] = time.perf_counter() - t0
+            st["result"] = scene
+        rec["update"] = upd
+        stopped = c.env.step_failure() if isinstance(c.env, ReobservesSteps) else None
+        if stopped is not None:
+            rec["step_failure"] = failure = stopped
+            break
+        label = forecast_scene.object(cand.object_id).label
+        truth_after = c.env.true_positions() if isinstance(c.env, ReobservesSteps) else {}
+        if label in truth_before and label in truth_after:
+            p0 = np.asarray(truth_before[label], float)
+            pred = cand.T[:3, :3] @ p0 + cand.T[:3, 3]
+            rec["true_forecast_error_cm"] = float(np.linalg.norm(pred - np.asarray(truth_after[label])) * 100.0)
+        if opt.compare_rebuild:
+            rec["rebuild"] = _rebuild_record(c, after, scene, cand.object_id)
+        rec["forecast_error_cm"] = upd.get("forecast_error_cm")
+        moved_far = [m for m in upd["objects"] if m["distance_m"] > opt.replan_threshold_m]
+        if step.goal is not None:
+            pending.remove(step.goal)
+        if moved_far:
+            record["replanned"] += 1
+            rec["replanned"] = [m["object"] for m in moved_far]
+            for m in moved_far:  # the goal of an object that ended away from its forecast is tried again
+                j = next((g for g, t in enumerate(goals) if t.object_id == m["object"]), None)
+                if j is not None and j not in pending and tries[j] < opt.max_retries:
+                    tries[j] += 1
+                    pending.append(j)
+            with timer.stage("ordering"):
+                steps = order_goals(goals, pending, scene, opt.buffer_gap_m)
+            record["order"].append([{"goal": s.goal, "object": s.task.object_id, "why": s.why} for s in steps])
+        k += 1
+    context.pop("step", None)
+    record["steps_run"] = k
+    if isinstance(c.env, JudgesGoals) and executes:
+        outcome = c.env.evaluate_goals()
+        result.outcome = outcome
+        record["goals_met"] = outcome.details.get("goals_met")
+        record["goals"] = outcome.details.get("goals")
+        unmeasured = outcome.details.get("measured") is False
+        result.failure_reason = None if outcome.success or unmeasured else (failure or outcome.failure_reason or "outside_target")
+    else:
+        result.failure_reason = failure
+    if failure is not None:
+        record["stopped"] = {"step": k, "reason": failure}
+
+
+def _forecast_record(forecast: Forecast) -> dict:
+    fc = forecast.to_json()
+    sel = fc["selected"]
+    top = [fc["candidates"][i] for i in fc["ranking"][:5]]
+    return {"selected": sel, "selector": fc["selector"], "num_candidates": len(fc["candidates"]),
+            "feasible": len(forecast.feasible_ranking), "top": top,
+            "selected_candidate": fc["candidates"][sel] if sel is not None else None}
+
+
+def _update_scene(forecast_scene: Scene, moved_id: str, obs: Observation, opt: SequenceSettings) -> tuple[Scene, dict]:
+    """The scene after the step: the forecast scene with each object that the new observation
+    shows away from where the scene has it moved by the measured residual (the moved object
+    always checked, the others where their detections are seen)."""
+    scene = forecast_scene
+    objects = []
+    for o in forecast_scene.objects:
+        m = measure_moved(forecast_scene, o.id, obs)
+        dist = float(np.linalg.norm(m["residual"])) if m["ok"] else 0.0
+        entry = {"object": o.id, "seen": m["ok"], "points": m["points"], "residual_m": m["residual"], "distance_m": dist}
+        if o.id == moved_id:
+            entry["moved"] = True
+        if m["ok"] and (o.id == moved_id or dist > opt.replan_threshold_m):
+            scene = scene.transform(o.id, _T_translate(m["residual"]))
+            entry["applied"] = True
+        objects.append(entry)
+    mine = next(e for e in objects if e["object"] == moved_id)
+    return scene, {"objects": objects, "forecast_error_cm": 100.0 * mine["distance_m"] if mine["seen"] else None}
+
+
+def _rebuild_record(c, obs: Observation, updated: Scene, moved_id: str) -> dict:
+    """A full rebuild of the scene from ``obs`` beside the update: its time and where it puts
+    the moved object against the updated scene (``sequence.compare_rebuild``)."""
+    t0 = time.perf_counter()
+    feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
+    rebuilt = c.representation.build(obs, feats)
+    dt = time.perf_counter() - t0
+    label = updated.object(moved_id).label
+    same = [o for o in rebuilt.objects if o.label == label]
+    mine = updated.object(moved_id).centroid
+    gap = min((float(np.linalg.norm(o.centroid - mine)) for o in same), default=None)
+    return {"seconds": dt, "centroid_gap_cm": None if gap is None else 100.0 * gap}
