@@ -93,12 +93,19 @@ class Step:
 
 
 def _surface_polygon(obj, kind: str) -> np.ndarray | None:
+    """Where ``kind`` puts an object on ``obj``: its support polygon of that kind, else the x,y
+    hull of its points (an object standing on a coaster hides the top that would say "flat")."""
+    from fgs_core.geometry import convex_hull_2d
+
     want = "container" if kind == "inside" else "flat"
     sups = list(getattr(obj, "supports", ()) or ())
     for s in sups:
         if s.kind == want:
             return np.asarray(s.polygon, float)
-    return np.asarray(sups[0].polygon, float) if sups else None
+    pts = np.asarray(obj.points, float)
+    if len(pts) < 3:
+        return None
+    return np.asarray(convex_hull_2d(pts[:, :2]), float)
 
 
 def _inside_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
@@ -374,6 +381,9 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
     record["steps_run"] = k
     if isinstance(c.env, JudgesGoals) and executes:
         outcome = c.env.evaluate_goals()
+        errs = [st["true_forecast_error_cm"] for st in record["steps"] if st.get("true_forecast_error_cm") is not None]
+        if errs and outcome.forecast_error_cm is None:  # the steps' mean, as a single goal reports its one
+            outcome = dataclasses.replace(outcome, forecast_error_cm=float(np.mean(errs)))
         result.outcome = outcome
         record["goals_met"] = outcome.details.get("goals_met")
         record["goals"] = outcome.details.get("goals")
@@ -414,9 +424,18 @@ def _update_scene(forecast_scene: Scene, moved_id: str, obs: Observation, opt: S
     return scene, {"objects": objects, "forecast_error_cm": 100.0 * mine["distance_m"] if mine["seen"] else None}
 
 
+def _psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float | None:
+    if not mask.any():
+        return None
+    d = (a[mask].astype(float) - b[mask].astype(float)) / 255.0
+    mse = float(np.mean(d * d))
+    return float("inf") if mse == 0 else float(10.0 * np.log10(1.0 / mse))
+
+
 def _rebuild_record(c, obs: Observation, updated: Scene, moved_id: str) -> dict:
-    """A full rebuild of the scene from ``obs`` beside the update: its time and where it puts
-    the moved object against the updated scene (``sequence.compare_rebuild``)."""
+    """A full rebuild of the scene from ``obs`` beside the update (``sequence.compare_rebuild``):
+    its time, where it puts the moved object against the updated scene, and the PSNR of each
+    scene's rendering against the re-observed images, over the pixels both renderings cover."""
     t0 = time.perf_counter()
     feats = [c.features.extract(f) for f in obs.frames] if c.features is not None else None
     rebuilt = c.representation.build(obs, feats)
@@ -425,4 +444,13 @@ def _rebuild_record(c, obs: Observation, updated: Scene, moved_id: str) -> dict:
     same = [o for o in rebuilt.objects if o.label == label]
     mine = updated.object(moved_id).centroid
     gap = min((float(np.linalg.norm(o.centroid - mine)) for o in same), default=None)
-    return {"seconds": dt, "centroid_gap_cm": None if gap is None else 100.0 * gap}
+    views = []
+    for f in obs.frames:
+        try:
+            ru, rr = updated.render(f.camera), rebuilt.render(f.camera)
+        except NotImplementedError:
+            break
+        both = (ru.depth > 0) & (rr.depth > 0)
+        views.append({"camera": f.camera.name, "psnr_updated_db": _psnr(ru.rgb, f.rgb, both), "psnr_rebuilt_db": _psnr(rr.rgb, f.rgb, both),
+                      "pixels": int(both.sum())})
+    return {"seconds": dt, "centroid_gap_cm": None if gap is None else 100.0 * gap, "views": views}

@@ -410,6 +410,13 @@ class LLMGrounder:
         grounder's parser (no request is sent before the scene exists)."""
         return instruction_nouns(instruction, max_chars=self.max_chars)
 
+    def ground_plan(self, instruction: str, scene: Scene):
+        """A ``TaskPlan``: several goals asked as a plan (``fgs_grounders.llm_plan``); an
+        instruction with one goal is exactly ``ground``'s request and reply."""
+        from fgs_grounders.llm_plan import ground_plan_llm
+
+        return ground_plan_llm(self, instruction, scene)
+
     def ground(self, instruction: str, scene: Scene) -> TaskSpec:
         """Ask the model, validate its JSON reply against the scene, retry once with the error."""
         if instruction is None or not str(instruction).strip():

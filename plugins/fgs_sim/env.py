@@ -472,11 +472,12 @@ class SimEnv(WorldBuilding, CameraRig, SuctionGripper, PlanChecking, SuccessJudg
         thr = self.cfg.collision_force_threshold_n
         target_body = self._objects[self.task.target_object].body
         held = self._objects[self._attached].body if self._attached else None
+        goal_bodies = self._goal_bodies() if self.task.goals else ()  # several goals (fgs_sim.goals): each one's object is picked
         for c in self._p.getContactPoints(bodyA=self.robot_id):
             force, other, link = float(c[9]), int(c[2]), int(c[3])
             if force < thr or other == self.robot_id:
                 continue
-            if link == self.cup_link and other in (target_body, held):
+            if link == self.cup_link and (other in (target_body, held) or other in goal_bodies):
                 continue  # the cup on the object it picks
             if other == self.table and link in self._table_exempt:
                 continue

@@ -55,6 +55,11 @@ def parse_goals(task: Mapping[str, Any], source: str, task_dir: str | None, ctx,
 class GoalJudging:
     """Re-observation after a step and the judgement of every goal (mixed into ``SimEnv``)."""
 
+    def _goal_bodies(self) -> frozenset:
+        """The bodies of the goals' objects, which the cup may touch as it picks them (a buffer
+        move of an object with no goal still stops on a hard touch: a limit, docs/sequences.md)."""
+        return frozenset(self._objects[g["object"]].body for g in self.task.goals)
+
     def _start_on_layout(self, layout: dict) -> dict:
         """The layout with each ``start_on`` object moved over the centre of its support."""
         out = dict(layout)
@@ -209,6 +214,7 @@ class GoalJudging:
             "final_poses": {n: self._pose_record(n) for n in self._objects},
             "attached_objects": list(self._ever_attached),
             "events": list(self._events),
+            "collisions": self._collisions[:20],
             "num_collisions": len(self._collisions),
             "aborted": self._aborted,
             "sim_time_s": self._sim_time,

@@ -119,3 +119,24 @@ def test_contradictory_goals_refused(rule_grounder, kitchen):
 def test_cycle_refused(rule_grounder, kitchen):
     with pytest.raises(GroundingError, match="cycle"):
         rule_grounder.ground_plan("put the red block on the blue block and the blue block on the red block", kitchen)
+
+
+def _reply(obj, kind, ref):
+    return {"object": obj, "object_phrase": obj, "relations": [{"kind": kind, "reference": ref, "reference_phrase": ref, "side": None,
+                                                                  "frame": None, "weight": None}], "error": None}
+
+
+def test_llm_plan_schema_accepts_plans_and_single_replies(kitchen):
+    from fgs_grounders.llm import InvalidReply
+    from fgs_grounders.llm_plan import plan_schema, validate_plan_reply
+
+    assert plan_schema()["properties"]["goals"]["items"]["required"] == ["object", "object_phrase", "relations", "error"]
+    goals = validate_plan_reply({"goals": [_reply("apple_0", "inside", "bowl_0"), _reply("sponge_0", "on", "tray_0")], "error": None},
+                                kitchen, "put the apple in the bowl and the sponge on the tray")
+    assert [(g.object_id, g.relations[0].kind, g.reference_id) for g in goals] == [("apple_0", "inside", "bowl_0"), ("sponge_0", "on", "tray_0")]
+    one = validate_plan_reply(_reply("apple_0", "inside", "bowl_0"), kitchen, "put the apple in the bowl")  # the old form
+    assert len(one) == 1 and one[0].object_id == "apple_0"
+    with pytest.raises(InvalidReply, match=r"goals\[1\]"):
+        validate_plan_reply({"goals": [_reply("apple_0", "inside", "bowl_0"), _reply("pear_0", "on", "tray_0")], "error": None}, kitchen, "x")
+    with pytest.raises(GroundingError, match="could not ground"):
+        validate_plan_reply({"goals": [], "error": "no such object"}, kitchen, "x")
