@@ -89,7 +89,7 @@ class SequenceSettings:
 
     replan_threshold_m: float = 0.02  # an object more than this (m) from its forecast after a step: the rest is ordered again
     max_retries: int = 1  # times a goal whose object ended away from its forecast is tried again
-    lookahead: int = 1  # >1: a step's best N feasible candidates, each judged with the next step's best score (the sequence's)
+    lookahead: int = 6  # a step's best N feasible candidates (2 cm apart), each judged with the next step's best score (the sequence's); 1: the selector's alone
     buffer_gap_m: float = 0.06  # least clearance (m) of a buffer spot from every reference and moved object of the plan
     compare_rebuild: bool = False  # after each step also rebuild the scene from the new observation (time and centroid gap recorded)
     max_steps: int = 12  # most steps one sequence runs (buffer moves and retries included)

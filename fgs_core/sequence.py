@@ -247,7 +247,13 @@ def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step],
     if lookahead <= 1 or index is None or not rest:
         return index, []
     nxt = rest[0].task
-    options = list(dict.fromkeys([index] + list(forecast.feasible_ranking[:lookahead])))
+    options = [index]  # the selector's choice, then the best feasible ones 2 cm apart from each other
+    for i in forecast.feasible_ranking:
+        if len(options) >= lookahead:
+            break
+        t = np.asarray(forecast.candidates[i].T)[:3, 3]
+        if all(float(np.linalg.norm(t[:2] - np.asarray(forecast.candidates[j].T)[:2, 3])) >= 0.02 for j in options):
+            options.append(i)
     records = []
     best = None
     for i in options:
@@ -416,6 +422,12 @@ def _update_scene(forecast_scene: Scene, moved_id: str, obs: Observation, opt: S
         entry = {"object": o.id, "seen": m["ok"], "points": m["points"], "residual_m": m["residual"], "distance_m": dist}
         if o.id == moved_id:
             entry["moved"] = True
+        elif dist <= 2 * opt.replan_threshold_m or float(np.linalg.norm(m["residual"][:2])) <= 2 * opt.replan_threshold_m:
+            # an object the step did not move is judged moved only when it left its place in x,y by twice the
+            # threshold: what the moved object now hides of it biases its match by a centimetre or two
+            entry["distance_m"] = 0.0
+            entry["unmoved_residual_m"] = dist
+            dist = 0.0
         if m["ok"] and (o.id == moved_id or dist > opt.replan_threshold_m):
             scene = scene.transform(o.id, _T_translate(m["residual"]))
             entry["applied"] = True

@@ -23,7 +23,7 @@ objects:
     placement: {x: [0.33, 0.45], y: [-0.28, 0.28]}
   bowl:
     role: reference
-    shape: {kind: bowl, diameter: 0.22, height: 0.06, wall: 0.006, floor_diameter: 0.15}
+    shape: {kind: bowl, diameter: 0.24, height: 0.06, wall: 0.006, floor_diameter: 0.17}
     color: [0.92, 0.92, 0.88]
     mass: 0.45
     label: bowl
