@@ -115,9 +115,10 @@ def _inside_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
 
 
 def _blocks(scene: Scene, obj_id: str, goal: TaskSpec) -> bool:
-    """``obj_id`` stands on the surface ``goal`` places its object on (it must move first)."""
+    """``obj_id`` stands on the surface ``goal`` puts its object on (it must move first). Only
+    ``on``: a container takes several objects, and whether one more fits is the samplers' room."""
     kind, ref = placement_target(goal)
-    if ref is None or obj_id in (ref, goal.object_id) or kind not in ("inside", "on"):
+    if ref is None or obj_id in (ref, goal.object_id) or kind != "on":
         return False
     poly = _surface_polygon(scene.object(ref), kind)
     if poly is None:
@@ -147,12 +148,18 @@ def order_goals(plan_goals: Sequence[TaskSpec], pending: Sequence[int], scene: S
     ids = {o.id for o in scene.objects}
     refs_all = [r for g in goals for r in g.reference_ids]
     moved_pending = {goals[i].object_id: i for i in pending}
-    # blockers without a goal of their own: a buffer move first
+    # blockers without a pending goal of their own: a buffer move first (an object whose goal is
+    # met already stays, unless it stands where a pending goal must go on)
+    buffered_ids: set[str] = set()
     for j in pending:
         for o in scene.objects:
-            if o.id in moved_pending or o.id not in ids:
+            if o.id in moved_pending or o.id not in ids or o.id in buffered_ids:
                 continue
+            done = [g for g in goals if g.object_id == o.id]
+            if done and placement_target(done[0])[1] == placement_target(goals[j])[1]:
+                continue  # it went where this goal goes too: no blocker
             if _blocks(scene, o.id, goals[j]):
+                buffered_ids.add(o.id)
                 why = f"{o.id} stands where {goals[j].object_id} must go ({placement_target(goals[j])[1]}): moved to a free spot first"
                 steps.append(Step(None, buffer_task(o.id, refs_all + [goals[k].object_id for k in pending], gap, why), why))
     for j in pending:
@@ -186,18 +193,31 @@ def order_goals(plan_goals: Sequence[TaskSpec], pending: Sequence[int], scene: S
 
 
 def _observed_points(obs: Observation, label: str, near: np.ndarray, radius: float) -> np.ndarray:
-    """World points of the frames' detections labelled ``label`` within ``radius`` of ``near``."""
+    """World points of the detections labelled ``label``: in each frame the one nearest ``near``
+    (within ``radius``), then only the frames that agree with the others' median x,y to 3 cm (a
+    mask given the wrong label in one view is another object's)."""
     from fgs_core.geometry import backproject
 
-    out = []
+    per_frame = []
     for f in obs.frames:
+        best = None
         for d in f.detections:
             if d.label != label:
                 continue
             pts, _ = backproject(f.depth, f.camera, d.mask)
-            if len(pts) and float(np.linalg.norm(pts.mean(axis=0)[:2] - near[:2])) < radius:
-                out.append(pts)
-    return np.concatenate(out) if out else np.zeros((0, 3))
+            if len(pts) < 10:
+                continue
+            dist = float(np.linalg.norm(np.median(pts[:, :2], axis=0) - near[:2]))
+            if dist < radius and (best is None or dist < best[0]):
+                best = (dist, pts)
+        if best is not None:
+            per_frame.append(best[1])
+    if not per_frame:
+        return np.zeros((0, 3))
+    mids = np.array([np.median(p[:, :2], axis=0) for p in per_frame])
+    centre = np.median(mids, axis=0)
+    keep = [p for p, m in zip(per_frame, mids) if float(np.linalg.norm(m - centre)) < 0.03]
+    return np.concatenate(keep) if keep else np.zeros((0, 3))
 
 
 def measure_moved(scene: Scene, obj_id: str, obs: Observation, search_m: float = 0.25, iterations: int = 8) -> dict:

@@ -11,7 +11,6 @@ objects:
     color: [0.85, 0.1, 0.1]
     mass: 0.08
     label: red block
-    synonyms: [block]
     placement: {x: [0.35, 0.6], y: [-0.25, 0.25]}
   green:
     role: manipulated
@@ -19,7 +18,6 @@ objects:
     color: [0.1, 0.75, 0.15]
     mass: 0.08
     label: green block
-    synonyms: [block]
     placement: {x: [0.35, 0.6], y: [-0.25, 0.25]}
   blue:
     role: reference
@@ -27,7 +25,6 @@ objects:
     color: [0.1, 0.2, 0.85]
     mass: 0.08
     label: blue block
-    synonyms: [block]
     placement: {x: [0.4, 0.55], y: [-0.15, 0.15]}
 keep_out: 0.05
 instructions:

@@ -24,7 +24,6 @@ objects:
     color: [0.85, 0.15, 0.15]
     mass: 0.2
     label: red coaster
-    synonyms: [coaster]
     placement: {x: [0.42, 0.6], y: [0.02, 0.22], yaw_deg: [-20, 20]}
   blue_coaster:
     role: reference
@@ -32,7 +31,6 @@ objects:
     color: [0.15, 0.25, 0.85]
     mass: 0.2
     label: blue coaster
-    synonyms: [coaster]
     placement: {x: [0.42, 0.6], y: [-0.22, -0.02], yaw_deg: [-20, 20]}
 start_on: {soap: red_coaster, can: blue_coaster}
 instructions:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -36,7 +37,9 @@ def parse_goals(task: Mapping[str, Any], source: str, task_dir: str | None, ctx,
     parsed = []
     for i, g in enumerate(goals):
         try:
-            one = parse_one({**base, "target": dict(g)}, source, task_dir)
+            with warnings.catch_warnings():  # what the objects' names share was said once, above
+                warnings.simplefilter("ignore", UserWarning)
+                one = parse_one({**base, "target": dict(g)}, source, task_dir)
         except ConfigError as exc:
             raise ConfigError(str(exc).replace("field 'target", f"field 'goals[{i}]")) from None
         parsed.append({"object": one.target_object, "relation": one.relation, "reference": one.reference,

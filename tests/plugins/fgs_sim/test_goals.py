@@ -1,0 +1,79 @@
+"""env=sim with several goals (fgs_sim.goals): task files with goals, start_on, the judgement."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from fgs_core.interfaces import ConfigError
+from fgs_core.sequence import JudgesGoals, ReobservesSteps
+
+TASKS = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf", "task")
+
+
+def _task(name: str) -> dict:
+    with open(os.path.join(TASKS, name + ".yaml")) as f:
+        return yaml.safe_load(f)
+
+
+@pytest.mark.parametrize("name", ["multi_two_places", "multi_fruit_to_bowl", "multi_block_stack", "multi_swap_coasters",
+                                  "multi_clear_to_bin", "multi_order_infeasible"])
+def test_the_multi_goal_tasks_load(name):
+    from fgs_sim.task import load_task_file
+
+    t = load_task_file(os.path.join(TASKS, name + ".yaml"))
+    assert len(t.goals) >= 2 and t.target_object == t.goals[0]["object"]
+
+
+def test_a_bad_goal_is_named_by_its_index():
+    from fgs_sim.task import parse_task
+
+    d = _task("multi_two_places")
+    d["goals"][1] = {**d["goals"][1], "reference": "plate"}
+    with pytest.raises(ConfigError, match=r"field 'goals\[1\]\.reference'"):
+        parse_task(d)
+    d = _task("multi_two_places")
+    d["goals"].append({"object": "apple", "relation": "on", "reference": "tray"})
+    with pytest.raises(ConfigError, match="apple has more than one goal"):
+        parse_task(d)
+    d = _task("multi_swap_coasters")
+    d["start_on"] = {"soap": "saucer"}
+    with pytest.raises(ConfigError, match="start_on"):
+        parse_task(d)
+
+
+def test_single_goal_tasks_have_no_goals():
+    from fgs_sim.task import load_task_file
+
+    t = load_task_file(os.path.join(TASKS, "apple_to_bowl.yaml"))
+    assert t.goals == () and dict(t.start_on) == {}
+
+
+def test_start_on_and_judging_every_goal():
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_task("multi_swap_coasters"), depth_noise=False, detection_noise=False)
+    try:
+        assert isinstance(env, ReobservesSteps) and isinstance(env, JudgesGoals)
+        env.reset(0)
+        gt = env.ground_truth()
+        for top, below in (("soap", "red_coaster"), ("can", "blue_coaster")):
+            assert np.hypot(*(np.subtract(gt[top]["position"], gt[below]["position"])[:2])) < 0.01
+            assert gt[top]["position"][2] > gt[below]["position"][2] + 0.01  # resting on it, not in it
+        out = env.evaluate_goals()  # nothing moved: the soap is on the red coaster, its goal the blue one
+        assert not out.success and out.details["goals_met"] == 0 and out.details["goals_total"] == 2
+        # put each where the other was: both goals hold
+        p = env._p
+        for top, below in (("soap", "blue_coaster"), ("can", "red_coaster")):
+            pos = env.ground_truth()[below]["position"]
+            body = env._objects[top].body
+            _, q = p.getBasePositionAndOrientation(body)
+            p.resetBasePositionAndOrientation(body, [pos[0], pos[1], 0.01 - env._objects[top].geom.z_min + 0.002], q)
+        out = env.evaluate_goals()
+        assert out.success and out.details["goals_met"] == 2, out.details["goals"]
+        assert set(env.true_positions()) == {"soap", "can", "red coaster", "blue coaster"}
+    finally:
+        env.close()
