@@ -434,9 +434,21 @@ def _update_scene(forecast_scene: Scene, moved_id: str, obs: Observation, opt: S
     """The scene after the step: the forecast scene with each object that the new observation
     shows away from where the scene has it moved by the measured residual (the moved object
     always checked, the others where their detections are seen)."""
+    from fgs_core.geometry import convex_hull_2d, points_in_polygon
+
     scene = forecast_scene
     objects = []
+    moved_xy = forecast_scene.object(moved_id).centroid[:2].reshape(1, 2)
     for o in forecast_scene.objects:
+        if o.id != moved_id:
+            hull = np.asarray(convex_hull_2d(np.asarray(o.points, float)[:, :2]), float)
+            grown = hull + 0.02 * (hull - hull.mean(axis=0)) / np.maximum(np.linalg.norm(hull - hull.mean(axis=0), axis=1, keepdims=True), 1e-9)
+            if len(hull) >= 3 and bool(points_in_polygon(moved_xy, grown)[0]):
+                # the moved object now stands on or in it and hides much of it: its match is biased, and
+                # what the step put on it did not carry it away; it keeps its place
+                objects.append({"object": o.id, "seen": None, "points": 0, "residual_m": [0.0, 0.0, 0.0], "distance_m": 0.0,
+                                "skipped": "under the moved object"})
+                continue
         m = measure_moved(forecast_scene, o.id, obs)
         dist = float(np.linalg.norm(m["residual"])) if m["ok"] else 0.0
         entry = {"object": o.id, "seen": m["ok"], "points": m["points"], "residual_m": m["residual"], "distance_m": dist}
