@@ -87,7 +87,7 @@ class SequenceSettings:
     """``sequence``: instructions with several goals, forecast and executed step by step
     (``fgs_core/sequence.py``, docs/sequences.md). Single-goal episodes never read it."""
 
-    replan_threshold_m: float = 0.02  # an object more than this (m) from its forecast after a step: the rest is ordered again
+    replan_threshold_m: float = 0.03  # an object more than this (m) from its forecast after a step: the rest is ordered again
     max_retries: int = 1  # times a goal whose object ended away from its forecast is tried again
     lookahead: int = 6  # a step's best N feasible candidates (2 cm apart), each judged with the next step's best score (the sequence's); 1: the selector's alone
     buffer_gap_m: float = 0.06  # least clearance (m) of a buffer spot from every reference and moved object of the plan

@@ -125,7 +125,9 @@ def _blocks(scene: Scene, obj_id: str, goal: TaskSpec) -> bool:
         return False
     o = scene.object(obj_id)
     c = np.asarray(o.points, float)
-    return _inside_polygon(c.mean(axis=0), poly) and float(c[:, 2].min()) >= float(scene.object(ref).points[:, 2].min()) - 0.01
+    top = float(np.asarray(scene.object(ref).points, float)[:, 2].max())
+    # standing on it: over its surface, its bottom near the reference's top or above (not the tray it stands on)
+    return _inside_polygon(c.mean(axis=0), poly) and float(c[:, 2].min()) >= top - 0.015
 
 
 def buffer_task(obj_id: str, avoid: Sequence[str], gap: float, why: str) -> TaskSpec:
@@ -353,6 +355,7 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
         rec["plan"] = planned.to_json() if planned is not None else {"status": "not_planned"}
         result.forecast, result.plan = forecast, planned
         result.plan_attempts += attempts.plan_attempts
+        _step_image(cfg, c, context, scene, forecast, k, result)
         if planned is None or not planned.ok:
             failure = "planning"
             break
@@ -419,6 +422,25 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
         result.failure_reason = failure
     if failure is not None:
         record["stopped"] = {"step": k, "reason": failure}
+
+
+def _step_image(cfg, c, context: dict, scene: Scene, forecast: Forecast, k: int, result) -> None:
+    """``forecast_step<k>.png``: the step's ranked forecasts in the scene it was forecast in (with ``save_images``)."""
+    import contextlib
+    import os
+
+    from fgs_core.interfaces import EvalCamera
+
+    if not bool(cfg.get("save_images", True)) or context.get("run_dir") is None:
+        return
+    from fgs_core.forecast_image import render_forecast_grid
+
+    obs = context.get("observation")
+    camera = (c.env.eval_camera if isinstance(c.env, EvalCamera) else None) or (obs.frames[0].camera if obs is not None else None)
+    name = f"forecast_step{k}.png"
+    with contextlib.suppress(NotImplementedError):
+        render_forecast_grid(scene, forecast, os.path.join(context["run_dir"], name), camera=camera)
+        result.files[f"forecast_step{k}"] = name
 
 
 def _forecast_record(forecast: Forecast) -> dict:
