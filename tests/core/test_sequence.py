@@ -103,3 +103,118 @@ def test_measure_moved_finds_the_residual_of_a_shifted_object():
     assert np.linalg.norm(np.asarray(m["residual"]) - true_shift) < 0.004
     # not seen (another label): no residual, and it says so
     assert measure_moved(scene, "soap_0", Observation(frames=(_frame_of(dense, "can", cams[0]),), robot=None, workspace=WORKSPACE))["ok"] is False
+
+
+# ------------------------------------------------------------------ the stages, with stand-in components
+
+
+class _MovableScene(Scene):
+    def transform(self, object_id, T):
+        T = np.asarray(T, float)
+        objs = []
+        for o in self.objects:
+            if o.id == object_id:
+                pts = np.asarray(o.points) @ T[:3, :3].T + T[:3, 3]
+                sup = tuple(SupportSurface(polygon=np.asarray(s.polygon) + T[:2, 3], height=s.height + T[2, 3], kind=s.kind) for s in o.supports)
+                o = type(o)(id=o.id, label=o.label, points=pts, colors=o.colors, indices=o.indices, supports=sup)
+            objs.append(o)
+        return _MovableScene(objs, None, self.workspace, self.table_height)
+
+
+class _Components:
+    def __init__(self, fail_planning_for=()):
+        from fgs_core.types import Candidate, Plan, Score
+
+        self.fail = set(fail_planning_for)
+        self.seen_positions: list[dict] = []
+        outer = self
+
+        class Sampler:
+            def sample(self, scene, task, n, rng):
+                ref = scene.object(task.reference_ids[0]) if task.reference_ids else None
+                obj = scene.object(task.object_id)
+                outer.seen_positions.append({o.id: o.centroid.round(3).tolist() for o in scene.objects})
+                T = np.eye(4)
+                if ref is not None and task.relations[0].kind == "on":
+                    T[:3, 3] = [*(ref.centroid[:2] - obj.centroid[:2]), ref.points[:, 2].max() - obj.points[:, 2].min()]
+                else:
+                    T[:3, 3] = [0.0, 0.25, 0.0]
+                return [Candidate(task.object_id, T)]
+
+        class Scorer:
+            def score(self, scene, task, cands):
+                return [Score(0.0) for _ in cands]
+
+        class Selector:
+            def select(self, forecast, context):
+                return forecast.ranking[0]
+
+        class Planner:
+            def plan(self, scene, task, cand, robot):
+                return Plan("collision" if task.object_id in outer.fail else "ok")
+
+        class Env:
+            def __init__(self):
+                self.executed = 0
+
+            def execute(self, plan):
+                self.executed += 1
+                return Observation(frames=(), robot=None, workspace=WORKSPACE)
+
+            def evaluate_goals(self):
+                from fgs_core.types import Outcome
+
+                return Outcome(success=self.executed == 2, details={"goals_met": self.executed, "goals": []})
+
+        self.sampler, self.scorer, self.selector, self.planner, self.env = Sampler(), Scorer(), Selector(), Planner(), Env()
+        self.features = self.representation = None
+
+
+class _Timer:
+    def __init__(self):
+        self.timings = {}
+
+    def stage(self, name):
+        import contextlib
+
+        @contextlib.contextmanager
+        def cm():
+            yield {}
+            self.timings[name] = self.timings.get(name, 0.0) + 0.0
+        return cm()
+
+
+def _stack_scene():
+    base = _scene([("red_0", [0.4, 0.1, 0.025], [0.05] * 3, True), ("green_0", [0.4, -0.1, 0.025], [0.05] * 3, True),
+                   ("blue_0", [0.55, 0.0, 0.025], [0.05] * 3, True)])
+    return _MovableScene(base.objects, None, base.workspace, 0.0)
+
+
+def test_each_step_is_forecast_in_the_scene_the_steps_before_leave():
+    from fgs_core.sequence import run_sequence
+    from fgs_core.types import EpisodeResult
+
+    comps = _Components()
+    plan = TaskPlan("stack", (_on("green_0", "red_0"), _on("red_0", "blue_0")))
+    result = EpisodeResult(task="t", seed=0, instruction="stack")
+    run_sequence({"sequence": {"lookahead": 1}}, comps, plan, _stack_scene(), Observation(frames=(), robot=None, workspace=WORKSPACE),
+                 result, _Timer(), {}, 0)
+    seq = result.sequence
+    assert [s["goal"] for s in seq["steps"]] == [1, 0] and seq["steps_run"] == 2
+    # the second step (green onto red) saw red where the first step put it: on the blue block
+    red_then = comps.seen_positions[1]["red_0"]
+    assert abs(red_then[0] - 0.55) < 0.01 and abs(red_then[1]) < 0.01 and red_then[2] > 0.06
+    assert result.outcome.success and result.failure_reason is None
+
+
+def test_a_step_whose_planning_fails_stops_the_sequence_and_says_what_was_met():
+    from fgs_core.sequence import run_sequence
+    from fgs_core.types import EpisodeResult
+
+    comps = _Components(fail_planning_for={"green_0"})
+    plan = TaskPlan("stack", (_on("green_0", "red_0"), _on("red_0", "blue_0")))
+    result = EpisodeResult(task="t", seed=0, instruction="stack")
+    run_sequence({"sequence": {"lookahead": 1}}, comps, plan, _stack_scene(), Observation(frames=(), robot=None, workspace=WORKSPACE),
+                 result, _Timer(), {}, 0)
+    assert result.failure_reason == "planning" and result.sequence["stopped"] == {"step": 1, "reason": "planning"}
+    assert comps.env.executed == 1 and result.sequence["goals_met"] == 1
