@@ -125,9 +125,10 @@ def _blocks(scene: Scene, obj_id: str, goal: TaskSpec) -> bool:
         return False
     o = scene.object(obj_id)
     c = np.asarray(o.points, float)
-    top = float(np.asarray(scene.object(ref).points, float)[:, 2].max())
-    # standing on it: over its surface, its bottom near the reference's top or above (not the tray it stands on)
-    return _inside_polygon(c.mean(axis=0), poly) and float(c[:, 2].min()) >= top - 0.015
+    # standing on it: over its surface, its bottom near the reference's top or above (not the tray it stands
+    # on); percentiles, as segmentation gives a reference a few points of what stands on it and back
+    top = float(np.percentile(np.asarray(scene.object(ref).points, float)[:, 2], 75))
+    return _inside_polygon(c.mean(axis=0), poly) and float(np.percentile(c[:, 2], 10)) >= top - 0.015
 
 
 def buffer_task(obj_id: str, avoid: Sequence[str], gap: float, why: str) -> TaskSpec:
