@@ -264,8 +264,8 @@ def _T_translate(v: Sequence[float]) -> np.ndarray:
 
 def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step], seed: int, k: int, lookahead: int, context: dict) -> tuple[int | None, list[dict]]:
     """The selected candidate of this step: the selector's, or with ``lookahead`` > 1 the one
-    of the best ``lookahead`` feasible candidates whose forecast leaves the next step the lowest
-    best total (the sequence's score: this step's total plus the next step's best)."""
+    of the best ``lookahead`` feasible candidates (2 cm apart) whose forecast leaves the next step
+    the most feasible candidates, then the lowest sum of this step's total and the next's best."""
     index = c.selector.select(forecast, context) if forecast.candidates else None
     if lookahead <= 1 or index is None or not rest:
         return index, []
@@ -288,10 +288,12 @@ def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step],
         feas = [s.total for s in scores if s.feasible]
         nxt_best = min(feas) if feas else math.inf
         total = float(forecast.scores[i].total) + nxt_best
-        records.append({"candidate": i, "score": float(forecast.scores[i].total), "next_best": nxt_best, "sequence_score": total})
-        if best is None or total < best[0]:
-            best = (total, i)
-    return (best[1] if best is not None and math.isfinite(best[0]) else index), records
+        records.append({"candidate": i, "score": float(forecast.scores[i].total), "next_best": nxt_best, "next_feasible": len(feas),
+                        "sequence_score": total})
+        key = (-len(feas), total)  # the most room left to the next step, then the lowest sum
+        if math.isfinite(total) and (best is None or key < best[0]):
+            best = (key, i)
+    return (best[1] if best is not None else index), records
 
 
 class _Attempts:
