@@ -110,6 +110,19 @@ class RefineCamerasSettings:
 
 
 @dataclass
+class SequenceSettings:
+    """``sequence``: instructions with several goals, forecast and executed step by step
+    (``fgs_core/app/sequence.py``, docs/sequences.md). Single-goal episodes never read it."""
+
+    replan_threshold_m: float = non_negative(0.03)  # an object more than this (m) from its forecast after a step: the rest is ordered again
+    max_retries: int = non_negative(1)  # times a goal whose object ended away from its forecast is tried again
+    lookahead: int = at_least(6, 1, what="candidates judged ahead")  # a step's best N feasible candidates (2 cm apart), each judged with the next step's best score (the sequence's); 1: the selector's alone
+    buffer_gap_m: float = non_negative(0.06)  # least clearance (m) of a buffer spot from every reference and moved object of the plan
+    compare_rebuild: bool = False  # after each step also rebuild the scene from the new observation (time and centroid gap recorded)
+    max_steps: int = at_least(12, 1, what="steps")  # most steps one sequence runs (buffer moves and retries included)
+
+
+@dataclass
 class NoLogSettings:
     """``log=none`` (the default): the episode leaves only its own files (``episode.json``,
     ``scene.ply``, the images and trajectories). Other options of the ``log`` group come from
@@ -140,6 +153,7 @@ class RootConfig:
     first_seed: int = at_least(0, 0, what="the first trial index")
     observation: Optional[str] = None  # env=recorded: the capture folder or transforms.json to load
     detection: DetectionSettings = field(default_factory=DetectionSettings)  # the detector stage
+    sequence: SequenceSettings = field(default_factory=SequenceSettings)  # instructions with several goals (docs/sequences.md)
     # kind -> parameters for every grounded relation of that kind: what "next to" means here, e.g.
     # +relations.next_to.max_gap=0.06; the energy, the samplers' region and the record share them (a
     # relation's own parameters, as an LLM may give, win; fgs_core.relations.with_configured_params, docs/relations.md)

@@ -246,6 +246,8 @@ class Episode:
         self.plan: Plan | None = None
         self.outcome: Any = None
         self.grounding_error: GroundingError | None = None
+        self.task_plan: Any = None  # a plan of several goals (fgs_core.taskplan.TaskPlan), run by fgs_core.app.sequence
+        self._until = STAGES[-1]
         self.executed: int | None = None  # the candidate that was planned (and executed)
         self.rng: np.random.Generator | None = None  # the sampling rounds' generator, default_rng(seed)
         self.context: dict[str, Any] = {}  # what the stage hooks see
@@ -290,6 +292,7 @@ class Episode:
         """The stages in ``STAGES`` order up to ``until``, each its method below; a stage that
         ends the episode (a failure, or a recording that cannot execute) returns False."""
         cfg, c, result = self.cfg, self.components, self.result
+        self._until = until
         self.context = {"config": cfg, "seed": self.seed, "run_dir": self.run_dir, "env": c.env, "files": result.files}
         self.timer = _StageTimer(self.system, self.context)
         result.timings_s = self.timer.timings
@@ -354,7 +357,11 @@ class Episode:
         result, scene = self.result, self.scene
         with self.timer.stage("grounding") as st:
             try:
-                task = self.components.grounder.ground(result.instruction, scene)
+                plan = _ground_plan(self.components.grounder, result.instruction, scene)
+                if plan is None:
+                    task = self.components.grounder.ground(result.instruction, scene)
+                else:
+                    task = plan.goals[0] if plan.single else None
             except GroundingError as exc:
                 self.grounding_error = exc
                 result.failure_reason = "grounding"
@@ -363,8 +370,21 @@ class Episode:
                 if warned and not scene.objects:  # the likely cause was said when the observation was read
                     result.error += "; the observation's loader warned: " + " | ".join(warned)
                 return False
-            task = with_configured_params(task, _plain(self.cfg.get("relations")))
-            st["result"] = task
+            if task is None:  # several goals: forecast and executed as a sequence (fgs_core/app/sequence.py)
+                plan = dataclasses.replace(plan, goals=tuple(with_configured_params(g, _plain(self.cfg.get("relations"))) for g in plan.goals))
+                st["result"] = plan
+            else:
+                task = with_configured_params(task, _plain(self.cfg.get("relations")))
+                st["result"] = task
+        if task is None:
+            from fgs_core.app.sequence import StageTools, run_sequence
+
+            self.context["plan"] = self.task_plan = plan
+            result.task_spec = self.task = plan.goals[0]
+            if self._until != "grounding":  # `fgs ground` stops at the plan
+                tools = StageTools(_component_name, _more_until_feasible, _plan_down_the_ranking, _why_no_candidate)
+                run_sequence(self.cfg, self.components, plan, scene, self.observation, result, self.timer, self.context, int(self.seed), tools)
+            return False
         result.task_spec = self.context["task"] = self.task = task
         return True
 
@@ -501,6 +521,14 @@ def _correct_cameras(cfg: Any, c: Components, obs: Observation) -> tuple[Observa
         obs, aligned = _refine_cameras(refine, c, obs)
         corrections = list(corrections or []) + aligned
     return obs, corrections
+
+
+def _ground_plan(grounder, instruction: str, scene):
+    """The grounder's ``TaskPlan`` when it reads several goals (``fgs_core.taskplan.PlansGoals``),
+    else None (then ``ground`` runs, as always); a plan of one goal is that goal's ``TaskSpec``."""
+    from fgs_core.taskplan import PlansGoals
+
+    return grounder.ground_plan(instruction, scene) if isinstance(grounder, PlansGoals) else None
 
 
 def _more_until_feasible(cfg: Any, c: Components, scene, task, candidates: list, scores: list, rng, timer: _StageTimer):

@@ -209,6 +209,11 @@ class SimEnvConfig:
     # a layout whose goal has no room (no free spot beside the reference passes the goal's
     # test: fgs_sim.goal_room) is drawn again; false keeps every first draw
     require_goal_room: bool = True
+    # several goals (fgs_sim.goals): after a step's release, with this probability the object
+    # just released is nudged step_nudge_m (m) sideways in a seeded direction, as an apple that
+    # rolls; 0 (the default) never nudges. env=sim_nudge sets 0.3
+    step_nudge_probability: float = in_range(0.0, 0.0, 1.0)
+    step_nudge_m: float = non_negative(0.04)
     # physics
     physics_hz: int = positive(240)
     solver_iterations: int = positive(50)

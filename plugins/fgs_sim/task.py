@@ -68,6 +68,8 @@ TOP_FIELDS_OPTIONAL: dict[str, Any] = {
     "success": {},
     "workspace": {"lower": [0.2, -0.4, 0.0], "upper": [0.8, 0.4, 0.4]},
     "vocabulary": [],
+    "goals": None,  # several goals: a list of targets (fgs_sim.goals), the first is `target`
+    "start_on": {},  # object -> the object it starts on top of (fgs_sim.goals), e.g. a cup on a coaster
 }
 OBJECT_FIELDS_REQUIRED = ("role", "shape")
 OBJECT_FIELDS_OPTIONAL: dict[str, Any] = {
@@ -191,6 +193,8 @@ class TaskDef:
     workspace_upper: np.ndarray
     vocabulary: tuple[str, ...] = field(default=())
     relation_params: Mapping[str, Any] = field(default_factory=dict)
+    start_on: Mapping[str, str] = field(default_factory=dict)  # object -> the object it starts on top of (fgs_sim.goals)
+    goals: tuple[Mapping[str, Any], ...] = ()  # several goals: each {object, relation, reference, relation_params, region} (fgs_sim.goals)
 
     def object(self, name: str) -> ObjectSpec:
         for o in self.objects:
@@ -457,7 +461,8 @@ def parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str
                                     "check the file against docs/tasks.md")) from None
 
 
-def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None) -> TaskDef:
+def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: str | None = None,
+                moved: frozenset[str] | None = None) -> TaskDef:
     """Validate a task dict and return a ``TaskDef``; raises ``ConfigError`` naming the field.
     The steps, in order: the top-level fields and the workspace, the objects, the active
     distractors, the target (object, relation and its parameters, region), the success
@@ -469,6 +474,10 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     if task_dir is None and source:
         task_dir = os.path.dirname(source)
     ctx = _Ctx(name, source)
+    if isinstance(task, Mapping) and task.get("goals") is not None:
+        from fgs_sim.goals import parse_goals
+
+        return parse_goals(task, source, task_dir, ctx, _parse_task)
     t = ctx.check_fields(task, "", TOP_FIELDS_REQUIRED, TOP_FIELDS_OPTIONAL)
     if not isinstance(t["name"], str) or not t["name"].strip():
         raise ctx.error("name", f"must be a non-empty string, got {t['name']!r}")
@@ -486,7 +495,7 @@ def _parse_task(task: Mapping[str, Any], source: str | None = None, task_dir: st
     all_objects = [_parse_object(ctx, oname, o, lower, upper, task_dir) for oname, o in objs_raw.items()]
     active = _active_objects(ctx, t["distractors"], all_objects)
     _warn_shared_names(name, source, active)
-    tg, rel_params, region = _parse_target(ctx, t["target"], all_objects, lower, upper)
+    tg, rel_params, region = _parse_target(ctx, t["target"], all_objects, lower, upper, moved)
     success = _parse_success(ctx, t["success"])
     instructions = _parse_instructions(ctx, t["instructions"])
     vocabulary = _vocabulary(ctx, t["vocabulary"], all_objects)
@@ -577,7 +586,8 @@ def _active_objects(ctx: "_Ctx", dsel: Any, all_objects: list[ObjectSpec]) -> tu
     return tuple(o for o in all_objects if o.role != "distractor" or o.name in active_d)
 
 
-def _parse_target(ctx: "_Ctx", target: Any, all_objects: list[ObjectSpec], lower: np.ndarray, upper: np.ndarray) -> tuple[dict, dict, dict]:
+def _parse_target(ctx: "_Ctx", target: Any, all_objects: list[ObjectSpec], lower: np.ndarray, upper: np.ndarray,
+                  moved: frozenset[str] | None = None) -> tuple[dict, dict, dict]:
     """``target``: the fields (object, reference, relation), the relation's resolved
     parameters (the goal must fit the workspace) and the region (``_parse_region``)."""
     names = [o.name for o in all_objects]
@@ -607,10 +617,12 @@ def _parse_target(ctx: "_Ctx", target: Any, all_objects: list[ObjectSpec], lower
     _check_goal_fits_workspace(ctx, tg["relation"], rel_params, by_name[tg["reference"]].placement, lower, upper)
     if by_name[tg["object"]].role != "manipulated":
         raise ctx.error("target.object", f"{tg['object']!r} must have role 'manipulated'")
-    others = [o.name for o in all_objects if o.role == "manipulated" and o.name != tg["object"]]
-    if others:  # the episode moves target.object only; another "manipulated" object would never be judged
-        raise ctx.error("objects", f"{', '.join(repr(n) for n in [tg['object'], *others])} all have role 'manipulated'; a task "
-                                   "moves one object (target.object): give the others role 'reference' or 'distractor'")
+    moved = frozenset([tg["object"]]) if moved is None else moved  # a task with goals moves each goal's object
+    others = [o.name for o in all_objects if o.role == "manipulated" and o.name not in moved]
+    if others:  # an object "manipulated" that no goal moves would never be judged
+        raise ctx.error("objects", f"{', '.join(repr(n) for n in others)} {'has' if len(others) == 1 else 'have'} role 'manipulated' but no "
+                                   f"goal moves {'it' if len(others) == 1 else 'them'} (moved: {', '.join(sorted(moved))}): give "
+                                   f"{'it' if len(others) == 1 else 'them'} role 'reference' or 'distractor', or a goal")
     if by_name[tg["reference"]].role == "distractor":
         raise ctx.error("target.reference", f"{tg['reference']!r} is a distractor; give it role 'reference'")
     return tg, rel_params, _parse_region(ctx, tg["region"], tg["relation"], tg["reference"], by_name[tg["reference"]].shape)

@@ -49,5 +49,5 @@ def test_two_manipulated_objects_are_refused():
         task = yaml.safe_load(f)
     parse_task(task)
     task["objects"]["lemon"]["role"] = "manipulated"
-    with pytest.raises(ConfigError, match=r"field 'objects': 'apple', 'lemon' all have role 'manipulated'; a task moves one object"):
+    with pytest.raises(ConfigError, match=r"field 'objects': 'lemon' has role 'manipulated' but no goal moves it \(moved: apple\)"):
         parse_task(task)
