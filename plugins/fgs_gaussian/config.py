@@ -25,7 +25,10 @@ class GaussianConfig:
     behind pixels without depth) by the pixels each covers, so that none is left empty. Densification (clone/split
     of Gaussians whose screen-space gradient exceeds ``densify_grad_threshold``) runs every
     ``densify_every`` steps between ``densify_from`` and ``densify_until``; Gaussians whose
-    opacity falls below ``prune_opacity`` are removed.
+    opacity falls below ``prune_opacity`` are removed. With ``prune_floaters``, the fit ends by
+    removing the floaters: Gaussians outside the workspace grown by ``floater_margin_m`` that
+    no view's depth supports within ``floater_tolerance_m`` (``fgs_gaussian.floaters``); the
+    count is ``fit.floaters_pruned`` in ``episode.json``.
     Features: per-pixel features of the ``features`` component are compressed to
     ``feature_dim`` channels and distilled into each Gaussian (visibility-weighted mean of the
     features it projects onto, the minimiser of the paper's L_feat).
@@ -65,6 +68,9 @@ class GaussianConfig:
     densify_every: int = 20
     densify_grad_threshold: float = 0.02
     prune_opacity: float = 0.02
+    prune_floaters: bool = True
+    floater_margin_m: float = 0.05  # m, the workspace box grown by this before a Gaussian counts as outside
+    floater_tolerance_m: float = 0.02  # m, off the observed depth along the ray (or twice the Gaussian's size) still supports it
     label_threshold: float = 0.5
     cluster_radius: float = 0.012
     min_cluster_size: int = 30

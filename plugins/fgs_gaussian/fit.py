@@ -19,6 +19,7 @@ from fgs_core.interfaces import ObservationError
 from fgs_core.progress import bar as progress_bar
 from fgs_core.types import FeatureMap, Observation
 from fgs_core.validation import validate_observation
+from fgs_gaussian.environment import EnvironmentMap, ViewBackground, pixel_directions
 from fgs_gaussian.model import SH_C0, GaussianModel
 
 
@@ -486,6 +487,36 @@ def fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussia
         return _fit(obs, features, cfg)
 
 
+def _floaters(means, log_scales, obs: Observation, cfg) -> np.ndarray:
+    """(N,) bool: the floaters to prune (``fgs_gaussian.floaters``); none when ``prune_floaters``
+    is off or the fit had no depth."""
+    if not cfg.prune_floaters or not cfg.depth_supervision:
+        return np.zeros(len(means), dtype=bool)
+    from fgs_gaussian.floaters import floater_mask
+
+    max_scales = np.exp(log_scales.numpy().astype(np.float64)).max(axis=1)
+    return floater_mask(means.numpy(), max_scales, obs.frames, obs.workspace, float(cfg.floater_margin_m),
+                        float(cfg.floater_tolerance_m))
+
+
+_ENV_MIN_TRANSPARENCY = 0.1  # a pixel the Gaussians leave more transparent than this shows the environment's colour
+
+
+def _environment(renders, views, obs: Observation, bg_rgb):
+    """The environment map (``fgs_gaussian.environment``) of what the fitted Gaussians leave
+    at least half transparent in the input views (fit resolution)."""
+    dirs, cols, wts, backs = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)], []
+    for (out_c, out_a), v, f in zip(renders, views, obs.frames):
+        tr = (1.0 - out_a).numpy().astype(np.float64)
+        m = tr > _ENV_MIN_TRANSPARENCY
+        residual = np.clip((v.rgb.numpy() - out_c.numpy()) / np.maximum(tr, _ENV_MIN_TRANSPARENCY)[..., None], 0.0, 1.0)
+        backs.append(ViewBackground(camera=f.camera, colors=residual.astype(np.float32), valid=m))
+        dirs.append(pixel_directions(f.camera)[m])
+        cols.append(residual[m])
+        wts.append(tr[m])
+    return EnvironmentMap.from_samples(np.concatenate(dirs), np.concatenate(cols), np.concatenate(wts), bg_rgb, views=tuple(backs))
+
+
 def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> GaussianModel:
     import torch
 
@@ -609,21 +640,25 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
                 grad_count = torch.zeros(n)
                 ndens += len(cand)
                 opt = make_opt()
-    # final prune
+    # final prune: transparent Gaussians, then floaters outside the workspace (fgs_gaussian.floaters)
     with torch.no_grad():
         keep = torch.sigmoid(opac_logits) > cfg.prune_opacity
+        floaters = _floaters(means.detach(), log_scales.detach(), obs, cfg) & keep.numpy()
+        keep &= torch.from_numpy(~floaters)
         means, log_scales, quats, opac_logits, f_dc = (t.detach()[keep].contiguous() for t in (means, log_scales, quats, opac_logits, f_dc))
         quats = torch.nn.functional.normalize(quats, dim=-1)
     t_fit = time.perf_counter() - t_start
 
-    # quality on the input views
+    # quality on the input views (behind the Gaussians: the environment map, or the constant background)
     psnr = []
     with torch.no_grad():
         sc, op = torch.exp(log_scales), torch.sigmoid(opac_logits)
         col = torch.clamp(0.5 + SH_C0 * f_dc, 0.0, 1.0)
-        for vi, v in enumerate(views):
-            out_c, _, out_a = rast.render(means, quats, sc, op, col, v.cam, slot=vi)
-            rgb = torch.clamp(out_c + (1.0 - out_a)[..., None] * bg, 0, 1)
+        renders = [rast.render(means, quats, sc, op, col, v.cam, slot=vi)[::2] for vi, v in enumerate(views)]
+        environment = _environment(renders, views, obs, bg_rgb) if cfg.prune_floaters and need_depth else None
+        for vi, (v, (out_c, out_a)) in enumerate(zip(views, renders)):
+            back = bg if environment is None else torch.from_numpy(environment.render(obs.frames[vi].camera))
+            rgb = torch.clamp(out_c + (1.0 - out_a)[..., None] * back, 0, 1)
             mse = float(((rgb - v.rgb) ** 2).mean())
             psnr.append(10 * math.log10(1.0 / max(mse, 1e-12)))
 
@@ -658,6 +693,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
         "fit_scale": int(scale),
         "fit_size": [int(obs.frames[0].camera.width), int(obs.frames[0].camera.height)],
         "budget": init_budget,
+        "floaters_pruned": int(floaters.sum()),
     }
     return GaussianModel(
         means=means.numpy().astype(np.float32),
@@ -670,4 +706,5 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
         vocabulary=vocab,
         text_embeddings=emb,
         info=info,
+        environment=environment,
     )

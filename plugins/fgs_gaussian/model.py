@@ -40,6 +40,9 @@ class GaussianModel:
     info: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     file_quats: np.ndarray | None = None
+    # what is seen behind the Gaussians (``fgs_gaussian.environment.EnvironmentMap``), or None
+    # for the scene's constant background colour; not part of the PLY file
+    environment: object | None = None
 
     def __post_init__(self) -> None:
         n = len(self.means)

@@ -399,7 +399,10 @@ class GaussianScene(Scene):
 
         with _render_lock, torch.no_grad(), flushed_denormals():
             v, d, a = (t.numpy().copy() for t in _rasterizer(self.backend).render(*args, PinholeView.from_camera(camera), slot="render"))
-        bg = np.asarray(self.background_color, dtype=np.float32)
+        if m.environment is not None:  # far surfaces without depth (fgs_gaussian.environment)
+            bg = m.environment.render(camera)
+        else:
+            bg = np.asarray(self.background_color, dtype=np.float32)
         rgb = np.clip(v[..., :3] + (1.0 - a)[..., None] * bg, 0.0, 1.0)
         depth = np.where(a > 0.5, d / np.maximum(a, 1e-6), 0.0).astype(np.float32)
         inst = np.full(a.shape, -1, dtype=np.int32)

@@ -53,7 +53,14 @@ def test_export_writes_the_published_layout(small_built, tmp_path):
     back = ply.load(str(path))
     assert back.model.sh_degree == 0 and back.model.f_rest is None and back.model.extra == {}
     cam = default_cameras(96, 72)[0]
-    a, b = small_built.render(cam), back.render(cam)
+    # the Gaussians round-trip; the environment behind them (fgs_gaussian.environment) is not
+    # part of a 3DGS file, so the fitted scene is drawn without it here
+    bare = small_built.model.copy()
+    bare.environment = None
+    a = GaussianScene(bare, small_built.objects, small_built.background, small_built.workspace, small_built.table_height,
+                      background_color=small_built.background_color).render(cam)
+    b = back.render(cam)
+    assert small_built.model.environment is not None
     assert np.array_equal(a.rgb, b.rgb)
     assert np.allclose(a.depth, b.depth, atol=1e-5)
     small_built.export(str(tmp_path / "normals.ply"), normals=True)

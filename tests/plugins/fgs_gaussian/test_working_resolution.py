@@ -112,7 +112,9 @@ def test_one_hd_view_fits_at_its_working_resolution_as_well_as_at_full_size(smal
     obs = _obs(1280, 720, 1)
     cam = obs.frames[0].camera
     valid = np.isfinite(obs.frames[0].depth) & (obs.frames[0].depth > 0)
-    cfg = dict(small_cfg, init_stride=2, max_gaussians=8000, iterations=10)
+    # without the environment map: it keeps each view's residual at the fit's resolution, so a
+    # full-resolution fit would win on PSNR by memorising the background, not by its Gaussians
+    cfg = dict(small_cfg, init_stride=2, max_gaussians=8000, iterations=10, prune_floaters=False)
     got = {}
     for fit_pixels in (120000, 0):
         rep = GaussianRepresentation(**cfg, fit_pixels=fit_pixels)
