@@ -370,7 +370,9 @@ class GaussianScene(Scene):
     def transform(self, object_id: str, T) -> "GaussianScene":
         """A new scene with object ``object_id``'s Gaussians moved by the world-frame rigid
         transform T, its rim with it and its old footprint covered by the surface around it
-        (``vacated``; they are the new scene's last Gaussians); this scene is not modified."""
+        (``vacated``; they are the new scene's last Gaussians); this scene is not modified. The
+        object's points, colours and indices are its own (the rim is drawn, not part of its
+        geometry: scorers and planners see the object as detected)."""
         from scipy.spatial.transform import Rotation
 
         T = _rigid(T)
@@ -398,9 +400,9 @@ class GaussianScene(Scene):
         objects = []
         for o in self.objects:
             if o.id == object_id:
+                # the object's own geometry moves (a scene's contract: only its points, moved by T);
+                # the rim moved in the model and stays unassigned, found again below its new pose
                 pts, cols, ind = np.asarray(o.points), np.array(o.colors, copy=True), np.array(o.indices, copy=True)
-                if len(rim):  # the rim is the object's now
-                    ind, pts, cols = idx, np.asarray(self.model.means, dtype=float)[idx], model.colors[idx]
                 o = SceneObject(id=o.id, label=o.label, points=pts @ R.T + t, colors=cols,
                                 indices=ind, label_scores=dict(o.label_scores),
                                 supports=tuple(_move_support(s, T) for s in o.supports), support_evidence=o.support_evidence)
