@@ -90,7 +90,7 @@ def main() -> None:
     print(f"ratio naive / batched: {naive / batched:.1f}x")
     for sub in (ConstraintsScorer(), FclScorer(), WorkspaceScorer(), SupportScorer()):
         sub.score(scene, task, cands[:2])
-        t, c = _best(lambda: sub.score(scene, task, cands), args.repeats)
+        t, c = _best(lambda sub=sub: sub.score(scene, task, cands), args.repeats)
         extra = f", {sub.last_stats['fcl_calls']} fcl calls" if getattr(sub, "last_stats", None) else ""
         print(f"  {sub.name:<12} {t * 1000:7.1f} ms (cpu {c * 1000:.1f} ms{extra})")
     if args.pybullet > 0:

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         for seed in range(args.seeds):
             obs = env.reset(seed)
             rec: dict = {"seed": seed, "views": []}
-            for fi, (frame, cam) in enumerate(zip(obs.frames, env._cameras)):
+            for frame, cam in zip(obs.frames, env._cameras):
                 pts = backproject(frame.depth, cam)[0]
                 floor = float(np.mean(pts[:, 2] < -0.3)) if len(pts) else 0.0
                 try:

@@ -60,8 +60,8 @@ def _pose(rec: dict) -> np.ndarray:
 def measure(record: dict) -> dict | None:
     """The true clearance (m) of one trial's final state, with the directional offsets; None
     for a trial that is not a table placement or was never placed."""
-    from fgs_core.geometry.polygons import convex_hull_2d
     from fgs_core.geometry.placement import directional_offsets, footprint_clearance
+    from fgs_core.geometry.polygons import convex_hull_2d
     from fgs_core.relations import direction_of
 
     d = record.get("outcome_details") or {}

@@ -152,12 +152,12 @@ def _unwrap(tp: Any) -> tuple[str, Any]:
         return "scalar", tp
     if dataclasses.is_dataclass(tp):
         return "dataclass", tp
-    if origin in (list, tuple, typing.List, typing.Tuple, typing.Sequence) or origin is getattr(__import__("collections.abc").abc, "Sequence"):
+    if origin in (list, tuple, typing.List, typing.Tuple, typing.Sequence) or origin is __import__("collections.abc").abc.Sequence:
         elems = [a for a in args if a is not Ellipsis]
         if elems and all(_unwrap(a)[0] == "scalar" for a in elems):
             return "seq", _unwrap(elems[0])[1]
         return "other", tp
-    if origin in (dict, typing.Dict, typing.Mapping) or origin is getattr(__import__("collections.abc").abc, "Mapping"):
+    if origin in (dict, typing.Dict, typing.Mapping) or origin is __import__("collections.abc").abc.Mapping:
         if len(args) == 2 and _unwrap(args[1])[0] == "scalar":
             return "map", _unwrap(args[1])[1]
         return "other", tp

@@ -11,7 +11,7 @@ box, then the box on the cup").
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, Sequence, runtime_checkable
 
 from fgs_core.errors import GroundingError

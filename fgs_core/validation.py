@@ -11,7 +11,6 @@ from fgs_core.errors import ObservationError
 from fgs_core.safe_text import printable  # noqa: F401 - its old home; fgs_core.safe_text is the one function
 from fgs_core.types import FeatureMap, Observation, RGBDFrame
 
-
 MAX_TABLE_HEIGHT_M = 2.0  # |table_height| beyond this (world frame, the robot base at z = 0) is not a tabletop
 MAX_MEDIAN_DEPTH_M = 20.0  # a median depth beyond this is taken as a unit error (millimetres)
 MIN_MEDIAN_DEPTH_M = 0.02  # and below this (depth scaled a thousand times too small)

@@ -213,9 +213,9 @@ def test_the_docs_slurm_config_composes_and_submitit_renders_its_sbatch_script(t
     script it would submit. No SLURM here: submitit looks for ``srun`` on the PATH before it
     builds anything, so an ``srun`` that is never run stands in for the cluster's."""
     import submitit
+    from omegaconf import OmegaConf
 
     from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
-    from omegaconf import OmegaConf
 
     cfg = _launcher_cfg(SLURM)
     assert cfg["_target_"].endswith("SlurmLauncher") and cfg["partition"] == "cpu" and cfg["cpus_per_task"] == 2

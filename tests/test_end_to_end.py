@@ -1,13 +1,12 @@
 """Whole episodes through the fgs command, in the simulator (the walking skeleton)."""
 
 import json
-import os
 import shlex
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+
 from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]

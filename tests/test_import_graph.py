@@ -78,7 +78,7 @@ def _core_imports(root: pathlib.Path, package: str = "fgs_core") -> dict[str, li
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
         found: list[tuple[int, str, str]] = []
 
-        def visit(node: ast.AST, where: str) -> None:
+        def visit(node: ast.AST, where: str, name: str = name, path: pathlib.Path = path, found: list = found) -> None:
             for child in ast.iter_child_nodes(node):
                 inner = where
                 if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):

@@ -21,13 +21,27 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from fgs_core.app.commands import (  # noqa: E402
     collect_commands,
-    error as _err,
-    hydra_app as _hydra_app,
     hydra_help,
+)
+from fgs_core.app.commands import (
+    error as _err,
+)
+from fgs_core.app.commands import (
+    hydra_app as _hydra_app,
+)
+from fgs_core.app.commands import (
     options_then_overrides as _options_then_overrides,  # noqa: F401 - tests import it from here
+)
+from fgs_core.app.commands import (
     plugin_system as _system,
+)
+from fgs_core.app.commands import (
     run_dir as _run_dir,
+)
+from fgs_core.app.commands import (
     save_plugins as _save_plugins,
+)
+from fgs_core.app.commands import (
     validated as _validated,
 )
 from fgs_core.errors import FgsError  # noqa: E402
@@ -168,7 +182,6 @@ def _cmd_plugins(argv: list[str]) -> None:
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = ap.parse_args(argv)
     from fgs_core.registry import get_plugin_system
-
     from fgs_core.relations import relation_kinds, relation_plugins
 
     system = get_plugin_system()

@@ -11,7 +11,6 @@ This module imports nothing heavy and no plugin.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from typing import Any, Callable, Iterable, NoReturn

@@ -25,7 +25,7 @@ import re
 from typing import Any, Sequence
 
 from fgs_core.errors import ConfigError, ObservationError
-from fgs_core.types import Observation, UNNAMED_PREFIX
+from fgs_core.types import UNNAMED_PREFIX, Observation
 
 __all__ = ["GEOMETRY_KEY", "detection_vocabulary", "frames_needing_detection", "run_detection", "detection_record", "unnamed_labels", "distinct_unnamed", "is_unnamed"]
 

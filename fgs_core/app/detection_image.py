@@ -144,7 +144,7 @@ def _tile(obs: Observation, fi: int, colours: Mapping[tuple[int, int], tuple[int
             off = 14 * step
             spots += [(u - tw // 2, rows[0] - 16 - off), (u - tw // 2, rows[-1] + 4 + off), (cols[-1] + 4 + off, v - 6), (cols[0] - tw - 4 - off, v - 6)]
 
-        def cost(x0: int, y0: int) -> float:
+        def cost(x0: int, y0: int, tw: int = tw) -> float:
             x0, y0 = min(max(x0, 0), max(W - tw - 1, 0)), min(max(y0, 0), max(H - 13, 0))
             x1, y1 = min(x0 + tw + 1, W), min(y0 + 13, H)
             on_masks = cum[y1, x1] - cum[y0, x1] - cum[y1, x0] + cum[y0, x0]
@@ -231,7 +231,6 @@ def write_observed_points(obs: Observation, path: str, voxel: float = 0.004) -> 
     blue`` uchar, ``instance`` int32: the detection's ``instance_id``, -1 none); what
     ``fgs view RUN_DIR --name`` offers a person to add the objects the detector missed."""
     from fgs_core.app.atomic import replace_with
-    from fgs_core.geometry.ply import write_vertices
 
     P, C, I = observed_points(obs, voxel)
     cols = {"x": P[:, 0].astype(np.float32), "y": P[:, 1].astype(np.float32), "z": P[:, 2].astype(np.float32),

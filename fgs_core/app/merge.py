@@ -16,8 +16,8 @@ import glob
 import json
 import os
 
-from fgs_core.app.bench import RESULTS, read_results, summarize, write_summary
 from fgs_core.app.atomic import ensure_folder, write_bytes, write_text
+from fgs_core.app.bench import RESULTS, read_results, summarize, write_summary
 
 
 def _results_files(dirs: list[str], out_dir: str) -> list[str]:

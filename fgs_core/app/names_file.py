@@ -43,7 +43,7 @@ import numpy as np
 from fgs_core.errors import ConfigError
 from fgs_core.geometry.points import backproject
 from fgs_core.safe_text import printable
-from fgs_core.types import Detection, Observation, UNNAMED_PREFIX
+from fgs_core.types import UNNAMED_PREFIX, Detection, Observation
 
 __all__ = ["FORMAT", "NameEntry", "AddedEntry", "MergedEntry", "NamesFile", "read_names", "read_names_file", "write_names",
            "instance_centroids", "apply_names", "apply_edits"]

@@ -44,8 +44,8 @@ from fgs_core.interfaces import (
     RobotSurface,
 )
 from fgs_core.registry import PluginSystem, get_plugin_system
-from fgs_core.safe_text import clean_text
 from fgs_core.relations import check_configured_params, primary_relation, with_configured_params
+from fgs_core.safe_text import clean_text
 from fgs_core.types import EpisodeResult, Forecast, Observation, Plan
 
 STAGES = ("observe", "detection", "representation", "grounding", "sampling", "scoring", "selection", "planning", "execution")
@@ -95,7 +95,7 @@ def instantiate_component(cfg: Any, kind: str, **extra: Any) -> Any:
     except InstantiationException as exc:
         cause = exc.__cause__
         if isinstance(cause, FgsError):
-            raise cause
+            raise cause from None
         if isinstance(cause, ImportError):
             raise ConfigError(f"{kind}={target}: {cause}") from cause
         raise ConfigError(f"could not build the {kind} component ({target}): {cause or exc}") from exc

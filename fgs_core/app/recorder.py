@@ -39,11 +39,10 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.app.atomic import replace_with
 from fgs_core.app.detection_image import render_detections, write_observed_points
 from fgs_core.app.forecast_image import render_forecast_grid
 from fgs_core.app.trajectory import write_trajectory
-from fgs_core.errors import FgsError
-from fgs_core.app.atomic import replace_with
 from fgs_core.hookspecs import hookimpl
 from fgs_core.interfaces import EvalCamera, ShowsOutcome
 

@@ -165,7 +165,7 @@ def room_report(occ: OccupancyMap, in_region: np.ndarray) -> dict:
     idx = np.flatnonzero(occupied)
     if len(idx):
         own = np.where(in_region[:, idx] & occ.inside[:, idx], occ.owner[:, idx], -1)
-        for k, c in enumerate(idx):
+        for k in range(len(idx)):
             vals = own[:, k][own[:, k] >= 0]
             if len(vals):
                 j = int(np.bincount(vals).argmax())

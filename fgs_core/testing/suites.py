@@ -11,6 +11,7 @@ from fgs_core.errors import GroundingError
 from fgs_core.testing import scenes
 from fgs_core.testing.frames import make_observation, true_instances
 from fgs_core.types import (
+    UNNAMED_PREFIX,
     Candidate,
     FeatureMap,
     Forecast,
@@ -22,7 +23,6 @@ from fgs_core.types import (
     Scene,
     Score,
     TaskSpec,
-    UNNAMED_PREFIX,
 )
 
 
@@ -401,7 +401,7 @@ class EnvSuite:
 
     def test_refuses_a_failed_plan(self, component):
         component.reset(self.seed)
-        with pytest.raises(Exception):
+        with pytest.raises(Exception):  # noqa: B017 - the contract is that it refuses; the error type is the env's own
             component.execute(Plan(status="no_ik"))
 
     def test_evaluate_returns_an_outcome(self, component):

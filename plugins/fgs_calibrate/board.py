@@ -11,10 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fgs_core.extras import import_cv2_aruco
-from fgs_core.errors import ConfigError
-
 from fgs_calibrate.config import BoardSpec
+from fgs_core.errors import ConfigError
+from fgs_core.extras import import_cv2_aruco
 
 __all__ = ["import_cv2", "Board", "BoardView", "BoardPose", "project", "rigid"]
 

@@ -37,12 +37,11 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fgs_core.geometry.points import backproject, fit_plane
-from fgs_core.errors import ConfigError, ObservationError
-from fgs_core.types import Observation, RGBDFrame
-
 from fgs_calibrate.board import Board, BoardView, project, rigid
 from fgs_calibrate.config import BoardSpec, CalibrateRequest, board_pose_matrix
+from fgs_core.errors import ConfigError, ObservationError
+from fgs_core.geometry.points import backproject
+from fgs_core.types import Observation, RGBDFrame
 
 __all__ = ["CalibrationError", "CameraResult", "calibrate", "calibrate_board_pose", "calibrate_hand_eye", "calibrate_table_plane",
            "write_extrinsics", "gripper_pose", "MANIFEST"]

@@ -12,8 +12,8 @@ import os
 import re
 import sys
 
-from fgs_core.hookspecs import Command
 from fgs_core.app.commands import error
+from fgs_core.hookspecs import Command
 
 HELP = ("Camera extrinsics (T_world_cam) of a capture from a ChArUco board (at a known pose, or held by the arm) "
         "or the table plane; writes capture.json.")

@@ -14,11 +14,10 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from fgs_core.options import finite, non_negative, positive
-
 import numpy as np
 
 from fgs_core.errors import ConfigError
+from fgs_core.options import finite, non_negative, positive
 
 __all__ = ["BoardSpec", "CalibrateRequest", "parse_numbers", "board_pose_matrix", "MODES", "EXTRA"]
 

@@ -22,7 +22,6 @@ from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.models import load_cached, read_norm, require_vision, resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
-
 from fgs_detectors.config import ClipLabellerConfig
 
 __all__ = ["ClipLabeller", "crop_instance"]

@@ -20,12 +20,18 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.app.detection import GEOMETRY_KEY
-from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.errors import ConfigError, DetectionError
-from fgs_core.geometry.support_plane import SupportPlane, SupportPlaneError, SupportPlaneOptions, check_scene_below_camera, choose_support_plane, outside_polygon
+from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
+from fgs_core.geometry.support_plane import (
+    SupportPlane,
+    SupportPlaneError,
+    SupportPlaneOptions,
+    check_scene_below_camera,
+    choose_support_plane,
+    outside_polygon,
+)
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
-
 from fgs_detectors.config import GeometricDetectorConfig
 
 __all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "label_instances", "merge_named_fragments"]

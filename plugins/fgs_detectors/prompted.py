@@ -20,8 +20,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.geometry.points import backproject
 from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.geometry.points import backproject
 from fgs_core.models import load_cached, require_vision, resolve_model_dir
 from fgs_core.types import Detection, Observation
 from fgs_core.validation import validate_observation

@@ -36,8 +36,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.geometry.points import backproject, depth_edge_mask
 from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.geometry.points import backproject, depth_edge_mask
 from fgs_core.models import resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
 from fgs_core.validation import validate_observation

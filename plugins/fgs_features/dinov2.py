@@ -16,9 +16,8 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ObservationError
 from fgs_core.types import FeatureMap, RGBDFrame
-
-from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir
 from fgs_features.config import Dinov2Config
+from fgs_features.hf import load_cached, patch_grid_to_pixels, preprocess, read_norm, require_vision, resolve_model_dir
 
 __all__ = ["Dinov2Features"]
 

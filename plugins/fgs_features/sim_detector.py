@@ -16,9 +16,8 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ObservationError
 from fgs_core.types import Detection, FeatureMap, RGBDFrame
-
-from fgs_features.text import embed_texts, text_dim
 from fgs_features.config import SimDetectorConfig
+from fgs_features.text import embed_texts, text_dim
 
 __all__ = ["SimDetectorFeatures", "detections_to_features"]
 

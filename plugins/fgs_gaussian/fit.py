@@ -15,13 +15,12 @@ from typing import Sequence
 
 import numpy as np
 
-from fgs_core.errors import ObservationError
 from fgs_core.app.progress import bar as progress_bar
+from fgs_core.errors import ObservationError
 from fgs_core.types import FeatureMap, Observation
 from fgs_core.validation import validate_observation
 from fgs_gaussian.environment import EnvironmentMap, ViewBackground, pixel_directions
 from fgs_gaussian.model import SH_C0, GaussianModel
-
 
 
 def validate(obs: Observation, features: Sequence[FeatureMap] | None, need_depth: bool = True) -> None:

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.geometry.polygons import convex_hull_2d
 from fgs_core.geometry.placement import polygon_signed_distance
+from fgs_core.geometry.polygons import convex_hull_2d
 
 __all__ = ["rim_indices", "fill_rows"]
 

@@ -206,7 +206,7 @@ def _exchange(ep: Endpoint, body: bytes, headers: Mapping[str, str], deadline: f
                 ep = new
                 continue
             ok = 200 <= status < 300
-            data = _read_body(resp, lambda: conn.sock, deadline, max_bytes if ok else min(max_bytes, ERROR_BODY_BYTES), refuse_above=ok)
+            data = _read_body(resp, lambda conn=conn: conn.sock, deadline, max_bytes if ok else min(max_bytes, ERROR_BODY_BYTES), refuse_above=ok)
             return Answer(status, data, ctype)
         except (socket.timeout, TimeoutError):
             raise Timeout from None

@@ -21,25 +21,20 @@ import hashlib
 import json
 import logging
 import os
-import socket
-import tempfile
-import urllib.error
-import urllib.request
 from pathlib import Path
 from typing import Any
 
 from fgs_core.app.atomic import write_json
+from fgs_core.app.records import read_cache_entry
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, GroundingError
-from fgs_core.app.records import read_cache_entry
 from fgs_core.relations import relation_kinds, relation_plugins
 from fgs_core.safe_text import clean_text, printable
 from fgs_core.types import Relation, Scene, TaskSpec
-
+from fgs_grounders.config import LLMGrounderConfig
 from fgs_grounders.matching import describe_colors, describe_scene
 from fgs_grounders.parse import instruction_nouns
 from fgs_grounders.relations import fit_relation_to_reference, support_kind, support_note
-from fgs_grounders.config import LLMGrounderConfig
 
 __all__ = ["LLMGrounder", "LLMConnectionError", "InvalidReply", "task_schema", "system_prompt", "validate_reply", "extract_json"]
 

@@ -24,7 +24,6 @@ from typing import Sequence
 
 from fgs_core.errors import GroundingError
 from fgs_core.types import Scene
-
 from fgs_grounders.llm import InvalidReply
 from fgs_grounders.matching import AmbiguousMatch, ObjectMatcher
 from fgs_grounders.parse import NounPhrase, _Parser, parse, tokenize

@@ -15,7 +15,6 @@ from typing import Any
 from fgs_core.errors import GroundingError
 from fgs_core.taskplan import TaskPlan, check_plan
 from fgs_core.types import Scene, TaskSpec
-
 from fgs_grounders.llm import InvalidReply, extract_json, system_prompt, task_schema, validate_reply
 from fgs_grounders.matching import describe_scene
 

@@ -43,7 +43,6 @@ import numpy as np
 
 from fgs_core.errors import GroundingError
 from fgs_core.types import UNNAMED_PREFIX, Scene, SceneObject
-
 from fgs_grounders import lexicon as L
 from fgs_grounders.parse import NounPhrase
 

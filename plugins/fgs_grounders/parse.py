@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 
 from fgs_core.errors import GroundingError
 from fgs_core.safe_text import clean_text
-
 from fgs_grounders import lexicon as L
 
 __all__ = ["NounPhrase", "Clause", "Parsed", "parse", "tokenize", "instruction_nouns"]
@@ -489,7 +488,7 @@ class _Parser:
             raise GroundingError(f"the instruction {self.text!r} names no object to move")
         i = 0
         tok = self.t[0]
-        if tok in L.PICK_VERBS and not (tok in L.PLACE_VERBS):
+        if tok in L.PICK_VERBS and tok not in L.PLACE_VERBS:
             i = 1
             if self.peek(i) in L.PARTICLES:
                 i += 1

@@ -27,7 +27,6 @@ from typing import Any, Sequence
 from fgs_core.errors import GroundingError
 from fgs_core.taskplan import TaskPlan, check_plan
 from fgs_core.types import Scene, TaskSpec
-
 from fgs_grounders import lexicon as L
 from fgs_grounders.matching import _scene_synonyms, describe_scene
 from fgs_grounders.parse import _Parser, _relation_at, parse, tokenize

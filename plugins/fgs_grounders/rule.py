@@ -14,13 +14,12 @@ from typing import Any, Sequence
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, GroundingError
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
-
 from fgs_grounders import lexicon as L
+from fgs_grounders.config import RuleGrounderConfig
 from fgs_grounders.fit import PLACEMENT_RELATIONS, HoldTest
 from fgs_grounders.matching import AmbiguousMatch, Match, ObjectMatcher, describe_scene
 from fgs_grounders.parse import Clause, instruction_nouns, parse
 from fgs_grounders.relations import REGION_SIDES, TABLE_WORDS, fit_relation_to_reference, relation_params, support_note
-from fgs_grounders.config import RuleGrounderConfig
 
 __all__ = ["RuleGrounder"]
 

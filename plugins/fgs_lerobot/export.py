@@ -45,10 +45,10 @@ from typing import Any
 
 import numpy as np
 
-from fgs_core.app.bench import RESULTS, read_results
 from fgs_core.app.atomic import output_error, write_json
-from fgs_core.errors import ConfigError, FgsError
+from fgs_core.app.bench import RESULTS, read_results
 from fgs_core.app.records import record_problem
+from fgs_core.errors import ConfigError, FgsError
 from fgs_core.safe_text import printable
 
 __all__ = ["CODEBASE_VERSION", "DATASET_EXTRA", "Trial", "find_trials", "executed", "as_executed", "episode_frames", "export_lerobot"]

@@ -37,12 +37,11 @@ try:
 except ImportError as exc:  # pragma: no cover
     raise ImportError("fgs_planners needs pinocchio: pip install forecast-gs[planning]") from exc
 
-from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
 from fgs_core.geometry.collision import ObstacleGroup as _Group
 from fgs_core.geometry.collision import box_objects, convex_from_points
 from fgs_core.geometry.collision import transform as _tf
+from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
 from fgs_core.types import Scene, TaskSpec
-
 from fgs_planners.robot_model import RobotModel
 
 MODES = ("free", "approach_object", "lift_object", "carry", "lower_object", "release_object")

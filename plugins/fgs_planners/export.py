@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Any
 
 import numpy as np
 
-from fgs_core.app.trajectory import flatten_plan, read_trajectory, write_trajectory as _write_stem
+from fgs_core.app.trajectory import flatten_plan, read_trajectory
+from fgs_core.app.trajectory import write_trajectory as _write_stem
 from fgs_core.types import JointTrajectory, Plan
 
 

@@ -19,7 +19,6 @@ from typing import Any, Mapping
 import numpy as np
 
 from fgs_core.errors import ConfigError
-
 from fgs_planners.config import OmplPlannerConfig, PlacoOmplPlannerConfig
 from fgs_planners.placo_planner import PlacoPlanner, PlanFailure
 

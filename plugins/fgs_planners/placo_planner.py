@@ -27,9 +27,8 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
-
-from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
 from fgs_planners.config import PlacoPlannerConfig
+from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
 from fgs_planners.robot_model import IKResult, RobotModel, check_robot
 from fgs_planners.timing import hold, time_parameterize
 

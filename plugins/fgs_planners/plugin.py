@@ -1,7 +1,6 @@
 """Registers the planners of fgs_planners (config classes only; nothing heavy is imported)."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_planners.config import OmplPlannerConfig, PlacoOmplPlannerConfig, PlacoPlannerConfig
 
 

@@ -33,14 +33,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from fgs_core.config import component_options
 from fgs_core.app.detection import distinct_unnamed, is_unnamed
+from fgs_core.config import component_options
 from fgs_core.geometry.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
-
+from fgs_pointcloud.config import PointCloudConfig
 from fgs_pointcloud.geometry import backproject, depth_edge_mask, validate_observation, voxel_ids
 from fgs_pointcloud.scene import PointCloudScene
-from fgs_pointcloud.config import PointCloudConfig
 
 __all__ = ["PointCloudRepresentation"]
 
@@ -647,13 +646,13 @@ class PointCloudRepresentation:
         plab = np.where(pvotes.sum(axis=1) > 0, pvotes.argmax(axis=1), -1)
         out: dict[int, tuple[int, dict[int, int]]] = {}
         cv, n_cv = _unique_rows([pcomp[ok], pview[ok]])
-        for (c, v), n in zip(cv, n_cv):
+        for (c, _v), n in zip(cv, n_cv):
             if n >= self.options.min_view_points:
                 views, present = out.get(int(c), (0, {}))
                 out[int(c)] = (views + 1, present)
         sel = ok & (plab >= 0) & pinterior
         trip, n_t = _unique_rows([pcomp[sel], pview[sel], plab[sel]])
-        for (c, v, lab), n in zip(trip, n_t):
+        for (c, _v, lab), n in zip(trip, n_t):
             if n >= self.options.min_view_points:
                 views, present = out.get(int(c), (0, {}))
                 present[int(lab)] = present.get(int(lab), 0) + 1

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_pointcloud.config import PointCloudConfig
 
 

@@ -129,7 +129,6 @@ def read_depth(path: str, scale: float, what: str = "depth") -> np.ndarray:
     """Depth in metres (H,W) float32 from a 16-bit PNG (value * ``scale``; 0 = missing) or a
     ``.npy`` array already in metres (``scale`` ignored; NaN is missing, with a warning that
     counts it; an infinite or negative value is an ``ObservationError``)."""
-    from PIL import Image
 
     if not os.path.isfile(path):
         raise ObservationError(f"{what}: the depth image {path!r} does not exist")
@@ -349,7 +348,7 @@ def write_capture(
         d = np.asarray(f.depth, dtype=np.float64)
         if depth_format == "npy":
             values = np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
-            replace_with(os.path.join(folder, depth_rel), lambda tmp: np.save(tmp, values))
+            replace_with(os.path.join(folder, depth_rel), lambda tmp, values=values: np.save(tmp, values))
         else:
             q = np.where(np.isfinite(d) & (d > 0), np.rint(d / depth_scale), 0.0)
             q[q > 65535] = 0.0

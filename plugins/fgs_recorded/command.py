@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from fgs_core.hookspecs import Command
 from fgs_core.app.commands import choices, error, hydra_command, plugin_system, run_dir, save_plugins, validated
 from fgs_core.errors import FgsError
+from fgs_core.hookspecs import Command
 
 HELP = "Write an env's observation (env=sim reset(seed)) as a capture folder that env=recorded reads back."
 USAGE = ("fgs capture [--overwrite] [OVERRIDES...]   (task=... seed=... hydra.run.dir=OUT; +depth_scale=0.0001 metres per unit of the "

@@ -18,7 +18,6 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, FgsError
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
-
 from fgs_recorded.config import RecordedEnvConfig
 
 __all__ = ["RecordedEnv", "ExecutionRefused"]

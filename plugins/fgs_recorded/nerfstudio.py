@@ -24,16 +24,15 @@ import numpy as np
 
 from fgs_core.errors import ObservationError
 from fgs_core.types import CameraInfo, Observation, RGBDFrame, RobotState, to_jsonable
-
 from fgs_recorded.capture import (
     DEFAULT_WORKSPACE,
-    inside_folder,
-    one_line_errors,
     ObservationWarning,
     _bounds,
     _validated,
     check_depth_plausible,
     check_rigid,
+    inside_folder,
+    one_line_errors,
     read_depth,
     read_rgb,
 )

@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_recorded.config import RecordedEnvConfig
 
 

@@ -14,7 +14,6 @@ import numpy as np
 
 from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, SceneObject, Score, TaskSpec
-
 from fgs_rekep.config import ReKepSubgoalConfig
 
 KEYPOINT_SEED = 0  # keypoints are a function of the scene alone, so scorer and sampler agree

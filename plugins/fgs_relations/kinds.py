@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from fgs_core.geometry.placement import band_region
 from fgs_core.relations import Param, RelationKind, relation_direction
-
 from fgs_relations import energies as E
 from fgs_relations.success import holds_away, holds_band, holds_direction, holds_inside, holds_on, holds_upright
 

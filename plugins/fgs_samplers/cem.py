@@ -24,7 +24,6 @@ import numpy as np
 
 from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_samplers.config import CemSamplerConfig
 from fgs_samplers.samplers import RegionSampler, make_candidates
 

@@ -32,10 +32,9 @@ from typing import Any
 import numpy as np
 
 from fgs_core.geometry.occupancy import occupancy_map, room_report
-from fgs_core.geometry.placement import candidate_geometry, yaw_transforms
+from fgs_core.geometry.placement import ObjectGeometry, candidate_geometry, yaw_transforms
 from fgs_core.relations import EnergyContext, primary_relation, relation_kind, resolve_params
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_samplers.config import FreeSpaceSamplerConfig
 from fgs_samplers.samplers import RegionSampler, make_candidates
 

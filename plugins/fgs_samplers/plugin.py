@@ -1,7 +1,6 @@
 """Registers the samplers of fgs_samplers."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_samplers.config import CemSamplerConfig, FreeSpaceSamplerConfig, GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
 
 

@@ -20,7 +20,6 @@ from fgs_core.config import component_options
 from fgs_core.geometry.placement import ObjectGeometry, yaw_transforms
 from fgs_core.geometry.polygons import polygon_area
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_samplers.config import GridSamplerConfig, SobolSamplerConfig, UniformSamplerConfig
 from fgs_samplers.region import TargetRegion, target_region
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Sequence
 
 from fgs_core.types import Candidate, Scene, Score, TaskSpec
-
 from fgs_scorers.common import TermTable
 
 __all__ = ["BatchScorer"]

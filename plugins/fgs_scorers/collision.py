@@ -39,7 +39,7 @@ Phi_clearance, the total.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -49,10 +49,12 @@ from fgs_core.geometry.collision import fcl_module, require_fcl
 from fgs_core.geometry.meshes import column_mesh, hull_mesh
 from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 from fgs_core.types import Candidate, Scene, SupportSurface, TaskSpec
-
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
 from fgs_scorers.config import FclScorerConfig
+
+if TYPE_CHECKING:  # python-fcl loads inside the functions that use it
+    import fcl
 
 __all__ = ["FclScorer"]
 

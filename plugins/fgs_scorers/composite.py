@@ -10,7 +10,6 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Candidate, Scene, Score, TaskSpec
-
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable
 from fgs_scorers.config import CompositeScorerConfig

@@ -11,11 +11,10 @@ from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.relations import relation_kind
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, primary_relation
-from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, relation_preference, validate_relation
 from fgs_scorers.config import ConstraintsScorerConfig
+from fgs_scorers.energies import EnergyContext, check_kinds, relation_energy, relation_preference, validate_relation
 
 __all__ = ["ConstraintsScorer"]
 

@@ -27,13 +27,12 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
-from fgs_core.types import Candidate, Scene, TaskSpec
-
-from fgs_scorers.base import BatchScorer
-from fgs_core.geometry.points import column_boxes
 from fgs_core.geometry.meshes import hull_mesh
-from fgs_scorers.common import TermTable, moved_geometry
 from fgs_core.geometry.placement import object_geometry
+from fgs_core.geometry.points import column_boxes
+from fgs_core.types import Candidate, Scene, TaskSpec
+from fgs_scorers.base import BatchScorer
+from fgs_scorers.common import TermTable, moved_geometry
 from fgs_scorers.config import PyBulletScorerConfig
 
 __all__ = ["PyBulletScorer"]

@@ -1,7 +1,6 @@
 """Registers the scorers of fgs_scorers."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_scorers.config import (
     CompositeScorerConfig,
     ConstraintsScorerConfig,

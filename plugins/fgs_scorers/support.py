@@ -7,11 +7,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from fgs_core.config import component_options
+from fgs_core.geometry.placement import polygon_signed_distance
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry, target_support
-from fgs_core.geometry.placement import polygon_signed_distance
 from fgs_scorers.config import SupportScorerConfig
 
 __all__ = ["SupportScorer", "footprint_area_samples", "support_coverage"]

@@ -8,7 +8,6 @@ import numpy as np
 
 from fgs_core.config import component_options
 from fgs_core.types import Candidate, Scene, TaskSpec
-
 from fgs_scorers.base import BatchScorer
 from fgs_scorers.common import TermTable, moved_geometry
 from fgs_scorers.config import WorkspaceScorerConfig

@@ -17,7 +17,6 @@ from typing import IO, Any, Callable
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
-
 from fgs_selectors.config import HumanSelectorConfig
 
 __all__ = ["HumanSelector", "format_table"]

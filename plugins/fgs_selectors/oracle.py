@@ -15,7 +15,6 @@ from typing import Any
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
-
 from fgs_selectors.config import OracleSelectorConfig
 
 __all__ = ["OracleSelector"]

@@ -1,7 +1,6 @@
 """Registers the selectors of fgs_selectors."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_selectors.config import AutoSelectorConfig, HumanSelectorConfig, OracleSelectorConfig
 
 

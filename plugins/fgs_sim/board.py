@@ -17,8 +17,8 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fgs_core.extras import CALIBRATE_EXTRA, import_cv2_aruco
 from fgs_core.errors import ConfigError
+from fgs_core.extras import CALIBRATE_EXTRA, import_cv2_aruco
 
 __all__ = ["import_cv2", "check_board", "board_size", "write_texture", "table_pose", "tool_transform", "board_mesh"]
 

@@ -17,7 +17,6 @@ except ImportError as exc:  # pragma: no cover
 from scipy.spatial.transform import Rotation
 
 from fgs_core.types import Bounds, CameraInfo, Observation, RGBDFrame, RobotState
-
 from fgs_sim.sensing import apply_depth_noise, depth_from_buffer, gl_matrices, noisy_detections
 
 

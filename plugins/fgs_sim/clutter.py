@@ -25,8 +25,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from scipy import ndimage
 
-from fgs_sim.sensing import look_at
 from fgs_core.geometry.placement import footprint_clearance
+from fgs_sim.sensing import look_at
 from fgs_sim.task import placed_footprint
 
 __all__ = [

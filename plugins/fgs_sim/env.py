@@ -28,15 +28,14 @@ from fgs_core.extras import import_quietly
 
 pb = import_quietly("pybullet", "env=sim needs PyBullet: install it with `pip install forecast-gs[sim]`")  # first import: no build line
 
+from fgs_core.app.trajectory import retrace_index
 from fgs_core.config import RobotConfig
 from fgs_core.errors import ConfigError
-from fgs_core.app.trajectory import retrace_index
 from fgs_core.types import Observation, Plan
-
 from fgs_sim.camera_rig import CameraRig
 from fgs_sim.config import CalibrationBoardConfig, ClutterConfig, DepthNoiseConfig, DetectionNoiseConfig, SimEnvConfig
-from fgs_sim.judge import SuccessJudging
 from fgs_sim.goals import GoalJudging
+from fgs_sim.judge import SuccessJudging
 from fgs_sim.plan_check import ExecutionRefused, PlanChecking
 from fgs_sim.sensing import camera_info, look_at, ring_camera_poses
 from fgs_sim.suction import SuctionGripper

@@ -10,7 +10,6 @@ from scipy.spatial.transform import Rotation
 
 from fgs_core.relations import FinalState, relation_kind
 from fgs_core.types import Candidate, Outcome
-
 from fgs_sim.world import _quat_wxyz
 
 

@@ -15,7 +15,6 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import ObjectInstance, Observation
-
 from fgs_sim.config import SimLabellerConfig
 
 __all__ = ["SimLabeller"]

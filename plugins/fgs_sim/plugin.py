@@ -1,7 +1,6 @@
 """Registers the simulated world as ``env=sim`` and its naming stand-in as ``labeller=sim``."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_sim.config import SimEnvConfig, SimLabellerConfig
 
 

@@ -839,7 +839,7 @@ def place_in_contact(
         pa = placed_footprint(np.asarray(footprints[a], float), ax, ay, ayaw)
         fb = np.asarray(footprints[b], float)
 
-        def at(s: float) -> tuple[float, float]:
+        def at(s: float, ax: float = ax, ay: float = ay, bx: float = bx, by: float = by) -> tuple[float, float]:
             return bx + s * (ax - bx), by + s * (ay - by)
 
         lo, hi = 0.0, 1.0  # distance(lo) > gap, distance(hi) == 0 (b's centre on a's)

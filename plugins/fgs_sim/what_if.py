@@ -6,7 +6,6 @@ uses the state ``SimEnv.__init__`` sets.
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.spatial.transform import Rotation
 
 from fgs_core.types import Candidate

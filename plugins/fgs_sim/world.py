@@ -26,12 +26,10 @@ except ImportError as exc:  # pragma: no cover
 from scipy.spatial.transform import Rotation
 
 from fgs_core.config import resolve_urdf
-from fgs_core.extras import quiet_output
 from fgs_core.errors import ConfigError
-
+from fgs_core.extras import quiet_output
 from fgs_sim.robot import SUCTION_LINK, augment_urdf
 from fgs_sim.shapes import ShapeGeometry, build_shape, footprint
-
 
 TABLE_HALF = (0.65, 0.6, 0.025)
 
@@ -147,7 +145,7 @@ class WorldBuilding:
         self._body_to_name = {o.body: n for n, o in self._objects.items()}
         self._body_to_name[self.table] = "table"
         self._body_to_name[self.floor] = "floor"
-        for i, b in enumerate(getattr(self, "_furniture", ())):
+        for b in getattr(self, "_furniture", ()):
             self._body_to_name[b] = "furniture"
         self._board: int | None = self._make_board() if self.cfg.calibration_board.enabled else None
 

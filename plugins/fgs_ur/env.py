@@ -30,11 +30,10 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from fgs_core.app.trajectory import retrace_index
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, FgsError
-from fgs_core.app.trajectory import retrace_index
 from fgs_core.types import Candidate, Observation, Outcome, Plan, RobotState
-
 from fgs_ur.config import URRTDEEnvConfig
 from fgs_ur.limits import JointLimits, TrajectoryReport, check_plan, format_report, resample
 

@@ -1,7 +1,6 @@
 """Registers ``env=ur_rtde`` (the config only; ur-rtde is imported when an arm is driven)."""
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_ur.config import URRTDEEnvConfig
 
 

@@ -345,7 +345,7 @@ class ForecastViewer:
             self._choice_buttons.append(folder)
             with folder:
                 self._choice_buttons.append(gui.add_markdown(f"{len(offered)} candidates offered; pick the one to execute."))
-                for r, idx in enumerate(offered, start=1):
+                for idx in offered:
                     c = by_index[int(idx)]
                     b = gui.add_button(f"Choose candidate {idx} (#{c['rank'] + 1}, {_fmt(c['score'])})", hint=c["reason"] or None)
 
@@ -525,7 +525,6 @@ def name_run_dir(run_dir: str, host: str = ViewerAddress.host, port: int = Viewe
 
     from fgs_core.app.names_file import write_names
     from fgs_core.types import UNNAMED_PREFIX, ObjectInstance
-
     from fgs_viewer.naming import ViewerLabeller, dimmed
 
     out = out or sys.stdout

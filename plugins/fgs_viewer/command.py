@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-from fgs_core.hookspecs import Command
 from fgs_core.app.commands import error
-
+from fgs_core.hookspecs import Command
 from fgs_viewer.config import ViewerAddress
 
 HELP = ("Look at a run directory (scene, candidates, scores, grasp, planned motion), a capture folder, a nerfstudio "
@@ -46,8 +45,8 @@ def _run(args: argparse.Namespace) -> None:
     if (args.all or args.timeout) and not args.name:
         error("--all and --timeout go with --name")
     if args.up is not None:
-        from fgs_viewer.framing import parse_up
         from fgs_viewer.data import ViewerError
+        from fgs_viewer.framing import parse_up
 
         try:
             parse_up(args.up)

@@ -223,7 +223,6 @@ def _arm_path(plan: Mapping[str, Any], robot: Mapping[str, Any] | None) -> tuple
     if not segs:
         return None, None
     from fgs_core.config import RobotConfig, resolve_urdf
-
     from fgs_viewer.kinematics import load_chain
 
     r = {**RobotConfig().__dict__, **dict(robot or {})}

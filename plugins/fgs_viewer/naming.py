@@ -45,7 +45,6 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import UNNAMED_PREFIX, ObjectInstance, Observation
-
 from fgs_viewer.config import ViewerLabellerConfig
 
 __all__ = ["ViewerLabeller", "clean_name", "clean_vocabulary", "dimmed", "draw_size", "grow_selection", "hit_radius", "pick_instance", "points_in_screen_box",
@@ -330,9 +329,8 @@ class _Session:
 
 class ViewerLabeller:
     """Implements ``fgs_core.interfaces.Labeller`` with a person at the browser viewer; see the
-    module doc and ``fgs_viewer.config.ViewerLabellerConfig`` for the options."""
-
-    name = "human_viewer"
+    module doc and ``fgs_viewer.config.ViewerLabellerConfig`` for the options (registered as
+    ``labeller=human_viewer``; ``name`` is the method that names instances without an observation)."""
 
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_viewer.config.ViewerLabellerConfig``, declared there once."""

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 from fgs_core.hookspecs import hookimpl
-
 from fgs_viewer.config import RerunLogSettings, ViewerLabellerConfig, ViewerSelectorConfig, ViewerSettings
 
 

@@ -64,7 +64,6 @@ def settings(config: Any):
     if node is None or "rrd" not in node:
         return None
     from fgs_core.config import component_options
-
     from fgs_viewer.config import RerunLogSettings
 
     opts = component_options(RerunLogSettings, node, "log=rerun")
@@ -342,7 +341,6 @@ class RerunRecorder:
         """(T, J+2, 3) joint-frame positions along the plan (the last column the TCP), or None
         when the robot's URDF cannot be read here."""
         from fgs_core.config import RobotConfig, resolve_urdf
-
         from fgs_viewer.kinematics import load_chain
 
         r = {**RobotConfig().__dict__, **dict(self.robot or {})}

@@ -22,9 +22,8 @@ from typing import Any, Mapping
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.types import Forecast
-
-from fgs_viewer.data import from_live
 from fgs_viewer.config import ViewerAddress, ViewerSelectorConfig
+from fgs_viewer.data import from_live
 
 __all__ = ["ViewerSelector", "choose_in_viewer", "live_viewer", "close_live_viewers"]
 

@@ -167,8 +167,8 @@ def test_cameras_placed_already_stay_and_the_others_are_aligned_to_them(truth):
 def test_refine_cameras_says_why_the_arm_could_not_place_a_camera_and_aligns_the_views(truth):
     import types
 
-    from fgs_core.errors import ConfigError
     from fgs_core.app.pipeline import _refine_cameras
+    from fgs_core.errors import ConfigError
 
     bad = _miscalibrated(truth)
     no_model = types.SimpleNamespace(planner=object(), env=object())

@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 from fgs_core.app.atomic import OutputError, append_line, replacing, write_json
-from fgs_core.app.bench import RESULTS, append_result, read_results, run_bench, write_summary, summarize
-from fgs_core.errors import ConfigError, FgsError
+from fgs_core.app.bench import RESULTS, append_result, read_results, run_bench, summarize, write_summary
 from fgs_core.app.records import read_cache_entry, read_records, read_summary, record_problem, scan_records
 from fgs_core.app.trajectory import write_trajectory
+from fgs_core.errors import ConfigError, FgsError
 from fgs_core.types import EpisodeResult, JointTrajectory, Outcome, Plan, PlanSegment
 
 

@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from fgs_core.errors import ConfigError
 from fgs_core.app.names_file import FORMAT, NameEntry, apply_names, instance_centroids, read_names, write_names
+from fgs_core.errors import ConfigError
 from fgs_core.testing.frames import make_observation
 
 

@@ -100,7 +100,7 @@ def _first_round(c, scene, task, k, seed):
 
 
 def test_more_candidates_are_drawn_only_while_none_is_feasible(scorer):
-    from fgs_core.app.pipeline import _StageTimer, _more_until_feasible
+    from fgs_core.app.pipeline import _more_until_feasible, _StageTimer
     from fgs_samplers.samplers import UniformSampler
 
     c = _components(UniformSampler(), scorer)

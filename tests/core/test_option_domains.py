@@ -174,7 +174,7 @@ def _with(overrides):
 @pytest.mark.parametrize("dotted, f, shape, number", _root_overrides(), ids=lambda x: x if isinstance(x, str) else "")
 def test_every_root_option_is_checked_when_the_config_is_composed(dotted, f, shape, number):
     domain = domain_of(f)
-    for label, probe in PROBES:
+    for _label, probe in PROBES:
         if number is int and not math.isfinite(probe):
             continue  # the schema's type refuses a non-integer when the config is composed
         v = _value(f, shape, number, probe)

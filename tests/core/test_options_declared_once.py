@@ -125,7 +125,6 @@ def test_no_preset_restates_a_default_of_its_schema():
     import os
 
     import fgs_conf
-
     from fgs_core.config import RobotConfig, RootConfig
 
     conf = os.path.dirname(fgs_conf.__file__)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_core.errors import GroundingError
 from fgs_core.app.sequence import buffer_task, measure_moved, order_goals
+from fgs_core.errors import GroundingError
 from fgs_core.taskplan import TaskPlan, check_plan, dependencies
-from fgs_core.testing.scenes import WORKSPACE, _obj, box_points, circle_polygon, look_at_camera
-from fgs_core.types import Detection, Observation, RGBDFrame, Relation, Scene, SupportSurface, TaskSpec
+from fgs_core.testing.scenes import WORKSPACE, _obj, box_points, look_at_camera
+from fgs_core.types import Detection, Observation, Relation, RGBDFrame, Scene, SupportSurface, TaskSpec
 
 
 def _on(obj, ref, kind="on"):

@@ -13,10 +13,10 @@ import threading
 import time
 
 import pytest
+from corruption import corrupted
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from corruption import JSON_VALUES, corrupted
 from fgs_core.errors import FgsError
 
 EXAMPLES = min(1000, int(os.environ.get("FGS_PROPERTY_EXAMPLES", "1500")))  # a loopback exchange each

@@ -10,14 +10,14 @@ import os
 import resource
 import tempfile
 
+from corruption import JSON_VALUES, corrupted
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from corruption import JSON_VALUES, corrupted
 from fgs_core.app.atomic import OutputError, append_line, write_json
 from fgs_core.app.bench import append_result, repair_results, summarize
-from fgs_core.errors import ConfigError
 from fgs_core.app.records import read_summary, record_problem, scan_records, summary_problem
+from fgs_core.errors import ConfigError
 
 EXAMPLES = int(os.environ.get("FGS_PROPERTY_EXAMPLES", "750"))  # per test; 3000 in all
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])

@@ -11,9 +11,9 @@ import os
 import warnings
 
 import pytest
+from corruption import corrupted
 from hypothesis import HealthCheck, given, settings
 
-from corruption import corrupted
 from fgs_core.errors import FgsError
 
 EXAMPLES = int(os.environ.get("FGS_PROPERTY_EXAMPLES", "1500"))

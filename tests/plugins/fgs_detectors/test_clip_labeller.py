@@ -144,9 +144,8 @@ def test_crop_greys_outside_mask():
 
 
 def test_registered():
-    from fgs_detectors.config import ClipLabellerConfig
-
     from fgs_detectors import plugin
+    from fgs_detectors.config import ClipLabellerConfig
 
     class Reg:
         def __init__(self):

@@ -11,7 +11,7 @@ import pytest
 
 from fgs_core.errors import ConfigError
 from fgs_core.testing.frames import TABLE_COLOR, Shape, make_observation
-from fgs_detectors.geometric import GeometricDetector, _valley_depth, _neighbour_pairs
+from fgs_detectors.geometric import GeometricDetector, _neighbour_pairs, _valley_depth
 
 NOISE = 0.002  # depth noise, metres at 1 m (times depth squared): about 1 mm at the objects
 

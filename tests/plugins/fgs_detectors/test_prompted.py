@@ -221,8 +221,14 @@ def gdino_dir(tmp_path_factory):
 
 
 def _tiny_gdino(d, torch, transformers):
-    from transformers import (BertConfig, BertTokenizer, GroundingDinoConfig, GroundingDinoForObjectDetection,
-                              GroundingDinoImageProcessor, GroundingDinoProcessor)
+    from transformers import (
+        BertConfig,
+        BertTokenizer,
+        GroundingDinoConfig,
+        GroundingDinoForObjectDetection,
+        GroundingDinoImageProcessor,
+        GroundingDinoProcessor,
+    )
 
     words = ["[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]", ".", "apple", "bowl", "sponge", "a", "photo", "of", "thing"]
     (d / "vocab.txt").write_text("\n".join(words) + "\n")

@@ -6,11 +6,11 @@ default fit gives the same surfaces."""
 
 from __future__ import annotations
 
-import importlib.resources
 import os
 
 import numpy as np
 import pytest
+
 from fgs_core.testing.presets import preset
 
 pytestmark = pytest.mark.sim

@@ -7,7 +7,6 @@ import pytest
 
 from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.types import FeatureMap
-
 from fgs_gaussian.synthetic import depth_error_on_objects, psnr
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.resources
 
 import pytest
+
 from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]

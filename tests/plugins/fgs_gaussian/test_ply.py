@@ -12,7 +12,6 @@ from fgs_gaussian.scene import GaussianScene
 from fgs_gaussian.synthetic import default_cameras, look_at
 
 
-
 def published(degree=3, normals=True):
     """The vertex properties of the reference 3DGS trainer's point_cloud.ply, in its order."""
     n_rest = 3 * ((degree + 1) ** 2 - 1)

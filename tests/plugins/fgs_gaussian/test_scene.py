@@ -8,7 +8,6 @@ from fgs_core.testing import RepresentationSuite
 from fgs_core.types import make_transform
 
 
-
 class TestGaussianRepresentation(RepresentationSuite):
     @pytest.fixture
     def component(self, small_cfg):

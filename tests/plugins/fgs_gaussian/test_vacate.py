@@ -2,7 +2,6 @@
 old place shows the surface around it instead of the background colour."""
 
 import numpy as np
-import pytest
 
 from fgs_core.types import Bounds, SceneObject
 from fgs_gaussian.model import GaussianModel

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from fgs_core.types import Detection
-
 from fgs_gaussian import synthetic
-from fgs_gaussian.fit import budget_split, downscale_depth, downscale_frame, downscale_features, working_scale
+from fgs_gaussian.fit import budget_split, downscale_depth, downscale_features, downscale_frame, working_scale
 
 
 def _obs(width, height, n):

@@ -7,12 +7,12 @@ import socket
 from pathlib import Path
 
 import pytest
+from llm_chat_server import ChatServer
 
 from fgs_core.errors import GroundingError
 from fgs_core.testing import GrounderSuite
 from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder, extract_json
-from llm_chat_server import ChatServer
 
 KEY = "sk-test-7f3a9c1e5b2d4f6a8c0e"
 ENV = "FGS_TEST_LLM_KEY"

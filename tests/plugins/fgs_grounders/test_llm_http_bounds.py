@@ -10,12 +10,12 @@ import time
 import tracemalloc
 
 import pytest
+from llm_chat_server import ChatServer
 
 from fgs_core.errors import ConfigError
 from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.bounded_http import BadURL, parse_endpoint
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder
-from llm_chat_server import ChatServer
 
 KEY = "sk-test-bounds-1f2e3d4c"
 ENV = "FGS_TEST_LLM_KEY"

@@ -5,12 +5,12 @@ own noun phrases (issue 32, finding 2): "the fridge" chosen as the tray (similar
 from __future__ import annotations
 
 import pytest
+from llm_chat_server import ChatServer
 
 from fgs_core.errors import GroundingError
-from fgs_core.testing.scenes import _obj, box_points, sphere_points, WORKSPACE
+from fgs_core.testing.scenes import WORKSPACE, _obj, box_points, sphere_points
 from fgs_core.types import Scene
 from fgs_grounders.llm import LLMGrounder
-from llm_chat_server import ChatServer
 
 KEY = "sk-test-check-77aa"
 ENV = "FGS_TEST_LLM_KEY"

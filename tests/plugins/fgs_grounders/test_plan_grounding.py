@@ -7,9 +7,8 @@ import pytest
 
 from fgs_core.errors import GroundingError
 from fgs_core.taskplan import PlansGoals, TaskPlan
-from fgs_core.testing.scenes import _obj, box_points, bowl_points, circle_polygon, make_tabletop_scene, sphere_points
+from fgs_core.testing.scenes import WORKSPACE, _obj, bowl_points, box_points, circle_polygon, make_tabletop_scene, sphere_points
 from fgs_core.types import Scene, SupportSurface
-from fgs_core.testing.scenes import WORKSPACE
 
 
 def _pad(x, y):

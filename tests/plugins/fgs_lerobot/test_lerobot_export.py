@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from fgs_core.app.bench import append_result
-from fgs_core.errors import ConfigError
-from fgs_lerobot.export import CAMERA, as_executed, episode_frames, export_lerobot
 from fgs_core.app.recorder import save_png
 from fgs_core.app.trajectory import read_trajectory, write_trajectory
+from fgs_core.errors import ConfigError
 from fgs_core.types import EpisodeResult, JointTrajectory, Outcome, Plan, PlanSegment
+from fgs_lerobot.export import CAMERA, as_executed, episode_frames, export_lerobot
 
 pa = pytest.importorskip("pyarrow")
 pq = pytest.importorskip("pyarrow.parquet")

@@ -10,7 +10,6 @@ import pytest
 from fgs_core.errors import ConfigError
 from fgs_core.testing import scenes
 from fgs_core.types import Candidate, Scene, SceneObject, TaskSpec
-
 from fgs_planners.collision import carried_points
 from fgs_planners.grasps import rising_clearance, spread_suction_grasps, suction_grasps
 

@@ -65,7 +65,6 @@ def test_top_contact_and_tilted_grasps():
 
 def test_voxel_boxes_keep_a_bowl_hollow():
     from fgs_core.testing import scenes
-
     from fgs_planners.collision import voxel_boxes
 
     pts = scenes.bowl_points([0.5, 0.0], radius=0.08, height=0.06)

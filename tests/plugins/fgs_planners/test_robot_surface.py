@@ -11,6 +11,7 @@ import statistics
 
 import numpy as np
 import pytest
+
 from fgs_core.testing.presets import preset
 
 pytestmark = [pytest.mark.sim]

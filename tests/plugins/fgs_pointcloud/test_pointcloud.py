@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 
 from fgs_core.errors import ObservationError
+from fgs_core.geometry.ply import read_vertices
 from fgs_core.testing import RepresentationSuite
+from fgs_core.testing.frames import Shape, default_shapes, make_observation
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import CameraInfo, Observation, make_transform
 from fgs_features.sim_detector import SimDetectorFeatures
 from fgs_pointcloud.builder import PointCloudRepresentation
 from fgs_pointcloud.geometry import backproject, points_in_polygon
-from fgs_core.geometry.ply import read_vertices
 from fgs_pointcloud.scene import PointCloudScene
-
-from fgs_core.testing.frames import Shape, default_shapes, make_observation
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import importlib.resources
 import numpy as np
 import pytest
 
-from fgs_pointcloud.evaluation import surface_iou, true_surfaces
 from fgs_core.testing.presets import preset
+from fgs_pointcloud.evaluation import surface_iou, true_surfaces
 
 pytestmark = pytest.mark.sim
 
@@ -67,7 +67,7 @@ def test_sim_reference_objects_offer_their_surfaces(sim_case):
     assert surface.kind == "container" and surface.wall_height > 0.012
     assert abs(surface.height - scene.table_height) < 0.02
     # the interior polygon lies within the reference's footprint
-    from fgs_pointcloud.geometry import points_in_polygon, convex_hull_2d
+    from fgs_pointcloud.geometry import convex_hull_2d, points_in_polygon
 
     hull = convex_hull_2d(np.asarray(ref.points)[:, :2])
     assert points_in_polygon(surface.polygon, hull).mean() > 0.9

@@ -13,11 +13,11 @@ import struct
 import zlib
 
 import pytest
+from synth import JOINTS, make_observation
 
 from fgs_core.errors import ObservationError
 from fgs_recorded.capture import read_capture, write_capture
 from fgs_recorded.env import RecordedEnv
-from synth import JOINTS, make_observation
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,8 @@ import pytest
 sys.path.insert(0, os.path.dirname(__file__))
 from synth import JOINTS, make_observation  # noqa: E402
 
-from fgs_core.hookspecs import hookimpl  # noqa: E402
 from fgs_core.errors import ConfigError, ObservationError  # noqa: E402
+from fgs_core.hookspecs import hookimpl  # noqa: E402
 from fgs_core.registry import build_plugin_system  # noqa: E402
 from fgs_core.testing import EnvSuite  # noqa: E402
 from fgs_core.types import Bounds, Observation, Outcome, Plan  # noqa: E402

@@ -3,7 +3,7 @@ import pytest
 
 from fgs_core.testing import SamplerSuite, ScorerSuite, scenes
 from fgs_core.types import Relation, TaskSpec
-from fgs_rekep.subgoal import ReKepCostScorer, ReKepSubgoalSampler, compile_constraints, propose_keypoints
+from fgs_rekep.subgoal import ReKepCostScorer, ReKepSubgoalSampler, propose_keypoints
 
 
 class TestReKepSampler(SamplerSuite):

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
+from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 from fgs_core.testing import scenes
 from fgs_core.testing.suites import SamplerSuite
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 from fgs_samplers.samplers import GridSampler, SobolSampler, UniformSampler
-from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 
 SAMPLERS = [UniformSampler, SobolSampler, GridSampler]
 

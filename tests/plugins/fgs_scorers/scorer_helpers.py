@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from fgs_core.types import Candidate
 from fgs_core.geometry.placement import object_geometry, yaw_transforms
+from fgs_core.types import Candidate
 
 
 def place(scene, obj_id, xy, z_bottom=None, yaw=0.0):

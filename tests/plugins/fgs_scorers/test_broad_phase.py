@@ -23,12 +23,11 @@ def _conf(*parts) -> dict:
 
 @pytest.fixture(scope="module", params=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
 def case(request):
+    from fgs_core.types import Candidate
     from fgs_grounders.rule import RuleGrounder
     from fgs_pointcloud.builder import PointCloudRepresentation
     from fgs_samplers.samplers import UniformSampler
     from fgs_sim.env import SimEnv
-
-    from fgs_core.types import Candidate
 
     env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=_conf("robot", "ur5e.yaml"))
     try:

@@ -51,8 +51,8 @@ def _band_scene():
 
 @pytest.mark.parametrize("kind", ["next_to", "near"])
 def test_a_band_prefers_close_and_clear(kind):
-    from fgs_scorers.constraints import ConstraintsScorer
     from fgs_core.geometry.placement import footprint_clearance
+    from fgs_scorers.constraints import ConstraintsScorer
 
     scene = _band_scene()
     apple, bowl = object_geometry(scene.object("apple_0"), 0.0), object_geometry(scene.object("bowl_0"))

@@ -4,16 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from scorer_helpers import place
 
 from fgs_core.errors import ConfigError
+from fgs_core.relations import relation_kinds
 from fgs_core.testing import scenes
 from fgs_core.types import Relation, Scene, SceneObject, TaskSpec
 from fgs_scorers.common import moved_geometry
 from fgs_scorers.constraints import ConstraintsScorer
-from fgs_core.relations import relation_kinds
 from fgs_scorers.energies import EnergyContext, frame_axes, relation_energy, resolve_params
-
-from scorer_helpers import place
 
 BOWL = np.array([0.5, -0.12])
 

@@ -4,11 +4,11 @@ import pytest
 
 pytest.importorskip("pybullet")
 
+from scorer_helpers import place
+
 from fgs_core.testing import scenes
 from fgs_core.testing.suites import ScorerSuite
 from fgs_scorers.physics import PyBulletScorer
-
-from scorer_helpers import place
 
 pytestmark = pytest.mark.sim
 

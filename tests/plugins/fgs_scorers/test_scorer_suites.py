@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scorer_helpers import place
 
 from fgs_core.errors import ConfigError
 from fgs_core.testing import scenes
@@ -11,8 +12,6 @@ from fgs_scorers.composite import CompositeScorer
 from fgs_scorers.constraints import ConstraintsScorer
 from fgs_scorers.support import SupportScorer
 from fgs_scorers.workspace import WorkspaceScorer
-
-from scorer_helpers import place
 
 
 class TestConstraintsSuite(ScorerSuite):

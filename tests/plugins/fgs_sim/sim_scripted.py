@@ -3,7 +3,6 @@ of the arm (so the env's world is never touched) and joint-space interpolation."
 
 from __future__ import annotations
 
-
 import numpy as np
 import pybullet as pb
 from pybullet_utils import bullet_client

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from fgs_core.geometry.placement import footprint_clearance
-from fgs_sim.task import _draw_layout, placed_footprint, parse_task, sample_layout
+from fgs_sim.task import _draw_layout, parse_task, placed_footprint, sample_layout
 
 CONF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf")
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from fgs_core.errors import ConfigError
 from fgs_core.app.sequence import JudgesGoals, ReobservesSteps
+from fgs_core.errors import ConfigError
 
 TASKS = os.path.join(os.path.dirname(__file__), "..", "..", "..", "conf", "task")
 

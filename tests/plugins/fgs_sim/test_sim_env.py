@@ -6,11 +6,10 @@ import copy
 
 import numpy as np
 import pytest
+from sim_scripted import grasp_point, pick_place_plan, place_point, run_pick_place, segment
 
 from fgs_core.testing import EnvSuite
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment
-
-from sim_scripted import grasp_point, pick_place_plan, place_point, run_pick_place, segment
 
 pytestmark = pytest.mark.sim
 
@@ -259,8 +258,9 @@ def test_concave_bowl_keeps_a_dropped_apple(apple_env):
 
 @pytest.mark.parametrize("task_name", ["cutter_to_box", "sponge_to_tray"])
 def test_other_tasks_scripted_success(task_dicts, robot_dict, task_name):
-    from fgs_sim.env import SimEnv
     from sim_scripted import ScriptedIK
+
+    from fgs_sim.env import SimEnv
 
     with SimEnv(task=copy.deepcopy(task_dicts[task_name]), robot=robot_dict) as env:
         ik = ScriptedIK(env)
@@ -326,8 +326,9 @@ def test_other_robot_by_config(apple_task, panda_dict):
 
 
 def test_weak_suction_slips_in_transport(apple_task, robot_dict):
-    from fgs_sim.env import SimEnv
     from sim_scripted import ScriptedIK
+
+    from fgs_sim.env import SimEnv
 
     # a cup that holds at most 1 N cannot carry a 0.18 kg apple (1.8 N)
     with SimEnv(task=apple_task, robot=robot_dict, suction_max_force_n=1.0) as env:

@@ -107,7 +107,7 @@ class TestSimLabellerConformance(LabellerSuite):
 
 def test_place_in_contact_slides_the_second_object_up_to_the_gap(task_dicts):
     from fgs_core.geometry.placement import footprint_clearance
-    from fgs_sim.task import placed_footprint, parse_task, place_in_contact
+    from fgs_sim.task import parse_task, place_in_contact, placed_footprint
 
     task = parse_task(copy.deepcopy(task_dicts["apple_to_bowl"]))
     square = np.array([[-0.02, -0.02], [0.02, -0.02], [0.02, 0.02], [-0.02, 0.02]])

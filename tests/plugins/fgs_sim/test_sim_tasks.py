@@ -91,8 +91,8 @@ def test_hydra_style_override_switches_distractors(apple_task):
 
 
 def test_layout_keeps_objects_apart(apple_task):
-    from fgs_sim.shapes import build_shape, footprint
     from fgs_core.geometry.placement import footprint_clearance
+    from fgs_sim.shapes import build_shape, footprint
     from fgs_sim.task import placed_footprint
 
     task = parse_task(apple_task)

@@ -45,7 +45,6 @@ def foreign(tmp_path_factory):
 def test_the_sh_colour_is_fgs_gaussians(degree):
     pytest.importorskip("torch")
     from fgs_gaussian.sh import colors
-
     from fgs_viewer.sh import coefficients, view_colors
 
     rng = np.random.default_rng(degree)
@@ -210,7 +209,7 @@ def test_the_browser_frames_a_foreign_ply_upright_in_its_sh_colour(browser, fore
                 eye = info["ball"] + sign * np.array([0.25, 0.0, 0.0]) + np.array([0.0, -0.12, 0.0])
                 cam.position = eye  # then look_at: viser moves look_at with the position
                 cam.look_at = info["ball"]
-                _until(lambda: viewer._sh_eye is not None and np.linalg.norm(viewer._sh_eye - eye) < 0.02, f"the colours seen from {side}")
+                _until(lambda eye=eye: viewer._sh_eye is not None and np.linalg.norm(viewer._sh_eye - eye) < 0.02, f"the colours seen from {side}")
                 time.sleep(2.0)  # the new colours reach the page
                 u, v = _project(cam, info["ball"])
                 seen[side] = _pixel(page, u, v)
