@@ -5,4 +5,3 @@ defaults:
   - sim
   - _self_
 step_nudge_probability: 0.3
-step_nudge_m: 0.04

@@ -212,9 +212,9 @@ def _run_bench_locked(cfg, container, digest, task, variant, trials, first, benc
     records = [r for s, r in sorted(first_of_seed.items()) if first <= s < first + trials]
     bar = None
     if progress and seeds:
-        from tqdm import tqdm
+        from fgs_core.app.progress import new_bar
 
-        bar = tqdm(total=trials, initial=trials - len(seeds), desc=f"{task}/{variant}", unit="trial", dynamic_ncols=True)
+        bar = new_bar(total=trials, initial=trials - len(seeds), desc=f"{task}/{variant}", unit="trial")
     components = build_components(cfg) if seeds else None
     try:
         for seed in seeds:

@@ -11,7 +11,7 @@ from typing import Any, Iterable, TypeVar
 
 from fgs_core.hookspecs import hookimpl
 
-__all__ = ["StageReporter", "bar", "enabled"]
+__all__ = ["StageReporter", "bar", "enabled", "new_bar"]
 
 T = TypeVar("T")
 
@@ -21,13 +21,23 @@ def enabled() -> bool:
     return os.environ.get("FGS_PROGRESS", "1") != "0" and bool(getattr(sys.stderr, "isatty", lambda: False)())
 
 
+def new_bar(iterable: Iterable[T] | None = None, **options: Any) -> Any:
+    """A tqdm bar on stderr, sized from ``COLUMNS``/``LINES`` or the terminal (80 x 24 where it
+    reports 0, as a pseudo-terminal without a size does: tqdm itself then reads a screen of -1
+    rows and draws nothing). ``options``: tqdm's (``desc``, ``total``, ``unit``, ``leave``...)."""
+    import shutil
+
+    from tqdm import tqdm
+
+    size = shutil.get_terminal_size()
+    return tqdm(iterable, file=sys.stderr, ncols=size.columns, nrows=size.lines, **options)
+
+
 def bar(items: Iterable[T], desc: str, total: int | None = None) -> Iterable[T]:
     """``items`` with a tqdm bar on stderr when ``enabled()``; the plain iterable otherwise."""
     if not enabled():
         return items
-    from tqdm import tqdm
-
-    return tqdm(items, desc=desc, total=total, leave=False, file=sys.stderr)
+    return new_bar(items, desc=desc, total=total, leave=False)
 
 
 class StageReporter:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import glob
 import os
-import sys
 import threading
 import time
 from typing import Any
@@ -105,9 +104,9 @@ class SweepProgress(Callback):
         self._thread.start()
 
     def _watch(self, root: str, total: int | None, since: float) -> None:
-        from tqdm import tqdm
+        from fgs_core.app.progress import new_bar
 
-        bar = tqdm(total=total, desc="[fgs] sweep jobs done", unit="job", file=sys.stderr, leave=True, dynamic_ncols=True)
+        bar = new_bar(total=total, desc="[fgs] sweep jobs done", unit="job", leave=True)
         try:
             done = 0
             while True:

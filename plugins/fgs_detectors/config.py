@@ -234,8 +234,8 @@ class SamAutoConfig:
     local_files_only: bool = True
     points_per_side: int = positive(32)
     points_per_batch: int = positive(64)
-    pred_iou_thresh: float = in_range(0.88, 0.0, 1.0)
-    stability_score_thresh: float = in_range(0.95, 0.0, 1.0)
+    pred_iou_thresh: float = in_range(0.88, None, 1.0)  # a predicted IoU; below 0 keeps every mask
+    stability_score_thresh: float = in_range(0.95, None, 1.0)  # an IoU; below 0 keeps every mask
     stability_offset: float = non_negative(1.0)
     mask_threshold: float = finite(0.0)
     box_nms_iou: float = in_range(0.7, 0.0, 1.0)

@@ -10,10 +10,13 @@ Geometry comes from the representation's points only:
 * every other object: the convex hull of its points, except objects that offer a container
   support (bowls, boxes), which are boxes hugging their points, one per vertical run of
   occupied ``voxel`` cells (``fgs_core.geometry.meshes.column_mesh``), so their inside stays free;
-* the table: the half-space below ``scene.table_height``, and the floor of the container the
-  object is placed in (its support surface), both checked analytically; that container's
-  collision geometry is its points more than ``floor_band`` (1.2 cm) above the floor, in
-  cells of at least two points (its walls, without the depth noise of its floor).
+* the table: the half-space below ``scene.table_height``, and the surface the object is
+  placed on (its support: a container's floor, a flat top such as a closed box's), both
+  checked analytically; that container's collision geometry is its points more than
+  ``floor_band`` (1.2 cm) above the floor, in cells of at least two points (its walls, without
+  the depth noise of its floor), and a flat top's owner is the hull of its points more than
+  ``floor_band`` below the top (its body: the forecast rests on the top, and the hull of the
+  top's noisy points would stand above it).
 
 Obstacles are built once per scene and the moved object once; each candidate only sets the
 moved object's transform (one fcl transform per candidate, one fcl result for every call).
@@ -121,6 +124,10 @@ class FclScorer(BatchScorer):
                 clear_obj = fcl.CollisionObject(geom, fcl.Transform())
                 lo, hi = v.min(axis=0), v.max(axis=0)
             else:
+                if o.id == owner and surf.kind == "flat":  # its body below the top; the top it rests on is checked analytically
+                    pts = pts[pts[:, 2] < surf.height - self.options.floor_band]
+                    if len(pts) < 4:
+                        continue
                 v, f = hull_mesh(pts)
                 geom = _bvh(v, f)
                 if o.id != owner:
@@ -142,8 +149,11 @@ class FclScorer(BatchScorer):
         for g in (0.5 * self.options.clearance, self.options.clearance):
             scale = (half + g) / half
             grown.append(fcl.CollisionObject(_bvh(c + (v - c) * scale, f), fcl.Transform()))
-        container_owner = owner is not None and surf.kind == "container" and self.options.container_geometry == "voxels"
-        w = _World(key, scene, obstacles, c, shells, grown, shrink, surf if container_owner else None, owner)
+        # the surface the object rests on, checked analytically: a container's floor (voxel walls
+        # above it) or a flat top (the body below it): a hull of noisy top points would stand
+        # above the surface and reject every placement resting on it
+        analytic = owner is not None and (surf.kind == "flat" or self.options.container_geometry == "voxels")
+        w = _World(key, scene, obstacles, c, shells, grown, shrink, surf if analytic else None, owner)
         self._world = w
         return w
 

@@ -111,27 +111,8 @@ class GoalJudging:
         return {o.label: self._pose_record(o.name)["position"] for o in self.task.objects if labels.count(o.label) == 1}
 
     def _goal_region(self, goal: Mapping[str, Any]) -> dict | None:
-        ref = self._objects[goal["reference"]]
-        reg = dict(goal["region"])
-        if not reg.get("kind") and not ref.geom.interior:
-            return None
-        T_ref = self.object_pose(goal["reference"])
-        margin = float(reg.get("margin", 0.0))
-        if reg.get("kind"):
-            out = {"kind": reg["kind"], "center": list(reg["center"]), "z_floor": reg["z_range"][0], "z_rim": reg["z_range"][1]}
-            if reg["kind"] == "cylinder":
-                out["radius"] = reg["radius"]
-            else:
-                out["half_extents"] = list(reg["half_extents"])
-        else:
-            it = ref.geom.interior or {}
-            out = {"kind": it["kind"], "center": list(it.get("center", [0, 0])), "z_floor": it["z_floor"], "z_rim": it["z_rim"]}
-            if it["kind"] == "cylinder":
-                out["radius"] = max(it["radius"] - margin, 1e-3)
-            else:
-                out["half_extents"] = [max(h - margin, 1e-3) for h in it["half_extents"]]
-        out["T_world_ref"] = T_ref
-        return out
+        """The goal's target region now (``SuccessJudging._region_of``)."""
+        return self._region_of(goal["reference"], goal["region"])
 
     def _goal_holds(self, goal: Mapping[str, Any], name: str | None = None) -> bool:
         name = name or goal["object"]

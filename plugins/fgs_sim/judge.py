@@ -5,6 +5,8 @@ its methods that uses the state ``SimEnv.__init__`` sets.
 
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -104,13 +106,18 @@ class SuccessJudging:
         )
 
     def _region(self) -> dict | None:
-        """The target region now (in the reference's frame, which moves with it, and its centre in
-        the world); None when the task declares none and the reference has no interior."""
-        ref = self._objects[self.task.reference]
-        if not self.task.region.get("kind") and not ref.geom.interior:
+        """The task's target region now (``_region_of`` its reference and region)."""
+        return self._region_of(self.task.reference, self.task.region)
+
+    def _region_of(self, reference: str, region: Mapping[str, Any]) -> dict | None:
+        """A goal's target region now (in the frame of ``reference``, which moves with it, and
+        its centre in the world): ``region`` as the task file declares it, else the reference's
+        interior; None when there is neither."""
+        ref = self._objects[reference]
+        if not region.get("kind") and not ref.geom.interior:
             return None
-        T_ref = self.object_pose(self.task.reference)
-        reg = dict(self.task.region)
+        T_ref = self.object_pose(reference)
+        reg = dict(region)
         margin = float(reg.get("margin", 0.0))
         if reg.get("kind"):
             out = {"kind": reg["kind"], "center": list(reg["center"]), "z_floor": reg["z_range"][0], "z_rim": reg["z_range"][1]}

@@ -25,6 +25,8 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
+from fgs_core.testing.presets import preset
+
 pytest.importorskip("cv2")
 pytest.importorskip("pybullet")
 
@@ -157,8 +159,7 @@ def hand_eye_captures(tmp_path_factory):
 
     with open(os.path.join(CONF, "task", "apple_to_bowl.yaml")) as fh:
         task = yaml.safe_load(fh)
-    with open(os.path.join(CONF, "robot", "ur5e.yaml")) as fh:
-        robot = yaml.safe_load(fh)
+    robot = preset("robot", "ur5e")
     root = tmp_path_factory.mktemp("hand_eye")
     board = dict(HELD_BOARD, enabled=True, tool_pose=HELD_TOOL_POSE)
     env = SimEnv(task=copy.deepcopy(task), robot=robot, image_width=640, image_height=480, depth_noise=False,

@@ -128,7 +128,8 @@ def test_a_wrong_table_height_is_only_a_prior_and_no_points_is_a_clear_error():
     assert abs(seg.table_height) < 0.003
     found = _match(seg, truth, 3)
     assert all(len(v) == 1 for v in found.values()), found
-    far = dataclasses.replace(obs.workspace, lower=obs.workspace.lower + 5.0, upper=obs.workspace.upper + 5.0)
+    away = np.array([5.0, 5.0, 0.0])  # beside the table, still above it: no depth point falls inside
+    far = dataclasses.replace(obs.workspace, lower=obs.workspace.lower + away, upper=obs.workspace.upper + away)
     with pytest.raises(DetectionError, match="depth points inside the workspace"):
         GeometricDetector().segment(dataclasses.replace(obs, workspace=far))
 

@@ -79,7 +79,9 @@ def test_bad_mask_shape_names_the_frame():
 def test_bad_options():
     with pytest.raises(ValueError, match="valid: minilm, hash"):
         SimDetectorFeatures(text_encoder="bert")
-    with pytest.raises(ValueError, match="drop_prob"):
+    from fgs_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"drop_prob=1.5: must be in \[0, 1\]"):
         SimDetectorFeatures(drop_prob=1.5)
 
 

@@ -18,7 +18,7 @@ def test_registered_and_instantiable():
     system = build_plugin_system(extra_modules=["fgs_pointcloud.plugin"], autoload=False)
     info = system.registry.get("representation", "pointcloud")
     rep = instantiate(OmegaConf.structured(info.config_class(voxel_size=0.005, text_encoder="hash")), _convert_="all")
-    assert type(rep).__name__ == "PointCloudRepresentation" and rep.voxel_size == 0.005
+    assert type(rep).__name__ == "PointCloudRepresentation" and rep.options.voxel_size == 0.005
 
 
 def test_the_constructor_takes_its_options_from_the_config_only():
@@ -28,7 +28,7 @@ def test_the_constructor_takes_its_options_from_the_config_only():
 
     kinds = {p.kind for p in inspect.signature(PointCloudRepresentation).parameters.values()}
     assert kinds == {inspect.Parameter.VAR_KEYWORD}  # declared once: in PointCloudConfig
-    assert PointCloudRepresentation(voxel_size="0.01").voxel_size == 0.01  # typed by the dataclass
+    assert PointCloudRepresentation(voxel_size="0.01").options.voxel_size == 0.01  # typed by the dataclass
     with pytest.raises(ConfigError, match="valid options: " + ", ".join(f.name for f in dataclasses.fields(PointCloudConfig) if f.name != "_target_")):
         PointCloudRepresentation(voxel_sise=0.01)
 

@@ -23,13 +23,14 @@ def _conf(*parts) -> dict:
 
 @pytest.fixture(scope="module", params=["apple_to_bowl", "cutter_to_box", "sponge_to_tray"])
 def case(request):
+    from fgs_core.testing.presets import preset
     from fgs_core.types import Candidate
     from fgs_grounders.rule import RuleGrounder
     from fgs_pointcloud.builder import PointCloudRepresentation
     from fgs_samplers.samplers import UniformSampler
     from fgs_sim.env import SimEnv
 
-    env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=_conf("robot", "ur5e.yaml"))
+    env = SimEnv(task=_conf("task", f"{request.param}.yaml"), robot=preset("robot", "ur5e"))
     try:
         obs = env.reset(0)
         instruction = env.instruction(0)

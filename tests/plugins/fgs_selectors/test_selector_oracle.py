@@ -36,11 +36,12 @@ def sim_env():
 
     from omegaconf import OmegaConf
 
+    from fgs_core.testing.presets import preset
     from fgs_sim.env import SimEnv
 
     conf = Path(__file__).resolve().parents[3] / "conf"
     task = OmegaConf.to_container(OmegaConf.load(conf / "task" / "apple_to_bowl.yaml"), resolve=True)
-    robot = OmegaConf.to_container(OmegaConf.load(conf / "robot" / "ur5e.yaml"), resolve=True)
+    robot = preset("robot", "ur5e")
     env = SimEnv(task=task, robot=robot)
     env.reset(0)
     yield env

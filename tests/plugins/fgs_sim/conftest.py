@@ -20,13 +20,17 @@ def load_yaml(*parts: str) -> dict:
 
 @pytest.fixture(scope="session")
 def robot_dict() -> dict:
-    return load_yaml("robot", "ur5e.yaml")
+    from fgs_core.testing.presets import preset
+
+    return preset("robot", "ur5e")
 
 
 @pytest.fixture(scope="session")
 def panda_dict() -> dict:
     """The Panda preset of conf/robot (a fixture, so tests never import this module by name)."""
-    return load_yaml("robot", "panda.yaml")
+    from fgs_core.testing.presets import preset
+
+    return preset("robot", "panda")
 
 
 @pytest.fixture(scope="session")

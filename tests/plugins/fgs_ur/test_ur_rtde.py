@@ -135,7 +135,7 @@ def test_dry_run_prints_and_moves_nothing():
 
 
 def test_options_are_checked():
-    with pytest.raises(ConfigError, match=r"speed_scale must be in \(0, 1\]"):
+    with pytest.raises(ConfigError, match=r"speed_scale=1.5: must be in \(0, 1\]"):
         _env(speed_scale=1.5)
     with pytest.raises(ConfigError, match="needs the controller's address"):
         _env(dry_run=False, host=None)
