@@ -2,7 +2,7 @@
 
 ``fit(obs, features, cfg)`` validates the input, initialises Gaussians from the back-projected
 depth of every view (or, without depth supervision, uniformly inside the workspace), optimises
-L1 + SSIM on colour plus a masked L1 on depth, densifies and prunes, and finally distils the
+L1 + SSIM on colour plus a masked L1 on depth (alpha-weighted), densifies and prunes, and finally distils the
 per-pixel features into every Gaussian. Everything is in the world frame, metres.
 """
 
@@ -35,8 +35,9 @@ def validate(obs: Observation, features: Sequence[FeatureMap] | None, need_depth
 class _ViewLoss:
     """The loss of one training view from the rasterizer's outputs (values, depth, alpha): the
     photometric loss of values + (1 - alpha) * bg against the view's image, plus
-    ``depth_weight`` * the masked L1 of depth over the view's valid pixels (``depth_weight``
-    None: no depth term). One compiled call computes the value and the gradients of all three
+    ``depth_weight`` * the masked L1 of the rendered depth against alpha * the observed depth
+    over the view's valid pixels (the rendered depth is alpha-weighted: against the observed
+    depth itself the Gaussians sank behind the surface; ``depth_weight`` None: no depth term). One compiled call computes the value and the gradients of all three
     outputs; the view's reference planes and float mask are computed on first use."""
 
     @staticmethod

@@ -979,8 +979,11 @@ std::vector<torch::Tensor> photometric_loss_ref(torch::Tensor img, torch::Tensor
 
 // The loss of one training view and its gradients with respect to the rasterizer's outputs:
 // the image over the background, rgb = values + (1 - alpha) * bg, against the reference
-// (photometric_loss_ref), plus depth_weight * sum(|depth - ref_depth| * mask) / nvalid when a
-// reference depth is given (an empty tensor: none). Returns (loss, d values (H,W,C),
+// (photometric_loss_ref), plus depth_weight * sum(|depth - alpha * ref_depth| * mask) / nvalid
+// when a reference depth is given (an empty tensor: none). The rendered depth is the
+// alpha-weighted sum of the Gaussians' depths, which falls short of the surface wherever alpha
+// is below 1: compared with ref_depth itself, the fit pushed every Gaussian a few millimetres
+// behind the observed surface (4 mm on the default rig) to make up for it. Returns (loss, d values (H,W,C),
 // d depth (H,W), d alpha (H,W)).
 std::vector<torch::Tensor> view_loss(torch::Tensor values, torch::Tensor depth, torch::Tensor alpha, torch::Tensor bg,
                                      torch::Tensor refstats, double ssim_weight, torch::Tensor ref_depth,
@@ -1035,9 +1038,11 @@ std::vector<torch::Tensor> view_loss(torch::Tensor values, torch::Tensor depth, 
         for (int64_t c = 0; c < C; ++c) s += g[i * C + c] * b[c];
         ga[i] = -s;
         if (with_depth) {
-          const float diff = d[i] - rd[i];
+          const float diff = d[i] - a[i] * rd[i];
           dsum += std::fabs(diff) * m[i];
-          gd[i] = m[i] * kd * (diff > 0.f ? 1.f : (diff < 0.f ? -1.f : 0.f));
+          const float sg = m[i] * kd * (diff > 0.f ? 1.f : (diff < 0.f ? -1.f : 0.f));
+          gd[i] = sg;
+          ga[i] -= sg * rd[i];
         }
       }
       dpart[blk] = dsum;

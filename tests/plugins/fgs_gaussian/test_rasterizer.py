@@ -178,8 +178,9 @@ def _view(h, w, g):
 @pytest.mark.parametrize("size", [(21, 30), (64, 80)])
 @pytest.mark.parametrize("with_depth", [True, False])
 def test_the_view_loss_kernel_matches_the_reference_and_its_gradients(size, with_depth):
-    """The fused kernel (image over the background, photometric loss, masked depth L1) against
-    the same loss in float64 torch, value and gradients of values, depth and alpha."""
+    """The fused kernel (image over the background, photometric loss, masked L1 of the rendered
+    depth against the alpha-weighted reference) against the same loss in float64 torch, value
+    and gradients of values, depth and alpha."""
     from fgs_gaussian.fit import _ViewLoss
     from fgs_gaussian.reference import photometric_loss_reference
 
@@ -193,7 +194,7 @@ def test_the_view_loss_kernel_matches_the_reference_and_its_gradients(size, with
     rgb = vals + (1 - alp)[..., None] * bg.double()
     ref = photometric_loss_reference(rgb, view.rgb.double(), 0.3)
     if with_depth:
-        ref = ref + 0.7 * ((dep - view.depth.double()).abs() * view.mask).sum() / view.nvalid
+        ref = ref + 0.7 * ((dep - alp * view.depth.double()).abs() * view.mask).sum() / view.nvalid  # against the alpha-weighted reference
     ref.backward()
     ins = [t.detach().float().requires_grad_(True) for t in (vals, dep, alp)]
     out = _ViewLoss.make()(*ins, view, bg, 0.3, 0.7 if with_depth else None)
