@@ -136,12 +136,13 @@ def _task_run(cfg: Any) -> None:
 
 def _task_bench(cfg: Any) -> None:
     from fgs_core.app.bench import run_bench
+    from fgs_core.app.progress import enabled
 
     system = _system()
     run_dir = _run_dir()
     plugins = _save_plugins(run_dir, system)
-    try:
-        summary = run_bench(_validated(cfg), run_dir, system, plugins, progress=True)
+    try:  # the trials' bar on a terminal only (a multirun's jobs write to logs and pipes)
+        summary = run_bench(_validated(cfg), run_dir, system, plugins, progress=enabled())
     except FgsError as exc:
         _err(str(exc))
     print(
