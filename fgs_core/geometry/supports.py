@@ -12,7 +12,8 @@ smaller extent; the *top* is the 98th percentile of the map. It decides, in this
    (at least 15 % of its cells) and not covered by the top at the coarse cells (a closed box
    seen at a grazing angle puts a few stray points there). The surface is the hull of the
    cells lower than mid-wall, at the floor's height (the 20th percentile of the middle's
-   heights), ``wall_height`` the top above it. A deep, narrow container whose inside no camera
+   heights at the coarse cells, where enough of them are seen: the highest of a few points
+   per fine cell falls below a sparsely sampled floor), ``wall_height`` the top above it. A deep, narrow container whose inside no camera
    sees (a cup) is recognised by its rim around an empty middle (under 30 % of its cells
    filled, under 15 % at the coarse cells, which a solid object's top would fill), provided
    the rim is seen all around (60 % of the hull's perimeter, 7 of 8 directions from its
@@ -198,7 +199,11 @@ def estimate_supports(
     # a floor seen as a surface (not a few stray points), and not under a top seen at 1 cm cells
     if g.in_inner.sum() >= max(min_cells, 0.15 * g.inner_cells) and coarse.inner_top < 0.3:
         interior_h = g.h[g.in_inner]
-        floor = float(np.percentile(interior_h, 20))
+        # the floor's height from the coarse cells where they sample it: a cell's highest point
+        # over few samples falls below the surface (the Gaussians' means: 3.7 mm under a box's
+        # floor at 5 mm cells, 0.4-0.9 mm at 1 cm; the denser point cloud 0.5-0.8 mm either way)
+        coarse_h = coarse.h[coarse.in_inner]
+        floor = float(np.percentile(coarse_h if len(coarse_h) >= min_cells else interior_h, 20))
         wall = rim - floor
         if wall >= container_min_wall and float(np.median(interior_h)) < rim - 0.5 * container_min_wall:
             low = g.h < floor + 0.5 * wall
