@@ -12,7 +12,7 @@ import numpy as np
 
 from fgs_core.types import CameraInfo
 
-__all__ = ["backproject", "depth_edge_mask", "voxel_ids", "voxel_boxes", "column_boxes", "fit_plane", "urdf_origin"]
+__all__ = ["backproject", "depth_edge_mask", "voxel_ids", "voxel_boxes", "column_boxes", "beneath_surface", "fit_plane", "urdf_origin"]
 
 
 def backproject(depth: np.ndarray, camera: CameraInfo, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -140,3 +140,30 @@ def column_boxes(points: np.ndarray, voxel: float, pad: float = 0.0015) -> tuple
     (so the boxes hug the surface instead of filling whole cells): (centres (B,3), half
     extents (B,3)), sorted by cell (``voxel_boxes`` with ``columns=True``)."""
     return voxel_boxes(points, voxel, pad, columns=True)
+
+
+def beneath_surface(points: np.ndarray, owner: np.ndarray, radius: float, rise: float = 0.003) -> np.ndarray:
+    """Mask of ``points`` (another object's, world frame, metres) that lie beneath the object
+    ``owner``'s surface: some point of the owner within ``radius`` in xy stands no lower than
+    ``rise`` under them (scipy). Such points are the owner's surface given to a neighbour at a
+    mask's edge (a coaster's mask holds points of the top and sides of the soap on it: kept as
+    the coaster's, they stand where the tool meets the soap and beside the soap as it is
+    lifted, and every pick collides) or the neighbour's part under and against the owner,
+    which a tool coming down onto the owner does not reach. An object standing on the owner, or
+    the part of a neighbour that rises above it, is kept. The converse of
+    ``fgs_planners.collision.carried_points``."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    q = np.asarray(owner, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(p), dtype=bool)
+    if len(p) == 0 or len(q) == 0:
+        return out
+    from scipy.spatial import cKDTree
+
+    lo, hi = q[:, :2].min(axis=0) - radius, q[:, :2].max(axis=0) + radius
+    near = np.nonzero(np.all((p[:, :2] >= lo) & (p[:, :2] <= hi), axis=1))[0]
+    if len(near) == 0:
+        return out
+    for i, nb in zip(near, cKDTree(q[:, :2]).query_ball_point(p[near, :2], radius)):
+        if nb and q[nb, 2].max() >= p[i, 2] - rise:
+            out[i] = True
+    return out

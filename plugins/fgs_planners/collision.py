@@ -40,6 +40,7 @@ except ImportError as exc:  # pragma: no cover
 from fgs_core.geometry.collision import ObstacleGroup as _Group
 from fgs_core.geometry.collision import box_objects, convex_from_points
 from fgs_core.geometry.collision import transform as _tf
+from fgs_core.geometry.points import beneath_surface
 from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
 from fgs_core.types import Scene, TaskSpec
 from fgs_planners.robot_model import RobotModel
@@ -317,9 +318,20 @@ class SceneCollisionChecker:
             robot.set_q(np.asarray(start_q, dtype=float))
             parts = robot.part_spheres()
         self.self_filtered: dict[str, int] = {}
+        try:
+            own = np.asarray(scene.object(task.object_id).points, dtype=float).reshape(-1, 3)
+        except KeyError:
+            own = np.zeros((0, 3))
+        own = own[np.all(np.isfinite(own), axis=1)]
+        self.neighbour_points_given = 0  # other objects' points beneath the object's surface (beneath_surface): its own
         for o in scene.objects:
             pts = np.asarray(o.points, dtype=float).reshape(-1, 3)
             pts = pts[np.all(np.isfinite(pts), axis=1)]
+            if o.id != self.object_id and len(own):
+                inside = beneath_surface(pts, own, float(voxel_size))
+                if inside.any():
+                    self.neighbour_points_given += int(inside.sum())
+                    pts = pts[~inside]
             vb = voxel_boxes(pts, voxel_size, self.margin)
             if parts is not None and o.id != self.object_id and vb:
                 vb = self._self_filter(vb, parts, float(self_filter), o.id)

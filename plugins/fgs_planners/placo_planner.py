@@ -26,6 +26,7 @@ import numpy as np
 
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
+from fgs_core.geometry.points import beneath_surface
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 from fgs_planners.config import PlacoPlannerConfig
 from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
@@ -452,6 +453,8 @@ class PlacoPlanner:
             T = candidate.release_transform()
             others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
             obstacles = np.vstack(others) if others else None
+            if obstacles is not None and len(pts):  # the object's own surface at a neighbour's mask edge is no obstacle
+                obstacles = obstacles[~beneath_surface(obstacles, pts, self.options.voxel_size)]
             grasps = self._grasps(pts, obstacles, scene)
             floor_z = float(np.percentile(pts[:, 2], 5))  # the object's bottom, for the probe's depth
             if not grasps:
@@ -462,6 +465,8 @@ class PlacoPlanner:
                 diagnostics["self_filtered_boxes"] = dict(checker.self_filtered)
                 if checker.carried_trimmed:
                     diagnostics["carried_points_trimmed"] = checker.carried_trimmed
+                if checker.neighbour_points_given:
+                    diagnostics["neighbour_points_given"] = checker.neighbour_points_given
                 bad = checker.first_invalid(np.array([q0]), "free", self.options.collision_resolution)
                 if bad is not None:
                     raise PlanFailure("start_in_collision", "the start configuration collides with the scene", **bad)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fgs_core.errors import ConfigError
+from fgs_core.geometry.points import beneath_surface
 from fgs_core.testing import scenes
 from fgs_core.types import Candidate, Scene, SceneObject, TaskSpec
 from fgs_planners.collision import carried_points
@@ -79,6 +80,41 @@ def test_carried_points_drop_what_lies_under_a_neighbour():
     low = carried_points(CUTTER, NEIGHBOUR[NEIGHBOUR[:, 2] < 0.011], 0.01)
     assert low.sum() > keep.sum() and np.all(CUTTER[~low][:, 2] < 0.011 - 0.003 + 1e-9)
     assert carried_points(CUTTER, NEIGHBOUR[NEIGHBOUR[:, 2] < 0.011], 0.01, rise=0.02).all()
+
+
+# a soap 7 x 5 x 3 cm on a coaster 11 x 11 x 1 cm whose mask took some of the soap's top and
+# sides (the edge pixels of multi_swap_coasters): the stray points stand on the soap
+COASTER = _flat_box((0.5, 0.0, 0.0), (0.11, 0.11, 0.01))
+SOAP = _flat_box((0.5, 0.0, 0.0), (0.07, 0.05, 0.03)) + np.array([0.0, 0.0, 0.01])
+SOAP = SOAP[SOAP[:, 2] > 0.0101]  # the soap's sides from the coaster's top up
+STRAYS = SOAP[(SOAP[:, 0] > 0.53) | (SOAP[:, 1] > 0.02)][::3]
+
+
+def test_neighbour_points_beneath_an_objects_surface_are_its_own():
+    coaster = np.vstack([COASTER, STRAYS])
+    mine = beneath_surface(coaster, SOAP, 0.01)
+    assert mine[len(COASTER):].all()  # the strays on the soap's top and sides
+    body = COASTER[mine[: len(COASTER)]]
+    assert len(body) and np.all(np.abs(body[:, 0] - 0.5) < 0.035 + 0.01 + 1e-9)  # the coaster's top under and beside the soap
+    assert not mine[: len(COASTER)].all()  # the coaster's rim away from the soap stays an obstacle
+    # a block standing on the soap, and a neighbour's wall above the soap's top, are no part of it
+    on_top = _flat_box((0.5, 0.0, 0.0), (0.04, 0.04, 0.03)) + np.array([0.0, 0.0, 0.04])
+    assert not beneath_surface(on_top[on_top[:, 2] > 0.04 + 0.003 + 1e-9], SOAP, 0.01).any()
+    wall = NEIGHBOUR[NEIGHBOUR[:, 2] > 0.02 + 0.003 + 1e-9]
+    assert not beneath_surface(wall, CUTTER, 0.01).any()
+    assert not beneath_surface(np.zeros((0, 3)), SOAP, 0.01).any()
+
+
+def test_a_soap_whose_coaster_holds_its_edge_points_is_picked(planners, home):
+    default, _ = planners
+    scene = Scene(objects=[_obj("soap_0", SOAP), _obj("coaster_0", np.vstack([COASTER, STRAYS]))], background=None,
+                  workspace=scenes.WORKSPACE, table_height=0.0)
+    task = TaskSpec(instruction="move the soap", object_id="soap_0", reference_ids=(), relations=())
+    T = np.eye(4)
+    T[:3, 3] = [0.0, -0.3, -0.01]
+    plan = default.plan(scene, task, Candidate(object_id="soap_0", T=T), home)
+    assert plan.status == "ok", plan.diagnostics.get("message")
+    assert plan.diagnostics["neighbour_points_given"] >= len(STRAYS)
 
 
 @pytest.fixture(scope="module")
