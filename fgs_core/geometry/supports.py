@@ -47,14 +47,14 @@ numpy and scipy only (the hull); pure functions.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Sequence
 
 import numpy as np
 
 from fgs_core.geometry.polygons import convex_hull_2d, points_in_polygon, pull_towards_centroid
 from fgs_core.types import SupportSurface
 
-__all__ = ["SupportEstimate", "estimate_supports", "height_map"]
+__all__ = ["SupportEstimate", "estimate_supports", "height_map", "above_flat_tops"]
 
 Evidence = Literal["geometry", "unknown"]
 
@@ -78,6 +78,26 @@ class SupportEstimate:
         if self.supports:
             return self.supports[0].kind
         return "none" if self.evidence == "geometry" else "unknown"
+
+
+def above_flat_tops(points: np.ndarray, supports: Sequence[SupportSurface], tol: float = 0.006) -> np.ndarray:
+    """Mask of an object's ``points`` (N,3, world, metres) that stand more than ``tol`` above
+    one of its flat tops (``kind == "flat"``), inside its polygon: a flat top has nothing of
+    its own above it, so these are another object's, given to this one at a mask's edge (the
+    sides of a can that stood on a coaster stay the coaster's points after the can has left,
+    a wall where the next object is to go down). ``tol`` is ``estimate_supports``' flat_tol."""
+    from fgs_core.geometry.polygons import points_in_polygon
+
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(p), dtype=bool)
+    for s in supports:
+        if s.kind != "flat" or len(p) == 0:
+            continue
+        high = p[:, 2] > float(s.height) + tol
+        if high.any():
+            idx = np.flatnonzero(high)
+            out[idx[points_in_polygon(p[idx, :2], np.asarray(s.polygon, dtype=float))]] = True
+    return out
 
 
 def height_map(points: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -41,6 +41,7 @@ from fgs_core.geometry.collision import ObstacleGroup as _Group
 from fgs_core.geometry.collision import box_objects, convex_from_points
 from fgs_core.geometry.collision import transform as _tf
 from fgs_core.geometry.points import beneath_surface
+from fgs_core.geometry.supports import above_flat_tops
 from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
 from fgs_core.types import Scene, TaskSpec
 from fgs_planners.robot_model import RobotModel
@@ -323,15 +324,19 @@ class SceneCollisionChecker:
         except KeyError:
             own = np.zeros((0, 3))
         own = own[np.all(np.isfinite(own), axis=1)]
-        self.neighbour_points_given = 0  # other objects' points beneath the object's surface (beneath_surface): its own
+        self.neighbour_points_given = 0  # other objects' points that are not theirs (beneath_surface, above_flat_tops)
         for o in scene.objects:
             pts = np.asarray(o.points, dtype=float).reshape(-1, 3)
             pts = pts[np.all(np.isfinite(pts), axis=1)]
-            if o.id != self.object_id and len(own):
-                inside = beneath_surface(pts, own, float(voxel_size))
-                if inside.any():
-                    self.neighbour_points_given += int(inside.sum())
-                    pts = pts[~inside]
+            if o.id != self.object_id:
+                # what is not the neighbour's: the object's own surface at its mask's edge, and
+                # what stands over its flat top (the sides of an object that stood there)
+                stray = above_flat_tops(pts, o.supports)
+                if len(own):
+                    stray |= beneath_surface(pts, own, float(voxel_size))
+                if stray.any():
+                    self.neighbour_points_given += int(stray.sum())
+                    pts = pts[~stray]
             vb = voxel_boxes(pts, voxel_size, self.margin)
             if parts is not None and o.id != self.object_id and vb:
                 vb = self._self_filter(vb, parts, float(self_filter), o.id)

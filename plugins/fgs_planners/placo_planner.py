@@ -27,6 +27,7 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError
 from fgs_core.geometry.points import beneath_surface
+from fgs_core.geometry.supports import above_flat_tops
 from fgs_core.types import Candidate, JointTrajectory, Plan, PlanSegment, RobotState, Scene, TaskSpec
 from fgs_planners.config import PlacoPlannerConfig
 from fgs_planners.grasps import Grasp, parallel_grasps, spread_suction_grasps, suction_grasps
@@ -451,7 +452,8 @@ class PlacoPlanner:
             if msg:
                 raise PlanFailure("invalid_input", msg)
             T = candidate.release_transform()
-            others = [np.asarray(o.points, dtype=float).reshape(-1, 3) for o in scene.objects if o.id != obj_id and len(o.points)]
+            others = [np.asarray(o.points, dtype=float).reshape(-1, 3)[~above_flat_tops(o.points, o.supports)]
+                      for o in scene.objects if o.id != obj_id and len(o.points)]
             obstacles = np.vstack(others) if others else None
             if obstacles is not None and len(pts):  # the object's own surface at a neighbour's mask edge is no obstacle
                 obstacles = obstacles[~beneath_surface(obstacles, pts, self.options.voxel_size)]

@@ -123,3 +123,18 @@ def test_too_few_points_is_unknown():
     est = estimate_supports(np.random.default_rng(4).uniform(0, 0.05, (12, 3)), table_height=0.0)
     assert est.kind == "unknown" and est.evidence == "unknown" and not est.supports
     assert "too few points" in est.reason
+
+
+def test_what_stands_over_a_flat_top_is_not_its_owners():
+    from fgs_core.geometry.supports import above_flat_tops
+    from fgs_core.types import SupportSurface
+
+    top = SupportSurface(polygon=np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]), height=0.01, kind="flat")
+    pts = np.array([[0.05, 0.05, 0.012],   # the top's own noise
+                    [0.05, 0.05, 0.05],    # a can's side left on the coaster
+                    [0.15, 0.05, 0.05],    # outside the top's polygon
+                    [0.05, 0.05, 0.0]])    # below it
+    assert above_flat_tops(pts, [top]).tolist() == [False, True, False, False]
+    bowl = SupportSurface(polygon=top.polygon, height=0.01, wall_height=0.05, kind="container")
+    assert not above_flat_tops(pts, [bowl]).any()  # a container's walls rise above its floor
+    assert not above_flat_tops(pts, []).any() and above_flat_tops(np.zeros((0, 3)), [top]).shape == (0,)
