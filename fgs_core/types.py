@@ -377,6 +377,20 @@ class Scene:
         return out
 
     # -- editing and output (overridden by representations)
+    def with_supports(self, object_id: str, supports: Sequence[SupportSurface], evidence: Literal["geometry", "unknown"]) -> "Scene":
+        """A new scene in which ``object_id`` offers ``supports`` (world frame) measured as
+        ``evidence`` says; its primitives, points and every other object are unchanged (the
+        places a step left are measured again: ``fgs_core.app.sequence``). A representation
+        whose own state depends on the supports overrides it."""
+        import copy
+
+        k = [o.id for o in self.objects].index(self.object(object_id).id)  # KeyError naming the objects if absent
+        new = copy.copy(self)
+        objects = list(self.objects)
+        objects[k] = dataclasses.replace(objects[k], supports=tuple(supports), support_evidence=evidence)
+        new.objects = tuple(objects)
+        return new
+
     def transform(self, object_id: str, T: np.ndarray) -> "Scene":
         """A new scene with object ``object_id`` moved by the world-frame rigid transform T."""
         raise NotImplementedError(f"{type(self).__name__} does not implement transform()")

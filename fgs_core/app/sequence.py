@@ -390,7 +390,9 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
         obs = after
         with timer.stage("update") as st:
             t0 = time.perf_counter()
+            left = np.asarray(scene.object(cand.object_id).points, float)  # where the object stood before the step
             scene, upd = _update_scene(forecast_scene, cand.object_id, after, opt)
+            scene, upd["supports_measured"] = _measure_left_supports(scene, cand.object_id, left, after)
             upd["seconds"] = time.perf_counter() - t0
             st["result"] = scene
         rec["update"] = upd
@@ -504,6 +506,46 @@ def _update_scene(forecast_scene: Scene, moved_id: str, obs: Observation, opt: S
         objects.append(entry)
     mine = next(e for e in objects if e["object"] == moved_id)
     return scene, {"objects": objects, "forecast_error_cm": 100.0 * mine["distance_m"] if mine["seen"] else None}
+
+
+def _measure_left_supports(scene: Scene, moved_id: str, left: np.ndarray, obs: Observation) -> tuple[Scene, list[dict]]:
+    """The supports of the objects the moved object stood on or in, measured again: their
+    points outside its old footprint (``left``, its points before the step) and, inside it,
+    what the new observation shows of them (``_observed_points``). Under the object they were
+    never seen, so a coaster with a soap on it read as a ring (a container, or neither) and
+    the next step found no room on it. A support is replaced only where the new points say
+    something (``evidence == "geometry"``)."""
+    from fgs_core.geometry.polygons import convex_hull_2d, points_in_polygon
+    from fgs_core.geometry.supports import estimate_supports
+
+    if len(left) < 3:
+        return scene, []
+    foot = np.asarray(convex_hull_2d(left[:, :2]), float)
+    if len(foot) < 3:
+        return scene, []
+    centre = foot.mean(axis=0)
+    grown = foot + 0.005 * (foot - centre) / np.maximum(np.linalg.norm(foot - centre, axis=1, keepdims=True), 1e-9)
+    out = []
+    for o in scene.objects:
+        pts = np.asarray(o.points, float)
+        if o.id == moved_id or len(pts) < 3:
+            continue
+        hull = np.asarray(convex_hull_2d(pts[:, :2]), float)
+        if len(hull) < 3 or not bool(points_in_polygon(centre.reshape(1, 2), hull)[0]):
+            continue  # the object did not stand on or in this one
+        seen = _observed_points(obs, o.label, pts.mean(axis=0), 0.05 + float(np.ptp(pts[:, :2], axis=0).max()))
+        if len(seen):
+            seen = seen[points_in_polygon(seen[:, :2], grown)]
+        entry = {"object": o.id, "seen_in_footprint": int(len(seen)), "before": [s.kind for s in o.supports]}
+        if len(seen) >= 20:
+            kept = pts[~points_in_polygon(pts[:, :2], grown)]
+            est = estimate_supports(np.vstack([kept, seen]), scene.table_height)
+            entry["after"], entry["reason"] = [s.kind for s in est.supports], est.reason
+            if est.evidence == "geometry":
+                scene = scene.with_supports(o.id, est.supports, est.evidence)
+                entry["applied"] = True
+        out.append(entry)
+    return scene, out
 
 
 def _psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float | None:

@@ -225,3 +225,33 @@ def test_a_step_whose_planning_fails_stops_the_sequence_and_says_what_was_met():
                  result, _Timer(), {}, 0, _tools())
     assert result.failure_reason == "planning" and result.sequence["stopped"] == {"step": 1, "reason": "planning"}
     assert comps.env.executed == 1 and result.sequence["goals_met"] == 1
+
+
+def test_the_place_a_step_left_is_measured_again():
+    """A coaster seen with a soap on it is a ring with the soap's edge on it (no flat top);
+    after the soap has left, the new observation shows its top, and its support is measured
+    again from it (the next step puts the can there)."""
+    from fgs_core.app.sequence import _measure_left_supports
+    from fgs_core.geometry.polygons import points_in_polygon
+
+    rng = np.random.default_rng(1)
+    coaster = box_points([0.5, 0.0, 0.005], [0.11, 0.11, 0.01], n=3000, rng=rng)
+    soap_before = box_points([0.5, 0.0, 0.025], [0.07, 0.05, 0.03], n=800, rng=rng)
+    under = points_in_polygon(coaster[:, :2], _square(0.5, 0.0, 0.03))
+    strays = soap_before[soap_before[:, 2] > 0.035][:60]  # the soap's top, given to the coaster at its mask's edge
+    ring = np.vstack([coaster[~under], strays])
+    scene = _MovableScene([_obj("coaster_0", "coaster", ring, [0.8, 0.2, 0.2], 0),
+                           _obj("soap_0", "soap", soap_before + [0.0, 0.3, 0.0], [0.9, 0.9, 0.9], len(ring))], None, WORKSPACE, 0.0)
+    cams = [look_at_camera("a", [0.2, 0.3, 0.6], [0.5, 0.0, 0.0], width=320, height=240),
+            look_at_camera("b", [0.8, -0.3, 0.6], [0.5, 0.0, 0.0], width=320, height=240)]
+    dense = box_points([0.5, 0.0, 0.005], [0.11, 0.11, 0.01], n=20000, rng=rng)
+    obs = Observation(frames=tuple(_frame_of(dense, "coaster", c) for c in cams), robot=None, workspace=WORKSPACE)
+    updated, record = _measure_left_supports(scene, "soap_0", soap_before, obs)
+    (entry,) = record
+    assert entry["object"] == "coaster_0" and entry["before"] == [] and entry["after"] == ["flat"] and entry["applied"]
+    (top,) = updated.object("coaster_0").supports
+    assert abs(top.height - 0.01) < 0.003
+    assert points_in_polygon(np.array([[0.5, 0.0], [0.53, 0.03]]), top.polygon).all()  # where the soap stood
+    assert scene.object("coaster_0").supports == ()  # the scene before is unchanged
+    # a step that left nothing (the soap stood on the table) measures nothing again
+    assert _measure_left_supports(scene, "soap_0", soap_before + [0.0, 0.3, 0.0], obs) == (scene, [])

@@ -44,3 +44,21 @@ def test_episode_json_has_the_design_keys():
 def test_to_jsonable_handles_numpy_and_non_finite():
     out = to_jsonable({"a": np.arange(3), "b": np.float32(np.inf), "c": (np.int64(2),)})
     assert out == {"a": [0, 1, 2], "b": None, "c": [2]}
+
+
+def test_with_supports_replaces_one_objects_surfaces_and_nothing_else():
+    import numpy as np
+
+    from fgs_core.testing.scenes import WORKSPACE, _obj, box_points
+    from fgs_core.types import Scene, SupportSurface
+
+    a = _obj("coaster_0", "coaster", box_points([0.5, 0, 0.005], [0.1, 0.1, 0.01]), [1, 0, 0], 0)
+    b = _obj("can_0", "can", box_points([0.3, 0, 0.03], [0.05, 0.05, 0.06]), [0, 0, 1], 600)
+    scene = Scene([a, b], None, WORKSPACE, 0.0)
+    top = SupportSurface(polygon=np.array([[0.45, -0.05], [0.55, -0.05], [0.55, 0.05], [0.45, 0.05]]), height=0.01)
+    new = scene.with_supports("coaster_0", [top], "geometry")
+    assert new.object("coaster_0").supports == (top,) and new.object("coaster_0").support_evidence == "geometry"
+    assert new.object("coaster_0").points is a.points and new.object("can_0") is b
+    assert scene.object("coaster_0").supports == () and type(new) is Scene
+    with pytest.raises(KeyError, match="no object 'bowl_0'"):
+        scene.with_supports("bowl_0", [top], "geometry")
