@@ -41,8 +41,8 @@ from fgs_core.geometry.collision import ObstacleGroup as _Group
 from fgs_core.geometry.collision import box_objects, convex_from_points
 from fgs_core.geometry.collision import transform as _tf
 from fgs_core.geometry.points import beneath_surface
-from fgs_core.geometry.supports import above_flat_tops
 from fgs_core.geometry.points import voxel_boxes as _voxel_boxes
+from fgs_core.geometry.supports import above_flat_tops
 from fgs_core.types import Scene, TaskSpec
 from fgs_planners.robot_model import RobotModel
 
