@@ -243,6 +243,15 @@ class MayNotExecute(Protocol):
 
 
 @runtime_checkable
+class AsksAPerson(Protocol):
+    """Capability flag of a selector whose choice is a person's (``selector=human``,
+    ``human_viewer``): with ``asks_a_person`` True the sequence stage's look-ahead
+    (``sequence.lookahead``) does not overrule the choice of a step."""
+
+    asks_a_person: bool
+
+
+@runtime_checkable
 class Closeable(Protocol):
     """A component holding resources (a simulator, a connection, a server): ``close()`` is
     called once when the run ends, and must not raise."""

@@ -263,12 +263,14 @@ def _T_translate(v: Sequence[float]) -> np.ndarray:
 
 
 def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step], seed: int, k: int, lookahead: int, context: dict) -> tuple[int | None, list[dict]]:
-    """The selected candidate of this step: the selector's, or with ``lookahead`` > 1 the one
-    of the best ``lookahead`` feasible candidates (2 cm apart) whose forecast leaves the next step
+    """The selected candidate of this step: the selector's (always a person's: ``AsksAPerson``),
+    or with ``lookahead`` > 1 the one of the best ``lookahead`` feasible candidates (2 cm apart) whose forecast leaves the next step
     the most feasible candidates, then the lowest sum of this step's total and the next's best."""
+    from fgs_core.interfaces import AsksAPerson
+
     index = c.selector.select(forecast, context) if forecast.candidates else None
-    if lookahead <= 1 or index is None or not rest:
-        return index, []
+    if lookahead <= 1 or index is None or not rest or (isinstance(c.selector, AsksAPerson) and c.selector.asks_a_person):
+        return index, []  # a person's pick of the step stands
     nxt = rest[0].task
     options = [index]  # the selector's choice, then the best feasible ones 2 cm apart from each other
     for i in forecast.feasible_ranking:

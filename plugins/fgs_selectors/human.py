@@ -76,6 +76,7 @@ class HumanSelector:
     """
 
     name = "human"
+    asks_a_person = True  # fgs_core.interfaces.AsksAPerson: a sequence's look-ahead keeps its pick
 
     def __init__(self, *, stdin: IO[str] | None = None, stdout: IO[str] | None = None, **options: Any) -> None:
         """``options``: the fields of ``fgs_selectors.config.HumanSelectorConfig``, declared there once."""

@@ -111,6 +111,7 @@ class ViewerSelector:
     ``default``: ``best`` (the best feasible candidate) or ``none``."""
 
     name = "human_viewer"
+    asks_a_person = True  # fgs_core.interfaces.AsksAPerson: a sequence's look-ahead keeps its pick
 
     def __init__(self, **options: Any) -> None:
         """``options``: the fields of ``fgs_viewer.config.ViewerSelectorConfig``, declared there once."""

@@ -255,3 +255,42 @@ def test_the_place_a_step_left_is_measured_again():
     assert scene.object("coaster_0").supports == ()  # the scene before is unchanged
     # a step that left nothing (the soap stood on the table) measures nothing again
     assert _measure_left_supports(scene, "soap_0", soap_before + [0.0, 0.3, 0.0], obs) == (scene, [])
+
+
+@pytest.mark.parametrize("person", [False, True])
+def test_the_look_ahead_does_not_overrule_a_persons_pick(person):
+    """With ``sequence.lookahead`` > 1 the step's candidate is the one that leaves the next step
+    the most room, unless a person chose it (``AsksAPerson``): then the pick stands."""
+    from fgs_core.app.sequence import Step, _select_sequence
+    from fgs_core.types import Candidate, Forecast, Score
+
+    scene = _stack_scene()
+
+    def moved(x):
+        T = np.eye(4)
+        T[0, 3] = x
+        return Candidate("green_0", T)
+
+    cands = [moved(0.0), moved(0.05), moved(0.10)]
+    forecast = Forecast.rank(cands, [Score(0.1), Score(0.2), Score(0.3)])
+
+    class Sampler:
+        def sample(self, scene, task, n, rng):
+            return [moved(0.0)] * 3
+
+    class Scorer:  # the next step has room only where the last candidate put the green block
+        def score(self, scene, task, cands):
+            far = scene.object("green_0").centroid[0] > 0.47
+            return [Score(0.0, feasible=bool(far)) for _ in cands]
+
+    class Selector:
+        asks_a_person = person
+
+        def select(self, forecast, context):
+            return 0
+
+    comps = type("C", (), {"selector": Selector(), "sampler": Sampler(), "scorer": Scorer()})()
+    rest = [Step(goal=1, task=_on("red_0", "blue_0"), why="")]
+    index, records = _select_sequence(comps, {}, scene, forecast, rest, 0, 0, 3, {})
+    assert index == (0 if person else 2)
+    assert (records == []) is person
