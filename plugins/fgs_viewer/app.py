@@ -23,7 +23,7 @@ import os
 import socket
 import threading
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -95,6 +95,7 @@ class ForecastViewer:
         self._nodes: list[Any] = []
         self._gui: list[Any] = []
         self._cand_nodes: dict[int, Any] = {}
+        self._candidates_shown, self._refresh_candidates = True, None
         self._view: ViewData | None = None
         self._choice: int | None = None
         self._chosen = threading.Event()
@@ -223,6 +224,7 @@ class ForecastViewer:
         self._arm = None
         self._remove(self._nodes + self._gui + self._choice_buttons + arm)
         self._nodes, self._gui, self._choice_buttons, self._cand_nodes = [], [], [], {}
+        self._candidates_shown, self._refresh_candidates = True, None
         self._sh_nodes = []
 
     def show(self, view: ViewData) -> None:
@@ -234,17 +236,21 @@ class ForecastViewer:
             scn, gui = self.server.scene, self.server.gui
             if view.background is not None and len(view.background):
                 self._nodes.append(self._add_prims("/scene/background", view.background))
+            obj_nodes = {}
             for oid, prim in view.objects.items():
                 if len(prim):
-                    self._nodes.append(self._add_prims(f"/scene/objects/{oid}", prim))
+                    obj_nodes[oid] = self._add_prims(f"/scene/objects/{oid}", prim)
+                    self._nodes.append(obj_nodes[oid])
             ranked = view.ranked()
             moved = view.objects.get(view.moved) if view.moved else None
+            # a plan of several goals: the candidates are one step's, from where the steps before it left the object
+            before = view.poses_after(view.candidate_step).get(view.moved, np.eye(4)) if view.steps else np.eye(4)
             if moved is not None and len(moved):
                 for c in ranked:
-                    node = self._add_prims(f"/candidates/c{c['index']:03d}", moved.moved(c["T"]), colors=_CANDIDATE_RGB, visible=False)
+                    node = self._add_prims(f"/candidates/c{c['index']:03d}", moved.moved(c["T"] @ before), colors=_CANDIDATE_RGB, visible=False)
                     self._cand_nodes[c["index"]] = node
                     self._nodes.append(node)
-                if view.selected is not None and 0 <= view.selected < len(view.candidates):
+                if not view.steps and view.selected is not None and 0 <= view.selected < len(view.candidates):  # (the step slider shows a plan's)
                     c = next(c for c in view.candidates if c["index"] == view.selected)
                     self._nodes.append(self._add_prims("/selected/object", moved.moved(c["T"])))
             for name, T in (("grasp", view.grasp_pose), ("place", view.place_pose)):
@@ -289,8 +295,9 @@ class ForecastViewer:
                     with self._lock:
                         k = min(int(slider.value), len(ranked)) - 1
                         cur = ranked[k]["index"]
+                        at_step = self._candidates_shown  # a plan's candidates show at their own step only
                         for idx, node in self._cand_nodes.items():
-                            node.visible = bool(show_all.value) or idx == cur
+                            node.visible = at_step and (bool(show_all.value) or idx == cur)
                         c = ranked[k]
                         terms = "\n".join(f"- {n}: {_fmt(v)}" for n, v in sorted(c["terms"].items()))
                         detail.content = (
@@ -300,7 +307,10 @@ class ForecastViewer:
 
                 slider.on_update(refresh)
                 show_all.on_update(refresh)
+                self._refresh_candidates = refresh
                 refresh()
+            if view.steps:
+                self._timeline(view, obj_nodes)
             if arm is not None:
                 times = view.arm_times
                 t_slider = gui.add_slider("motion time (s)", min=0.0, max=float(max(times[-1], 1e-3)), step=0.02, initial_value=0.0)
@@ -312,6 +322,36 @@ class ForecastViewer:
                         self._arm_node(view.arm_path[k])
 
                 t_slider.on_update(move_arm)
+
+    def _timeline(self, view: ViewData, obj_nodes: Mapping[str, Any]) -> None:
+        """A plan of several goals: a slider over its steps; at step k the objects stand where
+        the first k steps' forecasts (and the corrections measured after them) put them."""
+        gui = self.server.gui
+        detail = gui.add_markdown("")
+        slider = gui.add_slider("step", min=0, max=len(view.steps), step=1, initial_value=len(view.steps))
+        self._gui += [slider, detail]
+
+        def refresh(_=None) -> None:
+            with self._lock:
+                k = int(slider.value)
+                poses = view.poses_after(k)
+                for oid, node in obj_nodes.items():
+                    T = poses.get(oid, np.eye(4))
+                    node.wxyz, node.position = _wxyz(T), np.asarray(T)[:3, 3]
+                self._candidates_shown = k == view.candidate_step + 1
+            if self._refresh_candidates is not None:
+                self._refresh_candidates()
+            with self._lock:
+                if k == 0:
+                    detail.content = f"**As observed**, before the {len(view.steps)} steps"
+                else:
+                    st = view.steps[k - 1]
+                    goal = "a buffer spot" if st["goal"] is None else f"goal {st['goal'] + 1}"
+                    why = f": {st['why']}" if st["why"] else ""
+                    detail.content = f"**Step {k} of {len(view.steps)}:** `{st['object']}` to {goal}{why}; plan {st['plan'] or 'none'}"
+
+        slider.on_update(refresh)
+        refresh()
 
     def _add_camera(self, cam) -> Any:
         """A frustum at the camera's pose (OpenCV frame, as viser's), its image on it."""

@@ -143,9 +143,44 @@ class ViewData:
     #: framing its bounds (else on the robot's table, for the robot's world frame)
     up: str = "+z"
     framed: bool = False
+    #: a plan of several goals (``episode.json``'s ``sequence``): each step's ``step``, ``object``,
+    #: ``T`` (4x4, the forecast it executed, applied to the object where the steps before left
+    #: it), ``residual`` (object id -> (3,) the measured correction applied after the step),
+    #: ``why``, ``plan`` (its status) and ``goal`` (None for a buffer move); ``poses_after`` composes them
+    steps: list[dict] = field(default_factory=list)
+    #: with ``steps``: the index of the step whose forecast ``candidates`` are (``moved`` is its object)
+    candidate_step: int = 0
 
     def ranked(self) -> list[dict]:
         return sorted(self.candidates, key=lambda c: c["rank"])
+
+    def poses_after(self, k: int) -> dict[str, np.ndarray]:
+        """World-frame 4x4 motion of every object the first ``k`` steps moved (0: none): each
+        step's forecast, then the corrections measured after it, in order."""
+        out: dict[str, np.ndarray] = {}
+        for st in self.steps[: max(0, int(k))]:
+            out[st["object"]] = np.asarray(st["T"], dtype=float) @ out.get(st["object"], np.eye(4))
+            for oid, v in st.get("residual", {}).items():
+                D = np.eye(4)
+                D[:3, 3] = v
+                out[oid] = D @ out.get(oid, np.eye(4))
+        return out
+
+
+def _steps(sequence: Mapping[str, Any] | None) -> list[dict]:
+    """The executed or forecast steps of ``episode.json``'s ``sequence`` (those with a selected candidate)."""
+    out = []
+    for st in (sequence or {}).get("steps") or []:
+        sel = ((st.get("forecast") or {}).get("selected_candidate")) or {}
+        obj = (st.get("task_spec") or {}).get("object")
+        if not sel.get("transform") or not obj:
+            continue
+        residual = {e["object"]: np.asarray(e["residual_m"], dtype=float) for e in ((st.get("update") or {}).get("objects") or [])
+                    if e.get("applied") and e.get("residual_m") is not None}
+        out.append({"step": int(st.get("step", len(out))), "object": str(obj), "T": np.asarray(sel["transform"], dtype=float),
+                    "residual": residual, "why": str(st.get("why") or ""), "plan": str((st.get("plan") or {}).get("status", "")),
+                    "goal": st.get("goal")})
+    return out
 
 
 # --------------------------------------------------------------------------- PLY
@@ -298,8 +333,15 @@ def from_run_dir(run_dir: str) -> ViewData:
     view.grasp_pose = None if plan.get("grasp_pose") is None else np.asarray(plan["grasp_pose"], dtype=float)
     view.place_pose = None if plan.get("place_pose") is None else np.asarray(plan["place_pose"], dtype=float)
     view.arm_path, view.arm_times = _arm_path(plan, _robot_from_run_dir(run_dir))
+    view.steps = _steps(ep.get("sequence"))
+    if view.steps:  # the episode's candidates are the last step's that was forecast and planned
+        chosen = next((c["T"] for c in view.candidates if c["index"] == view.selected), None)
+        k = next((i for i in range(len(view.steps) - 1, -1, -1) if chosen is not None and np.allclose(view.steps[i]["T"], chosen)), len(view.steps) - 1)
+        view.candidate_step, view.moved = k, view.steps[k]["object"]
     n = sum(len(p) for p in view.objects.values()) + (len(view.background) if view.background is not None else 0)
     view.notes = [f"{len(view.candidates)} candidates, selected {view.selected}, plan {view.plan_status}, {n} primitives"]
+    if view.steps:
+        view.notes.append(f"{len(view.steps)} steps of a plan of several goals (the step slider shows the scene after each)")
     rrd = (ep.get("files") or {}).get("rerun")
     if rrd and os.path.isfile(os.path.join(run_dir, rrd)):
         view.notes.append(f"rerun recording: {os.path.join(run_dir, rrd)} (open it with `rerun {os.path.join(run_dir, rrd)}`)")

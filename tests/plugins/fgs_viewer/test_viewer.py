@@ -269,3 +269,52 @@ def test_live_viewer_follows_the_stages():
         assert len(_viewers) == before
     finally:
         close_live_viewers()
+
+
+def _with_sequence(run_dir: str, scene) -> list[np.ndarray]:
+    """Adds a two-goal sequence to a run's episode.json: the bowl moves, a correction of 1 cm
+    is measured, then the apple moves (the episode's candidates are the apple's step's)."""
+    path = os.path.join(run_dir, "episode.json")
+    ep = json.loads(open(path).read())
+    T_bowl = make_transform(translation=[0.1, 0.0, 0.0])
+    T_apple = np.asarray(next(c["transform"] for c in ep["candidates"] if c["index"] == ep["selected"]))
+    steps = [{"step": 0, "goal": 1, "why": "the bowl moves first", "task_spec": {"object": "bowl_0"},
+              "forecast": {"selected_candidate": {"index": 0, "transform": T_bowl.tolist()}}, "plan": {"status": "ok"},
+              "update": {"objects": [{"object": "bowl_0", "residual_m": [0.0, 0.01, 0.0], "applied": True},
+                                     {"object": "apple_0", "residual_m": [0.0, 0.0, 0.0]}]}},
+             {"step": 1, "goal": 0, "why": "", "task_spec": {"object": "apple_0"},
+              "forecast": {"selected_candidate": {"index": ep["selected"], "transform": T_apple.tolist()}}, "plan": {"status": "ok"}}]
+    ep["sequence"] = {"steps": steps}
+    ep["task_spec"]["object"] = "bowl_0"  # a plan's first goal, not the candidates' object
+    open(path, "w").write(json.dumps(ep))
+    return [T_bowl, T_apple]
+
+
+def test_a_plan_of_several_goals_is_shown_on_a_step_timeline(tmp_path):
+    from fgs_viewer.app import ForecastViewer
+
+    made = write_run_dir(str(tmp_path / "run"))
+    T_bowl, T_apple = _with_sequence(str(tmp_path / "run"), made["scene"])
+    view = from_run_dir(str(tmp_path / "run"))
+    assert [s["object"] for s in view.steps] == ["bowl_0", "apple_0"] and view.steps[0]["goal"] == 1
+    assert view.candidate_step == 1 and view.moved == "apple_0"
+    assert view.poses_after(0) == {}
+    after1 = view.poses_after(1)
+    assert set(after1) == {"bowl_0"} and np.allclose(after1["bowl_0"][:3, 3], [0.1, 0.01, 0.0])
+    after2 = view.poses_after(2)
+    assert np.allclose(after2["apple_0"], T_apple) and np.allclose(after2["bowl_0"], after1["bowl_0"])
+    viewer = ForecastViewer(port=0)
+    try:
+        viewer.show(view)
+        slider = next(h for h in viewer._gui if getattr(h, "label", "") == "step")
+        assert slider.value == 2
+        nodes = {n.name.rsplit("/", 1)[-1]: n for n in viewer._nodes if n.name.startswith("/scene/objects/")}
+        assert np.allclose(nodes["apple_0"].position, T_apple[:3, 3], atol=1e-6)
+        slider.value = 1
+        assert np.allclose(nodes["apple_0"].position, 0.0) and np.allclose(nodes["bowl_0"].position, [0.1, 0.01, 0.0], atol=1e-6)
+        assert "/selected/object" not in {n.name for n in viewer._nodes}  # the step slider shows a plan's choice
+        assert not any(n.visible for n in viewer._cand_nodes.values())  # the candidates are the second step's
+        slider.value = 2
+        assert sum(n.visible for n in viewer._cand_nodes.values()) == 1
+    finally:
+        viewer.close()
