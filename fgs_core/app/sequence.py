@@ -20,7 +20,8 @@ the steps before it leave:
    ``ReobservesSteps`` lets the object settle first), the moved object's observed points are
    matched to its forecast points (translation-only ICP on the points back-projected from the
    frames' masks of its label) and the scene is updated instead of rebuilt: the object's
-   primitives are moved by the executed transform (forecast T, then the measured residual).
+   primitives are moved by the executed transform (forecast T, then the measured residual),
+   and the supports of what it stood on are measured again from the new frames.
    An object more than ``sequence.replan_threshold_m`` from its forecast (an apple that rolled)
    makes the remaining steps be ordered again in the updated scene, the goal itself tried again
    (``sequence.max_retries``). A step whose planning fails stops the sequence with the world as
@@ -263,9 +264,10 @@ def _T_translate(v: Sequence[float]) -> np.ndarray:
 
 
 def _select_sequence(c, cfg, scene: Scene, forecast: Forecast, rest: list[Step], seed: int, k: int, lookahead: int, context: dict) -> tuple[int | None, list[dict]]:
-    """The selected candidate of this step: the selector's (always a person's: ``AsksAPerson``),
-    or with ``lookahead`` > 1 the one of the best ``lookahead`` feasible candidates (2 cm apart) whose forecast leaves the next step
-    the most feasible candidates, then the lowest sum of this step's total and the next's best."""
+    """The selected candidate of this step: the selector's (always, when it asks a person:
+    ``AsksAPerson``), or with ``lookahead`` > 1 the one of the best ``lookahead`` feasible
+    candidates (2 cm apart) whose forecast leaves the next step the most feasible candidates,
+    then the lowest sum of this step's total and the next's best."""
     from fgs_core.interfaces import AsksAPerson
 
     index = c.selector.select(forecast, context) if forecast.candidates else None
