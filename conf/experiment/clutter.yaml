@@ -4,7 +4,7 @@
 # target region (sampler=free_space), and while none of them is feasible more are drawn,
 # doubling, up to max_candidates. The pick: suction contacts spread over the object's top and
 # ranked by the room around the tool and wrist, and the carried hull without the points under
-# a touching neighbour.
+# a touching neighbour, and contact with the neighbours in the last 4 cm of the lift and the descent.
 defaults:
   - override /sampler: free_space
 max_candidates: 256
@@ -14,3 +14,7 @@ planner:
   max_grasps: 24
   carried_trim_m: 0.015
   max_planning_time_s: 20.0  # for one candidate, all its grasps (24 here, against 9)
+  # the carried object may brush what stands around its place (or its grasp) in the last 4 cm
+  # (2 cm by default): in a crowded bowl or bin the forecast rests it against a neighbour, and
+  # a straight descent meets the neighbour's padded boxes before the last 2 cm
+  contact_tolerance: 0.04
