@@ -1,0 +1,4 @@
+- experiment=rekep
+- task=cutter_to_box
+- trials=10
+- save_scene=False

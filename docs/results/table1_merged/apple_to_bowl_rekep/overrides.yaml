@@ -1,0 +1,4 @@
+- experiment=rekep
+- task=apple_to_bowl
+- trials=10
+- save_scene=False

@@ -1,0 +1,4 @@
+- experiment=pointcloud
+- task=sponge_to_tray
+- trials=10
+- save_scene=False
