@@ -1,0 +1,6 @@
+- env=sim
+- representation=pointcloud
+- task=multi_block_stack
+- trials=25
+- save_scene=False
+- save_images=False

@@ -1,0 +1,6 @@
+- env=sim
+- representation=pointcloud
+- task=multi_clear_to_bin
+- trials=25
+- save_scene=False
+- save_images=False
