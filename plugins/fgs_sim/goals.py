@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 from fgs_core.errors import ConfigError
 from fgs_core.relations import FinalState, relation_kind
 from fgs_core.types import Observation, Outcome
+from fgs_sim.judge import off_the_table
 
 __all__ = ["parse_goals", "GoalJudging"]
 
@@ -117,6 +118,8 @@ class GoalJudging:
     def _goal_holds(self, goal: Mapping[str, Any], name: str | None = None) -> bool:
         name = name or goal["object"]
         o = self._objects[name]
+        if off_the_table(self.object_pose(name)):
+            return False
         reg = self._goal_region(goal)
         ref = self._objects[goal["reference"]]
         state = FinalState(

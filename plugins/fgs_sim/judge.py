@@ -15,6 +15,12 @@ from fgs_core.types import Candidate, Outcome
 from fgs_sim.world import _quat_wxyz
 
 
+def off_the_table(T_world_obj) -> bool:
+    """Whether an object's true pose lies below the table top (the world's z = 0): it fell to
+    the floor. A relation to the table's objects never holds there: on ``env=sim_clutter``'s
+    finite table "away from the box" was met by cutters lying on the floor."""
+    return float(np.asarray(T_world_obj)[2, 3]) < 0.0
+
 class SuccessJudging:
     """The success test: settling, the stability window, the task relation's test (its registered
     kind's ``holds``) and the outcome (mixed into ``SimEnv``)."""
@@ -139,9 +145,11 @@ class SuccessJudging:
 
     def _in_region(self, name: str, reg: dict | None) -> bool:
         """The task relation's success test (its registered kind's ``holds``) on the true state
-        of object ``name``."""
+        of object ``name``; never for an object that fell off the table (``off_the_table``)."""
         o = self._objects[name]
         T_obj = self.object_pose(name)
+        if off_the_table(T_obj):
+            return False
         ref = self._objects[self.task.reference]
         T_ref = reg["T_world_ref"] if reg is not None else self.object_pose(self.task.reference)
         state = FinalState(
@@ -180,6 +188,8 @@ class SuccessJudging:
         final = np.asarray(p.getBasePositionAndOrientation(body)[0])
         in_region = self._in_region(name, reg)
         extra_notes = []
+        if final[2] < 0.0:
+            extra_notes.append(f"{name} fell off the table (its centre at z = {final[2]:.2f} m)")
         if in_region and s.get("max_tilt_deg") is not None:  # upright
             z = self.object_pose(name)[:3, 2]
             tilt = float(np.degrees(np.arccos(np.clip(z[2] / np.linalg.norm(z), -1.0, 1.0))))

@@ -77,3 +77,28 @@ def test_start_on_and_judging_every_goal():
         assert set(env.true_positions()) == {"soap", "can", "red coaster", "blue coaster"}
     finally:
         env.close()
+
+
+def test_no_goal_holds_for_an_object_on_the_floor():
+    """An object below the table top (it fell off a finite table) meets no relation to the
+    table's objects, whatever its x, y: "away from the box" was met by cutters on the floor."""
+    from fgs_sim.env import SimEnv
+    from fgs_sim.judge import off_the_table
+
+    T = np.eye(4)
+    T[2, 3] = -0.3
+    assert off_the_table(T) and not off_the_table(np.eye(4))
+    env = SimEnv(task=_task("multi_swap_coasters"), depth_noise=False, detection_noise=False)
+    try:
+        env.reset(0)
+        p = env._p
+        body = env._objects["soap"].body
+        pos = env.ground_truth()["blue_coaster"]["position"]
+        _, q = p.getBasePositionAndOrientation(body)
+        p.resetBasePositionAndOrientation(body, [pos[0], pos[1], 0.01 - env._objects["soap"].geom.z_min + 0.002], q)
+        goal = next(g for g in env.task.goals if g["object"] == "soap")
+        assert env._goal_holds(goal)
+        p.resetBasePositionAndOrientation(body, [pos[0], pos[1], -0.5], q)  # the same x, y, on the floor
+        assert not env._goal_holds(goal)
+    finally:
+        env.close()
