@@ -21,6 +21,7 @@ def off_the_table(T_world_obj) -> bool:
     finite table "away from the box" was met by cutters lying on the floor."""
     return float(np.asarray(T_world_obj)[2, 3]) < 0.0
 
+
 class SuccessJudging:
     """The success test: settling, the stability window, the task relation's test (its registered
     kind's ``holds``) and the outcome (mixed into ``SimEnv``)."""
@@ -188,7 +189,7 @@ class SuccessJudging:
         final = np.asarray(p.getBasePositionAndOrientation(body)[0])
         in_region = self._in_region(name, reg)
         extra_notes = []
-        if final[2] < 0.0:
+        if off_the_table(self.object_pose(name)):
             extra_notes.append(f"{name} fell off the table (its centre at z = {final[2]:.2f} m)")
         if in_region and s.get("max_tilt_deg") is not None:  # upright
             z = self.object_pose(name)[:3, 2]
