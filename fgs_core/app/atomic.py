@@ -25,7 +25,7 @@ import json
 import os
 import re
 import tempfile
-from typing import IO, Any, Callable, Iterator
+from typing import IO, Any, Callable, Iterator, NoReturn
 
 from fgs_core.errors import FgsError
 
@@ -93,6 +93,16 @@ def _commit(tmp: str, path: str) -> None:
     _sync_folder(os.path.dirname(os.path.abspath(path)))
 
 
+def _abandon(tmp: str, path: str, exc: BaseException, advice: str | None) -> NoReturn:
+    """Called in the ``except`` of a failed whole-file write: removes its temporary file and
+    raises ``OutputError`` for a disk's or folder's refusal, else the exception being handled."""
+    with contextlib.suppress(OSError):
+        os.remove(tmp)
+    if isinstance(exc, OSError) and not isinstance(exc, OutputError) and (exc.errno in _DISK or exc.errno is None):
+        raise output_error(path, exc, advice) from None
+    raise
+
+
 @contextlib.contextmanager
 def replacing(path: str, mode: str = "w", advice: str | None = None, **open_kw: Any) -> Iterator[IO]:
     """``with replacing(path) as f: f.write(...)``: ``path`` gets the whole content at the end
@@ -111,11 +121,7 @@ def replacing(path: str, mode: str = "w", advice: str | None = None, **open_kw: 
             os.fsync(f.fileno())
         _commit(tmp, path)
     except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError) and (exc.errno in _DISK or exc.errno is None):
-            raise output_error(path, exc, advice) from None
-        raise
+        _abandon(tmp, path, exc, advice)
 
 
 def replace_with(path: str, produce: Callable[[str], Any], advice: str | None = None) -> Any:
@@ -138,11 +144,7 @@ def replace_with(path: str, produce: Callable[[str], Any], advice: str | None = 
         _commit(tmp, path)
         return out
     except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError) and (exc.errno in _DISK or exc.errno is None):
-            raise output_error(path, exc, advice) from None
-        raise
+        _abandon(tmp, path, exc, advice)
 
 
 def write_bytes(path: str, data: bytes, advice: str | None = None) -> str:
