@@ -7,7 +7,6 @@ SIGXFSZ that comes with it), exactly where a full disk would refuse it with ENOS
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import json
 import os
@@ -24,18 +23,8 @@ from fgs_core.app.bench import RESULTS, append_result, read_results, run_bench, 
 from fgs_core.app.records import read_cache_entry, read_records, read_summary, record_problem, scan_records
 from fgs_core.app.trajectory import write_trajectory
 from fgs_core.errors import ConfigError, FgsError
+from fgs_core.testing.files import file_size_limit
 from fgs_core.types import EpisodeResult, JointTrajectory, Outcome, Plan, PlanSegment
-
-
-@contextlib.contextmanager
-def file_size_limit(nbytes: int):
-    """No file of this process may grow past ``nbytes`` inside the block (a kernel limit)."""
-    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, hard))
-    try:
-        yield
-    finally:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
 
 
 def _cli(*args, cwd=None, timeout=180):

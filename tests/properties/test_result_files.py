@@ -7,7 +7,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import resource
 import tempfile
 
 from corruption import JSON_VALUES, corrupted
@@ -18,6 +17,7 @@ from fgs_core.app.atomic import OutputError, append_line, write_json
 from fgs_core.app.bench import append_result, repair_results, summarize
 from fgs_core.app.records import read_summary, record_problem, scan_records, summary_problem
 from fgs_core.errors import ConfigError
+from fgs_core.testing.files import file_size_limit
 
 EXAMPLES = int(os.environ.get("FGS_PROPERTY_EXAMPLES", "750"))  # per test; 3000 in all
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -93,23 +93,13 @@ def test_a_corrupted_summary_is_valid_or_one_config_error(summary):
     build_table([s], paper=PAPER)  # what fgs report does with it: no exception
 
 
-@contextlib.contextmanager
-def _limit(nbytes: int):
-    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, hard))
-    try:
-        yield
-    finally:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
-
-
 @SETTINGS
 @given(old=JSON_VALUES, new=JSON_VALUES, room=st.integers(0, 200))
 def test_a_whole_write_cut_at_any_size_leaves_the_old_file_or_the_new(old, new, room):
     path = os.path.join(_DIR, "doc.json")
     write_json(path, old)
     try:
-        with _limit(room):
+        with file_size_limit(room):
             write_json(path, new)
     except OutputError as exc:
         _one_line(exc)
@@ -126,7 +116,7 @@ def test_an_append_cut_at_any_size_leaves_complete_lines_only(records, room):
     with contextlib.suppress(FileNotFoundError):
         os.remove(path)
     written = []
-    with _limit(room):
+    with file_size_limit(room):
         for r in records:
             try:
                 append_line(path, json.dumps(r))
