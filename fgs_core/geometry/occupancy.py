@@ -5,7 +5,8 @@ room it leaves in a target region.
 few yaws of the moved object, marks every cell centre where the object, its centroid put
 there and turned by that yaw, would
 
-* leave the limits (its x,y footprint outside the workspace's x,y box), or
+* leave the limits (its x,y footprint outside the workspace's x,y box, or outside a convex
+  ``limits`` polygon: the table's measured outline, ``fgs_core.geometry.table_extent``), or
 * come closer than ``clearance`` (m) to another object's footprint.
 
 Footprints are the x,y convex hulls of the objects' points (``fgs_core.geometry.placement``). For two
@@ -39,6 +40,7 @@ from fgs_core.geometry.placement import (
     polygon_signed_distance,
     yaw_rotations,
 )
+from fgs_core.geometry.table_extent import keeps_footprint_inside
 from fgs_core.types import Scene
 
 __all__ = ["minkowski_sum", "OccupancyMap", "occupancy_map", "room_report"]
@@ -94,6 +96,7 @@ def occupancy_map(
     exclude: Sequence[str] = (),
     first: Sequence[str] = (),
     offset: Sequence[float] = (0.5, 0.5),
+    limits: np.ndarray | None = None,
 ) -> OccupancyMap:
     """The occupancy map of ``moved`` (its ``ObjectGeometry``) over the x,y box [lo, hi].
 
@@ -103,7 +106,8 @@ def occupancy_map(
     onto); ``first``: ids that own the cells they cover before nearer others (a band's
     reference, so the report can tell its own area from its neighbours'); a cell covered by
     several others goes to the nearest; ``offset``: where in its cell the lattice starts (fractions, 0.5: centred). The
-    limits are the scene's workspace x,y box."""
+    limits are the scene's workspace x,y box and, when given, the convex counter-clockwise
+    ``limits`` polygon (M,2): the footprint stays wholly inside both."""
     if cell <= 0:
         raise ValueError(f"occupancy cell must be > 0 m, got {cell}")
     lo = np.asarray(lo, dtype=float)[:2]
@@ -130,6 +134,8 @@ def occupancy_map(
     for y in range(Y):
         RP = P @ R[y].T  # the footprint turned by this yaw, about its centroid
         inside[y] = np.all((centers + RP.min(axis=0) >= wlo) & (centers + RP.max(axis=0) <= whi), axis=1)
+        if limits is not None:
+            inside[y] &= keeps_footprint_inside(limits, RP, centers)
         best = np.full(N, np.inf)  # the gap to the owner so far: a cell goes to the nearest obstacle
         locked = np.zeros(N, dtype=bool)  # owned by one of `first`
         for j, B in enumerate(polys):

@@ -153,3 +153,29 @@ def next_to_task(obj: str = "apple_0", ref: str = "bowl_0", **params) -> TaskSpe
     """The grounded task 'put the apple next to the bowl'."""
     return TaskSpec(instruction="put the apple next to the bowl", object_id=obj, reference_ids=(ref,),
                     relations=(Relation(kind="next_to", subject=obj, reference=ref, params=dict(params)),))
+
+
+def with_finite_table(scene: Scene, x=(0.15, 0.62), y=(-0.3, 0.3), step: float = 0.005, beside: bool = True,
+                      seed: int = 0) -> Scene:
+    """``scene`` on a finite table: a background of points on the rectangle ``x`` by ``y`` (m)
+    at the table's height, none under the objects (no camera sees there), and, with ``beside``,
+    a chair seat at the same height 4 cm past the table's far edge (x) and a floor 0.75 m below,
+    both inside the workspace's x,y box. The workspace is unchanged: it reaches past the table."""
+    rng = np.random.default_rng(seed)
+    th = float(scene.table_height)
+    gx, gy = np.meshgrid(np.arange(x[0], x[1], step), np.arange(y[0], y[1], step), indexing="ij")
+    table = np.c_[gx.ravel(), gy.ravel()]
+    for o in scene.objects:  # occluded under each object
+        b = o.bounds
+        table = table[~np.all((table >= b.lower[:2]) & (table <= b.upper[:2]), axis=1)]
+    parts = [np.c_[table, th + rng.normal(0.0, 0.001, len(table))]]
+    if beside:
+        sx, sy = np.meshgrid(np.arange(x[1] + 0.04, x[1] + 0.16, step), np.arange(-0.15, 0.15, step), indexing="ij")
+        parts.append(np.c_[sx.ravel(), sy.ravel(), np.full(sx.size, th)])
+        fx, fy = np.meshgrid(np.arange(x[1], x[1] + 0.2, step), np.arange(y[0], y[1], step), indexing="ij")
+        parts.append(np.c_[fx.ravel(), fy.ravel(), np.full(fx.size, th - 0.75)])
+    pts = np.concatenate(parts)
+    n0 = max((int(np.max(o.indices)) + 1 for o in scene.objects if len(o.indices)), default=0)
+    background = SceneObject(id="background", label="background", points=pts, colors=np.full((len(pts), 3), 0.5),
+                             indices=np.arange(n0, n0 + len(pts)))
+    return Scene(objects=scene.objects, background=background, workspace=scene.workspace, table_height=th)

@@ -8,7 +8,8 @@ pocket of free room may get none of 64. This sampler first finds the room:
 1. the target region (``fgs_samplers.region``) and its x,y box, cut to the workspace;
 2. ``fgs_core.geometry.occupancy.occupancy_map`` over that box: cells of ``cell_m``, ``yaw_steps``
    yaws over ``yaw_range_deg``; a (cell, yaw) is free when the moved footprint stays in the
-   workspace and ``clearance_m`` from every other object's footprint (the reference of an
+   workspace (and, for a region on the table, on the table's measured outline,
+   ``fgs_core.geometry.table_extent``) and ``clearance_m`` from every other object's footprint (the reference of an
    ``inside``/``on`` relation is no obstacle: the object goes into or onto it);
 3. of the free (cell, yaw) pairs, those inside a polygon region (a container's interior, a
    surface) whose placement relation's energy (its registered kind's, the one the
@@ -33,6 +34,7 @@ import numpy as np
 
 from fgs_core.geometry.occupancy import occupancy_map, room_report
 from fgs_core.geometry.placement import ObjectGeometry, candidate_geometry, yaw_transforms
+from fgs_core.geometry.table_extent import table_extent
 from fgs_core.relations import EnergyContext, primary_relation, relation_kind, resolve_params
 from fgs_core.types import Candidate, Scene, TaskSpec
 from fgs_samplers.config import FreeSpaceSamplerConfig
@@ -69,7 +71,9 @@ def region_room(scene: Scene, task: TaskSpec, region, obj, yaws: np.ndarray, cel
     hi = np.minimum(hi + cell, whi)
     if np.any(hi <= lo):  # the region lies off the workspace: map it anyway, it is all outside
         lo, hi = region.bounds()
-    occ = occupancy_map(scene, obj, lo, hi, yaws, cell=cell, clearance=clearance, exclude=_excluded(region), first=_first(region), offset=offset)
+    limits = None if _excluded(region) else table_extent(scene).polygon  # a region on the table stays on it
+    occ = occupancy_map(scene, obj, lo, hi, yaws, cell=cell, clearance=clearance, exclude=_excluded(region), first=_first(region),
+                        offset=offset, limits=limits)
     in_region = region.contains(occ.centers)
     if region.kind == "polygon":
         reach = in_region

@@ -6,16 +6,16 @@ a kind with a support, such as ``inside`` a container or ``on`` a surface: the r
 support polygon shrunk by the object's radius times ``inset_inside``/``inset_on``;
 ``fgs_core.geometry.placement.band_region`` otherwise: a band about the reference from its gap
 parameters, a sector about a directional kind's direction). With no reference at all it is
-the workspace's x,y rectangle shrunk by the object's radius, on the table.
+the table's measured outline (``fgs_core.geometry.table_extent``; the workspace's x,y rectangle
+where it cannot be measured) shrunk by the object's radius.
 ``TargetRegion.map_unit`` sends (n,2) samples of the unit square onto the region's area
 uniformly, so uniform, Sobol and grid samplers share it.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
 from fgs_core.geometry.placement import ObjectGeometry, TargetRegion, inset_polygon, object_geometry
+from fgs_core.geometry.table_extent import table_extent
 from fgs_core.relations import RegionOptions, primary_relation, relation_direction, relation_kind, resolve_params
 from fgs_core.types import Scene, TaskSpec
 
@@ -49,6 +49,5 @@ def target_region(scene: Scene, task: TaskSpec, options: RegionOptions | None = 
             raise TypeError(f"relation kind {rel.kind!r}: its region function returned {type(region).__name__}, not a TargetRegion")
         return region, obj
     rest = scene.table_height + obj.below + options.clearance
-    lo, hi = np.asarray(scene.workspace.lower, dtype=float), np.asarray(scene.workspace.upper, dtype=float)
-    box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    return TargetRegion("polygon", scene.table_height, rest, polygon=inset_polygon(box, obj.radius), relation=None), obj
+    table = table_extent(scene).polygon
+    return TargetRegion("polygon", scene.table_height, rest, polygon=inset_polygon(table, obj.radius), relation=None), obj

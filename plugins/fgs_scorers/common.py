@@ -10,6 +10,7 @@ import numpy as np
 
 from fgs_core.errors import ConfigError
 from fgs_core.geometry.placement import CandidateGeometry, candidate_geometry, object_geometry, reference_surface, stack_transforms
+from fgs_core.geometry.table_extent import table_surface
 from fgs_core.relations import primary_relation, relation_kind  # primary_relation re-exported
 from fgs_core.types import Candidate, Scene, Score, SupportSurface, TaskSpec
 
@@ -39,14 +40,13 @@ def moved_geometry(scene: Scene, task: TaskSpec, candidates: Sequence[Candidate]
 def target_support(scene: Scene, task: TaskSpec) -> tuple[SupportSurface, str | None]:
     """The surface the moved object is meant to rest on, and the id of the object offering it
     (None for the table): the reference's container or flat surface for a kind with a support (``inside``/``on``), the
-    table (the workspace's x,y rectangle at ``scene.table_height``) otherwise."""
+    table otherwise: its outline measured from the scene (``fgs_core.geometry.table_extent``), the
+    workspace's x,y rectangle where it cannot be measured."""
     rel = primary_relation(task)
     support = None if rel is None else relation_kind(rel.kind).support
     if support is not None:
         return reference_surface(scene.object(rel.reference), support), rel.reference
-    lo, hi = np.asarray(scene.workspace.lower, dtype=float), np.asarray(scene.workspace.upper, dtype=float)
-    poly = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    return SupportSurface(polygon=poly, height=scene.table_height, wall_height=0.0, kind="flat"), None
+    return table_surface(scene), None
 
 
 @dataclass

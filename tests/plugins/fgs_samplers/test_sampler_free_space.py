@@ -96,3 +96,18 @@ def test_bad_options_are_refused():
         FreeSpaceSampler(cell_m=0.0)
     with pytest.raises(ConfigError, match="yaw_steps=0: must be greater than 0"):
         FreeSpaceSampler(yaw_steps=0)
+
+
+def test_on_a_finite_table_no_candidate_leaves_its_measured_edge():
+    # the bowl's rim is 4 cm from the table's far edge (x 0.62); the workspace goes on to x 0.85
+    task = scenes.next_to_task()
+    finite = scenes.with_finite_table(scenes.make_tabletop_scene(), x=(0.15, 0.62), y=(-0.3, 0.3))
+    unbounded = scenes.make_tabletop_scene()  # no background: the workspace is the table
+    radius = object_geometry(finite.object("apple_0"), 0.0).radius
+
+    def far_x(scene):
+        cands = FreeSpaceSampler().sample(scene, task, 64, np.random.default_rng(0))
+        return _centroids(scene, cands)[:, 0].max()
+
+    assert far_x(unbounded) > 0.62  # the band reaches past where the table ends
+    assert far_x(finite) <= 0.62 - radius + 0.011  # the apple stays wholly on the table (one cell of slack)

@@ -95,3 +95,15 @@ def test_a_min_coverage_that_is_no_fraction_is_refused_in_one_line():
 
     with pytest.raises(ConfigError, match=r"min_coverage=75.0: must be in \[0, 1\]"):
         SupportScorer(min_coverage=75)
+
+
+def test_past_a_finite_tables_edge_is_rejected_though_inside_the_workspace():
+    from fgs_scorers.support import SupportScorer
+
+    scene = scenes.with_finite_table(scenes.make_tabletop_scene(), x=(0.15, 0.62), y=(-0.3, 0.3))
+    task = scenes.next_to_task()
+    on_table = _at(scene, "apple_0", (0.5, 0.2), 0.0)
+    past_edge = _at(scene, "apple_0", (0.66, 0.2), 0.0)  # inside the workspace (x to 0.85), 4 cm past the table
+    s = SupportScorer().score(scene, task, [on_table, past_edge])
+    assert s[0].feasible and s[0].terms["support_uncovered"] == pytest.approx(0.0)
+    assert not s[1].feasible and s[1].terms["support_com_m"] > 0.03
