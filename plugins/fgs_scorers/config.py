@@ -53,6 +53,7 @@ class SupportScorerConfig:
     preferred_room: float = non_negative(0.05)  # m between the footprint and the support's edge wanted
     w_room: float = non_negative(0.2)  # weight of the shortfall; 0 turns the preference off
     min_coverage: Optional[float] = in_range(0.75, 0.0, 1.0)  # fraction of the footprint's area that must lie over the support (null: never rejected)
+    coverage_tolerance: float = non_negative(0.008)  # m: a footprint point this close outside the support still counts as over it
     reject_above: Optional[float] = non_negative(None)
 
 

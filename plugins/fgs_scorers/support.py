@@ -32,12 +32,13 @@ def footprint_area_samples(polygon: np.ndarray, n: int = 100) -> np.ndarray:
     return inside if len(inside) >= 3 else poly
 
 
-def support_coverage(g, polygon: np.ndarray, samples: np.ndarray) -> np.ndarray:
+def support_coverage(g, polygon: np.ndarray, samples: np.ndarray, tolerance: float = 0.0) -> np.ndarray:
     """(K,) the fraction of the moved footprint's area over ``polygon``: ``samples`` (M,2), area
-    samples of the object's footprint at its current pose, moved by each candidate's x,y part."""
+    samples of the object's footprint at its current pose, moved by each candidate's x,y part;
+    a sample within ``tolerance`` (m) outside the polygon counts as over it."""
     T = np.asarray(g.T, dtype=float)
     moved = np.einsum("kij,mj->kmi", T[:, :2, :2], samples) + T[:, None, :2, 3]
-    return (polygon_signed_distance(np.asarray(polygon, dtype=float), moved) <= 0.0).mean(axis=1)
+    return (polygon_signed_distance(np.asarray(polygon, dtype=float), moved) <= tolerance).mean(axis=1)
 
 
 class SupportScorer(BatchScorer):
@@ -61,6 +62,11 @@ class SupportScorer(BatchScorer):
     polygon (area samples of the object's x,y hull, not its outline). A candidate covering less than
     ``min_coverage`` is infeasible: half an object hanging over a box's edge is a forecast a
     person rejects, though its centroid may still be over the box (null: never rejected).
+    Footprint points within ``coverage_tolerance`` (m) outside the polygon count as covered: a
+    footprint measured from points is wider than the object (the sides an oblique view sees,
+    depth noise at its outline), by up to about a centimetre a side, where a support's top,
+    measured from its top cells, is not; without it a block on a block of its own size is
+    rejected as overhanging.
 
     Candidates with Phi_support > ``reject_above`` are infeasible (None: never).
     """
@@ -82,7 +88,7 @@ class SupportScorer(BatchScorer):
         tilt = g.tilt
         gap = np.maximum(np.abs(g.bottom - surf.height) - self.options.height_tol, 0.0)
         half_h = 0.5 * (g.obj.above + g.obj.below)
-        coverage = support_coverage(g, surf.polygon, footprint_area_samples(g.obj.polygon))
+        coverage = support_coverage(g, surf.polygon, footprint_area_samples(g.obj.polygon), self.options.coverage_tolerance)
         total = (
             self.w["com"] * com
             + self.w["overhang"] * overhang * g.obj.radius

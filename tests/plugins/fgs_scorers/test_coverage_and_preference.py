@@ -36,7 +36,7 @@ def test_half_over_the_edge_is_rejected_for_its_coverage_and_the_centred_one_is_
     half_off = _at(box_scene, "bar_0", (0.62, -0.10), 0.06)  # 7 cm of 16 cm beyond the box's edge: centroid still over it
     s = SupportScorer().score(box_scene, task, [centred, half_off])
     assert s[0].terms["support_uncovered"] == pytest.approx(0.0)
-    assert 0.4 < s[1].terms["support_uncovered"] < 0.55
+    assert 0.33 < s[1].terms["support_uncovered"] < 0.5  # (7 - 0.8 cm coverage_tolerance) / 16 cm
     assert s[0].feasible and not s[1].feasible and "overhangs its support" in s[1].reason
     # without the coverage test the old scorer accepted it, and so did the relation's own energy
     assert SupportScorer(min_coverage=None).score(box_scene, task, [half_off])[0].feasible
@@ -107,3 +107,24 @@ def test_past_a_finite_tables_edge_is_rejected_though_inside_the_workspace():
     s = SupportScorer().score(scene, task, [on_table, past_edge])
     assert s[0].feasible and s[0].terms["support_uncovered"] == pytest.approx(0.0)
     assert not s[1].feasible and s[1].terms["support_com_m"] > 0.03
+
+
+def test_a_block_on_a_block_of_its_size_is_not_rejected_for_its_wider_measured_footprint():
+    from fgs_scorers.support import SupportScorer
+
+    rng = np.random.default_rng(1)
+    # two 5 cm cubes; the moved one's points spread 8 mm wider a side (oblique sides, outline
+    # noise), the lower one's top measured at its true 5 cm
+    upper = scenes.box_points([0.35, 0.2, 0.025], [0.066, 0.066, 0.05], n=1500, rng=rng)
+    lower = scenes.box_points([0.55, -0.1, 0.025], [0.05, 0.05, 0.05], n=1500, rng=rng)
+    top = SupportSurface(polygon=np.array([[0.525, -0.125], [0.575, -0.125], [0.575, -0.075], [0.525, -0.075]]), height=0.05, kind="flat")
+    scene = Scene([SceneObject("red_0", "red block", upper, np.zeros_like(upper), np.arange(len(upper))),
+                   SceneObject("blue_0", "blue block", lower, np.zeros_like(lower), np.arange(1500, 3000), supports=(top,))],
+                  None, scenes.WORKSPACE)
+    task = TaskSpec("put the red block on the blue block", "red_0", ("blue_0",), (Relation("on", "red_0", "blue_0"),))
+    centred = _at(scene, "red_0", (0.55, -0.1), 0.05)
+    strict = SupportScorer(coverage_tolerance=0.0).score(scene, task, [centred])[0]
+    assert not strict.feasible and "overhangs its support" in strict.reason  # (5/6.6)^2 = 57 % over the measured top
+    assert SupportScorer().score(scene, task, [centred])[0].feasible
+    half_off = _at(scene, "red_0", (0.59, -0.1), 0.05)  # 4 cm off centre: most of it over nothing
+    assert not SupportScorer().score(scene, task, [half_off])[0].feasible
