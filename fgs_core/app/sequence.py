@@ -241,7 +241,10 @@ def measure_moved(scene: Scene, obj_id: str, obs: Observation, search_m: float =
     tree = cKDTree(model)
     shift = np.zeros(3)
     # start from the centroids' offset in x,y (the visible surface is biased up, not sideways)
+    # and the tops' offset in z (the cameras look down: the top is what every view sees, where
+    # the sides seen differ; an object that fell off another one has dropped by its height)
     shift[:2] = seen.mean(axis=0)[:2] - c[:2]
+    shift[2] = float(np.percentile(seen[:, 2], 95) - np.percentile(model[:, 2], 95))
     for _ in range(iterations):
         d, k = tree.query(seen - shift)
         keep = d < max(0.02, float(np.percentile(d, 80)))

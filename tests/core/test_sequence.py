@@ -105,6 +105,18 @@ def test_measure_moved_finds_the_residual_of_a_shifted_object():
     assert measure_moved(scene, "soap_0", Observation(frames=(_frame_of(dense, "can", cams[0]),), robot=None, workspace=WORKSPACE))["ok"] is False
 
 
+def test_measure_moved_finds_a_block_that_fell_off_its_support():
+    # the scene has the 5 cm block on another (centre 7.5 cm up); it was nudged off and lies on the table
+    scene = _scene([("block_0", [0.45, 0.0, 0.075], [0.05, 0.05, 0.05], False)])
+    true_shift = np.array([0.06, 0.008, -0.05])
+    dense = box_points([0.45 + true_shift[0], true_shift[1], 0.025], [0.05, 0.05, 0.05], n=20000, rng=np.random.default_rng(5))
+    cams = [look_at_camera("a", [0.1, 0.3, 0.5], [0.45, 0.0, 0.0], width=320, height=240),
+            look_at_camera("b", [0.8, -0.3, 0.5], [0.45, 0.0, 0.0], width=320, height=240)]
+    obs = Observation(frames=tuple(_frame_of(dense, "block", c) for c in cams), robot=None, workspace=WORKSPACE)
+    m = measure_moved(scene, "block_0", obs)
+    assert m["ok"] and np.linalg.norm(np.asarray(m["residual"]) - true_shift) < 0.005, m["residual"]
+
+
 # ------------------------------------------------------------------ the stages, with stand-in components
 
 
