@@ -125,9 +125,9 @@ class GoalJudging:
         state = FinalState(
             object_pose=self.object_pose(name),
             object_hull=o.geom.hull,
-            reference_pose=self.object_pose(goal["reference"]),
+            reference_pose=reg["T_world_ref"] if reg is not None else self.object_pose(goal["reference"]),
             reference_hull=ref.geom.hull,
-            region=None if reg is None else {k: v for k, v in reg.items() if k != "T_world_ref"},
+            region=None if reg is None else {k: v for k, v in reg.items() if k not in ("T_world_ref", "center_world")},
             tolerances=dict(self.task.success),
             table_height=0.0,
             base_yaw=0.0,

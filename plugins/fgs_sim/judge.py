@@ -15,6 +15,32 @@ from fgs_core.types import Candidate, Outcome
 from fgs_sim.world import _quat_wxyz
 
 
+def _is_cube(spec: Any) -> bool:
+    shape = dict(getattr(spec, "shape", None) or {})
+    size = shape.get("size")
+    return shape.get("kind") == "box" and size is not None and len(size) == 3 and max(size) - min(size) < 1e-9
+
+
+def face_up_frame(T_world_obj) -> np.ndarray:
+    """The object's pose turned by the quarter turns that bring the body axis now nearest the
+    world's up onto its own z: for a cube, the frame in which the face now on top is its top
+    (a region declared on a cube's top follows the block when it falls onto a side)."""
+    T = np.asarray(T_world_obj, dtype=float)
+    R = T[:3, :3]
+    k = int(np.argmax(np.abs(R[2, :])))  # the body axis nearest world z
+    sign = float(np.sign(R[2, k])) or 1.0
+    if k == 2 and sign > 0:
+        return T
+    # a proper rotation P (body -> body) with P @ e_z = sign * e_k
+    cols = {0: np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float),   # e_z -> e_x
+            1: np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float),   # e_z -> e_y
+            2: np.array([[1, 0, 0], [0, -1, 0], [0, 0, -1]], float)}  # e_z -> -e_z
+    P = cols[k] if sign > 0 or k == 2 else cols[k] @ np.diag([1.0, -1.0, -1.0])
+    out = T.copy()
+    out[:3, :3] = R @ P
+    return out
+
+
 def off_the_table(T_world_obj) -> bool:
     """Whether an object's true pose lies below the table top (the world's z = 0): it fell to
     the floor. A relation to the table's objects never holds there: on ``env=sim_clutter``'s
@@ -124,6 +150,8 @@ class SuccessJudging:
         if not region.get("kind") and not ref.geom.interior:
             return None
         T_ref = self.object_pose(reference)
+        if _is_cube(ref.spec):
+            T_ref = face_up_frame(T_ref)  # a cube turned over offers its top region on the face now up
         reg = dict(region)
         margin = float(reg.get("margin", 0.0))
         if reg.get("kind"):

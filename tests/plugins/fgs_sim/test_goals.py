@@ -102,3 +102,36 @@ def test_no_goal_holds_for_an_object_on_the_floor():
         assert not env._goal_holds(goal)
     finally:
         env.close()
+
+
+def test_a_block_on_a_turned_over_block_is_on_it():
+    """A cube that fell onto a side offers its top region on the face now up: the green block
+    resting on the red block that tumbled 90 degrees is on it (it was judged against the red
+    block's old top, now a side)."""
+    from scipy.spatial.transform import Rotation
+
+    from fgs_sim.env import SimEnv
+    from fgs_sim.judge import face_up_frame
+
+    for ax, ang in (("x", 90), ("y", -90), ("x", 180), ("z", 30)):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_euler(ax, ang, degrees=True).as_matrix()
+        F = face_up_frame(T)
+        assert np.allclose(F[:3, 2], [0, 0, 1], atol=1e-9) and np.isclose(np.linalg.det(F[:3, :3]), 1.0)
+        P = T[:3, :3].T @ F[:3, :3]  # the turn in the body's frame: quarter turns only
+        assert np.allclose(P, np.round(P), atol=1e-9) and np.allclose(F[:3, 3], T[:3, 3])
+    env = SimEnv(task=_task("multi_block_stack"), depth_noise=False, detection_noise=False)
+    try:
+        env.reset(0)
+        p = env._p
+        goal = next(g for g in env.task.goals if g["object"] == "green")
+        red, green = env._objects["red"].body, env._objects["green"].body
+        (x, y, _), _ = p.getBasePositionAndOrientation(red)
+        q_turned = Rotation.from_euler("x", 90, degrees=True).as_quat()  # x, y, z, w
+        p.resetBasePositionAndOrientation(red, [x, y, 0.025], q_turned.tolist())
+        p.resetBasePositionAndOrientation(green, [x + 0.004, y - 0.003, 0.075], [0, 0, 0, 1])
+        assert env._goal_holds(goal)
+        p.resetBasePositionAndOrientation(green, [x + 0.06, y, 0.025], [0, 0, 0, 1])  # beside it on the table
+        assert not env._goal_holds(goal)
+    finally:
+        env.close()
