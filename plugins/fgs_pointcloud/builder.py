@@ -451,7 +451,12 @@ class PointCloudRepresentation:
                 tv = view_scores.get(int(s))
                 if tv is None:  # seen by no view well enough: fall back to the summed votes
                     tv = vvotes[members].sum(axis=0)
+                    voted = float(tv.sum()) / max(float(cnt[members].sum()), 1.0)
+                else:
+                    voted = float(tv.sum())  # the views' mean share of the points that carry a label
                 total = float(tv.sum())
+                if total > 0 and voted < self.options.min_label_share:
+                    total = 0.0  # mostly outside every mask: a fringe of flying pixels, not the labelled object
                 if total > 0:
                     order = np.argsort(-tv)
                     label = vocabulary[int(order[0])]

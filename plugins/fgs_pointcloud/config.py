@@ -27,6 +27,7 @@ class PointCloudConfig:
     feature_temperature: float = positive(0.05)  # softmax temperature from feature similarity to votes
     min_feature_score: float = in_range(0.0, 0.0, 1.0)     # pixels whose best similarity is lower do not vote
     keep_unlabelled: bool = True       # keep clusters no detection saw (labelled object_<k>, each its own)
+    min_label_share: float = in_range(0.1, 0.0, 1.0)  # a cluster is named only when at least this share of its points carry a label (the views' mean); else unlabelled: a fringe of flying pixels at a mask's edge
     min_view_points: int = non_negative(15)          # points a view must see of a cluster to vote on its label
     estimate_supports: bool = True     # container floors and flat tops
     container_min_wall: float = non_negative(0.012)  # least rim height above the floor for a container
