@@ -39,6 +39,23 @@ __all__ = [
 ]
 
 
+def _evaluate(what: str, fn, relation: Relation, cand: CandidateGeometry, ctx: EnergyContext,
+              overrides: Mapping[str, Any] | None) -> np.ndarray:
+    """One of a relation kind's per-candidate functions (``what``: "energy", "preference") on
+    ``cand``, checked to be (K,), with NaN and infinity (a kind's function that failed on a
+    degenerate candidate) as 1000 m."""
+    params = resolve_params(relation, overrides)
+    ref = ctx.scene.object(relation.reference) if relation.reference else None
+    if relation_kind(relation.kind).needs_reference and ref is None:
+        raise ConfigError(f"relation {relation.kind!r} on {relation.subject!r} needs a reference object")
+    if len(cand) == 0:
+        return np.zeros(0)
+    e = np.asarray(fn(cand, ref, params, ctx), dtype=float)
+    if e.shape != (len(cand),):
+        raise ValueError(f"relation kind {relation.kind!r}: its {what} returned shape {e.shape}, expected ({len(cand)},)")
+    return np.nan_to_num(e, nan=1e3, posinf=1e3)
+
+
 def relation_energy(
     relation: Relation,
     cand: CandidateGeometry,
@@ -47,17 +64,7 @@ def relation_energy(
 ) -> np.ndarray:
     """E_k (K,) of one relation for the candidates ``cand`` (unweighted); NaN and infinity
     (a kind's energy that failed on a degenerate candidate) become 1000 m."""
-    spec = relation_kind(relation.kind)
-    params = resolve_params(relation, overrides)
-    ref = ctx.scene.object(relation.reference) if relation.reference else None
-    if spec.needs_reference and ref is None:
-        raise ConfigError(f"relation {relation.kind!r} on {relation.subject!r} needs a reference object")
-    if len(cand) == 0:
-        return np.zeros(0)
-    e = np.asarray(spec.energy(cand, ref, params, ctx), dtype=float)
-    if e.shape != (len(cand),):
-        raise ValueError(f"relation kind {relation.kind!r}: its energy returned shape {e.shape}, expected ({len(cand)},)")
-    return np.nan_to_num(e, nan=1e3, posinf=1e3)
+    return _evaluate("energy", relation_kind(relation.kind).energy, relation, cand, ctx, overrides)
 
 
 def relation_preference(
@@ -71,11 +78,4 @@ def relation_preference(
     spec = relation_kind(relation.kind)
     if spec.preference is None:
         return None
-    params = resolve_params(relation, overrides)
-    ref = ctx.scene.object(relation.reference) if relation.reference else None
-    if len(cand) == 0:
-        return np.zeros(0)
-    e = np.asarray(spec.preference(cand, ref, params, ctx), dtype=float)
-    if e.shape != (len(cand),):
-        raise ValueError(f"relation kind {relation.kind!r}: its preference returned shape {e.shape}, expected ({len(cand)},)")
-    return np.nan_to_num(e, nan=1e3, posinf=1e3)
+    return _evaluate("preference", spec.preference, relation, cand, ctx, overrides)
