@@ -96,3 +96,8 @@ def test_the_simulator_finds_the_banana_resting_on_the_top(episode):
     local = _in_box_frame(episode, episode["outcome_details"]["final_poses"]["banana"]["position"])
     assert np.all(np.abs(local[:2]) <= BOX_SIZE[:2] / 2), local
     assert abs(local[2] - (BOX_SIZE[2] / 2 + BANANA_HALF_HEIGHT)) < 0.006, local  # resting on the top face
+
+
+def test_the_episode_records_the_table_it_measured(episode):
+    table = episode["scene"]["table"]  # env=sim: the table runs on under the whole workspace the cameras see
+    assert table["measured"] and table["area_m2"] > 0.2 and len(table["polygon"]) >= 3

@@ -63,7 +63,7 @@ def describe_failure(counts: dict, room: dict | None = None, relation: str | Non
         cm2 = lambda m2: f"{m2 * 1e4:.0f} cm2"  # noqa: E731
         msg += (f"; {where} covers {cm2(room['region_m2'])} of the table (cells of {room['cell_m'] * 100:g} cm, "
                 f"{room['yaws']} yaws, {room['clearance_m'] * 100:g} cm clearance): {cm2(room['free_m2'])} free, "
-                f"{cm2(room['outside_workspace_m2'])} outside the workspace, {cm2(room['occupied_m2'])} taken")
+                f"{cm2(room['outside_workspace_m2'])} outside the workspace or off the table, {cm2(room['occupied_m2'])} taken")
         if room["occupied_by"]:
             msg += " by " + ", ".join(f"{k} ({cm2(v)})" for k, v in room["occupied_by"].items())
         if room["free_m2"] <= 0:

@@ -31,6 +31,7 @@ from fgs_core.app.names_file import apply_edits, apply_names, read_names_file
 from fgs_core.errors import ConfigError, DetectionError, FgsError, GroundingError
 from fgs_core.geometry.alignment import align_cameras, align_to_robot
 from fgs_core.geometry.extrinsics import level_cameras_on_table
+from fgs_core.geometry.table_extent import table_extent
 from fgs_core.interfaces import (
     ChecksEnv,
     Closeable,
@@ -350,7 +351,7 @@ class Episode:
             scene = c.representation.build(obs, feats)
             st["result"] = scene
             self.context["scene"] = self.scene = scene
-        self.result.scene = scene.to_json()
+        self.result.scene = {**scene.to_json(), "table": table_extent(scene).to_json()}  # the outline table placements rest on
         return True
 
     def _grounding(self) -> bool:

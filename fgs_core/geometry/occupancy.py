@@ -158,7 +158,7 @@ def room_report(occ: OccupancyMap, in_region: np.ndarray) -> dict:
     the region at a yaw: the relation holds there, ignoring the other objects).
 
     A cell counts once, in the first of: ``free`` (some yaw fits), ``outside_workspace`` (no
-    yaw keeps the footprint inside the limits), ``occupied`` (every yaw that stays inside
+    yaw keeps the footprint inside the limits: the workspace and the table's outline), ``occupied`` (every yaw that stays inside
     meets an obstacle; ``occupied_by`` names them with their share, the obstacle that blocks
     the most yaws of the cell). Areas in m^2."""
     in_region = np.asarray(in_region, dtype=bool)
