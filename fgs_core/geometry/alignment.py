@@ -193,15 +193,9 @@ def align_cameras(
             continue
         xi = x[i]
         rec.update(shift_xy_m=[float(xi[0]), float(xi[1])], yaw_deg=math.degrees(float(xi[2])), pairs=stats[i][0], rmse_m=stats[i][1])
-        if last[i] > tolerance_m:
-            rec["reason"] = f"did not converge (last step {1000 * last[i]:.1f} mm after {rounds} rounds)"
+        if not _accepted(rec, xi, last[i], rounds, tolerance_m, max_shift_m, max_yaw_deg):
             continue
-        refused = _refused(rec, xi, max_shift_m, max_yaw_deg)
-        if refused:
-            rec["reason"] = refused
-            continue
-        T = np.asarray(frames[i].camera.T_world_cam, dtype=float)
-        frames[i] = dataclasses.replace(frames[i], camera=dataclasses.replace(frames[i].camera, T_world_cam=_correction(xi, pivot) @ T))
+        frames[i] = _corrected(frames[i], xi, pivot)
         rec["applied"] = True
     return dataclasses.replace(obs, frames=tuple(frames)), records
 
@@ -250,12 +244,25 @@ def _compose(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
     return np.array([c * x[0] - s * x[1] + dx[0], s * x[0] + c * x[1] + dx[1], x[2] + dx[2]])
 
 
-def _refused(rec: dict[str, Any], x: np.ndarray, max_shift_m: float, max_yaw_deg: float) -> str | None:
+def _accepted(rec: dict[str, Any], x: np.ndarray, last_step_m: float, rounds: int, tolerance_m: float,
+              max_shift_m: float, max_yaw_deg: float) -> bool:
+    """Whether a view's correction ``x`` (dx, dy, yaw) may be applied: it converged (its last
+    step within ``tolerance_m``) and stays within the bounds; else ``rec["reason"]`` says why."""
+    if last_step_m > tolerance_m:
+        rec["reason"] = f"did not converge (last step {1000 * last_step_m:.1f} mm after {rounds} rounds)"
+        return False
     shift = float(np.hypot(x[0], x[1]))
     if shift > max_shift_m or abs(rec["yaw_deg"]) > max_yaw_deg:
-        return (f"correction of {100 * shift:.1f} cm and {rec['yaw_deg']:.2f} deg exceeds "
-                f"max_shift_m={max_shift_m} or max_yaw_deg={max_yaw_deg}")
-    return None
+        rec["reason"] = (f"correction of {100 * shift:.1f} cm and {rec['yaw_deg']:.2f} deg exceeds "
+                         f"max_shift_m={max_shift_m} or max_yaw_deg={max_yaw_deg}")
+        return False
+    return True
+
+
+def _corrected(frame, x: np.ndarray, pivot):
+    """``frame`` with its camera moved by the correction ``x`` about ``pivot``."""
+    T = np.asarray(frame.camera.T_world_cam, dtype=float)
+    return dataclasses.replace(frame, camera=dataclasses.replace(frame.camera, T_world_cam=_correction(x, pivot) @ T))
 
 
 def align_to_robot(
@@ -331,15 +338,9 @@ def align_to_robot(
             rec["reason"] = f"fewer than {min_points} of the camera's points lie on the arm's surface"
             continue
         rec.update(shift_xy_m=[float(x[0]), float(x[1])], yaw_deg=math.degrees(float(x[2])), pairs=got[1], rmse_m=got[2])
-        if step_m > tolerance_m:
-            rec["reason"] = f"did not converge (last step {1000 * step_m:.1f} mm after {rounds} rounds)"
+        if not _accepted(rec, x, step_m, rounds, tolerance_m, max_shift_m, max_yaw_deg):
             continue
-        refused = _refused(rec, x, max_shift_m, max_yaw_deg)
-        if refused:
-            rec["reason"] = refused
-            continue
-        T = np.asarray(frame.camera.T_world_cam, dtype=float)
-        moved = dataclasses.replace(frame, camera=dataclasses.replace(frame.camera, T_world_cam=_correction(x, pivot) @ T))
+        moved = _corrected(frame, x, pivot)
         rec["seen_through"], judged = seen_through(moved, model, model_n)
         if rec["seen_through"] > max_seen_through:
             rec["reason"] = (f"sees through {100 * rec['seen_through']:.0f}% of the arm's surface facing it ({judged} points; "
