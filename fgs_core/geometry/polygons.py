@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["polygon_area", "convex_hull_2d", "pull_towards_centroid", "points_in_polygon"]
+__all__ = ["polygon_area", "convex_hull_2d", "pull_towards_centroid", "points_in_polygon", "share_within_hull"]
 
 
 def polygon_area(poly: np.ndarray) -> float:
@@ -83,3 +83,19 @@ def points_in_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
     rel = xy[:, None, :] - a[None, :, :]
     cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
     return np.all(cross >= -1e-12, axis=1)
+
+
+def share_within_hull(xy: np.ndarray, other_xy: np.ndarray, grow: float) -> float:
+    """Share of the points ``xy`` (N,2) within ``grow`` metres of the convex hull of ``other_xy``
+    (0 when either is too small for a hull)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    other_xy = np.asarray(other_xy, dtype=float).reshape(-1, 2)
+    if len(xy) == 0 or len(other_xy) < 3:
+        return 0.0
+    try:
+        eq = ConvexHull(other_xy).equations  # rows (nx, ny, c): n.p + c <= 0 inside, n unit
+    except QhullError:
+        return 0.0
+    return float(np.mean((xy @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= grow))

@@ -22,6 +22,7 @@ import numpy as np
 from fgs_core.app.detection import GEOMETRY_KEY
 from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
+from fgs_core.geometry.polygons import share_within_hull
 from fgs_core.geometry.support_plane import (
     SupportPlane,
     SupportPlaneError,
@@ -144,19 +145,6 @@ def _image_voxel_pairs(obs: Observation, inv: np.ndarray, view: np.ndarray, pix:
     return uk // M, uk % M, n_all, n_step
 
 
-def _share_inside(xy: np.ndarray, other_xy: np.ndarray, grow: float) -> float:
-    """Share of the points ``xy`` (N,2) within ``grow`` metres of the convex hull of ``other_xy``."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    if len(xy) == 0 or len(other_xy) < 3:
-        return 0.0
-    try:
-        eq = ConvexHull(other_xy).equations  # rows (nx, ny, c): n.p + c <= 0 inside, n unit
-    except QhullError:
-        return 0.0
-    return float(np.mean((xy @ eq[:, :2].T + eq[:, 2]).max(axis=1) <= grow))
-
-
 def merge_named_fragments(
     instances: Sequence[ObjectInstance], labels: Sequence[tuple[str, float]], share: float = 0.5, grow: float = 0.01
 ) -> tuple[list[ObjectInstance], list[tuple[str, float]]]:
@@ -176,7 +164,7 @@ def merge_named_fragments(
                 if labs[i][0] != labs[j][0] or labs[i][0].startswith(UNNAMED_PREFIX):
                     continue
                 a, b = (out[i], out[j]) if len(out[i].points) <= len(out[j].points) else (out[j], out[i])
-                if _share_inside(np.asarray(a.points)[:, :2], np.asarray(b.points)[:, :2], grow) < share:
+                if share_within_hull(np.asarray(a.points)[:, :2], np.asarray(b.points)[:, :2], grow) < share:
                     continue
                 masks = tuple(
                     None if ma is None and mb is None else (ma if mb is None else mb if ma is None else ma | mb)
@@ -655,7 +643,7 @@ class GeometricDetector:
         for q in np.flatnonzero(~close & ~apart & (n_concave < self.cfg.concave_share * n_pairs)):
             small, big = (pa[q], pb[q]) if sizes[pa[q]] <= sizes[pb[q]] else (pb[q], pa[q])
             xy_small = centres[dense == small, :2]
-            stacked[q] = _share_inside(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
+            stacked[q] = share_within_hull(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
         join = close | stacked
         merged = _components(K, pa[join], pb[join])
         merged = self._join_fragments(merged, dense, centres, mean, cnt, np.concatenate([np.stack([pa[apart], pb[apart]], 1), step_apart]) if cues is not None else None)
@@ -689,7 +677,7 @@ class GeometricDetector:
         voxels of the hull) and its top is not above ``big``'s: a part of a container."""
         if top[small] > top[big] + self.cfg.voxel_size:
             return False
-        return _share_inside(centres[dense == small, :2], centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
+        return share_within_hull(centres[dense == small, :2], centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
 
     def _join_fragments(
         self, merged: np.ndarray, dense: np.ndarray, centres: np.ndarray, mean: np.ndarray, cnt: np.ndarray, apart: np.ndarray | None = None

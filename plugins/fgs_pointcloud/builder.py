@@ -205,6 +205,37 @@ def _view_label_scores(pseg: np.ndarray, pview: np.ndarray, votes: np.ndarray, m
     return out
 
 
+def _merge_within_footprint(records: list, centers: np.ndarray, share: float) -> list:
+    """Pieces of one object that the segmentation left apart join: a record (label, x, y, voxel
+    indices, scores) of the same named label as a larger one, lying within its footprint
+    (``share`` of its voxels within 1 cm of the larger's x,y hull) and not above its top (a
+    tray's bed that rose above the table margin apart from its rim, a box's inside apart from
+    its walls). The rule of the detectors' ``merge_named_fragments``; two objects of one label
+    side by side stay two, and unnamed clusters never join."""
+    from fgs_core.geometry.polygons import share_within_hull
+
+    if share <= 0 or len(records) < 2:
+        return records
+    out = list(records)
+    order = sorted(range(len(out)), key=lambda i: len(out[i][3]))
+    gone: set[int] = set()
+    for i in order:
+        label, _, _, mine, _ = out[i]
+        if label == UNKNOWN or is_unnamed(label):
+            continue
+        for j in sorted(range(len(out)), key=lambda k: -len(out[k][3])):
+            if j == i or j in gone or out[j][0] != label or len(out[j][3]) <= len(mine):
+                continue
+            big = out[j][3]
+            if centers[mine, 2].max() <= centers[big, 2].max() + 0.01 and share_within_hull(centers[mine, :2], centers[big, :2], 0.01) >= share:
+                joined = np.concatenate([big, mine])
+                c = centers[joined].mean(axis=0)
+                out[j] = (label, float(c[0]), float(c[1]), joined, out[j][4])
+                gone.add(i)
+                break
+    return [r for k, r in enumerate(out) if k not in gone]
+
+
 @dataclass
 class _Fused:
     """Every frame's points fused: positions (N,3), colours, label votes (N,V), detection ids,
@@ -468,6 +499,7 @@ class PointCloudRepresentation:
                 c = vx[members].mean(axis=0)
                 records.append((label, float(c[0]), float(c[1]), members, scores))
             records = _give_unclaimed_labels(records, vocabulary)
+            records = _merge_within_footprint(records, vx, self.options.footprint_share)
             records.sort(key=lambda r: (r[0], r[1], r[2]))
             # unnamed objects get distinct labels (two pieces of one detection, clusters no detection saw)
             labels = distinct_unnamed([r[0] for r in records], [len(r[3]) for r in records], bare=UNKNOWN)
