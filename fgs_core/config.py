@@ -115,7 +115,7 @@ class SequenceSettings:
     (``fgs_core/app/sequence.py``, docs/sequences.md). Single-goal episodes never read it."""
 
     replan_threshold_m: float = non_negative(0.03)  # an object more than this (m) from its forecast after a step: the rest is ordered again
-    max_retries: int = non_negative(1)  # times a goal whose object ended away from its forecast is tried again
+    max_retries: int = non_negative(2)  # times a goal whose object ended away from its forecast is tried again
     lookahead: int = at_least(6, 1, what="candidates judged ahead")  # a step's best N feasible candidates (2 cm apart), each judged with the next step's best score (the sequence's); 1: the selector's alone
     buffer_gap_m: float = non_negative(0.06)  # least clearance (m) of a buffer spot from every reference and moved object of the plan
     compare_rebuild: bool = False  # after each step also rebuild the scene from the new observation (time and centroid gap recorded)
