@@ -1,0 +1,7 @@
+- env=sim
+- representation=pointcloud
+- experiment=clutter
+- task=multi_order_infeasible
+- trials=25
+- save_scene=False
+- save_images=False
