@@ -1,0 +1,6 @@
+- env=sim
+- experiment=auto
+- task=multi_clear_to_bin
+- trials=5
+- save_scene=False
+- save_images=False

@@ -1,0 +1,6 @@
+- env=sim
+- experiment=auto
+- task=multi_order_infeasible
+- trials=5
+- save_scene=False
+- save_images=False

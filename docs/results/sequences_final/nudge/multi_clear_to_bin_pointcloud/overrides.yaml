@@ -1,0 +1,7 @@
+- env=sim_nudge
+- representation=pointcloud
+- experiment=pointcloud
+- task=multi_clear_to_bin
+- trials=25
+- save_scene=False
+- save_images=False
