@@ -7,15 +7,17 @@ outline is measured from the scene itself, never taken from a simulator:
 1. the background's points (``Scene.background``: the point cloud's table voxels, the
    Gaussians' means) within ``band_m`` of ``scene.table_height`` and inside the workspace's
    x,y box are laid on a grid of ``cell_m`` cells;
-2. the cells under the objects standing on the table (their bottom within ``band_m`` of it)
-   are added: the table goes on under them, though no camera sees it there;
+2. the cells under the objects standing on the table (their lowest point within
+   ``2 * band_m`` + 1 cm of it) are added: the table goes on under them, though no camera
+   sees it there;
 3. a one-cell closing fills the gaps of a sparse sampling, and the 8-connected region with the
-   most cells seen (not under an object) is the table. A chair seat, a shelf or a second table at the same height beyond
-   a gap of a few centimetres is a region of its own and is left out;
+   most cells seen (not under an object) is the table. A chair seat, a shelf or a second
+   table at the same height beyond a gap of a few centimetres is a region of its own and is
+   left out;
 4. the outline is the convex hull of that region's points and its objects' footprints.
 
-When the cells seen of that region cover less than ``min_area_m2`` (a scene with no background, a table seen
-only in slivers), the table is the workspace's x,y rectangle, as before this was measured;
+When the cells seen of that region cover less than ``min_area_m2`` (a scene with no
+background, a table seen only in slivers), the table is the workspace's x,y rectangle;
 ``TableExtent.measured`` says which. What it cannot do: a table that is not convex (an L, a
 round table with a bite) is taken as its hull, and a surface at the table's height that
 touches its edge (a second table pushed against it) joins it.
