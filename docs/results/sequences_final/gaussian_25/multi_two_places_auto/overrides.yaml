@@ -1,6 +1,6 @@
 - env=sim
 - experiment=auto
-- task=multi_clear_to_bin
-- trials=5
+- task=multi_two_places
+- trials=25
 - save_scene=False
 - save_images=False

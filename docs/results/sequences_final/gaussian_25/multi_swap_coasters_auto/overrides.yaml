@@ -1,6 +1,6 @@
 - env=sim
 - experiment=auto
-- task=multi_block_stack
-- trials=5
+- task=multi_swap_coasters
+- trials=25
 - save_scene=False
 - save_images=False

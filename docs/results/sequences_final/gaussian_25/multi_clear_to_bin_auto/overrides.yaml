@@ -1,6 +1,6 @@
 - env=sim
 - experiment=auto
-- task=multi_swap_coasters
-- trials=5
+- task=multi_clear_to_bin
+- trials=25
 - save_scene=False
 - save_images=False

@@ -1,6 +1,6 @@
 - env=sim
 - experiment=auto
 - task=multi_order_infeasible
-- trials=5
+- trials=25
 - save_scene=False
 - save_images=False
