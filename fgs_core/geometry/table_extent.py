@@ -114,15 +114,15 @@ def _measure(scene: Scene, band_m: float, cell_m: float, min_area_m2: float) -> 
     ij = cell_of(xy)
     seen[ij[:, 0], ij[:, 1]] = True
     grid = seen.copy()
-    feet: list[np.ndarray] = []
+    feet: list[tuple[np.ndarray, np.ndarray]] = []  # (x,y points, their cells) of each standing object
     for o in scene.objects:
         q = np.asarray(o.points, dtype=float).reshape(-1, 3)
         if len(q) < 3 or abs(float(q[:, 2].min()) - th) > 2 * band_m + 0.01:
             continue  # not standing on the table (on another object, held)
         foot = q[np.all((q[:, :2] >= lo) & (q[:, :2] <= hi), axis=1), :2]
         if len(foot):
-            feet.append(foot)
             fij = cell_of(foot)
+            feet.append((foot, fij))
             grid[fij[:, 0], fij[:, 1]] = True
     grid = ndimage.binary_closing(grid, iterations=1) | grid
     lab, k = ndimage.label(grid, structure=np.ones((3, 3), bool))
@@ -134,8 +134,7 @@ def _measure(scene: Scene, band_m: float, cell_m: float, min_area_m2: float) -> 
     if sizes[table] * cell_m * cell_m < min_area_m2:
         return _fallback(scene, int(sizes[table]))
     pts = [xy[lab[ij[:, 0], ij[:, 1]] == table]]
-    for foot in feet:
-        fij = cell_of(foot)
+    for foot, fij in feet:
         if np.any(lab[fij[:, 0], fij[:, 1]] == table):
             pts.append(foot)
     allp = np.concatenate(pts)

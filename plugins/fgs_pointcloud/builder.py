@@ -35,6 +35,7 @@ import numpy as np
 
 from fgs_core.app.detection import distinct_unnamed, is_unnamed
 from fgs_core.config import component_options
+from fgs_core.geometry.polygons import share_within_hull
 from fgs_core.geometry.supports import estimate_supports
 from fgs_core.types import Bounds, FeatureMap, Observation, SceneObject
 from fgs_pointcloud.config import PointCloudConfig
@@ -212,8 +213,6 @@ def _merge_within_footprint(records: list, centers: np.ndarray, share: float) ->
     tray's bed that rose above the table margin apart from its rim, a box's inside apart from
     its walls). The rule of the detectors' ``merge_named_fragments``; two objects of one label
     side by side stay two, and unnamed clusters never join."""
-    from fgs_core.geometry.polygons import share_within_hull
-
     if share <= 0 or len(records) < 2:
         return records
     out = list(records)

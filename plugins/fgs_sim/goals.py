@@ -19,9 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgs_core.errors import ConfigError
-from fgs_core.relations import FinalState, relation_kind
 from fgs_core.types import Observation, Outcome
-from fgs_sim.judge import off_the_table
 
 __all__ = ["parse_goals", "GoalJudging"]
 
@@ -116,24 +114,9 @@ class GoalJudging:
         return self._region_of(goal["reference"], goal["region"])
 
     def _goal_holds(self, goal: Mapping[str, Any], name: str | None = None) -> bool:
-        name = name or goal["object"]
-        o = self._objects[name]
-        if off_the_table(self.object_pose(name)):
-            return False
-        reg = self._goal_region(goal)
-        ref = self._objects[goal["reference"]]
-        state = FinalState(
-            object_pose=self.object_pose(name),
-            object_hull=o.geom.hull,
-            reference_pose=reg["T_world_ref"] if reg is not None else self.object_pose(goal["reference"]),
-            reference_hull=ref.geom.hull,
-            region=None if reg is None else {k: v for k, v in reg.items() if k not in ("T_world_ref", "center_world")},
-            tolerances=dict(self.task.success),
-            table_height=0.0,
-            base_yaw=0.0,
-            cameras={c.name: c.T_world_cam for c in self._cameras},
-        )
-        return bool(relation_kind(goal["relation"]).holds(state, dict(goal["relation_params"])))
+        """The goal's relation on the true state (``SuccessJudging._relation_holds``)."""
+        return self._relation_holds(name or goal["object"], goal["reference"], self._goal_region(goal), goal["relation"],
+                                    goal["relation_params"])
 
     def evaluate_goals(self) -> Outcome:
         """Settle, then judge every goal (its own success test, its object stable over the

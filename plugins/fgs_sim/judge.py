@@ -173,26 +173,30 @@ class SuccessJudging:
         return out
 
     def _in_region(self, name: str, reg: dict | None) -> bool:
-        """The task relation's success test (its registered kind's ``holds``) on the true state
-        of object ``name``; never for an object that fell off the table (``off_the_table``)."""
-        o = self._objects[name]
+        """The task relation's success test on the true state of object ``name``
+        (``_relation_holds``)."""
+        return self._relation_holds(name, self.task.reference, reg, self.task.relation, self.task.relation_params)
+
+    def _relation_holds(self, name: str, reference: str, reg: dict | None, relation: str, params: Mapping[str, Any]) -> bool:
+        """Whether ``relation`` (its registered kind's ``holds``, with ``params``) holds between
+        object ``name`` and ``reference`` in their true state, against the target region ``reg``
+        (``_region_of``; None for a kind judged by footprints); never for an object that fell off
+        the table (``off_the_table``)."""
         T_obj = self.object_pose(name)
         if off_the_table(T_obj):
             return False
-        ref = self._objects[self.task.reference]
-        T_ref = reg["T_world_ref"] if reg is not None else self.object_pose(self.task.reference)
         state = FinalState(
             object_pose=T_obj,
-            object_hull=o.geom.hull,
-            reference_pose=T_ref,
-            reference_hull=ref.geom.hull,
+            object_hull=self._objects[name].geom.hull,
+            reference_pose=reg["T_world_ref"] if reg is not None else self.object_pose(reference),
+            reference_hull=self._objects[reference].geom.hull,
             region=None if reg is None else {k: v for k, v in reg.items() if k not in ("T_world_ref", "center_world")},
             tolerances=dict(self.task.success),
             table_height=0.0,  # the table top is the world's z = 0
             base_yaw=0.0,
             cameras={c.name: c.T_world_cam for c in self._cameras},
         )
-        return bool(relation_kind(self.task.relation).holds(state, dict(self.task.relation_params)))
+        return bool(relation_kind(relation).holds(state, dict(params)))
 
     def _settle_and_measure(self, name: str) -> dict:
         """Free settling, then the stability window; returns the measurements of the success test."""
