@@ -15,6 +15,8 @@ from typing import Sequence
 import numpy as np
 
 from fgs_core.errors import ConfigError
+from fgs_core.geometry.polygons import points_in_polygon
+from fgs_core.geometry.table_extent import table_extent
 from fgs_core.types import Bounds, CameraInfo, Rendering, Scene, SceneObject, SupportSurface
 
 __all__ = ["PointCloudScene", "transform_support", "splat", "apply_rigid", "project"]
@@ -244,7 +246,8 @@ class PointCloudScene(Scene):
 
         Points are drawn as disks of radius ``splat_scale * voxel_size`` (so the surface has no
         holes); where no point lands and ``fill_table`` is set, the table plane (z =
-        table_height, inside the workspace's xy bounds) is drawn in the table's colour.
+        table_height, inside the table's measured outline, ``fgs_core.geometry.table_extent``) is
+        drawn in the table's colour.
         ``instance`` indexes ``object_ids`` (the objects, in scene order); -1 is background.
         """
         rgb, depth, inst = splat(self.points, self.colors, self.point_object, camera, splat_scale * self.voxel_size)
@@ -277,6 +280,7 @@ class PointCloudScene(Scene):
         hit = np.isfinite(s) & (s > 0)
         lo, hi = np.asarray(self.workspace.lower), np.asarray(self.workspace.upper)
         hit &= np.all((xy >= lo[:2]) & (xy <= hi[:2]), axis=1)
+        hit[hit] = points_in_polygon(xy[hit], table_extent(self).polygon)  # not past a finite table's edge
         depth[vv[hit], uu[hit]] = s[hit]
         rgb[vv[hit], uu[hit]] = color
 
