@@ -64,8 +64,11 @@ class GeometricDetectorConfig:
       noisy-coloured object whose voxels all mix colours) form pieces of their own by geometry
       (at least ``min_object_voxels``).
 
-    Instances smaller than ``min_object_voxels``, and those with at least ``fixture_voxels`` voxels within ``boundary_margin`` of the workspace's sides or top
-    (a robot mount, a wall, the arm: they continue outside it) are dropped. Each instance is
+    Instances smaller than ``min_object_voxels`` are dropped, and so are fixtures (the arm, its
+    mount, a wall): instances with at least ``fixture_voxels`` voxels within ``boundary_margin``
+    of the workspace's top, or of its sides when they go on at least ``fixture_reach`` past them
+    (``fgs_core.geometry.workspace_edge``; an object at the table's edge, where the workspace
+    ends too, stays). Each instance is
     projected into every view as a mask; pixels without depth next to it are filled
     (``fill_px``, scaled with the image size); masks under ``min_mask_px`` pixels (at 320x240,
     scaled too) are left out. ``edge_jump`` drops flying pixels (relative depth jump).
@@ -99,6 +102,7 @@ class GeometricDetectorConfig:
     min_object_voxels: int = positive(25)
     boundary_margin: float = non_negative(0.01)
     fixture_voxels: int = positive(5)
+    fixture_reach: float = non_negative(0.1)
     fill_px: int = non_negative(2)
     min_mask_px: int = non_negative(20)
     min_label_score: float = in_range(0.3, 0.0, 1.0)
@@ -219,8 +223,9 @@ class SamAutoConfig:
     a can stacked on a tin stands above the tin's heights), or when their points' centroids are within ``association_distance``; best pairs
     first (the most mutual overlap: one object's two views join before an object and the tray
     it lies in), never two masks of one frame in one instance. Instances with at least
-    ``fixture_points`` points within ``boundary_margin`` of the workspace's sides or top are
-    dropped (the arm, its mount, a wall: they continue outside it), as ``geometric`` drops them.
+    ``fixture_points`` points within ``boundary_margin`` of the workspace's top, or of its sides
+    when they go on at least ``fixture_reach`` past them, are dropped (the arm, its mount, a
+    wall), as ``geometric`` drops them.
 
     Names come from the labeller (``labeller=...``): the best label scoring at least
     ``min_label_score``; the rest are ``object_<k>`` with confidence ``unnamed_confidence``.
@@ -254,6 +259,7 @@ class SamAutoConfig:
     association_distance: float = non_negative(0.03)
     boundary_margin: float = non_negative(0.01)
     fixture_points: int = non_negative(5)
+    fixture_reach: float = non_negative(0.1)
     min_label_score: float = in_range(0.3, 0.0, 1.0)
     unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
     seed: int = non_negative(0)

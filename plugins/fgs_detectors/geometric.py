@@ -23,6 +23,7 @@ from fgs_core.app.detection import GEOMETRY_KEY
 from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.geometry.polygons import share_within_hull
+from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.geometry.support_plane import (
     SupportPlane,
     SupportPlaneError,
@@ -315,6 +316,8 @@ class GeometricDetector:
         t0 = time.perf_counter()
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
         P, C, view, pix, eyes = [], [], [], [], []
+        ring = []  # points just outside the workspace's sides: where a fixture continues
+        pad = self.cfg.fixture_reach + 2.0 * self.cfg.voxel_size
         unknown = []  # per frame: pixels without a usable depth (missing or flying)
         for fi, frame in enumerate(obs.frames):
             depth = np.asarray(frame.depth)
@@ -322,6 +325,7 @@ class GeometricDetector:
             pts, px = backproject(depth, frame.camera, keep)
             check_scene_below_camera(pts, np.asarray(frame.camera.T_world_cam, float)[:3, 3], frame.camera.name)
             inside = np.all((pts >= lo) & (pts <= hi), axis=1)
+            ring.append(pts[beyond_sides(pts, lo, hi, pad)])
             pts, px = pts[inside], px[inside]
             rgb = np.asarray(frame.rgb).reshape(-1, 3)[px].astype(np.float32) / 255.0
             P.append(pts)
@@ -359,6 +363,8 @@ class GeometricDetector:
         not_table = band & (dist > max(self.cfg.table_color_distance, 3.0 * table_spread))
         fg = np.flatnonzero(fg | not_table)
         band = np.flatnonzero(band & ~not_table)
+        ring = np.concatenate(ring) if ring else np.zeros((0, 3))
+        ring = ring[(ring - centre) @ normal > margin]  # off the table (a bigger table goes on past the sides)
         t_table = time.perf_counter()
 
         point_inst = np.full(len(P), -1, dtype=np.int64)
@@ -380,7 +386,7 @@ class GeometricDetector:
                     "image_pairs": _image_voxel_pairs(obs, inv, VIEW[fg], PIX[fg], M, self.cfg.depth_step),
                 }
             vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
-            vlabel = self._drop(vlabel, centres, lo, hi)
+            vlabel = self._drop(vlabel, centres, lo, hi, ring)
             point_inst[fg] = vlabel[inv]
             self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
         t_seg = time.perf_counter()
@@ -729,17 +735,27 @@ class GeometricDetector:
         joined = _components(K, a[same], b[same])
         return joined[merged]
 
-    def _drop(self, label: np.ndarray, centres: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Drop instances that are too small or that run into the workspace's sides or top."""
+    def _drop(self, label: np.ndarray, centres: np.ndarray, lo: np.ndarray, hi: np.ndarray, ring: np.ndarray | None = None) -> np.ndarray:
+        """Drop instances that are too small, that run into the workspace's top (the arm), or
+        that run into its sides and go on past them by ``fixture_reach`` (``ring``: the points
+        just outside the sides, off the table; ``fgs_core.geometry.workspace_edge``). An object
+        standing at the edge, where the workspace ends with the table, stays."""
         out = label.copy()
         bm = self.cfg.boundary_margin
-        at_edge = (
-            (centres[:, 0] < lo[0] + bm) | (centres[:, 0] > hi[0] - bm) | (centres[:, 1] < lo[1] + bm) | (centres[:, 1] > hi[1] - bm) | (centres[:, 2] > hi[2] - bm)
-        )
+        at_side = (centres[:, 0] < lo[0] + bm) | (centres[:, 0] > hi[0] - bm) | (centres[:, 1] < lo[1] + bm) | (centres[:, 1] > hi[1] - bm)
+        at_top = centres[:, 2] > hi[2] - bm
+        cut: list[int] = []
         for k in np.unique(label[label >= 0]):
             sel = label == k
-            if sel.sum() < self.cfg.min_object_voxels or int(np.count_nonzero(at_edge & sel)) >= self.cfg.fixture_voxels:
+            if sel.sum() < self.cfg.min_object_voxels or int(np.count_nonzero(at_top & sel)) >= self.cfg.fixture_voxels:
                 out[sel] = -1
+            elif int(np.count_nonzero(at_side & sel)) >= self.cfg.fixture_voxels:
+                cut.append(int(k))
+        if cut:
+            reach = reach_past_sides([centres[(label == k) & at_side] for k in cut], np.zeros((0, 3)) if ring is None else ring, lo, hi, self.cfg.voxel_size)
+            for k, r in zip(cut, reach):
+                if r >= self.cfg.fixture_reach:
+                    out[label == k] = -1
         return out
 
     def _claim_base(self, P, F, band, point_inst, centres, vlabel, vmean) -> None:

@@ -38,6 +38,7 @@ import numpy as np
 from fgs_core.config import component_options
 from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.geometry.points import backproject, depth_edge_mask
+from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.models import resolve_model_dir
 from fgs_core.types import ObjectInstance, Observation
 from fgs_core.validation import validate_observation
@@ -396,12 +397,18 @@ class SamAutoDetector:
             pts = np.concatenate([items_pts[it] for it in members])
             cols = np.concatenate([items_col[it] for it in members])
             built.append((masks, pts, cols))
+        # fixtures: what runs into the workspace's top (the arm), or into its sides and goes on
+        # past them (its mount, a wall), as detector=geometric drops them
         bm = cfg.boundary_margin
-        built = [
-            b for b in built
-            if int(np.count_nonzero(np.any(b[1][:, :2] < lo[:2] + bm, axis=1) | np.any(b[1][:, :2] > hi[:2] - bm, axis=1)
-                                    | (b[1][:, 2] > hi[2] - bm))) < cfg.fixture_points
-        ]
+        voxel = self._plane.cfg.voxel_size
+        ring = P_all[beyond_sides(P_all, lo, hi, cfg.fixture_reach + 2.0 * voxel)]
+        ring = ring[(ring - centre) @ normal > margin]
+        at_top = [int(np.count_nonzero(b[1][:, 2] > hi[2] - bm)) >= cfg.fixture_points for b in built]
+        sides = [b[1][np.any(b[1][:, :2] < lo[:2] + bm, axis=1) | np.any(b[1][:, :2] > hi[:2] - bm, axis=1)] for b in built]
+        cut = [len(s_) >= cfg.fixture_points for s_ in sides]
+        past = np.zeros(len(built), bool)
+        past[np.flatnonzero(cut)] = reach_past_sides([s_ for s_, c in zip(sides, cut) if c], ring, lo, hi, voxel) >= cfg.fixture_reach
+        built = [b for b, top, gone in zip(built, at_top, past) if not top and not gone]
         # deterministic order: by x, then y of the instance's centroid (as detector=geometric)
         built.sort(key=lambda b: (round(float(b[1][:, 0].mean()), 4), round(float(b[1][:, 1].mean()), 4)))
         instances = [ObjectInstance(id=k, masks=tuple(m), points=p, colors=c) for k, (m, p, c) in enumerate(built)]

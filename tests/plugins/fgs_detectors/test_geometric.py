@@ -113,11 +113,24 @@ def test_a_centimetre_of_calibration_error_in_one_view():
 
 
 def test_a_fixture_at_the_workspace_edge_is_not_an_object():
-    # a tall post crossing the workspace's far side (a robot mount, a wall) touching the bowl
-    shapes = default_shapes() + [Shape("box", "post", (0.9, 0.1, 0.15), (0.1, 0.1, 0.3), (0.5, 0.5, 0.5))]
+    # a tall post crossing the workspace's near side (x 0.15) and going on 15 cm past it (a
+    # robot mount, a wall)
+    shapes = default_shapes() + [Shape("box", "post", (0.1, 0.25, 0.15), (0.2, 0.1, 0.3), (0.5, 0.5, 0.5))]
     obs, truth = make_observation(shapes, with_detections=False)
     seg = GeometricDetector().segment(obs)
     found = _match(seg, truth, 4)
+    assert found[3] == [] and all(len(found[i]) == 1 for i in range(3)), found
+
+
+def test_an_object_across_the_workspace_edge_is_kept():
+    # a mug-sized box standing across the near side (x 0.15), 4 cm of it outside: the workspace
+    # ends there, the object does not go on past it as a fixture would
+    shapes = default_shapes() + [Shape("box", "block", (0.16, -0.3, 0.04), (0.1, 0.08, 0.08), (0.9, 0.5, 0.1))]
+    obs, truth = make_observation(shapes, with_detections=False)
+    found = _match(GeometricDetector().segment(obs), truth, 4)
+    assert all(len(found[i]) == 1 for i in range(4)), found
+    # with a reach shorter than its overhang it is taken for a fixture, as before
+    found = _match(GeometricDetector(fixture_reach=0.02).segment(obs), truth, 4)
     assert found[3] == [] and all(len(found[i]) == 1 for i in range(3)), found
 
 
