@@ -23,7 +23,6 @@ from fgs_core.app.detection import GEOMETRY_KEY
 from fgs_core.errors import ConfigError, DetectionError
 from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.geometry.polygons import share_within_hull
-from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.geometry.support_plane import (
     SupportPlane,
     SupportPlaneError,
@@ -32,6 +31,7 @@ from fgs_core.geometry.support_plane import (
     choose_support_plane,
     outside_polygon,
 )
+from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 from fgs_detectors.config import GeometricDetectorConfig
