@@ -103,6 +103,9 @@ class GeometricDetectorConfig:
     boundary_margin: float = non_negative(0.01)
     fixture_voxels: int = positive(5)
     fixture_reach: float = non_negative(0.1)
+    height_split: bool = True
+    height_step: float = positive(0.015)
+    height_split_radius: float = positive(0.012)
     fill_px: int = non_negative(2)
     min_mask_px: int = non_negative(20)
     min_label_score: float = in_range(0.3, 0.0, 1.0)

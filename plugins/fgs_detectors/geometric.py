@@ -35,6 +35,7 @@ from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 from fgs_detectors.config import GeometricDetectorConfig
+from fgs_detectors.footprint_split import height_parts
 
 __all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "label_instances", "merge_named_fragments"]
 
@@ -386,6 +387,8 @@ class GeometricDetector:
                     "image_pairs": _image_voxel_pairs(obs, inv, VIEW[fg], PIX[fg], M, self.cfg.depth_step),
                 }
             vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
+            if self.cfg.height_split:
+                vlabel = self._split_heights(vlabel, P[fg], inv)
             vlabel = self._drop(vlabel, centres, lo, hi, ring)
             point_inst[fg] = vlabel[inv]
             self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
@@ -734,6 +737,30 @@ class GeometricDetector:
         same = np.ones(len(a), bool)
         joined = _components(K, a[same], b[same])
         return joined[merged]
+
+    def _split_heights(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray) -> np.ndarray:
+        """Each instance (``label`` per voxel; ``points`` the object points, ``inv`` their
+        voxel) split along the steps of its height map (``height_parts``, on the points):
+        objects side by side or stacked that colour left together. A voxel goes to the part
+        most of its points fall in."""
+        out = label.copy()
+        nxt = int(label.max()) + 1 if len(label) else 0
+        point_label = label[inv]
+        for k in np.unique(label[label >= 0]):
+            if np.count_nonzero(label == k) < 2 * self.cfg.min_object_voxels:
+                continue
+            sel = np.flatnonzero(point_label == k)
+            parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius)
+            if parts.max() == 0:
+                continue
+            vox, at = np.unique(inv[sel], return_inverse=True)
+            votes = np.zeros((len(vox), int(parts.max()) + 1))
+            np.add.at(votes, (at, parts), 1.0)
+            part_of_voxel = votes.argmax(axis=1)
+            for q in range(1, votes.shape[1]):
+                out[vox[part_of_voxel == q]] = nxt
+                nxt += 1
+        return out
 
     def _drop(self, label: np.ndarray, centres: np.ndarray, lo: np.ndarray, hi: np.ndarray, ring: np.ndarray | None = None) -> np.ndarray:
         """Drop instances that are too small, that run into the workspace's top (the arm), or

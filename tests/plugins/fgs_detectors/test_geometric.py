@@ -210,3 +210,18 @@ def test_pieces_given_one_name_merge_when_one_lies_within_the_other():
     # unnamed pieces stay apart whatever their shape
     out, _ = merge_named_fragments([box, wall], [("object_0", 0.5), ("object_0", 0.5)])
     assert len(out) == 2
+
+
+def test_two_objects_of_one_colour_and_different_heights_side_by_side_come_apart():
+    # a 9 cm and a 5.5 cm block of the same yellow, touching: colour cannot part them, the step
+    # between their tops does (height_split); without it they are one instance
+    yellow = (0.9, 0.8, 0.1)
+    shapes = default_shapes() + [
+        Shape("box", "tall", (0.32, 0.22, 0.045), (0.06, 0.06, 0.09), yellow),
+        Shape("box", "short", (0.38, 0.22, 0.0275), (0.06, 0.06, 0.055), yellow),
+    ]
+    obs, truth = make_observation(shapes, with_detections=False)
+    found = _match(GeometricDetector().segment(obs), truth, 5)
+    assert all(len(found[i]) == 1 for i in range(5)), found
+    merged = _match(GeometricDetector(height_split=False).segment(obs), truth, 5)
+    assert not all(len(merged[i]) == 1 for i in range(5)), merged

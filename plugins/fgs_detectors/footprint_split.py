@@ -1,0 +1,230 @@
+"""Split an instance along the steps of its height map: objects side by side or stacked that
+colour could not part (two yellow objects, a block on a book).
+
+Seen from above, one instance's points make a height map on a grid of ``cell`` metres (the
+highest point over each cell; gaps of a cell closed). Two objects of different heights that
+touch meet in a step: neighbouring cells whose tops differ by more than ``step`` metres. The
+cells are grouped into regions joined across no such step. A region is an object's top only
+when it is wide: a disc of ``min_radius`` metres fits inside it, its holes filled (a mug's
+rim around its unseen inside). Narrow regions (the steep
+edge of a lying can, a pan's handle, a tin's rim around the can on it) join the wide region
+they share most border with, and parts that meet mostly without a step are one. A gap in the map (a hole in the depth) is no step: a part with no
+step along its border joins the nearest part. One object can have steps too: a container's floor lies below
+its walls, so a lower region that lies within a higher one's footprint (its convex hull) is
+its inside and joins it. A region that stands on a lower one (a block on a book) and the
+lower one stay apart. Each point goes to the region of its cell: the split runs down through
+the column, so the object below keeps only what lies outside the top one's footprint.
+Numpy and scipy only; metres, world frame, z up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fgs_core.geometry.polygons import share_within_hull
+
+__all__ = ["height_parts", "waist_parts"]
+
+
+def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float, inside_share: float = 0.6, smooth_share: float = 0.3,
+                 min_step_cells: int = 5) -> np.ndarray:
+    """(N,) part index per (N,3) world point of one instance (0, 1, ...; all 0 when the height
+    map has no step between wide regions). See the module doc for ``cell``, ``step`` and
+    ``min_radius`` (metres); ``inside_share`` of a lower region's cells within a higher
+    region's hull make it that region's inside; two parts whose shared border is at least
+    ``smooth_share`` without a step are one, and a part with fewer than ``min_step_cells``
+    cell pairs of step along its border with the others joins the nearest."""
+    from scipy import ndimage
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(pts), np.int64)
+    if len(pts) < 50:
+        return out
+    lo = pts[:, :2].min(axis=0) - 2 * cell
+    ij = np.floor((pts[:, :2] - lo) / cell).astype(np.int64)
+    shape = tuple(int(v) for v in ij.max(axis=0) + 3)
+    top = np.full(shape, -np.inf)
+    np.maximum.at(top, (ij[:, 0], ij[:, 1]), pts[:, 2])
+    seen = np.isfinite(top)
+    # a gap of one cell closed, at the highest of its neighbours
+    grown = ndimage.grey_dilation(np.where(seen, top, -1e9), size=(3, 3))
+    closed = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
+    top = np.where(seen, top, np.where(closed, grown, -np.inf))
+    foot = closed
+    # regions: 4-neighbour cells joined where their tops differ by less than the step
+    idx = -np.ones(shape, np.int64)
+    idx[foot] = np.arange(int(foot.sum()))
+    a_list, b_list = [], []
+    for da, db in ((1, 0), (0, 1)):
+        A = idx[: shape[0] - da, : shape[1] - db]
+        B = idx[da:, db:]
+        tA = top[: shape[0] - da, : shape[1] - db]
+        tB = top[da:, db:]
+        with np.errstate(invalid="ignore"):
+            m = (A >= 0) & (B >= 0) & (np.abs(tA - tB) < step)
+        a_list.append(A[m])
+        b_list.append(B[m])
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = int(foot.sum())
+    a, b = np.concatenate(a_list), np.concatenate(b_list)
+    comp = connected_components(coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n)), directed=False)[1]
+    region = -np.ones(shape, np.int64)
+    region[foot] = comp
+    K = int(comp.max()) + 1
+    if K < 2:
+        return out
+    # wide regions: a disc of min_radius fits inside, holes filled (a mug's rim around its
+    # unseen inside is wide)
+    width = np.zeros(K)
+    for k in range(K):
+        cells = region == k
+        if cells.sum() < 4:
+            continue
+        width[k] = float(ndimage.distance_transform_edt(np.pad(ndimage.binary_fill_holes(cells), 1)).max()) * cell
+    wide = np.flatnonzero(width >= min_radius)
+    if len(wide) < 2:
+        return out
+    # narrow regions join the wide region they border most (grown out from the wide ones)
+    keep = np.isin(region, wide)
+    own_cells = {int(k): np.argwhere(region == k).astype(float) for k in wide}  # before the narrow ones join
+    _, (ii, jj) = ndimage.distance_transform_edt(~keep, return_indices=True)
+    region = np.where(foot, region[ii, jj], -1)
+    # parts that meet mostly without a step are one (two patches of a basket's floor joined by
+    # its walls once the narrow walls went to them)
+    parent = {int(k): int(k) for k in wide}
+
+    def root(k: int) -> int:
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    pairs: dict[tuple[int, int], list[int]] = {}
+    for da, db in ((1, 0), (0, 1)):
+        rA, rB = region[: shape[0] - da, : shape[1] - db], region[da:, db:]
+        tA, tB = top[: shape[0] - da, : shape[1] - db], top[da:, db:]
+        m = (rA >= 0) & (rB >= 0) & (rA != rB)
+        with np.errstate(invalid="ignore"):
+            smooth = np.abs(tA[m] - tB[m]) < step
+        for x, y, sm in zip(rA[m].tolist(), rB[m].tolist(), smooth.tolist()):
+            tally = pairs.setdefault((min(x, y), max(x, y)), [0, 0])
+            tally[0] += 1
+            tally[1] += int(sm)
+    for (x, y), (n_all, n_smooth) in pairs.items():
+        if n_smooth >= smooth_share * n_all and root(x) != root(y):
+            parent[root(x)] = root(y)
+    # a lower region within a higher one's footprint is its inside (a container's floor)
+    level = {int(k): float(np.median(top[region == k])) for k in wide}
+    for low in sorted(level, key=level.get):
+        for high in sorted(level, key=level.get, reverse=True):
+            if level[high] <= level[low] or root(high) == root(low):
+                continue
+            if share_within_hull(own_cells[low], own_cells[high], grow=1.0) >= inside_share:
+                parent[root(low)] = root(high)
+                break
+    # a part apart from the others only by a gap in the map (no step between them: a bowl
+    # that a hole in the depth cut in two) joins the nearest part
+    while True:
+        roots = sorted({root(int(k)) for k in wide})
+        if len(roots) < 2:
+            return out
+        steps = {r: 0 for r in roots}
+        for (x, y), (n_all, n_smooth) in pairs.items():
+            rx, ry = root(x), root(y)
+            if rx != ry:
+                steps[rx] += n_all - n_smooth
+                steps[ry] += n_all - n_smooth
+        lone = [r for r in roots if steps[r] < min_step_cells]
+        if not lone:
+            break
+        r = lone[0]
+        mine = np.isin(region, [k for k in wide if root(int(k)) == r])
+        others = (region >= 0) & ~mine
+        _, (ii, jj) = ndimage.distance_transform_edt(~others, return_indices=True)
+        near = np.argwhere(mine)
+        d = np.hypot(ii[mine] - near[:, 0], jj[mine] - near[:, 1])
+        q = int(np.argmin(d))
+        parent[r] = root(int(region[ii[mine][q], jj[mine][q]]))
+    index = {r: q for q, r in enumerate(roots)}
+    part_of_cell = np.vectorize(lambda k: index[root(int(k))] if k >= 0 else 0)(region)
+    return part_of_cell[ij[:, 0], ij[:, 1]].astype(np.int64)
+
+
+def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: float, min_cells: int = 20) -> np.ndarray:
+    """(N,) part index per (N,2) world x, y of one instance's points (0, 1, ...; all 0 when
+    its footprint has no waist): objects of one height side by side (two mugs, two cans).
+
+    Their footprint has a narrow neck between two wide parts, so the distance from each
+    footprint cell to its border has a peak inside each object and a low saddle at the neck.
+    A peak is an object of its own when it lies at least ``min_radius`` metres inside the
+    border and the saddle joining it to a higher peak is below ``saddle_ratio`` of its height.
+    A box, a bowl, a banana's ridge or a drill's handle has no such neck. Cells go to the peak
+    whose region, grown down from the peaks, reaches them first."""
+    from scipy import ndimage
+
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    out = np.zeros(len(xy), np.int64)
+    if len(xy) < min_cells:
+        return out
+    lo = xy.min(axis=0) - 2 * cell
+    ij = np.floor((xy - lo) / cell).astype(np.int64)
+    shape = tuple(int(v) for v in ij.max(axis=0) + 3)
+    grid = np.zeros(shape, bool)
+    grid[ij[:, 0], ij[:, 1]] = True
+    foot = ndimage.binary_fill_holes(ndimage.binary_closing(grid, structure=np.ones((3, 3), bool)) | grid)
+    dist = ndimage.distance_transform_edt(foot) * cell
+    if dist.max() < min_radius:
+        return out
+    # flood from the highest level down; when two regions meet at level t, the lower peak
+    # stays apart when it is wide and t is below saddle_ratio of its height
+    step = 0.25 * cell
+    levels = np.unique(np.round(dist[foot] / step) * step)[::-1]
+    region = np.zeros(shape, np.int64)
+    height: dict[int, float] = {}
+    parent: dict[int, int] = {}
+
+    def root(k: int) -> int:
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    nxt = 1
+    eight = np.ones((3, 3), bool)
+    for t in levels:
+        if t < 0.5 * cell:
+            break
+        comp, n = ndimage.label(foot & (dist >= t - 1e-9), structure=eight)
+        for c in range(1, n + 1):
+            cells = comp == c
+            roots = {root(int(k)) for k in np.unique(region[cells]) if k > 0}
+            if not roots:
+                parent[nxt], height[nxt] = nxt, float(t)
+                region[cells] = nxt
+                nxt += 1
+                continue
+            order = sorted(roots, key=lambda k: -height[k])
+            for k in order[1:]:
+                if not (height[k] >= min_radius and t < saddle_ratio * height[k]):
+                    parent[k] = order[0]
+            new = cells & (region == 0)
+            if new.any():
+                _, (ii, jj) = ndimage.distance_transform_edt(~(cells & (region > 0)), return_indices=True)
+                region[new] = region[ii[new], jj[new]]
+    rest = foot & (region == 0)
+    if rest.any():
+        _, (ii, jj) = ndimage.distance_transform_edt(region == 0, return_indices=True)
+        region[rest] = region[ii[rest], jj[rest]]
+    roots = np.zeros(nxt, np.int64)
+    for k in range(1, nxt):
+        roots[k] = root(k)
+    final = np.where(foot, roots[region], 0)
+    keep = [int(k) for k in np.unique(final[foot]) if np.count_nonzero(final == k) >= min_cells]
+    if len(keep) < 2:
+        return out
+    small = foot & ~np.isin(final, keep)
+    if small.any():
+        _, (ii, jj) = ndimage.distance_transform_edt(~(foot & np.isin(final, keep)), return_indices=True)
+        final[small] = final[ii[small], jj[small]]
+    index = {k: q for q, k in enumerate(sorted(keep))}
+    return np.array([index.get(int(k), 0) for k in final[ij[:, 0], ij[:, 1]]], np.int64)

@@ -1,0 +1,96 @@
+"""height_parts: an instance's height map split at its steps, on sampled surfaces of the
+objects that merge by colour (side by side, stacked) and of single objects that must stay
+whole (a hollow mug, an open box, a lying can, a bowl cut by a hole in the depth)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fgs_detectors.footprint_split import height_parts
+
+RNG = np.random.default_rng(0)
+CELL, STEP, RADIUS = 0.004, 0.015, 0.012
+
+
+def cylinder(c, r, h, z0=0.0, n=4000, hollow=False):
+    """Top (or rim and floor when ``hollow``) and side of an upright cylinder, 1 mm noise."""
+    a = RNG.random(n) * 2 * np.pi
+    q = np.sqrt(RNG.random(n)) * r
+    z = np.full(n, z0 + h)
+    if hollow:
+        z[q < r - 0.005] = z0 + 0.01
+    top = np.c_[c[0] + q * np.cos(a), c[1] + q * np.sin(a), z]
+    a2 = RNG.random(n) * 2 * np.pi
+    side = np.c_[c[0] + r * np.cos(a2), c[1] + r * np.sin(a2), z0 + RNG.random(n) * h]
+    return np.r_[top, side] + RNG.normal(0, 0.001, (2 * n, 3))
+
+
+def box(c, s, z0=0.0, n=4000):
+    top = np.c_[c[0] + (RNG.random(n) - 0.5) * s[0], c[1] + (RNG.random(n) - 0.5) * s[1], np.full(n, z0 + s[2])]
+    side = np.c_[c[0] + (RNG.random(n) - 0.5) * s[0], np.full(n, c[1] - s[1] / 2), z0 + RNG.random(n) * s[2]]
+    return np.r_[top, side] + RNG.normal(0, 0.001, (2 * n, 3))
+
+
+def open_box(c, s, wall=0.01):
+    floor = box(c, (s[0], s[1], 0.0), n=6000)
+    walls = [box((c[0], c[1] + sgn * (s[1] - wall) / 2), (s[0], wall, s[2])) for sgn in (-1, 1)]
+    walls += [box((c[0] + sgn * (s[0] - wall) / 2, c[1]), (wall, s[1], s[2])) for sgn in (-1, 1)]
+    return np.concatenate([floor + [0, 0, 0.005], *walls])
+
+
+def lying_can(c, r, length, n=6000):
+    a = RNG.random(n) * np.pi
+    x = c[0] + (RNG.random(n) - 0.5) * length
+    return np.c_[x, c[1] + r * np.cos(a), r + r * np.sin(a)] + RNG.normal(0, 0.001, (n, 3))
+
+
+def parts(points):
+    return np.bincount(height_parts(points, CELL, STEP, RADIUS))
+
+
+@pytest.mark.parametrize(
+    "name, first, second",
+    [
+        ("a block beside a mug", cylinder((0, 0), 0.05, 0.095, hollow=True), box((0.0775, 0), (0.055, 0.055, 0.055))),
+        ("a block on a book", box((0, 0), (0.2, 0.15, 0.03)), box((0.02, 0.01), (0.055, 0.055, 0.055), z0=0.03)),
+        ("a can on a tin", cylinder((0, 0), 0.055, 0.048), cylinder((0, 0), 0.033, 0.12, z0=0.048)),
+    ],
+)
+def test_objects_of_different_heights_come_apart(name, first, second):
+    labels = height_parts(np.r_[first, second], CELL, STEP, RADIUS)
+    assert labels.max() == 1, name
+    a, b = labels[: len(first)], labels[len(first):]
+    # each object's top goes to one part, and the two parts differ (the split runs down a
+    # column: the top of the one below counts where the other does not cover it)
+    lo, hi = second[:, :2].min(axis=0) - 0.01, second[:, :2].max(axis=0) + 0.01
+    uncovered = ~np.all((first[:, :2] >= lo) & (first[:, :2] <= hi), axis=1)
+    top_a = a[(first[:, 2] > first[:, 2].max() - 0.004) & uncovered]
+    top_b = b[second[:, 2] > second[:, 2].max() - 0.004]
+    assert np.mean(top_a == np.bincount(top_a).argmax()) > 0.9 and np.mean(top_b == np.bincount(top_b).argmax()) > 0.9
+    assert np.bincount(top_a).argmax() != np.bincount(top_b).argmax()
+
+
+@pytest.mark.parametrize(
+    "name, points",
+    [
+        ("a hollow mug", cylinder((0, 0), 0.05, 0.095, hollow=True)),
+        ("an open box", open_box((0, 0), (0.3, 0.25, 0.07))),
+        ("a lying can", lying_can((0, 0), 0.033, 0.12)),
+        ("a box", box((0, 0), (0.16, 0.06, 0.2))),
+    ],
+)
+def test_one_object_stays_whole(name, points):
+    assert len(parts(points)) == 1, name
+
+
+def test_a_hole_in_the_depth_is_no_step():
+    # an open box whose middle a hole in the depth left unseen: two halves, no step between them
+    pts = open_box((0, 0), (0.3, 0.25, 0.07))
+    pts = pts[np.abs(pts[:, 0]) > 0.02]
+    assert len(parts(pts)) == 1
+
+
+def test_same_heights_side_by_side_are_not_split_by_it():
+    # what this cue cannot see: two equal mugs touching (no step between them)
+    assert len(parts(np.r_[cylinder((0, 0), 0.05, 0.095), cylinder((0.1, 0), 0.05, 0.095)])) == 1
