@@ -36,6 +36,17 @@ class GeometricDetectorConfig:
     and inside seen apart from one camera). So objects that touch come apart by colour and
     crease, but objects of one colour closer than ``fragment_gap`` come out as one.
 
+    ``height_split`` (on by default) then splits each instance where colour could not: along
+    the steps of its height map seen from above (``fgs_detectors.footprint_split.height_parts``:
+    neighbouring ``voxel_size`` cells whose tops differ by more than ``height_step``; parts need
+    a disc of ``height_split_radius`` inside them; a container's floor, and what a hole in the
+    depth cut off, stay with it): a block beside a taller mug of its colour, a block on a book,
+    a can on a wider tin. With ``waist_ratio`` > 0 each part is also split at a waist of its
+    footprint (``waist_parts``: two peaks of the distance to the footprint's border, each at
+    least ``waist_radius`` inside it, joined by a saddle below ``waist_ratio`` of the lower
+    peak): two mugs or cans of one height side by side. Both cut down through the column, so
+    they part objects beside or on each other, not one in front of the other at one height.
+
     ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
     cues beside colour, for touching, stacked and same-coloured objects (docs/perception.md):
 
@@ -106,6 +117,8 @@ class GeometricDetectorConfig:
     height_split: bool = True
     height_step: float = positive(0.015)
     height_split_radius: float = positive(0.012)
+    waist_radius: float = positive(0.015)
+    waist_ratio: float = in_range(0.7, 0.0, 1.0)
     fill_px: int = non_negative(2)
     min_mask_px: int = non_negative(20)
     min_label_score: float = in_range(0.3, 0.0, 1.0)

@@ -151,7 +151,7 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     return part_of_cell[ij[:, 0], ij[:, 1]].astype(np.int64)
 
 
-def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: float, min_cells: int = 20) -> np.ndarray:
+def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: float, min_cells: int = 20, min_solidity: float = 0.8) -> np.ndarray:
     """(N,) part index per (N,2) world x, y of one instance's points (0, 1, ...; all 0 when
     its footprint has no waist): objects of one height side by side (two mugs, two cans).
 
@@ -160,7 +160,8 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
     A peak is an object of its own when it lies at least ``min_radius`` metres inside the
     border and the saddle joining it to a higher peak is below ``saddle_ratio`` of its height.
     A box, a bowl, a banana's ridge or a drill's handle has no such neck. Cells go to the peak
-    whose region, grown down from the peaks, reaches them first."""
+    whose region, grown down from the peaks, reaches them first; every part must fill at least
+    ``min_solidity`` of its convex hull, as one object's footprint does."""
     from scipy import ndimage
 
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
@@ -220,7 +221,9 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
         roots[k] = root(k)
     final = np.where(foot, roots[region], 0)
     keep = [int(k) for k in np.unique(final[foot]) if np.count_nonzero(final == k) >= min_cells]
-    if len(keep) < 2:
+    # each part must be compact, as an object's footprint is (a basket's floor seen in
+    # patches between its walls is not two objects)
+    if len(keep) < 2 or any(_solidity(final == k) < min_solidity for k in keep):
         return out
     small = foot & ~np.isin(final, keep)
     if small.any():
@@ -228,3 +231,17 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
         final[small] = final[ii[small], jj[small]]
     index = {k: q for q, k in enumerate(sorted(keep))}
     return np.array([index.get(int(k), 0) for k in final[ij[:, 0], ij[:, 1]]], np.int64)
+
+
+def _solidity(cells: np.ndarray) -> float:
+    """The share of its convex hull that a (H,W) bool footprint fills (cells as unit squares)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    ij = np.argwhere(cells).astype(float)
+    if len(ij) < 3:
+        return 1.0
+    corners = np.concatenate([ij + d for d in ((0, 0), (0, 1), (1, 0), (1, 1))])
+    try:
+        return float(len(ij) / ConvexHull(corners).volume)
+    except QhullError:
+        return 1.0

@@ -35,7 +35,7 @@ from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 from fgs_detectors.config import GeometricDetectorConfig
-from fgs_detectors.footprint_split import height_parts
+from fgs_detectors.footprint_split import height_parts, waist_parts
 
 __all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "label_instances", "merge_named_fragments"]
 
@@ -741,8 +741,9 @@ class GeometricDetector:
     def _split_heights(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray) -> np.ndarray:
         """Each instance (``label`` per voxel; ``points`` the object points, ``inv`` their
         voxel) split along the steps of its height map (``height_parts``, on the points):
-        objects side by side or stacked that colour left together. A voxel goes to the part
-        most of its points fall in."""
+        objects side by side or stacked that colour left together; and each part at a waist
+        of its footprint (``waist_parts``, when ``waist_ratio`` > 0): objects of one height side
+        by side. A voxel goes to the part most of its points fall in."""
         out = label.copy()
         nxt = int(label.max()) + 1 if len(label) else 0
         point_label = label[inv]
@@ -751,6 +752,11 @@ class GeometricDetector:
                 continue
             sel = np.flatnonzero(point_label == k)
             parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius)
+            if self.cfg.waist_ratio > 0:  # and each part at a waist of its footprint
+                for q in range(int(parts.max()) + 1):
+                    inq = np.flatnonzero(parts == q)
+                    sub = waist_parts(points[sel[inq], :2], self.cfg.voxel_size, self.cfg.waist_radius, self.cfg.waist_ratio)
+                    parts[inq[sub > 0]] = parts.max() + sub[sub > 0]
             if parts.max() == 0:
                 continue
             vox, at = np.unique(inv[sel], return_inverse=True)

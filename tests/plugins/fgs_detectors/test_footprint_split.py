@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_detectors.footprint_split import height_parts
+from fgs_detectors.footprint_split import height_parts, waist_parts
 
 RNG = np.random.default_rng(0)
 CELL, STEP, RADIUS = 0.004, 0.015, 0.012
@@ -94,3 +94,44 @@ def test_a_hole_in_the_depth_is_no_step():
 def test_same_heights_side_by_side_are_not_split_by_it():
     # what this cue cannot see: two equal mugs touching (no step between them)
     assert len(parts(np.r_[cylinder((0, 0), 0.05, 0.095), cylinder((0.1, 0), 0.05, 0.095)])) == 1
+
+
+def _disc(c, r, n=3000):
+    a = RNG.random(n) * 2 * np.pi
+    q = np.sqrt(RNG.random(n)) * r
+    return np.c_[c[0] + q * np.cos(a), c[1] + q * np.sin(a)]
+
+
+def _rect(c, s, n=3000):
+    return np.c_[c[0] + (RNG.random(n) - 0.5) * s[0], c[1] + (RNG.random(n) - 0.5) * s[1]]
+
+
+@pytest.mark.parametrize(
+    "name, first, second",
+    [
+        ("two mugs", _disc((0, 0), 0.05), _disc((0.1, 0), 0.05)),
+        ("two cans", _disc((0, 0), 0.033), _disc((0.066, 0), 0.033)),
+    ],
+)
+def test_a_waist_parts_objects_of_one_height(name, first, second):
+    labels = waist_parts(np.r_[first, second], CELL, 0.015, 0.7)
+    a, b = labels[: len(first)], labels[len(first):]
+    assert labels.max() == 1 and np.mean(a == a[0]) > 0.95 and np.mean(b == b[0]) > 0.95 and a[0] != b[0], name
+
+
+@pytest.mark.parametrize(
+    "name, xy",
+    [
+        ("a box", _rect((0, 0), (0.16, 0.06))),
+        ("a bowl", _disc((0, 0), 0.08)),
+        ("a drill's T", np.r_[_rect((0, 0), (0.18, 0.06)), _rect((0.05, 0.07), (0.04, 0.1))]),
+        ("an L", np.r_[_rect((0, 0), (0.2, 0.05)), _rect((0.075, 0.075), (0.05, 0.2))]),
+        ("a pan and its handle", np.r_[_disc((0, 0), 0.09), _rect((0.14, 0), (0.12, 0.025))]),
+        # a basket's floor seen in two patches between its walls: the parts are not compact
+        ("a basket seen in patches", np.r_[_rect((0, 0), (0.24, 0.012)), _rect((0, 0.2), (0.24, 0.012)),
+                                          _rect((-0.115, 0.1), (0.012, 0.2)), _rect((-0.06, 0.1), (0.08, 0.1)),
+                                          _rect((0.06, 0.1), (0.08, 0.1))]),
+    ],
+)
+def test_no_waist_in_one_object(name, xy):
+    assert waist_parts(xy, CELL, 0.015, 0.7).max() == 0, name
