@@ -31,6 +31,10 @@ class GeometricDetectorConfig:
     a printed box, a two-tone sponge); touching objects meet in a crease, where each surface
     turns towards the other: at least ``concave_share`` of the voxel pairs along the junction
     bend inwards (the normals' difference along the pair's direction below ``-concave_min``).
+    A piece of another colour that lies within the other's footprint and meets it without a
+    crease is part of it (a sponge's top layer, a label on a box's side), unless it stands on
+    it: it starts at the other's top and rises more than ``stack_height`` above it (a jar on a
+    tin; 0 turns the test off).
     Pieces of about one colour (``fragment_color_threshold``) whose footprints come within
     ``fragment_gap`` of each other join (a tray's walls when its bed is unseen, a bowl's outside
     and inside seen apart from one camera). So objects that touch come apart by colour and
@@ -114,6 +118,7 @@ class GeometricDetectorConfig:
     boundary_margin: float = non_negative(0.01)
     fixture_voxels: int = positive(5)
     fixture_reach: float = non_negative(0.1)
+    stack_height: float = non_negative(0.025)
     height_split: bool = True
     height_step: float = positive(0.015)
     height_split_radius: float = positive(0.012)

@@ -8,7 +8,8 @@ cells are grouped into regions joined across no such step. A region is an object
 when it is wide: a disc of ``min_radius`` metres fits inside it, its holes filled (a mug's
 rim around its unseen inside). Narrow regions (the steep
 edge of a lying can, a pan's handle, a tin's rim around the can on it) join the wide region
-they share most border with, and parts that meet mostly without a step are one. A gap in the map (a hole in the depth) is no step: a part with no
+they share most border with, and parts that meet mostly without a step, or whose tops lie
+within a step of each other, are one. A gap in the map (a hole in the depth) is no step: a part with no
 step along its border joins the nearest part. One object can have steps too: a container's floor lies below
 its walls, so a lower region that lies within a higher one's footprint (its convex hull) is
 its inside and joins it. A region that stands on a lower one (a block on a book) and the
@@ -51,6 +52,11 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     closed = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     top = np.where(seen, top, np.where(closed, grown, -np.inf))
     foot = closed
+    def smooth(da: int, db: int) -> np.ndarray:
+        """Whether each cell and its neighbour (da, db) on have no step between them."""
+        with np.errstate(invalid="ignore"):
+            return np.abs(top[: shape[0] - da, : shape[1] - db] - top[da:, db:]) < step
+
     # regions: 4-neighbour cells joined where their tops differ by less than the step
     idx = -np.ones(shape, np.int64)
     idx[foot] = np.arange(int(foot.sum()))
@@ -58,10 +64,7 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     for da, db in ((1, 0), (0, 1)):
         A = idx[: shape[0] - da, : shape[1] - db]
         B = idx[da:, db:]
-        tA = top[: shape[0] - da, : shape[1] - db]
-        tB = top[da:, db:]
-        with np.errstate(invalid="ignore"):
-            m = (A >= 0) & (B >= 0) & (np.abs(tA - tB) < step)
+        m = (A >= 0) & (B >= 0) & smooth(da, db)
         a_list.append(A[m])
         b_list.append(B[m])
     from scipy.sparse import coo_matrix
@@ -103,11 +106,8 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     pairs: dict[tuple[int, int], list[int]] = {}
     for da, db in ((1, 0), (0, 1)):
         rA, rB = region[: shape[0] - da, : shape[1] - db], region[da:, db:]
-        tA, tB = top[: shape[0] - da, : shape[1] - db], top[da:, db:]
         m = (rA >= 0) & (rB >= 0) & (rA != rB)
-        with np.errstate(invalid="ignore"):
-            smooth = np.abs(tA[m] - tB[m]) < step
-        for x, y, sm in zip(rA[m].tolist(), rB[m].tolist(), smooth.tolist()):
+        for x, y, sm in zip(rA[m].tolist(), rB[m].tolist(), smooth(da, db)[m].tolist()):
             tally = pairs.setdefault((min(x, y), max(x, y)), [0, 0])
             tally[0] += 1
             tally[1] += int(sm)
@@ -123,6 +123,27 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
             if share_within_hull(own_cells[low], own_cells[high], grow=1.0) >= inside_share:
                 parent[root(low)] = root(high)
                 break
+    # parts side by side must differ in height: neighbours whose tops (the 90th percentile of
+    # their cells' tops) lie within a step of each other are one (a cup's rim that sparse,
+    # offset views broke into pieces), unless one lies within the other's footprint (a block
+    # in a basket); objects of one height side by side are left to waist_parts
+    merged = True
+    while merged:
+        merged = False
+        members: dict[int, list[int]] = {}
+        for k in wide:
+            members.setdefault(root(int(k)), []).append(int(k))
+        tops = {r: float(np.percentile(top[np.isin(region, ks)], 90)) for r, ks in members.items()}
+        cells = {r: np.concatenate([own_cells[k] for k in ks]) for r, ks in members.items()}
+        for (x, y) in pairs:
+            rx, ry = root(x), root(y)
+            if rx == ry or abs(tops[rx] - tops[ry]) >= step:
+                continue
+            if max(share_within_hull(cells[rx], cells[ry], grow=1.0), share_within_hull(cells[ry], cells[rx], grow=1.0)) >= inside_share:
+                continue
+            parent[rx] = ry
+            merged = True
+            break
     # a part apart from the others only by a gap in the map (no step between them: a bowl
     # that a hole in the depth cut in two) joins the nearest part
     while True:

@@ -653,6 +653,14 @@ class GeometricDetector:
             small, big = (pa[q], pb[q]) if sizes[pa[q]] <= sizes[pb[q]] else (pb[q], pa[q])
             xy_small = centres[dense == small, :2]
             stacked[q] = share_within_hull(xy_small, centres[dense == big, :2], grow=2.5 * self.cfg.voxel_size) >= 0.6
+            if stacked[q] and self.cfg.stack_height > 0:
+                # not an object standing on the other (a jar on a tin): it starts at the
+                # other's top and rises more than stack_height above it; a sponge's layer or a
+                # cap is lower, a label lies within the other's heights
+                zs, zb = centres[dense == small, 2], centres[dense == big, 2]
+                top_b = np.percentile(zb, 95)
+                if np.percentile(zs, 5) >= top_b - self.cfg.voxel_size * 2.5 and np.percentile(zs, 95) >= top_b + self.cfg.stack_height:
+                    stacked[q] = False
         join = close | stacked
         merged = _components(K, pa[join], pb[join])
         merged = self._join_fragments(merged, dense, centres, mean, cnt, np.concatenate([np.stack([pa[apart], pb[apart]], 1), step_apart]) if cues is not None else None)

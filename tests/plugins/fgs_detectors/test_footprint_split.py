@@ -135,3 +135,4 @@ def test_a_waist_parts_objects_of_one_height(name, first, second):
 )
 def test_no_waist_in_one_object(name, xy):
     assert waist_parts(xy, CELL, 0.015, 0.7).max() == 0, name
+

@@ -225,3 +225,20 @@ def test_two_objects_of_one_colour_and_different_heights_side_by_side_come_apart
     assert all(len(found[i]) == 1 for i in range(5)), found
     merged = _match(GeometricDetector(height_split=False).segment(obs), truth, 5)
     assert not all(len(merged[i]) == 1 for i in range(5)), merged
+
+
+def test_a_box_standing_on_a_wider_box_of_another_colour_stays_apart():
+    # a 7 cm red box on a 4 cm wider blue one (a jar on a tin): within its footprint, but it starts at
+    # the other's top and rises far above it, so it is no label or layer of it (stack_height).
+    # The crease where they meet is taken as unseen (concave_min raised), as depth noise hides
+    # it on sim_clutter; the height split is off, so the stack rule alone decides
+    shapes = default_shapes() + [
+        Shape("box", "tin", (0.34, 0.22, 0.02), (0.14, 0.14, 0.04), (0.15, 0.3, 0.8)),
+        Shape("box", "jar", (0.34, 0.22, 0.075), (0.05, 0.05, 0.07), (0.8, 0.15, 0.15)),
+    ]
+    obs, truth = make_observation(shapes, with_detections=False)
+    no_crease = {"concave_min": 10.0, "height_split": False}
+    found = _match(GeometricDetector(**no_crease).segment(obs), truth, 5)
+    assert all(len(found[i]) == 1 for i in range(5)), found
+    joined = _match(GeometricDetector(stack_height=0, **no_crease).segment(obs), truth, 5)
+    assert not all(len(joined[i]) == 1 for i in range(5)), joined
