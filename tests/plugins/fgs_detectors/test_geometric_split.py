@@ -72,13 +72,15 @@ def test_touching_objects_of_one_colour_come_apart(shapes):
     assert _segment(shapes) == ([1, 1], 0)
 
 
-def test_one_colour_pieces_come_apart_only_with_the_option():
+def test_two_balls_of_one_colour_come_apart_at_their_footprints_waist():
     shapes = [
         Shape("sphere", "a", (0.5, -0.0405, 0.04), (0.04,), (0.85, 0.1, 0.1)),
         Shape("sphere", "b", (0.5, 0.0405, 0.04), (0.04,), (0.85, 0.1, 0.1)),
     ]
     obs, truth = make_observation(shapes, depth_noise=NOISE, with_detections=False)
-    assert _found(GeometricDetector().segment(obs), truth, 2) == ([0, 1], 0)  # the default: one instance
+    assert _found(GeometricDetector().segment(obs), truth, 2) == ([1, 1], 0)  # the default: split at the waist
+    # colour alone (no height or waist split) leaves them one instance
+    assert _found(GeometricDetector(height_split=False).segment(obs), truth, 2) == ([0, 1], 0)
 
 
 def _stripes(rgb, truth):
