@@ -1,0 +1,72 @@
+"""detector=geometric on rendered scenes of the simulated world, masks withheld: the cases of
+env=sim_clutter that the splits and the fixture test are for, each object matched against the
+simulator's own segmentation, and a miscalibrated rig (env=sim_hard) where a cup stays whole."""
+
+from __future__ import annotations
+
+import importlib.resources
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.sim
+
+pytest.importorskip("pybullet")
+yaml = pytest.importorskip("yaml")
+
+
+def _conf(*parts: str) -> dict:
+    return yaml.safe_load(importlib.resources.files("fgs_conf").joinpath(*parts).read_text())
+
+
+def _env_options(name: str) -> dict:
+    node = _conf("env", f"{name}.yaml")
+    node.pop("defaults", None)
+    node["provide_masks"] = False
+    return node
+
+
+def _found(seg, truth) -> dict[str, int]:
+    """How many instances each object is the match of (the object covering at least half of an
+    instance's mask pixels over all views)."""
+    counts: dict[str, int] = {}
+    for inst in seg.instances:
+        share: dict[str, int] = {}
+        total = 0
+        for fi, m in enumerate(inst.masks):
+            if m is None:
+                continue
+            total += int(m.sum())
+            for name, (_, tm) in truth[fi].items():
+                share[name] = share.get(name, 0) + int(np.count_nonzero(m & tm))
+        if share:
+            best = max(share, key=share.get)
+            if share[best] >= 0.5 * total:
+                counts[best] = counts.get(best, 0) + 1
+    return counts
+
+
+@pytest.mark.parametrize(
+    "env_name, task, seed, names, why",
+    [
+        ("sim_clutter", "cutter_to_box", 12, ["soda_can", "soda_can_2"], "two cans of one colour and height: the footprint's waist"),
+        ("sim_clutter", "cutter_to_box", 10, ["book", "toy_block_2"], "a block on a book at the workspace's edge: the height step, no fixture"),
+        ("sim_clutter", "cutter_to_box", 0, ["mug", "toy_block"], "a yellow block beside a yellow mug: the height step"),
+        ("sim_clutter", "cutter_to_box", 2, ["tin", "jar"], "a jar on a tin: it stands on it, no layer of it"),
+        ("sim_clutter", "apple_to_bowl", 2, ["tea_box"], "a box across the workspace's edge, the table going on: no fixture"),
+        ("sim_hard", "apple_to_bowl", 3, ["cup", "apple", "bowl", "lemon"], "a cup seen by views 5 mm and 0.5 degrees off stays one"),
+    ],
+)
+def test_each_object_once(env_name, task, seed, names, why):
+    from fgs_core.testing.presets import preset
+    from fgs_detectors.geometric import GeometricDetector
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=preset("robot", "ur5e"), **_env_options(env_name))
+    try:
+        obs = env.reset(seed)
+        seg = GeometricDetector().segment(obs)
+        found = _found(seg, env.true_instance_masks(obs))
+    finally:
+        env.close()
+    assert all(found.get(n, 0) == 1 for n in names), (why, {n: found.get(n, 0) for n in names})
