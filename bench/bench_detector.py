@@ -61,29 +61,6 @@ def env_options(env: str, touching: bool, hd: bool) -> dict:
     return opts
 
 
-def match_instances(instances, truth_masks) -> list[tuple[str | None, float]]:
-    """(object name or None, its share of the instance's mask pixels) per instance."""
-    out = []
-    for inst in instances:
-        counts: dict[str, int] = {}
-        total = 0
-        for fi, m in enumerate(inst.masks):
-            if m is None:
-                continue
-            total += int(m.sum())
-            for name, (_, tm) in truth_masks[fi].items():
-                k = int(np.count_nonzero(m & tm))
-                if k:
-                    counts[name] = counts.get(name, 0) + k
-        if not counts:
-            out.append((None, 0.0))
-            continue
-        best = max(counts, key=counts.get)
-        share = counts[best] / max(total, 1)
-        out.append((best if share >= 0.5 else None, share))
-    return out
-
-
 def true_surfaces_as_reported(env, obs) -> dict[str, np.ndarray]:
     """Each object's visible surface, noise-free, back-projected through the cameras as the
     observation reports them: with a miscalibrated rig the truth sits where the views put it,
@@ -102,6 +79,7 @@ def true_surfaces_as_reported(env, obs) -> dict[str, np.ndarray]:
 
 def evaluate_trial(env, detector, obs) -> dict:
     """One trial's record (see the module doc)."""
+    from fgs_detectors.evaluation import match_instances
     from fgs_pointcloud.evaluation import surface_iou
 
     t0 = time.perf_counter()

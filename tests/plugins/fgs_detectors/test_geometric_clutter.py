@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import importlib.resources
 
-import numpy as np
 import pytest
 
 pytestmark = pytest.mark.sim
@@ -27,22 +26,13 @@ def _env_options(name: str) -> dict:
 
 
 def _found(seg, truth) -> dict[str, int]:
-    """How many instances each object is the match of (the object covering at least half of an
-    instance's mask pixels over all views)."""
+    """How many instances each object is the match of (``match_instances``)."""
+    from fgs_detectors.evaluation import match_instances
+
     counts: dict[str, int] = {}
-    for inst in seg.instances:
-        share: dict[str, int] = {}
-        total = 0
-        for fi, m in enumerate(inst.masks):
-            if m is None:
-                continue
-            total += int(m.sum())
-            for name, (_, tm) in truth[fi].items():
-                share[name] = share.get(name, 0) + int(np.count_nonzero(m & tm))
-        if share:
-            best = max(share, key=share.get)
-            if share[best] >= 0.5 * total:
-                counts[best] = counts.get(best, 0) + 1
+    for name, _ in match_instances(seg.instances, truth):
+        if name is not None:
+            counts[name] = counts.get(name, 0) + 1
     return counts
 
 
