@@ -50,6 +50,9 @@ class GeometricDetectorConfig:
     least ``waist_radius`` inside it, joined by a saddle below ``waist_ratio`` of the lower
     peak): two mugs or cans of one height side by side. Both cut down through the column, so
     they part objects beside or on each other, not one in front of the other at one height.
+    With ``stack_drop`` > 0 each part is also cut horizontally where it narrows by that much
+    at one height (``stack_parts``: 1 cm slabs, at least ``stack_height`` of object below and
+    above, the upper at least ``stack_radius`` wide): a jar on a tin a little wider.
 
     ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
     cues beside colour, for touching, stacked and same-coloured objects (docs/perception.md):
@@ -124,6 +127,8 @@ class GeometricDetectorConfig:
     height_split_radius: float = positive(0.012)
     waist_radius: float = positive(0.015)
     waist_ratio: float = in_range(0.7, 0.0, 1.0)
+    stack_drop: float = non_negative(0.006)
+    stack_radius: float = positive(0.02)
     fill_px: int = non_negative(2)
     min_mask_px: int = non_negative(20)
     min_label_score: float = in_range(0.3, 0.0, 1.0)

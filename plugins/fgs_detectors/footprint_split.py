@@ -24,7 +24,7 @@ import numpy as np
 
 from fgs_core.geometry.polygons import share_within_hull
 
-__all__ = ["height_parts", "waist_parts"]
+__all__ = ["height_parts", "stack_parts", "waist_parts"]
 
 
 def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float, inside_share: float = 0.6, smooth_share: float = 0.3,
@@ -266,3 +266,66 @@ def _solidity(cells: np.ndarray) -> float:
         return float(len(ij) / ConvexHull(corners).volume)
     except QhullError:
         return 1.0
+
+
+def stack_parts(points: np.ndarray, slab: float, min_drop: float, min_radius: float, min_height: float) -> np.ndarray:
+    """(N,) 0 for the lower object and 1 for the upper one of (N,3) world points of one
+    instance when it is a stack of two objects of about one footprint (a jar on a tin a little
+    wider): all 0 otherwise.
+
+    The points are cut into horizontal slabs of ``slab`` metres. Each slab's width is the 90th
+    percentile of its points' distance from the axis (the xy median of the whole instance). A
+    stack narrows at one height, within two slabs, by at least ``min_drop`` metres,
+    with at least ``min_height`` metres of object below and above, the upper object wide enough
+    to be one (``min_radius``; a bottle's neck is not), staying narrower all the way up, and
+    the lower one wider all round it (``_wider_all_round``: not a taller object beside a lower
+    one, which is wider on one side only). A
+    bowl or a pan widens going up, a mug or a box keeps its width, a tapered cup narrows
+    gradually."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(pts), np.int64)
+    if len(pts) < 100:
+        return out
+    axis = np.median(pts[:, :2], axis=0)
+    r = np.linalg.norm(pts[:, :2] - axis, axis=1)
+    z0 = float(np.percentile(pts[:, 2], 1))
+    k = np.floor((pts[:, 2] - z0) / slab).astype(np.int64)
+    n = int(k.max()) + 1
+    width = np.full(n, np.nan)
+    for q in range(n):
+        sel = k == q
+        if sel.sum() >= 15:
+            width[q] = float(np.percentile(r[sel], 90))
+    need = int(np.ceil(min_height / slab))
+    for q in range(need + 1, n - need + 1):
+        # the slab just below the cut holds the lower object's top rim and the upper one's side
+        below, above = width[q - 1 - need : q - 1], width[q:]
+        if np.isnan(below).any() or np.isnan(above[:need]).any():
+            continue
+        lower_w, upper_w = float(np.min(below)), float(np.nanmax(above))
+        if upper_w >= min_radius and lower_w - upper_w >= min_drop:
+            cut = z0 + q * slab
+            up = pts[:, 2] >= cut
+            if _wider_all_round(pts[up, :2], pts[pts[:, 2] < cut - slab, :2], 0.5 * min_drop):
+                return up.astype(np.int64)
+            return out
+    return out
+
+
+def _wider_all_round(upper_xy: np.ndarray, lower_xy: np.ndarray, margin: float, sectors: int = 8) -> bool:
+    """Whether the lower points reach at least ``margin`` metres further out than the upper
+    ones from the upper ones' centre in at least 3/4 of the ``sectors`` around it that both
+    fill (at least 4 of them, 5 points each)."""
+    c = np.median(upper_xy, axis=0)
+    du, dl = upper_xy - c, lower_xy - c
+    su = np.floor((np.arctan2(du[:, 1], du[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(np.int64) % sectors
+    sl = np.floor((np.arctan2(dl[:, 1], dl[:, 0]) + np.pi) / (2 * np.pi) * sectors).astype(np.int64) % sectors
+    ru, rl = np.linalg.norm(du, axis=1), np.linalg.norm(dl, axis=1)
+    valid = wider = 0
+    for q in range(sectors):
+        a, b = ru[su == q], rl[sl == q]
+        if len(a) < 5 or len(b) < 5:
+            continue
+        valid += 1
+        wider += int(np.percentile(b, 90) - np.percentile(a, 90) >= margin)
+    return valid >= 4 and wider >= 0.75 * valid

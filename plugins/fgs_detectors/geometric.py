@@ -35,7 +35,7 @@ from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 from fgs_detectors.config import GeometricDetectorConfig
-from fgs_detectors.footprint_split import height_parts, waist_parts
+from fgs_detectors.footprint_split import height_parts, stack_parts, waist_parts
 
 __all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "label_instances", "merge_named_fragments"]
 
@@ -751,7 +751,9 @@ class GeometricDetector:
         voxel) split along the steps of its height map (``height_parts``, on the points):
         objects side by side or stacked that colour left together; and each part at a waist
         of its footprint (``waist_parts``, when ``waist_ratio`` > 0): objects of one height side
-        by side. A voxel goes to the part most of its points fall in."""
+        by side; and each part where it narrows at one height (``stack_parts``, when
+        ``stack_drop`` > 0): a stack of about one footprint. A voxel goes to the part most of
+        its points fall in."""
         out = label.copy()
         nxt = int(label.max()) + 1 if len(label) else 0
         point_label = label[inv]
@@ -765,6 +767,11 @@ class GeometricDetector:
                     inq = np.flatnonzero(parts == q)
                     sub = waist_parts(points[sel[inq], :2], self.cfg.voxel_size, self.cfg.waist_radius, self.cfg.waist_ratio)
                     parts[inq[sub > 0]] = parts.max() + sub[sub > 0]
+            if self.cfg.stack_drop > 0:  # and each part where it narrows at one height
+                for q in range(int(parts.max()) + 1):
+                    inq = np.flatnonzero(parts == q)
+                    sub = stack_parts(points[sel[inq]], 2.5 * self.cfg.voxel_size, self.cfg.stack_drop, self.cfg.stack_radius, self.cfg.stack_height)
+                    parts[inq[sub > 0]] = parts.max() + 1
             if parts.max() == 0:
                 continue
             vox, at = np.unique(inv[sel], return_inverse=True)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fgs_detectors.footprint_split import height_parts, waist_parts
+from fgs_detectors.footprint_split import height_parts, stack_parts, waist_parts
 
 RNG = np.random.default_rng(0)
 CELL, STEP, RADIUS = 0.004, 0.015, 0.012
@@ -136,3 +136,55 @@ def test_a_waist_parts_objects_of_one_height(name, first, second):
 def test_no_waist_in_one_object(name, xy):
     assert waist_parts(xy, CELL, 0.015, 0.7).max() == 0, name
 
+
+
+def _surface_of_revolution(radius, height, n=6000):
+    """Points on the side of a solid of revolution about z: ``radius(z)`` for z in [0, height]."""
+    a = RNG.random(n) * 2 * np.pi
+    z = RNG.random(n) * height
+    r = radius(z)
+    return np.c_[r * np.cos(a), r * np.sin(a), z] + RNG.normal(0, 0.001, (n, 3))
+
+
+def stacks(points):
+    return stack_parts(points, 0.01, 0.006, 0.02, 0.025)
+
+
+@pytest.mark.parametrize(
+    "name, lower, upper",
+    [
+        ("a jar on a tin 8 mm wider", cylinder((0, 0), 0.055, 0.048), cylinder((0, 0), 0.047, 0.1, z0=0.048)),
+        ("a can on a tin", cylinder((0, 0), 0.055, 0.048), cylinder((0, 0), 0.033, 0.12, z0=0.048)),
+    ],
+)
+def test_a_stack_of_about_one_footprint_is_cut_where_it_narrows(name, lower, upper):
+    labels = stacks(np.r_[lower, upper])
+    a, b = labels[: len(lower)], labels[len(lower):]
+    # the lower object's side below its top rim, and the upper object above it
+    assert np.mean(a[lower[:, 2] < 0.04] == 0) > 0.95 and np.mean(b[upper[:, 2] > 0.06] == 1) > 0.95, name
+
+
+@pytest.mark.parametrize(
+    "name, points",
+    [
+        ("a mug", cylinder((0, 0), 0.05, 0.095, hollow=True)),
+        ("a box", box((0, 0), (0.16, 0.06, 0.2))),
+        ("a bottle and its neck", np.r_[cylinder((0, 0), 0.04, 0.16), cylinder((0, 0), 0.013, 0.06, z0=0.16)]),
+        ("a bowl, widening up", _surface_of_revolution(lambda z: 0.04 + 0.5 * z, 0.06)),
+        ("a cup narrowing up", _surface_of_revolution(lambda z: 0.05 - 0.1 * z, 0.09)),
+    ],
+)
+def test_one_object_is_not_cut_as_a_stack(name, points):
+    assert stacks(points).max() == 0, name
+
+
+def test_a_taller_object_beside_a_lower_one_is_not_a_stack():
+    # a mug beside a block, left together: it narrows above the block, but off its axis
+    pts = np.r_[cylinder((0, 0), 0.05, 0.095, hollow=True), box((0.0775, 0), (0.055, 0.055, 0.055))]
+    assert stacks(pts).max() == 0
+
+
+def test_a_ball_is_not_a_stack():
+    # it narrows above its equator, and its width changes all along: no upright sides
+    ball = _surface_of_revolution(lambda z: np.sqrt(np.maximum(0.04**2 - (z - 0.04) ** 2, 0.0)), 0.08)
+    assert stacks(ball).max() == 0

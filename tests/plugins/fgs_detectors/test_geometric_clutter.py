@@ -44,6 +44,7 @@ def _found(seg, truth) -> dict[str, int]:
         ("sim_clutter", "cutter_to_box", 0, ["mug", "toy_block"], "a yellow block beside a yellow mug: the height step"),
         ("sim_clutter", "cutter_to_box", 2, ["tin", "jar"], "a jar on a tin: it stands on it, no layer of it"),
         ("sim_clutter", "apple_to_bowl", 2, ["tea_box"], "a box across the workspace's edge, the table going on: no fixture"),
+        ("sim_clutter", "apple_to_bowl", 6, ["tin", "soda_can"], "a can on a tin: cut where the stack narrows"),
         ("sim_hard", "apple_to_bowl", 3, ["cup", "apple", "bowl", "lemon"], "a cup seen by views 5 mm and 0.5 degrees off stays one"),
     ],
 )
