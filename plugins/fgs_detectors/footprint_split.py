@@ -1,21 +1,22 @@
-"""Split an instance along the steps of its height map: objects side by side or stacked that
-colour could not part (two yellow objects, a block on a book).
+"""Split an instance that colour could not part, by its shape seen from above: objects side by
+side, on one another, or stacked (two yellow objects, a block on a book, a can on a tin).
 
-Seen from above, one instance's points make a height map on a grid of ``cell`` metres (the
-highest point over each cell; gaps of a cell closed). Two objects of different heights that
-touch meet in a step: neighbouring cells whose tops differ by more than ``step`` metres. The
-cells are grouped into regions joined across no such step. A region is an object's top only
-when it is wide: a disc of ``min_radius`` metres fits inside it, its holes filled (a mug's
-rim around its unseen inside). Narrow regions (the steep
-edge of a lying can, a pan's handle, a tin's rim around the can on it) join the wide region
-they share most border with, and parts that meet mostly without a step, or whose tops lie
-within a step of each other, are one. A gap in the map (a hole in the depth) is no step: a part with no
-step along its border joins the nearest part. One object can have steps too: a container's floor lies below
-its walls, so a lower region that lies within a higher one's footprint (its convex hull) is
-its inside and joins it. A region that stands on a lower one (a block on a book) and the
-lower one stay apart. Each point goes to the region of its cell: the split runs down through
-the column, so the object below keeps only what lies outside the top one's footprint.
-Numpy and scipy only; metres, world frame, z up.
+Three cuts, each on one instance's points (metres, world frame, z up; numpy and scipy only):
+
+- ``height_parts``: the instance's height map (the highest point over each ``cell``; gaps of
+  a cell closed) is cut at its steps, where neighbouring cells' tops differ by more than
+  ``step``. A region is an object's top only when a disc of ``min_radius`` fits inside it,
+  its holes filled (a mug's rim around its unseen inside); narrow regions (a lying can's
+  steep edge, a handle, a tin's rim around the can on it) join the wide region they border
+  most. What one object has stays together: parts that meet mostly without a step, parts
+  whose tops lie within a step of each other (unless one lies within the other's footprint:
+  a block in a basket), a lower part within a higher one's convex hull (a container's floor),
+  and a part with no step along its border (cut off by a hole in the depth). A part that
+  stands on a lower one (a block on a book) stays apart. Each point goes to the part of its
+  cell, so the cut runs down through the column.
+- ``waist_parts``: two objects of one height side by side have a neck in their footprint.
+- ``stack_parts``: a stack of about one footprint narrows at one height; it is cut
+  horizontally there.
 """
 
 from __future__ import annotations
