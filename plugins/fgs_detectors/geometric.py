@@ -765,6 +765,9 @@ class GeometricDetector:
             if self.cfg.waist_ratio > 0:  # and each part at a waist of its footprint
                 for q in range(int(parts.max()) + 1):
                     inq = np.flatnonzero(parts == q)
+                    z = points[sel[inq], 2]
+                    if len(z) and np.percentile(z, 95) - np.percentile(z, 5) < self.cfg.waist_min_height:
+                        continue  # flat (a box cutter's handle and blade): no two upright objects
                     sub = waist_parts(points[sel[inq], :2], self.cfg.voxel_size, self.cfg.waist_radius, self.cfg.waist_ratio)
                     parts[inq[sub > 0]] = parts.max() + sub[sub > 0]
             if self.cfg.stack_drop > 0:  # and each part where it narrows at one height

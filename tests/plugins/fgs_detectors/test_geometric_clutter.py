@@ -41,7 +41,7 @@ def _found(seg, truth) -> dict[str, int]:
     [
         ("sim_clutter", "cutter_to_box", 12, ["soda_can", "soda_can_2"], "two cans of one colour and height: the footprint's waist"),
         ("sim_clutter", "cutter_to_box", 10, ["book", "toy_block_2"], "a block on a book at the workspace's edge: the height step, no fixture"),
-        ("sim_clutter", "cutter_to_box", 0, ["mug", "toy_block"], "a yellow block beside a yellow mug: the height step"),
+        ("sim_clutter", "cutter_to_box", 0, ["mug", "toy_block", "cutter"], "a yellow block beside a yellow mug: the height step; the flat cutter stays one"),
         ("sim_clutter", "cutter_to_box", 2, ["tin", "jar"], "a jar on a tin: it stands on it, no layer of it"),
         ("sim_clutter", "apple_to_bowl", 2, ["tea_box"], "a box across the workspace's edge, the table going on: no fixture"),
         ("sim_clutter", "apple_to_bowl", 6, ["tin", "soda_can"], "a can on a tin: cut where the stack narrows"),
