@@ -42,9 +42,7 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     out = np.zeros(len(pts), np.int64)
     if len(pts) < 50:
         return out
-    lo = pts[:, :2].min(axis=0) - 2 * cell
-    ij = np.floor((pts[:, :2] - lo) / cell).astype(np.int64)
-    shape = tuple(int(v) for v in ij.max(axis=0) + 3)
+    ij, shape = _grid_cells(pts[:, :2], cell)
     top = np.full(shape, -np.inf)
     np.maximum.at(top, (ij[:, 0], ij[:, 1]), pts[:, 2])
     seen = np.isfinite(top)
@@ -100,9 +98,7 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     parent = {int(k): int(k) for k in wide}
 
     def root(k: int) -> int:
-        while parent[k] != k:
-            k = parent[k]
-        return k
+        return _root(parent, k)
 
     pairs: dict[tuple[int, int], list[int]] = {}
     for da, db in ((1, 0), (0, 1)):
@@ -190,9 +186,7 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
     out = np.zeros(len(xy), np.int64)
     if len(xy) < min_cells:
         return out
-    lo = xy.min(axis=0) - 2 * cell
-    ij = np.floor((xy - lo) / cell).astype(np.int64)
-    shape = tuple(int(v) for v in ij.max(axis=0) + 3)
+    ij, shape = _grid_cells(xy, cell)
     grid = np.zeros(shape, bool)
     grid[ij[:, 0], ij[:, 1]] = True
     foot = ndimage.binary_fill_holes(ndimage.binary_closing(grid, structure=np.ones((3, 3), bool)) | grid)
@@ -208,9 +202,7 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
     parent: dict[int, int] = {}
 
     def root(k: int) -> int:
-        while parent[k] != k:
-            k = parent[k]
-        return k
+        return _root(parent, k)
 
     nxt = 1
     eight = np.ones((3, 3), bool)
@@ -330,3 +322,17 @@ def _wider_all_round(upper_xy: np.ndarray, lower_xy: np.ndarray, margin: float, 
         valid += 1
         wider += int(np.percentile(b, 90) - np.percentile(a, 90) >= margin)
     return valid >= 4 and wider >= 0.75 * valid
+
+
+def _grid_cells(xy: np.ndarray, cell: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """(N,2) integer cell of each x, y on a ``cell`` grid with two empty cells around the
+    points on every side, and the grid's shape."""
+    ij = np.floor((xy - (xy.min(axis=0) - 2 * cell)) / cell).astype(np.int64)
+    return ij, tuple(int(v) for v in ij.max(axis=0) + 3)
+
+
+def _root(parent: dict[int, int], k: int) -> int:
+    """The representative of ``k`` in the union-find forest ``parent``."""
+    while parent[k] != k:
+        k = parent[k]
+    return k

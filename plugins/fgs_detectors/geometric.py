@@ -762,19 +762,11 @@ class GeometricDetector:
                 continue
             sel = np.flatnonzero(point_label == k)
             parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius)
-            if self.cfg.waist_ratio > 0:  # and each part at a waist of its footprint
+            for cut in self._part_cuts():  # then each part at a waist, then where it narrows
                 for q in range(int(parts.max()) + 1):
                     inq = np.flatnonzero(parts == q)
-                    z = points[sel[inq], 2]
-                    if len(z) and np.percentile(z, 95) - np.percentile(z, 5) < self.cfg.waist_min_height:
-                        continue  # flat (a box cutter's handle and blade): no two upright objects
-                    sub = waist_parts(points[sel[inq], :2], self.cfg.voxel_size, self.cfg.waist_radius, self.cfg.waist_ratio)
+                    sub = cut(points[sel[inq]])
                     parts[inq[sub > 0]] = parts.max() + sub[sub > 0]
-            if self.cfg.stack_drop > 0:  # and each part where it narrows at one height
-                for q in range(int(parts.max()) + 1):
-                    inq = np.flatnonzero(parts == q)
-                    sub = stack_parts(points[sel[inq]], 2.5 * self.cfg.voxel_size, self.cfg.stack_drop, self.cfg.stack_radius, self.cfg.stack_height)
-                    parts[inq[sub > 0]] = parts.max() + 1
             if parts.max() == 0:
                 continue
             vox, at = np.unique(inv[sel], return_inverse=True)
@@ -785,6 +777,25 @@ class GeometricDetector:
                 out[vox[part_of_voxel == q]] = nxt
                 nxt += 1
         return out
+
+    def _part_cuts(self) -> list:
+        """The cuts applied to each height part, in order, as functions of its (N,3) points
+        returning a part index per point (0: stays): the footprint's waist (``waist_ratio`` >
+        0; not for a flat part under ``waist_min_height``: a box cutter's handle and blade),
+        then where a stack narrows (``stack_drop`` > 0)."""
+        cfg = self.cfg
+        cuts = []
+        if cfg.waist_ratio > 0:
+
+            def waist(p: np.ndarray) -> np.ndarray:
+                if len(p) and np.percentile(p[:, 2], 95) - np.percentile(p[:, 2], 5) < cfg.waist_min_height:
+                    return np.zeros(len(p), np.int64)
+                return waist_parts(p[:, :2], cfg.voxel_size, cfg.waist_radius, cfg.waist_ratio)
+
+            cuts.append(waist)
+        if cfg.stack_drop > 0:
+            cuts.append(lambda p: stack_parts(p, 2.5 * cfg.voxel_size, cfg.stack_drop, cfg.stack_radius, cfg.stack_height))
+        return cuts
 
     def _drop(self, label: np.ndarray, centres: np.ndarray, lo: np.ndarray, hi: np.ndarray, ring: np.ndarray | None = None) -> np.ndarray:
         """Drop instances that are too small, that run into the workspace's top (the arm), or
