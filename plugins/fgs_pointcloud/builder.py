@@ -271,7 +271,7 @@ class PointCloudRepresentation:
     least height above the table plane that counts as an object (widened to 4 sigma of the
     measured table noise, up to ``max_table_margin``); ``edge_jump``: relative depth jump
     that marks a flying pixel (0 disables); ``min_object_voxels``: smaller clusters are
-    dropped; ``split_min_fraction``: the vote share a second label needs to split a cluster;
+    dropped; ``split_min_fraction``: the share of the votes, or of the voxels, a second label needs to split a cluster;
     ``merge_min_share``: two same-label clusters merge when, in some view, at least this
     share of each one's points falls in the same 2D detection; ``feature_temperature``:
     softmax temperature turning feature similarities into votes; ``min_feature_score``: pixels whose best similarity is lower do not vote;
@@ -648,10 +648,13 @@ class PointCloudRepresentation:
             if total > 0:
                 nviews, present = presence.get(k, (0, {}))
                 need_views = min(2, max(nviews, 1))  # a label one view alone claims is a mislabel, not an object
+                # a label's share: of the votes, or of the voxels it wins, whichever is larger (a
+                # thin object, a marker beside an apple, is mostly mask edge, whose votes count less)
+                won = np.bincount(vlabel[members][vlabel[members] >= 0], minlength=len(tv))
                 for lab in np.argsort(-tv):
                     if (
-                        tv[lab] / total >= self.options.split_min_fraction
-                        and (vlabel[members] == lab).sum() >= self.options.min_object_voxels
+                        max(tv[lab] / total, won[lab] / len(members)) >= self.options.split_min_fraction
+                        and won[lab] >= self.options.min_object_voxels
                         and present.get(int(lab), 0) >= need_views
                     ):
                         sig.append(int(lab))

@@ -22,7 +22,7 @@ class PointCloudConfig:
     edge_jump: float = non_negative(0.04)            # relative depth jump marking flying pixels (0: keep them)
     min_neighbors: int = non_negative(2)             # voxels with fewer occupied neighbours are noise
     min_object_voxels: int = positive(30)        # smaller clusters are dropped
-    split_min_fraction: float = in_range(0.02, 0.0, 1.0)   # vote share a second label needs to split a cluster (it also needs two views)
+    split_min_fraction: float = in_range(0.02, 0.0, 1.0)   # share of the votes, or of the voxels it wins, a second label needs to split a cluster (it also needs two views)
     footprint_share: float = in_range(0.6, 0.0, 1.0)       # a same-label cluster with this share of its voxels within another's footprint, not above its top, joins it (0: never)
     merge_min_share: float = in_range(0.5, 0.0, 1.0)       # share of a cluster's points in a view that one 2D detection must cover to merge it with others of that detection
     feature_temperature: float = positive(0.05)  # softmax temperature from feature similarity to votes

@@ -162,6 +162,21 @@ def test_touching_objects_with_different_labels_are_split(rep):
     _check_objects(scene, shapes, min_precision=0.9)
 
 
+def test_a_thin_object_touching_another_is_split_off(rep):
+    # a marker lying against a big box: the marker's masks are mostly edge, whose votes count
+    # less (its share of the cluster's votes is under split_min_fraction, its share of the
+    # voxels is not); it is an object of its own, not a skirt that widens the box's footprint
+    shapes = [
+        Shape("box", "tea box", (0.5, 0.0, 0.08), (0.16, 0.16, 0.16), (0.85, 0.1, 0.1)),
+        Shape("box", "marker", (0.5, 0.087, 0.006), (0.13, 0.012, 0.012), (0.1, 0.2, 0.8)),
+    ]
+    obs, _ = make_observation(shapes=shapes, seed=4, depth_noise=0.003)
+    scene = rep.build(obs)
+    assert sorted(o.id for o in scene.objects) == ["marker_0", "tea_box_0"]
+    box = scene.object("tea_box_0").points
+    assert box[:, 1].max() < 0.086
+
+
 def test_same_label_objects_apart_stay_apart(rep):
     shapes = [
         Shape("sphere", "apple", (0.4, -0.15, 0.04), (0.04,), (0.85, 0.1, 0.1)),
