@@ -54,6 +54,10 @@ class GeometricDetectorConfig:
     With ``stack_drop`` > 0 each part is also cut horizontally where it narrows by that much
     at one height (``stack_parts``: 1 cm slabs, at least ``stack_height`` of object below and
     above, the upper at least ``stack_radius`` wide): a jar on a tin a little wider.
+    With ``strip_tol`` > 0, last, a strip of one instance that continues a neighbour's flat
+    top within ``strip_tol`` of its height, and lies within ``strip_reach`` of it, goes to that
+    neighbour (``coplanar_strip``: a book's red spine that colour gave to the red apple against
+    the book).
 
     ``crease_split`` (off by default; the presets' results stay as they were) adds geometric
     cues beside colour, for touching, stacked and same-coloured objects (docs/perception.md):
@@ -131,6 +135,8 @@ class GeometricDetectorConfig:
     waist_min_height: float = non_negative(0.03)
     stack_drop: float = non_negative(0.006)
     stack_radius: float = positive(0.02)
+    strip_tol: float = non_negative(0.005)
+    strip_reach: float = non_negative(0.025)
     fill_px: int = non_negative(2)
     min_mask_px: int = non_negative(20)
     min_label_score: float = in_range(0.3, 0.0, 1.0)

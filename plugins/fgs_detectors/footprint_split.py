@@ -17,6 +17,10 @@ Three cuts, each on one instance's points (metres, world frame, z up; numpy and 
 - ``waist_parts``: two objects of one height side by side have a neck in their footprint.
 - ``stack_parts``: a stack of about one footprint narrows at one height; it is cut
   horizontally there.
+
+And one hand-over between two instances: ``coplanar_strip``, a strip of one instance that
+continues another's flat top at its height (a book's red spine that colour gave to the red
+apple against it) goes to the other.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import numpy as np
 
 from fgs_core.geometry.polygons import share_within_hull
 
-__all__ = ["height_parts", "stack_parts", "waist_parts"]
+__all__ = ["coplanar_strip", "height_parts", "stack_parts", "waist_parts"]
 
 
 def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float, inside_share: float = 0.6, smooth_share: float = 0.3,
@@ -322,6 +326,63 @@ def _wider_all_round(upper_xy: np.ndarray, lower_xy: np.ndarray, margin: float, 
         valid += 1
         wider += int(np.percentile(b, 90) - np.percentile(a, 90) >= margin)
     return valid >= 4 and wider >= 0.75 * valid
+
+
+def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: float, reach: float, min_cells: int = 8,
+                   max_share: float = 0.5) -> np.ndarray:
+    """(N,) True for the (N,3) world points of one instance that belong to the ``other``
+    instance's (M,3) points: a strip that continues the other's flat top at its height (a
+    printed spine, a label of another colour along a box's edge that colour gave to the object
+    beside it). None when the other has no flat top.
+
+    The other's top is flat when at least 40 % of its height map's cells (``cell`` metres) lie
+    within ``tol`` of its 90th percentile; its height is their median. The strip: the cells
+    where this instance is the higher and lies within ``tol`` of that height, connected (8
+    neighbours) and next to the other's flat cells, each piece at least three cells across
+    somewhere (a surface, not the band where a sloping wall passes that height) and wholly
+    within ``reach`` metres of their convex hull (not a same-height neighbour's top, which goes on past it). It is
+    handed over only when it holds at least ``min_cells`` cells and at most ``max_share`` of
+    this instance's (an object of the other's height beside it stays whole)."""
+    from scipy import ndimage
+
+    from fgs_core.geometry.polygons import convex_hull_2d
+    from fgs_core.geometry.support_plane import outside_polygon
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    oth = np.asarray(other, dtype=float).reshape(-1, 3)
+    none = np.zeros(len(pts), bool)
+    if len(pts) < min_cells or len(oth) < min_cells:
+        return none
+    ij, shape = _grid_cells(np.concatenate([pts[:, :2], oth[:, :2]]), cell)
+    ia, ib = ij[: len(pts)], ij[len(pts) :]
+    top_a, top_b = np.full(shape, -np.inf), np.full(shape, -np.inf)
+    np.maximum.at(top_a, (ia[:, 0], ia[:, 1]), pts[:, 2])
+    np.maximum.at(top_b, (ib[:, 0], ib[:, 1]), oth[:, 2])
+    seen_a, seen_b = np.isfinite(top_a), np.isfinite(top_b)
+    top90 = float(np.percentile(top_b[seen_b], 90))
+    flat = seen_b & (np.abs(top_b - top90) < tol)
+    if flat.sum() < max(min_cells, 0.4 * seen_b.sum()):
+        return none
+    level = float(np.median(top_b[flat]))
+    strip = seen_a & (top_a >= top_b) & (np.abs(top_a - level) < tol)
+    pieces, n = ndimage.label(strip, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return none
+    beside = ndimage.binary_dilation(flat, structure=np.ones((3, 3), bool), iterations=2)
+    hull = convex_hull_2d(np.argwhere(flat).astype(float))
+    keep = np.zeros(shape, bool)
+    for k in range(1, n + 1):
+        cells = pieces == k
+        # next to the flat top, and a surface (three cells across somewhere), not the band where
+        # a sloping wall or a side seen without its top passes that height
+        if not (cells & beside).any() or not ndimage.binary_erosion(cells, structure=np.ones((3, 3), bool)).any():
+            continue
+        if len(hull) >= 3 and outside_polygon(np.argwhere(cells).astype(float), hull, reach / cell).any():
+            continue
+        keep |= cells
+    if keep.sum() < min_cells or keep.sum() > max_share * seen_a.sum():
+        return none
+    return keep[ia[:, 0], ia[:, 1]]
 
 
 def _grid_cells(xy: np.ndarray, cell: float) -> tuple[np.ndarray, tuple[int, int]]:

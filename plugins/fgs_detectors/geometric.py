@@ -35,7 +35,7 @@ from fgs_core.geometry.workspace_edge import beyond_sides, reach_past_sides
 from fgs_core.types import UNNAMED_PREFIX, Detection, ObjectInstance, Observation
 from fgs_core.validation import validate_observation
 from fgs_detectors.config import GeometricDetectorConfig
-from fgs_detectors.footprint_split import height_parts, stack_parts, waist_parts
+from fgs_detectors.footprint_split import coplanar_strip, height_parts, stack_parts, waist_parts
 
 __all__ = ["GeometricDetector", "Segmentation", "color_features", "detection_geometry", "label_instances", "merge_named_fragments"]
 
@@ -389,6 +389,8 @@ class GeometricDetector:
             vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
             if self.cfg.height_split:
                 vlabel = self._split_heights(vlabel, P[fg], inv)
+                if self.cfg.strip_tol > 0:
+                    vlabel = self._give_strips(vlabel, P[fg], inv)
             vlabel = self._drop(vlabel, centres, lo, hi, ring)
             point_inst[fg] = vlabel[inv]
             self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
@@ -776,6 +778,32 @@ class GeometricDetector:
             for q in range(1, votes.shape[1]):
                 out[vox[part_of_voxel == q]] = nxt
                 nxt += 1
+        return out
+
+    def _give_strips(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray) -> np.ndarray:
+        """Each instance's strip that continues a neighbour's flat top (``coplanar_strip``)
+        handed to that neighbour: the voxels most of whose points lie in the strip. Neighbours:
+        footprints' boxes within two voxels of each other; the larger instance gives first."""
+        out = label.copy()
+        size = lambda k: int(np.count_nonzero(out == k))  # noqa: E731
+        ids = sorted((int(k) for k in np.unique(label[label >= 0]) if size(k) >= self.cfg.min_object_voxels), key=size, reverse=True)
+        gap = 2.0 * self.cfg.voxel_size
+        for b in ids:
+            for a in ids:
+                point_label = out[inv]
+                sa, sb = np.flatnonzero(point_label == a), np.flatnonzero(point_label == b)
+                if a == b or len(sa) == 0 or len(sb) == 0:
+                    continue
+                lo_a, hi_a = points[sa, :2].min(axis=0), points[sa, :2].max(axis=0)
+                lo_b, hi_b = points[sb, :2].min(axis=0), points[sb, :2].max(axis=0)
+                if np.any(lo_a > hi_b + gap) or np.any(lo_b > hi_a + gap):
+                    continue
+                moved = coplanar_strip(points[sa], points[sb], self.cfg.voxel_size, self.cfg.strip_tol, self.cfg.strip_reach)
+                if not moved.any():
+                    continue
+                vox, at = np.unique(inv[sa], return_inverse=True)
+                share = np.bincount(at, weights=moved.astype(float), minlength=len(vox)) / np.bincount(at, minlength=len(vox))
+                out[vox[share > 0.5]] = b
         return out
 
     def _part_cuts(self) -> list:

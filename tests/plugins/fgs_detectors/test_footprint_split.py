@@ -188,3 +188,53 @@ def test_a_ball_is_not_a_stack():
     # it narrows above its equator, and its width changes all along: no upright sides
     ball = _surface_of_revolution(lambda z: np.sqrt(np.maximum(0.04**2 - (z - 0.04) ** 2, 0.0)), 0.08)
     assert stacks(ball).max() == 0
+
+
+def sphere(c, r, n=6000):
+    """The upper surface of a ball resting on the table (what cameras above see), 1 mm noise."""
+    v = RNG.normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v[:, 2] = np.abs(v[:, 2]) * 0.9 + 0.1 * v[:, 2]
+    return np.c_[c[0] + r * v[:, 0], c[1] + r * v[:, 1], r + r * v[:, 2]] + RNG.normal(0, 0.001, (n, 3))
+
+
+def strip(points, other):
+    from fgs_detectors.footprint_split import coplanar_strip
+
+    return coplanar_strip(points, other, CELL, 0.005, 0.025)
+
+
+def test_a_spine_given_to_the_ball_against_the_book_goes_back_to_the_book():
+    # a 21 x 15 x 3 cm book whose 2 cm red spine (y > 0.055) colour gave to the red ball
+    # (r 4 cm) lying against that edge
+    book = box((0, 0), (0.21, 0.15, 0.03))
+    spine = book[:, 1] > 0.055
+    ball = sphere((0.0, 0.075 + 0.041), 0.04)
+    apple = np.concatenate([ball, book[spine]])
+    moved = strip(apple, book[~spine])
+    assert moved[len(ball):].mean() > 0.9  # the spine's points, top and side
+    assert moved[: len(ball)].mean() < 0.02  # hardly any of the ball's
+
+
+@pytest.mark.parametrize(
+    "name, mine",
+    [
+        # a tall box with, at its foot, a flat box of the book's height that goes on 5 cm past
+        # the book's edge: a same-height neighbour's top, not a strip of the book
+        ("a same-height box beside it", lambda: np.concatenate([box((0.0, 0.185), (0.15, 0.12, 0.1)), box((0.0, 0.1), (0.1, 0.05, 0.03))])),
+        # nothing of this instance lies at the book's height
+        ("a ball alone", lambda: sphere((0.0, 0.116), 0.04)),
+        # an eraser of the book's height against its edge: all of the instance is at that
+        # height, an object of its own
+        ("a flat box of its height", lambda: box((0.0, 0.0855), (0.06, 0.02, 0.03))),
+    ],
+)
+def test_what_is_not_a_strip_of_the_book_stays(name, mine):
+    book = box((0, 0), (0.21, 0.15, 0.03))
+    assert not strip(mine(), book).any(), name
+
+
+def test_an_object_without_a_flat_top_takes_no_strip():
+    ball = sphere((0.0, 0.0), 0.04)
+    block = box((0.0, 0.06), (0.04, 0.02, 0.04))
+    assert not strip(block, ball).any()

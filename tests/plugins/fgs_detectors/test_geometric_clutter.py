@@ -61,3 +61,34 @@ def test_each_object_once(env_name, task, seed, names, why):
     finally:
         env.close()
     assert all(found.get(n, 0) == 1 for n in names), (why, {n: found.get(n, 0) for n in names})
+
+
+def test_a_spine_the_colour_of_the_apple_stays_with_its_book():
+    # apple_to_bowl seed 17: a red apple against a book's red spine; colour gave the spine to
+    # the apple (the apple's instance was half spine, its mask's IoU 0.53), which widened its
+    # footprint past what the bowl could take. The strip continues the book's flat top, so
+    # coplanar_strip hands it back.
+    import numpy as np
+
+    from fgs_core.testing.presets import preset
+    from fgs_detectors.evaluation import match_instances
+    from fgs_detectors.geometric import GeometricDetector
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_conf("task", "apple_to_bowl.yaml"), robot=preset("robot", "ur5e"), **_env_options("sim_clutter"))
+    try:
+        obs = env.reset(17)
+        seg = GeometricDetector().segment(obs)
+        truth = env.true_instance_masks(obs)
+    finally:
+        env.close()
+    matches = match_instances(seg.instances, truth)
+    (apple,) = [inst for inst, (name, _) in zip(seg.instances, matches) if name == "apple"]
+    inter = union = 0
+    for fi, frame_truth in enumerate(truth):
+        t = frame_truth["apple"][1]
+        m = apple.masks[fi] if apple.masks[fi] is not None else np.zeros_like(t)
+        inter += int((m & t).sum())
+        union += int((m | t).sum())
+    assert inter / union > 0.7
+    assert [name for name, _ in matches].count("book") == 1
