@@ -329,7 +329,7 @@ def _wider_all_round(upper_xy: np.ndarray, lower_xy: np.ndarray, margin: float, 
 
 
 def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: float, reach: float, min_cells: int = 8,
-                   max_share: float = 0.5) -> np.ndarray:
+                   max_share: float = 0.7, side_cells: int = 2) -> np.ndarray:
     """(N,) True for the (N,3) world points of one instance that belong to the ``other``
     instance's (M,3) points: a strip that continues the other's flat top at its height (a
     printed spine, a label of another colour along a box's edge that colour gave to the object
@@ -342,7 +342,9 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
     somewhere (a surface, not the band where a sloping wall passes that height) and wholly
     within ``reach`` metres of their convex hull (not a same-height neighbour's top, which goes on past it). It is
     handed over only when it holds at least ``min_cells`` cells and at most ``max_share`` of
-    this instance's (an object of the other's height beside it stays whole)."""
+    this instance's (an object of the other's height beside it stays whole), with this
+    instance's cells at the strip's height or lower within ``side_cells`` of it (pieces of the
+    strip cut off by gaps in the map, its side face)."""
     from scipy import ndimage
 
     from fgs_core.geometry.polygons import convex_hull_2d
@@ -365,6 +367,7 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
         return none
     level = float(np.median(top_b[flat]))
     strip = seen_a & (top_a >= top_b) & (np.abs(top_a - level) < tol)
+    strip |= ndimage.binary_closing(strip, structure=np.ones((3, 3), bool))  # gaps of a cell closed
     pieces, n = ndimage.label(strip, structure=np.ones((3, 3), bool))
     if n == 0:
         return none
@@ -380,8 +383,14 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
         if len(hull) >= 3 and outside_polygon(np.argwhere(cells).astype(float), hull, reach / cell).any():
             continue
         keep |= cells
+    keep &= seen_a
     if keep.sum() < min_cells or keep.sum() > max_share * seen_a.sum():
         return none
+    # and what lies at the strip's height or below within ``side_cells`` of it: single cells
+    # of the strip cut off by gaps, and its side face (which oblique views put a cell or two
+    # outside the top's footprint)
+    side = ndimage.binary_dilation(keep, structure=np.ones((3, 3), bool), iterations=side_cells) & seen_a & (top_a < level + tol)
+    keep |= side
     return keep[ia[:, 0], ia[:, 1]]
 
 
