@@ -251,18 +251,25 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
     return np.array([index.get(int(k), 0) for k in final[ij[:, 0], ij[:, 1]]], np.int64)
 
 
-def _solidity(cells: np.ndarray) -> float:
-    """The share of its convex hull that a (H,W) bool footprint fills (cells as unit squares)."""
+def _hull_area(cells: np.ndarray) -> float:
+    """The area of the convex hull of a (H,W) bool footprint, in cells (cells as unit squares;
+    its cell count when they lie on a line)."""
     from scipy.spatial import ConvexHull, QhullError
 
     ij = np.argwhere(cells).astype(float)
     if len(ij) < 3:
-        return 1.0
+        return float(len(ij))
     corners = np.concatenate([ij + d for d in ((0, 0), (0, 1), (1, 0), (1, 1))])
     try:
-        return float(len(ij) / ConvexHull(corners).volume)
+        return float(ConvexHull(corners).volume)
     except QhullError:
-        return 1.0
+        return float(len(ij))
+
+
+def _solidity(cells: np.ndarray) -> float:
+    """The share of its convex hull that a (H,W) bool footprint fills."""
+    n = int(np.count_nonzero(cells))
+    return 1.0 if n < 3 else n / max(_hull_area(cells), n)
 
 
 def stack_parts(points: np.ndarray, slab: float, min_drop: float, min_radius: float, min_height: float) -> np.ndarray:
@@ -329,7 +336,7 @@ def _wider_all_round(upper_xy: np.ndarray, lower_xy: np.ndarray, margin: float, 
 
 
 def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: float, reach: float, min_cells: int = 8,
-                   max_share: float = 0.7, side_cells: int = 2) -> np.ndarray:
+                   max_share: float = 0.7, side_cells: int = 2, max_gap_share: float = 0.5) -> np.ndarray:
     """(N,) True for the (N,3) world points of one instance that belong to the ``other``
     instance's (M,3) points: a strip that continues the other's flat top at its height (a
     printed spine, a label of another colour along a box's edge that colour gave to the object
@@ -338,8 +345,11 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
     The other's top is flat when at least 40 % of its height map's cells (``cell`` metres) lie
     within ``tol`` of its 90th percentile; its height is their median. The strip: the cells
     where this instance is the higher and lies within ``tol`` of that height, connected (8
-    neighbours) and next to the other's flat cells, each piece at least three cells across
-    somewhere (a surface, not the band where a sloping wall passes that height) and wholly
+    neighbours) and along the other's flat cells (within two cells of them for at least half
+    its length, not touching them at one point as a can's lid does), adding to the flat top's
+    convex hull (holes filled) at most ``max_gap_share`` of its own area in empty cells (a
+    book's top and its spine make a rectangle; an arc of a mug's rim beside a jar's top opens
+    a gap about its size), each piece at least three cells across somewhere (a surface, not the band where a sloping wall passes that height) and wholly
     within ``reach`` metres of their convex hull (not a same-height neighbour's top, which goes on past it). It is
     handed over only when it holds at least ``min_cells`` cells and at most ``max_share`` of
     this instance's (an object of the other's height beside it stays whole), with this
@@ -373,12 +383,25 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
         return none
     beside = ndimage.binary_dilation(flat, structure=np.ones((3, 3), bool), iterations=2)
     hull = convex_hull_2d(np.argwhere(flat).astype(float))
+
+    def filled(m: np.ndarray) -> np.ndarray:  # gaps of a cell and holes filled (unseen cells, a block on the top)
+        return ndimage.binary_fill_holes(ndimage.binary_closing(m, structure=np.ones((3, 3), bool)) | m)
+
+    flat_gap = _hull_area(filled(flat)) - filled(flat).sum()  # the top's own concavity, in cells
     keep = np.zeros(shape, bool)
     for k in range(1, n + 1):
         cells = pieces == k
-        # next to the flat top, and a surface (three cells across somewhere), not the band where
-        # a sloping wall or a side seen without its top passes that height
-        if not (cells & beside).any() or not ndimage.binary_erosion(cells, structure=np.ones((3, 3), bool)).any():
+        # along the flat top (beside it for at least half its length: not a can's lid or a mug's
+        # rim of that height, which meets a neighbour's top at one point), and a surface (three
+        # cells across somewhere), not the band where a sloping wall passes that height
+        length = int(np.ptp(np.argwhere(cells), axis=0).max()) + 1
+        if (cells & beside).sum() < max(min_cells, 0.5 * length) or not ndimage.binary_erosion(cells, structure=np.ones((3, 3), bool)).any():
+            continue
+        # and the top it continues stays one convex surface with it (a book's top and its
+        # spine: a rectangle), not a second shape beside it (an arc of a mug's rim beside a jar
+        # opens a gap in their hull about its own size)
+        union = filled(flat | cells)
+        if (_hull_area(union) - union.sum()) - flat_gap > max_gap_share * cells.sum():
             continue
         if len(hull) >= 3 and outside_polygon(np.argwhere(cells).astype(float), hull, reach / cell).any():
             continue

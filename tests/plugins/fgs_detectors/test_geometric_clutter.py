@@ -63,11 +63,9 @@ def test_each_object_once(env_name, task, seed, names, why):
     assert all(found.get(n, 0) == 1 for n in names), (why, {n: found.get(n, 0) for n in names})
 
 
-def test_a_spine_the_colour_of_the_apple_stays_with_its_book():
-    # apple_to_bowl seed 17: a red apple against a book's red spine; colour gave the spine to
-    # the apple (the apple's instance was half spine, its mask's IoU 0.53), which widened its
-    # footprint past what the bowl could take. The strip continues the book's flat top, so
-    # coplanar_strip hands it back.
+def _ious(task: str, seed: int) -> tuple[dict[str, float], list]:
+    """Per object matched once, the IoU of its instance's masks (all views together) with the
+    simulator's; and the matches."""
     import numpy as np
 
     from fgs_core.testing.presets import preset
@@ -75,20 +73,42 @@ def test_a_spine_the_colour_of_the_apple_stays_with_its_book():
     from fgs_detectors.geometric import GeometricDetector
     from fgs_sim.env import SimEnv
 
-    env = SimEnv(task=_conf("task", "apple_to_bowl.yaml"), robot=preset("robot", "ur5e"), **_env_options("sim_clutter"))
+    env = SimEnv(task=_conf("task", f"{task}.yaml"), robot=preset("robot", "ur5e"), **_env_options("sim_clutter"))
     try:
-        obs = env.reset(17)
+        obs = env.reset(seed)
         seg = GeometricDetector().segment(obs)
         truth = env.true_instance_masks(obs)
     finally:
         env.close()
     matches = match_instances(seg.instances, truth)
-    (apple,) = [inst for inst, (name, _) in zip(seg.instances, matches) if name == "apple"]
-    inter = union = 0
-    for fi, frame_truth in enumerate(truth):
-        t = frame_truth["apple"][1]
-        m = apple.masks[fi] if apple.masks[fi] is not None else np.zeros_like(t)
-        inter += int((m & t).sum())
-        union += int((m | t).sum())
-    assert inter / union > 0.7
-    assert [name for name, _ in matches].count("book") == 1
+    out = {}
+    for inst, (name, _) in zip(seg.instances, matches):
+        if name is None:
+            continue
+        inter = union = 0
+        for fi, frame_truth in enumerate(truth):
+            t = frame_truth[name][1]
+            m = inst.masks[fi] if inst.masks[fi] is not None else np.zeros_like(t)
+            inter += int((m & t).sum())
+            union += int((m | t).sum())
+        out[name] = inter / max(union, 1)
+    return out, matches
+
+
+@pytest.mark.parametrize(
+    "task, seed, name, least, why",
+    [
+        # a red apple against a book's red spine: colour gave the spine to the apple (its
+        # instance was half spine, its masks' IoU 0.48, now 0.86), which widened its footprint past what the bowl
+        # could take; the spine continues the book's flat top, so coplanar_strip hands it back
+        ("apple_to_bowl", 17, "apple", 0.8, "the book's spine is the book's"),
+        ("apple_to_bowl", 17, "book", 0.85, "the book's spine is the book's"),
+        # a mug whose rim is at the height of the jar's top beside it keeps its rim (an arc of
+        # it went to the jar without the hull-gap test: the mug's IoU 0.92 fell to 0.75)
+        ("cutter_to_box", 16, "mug", 0.9, "a rim beside a jar's top of its height is no strip of the jar"),
+    ],
+)
+def test_a_strip_goes_to_the_top_it_continues_and_nothing_else(task, seed, name, least, why):
+    ious, matches = _ious(task, seed)
+    assert [n for n, _ in matches].count(name) == 1, why
+    assert ious[name] > least, (why, ious[name])
