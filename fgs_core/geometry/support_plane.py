@@ -32,7 +32,7 @@ from fgs_core.errors import ObservationError
 from fgs_core.geometry.polygons import convex_hull_2d
 
 __all__ = ["SupportPlaneOptions", "SupportPlaneError", "PlaneCandidate", "SupportPlane", "extract_planes", "choose_support_plane",
-           "outside_polygon", "check_scene_below_camera", "fit_plane_trimmed"]
+           "outside_polygon", "check_scene_below_camera", "fit_plane_trimmed", "refine_plane", "same_surface"]
 
 
 @dataclass
@@ -338,6 +338,33 @@ def fit_plane_trimmed(Q: np.ndarray, inlier_m: float) -> tuple[np.ndarray, np.nd
     return c, n, keep
 
 
+def refine_plane(points: np.ndarray, point: np.ndarray, normal: np.ndarray, band_m: float = 0.02,
+                 inlier_m: float = 0.006) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A plane refitted on all of ``points`` (N,3), not the sample it was found in: the points
+    within ``band_m`` of the plane through ``point`` with ``normal``, fitted by trimmed least
+    squares (``fit_plane_trimmed``, ``inlier_m``). A RANSAC plane found on a sample can lean by
+    a degree, through the table at one end and the tops of objects at the other; the band
+    still holds the table there, and the refit finds it. Returns (point, unit normal on the
+    side of ``normal``, indices into ``points`` of the points kept)."""
+    P = np.asarray(points, float).reshape(-1, 3)
+    n0 = np.asarray(normal, float) / np.linalg.norm(normal)
+    with np.errstate(invalid="ignore"):
+        near = np.flatnonzero(np.abs((P - np.asarray(point, float)) @ n0) < band_m)
+    if len(near) < 3:
+        return np.asarray(point, float), n0, near
+    c, n, keep = fit_plane_trimmed(P[near], inlier_m)
+    return c, (n if n @ n0 >= 0 else -n), near[keep]
+
+
+def same_surface(a_point, a_normal, b_point, b_normal, opts: SupportPlaneOptions) -> bool:
+    """Whether two planes are one surface: parallel within ``parallel_deg`` / 2 and each point
+    within two ``inlier_m`` of the other's plane (what ``_merge_coplanar`` joins)."""
+    a_n, b_n = np.asarray(a_normal, float), np.asarray(b_normal, float)
+    ang = float(np.degrees(np.arccos(np.clip(abs(a_n @ b_n), -1, 1))))
+    d = np.asarray(b_point, float) - np.asarray(a_point, float)
+    return ang <= opts.parallel_deg / 2 and abs(d @ a_n) <= 2 * opts.inlier_m and abs(d @ b_n) <= 2 * opts.inlier_m
+
+
 def _merge_coplanar(P, cands, opts, world, up, origin) -> list[PlaneCandidate]:
     """One candidate for the pieces of one surface that RANSAC took apart (a table whose first
     plane came out a little tilted and left a strip): parallel within ``parallel_deg`` / 2 and
@@ -350,10 +377,7 @@ def _merge_coplanar(P, cands, opts, world, up, origin) -> list[PlaneCandidate]:
         for i in range(len(out)):
             for j in range(i + 1, len(out)):
                 a, b = out[i], out[j]
-                ang = float(np.degrees(np.arccos(np.clip(abs(a.normal @ b.normal), -1, 1))))
-                if ang > opts.parallel_deg / 2:
-                    continue
-                if abs((b.point - a.point) @ a.normal) > 2 * opts.inlier_m or abs((a.point - b.point) @ b.normal) > 2 * opts.inlier_m:
+                if not same_surface(a.point, a.normal, b.point, b.normal, opts):
                     continue
                 idx = np.concatenate([a.index, b.index])
                 c, n, keep = fit_plane_trimmed(P[idx], opts.inlier_m)

@@ -338,19 +338,24 @@ def calibrate_table_plane(obs: Observation, camera: str | None, base_xy: Sequenc
         sp = choose_support_plane(pts, opts, camera=name, depth_hint='the capture\'s "depth_scale" (capture.json)')
     except SupportPlaneError as exc:
         raise CalibrationError([str(exc)]) from None
+    from fgs_core.geometry.support_plane import refine_plane, same_surface
+
     frame_lines = [f"camera {name!r}: " + line for line in sp.lines()]
+    # the chosen plane refitted on every depth point near it (the choice ran on a sample)
+    chosen = sp.chosen
+    centre, normal, kept = refine_plane(pts, chosen.point, chosen.normal, inlier_m=inlier_m)
     if sp.ambiguous:
         a, b = [c for c in sp.candidates if not c.rejected][:2]
-        raise CalibrationError([f"camera {name!r}: two planes are equally likely to be the table: {a.describe('camera')} and "
-                                f"{b.describe('camera')}; move the camera (or clear the other surface) so that one table holds the objects in view "
-                                "and run again"])
-    # refit on the chosen patch's points near its plane
-    chosen = sp.chosen
-    from fgs_core.geometry.support_plane import fit_plane_trimmed
-
-    near_pts = pts[chosen.index]
-    centre, normal, keep = fit_plane_trimmed(near_pts, inlier_m)
-    near_pts = near_pts[keep]
+        other = b if a is chosen else a
+        o_centre, o_normal, _ = refine_plane(pts, other.point, other.normal, inlier_m=inlier_m)
+        if not same_surface(centre, normal, o_centre, o_normal, opts):
+            raise CalibrationError([f"camera {name!r}: two planes are equally likely to be the table: {a.describe('camera')} and "
+                                    f"{b.describe('camera')}; move the camera (or clear the other surface) so that one table holds the objects in view "
+                                    "and run again"])
+        # refitted on all the points, the two are one surface (a plane found on the sample
+        # leaned through the table and the tops of the objects on it)
+        frame_lines.append(f"camera {name!r}: the best two candidates refitted on every point are one surface: the table")
+    near_pts = pts[kept]
     if normal @ centre < 0:  # point it from the camera to the table: down
         normal = -normal
     d = (near_pts - centre) @ normal

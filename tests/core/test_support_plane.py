@@ -105,3 +105,23 @@ def test_a_pose_that_puts_the_table_above_the_camera_is_refused(room):
     assert e.value.kind == "above"
     with pytest.raises(SupportPlaneError, match="above the camera"):
         choose_support_plane(pts, up=UP, eye=flip[:3, 3], camera="cam0")
+
+
+def test_refine_plane_finds_the_table_under_a_plane_that_leans_through_the_objects():
+    # a RANSAC plane found on a sample can lean by a degree: through the table at one end and
+    # the tops of the boxes on it (3 cm) at the other; refitted on every point within 2 cm it
+    # is the table again, and the two are then one surface
+    from fgs_core.geometry.support_plane import SupportPlaneOptions, refine_plane, same_surface
+
+    rng = np.random.default_rng(0)
+    table = np.c_[rng.uniform(0, 1.0, 40000), rng.uniform(-0.4, 0.4, 40000), rng.normal(0, 0.001, 40000)]
+    boxes = np.c_[rng.uniform(0.7, 1.0, 3000), rng.uniform(-0.4, 0.4, 3000), 0.03 + rng.normal(0, 0.001, 3000)]
+    pts = np.concatenate([table, boxes])
+    lean = np.radians(1.0)
+    normal = np.array([-np.sin(lean), 0.0, np.cos(lean)])  # rises 1.7 cm over the metre, towards the boxes
+    c, n, kept = refine_plane(pts, np.array([0.0, 0.0, 0.0]), normal, band_m=0.02, inlier_m=0.005)
+    assert np.degrees(np.arccos(n[2])) < 0.05 and abs(c[2]) < 0.001
+    assert kept.max() < len(table)  # the boxes' tops are not in it
+    opts = SupportPlaneOptions(inlier_m=0.005)
+    assert not same_surface(np.zeros(3), normal, np.array([0.0, 0.0, 0.03]), np.array([0.0, 0.0, 1.0]), opts)
+    assert same_surface(c, n, np.array([0.5, 0.1, 0.002]), np.array([0.0, 0.0, 1.0]), opts)
