@@ -40,10 +40,13 @@ def reason_counts(scores: Sequence) -> dict:
 
 
 def describe_failure(counts: dict, room: dict | None = None, relation: str | None = None, sampler: str | None = None,
-                     max_candidates: int | None = None) -> str:
+                     max_candidates: int | None = None, footprints: dict | None = None) -> str:
     """One line for a ``no_feasible_candidate`` episode: why the candidates failed
     (``reason_counts``) and, when the sampler measured it, the room (``room_report``), with
-    what to try that this run did not use (``sampler``: its name; ``max_candidates``: its cap)."""
+    what to try that this run did not use (``sampler``: its name; ``max_candidates``: its cap).
+    ``footprints``: {what: (id, x extent, y extent in cm)} of the moved object (``"object"``)
+    and the surface it was to rest on (``"support"``), said when room exists and every
+    candidate still failed: a footprint wider than its object is a neighbour's points in it."""
     parts = []
     if counts["outside_workspace"]:
         parts.append(f"{counts['outside_workspace']} outside the workspace")
@@ -70,7 +73,11 @@ def describe_failure(counts: dict, room: dict | None = None, relation: str | Non
             msg += "; no room: move or remove a neighbour, or loosen the relation's gaps (relations.<kind>.max_gap)"
         else:
             tries = [t for t, used in (("sampler=free_space", sampler == "free_space"), ("max_candidates=<more>", max_candidates is not None)) if not used]
+            sizes = "".join(
+                f"{who}'s {'footprint' if what == 'object' else 'support'} {dx:.1f} x {dy:.1f} cm, "
+                for what, (who, dx, dy) in [(w, (footprints or {})[w]) for w in ("object", "support") if w in (footprints or {})]
+            )
             msg += ("; room exists: try " + " or ".join(tries)) if tries else (
-                "; room exists, but the candidates drawn there all failed as counted above (a reference whose "
-                "reconstruction fills its own inside shows in detections.png and scene.ply)")
+                f"; room exists, but the candidates drawn there all failed as counted above ({sizes}a footprint wider than "
+                "its object, or a reference whose reconstruction fills its own inside, shows in detections.png and scene.ply)")
     return msg

@@ -569,7 +569,30 @@ def _why_no_candidate(c: Components, scene, task, forecast: Forecast, sampling: 
             record["room_error"] = f"{type(exc).__name__}: {exc}"
     rel = primary_relation(task)
     most = record.get("max_candidates")
-    return describe_failure(counts, room, None if rel is None else rel.kind, sampler, most), record
+    sizes = record["footprints_cm"] = _footprints_cm(scene, task)
+    return describe_failure(counts, room, None if rel is None else rel.kind, sampler, most, sizes), record
+
+
+def _footprints_cm(scene, task) -> dict:
+    """{"object": (id, x, y extents in cm)} of the moved object's footprint and, for a relation
+    with a support (``inside``, ``on``), {"support": ...} of the reference's surface; what cannot
+    be measured is left out, and why under "error" (the diagnosis must not hide the failure it
+    explains)."""
+    from fgs_core.geometry.placement import object_geometry, reference_surface
+    from fgs_core.relations import relation_kind
+
+    out: dict = {}
+    try:
+        poly = np.asarray(object_geometry(scene.object(task.object_id), scene.table_height).polygon, float)
+        out["object"] = (task.object_id, *(round(float(v) * 100, 1) for v in np.ptp(poly, axis=0)))
+        rel = primary_relation(task)
+        support = relation_kind(rel.kind).support if rel is not None and rel.reference else None
+        if support:
+            surf = reference_surface(scene.object(rel.reference), support)
+            out["support"] = (rel.reference, *(round(float(v) * 100, 1) for v in np.ptp(np.asarray(surf.polygon, float), axis=0)))
+    except Exception as exc:  # noqa: BLE001
+        out["error"] = f"{type(exc).__name__}: {exc}"
+    return out
 
 
 def observed_task(obs, configured: str) -> str:

@@ -167,3 +167,13 @@ def test_the_failure_suggests_only_what_the_run_did_not_use():
     assert "try max_candidates=<more>" in describe_failure(counts, room, "inside", sampler="free_space")
     both = describe_failure(counts, room, "inside", sampler="free_space", max_candidates=256)
     assert "try" not in both and "all failed as counted above" in both and "1 into bowl_0" in both
+
+
+def test_the_failure_gives_the_footprints_when_room_exists_and_every_candidate_failed():
+    # an apple whose 3D object took in a marker beside it is 11 cm wide: said in the line
+    counts = reason_counts([Score(1.0, {}, False, "collision with bowl_0 (~1.0 cm deep)")])
+    room = {"region_m2": 0.001, "cell_m": 0.01, "yaws": 8, "clearance_m": 0.01, "free_m2": 0.001,
+            "outside_workspace_m2": 0.0, "occupied_m2": 0.0, "occupied_by": {}}
+    sizes = {"support": ("bowl_0", 11.0, 10.5), "object": ("apple_0", 11.1, 8.0), "error": "ignored"}
+    msg = describe_failure(counts, room, "inside", sampler="free_space", max_candidates=256, footprints=sizes)
+    assert "(apple_0's footprint 11.1 x 8.0 cm, bowl_0's support 11.0 x 10.5 cm, a footprint wider than its object" in msg
