@@ -344,15 +344,21 @@ def coplanar_strip(points: np.ndarray, other: np.ndarray, cell: float, tol: floa
 
     The other's top is flat when at least 40 % of its height map's cells (``cell`` metres) lie
     within ``tol`` of its 90th percentile; its height is their median. The strip: the cells
-    where this instance is the higher and lies within ``tol`` of that height, connected (8
-    neighbours) and along the other's flat cells (within two cells of them for at least half
-    its length, not touching them at one point as a can's lid does), adding to the flat top's
-    convex hull (holes filled) at most ``max_gap_share`` of its own area in empty cells (a
-    book's top and its spine make a rectangle; an arc of a mug's rim beside a jar's top opens
-    a gap about its size), each piece at least three cells across somewhere (a surface, not the band where a sloping wall passes that height) and wholly
-    within ``reach`` metres of their convex hull (not a same-height neighbour's top, which goes on past it). It is
-    handed over only when it holds at least ``min_cells`` cells and at most ``max_share`` of
-    this instance's (an object of the other's height beside it stays whole), with this
+    where this instance is the higher and lies within ``tol`` of that height (gaps of a cell
+    closed), in connected (8 neighbours) pieces, each of which
+
+    - runs along the other's flat cells: within two cells of them for at least half its
+      length (not a can's lid or a mug's rim of that height, which meets them at one point);
+    - is a surface, three cells across somewhere (not the band where a sloping wall passes
+      that height);
+    - adds to the flat top's convex hull (holes filled) at most ``max_gap_share`` of its own
+      area in empty cells (a book's top and its spine make a rectangle; an arc of a mug's rim
+      beside a jar's top opens a gap about its size);
+    - lies wholly within ``reach`` metres of the flat cells' hull (not a same-height
+      neighbour's top, which goes on past it).
+
+    It is handed over only when it holds at least ``min_cells`` cells and at most ``max_share``
+    of this instance's (an object of the other's height beside it stays whole), with this
     instance's cells at the strip's height or lower within ``side_cells`` of it (pieces of the
     strip cut off by gaps in the map, its side face)."""
     from scipy import ndimage

@@ -785,17 +785,22 @@ class GeometricDetector:
         handed to that neighbour: the voxels most of whose points lie in the strip. Neighbours:
         footprints' boxes within two voxels of each other; the larger instance gives first."""
         out = label.copy()
-        size = lambda k: int(np.count_nonzero(out == k))  # noqa: E731
-        ids = sorted((int(k) for k in np.unique(label[label >= 0]) if size(k) >= self.cfg.min_object_voxels), key=size, reverse=True)
+        sizes = np.bincount(label[label >= 0]) if (label >= 0).any() else np.zeros(0, np.int64)
+        ids = sorted((int(k) for k in np.flatnonzero(sizes >= self.cfg.min_object_voxels)), key=lambda k: -sizes[k])
+        point_label = out[inv]
+        members = {k: np.flatnonzero(point_label == k) for k in ids}
         gap = 2.0 * self.cfg.voxel_size
+
+        def box(k: int) -> tuple[np.ndarray, np.ndarray]:
+            xy = points[members[k], :2]
+            return xy.min(axis=0), xy.max(axis=0)
+
         for b in ids:
             for a in ids:
-                point_label = out[inv]
-                sa, sb = np.flatnonzero(point_label == a), np.flatnonzero(point_label == b)
+                sa, sb = members[a], members[b]
                 if a == b or len(sa) == 0 or len(sb) == 0:
                     continue
-                lo_a, hi_a = points[sa, :2].min(axis=0), points[sa, :2].max(axis=0)
-                lo_b, hi_b = points[sb, :2].min(axis=0), points[sb, :2].max(axis=0)
+                (lo_a, hi_a), (lo_b, hi_b) = box(a), box(b)
                 if np.any(lo_a > hi_b + gap) or np.any(lo_b > hi_a + gap):
                     continue
                 moved = coplanar_strip(points[sa], points[sb], self.cfg.voxel_size, self.cfg.strip_tol, self.cfg.strip_reach)
@@ -804,6 +809,8 @@ class GeometricDetector:
                 vox, at = np.unique(inv[sa], return_inverse=True)
                 share = np.bincount(at, weights=moved.astype(float), minlength=len(vox)) / np.bincount(at, minlength=len(vox))
                 out[vox[share > 0.5]] = b
+                point_label = out[inv]
+                members[a], members[b] = np.flatnonzero(point_label == a), np.flatnonzero(point_label == b)
         return out
 
     def _part_cuts(self) -> list:
