@@ -48,8 +48,9 @@ class GeometricDetectorConfig:
     a can on a wider tin. With ``waist_ratio`` > 0 each part is also split at a waist of its
     footprint (``waist_parts``: two peaks of the distance to the footprint's border, each at
     least ``waist_radius`` inside it, joined by a saddle below ``waist_ratio`` of the lower
-    peak; only for parts at least ``waist_min_height`` tall, so a flat box cutter's handle and
-    blade stay one): two mugs or cans of one height side by side. Both cut down through the column, so
+    peak; each part filling at least ``waist_solidity`` of its convex hull, so a basket's floor
+    seen in patches stays one; only for parts at least ``waist_min_height`` tall, so a flat box
+    cutter's handle and blade stay one): two mugs or cans of one height side by side. Both cut down through the column, so
     they part objects beside or on each other, not one in front of the other at one height.
     With ``stack_drop`` > 0 each part is also cut horizontally where it narrows by that much
     at one height (``stack_parts``: 1 cm slabs, at least ``stack_height`` of object below and
@@ -133,6 +134,7 @@ class GeometricDetectorConfig:
     waist_radius: float = positive(0.015)
     waist_ratio: float = in_range(0.7, 0.0, 1.0)
     waist_min_height: float = non_negative(0.03)
+    waist_solidity: float = in_range(0.8, 0.0, 1.0)
     stack_drop: float = non_negative(0.006)
     stack_radius: float = positive(0.02)
     strip_tol: float = non_negative(0.005)

@@ -825,7 +825,7 @@ class GeometricDetector:
             def waist(p: np.ndarray) -> np.ndarray:
                 if len(p) and np.percentile(p[:, 2], 95) - np.percentile(p[:, 2], 5) < cfg.waist_min_height:
                     return np.zeros(len(p), np.int64)
-                return waist_parts(p[:, :2], cfg.voxel_size, cfg.waist_radius, cfg.waist_ratio)
+                return waist_parts(p[:, :2], cfg.voxel_size, cfg.waist_radius, cfg.waist_ratio, min_solidity=cfg.waist_solidity)
 
             cuts.append(waist)
         if cfg.stack_drop > 0:

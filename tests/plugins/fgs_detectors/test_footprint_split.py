@@ -238,3 +238,10 @@ def test_an_object_without_a_flat_top_takes_no_strip():
     ball = sphere((0.0, 0.0), 0.04)
     block = box((0.0, 0.06), (0.04, 0.02, 0.04))
     assert not strip(block, ball).any()
+
+
+def test_the_detector_takes_the_waist_solidity_option():
+    from fgs_detectors.geometric import GeometricDetector
+
+    assert GeometricDetector().cfg.waist_solidity == 0.8
+    assert GeometricDetector(waist_solidity=0.5).cfg.waist_solidity == 0.5
