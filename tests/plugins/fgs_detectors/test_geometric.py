@@ -14,21 +14,13 @@ from fgs_core.testing import DetectorSuite
 from fgs_core.testing.frames import Shape, default_shapes, make_observation, true_instances
 from fgs_core.testing.scenes import look_at_camera
 from fgs_core.types import UNNAMED_PREFIX, Observation
+from fgs_detectors.evaluation import match_shapes
 from fgs_detectors.geometric import GeometricDetector
 
 
 def _match(seg, truth, n_shapes):
     """Per shape, the instances whose mask pixels it covers for the most part."""
-    found = {i: [] for i in range(n_shapes)}
-    for k, inst in enumerate(seg.instances):
-        counts = np.zeros(n_shapes + 2)
-        for m, t in zip(inst.masks, truth):
-            if m is not None:
-                counts += np.bincount(t[m] + 2, minlength=n_shapes + 2)
-        best = int(counts.argmax()) - 2
-        if best >= 0 and counts[best + 2] >= 0.5 * counts.sum():
-            found[best].append(k)
-    return found
+    return dict(enumerate(match_shapes(seg.instances, truth, n_shapes)[0]))
 
 
 def _iou(inst, shape: Shape) -> float:

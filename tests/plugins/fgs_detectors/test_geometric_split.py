@@ -11,6 +11,7 @@ import pytest
 
 from fgs_core.errors import ConfigError
 from fgs_core.testing.frames import TABLE_COLOR, Shape, make_observation
+from fgs_detectors.evaluation import match_shapes
 from fgs_detectors.geometric import GeometricDetector, _neighbour_pairs, _valley_depth
 
 NOISE = 0.002  # depth noise, metres at 1 m (times depth squared): about 1 mm at the objects
@@ -18,19 +19,8 @@ NOISE = 0.002  # depth noise, metres at 1 m (times depth squared): about 1 mm at
 
 def _found(seg, truth, n_shapes):
     """Per shape, how many instances it covers for the most part, and the instances matching none."""
-    found = [0] * n_shapes
-    extras = 0
-    for inst in seg.instances:
-        counts = np.zeros(n_shapes + 2)
-        for m, t in zip(inst.masks, truth):
-            if m is not None:
-                counts += np.bincount(t[m] + 2, minlength=n_shapes + 2)
-        best = int(counts.argmax()) - 2
-        if best >= 0 and counts[best + 2] >= 0.5 * counts.sum():
-            found[best] += 1
-        else:
-            extras += 1
-    return found, extras
+    found, extras = match_shapes(seg.instances, truth, n_shapes)
+    return [len(f) for f in found], len(extras)
 
 
 def _segment(shapes, seed=0, paint=None, **options):
