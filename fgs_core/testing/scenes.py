@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fgs_core.types import Bounds, CameraInfo, Relation, Scene, SceneObject, SupportSurface, TaskSpec
+from fgs_core.types import Bounds, CameraInfo, Candidate, Relation, Scene, SceneObject, SupportSurface, TaskSpec
 
 WORKSPACE = Bounds(lower=np.array([0.15, -0.45, -0.02]), upper=np.array([0.85, 0.45, 0.45]))
 
@@ -96,6 +96,17 @@ def apple_in_bowl_task(scene: Scene | None = None) -> TaskSpec:
         reference_ids=("bowl_0",),
         relations=(Relation(kind="inside", subject="apple_0", reference="bowl_0"),),
     )
+
+
+def over_reference(scene: Scene, task: TaskSpec, lift: float = 0.012) -> Candidate:
+    """The candidate that moves the task's object straight over its reference's centroid
+    (x, y) and ``lift`` metres up: on ``make_tabletop_scene``, the apple over the bowl, the
+    planner suites' reachable candidate."""
+    obj, ref = scene.object(task.object_id), scene.object(task.reference_id)
+    T = np.eye(4)
+    T[:2, 3] = ref.centroid[:2] - obj.centroid[:2]
+    T[2, 3] = lift
+    return Candidate(object_id=task.object_id, T=T)
 
 
 def look_at_camera(name: str, eye, target, width: int = 160, height: int = 120, fov_deg: float = 60.0, pixel_centers: bool = False) -> CameraInfo:

@@ -161,11 +161,9 @@ class PlannerSuite(_SceneFixtures):
 
     @pytest.fixture
     def reachable_candidate(self, scene, task) -> Candidate:
-        obj, ref = scene.object(task.object_id), scene.object(task.reference_id)
-        T = np.eye(4)
-        T[:2, 3] = ref.centroid[:2] - obj.centroid[:2]
-        T[2, 3] = 0.012
-        return Candidate(object_id=task.object_id, T=T)
+        from fgs_core.testing.scenes import over_reference
+
+        return over_reference(scene, task)
 
     @pytest.fixture
     def unreachable_candidate(self, task) -> Candidate:

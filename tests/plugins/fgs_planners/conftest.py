@@ -33,11 +33,7 @@ def tabletop():
 def into_bowl(tabletop) -> Candidate:
     """The apple moved over the bowl's centre, 12 mm up (the suites' reachable candidate)."""
     scene, task = tabletop
-    obj, ref = scene.object(task.object_id), scene.object(task.reference_id)
-    T = np.eye(4)
-    T[:2, 3] = ref.centroid[:2] - obj.centroid[:2]
-    T[2, 3] = 0.012
-    return Candidate(object_id=task.object_id, T=T)
+    return scenes.over_reference(scene, task)
 
 
 @pytest.fixture

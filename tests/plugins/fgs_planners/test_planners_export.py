@@ -14,15 +14,10 @@ from fgs_planners.export import flatten_plan, read_trajectory, resample, write_t
 @pytest.fixture(scope="module")
 def ok_plan(placo_planner):
     from fgs_core.testing import scenes
-    from fgs_core.types import Candidate
 
     scene = scenes.make_tabletop_scene()
     task = scenes.apple_in_bowl_task(scene)
-    obj, ref = scene.object(task.object_id), scene.object(task.reference_id)
-    T = np.eye(4)
-    T[:2, 3] = ref.centroid[:2] - obj.centroid[:2]
-    T[2, 3] = 0.012
-    plan = placo_planner.plan(scene, task, Candidate(task.object_id, T), None)
+    plan = placo_planner.plan(scene, task, scenes.over_reference(scene, task), None)
     assert plan.ok
     return plan
 

@@ -42,13 +42,7 @@ def walled(placo_planner):
     unobstructed plan (found by planning once without it)."""
     scene = scenes.make_tabletop_scene()
     task = scenes.apple_in_bowl_task(scene)
-    obj, ref = scene.object(task.object_id), scene.object(task.reference_id)
-    T = np.eye(4)
-    T[:2, 3] = ref.centroid[:2] - obj.centroid[:2]
-    T[2, 3] = 0.012
-    from fgs_core.types import Candidate
-
-    cand = Candidate(task.object_id, T)
+    cand = scenes.over_reference(scene, task)
     plan = placo_planner.plan(scene, task, cand, None)
     assert plan.ok
     q = plan.diagnostics["waypoint_q"]
