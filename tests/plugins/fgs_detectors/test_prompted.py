@@ -101,33 +101,7 @@ def test_missing_dirs(tmp_path):
             cls(detector_path=None, sam_path=str(missing))
 
 
-def test_registered():
-    from fgs_detectors import plugin
-    from fgs_detectors.config import GroundingDinoSamConfig, Owlv2SamConfig
-
-    items = []
-
-    class Reg:
-        def add(self, kind, name, cfg):
-            items.append((kind, name, cfg))
-
-    plugin.fgs_register_components(Reg())
-    assert ("detector", "owlv2_sam", Owlv2SamConfig) in items
-    assert ("detector", "grounding_dino_sam", GroundingDinoSamConfig) in items
-
-
 # --------------------------------------------------------------------------- tiny models
-
-
-@pytest.fixture(scope="module")
-def sam_dir(tmp_path_factory):
-    pytest.importorskip("torch")
-    pytest.importorskip("transformers")
-    from fgs_core.testing.tiny_models import save_tiny_sam
-
-    d = tmp_path_factory.mktemp("sam")
-    save_tiny_sam(d)
-    return str(d)
 
 
 @pytest.fixture(scope="module")

@@ -21,17 +21,6 @@ def scene():
     return make_observation(with_detections=False)
 
 
-@pytest.fixture(scope="module")
-def sam_dir(tmp_path_factory):
-    pytest.importorskip("torch")
-    pytest.importorskip("transformers")
-    from fgs_core.testing.tiny_models import save_tiny_sam
-
-    d = tmp_path_factory.mktemp("sam")
-    save_tiny_sam(d)
-    return str(d)
-
-
 def _detector(sam_dir, **kw):
     from fgs_detectors.sam_auto import SamAutoDetector
 
@@ -253,17 +242,3 @@ def test_missing_model(tmp_path):
         SamAutoDetector(model_path=str(missing), points_per_side=0)
     with pytest.raises(ConfigError, match="unknown option"):
         SamAutoDetector(model_path=str(missing), points_per_sid=8)
-
-
-def test_registered():
-    from fgs_detectors import plugin
-    from fgs_detectors.config import SamAutoConfig
-
-    items = []
-
-    class Reg:
-        def add(self, kind, name, cfg):
-            items.append((kind, name, cfg))
-
-    plugin.fgs_register_components(Reg())
-    assert ("detector", "sam_auto", SamAutoConfig) in items
