@@ -73,11 +73,12 @@ def describe_failure(counts: dict, room: dict | None = None, relation: str | Non
             msg += "; no room: move or remove a neighbour, or loosen the relation's gaps (relations.<kind>.max_gap)"
         else:
             tries = [t for t, used in (("sampler=free_space", sampler == "free_space"), ("max_candidates=<more>", max_candidates is not None)) if not used]
-            sizes = "".join(
-                f"{who}'s {'footprint' if what == 'object' else 'support'} {dx:.1f} x {dy:.1f} cm, "
-                for what, (who, dx, dy) in [(w, (footprints or {})[w]) for w in ("object", "support") if w in (footprints or {})]
-            )
-            msg += ("; room exists: try " + " or ".join(tries)) if tries else (
-                f"; room exists, but the candidates drawn there all failed as counted above ({sizes}a footprint wider than "
-                "its object, or a reference whose reconstruction fills its own inside, shows in detections.png and scene.ply)")
+            if tries:
+                msg += "; room exists: try " + " or ".join(tries)
+            else:
+                fp = footprints or {}
+                sizes = "".join(f"{fp[k][0]}'s {word} {fp[k][1]:.1f} x {fp[k][2]:.1f} cm, "
+                                for k, word in (("object", "footprint"), ("support", "support")) if k in fp)
+                msg += (f"; room exists, but the candidates drawn there all failed as counted above ({sizes}a footprint wider than "
+                        "its object, or a reference whose reconstruction fills its own inside, shows in detections.png and scene.ply)")
     return msg

@@ -581,15 +581,16 @@ def _footprints_cm(scene, task) -> dict:
     from fgs_core.geometry.placement import object_geometry, reference_surface
     from fgs_core.relations import relation_kind
 
+    def extent(who: str, polygon) -> tuple:
+        return (who, *(round(float(v) * 100, 1) for v in np.ptp(np.asarray(polygon, float), axis=0)))
+
     out: dict = {}
     try:
-        poly = np.asarray(object_geometry(scene.object(task.object_id), scene.table_height).polygon, float)
-        out["object"] = (task.object_id, *(round(float(v) * 100, 1) for v in np.ptp(poly, axis=0)))
+        out["object"] = extent(task.object_id, object_geometry(scene.object(task.object_id), scene.table_height).polygon)
         rel = primary_relation(task)
         support = relation_kind(rel.kind).support if rel is not None and rel.reference else None
         if support:
-            surf = reference_surface(scene.object(rel.reference), support)
-            out["support"] = (rel.reference, *(round(float(v) * 100, 1) for v in np.ptp(np.asarray(surf.polygon, float), axis=0)))
+            out["support"] = extent(rel.reference, reference_surface(scene.object(rel.reference), support).polygon)
     except Exception as exc:  # noqa: BLE001
         out["error"] = f"{type(exc).__name__}: {exc}"
     return out
