@@ -45,7 +45,10 @@ class GeometricDetectorConfig:
     neighbouring ``voxel_size`` cells whose tops differ by more than ``height_step``; parts need
     a disc of ``height_split_radius`` inside them; a container's floor, and what a hole in the
     depth cut off, stay with it): a block beside a taller mug of its colour, a block on a book,
-    a can on a wider tin. With ``waist_ratio`` > 0 each part is also split at a waist of its
+    a can on a wider tin. With ``height_levels`` (on by default) a region whose tops fall into
+    two levels at least three quarters of a step apart, with few cells between them, is cut
+    between the levels first (a tin 1.5 cm taller than the book it stands against, joined to the
+    book's top through its edge, where neighbouring cells differ by less than a step). With ``waist_ratio`` > 0 each part is also split at a waist of its
     footprint (``waist_parts``: two peaks of the distance to the footprint's border, each at
     least ``waist_radius`` inside it, joined by a saddle below ``waist_ratio`` of the lower
     peak; each part filling at least ``waist_solidity`` of its convex hull, so a basket's floor
@@ -131,6 +134,7 @@ class GeometricDetectorConfig:
     height_split: bool = True
     height_step: float = positive(0.015)
     height_split_radius: float = positive(0.012)
+    height_levels: bool = True
     waist_radius: float = positive(0.015)
     waist_ratio: float = in_range(0.7, 0.0, 1.0)
     waist_min_height: float = non_negative(0.03)

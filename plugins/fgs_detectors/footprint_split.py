@@ -5,10 +5,14 @@ Three cuts, each on one instance's points (metres, world frame, z up; numpy and 
 
 - ``height_parts``: the instance's height map (the highest point over each ``cell``; gaps of
   a cell closed) is cut at its steps, where neighbouring cells' tops differ by more than
-  ``step``. A region is an object's top only when a disc of ``min_radius`` fits inside it,
-  its holes filled (a mug's rim around its unseen inside); narrow regions (a lying can's
-  steep edge, a handle, a tin's rim around the can on it) join the wide region they border
-  most. What one object has stays together: parts that meet mostly without a step, parts
+  ``step``. A region whose tops still fall into two levels (joined through an edge where each
+  neighbour differs by less than a step: a tin 1.5 cm taller than the book against it) is cut
+  between them, unless the lower level lies within the upper one's hull (a container's floor
+  and rim, joined by a sloping wall) or neither side is wide. A region is an object's top only
+  when a disc of ``min_radius`` fits inside it, its holes filled (a mug's rim around its unseen
+  inside); narrow regions (a lying can's steep edge, a handle) join the wide region nearest to
+  each of their cells, and a ledge (a tin's rim around the can on it, partly hidden by the
+  can) joins, whole, the higher region it borders most. What one object has stays together: parts that meet mostly without a step, parts
   whose tops lie within a step of each other (unless one lies within the other's footprint:
   a block in a basket), a lower part within a higher one's convex hull (a container's floor),
   and a part with no step along its border (cut off by a hole in the depth). A part that
@@ -33,13 +37,14 @@ __all__ = ["coplanar_strip", "height_parts", "stack_parts", "waist_parts"]
 
 
 def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float, inside_share: float = 0.6, smooth_share: float = 0.3,
-                 min_step_cells: int = 5) -> np.ndarray:
+                 min_step_cells: int = 5, levels: bool = True) -> np.ndarray:
     """(N,) part index per (N,3) world point of one instance (0, 1, ...; all 0 when the height
     map has no step between wide regions). See the module doc for ``cell``, ``step`` and
     ``min_radius`` (metres); ``inside_share`` of a lower region's cells within a higher
     region's hull make it that region's inside; two parts whose shared border is at least
     ``smooth_share`` without a step are one, and a part with fewer than ``min_step_cells``
-    cell pairs of step along its border with the others joins the nearest."""
+    cell pairs of step along its border with the others joins the nearest. With ``levels``, a
+    region whose tops fall into two levels is cut between them first (``_split_levels``)."""
     from scipy import ndimage
 
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -55,10 +60,14 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     closed = ndimage.binary_closing(seen, structure=np.ones((3, 3), bool)) | seen
     top = np.where(seen, top, np.where(closed, grown, -np.inf))
     foot = closed
+    side = np.zeros(shape, np.int64)  # > 0: the side of a level cut (``_split_levels``) a cell is on
+
     def smooth(da: int, db: int) -> np.ndarray:
-        """Whether each cell and its neighbour (da, db) on have no step between them."""
+        """Whether each cell and its neighbour (da, db) on have no step between them (and do
+        not lie on the two sides of a level cut)."""
+        sa, sb = side[: shape[0] - da, : shape[1] - db], side[da:, db:]
         with np.errstate(invalid="ignore"):
-            return np.abs(top[: shape[0] - da, : shape[1] - db] - top[da:, db:]) < step
+            return (np.abs(top[: shape[0] - da, : shape[1] - db] - top[da:, db:]) < step) & ~((sa > 0) & (sb > 0) & (sa != sb))
 
     # regions: 4-neighbour cells joined where their tops differ by less than the step
     idx = -np.ones(shape, np.int64)
@@ -78,7 +87,9 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     comp = connected_components(coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n)), directed=False)[1]
     region = -np.ones(shape, np.int64)
     region[foot] = comp
-    K = int(comp.max()) + 1
+    if levels:
+        region, side[:] = _split_levels(region, top, step, inside_share, min_radius / cell)
+    K = int(region.max()) + 1
     if K < 2:
         return out
     # wide regions: a disc of min_radius fits inside, holes filled (a mug's rim around its
@@ -88,15 +99,18 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
         cells = region == k
         if cells.sum() < 4:
             continue
-        width[k] = float(ndimage.distance_transform_edt(np.pad(ndimage.binary_fill_holes(cells), 1)).max()) * cell
+        width[k] = _width(cells) * cell
     wide = np.flatnonzero(width >= min_radius)
     if len(wide) < 2:
         return out
     # narrow regions join the wide region they border most (grown out from the wide ones)
     keep = np.isin(region, wide)
     own_cells = {int(k): np.argwhere(region == k).astype(float) for k in wide}  # before the narrow ones join
+    ledge = _ledges(region, top, wide, step)
     _, (ii, jj) = ndimage.distance_transform_edt(~keep, return_indices=True)
     region = np.where(foot, region[ii, jj], -1)
+    for cells, w in ledge:
+        region[cells] = w
     # parts that meet mostly without a step are one (two patches of a basket's floor joined by
     # its walls once the narrow walls went to them)
     parent = {int(k): int(k) for k in wide}
@@ -249,6 +263,86 @@ def waist_parts(xy: np.ndarray, cell: float, min_radius: float, saddle_ratio: fl
         final[small] = final[ii[small], jj[small]]
     index = {k: q for q, k in enumerate(sorted(keep))}
     return np.array([index.get(int(k), 0) for k in final[ij[:, 0], ij[:, 1]]], np.int64)
+
+
+def _ledges(region: np.ndarray, top: np.ndarray, wide: np.ndarray, step: float) -> list[tuple[np.ndarray, int]]:
+    """The narrow regions of a height map (``region``: region index per cell, -1 none) that are
+    a ledge of one wide region: the wide region they border most lies a step higher (a tin's
+    rim around the can on it, partly hidden by the can), as (the region's cells, that wide
+    region). Such a ledge joins it whole; cell by cell its outer cells would go to a lower
+    neighbour beside it (the book the tin stands against)."""
+    wide_set = set(int(k) for k in wide)
+    border: dict[int, dict[int, int]] = {}
+    shape = region.shape
+    for da, db in ((1, 0), (0, 1)):
+        rA, rB = region[: shape[0] - da, : shape[1] - db], region[da:, db:]
+        m = (rA >= 0) & (rB >= 0) & (rA != rB)
+        for x, y in zip(rA[m].tolist(), rB[m].tolist()):
+            for n, o in ((x, y), (y, x)):
+                if n not in wide_set and o in wide_set:
+                    d = border.setdefault(n, {})
+                    d[o] = d.get(o, 0) + 1
+    out = []
+    for n, counts in border.items():
+        w = max(counts, key=counts.get)
+        cells = region == n
+        if np.median(top[region == w]) - np.median(top[cells]) >= step:
+            out.append((cells, w))
+    return out
+
+
+def _width(cells: np.ndarray) -> float:
+    """The radius, in cells, of the largest disc inside ``cells`` (a boolean map), holes filled."""
+    from scipy import ndimage
+
+    return float(ndimage.distance_transform_edt(np.pad(ndimage.binary_fill_holes(cells), 1)).max()) if cells.any() else 0.0
+
+
+def _split_levels(region: np.ndarray, top: np.ndarray, step: float, inside_share: float, min_cells_radius: float,
+                  bin_m: float = 0.002, min_cells: int = 20, valley_share: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """``region`` (index per cell, -1 none) with each region whose tops fall into two levels
+    a step apart cut between them: the cells of a histogram's upper and lower modes, at least
+    ``0.75 * step`` apart with a valley under ``valley_share`` of the smaller mode between them
+    (a tin's rim against a book, joined through the cells of its edge where each neighbour
+    differs by less than a step). Each side's connected pieces become regions of their own."""
+    from scipy import ndimage
+
+    out = region.copy()
+    side = np.zeros(region.shape, np.int64)
+    nxt = int(region.max()) + 1
+    for k in range(int(region.max()) + 1):
+        cells = region == k
+        if cells.sum() < 2 * min_cells:
+            continue
+        v = top[cells]
+        edges = np.arange(v.min(), v.max() + 2 * bin_m, bin_m)
+        h, _ = np.histogram(v, edges)
+        best, cut = None, None
+        for t in range(1, len(h) - 1):
+            lo, hi = h[:t], h[t + 1 :]
+            plo, phi = int(lo.argmax()), t + 1 + int(hi.argmax())
+            if (phi - plo) * bin_m < 0.75 * step:
+                continue
+            low_n, high_n = int(h[: t + 1].sum()), int(h[t + 1 :].sum())
+            if min(low_n, high_n) < min_cells:
+                continue
+            valley = h[t] / min(h[plo], h[phi])
+            if valley <= valley_share and (best is None or valley < best):
+                best, cut = valley, edges[t + 1]
+        if cut is None:
+            continue
+        low, high = np.argwhere(cells & (top < cut)).astype(float), np.argwhere(cells & (top >= cut)).astype(float)
+        if share_within_hull(low, high, grow=1.0) >= inside_share:
+            continue  # a container's floor within its rim, joined by the slope of its wall
+        parts = [ndimage.label(cells & (top < cut), structure=np.ones((3, 3), bool)), ndimage.label(cells & (top >= cut), structure=np.ones((3, 3), bool))]
+        if not any(_width(pieces == q) >= min_cells_radius for pieces, n in parts for q in range(1, n + 1)):
+            continue  # only narrow bits (a sparse, noisy clear bottle): no object's top on either side
+        for s, (pieces, n) in enumerate(parts):
+            side[pieces > 0] = 2 * k + 1 + s
+            for q in range(1, n + 1):
+                out[pieces == q] = nxt
+                nxt += 1
+    return out, side
 
 
 def _hull_area(cells: np.ndarray) -> float:

@@ -388,9 +388,9 @@ class GeometricDetector:
                 }
             vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
             if self.cfg.height_split:
-                vlabel = self._split_heights(vlabel, P[fg], inv)
+                vlabel, origin = self._split_heights(vlabel, P[fg], inv)
                 if self.cfg.strip_tol > 0:
-                    vlabel = self._give_strips(vlabel, P[fg], inv)
+                    vlabel = self._give_strips(vlabel, P[fg], inv, origin)
             vlabel = self._drop(vlabel, centres, lo, hi, ring)
             point_inst[fg] = vlabel[inv]
             self._claim_base(P, F, band, point_inst, centres, vlabel, mean)
@@ -755,15 +755,17 @@ class GeometricDetector:
         of its footprint (``waist_parts``, when ``waist_ratio`` > 0): objects of one height side
         by side; and each part where it narrows at one height (``stack_parts``, when
         ``stack_drop`` > 0): a stack of about one footprint. A voxel goes to the part most of
-        its points fall in."""
+        its points fall in. Returns the labels and, per label, the one it was cut from (itself
+        when not cut)."""
         out = label.copy()
         nxt = int(label.max()) + 1 if len(label) else 0
+        origin = list(range(nxt))
         point_label = label[inv]
         for k in np.unique(label[label >= 0]):
             if np.count_nonzero(label == k) < 2 * self.cfg.min_object_voxels:
                 continue
             sel = np.flatnonzero(point_label == k)
-            parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius)
+            parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius, levels=self.cfg.height_levels)
             for cut in self._part_cuts():  # then each part at a waist, then where it narrows
                 for q in range(int(parts.max()) + 1):
                     inq = np.flatnonzero(parts == q)
@@ -777,14 +779,19 @@ class GeometricDetector:
             part_of_voxel = votes.argmax(axis=1)
             for q in range(1, votes.shape[1]):
                 out[vox[part_of_voxel == q]] = nxt
+                origin.append(int(k))
                 nxt += 1
-        return out
+        return out, np.asarray(origin, np.int64)
 
-    def _give_strips(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    def _give_strips(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
         """Each instance's strip that continues a neighbour's flat top (``coplanar_strip``)
         handed to that neighbour: the voxels most of whose points lie in the strip. Neighbours:
-        footprints' boxes within two voxels of each other; the larger instance gives first."""
+        footprints' boxes within two voxels of each other; the larger instance gives first.
+        ``origin``: per label, the instance the height split cut it from; a strip is measured
+        against what colour left together (an apple and the book's red spine beside it that the
+        height split already cut apart: the spine is all of its part, but not most of the two)."""
         out = label.copy()
+        origin = np.arange(int(label.max()) + 1 if len(label) else 0) if origin is None else origin
         sizes = np.bincount(label[label >= 0]) if (label >= 0).any() else np.zeros(0, np.int64)
         ids = sorted((int(k) for k in np.flatnonzero(sizes >= self.cfg.min_object_voxels)), key=lambda k: -sizes[k])
         point_label = out[inv]
@@ -803,8 +810,11 @@ class GeometricDetector:
                 (lo_a, hi_a), (lo_b, hi_b) = box(a), box(b)
                 if np.any(lo_a > hi_b + gap) or np.any(lo_b > hi_a + gap):
                     continue
-                moved = coplanar_strip(points[sa], points[sb], self.cfg.voxel_size, self.cfg.strip_tol, self.cfg.strip_reach)
-                if not moved.any():
+                cut = int(np.count_nonzero((point_label >= 0) & (origin[np.maximum(point_label, 0)] == origin[a])))
+                cut = cut if cut > len(sa) else 0  # the points colour left with it, when the height split cut it off
+                moved = coplanar_strip(points[sa], points[sb], self.cfg.voxel_size, self.cfg.strip_tol, self.cfg.strip_reach,
+                                       max_share=1.0 if cut else 0.7)
+                if not moved.any() or (cut and moved.sum() > 0.7 * cut):
                     continue
                 vox, at = np.unique(inv[sa], return_inverse=True)
                 share = np.bincount(at, weights=moved.astype(float), minlength=len(vox)) / np.bincount(at, minlength=len(vox))

@@ -45,6 +45,14 @@ def lying_can(c, r, length, n=6000):
     return np.c_[x, c[1] + r * np.cos(a), r + r * np.sin(a)] + RNG.normal(0, 0.001, (n, 3))
 
 
+def _surface_of_revolution(radius, height, n=6000):
+    """Points on the side of a solid of revolution about z: ``radius(z)`` for z in [0, height]."""
+    a = RNG.random(n) * 2 * np.pi
+    z = RNG.random(n) * height
+    r = radius(z)
+    return np.c_[r * np.cos(a), r * np.sin(a), z] + RNG.normal(0, 0.001, (n, 3))
+
+
 def parts(points):
     return np.bincount(height_parts(points, CELL, STEP, RADIUS))
 
@@ -69,6 +77,37 @@ def test_objects_of_different_heights_come_apart(name, first, second):
     top_b = b[second[:, 2] > second[:, 2].max() - 0.004]
     assert np.mean(top_a == np.bincount(top_a).argmax()) > 0.9 and np.mean(top_b == np.bincount(top_b).argmax()) > 0.9
     assert np.bincount(top_a).argmax() != np.bincount(top_b).argmax()
+
+
+@pytest.mark.parametrize("levels", [True, False])
+def test_a_tin_one_step_taller_than_the_book_it_stands_against(levels):
+    # the tin's top is 1.5 cm (one step) above the book's: along their edge neighbouring cells
+    # differ by less than a step about half the time, which joins the two tops into one region;
+    # cut between the two levels, the book, the tin and the can on it come apart
+    book = box((0, 0), (0.21, 0.15, 0.03))
+    tin = cylinder((0.105 + 0.047, 0.0), 0.046, 0.045)
+    can = cylinder((0.152, 0.0), 0.033, 0.12, z0=0.045)
+    labels = height_parts(np.r_[book, tin, can], CELL, STEP, RADIUS, levels=levels)
+    a, b, c = np.split(labels, [len(book), len(book) + len(tin)])
+    side = (tin[:, 2] < 0.04) & (np.hypot(tin[:, 0] - 0.152, tin[:, 1]) > 0.04)  # the tin's side wall
+    major = [int(np.bincount(x).argmax()) for x in (a, b[side], c)]
+    apart = len(set(major)) == 3 and np.mean(a == major[0]) > 0.95 and np.mean(b[side] == major[1]) > 0.9
+    assert apart == levels  # without the level cut, the tin's side goes with the book
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_pan_beside_a_tray_keeps_its_floor(seed):
+    # a pan's floor and rim are two levels joined by its sloping wall (a sector of it unseen, so
+    # the rim is no closed ring); cut apart, its floor (at the tray's height) would join the tray
+    global RNG
+    RNG = np.random.default_rng(seed)
+    floor = cylinder((0, 0), 0.09, 0.005)
+    wall = _surface_of_revolution(lambda z: 0.09 + 0.4 * z, 0.05)
+    wall = wall[np.abs(np.arctan2(wall[:, 1], wall[:, 0]) - np.pi / 2) > 0.6]
+    tray = open_box((0.237, 0), (0.25, 0.2, 0.02))
+    labels = height_parts(np.r_[floor, wall, tray], CELL, STEP, RADIUS)
+    pan, rest = labels[: len(floor) + len(wall)], labels[len(floor) + len(wall):]
+    assert np.mean(pan == pan[0]) > 0.99 and np.mean(rest == pan[0]) < 0.01
 
 
 @pytest.mark.parametrize(
@@ -136,14 +175,6 @@ def test_a_waist_parts_objects_of_one_height(name, first, second):
 def test_no_waist_in_one_object(name, xy):
     assert waist_parts(xy, CELL, 0.015, 0.7).max() == 0, name
 
-
-
-def _surface_of_revolution(radius, height, n=6000):
-    """Points on the side of a solid of revolution about z: ``radius(z)`` for z in [0, height]."""
-    a = RNG.random(n) * 2 * np.pi
-    z = RNG.random(n) * height
-    r = radius(z)
-    return np.c_[r * np.cos(a), r * np.sin(a), z] + RNG.normal(0, 0.001, (n, 3))
 
 
 def stacks(points):

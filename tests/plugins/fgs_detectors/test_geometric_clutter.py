@@ -45,6 +45,9 @@ def _found(seg, truth) -> dict[str, int]:
         ("sim_clutter", "cutter_to_box", 2, ["tin", "jar"], "a jar on a tin: it stands on it, no layer of it"),
         ("sim_clutter", "apple_to_bowl", 2, ["tea_box"], "a box across the workspace's edge, the table going on: no fixture"),
         ("sim_clutter", "apple_to_bowl", 6, ["tin", "soda_can"], "a can on a tin: cut where the stack narrows"),
+        ("sim_clutter", "cutter_to_box", 9, ["book", "tin", "soda_can"], "a tin one step above the book against it: the level cut"),
+        ("sim_clutter", "sponge_to_tray", 16, ["tray", "pan", "soda_can_2"], "a pan beside a tray keeps its floor, a can in it"),
+        ("sim_clutter", "sponge_to_tray", 7, ["soap", "clear_bottle"], "a clear bottle's sparse, noisy heights are no two levels"),
         ("sim_hard", "apple_to_bowl", 3, ["cup", "apple", "bowl", "lemon"], "a cup seen by views 5 mm and 0.5 degrees off stays one"),
     ],
 )
