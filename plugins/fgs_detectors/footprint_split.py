@@ -37,14 +37,16 @@ __all__ = ["coplanar_strip", "height_parts", "stack_parts", "waist_parts"]
 
 
 def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float, inside_share: float = 0.6, smooth_share: float = 0.3,
-                 min_step_cells: int = 5, levels: bool = True) -> np.ndarray:
+                 min_step_cells: int = 5, levels: bool = True, views: np.ndarray | None = None) -> np.ndarray:
     """(N,) part index per (N,3) world point of one instance (0, 1, ...; all 0 when the height
     map has no step between wide regions). See the module doc for ``cell``, ``step`` and
     ``min_radius`` (metres); ``inside_share`` of a lower region's cells within a higher
     region's hull make it that region's inside; two parts whose shared border is at least
     ``smooth_share`` without a step are one, and a part with fewer than ``min_step_cells``
     cell pairs of step along its border with the others joins the nearest. With ``levels``, a
-    region whose tops fall into two levels is cut between them first (``_split_levels``)."""
+    region whose tops fall into two levels is cut between them first (``_split_levels``);
+    ``views`` (N,), the view each point came from, lets that cut check that each view sees the
+    two levels (not a miscalibrated rig's views, each seeing one top at its own height)."""
     from scipy import ndimage
 
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -88,7 +90,15 @@ def height_parts(points: np.ndarray, cell: float, step: float, min_radius: float
     region = -np.ones(shape, np.int64)
     region[foot] = comp
     if levels:
-        region, side[:] = _split_levels(region, top, step, inside_share, min_radius / cell)
+        view_tops = None
+        if views is not None:  # each view's own height map
+            vw = np.asarray(views, np.int64)
+            view_tops = []
+            for v in np.unique(vw):
+                vt = np.full(shape, -np.inf)
+                np.maximum.at(vt, (ij[vw == v, 0], ij[vw == v, 1]), pts[vw == v, 2])
+                view_tops.append(vt)
+        region, side[:] = _split_levels(region, top, step, inside_share, min_radius / cell, view_tops)
     K = int(region.max()) + 1
     if K < 2:
         return out
@@ -298,13 +308,20 @@ def _width(cells: np.ndarray) -> float:
     return float(ndimage.distance_transform_edt(np.pad(ndimage.binary_fill_holes(cells), 1)).max()) if cells.any() else 0.0
 
 
-def _split_levels(region: np.ndarray, top: np.ndarray, step: float, inside_share: float, min_cells_radius: float,
-                  bin_m: float = 0.002, min_cells: int = 20, valley_share: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+def _split_levels(region: np.ndarray, top: np.ndarray, step: float, inside_share: float, min_radius_cells: float,
+                  view_tops: list[np.ndarray] | None = None, bin_m: float = 0.002, min_cells: int = 20,
+                  valley_share: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
     """``region`` (index per cell, -1 none) with each region whose tops fall into two levels
-    a step apart cut between them: the cells of a histogram's upper and lower modes, at least
-    ``0.75 * step`` apart with a valley under ``valley_share`` of the smaller mode between them
-    (a tin's rim against a book, joined through the cells of its edge where each neighbour
-    differs by less than a step). Each side's connected pieces become regions of their own."""
+    cut between them, and per cell the side of a cut it lies on (0: not cut; cells on two sides
+    of one cut are a step apart). Two levels: a histogram of the region's tops (``bin_m`` bins)
+    with modes at least ``0.75 * step`` apart, at least ``min_cells`` cells on each side, and a
+    valley under ``valley_share`` of the smaller mode between them (a tin's rim against a book,
+    joined through the cells of its edge where each neighbour differs by less than a step).
+    Each side's connected pieces become regions of their own. Not cut: a lower level within
+    the upper one's hull (``inside_share``: a container's floor and rim, joined by a sloping
+    wall); levels where neither side holds a piece ``min_radius_cells`` wide (a clear bottle's
+    sparse, noisy heights); and, with ``view_tops`` (each view's own top per cell, -inf where it
+    saw nothing), levels that the views do not each see (``_views_see_levels``)."""
     from scipy import ndimage
 
     out = region.copy()
@@ -319,30 +336,45 @@ def _split_levels(region: np.ndarray, top: np.ndarray, step: float, inside_share
         h, _ = np.histogram(v, edges)
         best, cut = None, None
         for t in range(1, len(h) - 1):
-            lo, hi = h[:t], h[t + 1 :]
-            plo, phi = int(lo.argmax()), t + 1 + int(hi.argmax())
-            if (phi - plo) * bin_m < 0.75 * step:
-                continue
-            low_n, high_n = int(h[: t + 1].sum()), int(h[t + 1 :].sum())
-            if min(low_n, high_n) < min_cells:
+            plo, phi = int(h[:t].argmax()), t + 1 + int(h[t + 1 :].argmax())
+            if (phi - plo) * bin_m < 0.75 * step or min(int(h[: t + 1].sum()), int(h[t + 1 :].sum())) < min_cells:
                 continue
             valley = h[t] / min(h[plo], h[phi])
             if valley <= valley_share and (best is None or valley < best):
                 best, cut = valley, edges[t + 1]
         if cut is None:
             continue
-        low, high = np.argwhere(cells & (top < cut)).astype(float), np.argwhere(cells & (top >= cut)).astype(float)
-        if share_within_hull(low, high, grow=1.0) >= inside_share:
+        low, high = cells & (top < cut), cells & (top >= cut)
+        if share_within_hull(np.argwhere(low).astype(float), np.argwhere(high).astype(float), grow=1.0) >= inside_share:
             continue  # a container's floor within its rim, joined by the slope of its wall
-        parts = [ndimage.label(cells & (top < cut), structure=np.ones((3, 3), bool)), ndimage.label(cells & (top >= cut), structure=np.ones((3, 3), bool))]
-        if not any(_width(pieces == q) >= min_cells_radius for pieces, n in parts for q in range(1, n + 1)):
+        parts = [ndimage.label(m, structure=np.ones((3, 3), bool)) for m in (low, high)]
+        if not any(_width(pieces == q) >= min_radius_cells for pieces, n in parts for q in range(1, n + 1)):
             continue  # only narrow bits (a sparse, noisy clear bottle): no object's top on either side
-        for s, (pieces, n) in enumerate(parts):
-            side[pieces > 0] = 2 * k + 1 + s
+        if view_tops is not None and not _views_see_levels(view_tops, low, high, 0.5 * float(np.median(top[high]) - np.median(top[low]))):
+            continue
+        for s_, (pieces, n) in enumerate(parts):
+            side[pieces > 0] = 2 * k + 1 + s_
             for q in range(1, n + 1):
                 out[pieces == q] = nxt
                 nxt += 1
     return out, side
+
+
+def _views_see_levels(view_tops: list[np.ndarray], low: np.ndarray, high: np.ndarray, min_gap: float, min_cells: int = 10) -> bool:
+    """Whether two levels of a height map (``low``, ``high``: cells) are in the views, not only
+    between them: every view that sees both (``min_cells`` cells of each) has its own high
+    cells at least ``min_gap`` above its low ones, and two views do so (one, with one view).
+    Views that disagree by a few millimetres and a fraction of a degree (a miscalibrated rig)
+    put one object's top at two heights, each view's top at one of them."""
+    agree = 0
+    for vt in view_tops:
+        lo_v, hi_v = low & np.isfinite(vt), high & np.isfinite(vt)
+        if lo_v.sum() < min_cells or hi_v.sum() < min_cells:
+            continue
+        if float(np.median(vt[hi_v]) - np.median(vt[lo_v])) < min_gap:
+            return False
+        agree += 1
+    return agree >= min(2, len(view_tops))
 
 
 def _hull_area(cells: np.ndarray) -> float:

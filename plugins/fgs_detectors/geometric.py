@@ -388,7 +388,7 @@ class GeometricDetector:
                 }
             vlabel = self._split(coords, mean, spread, cnt, centres, view_dir, cues)
             if self.cfg.height_split:
-                vlabel, origin = self._split_heights(vlabel, P[fg], inv)
+                vlabel, origin = self._split_heights(vlabel, P[fg], inv, VIEW[fg])
                 if self.cfg.strip_tol > 0:
                     vlabel = self._give_strips(vlabel, P[fg], inv, origin)
             vlabel = self._drop(vlabel, centres, lo, hi, ring)
@@ -748,7 +748,7 @@ class GeometricDetector:
         joined = _components(K, a[same], b[same])
         return joined[merged]
 
-    def _split_heights(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    def _split_heights(self, label: np.ndarray, points: np.ndarray, inv: np.ndarray, views: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Each instance (``label`` per voxel; ``points`` the object points, ``inv`` their
         voxel) split along the steps of its height map (``height_parts``, on the points):
         objects side by side or stacked that colour left together; and each part at a waist
@@ -765,7 +765,8 @@ class GeometricDetector:
             if np.count_nonzero(label == k) < 2 * self.cfg.min_object_voxels:
                 continue
             sel = np.flatnonzero(point_label == k)
-            parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius, levels=self.cfg.height_levels)
+            parts = height_parts(points[sel], self.cfg.voxel_size, self.cfg.height_step, self.cfg.height_split_radius, levels=self.cfg.height_levels,
+                                 views=None if views is None else views[sel])
             for cut in self._part_cuts():  # then each part at a waist, then where it narrows
                 for q in range(int(parts.max()) + 1):
                     inq = np.flatnonzero(parts == q)

@@ -49,6 +49,7 @@ def _found(seg, truth) -> dict[str, int]:
         ("sim_clutter", "sponge_to_tray", 16, ["tray", "pan", "soda_can_2"], "a pan beside a tray keeps its floor, a can in it"),
         ("sim_clutter", "sponge_to_tray", 7, ["soap", "clear_bottle"], "a clear bottle's sparse, noisy heights are no two levels"),
         ("sim_hard", "apple_to_bowl", 3, ["cup", "apple", "bowl", "lemon"], "a cup seen by views 5 mm and 0.5 degrees off stays one"),
+        ("sim_hard", "apple_to_bowl", 4, ["lemon"], "a lemon's top at two heights, one per miscalibrated view, is no two levels"),
     ],
 )
 def test_each_object_once(env_name, task, seed, names, why):
