@@ -397,6 +397,15 @@ class PointCloudRepresentation:
             IN_all.append(interior)
             I_all.append(inst)
             view_all.append(np.full(len(pts), fi, dtype=np.int32))
+        if self.options.hull_max_depth_share > 0:
+            for pts, rgb, label, fi in self._hulls(obs):
+                vocab.setdefault(label, len(vocab))
+                P_all.append(pts)
+                C_all.append(np.repeat(rgb[None].astype(np.float32), len(pts), axis=0))
+                V_all.append((np.ones((len(pts), 1), np.float32), np.array([vocab[label]], dtype=np.int64)))
+                IN_all.append(np.ones(len(pts), bool))
+                I_all.append(np.full(len(pts), -1, np.int64))
+                view_all.append(np.full(len(pts), fi, dtype=np.int32))
         P = np.concatenate(P_all) if P_all else np.zeros((0, 3))
         C = np.concatenate(C_all) if C_all else np.zeros((0, 3), np.float32)
         nV = len(vocab)
@@ -411,6 +420,40 @@ class PointCloudRepresentation:
         INTERIOR = np.concatenate(IN_all) if IN_all else np.zeros(0, bool)
         vocabulary = sorted(vocab, key=lambda s: vocab[s])
         return _Fused(P, C, VOT, INST, VIEW, INTERIOR, vocab, vocabulary, lo)
+
+    def _hulls(self, obs: Observation) -> list[tuple[np.ndarray, np.ndarray, str, int]]:
+        """For each label whose masks have depth on fewer than ``hull_max_depth_share`` of
+        their pixels (a clear bottle, a black bag; at least ``hull_min_pixels`` of them): the
+        visual hull of its masks (``fgs_pointcloud.hull``) as (points, the masks' median
+        colour, the label, the view that sees the most of it), above the table in the workspace."""
+        from fgs_pointcloud.hull import visual_hull
+
+        masks: dict[str, list] = {}
+        for fi, frame in enumerate(obs.frames):
+            for d in tuple(frame.detections or ()):
+                m = np.asarray(d.mask, dtype=bool)
+                per = masks.setdefault(d.label, [None] * len(obs.frames))
+                per[fi] = m if per[fi] is None else (per[fi] | m)
+        out = []
+        lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+        lo = np.array([lo[0], lo[1], max(lo[2], float(obs.table_height) + self.options.table_margin)])
+        for label, per in masks.items():
+            total = with_depth = 0
+            for frame, m in zip(obs.frames, per):
+                if m is not None:
+                    depth = np.asarray(frame.depth)
+                    total += int(m.sum())
+                    with_depth += int((m & np.isfinite(depth) & (depth > 0)).sum())
+            if total < self.options.hull_min_pixels or with_depth >= self.options.hull_max_depth_share * total:
+                continue
+            views = [(f.camera, np.asarray(f.depth, dtype=np.float64), m) for f, m in zip(obs.frames, per)]
+            pts = visual_hull(views, lo, hi, self.options.voxel_size)
+            if len(pts) == 0:
+                continue
+            rgb = np.median(np.concatenate([np.asarray(f.rgb)[m] for f, m in zip(obs.frames, per) if m is not None]), axis=0) / 255.0
+            best = int(np.argmax([0 if m is None else int(m.sum()) for m in per]))
+            out.append((pts, rgb, label, best))
+        return out
 
     def _table_plane(self, P: np.ndarray, th: float) -> tuple[float, float]:
         """The table's height (refined from the points near the given one when

@@ -30,6 +30,8 @@ class PointCloudConfig:
     keep_unlabelled: bool = True       # keep clusters no detection saw (labelled object_<k>, each its own)
     min_label_share: float = in_range(0.1, 0.0, 1.0)  # a cluster is named only when at least this share of its points carry a label (the views' mean); else unlabelled: a fringe of flying pixels at a mask's edge
     min_view_points: int = non_negative(15)          # points a view must see of a cluster to vote on its label
+    hull_max_depth_share: float = in_range(0.5, 0.0, 1.0)  # a label whose masks have depth on fewer of their pixels than this (a clear bottle, a black bag) is filled in by the visual hull of its masks (0: never)
+    hull_min_pixels: int = non_negative(200)  # ... when its masks hold at least this many pixels in all
     estimate_supports: bool = True     # container floors and flat tops
     container_min_wall: float = non_negative(0.012)  # least rim height above the floor for a container
     text_encoder: str = "minilm"       # for scene.query: minilm or hash
