@@ -16,6 +16,10 @@ import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
+#: the API key the tests give the server and, through ``TEST_KEY_ENV``, the grounder
+TEST_KEY = "sk-test-7f3a9c1e5b2d4f6a8c0e"
+TEST_KEY_ENV = "FGS_TEST_LLM_KEY"
+
 _RELATIONS = [
     ("to the left of", "left_of"),
     ("to the right of", "right_of"),

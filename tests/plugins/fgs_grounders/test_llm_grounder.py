@@ -7,26 +7,13 @@ import socket
 from pathlib import Path
 
 import pytest
+from llm_chat_server import TEST_KEY as KEY
+from llm_chat_server import TEST_KEY_ENV as ENV
 from llm_chat_server import ChatServer
 
 from fgs_core.errors import GroundingError
 from fgs_core.testing import GrounderSuite
-from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder, extract_json
-
-KEY = "sk-test-7f3a9c1e5b2d4f6a8c0e"
-ENV = "FGS_TEST_LLM_KEY"
-
-
-@pytest.fixture
-def scene():
-    return make_tabletop_scene()
-
-
-@pytest.fixture
-def key_env(monkeypatch):
-    monkeypatch.setenv(ENV, KEY)
-    return ENV
 
 
 def _grounder(srv, **kw):

@@ -10,26 +10,13 @@ import time
 import tracemalloc
 
 import pytest
+from llm_chat_server import TEST_KEY as KEY
+from llm_chat_server import TEST_KEY_ENV as ENV
 from llm_chat_server import ChatServer
 
 from fgs_core.errors import ConfigError
-from fgs_core.testing.scenes import make_tabletop_scene
 from fgs_grounders.bounded_http import BadURL, parse_endpoint
 from fgs_grounders.llm import LLMConnectionError, LLMGrounder
-
-KEY = "sk-test-bounds-1f2e3d4c"
-ENV = "FGS_TEST_LLM_KEY"
-
-
-@pytest.fixture
-def scene():
-    return make_tabletop_scene()
-
-
-@pytest.fixture
-def key_env(monkeypatch):
-    monkeypatch.setenv(ENV, KEY)
-    return ENV
 
 
 def _grounder(url, **kw):

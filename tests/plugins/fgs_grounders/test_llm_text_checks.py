@@ -5,15 +5,14 @@ own noun phrases (issue 32, finding 2): "the fridge" chosen as the tray (similar
 from __future__ import annotations
 
 import pytest
+from llm_chat_server import TEST_KEY as KEY
+from llm_chat_server import TEST_KEY_ENV as ENV
 from llm_chat_server import ChatServer
 
 from fgs_core.errors import GroundingError
 from fgs_core.testing.scenes import WORKSPACE, _obj, box_points, sphere_points
 from fgs_core.types import Scene
 from fgs_grounders.llm import LLMGrounder
-
-KEY = "sk-test-check-77aa"
-ENV = "FGS_TEST_LLM_KEY"
 
 
 @pytest.fixture(scope="module")
@@ -25,10 +24,6 @@ def scene():
             _obj("cup_0", "cup", cup, [0.9, 0.9, 0.9], len(apple) + len(tray))]
     return Scene(objects=objs, background=None, workspace=WORKSPACE, table_height=0.0)
 
-
-@pytest.fixture
-def key_env(monkeypatch):
-    monkeypatch.setenv(ENV, KEY)
 
 
 def _reply(obj, kind, ref, obj_phrase="the apple", ref_phrase=None):
