@@ -422,38 +422,59 @@ class PointCloudRepresentation:
         return _Fused(P, C, VOT, INST, VIEW, INTERIOR, vocab, vocabulary, lo)
 
     def _hulls(self, obs: Observation) -> list[tuple[np.ndarray, np.ndarray, str, int]]:
-        """For each label whose masks have depth on fewer than ``hull_max_depth_share`` of
-        their pixels (a clear bottle, a black bag; at least ``hull_min_pixels`` of them): the
-        visual hull of its masks (``fgs_pointcloud.hull``) as (points, the masks' median
-        colour, the label, the view that sees the most of it), above the table in the workspace."""
+        """For each label with masks in two views or more that each have depth on fewer than
+        ``hull_max_depth_share`` of their pixels (a clear bottle, a black bag; at least
+        ``hull_min_pixels`` of them in all): the visual hull of those masks
+        (``fgs_pointcloud.hull``) as (points, the masks' median colour, the label, the view
+        with the largest of them), above the table in the workspace and not where another
+        object was seen. A mask of the label with its depth whole (the cup, where one view
+        called the bottle a cup too) does not carve: that view then carves by depth alone."""
         from fgs_pointcloud.hull import visual_hull
 
         masks: dict[str, list] = {}
         for fi, frame in enumerate(obs.frames):
+            depth = np.asarray(frame.depth)
+            has_depth = np.isfinite(depth) & (depth > 0)
             for d in tuple(frame.detections or ()):
                 m = np.asarray(d.mask, dtype=bool)
+                n = int(m.sum())
+                if n == 0 or int((m & has_depth).sum()) >= self.options.hull_max_depth_share * n:
+                    continue
                 per = masks.setdefault(d.label, [None] * len(obs.frames))
                 per[fi] = m if per[fi] is None else (per[fi] | m)
         out = []
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
         lo = np.array([lo[0], lo[1], max(lo[2], float(obs.table_height) + self.options.table_margin)])
         for label, per in masks.items():
-            total = with_depth = 0
-            for frame, m in zip(obs.frames, per):
-                if m is not None:
-                    depth = np.asarray(frame.depth)
-                    total += int(m.sum())
-                    with_depth += int((m & np.isfinite(depth) & (depth > 0)).sum())
-            if total < self.options.hull_min_pixels or with_depth >= self.options.hull_max_depth_share * total:
+            sizes = [0 if m is None else int(m.sum()) for m in per]
+            if sum(1 for n in sizes if n) < 2 or sum(sizes) < self.options.hull_min_pixels:
                 continue
             views = [(f.camera, np.asarray(f.depth, dtype=np.float64), m) for f, m in zip(obs.frames, per)]
             pts = visual_hull(views, lo, hi, self.options.voxel_size)
+            if len(pts) and len(others := self._seen_outside(obs, per)):
+                # not where another object was seen: the hull is larger than the object and
+                # would take a neighbour's voxels
+                from scipy.spatial import cKDTree
+
+                pts = pts[cKDTree(others).query(pts, distance_upper_bound=1.5 * self.options.voxel_size)[0] == np.inf]
             if len(pts) == 0:
                 continue
             rgb = np.median(np.concatenate([np.asarray(f.rgb)[m] for f, m in zip(obs.frames, per) if m is not None]), axis=0) / 255.0
-            best = int(np.argmax([0 if m is None else int(m.sum()) for m in per]))
-            out.append((pts, rgb, label, best))
+            out.append((pts, rgb, label, int(np.argmax(sizes))))
         return out
+
+    def _seen_outside(self, obs: Observation, masks: Sequence[np.ndarray | None]) -> np.ndarray:
+        """(N,3) the depth points of every frame above the table margin and outside ``masks``
+        (one per frame, None: the label is not in that frame), within the workspace."""
+        lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
+        out = []
+        for frame, m in zip(obs.frames, masks):
+            pts, pix = backproject(np.asarray(frame.depth), frame.camera)
+            keep = np.all((pts >= lo) & (pts <= hi), axis=1) & (pts[:, 2] > float(obs.table_height) + self.options.table_margin)
+            if m is not None:
+                keep &= ~m.reshape(-1)[pix]
+            out.append(pts[keep])
+        return np.concatenate(out) if out else np.zeros((0, 3))
 
     def _table_plane(self, P: np.ndarray, th: float) -> tuple[float, float]:
         """The table's height (refined from the points near the given one when
