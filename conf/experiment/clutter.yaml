@@ -22,8 +22,9 @@ planner:
   # a straight descent meets the neighbour's padded boxes before the last 2 cm
   contact_tolerance: 0.04
 # a directional placement ("in front of the box") accepted only 2.5 cm clear of its reference,
-# where the relation asks 1 cm: the reconstructed footprints in clutter are a centimetre or so
-# off at their edges, and a forecast 1 cm in front of the box ended 4 mm inside its span
+# where the relation asks 1 cm: a reconstructed footprint can be short of the object (a
+# cutter's 3 mm blade leaves no points), and a forecast 1 cm in front of the box ended 4 mm
+# inside its span
 scorer:
   options:
     constraints:

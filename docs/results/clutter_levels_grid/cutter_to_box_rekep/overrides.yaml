@@ -1,0 +1,7 @@
+- env=sim_clutter
+- representation=pointcloud
+- experiment=rekep
+- task=cutter_to_box
+- trials=25
+- save_scene=False
+- save_images=False

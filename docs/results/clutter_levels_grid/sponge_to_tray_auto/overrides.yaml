@@ -1,0 +1,7 @@
+- env=sim_clutter
+- representation=pointcloud
+- experiment=clutter
+- task=sponge_to_tray
+- trials=25
+- save_scene=False
+- save_images=False

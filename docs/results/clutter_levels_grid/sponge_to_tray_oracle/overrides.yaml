@@ -1,0 +1,8 @@
+- env=sim_clutter
+- representation=pointcloud
+- experiment=clutter
+- selector=oracle
+- task=sponge_to_tray
+- trials=25
+- save_scene=False
+- save_images=False

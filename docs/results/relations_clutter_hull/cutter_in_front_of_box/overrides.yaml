@@ -1,0 +1,8 @@
+- env=sim_clutter
+- env.provide_masks=True
+- representation=pointcloud
+- experiment=clutter
+- trials=25
+- save_scene=False
+- save_images=False
+- task=cutter_in_front_of_box
