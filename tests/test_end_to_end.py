@@ -1,5 +1,6 @@
 """Whole episodes through the fgs command, in the simulator (the walking skeleton)."""
 
+import contextlib
 import json
 import shlex
 import subprocess
@@ -137,8 +138,6 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
     assert out.returncode != 0 and "fgs view" in out.stderr and "--name" in out.stderr
     # the truth, for the person: where the simulator put the apple and the bowl in seed 0
     import importlib.resources
-    import threading
-    import time
 
     import numpy as np
     import yaml
@@ -153,30 +152,10 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
     labels = {n: o.label for n, o in env._objects.items()}
     env.close()
 
-    from fgs_viewer.app import name_run_dir
-    from fgs_viewer.naming import ViewerLabeller
-    from fgs_viewer.select import close_live_viewers
-
     ep = json.loads((run / "episode.json").read_text())
     objects = ep["scene"]["objects"]
     assert all(o["label"].startswith("object_") for o in objects)
-    lab = ViewerLabeller(port=0, timeout_s=120, show_scene=False)
-    printed, result = [], {}
-
-    class Out:
-        def write(self, text):
-            printed.append(text)
-
-        def flush(self):
-            pass
-
-    th = threading.Thread(target=lambda: result.setdefault("path", name_run_dir(str(run), labeller=lab, out=Out())), daemon=True)
-    th.start()
-    try:
-        deadline = time.monotonic() + 60
-        while getattr(lab, "_decide", None) is None or lab._session is None:
-            assert time.monotonic() < deadline, "the naming page did not come up"
-            time.sleep(0.05)
+    with _naming_page(run, lambda lab: getattr(lab, "_decide", None) is not None and lab._session is not None) as (lab, printed, result):
         named = {}
         for k, o in enumerate(objects):  # name the apple and the bowl, as a person at the page would
             nearest = min(truth, key=lambda n: np.linalg.norm(np.asarray(o["centroid"])[:2] - truth[n][:2]))
@@ -185,10 +164,6 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
                 lab._decide(labels[nearest])
                 named[o["id"]] = labels[nearest]
         assert sorted(named.values()) == ["apple", "bowl"]
-        lab._session.done.set()  # what Done naming does
-        th.join(30)
-    finally:
-        close_live_viewers()
     names = json.loads((run / "names.json").read_text())
     assert result["path"] == str(run / "names.json")
     assert {e["id"]: e["name"] for e in names["names"]} == named
@@ -206,6 +181,42 @@ def test_a_person_names_a_saved_runs_objects_in_fgs_view_and_the_rerun_uses_the_
     # what the names file named is no longer listed as unnamed; the rest still is
     was = {a["was"] for a in applied["applied"]}
     assert was and not was & set(ep2["detection"]["unnamed"]) and len(ep2["detection"]["unnamed"]) == ep2["detection"]["instances"] - 2
+
+
+@contextlib.contextmanager
+def _naming_page(run, ready):
+    """The naming page of ``run`` served in a thread, as ``fgs view RUN --name`` serves it:
+    yields (the labeller, the lines it printed, {"path": the names file} once done) when
+    ``ready(labeller)`` holds; on leaving, Done naming is pressed and the viewers close."""
+    import threading
+    import time
+
+    from fgs_viewer.app import name_run_dir
+    from fgs_viewer.naming import ViewerLabeller
+    from fgs_viewer.select import close_live_viewers
+
+    lab = ViewerLabeller(port=0, timeout_s=120, show_scene=False)
+    printed, result = [], {}
+
+    class Out:
+        def write(self, text):
+            printed.append(text)
+
+        def flush(self):
+            pass
+
+    th = threading.Thread(target=lambda: result.setdefault("path", name_run_dir(str(run), labeller=lab, out=Out())), daemon=True)
+    th.start()
+    try:
+        deadline = time.monotonic() + 60
+        while not ready(lab):
+            assert time.monotonic() < deadline, "the naming page did not come up"
+            time.sleep(0.05)
+        yield lab, printed, result
+        lab._session.done.set()  # what Done naming does
+        th.join(30)
+    finally:
+        close_live_viewers()
 
 
 def _sim_truth():
@@ -226,8 +237,6 @@ def _sim_truth():
 
 
 def test_a_person_adds_the_object_the_detector_missed_and_the_rerun_has_it_in_every_view(tmp_path):
-    import threading
-    import time
 
     import numpy as np
     from scipy.spatial.transform import Rotation
@@ -241,30 +250,10 @@ def test_a_person_adds_the_object_the_detector_missed_and_the_rerun_has_it_in_ev
     assert (run / "observed.ply").is_file()
     truth = _sim_truth()
 
-    from fgs_viewer.app import name_run_dir
-    from fgs_viewer.naming import ViewerLabeller
-    from fgs_viewer.select import close_live_viewers
-
     objects = json.loads((run / "episode.json").read_text())["scene"]["objects"]
-    lab = ViewerLabeller(port=0, timeout_s=120, show_scene=False)
-    printed, result = [], {}
-
-    class Out:
-        def write(self, text):
-            printed.append(text)
-
-        def flush(self):
-            pass
-
     R = np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]])  # a camera looking straight down (OpenCV frame in the world)
     x, y, z, w = Rotation.from_matrix(R).as_quat()
-    th = threading.Thread(target=lambda: result.setdefault("path", name_run_dir(str(run), labeller=lab, out=Out())), daemon=True)
-    th.start()
-    try:
-        deadline = time.monotonic() + 60
-        while getattr(lab, "_add_boxed", None) is None:
-            assert time.monotonic() < deadline, "the naming page did not come up"
-            time.sleep(0.05)
+    with _naming_page(run, lambda lab: getattr(lab, "_add_boxed", None) is not None) as (lab, printed, result):
         s = lab._session
         how = {}
         for name in ("apple", "bowl"):
@@ -281,10 +270,6 @@ def test_a_person_adds_the_object_the_detector_missed_and_the_rerun_has_it_in_ev
         added = [k for k in range(len(s.ids)) if s.ids[k].startswith("added_")]
         apple = s.points[added[0]]
         assert np.linalg.norm(apple.mean(axis=0)[:2] - truth["apple"][:2]) < 0.02 and apple[:, 2].max() > 0.05
-        s.done.set()  # what Done naming does
-        th.join(30)
-    finally:
-        close_live_viewers()
     names = json.loads((run / "names.json").read_text())
     assert [a["name"] for a in names["added"]][:1] == ["apple"] and len(names["added"][0]["points"]) > 50
     text = "".join(printed)
