@@ -22,3 +22,31 @@ def bench_script():
         return mod
 
     return load
+
+
+@pytest.fixture(scope="session")
+def composed_episode():
+    """Run one episode of the root config composed with overrides, as ``fgs run`` takes them:
+    ``composed_episode(run_dir, ["representation=pointcloud"], system=None, seed=0)`` returns
+    its ``EpisodeResult``; ``system`` is a plugin system (default: the installed plugins)."""
+
+    def run(run_dir, overrides=(), system=None, seed: int = 0):
+        from hydra import compose, initialize_config_module
+        from hydra.core.global_hydra import GlobalHydra
+
+        from fgs_core.app.pipeline import build_components, run_episode
+        from fgs_core.registry import build_plugin_system, register_configs
+
+        system = build_plugin_system() if system is None else system
+        register_configs(system)
+        GlobalHydra.instance().clear()
+        with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+            cfg = compose("config", overrides=list(overrides))
+        GlobalHydra.instance().clear()
+        comps = build_components(cfg)
+        try:
+            return run_episode(cfg, comps, seed, str(run_dir), system=system)
+        finally:
+            comps.close()
+
+    return run

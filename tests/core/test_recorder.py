@@ -8,32 +8,13 @@ import pytest
 pytestmark = [pytest.mark.sim]
 
 
-def _episode(run_dir, system):
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from fgs_core.app.pipeline import build_components, run_episode
-    from fgs_core.registry import register_configs
-
-    register_configs(system)
-    GlobalHydra.instance().clear()
-    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
-        cfg = compose("config", overrides=["representation=pointcloud"])
-    GlobalHydra.instance().clear()
-    comps = build_components(cfg)
-    try:
-        return run_episode(cfg, comps, 0, str(run_dir), system=system)
-    finally:
-        comps.close()
-
-
-def test_a_recorder_plugin_finds_the_stage_files_and_adds_its_own(tmp_path):
+def test_a_recorder_plugin_finds_the_stage_files_and_adds_its_own(tmp_path, composed_episode):
     import recorder_plugin_fixture as rec
 
     from fgs_core.registry import build_plugin_system
 
     system = build_plugin_system(extra_modules=["recorder_plugin_fixture"])
-    result = _episode(tmp_path, system)
+    result = composed_episode(tmp_path, ["representation=pointcloud"], system=system)
     assert result.plan is not None and result.plan.ok, result.error
     for name in ("before.png", "scene.ply", "forecast.png", "after.png"):
         assert (tmp_path / name).stat().st_size > 100, name
@@ -45,12 +26,12 @@ def test_a_recorder_plugin_finds_the_stage_files_and_adds_its_own(tmp_path):
     assert ep["files"]["stages"] == "stages.json" and (tmp_path / "stages.json").exists()
 
 
-def test_blocking_the_built_in_recorder_leaves_only_the_record(tmp_path):
+def test_blocking_the_built_in_recorder_leaves_only_the_record(tmp_path, composed_episode):
     from fgs_core.registry import build_plugin_system
 
     system = build_plugin_system()
     system.pm.set_blocked("fgs_core.app.recorder")
-    result = _episode(tmp_path, system)
+    result = composed_episode(tmp_path, ["representation=pointcloud"], system=system)
     assert result.plan is not None and result.plan.ok, result.error
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.json"]
     assert result.files == {}

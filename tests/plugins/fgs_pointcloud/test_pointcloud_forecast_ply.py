@@ -10,30 +10,10 @@ import pytest
 pytestmark = [pytest.mark.sim]
 
 
-def _episode(run_dir, overrides):
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from fgs_core.app.pipeline import build_components, run_episode
-    from fgs_core.registry import build_plugin_system, register_configs
-
-    system = build_plugin_system()
-    register_configs(system)
-    GlobalHydra.instance().clear()
-    with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
-        cfg = compose("config", overrides=["representation=pointcloud", *overrides])
-    GlobalHydra.instance().clear()
-    comps = build_components(cfg)
-    try:
-        return run_episode(cfg, comps, 0, str(run_dir), system=system)
-    finally:
-        comps.close()
-
-
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, composed_episode):
     run_dir = tmp_path_factory.mktemp("forecast_run")
-    result = _episode(run_dir, ["save_images=false"])
+    result = composed_episode(run_dir, ["representation=pointcloud", "save_images=false"])
     return run_dir, result
 
 
@@ -74,7 +54,7 @@ def test_open3d_opens_the_forecast_ply(run):
     assert pc.has_colors() and np.allclose(np.asarray(pc.colors)[:, 0] * 255, ours.properties["red"], atol=0.5)
 
 
-def test_no_forecast_ply_without_save_scene(tmp_path):
-    result = _episode(tmp_path, ["save_images=false", "save_scene=false"])
+def test_no_forecast_ply_without_save_scene(tmp_path, composed_episode):
+    result = composed_episode(tmp_path, ["representation=pointcloud", "save_images=false", "save_scene=false"])
     assert result.plan is not None and result.plan.ok, result.error
     assert not (tmp_path / "forecast.ply").exists() and "forecast_scene" not in result.files
