@@ -153,11 +153,13 @@ def _check_output(obs, out, vocab):
     return ids_per_label
 
 
-def test_owlv2_sam_detect(owl_dir, sam_dir, scene):
-    from fgs_detectors.prompted import Owlv2SamDetector
+@pytest.mark.parametrize("detector, model_dir", [("Owlv2SamDetector", "owl_dir"), ("GroundingDinoSamDetector", "gdino_dir")])
+def test_a_prompted_detector_detects(detector, model_dir, sam_dir, scene, request):
+    import fgs_detectors.prompted as prompted
 
     obs, _ = scene
-    det = Owlv2SamDetector(labeller=None, detector_path=owl_dir, sam_path=sam_dir, box_threshold=-1.0, max_detections=3)
+    det = getattr(prompted, detector)(labeller=None, detector_path=request.getfixturevalue(model_dir), sam_path=sam_dir,
+                                      box_threshold=-1.0, max_detections=3)
     assert isinstance(det, Detector)
     out = det.detect(obs, VOCAB)
     _check_output(obs, out, VOCAB)
@@ -223,14 +225,10 @@ def _tiny_gdino(d, torch, transformers):
     return str(d)
 
 
-def test_grounding_dino_sam_detect(gdino_dir, sam_dir, scene):
+def test_grounding_dino_sam_that_finds_nothing_says_so(gdino_dir, sam_dir, scene):
     from fgs_detectors.prompted import GroundingDinoSamDetector
 
     obs, _ = scene
-    det = GroundingDinoSamDetector(labeller=None, detector_path=gdino_dir, sam_path=sam_dir, box_threshold=-1.0, max_detections=3)
-    assert isinstance(det, Detector)
-    out = det.detect(obs, VOCAB)
-    _check_output(obs, out, VOCAB)
     with pytest.raises(DetectionError, match="found no 'apple'"):
         GroundingDinoSamDetector(detector_path=gdino_dir, sam_path=sam_dir, box_threshold=1.0).detect(obs, ["apple"])
 
