@@ -445,13 +445,17 @@ class PointCloudRepresentation:
         out = []
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
         lo = np.array([lo[0], lo[1], max(lo[2], float(obs.table_height) + self.options.table_margin)])
+        seen = None  # each frame's depth points above the table, back-projected once
         for label, per in masks.items():
             sizes = [0 if m is None else int(m.sum()) for m in per]
             if sum(1 for n in sizes if n) < 2 or sum(sizes) < self.options.hull_min_pixels:
                 continue
             views = [(f.camera, np.asarray(f.depth, dtype=np.float64), m) for f, m in zip(obs.frames, per)]
             pts = visual_hull(views, lo, hi, self.options.voxel_size)
-            if len(pts) and len(others := self._seen_outside(obs, per)):
+            if len(pts):
+                seen = self._seen_above_table(obs) if seen is None else seen
+                others = np.concatenate([p if m is None else p[~m.reshape(-1)[px]] for (p, px), m in zip(seen, per)])
+            if len(pts) and len(others):
                 # not where another object was seen: the hull is larger than the object and
                 # would take a neighbour's voxels
                 from scipy.spatial import cKDTree
@@ -463,18 +467,16 @@ class PointCloudRepresentation:
             out.append((pts, rgb, label, int(np.argmax(sizes))))
         return out
 
-    def _seen_outside(self, obs: Observation, masks: Sequence[np.ndarray | None]) -> np.ndarray:
-        """(N,3) the depth points of every frame above the table margin and outside ``masks``
-        (one per frame, None: the label is not in that frame), within the workspace."""
+    def _seen_above_table(self, obs: Observation) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per frame, its depth points within the workspace and above the table margin, (N,3)
+        world, with their flat pixel indices."""
         lo, hi = np.asarray(obs.workspace.lower, float), np.asarray(obs.workspace.upper, float)
         out = []
-        for frame, m in zip(obs.frames, masks):
+        for frame in obs.frames:
             pts, pix = backproject(np.asarray(frame.depth), frame.camera)
             keep = np.all((pts >= lo) & (pts <= hi), axis=1) & (pts[:, 2] > float(obs.table_height) + self.options.table_margin)
-            if m is not None:
-                keep &= ~m.reshape(-1)[pix]
-            out.append(pts[keep])
-        return np.concatenate(out) if out else np.zeros((0, 3))
+            out.append((pts[keep], pix[keep]))
+        return out
 
     def _table_plane(self, P: np.ndarray, th: float) -> tuple[float, float]:
         """The table's height (refined from the points near the given one when

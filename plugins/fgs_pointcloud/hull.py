@@ -22,12 +22,14 @@ from fgs_core.types import CameraInfo
 __all__ = ["visual_hull"]
 
 
-def _grid(lower: np.ndarray, upper: np.ndarray, step: float) -> np.ndarray:
+def _grid(lower: np.ndarray, upper: np.ndarray, step: float) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The centres of the cells of ``step`` filling the box, (N,3) in C order, and the grid's shape."""
     axes = [np.arange(lo + 0.5 * step, hi, step) for lo, hi in zip(lower, upper)]
-    if any(len(a) == 0 for a in axes):
-        return np.zeros((0, 3))
+    shape = tuple(len(a) for a in axes)
+    if 0 in shape:
+        return np.zeros((0, 3)), shape
     g = np.meshgrid(*axes, indexing="ij")
-    return np.stack([x.reshape(-1) for x in g], axis=1)
+    return np.stack([x.reshape(-1) for x in g], axis=1), shape
 
 
 def _carve(points: np.ndarray, views: Sequence[tuple[CameraInfo, np.ndarray, np.ndarray | None]], depth_tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -64,18 +66,17 @@ def visual_hull(views: Sequence[tuple[CameraInfo, np.ndarray, np.ndarray | None]
     lo, hi = np.asarray(lower, float), np.asarray(upper, float)
     if not any(m is not None and np.any(m) for _, _, m in views):
         return np.zeros((0, 3))
-    pts = _grid(lo, hi, coarse)
+    pts, _ = _grid(lo, hi, coarse)
     keep, n = _carve(pts, views, depth_tol + coarse)
     pts = pts[keep & (n >= min_views)]
     if len(pts) == 0:
         return np.zeros((0, 3))
     box_lo, box_hi = np.maximum(pts.min(axis=0) - coarse, lo), np.minimum(pts.max(axis=0) + coarse, hi)
-    fine = _grid(box_lo, box_hi, step)
+    fine, shape = _grid(box_lo, box_hi, step)
     keep, n = _carve(fine, views, depth_tol)
     ok = keep & (n >= min_views)
     if not shell or not ok.any():
         return fine[ok]
-    shape = tuple(len(np.arange(a + 0.5 * step, b, step)) for a, b in zip(box_lo, box_hi))
     occ = ok.reshape(shape)
     from scipy import ndimage
 
