@@ -9,7 +9,33 @@ from fgs_core.options import finite, in_range, non_negative, positive
 
 
 @dataclass
-class GeometricDetectorConfig:
+class DepthInstanceOptions:
+    """What the weight-free ``geometric`` and SAM's ``sam_auto`` detectors share, declared once.
+
+    Lengths in metres. ``edge_jump`` drops flying pixels (a relative depth jump). The table
+    plane is fitted near ``obs.table_height`` and points more than ``table_margin`` above it
+    (widened to 4 sigma of the table's noise, up to ``max_table_margin``) are objects. Fixtures
+    (the arm, its mount, a wall) are the instances that reach within ``boundary_margin`` of the
+    workspace's top, or of its sides when they go on at least ``fixture_reach`` past them
+    (``fgs_core.geometry.workspace_edge``). Masks under ``min_mask_px`` pixels (at 320x240,
+    scaled with the image) are left out. Names come from the configured labeller
+    (``labeller=...``): the best label scoring at least ``min_label_score``; the rest are
+    ``object_<k>`` with confidence ``unnamed_confidence``. ``seed`` seeds the random draws.
+    """
+
+    edge_jump: float = non_negative(0.04)
+    table_margin: float = non_negative(0.006)
+    max_table_margin: float = non_negative(0.015)
+    boundary_margin: float = non_negative(0.01)
+    fixture_reach: float = non_negative(0.1)
+    min_mask_px: int = non_negative(20)
+    min_label_score: float = in_range(0.3, 0.0, 1.0)
+    unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
+    seed: int = non_negative(0)
+
+
+@dataclass
+class GeometricDetectorConfig(DepthInstanceOptions):
     """``detector=geometric``: class-agnostic instances from the fused RGB-D views, weight-free.
 
     Lengths in metres. The views are fused in the world frame and cropped to the workspace; the
@@ -106,9 +132,6 @@ class GeometricDetectorConfig:
 
     _target_: str = "fgs_detectors.geometric.GeometricDetector"
     voxel_size: float = positive(0.004)
-    table_margin: float = non_negative(0.006)
-    max_table_margin: float = non_negative(0.015)
-    edge_jump: float = non_negative(0.04)
     color_threshold: float = non_negative(0.15)
     mixed_threshold: float = non_negative(0.12)
     merge_threshold: float = non_negative(0.12)
@@ -127,9 +150,7 @@ class GeometricDetectorConfig:
     depth_step: float = positive(0.012)
     floor_height: float = finite(0.015)
     min_object_voxels: int = positive(25)
-    boundary_margin: float = non_negative(0.01)
     fixture_voxels: int = positive(5)
-    fixture_reach: float = non_negative(0.1)
     stack_height: float = non_negative(0.025)
     height_split: bool = True
     height_step: float = positive(0.015)
@@ -144,10 +165,6 @@ class GeometricDetectorConfig:
     strip_tol: float = non_negative(0.005)
     strip_reach: float = non_negative(0.025)
     fill_px: int = non_negative(2)
-    min_mask_px: int = non_negative(20)
-    min_label_score: float = in_range(0.3, 0.0, 1.0)
-    unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
-    seed: int = non_negative(0)
     table_edge_margin: float = non_negative(0.02)
     table_prior_snap: float = non_negative(0.015)
     support: Optional[dict] = None
@@ -222,7 +239,7 @@ class GroundingDinoSamConfig(Owlv2SamConfig):
 
 
 @dataclass
-class SamAutoConfig:
+class SamAutoConfig(DepthInstanceOptions):
     """``detector=sam_auto``: SAM's automatic masks in every frame, lifted to 3D and merged
     across views into class-agnostic instances, named by the labeller like ``geometric``'s.
 
@@ -284,10 +301,6 @@ class SamAutoConfig:
     stability_offset: float = non_negative(1.0)
     mask_threshold: float = finite(0.0)
     box_nms_iou: float = in_range(0.7, 0.0, 1.0)
-    edge_jump: float = non_negative(0.04)
-    table_margin: float = non_negative(0.006)
-    max_table_margin: float = non_negative(0.015)
-    min_mask_px: int = non_negative(20)
     max_mask_share: float = in_range(0.3, 0.0, 1.0)
     min_object_share: float = in_range(0.1, 0.0, 1.0)
     min_object_points: int = non_negative(20)
@@ -297,9 +310,4 @@ class SamAutoConfig:
     overlap_radius: float = non_negative(0.02)
     overlap_share: float = in_range(0.3, 0.0, 1.0)
     association_distance: float = non_negative(0.03)
-    boundary_margin: float = non_negative(0.01)
     fixture_points: int = non_negative(5)
-    fixture_reach: float = non_negative(0.1)
-    min_label_score: float = in_range(0.3, 0.0, 1.0)
-    unnamed_confidence: float = in_range(0.5, 0.0, 1.0)
-    seed: int = non_negative(0)
