@@ -226,12 +226,6 @@ class FclScorer(BatchScorer):
         clear_pen = np.where(depth > 0, m, clear_pen)
         self.last_stats = {"candidates": k, "fcl_calls": calls}
         total = depth + self.options.w_clearance * clear_pen
-        table = TermTable(
-            total=total,
-            terms={"Phi_fcl": total, "Phi_collision": depth, "Phi_clearance": clear_pen},
-            feasible=np.ones(k, dtype=bool),
-            reasons=[""] * k,
-        )
-        if self.options.reject_above is not None:
-            table.reject(depth > self.options.reject_above, lambda i: f"collision with {hit_id[i]} (~{depth[i] * 100:.1f} cm deep)")
+        table = TermTable.of(total, {"Phi_fcl": total, "Phi_collision": depth, "Phi_clearance": clear_pen})
+        table.reject_above(depth, self.options.reject_above, lambda i: f"collision with {hit_id[i]} (~{depth[i] * 100:.1f} cm deep)")
         return table

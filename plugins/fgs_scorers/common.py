@@ -63,6 +63,17 @@ class TermTable:
     def empty(cls, k: int) -> "TermTable":
         return cls(np.zeros(k), {}, np.ones(k, dtype=bool), [""] * k)
 
+    @classmethod
+    def of(cls, total: np.ndarray, terms: Mapping[str, np.ndarray]) -> "TermTable":
+        """Every candidate feasible, no reasons yet: ``total`` (K,) and ``terms`` of (K,) arrays."""
+        k = len(total)
+        return cls(total, dict(terms), np.ones(k, dtype=bool), [""] * k)
+
+    def reject_above(self, values: np.ndarray, threshold: float | None, reason_of) -> None:
+        """``reject`` the candidates whose ``values`` exceed ``threshold``; ``None`` rejects none."""
+        if threshold is not None:
+            self.reject(values > threshold, reason_of)
+
     def reject(self, mask: np.ndarray, reason_of) -> None:
         """Mark candidates in ``mask`` infeasible, adding ``reason_of(i)`` to their reason."""
         for i in np.flatnonzero(mask):
@@ -84,8 +95,7 @@ class TermTable:
 
 def make_scores(total: np.ndarray, terms: Mapping[str, np.ndarray], reject_mask=None, reason_of=None) -> list[Score]:
     """``Score``s from arrays, rejecting where ``reject_mask`` with ``reason_of(i)``."""
-    t = TermTable(np.asarray(total, dtype=float), {k: np.asarray(v, dtype=float) for k, v in terms.items()},
-                  np.ones(len(total), dtype=bool), [""] * len(total))
+    t = TermTable.of(np.asarray(total, dtype=float), {k: np.asarray(v, dtype=float) for k, v in terms.items()})
     if reject_mask is not None:
         t.reject(np.asarray(reject_mask, dtype=bool), reason_of)
     return t.scores()

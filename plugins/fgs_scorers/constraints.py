@@ -77,12 +77,10 @@ class ConstraintsScorer(BatchScorer):
                 e = e + pref
             total = total + float(r.weight) * self.weights.get(r.kind, 1.0) * e
         terms["E"] = total
-        table = TermTable(total=total, terms=terms, feasible=np.ones(k, dtype=bool), reasons=[""] * k)
+        table = TermTable.of(total, terms)
         primary = primary_relation(task)
         for name, r in zip(self.term_names(task), task.relations):
             thr = self.options.reject_above if r is primary else self.options.reject_secondary_above
-            if thr is None:
-                continue
             e = terms[name]
-            table.reject(e > thr, lambda i, e=e, name=name, thr=thr: f"relation violated: {name}={e[i]:.3f} > {thr:g}")
+            table.reject_above(e, thr, lambda i, e=e, name=name, thr=thr: f"relation violated: {name}={e[i]:.3f} > {thr:g}")
         return table

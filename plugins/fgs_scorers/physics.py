@@ -165,15 +165,9 @@ class PyBulletScorer(BatchScorer):
             dq = Rotation.from_quat(q1) * Rotation.from_quat(quats[i]).inv()
             turn[i] = float(np.linalg.norm(dq.as_rotvec()))
         total = shift + np.maximum(dz - 0.01, 0.0) + g.obj.radius * turn
-        table = TermTable(
-            total=total,
-            terms={"Phi_physics": total, "physics_shift_m": shift, "physics_turn_rad": turn},
-            feasible=np.ones(k, dtype=bool),
-            reasons=[""] * k,
+        table = TermTable.of(total, {"Phi_physics": total, "physics_shift_m": shift, "physics_turn_rad": turn})
+        table.reject_above(
+            total, self.options.reject_above,
+            lambda i: f"unstable in physics: moved {shift[i] * 100:.1f} cm, turned {np.degrees(turn[i]):.0f} deg while settling",
         )
-        if self.options.reject_above is not None:
-            table.reject(
-                total > self.options.reject_above,
-                lambda i: f"unstable in physics: moved {shift[i] * 100:.1f} cm, turned {np.degrees(turn[i]):.0f} deg while settling",
-            )
         return table

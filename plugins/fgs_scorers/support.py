@@ -96,30 +96,23 @@ class SupportScorer(BatchScorer):
             + self.w["gap"] * gap
             + self.w["room"] * room
         )
-        k = len(candidates)
-        table = TermTable(
-            total=total,
-            terms={
-                "Phi_support": total,
-                "support_com_m": com,
-                "support_overhang": overhang,
-                "support_tilt_rad": tilt,
-                "support_gap_m": gap,
-                "support_room_m": room,
-                "support_uncovered": 1.0 - coverage,
-            },
-            feasible=np.ones(k, dtype=bool),
-            reasons=[""] * k,
-        )
+        table = TermTable.of(total, {
+            "Phi_support": total,
+            "support_com_m": com,
+            "support_overhang": overhang,
+            "support_tilt_rad": tilt,
+            "support_gap_m": gap,
+            "support_room_m": room,
+            "support_uncovered": 1.0 - coverage,
+        })
         if self.options.min_coverage is not None:
             table.reject(
                 coverage < self.options.min_coverage,
                 lambda i: f"overhangs its support: {coverage[i]:.0%} of its footprint over it, below min_coverage {self.options.min_coverage:.0%}",
             )
-        if self.options.reject_above is not None:
-            table.reject(
-                total > self.options.reject_above,
-                lambda i: f"unstable support: Phi_support={total[i]:.3f} (com {com[i]*100:.1f} cm out, "
-                f"overhang {overhang[i]:.0%}, tilt {np.degrees(tilt[i]):.0f} deg, gap {gap[i]*100:.1f} cm)",
-            )
+        table.reject_above(
+            total, self.options.reject_above,
+            lambda i: f"unstable support: Phi_support={total[i]:.3f} (com {com[i]*100:.1f} cm out, "
+            f"overhang {overhang[i]:.0%}, tilt {np.degrees(tilt[i]):.0f} deg, gap {gap[i]*100:.1f} cm)",
+        )
         return table

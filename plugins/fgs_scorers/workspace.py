@@ -45,17 +45,10 @@ class WorkspaceScorer(BatchScorer):
         r = np.linalg.norm(g.centroid[:, :2] - self.base[:2], axis=1)
         reach = np.maximum(r - self.options.max_reach, 0.0) + np.maximum(self.options.min_reach - r, 0.0)
         total = outside + reach
-        k = len(candidates)
-        table = TermTable(
-            total=total,
-            terms={"Phi_workspace": total, "workspace_outside_m": outside, "workspace_reach_m": reach},
-            feasible=np.ones(k, dtype=bool),
-            reasons=[""] * k,
+        table = TermTable.of(total, {"Phi_workspace": total, "workspace_outside_m": outside, "workspace_reach_m": reach})
+        table.reject_above(
+            total, self.options.reject_above,
+            lambda i: f"outside the workspace by {total[i] * 100:.1f} cm"
+            + (f" (reach {r[i]:.2f} m not in [{self.options.min_reach:g}, {self.options.max_reach:g}])" if reach[i] > 0 else ""),
         )
-        if self.options.reject_above is not None:
-            table.reject(
-                total > self.options.reject_above,
-                lambda i: f"outside the workspace by {total[i] * 100:.1f} cm"
-                + (f" (reach {r[i]:.2f} m not in [{self.options.min_reach:g}, {self.options.max_reach:g}])" if reach[i] > 0 else ""),
-            )
         return table
