@@ -24,16 +24,10 @@ SEGMENT_MODES = {
 }
 
 
-class TestPlacoOmplConformance(PlannerSuite):
-    @pytest.fixture
-    def component(self, placo_ompl_planner):
-        return placo_ompl_planner
-
-
 class TestOmplConformance(PlannerSuite):
-    @pytest.fixture
-    def component(self, ompl_planner):
-        return ompl_planner
+    @pytest.fixture(params=["placo_ompl_planner", "ompl_planner"])
+    def component(self, request):
+        return request.getfixturevalue(request.param)
 
 
 @pytest.fixture(scope="module")

@@ -47,27 +47,23 @@ def clean_features(clean_obs):
 
 
 class TestPointCloudSuite(RepresentationSuite):
+    """The suite on noisy views without features, and on clean views with the sim's features."""
+
     @pytest.fixture
     def component(self, rep):
         return rep
 
-    @pytest.fixture
-    def observation(self, noisy_obs):
-        return noisy_obs
-
-
-class TestPointCloudSuiteWithFeatures(RepresentationSuite):
-    @pytest.fixture
-    def component(self, rep):
-        return rep
+    @pytest.fixture(params=["noisy", "clean_with_features"])
+    def views(self, request, noisy_obs, clean_obs, clean_features):
+        return (noisy_obs, None) if request.param == "noisy" else (clean_obs, clean_features)
 
     @pytest.fixture
-    def observation(self, clean_obs):
-        return clean_obs
+    def observation(self, views):
+        return views[0]
 
     @pytest.fixture
-    def features(self, clean_features):
-        return clean_features
+    def features(self, views):
+        return views[1]
 
 
 # ---------------------------------------------------------------- back-projection

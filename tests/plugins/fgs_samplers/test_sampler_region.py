@@ -14,22 +14,10 @@ from fgs_samplers.samplers import GridSampler, SobolSampler, UniformSampler
 SAMPLERS = [UniformSampler, SobolSampler, GridSampler]
 
 
-class TestUniformSuite(SamplerSuite):
-    @pytest.fixture
-    def component(self):
-        return UniformSampler()
-
-
-class TestSobolSuite(SamplerSuite):
-    @pytest.fixture
-    def component(self):
-        return SobolSampler()
-
-
-class TestGridSuite(SamplerSuite):
-    @pytest.fixture
-    def component(self):
-        return GridSampler()
+class TestSamplerSuite(SamplerSuite):
+    @pytest.fixture(params=SAMPLERS, ids=lambda c: c.__name__)
+    def component(self, request):
+        return request.param()
 
 
 def _task(kind, ref="bowl_0", **params):

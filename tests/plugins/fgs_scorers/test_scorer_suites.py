@@ -14,34 +14,10 @@ from fgs_scorers.support import SupportScorer
 from fgs_scorers.workspace import WorkspaceScorer
 
 
-class TestConstraintsSuite(ScorerSuite):
-    @pytest.fixture
-    def component(self):
-        return ConstraintsScorer()
-
-
-class TestWorkspaceSuite(ScorerSuite):
-    @pytest.fixture
-    def component(self):
-        return WorkspaceScorer()
-
-
-class TestSupportSuite(ScorerSuite):
-    @pytest.fixture
-    def component(self):
-        return SupportScorer()
-
-
-class TestFclSuite(ScorerSuite):
-    @pytest.fixture
-    def component(self):
-        return FclScorer()
-
-
-class TestCompositeSuite(ScorerSuite):
-    @pytest.fixture
-    def component(self):
-        return CompositeScorer()
+class TestScorerSuite(ScorerSuite):
+    @pytest.fixture(params=[ConstraintsScorer, WorkspaceScorer, SupportScorer, FclScorer, CompositeScorer], ids=lambda c: c.__name__)
+    def component(self, request):
+        return request.param()
 
 
 @pytest.fixture
