@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fgs_core.errors import ObservationError
+from fgs_core.geometry.grouping import merge_pairs
 from fgs_core.geometry.polygons import convex_hull_2d
 
 __all__ = ["SupportPlaneOptions", "SupportPlaneError", "PlaneCandidate", "SupportPlane", "extract_planes", "choose_support_plane",
@@ -370,31 +371,21 @@ def _merge_coplanar(P, cands, opts, world, up, origin) -> list[PlaneCandidate]:
     plane came out a little tilted and left a strip): parallel within ``parallel_deg`` / 2 and
     each centroid within two inlier distances of the other's plane. Inliers joined and refitted,
     areas and objects summed."""
-    out = list(cands)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                a, b = out[i], out[j]
-                if not same_surface(a.point, a.normal, b.point, b.normal, opts):
-                    continue
-                idx = np.concatenate([a.index, b.index])
-                c, n, keep = fit_plane_trimmed(P[idx], opts.inlier_m)
-                n = n if n @ a.normal >= 0 else -n
-                idx = idx[keep]
-                tilt = float(np.degrees(np.arccos(np.clip(n @ np.asarray(up, float), -1, 1)))) if world else 0.0
-                out[i] = PlaneCandidate(point=c, normal=n, height=float(c[2]) if world else float(abs(n @ (c - origin))),
-                                        inliers=len(idx), area_m2=a.area_m2 + b.area_m2,
-                                        extent_m=(max(a.extent_m[0], b.extent_m[0]), max(a.extent_m[1], b.extent_m[1])),
-                                        tilt_deg=tilt, objects=a.objects + b.objects, object_area_m2=a.object_area_m2 + b.object_area_m2,
-                                        index=idx)
-                del out[j]
-                merged = True
-                break
-            if merged:
-                break
-    return out
+    def join(a: PlaneCandidate, b: PlaneCandidate) -> PlaneCandidate | None:
+        if not same_surface(a.point, a.normal, b.point, b.normal, opts):
+            return None
+        idx = np.concatenate([a.index, b.index])
+        c, n, keep = fit_plane_trimmed(P[idx], opts.inlier_m)
+        n = n if n @ a.normal >= 0 else -n
+        idx = idx[keep]
+        tilt = float(np.degrees(np.arccos(np.clip(n @ np.asarray(up, float), -1, 1)))) if world else 0.0
+        return PlaneCandidate(point=c, normal=n, height=float(c[2]) if world else float(abs(n @ (c - origin))),
+                              inliers=len(idx), area_m2=a.area_m2 + b.area_m2,
+                              extent_m=(max(a.extent_m[0], b.extent_m[0]), max(a.extent_m[1], b.extent_m[1])),
+                              tilt_deg=tilt, objects=a.objects + b.objects, object_area_m2=a.object_area_m2 + b.object_area_m2,
+                              index=idx)
+
+    return merge_pairs(cands, join)
 
 
 def _reject_object_tops(P: np.ndarray, cands: list[PlaneCandidate], opts: SupportPlaneOptions) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 
 from fgs_core.app.detection import GEOMETRY_KEY
 from fgs_core.errors import ConfigError, DetectionError
+from fgs_core.geometry.grouping import merge_pairs
 from fgs_core.geometry.points import backproject, depth_edge_mask, fit_plane, voxel_ids
 from fgs_core.geometry.polygons import share_within_hull
 from fgs_core.geometry.support_plane import (
@@ -156,35 +157,20 @@ def merge_named_fragments(
     make its name ambiguous. Two objects of one name side by side stay two. Unnamed instances
     are never merged. Returns the instances (masks and points joined, the first one's id) and
     their labels (the higher confidence)."""
-    out = list(instances)
-    labs = list(labels)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                if labs[i][0] != labs[j][0] or labs[i][0].startswith(UNNAMED_PREFIX):
-                    continue
-                a, b = (out[i], out[j]) if len(out[i].points) <= len(out[j].points) else (out[j], out[i])
-                if share_within_hull(np.asarray(a.points)[:, :2], np.asarray(b.points)[:, :2], grow) < share:
-                    continue
-                masks = tuple(
-                    None if ma is None and mb is None else (ma if mb is None else mb if ma is None else ma | mb)
-                    for ma, mb in zip(out[i].masks, out[j].masks)
-                )
-                out[i] = ObjectInstance(
-                    id=out[i].id,
-                    masks=masks,
-                    points=np.concatenate([out[i].points, out[j].points]),
-                    colors=np.concatenate([out[i].colors, out[j].colors]),
-                )
-                labs[i] = (labs[i][0], max(labs[i][1], labs[j][1]))
-                del out[j], labs[j]
-                merged = True
-                break
-            if merged:
-                break
-    return out, labs
+    def join(x: tuple[ObjectInstance, tuple[str, float]], y: tuple[ObjectInstance, tuple[str, float]]):
+        (p, lp), (q, lq) = x, y
+        if lp[0] != lq[0] or lp[0].startswith(UNNAMED_PREFIX):
+            return None
+        a, b = (p, q) if len(p.points) <= len(q.points) else (q, p)
+        if share_within_hull(np.asarray(a.points)[:, :2], np.asarray(b.points)[:, :2], grow) < share:
+            return None
+        masks = tuple(None if ma is None and mb is None else (ma if mb is None else mb if ma is None else ma | mb)
+                      for ma, mb in zip(p.masks, q.masks))
+        joined = ObjectInstance(id=p.id, masks=masks, points=np.concatenate([p.points, q.points]), colors=np.concatenate([p.colors, q.colors]))
+        return joined, (lp[0], max(lp[1], lq[1]))
+
+    pairs = merge_pairs(list(zip(instances, labels)), join)
+    return [p for p, _ in pairs], [lab for _, lab in pairs]
 
 
 def label_instances(

@@ -125,3 +125,13 @@ def test_refine_plane_finds_the_table_under_a_plane_that_leans_through_the_objec
     opts = SupportPlaneOptions(inlier_m=0.005)
     assert not same_surface(np.zeros(3), normal, np.array([0.0, 0.0, 0.03]), np.array([0.0, 0.0, 1.0]), opts)
     assert same_surface(c, n, np.array([0.5, 0.1, 0.002]), np.array([0.0, 0.0, 1.0]), opts)
+
+
+def test_merge_pairs_joins_until_no_pair_joins_and_keeps_the_order():
+    from fgs_core.geometry.grouping import merge_pairs
+
+    # numbers join when they differ by 1: 1+2 -> 3 (first pair first), then 3+4 -> 7; 10 stays
+    joined = merge_pairs([1, 2, 10, 4], lambda a, b: a + b if abs(a - b) == 1 else None)
+    assert joined == [7, 10]
+    assert merge_pairs([5, 9], lambda a, b: None) == [5, 9]
+    assert merge_pairs([], lambda a, b: a) == []
