@@ -163,12 +163,17 @@ def objects_line(s: dict) -> str:
             f"spurious {s['spurious_per_scene']} per scene; pairs split: {pk}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def scene_arguments(ap: argparse.ArgumentParser, seeds: int) -> None:
+    """The options that say which simulated scenes are measured (this script's and bench_sam_auto's)."""
     ap.add_argument("--tasks", default=TASKS)
-    ap.add_argument("--seeds", type=int, default=25)
+    ap.add_argument("--seeds", type=int, default=seeds)
     ap.add_argument("--env", default="sim", help="an env preset of conf/env (sim, sim_hard, sim_miscalibrated, sim_clutter)")
     ap.add_argument("--touching", action="store_true", help="place two pairs of objects in contact")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    scene_arguments(ap, seeds=25)
     ap.add_argument("--hd", action="store_true", help="one 1280x720 camera instead of the preset's views")
     ap.add_argument("--out", default=None, help="folder for trials.jsonl and summary.json")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -120,29 +120,10 @@ def _true_surfaces(obs_true):
     return {k: np.concatenate(v) for k, v in out.items()}
 
 
-def _depth_error(scene, obs_true):
-    errs = []
-    for f in obs_true.frames:
-        r = scene.render(f.camera)
-        m = np.zeros(f.depth.shape, bool)
-        for d in f.detections:
-            m |= d.mask
-        m &= np.isfinite(f.depth) & (f.depth > 0) & (r.depth > 0)
-        errs.append(np.abs(r.depth[m] - f.depth[m]))
-        # pixels of objects the render leaves empty count as a miss of 10 cm
-        miss = np.zeros(f.depth.shape, bool)
-        for d in f.detections:
-            miss |= d.mask
-        miss &= np.isfinite(f.depth) & (f.depth > 0) & (r.depth <= 0)
-        errs.append(np.full(int(miss.sum()), 0.1))
-    e = np.concatenate(errs)
-    return float(np.median(e)) if len(e) else float("nan")
-
-
 def evaluate(scene, obs, obs_true, labels, twin=None):
     """Quality figures of ``scene``; ``twin`` (the noise-free SimEnv after its reset) gives
     each simulated object's true surface, else the true masks of ``obs_true`` do (per label)."""
-    from fgs_gaussian.synthetic import psnr
+    from fgs_gaussian.synthetic import depth_error_on_objects, psnr
 
     surface, voxel = {}, {}
     if twin is not None:
@@ -168,7 +149,7 @@ def evaluate(scene, obs, obs_true, labels, twin=None):
         t0 = time.perf_counter()
         scene.render(cam)
         times.append(time.perf_counter() - t0)
-    return {"psnr_db": psnr(scene, obs), "depth_err_mm": 1e3 * _depth_error(scene, obs_true), "iou": surface,
+    return {"psnr_db": psnr(scene, obs), "depth_err_mm": 1e3 * depth_error_on_objects(scene, obs_true, missed_m=0.1), "iou": surface,
             "voxel_iou": voxel, "render_s": statistics.median(times)}
 
 

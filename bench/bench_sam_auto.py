@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_detector import ROOT, TASKS, _yaml, env_options, evaluate_trial, summarize  # noqa: E402
+from bench_detector import ROOT, _yaml, env_options, evaluate_trial, scene_arguments, summarize  # noqa: E402
 
 
 def sam_like_masks(obs, truth) -> list[list[np.ndarray]]:
@@ -73,10 +73,7 @@ class TruthMasks:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--tasks", default=TASKS)
-    ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--env", default="sim", help="an env preset of conf/env (sim, sim_hard, ...)")
-    ap.add_argument("--touching", action="store_true", help="place two pairs of objects in contact")
+    scene_arguments(ap, seeds=5)
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="detector options (SamAutoConfig fields)")
     args = ap.parse_args(argv)
 

@@ -32,6 +32,8 @@ import types
 
 import numpy as np
 
+from fgs_core.app.atomic import write_json
+
 TASKS = ("apple_to_bowl", "cutter_to_box", "sponge_to_tray")
 OLD_SOURCES = {"pointcloud": ("plugins/fgs_pointcloud/supports.py", "estimate_supports"),
                "gaussian": ("plugins/fgs_gaussian/scene.py", "support_surfaces")}
@@ -289,8 +291,7 @@ def main() -> None:
         if "object" in r and ("none" if r["new"] == "unknown" else r["new"]) != r["old"]:
             print(f"  {r['task']} seed {r['seed']} {r['object']}: {r['old']} -> {r['new']} ({r['reason']})")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1, default=float)
+        write_json(args.json, rows, indent=1, default=float)
 
 
 if __name__ == "__main__":

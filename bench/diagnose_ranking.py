@@ -18,10 +18,11 @@ grasping or motion): a diagnostic, never a result.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
+
+from fgs_core.app.atomic import write_json
 
 
 def _seeds(text: str) -> list[int]:
@@ -112,8 +113,7 @@ def main() -> None:
     for spec in args.compare:
         print(f"  variant {spec}: auto picks that succeed {sum(r['variants'][spec] for r in records)}/{n}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1, default=str)
+        write_json(args.json, records, indent=1, default=str)
 
 
 if __name__ == "__main__":

@@ -136,16 +136,20 @@ def render_observation(scene: SyntheticScene, cameras=None, depth_noise: float =
     return Observation(frames=tuple(frames), robot=None, workspace=ws, table_height=0.0)
 
 
-def depth_error_on_objects(scene, obs) -> float:
-    """Median |rendered - observed| depth (metres) over the pixels the frames' detections mark."""
+def depth_error_on_objects(scene, obs, missed_m: float | None = None) -> float:
+    """Median |rendered - observed| depth (metres) over the pixels the frames' detections mark
+    and the frame has depth for (finite, above 0). With ``missed_m``, such pixels the render
+    leaves empty count as an error of ``missed_m`` metres; without it they are left out."""
     errs = []
     for f in obs.frames:
         r = scene.render(f.camera)
         m = np.zeros(f.depth.shape, bool)
         for d in f.detections:
             m |= d.mask
-        m &= np.isfinite(f.depth) & (r.depth > 0)
-        errs.append(np.abs(r.depth[m] - f.depth[m]))
+        m &= np.isfinite(f.depth) & (f.depth > 0)
+        errs.append(np.abs(r.depth[m & (r.depth > 0)] - f.depth[m & (r.depth > 0)]))
+        if missed_m is not None:
+            errs.append(np.full(int((m & (r.depth <= 0)).sum()), float(missed_m)))
     e = np.concatenate(errs)
     return float(np.median(e)) if len(e) else float("inf")
 
