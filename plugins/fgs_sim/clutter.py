@@ -20,7 +20,7 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from scipy import ndimage
@@ -544,6 +544,17 @@ def draw_clutter(
         options = [k for k in options if k in kinds]
         return options[int(rng.integers(len(options)))] if options else None
 
+    def base_and_top(base: str | None, tops: Callable[[str], Sequence[str]], how: str) -> int:
+        """How many objects went in: ``base`` on the table, then one of ``tops(base)`` ``how``
+        it (stacked on it, inside it)."""
+        if base is None:
+            return 0
+        placed = put_on_table(new(base), float(cfg.touching_prob))
+        if placed is None:
+            return 0
+        top = pick(tops(base))
+        return 1 + int(top is not None and put_on(new(top), placed, how))
+
     # the groups, in order of priority, until the clutter budget is spent
     groups: list[str] = []
     n_st = int(rng.integers(int(cfg.stacked[0]), int(cfg.stacked[-1]) + 1))
@@ -563,27 +574,10 @@ def draw_clutter(
         if budget < need:
             continue
         if grp == "stacked":
-            b = pick([k for k in STACKS if any(t in kinds for t in STACKS[k])])
-            if b is None:
-                continue
-            bottom = put_on_table(new(b), float(cfg.touching_prob))
-            if bottom is None:
-                continue
-            budget -= 1
-            t = pick(STACKS[b])
-            if t is not None and put_on(new(t), bottom, "stacked"):
-                budget -= 1
+            budget -= base_and_top(pick([k for k in STACKS if any(t in kinds for t in STACKS[k])]), lambda b: STACKS[b], "stacked")
         elif grp == "inside":
-            c = pick([k for k, d in CATALOGUE.items() if d.get("container")])
-            if c is None:
-                continue
-            cont = put_on_table(new(c), float(cfg.touching_prob))
-            if cont is None:
-                continue
-            budget -= 1
-            t = pick([k for k, d in CATALOGUE.items() if d.get("content")])
-            if t is not None and put_on(new(t), cont, "inside"):
-                budget -= 1
+            budget -= base_and_top(pick([k for k, d in CATALOGUE.items() if d.get("container")]),
+                                   lambda c: [k for k, d in CATALOGUE.items() if d.get("content")], "inside")
         elif grp == "same_colour":
             ks = [k for k, d in CATALOGUE.items() if d.get("plain_ok")]
             k1, k2 = pick(ks), pick(ks)
