@@ -48,14 +48,8 @@ class ComponentInfo:
         return ""
 
     def to_json(self) -> dict:
-        return {
-            "kind": self.kind,
-            "name": self.name,
-            "target": self.target,
-            "plugin": self.plugin,
-            "distribution": self.distribution,
-            "version": self.version,
-        }
+        """The fields a listing shows, the config class as its ``_target_``."""
+        return {"kind": self.kind, "name": self.name, "target": self.target, **{k: getattr(self, k) for k in ("plugin", "distribution", "version")}}
 
 
 class ComponentRegistry:

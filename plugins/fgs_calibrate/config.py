@@ -10,6 +10,7 @@ right), x along the image's top edge, y down its left edge, z into the board.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Optional
@@ -84,13 +85,7 @@ class BoardSpec:
         return (self.squares_x - 1) * (self.squares_y - 1)
 
     def to_json(self) -> dict:
-        return {
-            "squares_x": self.squares_x,
-            "squares_y": self.squares_y,
-            "square_length_m": self.square_length_m,
-            "marker_length_m": self.marker_length_m,
-            "dictionary": self.dictionary,
-        }
+        return dataclasses.asdict(self)
 
 
 def board_pose_matrix(x: float, y: float, z: float, yaw_deg: float) -> np.ndarray:
