@@ -12,20 +12,7 @@ from typing import TYPE_CHECKING, Any, Protocol, Sequence, runtime_checkable
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
-    from fgs_core.types import (
-        Candidate,
-        FeatureMap,
-        Forecast,
-        ObjectInstance,
-        Observation,
-        Outcome,
-        Plan,
-        RGBDFrame,
-        RobotState,
-        Scene,
-        Score,
-        TaskSpec,
-    )
+    from fgs_core.types import Candidate, FeatureMap, Forecast, ObjectInstance, Observation, Outcome, Plan, RGBDFrame, RobotState, Scene, Score, TaskSpec
 
 KINDS: tuple[str, ...] = (
     "env",

@@ -10,20 +10,7 @@ from fgs_core.config import RobotConfig
 from fgs_core.errors import GroundingError
 from fgs_core.testing import scenes
 from fgs_core.testing.frames import make_observation, true_instances
-from fgs_core.types import (
-    UNNAMED_PREFIX,
-    Candidate,
-    FeatureMap,
-    Forecast,
-    Observation,
-    Outcome,
-    Plan,
-    RGBDFrame,
-    RobotState,
-    Scene,
-    Score,
-    TaskSpec,
-)
+from fgs_core.types import UNNAMED_PREFIX, Candidate, FeatureMap, Forecast, Observation, Outcome, Plan, RGBDFrame, RobotState, Scene, Score, TaskSpec
 
 
 def _is_rigid(T: np.ndarray, tol: float = 1e-6) -> bool:
