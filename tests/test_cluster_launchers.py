@@ -86,11 +86,22 @@ def _same_summary(a: dict, b: dict, where: str) -> None:
             assert a[k] == v, f"{where}: {k} {a[k]!r} != {v!r}"
 
 
+def _same_grid(sweep_dir: Path, reference: dict, seeds: list[int], launcher: str) -> None:
+    """Each job of ``sweep_dir`` holds exactly ``seeds``, each trial and the summary as the reference grid's."""
+    from fgs_core.app.bench import summarize
+
+    for task, d in _jobs(sweep_dir).items():
+        got = _trials(d)
+        assert sorted(got) == seeds
+        for seed in seeds:
+            _same_trial(got[seed], reference[task][seed], f"{launcher} {task} seed {seed}")
+        _same_summary(json.loads((d / "summary.json").read_text()), summarize([reference[task][s] for s in seeds], task, "default"),
+                      f"{launcher} {task}")
+
+
 @pytest.mark.sim
 @pytest.mark.slow
 def test_submitit_local_killed_and_resumed_and_local_ray_give_the_joblib_grid(tmp_path):
-    from fgs_core.app.bench import summarize
-
     # the reference: seeds 0..3 of both tasks through the joblib launcher
     _run(_bench(JOBLIB, tmp_path / "joblib", trials=4))
     reference = {task: _trials(d) for task, d in _jobs(tmp_path / "joblib").items()}
@@ -112,24 +123,12 @@ def test_submitit_local_killed_and_resumed_and_local_ray_give_the_joblib_grid(tm
     _run(_bench(SUBMITIT, sub, trials=2))
     for name, lines in before.items():  # the trials written before the kill are kept, not rerun
         assert _lines(sub / name)[: len(lines)] == lines
-    for task, d in _jobs(sub).items():
-        got = _trials(d)
-        assert sorted(got) == [0, 1]
-        for seed in (0, 1):
-            _same_trial(got[seed], reference[task][seed], f"submitit_local {task} seed {seed}")
-        _same_summary(json.loads((d / "summary.json").read_text()), summarize([reference[task][s] for s in (0, 1)], task, "default"),
-                      f"submitit_local {task}")
+    _same_grid(sub, reference, [0, 1], "submitit_local")
 
     # a local Ray, seeds 2 and 3
     ray_dir = tmp_path / "ray"
     _run(_bench(RAY, ray_dir, trials=2, first_seed=2))
-    for task, d in _jobs(ray_dir).items():
-        got = _trials(d)
-        assert sorted(got) == [2, 3]
-        for seed in (2, 3):
-            _same_trial(got[seed], reference[task][seed], f"fgs_ray {task} seed {seed}")
-        _same_summary(json.loads((d / "summary.json").read_text()), summarize([reference[task][s] for s in (2, 3)], task, "default"),
-                      f"fgs_ray {task}")
+    _same_grid(ray_dir, reference, [2, 3], "fgs_ray")
 
     # the two grids pooled by fgs merge: the joblib grid's summaries, seeds 0..3
     _run(_fgs("merge", str(sub), str(ray_dir), "--out", str(tmp_path / "pooled")), timeout=300)

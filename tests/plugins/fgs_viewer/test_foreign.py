@@ -9,6 +9,7 @@ error of ours (Debian's ``chromium`` driven by Playwright; skipped without them)
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -158,6 +159,23 @@ def _project(cam, point) -> tuple[float, float]:
     return 0.5 + f * p[0] / p[2] / cam.aspect, 0.5 + f * p[1] / p[2]
 
 
+@contextlib.contextmanager
+def viewer_page(browser, viewer, view, console: list, shown_text: str):
+    """``view`` shown by ``viewer`` in a new 900x640 page whose console messages go to
+    ``console``; yields the page and the page's camera once ``shown_text`` is on it and the
+    camera has reached the server. The page is closed after."""
+    viewer.show(view)
+    page = browser.new_page(viewport={"width": 900, "height": 640})
+    page.on("console", lambda m: console.append((m.type, m.text)))
+    try:
+        page.goto(viewer.url)
+        page.get_by_text(shown_text, exact=False).wait_for(timeout=120_000)
+        _until(lambda: any(c.camera.update_timestamp for c in viewer.server.get_clients().values()), "the page's camera")
+        yield page, next(iter(viewer.server.get_clients().values())).camera
+    finally:
+        page.close()
+
+
 def _pixel(page, u: float, v: float) -> np.ndarray:
     """The canvas's RGB (0..255) around (u, v) (fractions), from a screenshot of it."""
     import io
@@ -182,16 +200,8 @@ def test_the_browser_frames_a_foreign_ply_upright_in_its_sh_colour(browser, fore
     console: list[tuple[str, str]] = []
     try:
         view = from_path(path, up="-y")
-        viewer.show(view)
-        page = browser.new_page(viewport={"width": 900, "height": 640})
-        page.on("console", lambda m: console.append((m.type, m.text)))
-        try:
-            page.goto(viewer.url)
-            page.get_by_text("PLY file:", exact=False).wait_for(timeout=120_000)
+        with viewer_page(browser, viewer, view, console, "PLY file:") as (page, cam):
             page.get_by_text("SH degree 3", exact=False).wait_for(timeout=60_000)
-            _until(lambda: any(c.camera.update_timestamp for c in viewer.server.get_clients().values()), "the page's camera")
-            client = next(iter(viewer.server.get_clients().values()))
-            cam = client.camera
             # upright (the page's up is the file's -y) and framed: the scene's bounds fill much of the view
             assert np.allclose(cam.up_direction, [0, -1, 0], atol=1e-6)
             lo, hi = robust_bounds(view.background.points)
@@ -216,8 +226,6 @@ def test_the_browser_frames_a_foreign_ply_upright_in_its_sh_colour(browser, fore
                 _shot(page, f"foreign_from_{side}.png")
             r, b = seen["plus_x"], seen["minus_x"]
             assert r[0] > r[2] + 60 and b[2] > b[0] + 60, seen
-        finally:
-            page.close()
     finally:
         viewer.close()
     errors = [t for kind, t in console if kind == "error"]

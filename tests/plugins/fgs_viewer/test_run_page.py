@@ -19,7 +19,7 @@ import pytest
 
 pytest.importorskip("viser")
 sys.path.insert(0, os.path.dirname(__file__))
-from test_foreign import VISER_SPLAT_NAN, _project, _shot, _until  # noqa: E402
+from test_foreign import VISER_SPLAT_NAN, _project, _shot, _until, viewer_page  # noqa: E402
 
 
 def _settled_camera(viewer, quiet_s: float = 1.5, timeout: float = 120.0):
@@ -47,21 +47,12 @@ def test_a_run_directory_in_the_browser_has_no_console_error(browser, real_run, 
     try:
         view = from_path(real_run["run_dir"])
         assert not view.framed  # the robot's table view
-        viewer.show(view)
-        page = browser.new_page(viewport={"width": 900, "height": 640})
-        page.on("console", lambda m: console.append((m.type, m.text)))
-        try:
-            page.goto(viewer.url)
-            page.get_by_text("12 candidates", exact=False).wait_for(timeout=120_000)
-            _until(lambda: any(c.camera.update_timestamp for c in viewer.server.get_clients().values()), "the page's camera")
-            cam = next(iter(viewer.server.get_clients().values())).camera
+        with viewer_page(browser, viewer, view, console, "12 candidates") as (page, cam):
             obj = next(iter(view.objects.values())).points.mean(axis=0)
             u, v = _project(cam, obj)
             assert 0.0 < u < 1.0 and 0.0 < v < 1.0  # the objects on the table are in view
             time.sleep(2.0)
             _shot(page, "run_page.png")
-        finally:
-            page.close()
     finally:
         viewer.close()
     errors = [t for kind, t in console if kind == "error"]
