@@ -33,9 +33,21 @@ _RING_M = 0.03  # m beyond the rim: the surface around the object the colours ar
 _SURFACE_BAND_M = 0.01  # m: surface Gaussians lie this close to the object's base height
 
 
-def _base_height(means_obj: np.ndarray, table_height: float) -> float:
-    """The height the object stood on: the low end of its Gaussians, not below the table."""
-    return max(float(np.percentile(means_obj[:, 2], 2)), float(table_height))
+def _base_height(means: np.ndarray, obj_idx: np.ndarray, poly: np.ndarray, around: np.ndarray, opacity: np.ndarray,
+                 table_height: float) -> float:
+    """The height the object stood on: the median height of the opaque Gaussians of ``around``
+    (the surface's candidates) 1 to 4 cm beyond its x,y hull ``poly`` and no higher than its low
+    end (a round object's underside is never seen, so its own lowest Gaussians can be centimetres
+    above the surface). Fewer than 8 such Gaussians: the low end of its own Gaussians, not below
+    the table."""
+    mo = means[obj_idx]
+    low = float(np.percentile(mo[:, 2], 2))
+    pts = means[around]
+    sd = polygon_signed_distance(poly, pts[:, :2])
+    ring = (sd > 0.01) & (sd <= 0.04) & (pts[:, 2] <= low + _SURFACE_BAND_M) & (opacity[around] > 0.3)
+    if ring.sum() >= 8:
+        return float(np.median(pts[ring, 2]))
+    return max(low, float(table_height))
 
 
 def rim_indices(model, obj_idx: np.ndarray, others: np.ndarray, table_height: float, radius: float = 0.015,
@@ -52,7 +64,7 @@ def rim_indices(model, obj_idx: np.ndarray, others: np.ndarray, table_height: fl
     op = np.asarray(model.opacities, dtype=float)
     mo = means[obj_idx]
     poly = convex_hull_2d(mo[:, :2])
-    base, top = _base_height(mo, table_height), float(mo[:, 2].max())
+    base, top = _base_height(means, obj_idx, poly, others, op, table_height), float(mo[:, 2].max())
     pts = means[others]
     sd = polygon_signed_distance(poly, pts[:, :2])
     near = (sd <= radius) & (pts[:, 2] >= base - _SURFACE_BAND_M) & (pts[:, 2] <= top) & (op[others] > min_opacity)
@@ -94,12 +106,12 @@ def fill_rows(model, moved_idx: np.ndarray, table_height: float, surface_idx: np
         return None
     mo = means[moved_idx]
     poly = convex_hull_2d(mo[:, :2])
-    base = _base_height(mo, table_height)
-    reach = float(np.clip(mo[:, 2].max() - base, 0.02, 0.08))
-    outer = _grown(poly, reach)
     rest = np.arange(n) if surface_idx is None else np.asarray(surface_idx, dtype=np.int64)
     rest = np.setdiff1d(rest, moved_idx)
     op = np.asarray(model.opacities, dtype=float)
+    base = _base_height(means, moved_idx, poly, rest, op, table_height)
+    reach = float(np.clip(mo[:, 2].max() - base, 0.02, 0.08))
+    outer = _grown(poly, reach)
     flat = rest[(np.abs(means[rest, 2] - base) <= _SURFACE_BAND_M) & (op[rest] > 0.3)]
     sd = polygon_signed_distance(outer, means[flat, :2])
     flat = flat[sd <= 0.04]

@@ -96,3 +96,36 @@ def test_the_observed_scene_and_its_objects_are_unchanged():
     idx = scene.object("box_0").indices.copy()
     scene.transform("box_0", np.eye(4))
     assert np.array_equal(scene.model.means, means) and np.array_equal(scene.object("box_0").indices, idx)
+
+
+def test_a_round_objects_old_place_is_filled_though_its_underside_was_never_seen():
+    """A ball's lowest Gaussians are 2 cm above the table (its underside was never seen), and the
+    table's Gaussians lie 2 mm under ``table_height``: the fill finds the surface around it."""
+    rng = np.random.default_rng(1)
+    s, r, c = 0.004, 0.035, np.array([0.5, 0.0])
+    g = np.stack(np.meshgrid(np.arange(0.3, 0.7, s), np.arange(-0.2, 0.2, s)), -1).reshape(-1, 2)
+    g = g[np.linalg.norm(g - c, axis=1) > r + 0.002]  # the table under the ball, never seen
+    table = np.c_[g, np.full(len(g), -0.002)]
+    d = rng.normal(size=(4000, 3))
+    ball = c.tolist() + [r] + r * d / np.linalg.norm(d, axis=1, keepdims=True)
+    ball = ball[ball[:, 2] >= 0.02][:1200]
+    red = np.array([0.85, 0.1, 0.1])
+    means = np.concatenate([table, ball]).astype(np.float32)
+    cols = np.concatenate([TABLE + rng.normal(0, 0.03, size=(len(table), 3)), np.tile(red, (len(ball), 1))])
+    n = len(means)
+    scales = np.tile([s * 0.7, s * 0.7, 0.0005], (n, 1))
+    scales[len(table):] = 0.003
+    m = GaussianModel(means=means, quats=np.tile(np.float32([1, 0, 0, 0]), (n, 1)), log_scales=np.log(scales).astype(np.float32),
+                      opacity_logits=np.full(n, 4.0, np.float32), f_dc=((cols - 0.5) / SH_C0).astype(np.float32))
+    idx = np.arange(len(table), n)
+    obj = SceneObject("apple_0", "apple", np.asarray(m.means[idx], float), m.colors[idx], idx)
+    scene = GaussianScene(m, (obj,), None, Bounds(np.array([0.2, -0.3, -0.02]), np.array([0.8, 0.3, 0.3])),
+                          background_color=(1.0, 1.0, 1.0), forecast_rim_m=0.015, forecast_fill=True)
+    _, fill = scene.vacated("apple_0")
+    assert fill is not None
+    assert np.all(np.abs(fill["means"][:, 2] + 0.002) < 0.003)  # on the table, not at the ball's low end
+    cam = look_at("c", [0.5, -0.35, 0.45], [0.5, 0.0, 0.0], 160, 120)
+    before, T, old = _old_place(scene, cam)
+    px = scene.transform("apple_0", T).render(cam).rgb[old].astype(float) / 255
+    assert len(px) > 200
+    assert np.median(np.linalg.norm(px - TABLE, axis=1)) < 0.08 and (px.min(axis=1) > 0.9).mean() < 0.02
