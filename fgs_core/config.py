@@ -28,10 +28,10 @@ class RobotConfig:
 
     name: str = "ur5e"
     urdf: str = "airo:ur5e"
-    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
-    base_rpy: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
+    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0], length=3)
+    base_rpy: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0], length=3)
     tool_frame: str = "tool0"
-    tcp_offset: list[float] = finite(factory=lambda: [0.0, 0.0, 0.10])
+    tcp_offset: list[float] = finite(factory=lambda: [0.0, 0.0, 0.10], length=3)
     arm_joints: list[str] = field(
         default_factory=lambda: [
             "shoulder_pan_joint",

@@ -13,11 +13,19 @@ default::
         weight: float = in_range(1.0, 0.0, 10.0) # [0, 10]
         base_yaw: float = finite(0.0)            # rad: any finite number
         sizes: list[float] = positive(factory=lambda: [0.1, 0.2])  # each element > 0
+        eye: list[float] = finite(factory=lambda: [1.0, 0.0, 0.5], length=3)  # x, y, z
+        heights: list[float] = non_negative(factory=lambda: [0.1, 0.3], pair=True)  # [low, high]
+        near: float = positive(0.05)
+        far: float = positive(4.0)
+        option_order: ClassVar[tuple[tuple[str, str], ...]] = (("near", "far"),)  # near < far
 
 The domain sits in the field's metadata (``metadata={"domain": Domain(...)}``), so Hydra and
 OmegaConf see an ordinary default. NaN and infinity are refused on every numeric field, with or
 without a declared domain. A value of a list, tuple or dict field is checked element by element;
-``None`` (an ``Optional`` field left unset) is always allowed. ``check_values`` checks a
+``None`` (an ``Optional`` field left unset) is always allowed. A list field may also declare
+its ``length`` (a point: 3) or that it is a ``pair`` ([low, high], low <= high), and a dataclass
+may declare, in its ``option_order`` class variable, options that must be below others
+(``(("near_m", "far_m"),)``: near_m < far_m). ``check_values`` checks a
 mapping of options against its dataclass and raises ``ConfigError`` naming the option and the
 allowed range in one line; ``fgs_core.config.component_options`` runs it on every component's
 options, and the CLI on the whole composed config before anything is built
@@ -56,13 +64,16 @@ DOMAIN_KEY = "domain"
 class Domain:
     """The values a numeric option may take: finite, and within [lo, hi] (an open end when
     ``lo_open``/``hi_open``; None: unbounded on that side). ``what`` says what the value is,
-    for the error message (``"candidates to forecast"``)."""
+    for the error message (``"candidates to forecast"``). For a list option, each element; and
+    ``length`` elements, or with ``pair`` a [low, high] pair (low <= high)."""
 
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
     hi_open: bool = False
     what: str = ""
+    length: int | None = None  # a list's number of elements (a point: 3); None: any
+    pair: bool = False  # a [low, high] list: two elements, low <= high
 
     def allows(self, value: float) -> bool:
         v = float(value)
@@ -99,19 +110,22 @@ def _field(domain: Domain, default: Any, factory: Callable[[], Any] | None) -> A
     return dataclasses.field(default=default, metadata=metadata)
 
 
-def finite(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "") -> Any:
+def finite(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "", length: int | None = None,
+           pair: bool = False) -> Any:
     """A field whose value may be any finite number (an angle, a coordinate, a sentinel)."""
-    return _field(Domain(what=what), default, factory)
+    return _field(Domain(what=what, length=length, pair=pair), default, factory)
 
 
-def positive(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "") -> Any:
+def positive(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "", length: int | None = None,
+             pair: bool = False) -> Any:
     """A field whose value must be greater than 0 (a size, a step, a duration to divide by)."""
-    return _field(Domain(lo=0.0, lo_open=True, what=what), default, factory)
+    return _field(Domain(lo=0.0, lo_open=True, what=what, length=length, pair=pair), default, factory)
 
 
-def non_negative(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "") -> Any:
+def non_negative(default: Any = MISSING, *, factory: Callable[[], Any] | None = None, what: str = "", length: int | None = None,
+                 pair: bool = False) -> Any:
     """A field whose value must be at least 0 (a margin, a weight, a count that may be none)."""
-    return _field(Domain(lo=0.0, what=what), default, factory)
+    return _field(Domain(lo=0.0, what=what, length=length, pair=pair), default, factory)
 
 
 def at_least(default: Any, lo: float, *, factory: Callable[[], Any] | None = None, what: str = "") -> Any:
@@ -120,10 +134,10 @@ def at_least(default: Any, lo: float, *, factory: Callable[[], Any] | None = Non
 
 
 def in_range(default: Any, lo: float | None, hi: float | None, *, lo_open: bool = False, hi_open: bool = False,
-             factory: Callable[[], Any] | None = None, what: str = "") -> Any:
+             factory: Callable[[], Any] | None = None, what: str = "", length: int | None = None, pair: bool = False) -> Any:
     """A field whose value must lie in [lo, hi] (an end open with ``lo_open``/``hi_open``)."""
     return _field(Domain(lo=None if lo is None else float(lo), hi=None if hi is None else float(hi),
-                         lo_open=lo_open, hi_open=hi_open, what=what), default, factory)
+                         lo_open=lo_open, hi_open=hi_open, what=what, length=length, pair=pair), default, factory)
 
 
 def domain_of(f: dataclasses.Field) -> Domain | None:
@@ -235,13 +249,34 @@ def check_values(cls: type, values: Mapping[str, Any] | None, prefix: str = "") 
             for i, v in enumerate(value):
                 if _bad(v, number, domain):
                     raise ConfigError(_refusal(f"{key}[{i}]", v, number, domain))
+            _check_shape(key, list(value), domain)
         elif shape == "map" and isinstance(value, Mapping):
             for k, v in value.items():
                 if _bad(v, number, domain):
                     raise ConfigError(_refusal(f"{key}.{k}", v, number, domain))
+    for below, above in getattr(cls, "option_order", ()):
+        a, b = values.get(below), values.get(above)
+        if _is_num(a) and _is_num(b) and not float(a) < float(b):
+            raise ConfigError(f"{prefix}{below}={_show(a)} must be below {prefix}{above}={_show(b)}: set {prefix}{below} lower or {prefix}{above} higher")
     for f, sub in nested_fields(cls):
         if isinstance(values.get(f.name), Mapping):
             check_values(sub, values[f.name], f"{prefix}{f.name}.")
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_shape(key: str, value: list, domain: Domain) -> None:
+    """A list option's declared ``length``, or its [low, high] order (``pair``)."""
+    shown = "[" + ", ".join(_show(v) for v in value) + "]"
+    if domain.length is not None and len(value) != domain.length:
+        raise ConfigError(f"{key}={shown}: must be {domain.length} numbers, got {len(value)}")
+    if domain.pair:
+        if len(value) != 2:
+            raise ConfigError(f"{key}={shown}: must be a [low, high] pair, got {len(value)} numbers")
+        if _is_num(value[0]) and _is_num(value[1]) and float(value[0]) > float(value[1]):
+            raise ConfigError(f"{key}={shown}: must be a [low, high] pair with low <= high")
 
 
 def as_mapping(obj: Any) -> Mapping[str, Any]:

@@ -30,7 +30,7 @@ class ReKepSubgoalConfig:
     collision_weight: float = non_negative(5.0)
     reach_weight: float = non_negative(1.0)
     reach_radius: float = positive(0.80)
-    base_xy: tuple[float, float] = finite((0.0, 0.0))
+    base_xy: tuple[float, float] = finite((0.0, 0.0), length=2)
     clearance: float = non_negative(0.01)
     search_radius: float = positive(0.35)
 

@@ -20,7 +20,7 @@ class _RegionOptions(RegionOptions):
     (the insets, ``clearance``, the sector, the band, ``base_yaw``), declared there once, and the
     yaw range drawn from."""
 
-    yaw_range_deg: list[float] = finite(factory=lambda: [-180.0, 180.0])  # [min, max] yaw about z, deg, relative to the current orientation
+    yaw_range_deg: list[float] = finite(factory=lambda: [-180.0, 180.0], pair=True)  # [min, max] yaw about z, deg, relative to the current orientation
 
 
 @dataclass

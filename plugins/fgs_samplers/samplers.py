@@ -75,9 +75,7 @@ class RegionSampler:
         """``options``: the fields of the sampler's ``config_class`` (``fgs_samplers.config``),
         declared there once."""
         o = self.options = component_options(self.config_class, options, f"sampler={self.name}")
-        lo, hi = (float(v) for v in o.yaw_range_deg)
-        if hi < lo:
-            raise ValueError(f"sampler.yaw_range_deg must be [min, max] with min <= max, got {list(o.yaw_range_deg)}")
+        lo, hi = (float(v) for v in o.yaw_range_deg)  # a [low, high] pair: its domain (fgs_samplers.config)
         self.yaw_lo, self.yaw_hi = math.radians(lo), math.radians(hi)
 
     def region(self, scene: Scene, task: TaskSpec) -> tuple[TargetRegion, ObjectGeometry]:

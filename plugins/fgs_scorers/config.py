@@ -31,7 +31,7 @@ class WorkspaceScorerConfig:
     """Phi_workspace: distance outside the workspace box and the reach annulus of the base."""
 
     _target_: str = "fgs_scorers.workspace.WorkspaceScorer"
-    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0])
+    base_xyz: list[float] = finite(factory=lambda: [0.0, 0.0, 0.0], length=3)
     min_reach: float = non_negative(0.20)  # m, horizontal
     max_reach: float = positive(0.80)  # m, horizontal
     margin: float = non_negative(0.0)  # m, shrink the workspace box

@@ -6,7 +6,7 @@ Units: metres, seconds, radians unless a field name says ``_deg``; forces in new
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import ClassVar, Optional
 
 from fgs_core.options import finite, in_range, non_negative, positive
 
@@ -32,10 +32,11 @@ class DepthNoiseConfig:
     edge_threshold_m: float = non_negative(0.025)
     edge_dropout_prob: float = in_range(0.6, 0.0, 1.0)
     hole_rate: float = non_negative(1.5e-4)
-    hole_radius_px: list[int] = non_negative(factory=lambda: [1, 3])
+    hole_radius_px: list[int] = non_negative(factory=lambda: [1, 3], pair=True)
     pixel_dropout_prob: float = in_range(0.002, 0.0, 1.0)
     min_range_m: float = non_negative(0.15)
     max_range_m: float = positive(3.0)
+    option_order: ClassVar[tuple[tuple[str, str], ...]] = (("min_range_m", "max_range_m"),)
 
 
 @dataclass
@@ -51,7 +52,7 @@ class DetectionNoiseConfig:
     miss_prob: float = in_range(0.03, 0.0, 1.0)
     max_mask_morph_px: int = non_negative(1)
     wrong_label_prob: float = in_range(0.02, 0.0, 1.0)
-    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99])
+    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99], pair=True)
     min_visible_px: int = non_negative(20)
 
 
@@ -92,7 +93,7 @@ class CalibrationBoardConfig:
     square_length_m: float = positive(0.05)
     marker_length_m: float = positive(0.035)
     dictionary: str = "DICT_4X4_50"
-    pose: list[float] = finite(factory=lambda: [0.165, -0.053, 0.001, 45.0])
+    pose: list[float] = finite(factory=lambda: [0.165, -0.053, 0.001, 45.0], length=4)
     tool_pose: Optional[list[float]] = finite(None)
     texture_px_per_m: float = positive(4000.0)
 
@@ -136,17 +137,17 @@ class ClutterConfig:
     """
 
     enabled: bool = False
-    num_objects: list[int] = positive(factory=lambda: [6, 14])
-    stacked: list[int] = non_negative(factory=lambda: [1, 2])
-    inside: list[int] = non_negative(factory=lambda: [0, 1])
-    same_colour: list[int] = non_negative(factory=lambda: [1, 1])
+    num_objects: list[int] = positive(factory=lambda: [6, 14], pair=True)
+    stacked: list[int] = non_negative(factory=lambda: [1, 2], pair=True)
+    inside: list[int] = non_negative(factory=lambda: [0, 1], pair=True)
+    same_colour: list[int] = non_negative(factory=lambda: [1, 1], pair=True)
     touching_prob: float = in_range(0.75, 0.0, 1.0)
     touching_gap_m: float = non_negative(0.002)
     specials: list[str] = field(default_factory=lambda: ["marker", "clear_bottle", "black_bag"])
     special_prob: float = in_range(0.7, 0.0, 1.0)
     textures: bool = True
-    table_x: list[float] = finite(factory=lambda: [-0.12, 0.82])
-    table_y: list[float] = finite(factory=lambda: [-0.42, 0.42])
+    table_x: list[float] = finite(factory=lambda: [-0.12, 0.82], pair=True)
+    table_y: list[float] = finite(factory=lambda: [-0.42, 0.42], pair=True)
     table_height_m: float = non_negative(0.75)
     furniture: bool = True
     workspace_pad_m: float = non_negative(0.25)
@@ -154,9 +155,9 @@ class ClutterConfig:
     edge_margin_m: float = non_negative(0.03)
     min_x: float = finite(0.15)
     camera_azimuth_jitter_deg: float = non_negative(15.0)
-    camera_elevation_deg: list[float] = in_range(None, 0.0, 90.0, factory=lambda: [25.0, 50.0])
-    camera_range_m: list[float] = positive(factory=lambda: [1.15, 1.5])
-    camera_target: list[float] = finite(factory=lambda: [0.45, 0.0, 0.0])
+    camera_elevation_deg: list[float] = in_range(None, 0.0, 90.0, factory=lambda: [25.0, 50.0], pair=True)
+    camera_range_m: list[float] = positive(factory=lambda: [1.15, 1.5], pair=True)
+    camera_target: list[float] = finite(factory=lambda: [0.45, 0.0, 0.0], length=3)
     camera_target_jitter_m: float = non_negative(0.05)
     camera_roll_deg: float = non_negative(10.0)
     dark_dropout_prob: float = in_range(0.6, 0.0, 1.0)
@@ -183,15 +184,16 @@ class SimEnvConfig:
     camera_azimuths_deg: list[float] = finite(factory=lambda: [0.0, 115.0, -115.0, 180.0])
     camera_distance_m: float = non_negative(0.85)
     camera_height_m: float = non_negative(0.7)
-    camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.02])
+    camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.02], length=3)
     near_m: float = positive(0.05)
     far_m: float = positive(4.0)
+    option_order: ClassVar[tuple[tuple[str, str], ...]] = (("near_m", "far_m"),)  # the renderer's clipping planes
     # calibration error of the reported extrinsics (the images are rendered from the true poses):
     # per trial and camera, a seeded offset of this standard deviation (0 = perfectly calibrated)
     calibration_noise_m: float = non_negative(0.0)
     calibration_noise_deg: float = non_negative(0.0)
-    eval_camera_eye: list[float] = finite(factory=lambda: [1.15, -0.55, 0.75])
-    eval_camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.0])
+    eval_camera_eye: list[float] = finite(factory=lambda: [1.15, -0.55, 0.75], length=3)
+    eval_camera_target: list[float] = finite(factory=lambda: [0.5, 0.0, 0.0], length=3)
     eval_image_width: int = positive(640)
     eval_image_height: int = positive(480)
     robot_visual: str = "collision"  # draw the arm with its collision meshes (fast) or "full" meshes
@@ -259,5 +261,5 @@ class SimLabellerConfig:
     _target_: str = "fgs_sim.labeller.SimLabeller"
     min_share: float = in_range(0.5, 0.0, 1.0)
     wrong_label_prob: float = in_range(0.02, 0.0, 1.0)
-    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99])
+    confidence_range: list[float] = in_range(None, 0.0, 1.0, factory=lambda: [0.7, 0.99], pair=True)
     seed: int = non_negative(0)

@@ -262,3 +262,43 @@ def test_a_component_built_in_python_is_checked_too():
     with pytest.raises(ConfigError, match=r"^sampler=free_space: cell_m=0.0: must be greater than 0$"):
         FreeSpaceSampler(cell_m=0.0)
     assert FreeSpaceSampler(cell_m=0.02).options.cell_m == 0.02
+
+
+# ----------------------------------------------------------------------------- shapes and orders
+# Limits a single number cannot say (issue 32): a point of three numbers, a [low, high] pair, an
+# option that must stay below another. The walk tries every declared one.
+
+def _shaped(cls):
+    return [(f, domain_of(f)) for f, shape, _ in numeric_fields(cls) if shape == "seq" and domain_of(f) and (domain_of(f).length or domain_of(f).pair)]
+
+
+@pytest.mark.parametrize("cls", [c for c in _all_classes() if _shaped(c) or getattr(c, "option_order", ())], ids=lambda c: c.__name__)
+def test_a_wrong_length_a_reversed_pair_and_a_crossed_order_are_refused_in_one_line(cls):
+    defaults = dataclasses.asdict(cls())
+    for f, d in _shaped(cls):
+        default = list(defaults[f.name])
+        short = default[:-1] or [1.0, 2.0, 3.0, 4.0, 5.0]
+        with pytest.raises(ConfigError) as err:
+            check_values(cls, {**defaults, f.name: short}, "x.")
+        msg = str(err.value)
+        assert "\n" not in msg and msg.startswith(f"x.{f.name}=") and ("numbers" in msg or "pair" in msg), msg
+        if d.pair and default[0] < default[1]:
+            with pytest.raises(ConfigError, match=rf"^x\.{f.name}=\[.*\]: must be a \[low, high\] pair with low <= high$"):
+                check_values(cls, {**defaults, f.name: default[::-1]}, "x.")
+    for below, above in getattr(cls, "option_order", ()):
+        crossed = {**defaults, below: defaults[above], above: defaults[below]}
+        with pytest.raises(ConfigError, match=rf"^x\.{below}=.* must be below x\.{above}="):
+            check_values(cls, crossed, "x.")
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["env.depth_noise_model.hole_radius_px=[3,1]"], "env.depth_noise_model.hole_radius_px=[3, 1]: must be a [low, high] pair with low <= high"),
+    (["env.camera_target=[0.5]"], "env.camera_target=[0.5]: must be 3 numbers, got 1"),
+    (["env.near_m=5"], "env.near_m=5.0 must be below env.far_m=4.0"),
+    (["env.depth_noise_model.min_range_m=5"], "env.depth_noise_model.min_range_m=5.0 must be below env.depth_noise_model.max_range_m=3.0"),
+    (["env=sim_clutter", "env.clutter.num_objects=[9,3]"], "env.clutter.num_objects=[9, 3]: must be a [low, high] pair"),
+])
+def test_the_composed_config_refuses_shapes_and_orders_naming_the_option(overrides, message):
+    with pytest.raises(FgsError) as err:
+        validated(_compose(*overrides))
+    assert str(err.value).startswith(message), str(err.value)

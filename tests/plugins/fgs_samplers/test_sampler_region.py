@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from fgs_core.errors import ConfigError
 from fgs_core.geometry.placement import object_geometry, polygon_signed_distance
 from fgs_core.testing import scenes
 from fgs_core.testing.suites import SamplerSuite
@@ -131,5 +132,5 @@ def test_inside_a_container_without_support_info_uses_its_points():
 
 
 def test_bad_yaw_range_is_a_clear_error():
-    with pytest.raises(ValueError, match="yaw_range_deg"):
+    with pytest.raises(ConfigError, match=r"sampler=uniform: yaw_range_deg=\[90.0, -90.0\]: must be a \[low, high\] pair with low <= high"):
         UniformSampler(yaw_range_deg=[90, -90])
