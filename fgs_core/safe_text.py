@@ -11,16 +11,23 @@
 * **Out**: ``printable(text)`` writes every non-printable character as an escape
   (``\\x1b``, ``\\n``), so text from a file or a server shows as text, on one line. The CLI's
   error line and notes go through it; messages that quote file text call it where they are built.
+* **Names that become folders**: ``name_problem(text)`` says what keeps a task or variant
+  name from being a folder name fgs may create (``fgs merge`` makes ``<task>_<variant>/``):
+  letters, digits and ``_ . , = + -`` only, not starting with a dot, at most 100 characters.
+  So a record cannot name a folder outside the one it is merged into.
 """
 
 from __future__ import annotations
 
+import re
 import unicodedata
 from typing import Type
 
 from fgs_core.errors import FgsError
 
-__all__ = ["printable", "clean_text", "UnsafeText"]
+__all__ = ["printable", "clean_text", "name_problem", "UnsafeText"]
+
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.,=+-]{0,99}")
 
 
 class UnsafeText(FgsError, ValueError):
@@ -52,3 +59,13 @@ def clean_text(text: object, what: str = "instruction", error: Type[FgsError] = 
                 f"position {i}; refused: write it again without it"
             )
     return s
+
+
+def name_problem(text: object) -> str | None:
+    """What keeps ``text`` from being a task or variant name (a folder name: letters, digits and
+    ``_ . , = + -``, not starting with a dot, 1 to 100 characters), or None."""
+    if not isinstance(text, str):
+        return f"not a string ({type(text).__name__})"
+    if _NAME.fullmatch(text) is None:
+        return f"{printable(text)!r} is not a name of letters, digits and _ . , = + - (1 to 100, not starting with a dot)"
+    return None

@@ -20,6 +20,7 @@ from fgs_core.errors import ConfigError, FgsError
 from fgs_core.hookspecs import Command
 from fgs_core.interfaces import KINDS
 from fgs_core.registry import active_plugins, get_plugin_system, register_configs
+from fgs_core.safe_text import name_problem
 
 __all__ = [
     "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
@@ -316,7 +317,8 @@ def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | Non
     """``task_fn`` as the Hydra job: it takes the run directory's lock (``lock`` names what the
     directory is; None: no lock, no files), runs ``check(cfg, run_dir)``, writes Hydra's files
     (``save_hydra_config``), then runs. A refused lock, a full disk or a folder that cannot be
-    written is one line, and a refused job has touched none of the locked run's files."""
+    written is one line, and a refused job (a locked run, an option outside its domain) has
+    touched none of the run's files."""
     import functools
 
     @functools.wraps(task_fn)
@@ -334,6 +336,7 @@ def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | Non
 
         out_dir = run_dir()
         try:
+            validated(cfg)  # a refused option touches no file of the run directory, .hydra/ included
             with locked(out_dir, lock, shared=True) as held:
                 if held.note:
                     print(f"fgs: note: {held.note}", file=sys.stderr)
@@ -426,7 +429,8 @@ def validated(cfg: Any) -> Any:
     """Check what the schema cannot before anything heavy is built: the robot block against
     its schema, every numeric option against the domain it declares (``num_candidates`` at
     least 1, ``planner.collision_margin`` at least 0, ...: ``fgs_core.config.check_config``),
-    ``max_candidates`` against ``num_candidates`` and an ``instruction`` given but empty."""
+    ``max_candidates`` against ``num_candidates``, the ``variant`` and task names (folder names:
+    ``fgs_core.safe_text.name_problem``) and an ``instruction`` given but empty."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
@@ -440,6 +444,11 @@ def validated(cfg: Any) -> Any:
     if isinstance(most, int) and isinstance(k, int) and most < k:
         raise FgsError(f"max_candidates={most} is below num_candidates={k}: the candidates drawn when none is feasible go up to "
                        "max_candidates in all; raise it, or set max_candidates=null to draw num_candidates only")
+    task = cfg.get("task")
+    for key, value in (("variant", cfg.get("variant")), ("task.name", task.get("name") if hasattr(task, "get") else None)):
+        problem = None if value is None else name_problem(value)
+        if problem is not None:  # it names summaries and the folders fgs merge makes
+            raise FgsError(f"{key}: {problem}; choose a name such as my_variant")
     instruction = cfg.get("instruction")
     if isinstance(instruction, str):
         from fgs_core.safe_text import clean_text

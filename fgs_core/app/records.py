@@ -25,7 +25,7 @@ import os
 from typing import Any, Callable
 
 from fgs_core.errors import ConfigError
-from fgs_core.safe_text import printable
+from fgs_core.safe_text import name_problem, printable
 
 __all__ = ["record_problem", "summary_problem", "read_records", "scan_records", "read_summary", "read_cache_entry", "Skipped"]
 
@@ -55,6 +55,14 @@ def _is_str(v: Any) -> bool:
     return isinstance(v, str)
 
 
+def _is_name(v: Any) -> bool:
+    """A task or variant name: it becomes a folder name (``fgs merge``), so no path in it."""
+    return name_problem(v) is None
+
+
+_NAME_MUST = "a name of letters, digits and _ . , = + - (no path, not starting with a dot)"
+
+
 def _str_map(check: Callable[[Any], bool]) -> Callable[[Any], bool]:
     return lambda v: isinstance(v, dict) and all(isinstance(k, str) and check(x) for k, x in v.items())
 
@@ -81,9 +89,9 @@ def _plan(v: Any) -> bool:
 # field -> (required, check, what it must be)
 _RECORD: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
     "seed": (True, lambda v: _is_int(v) and v >= 0, "a whole number, 0 or more"),
-    "task": (False, _is_str, "a string"),
+    "task": (False, _is_name, _NAME_MUST),
     "success": (False, lambda v: isinstance(v, bool), "true or false"),
-    "variant": (False, _optional(_is_str), "a string"),
+    "variant": (False, _optional(lambda v: v == "" or _is_name(v)), _NAME_MUST),
     "instruction": (False, _optional(_is_str), "a string"),
     "config_digest": (False, _optional(_is_str), "a string or null"),
     "failure_reason": (False, _optional(_is_str), "a string or null"),
@@ -97,8 +105,8 @@ _RECORD: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
 }
 
 _SUMMARY: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
-    "task": (True, _is_str, "a string"),
-    "variant": (True, _is_str, "a string"),
+    "task": (True, _is_name, _NAME_MUST),
+    "variant": (True, _is_name, _NAME_MUST),
     "trials": (True, lambda v: _is_int(v) and v >= 0, "a whole number, 0 or more"),
     "successes": (True, lambda v: _is_int(v) and v >= 0, "a whole number, 0 or more"),
     "success_rate": (False, _optional(_is_number), "a finite number"),
@@ -183,7 +191,8 @@ def read_records(path: str, warn: bool = True) -> list[dict]:
             if why == "torn":
                 log.warning("%s:%d: a torn last line (a write cut short) is left out", printable(path), number)
             else:
-                log.warning("%s:%d: skipped, not a trial record: %s", printable(path), number, why)
+                why = why if why.startswith("not a trial record") else f"not a trial record: {why}"
+                log.warning("%s:%d: skipped, %s", printable(path), number, why)
     return records
 
 

@@ -217,6 +217,19 @@ def test_a_refused_second_writer_touches_none_of_the_locked_runs_files(tmp_path,
     assert _snapshot(run) == before  # .hydra/ included: the saved config still matches the results
 
 
+
+@pytest.mark.parametrize("command", ["run", "bench"])
+def test_a_run_refused_for_an_option_touches_none_of_the_existing_runs_files(tmp_path, command):
+    """Refused before the run directory is written: its saved config still matches its results."""
+    run = tmp_path / "run"
+    (run / ".hydra").mkdir(parents=True)
+    for name, text in (("config.yaml", "seed: 0\n"), ("hydra.yaml", "hydra: {}\n"), ("overrides.yaml", "- seed=0\n")):
+        (run / ".hydra" / name).write_text(text)
+    before = _snapshot(run)
+    proc = _cli(command, "planner.collision_margin=-0.01", f"hydra.run.dir={run}")
+    _one_error_line(proc, "planner.collision_margin=-0.01: must be at least 0")
+    assert _snapshot(run) == before
+
 def _executed_trial(bench, seed, executed=True):
     from fgs_core.app.recorder import save_png
 

@@ -74,3 +74,21 @@ def test_a_gap_in_the_seeds_is_noted(tmp_path):
     _shard(tmp_path, "b", "apple_to_bowl", "auto", [4])
     (summary,) = merge_runs([str(tmp_path)], str(tmp_path / "pooled"))
     assert summary["notes"] == ["seeds 0..4 miss 2 (2, 3); consecutive runs span the gaps"]
+
+
+@pytest.mark.parametrize("task, variant", [("../../escape", "auto"), ("apple_to_bowl", "../up"), ("ok\x1b[31m", "auto"), (".hidden", "auto"),
+                                           ("apple_to_bowl", "a/b")])
+def test_a_record_whose_names_are_no_folder_names_is_skipped_and_nothing_is_made_outside_out(tmp_path, caplog, task, variant):
+    """A record's task and variant become ``<task>_<variant>/`` under --out: a path in them (or a
+    terminal escape) would make a folder elsewhere, so such a line is skipped, named by line."""
+    _shard(tmp_path / "grid", "0", "apple_to_bowl", "auto", range(0, 2))
+    bad = {"task": task, "variant": variant, "seed": 7, "success": True}
+    with open(tmp_path / "grid" / "0" / "results.jsonl", "a") as f:
+        f.write(json.dumps(bad) + "\n")
+    before = set(os.listdir(tmp_path))
+    (summary,) = merge_runs([str(tmp_path / "grid")], str(tmp_path / "out" / "pooled"))
+    assert summary["seeds"] == [0, 1] and summary["task"] == "apple_to_bowl"
+    assert set(os.listdir(tmp_path)) == before | {"out"} and os.listdir(tmp_path / "out") == ["pooled"]
+    assert os.listdir(tmp_path / "out" / "pooled") == ["apple_to_bowl_auto"]
+    warned = [r.getMessage() for r in caplog.records if "results.jsonl:3" in r.getMessage()]
+    assert len(warned) == 1 and "\x1b" not in warned[0] and "not a name" in warned[0], warned
