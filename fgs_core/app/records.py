@@ -13,7 +13,9 @@ export`` or ``fgs report`` uses it:
 * ``read_cache_entry(path, fields)``: a cache file's object when it has the fields, else None
   (with a warning): a corrupt cache entry is a miss, never a failure.
 
-``record_problem``, ``summary_problem``: what is wrong with an object, or None. stdlib only.
+``record_problem``, ``summary_problem``, ``trajectory_problem`` (a ``trajectory.json``) and
+``episode_problem`` (an ``episode.json``'s top level, as ``fgs view`` and ``fgs export`` read
+it): what is wrong with an object, or None. stdlib only.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from typing import Any, Callable
 from fgs_core.errors import ConfigError
 from fgs_core.safe_text import name_problem, printable
 
-__all__ = ["record_problem", "summary_problem", "read_records", "scan_records", "read_summary", "read_cache_entry", "Skipped"]
+__all__ = ["record_problem", "summary_problem", "trajectory_problem", "episode_problem", "read_records", "scan_records", "read_summary", "read_cache_entry", "Skipped"]
 
 log = logging.getLogger(__name__)
 
@@ -122,6 +124,36 @@ _SUMMARY: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
 }
 
 
+def _list_of(check: Callable[[Any], bool]) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, list) and all(check(x) for x in v)
+
+
+def _rows(v: Any) -> bool:
+    """A list of rows of finite numbers, every row as long as the first."""
+    return isinstance(v, list) and all(isinstance(r, list) and all(_is_number(x) for x in r) for r in v) and len({len(r) for r in v}) <= 1
+
+
+_TRAJECTORY: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
+    "joint_names": (True, _list_of(_is_str), "a list of joint names"),
+    "times": (True, _list_of(_is_number), "a list of finite numbers (s)"),
+    "positions": (True, _rows, "a list of rows of finite numbers (rad)"),
+    "velocities": (True, _rows, "a list of rows of finite numbers (rad/s)"),
+    "segments": (False, _optional(_list_of(_is_str)), "a list of segment names"),
+    "gripper": (False, _optional(_list_of(lambda v: isinstance(v, (bool, int, float, str)))), "a list of gripper states"),
+}
+
+_EPISODE: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
+    "instruction": (False, _optional(_is_str), "a string"),
+    "selector": (False, _optional(_is_str), "a string"),
+    "selected": (False, _optional(_is_int), "a candidate index or null"),
+    "task_spec": (False, _optional(lambda v: isinstance(v, dict)), "an object"),
+    "scene": (False, _optional(lambda v: isinstance(v, dict) and isinstance(v.get("objects", []), list)), "an object with a list of objects"),
+    "candidates": (False, _optional(_list_of(lambda v: isinstance(v, dict))), "a list of objects"),
+    "plan": (False, _optional(_plan), "an object with a string status"),
+    "sequence": (False, _optional(lambda v: isinstance(v, dict)), "an object"),
+    "files": (False, _optional(_str_map(_is_str)), "an object of file names"),
+}
+
 def _problem(obj: Any, fields: dict, what: str) -> str | None:
     if not isinstance(obj, dict):
         return f"not {what} (a JSON {type(obj).__name__ if obj is not None else 'null'}, not an object)"
@@ -147,6 +179,24 @@ def summary_problem(summary: Any) -> str | None:
         problem = f"'successes' is {summary['successes']}, more than its {summary['trials']} trials"
     return problem
 
+
+def trajectory_problem(traj: Any) -> str | None:
+    """What keeps ``traj`` from being a ``trajectory.json`` of ``fgs run``, or None: its fields'
+    types, one row of positions and velocities per time, as many numbers as joints."""
+    problem = _problem(traj, _TRAJECTORY, "a trajectory")
+    if problem is not None:
+        return problem
+    n, joints = len(traj["times"]), len(traj["joint_names"])
+    for key in ("positions", "velocities"):
+        rows = traj[key]
+        if len(rows) != n or (rows and len(rows[0]) != joints):
+            return f"{key!r} is not {n} rows of {joints} numbers (one per time, one per joint)"
+    return None
+
+
+def episode_problem(episode: Any) -> str | None:
+    """What keeps ``episode`` from being an ``episode.json`` of ``fgs run`` at its top level, or None."""
+    return _problem(episode, _EPISODE, "an episode record")
 
 class Skipped(list):
     """The lines ``scan_records`` left out, as ``(line number, why)``."""

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.app.records import trajectory_problem
 from fgs_core.types import Plan
 
 
@@ -99,9 +100,13 @@ def write_trajectory(plan: Plan, stem: str) -> dict[str, str]:
 
 
 def read_trajectory(path_json: str) -> dict[str, Any]:
-    """Read a trajectory JSON written by ``write_trajectory`` (arrays as numpy)."""
+    """Read a trajectory JSON written by ``write_trajectory`` (arrays as numpy); a ``ValueError``
+    naming the field when the file is not one (``fgs_core.app.records.trajectory_problem``)."""
     with open(path_json) as f:
         d = json.load(f)
+    problem = trajectory_problem(d)
+    if problem is not None:
+        raise ValueError(problem)
     for k in ("times", "positions", "velocities"):
         d[k] = np.asarray(d[k], dtype=float)
     return d

@@ -23,7 +23,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from fgs_core.app.records import episode_problem
 from fgs_core.errors import FgsError
+from fgs_core.safe_text import printable
 
 __all__ = ["ViewerError", "Primitives", "CameraView", "ViewData", "KINDS", "read_ply_or_viewer_error", "from_path", "from_run_dir",
            "from_observation", "from_ply", "from_live"]
@@ -301,8 +303,17 @@ def from_run_dir(run_dir: str) -> ViewData:
             ep = json.load(fh)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ViewerError(f"{ep_path}: cannot be read as JSON ({exc}); the run may not have finished writing it") from None
-    if not isinstance(ep, dict):
-        raise ViewerError(f"{ep_path}: holds {type(ep).__name__}, not an episode record (an object with task, candidates, plan...)")
+    problem = episode_problem(ep)
+    if problem is not None:
+        raise ViewerError(f"{printable(ep_path)}: {problem}; not an episode record fgs run wrote (rerun it)")
+    try:
+        return _view_of_episode(run_dir, ep)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:  # deeper than the top level: one line, not a traceback
+        raise ViewerError(f"{printable(ep_path)}: not an episode record fgs run wrote ({type(exc).__name__}: {printable(exc)}); rerun it") from None
+
+
+def _view_of_episode(run_dir: str, ep: dict) -> ViewData:
+    """``from_run_dir``'s view of a read ``episode.json``."""
     view = ViewData(instruction=str(ep.get("instruction", "")), task_spec=ep.get("task_spec"), source=os.path.abspath(run_dir), kind="run")
     view.candidates = _candidates(ep.get("candidates") or [])
     view.selected = ep.get("selected")

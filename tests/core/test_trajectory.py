@@ -51,3 +51,20 @@ def test_guarded_segments_are_named_in_the_export(tmp_path):
     assert plan.to_json()["segments"][1]["until_contact"] is True
     back = read_trajectory(write_trajectory(plan, str(tmp_path / "traj"))["trajectory_json"])
     assert back["until_contact_segments"] == ["probe"]
+
+
+@pytest.mark.parametrize("content, field", [
+    ([1], "not a trajectory"),
+    ({"joint_names": 3, "times": [0.0], "positions": [[0.0]], "velocities": [[0.0]]}, "'joint_names'"),
+    ({"joint_names": ["a"], "times": [0.0, "x"], "positions": [[0.0]], "velocities": [[0.0]]}, "'times'"),
+    ({"joint_names": ["a"], "times": [0.0, 1.0], "positions": [[0.0]], "velocities": [[0.0], [0.0]]}, "'positions' is not 2 rows of 1 numbers"),
+    ({"joint_names": ["a", "b"], "times": [0.0], "positions": [[0.0]], "velocities": [[0.0]]}, "'positions' is not 1 rows of 2 numbers"),
+    ({"joint_names": ["a"], "times": [0.0], "positions": [[0.0]], "velocities": [[0.0]], "gripper": 5}, "'gripper'"),
+])
+def test_a_file_that_is_no_trajectory_is_a_value_error_naming_the_field(tmp_path, content, field):
+    import json
+
+    path = tmp_path / "trajectory.json"
+    path.write_text(json.dumps(content))
+    with pytest.raises(ValueError, match=field.replace("[", r"\[")):
+        read_trajectory(str(path))

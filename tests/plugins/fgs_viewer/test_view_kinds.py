@@ -183,3 +183,16 @@ def test_a_capture_is_served_with_its_cameras():
             assert r.status == 200 and b"<html" in r.read(2000).lower()
     finally:
         viewer.close()
+
+
+@pytest.mark.parametrize("episode, says", [
+    ({"scene": [1], "candidates": 5}, "'scene' is"),
+    ([1, 2], "not an episode record"),
+    ({"candidates": [{"index": "x", "transform": []}]}, "not an episode record fgs run wrote (ValueError"),
+    ({"candidates": [{"rank": 1}]}, "not an episode record fgs run wrote (KeyError"),
+])
+def test_an_episode_json_that_is_no_record_is_one_viewer_error(tmp_path, episode, says):
+    (tmp_path / "episode.json").write_text(json.dumps(episode))
+    with pytest.raises(ViewerError) as err:
+        from_path(str(tmp_path))
+    assert says in str(err.value) and "\n" not in str(err.value), str(err.value)
