@@ -86,7 +86,7 @@ def _overrides(summary_path: str) -> list[str]:
                 logging.getLogger(__name__).warning("%s: not a list of overrides (%s); its column is labelled by its variant only",
                                                     printable(p), printable(type(found).__name__))
                 return []
-            return [str(o) for o in found]
+            return [printable(str(o)) for o in found]  # file text: it labels columns on the terminal and in table.md
     return []
 
 

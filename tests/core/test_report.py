@@ -117,3 +117,12 @@ def test_every_rate_has_its_95_percent_wilson_interval(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| 95 % interval (Wilson)"))
     assert row.split(" | ")[1] == "65–94 %"  # ours, 21/25: 0.654-0.944
     assert "75–98 %" in row  # the paper's auto, 23/25
+
+
+def test_an_override_read_from_a_file_labels_its_column_escaped(tmp_path):
+    """overrides.yaml is file text: a terminal escape or a newline in it shows as an escape."""
+    _summary(tmp_path / "0", "apple_to_bowl", "auto", 25, ["task=apple_to_bowl"])
+    _summary(tmp_path / "1", "apple_to_bowl", "auto", 21, ['"env=x\\e[31m\\nfgs: forged"', "task=apple_to_bowl"])
+    paths = write_report([str(tmp_path)], str(tmp_path / "report"), with_paper=False)
+    md = open(paths["markdown"]).read()
+    assert "\x1b" not in md and "\nfgs: forged" not in md and "\\x1b[31m\\nfgs: forged" in md
