@@ -106,6 +106,12 @@ _INFO_CHOICES = {"all", "config", "defaults", "defaults-tree", "plugins", "searc
 def options_then_overrides(argv: list[str]) -> list[str]:
     """Hydra's argparse takes the positional overrides in one run, so put every option (with
     its value) before every override: `fgs run -m a=1 --cfg job b=2` then parses."""
+    options, overrides = split_options(argv)
+    return options + overrides
+
+
+def split_options(argv: list[str]) -> tuple[list[str], list[str]]:
+    """``argv``'s options (each with its value: ``--cfg job``) and its overrides, in order."""
     options, overrides, i = [], [], 0
     while i < len(argv):
         a = argv[i]
@@ -118,7 +124,7 @@ def options_then_overrides(argv: list[str]) -> list[str]:
         else:
             overrides.append(a)
         i += 1
-    return options + overrides
+    return options, overrides
 
 
 def read_task_yaml(path: str) -> tuple[Any, str | None]:
@@ -353,6 +359,73 @@ def _job(task_fn: Callable[[Any], None], subdir: "str | None", given: "str | Non
     return job
 
 
+def composition_error(exc: BaseException) -> str:
+    """Hydra's composition error as one line: the override, what is wrong, and the option's
+    place (``planner.dt=abc: Value 'abc' of type 'str' could not be converted to Float (option
+    planner.dt of PlacoOmplPlannerConfig)``); a missing group option lists the options."""
+    head = [ln.strip() for ln in str(exc).splitlines()]
+    head = head[: head.index("Config search path:")] if "Config search path:" in head else head
+    where = ""
+    cause = exc.__cause__
+    if cause is not None:
+        lines = [ln.strip() for ln in str(cause).splitlines() if ln.strip()]
+        keys = dict(ln.replace(":", "=", 1).split("=", 1) for ln in lines[1:] if ln.startswith(("full_key", "object_type", "reference_type")))
+        key, owner = keys.get("full_key", "").strip(), keys.get("object_type", "").strip()
+        where = f" (option {key} of {owner})" if key and owner not in ("", "list", "dict") else (f" (option {key})" if key else "")
+        head = head + lines[:1]
+        if head[0].startswith("Error merging override "):
+            head = [head[0][len("Error merging override "):] + ":"] + head[1:]
+    text, options = [], []
+    for ln in head:
+        if not ln:
+            continue
+        if ln.startswith("Available options in"):
+            text.append("; available" + ln[len("Available"):])
+        elif text and text[-1].startswith("; available options in") or options:
+            options.append(ln)
+        else:
+            text.append(ln)
+    line = " ".join(text).replace(" ; available", "; available") + (" " + ", ".join(options) if options else "")
+    return line + where
+
+
+def _compose_first(overrides: list[str]) -> None:
+    """Compose the config before Hydra runs the job (a multirun: each value of its sweeps once,
+    ``_sweep_points``), so that a value of the wrong type, an unknown option or a missing group
+    option is the CLI's one line (``composition_error``), not Hydra's block of lines; a config
+    that composes is left to Hydra (about 0.15 s a composition)."""
+    from hydra import compose, initialize_config_module
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        with initialize_config_module(config_module="fgs_conf", version_base="1.3"):
+            for each in _sweep_points(overrides):
+                compose("config", overrides=each)
+    except (HydraException, OmegaConfBaseException) as exc:
+        error(composition_error(exc))
+
+
+def _sweep_points(overrides: list[str]) -> list[list[str]]:
+    """The override lists that put every value of a multirun's sweeps in at least once (each
+    sweep's first value, then each other value alone): as many compositions as values, not the
+    grid. Sweeps Hydra's parser cannot list here (a glob) are left to Hydra."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+        sweeps = [(i, [f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]) for i, o in enumerate(parsed) if o.is_sweep_override()]
+    except Exception:  # Hydra's own parse reports what is wrong
+        return [overrides]
+    base = list(overrides)
+    for i, values in sweeps:
+        base[i] = values[0] if values else base[i]
+    points = [base]
+    for i, values in sweeps:
+        points += [base[:i] + [v] + base[i + 1:] for v in values[1:]]
+    return points
+
+
 def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str], lock: "str | None" = None,
               check: "Callable[[Any, str], None] | None" = None) -> None:
     """Run ``task_fn(cfg)`` as a Hydra app over ``conf/config.yaml`` with ``argv`` (overrides, -m, --cfg...).
@@ -373,6 +446,7 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str], lo
         argv = argv + [_OUR_SUBDIR] + ([] if any(a.lstrip("+~").startswith("hydra/job_logging") for a in argv) else [_OUR_LOG])
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
+    _compose_first(split_options(argv + ours)[1])
     job = _job(task_fn, subdir, given, lock, check)
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(job)
     try:

@@ -135,10 +135,18 @@ def test_values_that_mean_nothing_are_refused_before_anything_runs(tmp_path, ove
     assert not (tmp_path / "episode.json").exists()
 
 
-@pytest.mark.parametrize("override", ["seed=abc", "trials=abc"])
-def test_a_value_of_the_wrong_type_names_the_key(tmp_path, override):
-    out = fgs("bench" if override.startswith("trials") else "run", override, f"hydra.run.dir={tmp_path}")
-    assert out.returncode != 0 and "could not be converted to Integer" in out.stderr and "Traceback" not in out.stderr
+@pytest.mark.parametrize("args, line", [
+    (["run", "seed=abc"], "fgs: error: seed=abc: Value 'abc' of type 'str' could not be converted to Integer (option seed of RootConfig)"),
+    (["bench", "trials=abc"], "fgs: error: trials=abc: Value 'abc' of type 'str' could not be converted to Integer"),
+    (["run", "planner.dt=abc"], "fgs: error: planner.dt=abc: Value 'abc' of type 'str' could not be converted to Float (option planner.dt of"),
+    (["run", "env.near_m=[1,2]"], "fgs: error: env.near_m=[1,2]: Value '[1, 2]' of type 'list' could not be converted to Float"),
+    (["run", "-m", "seed=1,abc", "task=apple_to_bowl,cutter_to_box"], "fgs: error: seed=abc: Value 'abc'"),  # a sweep's values too
+    (["run", "planner=plako"], "fgs: error: In 'config': Could not find 'planner/plako'; available options in 'planner': ompl, placo, placo_ompl"),
+])
+def test_a_value_hydra_cannot_compose_is_one_line_naming_the_key(tmp_path, args, line):
+    out = fgs(*args, f"hydra.run.dir={tmp_path}", f"hydra.sweep.dir={tmp_path / 'sweep'}")
+    assert out.returncode == 2 and out.stderr.strip().startswith(line) and len(out.stderr.strip().splitlines()) == 1, out.stderr[-600:]
+    assert not os.listdir(tmp_path)
 
 
 def test_a_users_error_inside_a_stage_is_one_line_without_error_error(tmp_path):
