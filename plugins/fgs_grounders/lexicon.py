@@ -6,93 +6,31 @@ to teach the grammar a new phrasing (see ``docs/grounding.md``).
 
 from __future__ import annotations
 
+
+def _phrases(text: str) -> tuple[tuple[str, ...], ...]:
+    """The phrases of ``text`` (separated by ``|``, across lines) as tuples of tokens, in order."""
+    return tuple(tuple(p.split()) for p in text.replace("\n", " ").split("|") if p.strip())
+
+
 # ----------------------------------------------------------------------------- framing
 
 # Stripped repeatedly from the start of an instruction (longest first).
-POLITE_PREFIXES: tuple[tuple[str, ...], ...] = tuple(
-    tuple(p.split())
-    for p in [
-        "would you be so kind as to",
-        "could you be so kind as to",
-        "be so kind as to",
-        "i would like you to",
-        "i would like to",
-        "i'd like you to",
-        "i'd like to",
-        "i want you to",
-        "i need you to",
-        "i'd love it if you could",
-        "i'd love it if you would",
-        "it would be great if you could",
-        "would you mind",
-        "do you mind",
-        "could you please",
-        "can you please",
-        "would you please",
-        "will you please",
-        "could you",
-        "can you",
-        "would you",
-        "will you",
-        "you should",
-        "you need to",
-        "you must",
-        "we need to",
-        "let's",
-        "lets",
-        "your task is to",
-        "the task is to",
-        "the goal is to",
-        "your job is to",
-        "go ahead and",
-        "try to",
-        "help me",
-        "please",
-        "pls",
-        "kindly",
-        "now",
-        "then",
-        "robot",
-        "hey",
-        "hi",
-        "ok",
-        "okay",
-        "just",
-        "carefully",
-        "gently",
-        "quickly",
-        "slowly",
-        "first",
-        "also",
-        "and",
-        ",",
-    ]
-)
+POLITE_PREFIXES: tuple[tuple[str, ...], ...] = _phrases("""
+    would you be so kind as to | could you be so kind as to | be so kind as to | i would like you to |
+    i would like to | i'd like you to | i'd like to | i want you to | i need you to |
+    i'd love it if you could | i'd love it if you would | it would be great if you could |
+    would you mind | do you mind | could you please | can you please | would you please |
+    will you please | could you | can you | would you | will you | you should | you need to | you must |
+    we need to | let's | lets | your task is to | the task is to | the goal is to | your job is to |
+    go ahead and | try to | help me | please | pls | kindly | now | then | robot | hey | hi | ok | okay |
+    just | carefully | gently | quickly | slowly | first | also | and | ,
+""")
 
 # Stripped repeatedly from the end.
-POLITE_SUFFIXES: tuple[tuple[str, ...], ...] = tuple(
-    tuple(p.split())
-    for p in [
-        "if you can",
-        "if you could",
-        "if possible",
-        "if you don't mind",
-        "thank you",
-        "thanks",
-        "please",
-        "pls",
-        "for me",
-        "now",
-        "carefully",
-        "gently",
-        "quickly",
-        "slowly",
-        "right now",
-        "as well",
-        "too",
-        ",",
-    ]
-)
+POLITE_SUFFIXES: tuple[tuple[str, ...], ...] = _phrases("""
+    if you can | if you could | if possible | if you don't mind | thank you | thanks | please | pls |
+    for me | now | carefully | gently | quickly | slowly | right now | as well | too | ,
+""")
 
 # Words that carry no spatial meaning and are dropped wherever they occur between phrases.
 FILLER: frozenset[str] = frozenset(
@@ -124,44 +62,15 @@ PICK_AND_MOVE_VERBS: frozenset[str] = frozenset("take taking get getting fetch f
 PARTICLES: frozenset[str] = frozenset("up down away back over off across".split())
 
 # Copular words between the object and the goal ("the apple should go in the bowl").
-COPULA: tuple[tuple[str, ...], ...] = tuple(
-    tuple(p.split())
-    for p in [
-        "should end up",
-        "should go",
-        "should be",
-        "needs to go",
-        "needs to be",
-        "has to go",
-        "has to be",
-        "must go",
-        "must be",
-        "ends up",
-        "end up",
-        "belongs",
-        "goes",
-        "go",
-        "is",
-        "be",
-        "to be",
-    ]
-)
+COPULA: tuple[tuple[str, ...], ...] = _phrases("""
+    should end up | should go | should be | needs to go | needs to be | has to go | has to be | must go |
+    must be | ends up | end up | belongs | goes | go | is | be | to be
+""")
 
 # Sentence frames before the object ("make sure the apple is in the bowl").
-OBJECT_FRAMES: tuple[tuple[str, ...], ...] = tuple(
-    tuple(p.split())
-    for p in [
-        "make sure that",
-        "make sure",
-        "ensure that",
-        "ensure",
-        "see that",
-        "i want",
-        "i need",
-        "i'd like",
-        "have",
-    ]
-)
+OBJECT_FRAMES: tuple[tuple[str, ...], ...] = _phrases("""
+    make sure that | make sure | ensure that | ensure | see that | i want | i need | i'd like | have
+""")
 
 PRONOUNS: frozenset[str] = frozenset("it that this them those these".split())
 

@@ -201,34 +201,27 @@ def _snapshot(root):
     return out
 
 
+@pytest.mark.parametrize("refusal", ["locked", "option"])
 @pytest.mark.parametrize("command", ["run", "bench"])
-def test_a_refused_second_writer_touches_none_of_the_locked_runs_files(tmp_path, command):
+def test_a_refused_run_touches_none_of_the_existing_runs_files(tmp_path, command, refusal):
+    """A second writer of a locked run, or a run refused for an option value, changes nothing
+    of the run directory: its saved config (.hydra/) still matches its results."""
     from fgs_core.app.runlock import LOCK_NAME
 
     run = tmp_path / "run"
     (run / ".hydra").mkdir(parents=True)
     for name, text in (("config.yaml", "seed: 0\n"), ("hydra.yaml", "hydra: {}\n"), ("overrides.yaml", "- seed=0\n")):
         (run / ".hydra" / name).write_text(text)
-    (run / f"{command}.log").write_text("")
-    (run / LOCK_NAME).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "now", "command": "fgs run"}))
+    if refusal == "locked":
+        (run / f"{command}.log").write_text("")
+        (run / LOCK_NAME).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "now", "command": "fgs run"}))
     before = _snapshot(run)
-    proc = _cli(command, "seed=5", "representation=pointcloud", f"hydra.run.dir={run}")
-    _one_error_line(proc, "is being written by pid")
-    assert _snapshot(run) == before  # .hydra/ included: the saved config still matches the results
-
-
-
-@pytest.mark.parametrize("command", ["run", "bench"])
-def test_a_run_refused_for_an_option_touches_none_of_the_existing_runs_files(tmp_path, command):
-    """Refused before the run directory is written: its saved config still matches its results."""
-    run = tmp_path / "run"
-    (run / ".hydra").mkdir(parents=True)
-    for name, text in (("config.yaml", "seed: 0\n"), ("hydra.yaml", "hydra: {}\n"), ("overrides.yaml", "- seed=0\n")):
-        (run / ".hydra" / name).write_text(text)
-    before = _snapshot(run)
-    proc = _cli(command, "planner.collision_margin=-0.01", f"hydra.run.dir={run}")
-    _one_error_line(proc, "planner.collision_margin=-0.01: must be at least 0")
+    override, says = ("seed=5", "is being written by pid") if refusal == "locked" else \
+        ("planner.collision_margin=-0.01", "planner.collision_margin=-0.01: must be at least 0")
+    proc = _cli(command, override, "representation=pointcloud", f"hydra.run.dir={run}")
+    _one_error_line(proc, says)
     assert _snapshot(run) == before
+
 
 def _executed_trial(bench, seed, executed=True):
     from fgs_core.app.recorder import save_png
