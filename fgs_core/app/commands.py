@@ -20,7 +20,7 @@ from fgs_core.errors import ConfigError, FgsError
 from fgs_core.hookspecs import Command
 from fgs_core.interfaces import KINDS
 from fgs_core.registry import active_plugins, get_plugin_system, register_configs
-from fgs_core.safe_text import name_problem
+from fgs_core.safe_text import name_problem, printable
 
 __all__ = [
     "collect_commands", "error", "hydra_command", "hydra_help", "plugin_system",
@@ -57,8 +57,6 @@ def error(msg: str, code: int = 2) -> NoReturn:
     Outside a Hydra app raising an ``FgsError`` does the same; inside one (a ``hydra_command``
     task) call this instead, or Hydra reports the exception with a traceback. ``MSG`` is shown
     through ``fgs_core.safe_text.printable``: a control character in it is escaped."""
-    from fgs_core.safe_text import printable
-
     print(f"fgs: error: {printable(msg)}", file=sys.stderr)  # one line: file or model text inside is escaped
     sys.exit(code)
 
@@ -132,8 +130,6 @@ def read_task_yaml(path: str) -> tuple[Any, str | None]:
     YAML mapping, in one line (the parser's problem, its line and column): Hydra would
     otherwise end in the parser's traceback."""
     import yaml
-
-    from fgs_core.safe_text import printable
 
     try:
         with open(path, encoding="utf-8") as fh:
@@ -389,7 +385,7 @@ def composition_error(exc: BaseException) -> str:
     return line + where
 
 
-def _compose_first(overrides: list[str]) -> None:
+def _compose_first(overrides: list[str], argv: list[str]) -> None:
     """Compose the config before Hydra runs the job (a multirun: each value of its sweeps once,
     ``_sweep_points``), so that a value of the wrong type, an unknown option or a missing group
     option is the CLI's one line (``composition_error``), not Hydra's block of lines; a config
@@ -403,6 +399,11 @@ def _compose_first(overrides: list[str]) -> None:
             for each in _sweep_points(overrides):
                 compose("config", overrides=each)
     except (HydraException, OmegaConfBaseException) as exc:
+        extra = missing_launcher(argv)  # a launcher whose extra is not installed: say which
+        if extra:
+            print(f"fgs: error: {printable(composition_error(exc))}", file=sys.stderr)
+            print(f"fgs: {extra}", file=sys.stderr)
+            sys.exit(2)
         error(composition_error(exc))
 
 
@@ -446,7 +447,7 @@ def hydra_app(task_fn: Callable[[Any], None], job_name: str, argv: list[str], lo
         argv = argv + [_OUR_SUBDIR] + ([] if any(a.lstrip("+~").startswith("hydra/job_logging") for a in argv) else [_OUR_LOG])
     ours = [] if any(a.startswith("hydra.job.name=") for a in argv) else [f"hydra.job.name={job_name}"]
     sys.argv = [f"fgs-{job_name}"] + options_then_overrides(argv + ours)
-    _compose_first(split_options(argv + ours)[1])
+    _compose_first(split_options(argv + ours)[1], argv)
     job = _job(task_fn, subdir, given, lock, check)
     app = hydra.main(version_base="1.3", config_path="pkg://fgs_conf", config_name="config")(job)
     try:
