@@ -9,12 +9,22 @@ that cosine similarity is a dot product. Two encoders:
   download). Strings that share spelling are similar; it knows nothing of meaning
   ("fruit" is not close to "apple"). Meant for fast tests.
 
-Embeddings are cached per (encoder, text), so repeated labels cost nothing.
+Embeddings are cached per (encoder, text), so repeated labels cost nothing. MiniLM's are also
+kept on disk (``text_cache_dir()``: ``$FGS_CACHE_DIR``, else ``$XDG_CACHE_HOME/forecast-gs`` or
+``~/.cache/forecast-gs``, under ``text-embeddings/<key>`` where the key covers the model's files
+and the versions of sentence-transformers, transformers and torch; ``FGS_TEXT_CACHE=0`` turns
+it off). A run whose labels and phrases are all there neither imports sentence-transformers
+nor loads the model (about 6 s of a default ``fgs run`` on 2 cores). Each text is encoded on
+its own, so its vector does not depend on the texts encoded beside it, and a vector read back
+is the one first computed. A cache entry that is not a finite unit vector of the model's size
+is a miss, and a cache that cannot be written is skipped.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import json
 import os
 import threading
 import zlib
@@ -22,7 +32,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["ENCODERS", "embed_texts", "similarity", "text_dim", "minilm_model_path"]
+__all__ = ["ENCODERS", "embed_texts", "similarity", "text_dim", "minilm_model_path", "text_cache_dir"]
 
 ENCODERS: tuple[str, ...] = ("minilm", "hash")
 HASH_DIM = 384
@@ -94,6 +104,60 @@ def _minilm(device: str = "cpu"):
         return model
 
 
+def text_cache_dir() -> str | None:
+    """The folder of MiniLM's embeddings kept on disk, or None when ``FGS_TEXT_CACHE=0``."""
+    if os.environ.get("FGS_TEXT_CACHE", "1") == "0":
+        return None
+    root = os.environ.get("FGS_CACHE_DIR") or os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "forecast-gs")
+    return os.path.join(root, "text-embeddings", _model_key())
+
+
+def _model_key() -> str:
+    """What the vectors depend on: the model's files (names and sizes) and the libraries' versions."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    path = minilm_model_path()
+    files = sorted((os.path.relpath(os.path.join(d, f), path), os.path.getsize(os.path.join(d, f))) for d, _, fs in os.walk(path) for f in fs)
+    versions = {}
+    for dist in ("sentence-transformers", "transformers", "torch"):
+        try:
+            versions[dist] = version(dist)
+        except PackageNotFoundError:
+            versions[dist] = None
+    return hashlib.sha1(json.dumps([files, versions]).encode()).hexdigest()[:16]
+
+
+def _disk_path(folder: str, key: str) -> str:
+    return os.path.join(folder, hashlib.sha1(key.encode("utf-8")).hexdigest() + ".npy")
+
+
+def _read_cached(folder: str | None, key: str, dim: int) -> np.ndarray | None:
+    if folder is None:
+        return None
+    try:
+        v = np.load(_disk_path(folder, key), allow_pickle=False)
+    except (OSError, ValueError):
+        return None
+    if v.shape != (dim,) or v.dtype != np.float32 or not np.all(np.isfinite(v)) or abs(float(np.linalg.norm(v)) - 1.0) > 1e-3:
+        return None  # not an entry: computed again
+    return v
+
+
+def _write_cached(folder: str | None, key: str, v: np.ndarray) -> None:
+    if folder is None:
+        return
+    path = _disk_path(folder, key)
+    tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"
+    try:
+        os.makedirs(folder, exist_ok=True)
+        with open(tmp, "wb") as f:
+            np.save(f, np.asarray(v, dtype=np.float32), allow_pickle=False)
+        os.replace(tmp, path)  # whole or not at all: another process may read it now
+    except OSError:  # a read-only or full disk: the cache is skipped, the run goes on
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+
+
 def _normalise_text(text: str) -> str:
     return " ".join(str(text).lower().replace("_", " ").replace("-", " ").split())
 
@@ -135,9 +199,13 @@ def embed_texts(texts: Sequence[str] | Iterable[str], encoder: str = "minilm", d
         if encoder == "hash":
             vecs = [_hash_embed(k) for k in missing]
         else:
-            model = _minilm(device)
-            arr = model.encode(missing, convert_to_numpy=True, normalize_embeddings=True, show_progress_bar=False)
-            vecs = list(np.asarray(arr, dtype=np.float32))
+            folder = text_cache_dir()
+            vecs = [_read_cached(folder, k, dim) for k in missing]
+            for i, k in enumerate(missing):
+                if vecs[i] is None:  # one text at a time: its vector does not depend on its batch
+                    arr = _minilm(device).encode([k], convert_to_numpy=True, normalize_embeddings=True, show_progress_bar=False)
+                    vecs[i] = np.asarray(arr, dtype=np.float32)[0]
+                    _write_cached(folder, k, vecs[i] / max(float(np.linalg.norm(vecs[i])), 1e-12))
         with _lock:
             for k, v in zip(missing, vecs):
                 v = np.asarray(v, dtype=np.float32)
