@@ -115,9 +115,11 @@ def task_file_for(name: str | None) -> str | None:
     if not name:
         return None
     bases: list[str] = []
+    chosen = None  # the task file the running app composed (task=<stem>): first, when it holds this task
     try:
         from hydra.core.hydra_config import HydraConfig
 
+        chosen = HydraConfig.get().runtime.choices.get("task")
         for src in HydraConfig.get().runtime.config_sources:
             if src.schema == "file":
                 bases.append(src.path)
@@ -134,13 +136,23 @@ def task_file_for(name: str | None) -> str | None:
         bases.append(os.path.dirname(fgs_conf.__file__))
     except Exception:  # pragma: no cover - running from a source tree without install
         bases.append(os.path.join(os.path.dirname(__file__), "..", "..", "conf"))
+    import glob
+
+    import yaml
+
+    if chosen and chosen != name:  # task=path/to/file.yaml whose task keeps a shipped task's name
+        for base in bases:
+            path = os.path.join(base, "task", f"{chosen}.yaml")
+            try:
+                with open(path) as f:
+                    if (yaml.safe_load(f) or {}).get("name") == name:
+                        return os.path.realpath(path)
+            except (OSError, AttributeError, yaml.YAMLError):
+                continue
     for base in bases:
         path = os.path.join(base, "task", f"{name}.yaml")
         if os.path.isfile(path):
             return os.path.realpath(path)
-    import glob
-
-    import yaml
 
     for base in bases:  # a file whose stem is not the task's name (task=path/to/any_name.yaml)
         for path in sorted(glob.glob(os.path.join(base, "task", "*.yaml"))):

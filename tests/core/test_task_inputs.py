@@ -51,3 +51,18 @@ def test_two_manipulated_objects_are_refused():
     task["objects"]["lemon"]["role"] = "manipulated"
     with pytest.raises(ConfigError, match=r"field 'objects': 'lemon' has role 'manipulated' but no goal moves it \(moved: apple\)"):
         parse_task(task)
+
+
+def test_an_error_in_a_given_task_file_names_that_file_not_the_shipped_task_of_its_name(tmp_path):
+    """task=path/to/file.yaml whose task keeps a shipped task's name: the error is the given file's."""
+    import subprocess
+    import sys
+
+    with open(os.path.join(CONF, "apple_to_bowl.yaml")) as f:
+        text = f.read()
+    mine = tmp_path / "my_apple.yaml"
+    assert "mass: 0.18" in text
+    mine.write_text(text.replace("mass: 0.18", "mass: -1", 1))
+    fgs = os.path.join(os.path.dirname(sys.executable), "fgs")
+    out = subprocess.run([fgs, "run", f"task={mine}", f"hydra.run.dir={tmp_path / 'run'}"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and f"task 'apple_to_bowl' ({mine})" in out.stderr and "conf/task" not in out.stderr, out.stderr[-800:]
