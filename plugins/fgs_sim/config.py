@@ -216,6 +216,11 @@ class SimEnvConfig:
     # rolls; 0 (the default) never nudges. env=sim_nudge sets 0.3
     step_nudge_probability: float = in_range(0.0, 0.0, 1.0)
     step_nudge_m: float = non_negative(0.04)
+    # several goals: after a step's release the arm drives back to robot.home (a joint-space
+    # move through the motors, collisions checked as for a plan) before the world is observed
+    # again, so the new views see the arm where the first ones did; false (the default) observes
+    # with the arm where the step's retreat left it
+    reobserve_from_home: bool = False
     # physics
     physics_hz: int = positive(240)
     solver_iterations: int = positive(50)

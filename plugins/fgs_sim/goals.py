@@ -78,9 +78,11 @@ class GoalJudging:
 
     def observe_after_step(self) -> Observation:
         """Let the world settle for ``release_settle_s``, nudge the object just released with
-        ``step_nudge_probability``, and observe."""
+        ``step_nudge_probability``, drive the arm home with ``reobserve_from_home``, and observe."""
         for _ in range(int(round(self.cfg.release_settle_s / self.dt))):
             self._step()
+        if self.cfg.reobserve_from_home and not self._aborted:
+            self._drive_home()
         self._steps_done = getattr(self, "_steps_done", 0) + 1
         p = float(self.cfg.step_nudge_probability)
         if p > 0 and self._ever_attached and self._attached is None:
@@ -99,6 +101,24 @@ class GoalJudging:
                 for _ in range(int(round(self.cfg.release_settle_s / self.dt))):
                     self._step()
         return self._observe()
+
+    def _drive_home(self) -> None:
+        """The arm from where it is to ``robot.home`` along a straight joint-space line, at half
+        its joints' speed limits with a cosine speed profile, through ``execute`` (the same
+        motors, limits and protective stop as a plan; the suction stays off)."""
+        from fgs_core.types import JointTrajectory, Plan, PlanSegment
+
+        q0, q1 = self.joint_positions(), np.asarray(self._home, float)
+        span = np.abs(q1 - q0)
+        if float(span.max()) < 1e-3:
+            return
+        duration = max(0.5, float(np.max(span * math.pi / 2 / (0.5 * self._max_vel))))  # peak speed of the profile: pi/2 * span / T
+        t = np.linspace(0.0, duration, max(2, int(math.ceil(duration * 50)) + 1))
+        s = 0.5 * (1 - np.cos(math.pi * t / duration))
+        ds = 0.5 * math.pi / duration * np.sin(math.pi * t / duration)
+        traj = JointTrajectory(tuple(self.robot.arm_joints), t, q0 + np.outer(s, q1 - q0), np.outer(ds, q1 - q0))
+        self.execute(Plan(status="ok", segments=(PlanSegment("home", traj, gripper="open"),)))
+        self._events.append({"t": self._sim_time, "event": "homed", "seconds": duration})
 
     def step_failure(self) -> str | None:
         """``collision_during_motion`` once a protective stop halted the arm (nothing more runs)."""

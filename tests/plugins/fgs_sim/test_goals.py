@@ -135,3 +135,21 @@ def test_a_block_on_a_turned_over_block_is_on_it():
         assert not env._goal_holds(goal)
     finally:
         env.close()
+
+
+def test_reobserve_from_home_drives_the_arm_home_through_the_motors_before_observing():
+    from fgs_sim.env import SimEnv
+
+    env = SimEnv(task=_task("multi_two_places"), depth_noise=False, detection_noise=False, reobserve_from_home=True)
+    try:
+        env.reset(0)
+        home = np.asarray(env._home, float)
+        away = home + np.array([0.3, -0.2, 0.2, 0.0, 0.1, 0.0])[: len(home)]
+        env._set_arm(away)  # where a step's retreat might leave it
+        obs = env.observe_after_step()
+        assert np.abs(env.joint_positions() - home).max() < 0.02
+        assert np.abs(np.asarray(obs.robot.positions) - home).max() < 0.02
+        homed = [e for e in env._events if e.get("event") == "homed"]
+        assert len(homed) == 1 and homed[0]["seconds"] >= 0.5
+    finally:
+        env.close()
