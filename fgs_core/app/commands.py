@@ -523,7 +523,7 @@ def validated(cfg: Any) -> Any:
     for key, value in (("variant", cfg.get("variant")), ("task.name", task.get("name") if hasattr(task, "get") else None)):
         problem = None if value is None else name_problem(value)
         if problem is not None:  # it names summaries and the folders fgs merge makes
-            raise FgsError(f"{key}: {problem}; choose a name such as my_variant")
+            raise FgsError(f"{key}: {problem}; choose a name such as {'my_variant' if key == 'variant' else 'my_task'}")
     instruction = cfg.get("instruction")
     if isinstance(instruction, str):
         from fgs_core.safe_text import clean_text

@@ -154,6 +154,7 @@ _EPISODE: dict[str, tuple[bool, Callable[[Any], bool], str]] = {
     "files": (False, _optional(_str_map(_is_str)), "an object of file names"),
 }
 
+
 def _problem(obj: Any, fields: dict, what: str) -> str | None:
     if not isinstance(obj, dict):
         return f"not {what} (a JSON {type(obj).__name__ if obj is not None else 'null'}, not an object)"
@@ -197,6 +198,7 @@ def trajectory_problem(traj: Any) -> str | None:
 def episode_problem(episode: Any) -> str | None:
     """What keeps ``episode`` from being an ``episode.json`` of ``fgs run`` at its top level, or None."""
     return _problem(episode, _EPISODE, "an episode record")
+
 
 class Skipped(list):
     """The lines ``scan_records`` left out, as ``(line number, why)``."""

@@ -23,6 +23,7 @@ is a miss, and a cache that cannot be written is skipped.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
@@ -112,6 +113,7 @@ def text_cache_dir() -> str | None:
     return os.path.join(root, "text-embeddings", _model_key())
 
 
+@functools.lru_cache(maxsize=1)
 def _model_key() -> str:
     """What the vectors depend on: the model's files (names and sizes) and the libraries' versions."""
     from importlib.metadata import PackageNotFoundError, version
@@ -158,6 +160,11 @@ def _write_cached(folder: str | None, key: str, v: np.ndarray) -> None:
             os.remove(tmp)
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float32)
+    return v / max(float(np.linalg.norm(v)), 1e-12)
+
+
 def _normalise_text(text: str) -> str:
     return " ".join(str(text).lower().replace("_", " ").replace("-", " ").split())
 
@@ -197,19 +204,18 @@ def embed_texts(texts: Sequence[str] | Iterable[str], encoder: str = "minilm", d
     missing = sorted({k for k in keys if (encoder, k) not in _cache})
     if missing:
         if encoder == "hash":
-            vecs = [_hash_embed(k) for k in missing]
+            vecs = [_unit(_hash_embed(k)) for k in missing]
         else:
             folder = text_cache_dir()
-            vecs = [_read_cached(folder, k, dim) for k in missing]
+            vecs = [_read_cached(folder, k, dim) for k in missing]  # as written: not normalised again
             for i, k in enumerate(missing):
                 if vecs[i] is None:  # one text at a time: its vector does not depend on its batch
                     arr = _minilm(device).encode([k], convert_to_numpy=True, normalize_embeddings=True, show_progress_bar=False)
-                    vecs[i] = np.asarray(arr, dtype=np.float32)[0]
-                    _write_cached(folder, k, vecs[i] / max(float(np.linalg.norm(vecs[i])), 1e-12))
+                    vecs[i] = _unit(np.asarray(arr, dtype=np.float32)[0])
+                    _write_cached(folder, k, vecs[i])
         with _lock:
             for k, v in zip(missing, vecs):
                 v = np.asarray(v, dtype=np.float32)
-                v = v / max(float(np.linalg.norm(v)), 1e-12)
                 v.setflags(write=False)
                 _cache[(encoder, k)] = v
     return np.stack([_cache[(encoder, k)] for k in keys]).astype(np.float32, copy=True)

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fgs_core.errors import ConfigError
-from fgs_core.types import Observation, Outcome
+from fgs_core.types import JointTrajectory, Observation, Outcome, Plan, PlanSegment
 
 __all__ = ["parse_goals", "GoalJudging"]
 
@@ -106,8 +106,6 @@ class GoalJudging:
         """The arm from where it is to ``robot.home`` along a straight joint-space line, at half
         its joints' speed limits with a cosine speed profile, through ``execute`` (the same
         motors, limits and protective stop as a plan; the suction stays off)."""
-        from fgs_core.types import JointTrajectory, Plan, PlanSegment
-
         q0, q1 = self.joint_positions(), np.asarray(self._home, float)
         span = np.abs(q1 - q0)
         if float(span.max()) < 1e-3:
