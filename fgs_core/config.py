@@ -119,6 +119,9 @@ class SequenceSettings:
     lookahead: int = at_least(6, 1, what="candidates judged ahead")  # a step's best N feasible candidates (2 cm apart), each judged with the next step's best score (the sequence's); 1: the selector's alone
     buffer_gap_m: float = non_negative(0.06)  # least clearance (m) of a buffer spot from every reference and moved object of the plan
     compare_rebuild: bool = False  # after each step also rebuild the scene from the new observation (time and centroid gap recorded)
+    # after each step's update, fit the scene this many steps more to the new views (a representation
+    # that can: representation=gaussian's refit, the same Gaussians); 0 (the default): the update alone
+    refit_iterations: int = non_negative(0)
     max_steps: int = at_least(12, 1, what="steps")  # most steps one sequence runs (buffer moves and retries included)
 
 

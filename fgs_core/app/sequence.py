@@ -44,7 +44,7 @@ from fgs_core.config import SequenceSettings
 from fgs_core.taskplan import TaskPlan, dependencies, placement_target
 from fgs_core.types import Candidate, Forecast, Observation, Outcome, Relation, Scene, TaskSpec, to_jsonable
 
-__all__ = ["ReobservesSteps", "JudgesGoals", "sequence_options", "order_goals", "run_sequence", "measure_moved", "Step"]
+__all__ = ["ReobservesSteps", "RefitsScene", "JudgesGoals", "sequence_options", "order_goals", "run_sequence", "measure_moved", "Step"]
 
 
 @runtime_checkable
@@ -62,6 +62,15 @@ class ReobservesSteps(Protocol):
         """A failure reason (``fgs_core.types.FAILURE_REASONS``) when the step just run left the
         world unable to go on (the arm stopped on a collision), else None."""
         ...
+
+
+@runtime_checkable
+class RefitsScene(Protocol):
+    """A representation that fits an updated scene further to the re-observed views
+    (``sequence.refit_iterations``): ``refit(scene, obs, iterations)`` returns a new scene with
+    the same objects (ids, indices), ``scene`` unchanged."""
+
+    def refit(self, scene: Scene, obs: Observation, iterations: int) -> Scene: ...
 
 
 @runtime_checkable
@@ -400,6 +409,9 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
             left = np.asarray(scene.object(cand.object_id).points, float)  # where the object stood before the step
             scene, upd = _update_scene(forecast_scene, cand.object_id, after, opt)
             scene, upd["supports_measured"] = _measure_left_supports(scene, cand.object_id, left, after)
+            if opt.refit_iterations > 0 and isinstance(c.representation, RefitsScene):
+                scene = c.representation.refit(scene, after, int(opt.refit_iterations))
+                upd["refit"] = dict(getattr(getattr(scene, "model", None), "info", {}).get("refit") or {"iterations": int(opt.refit_iterations)})
             upd["seconds"] = time.perf_counter() - t0
             st["result"] = scene
         rec["update"] = upd

@@ -517,6 +517,93 @@ def _environment(renders, views, obs: Observation, bg_rgb):
     return EnvironmentMap.from_samples(np.concatenate(dirs), np.concatenate(cols), np.concatenate(wts), bg_rgb, views=tuple(backs))
 
 
+def _views_loss(rast, view_loss, params, views, bg, cfg, need_depth: bool, stats: list | None):
+    """The mean over ``views`` of the colour (with SSIM) and depth loss of the Gaussians
+    ``params`` (means, unit quaternions, scales, opacities, colours); ``stats`` collects the
+    densification's gradient statistics when given."""
+    means, qn, sc, op, col = params
+    loss = 0.0
+    for vi, v in enumerate(views):
+        out_c, out_d, out_a = rast.render(means, qn, sc, op, col, v.cam, slot=vi, grad_stats=stats)
+        lv = view_loss(out_c, out_d, out_a, v, bg, float(cfg.ssim_weight), float(cfg.depth_weight) if need_depth else None)
+        loss = loss + lv / len(views)
+    return loss
+
+
+def refit(model: GaussianModel, obs: Observation, cfg, iterations: int) -> GaussianModel:
+    """``model`` fitted ``iterations`` more steps to the views of ``obs`` (a scene updated after
+    a step, re-observed): the same loss, learning rates and working resolution as ``fit``,
+    started from the model's Gaussians, none added or removed (so an object's indices still
+    hold), features, higher SH and the environment kept. ``info["refit"]`` holds its seconds,
+    iterations and the PSNR per view before and after (fit resolution, over all pixels, the
+    environment map behind the Gaussians as ``fit`` measures it)."""
+    from fgs_gaussian._fpu import flushed_denormals
+
+    with flushed_denormals():
+        return _refit(model, obs, cfg, int(iterations))
+
+
+def _refit(model: GaussianModel, obs: Observation, cfg, iterations: int) -> GaussianModel:
+    import dataclasses
+
+    import torch
+
+    from fgs_gaussian.adam import Adam
+    from fgs_gaussian.rasterizer import make_rasterizer
+
+    t0 = time.perf_counter()
+    need_depth = bool(cfg.depth_supervision)
+    validate(obs, None, need_depth=need_depth)
+    if cfg.num_threads and cfg.num_threads > 0:
+        torch.set_num_threads(int(cfg.num_threads))
+    scale = working_scale(obs, int(getattr(cfg, "fit_pixels", 0) or 0))
+    if scale > 1:
+        obs = dataclasses.replace(obs, frames=tuple(downscale_frame(f, scale) for f in obs.frames))
+    views = _prepare_views(obs)
+    rast = make_rasterizer(cfg.backend)
+    bg = torch.tensor(model.info.get("background") or estimate_background(obs), dtype=torch.float32)
+    view_loss = _ViewLoss.make()
+    means = torch.tensor(np.asarray(model.means, np.float32), requires_grad=True)
+    log_scales = torch.tensor(np.asarray(model.log_scales, np.float32), requires_grad=True)
+    quats = torch.tensor(np.asarray(model.quats, np.float32), requires_grad=True)
+    opac_logits = torch.tensor(np.asarray(model.opacity_logits, np.float32), requires_grad=True)
+    f_dc = torch.tensor(np.asarray(model.f_dc, np.float32), requires_grad=True)
+    opt = Adam([([means], cfg.lr_means), ([log_scales], cfg.lr_scales), ([quats], cfg.lr_quats), ([opac_logits], cfg.lr_opacity),
+                ([f_dc], cfg.lr_colors)], eps=1e-15)
+
+    def params():
+        return (means, torch.nn.functional.normalize(quats, dim=-1), torch.exp(log_scales), torch.sigmoid(opac_logits),
+                torch.clamp(0.5 + SH_C0 * f_dc, min=0.0))
+
+    backs = [bg if model.environment is None else torch.from_numpy(model.environment.render(f.camera)) for f in obs.frames]
+
+    def psnr_views() -> list[float]:
+        """As ``fit`` measures it: behind the Gaussians the environment map (or the constant background)."""
+        with torch.no_grad():
+            m, qn, sc, op, col = params()
+            out = []
+            for vi, v in enumerate(views):
+                out_c, _, out_a = rast.render(m, qn, sc, op, torch.clamp(col, 0.0, 1.0), v.cam, slot=vi)
+                rgb = torch.clamp(out_c + (1.0 - out_a)[..., None] * backs[vi], 0, 1)
+                out.append(10 * math.log10(1.0 / max(float(((rgb - v.rgb) ** 2).mean()), 1e-12)))
+            return out
+
+    before = psnr_views()
+    for _ in range(iterations):
+        loss = _views_loss(rast, view_loss, params(), views, bg, cfg, need_depth, None)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    after = psnr_views()
+    with torch.no_grad():
+        q = torch.nn.functional.normalize(quats, dim=-1)
+    info = dict(model.info)
+    info["refit"] = {"seconds": time.perf_counter() - t0, "iterations": iterations, "psnr_views_before": before, "psnr_views_after": after}
+    return dataclasses.replace(model, means=means.detach().numpy().astype(np.float32), log_scales=log_scales.detach().numpy().astype(np.float32),
+                               quats=q.numpy().astype(np.float32), opacity_logits=opac_logits.detach().numpy().astype(np.float32),
+                               f_dc=f_dc.detach().numpy().astype(np.float32), info=info)
+
+
 def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> GaussianModel:
     import torch
 
@@ -593,11 +680,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
         col = torch.clamp(0.5 + SH_C0 * f_dc, min=0.0)
         densifying = cfg.densify and cfg.densify_from <= it < cfg.densify_until
         stats: list = []
-        loss = 0.0
-        for vi, v in enumerate(views):
-            out_c, out_d, out_a = rast.render(means, qn, sc, op, col, v.cam, slot=vi, grad_stats=stats if densifying else None)
-            lv = view_loss(out_c, out_d, out_a, v, bg, float(cfg.ssim_weight), float(cfg.depth_weight) if need_depth else None)
-            loss = loss + lv / len(views)
+        loss = _views_loss(rast, view_loss, (means, qn, sc, op, col), views, bg, cfg, need_depth, stats if densifying else None)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

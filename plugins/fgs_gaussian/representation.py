@@ -46,3 +46,25 @@ class GaussianRepresentation:
             backend=self.cfg.backend, text_encoder=self.cfg.text_encoder, background_color=background,
             ply_normals=self.cfg.ply_normals, forecast_rim_m=self.cfg.forecast_rim_m, forecast_fill=self.cfg.forecast_fill,
         )
+
+    def refit(self, scene, obs: Observation, iterations: int):
+        """``scene`` (a ``GaussianScene`` updated after a step) fitted ``iterations`` more steps to
+        the re-observed views ``obs`` (``fgs_gaussian.fit.refit``): the same Gaussians, objects
+        and indices, their points where the refit put their Gaussians. ``scene`` is not modified."""
+        import numpy as np
+
+        from fgs_core.types import SceneObject
+        from fgs_gaussian.fit import refit
+        from fgs_gaussian.scene import GaussianScene
+
+        model = refit(scene.model, obs, self.cfg, iterations)
+        means = np.asarray(model.means, float)
+
+        def moved(o):
+            if o is None:
+                return None
+            return dataclasses.replace(o, points=means[np.asarray(o.indices, dtype=np.int64)]) if isinstance(o, SceneObject) else o
+
+        return GaussianScene(model, [moved(o) for o in scene.objects], moved(scene.background), scene.workspace, scene.table_height,
+                             scene.backend, scene.text_encoder, scene.background_color, scene.ply_normals, scene.forecast_rim_m,
+                             scene.forecast_fill)
