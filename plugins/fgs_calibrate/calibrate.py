@@ -29,8 +29,6 @@ import datetime
 import json
 import math
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -39,6 +37,7 @@ from scipy.spatial.transform import Rotation
 
 from fgs_calibrate.board import Board, BoardView, project, rigid
 from fgs_calibrate.config import BoardSpec, CalibrateRequest, board_pose_matrix
+from fgs_core.app.atomic import write_bytes, write_json
 from fgs_core.errors import ConfigError, ObservationError
 from fgs_core.geometry.points import backproject
 from fgs_core.types import Observation, RGBDFrame
@@ -408,18 +407,9 @@ def write_extrinsics(folder: str, results: Sequence[CameraResult]) -> tuple[str,
         entries[r.camera]["T_world_cam"] = np.asarray(r.T_world_cam, dtype=float).tolist()
         entries[r.camera]["calibration"] = r.record()
     backup = manifest + ".bak"
-    shutil.copy2(manifest, backup)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".capture.", suffix=".json.tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=1)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, manifest)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with open(manifest, "rb") as fh:
+        write_bytes(backup, fh.read())  # each whole, through the one atomic writer (fgs_core.app.atomic)
+    write_json(manifest, data, indent=1)
     return manifest, backup
 
 
