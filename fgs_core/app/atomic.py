@@ -29,7 +29,7 @@ from typing import IO, Any, Callable, Iterator, NoReturn
 
 from fgs_core.errors import FgsError
 
-__all__ = ["OutputError", "output_error", "replacing", "replace_with", "write_bytes", "write_text", "write_json",
+__all__ = ["OutputError", "output_error", "replacing", "replace_with", "PendingFile", "write_bytes", "write_text", "write_json",
            "append_line", "ensure_folder", "remove_stale_temporaries", "TMP_MARK"]
 
 TMP_MARK = ".tmp"  # every temporary name holds it: ``.NAME.XXXXXXXX.tmp`` (``.tmp.EXT`` where the writer needs the suffix)
@@ -124,27 +124,44 @@ def replacing(path: str, mode: str = "w", advice: str | None = None, **open_kw: 
         _abandon(tmp, path, exc, advice)
 
 
+class PendingFile:
+    """A file written under a temporary name with ``path``'s suffix (``tmp``), by a writer that
+    takes a path or writes for a while (a recording streamed through an episode); ``commit()``
+    syncs it and renames it over ``path``, whole. Until then ``path`` is as it was, and a
+    killed writer leaves only the temporary name (``remove_stale_temporaries``)."""
+
+    def __init__(self, path: str, advice: str | None = None) -> None:
+        self.path, self.advice = path, advice
+        try:
+            fd, self.tmp = _tmp_name(path, keep_suffix=True)
+            os.close(fd)
+        except OSError as exc:
+            raise output_error(path, exc, advice) from None
+
+    def commit(self) -> None:
+        try:
+            fd = os.open(self.tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            _commit(self.tmp, self.path)
+        except BaseException as exc:
+            _abandon(self.tmp, self.path, exc, self.advice)
+
+
 def replace_with(path: str, produce: Callable[[str], Any], advice: str | None = None) -> Any:
     """Whole-file writing for a writer that takes a path (an image library, a PLY exporter, a
     parquet writer): ``produce(tmp)`` writes a temporary file with ``path``'s suffix, which is
     synced and renamed over ``path``; returns what ``produce`` returned. A failure leaves
     ``path`` as it was (``OutputError`` for a disk's or folder's refusal)."""
+    pending = PendingFile(path, advice)
     try:
-        fd, tmp = _tmp_name(path, keep_suffix=True)
-        os.close(fd)
-    except OSError as exc:
-        raise output_error(path, exc, advice) from None
-    try:
-        out = produce(tmp)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        _commit(tmp, path)
-        return out
+        out = produce(pending.tmp)
     except BaseException as exc:
-        _abandon(tmp, path, exc, advice)
+        _abandon(pending.tmp, path, exc, advice)
+    pending.commit()
+    return out
 
 
 def write_bytes(path: str, data: bytes, advice: str | None = None) -> str:

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from fgs_core.app.atomic import PendingFile
 from fgs_core.errors import ConfigError
 
 __all__ = ["EXTRA", "settings", "check", "after_stage", "finish", "RerunRecorder"]
@@ -145,8 +146,9 @@ class RerunRecorder:
         cfg = context.get("config")
         task = cfg.get("task") if cfg is not None else None
         name = f"{(task or {}).get('name', 'episode')} seed {context.get('seed')}"
+        self._file = PendingFile(self.path)  # streamed under a temporary name, episode.rrd whole at close()
         self.rec = rr.RecordingStream("forecast-gs")
-        self.rec.save(self.path)
+        self.rec.save(self._file.tmp)
         self.rec.send_recording_name(name)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.candidates: list = []
@@ -362,3 +364,4 @@ class RerunRecorder:
     def close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
+        self._file.commit()

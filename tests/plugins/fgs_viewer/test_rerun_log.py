@@ -146,6 +146,19 @@ def test_the_settings_thin_the_scene_and_the_candidates(tmp_path):
     assert len(data["plan/joints/shoulder_pan_joint"]["Scalars:scalars"]) == 11
 
 
+def test_the_recording_is_streamed_under_a_temporary_name_and_appears_whole_at_the_end(tmp_path):
+    """A run killed mid-episode leaves no torn episode.rrd, only a temporary file the next run removes."""
+    from fgs_viewer import plugin
+
+    ctx, (scene, task, fc) = _context(tmp_path, {"rrd": "episode.rrd", "max_scene_points": 300, "candidate_points": 0, "images": False})
+    plugin.fgs_after_stage(stage="representation", result=scene, context=ctx, elapsed_s=0.0)
+    assert not (tmp_path / "episode.rrd").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".episode.rrd.") and ".tmp" in p.name]
+    plugin.fgs_episode_finished(result=None, run_dir=ctx["run_dir"])
+    assert (tmp_path / "episode.rrd").is_file() and "world/scene" in " ".join(read_rrd(str(tmp_path / "episode.rrd")))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.rrd"]
+
+
 def test_log_none_writes_nothing_and_bad_settings_are_one_line_errors(tmp_path):
     from fgs_viewer import rerun_log
 
