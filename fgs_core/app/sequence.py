@@ -411,7 +411,7 @@ def run_sequence(cfg, c, plan: TaskPlan, scene: Scene, obs: Observation, result,
             scene, upd["supports_measured"] = _measure_left_supports(scene, cand.object_id, left, after)
             if opt.refit_iterations > 0 and isinstance(c.representation, RefitsScene):
                 scene = c.representation.refit(scene, after, int(opt.refit_iterations))
-                upd["refit"] = dict(getattr(getattr(scene, "model", None), "info", {}).get("refit") or {"iterations": int(opt.refit_iterations)})
+                upd["refit"] = dict(scene.model.info.get("refit") or {}) if hasattr(scene, "model") else {"iterations": int(opt.refit_iterations)}
             upd["seconds"] = time.perf_counter() - t0
             st["result"] = scene
         rec["update"] = upd

@@ -517,6 +517,23 @@ def _environment(renders, views, obs: Observation, bg_rgb):
     return EnvironmentMap.from_samples(np.concatenate(dirs), np.concatenate(cols), np.concatenate(wts), bg_rgb, views=tuple(backs))
 
 
+def _optimizer(cfg, means, log_scales, quats, opac_logits, f_dc):
+    """The fit's Adam over the five parameter tensors, each at its configured learning rate."""
+    from fgs_gaussian.adam import Adam
+
+    return Adam([([means], cfg.lr_means), ([log_scales], cfg.lr_scales), ([quats], cfg.lr_quats), ([opac_logits], cfg.lr_opacity),
+                 ([f_dc], cfg.lr_colors)], eps=1e-15)
+
+
+def _activated(means, log_scales, quats, opac_logits, f_dc):
+    """What the rasterizer takes from the raw parameters: means, unit quaternions, scales,
+    opacities and colours (the DC term, not below 0)."""
+    import torch
+
+    return (means, torch.nn.functional.normalize(quats, dim=-1), torch.exp(log_scales), torch.sigmoid(opac_logits),
+            torch.clamp(0.5 + SH_C0 * f_dc, min=0.0))
+
+
 def _views_loss(rast, view_loss, params, views, bg, cfg, need_depth: bool, stats: list | None):
     """The mean over ``views`` of the colour (with SSIM) and depth loss of the Gaussians
     ``params`` (means, unit quaternions, scales, opacities, colours); ``stats`` collects the
@@ -548,7 +565,6 @@ def _refit(model: GaussianModel, obs: Observation, cfg, iterations: int) -> Gaus
 
     import torch
 
-    from fgs_gaussian.adam import Adam
     from fgs_gaussian.rasterizer import make_rasterizer
 
     t0 = time.perf_counter()
@@ -568,12 +584,10 @@ def _refit(model: GaussianModel, obs: Observation, cfg, iterations: int) -> Gaus
     quats = torch.tensor(np.asarray(model.quats, np.float32), requires_grad=True)
     opac_logits = torch.tensor(np.asarray(model.opacity_logits, np.float32), requires_grad=True)
     f_dc = torch.tensor(np.asarray(model.f_dc, np.float32), requires_grad=True)
-    opt = Adam([([means], cfg.lr_means), ([log_scales], cfg.lr_scales), ([quats], cfg.lr_quats), ([opac_logits], cfg.lr_opacity),
-                ([f_dc], cfg.lr_colors)], eps=1e-15)
+    opt = _optimizer(cfg, means, log_scales, quats, opac_logits, f_dc)
 
     def params():
-        return (means, torch.nn.functional.normalize(quats, dim=-1), torch.exp(log_scales), torch.sigmoid(opac_logits),
-                torch.clamp(0.5 + SH_C0 * f_dc, min=0.0))
+        return _activated(means, log_scales, quats, opac_logits, f_dc)
 
     backs = [bg if model.environment is None else torch.from_numpy(model.environment.render(f.camera)) for f in obs.frames]
 
@@ -608,7 +622,6 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     import torch
 
     from fgs_gaussian import _ext
-    from fgs_gaussian.adam import Adam
     from fgs_gaussian.rasterizer import make_rasterizer
 
     need_depth = bool(cfg.depth_supervision)
@@ -656,16 +669,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     view_loss = _ViewLoss.make()
 
     def make_opt():
-        return Adam(
-            [
-                ([means], cfg.lr_means),
-                ([log_scales], cfg.lr_scales),
-                ([quats], cfg.lr_quats),
-                ([opac_logits], cfg.lr_opacity),
-                ([f_dc], cfg.lr_colors),
-            ],
-            eps=1e-15,
-        )
+        return _optimizer(cfg, means, log_scales, quats, opac_logits, f_dc)
 
     opt = make_opt()
     grad_accum = torch.zeros(n)
@@ -674,10 +678,7 @@ def _fit(obs: Observation, features: Sequence[FeatureMap] | None, cfg) -> Gaussi
     ndens = 0
     grad_pct: list = []
     for it in progress_bar(range(int(cfg.iterations)), "Gaussian fit"):
-        qn = torch.nn.functional.normalize(quats, dim=-1)
-        sc = torch.exp(log_scales)
-        op = torch.sigmoid(opac_logits)
-        col = torch.clamp(0.5 + SH_C0 * f_dc, min=0.0)
+        _, qn, sc, op, col = _activated(means, log_scales, quats, opac_logits, f_dc)
         densifying = cfg.densify and cfg.densify_from <= it < cfg.densify_until
         stats: list = []
         loss = _views_loss(rast, view_loss, (means, qn, sc, op, col), views, bg, cfg, need_depth, stats if densifying else None)

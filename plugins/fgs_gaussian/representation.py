@@ -60,10 +60,8 @@ class GaussianRepresentation:
         model = refit(scene.model, obs, self.cfg, iterations)
         means = np.asarray(model.means, float)
 
-        def moved(o):
-            if o is None:
-                return None
-            return dataclasses.replace(o, points=means[np.asarray(o.indices, dtype=np.int64)]) if isinstance(o, SceneObject) else o
+        def moved(o: SceneObject | None) -> SceneObject | None:
+            return None if o is None else dataclasses.replace(o, points=means[np.asarray(o.indices, dtype=np.int64)])
 
         return GaussianScene(model, [moved(o) for o in scene.objects], moved(scene.background), scene.workspace, scene.table_height,
                              scene.backend, scene.text_encoder, scene.background_color, scene.ply_normals, scene.forecast_rim_m,
